@@ -1,0 +1,45 @@
+use std::path::PathBuf;
+
+/// Everything that can go wrong loading data, learning or loading a model.
+#[derive(Debug, thiserror::Error)]
+pub enum BehaviorError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("invalid model: {field} {reason}")]
+    InvalidModel { field: String, reason: String },
+    #[error("{path}: invalid model: {field} {reason}")]
+    ModelInvalidField {
+        path: PathBuf,
+        field: String,
+        reason: String,
+    },
+    #[error("{path}: model file is truncated (ends at line {line}, column {column})")]
+    ModelTruncated {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+    },
+    #[error("{path}: model file is corrupt (line {line}, column {column}): {reason}")]
+    ModelCorrupt {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        reason: String,
+    },
+    #[error("{path}: not a shared-intent model file (format field is {found:?})")]
+    ModelNotAModel {
+        path: PathBuf,
+        found: Option<String>,
+    },
+    #[error("{path}: model file version {found:?} is not supported (this build reads version {expected})")]
+    ModelWrongVersion {
+        path: PathBuf,
+        found: Option<u64>,
+        expected: u32,
+    },
+    #[error("model is not globally asymptotically stable: max eigenvalue of A^k + A^kᵀ is {max_sym_eig} (must be < 0)")]
+    Unstable { max_sym_eig: f64 },
+}

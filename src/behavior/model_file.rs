@@ -1,0 +1,209 @@
+//! Model files: a learned model with everything needed to trust and reproduce it.
+//!
+//! JSON via serde. The file carries a format tag and version so that a reader can refuse a
+//! file it does not understand with a message that says so, instead of a confusing field
+//! error; the preprocessing and the training report travel with the parameters.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::gmr::Gmr;
+use super::params::SedsParams;
+use super::BehaviorError;
+
+/// The value of the `format` field of every model file.
+pub const MODEL_FORMAT: &str = "shared-intent-model";
+/// The model file version this build writes and reads.
+pub const MODEL_VERSION: u32 = 1;
+
+/// How the demonstrations were prepared before learning (recorded so a model can be
+/// reproduced and so evaluation can prepare test data the same way).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Preprocessing {
+    /// Moving-average window (samples) applied to positions; 1 disables smoothing.
+    pub smoothing_window: usize,
+    /// Samples slower than this fraction of the demonstration's peak speed are trimmed at both ends.
+    pub trim_speed_fraction: f64,
+    /// Shift each demonstration so its last point is the origin.
+    pub shift_to_origin: bool,
+    /// Keep every n-th sample.
+    pub subsample: usize,
+    /// Indices of the demonstrations used, inclusive range; `None` for all.
+    pub train_demos: Option<(usize, usize)>,
+    /// Length unit of positions, as given by the user (informational).
+    pub length_unit: String,
+}
+
+impl Default for Preprocessing {
+    fn default() -> Self {
+        Self {
+            smoothing_window: 1,
+            trim_speed_fraction: 0.0,
+            shift_to_origin: true,
+            subsample: 1,
+            train_demos: None,
+            length_unit: "mm".into(),
+        }
+    }
+}
+
+/// What happened during learning.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct TrainingReport {
+    /// "mse" or "likelihood".
+    pub objective: String,
+    pub components: usize,
+    /// BIC per K tried, when K was chosen automatically.
+    pub bic: Vec<(usize, f64)>,
+    pub iterations: usize,
+    pub final_cost: f64,
+    pub train_vrmse: f64,
+    pub max_sym_eig: f64,
+    pub samples: usize,
+    pub demos: usize,
+    pub seconds: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct ModelFileBody {
+    format: String,
+    version: u32,
+    dim: usize,
+    params: SedsParams,
+    preprocessing: Preprocessing,
+    training: TrainingReport,
+}
+
+/// A learned, validated and stable model, ready to evaluate.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub params: SedsParams,
+    pub preprocessing: Preprocessing,
+    pub training: TrainingReport,
+    gmr: Gmr,
+}
+
+impl Model {
+    /// Builds a model, refusing parameters that are invalid or not provably stable.
+    pub fn new(
+        params: SedsParams,
+        preprocessing: Preprocessing,
+        training: TrainingReport,
+    ) -> Result<Self, BehaviorError> {
+        let gmr = Gmr::new(&params)?;
+        let max_sym_eig = params.max_sym_eig();
+        if !(max_sym_eig < 0.0) {
+            return Err(BehaviorError::Unstable { max_sym_eig });
+        }
+        Ok(Self {
+            params,
+            preprocessing,
+            training,
+            gmr,
+        })
+    }
+
+    /// The precomputed evaluator f̂.
+    pub fn gmr(&self) -> &Gmr {
+        &self.gmr
+    }
+
+    pub fn dim(&self) -> usize {
+        self.params.dim
+    }
+
+    /// Serialises to the JSON model format.
+    pub fn to_json(&self) -> String {
+        let body = ModelFileBody {
+            format: MODEL_FORMAT.into(),
+            version: MODEL_VERSION,
+            dim: self.params.dim,
+            params: self.params.clone(),
+            preprocessing: self.preprocessing.clone(),
+            training: self.training.clone(),
+        };
+        // Serialising plain data with finite floats cannot fail.
+        serde_json::to_string_pretty(&body).unwrap_or_default()
+    }
+
+    /// Parses a model from JSON text; `origin` names the source in errors.
+    pub fn from_json(text: &str, origin: &Path) -> Result<Self, BehaviorError> {
+        let file = || origin.to_path_buf();
+        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+            if e.is_eof() {
+                BehaviorError::ModelTruncated {
+                    path: file(),
+                    line: e.line(),
+                    column: e.column(),
+                }
+            } else {
+                BehaviorError::ModelCorrupt {
+                    path: file(),
+                    line: e.line(),
+                    column: e.column(),
+                    reason: e.to_string(),
+                }
+            }
+        })?;
+        match value.get("format").and_then(|v| v.as_str()) {
+            Some(MODEL_FORMAT) => {}
+            other => {
+                return Err(BehaviorError::ModelNotAModel {
+                    path: file(),
+                    found: other.map(str::to_string),
+                })
+            }
+        }
+        match value.get("version").and_then(|v| v.as_u64()) {
+            Some(v) if v == u64::from(MODEL_VERSION) => {}
+            other => {
+                return Err(BehaviorError::ModelWrongVersion {
+                    path: file(),
+                    found: other,
+                    expected: MODEL_VERSION,
+                })
+            }
+        }
+        let body: ModelFileBody =
+            serde_json::from_value(value).map_err(|e| BehaviorError::ModelCorrupt {
+                path: file(),
+                line: 0,
+                column: 0,
+                reason: e.to_string(),
+            })?;
+        if body.dim != body.params.dim {
+            return Err(BehaviorError::InvalidModel {
+                field: "dim".into(),
+                reason: format!("says {} but params.dim is {}", body.dim, body.params.dim),
+            });
+        }
+        Self::new(body.params, body.preprocessing, body.training).map_err(|e| match e {
+            BehaviorError::InvalidModel { field, reason } => BehaviorError::ModelInvalidField {
+                path: file(),
+                field,
+                reason,
+            },
+            other => other,
+        })
+    }
+
+    /// Loads and validates a model file.
+    pub fn load(path: &Path) -> Result<Self, BehaviorError> {
+        let text = std::fs::read_to_string(path).map_err(|source| BehaviorError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_json(&text, path)
+    }
+
+    /// Writes the model file (the model is stable by construction of [`Model`]).
+    pub fn save(&self, path: &Path) -> Result<(), BehaviorError> {
+        std::fs::write(path, self.to_json()).map_err(|source| BehaviorError::Io {
+            path: PathBuf::from(path),
+            source,
+        })
+    }
+}
