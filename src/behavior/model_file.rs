@@ -95,7 +95,7 @@ impl Model {
     ) -> Result<Self, BehaviorError> {
         let gmr = Gmr::new(&params)?;
         let max_sym_eig = params.max_sym_eig();
-        if !(max_sym_eig < 0.0) {
+        if max_sym_eig.is_nan() || max_sym_eig >= 0.0 {
             return Err(BehaviorError::Unstable { max_sym_eig });
         }
         Ok(Self {

@@ -1,0 +1,1 @@
+//! Offline evaluation of goal predictors: scenarios, simulated users, metrics, plots. Never IPC.

@@ -1,0 +1,1 @@
+//! The imperative shell: iceoryx2 ports, wait strategies, latency budgets, shutdown.
