@@ -1,1 +1,8 @@
-//! Assistance: the planner p_T = f̂(ξ_T − P_G*) and the blend u* = (1 − α)u_T + α p_T (paper eq. 11, 12).
+//! Assistance: the planner p_T = f̂(ξ_T − P_G*) and the blend u* = (1 − α)u_T + α p_T
+//! (paper eq. 11, 12). Pure and allocation-free.
+
+mod blend;
+mod config;
+
+pub use blend::{blend, clamp_speed, plan, Blend};
+pub use config::{AssistConfig, AssistConfigError};
