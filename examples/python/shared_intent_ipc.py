@@ -1,0 +1,115 @@
+"""ctypes mirrors of the shared-intent shared-memory contract (crate `ipc_types`).
+
+Field order, sizes and alignment must equal the Rust `#[repr(C)]` structs exactly, and
+`type_name()` must return the string of the Rust `#[type_name(...)]` attribute: iceoryx2
+refuses to connect ports whose type name, size or alignment differ. Units are SI (metres,
+m/s, nanoseconds of CLOCK_MONOTONIC), as in ROS REP 103.
+"""
+
+import ctypes
+
+MAX_GOALS = 16
+NO_GOAL = 0xFFFF_FFFF
+
+# Command.flags bits
+COMMAND_ASSISTED = 1 << 0
+COMMAND_INTENT_STALE = 1 << 1
+COMMAND_SAFE_STOP = 1 << 2
+
+Vec3 = ctypes.c_double * 3
+
+
+class HandPose(ctypes.Structure):
+    """A hand pose at capture time; `seq` increases by one per pose."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("stamp_ns", ctypes.c_uint64),
+        ("position", Vec3),
+        ("orientation", ctypes.c_double * 4),  # x, y, z, w
+        ("buttons", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "shared_intent::HandPose"
+
+
+class GoalSet(ctypes.Structure):
+    _fields_ = [
+        ("version", ctypes.c_uint64),
+        ("count", ctypes.c_uint32),
+        ("_pad", ctypes.c_uint32),
+        ("ids", ctypes.c_uint32 * MAX_GOALS),
+        ("positions", Vec3 * MAX_GOALS),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "shared_intent::GoalSet"
+
+
+class Intent(ctypes.Structure):
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("stamp_ns", ctypes.c_uint64),
+        ("sent_ns", ctypes.c_uint64),
+        ("goal_set_version", ctypes.c_uint64),
+        ("count", ctypes.c_uint32),
+        ("best", ctypes.c_uint32),
+        ("confidence", ctypes.c_double),
+        ("probabilities", ctypes.c_double * MAX_GOALS),
+        ("planned_velocity", Vec3),
+        ("method", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "shared_intent::Intent"
+
+
+class Command(ctypes.Structure):
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("stamp_ns", ctypes.c_uint64),
+        ("sent_ns", ctypes.c_uint64),
+        ("velocity", Vec3),
+        ("user_velocity", Vec3),
+        ("planned_velocity", Vec3),
+        ("alpha", ctypes.c_double),
+        ("goal_id", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "shared_intent::Command"
+
+
+class RobotState(ctypes.Structure):
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("stamp_ns", ctypes.c_uint64),
+        ("position", Vec3),
+        ("velocity", Vec3),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "shared_intent::RobotState"
+
+
+# Sizes the Rust side asserts too (ipc_types layout tests); checked here at import so a
+# drifted mirror fails loudly instead of being refused by iceoryx2 with a vaguer message.
+EXPECTED_SIZES = {HandPose: 80, GoalSet: 16 + 4 * MAX_GOALS + 24 * MAX_GOALS, Intent: 48 + 8 * MAX_GOALS + 32,
+                  Command: 24 + 72 + 16, RobotState: 64}
+for _t, _size in EXPECTED_SIZES.items():
+    assert ctypes.sizeof(_t) == _size, f"{_t.__name__}: {ctypes.sizeof(_t)} != {_size}"
+    assert ctypes.alignment(_t) == 8, f"{_t.__name__}: alignment {ctypes.alignment(_t)}"
+
+
+def service_name(prefix: str, topic: str) -> str:
+    """`PREFIX/topic`, the name of both the publish-subscribe and the event service."""
+    return f"{prefix}/{topic}"
