@@ -42,4 +42,43 @@ pub enum BehaviorError {
     },
     #[error("model is not globally asymptotically stable: max eigenvalue of A^k + A^kᵀ is {max_sym_eig} (must be < 0)")]
     Unstable { max_sym_eig: f64 },
+    #[error("{path}: {reason}")]
+    DemoHeader { path: PathBuf, reason: String },
+    #[error("{path}: line {line}: {reason}")]
+    DemoValue {
+        path: PathBuf,
+        line: u64,
+        reason: String,
+    },
+    #[error("{path}: line {line}: mixed dimensions: {reason}")]
+    DemoMixedDimensions {
+        path: PathBuf,
+        line: u64,
+        reason: String,
+    },
+    #[error("{path}: demonstration {demo} has {samples} samples; at least 3 are needed")]
+    DemoTooShort {
+        path: PathBuf,
+        demo: usize,
+        samples: usize,
+    },
+    #[error("{path}: no demonstrations (the file has a header but no data rows)")]
+    NoDemos { path: PathBuf },
+    #[error("demonstration selection {first}-{last}: {reason}")]
+    DemoSelection {
+        first: usize,
+        last: usize,
+        reason: String,
+    },
+    #[error("invalid preprocessing option {field}: {reason}")]
+    InvalidOption { field: String, reason: String },
+    #[error("{components} components need at least {needed} samples ({parameters} free parameters), but the data has {samples}; use fewer components or more data")]
+    TooManyComponents {
+        components: usize,
+        samples: usize,
+        parameters: usize,
+        needed: usize,
+    },
+    #[error("learning failed: {reason}")]
+    Learning { reason: String },
 }

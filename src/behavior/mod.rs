@@ -2,16 +2,28 @@
 //! system ξ̇ = f̂(ξ) out (paper eq. 1-5; SEDS, Khansari-Zadeh & Billard, IEEE T-RO 2011).
 //! Pure, deterministic computation; no IPC.
 
+pub mod demos;
 pub mod dtw;
 mod error;
+pub mod gmm;
 pub mod gmr;
+pub mod kmeans;
+pub mod lbfgs;
+pub mod learn;
+mod linalg;
+pub mod metrics;
 pub mod model_file;
 pub mod params;
+pub mod preprocess;
 pub mod rollout;
+pub mod seds;
 
+pub use demos::{load_demos, parse_demos, write_demos, DemoSet, Demonstration};
 pub use dtw::{dtw_distance, DtwScratch};
 pub use error::BehaviorError;
 pub use gmr::{Gmr, MAX_COMPONENTS};
+pub use learn::{learn, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective};
+pub use metrics::{GridCheck, ModelMetrics};
 pub use model_file::{Model, Preprocessing, TrainingReport, MODEL_FORMAT, MODEL_VERSION};
 pub use params::{Component, SedsParams};
 pub use rollout::{GoalChange, Rollout, RolloutOptions};

@@ -65,6 +65,12 @@ pub struct TrainingReport {
     pub samples: usize,
     pub demos: usize,
     pub seconds: f64,
+    /// Seed of the k-means++ initialisation.
+    pub seed: u64,
+    /// Why the optimiser stopped.
+    pub stop: String,
+    /// Warnings raised while loading or preparing the demonstrations.
+    pub warnings: Vec<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,0 +1,235 @@
+//! The LASA benchmark under the protocol of the published SEDS figures: for every
+//! single-pattern shape, train on demos 0-3, test on demos 4-6, every 2nd sample, K by BIC,
+//! MSE objective; prints a markdown table per shape, the means, and the SEDS reference.
+//!
+//! `cargo run --release -p shared-intent-bench --bin lasa [-- --k-max 10 --repeats 3]`
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::Parser;
+use shared_intent::behavior::{
+    learn, load_demos, metrics, preprocess::preprocess, ComponentChoice, LearnOptions, Objective,
+};
+
+#[derive(Debug, Parser)]
+#[command(about = "LASA benchmark (SEDS protocol)")]
+struct Args {
+    /// Directory of LASA CSV files; default: the first `shared/datasets/lasa` found above the repository.
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// Largest K tried by BIC.
+    #[arg(long, default_value_t = 10)]
+    k_max: usize,
+    /// Learning runs per shape (the time reported is the median; figures are from the first run).
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Only shapes whose name contains this.
+    #[arg(long)]
+    only: Option<String>,
+    /// Keep every n-th sample.
+    #[arg(long, default_value_t = 2)]
+    subsample: usize,
+    /// L-BFGS iteration limit.
+    #[arg(long, default_value_t = LearnOptions::default().max_iterations)]
+    max_iterations: usize,
+    /// Objective: mse or likelihood.
+    #[arg(long, default_value = "mse")]
+    objective: String,
+}
+
+/// SEDS per-shape reference (train RMSE, test RMSE, train ė, test ė) from the dataset README.
+const SEDS: &[(&str, f64, f64, f64, f64)] = &[
+    ("Angle", 4.69, 9.24, 0.021, 0.027),
+    ("BendedLine", 4.13, 8.25, 0.304, 0.276),
+    ("DoubleBendedLine", 3.02, 2.96, 0.181, 0.149),
+    ("heee", 4.34, 6.01, 0.050, 0.071),
+    ("JShape", 2.78, 5.06, 0.024, 0.111),
+    ("Leaf_1", 4.86, 5.81, 0.241, 0.216),
+    ("Line", 3.53, 14.41, 0.039, 0.078),
+    ("LShape", 3.29, 7.07, 0.036, 0.060),
+    ("PShape", 2.75, 3.62, 0.029, 0.039),
+    ("RShape", 2.77, 4.84, 0.036, 0.100),
+    ("Saeghe", 3.33, 5.39, 0.059, 0.192),
+    ("Sharpc", 4.44, 7.29, 0.035, 0.069),
+    ("Spoon", 1.67, 2.52, 0.013, 0.025),
+    ("Sshape", 6.35, 7.81, 0.063, 0.102),
+    ("Trapezoid", 2.51, 4.43, 0.015, 0.043),
+    ("Worm", 1.70, 2.19, 0.018, 0.035),
+    ("Zshape", 4.70, 10.70, 0.027, 0.141),
+];
+
+fn find_data() -> Option<PathBuf> {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).parent()?;
+    repo.ancestors()
+        .skip(1)
+        .map(|a| a.join("shared/datasets/lasa"))
+        .find(|p| p.is_dir())
+}
+
+struct Row {
+    shape: String,
+    k: usize,
+    train: metrics::ModelMetrics,
+    test: metrics::ModelMetrics,
+    grid_converged: usize,
+    grid_starts: usize,
+    seconds: f64,
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let dir = match args.data.clone().or_else(find_data) {
+        Some(d) => d,
+        None => bail!(
+            "no LASA data: pass --data DIR (looked for shared/datasets/lasa above the repository)"
+        ),
+    };
+    let objective = match args.objective.as_str() {
+        "mse" => Objective::Mse,
+        "likelihood" => Objective::Likelihood,
+        o => bail!("unknown objective {o:?} (mse or likelihood)"),
+    };
+    let mut shapes: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "csv"))
+        .filter(|p| {
+            let name = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+            !name.starts_with("Multi_Models")
+                && args.only.as_deref().is_none_or(|o| name.contains(o))
+        })
+        .collect();
+    shapes.sort_by_key(|p| p.file_stem().map(|s| s.to_ascii_lowercase()));
+    if shapes.is_empty() {
+        bail!("no single-pattern shapes in {}", dir.display());
+    }
+    let mut rows = Vec::new();
+    for path in &shapes {
+        let shape = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("?")
+            .to_string();
+        let demos = load_demos(path)?;
+        let mut opts = LearnOptions {
+            components: ComponentChoice::Auto { max: args.k_max },
+            objective,
+            max_iterations: args.max_iterations,
+            ..LearnOptions::default()
+        };
+        opts.preprocessing.train_demos = Some((0, 3));
+        opts.preprocessing.subsample = args.subsample;
+        let mut times = Vec::new();
+        let mut model = None;
+        for _ in 0..args.repeats.max(1) {
+            let t = Instant::now();
+            let m =
+                learn(&demos, &opts, &mut |_| {}).with_context(|| format!("learning {shape}"))?;
+            times.push(t.elapsed().as_secs_f64());
+            model.get_or_insert(m);
+        }
+        let Some(model) = model else { continue };
+        times.sort_by(f64::total_cmp);
+        let train_set = preprocess(&demos, &model.preprocessing)?;
+        let mut test_p = model.preprocessing.clone();
+        test_p.train_demos = Some((4, 6));
+        let test_set = preprocess(&demos, &test_p)?;
+        let eig = model.params.max_sym_eig();
+        let (train, grid) = metrics::evaluate(model.gmr(), eig, &train_set);
+        let (test, _) = metrics::evaluate(model.gmr(), eig, &test_set);
+        eprintln!(
+            "{shape}: K={} train {:.2} test {:.2} ė {:.3}/{:.3} conv {:.3} {:.2}s",
+            model.training.components,
+            train.vrmse,
+            test.vrmse,
+            train.edot,
+            test.edot,
+            grid.fraction,
+            times[times.len() / 2]
+        );
+        rows.push(Row {
+            shape,
+            k: model.training.components,
+            train,
+            test,
+            grid_converged: grid.converged,
+            grid_starts: grid.starts,
+            seconds: times[times.len() / 2],
+        });
+    }
+    print_table(&rows, &args);
+    Ok(())
+}
+
+fn print_table(rows: &[Row], args: &Args) {
+    println!(
+        "Protocol: train demos 0-3, test 4-6, every {} sample(s), K by BIC up to {}, objective {}, L-BFGS ≤ {} iterations; time = median of {} learning run(s).\n",
+        args.subsample, args.k_max, args.objective, args.max_iterations, args.repeats.max(1)
+    );
+    println!("| shape | K | train vRMSE | test vRMSE | SEDS train / test vRMSE | train ė | test ė | SEDS train / test ė | train DTWD | test DTWD | max eig(A+Aᵀ) | converged | learn s |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    for r in rows {
+        let seds = SEDS
+            .iter()
+            .find(|s| s.0 == r.shape)
+            .map(|s| {
+                (
+                    format!("{:.2} / {:.2}", s.1, s.2),
+                    format!("{:.3} / {:.3}", s.3, s.4),
+                )
+            })
+            .unwrap_or_else(|| ("–".into(), "–".into()));
+        println!(
+            "| {} | {} | {:.2} | {:.2} | {} | {:.3} | {:.3} | {} | {:.0} | {:.0} | {:.3e} | {}/{} | {:.3} |",
+            r.shape,
+            r.k,
+            r.train.vrmse,
+            r.test.vrmse,
+            seds.0,
+            r.train.edot,
+            r.test.edot,
+            seds.1,
+            r.train.dtwd,
+            r.test.dtwd,
+            r.train.max_sym_eig,
+            r.grid_converged,
+            r.grid_starts,
+            r.seconds
+        );
+    }
+    let n = rows.len().max(1) as f64;
+    let mean = |f: &dyn Fn(&Row) -> f64| rows.iter().map(f).sum::<f64>() / n;
+    let std = |f: &dyn Fn(&Row) -> f64| {
+        let m = mean(f);
+        (rows.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / n).sqrt()
+    };
+    let mut secs: Vec<f64> = rows.iter().map(|r| r.seconds).collect();
+    secs.sort_by(f64::total_cmp);
+    let worst_eig = rows
+        .iter()
+        .map(|r| r.train.max_sym_eig)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let worst_conv = rows
+        .iter()
+        .map(|r| r.train.converged_fraction)
+        .fold(f64::INFINITY, f64::min);
+    println!("\n| means over {} shapes (± std) | train vRMSE | test vRMSE | train ė | test ė | train DTWD | test DTWD |", rows.len());
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    println!(
+        "| this model | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.0} ± {:.0} | {:.0} ± {:.0} |",
+        mean(&|r| r.train.vrmse), std(&|r| r.train.vrmse),
+        mean(&|r| r.test.vrmse), std(&|r| r.test.vrmse),
+        mean(&|r| r.train.edot), std(&|r| r.train.edot),
+        mean(&|r| r.test.edot), std(&|r| r.test.edot),
+        mean(&|r| r.train.dtwd), std(&|r| r.train.dtwd),
+        mean(&|r| r.test.dtwd), std(&|r| r.test.dtwd),
+    );
+    println!("| SEDS (README, 26 shapes) | 3.58 ± 1.21 | 6.34 ± 6.70 | 0.066 ± 0.070 | 0.099 ± 0.062 | 2782 ± 4182 | 3954 ± 7406 |");
+    println!(
+        "\nWorst max eig(A^k + A^kᵀ) over all shapes: {worst_eig:.3e}; worst converged fraction: {worst_conv:.4}; learning time per shape: median {:.3} s, max {:.3} s.",
+        secs.get(secs.len() / 2).copied().unwrap_or(f64::NAN),
+        secs.last().copied().unwrap_or(f64::NAN)
+    );
+}

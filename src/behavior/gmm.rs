@@ -1,0 +1,282 @@
+//! Gaussian mixture on the joint [ξ, ξ̇] by EM (Dempster et al. 1977) with covariance
+//! regularisation, and the BIC used to choose K. This is SEDS's initial guess; SEDS then
+//! re-optimises the parameters under its stability constraints.
+
+// Index loops mirror the matrix formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
+use rand::Rng;
+
+use super::kmeans::kmeans;
+use super::linalg::{cholesky, log_det_from_cholesky, lower_inverse};
+use super::BehaviorError;
+
+/// A fitted mixture in `dim` dimensions; covariances row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gmm {
+    pub dim: usize,
+    pub priors: Vec<f64>,
+    pub means: Vec<Vec<f64>>,
+    pub covs: Vec<Vec<f64>>,
+}
+
+/// The outcome of EM.
+#[derive(Debug, Clone)]
+pub struct GmmFit {
+    pub gmm: Gmm,
+    /// Total log-likelihood of the data.
+    pub log_likelihood: f64,
+    pub iterations: usize,
+}
+
+/// EM settings.
+#[derive(Debug, Clone, Copy)]
+pub struct EmOptions {
+    pub max_iterations: usize,
+    /// Stop when the mean log-likelihood per sample improves by less than this.
+    pub tolerance: f64,
+    /// Added to every covariance diagonal each M-step (data units squared) so that no
+    /// component collapses onto a few collinear samples.
+    pub regularization: f64,
+}
+
+impl Default for EmOptions {
+    fn default() -> Self {
+        Self {
+            max_iterations: 100,
+            tolerance: 1e-6,
+            regularization: 1e-4,
+        }
+    }
+}
+
+/// Free parameters of a K-component full-covariance mixture in `dim` dimensions.
+pub fn parameter_count(k: usize, dim: usize) -> usize {
+    k * (dim + dim * (dim + 1) / 2) + k - 1
+}
+
+/// Bayesian information criterion: −2 ln L + p ln N (lower is better).
+pub fn bic(log_likelihood: f64, k: usize, dim: usize, samples: usize) -> f64 {
+    -2.0 * log_likelihood + parameter_count(k, dim) as f64 * (samples as f64).ln()
+}
+
+/// Fails with a clear error when `k` components cannot be estimated from `samples` rows:
+/// more free parameters than scalar observations leaves the mixture undetermined.
+pub fn check_supported(k: usize, dim: usize, samples: usize) -> Result<(), BehaviorError> {
+    let parameters = parameter_count(k, dim);
+    let needed = parameters.div_ceil(dim).max(k * (dim + 1));
+    if k == 0 || samples < needed {
+        return Err(BehaviorError::TooManyComponents {
+            components: k,
+            samples,
+            parameters,
+            needed,
+        });
+    }
+    Ok(())
+}
+
+/// Precomputed log-density terms of one component.
+struct Precomp {
+    log_norm: f64,
+    inv_chol: Vec<f64>,
+}
+
+fn precompute(g: &Gmm) -> Result<Vec<Precomp>, BehaviorError> {
+    let d = g.dim;
+    let c0 = -0.5 * d as f64 * (2.0 * std::f64::consts::PI).ln();
+    g.covs
+        .iter()
+        .zip(&g.priors)
+        .map(|(cov, &p)| {
+            let l = cholesky(cov, d).ok_or_else(|| BehaviorError::Learning {
+                reason: "EM produced a covariance that is not positive definite".into(),
+            })?;
+            Ok(Precomp {
+                log_norm: p.ln() + c0 - 0.5 * log_det_from_cholesky(&l, d),
+                inv_chol: lower_inverse(&l, d),
+            })
+        })
+        .collect()
+}
+
+/// Fills `resp` (N×K) with responsibilities; returns the total log-likelihood.
+fn e_step(g: &Gmm, data: &[f64], resp: &mut [f64]) -> Result<f64, BehaviorError> {
+    let d = g.dim;
+    let k = g.priors.len();
+    let pre = precompute(g)?;
+    let n = data.len() / d;
+    let mut ll = 0.0;
+    let mut r = [0.0f64; 8];
+    for i in 0..n {
+        let x = &data[i * d..(i + 1) * d];
+        let row = &mut resp[i * k..(i + 1) * k];
+        let mut max = f64::NEG_INFINITY;
+        for c in 0..k {
+            for j in 0..d {
+                r[j] = x[j] - g.means[c][j];
+            }
+            let li = &pre[c].inv_chol;
+            let mut q = 0.0;
+            for a in 0..d {
+                let z: f64 = (0..=a).map(|b| li[a * d + b] * r[b]).sum();
+                q += z * z;
+            }
+            row[c] = pre[c].log_norm - 0.5 * q;
+            max = max.max(row[c]);
+        }
+        let mut s = 0.0;
+        for v in row.iter_mut() {
+            *v = (*v - max).exp();
+            s += *v;
+        }
+        for v in row.iter_mut() {
+            *v /= s;
+        }
+        ll += max + s.ln();
+    }
+    Ok(ll)
+}
+
+fn m_step(data: &[f64], resp: &[f64], k: usize, d: usize, reg: f64) -> Gmm {
+    let n = data.len() / d;
+    let mut priors = vec![0.0; k];
+    let mut means = vec![vec![0.0; d]; k];
+    let mut covs = vec![vec![0.0; d * d]; k];
+    for i in 0..n {
+        let x = &data[i * d..(i + 1) * d];
+        for c in 0..k {
+            let w = resp[i * k + c];
+            priors[c] += w;
+            for j in 0..d {
+                means[c][j] += w * x[j];
+            }
+        }
+    }
+    for c in 0..k {
+        let nk = priors[c].max(1e-300);
+        means[c].iter_mut().for_each(|m| *m /= nk);
+    }
+    for i in 0..n {
+        let x = &data[i * d..(i + 1) * d];
+        for c in 0..k {
+            let w = resp[i * k + c];
+            for a in 0..d {
+                let ra = x[a] - means[c][a];
+                for b in 0..=a {
+                    covs[c][a * d + b] += w * ra * (x[b] - means[c][b]);
+                }
+            }
+        }
+    }
+    for c in 0..k {
+        let nk = priors[c].max(1e-300);
+        for a in 0..d {
+            for b in 0..=a {
+                let v = covs[c][a * d + b] / nk + if a == b { reg } else { 0.0 };
+                covs[c][a * d + b] = v;
+                covs[c][b * d + a] = v;
+            }
+        }
+        // Keep a starved component alive with a tiny weight rather than a zero prior.
+        priors[c] = (priors[c] / n as f64).max(1e-12);
+    }
+    let s: f64 = priors.iter().sum();
+    priors.iter_mut().for_each(|p| *p /= s);
+    Gmm {
+        dim: d,
+        priors,
+        means,
+        covs,
+    }
+}
+
+/// Fits K components to the rows of `data` (stride `dim`): k-means++ then EM.
+pub fn fit<R: Rng>(
+    data: &[f64],
+    dim: usize,
+    k: usize,
+    opts: &EmOptions,
+    rng: &mut R,
+) -> Result<GmmFit, BehaviorError> {
+    let n = data.len() / dim;
+    check_supported(k, dim, n)?;
+    let assign = kmeans(data, dim, k, 30, rng);
+    let mut resp = vec![0.0; n * k];
+    for (i, &a) in assign.iter().enumerate() {
+        resp[i * k + a] = 1.0;
+    }
+    let mut gmm = m_step(data, &resp, k, dim, opts.regularization);
+    let mut ll_prev = f64::NEG_INFINITY;
+    let mut iterations = 0;
+    let mut ll = e_step(&gmm, data, &mut resp)?;
+    while iterations < opts.max_iterations {
+        iterations += 1;
+        gmm = m_step(data, &resp, k, dim, opts.regularization);
+        ll = e_step(&gmm, data, &mut resp)?;
+        if !ll.is_finite() {
+            return Err(BehaviorError::Learning {
+                reason: format!("EM log-likelihood became {ll} with K = {k}"),
+            });
+        }
+        if (ll - ll_prev) / (n as f64) < opts.tolerance {
+            break;
+        }
+        ll_prev = ll;
+    }
+    Ok(GmmFit {
+        gmm,
+        log_likelihood: ll,
+        iterations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    #[test]
+    fn recovers_two_gaussians_and_bic_prefers_two() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let noise = Normal::new(0.0, 0.3).unwrap();
+        let mut data = Vec::new();
+        for i in 0..400 {
+            let c = if i % 4 == 0 { 5.0 } else { -5.0 };
+            data.push(c + noise.sample(&mut rng));
+            data.push(-c + noise.sample(&mut rng));
+        }
+        let opts = EmOptions::default();
+        let bics: Vec<f64> = (1..=4)
+            .map(|k| {
+                let f = fit(&data, 2, k, &opts, &mut rng).unwrap();
+                bic(f.log_likelihood, k, 2, 400)
+            })
+            .collect();
+        let best = bics
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap()
+            .0;
+        assert_eq!(best + 1, 2, "{bics:?}");
+        let f = fit(&data, 2, 2, &opts, &mut rng).unwrap();
+        let mut p = f.gmm.priors.clone();
+        p.sort_by(f64::total_cmp);
+        assert!(
+            (p[0] - 0.25).abs() < 0.02 && (p[1] - 0.75).abs() < 0.02,
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn too_many_components_is_an_error() {
+        let data = vec![0.0; 2 * 10];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        assert!(matches!(
+            fit(&data, 2, 8, &EmOptions::default(), &mut rng),
+            Err(BehaviorError::TooManyComponents { .. })
+        ));
+    }
+}

@@ -1,0 +1,360 @@
+//! Learning a stable behaviour model from demonstrations, as SEDS does it: preprocess,
+//! normalise, choose K by BIC on an unconstrained GMM (EM only, cheap), initialise SEDS from
+//! that GMM made stable, then optimise the SEDS objective once for the chosen K with L-BFGS.
+
+// Index loops mirror the matrix formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, SymmetricEigen};
+use rand::SeedableRng;
+
+use super::demos::DemoSet;
+use super::gmm::{self, EmOptions, Gmm};
+use super::gmr::MAX_COMPONENTS;
+use super::lbfgs::{self, LbfgsOptions, StopReason};
+use super::linalg;
+use super::metrics;
+use super::model_file::{Model, Preprocessing, TrainingReport};
+use super::params::{Component, SedsParams};
+use super::preprocess::preprocess;
+use super::seds::{Cost, NaturalComponent, SedsProblem};
+use super::BehaviorError;
+
+/// How many mixture components to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ComponentChoice {
+    /// The K in 1..=max with the lowest BIC of the unconstrained GMM (as SEDS chooses K).
+    Auto {
+        max: usize,
+    },
+    Fixed(usize),
+}
+
+/// The SEDS objective.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Objective {
+    /// Mean squared velocity error (the SEDS default, and the one published LASA figures use).
+    Mse,
+    /// Negative log-likelihood of the joint mixture (paper eq. 5).
+    Likelihood,
+}
+
+impl Objective {
+    pub fn name(self) -> &'static str {
+        match self {
+            Objective::Mse => "mse",
+            Objective::Likelihood => "likelihood",
+        }
+    }
+}
+
+/// Everything `learn` needs besides the data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnOptions {
+    pub preprocessing: Preprocessing,
+    pub components: ComponentChoice,
+    pub objective: Objective,
+    /// Seeds k-means++; the same seed and data give the same model.
+    pub seed: u64,
+    /// L-BFGS iteration limit for the SEDS optimisation.
+    pub max_iterations: usize,
+}
+
+impl Default for LearnOptions {
+    fn default() -> Self {
+        Self {
+            preprocessing: Preprocessing::default(),
+            components: ComponentChoice::Auto { max: 10 },
+            objective: Objective::Mse,
+            seed: 0,
+            max_iterations: 1000,
+        }
+    }
+}
+
+/// Where learning is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LearnStage {
+    /// EM for K = `k` while choosing K (of `max`).
+    Bic { k: usize, max: usize },
+    /// SEDS optimisation with `k` components.
+    Optimise { k: usize },
+    /// Finished; `cost` is the final cost.
+    Done { k: usize },
+}
+
+/// A progress report, for a progress bar.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LearnProgress {
+    pub stage: LearnStage,
+    /// L-BFGS iteration (0 outside the optimisation).
+    pub iteration: usize,
+    pub max_iterations: usize,
+    /// Current objective value (normalised units), NaN when not optimising.
+    pub cost: f64,
+}
+
+/// The stability margin δ in normalised units: A + Aᵀ ≼ −2δ I. Large enough that
+/// convergence from far away takes a bounded time, small enough not to bias the fit.
+const DELTA: f64 = 1e-2;
+
+/// Learns a globally asymptotically stable model from `demos`.
+pub fn learn(
+    demos: &DemoSet,
+    opts: &LearnOptions,
+    progress: &mut dyn FnMut(&LearnProgress),
+) -> Result<Model, BehaviorError> {
+    let started = Instant::now();
+    let prepared = preprocess(demos, &opts.preprocessing)?;
+    let d = prepared.dim;
+    let (xs, vs) = flatten(&prepared);
+    let n = xs.len() / d;
+    let rms = |v: &[f64]| (v.iter().map(|a| a * a).sum::<f64>() / v.len().max(1) as f64).sqrt();
+    let (sx, sv) = (rms(&xs), rms(&vs));
+    if !(sx > 0.0 && sv > 0.0) {
+        return Err(BehaviorError::Learning {
+            reason: "the demonstrations do not move (all positions or all velocities are zero)"
+                .into(),
+        });
+    }
+    let x: Vec<f64> = xs.iter().map(|a| a / sx).collect();
+    let v: Vec<f64> = vs.iter().map(|a| a / sv).collect();
+    let joint: Vec<f64> = (0..n)
+        .flat_map(|i| {
+            x[i * d..(i + 1) * d]
+                .iter()
+                .chain(&v[i * d..(i + 1) * d])
+                .copied()
+        })
+        .collect();
+    let em = EmOptions::default();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+    let (gmm, bic_table) = match opts.components {
+        ComponentChoice::Fixed(k) => {
+            if k > MAX_COMPONENTS {
+                return Err(too_many(k, n, 2 * d));
+            }
+            progress(&LearnProgress {
+                stage: LearnStage::Bic { k, max: k },
+                iteration: 0,
+                max_iterations: opts.max_iterations,
+                cost: f64::NAN,
+            });
+            (gmm::fit(&joint, 2 * d, k, &em, &mut rng)?.gmm, Vec::new())
+        }
+        ComponentChoice::Auto { max } => {
+            let max = max.clamp(1, MAX_COMPONENTS);
+            gmm::check_supported(1, 2 * d, n)?;
+            let mut best: Option<(f64, Gmm)> = None;
+            let mut table = Vec::new();
+            for k in 1..=max {
+                if gmm::check_supported(k, 2 * d, n).is_err() {
+                    break;
+                }
+                progress(&LearnProgress {
+                    stage: LearnStage::Bic { k, max },
+                    iteration: 0,
+                    max_iterations: opts.max_iterations,
+                    cost: f64::NAN,
+                });
+                let fit = gmm::fit(&joint, 2 * d, k, &em, &mut rng)?;
+                let b = gmm::bic(fit.log_likelihood, k, 2 * d, n);
+                table.push((k, b));
+                if best.as_ref().is_none_or(|(bb, _)| b < *bb) {
+                    best = Some((b, fit.gmm));
+                }
+            }
+            let Some((_, g)) = best else {
+                return Err(too_many(1, n, 2 * d));
+            };
+            (g, table)
+        }
+    };
+    let k = gmm.priors.len();
+    let problem = SedsProblem {
+        dim: d,
+        k,
+        cost: match opts.objective {
+            Objective::Mse => Cost::Mse,
+            Objective::Likelihood => Cost::Likelihood,
+        },
+        x,
+        v,
+        delta: DELTA,
+    };
+    let init = initial_components(&gmm, d, DELTA);
+    let theta0 = problem.pack(&init).ok_or_else(|| BehaviorError::Learning {
+        reason: "could not initialise SEDS from the GMM (a covariance is not positive definite)"
+            .into(),
+    })?;
+    let lopts = LbfgsOptions {
+        max_iterations: opts.max_iterations,
+        ..LbfgsOptions::default()
+    };
+    let mut cost_fn = |th: &[f64], g: &mut [f64]| problem.cost_grad(th, g);
+    let result = lbfgs::minimize(&mut cost_fn, theta0, &lopts, &mut |it, cost| {
+        progress(&LearnProgress {
+            stage: LearnStage::Optimise { k },
+            iteration: it,
+            max_iterations: opts.max_iterations,
+            cost,
+        })
+    });
+    if !result.cost.is_finite() {
+        return Err(BehaviorError::Learning {
+            reason: format!("the SEDS objective is {} at the initial guess", result.cost),
+        });
+    }
+    let comps = problem.unpack(&result.x);
+    let params = SedsParams {
+        dim: d,
+        components: comps
+            .iter()
+            .map(|c| Component {
+                prior: c.prior.max(1e-300),
+                mu_x: c.mu.iter().map(|m| m * sx).collect(),
+                sigma_x: symmetrised(&c.sigma, d, sx * sx),
+                a: c.a.iter().map(|a| a * sv / sx).collect(),
+            })
+            .collect(),
+    };
+    let params = renormalised(params);
+    let max_sym_eig = params.max_sym_eig();
+    let mut report = TrainingReport {
+        objective: opts.objective.name().into(),
+        components: k,
+        bic: bic_table,
+        iterations: result.iterations,
+        final_cost: result.cost,
+        train_vrmse: f64::NAN,
+        max_sym_eig,
+        samples: n,
+        demos: prepared.demos.len(),
+        seconds: 0.0,
+        seed: opts.seed,
+        stop: stop_name(result.stop).into(),
+        warnings: prepared.warnings.clone(),
+    };
+    // Model::new refuses anything not provably stable.
+    let model = Model::new(params.clone(), opts.preprocessing.clone(), report.clone())?;
+    report.train_vrmse = metrics::vrmse(model.gmr(), &prepared);
+    report.seconds = started.elapsed().as_secs_f64();
+    progress(&LearnProgress {
+        stage: LearnStage::Done { k },
+        iteration: result.iterations,
+        max_iterations: opts.max_iterations,
+        cost: result.cost,
+    });
+    Model::new(params, opts.preprocessing.clone(), report)
+}
+
+fn too_many(k: usize, samples: usize, dim: usize) -> BehaviorError {
+    let parameters = gmm::parameter_count(k, dim);
+    BehaviorError::TooManyComponents {
+        components: k,
+        samples,
+        parameters,
+        needed: parameters.div_ceil(dim).max(k * (dim + 1)),
+    }
+}
+
+fn stop_name(s: StopReason) -> &'static str {
+    match s {
+        StopReason::Gradient => "gradient below tolerance",
+        StopReason::Progress => "no further progress",
+        StopReason::Iterations => "iteration limit",
+        StopReason::LineSearch => "line search found no better point",
+    }
+}
+
+/// Positions and velocities of all samples, stride d.
+fn flatten(set: &DemoSet) -> (Vec<f64>, Vec<f64>) {
+    let d = set.dim;
+    let mut xs = Vec::with_capacity(set.samples() * d);
+    let mut vs = Vec::with_capacity(set.samples() * d);
+    for demo in &set.demos {
+        for (p, v) in demo.positions.iter().zip(&demo.velocities) {
+            for a in 0..d {
+                xs.push(p[a]);
+                vs.push(v[a]);
+            }
+        }
+    }
+    (xs, vs)
+}
+
+/// SEDS's starting point from the GMM on [ξ, ξ̇]: priors, position means and covariances as
+/// they are; A^k = Σ_ξ̇ξ Σ_ξ⁻¹ with its symmetric part's eigenvalues clamped below −4δ (so
+/// that it is stable with margin); Λ^k the GMM's conditional velocity covariance.
+fn initial_components(g: &Gmm, d: usize, delta: f64) -> Vec<NaturalComponent> {
+    let dd = 2 * d;
+    g.priors
+        .iter()
+        .zip(&g.means)
+        .zip(&g.covs)
+        .map(|((&prior, mean), cov)| {
+            let block = |r0: usize, c0: usize| -> Vec<f64> {
+                let mut b = vec![0.0; d * d];
+                for i in 0..d {
+                    for j in 0..d {
+                        b[i * d + j] = cov[(r0 + i) * dd + c0 + j];
+                    }
+                }
+                b
+            };
+            let sxx = block(0, 0);
+            let svx = block(d, 0);
+            let svv = block(d, d);
+            let sxx_m = DMatrix::from_row_slice(d, d, &sxx);
+            let inv = sxx_m
+                .clone()
+                .try_inverse()
+                .unwrap_or_else(|| DMatrix::identity(d, d));
+            let a_gmm = DMatrix::from_row_slice(d, d, &svx) * &inv;
+            let a = stabilise(&a_gmm, 4.0 * delta);
+            // Λ = Σ_vv − Σ_vx Σ_xx⁻¹ Σ_xv (a Schur complement, positive definite).
+            let svx_m = DMatrix::from_row_slice(d, d, &svx);
+            let lam = DMatrix::from_row_slice(d, d, &svv) - &svx_m * &inv * svx_m.transpose();
+            let lam = 0.5 * (&lam + lam.transpose()) + DMatrix::identity(d, d) * 1e-6;
+            NaturalComponent {
+                prior,
+                mu: mean[..d].to_vec(),
+                sigma: sxx,
+                a: row_major(&a),
+                lambda: row_major(&lam),
+            }
+        })
+        .collect()
+}
+
+/// Keeps the skew part of `a` and clamps the eigenvalues of its symmetric part to ≤ −margin.
+fn stabilise(a: &DMatrix<f64>, margin: f64) -> DMatrix<f64> {
+    let sym = 0.5 * (a + a.transpose());
+    let skew = 0.5 * (a - a.transpose());
+    let eig = SymmetricEigen::new(sym);
+    let clamped = eig.eigenvalues.map(|l| l.min(-margin));
+    let sym = &eig.eigenvectors * DMatrix::from_diagonal(&clamped) * eig.eigenvectors.transpose();
+    sym + skew
+}
+
+fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+    let d = m.nrows();
+    (0..d * d).map(|i| m[(i / d, i % d)]).collect()
+}
+
+fn symmetrised(s: &[f64], d: usize, scale: f64) -> Vec<f64> {
+    let t = linalg::transpose(s, d);
+    s.iter()
+        .zip(&t)
+        .map(|(a, b)| 0.5 * (a + b) * scale)
+        .collect()
+}
+
+/// Priors summing to one exactly (softmax output can be off by rounding).
+fn renormalised(mut p: SedsParams) -> SedsParams {
+    let s: f64 = p.components.iter().map(|c| c.prior).sum();
+    p.components.iter_mut().for_each(|c| c.prior /= s);
+    p
+}

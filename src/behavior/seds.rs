@@ -1,0 +1,585 @@
+//! The SEDS optimisation problem (Khansari-Zadeh & Billard, IEEE T-RO 2011, eq. 5 and its
+//! constraints) in an unconstrained parameterisation that is stable by construction.
+//!
+//! Per component k the free variables are: a prior logit w_k (π = softmax(w)); μ_k; the
+//! Cholesky factor L_k of Σ_ξ^k with log-diagonal (Σ = L Lᵀ ≻ 0 always); and A^k written as
+//! A = ½(S − Sᵀ) − (M Mᵀ + δ I) with S strictly lower (the skew part) and M lower
+//! triangular, so A + Aᵀ = −2(M Mᵀ + δ I) ≼ −2δ I: every iterate, not just the optimum, is
+//! globally asymptotically stable, and no constrained solver is needed. With the target at
+//! the origin b^k = 0 and the conditional mean of ξ̇ given ξ in component k is A^k ξ, so
+//! the joint Gaussian factorises as N(ξ; μ, Σ) · N(ξ̇; A ξ, Λ) (Λ, the conditional velocity
+//! covariance, is free and only used by the likelihood objective; it is a Cholesky factor P
+//! with log-diagonal too).
+//!
+//! Objectives (mean over the N samples): MSE ½|f̂(ξ_i) − ξ̇_i|² (the SEDS default) or the
+//! negative log-likelihood of the joint mixture. Gradients are analytic; both are checked
+//! against finite differences in the tests.
+
+// Index loops mirror the matrix formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
+use super::gmr::MAX_COMPONENTS;
+
+/// Which cost SEDS minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cost {
+    Mse,
+    Likelihood,
+}
+
+/// Training data (normalised units) and the structure of θ.
+#[derive(Debug, Clone)]
+pub struct SedsProblem {
+    pub dim: usize,
+    pub k: usize,
+    pub cost: Cost,
+    /// Positions, stride `dim`.
+    pub x: Vec<f64>,
+    /// Velocities, stride `dim`.
+    pub v: Vec<f64>,
+    /// The stability margin δ: A + Aᵀ ≼ −2δ I.
+    pub delta: f64,
+}
+
+/// One component in natural form (row-major d×d matrices).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NaturalComponent {
+    pub prior: f64,
+    pub mu: Vec<f64>,
+    pub sigma: Vec<f64>,
+    pub a: Vec<f64>,
+    /// Conditional velocity covariance Λ (likelihood objective).
+    pub lambda: Vec<f64>,
+}
+
+fn tri(d: usize) -> usize {
+    d * (d + 1) / 2
+}
+
+impl SedsProblem {
+    /// Length of θ for one component.
+    pub fn per_component(&self) -> usize {
+        let d = self.dim;
+        1 + d + tri(d) + d * (d - 1) / 2 + tri(d) + tri(d)
+    }
+
+    /// Length of θ.
+    pub fn len(&self) -> usize {
+        self.k * self.per_component()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn samples(&self) -> usize {
+        self.x.len() / self.dim
+    }
+
+    /// θ from natural parameters. `a` must satisfy A + Aᵀ ≺ −2δ I (callers project first);
+    /// `sigma` and `lambda` must be positive definite.
+    pub fn pack(&self, comps: &[NaturalComponent]) -> Option<Vec<f64>> {
+        let d = self.dim;
+        let mut th = Vec::with_capacity(self.len());
+        for c in comps {
+            th.push(c.prior.max(1e-300).ln());
+            th.extend_from_slice(&c.mu);
+            push_log_chol(&mut th, &c.sigma, d)?;
+            for i in 0..d {
+                for j in 0..i {
+                    th.push(c.a[i * d + j] - c.a[j * d + i]);
+                }
+            }
+            // −(A + Aᵀ)/2 − δI = M Mᵀ.
+            let mut s = vec![0.0; d * d];
+            for i in 0..d {
+                for j in 0..d {
+                    s[i * d + j] = -0.5 * (c.a[i * d + j] + c.a[j * d + i])
+                        - if i == j { self.delta } else { 0.0 };
+                }
+            }
+            let m = super::linalg::cholesky(&s, d)?;
+            for i in 0..d {
+                for j in 0..=i {
+                    th.push(m[i * d + j]);
+                }
+            }
+            push_log_chol(&mut th, &c.lambda, d)?;
+        }
+        Some(th)
+    }
+
+    /// Natural parameters from θ.
+    pub fn unpack(&self, th: &[f64]) -> Vec<NaturalComponent> {
+        let d = self.dim;
+        let pc = self.per_component();
+        let wmax = (0..self.k)
+            .map(|c| th[c * pc])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let z: f64 = (0..self.k).map(|c| (th[c * pc] - wmax).exp()).sum();
+        (0..self.k)
+            .map(|c| {
+                let t = &th[c * pc..(c + 1) * pc];
+                let prior = (t[0] - wmax).exp() / z;
+                let mu = t[1..1 + d].to_vec();
+                let mut o = 1 + d;
+                let l = read_log_chol(&t[o..], d);
+                o += tri(d);
+                let sigma = super::linalg::matmul_t(&l, &l, d);
+                let mut a = vec![0.0; d * d];
+                for i in 0..d {
+                    for j in 0..i {
+                        a[i * d + j] += 0.5 * t[o];
+                        a[j * d + i] -= 0.5 * t[o];
+                        o += 1;
+                    }
+                }
+                let mut m = vec![0.0; d * d];
+                for i in 0..d {
+                    for j in 0..=i {
+                        m[i * d + j] = t[o];
+                        o += 1;
+                    }
+                }
+                let mmt = super::linalg::matmul_t(&m, &m, d);
+                for i in 0..d {
+                    for j in 0..d {
+                        a[i * d + j] -= mmt[i * d + j] + if i == j { self.delta } else { 0.0 };
+                    }
+                }
+                let p = read_log_chol(&t[o..], d);
+                let lambda = super::linalg::matmul_t(&p, &p, d);
+                NaturalComponent {
+                    prior,
+                    mu,
+                    sigma,
+                    a,
+                    lambda,
+                }
+            })
+            .collect()
+    }
+
+    /// Cost at θ; writes ∂cost/∂θ into `grad`.
+    pub fn cost_grad(&self, th: &[f64], grad: &mut [f64]) -> f64 {
+        match self.dim {
+            2 => self.eval::<2>(th, grad),
+            _ => self.eval::<3>(th, grad),
+        }
+    }
+
+    fn eval<const D: usize>(&self, th: &[f64], grad: &mut [f64]) -> f64 {
+        let k = self.k;
+        let pc = self.per_component();
+        let lik = self.cost == Cost::Likelihood;
+        let ln2pi = (2.0 * std::f64::consts::PI).ln();
+        // Unpack into fixed-size form.
+        let wmax = (0..k).map(|c| th[c * pc]).fold(f64::NEG_INFINITY, f64::max);
+        let log_z = (0..k).map(|c| (th[c * pc] - wmax).exp()).sum::<f64>().ln() + wmax;
+        let mut comps: Vec<Fixed<D>> = Vec::with_capacity(k);
+        for c in 0..k {
+            comps.push(Fixed::<D>::from_theta(
+                &th[c * pc..(c + 1) * pc],
+                log_z,
+                self.delta,
+            ));
+        }
+        let mut acc: Vec<Acc<D>> = vec![Acc::<D>::default(); k];
+        let n = self.samples();
+        let mut cost = 0.0;
+        let mut l = [0.0f64; MAX_COMPONENTS];
+        let mut y = [[0.0f64; D]; MAX_COMPONENTS];
+        let mut u = [[0.0f64; D]; MAX_COMPONENTS];
+        let mut w = [[0.0f64; D]; MAX_COMPONENTS];
+        for i in 0..n {
+            let x: [f64; D] = std::array::from_fn(|a| self.x[i * D + a]);
+            let v: [f64; D] = std::array::from_fn(|a| self.v[i * D + a]);
+            let mut lmax = f64::NEG_INFINITY;
+            for (c, f) in comps.iter().enumerate() {
+                let r: [f64; D] = std::array::from_fn(|a| x[a] - f.mu[a]);
+                let z = lower_mul(&f.linv, &r);
+                u[c] = lower_t_mul(&f.linv, &z);
+                let mut lc = f.log_weight - 0.5 * norm2(&z);
+                y[c] = mat_mul(&f.a, &x);
+                if lik {
+                    let e: [f64; D] = std::array::from_fn(|a| v[a] - y[c][a]);
+                    let ze = lower_mul(&f.pinv, &e);
+                    w[c] = lower_t_mul(&f.pinv, &ze);
+                    lc += -0.5 * f.log_det_lambda - 0.5 * norm2(&ze) - D as f64 * ln2pi;
+                }
+                l[c] = lc;
+                lmax = lmax.max(lc);
+            }
+            let mut s = 0.0;
+            for lc in l[..k].iter_mut() {
+                *lc = (*lc - lmax).exp();
+                s += *lc;
+            }
+            let inv_s = 1.0 / s;
+            if lik {
+                cost -= lmax + s.ln();
+                for c in 0..k {
+                    let cc = -l[c] * inv_s;
+                    let a = &mut acc[c];
+                    a.add_common(cc, &u[c]);
+                    for p in 0..D {
+                        for q in 0..D {
+                            a.g_a[p][q] += cc * w[c][p] * x[q];
+                            a.ww[p][q] += cc * w[c][p] * w[c][q];
+                        }
+                    }
+                }
+            } else {
+                let mut fx = [0.0f64; D];
+                for c in 0..k {
+                    let h = l[c] * inv_s;
+                    l[c] = h;
+                    for a in 0..D {
+                        fx[a] += h * y[c][a];
+                    }
+                }
+                let g: [f64; D] = std::array::from_fn(|a| fx[a] - v[a]);
+                cost += 0.5 * norm2(&g);
+                for c in 0..k {
+                    let h = l[c];
+                    let cc = h * (0..D).map(|a| g[a] * (y[c][a] - fx[a])).sum::<f64>();
+                    let a = &mut acc[c];
+                    a.add_common(cc, &u[c]);
+                    for p in 0..D {
+                        let hg = h * g[p];
+                        for q in 0..D {
+                            a.g_a[p][q] += hg * x[q];
+                        }
+                    }
+                }
+            }
+        }
+        let inv_n = 1.0 / n as f64;
+        let total_c: f64 = acc.iter().map(|a| a.c).sum();
+        for (c, (f, a)) in comps.iter().zip(&acc).enumerate() {
+            let g = &mut grad[c * pc..(c + 1) * pc];
+            g[0] = (a.c - f.prior * total_c) * inv_n;
+            for p in 0..D {
+                g[1 + p] = a.cu[p] * inv_n;
+            }
+            let mut o = 1 + D;
+            // ∂/∂Σ = ½(Σ c u uᵀ − (Σ c) Σ⁻¹); ∂/∂L = 2 (∂/∂Σ) L.
+            let gs: [[f64; D]; D] = std::array::from_fn(|p| {
+                std::array::from_fn(|q| 0.5 * (a.uu[p][q] - a.c * f.sinv[p][q]))
+            });
+            o += write_chol_grad(&mut g[o..], &gs, &f.l, inv_n);
+            for p in 0..D {
+                for q in 0..p {
+                    g[o] = 0.5 * (a.g_a[p][q] - a.g_a[q][p]) * inv_n;
+                    o += 1;
+                }
+            }
+            // ∂/∂M = −(G + Gᵀ) M.
+            for p in 0..D {
+                for q in 0..=p {
+                    let mut s = 0.0;
+                    for r in 0..D {
+                        s -= (a.g_a[p][r] + a.g_a[r][p]) * f.m[r][q];
+                    }
+                    g[o] = s * inv_n;
+                    o += 1;
+                }
+            }
+            if lik {
+                let gl: [[f64; D]; D] = std::array::from_fn(|p| {
+                    std::array::from_fn(|q| 0.5 * (a.ww[p][q] - a.c * f.lambda_inv[p][q]))
+                });
+                write_chol_grad(&mut g[o..], &gl, &f.p, inv_n);
+            } else {
+                g[o..o + tri(D)].iter_mut().for_each(|v| *v = 0.0);
+            }
+        }
+        cost * inv_n
+    }
+}
+
+fn push_log_chol(th: &mut Vec<f64>, s: &[f64], d: usize) -> Option<()> {
+    let l = super::linalg::cholesky(s, d)?;
+    for i in 0..d {
+        for j in 0..=i {
+            th.push(if i == j {
+                l[i * d + i].ln()
+            } else {
+                l[i * d + j]
+            });
+        }
+    }
+    Some(())
+}
+
+fn read_log_chol(t: &[f64], d: usize) -> Vec<f64> {
+    let mut l = vec![0.0; d * d];
+    let mut o = 0;
+    for i in 0..d {
+        for j in 0..=i {
+            l[i * d + j] = if i == j { t[o].exp() } else { t[o] };
+            o += 1;
+        }
+    }
+    l
+}
+
+/// Writes ∂/∂(log-Cholesky entries) given ∂/∂(covariance) `gs` (symmetric) and the factor.
+fn write_chol_grad<const D: usize>(
+    out: &mut [f64],
+    gs: &[[f64; D]; D],
+    l: &[[f64; D]; D],
+    scale: f64,
+) -> usize {
+    let mut o = 0;
+    for p in 0..D {
+        for q in 0..=p {
+            let mut s = 0.0;
+            for r in 0..D {
+                s += 2.0 * gs[p][r] * l[r][q];
+            }
+            if p == q {
+                s *= l[p][p];
+            }
+            out[o] = s * scale;
+            o += 1;
+        }
+    }
+    o
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Acc<const D: usize> {
+    c: f64,
+    cu: [f64; D],
+    uu: [[f64; D]; D],
+    g_a: [[f64; D]; D],
+    ww: [[f64; D]; D],
+}
+
+impl<const D: usize> Default for Acc<D> {
+    fn default() -> Self {
+        Self {
+            c: 0.0,
+            cu: [0.0; D],
+            uu: [[0.0; D]; D],
+            g_a: [[0.0; D]; D],
+            ww: [[0.0; D]; D],
+        }
+    }
+}
+
+impl<const D: usize> Acc<D> {
+    #[inline]
+    fn add_common(&mut self, c: f64, u: &[f64; D]) {
+        self.c += c;
+        for p in 0..D {
+            let cu = c * u[p];
+            self.cu[p] += cu;
+            for q in 0..D {
+                self.uu[p][q] += cu * u[q];
+            }
+        }
+    }
+}
+
+/// A component unpacked for the inner loop.
+struct Fixed<const D: usize> {
+    prior: f64,
+    log_weight: f64,
+    mu: [f64; D],
+    l: [[f64; D]; D],
+    linv: [[f64; D]; D],
+    sinv: [[f64; D]; D],
+    a: [[f64; D]; D],
+    m: [[f64; D]; D],
+    p: [[f64; D]; D],
+    pinv: [[f64; D]; D],
+    lambda_inv: [[f64; D]; D],
+    log_det_lambda: f64,
+}
+
+impl<const D: usize> Fixed<D> {
+    fn from_theta(t: &[f64], log_z: f64, delta: f64) -> Self {
+        let log_prior = t[0] - log_z;
+        let mu: [f64; D] = std::array::from_fn(|a| t[1 + a]);
+        let mut o = 1 + D;
+        let l = read_fixed_log_chol::<D>(&t[o..]);
+        o += tri(D);
+        let mut a = [[0.0; D]; D];
+        for i in 0..D {
+            for j in 0..i {
+                a[i][j] += 0.5 * t[o];
+                a[j][i] -= 0.5 * t[o];
+                o += 1;
+            }
+        }
+        let mut m = [[0.0; D]; D];
+        for i in 0..D {
+            for j in 0..=i {
+                m[i][j] = t[o];
+                o += 1;
+            }
+        }
+        for i in 0..D {
+            for j in 0..D {
+                let mm: f64 = (0..D).map(|r| m[i][r] * m[j][r]).sum();
+                a[i][j] -= mm + if i == j { delta } else { 0.0 };
+            }
+        }
+        let p = read_fixed_log_chol::<D>(&t[o..]);
+        let linv = lower_inv(&l);
+        let pinv = lower_inv(&p);
+        let log_det_sigma: f64 = (0..D).map(|i| 2.0 * l[i][i].ln()).sum();
+        let log_det_lambda: f64 = (0..D).map(|i| 2.0 * p[i][i].ln()).sum();
+        let ln2pi = (2.0 * std::f64::consts::PI).ln();
+        Self {
+            prior: log_prior.exp(),
+            log_weight: log_prior - 0.5 * log_det_sigma - 0.5 * D as f64 * ln2pi,
+            mu,
+            l,
+            sinv: gram_t(&linv),
+            linv,
+            a,
+            m,
+            p,
+            lambda_inv: gram_t(&pinv),
+            pinv,
+            log_det_lambda,
+        }
+    }
+}
+
+fn read_fixed_log_chol<const D: usize>(t: &[f64]) -> [[f64; D]; D] {
+    let mut l = [[0.0; D]; D];
+    let mut o = 0;
+    for i in 0..D {
+        for j in 0..=i {
+            l[i][j] = if i == j { t[o].exp() } else { t[o] };
+            o += 1;
+        }
+    }
+    l
+}
+
+fn lower_inv<const D: usize>(l: &[[f64; D]; D]) -> [[f64; D]; D] {
+    let mut inv = [[0.0; D]; D];
+    for j in 0..D {
+        inv[j][j] = 1.0 / l[j][j];
+        for i in j + 1..D {
+            let mut s = 0.0;
+            for k in j..i {
+                s -= l[i][k] * inv[k][j];
+            }
+            inv[i][j] = s / l[i][i];
+        }
+    }
+    inv
+}
+
+/// Lᵀ L for a lower-triangular inverse factor: (L Lᵀ)⁻¹ = L⁻ᵀ L⁻¹.
+fn gram_t<const D: usize>(li: &[[f64; D]; D]) -> [[f64; D]; D] {
+    std::array::from_fn(|p| std::array::from_fn(|q| (0..D).map(|r| li[r][p] * li[r][q]).sum()))
+}
+
+#[inline]
+fn lower_mul<const D: usize>(l: &[[f64; D]; D], r: &[f64; D]) -> [f64; D] {
+    std::array::from_fn(|a| (0..=a).map(|b| l[a][b] * r[b]).sum())
+}
+
+#[inline]
+fn lower_t_mul<const D: usize>(l: &[[f64; D]; D], z: &[f64; D]) -> [f64; D] {
+    std::array::from_fn(|a| (a..D).map(|b| l[b][a] * z[b]).sum())
+}
+
+#[inline]
+fn mat_mul<const D: usize>(a: &[[f64; D]; D], x: &[f64; D]) -> [f64; D] {
+    std::array::from_fn(|p| (0..D).map(|q| a[p][q] * x[q]).sum())
+}
+
+#[inline]
+fn norm2<const D: usize>(v: &[f64; D]) -> f64 {
+    v.iter().map(|x| x * x).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn problem(dim: usize, k: usize, cost: Cost, seed: u64) -> (SedsProblem, Vec<f64>) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let n = 40;
+        let x: Vec<f64> = (0..n * dim).map(|_| rng.gen_range(-1.5..1.5)).collect();
+        let v: Vec<f64> = (0..n * dim).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let p = SedsProblem {
+            dim,
+            k,
+            cost,
+            x,
+            v,
+            delta: 1e-3,
+        };
+        let th: Vec<f64> = (0..p.len()).map(|_| rng.gen_range(-0.6..0.6)).collect();
+        (p, th)
+    }
+
+    fn check_gradient(dim: usize, k: usize, cost: Cost) {
+        let (p, th) = problem(dim, k, cost, 3 + dim as u64 * 10 + k as u64);
+        let mut g = vec![0.0; p.len()];
+        let f0 = p.cost_grad(&th, &mut g);
+        assert!(f0.is_finite());
+        let mut scratch = vec![0.0; p.len()];
+        for j in 0..p.len() {
+            let h = 1e-6;
+            let mut tp = th.clone();
+            tp[j] += h;
+            let fp = p.cost_grad(&tp, &mut scratch);
+            tp[j] -= 2.0 * h;
+            let fm = p.cost_grad(&tp, &mut scratch);
+            let fd = (fp - fm) / (2.0 * h);
+            let tol = 1e-6 * (1.0 + fd.abs().max(g[j].abs()));
+            assert!(
+                (fd - g[j]).abs() < tol,
+                "{cost:?} d={dim} k={k} θ[{j}]: analytic {} vs finite difference {fd}",
+                g[j]
+            );
+        }
+    }
+
+    #[test]
+    fn mse_gradient_matches_finite_differences() {
+        check_gradient(2, 3, Cost::Mse);
+        check_gradient(3, 2, Cost::Mse);
+    }
+
+    #[test]
+    fn likelihood_gradient_matches_finite_differences() {
+        check_gradient(2, 3, Cost::Likelihood);
+        check_gradient(3, 2, Cost::Likelihood);
+    }
+
+    #[test]
+    fn every_theta_is_stable_and_pack_round_trips() {
+        for seed in 0..20 {
+            let (p, th) = problem(3, 3, Cost::Mse, seed);
+            let comps = p.unpack(&th);
+            for c in &comps {
+                let s = nalgebra::DMatrix::from_row_slice(3, 3, &c.a);
+                let sym = &s + s.transpose();
+                let eig = nalgebra::SymmetricEigen::new(sym).eigenvalues.max();
+                assert!(eig <= -2.0 * p.delta + 1e-12, "{eig}");
+            }
+            let back = p.unpack(&p.pack(&comps).unwrap());
+            for (a, b) in comps.iter().zip(&back) {
+                for (x, y) in a.a.iter().zip(&b.a) {
+                    assert!((x - y).abs() < 1e-9);
+                }
+                for (x, y) in a.sigma.iter().zip(&b.sigma) {
+                    assert!((x - y).abs() < 1e-9);
+                }
+                assert!((a.prior - b.prior).abs() < 1e-12);
+            }
+        }
+    }
+}
