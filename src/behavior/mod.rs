@@ -17,6 +17,7 @@ pub mod params;
 pub mod preprocess;
 pub mod rollout;
 pub mod seds;
+pub mod seds_import;
 
 pub use demos::{load_demos, parse_demos, write_demos, DemoSet, Demonstration};
 pub use dtw::{dtw_distance, DtwScratch};

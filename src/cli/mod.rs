@@ -6,6 +6,7 @@ pub mod actuate;
 pub mod blend;
 pub mod eval;
 pub mod field;
+pub mod import_seds;
 pub mod infer;
 pub mod learn;
 pub mod model_check;
@@ -48,6 +49,8 @@ pub enum Command {
     Actuate(actuate::ActuateArgs),
     /// Run the whole pipeline (the main job).
     Run(run::RunArgs),
+    /// Import a model learned by the SEDS MATLAB toolbox (its export for the C++ library).
+    ImportSeds(import_seds::ImportSedsArgs),
 }
 
 /// Runs the parsed command.
@@ -64,5 +67,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Blend(a) => blend::run(a),
         Command::Actuate(a) => actuate::run(a),
         Command::Run(a) => run::run(a),
+        Command::ImportSeds(a) => import_seds::run(a),
     }
 }
