@@ -9,4 +9,5 @@ pub mod behavior;
 pub mod cli;
 pub mod eval;
 pub mod intent;
+pub mod plot;
 pub mod services;

@@ -68,7 +68,7 @@ pub fn run(args: ImportSedsArgs) -> anyhow::Result<()> {
     let opts = ImportOptions {
         b_tolerance: args.b_tolerance,
     };
-    let imported = import_seds_text(&text, &opts).with_context(|| format!("{path}"))?;
+    let imported = import_seds_text(&text, &opts).with_context(|| path.clone())?;
     let scale = args.unit.metres() / args.out_unit.metres();
     let params = imported.params.scaled(scale);
     let max_sym_eig = params.max_sym_eig();

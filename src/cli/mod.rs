@@ -10,6 +10,7 @@ pub mod import_seds;
 pub mod infer;
 pub mod learn;
 pub mod model_check;
+pub mod plot;
 pub mod publish;
 pub mod rollout;
 pub mod run;
@@ -51,6 +52,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Import a model learned by the SEDS MATLAB toolbox (its export for the C++ library).
     ImportSeds(import_seds::ImportSedsArgs),
+    /// Pictures: a model's vector field, a run's latency percentiles (PNG).
+    Plot(plot::PlotArgs),
 }
 
 /// Runs the parsed command.
@@ -68,5 +71,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Actuate(a) => actuate::run(a),
         Command::Run(a) => run::run(a),
         Command::ImportSeds(a) => import_seds::run(a),
+        Command::Plot(a) => plot::run(a),
     }
 }
