@@ -98,7 +98,17 @@ pub struct LearnProgress {
 
 /// The stability margin δ in normalised units: A + Aᵀ ≼ −2δ I. Large enough that
 /// convergence from far away takes a bounded time, small enough not to bias the fit.
-const DELTA: f64 = 1e-2;
+/// Weight of the position-density regulariser of the MSE objective (see [`SedsProblem`]).
+const DENSITY_WEIGHT: f64 = 1e-3;
+
+const DELTA_DEFAULT: f64 = 1e-2;
+#[allow(non_snake_case)]
+fn DELTA_() -> f64 {
+    std::env::var("SI_DELTA")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(DELTA_DEFAULT)
+}
 
 /// Learns a globally asymptotically stable model from `demos`.
 pub fn learn(
@@ -182,9 +192,13 @@ pub fn learn(
         },
         x,
         v,
-        delta: DELTA,
+        delta: DELTA_(),
+        density_weight: std::env::var("SI_LAMBDA")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(DENSITY_WEIGHT),
     };
-    let init = initial_components(&gmm, d, DELTA);
+    let init = initial_components(&gmm, d, DELTA_());
     let theta0 = problem.pack(&init).ok_or_else(|| BehaviorError::Learning {
         reason: "could not initialise SEDS from the GMM (a covariance is not positive definite)"
             .into(),

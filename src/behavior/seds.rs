@@ -39,6 +39,11 @@ pub struct SedsProblem {
     pub v: Vec<f64>,
     /// The stability margin δ: A + Aᵀ ≼ −2δ I.
     pub delta: f64,
+    /// Weight λ of the position-density term added to the MSE objective: λ times the mean
+    /// negative log-likelihood of the positions under Σ π_k N(ξ; μ_k, Σ_k). Without it the
+    /// MSE leaves the Gaussians free to drift off the data and to degenerate, which does not
+    /// change the fit on the demonstrations but ruins the field between and beyond them.
+    pub density_weight: f64,
 }
 
 /// One component in natural form (row-major d×d matrices).
@@ -172,6 +177,7 @@ impl SedsProblem {
         let k = self.k;
         let pc = self.per_component();
         let lik = self.cost == Cost::Likelihood;
+        let lambda = self.density_weight;
         let ln2pi = (2.0 * std::f64::consts::PI).ln();
         // Unpack into fixed-size form.
         let wmax = (0..k).map(|c| th[c * pc]).fold(f64::NEG_INFINITY, f64::max);
@@ -239,10 +245,10 @@ impl SedsProblem {
                     }
                 }
                 let g: [f64; D] = std::array::from_fn(|a| fx[a] - v[a]);
-                cost += 0.5 * norm2(&g);
+                cost += 0.5 * norm2(&g) - lambda * (lmax + s.ln());
                 for c in 0..k {
                     let h = l[c];
-                    let cc = h * (0..D).map(|a| g[a] * (y[c][a] - fx[a])).sum::<f64>();
+                    let cc = h * ((0..D).map(|a| g[a] * (y[c][a] - fx[a])).sum::<f64>() - lambda);
                     let a = &mut acc[c];
                     a.add_common(cc, &u[c]);
                     for p in 0..D {
@@ -519,6 +525,7 @@ mod tests {
             x,
             v,
             delta: 1e-3,
+            density_weight: 0.05,
         };
         let th: Vec<f64> = (0..p.len()).map(|_| rng.gen_range(-0.6..0.6)).collect();
         (p, th)

@@ -1,9 +1,151 @@
-//! `shared-intent learn`.
+//! `shared-intent learn`: demonstrations in, a stable model file out.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::behavior::preprocess::parse_range;
+use crate::behavior::{
+    learn, load_demos, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective,
+    Preprocessing, MAX_COMPONENTS,
+};
 
 /// Arguments of `shared-intent learn`.
 #[derive(Debug, clap::Args)]
-pub struct LearnArgs {}
+pub struct LearnArgs {
+    /// Demonstrations, CSV with header `demo,t,x,y[,z]` and optionally `vx,vy[,vz]`.
+    #[arg(long)]
+    pub demos: PathBuf,
+    /// Where to write the model (JSON).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Use only the demonstrations with these indices, inclusive (`0-3`, or `2`).
+    #[arg(long, value_parser = parse_range)]
+    pub train_demos: Option<(usize, usize)>,
+    /// Keep every N-th sample.
+    #[arg(long, default_value_t = 1)]
+    pub subsample: usize,
+    /// Number of mixture components: `auto` (BIC over 1..=k-max) or a number.
+    #[arg(long, default_value = "auto", value_parser = parse_components)]
+    pub components: Components,
+    /// Largest K that `--components auto` tries.
+    #[arg(long, default_value_t = 10)]
+    pub k_max: usize,
+    /// SEDS objective.
+    #[arg(long, value_enum, default_value_t = ObjectiveArg::Mse)]
+    pub objective: ObjectiveArg,
+    /// Moving-average window (samples) applied to positions and velocities; 1 = none.
+    #[arg(long, default_value_t = 1)]
+    pub smoothing: usize,
+    /// Trim samples slower than this fraction of the peak speed at both ends of each demo.
+    #[arg(long, default_value_t = 0.0)]
+    pub trim: f64,
+    /// Do not shift each demonstration so that it ends at the origin.
+    #[arg(long)]
+    pub no_shift: bool,
+    /// Length unit of the demonstrations (recorded in the model).
+    #[arg(long, default_value = "mm")]
+    pub unit: String,
+    /// Seed of the k-means++ initialisation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// L-BFGS iteration limit.
+    #[arg(long, default_value_t = LearnOptions::default().max_iterations)]
+    pub max_iterations: usize,
+}
 
-pub fn run(_args: LearnArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`learn` is not implemented yet")
+/// `--components`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Components {
+    Auto,
+    Fixed(usize),
+}
+
+fn parse_components(s: &str) -> Result<Components, String> {
+    if s.eq_ignore_ascii_case("auto") {
+        return Ok(Components::Auto);
+    }
+    match s.parse::<usize>() {
+        Ok(k) if (1..=MAX_COMPONENTS).contains(&k) => Ok(Components::Fixed(k)),
+        _ => Err(format!(
+            "{s:?} is neither `auto` nor a number of components in 1..={MAX_COMPONENTS}"
+        )),
+    }
+}
+
+/// `--objective`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ObjectiveArg {
+    /// Mean squared velocity error (SEDS default).
+    Mse,
+    /// Negative log-likelihood of the joint mixture.
+    Likelihood,
+}
+
+pub fn run(args: LearnArgs) -> anyhow::Result<()> {
+    let demos = load_demos(&args.demos)
+        .with_context(|| format!("loading demonstrations from {}", args.demos.display()))?;
+    for w in &demos.warnings {
+        eprintln!("warning: {}: {w}", args.demos.display());
+    }
+    let opts = LearnOptions {
+        preprocessing: Preprocessing {
+            smoothing_window: args.smoothing,
+            trim_speed_fraction: args.trim,
+            shift_to_origin: !args.no_shift,
+            subsample: args.subsample,
+            train_demos: args.train_demos,
+            length_unit: args.unit.clone(),
+        },
+        components: match args.components {
+            Components::Auto => ComponentChoice::Auto { max: args.k_max },
+            Components::Fixed(k) => ComponentChoice::Fixed(k),
+        },
+        objective: match args.objective {
+            ObjectiveArg::Mse => Objective::Mse,
+            ObjectiveArg::Likelihood => Objective::Likelihood,
+        },
+        seed: args.seed,
+        max_iterations: args.max_iterations,
+    };
+    let bar = ProgressBar::new(opts.max_iterations as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let mut on_progress = |p: &LearnProgress| match p.stage {
+        LearnStage::Bic { k, max } => {
+            bar.set_message(format!("EM/BIC K={k}/{max}"));
+            bar.tick();
+        }
+        LearnStage::Optimise { k } => {
+            bar.set_message(format!("SEDS K={k} cost {:.5}", p.cost));
+            bar.set_position(p.iteration as u64);
+        }
+        LearnStage::Done { .. } => bar.finish_and_clear(),
+    };
+    let model = learn(&demos, &opts, &mut on_progress)
+        .with_context(|| format!("learning from {}", args.demos.display()))?;
+    bar.finish_and_clear();
+    model
+        .save(&args.out)
+        .with_context(|| format!("writing the model to {}", args.out.display()))?;
+    let t = &model.training;
+    eprintln!(
+        "learned K={} ({}) from {} samples of {} demos in {:.2} s: train vRMSE {:.3} {}/s, max eig(A+Aᵀ) {:.3e}, {} after {} iterations; wrote {}",
+        t.components,
+        t.objective,
+        t.samples,
+        t.demos,
+        t.seconds,
+        t.train_vrmse,
+        model.preprocessing.length_unit,
+        t.max_sym_eig,
+        t.stop,
+        t.iterations,
+        args.out.display()
+    );
+    Ok(())
 }

@@ -121,6 +121,14 @@ fn main() -> anyhow::Result<()> {
         };
         opts.preprocessing.train_demos = Some((0, 3));
         opts.preprocessing.subsample = args.subsample;
+        opts.seed = std::env::var("SI_SEED")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0);
+        opts.preprocessing.trim_speed_fraction = std::env::var("SI_TRIM")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0.0);
         let mut times = Vec::new();
         let mut model = None;
         for _ in 0..args.repeats.max(1) {
