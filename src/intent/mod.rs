@@ -2,10 +2,24 @@
 //! observations (paper eq. 6-10) or, for the baselines, from the current point or the whole
 //! path. Pure; a step allocates nothing once a predictor is built and its goals are set.
 
+pub mod amnesic;
+pub mod config;
+mod error;
+pub mod memory;
+pub mod method;
+mod mirror;
+pub mod posterior;
+mod registry;
+pub mod sdd;
+pub mod spd;
 pub mod window;
 
 use glam::DVec3;
 
+pub use config::{MemoryConfig, MemoryCost, PredictorConfig, SddConfig, SpdConfig};
+pub use error::IntentError;
+pub use method::Method;
+pub use registry::build_predictor;
 pub use window::{Observation, Window};
 
 /// Most goals a scene may hold; equal to `ipc_types::MAX_GOALS` (asserted by a test there).

@@ -1,0 +1,243 @@
+//! One configuration for every predictor: the window, the max-entropy ε, the goal priors and
+//! the per-method options. Loaded from TOML/JSON by the CLIs and the pipeline.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::invalid;
+use super::{IntentError, MAX_GOALS};
+
+/// Longest window accepted; far beyond anything useful, it only keeps allocations bounded.
+pub const MAX_WINDOW: usize = 10_000;
+
+/// Predictor settings shared by all methods.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PredictorConfig {
+    /// N, the number of latest observations SDD and SPD look at (the paper does not give
+    /// its value; 20 samples is 0.4 s at 50 Hz).
+    pub window: usize,
+    /// ε of β = −ln ε / C_min (eq. 9): the probability ratio of a goal whose cost is twice
+    /// the best one's. Must lie in (0, 1).
+    pub epsilon: f64,
+    /// P(G) per goal, in the order of the goal set; `None` for uniform. Normalised on use.
+    pub priors: Option<Vec<f64>>,
+    pub sdd: SddConfig,
+    pub spd: SpdConfig,
+    pub memory: MemoryConfig,
+}
+
+impl Default for PredictorConfig {
+    fn default() -> Self {
+        Self {
+            window: 20,
+            epsilon: 0.01,
+            priors: None,
+            sdd: SddConfig::default(),
+            spd: SpdConfig::default(),
+            memory: MemoryConfig::default(),
+        }
+    }
+}
+
+/// Options of SDD (eq. 8).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SddConfig {
+    /// Observed speeds below this (model units/s) carry no direction: such a sample adds
+    /// nothing to any goal's cost, so a resting hand leaves the goals tied.
+    pub min_speed: f64,
+    /// Where |f̂(ξ − G)| is below this the model has arrived at G and gives no direction; the
+    /// sample then costs 1 for that goal, the value of an orthogonal motion.
+    pub min_model_speed: f64,
+}
+
+impl Default for SddConfig {
+    fn default() -> Self {
+        Self {
+            min_speed: 1e-3,
+            min_model_speed: 1e-9,
+        }
+    }
+}
+
+/// Options of SPD (eq. 7).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SpdConfig {
+    /// Points of the predicted continuation ξ*_{U_T→G} joined to the window; the reference
+    /// rollout from U_{T−(N−1)} has N + horizon points, so both paths have equal length and
+    /// a user moving exactly as the model scores zero. Bounds the rollouts' cost.
+    pub horizon: usize,
+    /// Euler step of the rollouts, seconds; `None` uses the window's mean sample interval,
+    /// so the rollouts are sampled like the observations they are compared with.
+    pub dt: Option<f64>,
+}
+
+impl Default for SpdConfig {
+    fn default() -> Self {
+        Self {
+            horizon: 20,
+            dt: None,
+        }
+    }
+}
+
+/// The trajectory cost of the memory-based predictor (eq. 13).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MemoryCost {
+    /// C = path length; optimal cost |a − b|. Collinear goals tie exactly.
+    PathLength,
+    /// C = Σ|Δξ|² (Dragan & Srinivasa's sum of squared velocities); optimal cost ∝ |a − b|².
+    /// Biased to the farther of two collinear goals, as the paper reports; the default.
+    SquaredSteps,
+}
+
+/// Options of the memory-based predictor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MemoryConfig {
+    pub cost: MemoryCost,
+}
+
+impl Default for MemoryConfig {
+    fn default() -> Self {
+        Self {
+            cost: MemoryCost::SquaredSteps,
+        }
+    }
+}
+
+impl PredictorConfig {
+    /// Refuses values that would make a predictor meaningless, naming the field.
+    pub fn validate(&self) -> Result<(), IntentError> {
+        if self.window < 2 || self.window > MAX_WINDOW {
+            return Err(invalid(
+                "window",
+                format!("must be in 2..={MAX_WINDOW}, got {}", self.window),
+            ));
+        }
+        if !(self.epsilon > 0.0 && self.epsilon < 1.0) {
+            return Err(invalid(
+                "epsilon",
+                format!("must lie in (0, 1), got {}", self.epsilon),
+            ));
+        }
+        if let Some(p) = &self.priors {
+            if p.len() < 2 || p.len() > MAX_GOALS {
+                return Err(invalid(
+                    "priors",
+                    format!("must hold 2..={MAX_GOALS} values, got {}", p.len()),
+                ));
+            }
+            if let Some(i) = p.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(invalid(
+                    &format!("priors[{i}]"),
+                    format!("must be positive and finite, got {}", p[i]),
+                ));
+            }
+        }
+        let s = &self.sdd;
+        if !(s.min_speed.is_finite() && s.min_speed >= 0.0) {
+            return Err(invalid(
+                "sdd.min_speed",
+                format!("must be finite and ≥ 0, got {}", s.min_speed),
+            ));
+        }
+        if !(s.min_model_speed.is_finite() && s.min_model_speed >= 0.0) {
+            return Err(invalid(
+                "sdd.min_model_speed",
+                format!("must be finite and ≥ 0, got {}", s.min_model_speed),
+            ));
+        }
+        if self.spd.horizon < 1 || self.spd.horizon > MAX_WINDOW {
+            return Err(invalid(
+                "spd.horizon",
+                format!("must be in 1..={MAX_WINDOW}, got {}", self.spd.horizon),
+            ));
+        }
+        if let Some(dt) = self.spd.dt {
+            if !(dt.is_finite() && dt > 0.0) {
+                return Err(invalid(
+                    "spd.dt",
+                    format!("must be positive and finite, got {dt}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the config against a goal set of `goals` goals: at least two, at most
+    /// [`MAX_GOALS`], and one prior per goal when priors are given.
+    pub fn validate_for_goals(&self, goals: usize) -> Result<(), IntentError> {
+        self.validate()?;
+        if !(2..=MAX_GOALS).contains(&goals) {
+            return Err(invalid(
+                "goals",
+                format!("need 2..={MAX_GOALS} goals to predict among, got {goals}"),
+            ));
+        }
+        if let Some(p) = &self.priors {
+            if p.len() != goals {
+                return Err(invalid(
+                    "priors",
+                    format!("has {} values but there are {goals} goals", p.len()),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field_of(c: &PredictorConfig) -> Option<String> {
+        match c.validate() {
+            Err(IntentError::InvalidConfig { field, .. }) => Some(field),
+            _ => None,
+        }
+    }
+
+    #[test]
+    fn default_is_valid_and_round_trips() {
+        let c = PredictorConfig::default();
+        assert!(c.validate().is_ok());
+        let text = toml::to_string(&c).unwrap_or_default();
+        let back: PredictorConfig = toml::from_str(&text).unwrap_or_default();
+        assert_eq!(back, c);
+        assert_eq!(c.memory.cost, MemoryCost::SquaredSteps);
+    }
+
+    #[test]
+    fn bad_values_name_their_field() {
+        let mut c = PredictorConfig {
+            window: 1,
+            ..Default::default()
+        };
+        assert_eq!(field_of(&c).as_deref(), Some("window"));
+        c.window = 20;
+        for eps in [0.0, 1.0, f64::NAN, -0.5] {
+            c.epsilon = eps;
+            assert_eq!(field_of(&c).as_deref(), Some("epsilon"));
+        }
+        c.epsilon = 0.01;
+        c.priors = Some(vec![1.0, -1.0]);
+        assert_eq!(field_of(&c).as_deref(), Some("priors[1]"));
+        c.priors = Some(vec![1.0, 2.0]);
+        assert!(c.validate().is_ok());
+        assert!(c.validate_for_goals(3).is_err());
+        assert!(c.validate_for_goals(2).is_ok());
+        c.spd.dt = Some(0.0);
+        assert_eq!(field_of(&c).as_deref(), Some("spd.dt"));
+    }
+
+    #[test]
+    fn unknown_fields_are_refused() {
+        let r: Result<PredictorConfig, _> = toml::from_str("windw = 10\n");
+        assert!(r.is_err());
+        let r: Result<PredictorConfig, _> = toml::from_str("[memory]\ncost = \"path-length\"\n");
+        assert_eq!(r.map(|c| c.memory.cost).ok(), Some(MemoryCost::PathLength));
+    }
+}

@@ -1,0 +1,91 @@
+//! The names of the goal predictors, as configs and command lines spell them.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use super::IntentError;
+
+/// A goal-prediction method (paper: SDD and SPD; baselines amnesic and memory-based).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Nearest goal wins; no history.
+    Amnesic,
+    /// Dragan & Srinivasa's whole-path predictor (paper eq. 13).
+    Memory,
+    /// Short-term path distance (eq. 7).
+    Spd,
+    /// Short-term directionality deviation (eq. 8).
+    Sdd,
+}
+
+impl Method {
+    /// Every method, in the order reports list them (baselines first, as in the paper's figures).
+    pub const ALL: [Method; 4] = [Method::Amnesic, Method::Memory, Method::Spd, Method::Sdd];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Amnesic => "amnesic",
+            Method::Memory => "memory",
+            Method::Spd => "spd",
+            Method::Sdd => "sdd",
+        }
+    }
+
+    /// Parses a comma-separated list such as `"amnesic,spd"`; duplicates are kept once.
+    pub fn parse_list(s: &str) -> Result<Vec<Method>, IntentError> {
+        let mut out = Vec::new();
+        for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let m: Method = part.parse()?;
+            if !out.contains(&m) {
+                out.push(m);
+            }
+        }
+        if out.is_empty() {
+            return Err(IntentError::UnknownMethod(s.to_string()));
+        }
+        Ok(out)
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Method {
+    type Err = IntentError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "amnesic" => Ok(Method::Amnesic),
+            "memory" | "memory-based" => Ok(Method::Memory),
+            "spd" => Ok(Method::Spd),
+            "sdd" => Ok(Method::Sdd),
+            _ => Err(IntentError::UnknownMethod(s.to_string())),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trips_names() {
+        for m in Method::ALL {
+            assert_eq!(m.to_string().parse::<Method>(), Ok(m));
+            let json = serde_json::to_string(&m).unwrap_or_default();
+            assert_eq!(json, format!("\"{m}\""));
+        }
+        assert!("dtw".parse::<Method>().is_err());
+        assert_eq!(
+            Method::parse_list("sdd, spd,sdd"),
+            Ok(vec![Method::Sdd, Method::Spd])
+        );
+        assert!(Method::parse_list(" , ").is_err());
+    }
+}

@@ -1,0 +1,189 @@
+//! SDD, short-term directionality deviation (paper eq. 8):
+//! C_G = Σ_{t=T−(N−1)}^{T} |1 − cos∠(f̂(ξ_t − G), ξ̇_t)|.
+//!
+//! Each observation's N terms are computed once, when it enters the window, and cached per
+//! goal, so a step costs one f̂ per goal plus a sum.
+//!
+//! Near-zero velocities: an observed speed below `min_speed` says nothing about direction,
+//! so that sample adds 0 to every goal (a resting hand leaves the goals tied, confidence 0);
+//! a model speed below `min_model_speed` means the model has arrived at G, and the term is 1,
+//! the value of an orthogonal motion. Non-finite inputs are treated the same way.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+
+use super::config::{PredictorConfig, SddConfig};
+use super::mirror::{Mirror, Sync};
+use super::posterior::{max_entropy, normalised_priors};
+use super::{GoalPredictor, Observation, Posterior, Window, MAX_GOALS};
+use crate::behavior::Gmr;
+
+pub struct Sdd {
+    gmr: Arc<Gmr>,
+    cfg: SddConfig,
+    epsilon: f64,
+    priors_cfg: Option<Vec<f64>>,
+    priors: [f64; MAX_GOALS],
+    goals: [DVec3; MAX_GOALS],
+    count: usize,
+    mirror: Mirror,
+    /// terms[slot * MAX_GOALS + g]: the deviation of the observation in `slot` from goal g.
+    terms: Vec<f64>,
+}
+
+impl Sdd {
+    pub fn new(cfg: &PredictorConfig, gmr: Arc<Gmr>) -> Self {
+        let mirror = Mirror::new(cfg.window);
+        let terms = vec![0.0; mirror.capacity() * MAX_GOALS];
+        Self {
+            gmr,
+            cfg: cfg.sdd,
+            epsilon: cfg.epsilon,
+            priors_cfg: cfg.priors.clone(),
+            priors: [0.0; MAX_GOALS],
+            goals: [DVec3::ZERO; MAX_GOALS],
+            count: 0,
+            mirror,
+            terms,
+        }
+    }
+
+    fn compute_slot(&mut self, i: usize) {
+        let o = *self.mirror.get(i);
+        let slot = self.mirror.slot(i);
+        let row = &mut self.terms[slot * MAX_GOALS..(slot + 1) * MAX_GOALS];
+        for (g, goal) in self.goals[..self.count].iter().enumerate() {
+            row[g] = deviation(&self.gmr, &self.cfg, &o, *goal);
+        }
+    }
+}
+
+/// One term of eq. 8, with the near-zero rules of the module docs.
+fn deviation(gmr: &Gmr, cfg: &SddConfig, o: &Observation, goal: DVec3) -> f64 {
+    let v = o.velocity;
+    let speed = v.length();
+    if !(speed.is_finite() && speed > cfg.min_speed) || speed == 0.0 {
+        return 0.0;
+    }
+    let f = gmr.velocity_towards(o.position, goal);
+    let model_speed = f.length();
+    if !(model_speed.is_finite() && model_speed > cfg.min_model_speed) || model_speed == 0.0 {
+        return 1.0;
+    }
+    let cos = (f.dot(v) / (model_speed * speed)).clamp(-1.0, 1.0);
+    (1.0 - cos).abs()
+}
+
+impl GoalPredictor for Sdd {
+    fn name(&self) -> &'static str {
+        "sdd"
+    }
+
+    fn set_goals(&mut self, goals: &[DVec3]) {
+        self.count = goals.len().min(MAX_GOALS);
+        self.goals[..self.count].copy_from_slice(&goals[..self.count]);
+        normalised_priors(self.priors_cfg.as_deref(), self.count, &mut self.priors);
+        self.reset();
+    }
+
+    fn reset(&mut self) {
+        self.mirror.clear();
+    }
+
+    fn step(&mut self, window: &Window, out: &mut Posterior) {
+        match self.mirror.sync(window) {
+            Sync::Unchanged => {}
+            Sync::Appended => self.compute_slot(self.mirror.view() - 1),
+            Sync::Rebuilt => {
+                for i in 0..self.mirror.view() {
+                    self.compute_slot(i);
+                }
+            }
+        }
+        let mut costs = [0.0; MAX_GOALS];
+        for i in 0..self.mirror.view() {
+            let slot = self.mirror.slot(i);
+            let row = &self.terms[slot * MAX_GOALS..slot * MAX_GOALS + self.count];
+            for (c, t) in costs.iter_mut().zip(row) {
+                *c += t;
+            }
+        }
+        max_entropy(&costs[..self.count], &self.priors, self.epsilon, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::behavior::{Component, SedsParams};
+
+    /// f̂(ξ) = −ξ: straight lines to the goal.
+    pub(crate) fn radial() -> Arc<Gmr> {
+        let p = SedsParams {
+            dim: 3,
+            components: vec![Component {
+                prior: 1.0,
+                mu_x: vec![0.0; 3],
+                sigma_x: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                a: vec![-1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0],
+            }],
+        };
+        Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")))
+    }
+
+    fn obs(seq: u64, position: DVec3, velocity: DVec3) -> Observation {
+        Observation {
+            seq,
+            time: seq as f64 * 0.02,
+            position,
+            velocity,
+        }
+    }
+
+    #[test]
+    fn heading_goal_wins_and_cached_equals_fresh() {
+        let cfg = PredictorConfig {
+            window: 5,
+            ..Default::default()
+        };
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let mut sdd = Sdd::new(&cfg, radial());
+        sdd.set_goals(&goals);
+        let mut w = Window::new(5);
+        let mut out = Posterior::default();
+        for s in 0..12 {
+            let p = DVec3::new(s as f64 * 0.05, 0.0, 0.0);
+            w.push(obs(s, p, DVec3::X));
+            sdd.step(&w, &mut out);
+        }
+        assert_eq!(out.best, Some(0));
+        assert!(out.confidence > 0.9);
+        // A fresh predictor on the same window computes the same costs.
+        let mut fresh = Sdd::new(&cfg, radial());
+        fresh.set_goals(&goals);
+        let mut out2 = Posterior::default();
+        fresh.step(&w, &mut out2);
+        assert_eq!(out.costs, out2.costs);
+    }
+
+    #[test]
+    fn resting_hand_ties_and_arrival_costs_one() {
+        let cfg = PredictorConfig::default();
+        let g = radial();
+        let o = obs(0, DVec3::X, DVec3::ZERO);
+        assert_eq!(deviation(&g, &cfg.sdd, &o, DVec3::ZERO), 0.0);
+        let at_goal = obs(0, DVec3::X, DVec3::Y);
+        assert_eq!(deviation(&g, &cfg.sdd, &at_goal, DVec3::X), 1.0);
+        let away = obs(0, DVec3::X, DVec3::X);
+        assert!((deviation(&g, &cfg.sdd, &away, DVec3::ZERO) - 2.0).abs() < 1e-12);
+        let mut sdd = Sdd::new(&cfg, g);
+        sdd.set_goals(&[DVec3::ZERO, DVec3::Y]);
+        let mut w = Window::new(20);
+        w.push(o);
+        let mut out = Posterior::default();
+        sdd.step(&w, &mut out);
+        assert_eq!(out.confidence, 0.0);
+        assert!((out.probabilities[0] - 0.5).abs() < 1e-12);
+    }
+}
