@@ -43,8 +43,8 @@ impl Default for PredictorConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SddConfig {
-    /// Observed speeds below this (model units/s) carry no direction: such a sample adds
-    /// nothing to any goal's cost, so a resting hand leaves the goals tied.
+    /// Observed speeds below this (model units/s) carry no direction: such a sample costs 1
+    /// (cos = 0) for every goal, so a resting hand leaves the goals tied.
     pub min_speed: f64,
     /// Where |f̂(ξ − G)| is below this the model has arrived at G and gives no direction; the
     /// sample then costs 1 for that goal, the value of an orthogonal motion.
@@ -71,6 +71,10 @@ pub struct SpdConfig {
     /// Euler step of the rollouts, seconds; `None` uses the window's mean sample interval,
     /// so the rollouts are sampled like the observations they are compared with.
     pub dt: Option<f64>,
+    /// A rollout stops early once within this distance of its goal (model units); 0 keeps
+    /// every rollout at its full length. With a large horizon and a tolerance this computes
+    /// eq. 7 with rollouts run to convergence, as a straightforward implementation would.
+    pub tolerance: f64,
 }
 
 impl Default for SpdConfig {
@@ -78,6 +82,7 @@ impl Default for SpdConfig {
         Self {
             horizon: 20,
             dt: None,
+            tolerance: 0.0,
         }
     }
 }
@@ -154,6 +159,12 @@ impl PredictorConfig {
             return Err(invalid(
                 "spd.horizon",
                 format!("must be in 1..={MAX_WINDOW}, got {}", self.spd.horizon),
+            ));
+        }
+        if !(self.spd.tolerance.is_finite() && self.spd.tolerance >= 0.0) {
+            return Err(invalid(
+                "spd.tolerance",
+                format!("must be finite and ≥ 0, got {}", self.spd.tolerance),
             ));
         }
         if let Some(dt) = self.spd.dt {

@@ -76,7 +76,7 @@ pub fn softmin(costs: &[f64], priors: &[f64], beta: f64, out: &mut Posterior) {
     } else {
         beta
     };
-    for g in 0..n {
+    for (g, prior) in priors.iter().enumerate().take(n) {
         let excess = out.costs[g] - c_min;
         let like = if excess <= 0.0 {
             1.0
@@ -85,7 +85,7 @@ pub fn softmin(costs: &[f64], priors: &[f64], beta: f64, out: &mut Posterior) {
         } else {
             (-beta * excess).exp()
         };
-        out.probabilities[g] = priors[g] * like;
+        out.probabilities[g] = prior * like;
     }
     normalise(&mut out.probabilities[..n]);
     finish(out);

@@ -4,10 +4,11 @@
 //! Each observation's N terms are computed once, when it enters the window, and cached per
 //! goal, so a step costs one f̂ per goal plus a sum.
 //!
-//! Near-zero velocities: an observed speed below `min_speed` says nothing about direction,
-//! so that sample adds 0 to every goal (a resting hand leaves the goals tied, confidence 0);
-//! a model speed below `min_model_speed` means the model has arrived at G, and the term is 1,
-//! the value of an orthogonal motion. Non-finite inputs are treated the same way.
+//! Near-zero velocities: where the observed speed is below `min_speed`, or the model's speed
+//! below `min_model_speed` (the model has arrived at G), the direction is undefined and the
+//! sample carries no evidence: it scores 1, the deviation of an orthogonal motion (cos = 0),
+//! the same for every goal whose direction is undefined. A resting hand therefore leaves the
+//! goals tied (confidence 0). Non-finite inputs are treated the same way.
 
 use std::sync::Arc;
 
@@ -64,7 +65,7 @@ fn deviation(gmr: &Gmr, cfg: &SddConfig, o: &Observation, goal: DVec3) -> f64 {
     let v = o.velocity;
     let speed = v.length();
     if !(speed.is_finite() && speed > cfg.min_speed) || speed == 0.0 {
-        return 0.0;
+        return 1.0;
     }
     let f = gmr.velocity_towards(o.position, goal);
     let model_speed = f.length();
@@ -172,7 +173,7 @@ mod tests {
         let cfg = PredictorConfig::default();
         let g = radial();
         let o = obs(0, DVec3::X, DVec3::ZERO);
-        assert_eq!(deviation(&g, &cfg.sdd, &o, DVec3::ZERO), 0.0);
+        assert_eq!(deviation(&g, &cfg.sdd, &o, DVec3::ZERO), 1.0);
         let at_goal = obs(0, DVec3::X, DVec3::Y);
         assert_eq!(deviation(&g, &cfg.sdd, &at_goal, DVec3::X), 1.0);
         let away = obs(0, DVec3::X, DVec3::X);

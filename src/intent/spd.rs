@@ -34,6 +34,8 @@ pub struct Spd {
     len: usize,
     /// rollouts[(slot * count + g) * len ..][..len]: the rollout from that slot's position to g.
     rollouts: Vec<DVec3>,
+    /// Points actually used of each rollout (fewer than `len` when it converged early).
+    lengths: Vec<usize>,
     joined: Vec<DVec3>,
     dtw: DtwScratch,
 }
@@ -53,7 +55,8 @@ impl Spd {
             mirror,
             len,
             rollouts: Vec::new(),
-            joined: Vec::with_capacity(len),
+            lengths: Vec::new(),
+            joined: Vec::with_capacity(2 * len),
             dtw: DtwScratch::with_capacity(len),
         }
     }
@@ -81,22 +84,42 @@ impl Spd {
         for g in 0..self.count {
             let base = (slot * self.count + g) * self.len;
             let path = &mut self.rollouts[base..base + self.len];
-            rollout(&self.gmr, start, self.goals[g], dt, path);
+            self.lengths[slot * self.count + g] = rollout(
+                &self.gmr,
+                start,
+                self.goals[g],
+                dt,
+                self.cfg.tolerance,
+                path,
+            );
         }
     }
 }
 
-/// Forward Euler of ξ̇ = f̂(ξ − G) into `path` (its length is the number of points). A
+/// Forward Euler of ξ̇ = f̂(ξ − G) into `path`, at most `path.len()` points, stopping after
+/// the first point within `tolerance` of the goal; returns the number of points written. A
 /// non-finite state repeats the last finite point, so the path stays usable.
-fn rollout(gmr: &Gmr, start: DVec3, goal: DVec3, dt: f64, path: &mut [DVec3]) {
+fn rollout(
+    gmr: &Gmr,
+    start: DVec3,
+    goal: DVec3,
+    dt: f64,
+    tolerance: f64,
+    path: &mut [DVec3],
+) -> usize {
     let mut x = start;
-    for p in path.iter_mut() {
+    let tol2 = tolerance * tolerance;
+    for (i, p) in path.iter_mut().enumerate() {
         *p = x;
+        if tol2 > 0.0 && x.distance_squared(goal) <= tol2 {
+            return i + 1;
+        }
         let next = x + gmr.velocity_towards(x, goal) * dt;
         if next.is_finite() {
             x = next;
         }
     }
+    path.len()
 }
 
 impl GoalPredictor for Spd {
@@ -109,6 +132,7 @@ impl GoalPredictor for Spd {
         self.goals[..self.count].copy_from_slice(&goals[..self.count]);
         normalised_priors(self.priors_cfg.as_deref(), self.count, &mut self.priors);
         self.rollouts = vec![DVec3::ZERO; self.mirror.capacity() * self.count * self.len];
+        self.lengths = vec![1; self.mirror.capacity() * self.count];
         self.reset();
     }
 
@@ -134,17 +158,21 @@ impl GoalPredictor for Spd {
             let last = self.mirror.slot(n - 1);
             for (g, cost) in costs.iter_mut().enumerate().take(self.count) {
                 let reference = (first * self.count + g) * self.len;
+                let reference_len = self.lengths[first * self.count + g];
                 let tail = (last * self.count + g) * self.len;
+                let tail_len = self.lengths[last * self.count + g];
                 self.joined.clear();
                 for i in 0..n {
                     self.joined.push(self.mirror.get(i).position);
                 }
-                let rest = self.len - n;
+                // ξ*_{U_T→G} without U_T itself, cut so the joined path is no longer than the
+                // stored rollouts (a model-following user then scores exactly zero).
+                let take = (tail_len - 1).min(self.len.saturating_sub(n));
                 self.joined
-                    .extend_from_slice(&self.rollouts[tail + 1..tail + 1 + rest]);
+                    .extend_from_slice(&self.rollouts[tail + 1..tail + 1 + take]);
                 *cost = dtw_distance(
                     &self.joined,
-                    &self.rollouts[reference..reference + self.len],
+                    &self.rollouts[reference..reference + reference_len],
                     &mut self.dtw,
                 );
             }
@@ -184,7 +212,14 @@ mod tests {
         let mut spd = Spd::new(&cfg, gmr.clone());
         spd.set_goals(&goals);
         let mut path = vec![DVec3::ZERO; 30];
-        rollout(&gmr, DVec3::new(0.0, -0.5, 0.0), goals[0], 0.02, &mut path);
+        rollout(
+            &gmr,
+            DVec3::new(0.0, -0.5, 0.0),
+            goals[0],
+            0.02,
+            0.0,
+            &mut path,
+        );
         let mut w = Window::new(6);
         let mut out = Posterior::default();
         for (s, p) in path.iter().enumerate() {

@@ -1,0 +1,138 @@
+//! The evaluation's figures: accuracy from the first full window on, lag after each change
+//! of goal, and the time per step.
+
+use serde::Serialize;
+
+/// A prediction "follows" a new goal once it has equalled it for this many consecutive steps
+/// (or up to the end of the trajectory or the next change, when fewer remain).
+pub const FOLLOW_STEPS: usize = 5;
+
+/// Steps from each change of goal until the prediction equals the new goal and stays so for
+/// [`FOLLOW_STEPS`] steps; `None` when it never does before the next change or the end.
+/// `predicted[i]` is the predicted goal at sample i (`None` for no prediction or a tie).
+pub fn lags(labels: &[usize], predicted: &[Option<usize>], hold: usize) -> Vec<Option<usize>> {
+    let n = labels.len().min(predicted.len());
+    let changes: Vec<usize> = (1..n).filter(|&i| labels[i] != labels[i - 1]).collect();
+    let mut out = Vec::with_capacity(changes.len());
+    for (ci, &c) in changes.iter().enumerate() {
+        let end = changes.get(ci + 1).copied().unwrap_or(n);
+        let goal = labels[c];
+        let hit = (c..end).find(|&s| {
+            let until = (s + hold.max(1)).min(end);
+            (s..until).all(|j| predicted[j] == Some(goal))
+        });
+        out.push(hit.map(|s| s - c));
+    }
+    out
+}
+
+/// Mean, median and max of the lags that were followed, and how many never were.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct LagStats {
+    pub changes: usize,
+    pub mean: Option<f64>,
+    pub median: Option<f64>,
+    pub max: Option<usize>,
+    pub never: usize,
+}
+
+impl LagStats {
+    pub fn from_lags(lags: &[Option<usize>]) -> Self {
+        let mut got: Vec<usize> = lags.iter().flatten().copied().collect();
+        got.sort_unstable();
+        let never = lags.len() - got.len();
+        let mean = (!got.is_empty()).then(|| got.iter().sum::<usize>() as f64 / got.len() as f64);
+        let median = (!got.is_empty()).then(|| {
+            let m = got.len() / 2;
+            if got.len() % 2 == 1 {
+                got[m] as f64
+            } else {
+                (got[m - 1] + got[m]) as f64 / 2.0
+            }
+        });
+        Self {
+            changes: lags.len(),
+            mean,
+            median,
+            max: got.last().copied(),
+            never,
+        }
+    }
+}
+
+/// Time per predictor step, microseconds.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct StepStats {
+    pub mean: f64,
+    pub p99: f64,
+    pub steps: u64,
+}
+
+/// Collects step times (nanoseconds) into a histogram.
+pub struct StepTimer {
+    hist: hdrhistogram::Histogram<u64>,
+}
+
+impl Default for StepTimer {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl StepTimer {
+    pub fn new() -> Self {
+        // 1 ns .. 60 s at 3 significant digits; these bounds are valid, so this cannot fail.
+        let hist = hdrhistogram::Histogram::new_with_bounds(1, 60_000_000_000, 3)
+            .unwrap_or_else(|_| hdrhistogram::Histogram::new(3).unwrap_or_else(|_| unreachable!()));
+        Self { hist }
+    }
+
+    pub fn record(&mut self, nanos: u64) {
+        self.hist.saturating_record(nanos.max(1));
+    }
+
+    pub fn stats(&self) -> StepStats {
+        StepStats {
+            mean: self.hist.mean() / 1000.0,
+            p99: self.hist.value_at_quantile(0.99) as f64 / 1000.0,
+            steps: self.hist.len(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lag_counts_steps_until_held() {
+        let labels = [0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1];
+        let p = |v: &[usize]| v.iter().map(|&x| Some(x)).collect::<Vec<_>>();
+        // Switches at sample 6 and holds: lag 3.
+        let pred = p(&[0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1]);
+        assert_eq!(lags(&labels, &pred, 5), vec![Some(3)]);
+        // A brief flicker to 1 at sample 4 does not count.
+        let pred = p(&[0, 0, 0, 0, 1, 0, 0, 1, 1, 1, 1, 1]);
+        assert_eq!(lags(&labels, &pred, 5), vec![Some(4)]);
+        // Held to the end with fewer than 5 samples left still follows.
+        let pred = p(&[0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1]);
+        assert_eq!(lags(&labels, &pred, 5), vec![Some(6)]);
+        let pred = p(&[0; 12]);
+        assert_eq!(lags(&labels, &pred, 5), vec![None]);
+        let s = LagStats::from_lags(&[Some(3), None, Some(5), Some(10)]);
+        assert_eq!((s.changes, s.never, s.max), (4, 1, Some(10)));
+        assert_eq!(s.median, Some(5.0));
+        assert!((s.mean.unwrap_or_default() - 6.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn timer_reports_microseconds() {
+        let mut t = StepTimer::new();
+        for _ in 0..100 {
+            t.record(2000);
+        }
+        let s = t.stats();
+        assert!((s.mean - 2.0).abs() < 0.01);
+        assert_eq!(s.steps, 100);
+    }
+}
