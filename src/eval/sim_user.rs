@@ -264,7 +264,7 @@ mod tests {
         assert!(tr
             .positions
             .last()
-            .is_some_and(|p| p.distance(goals[1]) < 0.011));
+            .is_some_and(|p| p.distance(goals[1]) <= SimUserConfig::default().tolerance + 1e-9));
         assert_eq!(tr, user.record("a"));
         assert!((tr.times[1] - 0.02).abs() < 1e-12);
         let replayed: Vec<UserSample> = Replay::new(tr.clone()).collect();
