@@ -16,13 +16,28 @@ pub struct ScenarioArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Seed of the simulated user's noise and the starts' jitter.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = ScenarioOptions::default().seed)]
     pub seed: u64,
+    /// Demonstrations the behaviour model is learned from.
+    #[arg(long, default_value_t = ScenarioOptions::default().demos)]
+    pub demos: usize,
+    /// Largest number of mixture components the BIC search tries.
+    #[arg(long, default_value_t = ScenarioOptions::default().max_components)]
+    pub max_components: usize,
+    /// Moving-average window applied to the demonstrations before learning.
+    #[arg(long, default_value_t = ScenarioOptions::default().smoothing)]
+    pub smoothing: usize,
 }
 
 pub fn run(args: ScenarioArgs) -> anyhow::Result<()> {
+    if args.demos < 1 {
+        anyhow::bail!("--demos must be at least 1");
+    }
     let opts = ScenarioOptions {
         seed: args.seed,
+        demos: args.demos,
+        max_components: args.max_components,
+        smoothing: args.smoothing,
         ..Default::default()
     };
     let sc = build_scenario(&args.name, &opts)

@@ -1,26 +1,47 @@
-//! The behaviour model the scenarios' predictors use.
-//!
-//! Learning (SEDS) is not on this branch yet, so for now the model is the simulated user's
-//! own DS, recorded as such in the model's training report; scenarios switch to a model
-//! learned from their demonstrations once the learning API is merged.
+//! The behaviour model the scenarios' predictors use: learned (SEDS) from the simulated
+//! user's demonstrations, as the paper learns it from the user's, so the predictors never see
+//! the user's own DS.
 
 use super::data::Trajectory;
+use super::scenario::ScenarioOptions;
 use super::EvalError;
-use crate::behavior::{Model, Preprocessing, SedsParams, TrainingReport};
+use crate::behavior::demos::forward_differences;
+use crate::behavior::{learn, ComponentChoice, DemoSet, Demonstration, LearnOptions, Model};
 
-/// A stable model for the demonstrations `demos` of a user whose own DS is `user`.
-pub fn fit_model(demos: &[Trajectory], user: &SedsParams) -> Result<Model, EvalError> {
-    let report = TrainingReport {
-        objective: "none: the simulated user's own DS (learning not available)".into(),
-        components: user.components.len(),
-        max_sym_eig: user.max_sym_eig(),
-        samples: demos.iter().map(Trajectory::len).sum(),
-        demos: demos.len(),
-        ..Default::default()
+/// Demonstrations in the form learning takes (velocities by forward difference, zero at the
+/// end, as SEDS computes them).
+pub fn demo_set(demos: &[Trajectory], dim: usize) -> DemoSet {
+    DemoSet {
+        dim,
+        demos: demos
+            .iter()
+            .enumerate()
+            .map(|(k, d)| Demonstration {
+                index: k,
+                times: d.times.clone(),
+                positions: d.positions.clone(),
+                velocities: forward_differences(&d.times, &d.positions),
+            })
+            .collect(),
+        warnings: Vec::new(),
+    }
+}
+
+/// Learns a stable model from `demos` (each ending at its goal): K by BIC, MSE objective.
+pub fn fit_model(
+    demos: &[Trajectory],
+    dim: usize,
+    scenario: &ScenarioOptions,
+) -> Result<Model, EvalError> {
+    let set = demo_set(demos, dim);
+    let mut opts = LearnOptions {
+        components: ComponentChoice::Auto {
+            max: scenario.max_components.max(1),
+        },
+        seed: scenario.seed,
+        ..LearnOptions::default()
     };
-    let pre = Preprocessing {
-        length_unit: "m".into(),
-        ..Default::default()
-    };
-    Ok(Model::new(user.clone(), pre, report)?)
+    opts.preprocessing.length_unit = "m".into();
+    opts.preprocessing.smoothing_window = scenario.smoothing.max(1);
+    Ok(learn(&set, &opts, &mut |_| {})?)
 }

@@ -27,11 +27,29 @@ pub const SCENARIOS: [&str; 3] = ["two-bins", "collinear", "unintended-right"];
 pub const CHANGE_STEP: usize = 40;
 
 /// Options of a generated scenario.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct ScenarioOptions {
     /// Seeds the noise and the jitter of the starts; the same seed gives the same files.
     pub seed: u64,
     pub user: SimUserConfig,
+    /// Demonstrations recorded for learning (the paper's Fig. 3b shows ten).
+    pub demos: usize,
+    /// Largest K the BIC search of learning tries.
+    pub max_components: usize,
+    /// Moving-average window applied to the demonstrations before learning (1 = none).
+    pub smoothing: usize,
+}
+
+impl Default for ScenarioOptions {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            user: SimUserConfig::default(),
+            demos: 16,
+            max_components: 5,
+            smoothing: 1,
+        }
+    }
 }
 
 /// A generated scenario: what `eval` needs, and where it came from.
@@ -158,7 +176,7 @@ pub fn build_scenario(name: &str, opts: &ScenarioOptions) -> Result<Scenario, Ev
         other => return Err(EvalError::UnknownScenario(other.to_string())),
     };
     let demos = demonstrations(&own, opts, &mut rng);
-    let model = fit_model(&demos, &user)?;
+    let model = fit_model(&demos, 3, opts)?;
     Ok(Scenario {
         name: name.to_string(),
         goals,
@@ -169,15 +187,16 @@ pub fn build_scenario(name: &str, opts: &ScenarioOptions) -> Result<Scenario, Ev
     })
 }
 
-/// Ten approaches of the simulated user (as in the paper's Fig. 3b) from starts spread over
+/// `opts.demos` approaches of the simulated user (the paper's Fig. 3b shows ten) from starts spread over
 /// the table in front of a goal, each ending at its goal; the goal is placed at the origin
-/// here since the behaviour model is learned relative to the goal anyway.
+/// here since the behaviour model is learned relative to the goal anyway. A demonstrator
+/// completes the placement, so demonstrations end within 2 mm of the goal.
 pub fn demonstrations(
     own: &Arc<Gmr>,
     opts: &ScenarioOptions,
     rng: &mut ChaCha8Rng,
 ) -> Vec<Trajectory> {
-    (0..10)
+    (0..opts.demos as u64)
         .map(|k| {
             let start = DVec3::new(
                 rng.gen_range(-0.35..0.35),
@@ -186,6 +205,7 @@ pub fn demonstrations(
             );
             let cfg = SimUserConfig {
                 seed: opts.seed.wrapping_mul(7919).wrapping_add(k),
+                tolerance: 0.002,
                 ..opts.user
             };
             SimulatedUser::new(own.clone(), vec![DVec3::ZERO], start, 0, cfg).record(&k.to_string())

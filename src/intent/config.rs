@@ -13,8 +13,9 @@ pub const MAX_WINDOW: usize = 10_000;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PredictorConfig {
-    /// N, the number of latest observations SDD and SPD look at (the paper does not give
-    /// its value; 20 samples is 0.4 s at 50 Hz).
+    /// N, the number of latest observations SDD and SPD look at. The paper does not give
+    /// its value; 12 samples (0.24 s at 50 Hz) is the default because after a change of goal
+    /// both follow in about N/2 steps (see bench/results/intent.md for the sweep over N).
     pub window: usize,
     /// ε of β = −ln ε / C_min (eq. 9): the probability ratio of a goal whose cost is twice
     /// the best one's. Must lie in (0, 1).
@@ -29,7 +30,7 @@ pub struct PredictorConfig {
 impl Default for PredictorConfig {
     fn default() -> Self {
         Self {
-            window: 20,
+            window: 12,
             epsilon: 0.01,
             priors: None,
             sdd: SddConfig::default(),
