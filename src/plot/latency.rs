@@ -26,16 +26,13 @@ fn x_of(q: f64) -> f64 {
 }
 
 fn x_label(x: f64) -> String {
-    let q = 1.0 - 10f64.powf(-x);
-    let pct = 100.0 * q;
-    if x < 0.05 {
-        "0%".into()
-    } else if (x - x.round()).abs() < 0.02 || (x - std::f64::consts::LOG10_2).abs() < 0.02 {
-        let digits = (x.round() as usize).saturating_sub(2);
-        format!("{pct:.digits$}%")
-    } else {
-        String::new()
+    if (x - x.round()).abs() > 0.02 {
+        return String::new();
     }
+    let nines = x.round() as usize;
+    let pct = 100.0 * (1.0 - 10f64.powf(-x.round()));
+    let digits = nines.saturating_sub(2);
+    format!("{pct:.digits$}%")
 }
 
 /// Draws the curves to a PNG at `out`.
@@ -97,7 +94,7 @@ pub fn plot_latency(
         .map_err(|e| err(e.to_string()))?;
     chart
         .configure_mesh()
-        .x_labels(((x_hi * 10.0) as usize).max(2))
+        .x_labels(x_hi.ceil() as usize + 1)
         .x_label_formatter(&|x| x_label(*x))
         .y_desc("latency (µs)")
         .x_desc("percentile")
@@ -107,6 +104,21 @@ pub fn plot_latency(
         .draw()
         .map_err(|e| err(e.to_string()))?;
 
+    // The median has no decade of its own on this axis: mark it.
+    let median = x_of(0.5);
+    chart
+        .draw_series([PathElement::new(
+            vec![(median, y_lo), (median, y_hi)],
+            RGBColor(160, 160, 160).stroke_width(1),
+        )])
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .draw_series([Text::new(
+            "50%",
+            (median + 0.03, y_lo * 1.15),
+            (FONT, 13).into_font().color(&RGBColor(110, 110, 110)),
+        )])
+        .map_err(|e| err(e.to_string()))?;
     for (i, c) in curves.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
         let pts: Vec<(f64, f64)> = c
@@ -182,7 +194,8 @@ mod tests {
         assert!((x_of(0.999) - 3.0).abs() < 1e-9);
         assert_eq!(x_label(2.0), "99%");
         assert_eq!(x_label(3.0), "99.9%");
-        assert_eq!(x_label(x_of(0.5)), "50%");
+        assert_eq!(x_label(1.0), "90%");
+        assert_eq!(x_label(x_of(0.5)), "");
         assert_eq!(x_label(0.0), "0%");
         assert_eq!(x_label(1.5), "");
         assert!(x_of(1.0).is_finite());
