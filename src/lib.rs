@@ -11,3 +11,4 @@ pub mod eval;
 pub mod intent;
 pub mod plot;
 pub mod services;
+pub mod workflow;
