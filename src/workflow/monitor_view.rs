@@ -143,8 +143,8 @@ impl MonitorState {
                 let bar_w = width.saturating_sub(48).clamp(10, 60);
                 let _ = writeln!(
                     s,
-                    "  {:<4} {:<5} {:<24} {}",
-                    "goal", "id", "position (m)", "probability"
+                    "  {:<4} {:<5} {:<24} probability",
+                    "goal", "id", "position (m)"
                 );
                 for (k, p) in i.probabilities.iter().enumerate() {
                     let (id, pos) =
