@@ -96,24 +96,48 @@ pub struct LearnProgress {
     pub cost: f64,
 }
 
-/// The stability margin δ in normalised units: A + Aᵀ ≼ −2δ I. Large enough that
-/// convergence from far away takes a bounded time, small enough not to bias the fit.
-/// Weight of the position-density regulariser of the MSE objective (see [`SedsProblem`]).
-const DENSITY_WEIGHT: f64 = 1e-3;
+/// The regularisation of the SEDS fit, all in normalised units (positions and velocities
+/// divided by their RMS). The defaults were chosen on the LASA protocol; the LASA benchmark
+/// takes each as an option so that their effect can be measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SedsTuning {
+    /// Stability margin δ: A + Aᵀ ≼ −2δ I. Large enough that convergence from far away
+    /// takes a bounded time, small enough not to bias the fit.
+    pub delta: f64,
+    /// Variance floor of every Σ_ξ^k (see [`SedsProblem::sigma_floor`]).
+    pub sigma_floor: f64,
+    /// Weight of the position-density term of the MSE objective (see
+    /// [`SedsProblem::density_weight`]).
+    pub density_weight: f64,
+    /// Exponent γ of the per-sample MSE weights (see [`speed_weights`]); 0 = plain MSE.
+    pub speed_weight_gamma: f64,
+}
 
-const DELTA_DEFAULT: f64 = 1e-2;
-#[allow(non_snake_case)]
-fn DELTA_() -> f64 {
-    std::env::var("SI_DELTA")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(DELTA_DEFAULT)
+impl Default for SedsTuning {
+    fn default() -> Self {
+        Self {
+            delta: 1e-2,
+            sigma_floor: 0.05,
+            density_weight: 1e-2,
+            speed_weight_gamma: 0.5,
+        }
+    }
 }
 
 /// Learns a globally asymptotically stable model from `demos`.
 pub fn learn(
     demos: &DemoSet,
     opts: &LearnOptions,
+    progress: &mut dyn FnMut(&LearnProgress),
+) -> Result<Model, BehaviorError> {
+    learn_tuned(demos, opts, &SedsTuning::default(), progress)
+}
+
+/// [`learn`] with explicit regularisation.
+pub fn learn_tuned(
+    demos: &DemoSet,
+    opts: &LearnOptions,
+    tuning: &SedsTuning,
     progress: &mut dyn FnMut(&LearnProgress),
 ) -> Result<Model, BehaviorError> {
     let started = Instant::now();
@@ -183,7 +207,12 @@ pub fn learn(
         }
     };
     let k = gmm.priors.len();
+    let weights = match opts.objective {
+        Objective::Mse => speed_weights(&v, d, tuning.speed_weight_gamma),
+        Objective::Likelihood => Vec::new(),
+    };
     let problem = SedsProblem {
+        weights,
         dim: d,
         k,
         cost: match opts.objective {
@@ -192,13 +221,11 @@ pub fn learn(
         },
         x,
         v,
-        delta: DELTA_(),
-        density_weight: std::env::var("SI_LAMBDA")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(DENSITY_WEIGHT),
+        delta: tuning.delta,
+        sigma_floor: tuning.sigma_floor,
+        density_weight: tuning.density_weight,
     };
-    let init = initial_components(&gmm, d, DELTA_());
+    let init = initial_components(&gmm, d, tuning.delta);
     let theta0 = problem.pack(&init).ok_or_else(|| BehaviorError::Learning {
         reason: "could not initialise SEDS from the GMM (a covariance is not positive definite)"
             .into(),
@@ -262,6 +289,27 @@ pub fn learn(
         cost: result.cost,
     });
     Model::new(params, opts.preprocessing.clone(), report)
+}
+
+/// Weights (s̄ / max(|ξ̇_i|, 0.1 s̄))^γ normalised to mean 1, s̄ the mean speed. The plain MSE
+/// is dominated by the fast middle of each motion; γ > 0 makes it care about the slow starts
+/// and ends too, which is where held-out demonstrations begin (its effect on LASA is in
+/// bench/results/behavior.md).
+fn speed_weights(v: &[f64], d: usize, gamma: f64) -> Vec<f64> {
+    if gamma == 0.0 {
+        return Vec::new();
+    }
+    let speeds: Vec<f64> = v
+        .chunks(d)
+        .map(|c| c.iter().map(|a| a * a).sum::<f64>().sqrt())
+        .collect();
+    let mean = speeds.iter().sum::<f64>() / speeds.len().max(1) as f64;
+    let w: Vec<f64> = speeds
+        .iter()
+        .map(|s| (mean / s.max(0.1 * mean)).powf(gamma))
+        .collect();
+    let wm = w.iter().sum::<f64>() / w.len().max(1) as f64;
+    w.iter().map(|x| x / wm).collect()
 }
 
 fn too_many(k: usize, samples: usize, dim: usize) -> BehaviorError {

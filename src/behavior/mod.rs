@@ -22,7 +22,10 @@ pub use demos::{load_demos, parse_demos, write_demos, DemoSet, Demonstration};
 pub use dtw::{dtw_distance, DtwScratch};
 pub use error::BehaviorError;
 pub use gmr::{Gmr, MAX_COMPONENTS};
-pub use learn::{learn, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective};
+pub use learn::{
+    learn, learn_tuned, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective,
+    SedsTuning,
+};
 pub use metrics::{GridCheck, ModelMetrics};
 pub use model_file::{Model, Preprocessing, TrainingReport, MODEL_FORMAT, MODEL_VERSION};
 pub use params::{Component, SedsParams};

@@ -44,6 +44,12 @@ pub struct SedsProblem {
     /// MSE leaves the Gaussians free to drift off the data and to degenerate, which does not
     /// change the fit on the demonstrations but ruins the field between and beyond them.
     pub density_weight: f64,
+    /// Variance added to every Σ_ξ^k (Σ = L Lᵀ + floor·I): the Gaussians cannot become
+    /// thinner than the spread of the demonstrations justifies, which keeps the switching
+    /// between components smooth off the demonstrated paths, where new motions start.
+    pub sigma_floor: f64,
+    /// Per-sample weights of the MSE term (empty: all 1).
+    pub weights: Vec<f64>,
 }
 
 /// One component in natural form (row-major d×d matrices).
@@ -89,7 +95,13 @@ impl SedsProblem {
         for c in comps {
             th.push(c.prior.max(1e-300).ln());
             th.extend_from_slice(&c.mu);
-            push_log_chol(&mut th, &c.sigma, d)?;
+            let mut reduced = c.sigma.clone();
+            (0..d).for_each(|i| reduced[i * d + i] -= self.sigma_floor);
+            if super::linalg::cholesky(&reduced, d).is_some() {
+                push_log_chol(&mut th, &reduced, d)?;
+            } else {
+                push_log_chol(&mut th, &c.sigma, d)?;
+            }
             for i in 0..d {
                 for j in 0..i {
                     th.push(c.a[i * d + j] - c.a[j * d + i]);
@@ -130,7 +142,8 @@ impl SedsProblem {
                 let mut o = 1 + d;
                 let l = read_log_chol(&t[o..], d);
                 o += tri(d);
-                let sigma = super::linalg::matmul_t(&l, &l, d);
+                let mut sigma = super::linalg::matmul_t(&l, &l, d);
+                (0..d).for_each(|i| sigma[i * d + i] += self.sigma_floor);
                 let mut a = vec![0.0; d * d];
                 for i in 0..d {
                     for j in 0..i {
@@ -188,6 +201,7 @@ impl SedsProblem {
                 &th[c * pc..(c + 1) * pc],
                 log_z,
                 self.delta,
+                self.sigma_floor,
             ));
         }
         let mut acc: Vec<Acc<D>> = vec![Acc::<D>::default(); k];
@@ -244,8 +258,9 @@ impl SedsProblem {
                         fx[a] += h * y[c][a];
                     }
                 }
-                let g: [f64; D] = std::array::from_fn(|a| fx[a] - v[a]);
-                cost += 0.5 * norm2(&g) - lambda * (lmax + s.ln());
+                let wi = self.weights.get(i).copied().unwrap_or(1.0);
+                let g: [f64; D] = std::array::from_fn(|a| wi * (fx[a] - v[a]));
+                cost += 0.5 * norm2(&g) / wi.max(f64::MIN_POSITIVE) - lambda * (lmax + s.ln());
                 for c in 0..k {
                     let h = l[c];
                     let cc = h * ((0..D).map(|a| g[a] * (y[c][a] - fx[a])).sum::<f64>() - lambda);
@@ -273,7 +288,7 @@ impl SedsProblem {
             let gs: [[f64; D]; D] = std::array::from_fn(|p| {
                 std::array::from_fn(|q| 0.5 * (a.uu[p][q] - a.c * f.sinv[p][q]))
             });
-            o += write_chol_grad(&mut g[o..], &gs, &f.l, inv_n);
+            o += write_chol_grad(&mut g[o..], &gs, &f.l_param, inv_n);
             for p in 0..D {
                 for q in 0..p {
                     g[o] = 0.5 * (a.g_a[p][q] - a.g_a[q][p]) * inv_n;
@@ -394,7 +409,8 @@ struct Fixed<const D: usize> {
     prior: f64,
     log_weight: f64,
     mu: [f64; D],
-    l: [[f64; D]; D],
+    /// The free factor: Σ = L Lᵀ + floor·I.
+    l_param: [[f64; D]; D],
     linv: [[f64; D]; D],
     sinv: [[f64; D]; D],
     a: [[f64; D]; D],
@@ -406,11 +422,18 @@ struct Fixed<const D: usize> {
 }
 
 impl<const D: usize> Fixed<D> {
-    fn from_theta(t: &[f64], log_z: f64, delta: f64) -> Self {
+    fn from_theta(t: &[f64], log_z: f64, delta: f64, floor: f64) -> Self {
         let log_prior = t[0] - log_z;
         let mu: [f64; D] = std::array::from_fn(|a| t[1 + a]);
         let mut o = 1 + D;
-        let l = read_fixed_log_chol::<D>(&t[o..]);
+        let l_param = read_fixed_log_chol::<D>(&t[o..]);
+        let sigma: [[f64; D]; D] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| {
+                (0..D).map(|r| l_param[i][r] * l_param[j][r]).sum::<f64>()
+                    + if i == j { floor } else { 0.0 }
+            })
+        });
+        let l = cholesky_fixed(&sigma);
         o += tri(D);
         let mut a = [[0.0; D]; D];
         for i in 0..D {
@@ -443,7 +466,7 @@ impl<const D: usize> Fixed<D> {
             prior: log_prior.exp(),
             log_weight: log_prior - 0.5 * log_det_sigma - 0.5 * D as f64 * ln2pi,
             mu,
-            l,
+            l_param,
             sinv: gram_t(&linv),
             linv,
             a,
@@ -454,6 +477,26 @@ impl<const D: usize> Fixed<D> {
             log_det_lambda,
         }
     }
+}
+
+/// Cholesky factor of an SPD matrix (Σ = L Lᵀ + floor·I with floor ≥ 0 and a factor with
+/// positive diagonal is SPD, so the square roots are of positive numbers).
+fn cholesky_fixed<const D: usize>(a: &[[f64; D]; D]) -> [[f64; D]; D] {
+    let mut l = [[0.0; D]; D];
+    for i in 0..D {
+        for j in 0..=i {
+            let mut s = a[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                l[i][i] = s.max(f64::MIN_POSITIVE).sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    l
 }
 
 fn read_fixed_log_chol<const D: usize>(t: &[f64]) -> [[f64; D]; D] {
@@ -526,6 +569,8 @@ mod tests {
             v,
             delta: 1e-3,
             density_weight: 0.05,
+            sigma_floor: 0.02,
+            weights: (0..n).map(|i| 0.5 + (i % 3) as f64).collect(),
         };
         let th: Vec<f64> = (0..p.len()).map(|_| rng.gen_range(-0.6..0.6)).collect();
         (p, th)

@@ -10,7 +10,8 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use clap::Parser;
 use shared_intent::behavior::{
-    learn, load_demos, metrics, preprocess::preprocess, ComponentChoice, LearnOptions, Objective,
+    learn_tuned, load_demos, metrics, preprocess::preprocess, ComponentChoice, LearnOptions,
+    Objective, SedsTuning,
 };
 
 #[derive(Debug, Parser)]
@@ -19,8 +20,8 @@ struct Args {
     /// Directory of LASA CSV files; default: the first `shared/datasets/lasa` found above the repository.
     #[arg(long)]
     data: Option<PathBuf>,
-    /// Largest K tried by BIC.
-    #[arg(long, default_value_t = 10)]
+    /// Largest K tried by BIC (the published protocol's 15).
+    #[arg(long, default_value_t = 15)]
     k_max: usize,
     /// Learning runs per shape (the time reported is the median; figures are from the first run).
     #[arg(long, default_value_t = 3)]
@@ -34,13 +35,34 @@ struct Args {
     /// L-BFGS iteration limit.
     #[arg(long, default_value_t = LearnOptions::default().max_iterations)]
     max_iterations: usize,
+    /// Seed of the k-means++ initialisation.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Trim samples slower than this fraction of the peak speed at both ends (0: none, as the protocol).
+    #[arg(long, default_value_t = 0.0)]
+    trim: f64,
+    /// SEDS stability margin δ (normalised units).
+    #[arg(long, default_value_t = SedsTuning::default().delta)]
+    delta: f64,
+    /// Variance floor of Σ_ξ (normalised units).
+    #[arg(long, default_value_t = SedsTuning::default().sigma_floor)]
+    sigma_floor: f64,
+    /// Weight of the position-density regulariser of the MSE.
+    #[arg(long, default_value_t = SedsTuning::default().density_weight)]
+    density_weight: f64,
+    /// Exponent of the slow-sample weights of the MSE (0 = plain MSE).
+    #[arg(long, default_value_t = SedsTuning::default().speed_weight_gamma)]
+    speed_weight_gamma: f64,
     /// Objective: mse or likelihood.
     #[arg(long, default_value = "mse")]
     objective: String,
 }
 
 /// SEDS per-shape reference (train RMSE, test RMSE, train ė, test ė) from the dataset README.
-const SEDS: &[(&str, f64, f64, f64, f64)] = &[
+/// (shape, train RMSE, test RMSE, train ė, test ė).
+type SedsRow = (&'static str, f64, f64, f64, f64);
+
+const SEDS: &[SedsRow] = &[
     ("Angle", 4.69, 9.24, 0.021, 0.027),
     ("BendedLine", 4.13, 8.25, 0.304, 0.276),
     ("DoubleBendedLine", 3.02, 2.96, 0.181, 0.149),
@@ -105,6 +127,12 @@ fn main() -> anyhow::Result<()> {
     if shapes.is_empty() {
         bail!("no single-pattern shapes in {}", dir.display());
     }
+    let tuning = SedsTuning {
+        delta: args.delta,
+        sigma_floor: args.sigma_floor,
+        density_weight: args.density_weight,
+        speed_weight_gamma: args.speed_weight_gamma,
+    };
     let mut rows = Vec::new();
     for path in &shapes {
         let shape = path
@@ -121,20 +149,14 @@ fn main() -> anyhow::Result<()> {
         };
         opts.preprocessing.train_demos = Some((0, 3));
         opts.preprocessing.subsample = args.subsample;
-        opts.seed = std::env::var("SI_SEED")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(0);
-        opts.preprocessing.trim_speed_fraction = std::env::var("SI_TRIM")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(0.0);
+        opts.seed = args.seed;
+        opts.preprocessing.trim_speed_fraction = args.trim;
         let mut times = Vec::new();
         let mut model = None;
         for _ in 0..args.repeats.max(1) {
             let t = Instant::now();
-            let m =
-                learn(&demos, &opts, &mut |_| {}).with_context(|| format!("learning {shape}"))?;
+            let m = learn_tuned(&demos, &opts, &tuning, &mut |_| {})
+                .with_context(|| format!("learning {shape}"))?;
             times.push(t.elapsed().as_secs_f64());
             model.get_or_insert(m);
         }
@@ -173,8 +195,9 @@ fn main() -> anyhow::Result<()> {
 
 fn print_table(rows: &[Row], args: &Args) {
     println!(
-        "Protocol: train demos 0-3, test 4-6, every {} sample(s), K by BIC up to {}, objective {}, L-BFGS ≤ {} iterations; time = median of {} learning run(s).\n",
-        args.subsample, args.k_max, args.objective, args.max_iterations, args.repeats.max(1)
+        "Protocol: train demos 0-3, test 4-6, every {} sample(s), K by BIC up to {}, objective {}, L-BFGS ≤ {} iterations, seed {}, trim {}; tuning δ {}, Σ floor {}, density weight {}, speed-weight γ {}; time = median of {} learning run(s).\n",
+        args.subsample, args.k_max, args.objective, args.max_iterations, args.seed, args.trim,
+        args.delta, args.sigma_floor, args.density_weight, args.speed_weight_gamma, args.repeats.max(1)
     );
     println!("| shape | K | train vRMSE | test vRMSE | SEDS train / test vRMSE | train ė | test ė | SEDS train / test ė | train DTWD | test DTWD | max eig(A+Aᵀ) | converged | learn s |");
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
@@ -234,6 +257,23 @@ fn print_table(rows: &[Row], args: &Args) {
         mean(&|r| r.train.dtwd), std(&|r| r.train.dtwd),
         mean(&|r| r.test.dtwd), std(&|r| r.test.dtwd),
     );
+    let seds: Vec<_> = SEDS
+        .iter()
+        .filter(|s| rows.iter().any(|r| r.shape == s.0))
+        .collect();
+    if !seds.is_empty() {
+        let m = |f: &dyn Fn(&SedsRow) -> f64| {
+            seds.iter().map(|s| f(s)).sum::<f64>() / seds.len() as f64
+        };
+        println!(
+            "| SEDS, per-shape table, same {} shapes | {:.2} | {:.2} | {:.3} | {:.3} | – | – |",
+            seds.len(),
+            m(&|s| s.1),
+            m(&|s| s.2),
+            m(&|s| s.3),
+            m(&|s| s.4)
+        );
+    }
     println!("| SEDS (README, 26 shapes) | 3.58 ± 1.21 | 6.34 ± 6.70 | 0.066 ± 0.070 | 0.099 ± 0.062 | 2782 ± 4182 | 3954 ± 7406 |");
     println!(
         "\nWorst max eig(A^k + A^kᵀ) over all shapes: {worst_eig:.3e}; worst converged fraction: {worst_conv:.4}; learning time per shape: median {:.3} s, max {:.3} s.",
