@@ -4,7 +4,7 @@ pub mod data;
 mod error;
 pub mod evaluate;
 pub mod metrics;
-mod model_fit;
+pub mod model_fit;
 pub mod plots;
 pub mod scenario;
 pub mod sim_user;

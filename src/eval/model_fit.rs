@@ -34,6 +34,12 @@ pub fn fit_model(
     scenario: &ScenarioOptions,
 ) -> Result<Model, EvalError> {
     let set = demo_set(demos, dim);
+    Ok(learn(&set, &learn_options(scenario), &mut |_| {})?)
+}
+
+/// The learning options scenarios use; with them, `demos.csv` of a scenario learns exactly
+/// its `model.json` again (learning is deterministic for a given seed).
+pub fn learn_options(scenario: &ScenarioOptions) -> LearnOptions {
     let mut opts = LearnOptions {
         components: ComponentChoice::Auto {
             max: scenario.max_components.max(1),
@@ -43,5 +49,5 @@ pub fn fit_model(
     };
     opts.preprocessing.length_unit = "m".into();
     opts.preprocessing.smoothing_window = scenario.smoothing.max(1);
-    Ok(learn(&set, &opts, &mut |_| {})?)
+    opts
 }

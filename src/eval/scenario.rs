@@ -213,21 +213,16 @@ pub fn demonstrations(
         .collect()
 }
 
-/// Writes demonstrations as `demo,t,x,y,z,vx,vy,vz` (velocities by backward difference).
+/// Writes demonstrations in the behaviour layer's format (`demo,t,x,y,z,vx,vy,vz`, velocities
+/// by forward difference), the file `shared-intent learn` reads.
 pub fn write_demos_csv(path: &std::path::Path, demos: &[Trajectory]) -> Result<(), EvalError> {
-    let mut s = String::from("demo,t,x,y,z,vx,vy,vz\n");
-    for (k, d) in demos.iter().enumerate() {
-        for i in 0..d.len() {
-            let p = d.positions[i];
-            let v = d.velocity(i);
-            s.push_str(&format!(
-                "{k},{},{},{},{},{},{},{}\n",
-                d.times[i], p.x, p.y, p.z, v.x, v.y, v.z
-            ));
-        }
-    }
-    std::fs::write(path, s).map_err(|source| EvalError::Io {
+    let file = std::fs::File::create(path).map_err(|source| EvalError::Io {
         path: path.to_path_buf(),
         source,
-    })
+    })?;
+    crate::behavior::write_demos(
+        &super::model_fit::demo_set(demos, 3),
+        std::io::BufWriter::new(file),
+    )?;
+    Ok(())
 }

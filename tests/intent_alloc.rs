@@ -1,0 +1,107 @@
+//! After warm-up, a predictor step allocates nothing: counted with a global allocator in this
+//! test binary of its own (so no other test's allocations interfere).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+
+use glam::DVec3;
+use shared_intent::behavior::{Component, Gmr, SedsParams};
+use shared_intent::intent::{
+    build_predictor, Method, Observation, Posterior, PredictorConfig, Window,
+};
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::SeqCst) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::SeqCst) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn model(k: usize) -> Arc<Gmr> {
+    let components = (0..k)
+        .map(|i| {
+            let w = 0.3 * i as f64;
+            Component {
+                prior: 1.0 / k as f64,
+                mu_x: vec![0.1 * i as f64, -0.2, 0.05],
+                sigma_x: vec![0.04, 0.0, 0.0, 0.0, 0.04, 0.0, 0.0, 0.0, 0.04],
+                a: vec![-2.0, -2.0 * w, 0.0, 2.0 * w, -2.0, 0.0, 0.0, 0.0, -2.0],
+            }
+        })
+        .collect();
+    let p = SedsParams { dim: 3, components };
+    Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")))
+}
+
+#[test]
+fn no_predictor_allocates_per_step_after_warm_up() {
+    // The counter itself works: a deliberate allocation is seen.
+    ALLOCATIONS.store(0, Ordering::SeqCst);
+    COUNTING.store(true, Ordering::SeqCst);
+    drop(std::hint::black_box(Vec::<u8>::with_capacity(16)));
+    COUNTING.store(false, Ordering::SeqCst);
+    assert!(ALLOCATIONS.load(Ordering::SeqCst) >= 1);
+
+    let gmr = model(8);
+    let goals: Vec<DVec3> = (0..8)
+        .map(|i| DVec3::new(0.1 * i as f64 - 0.4, 0.3, 0.1))
+        .collect();
+    let cfg = PredictorConfig {
+        window: 20,
+        ..Default::default()
+    };
+    for method in Method::ALL {
+        let mut p = build_predictor(method, &cfg, gmr.clone());
+        p.set_goals(&goals);
+        let mut window = Window::new(cfg.window);
+        let mut out = Posterior::default();
+        let obs = |i: usize| Observation {
+            seq: i as u64,
+            time: i as f64 * 0.02,
+            position: DVec3::new(0.01 * i as f64, -0.5 + 0.01 * i as f64, 0.02),
+            velocity: DVec3::new(0.5, 0.5, 0.0),
+        };
+        // Warm-up: fill the window once.
+        for i in 0..cfg.window {
+            window.push(obs(i));
+            p.step(&window, &mut out);
+        }
+        ALLOCATIONS.store(0, Ordering::SeqCst);
+        COUNTING.store(true, Ordering::SeqCst);
+        for i in cfg.window..cfg.window + 200 {
+            window.push(obs(i));
+            p.step(&window, &mut out);
+        }
+        // A reset and a new approach also reuse the buffers.
+        p.reset();
+        window.clear();
+        for i in 0..30 {
+            window.push(obs(i));
+            p.step(&window, &mut out);
+        }
+        COUNTING.store(false, Ordering::SeqCst);
+        let n = ALLOCATIONS.load(Ordering::SeqCst);
+        assert_eq!(n, 0, "{method}: {n} allocations in 230 steps");
+        assert!(out.best.is_some(), "{method} predicted nothing");
+    }
+}
