@@ -7,7 +7,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::data::{GoalSet, Trajectory};
-use super::metrics::{lags, LagStats, StepStats, StepTimer, FOLLOW_STEPS};
+use super::metrics::{lags, windows_after_changes, LagStats, StepStats, StepTimer, FOLLOW_STEPS};
 use super::EvalError;
 use crate::behavior::Gmr;
 use crate::intent::{
@@ -110,6 +110,7 @@ pub fn evaluate(
         let mut timer = StepTimer::new();
         let mut scores = Vec::with_capacity(trajectories.len());
         let mut all_lags = Vec::new();
+        let mut available = Vec::new();
         for tr in trajectories {
             predictor.reset();
             window.clear();
@@ -140,6 +141,7 @@ pub fn evaluate(
             }
             let l = lags(&tr.goals, &predicted, FOLLOW_STEPS);
             all_lags.extend_from_slice(&l);
+            available.extend(windows_after_changes(&tr.goals));
             scores.push(TrajectoryScore {
                 id: tr.id.clone(),
                 scored,
@@ -155,7 +157,7 @@ pub fn evaluate(
             accuracy: (scored > 0).then(|| correct as f64 / scored as f64),
             scored,
             correct,
-            lag: LagStats::from_lags(&all_lags),
+            lag: LagStats::from_lags_censored(&all_lags, &available),
             step_us: timer.stats(),
             trajectories: scores,
         });
@@ -186,6 +188,7 @@ pub fn to_json(e: &Evaluation) -> serde_json::Value {
                     "max": r.lag.max,
                     "never": r.lag.never,
                     "changes": r.lag.changes,
+                    "mean_censored": r.lag.mean_censored,
                 },
                 "step_us": {"mean": r.step_us.mean, "p99": r.step_us.p99},
                 "trajectories": r.trajectories.iter().map(|t| serde_json::json!({

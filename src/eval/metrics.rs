@@ -26,6 +26,17 @@ pub fn lags(labels: &[usize], predicted: &[Option<usize>], hold: usize) -> Vec<O
     out
 }
 
+/// Steps available after each change of goal: to the next change or the end.
+pub fn windows_after_changes(labels: &[usize]) -> Vec<usize> {
+    let n = labels.len();
+    let changes: Vec<usize> = (1..n).filter(|&i| labels[i] != labels[i - 1]).collect();
+    changes
+        .iter()
+        .enumerate()
+        .map(|(k, &c)| changes.get(k + 1).copied().unwrap_or(n) - c)
+        .collect()
+}
+
 /// Mean, median and max of the lags that were followed, and how many never were.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct LagStats {
@@ -34,9 +45,28 @@ pub struct LagStats {
     pub median: Option<f64>,
     pub max: Option<usize>,
     pub never: usize,
+    /// Mean over all changes with a never-followed change counted as the steps that
+    /// remained after it (a lower bound on its lag): comparable across methods that miss
+    /// different numbers of changes, unlike `mean`.
+    pub mean_censored: Option<f64>,
 }
 
 impl LagStats {
+    /// `available[i]`: the steps after change i (see [`windows_after_changes`]); may be
+    /// empty, in which case `mean_censored` is `None`.
+    pub fn from_lags_censored(lags: &[Option<usize>], available: &[usize]) -> Self {
+        let mut s = Self::from_lags(lags);
+        if available.len() == lags.len() && !lags.is_empty() {
+            let total: usize = lags
+                .iter()
+                .zip(available)
+                .map(|(l, a)| l.unwrap_or(*a))
+                .sum();
+            s.mean_censored = Some(total as f64 / lags.len() as f64);
+        }
+        s
+    }
+
     pub fn from_lags(lags: &[Option<usize>]) -> Self {
         let mut got: Vec<usize> = lags.iter().flatten().copied().collect();
         got.sort_unstable();
@@ -56,6 +86,7 @@ impl LagStats {
             median,
             max: got.last().copied(),
             never,
+            mean_censored: None,
         }
     }
 }
@@ -123,6 +154,9 @@ mod tests {
         assert_eq!((s.changes, s.never, s.max), (4, 1, Some(10)));
         assert_eq!(s.median, Some(5.0));
         assert!((s.mean.unwrap_or_default() - 6.0).abs() < 1e-12);
+        assert_eq!(windows_after_changes(&[0, 0, 1, 1, 1, 0, 0]), vec![3, 2]);
+        let c = LagStats::from_lags_censored(&[Some(1), None], &[3, 2]);
+        assert_eq!(c.mean_censored, Some(1.5));
     }
 
     #[test]

@@ -3,11 +3,13 @@
 pub mod data;
 mod error;
 pub mod evaluate;
+pub mod lasa;
 pub mod metrics;
 pub mod model_fit;
 pub mod plots;
 pub mod scenario;
 pub mod sim_user;
+pub mod speed;
 
 pub use data::{
     load_goals, load_trajectories, write_goals, write_trajectories, Goal, GoalSet, Trajectory,

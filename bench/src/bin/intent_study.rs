@@ -1,0 +1,446 @@
+//! Regenerates the intent-inference section of BENCHMARKS.md (bench/results/intent.md) in one
+//! command: the paper's scenarios over several seeds, the memory-based cost that gives the
+//! collinear bias, the window length sweep, the LASA real-motion benchmark and the step times
+//! of every predictor with their growth over goals, N and K.
+//!
+//! cargo run --release -p shared-intent-bench --bin intent_study [-- --out bench/results/intent.md]
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Parser;
+use shared_intent::behavior::Gmr;
+use shared_intent::eval::lasa::{self, LasaOptions};
+use shared_intent::eval::speed::{goal_row, synthetic_params, time_step};
+use shared_intent::eval::{build_scenario, evaluate, EvalOptions, Evaluation, ScenarioOptions};
+use shared_intent::intent::{MemoryCost, Method, PredictorConfig};
+
+#[derive(Debug, Parser)]
+#[command(about = "Intent-inference study: scenarios, LASA benchmark, predictor speed")]
+struct Args {
+    /// Where to write the markdown section.
+    #[arg(long, default_value = "bench/results/intent.md")]
+    out: PathBuf,
+    /// Seeds of the simulated user for the scenarios (1..=seeds).
+    #[arg(long, default_value_t = 5)]
+    seeds: u64,
+    /// Directory of LASA CSV files; default: the first `shared/datasets/lasa` above the repository.
+    #[arg(long)]
+    lasa: Option<PathBuf>,
+    /// Skip the LASA benchmark (it learns 17 models).
+    #[arg(long)]
+    skip_lasa: bool,
+    /// Batches of the speed measurement (each 200 steps).
+    #[arg(long, default_value_t = 40)]
+    batches: usize,
+}
+
+fn find_lasa() -> Option<PathBuf> {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).parent()?;
+    repo.ancestors()
+        .skip(1)
+        .map(|a| a.join("shared/datasets/lasa"))
+        .find(|p| p.is_dir())
+}
+
+const RUN: &str = "cargo run --release -p shared-intent-bench --bin intent_study";
+
+fn pct(v: Option<f64>) -> String {
+    v.map_or_else(|| "–".into(), |x| format!("{:.1} %", 100.0 * x))
+}
+
+fn num(v: Option<f64>) -> String {
+    v.map_or_else(|| "–".into(), |x| format!("{x:.1}"))
+}
+
+struct Seeded {
+    seed: u64,
+    eval: Evaluation,
+}
+
+fn scenario_runs(name: &str, seeds: u64, cfg: &PredictorConfig) -> anyhow::Result<Vec<Seeded>> {
+    (1..=seeds)
+        .map(|seed| {
+            let sc = build_scenario(
+                name,
+                &ScenarioOptions {
+                    seed,
+                    ..Default::default()
+                },
+            )?;
+            let opts = EvalOptions {
+                config: cfg.clone(),
+                ..Default::default()
+            };
+            let eval = evaluate(Arc::new(sc.model.gmr().clone()), &sc.goals, &sc.trajectories, &opts)?;
+            Ok(Seeded { seed, eval })
+        })
+        .collect()
+}
+
+fn stats(v: &[f64]) -> (f64, f64, f64) {
+    let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (mean, lo, hi)
+}
+
+fn scenario_section(md: &mut String, seeds: u64, cfg: &PredictorConfig) -> anyhow::Result<()> {
+    writeln!(md, "## The paper's scenarios (simulated user, model learned from its demonstrations)\n")?;
+    writeln!(
+        md,
+        "Each scenario is generated for seeds 1..={seeds} of the simulated user (noise, start jitter, \
+         demonstrations, hence a different learned model each time) and evaluated with the default \
+         predictor config (N = {}, ε = {}). Accuracy: mean over seeds [min – max]. Lag after a change \
+         of goal (steps until the prediction is the new goal and stays so for 5 steps): mean over the \
+         changes that were followed, and the censored mean where a change never followed counts as the \
+         steps that remained (a lower bound, comparable across methods). One seed reproduces with \
+         `shared-intent scenario NAME --out DIR --seed S && shared-intent eval --model DIR/model.json \
+         --goals DIR/goals.csv --trajectories DIR/traj.csv`.\n",
+        cfg.window, cfg.epsilon
+    )?;
+    for name in ["two-bins", "collinear", "unintended-right"] {
+        let runs = scenario_runs(name, seeds, cfg)?;
+        writeln!(md, "### `{name}`\n")?;
+        writeln!(
+            md,
+            "| method | accuracy | lag mean (followed) | lag median | lag max | never followed | lag mean (censored) |"
+        )?;
+        writeln!(md, "| --- | --- | --- | --- | --- | --- | --- |")?;
+        for m in Method::ALL {
+            let acc: Vec<f64> = runs
+                .iter()
+                .filter_map(|r| r.eval.method(m).and_then(|x| x.accuracy))
+                .collect();
+            let (mean, lo, hi) = stats(&acc);
+            // Pool the lags of all seeds.
+            let mut lags = Vec::new();
+            let mut never = 0;
+            let mut changes = 0;
+            let mut cens = Vec::new();
+            for r in &runs {
+                if let Some(x) = r.eval.method(m) {
+                    for t in &x.trajectories {
+                        lags.extend(t.lags.iter().flatten().map(|&l| l as f64));
+                    }
+                    never += x.lag.never;
+                    changes += x.lag.changes;
+                    if let Some(c) = x.lag.mean_censored {
+                        cens.push(c * x.lag.changes as f64);
+                    }
+                }
+            }
+            lags.sort_by(f64::total_cmp);
+            let lag_mean = (!lags.is_empty()).then(|| lags.iter().sum::<f64>() / lags.len() as f64);
+            let median = (!lags.is_empty()).then(|| lags[lags.len() / 2]);
+            let max = lags.last().copied();
+            let censored = (changes > 0).then(|| cens.iter().sum::<f64>() / changes as f64);
+            writeln!(
+                md,
+                "| {m} | {:.1} % [{:.1} – {:.1}] | {} | {} | {} | {never}/{changes} | {} |",
+                100.0 * mean,
+                100.0 * lo,
+                100.0 * hi,
+                if changes > 0 { num(lag_mean) } else { "–".into() },
+                if changes > 0 { num(median) } else { "–".into() },
+                if changes > 0 { num(max) } else { "–".into() },
+                if changes > 0 { num(censored) } else { "–".into() },
+            )?;
+        }
+        let per_seed: Vec<String> = runs
+            .iter()
+            .map(|r| {
+                let a = |m| pct(r.eval.method(m).and_then(|x| x.accuracy));
+                format!(
+                    "seed {}: amnesic {}, memory {}, spd {}, sdd {}",
+                    r.seed,
+                    a(Method::Amnesic),
+                    a(Method::Memory),
+                    a(Method::Spd),
+                    a(Method::Sdd)
+                )
+            })
+            .collect();
+        writeln!(md, "\nPer seed: {}.\n", per_seed.join("; "))?;
+    }
+    Ok(())
+}
+
+fn memory_cost_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> {
+    writeln!(md, "## Which memory-based cost gives the collinear bias\n")?;
+    writeln!(
+        md,
+        "`collinear`, seed 1: the user approaches the nearer Goal 1. Share of scored steps on which \
+         the memory-based predictor picks each goal (a tie predicts nothing). Reproduce with \
+         `shared-intent eval ... --methods memory --config C.toml` where C.toml holds \
+         `[memory]\\ncost = \"path-length\"` or `\"squared-steps\"`.\n"
+    )?;
+    let sc = build_scenario("collinear", &ScenarioOptions::default())?;
+    writeln!(md, "| cost | Goal 1 (intended, near) | Goal 2 (far) | tie |")?;
+    writeln!(md, "| --- | --- | --- | --- |")?;
+    for cost in [MemoryCost::PathLength, MemoryCost::SquaredSteps] {
+        let mut c = cfg.clone();
+        c.memory.cost = cost;
+        let opts = EvalOptions {
+            methods: vec![Method::Memory],
+            config: c,
+            keep_series: true,
+        };
+        let e = evaluate(Arc::new(sc.model.gmr().clone()), &sc.goals, &sc.trajectories, &opts)?;
+        let (mut g1, mut g2, mut tie, mut n) = (0, 0, 0, 0);
+        if let Some(r) = e.method(Method::Memory) {
+            for t in &r.trajectories {
+                for p in t.probabilities.iter().skip(cfg.window - 1) {
+                    n += 1;
+                    if (p[0] - p[1]).abs() < 1e-12 {
+                        tie += 1;
+                    } else if p[0] > p[1] {
+                        g1 += 1;
+                    } else {
+                        g2 += 1;
+                    }
+                }
+            }
+        }
+        let f = |x: usize| format!("{:.1} %", 100.0 * x as f64 / n.max(1) as f64);
+        writeln!(
+            md,
+            "| {} | {} | {} | {} |",
+            match cost {
+                MemoryCost::PathLength => "path length",
+                MemoryCost::SquaredSteps => "sum of squared steps (default)",
+            },
+            f(g1),
+            f(g2),
+            f(tie)
+        )?;
+    }
+    writeln!(md)?;
+    Ok(())
+}
+
+fn window_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> {
+    writeln!(md, "## Window length N (two-bins, seed 1)\n")?;
+    writeln!(
+        md,
+        "After a change of goal the window still holds N samples of the old motion, so SDD and SPD \
+         follow in roughly N/2 steps; a longer window smooths noise. Reproduce a row with \
+         `shared-intent eval ... --window N`.\n"
+    )?;
+    let sc = build_scenario("two-bins", &ScenarioOptions::default())?;
+    writeln!(md, "| N | spd accuracy | spd lag mean | sdd accuracy | sdd lag mean |")?;
+    writeln!(md, "| --- | --- | --- | --- | --- |")?;
+    for n in [6, 8, 10, 12, 16, 20, 30] {
+        let mut c = cfg.clone();
+        c.window = n;
+        let opts = EvalOptions {
+            methods: vec![Method::Spd, Method::Sdd],
+            config: c,
+            keep_series: false,
+        };
+        let e = evaluate(Arc::new(sc.model.gmr().clone()), &sc.goals, &sc.trajectories, &opts)?;
+        let g = |m| e.method(m);
+        writeln!(
+            md,
+            "| {n} | {} | {} | {} | {} |",
+            pct(g(Method::Spd).and_then(|r| r.accuracy)),
+            num(g(Method::Spd).and_then(|r| r.lag.mean_censored)),
+            pct(g(Method::Sdd).and_then(|r| r.accuracy)),
+            num(g(Method::Sdd).and_then(|r| r.lag.mean_censored)),
+        )?;
+    }
+    writeln!(md)?;
+    Ok(())
+}
+
+fn lasa_section(md: &mut String, dir: &Path, cfg: &PredictorConfig) -> anyhow::Result<()> {
+    writeln!(md, "## Real human motion: LASA handwriting\n")?;
+    let t0 = Instant::now();
+    let opts = LasaOptions {
+        eval: EvalOptions {
+            config: cfg.clone(),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let rep = lasa::run(dir, &opts).with_context(|| format!("LASA benchmark on {}", dir.display()))?;
+    writeln!(
+        md,
+        "{} single-pattern shapes, models learned from demos 0-3 (every 2nd sample, K by BIC ≤ {}, \
+         MSE); {} test cases (demos 4-6 resampled to {} Hz) among 3 goals: the true end, one beside \
+         the path, one along the initial heading; the true goal's id rotates. Window N = {}. \
+         Accuracy = share of samples from the N-th on whose most probable goal is the true one; mean \
+         over cases. ({:.0} s.)\n",
+        rep.shapes.len(),
+        opts.max_components,
+        rep.cases.len(),
+        opts.rate_hz,
+        cfg.window,
+        t0.elapsed().as_secs_f64()
+    )?;
+    writeln!(md, "| shape | K | amnesic | memory | spd | sdd |")?;
+    writeln!(md, "| --- | --- | --- | --- | --- | --- |")?;
+    for (shape, k) in &rep.shapes {
+        let cases: Vec<_> = rep.cases.iter().filter(|c| &c.shape == shape).collect();
+        let mean = |m: Method| {
+            let v: Vec<f64> = cases
+                .iter()
+                .filter_map(|c| c.accuracy.iter().find(|a| a.0 == m).map(|a| a.1))
+                .collect();
+            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+        };
+        writeln!(
+            md,
+            "| {shape} | {k} | {} | {} | {} | {} |",
+            pct(mean(Method::Amnesic)),
+            pct(mean(Method::Memory)),
+            pct(mean(Method::Spd)),
+            pct(mean(Method::Sdd))
+        )?;
+    }
+    writeln!(
+        md,
+        "| **mean** | | **{}** | **{}** | **{}** | **{}** |\n",
+        pct(rep.mean(Method::Amnesic)),
+        pct(rep.mean(Method::Memory)),
+        pct(rep.mean(Method::Spd)),
+        pct(rep.mean(Method::Sdd))
+    )?;
+    let best = rep
+        .mean(Method::Sdd)
+        .unwrap_or(0.0)
+        .max(rep.mean(Method::Spd).unwrap_or(0.0));
+    let mem = rep.mean(Method::Memory).unwrap_or(0.0);
+    writeln!(
+        md,
+        "Target: best of SDD/SPD ≥ 85 % and ≥ 15 points above memory-based. Measured: best {:.1} %, \
+         memory-based {:.1} %, margin {:.1} points — {}.\n",
+        100.0 * best,
+        100.0 * mem,
+        100.0 * (best - mem),
+        if best >= 0.85 && best - mem >= 0.15 { "met" } else { "**not met**" }
+    )?;
+    Ok(())
+}
+
+fn speed_section(md: &mut String, batches: usize) -> anyhow::Result<()> {
+    writeln!(md, "## Time per step (release build, this machine)\n")?;
+    writeln!(
+        md,
+        "Median [p99] over {batches} batches of the mean time of 200 consecutive steps along an \
+         approach (the caches work as in use), d = 3, synthetic stable models. Headline: 8 goals, \
+         N = 20, K = 8. Targets: SDD ≤ 10 µs, SPD ≤ 100 µs median. Cross-check with criterion: \
+         `cargo bench -p shared-intent-bench --bench predictors`.\n"
+    )?;
+    let model = |k: usize| -> anyhow::Result<Arc<Gmr>> {
+        Ok(Arc::new(Gmr::new(&synthetic_params(3, k, 7))?))
+    };
+    let cfg_n = |n: usize| PredictorConfig {
+        window: n,
+        ..Default::default()
+    };
+    let t = |m, cfg: &PredictorConfig, gmr: Arc<Gmr>, goals: usize| {
+        let tm = time_step(m, cfg, gmr, &goal_row(goals), batches, 200);
+        (tm.median_ns / 1000.0, tm.p99_ns / 1000.0)
+    };
+    let cell = |(a, b): (f64, f64)| format!("{a:.2} [{b:.2}]");
+    writeln!(md, "| method | 8 goals, N = 20, K = 8 (µs) | target |")?;
+    writeln!(md, "| --- | --- | --- |")?;
+    let gmr8 = model(8)?;
+    for m in Method::ALL {
+        let v = t(m, &cfg_n(20), gmr8.clone(), 8);
+        let target = match m {
+            Method::Sdd => format!("≤ 10 µs: {}", if v.0 <= 10.0 { "met" } else { "**not met**" }),
+            Method::Spd => format!("≤ 100 µs: {}", if v.0 <= 100.0 { "met" } else { "**not met**" }),
+            _ => "–".into(),
+        };
+        writeln!(md, "| {m} | {} | {target} |", cell(v))?;
+    }
+    writeln!(md, "\nGrowth over the number of goals (N = 20, K = 8), µs:\n")?;
+    let goals = [2, 4, 8, 16];
+    writeln!(md, "| method | {} |", goals.map(|g| format!("{g} goals")).join(" | "))?;
+    writeln!(md, "| --- |{}", " --- |".repeat(goals.len()))?;
+    for m in Method::ALL {
+        let row: Vec<String> = goals
+            .iter()
+            .map(|&g| cell(t(m, &cfg_n(20), gmr8.clone(), g)))
+            .collect();
+        writeln!(md, "| {m} | {} |", row.join(" | "))?;
+    }
+    writeln!(md, "\nGrowth over the window N (8 goals, K = 8; SPD horizon 20), µs:\n")?;
+    let ns = [10, 20, 40, 80];
+    writeln!(md, "| method | {} |", ns.map(|n| format!("N = {n}")).join(" | "))?;
+    writeln!(md, "| --- |{}", " --- |".repeat(ns.len()))?;
+    for m in [Method::Spd, Method::Sdd] {
+        let row: Vec<String> = ns
+            .iter()
+            .map(|&n| cell(t(m, &cfg_n(n), gmr8.clone(), 8)))
+            .collect();
+        writeln!(md, "| {m} | {} |", row.join(" | "))?;
+    }
+    writeln!(md, "\nGrowth over the components K (8 goals, N = 20), µs:\n")?;
+    let ks = [1, 2, 4, 8, 16];
+    writeln!(md, "| method | {} |", ks.map(|k| format!("K = {k}")).join(" | "))?;
+    writeln!(md, "| --- |{}", " --- |".repeat(ks.len()))?;
+    for m in [Method::Spd, Method::Sdd] {
+        let mut row = Vec::new();
+        for &k in &ks {
+            row.push(cell(t(m, &cfg_n(20), model(k)?, 8)));
+        }
+        writeln!(md, "| {m} | {} |", row.join(" | "))?;
+    }
+    writeln!(md, "\nSPD's horizon (points of the predicted continuation; 8 goals, N = 20, K = 8), µs:\n")?;
+    let hs = [10, 20, 40];
+    writeln!(md, "| horizon | {} |", hs.map(|h| h.to_string()).join(" | "))?;
+    writeln!(md, "| --- |{}", " --- |".repeat(hs.len()))?;
+    let row: Vec<String> = hs
+        .iter()
+        .map(|&h| {
+            let mut c = cfg_n(20);
+            c.spd.horizon = h;
+            cell(t(Method::Spd, &c, gmr8.clone(), 8))
+        })
+        .collect();
+    writeln!(md, "| spd | {} |\n", row.join(" | "))?;
+    Ok(())
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let cfg = PredictorConfig::default();
+    let mut md = String::new();
+    writeln!(md, "# Intent inference: the paper's study replicated\n")?;
+    writeln!(
+        md,
+        "Everything below is regenerated by `{RUN}` (release build) and was measured on this \
+         machine (2 cores, shared). The predictors' defaults: N = {}, ε = {}, SPD horizon {}, \
+         memory-based cost squared steps.\n",
+        cfg.window, cfg.epsilon, cfg.spd.horizon
+    )?;
+    let t0 = Instant::now();
+    scenario_section(&mut md, args.seeds, &cfg)?;
+    eprintln!("scenarios done ({:.0} s)", t0.elapsed().as_secs_f64());
+    memory_cost_section(&mut md, &cfg)?;
+    window_section(&mut md, &cfg)?;
+    eprintln!("sweeps done ({:.0} s)", t0.elapsed().as_secs_f64());
+    if !args.skip_lasa {
+        match args.lasa.clone().or_else(find_lasa) {
+            Some(dir) => lasa_section(&mut md, &dir, &cfg)?,
+            None => {
+                writeln!(md, "## Real human motion: LASA handwriting\n\nSkipped: no LASA data found (pass --lasa DIR).\n")?;
+                eprintln!("LASA data not found; skipped");
+            }
+        }
+        eprintln!("LASA done ({:.0} s)", t0.elapsed().as_secs_f64());
+    }
+    speed_section(&mut md, args.batches)?;
+    if let Some(dir) = args.out.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    std::fs::write(&args.out, &md).with_context(|| format!("writing {}", args.out.display()))?;
+    print!("{md}");
+    Ok(())
+}
