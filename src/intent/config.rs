@@ -81,7 +81,7 @@ pub struct SpdConfig {
 impl Default for SpdConfig {
     fn default() -> Self {
         Self {
-            horizon: 20,
+            horizon: 10,
             dt: None,
             tolerance: 0.0,
         }

@@ -4,6 +4,7 @@
 
 pub mod amnesic;
 pub mod config;
+mod dtw_kernel;
 mod error;
 pub mod memory;
 pub mod method;

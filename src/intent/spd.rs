@@ -16,7 +16,8 @@ use super::config::{PredictorConfig, SpdConfig};
 use super::mirror::{Mirror, Sync};
 use super::posterior::{max_entropy, normalised_priors};
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
-use crate::behavior::{dtw_distance, DtwScratch, Gmr};
+use super::dtw_kernel::{dtw, DtwRows};
+use crate::behavior::Gmr;
 
 /// Rollout step used before two observations give a sample interval (50 Hz, the paper's rate).
 const FALLBACK_DT: f64 = 0.02;
@@ -37,7 +38,7 @@ pub struct Spd {
     /// Points actually used of each rollout (fewer than `len` when it converged early).
     lengths: Vec<usize>,
     joined: Vec<DVec3>,
-    dtw: DtwScratch,
+    dtw: DtwRows,
 }
 
 impl Spd {
@@ -57,7 +58,7 @@ impl Spd {
             rollouts: Vec::new(),
             lengths: Vec::new(),
             joined: Vec::with_capacity(2 * len),
-            dtw: DtwScratch::with_capacity(len),
+            dtw: DtwRows::with_capacity(2 * len),
         }
     }
 
@@ -170,7 +171,7 @@ impl GoalPredictor for Spd {
                 let take = (tail_len - 1).min(self.len.saturating_sub(n));
                 self.joined
                     .extend_from_slice(&self.rollouts[tail + 1..tail + 1 + take]);
-                *cost = dtw_distance(
+                *cost = dtw(
                     &self.joined,
                     &self.rollouts[reference..reference + reference_len],
                     &mut self.dtw,
