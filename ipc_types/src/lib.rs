@@ -1,1 +1,22 @@
-pub mod placeholder {}
+//! The shared-memory contract of shared-intent: the messages the four pipeline processes (and
+//! any foreign process — a device driver, a robot driver, a GUI, a logger, in any language)
+//! exchange over iceoryx2, the names of the services they meet on, and the checks every
+//! receiver applies before trusting a message.
+//!
+//! Everything here is `#[repr(C)]` with a fixed layout (asserted by tests and documented in
+//! `docs/ipc.md`), carries an explicit `#[type_name]` so that a peer in another language can
+//! name the same type, and uses SI units as in ROS REP 103: metres, metres per second,
+//! nanoseconds of CLOCK_MONOTONIC.
+
+mod messages;
+mod names;
+mod seq;
+mod validate;
+
+pub use messages::{
+    command_flags, hand_pose_flags, intent_flags, Command, GoalSet, HandPose, Intent, RobotState,
+    MAX_GOALS, NONE,
+};
+pub use names::{ServiceNames, Topic, DEFAULT_PREFIX};
+pub use seq::{SeqTracker, SeqVerdict};
+pub use validate::{Limits, ValidationError};

@@ -1,0 +1,224 @@
+//! The messages. Field order is part of the contract: never reorder, only append in a new
+//! type name.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Most goals a goal set may hold.
+pub const MAX_GOALS: usize = 16;
+
+/// "No goal" / "no index" in `u32` fields (`Intent::best`, `Command::goal_id`).
+pub const NONE: u32 = u32::MAX;
+
+/// Bits of [`HandPose::flags`].
+pub mod hand_pose_flags {
+    /// The device lost tracking; position is the last known one and must not be acted on.
+    pub const TRACKING_LOST: u32 = 1 << 0;
+}
+
+/// Bits of [`Intent::flags`].
+pub mod intent_flags {
+    /// The window is not full yet: the posterior is uniform or from too few samples.
+    pub const WARMING_UP: u32 = 1 << 0;
+    /// Poses were skipped (overrun) before this one; the window still holds them.
+    pub const SKIPPED_POSES: u32 = 1 << 1;
+    /// The goal set is empty: nothing to predict, `best` is [`super::NONE`].
+    pub const NO_GOALS: u32 = 1 << 2;
+}
+
+/// Bits of [`Command::flags`].
+pub mod command_flags {
+    /// α > 0: the command contains planned motion.
+    pub const ASSISTED: u32 = 1 << 0;
+    /// No usable intent for this pose: the user's command was passed through (α = 0).
+    pub const INTENT_STALE: u32 = 1 << 1;
+    /// Commands stopped arriving: the actuator commands zero velocity.
+    pub const SAFE_STOP: u32 = 1 << 2;
+}
+
+/// One sample of the operator's hand (the input device), published at a fixed rate.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("shared_intent::HandPose")]
+pub struct HandPose {
+    /// Increases by exactly one per pose; gaps mean lost poses.
+    pub seq: u64,
+    /// CLOCK_MONOTONIC at capture, ns.
+    pub stamp_ns: u64,
+    /// Metres.
+    pub position: [f64; 3],
+    /// Unit quaternion x, y, z, w.
+    pub orientation: [f64; 4],
+    /// Device buttons, one bit each (device-defined).
+    pub buttons: u32,
+    /// [`hand_pose_flags`].
+    pub flags: u32,
+}
+
+impl Default for HandPose {
+    /// At the origin with the identity orientation.
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            stamp_ns: 0,
+            position: [0.0; 3],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            buttons: 0,
+            flags: 0,
+        }
+    }
+}
+
+/// The candidate goals Ω. Published with history 1 so a late joiner gets the current set.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("shared_intent::GoalSet")]
+pub struct GoalSet {
+    /// Increases whenever the set changes; intents name the version they were computed on.
+    pub version: u64,
+    /// Valid entries in `ids`/`positions`, at most [`MAX_GOALS`].
+    pub count: u32,
+    pub _pad: u32,
+    /// Caller-chosen identifiers, echoed in [`Command::goal_id`].
+    pub ids: [u32; MAX_GOALS],
+    /// Metres.
+    pub positions: [[f64; 3]; MAX_GOALS],
+}
+
+impl Default for GoalSet {
+    fn default() -> Self {
+        Self {
+            version: 0,
+            count: 0,
+            _pad: 0,
+            ids: [0; MAX_GOALS],
+            positions: [[0.0; 3]; MAX_GOALS],
+        }
+    }
+}
+
+impl GoalSet {
+    /// A goal set from positions, ids 0..n. Returns `None` when there are more than
+    /// [`MAX_GOALS`].
+    pub fn from_positions(version: u64, positions: &[[f64; 3]]) -> Option<Self> {
+        if positions.len() > MAX_GOALS {
+            return None;
+        }
+        let mut set = Self {
+            version,
+            count: positions.len() as u32,
+            ..Self::default()
+        };
+        for (i, p) in positions.iter().enumerate() {
+            set.ids[i] = i as u32;
+            set.positions[i] = *p;
+        }
+        Some(set)
+    }
+
+    /// The valid positions (clamped to [`MAX_GOALS`] so a bad count cannot index out of range).
+    pub fn valid_positions(&self) -> &[[f64; 3]] {
+        &self.positions[..(self.count as usize).min(MAX_GOALS)]
+    }
+}
+
+/// The inference result for one pose: the posterior over the goals and the planned motion.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("shared_intent::Intent")]
+pub struct Intent {
+    /// `seq` of the pose this answers.
+    pub seq: u64,
+    /// `stamp_ns` of the pose this answers.
+    pub stamp_ns: u64,
+    /// CLOCK_MONOTONIC when this intent was sent, ns.
+    pub sent_ns: u64,
+    /// [`GoalSet::version`] the posterior refers to.
+    pub goal_set_version: u64,
+    /// Number of goals; `probabilities` past it are zero.
+    pub count: u32,
+    /// Index into the goal set of the most probable goal, [`NONE`] for none.
+    pub best: u32,
+    /// c(G*) = P(G*) − max_{G≠G*} P(G), in [0, 1].
+    pub confidence: f64,
+    pub probabilities: [f64; MAX_GOALS],
+    /// p_T = f̂(ξ_T − G*), m/s; zero when there is no best goal.
+    pub planned_velocity: [f64; 3],
+    /// Which predictor produced it (see `docs/ipc.md`: 0 sdd, 1 spd, 2 amnesic, 3 memory).
+    pub method: u32,
+    /// [`intent_flags`].
+    pub flags: u32,
+}
+
+impl Default for Intent {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            stamp_ns: 0,
+            sent_ns: 0,
+            goal_set_version: 0,
+            count: 0,
+            best: NONE,
+            confidence: 0.0,
+            probabilities: [0.0; MAX_GOALS],
+            planned_velocity: [0.0; 3],
+            method: 0,
+            flags: 0,
+        }
+    }
+}
+
+/// The blended velocity command for the robot, one per pose.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("shared_intent::Command")]
+pub struct Command {
+    /// `seq` of the pose this answers.
+    pub seq: u64,
+    /// `stamp_ns` of the pose this answers.
+    pub stamp_ns: u64,
+    /// CLOCK_MONOTONIC when this command was sent, ns.
+    pub sent_ns: u64,
+    /// u* = (1 − α) u_T + α p_T, m/s.
+    pub velocity: [f64; 3],
+    /// u_T, the user's own command, m/s.
+    pub user_velocity: [f64; 3],
+    /// p_T, m/s (zero when none).
+    pub planned_velocity: [f64; 3],
+    /// α in [0, 1].
+    pub alpha: f64,
+    /// [`GoalSet::ids`] entry of the predicted goal, [`NONE`] for none.
+    pub goal_id: u32,
+    /// [`command_flags`].
+    pub flags: u32,
+}
+
+impl Default for Command {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            stamp_ns: 0,
+            sent_ns: 0,
+            velocity: [0.0; 3],
+            user_velocity: [0.0; 3],
+            planned_velocity: [0.0; 3],
+            alpha: 0.0,
+            goal_id: NONE,
+            flags: 0,
+        }
+    }
+}
+
+/// The state of the (simulated) arm after executing a command.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("shared_intent::RobotState")]
+pub struct RobotState {
+    /// `seq` of the command last executed.
+    pub seq: u64,
+    /// CLOCK_MONOTONIC of this state, ns.
+    pub stamp_ns: u64,
+    /// End-effector position, metres.
+    pub position: [f64; 3],
+    /// End-effector velocity, m/s.
+    pub velocity: [f64; 3],
+}

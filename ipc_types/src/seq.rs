@@ -1,0 +1,80 @@
+//! Sequence accounting at a receiver: lost and out-of-order messages.
+
+/// What a newly received sequence number means relative to what came before.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SeqVerdict {
+    /// The first message seen.
+    First,
+    /// Exactly the next one.
+    Next,
+    /// Newer, with `missing` messages skipped (lost or dropped on overrun).
+    Gap { missing: u64 },
+    /// Older than or equal to one already seen: out of order or duplicated.
+    Stale,
+}
+
+/// Counts gaps and reorderings of a stream whose `seq` increases by one per message.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SeqTracker {
+    last: Option<u64>,
+    /// Messages accepted (first, next or after a gap).
+    pub received: u64,
+    /// Sequence numbers skipped.
+    pub missing: u64,
+    /// Messages that arrived with a seq not above the newest seen.
+    pub out_of_order: u64,
+}
+
+impl SeqTracker {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The newest accepted seq.
+    pub fn last(&self) -> Option<u64> {
+        self.last
+    }
+
+    /// Records `seq` and classifies it. Stale messages do not move `last`.
+    pub fn observe(&mut self, seq: u64) -> SeqVerdict {
+        let verdict = match self.last {
+            None => SeqVerdict::First,
+            Some(l) if seq == l.wrapping_add(1) => SeqVerdict::Next,
+            Some(l) if seq > l => SeqVerdict::Gap {
+                missing: seq - l - 1,
+            },
+            Some(_) => SeqVerdict::Stale,
+        };
+        match verdict {
+            SeqVerdict::Stale => self.out_of_order += 1,
+            SeqVerdict::Gap { missing } => {
+                self.missing += missing;
+                self.received += 1;
+                self.last = Some(seq);
+            }
+            _ => {
+                self.received += 1;
+                self.last = Some(seq);
+            }
+        }
+        verdict
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_gaps_and_reordering() {
+        let mut t = SeqTracker::new();
+        assert_eq!(t.observe(5), SeqVerdict::First);
+        assert_eq!(t.observe(6), SeqVerdict::Next);
+        assert_eq!(t.observe(9), SeqVerdict::Gap { missing: 2 });
+        assert_eq!(t.observe(8), SeqVerdict::Stale);
+        assert_eq!(t.observe(9), SeqVerdict::Stale);
+        assert_eq!(t.observe(10), SeqVerdict::Next);
+        assert_eq!((t.received, t.missing, t.out_of_order), (4, 2, 2));
+        assert_eq!(t.last(), Some(10));
+    }
+}

@@ -1,0 +1,353 @@
+//! The checks every receiver applies before a message reaches computation. A foreign process
+//! may write anything into shared memory; nothing non-finite, out of range or inconsistent
+//! gets past these.
+
+use crate::messages::{Command, GoalSet, HandPose, Intent, RobotState, MAX_GOALS, NONE};
+
+/// Bounds of plausible values. The defaults fit a tabletop arm; a receiver may widen them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Largest |position| component, metres.
+    pub max_position: f64,
+    /// Largest |velocity| component, m/s.
+    pub max_speed: f64,
+    /// How far a stamp may lie in the receiver's future (clock skew between cores), ns.
+    pub max_future_ns: u64,
+    /// Tolerance on the norm of a quaternion.
+    pub quaternion_tolerance: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_position: 100.0,
+            max_speed: 100.0,
+            max_future_ns: 1_000_000_000,
+            quaternion_tolerance: 1e-2,
+        }
+    }
+}
+
+/// Why a message was refused, naming the message and the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ValidationError {
+    #[error("{message}.{field} is not finite")]
+    NotFinite {
+        message: &'static str,
+        field: &'static str,
+    },
+    #[error("{message}.{field} = {value} exceeds the limit {limit}")]
+    OutOfRange {
+        message: &'static str,
+        field: &'static str,
+        value: f64,
+        limit: f64,
+    },
+    #[error("{message}.count = {count} exceeds MAX_GOALS = {MAX_GOALS}")]
+    Count { message: &'static str, count: u32 },
+    #[error("{message}.{field} = {value} is not a valid index below {count}")]
+    Index {
+        message: &'static str,
+        field: &'static str,
+        value: u32,
+        count: u32,
+    },
+    #[error("{message}.{field} = {stamp} ns is implausible ({reason}; now {now} ns)")]
+    Stamp {
+        message: &'static str,
+        field: &'static str,
+        stamp: u64,
+        now: u64,
+        reason: &'static str,
+    },
+    #[error("{message}.orientation has norm {norm}, expected a unit quaternion")]
+    Quaternion { message: &'static str, norm: f64 },
+    #[error("service prefix {prefix:?} {reason}")]
+    Prefix {
+        prefix: String,
+        reason: &'static str,
+    },
+}
+
+fn finite_vec(
+    message: &'static str,
+    field: &'static str,
+    v: &[f64],
+    limit: f64,
+) -> Result<(), ValidationError> {
+    for &x in v {
+        if !x.is_finite() {
+            return Err(ValidationError::NotFinite { message, field });
+        }
+        if x.abs() > limit {
+            return Err(ValidationError::OutOfRange {
+                message,
+                field,
+                value: x,
+                limit,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn stamp(
+    message: &'static str,
+    field: &'static str,
+    stamp: u64,
+    now: u64,
+    limits: &Limits,
+) -> Result<(), ValidationError> {
+    let err = |reason| {
+        Err(ValidationError::Stamp {
+            message,
+            field,
+            stamp,
+            now,
+            reason,
+        })
+    };
+    if stamp == 0 {
+        return err("zero");
+    }
+    if stamp > now.saturating_add(limits.max_future_ns) {
+        return err("in the future");
+    }
+    Ok(())
+}
+
+fn unit_interval(
+    message: &'static str,
+    field: &'static str,
+    x: f64,
+) -> Result<(), ValidationError> {
+    if !x.is_finite() {
+        return Err(ValidationError::NotFinite { message, field });
+    }
+    if !(0.0..=1.0 + 1e-9).contains(&x) {
+        return Err(ValidationError::OutOfRange {
+            message,
+            field,
+            value: x,
+            limit: 1.0,
+        });
+    }
+    Ok(())
+}
+
+impl HandPose {
+    /// Finite, bounded position; unit quaternion; plausible stamp at receive time `now_ns`.
+    pub fn validate(&self, now_ns: u64, limits: &Limits) -> Result<(), ValidationError> {
+        const M: &str = "HandPose";
+        stamp(M, "stamp_ns", self.stamp_ns, now_ns, limits)?;
+        finite_vec(M, "position", &self.position, limits.max_position)?;
+        finite_vec(M, "orientation", &self.orientation, 2.0)?;
+        let norm = self.orientation.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if (norm - 1.0).abs() > limits.quaternion_tolerance {
+            return Err(ValidationError::Quaternion { message: M, norm });
+        }
+        Ok(())
+    }
+}
+
+impl GoalSet {
+    /// count ≤ MAX_GOALS and every valid position finite and bounded.
+    pub fn validate(&self, limits: &Limits) -> Result<(), ValidationError> {
+        const M: &str = "GoalSet";
+        if self.count as usize > MAX_GOALS {
+            return Err(ValidationError::Count {
+                message: M,
+                count: self.count,
+            });
+        }
+        for p in self.valid_positions() {
+            finite_vec(M, "positions", p, limits.max_position)?;
+        }
+        Ok(())
+    }
+}
+
+impl Intent {
+    /// count ≤ MAX_GOALS, best < count (or NONE), probabilities and confidence in [0, 1],
+    /// bounded plan, plausible stamps.
+    pub fn validate(&self, now_ns: u64, limits: &Limits) -> Result<(), ValidationError> {
+        const M: &str = "Intent";
+        stamp(M, "stamp_ns", self.stamp_ns, now_ns, limits)?;
+        stamp(M, "sent_ns", self.sent_ns, now_ns, limits)?;
+        if self.count as usize > MAX_GOALS {
+            return Err(ValidationError::Count {
+                message: M,
+                count: self.count,
+            });
+        }
+        if self.best != NONE && self.best >= self.count {
+            return Err(ValidationError::Index {
+                message: M,
+                field: "best",
+                value: self.best,
+                count: self.count,
+            });
+        }
+        unit_interval(M, "confidence", self.confidence)?;
+        for &p in &self.probabilities[..self.count as usize] {
+            unit_interval(M, "probabilities", p)?;
+        }
+        finite_vec(
+            M,
+            "planned_velocity",
+            &self.planned_velocity,
+            limits.max_speed,
+        )
+    }
+}
+
+impl Command {
+    /// Finite, bounded velocities; α in [0, 1]; plausible stamps.
+    pub fn validate(&self, now_ns: u64, limits: &Limits) -> Result<(), ValidationError> {
+        const M: &str = "Command";
+        stamp(M, "stamp_ns", self.stamp_ns, now_ns, limits)?;
+        stamp(M, "sent_ns", self.sent_ns, now_ns, limits)?;
+        finite_vec(M, "velocity", &self.velocity, limits.max_speed)?;
+        finite_vec(M, "user_velocity", &self.user_velocity, limits.max_speed)?;
+        finite_vec(
+            M,
+            "planned_velocity",
+            &self.planned_velocity,
+            limits.max_speed,
+        )?;
+        unit_interval(M, "alpha", self.alpha)
+    }
+}
+
+impl RobotState {
+    /// Finite, bounded position and velocity; plausible stamp.
+    pub fn validate(&self, now_ns: u64, limits: &Limits) -> Result<(), ValidationError> {
+        const M: &str = "RobotState";
+        stamp(M, "stamp_ns", self.stamp_ns, now_ns, limits)?;
+        finite_vec(M, "position", &self.position, limits.max_position)?;
+        finite_vec(M, "velocity", &self.velocity, limits.max_speed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const NOW: u64 = 10_000_000_000;
+
+    fn pose() -> HandPose {
+        HandPose {
+            seq: 1,
+            stamp_ns: NOW - 1000,
+            position: [0.1, 0.2, 0.3],
+            ..HandPose::default()
+        }
+    }
+
+    #[test]
+    fn good_pose_passes_and_bad_fields_are_named() {
+        let l = Limits::default();
+        assert!(pose().validate(NOW, &l).is_ok());
+        let mut p = pose();
+        p.position[1] = f64::NAN;
+        assert_eq!(
+            p.validate(NOW, &l),
+            Err(ValidationError::NotFinite {
+                message: "HandPose",
+                field: "position"
+            })
+        );
+        let mut p = pose();
+        p.position[0] = 1e6;
+        assert!(matches!(
+            p.validate(NOW, &l),
+            Err(ValidationError::OutOfRange {
+                field: "position",
+                ..
+            })
+        ));
+        let mut p = pose();
+        p.orientation = [0.0; 4];
+        assert!(matches!(
+            p.validate(NOW, &l),
+            Err(ValidationError::Quaternion { .. })
+        ));
+        let mut p = pose();
+        p.stamp_ns = 0;
+        assert!(matches!(
+            p.validate(NOW, &l),
+            Err(ValidationError::Stamp { .. })
+        ));
+        let mut p = pose();
+        p.stamp_ns = NOW + 5_000_000_000;
+        assert!(p
+            .validate(NOW, &l)
+            .unwrap_err()
+            .to_string()
+            .contains("future"));
+    }
+
+    #[test]
+    fn goal_set_count_is_bounded() {
+        let l = Limits::default();
+        let mut g = GoalSet::from_positions(1, &[[0.0; 3], [1.0, 0.0, 0.0]]).unwrap();
+        assert!(g.validate(&l).is_ok());
+        g.count = 17;
+        assert!(matches!(
+            g.validate(&l),
+            Err(ValidationError::Count { count: 17, .. })
+        ));
+        assert_eq!(g.valid_positions().len(), MAX_GOALS);
+        assert!(GoalSet::from_positions(1, &[[0.0; 3]; 17]).is_none());
+        let mut g = GoalSet::from_positions(1, &[[0.0; 3]]).unwrap();
+        g.positions[0][2] = f64::INFINITY;
+        assert!(g.validate(&l).is_err());
+        // Garbage past count is ignored.
+        g.positions[0][2] = 0.0;
+        g.positions[5][0] = f64::NAN;
+        assert!(g.validate(&l).is_ok());
+    }
+
+    #[test]
+    fn intent_and_command_checks() {
+        let l = Limits::default();
+        let mut i = Intent {
+            seq: 3,
+            stamp_ns: NOW - 10,
+            sent_ns: NOW - 5,
+            count: 2,
+            best: 1,
+            confidence: 0.5,
+            ..Intent::default()
+        };
+        i.probabilities[0] = 0.25;
+        i.probabilities[1] = 0.75;
+        assert!(i.validate(NOW, &l).is_ok());
+        i.best = 2;
+        assert!(matches!(
+            i.validate(NOW, &l),
+            Err(ValidationError::Index { .. })
+        ));
+        i.best = NONE;
+        assert!(i.validate(NOW, &l).is_ok());
+        i.confidence = 1.5;
+        assert!(i.validate(NOW, &l).is_err());
+        i.confidence = 0.5;
+        i.probabilities[1] = f64::NAN;
+        assert!(i.validate(NOW, &l).is_err());
+
+        let mut c = Command {
+            seq: 3,
+            stamp_ns: NOW - 10,
+            sent_ns: NOW - 5,
+            alpha: 0.3,
+            ..Command::default()
+        };
+        assert!(c.validate(NOW, &l).is_ok());
+        c.velocity[0] = 1e9;
+        assert!(c.validate(NOW, &l).is_err());
+        c.velocity[0] = 0.0;
+        c.alpha = -0.1;
+        assert!(c.validate(NOW, &l).is_err());
+    }
+}
