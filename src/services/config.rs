@@ -1,0 +1,362 @@
+//! The pipeline configuration (TOML). Every service reads the same file, so one file
+//! describes a whole deployment; every field has a default, so an empty file is valid.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::assist::AssistConfig;
+
+/// How a service waits for its next input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum WaitMode {
+    /// Block on the topic's event service: no CPU while idle, a wake-up per message.
+    Event,
+    /// Busy-poll the subscriber: lowest latency, one core per waiting process.
+    Spin,
+    /// Sleep until shortly before the next sample is due (the input is periodic), spin
+    /// briefly around the due time, then fall back to the event.
+    Hybrid,
+}
+
+impl std::fmt::Display for WaitMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            WaitMode::Event => "event",
+            WaitMode::Spin => "spin",
+            WaitMode::Hybrid => "hybrid",
+        })
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WaitConfig {
+    pub mode: WaitMode,
+    /// Hybrid: start spinning this long before the next sample is due, µs.
+    pub spin_before_us: u64,
+    /// Hybrid: keep spinning this long after it was due before blocking on the event, µs.
+    pub spin_after_us: u64,
+}
+
+impl Default for WaitConfig {
+    fn default() -> Self {
+        Self {
+            mode: WaitMode::Hybrid,
+            spin_before_us: 60,
+            spin_after_us: 150,
+        }
+    }
+}
+
+/// A latency budget: the `percentile` of a stage must stay at or below `value_us`; every
+/// sample above `value_us` counts as a miss.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Budget {
+    pub value_us: f64,
+    pub percentile: f64,
+}
+
+/// One budget per measured stage.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Budgets {
+    pub end_to_end: Budget,
+    pub inference: Budget,
+    pub pose_to_infer: Budget,
+    pub infer_to_blend: Budget,
+    pub blend_to_actuate: Budget,
+}
+
+impl Default for Budgets {
+    fn default() -> Self {
+        let b = |value_us, percentile| Budget {
+            value_us,
+            percentile,
+        };
+        Self {
+            end_to_end: b(250.0, 99.0),
+            inference: b(100.0, 99.0),
+            pose_to_infer: b(100.0, 99.0),
+            infer_to_blend: b(100.0, 99.0),
+            blend_to_actuate: b(100.0, 99.0),
+        }
+    }
+}
+
+/// Where the publisher's poses come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum SourceKind {
+    /// The simulated user on the scene: follows its own dynamics with noise, changes its mind.
+    Sim,
+    /// Replay of a CSV file of positions.
+    Csv,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PublishConfig {
+    pub source: SourceKind,
+    /// CSV file to replay (source = "csv"): columns x,y,z in metres (a `t` column is ignored;
+    /// rows are sent at `rate_hz`).
+    pub csv: Option<PathBuf>,
+    /// Goal file (CSV x,y,z per goal, metres); the default scene when absent.
+    pub goals: Option<PathBuf>,
+    /// Number of goals of the generated scene when no goal file is given.
+    pub goal_count: usize,
+    /// Poses to publish; 0 means until stopped (or the end of the CSV).
+    pub poses: u64,
+    /// The simulated user switches its goal after this fraction of `poses`.
+    pub change_at: f64,
+    /// Seed of the simulated user's noise.
+    pub seed: u64,
+    /// Wait for the downstream services to subscribe before the first pose, s (0: do not wait).
+    pub wait_for_readers_s: f64,
+}
+
+impl Default for PublishConfig {
+    fn default() -> Self {
+        Self {
+            source: SourceKind::Sim,
+            csv: None,
+            goals: None,
+            goal_count: 2,
+            poses: 0,
+            change_at: 0.4,
+            seed: 7,
+            wait_for_readers_s: 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InferConfig {
+    /// Predictor by name (sdd, spd, amnesic, memory).
+    pub method: String,
+    /// Window length N.
+    pub window: usize,
+    /// Model file; the embedded default model when absent.
+    pub model: Option<PathBuf>,
+}
+
+impl Default for InferConfig {
+    fn default() -> Self {
+        Self {
+            method: "sdd".into(),
+            window: 10,
+            model: None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BlendConfig {
+    /// An intent older than this (pose capture to now) is stale: the user passes through, µs.
+    pub max_intent_age_us: u64,
+}
+
+impl Default for BlendConfig {
+    fn default() -> Self {
+        Self {
+            max_intent_age_us: 5_000,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActuateConfig {
+    /// With no command for this long the arm commands zero velocity (safe stop), ms.
+    pub command_timeout_ms: u64,
+    /// Log every executed command to this CSV file.
+    pub log: Option<PathBuf>,
+    /// Initial end-effector position, metres.
+    pub start: [f64; 3],
+}
+
+impl Default for ActuateConfig {
+    fn default() -> Self {
+        Self {
+            command_timeout_ms: 100,
+            log: None,
+            start: [0.0; 3],
+        }
+    }
+}
+
+/// The whole configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PipelineConfig {
+    /// Service-name prefix; two pipelines with different prefixes never see each other.
+    pub prefix: String,
+    /// Pose rate, Hz.
+    pub rate_hz: f64,
+    /// Subscriber queue depth of every topic: how many messages a slow reader may fall behind
+    /// before the oldest are overwritten (and counted as lost).
+    pub queue_depth: usize,
+    pub wait: WaitConfig,
+    pub budgets: Budgets,
+    pub publish: PublishConfig,
+    pub infer: InferConfig,
+    pub blend: BlendConfig,
+    pub actuate: ActuateConfig,
+    pub assist: AssistConfig,
+}
+
+impl Default for PipelineConfig {
+    fn default() -> Self {
+        Self {
+            prefix: ipc_types::DEFAULT_PREFIX.into(),
+            rate_hz: 50.0,
+            queue_depth: 64,
+            wait: WaitConfig::default(),
+            budgets: Budgets::default(),
+            publish: PublishConfig::default(),
+            infer: InferConfig::default(),
+            blend: BlendConfig::default(),
+            actuate: ActuateConfig::default(),
+            assist: AssistConfig::default(),
+        }
+    }
+}
+
+/// A configuration value that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read config {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("config {path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("config field {field}: {reason}")]
+    Invalid { field: String, reason: String },
+}
+
+fn invalid(field: &str, reason: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+impl PipelineConfig {
+    /// Reads and validates a TOML file; errors name the file, the line and the field.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.into(),
+            source,
+        })?;
+        let cfg: Self = toml::from_str(&text).map_err(|e| ConfigError::Parse {
+            path: path.into(),
+            message: e.to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The TOML text of this config (what `run` hands to its children).
+    pub fn to_toml(&self) -> String {
+        // Plain data with finite floats always serialises.
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        ipc_types::ServiceNames::new(&self.prefix).map_err(|e| invalid("prefix", e.to_string()))?;
+        if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= 100_000.0) {
+            return Err(invalid(
+                "rate_hz",
+                format!("must be in (0, 100000], got {}", self.rate_hz),
+            ));
+        }
+        if !(1..=4096).contains(&self.queue_depth) {
+            return Err(invalid("queue_depth", "must be in 1..=4096"));
+        }
+        for (name, b) in [
+            ("budgets.end_to_end", self.budgets.end_to_end),
+            ("budgets.inference", self.budgets.inference),
+            ("budgets.pose_to_infer", self.budgets.pose_to_infer),
+            ("budgets.infer_to_blend", self.budgets.infer_to_blend),
+            ("budgets.blend_to_actuate", self.budgets.blend_to_actuate),
+        ] {
+            if !(b.value_us.is_finite() && b.value_us > 0.0) {
+                return Err(invalid(name, "value_us must be positive"));
+            }
+            if !(b.percentile > 0.0 && b.percentile <= 100.0) {
+                return Err(invalid(name, "percentile must be in (0, 100]"));
+            }
+        }
+        if !(2..=10_000).contains(&self.infer.window) {
+            return Err(invalid("infer.window", "must be in 2..=10000"));
+        }
+        if !(0.0..=1.0).contains(&self.publish.change_at) {
+            return Err(invalid("publish.change_at", "must be in [0, 1]"));
+        }
+        if self.publish.goal_count == 0 || self.publish.goal_count > ipc_types::MAX_GOALS {
+            return Err(invalid(
+                "publish.goal_count",
+                format!("must be in 1..={}", ipc_types::MAX_GOALS),
+            ));
+        }
+        if self.publish.source == SourceKind::Csv && self.publish.csv.is_none() {
+            return Err(invalid("publish.csv", "source = \"csv\" needs a csv file"));
+        }
+        if self.blend.max_intent_age_us == 0 {
+            return Err(invalid("blend.max_intent_age_us", "must be positive"));
+        }
+        if self.actuate.command_timeout_ms == 0 {
+            return Err(invalid("actuate.command_timeout_ms", "must be positive"));
+        }
+        if self.actuate.start.iter().any(|v| !v.is_finite()) {
+            return Err(invalid("actuate.start", "must be finite"));
+        }
+        self.assist
+            .validate()
+            .map_err(|e| invalid(&format!("assist.{}", e.field), e.reason))?;
+        Ok(())
+    }
+
+    /// The pose period, ns.
+    pub fn period_ns(&self) -> u64 {
+        (1e9 / self.rate_hz).round() as u64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_file_is_the_default_and_round_trips() {
+        let cfg: PipelineConfig = toml::from_str("").unwrap();
+        assert_eq!(cfg, PipelineConfig::default());
+        let back: PipelineConfig = toml::from_str(&cfg.to_toml()).unwrap();
+        assert_eq!(back, cfg);
+        assert!(cfg.validate().is_ok());
+    }
+
+    #[test]
+    fn errors_name_file_line_and_field() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("c.toml");
+        std::fs::write(&p, "rate_hz = 50.0\n[wait]\nmode = \"sleepy\"\n").unwrap();
+        let e = PipelineConfig::load(&p).unwrap_err().to_string();
+        assert!(e.contains("c.toml") && e.contains("line 3"), "{e}");
+        std::fs::write(&p, "rate_hz = -1.0\n").unwrap();
+        let e = PipelineConfig::load(&p).unwrap_err().to_string();
+        assert!(e.contains("rate_hz"), "{e}");
+        std::fs::write(&p, "[assist]\nalpha_max = 2.0\n").unwrap();
+        let e = PipelineConfig::load(&p).unwrap_err().to_string();
+        assert!(e.contains("assist.alpha_max"), "{e}");
+        std::fs::write(&p, "bogus = 1\n").unwrap();
+        let e = PipelineConfig::load(&p).unwrap_err().to_string();
+        assert!(e.contains("bogus"), "{e}");
+    }
+}

@@ -1,0 +1,230 @@
+//! iceoryx2 ports of the pipeline: one node per service process, a publisher that notifies the
+//! topic's event service after each send, and a subscriber with an optional listener to sleep on.
+//!
+//! Every process opens a topic with the same quality of service, so whoever comes first creates
+//! it and the others' checks pass; a foreign process that opens with defaults is compatible.
+
+use std::fmt::Debug;
+use std::time::Duration;
+
+use anyhow::{anyhow, Context};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use ipc_types::{ServiceNames, Topic};
+
+/// The iceoryx2 service flavour of the pipeline: inter-process, single-threaded ports.
+pub type Ipc = ipc::Service;
+
+/// Most publishers per topic: the pipeline's own plus a foreign one (a second device, a test).
+pub const MAX_PUBLISHERS: usize = 4;
+/// Most subscribers per topic: the pipeline's own plus loggers, GUIs, tests.
+pub const MAX_SUBSCRIBERS: usize = 16;
+
+/// The node of one service process and the names of its pipeline.
+pub struct Ports {
+    node: Node<Ipc>,
+    names: ServiceNames,
+    queue_depth: usize,
+}
+
+impl Ports {
+    /// Creates the node `PREFIX/role` with iceoryx2's signal handling disabled (this process
+    /// owns the signals, see [`super::shutdown`]), after cleaning up what crashed runs left.
+    pub fn new(prefix: &str, role: &str, queue_depth: usize) -> anyhow::Result<Self> {
+        let names = ServiceNames::new(prefix).context("invalid pipeline prefix")?;
+        let node_name: NodeName = names
+            .node(role)
+            .as_str()
+            .try_into()
+            .map_err(|e| anyhow!("invalid node name {:?}: {e:?}", names.node(role)))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>()
+            .map_err(|e| anyhow!("cannot create iceoryx2 node {node_name}: {e:?}"))?;
+        super::cleanup::remove_dead_nodes();
+        let _ = node.try_cleanup_dead_nodes();
+        Ok(Self {
+            node,
+            names,
+            queue_depth,
+        })
+    }
+
+    pub fn names(&self) -> &ServiceNames {
+        &self.names
+    }
+
+    pub fn node(&self) -> &Node<Ipc> {
+        &self.node
+    }
+
+    fn service_name(&self, topic: Topic) -> anyhow::Result<ServiceName> {
+        let name = self.names.of(topic);
+        name.as_str()
+            .try_into()
+            .map_err(|e| anyhow!("invalid service name {name:?}: {e:?}"))
+    }
+
+    fn pubsub<T: Debug + ZeroCopySend>(
+        &self,
+        topic: Topic,
+    ) -> anyhow::Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>>
+    {
+        let name = self.service_name(topic)?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .subscriber_max_buffer_size(self.queue_depth.max(1))
+            .history_size(topic.history())
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| anyhow!("cannot open publish-subscribe service {name}: {e:?}"))
+    }
+
+    fn event(&self, topic: Topic) -> anyhow::Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>> {
+        let name = self.service_name(topic)?;
+        self.node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(MAX_PUBLISHERS)
+            .max_listeners(MAX_SUBSCRIBERS)
+            .open_or_create()
+            .map_err(|e| anyhow!("cannot open event service {name}: {e:?}"))
+    }
+
+    /// A publisher on `topic` that wakes the topic's listeners after every send.
+    pub fn publisher<T: Debug + ZeroCopySend + Copy>(&self, topic: Topic) -> anyhow::Result<Out<T>> {
+        let service = self.pubsub::<T>(topic)?;
+        let publisher = service
+            .publisher_builder()
+            .create()
+            .map_err(|e| anyhow!("cannot create publisher on {}: {e:?}", self.names.of(topic)))?;
+        let notifier = self
+            .event(topic)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| anyhow!("cannot create notifier on {}: {e:?}", self.names.of(topic)))?;
+        Ok(Out {
+            publisher,
+            notifier,
+            service,
+        })
+    }
+
+    /// A subscriber on `topic`, with a listener on its event service when the caller will
+    /// sleep on it (event and hybrid waiting; a spinning reader needs none).
+    pub fn subscriber<T: Debug + ZeroCopySend + Copy>(
+        &self,
+        topic: Topic,
+        with_listener: bool,
+    ) -> anyhow::Result<In<T>> {
+        let service = self.pubsub::<T>(topic)?;
+        let subscriber = service
+            .subscriber_builder()
+            .create()
+            .map_err(|e| anyhow!("cannot create subscriber on {}: {e:?}", self.names.of(topic)))?;
+        let listener = if with_listener {
+            Some(
+                self.event(topic)?
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| {
+                        anyhow!("cannot create listener on {}: {e:?}", self.names.of(topic))
+                    })?,
+            )
+        } else {
+            None
+        };
+        Ok(In {
+            subscriber,
+            listener,
+            topic,
+        })
+    }
+
+    /// Number of subscribers currently connected to `topic` (to wait for downstream readers).
+    pub fn subscribers_of<T: Debug + ZeroCopySend>(&self, topic: Topic) -> anyhow::Result<usize> {
+        Ok(self.pubsub::<T>(topic)?.dynamic_config().number_of_subscribers())
+    }
+}
+
+/// A publisher plus the notifier of its topic's event service.
+pub struct Out<T: Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<Ipc, T, ()>,
+    notifier: Notifier<Ipc>,
+    service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy> Out<T> {
+    /// Writes `value` into a loaned shared-memory sample, sends it, wakes the listeners.
+    /// Returns the number of subscribers reached.
+    #[inline]
+    pub fn send(&self, value: T) -> anyhow::Result<usize> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| anyhow!("cannot loan a sample: {e:?}"))?;
+        let reached = sample
+            .write_payload(value)
+            .send()
+            .map_err(|e| anyhow!("cannot send a sample: {e:?}"))?;
+        self.notifier
+            .notify()
+            .map_err(|e| anyhow!("cannot notify listeners: {e:?}"))?;
+        Ok(reached)
+    }
+
+    /// Subscribers currently connected.
+    pub fn subscribers(&self) -> usize {
+        self.service.dynamic_config().number_of_subscribers()
+    }
+}
+
+/// A subscriber plus, optionally, a listener to sleep on.
+pub struct In<T: Debug + ZeroCopySend + 'static> {
+    subscriber: Subscriber<Ipc, T, ()>,
+    listener: Option<Listener<Ipc>>,
+    topic: Topic,
+}
+
+impl<T: Debug + ZeroCopySend + Copy> In<T> {
+    /// The next message, copied out of shared memory (the messages are small and the sample
+    /// is released at once, so a slow stage never holds the publisher's memory).
+    #[inline]
+    pub fn receive(&self) -> anyhow::Result<Option<T>> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample.payload())),
+            Ok(None) => Ok(None),
+            Err(e) => Err(anyhow!("cannot receive from {:?}: {e:?}", self.topic)),
+        }
+    }
+
+    pub fn has_listener(&self) -> bool {
+        self.listener.is_some()
+    }
+
+    /// Sleeps until the topic's publisher notifies or `timeout` passes; consumes the pending
+    /// notifications. Without a listener it returns at once.
+    pub fn wait_event(&self, timeout: Duration) -> anyhow::Result<()> {
+        if let Some(l) = &self.listener {
+            l.timed_wait(|_| {}, timeout)
+                .map_err(|e| anyhow!("cannot wait on {:?}: {e:?}", self.topic))?;
+        }
+        Ok(())
+    }
+
+    /// Consumes pending notifications without blocking, so a reader that found its data by
+    /// polling does not wake up for it again.
+    #[inline]
+    pub fn drain_events(&self) {
+        if let Some(l) = &self.listener {
+            let _ = l.try_wait(|_| {});
+        }
+    }
+}
