@@ -2,7 +2,6 @@
 
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
-use iceoryx2::service::Service as _;
 
 use super::ports::Ipc;
 

@@ -1,1 +1,32 @@
 //! The imperative shell: iceoryx2 ports, wait strategies, latency budgets, shutdown.
+//!
+//! Thin by design: each service moves messages from its ports into a pure step
+//! ([`infer_step::InferStep`], [`blend_step::BlendStep`], [`actuate::Arm`]) and the result
+//! out again. The contract (messages, names, validation) lives in the `ipc_types` crate.
+
+pub mod actuate;
+pub mod blend;
+pub mod blend_step;
+pub mod cleanup;
+pub mod clock;
+pub mod config;
+pub mod infer;
+pub mod infer_step;
+pub mod latency;
+pub mod ports;
+pub mod publish;
+pub mod report;
+pub mod ring;
+pub mod shutdown;
+pub mod source;
+pub mod wait;
+
+pub use config::{PipelineConfig, WaitMode};
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn max_goals_agree_across_layers() {
+        assert_eq!(crate::intent::MAX_GOALS, ipc_types::MAX_GOALS);
+    }
+}

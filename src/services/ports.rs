@@ -87,7 +87,10 @@ impl Ports {
             .map_err(|e| anyhow!("cannot open publish-subscribe service {name}: {e:?}"))
     }
 
-    fn event(&self, topic: Topic) -> anyhow::Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>> {
+    fn event(
+        &self,
+        topic: Topic,
+    ) -> anyhow::Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>> {
         let name = self.service_name(topic)?;
         self.node
             .service_builder(&name)
@@ -99,7 +102,10 @@ impl Ports {
     }
 
     /// A publisher on `topic` that wakes the topic's listeners after every send.
-    pub fn publisher<T: Debug + ZeroCopySend + Copy>(&self, topic: Topic) -> anyhow::Result<Out<T>> {
+    pub fn publisher<T: Debug + ZeroCopySend + Copy>(
+        &self,
+        topic: Topic,
+    ) -> anyhow::Result<Out<T>> {
         let service = self.pubsub::<T>(topic)?;
         let publisher = service
             .publisher_builder()
@@ -125,10 +131,12 @@ impl Ports {
         with_listener: bool,
     ) -> anyhow::Result<In<T>> {
         let service = self.pubsub::<T>(topic)?;
-        let subscriber = service
-            .subscriber_builder()
-            .create()
-            .map_err(|e| anyhow!("cannot create subscriber on {}: {e:?}", self.names.of(topic)))?;
+        let subscriber = service.subscriber_builder().create().map_err(|e| {
+            anyhow!(
+                "cannot create subscriber on {}: {e:?}",
+                self.names.of(topic)
+            )
+        })?;
         let listener = if with_listener {
             Some(
                 self.event(topic)?
@@ -150,7 +158,10 @@ impl Ports {
 
     /// Number of subscribers currently connected to `topic` (to wait for downstream readers).
     pub fn subscribers_of<T: Debug + ZeroCopySend>(&self, topic: Topic) -> anyhow::Result<usize> {
-        Ok(self.pubsub::<T>(topic)?.dynamic_config().number_of_subscribers())
+        Ok(self
+            .pubsub::<T>(topic)?
+            .dynamic_config()
+            .number_of_subscribers())
     }
 }
 

@@ -1,0 +1,134 @@
+//! The `blend` service: hand poses and intents in, one [`Command`] per pose out. A pose is
+//! answered as soon as its intent arrives, or passed through (intent stale) when the intent
+//! does not come within the configured age or a newer pose supersedes it.
+
+use ipc_types::{command_flags, Command, GoalSet, HandPose, Intent, Limits, SeqTracker, Topic};
+
+use super::blend_step::{BlendStep, PendingPose};
+use super::clock::monotonic_ns;
+use super::config::PipelineConfig;
+use super::latency::StageLatency;
+use super::ports::{Out, Ports};
+use super::report::ServiceReport;
+use super::shutdown;
+use super::wait::Waiter;
+
+fn emit(
+    out: &Out<Command>,
+    step: &BlendStep,
+    pending: &PendingPose,
+    intent: Option<&Intent>,
+    report: &mut ServiceReport,
+) -> anyhow::Result<()> {
+    let mut cmd = step.command(pending, intent, monotonic_ns());
+    cmd.sent_ns = monotonic_ns();
+    out.send(cmd)?;
+    report.sent += 1;
+    if cmd.flags & command_flags::INTENT_STALE != 0 {
+        report.stale += 1;
+    }
+    if cmd.flags & command_flags::ASSISTED != 0 {
+        report.assisted += 1;
+    }
+    Ok(())
+}
+
+/// Runs until a termination signal, then drains its inputs and returns the report.
+pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
+    let ports = Ports::new(&cfg.prefix, "blend", cfg.queue_depth)?;
+    let mut waiter = Waiter::new(&cfg.wait, cfg.period_ns());
+    let listen = Waiter::needs_listener(waiter.mode());
+    let poses = ports.subscriber::<HandPose>(Topic::HandPose, false)?;
+    let intents = ports.subscriber::<Intent>(Topic::Intent, listen)?;
+    let goals = ports.subscriber::<GoalSet>(Topic::Goals, false)?;
+    let commands = ports.publisher::<Command>(Topic::Command)?;
+    let limits = Limits::default();
+    let max_age_ns = cfg.blend.max_intent_age_us * 1000;
+    let mut step = BlendStep::new(cfg.assist, max_age_ns);
+    let mut report = ServiceReport::new("blend");
+    let mut seq = SeqTracker::new();
+    let mut infer_to_blend = StageLatency::new(cfg.budgets.infer_to_blend);
+    let mut pending: Option<PendingPose> = None;
+    let mut latest: Option<Intent> = None;
+    let started = monotonic_ns();
+
+    loop {
+        let stopping = shutdown::requested();
+        let mut progress = false;
+        while let Some(g) = goals.receive()? {
+            match g.validate(&limits) {
+                Ok(()) => step.set_goals(&g),
+                Err(e) => report.note_invalid(e),
+            }
+        }
+        while let Some(i) = intents.receive()? {
+            let now = monotonic_ns();
+            match i.validate(now, &limits) {
+                Ok(()) => {
+                    infer_to_blend.record(now - i.sent_ns.min(now));
+                    waiter.pacer.on_arrival(i.seq, i.stamp_ns, now);
+                    latest = Some(i);
+                }
+                Err(e) => report.note_invalid(e),
+            }
+            progress = true;
+        }
+        // Answer the pending pose if its intent is in; then take new poses, superseding.
+        loop {
+            if let Some(p) = pending {
+                if latest.is_some_and(|i| i.seq == p.seq) {
+                    emit(&commands, &step, &p, latest.as_ref(), &mut report)?;
+                    pending = None;
+                    progress = true;
+                }
+            }
+            let Some(pose) = poses.receive()? else { break };
+            progress = true;
+            if let Err(e) = pose.validate(monotonic_ns(), &limits) {
+                report.note_invalid(e);
+                continue;
+            }
+            if seq.observe(pose.seq) == ipc_types::SeqVerdict::Stale {
+                continue;
+            }
+            if let Some(p) = pending.take() {
+                emit(&commands, &step, &p, latest.as_ref(), &mut report)?;
+            }
+            pending = Some(step.on_pose(&pose));
+        }
+        if let Some(p) = pending {
+            if monotonic_ns() > step.deadline_ns(&p) {
+                emit(&commands, &step, &p, latest.as_ref(), &mut report)?;
+                pending = None;
+                progress = true;
+            }
+        }
+        if progress {
+            intents.drain_events();
+            continue;
+        }
+        if stopping {
+            if let Some(p) = pending.take() {
+                emit(&commands, &step, &p, latest.as_ref(), &mut report)?;
+            }
+            break;
+        }
+        // Without a pending pose, look again after one intent age at the latest, so poses
+        // are passed through even when no intents arrive at all.
+        let deadline = match pending {
+            Some(p) => step.deadline_ns(&p),
+            None => monotonic_ns() + max_age_ns,
+        };
+        waiter.idle(&intents, Some(deadline))?;
+    }
+
+    report.received = seq.received;
+    report.missing = seq.missing;
+    report.out_of_order = seq.out_of_order;
+    report.last_seq = seq.last();
+    report
+        .latency
+        .insert("infer_to_blend".into(), infer_to_blend.summary());
+    report.seconds = (monotonic_ns() - started) as f64 * 1e-9;
+    Ok(report)
+}

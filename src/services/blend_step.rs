@@ -1,0 +1,193 @@
+//! The per-pose computation of the `blend` service: the user's command u_T from the poses,
+//! the intent answering the same pose, u* = (1 − α) u_T + α p_T. IPC-free and allocation-free.
+
+use glam::DVec3;
+use ipc_types::{command_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
+
+use crate::assist::{blend, AssistConfig};
+
+/// A pose waiting for its intent, with the user's command derived from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PendingPose {
+    pub seq: u64,
+    pub stamp_ns: u64,
+    /// u_T: the hand's velocity by finite differences, m/s.
+    pub user_velocity: DVec3,
+}
+
+/// Blend state between poses.
+#[derive(Debug, Clone)]
+pub struct BlendStep {
+    assist: AssistConfig,
+    max_intent_age_ns: u64,
+    goal_ids: [u32; MAX_GOALS],
+    goal_count: usize,
+    goal_version: Option<u64>,
+    last: Option<(u64, u64, DVec3)>,
+}
+
+impl BlendStep {
+    pub fn new(assist: AssistConfig, max_intent_age_ns: u64) -> Self {
+        Self {
+            assist,
+            max_intent_age_ns,
+            goal_ids: [NONE; MAX_GOALS],
+            goal_count: 0,
+            goal_version: None,
+            last: None,
+        }
+    }
+
+    /// Remembers the ids of a (validated) goal set, to name the predicted goal.
+    pub fn set_goals(&mut self, set: &GoalSet) {
+        self.goal_count = set.valid_positions().len();
+        self.goal_ids[..self.goal_count].copy_from_slice(&set.ids[..self.goal_count]);
+        self.goal_version = Some(set.version);
+    }
+
+    /// When a pose captured at `stamp_ns` stops waiting for its intent.
+    #[inline]
+    pub fn deadline_ns(&self, pending: &PendingPose) -> u64 {
+        pending.stamp_ns.saturating_add(self.max_intent_age_ns)
+    }
+
+    /// Derives u_T from a (validated) pose and the previous one.
+    #[inline]
+    pub fn on_pose(&mut self, pose: &HandPose) -> PendingPose {
+        let position = DVec3::from_array(pose.position);
+        let user_velocity = match self.last {
+            Some((seq, stamp, prev)) if pose.seq > seq && pose.stamp_ns > stamp => {
+                let dt = (pose.stamp_ns - stamp) as f64 * 1e-9;
+                if dt < 1.0 {
+                    (position - prev) / dt
+                } else {
+                    DVec3::ZERO
+                }
+            }
+            _ => DVec3::ZERO,
+        };
+        self.last = Some((pose.seq, pose.stamp_ns, position));
+        PendingPose {
+            seq: pose.seq,
+            stamp_ns: pose.stamp_ns,
+            user_velocity,
+        }
+    }
+
+    /// The command for `pending`. The intent is used only when it answers this very pose, on
+    /// the current goal set, and is no older than the configured age at `now_ns`; otherwise
+    /// the user's command passes through (α = 0, flag intent stale). `sent_ns` is left for
+    /// the sender.
+    #[inline]
+    pub fn command(
+        &self,
+        pending: &PendingPose,
+        intent: Option<&Intent>,
+        now_ns: u64,
+    ) -> ipc_types::Command {
+        let usable = intent.filter(|i| {
+            i.seq == pending.seq
+                && now_ns <= self.deadline_ns(pending)
+                && self.goal_version == Some(i.goal_set_version)
+        });
+        let mut cmd = ipc_types::Command {
+            seq: pending.seq,
+            stamp_ns: pending.stamp_ns,
+            ..ipc_types::Command::default()
+        };
+        let (planned, confidence, goal_id) = match usable {
+            Some(i) => {
+                let goal_id = if (i.best as usize) < self.goal_count {
+                    self.goal_ids[i.best as usize]
+                } else {
+                    NONE
+                };
+                (DVec3::from_array(i.planned_velocity), i.confidence, goal_id)
+            }
+            None => {
+                cmd.flags |= command_flags::INTENT_STALE;
+                (DVec3::ZERO, 0.0, NONE)
+            }
+        };
+        let b = blend(&self.assist, pending.user_velocity, planned, confidence);
+        cmd.velocity = b.velocity.to_array();
+        cmd.user_velocity = pending.user_velocity.to_array();
+        cmd.planned_velocity = planned.to_array();
+        cmd.alpha = b.alpha;
+        cmd.goal_id = goal_id;
+        if b.alpha > 0.0 {
+            cmd.flags |= command_flags::ASSISTED;
+        }
+        cmd
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(seq: u64, x: f64) -> HandPose {
+        HandPose {
+            seq,
+            stamp_ns: 1_000_000_000 + seq * 10_000_000,
+            position: [x, 0.0, 0.0],
+            ..HandPose::default()
+        }
+    }
+
+    fn setup() -> BlendStep {
+        let mut b = BlendStep::new(AssistConfig::default(), 5_000_000);
+        let set = GoalSet {
+            ids: [7; MAX_GOALS],
+            ..GoalSet::from_positions(3, &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]).unwrap()
+        };
+        b.set_goals(&set);
+        b
+    }
+
+    fn intent(seq: u64, stamp_ns: u64, version: u64) -> Intent {
+        Intent {
+            seq,
+            stamp_ns,
+            goal_set_version: version,
+            count: 2,
+            best: 1,
+            confidence: 1.0,
+            planned_velocity: [0.0, 0.2, 0.0],
+            ..Intent::default()
+        }
+    }
+
+    #[test]
+    fn blends_with_the_matching_fresh_intent() {
+        let mut b = setup();
+        b.on_pose(&pose(1, 0.0));
+        let p = b.on_pose(&pose(2, 0.001));
+        assert!((p.user_velocity.x - 0.1).abs() < 1e-9);
+        let c = b.command(&p, Some(&intent(2, p.stamp_ns, 3)), p.stamp_ns + 1000);
+        assert_eq!(c.flags & command_flags::INTENT_STALE, 0);
+        assert_ne!(c.flags & command_flags::ASSISTED, 0);
+        assert_eq!(c.goal_id, 7);
+        assert!((c.alpha - 0.6).abs() < 1e-12);
+        assert!((c.velocity[0] - 0.04).abs() < 1e-9 && (c.velocity[1] - 0.12).abs() < 1e-9);
+    }
+
+    #[test]
+    fn passes_the_user_through_when_the_intent_is_stale() {
+        let mut b = setup();
+        b.on_pose(&pose(1, 0.0));
+        let p = b.on_pose(&pose(2, 0.001));
+        for (i, now) in [
+            (None, p.stamp_ns),
+            (Some(intent(1, p.stamp_ns, 3)), p.stamp_ns), // answers another pose
+            (Some(intent(2, p.stamp_ns, 2)), p.stamp_ns), // older goal set
+            (Some(intent(2, p.stamp_ns, 3)), p.stamp_ns + 6_000_000), // too old
+        ] {
+            let c = b.command(&p, i.as_ref(), now);
+            assert_eq!(c.flags, command_flags::INTENT_STALE);
+            assert_eq!(c.alpha, 0.0);
+            assert_eq!(c.velocity, c.user_velocity);
+            assert_eq!(c.goal_id, NONE);
+        }
+    }
+}

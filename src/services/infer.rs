@@ -1,0 +1,85 @@
+//! The `infer` service: hand poses (and the goal set) in, one [`Intent`] per pose out. On
+//! overrun it observes every queued pose but infers only on the newest.
+
+use ipc_types::{GoalSet, HandPose, Intent, Limits, SeqTracker, Topic};
+
+use super::clock::monotonic_ns;
+use super::config::PipelineConfig;
+use super::infer_step::InferStep;
+use super::latency::StageLatency;
+use super::ports::Ports;
+use super::report::ServiceReport;
+use super::shutdown;
+use super::wait::Waiter;
+
+/// Runs until a termination signal, then drains its input and returns the report.
+pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceReport> {
+    let ports = Ports::new(&cfg.prefix, "infer", cfg.queue_depth)?;
+    let mut waiter = Waiter::new(&cfg.wait, cfg.period_ns());
+    let poses =
+        ports.subscriber::<HandPose>(Topic::HandPose, Waiter::needs_listener(waiter.mode()))?;
+    let goals = ports.subscriber::<GoalSet>(Topic::Goals, false)?;
+    let intents = ports.publisher::<Intent>(Topic::Intent)?;
+    let limits = Limits::default();
+    let mut report = ServiceReport::new("infer");
+    let mut seq = SeqTracker::new();
+    let mut pose_to_infer = StageLatency::new(cfg.budgets.pose_to_infer);
+    let mut inference = StageLatency::new(cfg.budgets.inference);
+    let started = monotonic_ns();
+
+    loop {
+        let stopping = shutdown::requested();
+        while let Some(g) = goals.receive()? {
+            match g.validate(&limits) {
+                Ok(()) => step.set_goals(&g),
+                Err(e) => report.note_invalid(e),
+            }
+        }
+        let mut newest: Option<HandPose> = None;
+        let mut observed = 0u64;
+        while let Some(pose) = poses.receive()? {
+            let now = monotonic_ns();
+            if let Err(e) = pose.validate(now, &limits) {
+                report.note_invalid(e);
+                continue;
+            }
+            if seq.observe(pose.seq) == ipc_types::SeqVerdict::Stale {
+                continue;
+            }
+            pose_to_infer.record(now - pose.stamp_ns.min(now));
+            waiter.pacer.on_arrival(pose.seq, pose.stamp_ns, now);
+            step.observe(&pose);
+            newest = Some(pose);
+            observed += 1;
+        }
+        match newest {
+            Some(pose) => {
+                let t0 = monotonic_ns();
+                let mut intent = step.infer(&pose, observed > 1);
+                let t1 = monotonic_ns();
+                inference.record(t1 - t0);
+                intent.sent_ns = monotonic_ns();
+                intents.send(intent)?;
+                report.sent += 1;
+                report.skipped += observed - 1;
+                poses.drain_events();
+            }
+            None if stopping => break,
+            None => waiter.idle(&poses, None)?,
+        }
+    }
+
+    report.received = seq.received;
+    report.missing = seq.missing;
+    report.out_of_order = seq.out_of_order;
+    report.first_seq = None;
+    report.last_seq = seq.last();
+    report
+        .latency
+        .insert("pose_to_infer".into(), pose_to_infer.summary());
+    report
+        .latency
+        .insert("inference".into(), inference.summary());
+    report.seconds = (monotonic_ns() - started) as f64 * 1e-9;
+    Ok(report)
+}

@@ -1,0 +1,159 @@
+//! The per-pose computation of the `infer` service, free of IPC so it can be tested and
+//! proven allocation-free: pose → window → predictor → posterior → p_T → [`Intent`].
+
+use std::sync::Arc;
+
+use glam::DVec3;
+use ipc_types::{intent_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
+
+use super::ring::{shared_window, WindowReader, WindowWriter};
+use crate::assist::{plan, AssistConfig};
+use crate::behavior::Gmr;
+use crate::intent::{GoalPredictor, Observation, Posterior, Window};
+
+/// A pause in the input longer than this starts a new approach: window and memory are reset.
+pub const RESET_AFTER_NS: u64 = 1_000_000_000;
+
+/// The state of inference between poses. Everything is allocated in [`InferStep::new`] and
+/// [`InferStep::set_goals`]; [`InferStep::observe`] and [`InferStep::infer`] never allocate.
+pub struct InferStep {
+    predictor: Box<dyn GoalPredictor>,
+    gmr: Arc<Gmr>,
+    assist: AssistConfig,
+    method_code: u32,
+    writer: WindowWriter,
+    reader: WindowReader,
+    window: Window,
+    posterior: Posterior,
+    goals: [DVec3; MAX_GOALS],
+    goal_count: usize,
+    goal_version: u64,
+    has_goals: bool,
+    origin_ns: Option<u64>,
+    last: Option<(u64, DVec3)>,
+}
+
+impl InferStep {
+    /// `window`: N; `method_code`: the value written to [`Intent::method`].
+    pub fn new(
+        predictor: Box<dyn GoalPredictor>,
+        gmr: Arc<Gmr>,
+        assist: AssistConfig,
+        window: usize,
+        method_code: u32,
+    ) -> Self {
+        let (writer, reader) = shared_window(window);
+        Self {
+            predictor,
+            gmr,
+            assist,
+            method_code,
+            writer,
+            reader,
+            window: Window::new(window),
+            posterior: Posterior::default(),
+            goals: [DVec3::ZERO; MAX_GOALS],
+            goal_count: 0,
+            goal_version: 0,
+            has_goals: false,
+            origin_ns: None,
+            last: None,
+        }
+    }
+
+    /// A reader of the live window, for a predictor or monitor on another thread.
+    pub fn window_reader(&self) -> WindowReader {
+        self.reader.clone()
+    }
+
+    pub fn goal_version(&self) -> Option<u64> {
+        self.has_goals.then_some(self.goal_version)
+    }
+
+    /// Installs a new (validated) goal set; resets the predictor's memory. May allocate.
+    pub fn set_goals(&mut self, set: &GoalSet) {
+        let positions = set.valid_positions();
+        self.goal_count = positions.len();
+        for (g, p) in self.goals.iter_mut().zip(positions) {
+            *g = DVec3::from_array(*p);
+        }
+        self.goal_version = set.version;
+        self.has_goals = true;
+        self.predictor.set_goals(&self.goals[..self.goal_count]);
+    }
+
+    /// Pushes a (validated) pose into the window. Called for every pose, including those
+    /// skipped on overrun, so the window stays complete.
+    #[inline]
+    pub fn observe(&mut self, pose: &HandPose) {
+        let position = DVec3::from_array(pose.position);
+        let velocity = match self.last {
+            Some((stamp, prev)) if pose.stamp_ns > stamp => {
+                let gap = pose.stamp_ns - stamp;
+                if gap > RESET_AFTER_NS {
+                    self.writer.clear();
+                    self.predictor.reset();
+                    DVec3::ZERO
+                } else {
+                    (position - prev) / (gap as f64 * 1e-9)
+                }
+            }
+            _ => DVec3::ZERO,
+        };
+        let origin = *self.origin_ns.get_or_insert(pose.stamp_ns);
+        self.writer.push(&Observation {
+            seq: pose.seq,
+            time: pose.stamp_ns.saturating_sub(origin) as f64 * 1e-9,
+            position,
+            velocity,
+        });
+        self.last = Some((pose.stamp_ns, position));
+    }
+
+    /// The intent for the newest observed pose `pose` (observe it first). `skipped`: older
+    /// poses were observed but not inferred on. `sent_ns` is left for the sender to fill.
+    #[inline]
+    pub fn infer(&mut self, pose: &HandPose, skipped: bool) -> Intent {
+        let mut out = Intent {
+            seq: pose.seq,
+            stamp_ns: pose.stamp_ns,
+            goal_set_version: self.goal_version,
+            method: self.method_code,
+            ..Intent::default()
+        };
+        if skipped {
+            out.flags |= intent_flags::SKIPPED_POSES;
+        }
+        if self.goal_count == 0 {
+            out.flags |= intent_flags::NO_GOALS;
+            return out;
+        }
+        self.reader.snapshot(&mut self.window);
+        if !self.window.is_full() {
+            out.flags |= intent_flags::WARMING_UP;
+        }
+        self.predictor.step(&self.window, &mut self.posterior);
+        let count = self.posterior.count.min(self.goal_count);
+        out.count = count as u32;
+        out.probabilities[..count].copy_from_slice(&self.posterior.probabilities[..count]);
+        out.confidence = if self.posterior.confidence.is_finite() {
+            self.posterior.confidence.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        match self.posterior.best.filter(|&b| b < count) {
+            Some(b) => {
+                out.best = b as u32;
+                let p = plan(
+                    &self.gmr,
+                    DVec3::from_array(pose.position),
+                    self.goals[b],
+                    &self.assist,
+                );
+                out.planned_velocity = p.to_array();
+            }
+            None => out.best = NONE,
+        }
+        out
+    }
+}

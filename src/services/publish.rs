@@ -1,0 +1,89 @@
+//! The `publish` service: the goal set once (history 1), then one [`HandPose`] per period
+//! from a [`PoseSource`], stamped with CLOCK_MONOTONIC just before it is sent.
+
+use std::time::Duration;
+
+use anyhow::bail;
+use ipc_types::{Command, GoalSet, HandPose, Intent, Topic};
+
+use super::clock::{monotonic_ns, sleep_until_ns, tighten_timer_slack};
+use super::config::PipelineConfig;
+use super::ports::Ports;
+use super::report::{push_segment, ServiceReport};
+use super::shutdown;
+use super::source::PoseSource;
+
+/// Waits until `min` subscribers are connected to each topic the pipeline needs, so no pose
+/// is published into the void at start-up.
+fn wait_for_readers(ports: &Ports, timeout: Duration) -> anyhow::Result<()> {
+    let until = monotonic_ns() + timeout.as_nanos() as u64;
+    loop {
+        let poses = ports.subscribers_of::<HandPose>(Topic::HandPose)?;
+        let intents = ports.subscribers_of::<Intent>(Topic::Intent)?;
+        let commands = ports.subscribers_of::<Command>(Topic::Command)?;
+        if poses >= 2 && intents >= 1 && commands >= 1 {
+            return Ok(());
+        }
+        if shutdown::requested() {
+            bail!("stopped while waiting for the other services");
+        }
+        if monotonic_ns() > until {
+            bail!(
+                "the other services did not connect within {:?} (hand_pose readers {poses}/2, intent readers {intents}/1, command readers {commands}/1)",
+                timeout
+            );
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Publishes until the source ends, `cfg.publish.poses` were sent, or a termination signal.
+pub fn run(cfg: &PipelineConfig, source: &mut dyn PoseSource) -> anyhow::Result<ServiceReport> {
+    let ports = Ports::new(&cfg.prefix, "publish", cfg.queue_depth)?;
+    let goals_out = ports.publisher::<GoalSet>(Topic::Goals)?;
+    let poses = ports.publisher::<HandPose>(Topic::HandPose)?;
+    let Some(set) = GoalSet::from_positions(monotonic_ns(), source.goals()) else {
+        bail!(
+            "the scene has {} goals, at most {} are allowed",
+            source.goals().len(),
+            ipc_types::MAX_GOALS
+        );
+    };
+    set.validate(&ipc_types::Limits::default())?;
+    goals_out.send(set)?;
+    if cfg.publish.wait_for_readers_s > 0.0 {
+        wait_for_readers(
+            &ports,
+            Duration::from_secs_f64(cfg.publish.wait_for_readers_s),
+        )?;
+    }
+    tighten_timer_slack();
+    let mut report = ServiceReport::new("publish");
+    let period = cfg.period_ns();
+    let start = monotonic_ns();
+    let mut seq = 0u64;
+    while !shutdown::requested() && (cfg.publish.poses == 0 || seq < cfg.publish.poses) {
+        sleep_until_ns(start + seq * period);
+        let Some(p) = source.next_pose() else { break };
+        let pose = HandPose {
+            seq,
+            stamp_ns: monotonic_ns(),
+            position: p.position,
+            ..HandPose::default()
+        };
+        poses.send(pose)?;
+        if let Some(g) = p.true_goal {
+            push_segment(
+                &mut report.goals,
+                seq,
+                set.ids[g as usize % ipc_types::MAX_GOALS],
+            );
+        }
+        report.first_seq.get_or_insert(seq);
+        report.last_seq = Some(seq);
+        report.sent += 1;
+        seq += 1;
+    }
+    report.seconds = (monotonic_ns() - start) as f64 * 1e-9;
+    Ok(report)
+}

@@ -1,0 +1,158 @@
+//! What each service reports when it stops: counts, sequence accounting and latency per
+//! stage. Written as JSON to the file `run` gives it (`--report`), and printed as a table
+//! when a service runs alone.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::Context;
+use serde::{Deserialize, Serialize};
+
+use super::latency::LatencySummary;
+
+/// A run of consecutive poses sharing one goal id, from `from_seq` on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct GoalSegment {
+    pub from_seq: u64,
+    pub goal_id: u32,
+}
+
+/// Appends to a run-length list of goal ids (no entry when the goal did not change).
+pub fn push_segment(segments: &mut Vec<GoalSegment>, seq: u64, goal_id: u32) {
+    if segments.last().is_none_or(|s| s.goal_id != goal_id) {
+        segments.push(GoalSegment {
+            from_seq: seq,
+            goal_id,
+        });
+    }
+}
+
+/// The goal id in force at `seq`.
+pub fn goal_at(segments: &[GoalSegment], seq: u64) -> Option<u32> {
+    let i = segments.partition_point(|s| s.from_seq <= seq);
+    (i > 0).then(|| segments[i - 1].goal_id)
+}
+
+/// The report of one service process.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ServiceReport {
+    pub role: String,
+    /// Messages sent (poses by `publish`, intents by `infer`, commands by `blend`, states by
+    /// `actuate`).
+    pub sent: u64,
+    /// Valid messages received on the main input.
+    pub received: u64,
+    /// Messages refused by validation, with the first reason.
+    pub invalid: u64,
+    pub first_invalid: Option<String>,
+    /// Sequence numbers missing on the main input.
+    pub missing: u64,
+    pub out_of_order: u64,
+    /// Poses observed but not inferred on (overrun: skipped to the newest).
+    pub skipped: u64,
+    /// Commands sent with the intent-stale flag (blend), safe stops entered (actuate).
+    pub stale: u64,
+    pub assisted: u64,
+    pub safe_stops: u64,
+    /// Latency per stage.
+    pub latency: BTreeMap<String, LatencySummary>,
+    /// publish: the simulated user's true goal per pose; actuate: the goal the commands named.
+    pub goals: Vec<GoalSegment>,
+    pub first_seq: Option<u64>,
+    pub last_seq: Option<u64>,
+    /// actuate: the arm's final position.
+    pub final_position: Option<[f64; 3]>,
+    pub seconds: f64,
+}
+
+impl ServiceReport {
+    pub fn new(role: &str) -> Self {
+        Self {
+            role: role.into(),
+            ..Self::default()
+        }
+    }
+
+    pub fn note_invalid(&mut self, reason: impl std::fmt::Display) {
+        self.invalid += 1;
+        if self.first_invalid.is_none() {
+            self.first_invalid = Some(reason.to_string());
+        }
+    }
+
+    /// Writes the JSON report atomically (a half-written report is never read).
+    pub fn write(&self, path: &Path) -> anyhow::Result<()> {
+        let tmp = path.with_extension("tmp");
+        let text = serde_json::to_string_pretty(self).context("serialising the report")?;
+        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+        std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+    }
+
+    pub fn read(path: &Path) -> anyhow::Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+    }
+
+    /// A human-readable summary.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "{}: sent {}, received {}, invalid {}, missing {}, out of order {}, skipped {}, stale {}, assisted {}, safe stops {}\n",
+            self.role, self.sent, self.received, self.invalid, self.missing, self.out_of_order,
+            self.skipped, self.stale, self.assisted, self.safe_stops
+        );
+        if let Some(r) = &self.first_invalid {
+            s += &format!("  first invalid message: {r}\n");
+        }
+        if !self.latency.is_empty() {
+            s += &latency_table(self.latency.iter());
+        }
+        s
+    }
+}
+
+/// Latency rows in µs with their budgets.
+pub fn latency_table<'a>(rows: impl Iterator<Item = (&'a String, &'a LatencySummary)>) -> String {
+    let mut s = format!(
+        "  {:<18} {:>8} {:>9} {:>9} {:>9} {:>9}  {:>16} {:>8}\n",
+        "stage (µs)", "count", "p50", "p99", "p99.9", "max", "budget", "misses"
+    );
+    for (name, l) in rows {
+        s += &format!(
+            "  {:<18} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1}  {:>9} @p{:<4} {:>8}{}\n",
+            name,
+            l.count,
+            l.p50,
+            l.p99,
+            l.p999,
+            l.max,
+            l.budget_us,
+            l.budget_percentile,
+            l.misses,
+            if l.budget_met { "" } else { "  OVER BUDGET" }
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_run_length_encode() {
+        let mut v = Vec::new();
+        for (seq, g) in [(0, 1), (1, 1), (2, 1), (3, 2), (4, 2), (5, 1)] {
+            push_segment(&mut v, seq, g);
+        }
+        assert_eq!(v.len(), 3);
+        assert_eq!(goal_at(&v, 2), Some(1));
+        assert_eq!(goal_at(&v, 3), Some(2));
+        assert_eq!(goal_at(&v, 99), Some(1));
+        let late = vec![GoalSegment {
+            from_seq: 10,
+            goal_id: 0,
+        }];
+        assert_eq!(goal_at(&late, 9), None);
+    }
+}

@@ -1,0 +1,185 @@
+//! Wait strategies: how a service sleeps between inputs. The choice decides the latency more
+//! than the transfer does (a wake-up through the event service costs ~10 µs and far more at
+//! the tail on a loaded machine; a shared-memory poll costs ~1 µs).
+//!
+//! The hybrid strategy uses that the input is periodic: it learns the period and the delay of
+//! its input behind the pose capture, sleeps (with a tightened timer slack) until shortly
+//! before the next input is due, spins briefly around the due time, and falls back to
+//! blocking on the event when the input is late, so a stopped input costs no CPU.
+
+use std::fmt::Debug;
+use std::time::Duration;
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use super::clock::{monotonic_ns, sleep_until_ns, tighten_timer_slack};
+use super::config::{WaitConfig, WaitMode};
+use super::ports::In;
+
+/// Longest a service ever blocks before it looks at its stop flag again.
+pub const MAX_BLOCK_NS: u64 = 100_000_000;
+
+/// Predicts when the next input of a periodic stream is due.
+#[derive(Debug, Clone, Copy)]
+pub struct Pacer {
+    period_ns: f64,
+    /// The smallest recent delay of an input behind its pose capture, ns.
+    delay_ns: f64,
+    last: Option<(u64, u64)>,
+}
+
+impl Pacer {
+    /// `period_ns`: the configured pose period, refined from the stamps as inputs arrive.
+    pub fn new(period_ns: u64) -> Self {
+        Self {
+            period_ns: period_ns.max(1) as f64,
+            delay_ns: 0.0,
+            last: None,
+        }
+    }
+
+    /// Records an input answering pose `seq` captured at `stamp_ns`, received at `now_ns`.
+    #[inline]
+    pub fn on_arrival(&mut self, seq: u64, stamp_ns: u64, now_ns: u64) {
+        let delay = now_ns.saturating_sub(stamp_ns) as f64;
+        if let Some((last_seq, last_stamp)) = self.last {
+            if seq > last_seq && stamp_ns > last_stamp {
+                let per = (stamp_ns - last_stamp) as f64 / (seq - last_seq) as f64;
+                // Ignore outliers such as a paused publisher; follow slow rate drift.
+                if per > 0.5 * self.period_ns && per < 2.0 * self.period_ns {
+                    self.period_ns += 0.02 * (per - self.period_ns);
+                }
+            }
+            // Minimum tracker that creeps up by 0.1 % of a period per input, so a lasting
+            // increase (a slower upstream stage) is followed within a few hundred inputs.
+            self.delay_ns = delay.min(self.delay_ns + 0.001 * self.period_ns);
+        } else {
+            self.delay_ns = delay;
+        }
+        self.last = Some((seq, stamp_ns));
+    }
+
+    /// When the next input should arrive, ns of CLOCK_MONOTONIC.
+    #[inline]
+    pub fn next_due_ns(&self) -> Option<u64> {
+        self.last
+            .map(|(_, stamp)| stamp + (self.period_ns + self.delay_ns) as u64)
+    }
+
+    pub fn period_ns(&self) -> f64 {
+        self.period_ns
+    }
+}
+
+/// One service's waiting policy.
+#[derive(Debug, Clone, Copy)]
+pub struct Waiter {
+    mode: WaitMode,
+    spin_before_ns: u64,
+    spin_after_ns: u64,
+    pub pacer: Pacer,
+}
+
+impl Waiter {
+    pub fn new(cfg: &WaitConfig, period_ns: u64) -> Self {
+        if cfg.mode == WaitMode::Hybrid {
+            tighten_timer_slack();
+        }
+        Self {
+            mode: cfg.mode,
+            spin_before_ns: cfg.spin_before_us * 1000,
+            spin_after_ns: cfg.spin_after_us * 1000,
+            pacer: Pacer::new(period_ns),
+        }
+    }
+
+    pub fn mode(&self) -> WaitMode {
+        self.mode
+    }
+
+    /// Whether the input needs a listener (everything but pure spinning sleeps on events).
+    pub fn needs_listener(mode: WaitMode) -> bool {
+        mode != WaitMode::Spin
+    }
+
+    /// Called after a poll of `input` found nothing: waits a little according to the mode and
+    /// returns, so the caller polls again. Never waits past `deadline_ns` (when the caller has
+    /// something to do then, such as declaring an intent stale) nor past [`MAX_BLOCK_NS`].
+    #[inline]
+    pub fn idle<T: Debug + ZeroCopySend + Copy>(
+        &self,
+        input: &In<T>,
+        deadline_ns: Option<u64>,
+    ) -> anyhow::Result<()> {
+        match self.mode {
+            WaitMode::Spin => {
+                std::hint::spin_loop();
+                Ok(())
+            }
+            WaitMode::Event => self.block(input, deadline_ns),
+            WaitMode::Hybrid => {
+                let now = monotonic_ns();
+                let Some(due) = self.pacer.next_due_ns() else {
+                    return self.block(input, deadline_ns);
+                };
+                if now + self.spin_before_ns < due {
+                    let mut wake = due - self.spin_before_ns;
+                    if let Some(d) = deadline_ns {
+                        wake = wake.min(d);
+                    }
+                    sleep_until_ns(wake.min(now + MAX_BLOCK_NS));
+                    Ok(())
+                } else if now < due + self.spin_after_ns && deadline_ns.is_none_or(|d| now < d) {
+                    std::hint::spin_loop();
+                    Ok(())
+                } else {
+                    self.block(input, deadline_ns)
+                }
+            }
+        }
+    }
+
+    fn block<T: Debug + ZeroCopySend + Copy>(
+        &self,
+        input: &In<T>,
+        deadline_ns: Option<u64>,
+    ) -> anyhow::Result<()> {
+        let now = monotonic_ns();
+        let until = deadline_ns.map_or(MAX_BLOCK_NS, |d| d.saturating_sub(now).min(MAX_BLOCK_NS));
+        if until == 0 {
+            return Ok(());
+        }
+        if input.has_listener() {
+            input.wait_event(Duration::from_nanos(until))
+        } else {
+            sleep_until_ns(now + until.min(1_000_000));
+            Ok(())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pacer_learns_period_and_delay() {
+        let mut p = Pacer::new(1_000_000);
+        assert_eq!(p.next_due_ns(), None);
+        let mut t = 10_000_000u64;
+        for seq in 0..500u64 {
+            // True period 1.01 ms, delay 20 µs with an occasional late wake-up.
+            let late = if seq % 10 == 0 { 200_000 } else { 0 };
+            p.on_arrival(seq, t, t + 20_000 + late);
+            t += 1_010_000;
+        }
+        assert!(
+            (p.period_ns() - 1_010_000.0).abs() < 2_000.0,
+            "{}",
+            p.period_ns()
+        );
+        let due = p.next_due_ns().unwrap();
+        let expected = t - 1_010_000 + 1_010_000 + 20_000;
+        assert!(due.abs_diff(expected) < 5_000, "{due} vs {expected}");
+    }
+}
