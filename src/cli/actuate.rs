@@ -1,9 +1,33 @@
-//! `shared-intent actuate`.
+//! `shared-intent actuate`: a simulated arm executing the commands.
+
+use std::path::PathBuf;
+
+use super::pipeline_args::ServiceArgs;
+use crate::services::{actuate, shutdown};
 
 /// Arguments of `shared-intent actuate`.
 #[derive(Debug, clap::Args)]
-pub struct ActuateArgs {}
+pub struct ActuateArgs {
+    #[command(flatten)]
+    pub service: ServiceArgs,
+    /// Log every executed command (and safe stop) to this CSV file.
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
+    /// Stop safely when no command arrived for this long, ms.
+    #[arg(long, value_name = "MS")]
+    pub command_timeout_ms: Option<u64>,
+}
 
-pub fn run(_args: ActuateArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`actuate` is not implemented yet")
+pub fn run(args: ActuateArgs) -> anyhow::Result<()> {
+    shutdown::install()?;
+    let mut cfg = args.service.pipeline.load()?;
+    if let Some(l) = &args.log {
+        cfg.actuate.log = Some(l.clone());
+    }
+    if let Some(t) = args.command_timeout_ms {
+        cfg.actuate.command_timeout_ms = t;
+    }
+    cfg.validate()?;
+    let report = actuate::run(&cfg)?;
+    args.service.finish(&report)
 }

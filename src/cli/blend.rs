@@ -1,9 +1,25 @@
-//! `shared-intent blend`.
+//! `shared-intent blend`: the shared-control blend as a service.
+
+use super::pipeline_args::ServiceArgs;
+use crate::services::{blend, shutdown};
 
 /// Arguments of `shared-intent blend`.
 #[derive(Debug, clap::Args)]
-pub struct BlendArgs {}
+pub struct BlendArgs {
+    #[command(flatten)]
+    pub service: ServiceArgs,
+    /// Pass the user through when no intent for a pose arrives within this age, µs.
+    #[arg(long, value_name = "US")]
+    pub max_intent_age_us: Option<u64>,
+}
 
-pub fn run(_args: BlendArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`blend` is not implemented yet")
+pub fn run(args: BlendArgs) -> anyhow::Result<()> {
+    shutdown::install()?;
+    let mut cfg = args.service.pipeline.load()?;
+    if let Some(a) = args.max_intent_age_us {
+        cfg.blend.max_intent_age_us = a;
+    }
+    cfg.validate()?;
+    let report = blend::run(&cfg)?;
+    args.service.finish(&report)
 }

@@ -1,9 +1,51 @@
-//! `shared-intent infer`.
+//! `shared-intent infer`: goal inference as a service.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::Context;
+
+use super::pipeline_args::ServiceArgs;
+use crate::behavior::Model;
+use crate::services::infer_step::InferStep;
+use crate::services::{defaults, infer, predictor, shutdown};
 
 /// Arguments of `shared-intent infer`.
 #[derive(Debug, clap::Args)]
-pub struct InferArgs {}
+pub struct InferArgs {
+    #[command(flatten)]
+    pub service: ServiceArgs,
+    /// Model file [default: the embedded default model].
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
+    /// Predictor: sdd, spd, amnesic or memory [default: sdd].
+    #[arg(long)]
+    pub method: Option<String>,
+    /// Window length N.
+    #[arg(long, value_name = "N")]
+    pub window: Option<usize>,
+}
 
-pub fn run(_args: InferArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`infer` is not implemented yet")
+pub fn run(args: InferArgs) -> anyhow::Result<()> {
+    shutdown::install()?;
+    let mut cfg = args.service.pipeline.load()?;
+    if let Some(m) = &args.model {
+        cfg.infer.model = Some(m.clone());
+    }
+    if let Some(m) = &args.method {
+        cfg.infer.method = m.clone();
+    }
+    if let Some(n) = args.window {
+        cfg.infer.window = n;
+    }
+    cfg.validate().context("invalid pipeline configuration")?;
+    let model = match &cfg.infer.model {
+        Some(p) => Model::load(p).with_context(|| format!("loading model {}", p.display()))?,
+        None => defaults::model()?,
+    };
+    let gmr = Arc::new(model.gmr().clone());
+    let (pred, code) = predictor::build(&cfg.infer, gmr.clone())?;
+    let step = InferStep::new(pred, gmr, cfg.assist, cfg.infer.window, code);
+    let report = infer::run(&cfg, step)?;
+    args.service.finish(&report)
 }

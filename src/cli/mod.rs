@@ -9,6 +9,7 @@ pub mod field;
 pub mod infer;
 pub mod learn;
 pub mod model_check;
+pub mod pipeline_args;
 pub mod publish;
 pub mod rollout;
 pub mod run;

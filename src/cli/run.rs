@@ -1,9 +1,75 @@
-//! `shared-intent run`.
+//! `shared-intent run`: the whole pipeline, the main job.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use super::pipeline_args::PipelineArgs;
+use crate::services::config::SourceKind;
+use crate::services::{orchestrate, shutdown};
 
 /// Arguments of `shared-intent run`.
 #[derive(Debug, clap::Args)]
-pub struct RunArgs {}
+pub struct RunArgs {
+    #[command(flatten)]
+    pub pipeline: PipelineArgs,
+    /// Seconds to run (Ctrl-C stops earlier) [default: 10].
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// Number of goals in the generated scene [default: 2, the two-bins scene].
+    #[arg(long, value_name = "N")]
+    pub goals: Option<usize>,
+    /// Predictor: sdd, spd, amnesic or memory [default: sdd].
+    #[arg(long)]
+    pub method: Option<String>,
+    /// Model file for infer [default: the embedded default model].
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
+    /// Replay this CSV of positions instead of the simulated user.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Goal file (x,y[,z] per goal) instead of the generated scene.
+    #[arg(long, value_name = "FILE")]
+    pub goal_file: Option<PathBuf>,
+    /// Print the combined report as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
 
-pub fn run(_args: RunArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`run` is not implemented yet")
+pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    shutdown::install()?;
+    let mut cfg = args.pipeline.load()?;
+    let duration = args.duration.unwrap_or(10.0);
+    anyhow::ensure!(
+        duration.is_finite() && duration > 0.0,
+        "--duration must be positive, got {duration}"
+    );
+    cfg.publish.poses = (duration * cfg.rate_hz).round().max(1.0) as u64;
+    if cfg.publish.wait_for_readers_s <= 0.0 {
+        cfg.publish.wait_for_readers_s = 20.0;
+    }
+    if let Some(n) = args.goals {
+        cfg.publish.goal_count = n;
+    }
+    if let Some(m) = &args.method {
+        cfg.infer.method = m.clone();
+    }
+    if let Some(m) = &args.model {
+        cfg.infer.model = Some(m.clone());
+    }
+    if let Some(c) = &args.csv {
+        cfg.publish.source = SourceKind::Csv;
+        cfg.publish.csv = Some(c.clone());
+    }
+    if let Some(g) = &args.goal_file {
+        cfg.publish.goals = Some(g.clone());
+    }
+    cfg.validate().context("invalid pipeline configuration")?;
+    let summary = orchestrate::run(&cfg)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&summary).context("serialising the report")?);
+    } else {
+        print!("{}", summary.text());
+    }
+    Ok(())
 }

@@ -8,7 +8,7 @@ use std::fmt::Debug;
 use std::time::Duration;
 
 use anyhow::{anyhow, Context};
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -34,6 +34,8 @@ impl Ports {
     /// Creates the node `PREFIX/role` with iceoryx2's signal handling disabled (this process
     /// owns the signals, see [`super::shutdown`]), after cleaning up what crashed runs left.
     pub fn new(prefix: &str, role: &str, queue_depth: usize) -> anyhow::Result<Self> {
+        // iceoryx2 warns on stderr when no config file exists; the defaults are what we use.
+        set_log_level_from_env_or(LogLevel::Error);
         let names = ServiceNames::new(prefix).context("invalid pipeline prefix")?;
         let node_name: NodeName = names
             .node(role)
@@ -224,8 +226,11 @@ impl<T: Debug + ZeroCopySend + Copy> In<T> {
     /// notifications. Without a listener it returns at once.
     pub fn wait_event(&self, timeout: Duration) -> anyhow::Result<()> {
         if let Some(l) = &self.listener {
-            l.timed_wait(|_| {}, timeout)
-                .map_err(|e| anyhow!("cannot wait on {:?}: {e:?}", self.topic))?;
+            match l.timed_wait(|_| {}, timeout) {
+                // A signal (our own SIGTERM) ends the wait; the caller checks its stop flag.
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(anyhow!("cannot wait on {:?}: {e:?}", self.topic)),
+            }
         }
         Ok(())
     }

@@ -1,0 +1,71 @@
+//! Arguments every pipeline service shares (`publish`, `infer`, `blend`, `actuate`, `run`).
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use crate::services::{PipelineConfig, WaitMode};
+
+/// Options common to the pipeline services; each overrides the config file.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PipelineArgs {
+    /// Pipeline configuration (TOML); every field has a default.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Service-name prefix, so that pipelines never collide [default: shared_intent].
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Pose rate, Hz [default: 50].
+    #[arg(long, value_name = "HZ")]
+    pub rate: Option<f64>,
+    /// How to wait for input [default: hybrid].
+    #[arg(long, value_enum)]
+    pub wait: Option<WaitMode>,
+}
+
+impl PipelineArgs {
+    /// The config file (or the defaults) with the command-line overrides applied, validated.
+    pub fn load(&self) -> anyhow::Result<PipelineConfig> {
+        let mut cfg = match &self.config {
+            Some(p) => PipelineConfig::load(p)?,
+            None => PipelineConfig::default(),
+        };
+        if let Some(p) = &self.prefix {
+            cfg.prefix = p.clone();
+        }
+        if let Some(r) = self.rate {
+            cfg.rate_hz = r;
+        }
+        if let Some(w) = self.wait {
+            cfg.wait.mode = w;
+        }
+        cfg.validate().context("invalid pipeline configuration")?;
+        Ok(cfg)
+    }
+}
+
+/// Options of a single service process.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ServiceArgs {
+    #[command(flatten)]
+    pub pipeline: PipelineArgs,
+    /// Write the service's report (JSON) here when it stops.
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
+    /// Do not print the report table on exit.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl ServiceArgs {
+    /// Writes and prints the report as asked.
+    pub fn finish(&self, report: &crate::services::report::ServiceReport) -> anyhow::Result<()> {
+        if let Some(p) = &self.report {
+            report.write(p)?;
+        }
+        if !self.quiet {
+            eprint!("{}", report.table());
+        }
+        Ok(())
+    }
+}

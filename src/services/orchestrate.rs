@@ -1,0 +1,385 @@
+//! `run`, the main job: the four services as child processes of this same binary, started in
+//! dependency order, stopped in pipeline order (so each drains what the previous one sent),
+//! and their reports combined into one.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command as Process, ExitStatus};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use serde::{Deserialize, Serialize};
+
+use super::clock::monotonic_ns;
+use super::config::PipelineConfig;
+use super::report::{goal_at, latency_table, GoalSegment, ServiceReport};
+use super::shutdown;
+
+/// Roles in start order: readers first, the publisher last.
+const ROLES: [&str; 4] = ["actuate", "blend", "infer", "publish"];
+/// How long a child may take to drain and exit after SIGTERM.
+const STOP_GRACE: Duration = Duration::from_secs(10);
+
+/// Four percentiles of a stage, µs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Percentiles {
+    pub p50: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub max: f64,
+}
+
+/// How well the commands named the goal the simulated user was heading for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Prediction {
+    /// Fraction of commanded poses whose goal was the true one (`None` without ground truth).
+    pub accuracy: Option<f64>,
+    /// Goal id named by the last command.
+    pub final_goal: Option<u32>,
+    /// The true goal at the last pose.
+    pub true_final_goal: Option<u32>,
+    /// For each change of the true goal: seq of the change and the seq from which the
+    /// commands named the new goal (and stayed with it), `None` when they never did.
+    pub switches: Vec<Switch>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Switch {
+    pub at_seq: u64,
+    pub goal_id: u32,
+    pub followed_at_seq: Option<u64>,
+}
+
+/// The combined report of a run (what `run --json` prints).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    pub poses_published: u64,
+    pub commands_received: u64,
+    pub lost: u64,
+    pub out_of_order: u64,
+    pub latency_us: BTreeMap<String, Percentiles>,
+    pub budget_misses: BTreeMap<String, u64>,
+    pub prediction: Prediction,
+    pub wait: String,
+    pub rate_hz: f64,
+    pub method: String,
+    pub goals: usize,
+    /// Poses infer observed but skipped on overrun.
+    pub skipped: u64,
+    /// Commands that passed the user through because no fresh intent answered their pose.
+    pub stale_commands: u64,
+    pub assisted_commands: u64,
+    pub safe_stops: u64,
+    pub invalid_messages: u64,
+    pub seconds: f64,
+    /// The full per-stage summaries (with budgets).
+    pub stages: BTreeMap<String, super::latency::LatencySummary>,
+}
+
+fn prediction(truth: &[GoalSegment], predicted: &[GoalSegment], range: Option<(u64, u64)>) -> Prediction {
+    let final_goal = predicted.last().map(|s| s.goal_id);
+    let Some((first, last)) = range else {
+        return Prediction {
+            accuracy: None,
+            final_goal,
+            true_final_goal: truth.last().map(|s| s.goal_id),
+            switches: vec![],
+        };
+    };
+    let mut hits = 0u64;
+    let mut known = 0u64;
+    if !truth.is_empty() {
+        for seq in first..=last {
+            if let (Some(t), Some(p)) = (goal_at(truth, seq), goal_at(predicted, seq)) {
+                known += 1;
+                hits += u64::from(t == p);
+            }
+        }
+    }
+    let switches = truth
+        .iter()
+        .skip(1)
+        .map(|t| {
+            // The first predicted segment naming the new goal after the change, provided the
+            // prediction stays with it until the next true change or the end.
+            let next_change = truth
+                .iter()
+                .find(|s| s.from_seq > t.from_seq)
+                .map_or(u64::MAX, |s| s.from_seq);
+            let followed = predicted
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| p.goal_id == t.goal_id)
+                .find_map(|(i, p)| {
+                    let start = p.from_seq.max(t.from_seq);
+                    let end = predicted.get(i + 1).map_or(u64::MAX, |n| n.from_seq);
+                    (end > t.from_seq && (end >= next_change.min(last + 1))).then_some(start)
+                });
+            Switch {
+                at_seq: t.from_seq,
+                goal_id: t.goal_id,
+                followed_at_seq: followed,
+            }
+        })
+        .collect();
+    Prediction {
+        accuracy: (known > 0).then(|| hits as f64 / known as f64),
+        final_goal,
+        true_final_goal: goal_at(truth, last),
+        switches,
+    }
+}
+
+/// Combines the four reports.
+pub fn summarize(cfg: &PipelineConfig, reports: &BTreeMap<String, ServiceReport>, seconds: f64) -> RunSummary {
+    let empty = ServiceReport::default();
+    let get = |r: &str| reports.get(r).unwrap_or(&empty);
+    let (publish, infer, blend, actuate) = (get("publish"), get("infer"), get("blend"), get("actuate"));
+    let mut stages = BTreeMap::new();
+    for r in [infer, blend, actuate] {
+        for (k, v) in &r.latency {
+            stages.insert(k.clone(), *v);
+        }
+    }
+    let latency_us = stages
+        .iter()
+        .map(|(k, v)| {
+            (
+                k.clone(),
+                Percentiles {
+                    p50: v.p50,
+                    p99: v.p99,
+                    p999: v.p999,
+                    max: v.max,
+                },
+            )
+        })
+        .collect();
+    let budget_misses = stages.iter().map(|(k, v)| (k.clone(), v.misses)).collect();
+    let range = actuate.first_seq.zip(actuate.last_seq);
+    RunSummary {
+        poses_published: publish.sent,
+        commands_received: actuate.received,
+        lost: publish.sent.saturating_sub(actuate.received),
+        out_of_order: actuate.out_of_order,
+        latency_us,
+        budget_misses,
+        prediction: prediction(&publish.goals, &actuate.goals, range),
+        wait: cfg.wait.mode.to_string(),
+        rate_hz: cfg.rate_hz,
+        method: cfg.infer.method.clone(),
+        goals: cfg.publish.goal_count,
+        skipped: infer.skipped,
+        stale_commands: blend.stale,
+        assisted_commands: blend.assisted,
+        safe_stops: actuate.safe_stops,
+        invalid_messages: publish.invalid + infer.invalid + blend.invalid + actuate.invalid,
+        seconds,
+        stages,
+    }
+}
+
+impl RunSummary {
+    /// The human-readable report: counts, latency table, how the prediction followed.
+    pub fn text(&self) -> String {
+        let mut s = format!(
+            "pipeline: {} poses at {} Hz, wait {}, method {}, {} goals, {:.1} s\n",
+            self.poses_published, self.rate_hz, self.wait, self.method, self.goals, self.seconds
+        );
+        s += &format!(
+            "  commands received {}, lost {}, out of order {}, skipped by infer {}, stale intents {}, assisted {}, safe stops {}, invalid {}\n",
+            self.commands_received, self.lost, self.out_of_order, self.skipped,
+            self.stale_commands, self.assisted_commands, self.safe_stops, self.invalid_messages
+        );
+        s += &latency_table(self.stages.iter());
+        let p = &self.prediction;
+        let t = |seq: u64| seq as f64 / self.rate_hz;
+        s += "prediction:\n";
+        match p.accuracy {
+            Some(a) => s += &format!("  accuracy {:.1} % of commanded poses named the true goal\n", 100.0 * a),
+            None => s += "  no ground truth (replayed input)\n",
+        }
+        for sw in &p.switches {
+            s += &match sw.followed_at_seq {
+                Some(f) => format!(
+                    "  the user turned to goal {} at {:.2} s (pose {}); the prediction followed at {:.2} s (+{:.2} s)\n",
+                    sw.goal_id, t(sw.at_seq), sw.at_seq, t(f), t(f.saturating_sub(sw.at_seq))
+                ),
+                None => format!(
+                    "  the user turned to goal {} at {:.2} s (pose {}); the prediction did not follow\n",
+                    sw.goal_id, t(sw.at_seq), sw.at_seq
+                ),
+            };
+        }
+        let name = |g: Option<u32>| g.map_or("none".to_string(), |g| g.to_string());
+        s += &format!(
+            "  final prediction: goal {} (true goal {})\n",
+            name(p.final_goal),
+            name(p.true_final_goal)
+        );
+        s
+    }
+}
+
+struct Children {
+    procs: Vec<(&'static str, Child)>,
+}
+
+impl Children {
+    fn signal(&self, role: &str, sig: libc::c_int) {
+        if let Some((_, c)) = self.procs.iter().find(|(r, _)| *r == role) {
+            // SAFETY: kill with a pid of our own child; failure (already exited) is harmless.
+            unsafe { libc::kill(c.id() as libc::pid_t, sig) };
+        }
+    }
+
+    fn try_wait(&mut self, role: &str) -> anyhow::Result<Option<ExitStatus>> {
+        match self.procs.iter_mut().find(|(r, _)| *r == role) {
+            Some((_, c)) => c.try_wait().with_context(|| format!("waiting for {role}")),
+            None => Ok(None),
+        }
+    }
+
+    /// SIGTERM, then wait for a drained exit; SIGKILL after the grace period.
+    fn stop(&mut self, role: &str) -> anyhow::Result<ExitStatus> {
+        self.signal(role, libc::SIGTERM);
+        let until = Instant::now() + STOP_GRACE;
+        loop {
+            if let Some(s) = self.try_wait(role)? {
+                return Ok(s);
+            }
+            if Instant::now() > until {
+                self.signal(role, libc::SIGKILL);
+                bail!("{role} did not stop within {STOP_GRACE:?} and was killed");
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    fn kill_all(&mut self) {
+        for (_, c) in &mut self.procs {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// A scratch directory for the run's config and reports, removed when dropped.
+struct Scratch(PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn spawn(exe: &Path, role: &'static str, config: &Path, report: &Path) -> anyhow::Result<Child> {
+    use std::os::unix::process::CommandExt;
+    Process::new(exe)
+        .arg(role)
+        .arg("--config")
+        .arg(config)
+        .arg("--report")
+        .arg(report)
+        .arg("--quiet")
+        // Own process group: a Ctrl-C reaches only `run`, which stops the children in order.
+        .process_group(0)
+        .spawn()
+        .with_context(|| format!("cannot start {} {role}", exe.display()))
+}
+
+/// Runs the pipeline until the publisher has sent `cfg.publish.poses` poses (or Ctrl-C) and
+/// returns the combined report.
+pub fn run(cfg: &PipelineConfig) -> anyhow::Result<RunSummary> {
+    let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
+    let dir = std::env::temp_dir().join(format!(
+        "shared-intent-run-{}-{}",
+        std::process::id(),
+        monotonic_ns()
+    ));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let scratch = Scratch(dir);
+    let config_path = scratch.0.join("config.toml");
+    std::fs::write(&config_path, cfg.to_toml())
+        .with_context(|| format!("writing {}", config_path.display()))?;
+    let report_path = |role: &str| scratch.0.join(format!("{role}.json"));
+
+    let mut children = Children { procs: Vec::new() };
+    for role in ROLES {
+        match spawn(&exe, role, &config_path, &report_path(role)) {
+            Ok(c) => children.procs.push((role, c)),
+            Err(e) => {
+                children.kill_all();
+                return Err(e);
+            }
+        }
+    }
+    let started = Instant::now();
+    let result = supervise(&mut children);
+    if result.is_err() {
+        children.kill_all();
+    }
+    result?;
+    let seconds = started.elapsed().as_secs_f64();
+    let mut reports = BTreeMap::new();
+    for role in ROLES {
+        let r = ServiceReport::read(&report_path(role))
+            .with_context(|| format!("the {role} service left no report"))?;
+        reports.insert(role.to_string(), r);
+    }
+    Ok(summarize(cfg, &reports, seconds))
+}
+
+fn supervise(children: &mut Children) -> anyhow::Result<()> {
+    // Until the publisher is done: any other service ending early is a failure.
+    loop {
+        if shutdown::requested() {
+            children.signal("publish", libc::SIGTERM);
+        }
+        if let Some(status) = children.try_wait("publish")? {
+            if !status.success() {
+                bail!("the publish service failed ({status})");
+            }
+            break;
+        }
+        for role in ["actuate", "blend", "infer"] {
+            if let Some(status) = children.try_wait(role)? {
+                bail!("the {role} service exited early ({status})");
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    for role in ["infer", "blend", "actuate"] {
+        let status = children.stop(role)?;
+        if !status.success() {
+            bail!("the {role} service failed ({status})");
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seg(from_seq: u64, goal_id: u32) -> GoalSegment {
+        GoalSegment { from_seq, goal_id }
+    }
+
+    #[test]
+    fn prediction_accuracy_and_switch() {
+        let truth = [seg(0, 0), seg(100, 1)];
+        let predicted = [seg(0, 1), seg(10, 0), seg(120, 1)];
+        let p = prediction(&truth, &predicted, Some((0, 199)));
+        // Wrong on 0..10 and 100..120: 30 of 200.
+        assert!((p.accuracy.unwrap() - 170.0 / 200.0).abs() < 1e-12);
+        assert_eq!(p.final_goal, Some(1));
+        assert_eq!(p.true_final_goal, Some(1));
+        assert_eq!(p.switches.len(), 1);
+        assert_eq!(p.switches[0].followed_at_seq, Some(120));
+        let never = prediction(&truth, &[seg(0, 0)], Some((0, 199)));
+        assert_eq!(never.switches[0].followed_at_seq, None);
+        let none = prediction(&[], &predicted, Some((0, 199)));
+        assert_eq!(none.accuracy, None);
+    }
+}
