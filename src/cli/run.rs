@@ -67,7 +67,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     cfg.validate().context("invalid pipeline configuration")?;
     let summary = orchestrate::run(&cfg)?;
     if args.json {
-        println!("{}", serde_json::to_string(&summary).context("serialising the report")?);
+        println!(
+            "{}",
+            serde_json::to_string(&summary).context("serialising the report")?
+        );
     } else {
         print!("{}", summary.text());
     }

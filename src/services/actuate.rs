@@ -106,6 +106,8 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     let mut last_seq = 0u64;
     let started = monotonic_ns();
     publish_state(&states, 0, &arm)?;
+    // While holding, the state is republished at this interval so late readers see it.
+    let mut last_state_ns = started;
 
     loop {
         let stopping = shutdown::requested();
@@ -130,6 +132,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             }
             arm.apply(cmd.velocity, now, timeout_ns);
             publish_state(&states, cmd.seq, &arm)?;
+            last_state_ns = now;
             report.sent += 1;
             if let Some(l) = log.as_mut() {
                 l.row(&cmd, now, &arm)?;
@@ -146,6 +149,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                 stopped = true;
                 report.safe_stops += 1;
                 publish_state(&states, last_seq, &arm)?;
+                last_state_ns = now;
                 report.sent += 1;
                 if let Some(l) = log.as_mut() {
                     let stop = Command {
@@ -159,6 +163,10 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                 }
             }
         }
+        if stopped && now > last_state_ns + timeout_ns {
+            publish_state(&states, last_seq, &arm)?;
+            last_state_ns = now;
+        }
         if progress {
             commands.drain_events();
             continue;
@@ -166,10 +174,12 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
         if stopping {
             break;
         }
-        let deadline = last_command_ns
-            .filter(|_| !stopped)
-            .map(|l| l + timeout_ns + 1);
-        waiter.idle(&commands, deadline)?;
+        let deadline = if stopped {
+            last_state_ns + timeout_ns + 1
+        } else {
+            last_command_ns.map_or(now + timeout_ns, |l| l + timeout_ns + 1)
+        };
+        waiter.idle(&commands, Some(deadline))?;
     }
 
     if let Some(l) = log.as_mut() {

@@ -38,7 +38,12 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     let ports = Ports::new(&cfg.prefix, "blend", cfg.queue_depth)?;
     let mut waiter = Waiter::new(&cfg.wait, cfg.period_ns());
     let listen = Waiter::needs_listener(waiter.mode());
-    let poses = ports.subscriber::<HandPose>(Topic::HandPose, false)?;
+    let poses = ports.subscriber::<HandPose>(Topic::HandPose, listen)?;
+    let mut pose_waiter = Waiter::new(&cfg.wait, cfg.period_ns());
+    // Without an intent for this long, infer is taken to be gone: poses pass through at
+    // once instead of each waiting out its intent age, and blend sleeps on the poses.
+    let infer_gone_ns = (20 * cfg.period_ns()).max(200_000_000);
+    let mut last_intent_ns: Option<u64> = None;
     let intents = ports.subscriber::<Intent>(Topic::Intent, listen)?;
     let goals = ports.subscriber::<GoalSet>(Topic::Goals, false)?;
     let commands = ports.publisher::<Command>(Topic::Command)?;
@@ -68,6 +73,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                     infer_to_blend.record(now - i.sent_ns.min(now));
                     waiter.pacer.on_arrival(i.seq, i.stamp_ns, now);
                     latest = Some(i);
+                    last_intent_ns = Some(now);
                 }
                 Err(e) => report.note_invalid(e),
             }
@@ -84,7 +90,9 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             }
             let Some(pose) = poses.receive()? else { break };
             progress = true;
-            if let Err(e) = pose.validate(monotonic_ns(), &limits) {
+            let now = monotonic_ns();
+            pose_waiter.pacer.on_arrival(pose.seq, pose.stamp_ns, now);
+            if let Err(e) = pose.validate(now, &limits) {
                 report.note_invalid(e);
                 continue;
             }
@@ -96,8 +104,10 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             }
             pending = Some(step.on_pose(&pose));
         }
+        let now = monotonic_ns();
+        let infer_alive = last_intent_ns.is_some_and(|t| now < t + infer_gone_ns);
         if let Some(p) = pending {
-            if monotonic_ns() > step.deadline_ns(&p) {
+            if !infer_alive || now > step.deadline_ns(&p) {
                 emit(&commands, &step, &p, latest.as_ref(), &mut report)?;
                 pending = None;
                 progress = true;
@@ -105,6 +115,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
         }
         if progress {
             intents.drain_events();
+            poses.drain_events();
             continue;
         }
         if stopping {
@@ -113,13 +124,18 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             }
             break;
         }
-        // Without a pending pose, look again after one intent age at the latest, so poses
-        // are passed through even when no intents arrive at all.
-        let deadline = match pending {
-            Some(p) => step.deadline_ns(&p),
-            None => monotonic_ns() + max_age_ns,
-        };
-        waiter.idle(&intents, Some(deadline))?;
+        if infer_alive {
+            // Without a pending pose, look again after one intent age at the latest, so
+            // poses are answered even when the intents stop.
+            let deadline = match pending {
+                Some(p) => step.deadline_ns(&p),
+                None => now + max_age_ns,
+            };
+            waiter.idle(&intents, Some(deadline))?;
+        } else {
+            // Infer is gone (or not there yet): the next pose is what to wait for.
+            pose_waiter.idle(&poses, Some(now + max_age_ns))?;
+        }
     }
 
     report.received = seq.received;

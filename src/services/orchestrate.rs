@@ -76,7 +76,11 @@ pub struct RunSummary {
     pub stages: BTreeMap<String, super::latency::LatencySummary>,
 }
 
-fn prediction(truth: &[GoalSegment], predicted: &[GoalSegment], range: Option<(u64, u64)>) -> Prediction {
+fn prediction(
+    truth: &[GoalSegment],
+    predicted: &[GoalSegment],
+    range: Option<(u64, u64)>,
+) -> Prediction {
     let final_goal = predicted.last().map(|s| s.goal_id);
     let Some((first, last)) = range else {
         return Prediction {
@@ -131,10 +135,15 @@ fn prediction(truth: &[GoalSegment], predicted: &[GoalSegment], range: Option<(u
 }
 
 /// Combines the four reports.
-pub fn summarize(cfg: &PipelineConfig, reports: &BTreeMap<String, ServiceReport>, seconds: f64) -> RunSummary {
+pub fn summarize(
+    cfg: &PipelineConfig,
+    reports: &BTreeMap<String, ServiceReport>,
+    seconds: f64,
+) -> RunSummary {
     let empty = ServiceReport::default();
     let get = |r: &str| reports.get(r).unwrap_or(&empty);
-    let (publish, infer, blend, actuate) = (get("publish"), get("infer"), get("blend"), get("actuate"));
+    let (publish, infer, blend, actuate) =
+        (get("publish"), get("infer"), get("blend"), get("actuate"));
     let mut stages = BTreeMap::new();
     for r in [infer, blend, actuate] {
         for (k, v) in &r.latency {
@@ -196,7 +205,12 @@ impl RunSummary {
         let t = |seq: u64| seq as f64 / self.rate_hz;
         s += "prediction:\n";
         match p.accuracy {
-            Some(a) => s += &format!("  accuracy {:.1} % of commanded poses named the true goal\n", 100.0 * a),
+            Some(a) => {
+                s += &format!(
+                    "  accuracy {:.1} % of commanded poses named the true goal\n",
+                    100.0 * a
+                )
+            }
             None => s += "  no ground truth (replayed input)\n",
         }
         for sw in &p.switches {

@@ -1,0 +1,177 @@
+//! Helpers for the pipeline integration tests: real service processes of the built binary
+//! over real shared memory, each test under its own prefix so tests run in parallel.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+pub const EXE: &str = env!("CARGO_BIN_EXE_shared-intent");
+
+/// A prefix no other test (or earlier run) uses.
+pub fn unique_prefix(name: &str) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    format!(
+        "si_test_{name}_{}_{}",
+        std::process::id(),
+        nanos % 1_000_000_000
+    )
+}
+
+/// A started service; killed on drop if still running.
+pub struct Proc {
+    pub role: String,
+    pub child: Child,
+}
+
+impl Proc {
+    pub fn start(role: &str, args: &[&str]) -> Self {
+        let child = Command::new(EXE)
+            .arg(role)
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {role}: {e}"));
+        Self {
+            role: role.into(),
+            child,
+        }
+    }
+
+    pub fn signal(&self, sig: i32) {
+        // SAFETY: signalling our own child.
+        unsafe { libc::kill(self.child.id() as i32, sig) };
+    }
+
+    /// SIGTERM and wait (at most 20 s) for a clean exit.
+    pub fn stop(mut self) -> ExitStatus {
+        self.signal(libc::SIGTERM);
+        self.wait(Duration::from_secs(20))
+    }
+
+    pub fn wait(&mut self, timeout: Duration) -> ExitStatus {
+        let until = Instant::now() + timeout;
+        loop {
+            if let Some(s) = self.child.try_wait().expect("try_wait") {
+                return s;
+            }
+            assert!(
+                Instant::now() < until,
+                "{} did not exit in {timeout:?}",
+                self.role
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    pub fn kill(mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Writes a CSV of positions: a straight approach from `from` towards `a`, turning after
+/// `turn_at` rows towards `b`, `rows` rows in all, at `speed` m per row.
+pub fn write_path(
+    path: &Path,
+    from: [f64; 3],
+    a: [f64; 3],
+    b: [f64; 3],
+    turn_at: usize,
+    rows: usize,
+    step: f64,
+) {
+    let mut p = from;
+    let mut text = String::from("x,y,z\n");
+    for i in 0..rows {
+        text += &format!("{},{},{}\n", p[0], p[1], p[2]);
+        let target = if i < turn_at { a } else { b };
+        let d: Vec<f64> = (0..3).map(|k| target[k] - p[k]).collect();
+        let n = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if n > step {
+            for k in 0..3 {
+                p[k] += step * d[k] / n;
+            }
+        }
+    }
+    std::fs::write(path, text).expect("write path");
+}
+
+pub fn write_goals(path: &Path, goals: &[[f64; 3]]) {
+    let mut text = String::from("x,y,z\n");
+    for g in goals {
+        text += &format!("{},{},{}\n", g[0], g[1], g[2]);
+    }
+    std::fs::write(path, text).expect("write goals");
+}
+
+/// A model file for a simple stable system f̂(ξ) = −2ξ (one component), so tests do not
+/// depend on a learned model.
+pub fn write_linear_model(path: &Path) {
+    use shared_intent::behavior::{Component, Model, Preprocessing, SedsParams, TrainingReport};
+    let params = SedsParams {
+        dim: 3,
+        components: vec![Component {
+            prior: 1.0,
+            mu_x: vec![0.0; 3],
+            sigma_x: vec![0.01, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.01],
+            a: vec![-2.0, 0.0, 0.0, 0.0, -2.0, 0.0, 0.0, 0.0, -2.0],
+        }],
+    };
+    let model = Model::new(params, Preprocessing::default(), TrainingReport::default())
+        .expect("a stable model");
+    model.save(path).expect("save model");
+}
+
+pub fn read_report(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("no report {}: {e}", path.display()));
+    serde_json::from_str(&text).expect("report json")
+}
+
+/// Reads the actuator's command log: (seq, flags, goal_id, vx, vy, vz) per row.
+pub fn read_log(path: &Path) -> Vec<(u64, u32, i64, [f64; 3])> {
+    let text = std::fs::read_to_string(path).expect("command log");
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].parse().unwrap(),
+                f[14].parse().unwrap(),
+                f[13].parse().unwrap(),
+                [
+                    f[3].parse().unwrap(),
+                    f[4].parse().unwrap(),
+                    f[5].parse().unwrap(),
+                ],
+            )
+        })
+        .collect()
+}
+
+pub fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().expect("tempdir")
+}
+
+pub fn p(dir: &Path, name: &str) -> PathBuf {
+    dir.join(name)
+}
+
+pub fn s(path: &Path) -> &str {
+    path.to_str().expect("utf-8 path")
+}
