@@ -72,6 +72,8 @@ pub struct RunSummary {
     pub safe_stops: u64,
     pub invalid_messages: u64,
     pub seconds: f64,
+    /// CPU time the four services used together, s (user + system).
+    pub cpu_seconds: f64,
     /// The full per-stage summaries (with budgets).
     pub stages: BTreeMap<String, super::latency::LatencySummary>,
 }
@@ -184,6 +186,7 @@ pub fn summarize(
         safe_stops: actuate.safe_stops,
         invalid_messages: publish.invalid + infer.invalid + blend.invalid + actuate.invalid,
         seconds,
+        cpu_seconds: 0.0,
         stages,
     }
 }
@@ -192,8 +195,9 @@ impl RunSummary {
     /// The human-readable report: counts, latency table, how the prediction followed.
     pub fn text(&self) -> String {
         let mut s = format!(
-            "pipeline: {} poses at {} Hz, wait {}, method {}, {} goals, {:.1} s\n",
-            self.poses_published, self.rate_hz, self.wait, self.method, self.goals, self.seconds
+            "pipeline: {} poses at {} Hz, wait {}, method {}, {} goals, {:.1} s, CPU {:.2} s ({:.0} % of one core)\n",
+            self.poses_published, self.rate_hz, self.wait, self.method, self.goals, self.seconds,
+            self.cpu_seconds, 100.0 * self.cpu_seconds / self.seconds.max(1e-9)
         );
         s += &format!(
             "  commands received {}, lost {}, out of order {}, skipped by infer {}, stale intents {}, assisted {}, safe stops {}, invalid {}\n",
@@ -302,10 +306,26 @@ fn spawn(exe: &Path, role: &'static str, config: &Path, report: &Path) -> anyhow
         .with_context(|| format!("cannot start {} {role}", exe.display()))
 }
 
+/// CPU time (user + system) of all waited-for children of this process so far, s.
+fn children_cpu_seconds() -> f64 {
+    // SAFETY: getrusage fills the struct we own.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut u) };
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    tv(u.ru_utime) + tv(u.ru_stime)
+}
+
 /// Runs the pipeline until the publisher has sent `cfg.publish.poses` poses (or Ctrl-C) and
-/// returns the combined report.
+/// returns the combined report. The services are this same binary.
 pub fn run(cfg: &PipelineConfig) -> anyhow::Result<RunSummary> {
     let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
+    run_with(cfg, &exe)
+}
+
+/// As [`run`], with the services started from the `shared-intent` binary at `exe` (for
+/// benchmarks and tests that are not that binary).
+pub fn run_with(cfg: &PipelineConfig, exe: &Path) -> anyhow::Result<RunSummary> {
+    let cpu_before = children_cpu_seconds();
     let dir = std::env::temp_dir().join(format!(
         "shared-intent-run-{}-{}",
         std::process::id(),
@@ -320,7 +340,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<RunSummary> {
 
     let mut children = Children { procs: Vec::new() };
     for role in ROLES {
-        match spawn(&exe, role, &config_path, &report_path(role)) {
+        match spawn(exe, role, &config_path, &report_path(role)) {
             Ok(c) => children.procs.push((role, c)),
             Err(e) => {
                 children.kill_all();
@@ -341,7 +361,9 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<RunSummary> {
             .with_context(|| format!("the {role} service left no report"))?;
         reports.insert(role.to_string(), r);
     }
-    Ok(summarize(cfg, &reports, seconds))
+    let mut summary = summarize(cfg, &reports, seconds);
+    summary.cpu_seconds = children_cpu_seconds() - cpu_before;
+    Ok(summary)
 }
 
 fn supervise(children: &mut Children) -> anyhow::Result<()> {
