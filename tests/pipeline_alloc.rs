@@ -1,0 +1,116 @@
+//! The per-pose path of `infer` and `blend` allocates nothing once running: a counting global
+//! allocator watches many steps after warm-up. One test only in this binary, so no other
+//! test thread allocates meanwhile.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
+use ipc_types::{GoalSet, HandPose, Intent};
+use shared_intent::behavior::{Component, Gmr, SedsParams};
+use shared_intent::services::blend_step::BlendStep;
+use shared_intent::services::config::InferConfig;
+use shared_intent::services::infer_step::InferStep;
+use shared_intent::services::predictor;
+
+struct Counting;
+
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(p, l, n) }
+    }
+    unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc_zeroed(l) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn gmr() -> Arc<Gmr> {
+    // Two components so the GMR weighting is exercised.
+    let c = |mx: f64, a: f64| Component {
+        prior: 0.5,
+        mu_x: vec![mx, 0.0, 0.0],
+        sigma_x: vec![0.02, 0.0, 0.0, 0.0, 0.02, 0.0, 0.0, 0.0, 0.02],
+        a: vec![a, 0.0, 0.0, 0.0, a, 0.0, 0.0, 0.0, a],
+    };
+    let params = SedsParams {
+        dim: 3,
+        components: vec![c(-0.1, -1.5), c(0.1, -2.5)],
+    };
+    Arc::new(Gmr::new(&params).expect("valid model"))
+}
+
+fn pose(seq: u64) -> HandPose {
+    let t = seq as f64 * 0.001;
+    HandPose {
+        seq,
+        stamp_ns: 1_000_000_000 + seq * 1_000_000,
+        position: [0.3 * t.sin(), -0.2 + 0.1 * t, 0.05 * t.cos()],
+        ..HandPose::default()
+    }
+}
+
+#[test]
+fn infer_and_blend_steps_do_not_allocate() {
+    let goals = GoalSet::from_positions(
+        1,
+        &[
+            [0.3, 0.0, 0.0],
+            [-0.3, 0.0, 0.0],
+            [0.0, 0.3, 0.1],
+            [0.0, -0.3, 0.2],
+        ],
+    )
+    .expect("4 goals");
+    for method in ["sdd", "spd", "amnesic", "memory"] {
+        let cfg = InferConfig {
+            method: method.into(),
+            ..InferConfig::default()
+        };
+        let g = gmr();
+        let (pred, code) = predictor::build(&cfg, g.clone()).expect("predictor");
+        let mut infer = InferStep::new(pred, g, Default::default(), cfg.window, code);
+        infer.set_goals(&goals);
+        let mut blend = BlendStep::new(Default::default(), 5_000_000);
+        blend.set_goals(&goals);
+        let mut last = Intent::default();
+        let mut run = |from: u64, to: u64, last: &mut Intent| {
+            for s in from..to {
+                let p = pose(s);
+                infer.observe(&p);
+                let mut intent = infer.infer(&p, false);
+                intent.sent_ns = p.stamp_ns + 10_000;
+                let pending = blend.on_pose(&p);
+                let cmd = blend.command(&pending, Some(&intent), p.stamp_ns + 20_000);
+                std::hint::black_box(&cmd);
+                *last = intent;
+            }
+        };
+        run(0, 500, &mut last); // warm-up: window fills, scratch grows to size
+        let before = ALLOCS.load(Ordering::Relaxed);
+        run(500, 5_500, &mut last);
+        let after = ALLOCS.load(Ordering::Relaxed);
+        assert_eq!(
+            after - before,
+            0,
+            "{method}: {} allocations in 5000 steps",
+            after - before
+        );
+        // The steps did real work: a goal was predicted with a plan.
+        assert_ne!(last.best, ipc_types::NONE, "{method}");
+        assert_eq!(last.count, 4);
+    }
+}

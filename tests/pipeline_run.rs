@@ -1,0 +1,174 @@
+//! `shared-intent run` end to end over real shared memory: every pose seq yields a command,
+//! the prediction follows a change of goal, shutdown leaves nothing behind, and two
+//! pipelines with different prefixes run side by side.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use common::*;
+use ipc_types::command_flags;
+use shared_intent::services::cleanup;
+
+const A: [f64; 3] = [0.3, 0.1, 0.0];
+const B: [f64; 3] = [-0.3, 0.1, 0.0];
+
+struct Scene {
+    dir: tempfile::TempDir,
+    rows: usize,
+    turn_at: usize,
+}
+
+impl Scene {
+    /// A hand starting between the goals, heading for A, turning to B after `turn_at` rows.
+    fn new(rows: usize, turn_at: usize) -> Self {
+        let dir = tmp();
+        write_path(
+            &p(dir.path(), "poses.csv"),
+            [0.0, -0.3, 0.0],
+            A,
+            B,
+            turn_at,
+            rows,
+            0.004,
+        );
+        write_goals(&p(dir.path(), "goals.csv"), &[A, B]);
+        write_linear_model(&p(dir.path(), "model.json"));
+        Self { dir, rows, turn_at }
+    }
+
+    fn path(&self, name: &str) -> std::path::PathBuf {
+        p(self.dir.path(), name)
+    }
+
+    /// A config logging the actuator's commands.
+    fn config(&self, prefix: &str, rate: f64) -> std::path::PathBuf {
+        let c = self.path(&format!("{prefix}.toml"));
+        let log = self.path(&format!("{prefix}.log.csv"));
+        std::fs::write(
+            &c,
+            format!(
+                "prefix = \"{prefix}\"\nrate_hz = {rate}\n[actuate]\nlog = \"{}\"\n",
+                log.display()
+            ),
+        )
+        .expect("config");
+        c
+    }
+
+    fn run_cmd(&self, prefix: &str, rate: f64) -> Command {
+        let mut c = Command::new(EXE);
+        c.args(["run", "--json", "--method", "sdd", "--duration"])
+            .arg(format!("{}", self.rows as f64 / rate))
+            .arg("--config")
+            .arg(self.config(prefix, rate))
+            .arg("--csv")
+            .arg(self.path("poses.csv"))
+            .arg("--goal-file")
+            .arg(self.path("goals.csv"))
+            .arg("--model")
+            .arg(self.path("model.json"))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit());
+        c
+    }
+}
+
+fn json_of(out: &std::process::Output) -> serde_json::Value {
+    assert!(out.status.success(), "run failed: {}", out.status);
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
+}
+
+fn assert_no_resources(prefix: &str) {
+    let left = cleanup::remaining(prefix);
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+fn check_every_pose_answered(log: &Path, poses: u64) {
+    let rows: Vec<_> = read_log(log)
+        .into_iter()
+        .filter(|r| r.1 & command_flags::SAFE_STOP == 0)
+        .collect();
+    let seqs: Vec<u64> = rows.iter().map(|r| r.0).collect();
+    assert_eq!(
+        seqs,
+        (0..poses).collect::<Vec<_>>(),
+        "one command per pose, in order"
+    );
+}
+
+#[test]
+fn every_pose_yields_a_command_and_the_prediction_follows() {
+    let scene = Scene::new(300, 120);
+    let prefix = unique_prefix("run");
+    let out = scene.run_cmd(&prefix, 100.0).output().expect("run");
+    let j = json_of(&out);
+    assert_eq!(j["poses_published"], 300);
+    assert_eq!(j["commands_received"], 300);
+    assert_eq!(j["lost"], 0);
+    assert_eq!(j["out_of_order"], 0);
+    for stage in [
+        "end_to_end",
+        "inference",
+        "pose_to_infer",
+        "infer_to_blend",
+        "blend_to_actuate",
+    ] {
+        assert!(
+            j["latency_us"][stage]["p50"].as_f64().is_some(),
+            "{stage}: {j}"
+        );
+        assert!(j["budget_misses"][stage].as_u64().is_some(), "{stage}");
+    }
+    let log = scene.path(&format!("{prefix}.log.csv"));
+    check_every_pose_answered(&log, 300);
+    let rows = read_log(&log);
+    let named = |range: std::ops::Range<usize>, goal: i64| {
+        rows[range.clone()].iter().filter(|r| r.2 == goal).count() as f64 / range.len() as f64
+    };
+    // Heading for A (id 0) before the turn, B (id 1) well after it.
+    assert!(named(30..scene.turn_at, 0) > 0.9, "A before the turn");
+    assert!(named(scene.turn_at + 60..300, 1) > 0.9, "B after the turn");
+    assert_eq!(j["prediction"]["final_goal"], 1);
+    assert_no_resources(&prefix);
+}
+
+#[test]
+fn two_pipelines_run_side_by_side() {
+    let scene = Scene::new(250, 100);
+    let (pa, pb) = (unique_prefix("left"), unique_prefix("right"));
+    let a = scene.run_cmd(&pa, 100.0).spawn().expect("run a");
+    // A different rate, so the pose counts differ if the pipelines ever mixed.
+    let b = scene.run_cmd(&pb, 125.0).spawn().expect("run b");
+    let (ja, jb) = (
+        json_of(&a.wait_with_output().expect("a")),
+        json_of(&b.wait_with_output().expect("b")),
+    );
+    for (j, prefix) in [(&ja, &pa), (&jb, &pb)] {
+        assert_eq!(j["poses_published"], 250, "{prefix}");
+        assert_eq!(j["commands_received"], 250, "{prefix}");
+        assert_eq!(j["lost"], 0);
+        assert_eq!(j["out_of_order"], 0);
+        check_every_pose_answered(&scene.path(&format!("{prefix}.log.csv")), 250);
+        assert_no_resources(prefix);
+    }
+}
+
+#[test]
+fn ctrl_c_stops_cleanly_with_a_report() {
+    let scene = Scene::new(5000, 4000);
+    let prefix = unique_prefix("ctrlc");
+    let child = scene.run_cmd(&prefix, 100.0).spawn().expect("run");
+    std::thread::sleep(Duration::from_millis(2500));
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let j = json_of(&child.wait_with_output().expect("run"));
+    let published = j["poses_published"].as_u64().expect("count");
+    assert!(published > 20 && published < 5000, "{published}");
+    assert_eq!(j["commands_received"].as_u64(), Some(published));
+    assert_eq!(j["lost"], 0);
+    assert_no_resources(&prefix);
+}
