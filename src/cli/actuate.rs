@@ -13,6 +13,9 @@ pub struct ActuateArgs {
     /// Log every executed command (and safe stop) to this CSV file.
     #[arg(long, value_name = "FILE")]
     pub log: Option<PathBuf>,
+    /// Write the end-to-end latency as an HdrHistogram interval log (V2, 1 s intervals).
+    #[arg(long, value_name = "FILE")]
+    pub hdr_log: Option<PathBuf>,
     /// Stop safely when no command arrived for this long, ms.
     #[arg(long, value_name = "MS")]
     pub command_timeout_ms: Option<u64>,
@@ -23,6 +26,9 @@ pub fn run(args: ActuateArgs) -> anyhow::Result<()> {
     let mut cfg = args.service.pipeline.load()?;
     if let Some(l) = &args.log {
         cfg.actuate.log = Some(l.clone());
+    }
+    if let Some(h) = &args.hdr_log {
+        cfg.actuate.hdr_log = Some(h.clone());
     }
     if let Some(t) = args.command_timeout_ms {
         cfg.actuate.command_timeout_ms = t;

@@ -3,12 +3,14 @@
 //! and stops safely (zero velocity, flag safe stop) when commands stop arriving.
 
 use std::io::Write;
+use std::time::Duration;
 
 use anyhow::Context;
 use ipc_types::{command_flags, Command, Limits, RobotState, SeqTracker, Topic};
 
 use super::clock::monotonic_ns;
 use super::config::PipelineConfig;
+use super::hdr_log::HdrIntervalLog;
 use super::latency::StageLatency;
 use super::ports::{Out, Ports};
 use super::report::{push_segment, ServiceReport};
@@ -94,6 +96,12 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
         ports.subscriber::<Command>(Topic::Command, Waiter::needs_listener(waiter.mode()))?;
     let states = ports.publisher::<RobotState>(Topic::RobotState)?;
     let mut log = cfg.actuate.log.as_deref().map(Log::create).transpose()?;
+    let mut hdr = cfg
+        .actuate
+        .hdr_log
+        .as_deref()
+        .map(|p| HdrIntervalLog::create(p, "end_to_end", Duration::from_secs(1), monotonic_ns()))
+        .transpose()?;
     let limits = Limits::default();
     let timeout_ns = cfg.actuate.command_timeout_ms * 1_000_000;
     let mut arm = Arm::new(cfg.actuate.start);
@@ -120,6 +128,9 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                 continue;
             }
             e2e.record(now - cmd.stamp_ns.min(now));
+            if let Some(h) = hdr.as_mut() {
+                h.record(now - cmd.stamp_ns.min(now), now)?;
+            }
             hop.record(now - cmd.sent_ns.min(now));
             waiter.pacer.on_arrival(cmd.seq, cmd.stamp_ns, now);
             if seq.observe(cmd.seq) == ipc_types::SeqVerdict::Stale {
@@ -184,6 +195,9 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
 
     if let Some(l) = log.as_mut() {
         l.file.flush().context("flushing the command log")?;
+    }
+    if let Some(h) = hdr {
+        h.finish(monotonic_ns())?;
     }
     report.received = seq.received;
     report.missing = seq.missing;

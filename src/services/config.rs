@@ -175,6 +175,8 @@ pub struct ActuateConfig {
     pub command_timeout_ms: u64,
     /// Log every executed command to this CSV file.
     pub log: Option<PathBuf>,
+    /// Write the end-to-end latency as an HdrHistogram interval log (1 s intervals).
+    pub hdr_log: Option<PathBuf>,
     /// Initial end-effector position, metres.
     pub start: [f64; 3],
 }
@@ -184,6 +186,7 @@ impl Default for ActuateConfig {
         Self {
             command_timeout_ms: 100,
             log: None,
+            hdr_log: None,
             start: [0.0; 3],
         }
     }

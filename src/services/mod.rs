@@ -11,6 +11,7 @@ pub mod cleanup;
 pub mod clock;
 pub mod config;
 pub mod defaults;
+pub mod hdr_log;
 pub mod infer;
 pub mod infer_step;
 pub mod latency;
