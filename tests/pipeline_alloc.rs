@@ -82,7 +82,7 @@ fn infer_and_blend_steps_do_not_allocate() {
         };
         let g = gmr();
         let (pred, code) = predictor::build(&cfg, g.clone()).expect("predictor");
-        let mut infer = InferStep::new(pred, g, Default::default(), cfg.window, code);
+        let mut infer = InferStep::new(pred, g, Default::default(), cfg.predictor.window, code);
         infer.set_goals(&goals);
         let mut blend = BlendStep::new(Default::default(), 5_000_000);
         blend.set_goals(&goals);

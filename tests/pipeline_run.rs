@@ -22,7 +22,8 @@ struct Scene {
 }
 
 impl Scene {
-    /// A hand starting between the goals, heading for A, turning to B after `turn_at` rows.
+    /// A hand starting between the goals, heading for A, turning to B after `turn_at` rows;
+    /// still moving at the end (a resting hand leaves the goals tied).
     fn new(rows: usize, turn_at: usize) -> Self {
         let dir = tmp();
         write_path(
@@ -125,13 +126,23 @@ fn every_pose_yields_a_command_and_the_prediction_follows() {
     }
     let log = scene.path(&format!("{prefix}.log.csv"));
     check_every_pose_answered(&log, 300);
-    let rows = read_log(&log);
+    let rows: Vec<_> = read_log(&log)
+        .into_iter()
+        .filter(|r| r.1 & command_flags::SAFE_STOP == 0)
+        .collect();
     let named = |range: std::ops::Range<usize>, goal: i64| {
         rows[range.clone()].iter().filter(|r| r.2 == goal).count() as f64 / range.len() as f64
     };
     // Heading for A (id 0) before the turn, B (id 1) well after it.
-    assert!(named(30..scene.turn_at, 0) > 0.9, "A before the turn");
-    assert!(named(scene.turn_at + 60..300, 1) > 0.9, "B after the turn");
+    let ids: Vec<i64> = rows.iter().map(|r| r.2).collect();
+    assert!(
+        named(30..scene.turn_at, 0) > 0.9,
+        "A before the turn: {ids:?}"
+    );
+    assert!(
+        named(scene.turn_at + 60..300, 1) > 0.9,
+        "B after the turn: {ids:?}"
+    );
     assert_eq!(j["prediction"]["final_goal"], 1);
     assert_no_resources(&prefix);
 }

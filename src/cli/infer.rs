@@ -36,7 +36,7 @@ pub fn run(args: InferArgs) -> anyhow::Result<()> {
         cfg.infer.method = m.clone();
     }
     if let Some(n) = args.window {
-        cfg.infer.window = n;
+        cfg.infer.predictor.window = n;
     }
     cfg.validate().context("invalid pipeline configuration")?;
     let model = match &cfg.infer.model {
@@ -45,7 +45,7 @@ pub fn run(args: InferArgs) -> anyhow::Result<()> {
     };
     let gmr = Arc::new(model.gmr().clone());
     let (pred, code) = predictor::build(&cfg.infer, gmr.clone())?;
-    let step = InferStep::new(pred, gmr, cfg.assist, cfg.infer.window, code);
+    let step = InferStep::new(pred, gmr, cfg.assist, cfg.infer.predictor.window, code);
     let report = infer::run(&cfg, step)?;
     args.service.finish(&report)
 }

@@ -132,7 +132,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                 h.record(now - cmd.stamp_ns.min(now), now)?;
             }
             hop.record(now - cmd.sent_ns.min(now));
-            waiter.pacer.on_arrival(cmd.seq, cmd.stamp_ns, now);
+            waiter.on_arrival(cmd.seq, cmd.stamp_ns, now);
             if seq.observe(cmd.seq) == ipc_types::SeqVerdict::Stale {
                 continue;
             }

@@ -71,7 +71,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             match i.validate(now, &limits) {
                 Ok(()) => {
                     infer_to_blend.record(now - i.sent_ns.min(now));
-                    waiter.pacer.on_arrival(i.seq, i.stamp_ns, now);
+                    waiter.on_arrival(i.seq, i.stamp_ns, now);
                     latest = Some(i);
                     last_intent_ns = Some(now);
                 }
@@ -91,7 +91,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             let Some(pose) = poses.receive()? else { break };
             progress = true;
             let now = monotonic_ns();
-            pose_waiter.pacer.on_arrival(pose.seq, pose.stamp_ns, now);
+            pose_waiter.on_arrival(pose.seq, pose.stamp_ns, now);
             if let Err(e) = pose.validate(now, &limits) {
                 report.note_invalid(e);
                 continue;

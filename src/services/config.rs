@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::assist::AssistConfig;
+use crate::intent::{Method, PredictorConfig};
 
 /// How a service waits for its next input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -137,18 +138,18 @@ impl Default for PublishConfig {
 pub struct InferConfig {
     /// Predictor by name (sdd, spd, amnesic, memory).
     pub method: String,
-    /// Window length N.
-    pub window: usize,
     /// Model file; the embedded default model when absent.
     pub model: Option<PathBuf>,
+    /// The predictors' settings: window N, ε, priors, per-method options.
+    pub predictor: PredictorConfig,
 }
 
 impl Default for InferConfig {
     fn default() -> Self {
         Self {
             method: "sdd".into(),
-            window: 10,
             model: None,
+            predictor: PredictorConfig::default(),
         }
     }
 }
@@ -296,9 +297,14 @@ impl PipelineConfig {
                 return Err(invalid(name, "percentile must be in (0, 100]"));
             }
         }
-        if !(2..=10_000).contains(&self.infer.window) {
-            return Err(invalid("infer.window", "must be in 2..=10000"));
-        }
+        self.infer
+            .method
+            .parse::<Method>()
+            .map_err(|e| invalid("infer.method", e.to_string()))?;
+        self.infer
+            .predictor
+            .validate()
+            .map_err(|e| invalid("infer.predictor", e.to_string()))?;
         if !(0.0..=1.0).contains(&self.publish.change_at) {
             return Err(invalid("publish.change_at", "must be in [0, 1]"));
         }

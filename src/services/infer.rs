@@ -47,7 +47,7 @@ pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceR
                 continue;
             }
             pose_to_infer.record(now - pose.stamp_ns.min(now));
-            waiter.pacer.on_arrival(pose.seq, pose.stamp_ns, now);
+            waiter.on_arrival(pose.seq, pose.stamp_ns, now);
             step.observe(&pose);
             newest = Some(pose);
             observed += 1;

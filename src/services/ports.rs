@@ -12,6 +12,7 @@ use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use ipc_types::{ServiceNames, Topic};
 
@@ -191,6 +192,15 @@ impl<T: Debug + ZeroCopySend + Copy> Out<T> {
             .notify()
             .map_err(|e| anyhow!("cannot notify listeners: {e:?}"))?;
         Ok(reached)
+    }
+
+    /// Connects subscribers that joined since the last send and hands them the history
+    /// (iceoryx2 does this only on send, so a writer that sends rarely, like the goal set's,
+    /// must call it regularly for late joiners to get the current value).
+    pub fn update_connections(&self) -> anyhow::Result<()> {
+        self.publisher
+            .update_connections()
+            .map_err(|e| anyhow!("cannot update connections: {e:?}"))
     }
 
     /// Subscribers currently connected.

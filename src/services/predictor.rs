@@ -2,30 +2,28 @@
 
 use std::sync::Arc;
 
-use anyhow::bail;
+use anyhow::Context;
 
 use super::config::InferConfig;
 use crate::behavior::Gmr;
-use crate::intent::GoalPredictor;
+use crate::intent::{build_predictor, GoalPredictor, Method};
 
-/// The code written to `Intent::method` for a predictor name (documented in docs/ipc.md).
-pub fn method_code(name: &str) -> Option<u32> {
-    match name {
-        "sdd" => Some(0),
-        "spd" => Some(1),
-        "amnesic" => Some(2),
-        "memory" => Some(3),
-        _ => None,
+/// The code written to `Intent::method` (documented in docs/ipc.md; never renumber).
+pub fn method_code(method: Method) -> u32 {
+    match method {
+        Method::Sdd => 0,
+        Method::Spd => 1,
+        Method::Amnesic => 2,
+        Method::Memory => 3,
     }
 }
 
 /// Builds the configured predictor with its buffers preallocated, and its method code.
-pub fn build(cfg: &InferConfig, _gmr: Arc<Gmr>) -> anyhow::Result<(Box<dyn GoalPredictor>, u32)> {
-    let Some(_code) = method_code(&cfg.method) else {
-        bail!(
-            "unknown method {:?} (expected sdd, spd, amnesic or memory)",
-            cfg.method
-        );
-    };
-    bail!("the goal predictors are not part of this build yet (intent layer pending)")
+pub fn build(cfg: &InferConfig, gmr: Arc<Gmr>) -> anyhow::Result<(Box<dyn GoalPredictor>, u32)> {
+    let method: Method = cfg.method.parse().context("infer.method")?;
+    cfg.predictor.validate().context("infer.predictor")?;
+    Ok((
+        build_predictor(method, &cfg.predictor, gmr),
+        method_code(method),
+    ))
 }

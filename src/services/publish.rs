@@ -8,16 +8,17 @@ use ipc_types::{Command, GoalSet, HandPose, Intent, Topic};
 
 use super::clock::{monotonic_ns, sleep_until_ns, tighten_timer_slack};
 use super::config::PipelineConfig;
-use super::ports::Ports;
+use super::ports::{Out, Ports};
 use super::report::{push_segment, ServiceReport};
 use super::shutdown;
 use super::source::PoseSource;
 
 /// Waits until `min` subscribers are connected to each topic the pipeline needs, so no pose
 /// is published into the void at start-up.
-fn wait_for_readers(ports: &Ports, timeout: Duration) -> anyhow::Result<()> {
+fn wait_for_readers(ports: &Ports, goals: &Out<GoalSet>, timeout: Duration) -> anyhow::Result<()> {
     let until = monotonic_ns() + timeout.as_nanos() as u64;
     loop {
+        goals.update_connections()?;
         let poses = ports.subscribers_of::<HandPose>(Topic::HandPose)?;
         let intents = ports.subscribers_of::<Intent>(Topic::Intent)?;
         let commands = ports.subscribers_of::<Command>(Topic::Command)?;
@@ -54,6 +55,7 @@ pub fn run(cfg: &PipelineConfig, source: &mut dyn PoseSource) -> anyhow::Result<
     if cfg.publish.wait_for_readers_s > 0.0 {
         wait_for_readers(
             &ports,
+            &goals_out,
             Duration::from_secs_f64(cfg.publish.wait_for_readers_s),
         )?;
     }
@@ -72,6 +74,8 @@ pub fn run(cfg: &PipelineConfig, source: &mut dyn PoseSource) -> anyhow::Result<
             ..HandPose::default()
         };
         poses.send(pose)?;
+        // Late joiners get the goal set (history 1) as soon as they connect.
+        goals_out.update_connections()?;
         if let Some(g) = p.true_goal {
             push_segment(
                 &mut report.goals,

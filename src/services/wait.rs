@@ -39,8 +39,11 @@ impl Pacer {
     }
 
     /// Records an input answering pose `seq` captured at `stamp_ns`, received at `now_ns`.
+    /// `censored`: the input was already waiting when the reader woke from a sleep, so the
+    /// true arrival was earlier than `now_ns` — the reader overslept. Such a sample must not
+    /// raise the estimate (that would feed back into ever later wake-ups); it halves it.
     #[inline]
-    pub fn on_arrival(&mut self, seq: u64, stamp_ns: u64, now_ns: u64) {
+    pub fn on_arrival(&mut self, seq: u64, stamp_ns: u64, now_ns: u64, censored: bool) {
         let delay = now_ns.saturating_sub(stamp_ns) as f64;
         if let Some((last_seq, last_stamp)) = self.last {
             if seq > last_seq && stamp_ns > last_stamp {
@@ -50,11 +53,16 @@ impl Pacer {
                     self.period_ns += 0.02 * (per - self.period_ns);
                 }
             }
-            // Minimum tracker that creeps up by 0.1 % of a period per input, so a lasting
-            // increase (a slower upstream stage) is followed within a few hundred inputs.
-            self.delay_ns = delay.min(self.delay_ns + 0.001 * self.period_ns);
+            if censored {
+                self.delay_ns = delay.min(0.5 * self.delay_ns);
+            } else {
+                // Minimum tracker that creeps up by 0.1 % of a period per input, so a
+                // lasting increase (a slower upstream stage) is followed within a few
+                // hundred inputs; errors stay on the early (spinning) side.
+                self.delay_ns = delay.min(self.delay_ns + 0.001 * self.period_ns);
+            }
         } else {
-            self.delay_ns = delay;
+            self.delay_ns = 0.0;
         }
         self.last = Some((seq, stamp_ns));
     }
@@ -77,7 +85,9 @@ pub struct Waiter {
     mode: WaitMode,
     spin_before_ns: u64,
     spin_after_ns: u64,
-    pub pacer: Pacer,
+    pacer: Pacer,
+    /// The last idle() ended a sleep (not a spin or an event wake-up).
+    just_slept: bool,
 }
 
 impl Waiter {
@@ -90,7 +100,20 @@ impl Waiter {
             spin_before_ns: cfg.spin_before_us * 1000,
             spin_after_ns: cfg.spin_after_us * 1000,
             pacer: Pacer::new(period_ns),
+            just_slept: false,
         }
+    }
+
+    /// Records an input (see [`Pacer::on_arrival`]); call it for what a poll found.
+    #[inline]
+    pub fn on_arrival(&mut self, seq: u64, stamp_ns: u64, now_ns: u64) {
+        let censored = self.just_slept;
+        self.pacer.on_arrival(seq, stamp_ns, now_ns, censored);
+        self.just_slept = false;
+    }
+
+    pub fn pacer(&self) -> &Pacer {
+        &self.pacer
     }
 
     pub fn mode(&self) -> WaitMode {
@@ -107,10 +130,11 @@ impl Waiter {
     /// something to do then, such as declaring an intent stale) nor past [`MAX_BLOCK_NS`].
     #[inline]
     pub fn idle<T: Debug + ZeroCopySend + Copy>(
-        &self,
+        &mut self,
         input: &In<T>,
         deadline_ns: Option<u64>,
     ) -> anyhow::Result<()> {
+        self.just_slept = false;
         match self.mode {
             WaitMode::Spin => {
                 std::hint::spin_loop();
@@ -128,6 +152,7 @@ impl Waiter {
                         wake = wake.min(d);
                     }
                     sleep_until_ns(wake.min(now + MAX_BLOCK_NS));
+                    self.just_slept = true;
                     Ok(())
                 } else if now < due + self.spin_after_ns && deadline_ns.is_none_or(|d| now < d) {
                     std::hint::spin_loop();
@@ -170,7 +195,7 @@ mod tests {
         for seq in 0..500u64 {
             // True period 1.01 ms, delay 20 µs with an occasional late wake-up.
             let late = if seq % 10 == 0 { 200_000 } else { 0 };
-            p.on_arrival(seq, t, t + 20_000 + late);
+            p.on_arrival(seq, t, t + 20_000 + late, false);
             t += 1_010_000;
         }
         assert!(
