@@ -31,9 +31,6 @@ pub struct PublishArgs {
     /// Publish for this many seconds (sets --poses from the rate).
     #[arg(long, value_name = "S", conflicts_with = "poses")]
     pub duration: Option<f64>,
-    /// Fraction of the poses after which the simulated user changes its goal.
-    #[arg(long, value_name = "F")]
-    pub change_at: Option<f64>,
     /// Seed of the simulated user's noise.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -67,9 +64,6 @@ pub fn run(args: PublishArgs) -> anyhow::Result<()> {
     if let Some(d) = args.duration {
         anyhow::ensure!(d.is_finite() && d > 0.0, "--duration must be positive");
         p.poses = (d * cfg.rate_hz).round().max(1.0) as u64;
-    }
-    if let Some(c) = args.change_at {
-        p.change_at = c;
     }
     if let Some(s) = args.seed {
         p.seed = s;

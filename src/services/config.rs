@@ -110,8 +110,6 @@ pub struct PublishConfig {
     pub goal_count: usize,
     /// Poses to publish; 0 means until stopped (or the end of the CSV).
     pub poses: u64,
-    /// The simulated user switches its goal after this fraction of `poses`.
-    pub change_at: f64,
     /// Seed of the simulated user's noise.
     pub seed: u64,
     /// Wait for the downstream services to subscribe before the first pose, s (0: do not wait).
@@ -126,7 +124,6 @@ impl Default for PublishConfig {
             goals: None,
             goal_count: 2,
             poses: 0,
-            change_at: 0.4,
             seed: 7,
             wait_for_readers_s: 0.0,
         }
@@ -305,9 +302,6 @@ impl PipelineConfig {
             .predictor
             .validate()
             .map_err(|e| invalid("infer.predictor", e.to_string()))?;
-        if !(0.0..=1.0).contains(&self.publish.change_at) {
-            return Err(invalid("publish.change_at", "must be in [0, 1]"));
-        }
         if self.publish.goal_count == 0 || self.publish.goal_count > ipc_types::MAX_GOALS {
             return Err(invalid(
                 "publish.goal_count",

@@ -4,6 +4,7 @@
 use anyhow::bail;
 
 use super::config::PipelineConfig;
+use super::sim_source::{self, SimSource};
 use super::source::PoseSource;
 use crate::behavior::Model;
 
@@ -13,11 +14,22 @@ pub fn model() -> anyhow::Result<Model> {
 }
 
 /// The goals of the default scene with `n` goals.
-pub fn scene_goals(_n: usize) -> anyhow::Result<Vec<[f64; 3]>> {
-    bail!("no default scene in this build yet; give --goals FILE")
+pub fn scene_goals(n: usize) -> anyhow::Result<Vec<[f64; 3]>> {
+    if n == 0 || n > ipc_types::MAX_GOALS {
+        bail!("a scene has 1..={} goals, not {n}", ipc_types::MAX_GOALS);
+    }
+    Ok(sim_source::scene_goals(n))
 }
 
-/// The simulated user on the default scene.
-pub fn simulated_user(_cfg: &PipelineConfig) -> anyhow::Result<Box<dyn PoseSource>> {
-    bail!("no simulated user in this build yet; use --source csv")
+/// The simulated user on the configured scene (a goal file, or the generated scene).
+pub fn simulated_user(cfg: &PipelineConfig) -> anyhow::Result<Box<dyn PoseSource>> {
+    let goals = match &cfg.publish.goals {
+        Some(p) => super::source::load_points(p)?,
+        None => scene_goals(cfg.publish.goal_count)?,
+    };
+    Ok(Box::new(SimSource::new(
+        goals,
+        cfg.rate_hz,
+        cfg.publish.seed,
+    )?))
 }

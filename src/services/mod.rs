@@ -22,6 +22,7 @@ pub mod publish;
 pub mod report;
 pub mod ring;
 pub mod shutdown;
+pub mod sim_source;
 pub mod source;
 pub mod wait;
 

@@ -38,7 +38,7 @@ pub struct Prediction {
     pub final_goal: Option<u32>,
     /// The true goal at the last pose.
     pub true_final_goal: Option<u32>,
-    /// For each change of the true goal: seq of the change and the seq from which the
+    /// For each change of mind (one goal to another, not the start of an approach): seq of the change and the seq from which the
     /// commands named the new goal (and stayed with it), `None` when they never did.
     pub switches: Vec<Switch>,
 }
@@ -96,16 +96,21 @@ fn prediction(
     let mut known = 0u64;
     if !truth.is_empty() {
         for seq in first..=last {
-            if let (Some(t), Some(p)) = (goal_at(truth, seq), goal_at(predicted, seq)) {
+            // Between approaches the user intends nothing: not scored.
+            if let (Some(t), Some(p)) = (
+                goal_at(truth, seq).filter(|&t| t != ipc_types::NONE),
+                goal_at(predicted, seq),
+            ) {
                 known += 1;
                 hits += u64::from(t == p);
             }
         }
     }
     let switches = truth
-        .iter()
-        .skip(1)
-        .map(|t| {
+        .windows(2)
+        .filter(|w| w[0].goal_id != ipc_types::NONE && w[1].goal_id != ipc_types::NONE)
+        .map(|w| {
+            let t = &w[1];
             // The first predicted segment naming the new goal after the change, provided the
             // prediction stays with it until the next true change or the end.
             let next_change = truth

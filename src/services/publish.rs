@@ -64,9 +64,13 @@ pub fn run(cfg: &PipelineConfig, source: &mut dyn PoseSource) -> anyhow::Result<
     let period = cfg.period_ns();
     let start = monotonic_ns();
     let mut seq = 0u64;
+    let mut source_knows_goals = false;
     while !shutdown::requested() && (cfg.publish.poses == 0 || seq < cfg.publish.poses) {
         sleep_until_ns(start + seq * period);
         let Some(p) = source.next_pose() else { break };
+        if seq == 0 {
+            source_knows_goals = p.true_goal.is_some();
+        }
         let pose = HandPose {
             seq,
             stamp_ns: monotonic_ns(),
@@ -76,12 +80,11 @@ pub fn run(cfg: &PipelineConfig, source: &mut dyn PoseSource) -> anyhow::Result<
         poses.send(pose)?;
         // Late joiners get the goal set (history 1) as soon as they connect.
         goals_out.update_connections()?;
-        if let Some(g) = p.true_goal {
-            push_segment(
-                &mut report.goals,
-                seq,
-                set.ids[g as usize % ipc_types::MAX_GOALS],
-            );
+        if source_knows_goals {
+            let id = p.true_goal.map_or(ipc_types::NONE, |g| {
+                set.ids[g as usize % ipc_types::MAX_GOALS]
+            });
+            push_segment(&mut report.goals, seq, id);
         }
         report.first_seq.get_or_insert(seq);
         report.last_seq = Some(seq);
