@@ -126,7 +126,11 @@ pub fn resample(d: &Demonstration, rate_hz: f64, id: &str, goal: usize) -> Traje
         }
         let p = if j + 1 < d.times.len() {
             let (ta, tb) = (d.times[j], d.times[j + 1]);
-            let f = if tb > ta { ((t - ta) / (tb - ta)).clamp(0.0, 1.0) } else { 0.0 };
+            let f = if tb > ta {
+                ((t - ta) / (tb - ta)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             d.positions[j].lerp(d.positions[j + 1], f)
         } else {
             d.positions[j]
@@ -149,13 +153,12 @@ fn rotate(v: DVec3, deg: f64) -> DVec3 {
 /// 0.4 S from the target and 0.3 S from the other distractor.
 pub fn distractors(path: &[DVec3]) -> Option<(DVec3, DVec3)> {
     let (s, e) = (*path.first()?, *path.last()?);
-    let (lo, hi) = path
-        .iter()
-        .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(l, h), p| {
-            (l.min(*p), h.max(*p))
-        });
+    let (lo, hi) = path.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(l, h), p| (l.min(*p), h.max(*p)),
+    );
     let scale = s.distance(e).max(0.5 * (hi - lo).length());
-    if !(scale > 0.0) {
+    if scale.is_nan() || scale <= 0.0 {
         return None;
     }
     let k = path.iter().position(|p| p.distance(s) >= 0.1 * scale)?;
@@ -172,7 +175,10 @@ pub fn distractors(path: &[DVec3]) -> Option<(DVec3, DVec3)> {
     }
     let total = arc.last().copied().unwrap_or(0.0);
     let beside = [0.5, 0.4, 0.6, 0.3, 0.7].iter().find_map(|&f| {
-        let i = arc.iter().position(|&a| a >= f * total)?.min(path.len() - 2);
+        let i = arc
+            .iter()
+            .position(|&a| a >= f * total)?
+            .min(path.len() - 2);
         let t = (path[i + 1] - path[i]).normalize_or_zero();
         let n = DVec3::new(-t.y, t.x, 0.0);
         [n, -n]
@@ -193,12 +199,18 @@ pub fn run(dir: &Path, opts: &LasaOptions) -> Result<LasaReport, EvalError> {
     let files = single_pattern_files(dir)?;
     let mut case_index = 0usize;
     for (shape, path) in files {
-        if opts.only.as_ref().is_some_and(|o| !shape.contains(o.as_str())) {
+        if opts
+            .only
+            .as_ref()
+            .is_some_and(|o| !shape.contains(o.as_str()))
+        {
             continue;
         }
         let set = load_demos(&path)?;
         let model = learn_shape(&set, opts.max_components)?;
-        report.shapes.push((shape.clone(), model.params.components.len()));
+        report
+            .shapes
+            .push((shape.clone(), model.params.components.len()));
         let gmr = Arc::new(model.gmr().clone());
         for d in set.demos.iter().filter(|d| (4..=6).contains(&d.index)) {
             let true_goal = case_index % 3;
@@ -255,7 +267,8 @@ mod tests {
         let path: Vec<DVec3> = (0..100)
             .map(|i| {
                 let a = i as f64 / 99.0 * std::f64::consts::FRAC_PI_2;
-                DVec3::new(-100.0 * a.cos(), -100.0 + 100.0 * a.sin(), 0.0) - DVec3::new(0.0, 0.0, 0.0)
+                DVec3::new(-100.0 * a.cos(), -100.0 + 100.0 * a.sin(), 0.0)
+                    - DVec3::new(0.0, 0.0, 0.0)
             })
             .collect();
         let e = *path.last().unwrap_or(&DVec3::ZERO);
@@ -263,7 +276,10 @@ mod tests {
         let s = path[0].distance(e);
         assert!(b.distance(e) >= 0.4 * s && h.distance(e) >= 0.4 * s);
         assert!(b.distance(h) >= 0.3 * s);
-        let nearest = path.iter().map(|p| p.distance(b)).fold(f64::INFINITY, f64::min);
+        let nearest = path
+            .iter()
+            .map(|p| p.distance(b))
+            .fold(f64::INFINITY, f64::min);
         assert!(nearest <= 0.16 * s + 1e-9, "{nearest}");
     }
 
