@@ -10,6 +10,7 @@ pub mod import_seds;
 pub mod infer;
 pub mod learn;
 pub mod model_check;
+pub mod pipeline_args;
 pub mod plot;
 pub mod publish;
 pub mod rollout;
