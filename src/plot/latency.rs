@@ -150,28 +150,41 @@ pub fn plot_latency(
             chart
                 .draw_series([TriangleMarker::new(p, 6, color.filled())])
                 .map_err(|e| err(e.to_string()))?;
-            chart
-                .draw_series([Text::new(
-                    "max",
-                    (p.0 + 0.04, p.1),
-                    (FONT, 12).into_font().color(&color),
-                )])
-                .map_err(|e| err(e.to_string()))?;
         }
         if let Some((pct, us)) = c.budget {
             let p = (x_of(pct / 100.0), us);
             chart
                 .draw_series([Cross::new(p, 7, color.stroke_width(2))])
                 .map_err(|e| err(e.to_string()))?;
-            chart
-                .draw_series([Text::new(
-                    format!("budget {us} µs @ p{pct}"),
-                    (p.0 + 0.05, p.1),
-                    (FONT, 12).into_font().color(&color),
-                )])
-                .map_err(|e| err(e.to_string()))?;
         }
     }
+    // Budget labels, one per distinct budget (stages often share one).
+    let mut budgets: Vec<((f64, f64), Vec<&str>)> = Vec::new();
+    for c in curves {
+        if let Some(b) = c.budget {
+            match budgets.iter_mut().find(|(k, _)| *k == b) {
+                Some((_, names)) => names.push(&c.name),
+                None => budgets.push((b, vec![&c.name])),
+            }
+        }
+    }
+    let ink = RGBColor(70, 70, 70);
+    for ((pct, us), names) in &budgets {
+        chart
+            .draw_series([Text::new(
+                format!("budget {us} µs @ p{pct}: {}", names.join(", ")),
+                (x_of(pct / 100.0) + 0.06, *us),
+                (FONT, 12).into_font().color(&ink),
+            )])
+            .map_err(|e| err(e.to_string()))?;
+    }
+    chart
+        .draw_series([Text::new(
+            "▲ maximum    × budget (value @ percentile)",
+            (x_hi * 0.62, y_lo * 1.25),
+            (FONT, 13).into_font().color(&ink),
+        )])
+        .map_err(|e| err(e.to_string()))?;
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperLeft)
