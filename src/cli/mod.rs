@@ -10,9 +10,11 @@ pub mod import_seds;
 pub mod infer;
 pub mod learn;
 pub mod model_check;
+pub mod monitor;
 pub mod pipeline_args;
 pub mod plot;
 pub mod publish;
+pub mod record;
 pub mod rollout;
 pub mod run;
 pub mod scenario;
@@ -55,6 +57,10 @@ pub enum Command {
     ImportSeds(import_seds::ImportSedsArgs),
     /// Pictures: a model's vector field, a run's latency percentiles (PNG).
     Plot(plot::PlotArgs),
+    /// Record demonstrations from PREFIX/hand_pose, one per approach, as the CSV `learn` reads.
+    Record(record::RecordArgs),
+    /// Watch a running pipeline: goal probabilities, confidence, alpha, latency.
+    Monitor(monitor::MonitorArgs),
 }
 
 /// Runs the parsed command.
@@ -73,5 +79,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Run(a) => run::run(a),
         Command::ImportSeds(a) => import_seds::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Record(a) => record::run(a),
+        Command::Monitor(a) => monitor::run(a),
     }
 }

@@ -19,7 +19,9 @@ pub enum SegmentMode {
     /// Recording while bit `bit` of the buttons is set.
     Button { bit: u32 },
     /// An approach ends when the hand stays within `radius` (m) for `dwell_s`; a stop is a
-    /// sample slower than `speed` (m/s).
+    /// sample slower than `speed` (m/s). With `dwell_s` = 0 every stop ends an approach (for
+    /// a hand that turns back at the goal without pausing, like the simulated user); the
+    /// caller then tells approaches from returns by where they end.
     Rest {
         radius: f64,
         dwell_s: f64,
@@ -71,8 +73,8 @@ impl SegmentOptions {
                 if !pos(radius) {
                     return Err(format!("rest radius must be positive, got {radius}"));
                 }
-                if !pos(dwell_s) {
-                    return Err(format!("rest time must be positive, got {dwell_s}"));
+                if !(dwell_s.is_finite() && dwell_s >= 0.0) {
+                    return Err(format!("rest time must be non-negative, got {dwell_s}"));
                 }
                 if !pos(speed) {
                     return Err(format!("rest speed must be positive, got {speed}"));
@@ -270,10 +272,14 @@ impl Segmenter {
             }
             SegmentState::Waiting | SegmentState::Recording => {
                 self.buf.push((t, p));
-                let Some((i, at, t0)) = self.stop else {
+                if self.stop.is_none() {
                     if speed < v_stop {
                         self.stop = Some((self.buf.len() - 1, p, t));
+                    } else {
+                        return None;
                     }
+                }
+                let Some((i, at, t0)) = self.stop else {
                     return None;
                 };
                 if p.distance(at) > radius {
@@ -415,6 +421,32 @@ mod tests {
         );
         assert!(events.contains(&SegmentEvent::Restarted));
         assert_eq!(s.state(), SegmentState::Resting);
+    }
+
+    /// Without a pause at the goal: every stop ends a segment, returns included.
+    #[test]
+    fn zero_dwell_ends_at_every_stop() {
+        let bin = DVec3::new(0.2, 0.0, 0.1);
+        let cube = DVec3::new(0.05, -0.45, 0.02);
+        let mut path = still(cube, 3);
+        path.extend(approach(cube, bin, 40)); // ends 1-2 cm short, still moving a little
+        path.push(*path.last().unwrap()); // the turn: one sample without motion
+        path.extend(min_jerk(*path.last().unwrap(), cube, 25));
+        path.extend(approach(cube, bin, 40));
+        path.push(*path.last().unwrap());
+        let mut s = Segmenter::new(SegmentOptions {
+            mode: SegmentMode::Rest {
+                radius: 0.01,
+                dwell_s: 0.0,
+                speed: 0.02,
+            },
+            ..SegmentOptions::default()
+        });
+        let (done, events) = feed(&mut s, 0.0, &no_buttons(path));
+        assert_eq!(done.len(), 3, "approach, return, approach: {events:?}");
+        assert!(done[0].positions.last().unwrap().distance(bin) < 0.05);
+        assert!(done[1].positions.last().unwrap().distance(cube) < 0.01);
+        assert!(done[2].positions[0].distance(cube) < 0.01);
     }
 
     #[test]
