@@ -279,9 +279,7 @@ impl Segmenter {
                         return None;
                     }
                 }
-                let Some((i, at, t0)) = self.stop else {
-                    return None;
-                };
+                let (i, at, t0) = self.stop?;
                 if p.distance(at) > radius {
                     // A momentary stop: the approach begins here.
                     self.buf.drain(..i);
