@@ -11,6 +11,7 @@ use ipc_types::{command_flags, intent_flags, Command, GoalSet, Intent, Limits, T
 use crate::services::clock::monotonic_ns;
 use crate::services::ports::Ports;
 use crate::services::shutdown;
+use crate::services::PipelineConfig;
 use crate::workflow::monitor_view::{CommandView, IntentView, MonitorState};
 
 /// Arguments of `shared-intent monitor`.
@@ -76,7 +77,11 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<()> {
         .or_else(|| std::env::var("COLUMNS").ok().and_then(|c| c.parse().ok()))
         .unwrap_or(100);
     shutdown::install()?;
-    let ports = Ports::new(&args.prefix, "monitor", 1024)?;
+    let ports = Ports::new(
+        &args.prefix,
+        "monitor",
+        PipelineConfig::default().queue_depth,
+    )?;
     let intents = ports.subscriber::<Intent>(Topic::Intent, true)?;
     let commands = ports.subscriber::<Command>(Topic::Command, false)?;
     let goals = ports.subscriber::<GoalSet>(Topic::Goals, false)?;

@@ -17,6 +17,7 @@ use crate::behavior::{write_demos, DemoSet, Demonstration};
 use crate::services::clock::monotonic_ns;
 use crate::services::ports::Ports;
 use crate::services::shutdown;
+use crate::services::PipelineConfig;
 use crate::workflow::segment::{
     SegmentEvent, SegmentMode, SegmentOptions, SegmentState, Segmenter,
 };
@@ -127,7 +128,11 @@ pub fn run(args: RecordArgs) -> anyhow::Result<()> {
     }
 
     shutdown::install()?;
-    let ports = Ports::new(&args.prefix, "record", 256)?;
+    let ports = Ports::new(
+        &args.prefix,
+        "record",
+        PipelineConfig::default().queue_depth,
+    )?;
     let poses = ports.subscriber::<HandPose>(Topic::HandPose, true)?;
     let goal_sub = ports.subscriber::<GoalSet>(Topic::Goals, false)?;
     let mut goals: Vec<DVec3> = Vec::new();
