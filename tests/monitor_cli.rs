@@ -41,7 +41,7 @@ fn monitor_shows_a_running_pipeline() {
     // One bar per goal of the default two-goal scene, the confidence, α and latencies.
     let bars = out
         .lines()
-        .filter(|l| l.contains('·') || l.contains('█'))
+        .filter(|l| l.contains("··") || l.contains('█'))
         .count();
     assert_eq!(bars, 2, "{out}");
     assert!(
