@@ -101,7 +101,13 @@ impl Gmr {
         let mut total = 0.0;
         let mut acc = DVec3::ZERO;
         for (k, c) in self.components[..self.count].iter().enumerate() {
-            let h = (log_h[k] - max_log).exp();
+            let dl = log_h[k] - max_log;
+            // Weights below e^-40 ≈ 4e-18 of the largest cannot change the weighted mean in
+            // f64; skipping their exp is most of the cost away from a component.
+            if dl < -40.0 {
+                continue;
+            }
+            let h = dl.exp();
             total += h;
             acc += h * DVec3::new(c.a_rows[0].dot(x), c.a_rows[1].dot(x), c.a_rows[2].dot(x));
         }

@@ -99,7 +99,7 @@ pub struct LearnProgress {
 /// The regularisation of the SEDS fit, all in normalised units (positions and velocities
 /// divided by their RMS). The defaults were chosen on the LASA protocol; the LASA benchmark
 /// takes each as an option so that their effect can be measured.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SedsTuning {
     /// Stability margin δ: A + Aᵀ ≼ −2δ I. Large enough that convergence from far away
     /// takes a bounded time, small enough not to bias the fit.
@@ -166,6 +166,12 @@ pub fn learn_tuned(
     let em = EmOptions::default();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
     let (gmm, bic_table) = match opts.components {
+        ComponentChoice::Fixed(0) => {
+            return Err(BehaviorError::InvalidOption {
+                field: "components".into(),
+                reason: "must be at least 1".into(),
+            })
+        }
         ComponentChoice::Fixed(k) => {
             if k > MAX_COMPONENTS {
                 return Err(too_many(k, n, 2 * d));
@@ -277,6 +283,7 @@ pub fn learn_tuned(
         seed: opts.seed,
         stop: stop_name(result.stop).into(),
         warnings: prepared.warnings.clone(),
+        tuning: Some(*tuning),
     };
     // Model::new refuses anything not provably stable.
     let model = Model::new(params.clone(), opts.preprocessing.clone(), report.clone())?;

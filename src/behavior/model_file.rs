@@ -59,6 +59,8 @@ pub struct TrainingReport {
     /// BIC per K tried, when K was chosen automatically.
     pub bic: Vec<(usize, f64)>,
     pub iterations: usize,
+    /// Final value of the objective, in the normalised units learning works in (positions
+    /// and velocities divided by their RMS), so comparable across data sets.
     pub final_cost: f64,
     pub train_vrmse: f64,
     pub max_sym_eig: f64,
@@ -71,6 +73,8 @@ pub struct TrainingReport {
     pub stop: String,
     /// Warnings raised while loading or preparing the demonstrations.
     pub warnings: Vec<String>,
+    /// The regularisation the fit used.
+    pub tuning: Option<super::learn::SedsTuning>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
