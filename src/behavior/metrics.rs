@@ -29,6 +29,26 @@ pub fn edot(gmr: &Gmr, demos: &DemoSet) -> f64 {
     })
 }
 
+/// The smallest ė any model with A^k + A^kᵀ ≺ 0 (and b^k = 0) can reach on `demos`.
+/// Such a model always has ξ·f̂(ξ) < 0 — it can never move away from the target — so at a
+/// sample moving outwards (ξ·ξ̇ > 0) its best direction is ξ̇ with the outward part removed,
+/// whose error is 1 − sqrt(1 − cos²(ξ, ξ̇)). The mean of that over the samples (0 where the
+/// motion is not outward) shows how much of a shape's ė is owed to the SEDS constraint
+/// rather than to the fit.
+pub fn edot_lower_bound(demos: &DemoSet) -> f64 {
+    mean_over_samples(demos, |x, v| {
+        let den = x.length() * v.length();
+        (den > 1e-12).then(|| {
+            let c = x.dot(v) / den;
+            if c > 0.0 {
+                1.0 - (1.0 - c * c).max(0.0).sqrt()
+            } else {
+                0.0
+            }
+        })
+    })
+}
+
 fn mean_over_samples(demos: &DemoSet, mut f: impl FnMut(DVec3, DVec3) -> Option<f64>) -> f64 {
     let mut sum = 0.0;
     let mut n = 0usize;
@@ -189,4 +209,35 @@ pub fn evaluate(gmr: &Gmr, max_sym_eig: f64, demos: &DemoSet) -> (ModelMetrics, 
         },
         grid,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::behavior::demos::Demonstration;
+
+    fn set(positions: Vec<DVec3>, velocities: Vec<DVec3>) -> DemoSet {
+        DemoSet {
+            dim: 2,
+            demos: vec![Demonstration {
+                index: 0,
+                times: (0..positions.len()).map(|i| i as f64).collect(),
+                positions,
+                velocities,
+            }],
+            warnings: vec![],
+        }
+    }
+
+    #[test]
+    fn edot_floor_is_one_for_outward_and_zero_for_inward_motion() {
+        let p = vec![DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0)];
+        let out = set(p.clone(), vec![DVec3::X, DVec3::X]);
+        assert!((edot_lower_bound(&out) - 1.0).abs() < 1e-12);
+        let inward = set(p.clone(), vec![-DVec3::X, DVec3::new(-1.0, 1.0, 0.0)]);
+        assert_eq!(edot_lower_bound(&inward), 0.0);
+        // 45° outward: the best allowed direction is the tangential part, cos = 1/√2.
+        let diag = set(p, vec![DVec3::new(1.0, 1.0, 0.0); 2]);
+        assert!((edot_lower_bound(&diag) - (1.0 - 0.5f64.sqrt())).abs() < 1e-12);
+    }
 }

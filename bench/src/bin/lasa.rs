@@ -95,6 +95,8 @@ struct Row {
     k: usize,
     train: metrics::ModelMetrics,
     test: metrics::ModelMetrics,
+    /// The ė no model with A + Aᵀ ≺ 0 can beat on the test demos.
+    test_edot_floor: f64,
     grid_converged: usize,
     grid_starts: usize,
     seconds: f64,
@@ -184,6 +186,7 @@ fn main() -> anyhow::Result<()> {
             k: model.training.components,
             train,
             test,
+            test_edot_floor: metrics::edot_lower_bound(&test_set),
             grid_converged: grid.converged,
             grid_starts: grid.starts,
             seconds: times[times.len() / 2],
@@ -199,8 +202,10 @@ fn print_table(rows: &[Row], args: &Args) {
         args.subsample, args.k_max, args.objective, args.max_iterations, args.seed, args.trim,
         args.delta, args.sigma_floor, args.density_weight, args.speed_weight_gamma, args.repeats.max(1)
     );
-    println!("| shape | K | train vRMSE | test vRMSE | SEDS train / test vRMSE | train ė | test ė | SEDS train / test ė | train DTWD | test DTWD | max eig(A+Aᵀ) | converged | learn s |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!("| shape | K | train vRMSE | test vRMSE | SEDS train / test vRMSE | train ė | test ė | SEDS train / test ė | test ė floor | train DTWD | test DTWD | max eig(A+Aᵀ) | converged | learn s |");
+    println!(
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
     for r in rows {
         let seds = SEDS
             .iter()
@@ -213,7 +218,7 @@ fn print_table(rows: &[Row], args: &Args) {
             })
             .unwrap_or_else(|| ("–".into(), "–".into()));
         println!(
-            "| {} | {} | {:.2} | {:.2} | {} | {:.3} | {:.3} | {} | {:.0} | {:.0} | {:.3e} | {}/{} | {:.3} |",
+            "| {} | {} | {:.2} | {:.2} | {} | {:.3} | {:.3} | {} | {:.3} | {:.0} | {:.0} | {:.3e} | {}/{} | {:.3} |",
             r.shape,
             r.k,
             r.train.vrmse,
@@ -222,6 +227,7 @@ fn print_table(rows: &[Row], args: &Args) {
             r.train.edot,
             r.test.edot,
             seds.1,
+            r.test_edot_floor,
             r.train.dtwd,
             r.test.dtwd,
             r.train.max_sym_eig,
@@ -275,6 +281,10 @@ fn print_table(rows: &[Row], args: &Args) {
         );
     }
     println!("| SEDS (README, 26 shapes) | 3.58 ± 1.21 | 6.34 ± 6.70 | 0.066 ± 0.070 | 0.099 ± 0.062 | 2782 ± 4182 | 3954 ± 7406 |");
+    println!(
+        "\nMean test ė floor (the least any model with A^k + A^kᵀ ≺ 0 can reach on the test demos): {:.3}.",
+        mean(&|r| r.test_edot_floor)
+    );
     println!(
         "\nWorst max eig(A^k + A^kᵀ) over all shapes: {worst_eig:.3e}; worst converged fraction: {worst_conv:.4}; learning time per shape: median {:.3} s, max {:.3} s.",
         secs.get(secs.len() / 2).copied().unwrap_or(f64::NAN),
