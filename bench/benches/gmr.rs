@@ -7,34 +7,11 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
-use shared_intent::behavior::{Component, Gmr, RolloutOptions, SedsParams};
+use shared_intent::behavior::{Gmr, RolloutOptions};
 
-/// A deterministic K-component model: SPD covariances, stable A^k (A + Aᵀ ≺ 0).
-fn params(k: usize, d: usize) -> SedsParams {
-    let components = (0..k)
-        .map(|i| {
-            let t = i as f64;
-            let mut sigma = vec![0.0; d * d];
-            let mut a = vec![0.0; d * d];
-            for r in 0..d {
-                sigma[r * d + r] = 20.0 + 5.0 * ((t + r as f64) % 3.0);
-                a[r * d + r] = -1.0 - 0.1 * t;
-            }
-            sigma[1] = 3.0;
-            sigma[d] = 3.0;
-            // Skew part: a rotation about z.
-            a[1] = 0.5 + 0.05 * t;
-            a[d] = -(0.5 + 0.05 * t);
-            Component {
-                prior: 1.0 / k as f64,
-                mu_x: (0..d).map(|r| 10.0 * (t - 3.5) + r as f64).collect(),
-                sigma_x: sigma,
-                a,
-            }
-        })
-        .collect();
-    SedsParams { dim: d, components }
-}
+#[path = "../src/gmr_params.rs"]
+mod gmr_params;
+use gmr_params::params;
 
 fn bench(c: &mut Criterion) {
     let p3 = params(8, 3);
