@@ -30,6 +30,8 @@ pub struct LasaOptions {
     pub max_components: usize,
     /// Only shapes whose name contains this.
     pub only: Option<String>,
+    /// Write each case's figures (scene and posteriors) into this directory.
+    pub plot_dir: Option<PathBuf>,
 }
 
 impl Default for LasaOptions {
@@ -39,6 +41,7 @@ impl Default for LasaOptions {
             rate_hz: 50.0,
             max_components: 10,
             only: None,
+            plot_dir: None,
         }
     }
 }
@@ -126,7 +129,11 @@ pub fn resample(d: &Demonstration, rate_hz: f64, id: &str, goal: usize) -> Traje
         }
         let p = if j + 1 < d.times.len() {
             let (ta, tb) = (d.times[j], d.times[j + 1]);
-            let f = if tb > ta { ((t - ta) / (tb - ta)).clamp(0.0, 1.0) } else { 0.0 };
+            let f = if tb > ta {
+                ((t - ta) / (tb - ta)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             d.positions[j].lerp(d.positions[j + 1], f)
         } else {
             d.positions[j]
@@ -145,15 +152,15 @@ fn rotate(v: DVec3, deg: f64) -> DVec3 {
 }
 
 /// The two distractors for a path ending at its target: (beside the path, along the initial
-/// heading). Scale S = max(|start − end|, half the path's extent); every goal keeps at least
-/// 0.4 S from the target and 0.3 S from the other distractor.
+/// heading — turned by up to 90° when the path itself runs through that point). Scale
+/// S = max(|start − end|, half the path's extent); the beside goal lies 0.15 S from the path,
+/// the heading goal at least that far; both keep 0.4 S from the target and 0.3 S apart.
 pub fn distractors(path: &[DVec3]) -> Option<(DVec3, DVec3)> {
     let (s, e) = (*path.first()?, *path.last()?);
-    let (lo, hi) = path
-        .iter()
-        .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(l, h), p| {
-            (l.min(*p), h.max(*p))
-        });
+    let (lo, hi) = path.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(l, h), p| (l.min(*p), h.max(*p)),
+    );
     let scale = s.distance(e).max(0.5 * (hi - lo).length());
     if !(scale > 0.0) {
         return None;
@@ -161,10 +168,12 @@ pub fn distractors(path: &[DVec3]) -> Option<(DVec3, DVec3)> {
     let k = path.iter().position(|p| p.distance(s) >= 0.1 * scale)?;
     let h = (path[k] - s).normalize_or_zero();
     let far_enough = |c: DVec3| c.distance(e) >= 0.4 * scale;
-    let heading = [0.0, 50.0, -50.0, 90.0, -90.0]
+    // Not on the path either: a goal the hand actually passes through is a fair guess.
+    let off_path = |c: DVec3| path.iter().all(|p| p.distance(c) >= 0.15 * scale);
+    let heading = [0.0, 30.0, -30.0, 50.0, -50.0, 70.0, -70.0, 90.0, -90.0]
         .iter()
         .map(|&a| s + rotate(h, a) * scale)
-        .find(|&c| far_enough(c))?;
+        .find(|&c| far_enough(c) && off_path(c))?;
     // Arc-length positions along the path.
     let mut arc = vec![0.0];
     for w in path.windows(2) {
@@ -172,7 +181,10 @@ pub fn distractors(path: &[DVec3]) -> Option<(DVec3, DVec3)> {
     }
     let total = arc.last().copied().unwrap_or(0.0);
     let beside = [0.5, 0.4, 0.6, 0.3, 0.7].iter().find_map(|&f| {
-        let i = arc.iter().position(|&a| a >= f * total)?.min(path.len() - 2);
+        let i = arc
+            .iter()
+            .position(|&a| a >= f * total)?
+            .min(path.len() - 2);
         let t = (path[i + 1] - path[i]).normalize_or_zero();
         let n = DVec3::new(-t.y, t.x, 0.0);
         [n, -n]
@@ -193,12 +205,18 @@ pub fn run(dir: &Path, opts: &LasaOptions) -> Result<LasaReport, EvalError> {
     let files = single_pattern_files(dir)?;
     let mut case_index = 0usize;
     for (shape, path) in files {
-        if opts.only.as_ref().is_some_and(|o| !shape.contains(o.as_str())) {
+        if opts
+            .only
+            .as_ref()
+            .is_some_and(|o| !shape.contains(o.as_str()))
+        {
             continue;
         }
         let set = load_demos(&path)?;
         let model = learn_shape(&set, opts.max_components)?;
-        report.shapes.push((shape.clone(), model.params.components.len()));
+        report
+            .shapes
+            .push((shape.clone(), model.params.components.len()));
         let gmr = Arc::new(model.gmr().clone());
         for d in set.demos.iter().filter(|d| (4..=6).contains(&d.index)) {
             let true_goal = case_index % 3;
@@ -229,7 +247,12 @@ pub fn run(dir: &Path, opts: &LasaOptions) -> Result<LasaReport, EvalError> {
                 goals,
             };
             tr.goals.iter_mut().for_each(|g| *g = true_goal);
-            let e = evaluate(gmr.clone(), &goals, std::slice::from_ref(&tr), &opts.eval)?;
+            let mut eval_opts = opts.eval.clone();
+            eval_opts.keep_series |= opts.plot_dir.is_some();
+            let e = evaluate(gmr.clone(), &goals, std::slice::from_ref(&tr), &eval_opts)?;
+            if let Some(dir) = &opts.plot_dir {
+                super::plots::write_all(&dir.join(&tr.id), &goals, std::slice::from_ref(&tr), &e)?;
+            }
             report.cases.push(LasaCase {
                 shape: shape.clone(),
                 demo: d.index,
@@ -255,7 +278,8 @@ mod tests {
         let path: Vec<DVec3> = (0..100)
             .map(|i| {
                 let a = i as f64 / 99.0 * std::f64::consts::FRAC_PI_2;
-                DVec3::new(-100.0 * a.cos(), -100.0 + 100.0 * a.sin(), 0.0) - DVec3::new(0.0, 0.0, 0.0)
+                DVec3::new(-100.0 * a.cos(), -100.0 + 100.0 * a.sin(), 0.0)
+                    - DVec3::new(0.0, 0.0, 0.0)
             })
             .collect();
         let e = *path.last().unwrap_or(&DVec3::ZERO);
@@ -263,7 +287,10 @@ mod tests {
         let s = path[0].distance(e);
         assert!(b.distance(e) >= 0.4 * s && h.distance(e) >= 0.4 * s);
         assert!(b.distance(h) >= 0.3 * s);
-        let nearest = path.iter().map(|p| p.distance(b)).fold(f64::INFINITY, f64::min);
+        let nearest = path
+            .iter()
+            .map(|p| p.distance(b))
+            .fold(f64::INFINITY, f64::min);
         assert!(nearest <= 0.16 * s + 1e-9, "{nearest}");
     }
 

@@ -95,7 +95,10 @@ mod tests {
             let b = path(m, 0.05);
             let fast = dtw(&a, &b, &mut rows);
             let slow = dtw_distance(&a, &b, &mut s);
-            assert!((fast - slow).abs() <= 1e-12 * slow.max(1.0), "{n}x{m}: {fast} vs {slow}");
+            assert!(
+                (fast - slow).abs() <= 1e-12 * slow.max(1.0),
+                "{n}x{m}: {fast} vs {slow}"
+            );
         }
         assert_eq!(dtw(&[], &[], &mut rows), 0.0);
         assert!(dtw(&path(3, 0.1), &[], &mut rows).is_infinite());

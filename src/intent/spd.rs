@@ -13,10 +13,10 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use super::config::{PredictorConfig, SpdConfig};
+use super::dtw_kernel::{dtw, DtwRows};
 use super::mirror::{Mirror, Sync};
 use super::posterior::{max_entropy, normalised_priors};
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
-use super::dtw_kernel::{dtw, DtwRows};
 use crate::behavior::Gmr;
 
 /// Rollout step used before two observations give a sample interval (50 Hz, the paper's rate).

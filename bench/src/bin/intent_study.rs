@@ -75,7 +75,12 @@ fn scenario_runs(name: &str, seeds: u64, cfg: &PredictorConfig) -> anyhow::Resul
                 config: cfg.clone(),
                 ..Default::default()
             };
-            let eval = evaluate(Arc::new(sc.model.gmr().clone()), &sc.goals, &sc.trajectories, &opts)?;
+            let eval = evaluate(
+                Arc::new(sc.model.gmr().clone()),
+                &sc.goals,
+                &sc.trajectories,
+                &opts,
+            )?;
             Ok(Seeded { seed, eval })
         })
         .collect()
@@ -89,7 +94,10 @@ fn stats(v: &[f64]) -> (f64, f64, f64) {
 }
 
 fn scenario_section(md: &mut String, seeds: u64, cfg: &PredictorConfig) -> anyhow::Result<()> {
-    writeln!(md, "## The paper's scenarios (simulated user, model learned from its demonstrations)\n")?;
+    writeln!(
+        md,
+        "## The paper's scenarios (simulated user, model learned from its demonstrations)\n"
+    )?;
     writeln!(
         md,
         "Each scenario is generated for seeds 1..={seeds} of the simulated user (noise, start jitter, \
@@ -144,10 +152,22 @@ fn scenario_section(md: &mut String, seeds: u64, cfg: &PredictorConfig) -> anyho
                 100.0 * mean,
                 100.0 * lo,
                 100.0 * hi,
-                if changes > 0 { num(lag_mean) } else { "–".into() },
-                if changes > 0 { num(median) } else { "–".into() },
+                if changes > 0 {
+                    num(lag_mean)
+                } else {
+                    "–".into()
+                },
+                if changes > 0 {
+                    num(median)
+                } else {
+                    "–".into()
+                },
                 if changes > 0 { num(max) } else { "–".into() },
-                if changes > 0 { num(censored) } else { "–".into() },
+                if changes > 0 {
+                    num(censored)
+                } else {
+                    "–".into()
+                },
             )?;
         }
         let per_seed: Vec<String> = runs
@@ -179,7 +199,10 @@ fn memory_cost_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result
          `[memory]\\ncost = \"path-length\"` or `\"squared-steps\"`.\n"
     )?;
     let sc = build_scenario("collinear", &ScenarioOptions::default())?;
-    writeln!(md, "| cost | Goal 1 (intended, near) | Goal 2 (far) | tie |")?;
+    writeln!(
+        md,
+        "| cost | Goal 1 (intended, near) | Goal 2 (far) | tie |"
+    )?;
     writeln!(md, "| --- | --- | --- | --- |")?;
     for cost in [MemoryCost::PathLength, MemoryCost::SquaredSteps] {
         let mut c = cfg.clone();
@@ -189,7 +212,12 @@ fn memory_cost_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result
             config: c,
             keep_series: true,
         };
-        let e = evaluate(Arc::new(sc.model.gmr().clone()), &sc.goals, &sc.trajectories, &opts)?;
+        let e = evaluate(
+            Arc::new(sc.model.gmr().clone()),
+            &sc.goals,
+            &sc.trajectories,
+            &opts,
+        )?;
         let (mut g1, mut g2, mut tie, mut n) = (0, 0, 0, 0);
         if let Some(r) = e.method(Method::Memory) {
             for t in &r.trajectories {
@@ -231,7 +259,10 @@ fn window_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> 
          `shared-intent eval ... --window N`.\n"
     )?;
     let sc = build_scenario("two-bins", &ScenarioOptions::default())?;
-    writeln!(md, "| N | spd accuracy | spd lag mean | sdd accuracy | sdd lag mean |")?;
+    writeln!(
+        md,
+        "| N | spd accuracy | spd lag mean | sdd accuracy | sdd lag mean |"
+    )?;
     writeln!(md, "| --- | --- | --- | --- | --- |")?;
     for n in [6, 8, 10, 12, 16, 20, 30] {
         let mut c = cfg.clone();
@@ -241,7 +272,12 @@ fn window_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> 
             config: c,
             keep_series: false,
         };
-        let e = evaluate(Arc::new(sc.model.gmr().clone()), &sc.goals, &sc.trajectories, &opts)?;
+        let e = evaluate(
+            Arc::new(sc.model.gmr().clone()),
+            &sc.goals,
+            &sc.trajectories,
+            &opts,
+        )?;
         let g = |m| e.method(m);
         writeln!(
             md,
@@ -266,7 +302,8 @@ fn lasa_section(md: &mut String, dir: &Path, cfg: &PredictorConfig) -> anyhow::R
         },
         ..Default::default()
     };
-    let rep = lasa::run(dir, &opts).with_context(|| format!("LASA benchmark on {}", dir.display()))?;
+    let rep =
+        lasa::run(dir, &opts).with_context(|| format!("LASA benchmark on {}", dir.display()))?;
     writeln!(
         md,
         "{} single-pattern shapes, models learned from demos 0-3 (every 2nd sample, K by BIC ≤ {}, \
@@ -353,15 +390,28 @@ fn speed_section(md: &mut String, batches: usize) -> anyhow::Result<()> {
     for m in Method::ALL {
         let v = t(m, &cfg_n(20), gmr8.clone(), 8);
         let target = match m {
-            Method::Sdd => format!("≤ 10 µs: {}", if v.0 <= 10.0 { "met" } else { "**not met**" }),
-            Method::Spd => format!("≤ 100 µs: {}", if v.0 <= 100.0 { "met" } else { "**not met**" }),
+            Method::Sdd => format!(
+                "≤ 10 µs: {}",
+                if v.0 <= 10.0 { "met" } else { "**not met**" }
+            ),
+            Method::Spd => format!(
+                "≤ 100 µs: {}",
+                if v.0 <= 100.0 { "met" } else { "**not met**" }
+            ),
             _ => "–".into(),
         };
         writeln!(md, "| {m} | {} | {target} |", cell(v))?;
     }
-    writeln!(md, "\nGrowth over the number of goals (N = 20, K = 8), µs:\n")?;
+    writeln!(
+        md,
+        "\nGrowth over the number of goals (N = 20, K = 8), µs:\n"
+    )?;
     let goals = [2, 4, 8, 16];
-    writeln!(md, "| method | {} |", goals.map(|g| format!("{g} goals")).join(" | "))?;
+    writeln!(
+        md,
+        "| method | {} |",
+        goals.map(|g| format!("{g} goals")).join(" | ")
+    )?;
     writeln!(md, "| --- |{}", " --- |".repeat(goals.len()))?;
     for m in Method::ALL {
         let row: Vec<String> = goals
@@ -370,9 +420,16 @@ fn speed_section(md: &mut String, batches: usize) -> anyhow::Result<()> {
             .collect();
         writeln!(md, "| {m} | {} |", row.join(" | "))?;
     }
-    writeln!(md, "\nGrowth over the window N (8 goals, K = 8; SPD horizon 20), µs:\n")?;
+    writeln!(
+        md,
+        "\nGrowth over the window N (8 goals, K = 8; SPD horizon 20), µs:\n"
+    )?;
     let ns = [10, 20, 40, 80];
-    writeln!(md, "| method | {} |", ns.map(|n| format!("N = {n}")).join(" | "))?;
+    writeln!(
+        md,
+        "| method | {} |",
+        ns.map(|n| format!("N = {n}")).join(" | ")
+    )?;
     writeln!(md, "| --- |{}", " --- |".repeat(ns.len()))?;
     for m in [Method::Spd, Method::Sdd] {
         let row: Vec<String> = ns
@@ -381,9 +438,16 @@ fn speed_section(md: &mut String, batches: usize) -> anyhow::Result<()> {
             .collect();
         writeln!(md, "| {m} | {} |", row.join(" | "))?;
     }
-    writeln!(md, "\nGrowth over the components K (8 goals, N = 20), µs:\n")?;
+    writeln!(
+        md,
+        "\nGrowth over the components K (8 goals, N = 20), µs:\n"
+    )?;
     let ks = [1, 2, 4, 8, 16];
-    writeln!(md, "| method | {} |", ks.map(|k| format!("K = {k}")).join(" | "))?;
+    writeln!(
+        md,
+        "| method | {} |",
+        ks.map(|k| format!("K = {k}")).join(" | ")
+    )?;
     writeln!(md, "| --- |{}", " --- |".repeat(ks.len()))?;
     for m in [Method::Spd, Method::Sdd] {
         let mut row = Vec::new();
@@ -392,9 +456,16 @@ fn speed_section(md: &mut String, batches: usize) -> anyhow::Result<()> {
         }
         writeln!(md, "| {m} | {} |", row.join(" | "))?;
     }
-    writeln!(md, "\nSPD's horizon (points of the predicted continuation; 8 goals, N = 20, K = 8), µs:\n")?;
+    writeln!(
+        md,
+        "\nSPD's horizon (points of the predicted continuation; 8 goals, N = 20, K = 8), µs:\n"
+    )?;
     let hs = [10, 20, 40];
-    writeln!(md, "| horizon | {} |", hs.map(|h| h.to_string()).join(" | "))?;
+    writeln!(
+        md,
+        "| horizon | {} |",
+        hs.map(|h| h.to_string()).join(" | ")
+    )?;
     writeln!(md, "| --- |{}", " --- |".repeat(hs.len()))?;
     let row: Vec<String> = hs
         .iter()
