@@ -162,7 +162,7 @@ pub fn distractors(path: &[DVec3]) -> Option<(DVec3, DVec3)> {
         |(l, h), p| (l.min(*p), h.max(*p)),
     );
     let scale = s.distance(e).max(0.5 * (hi - lo).length());
-    if !(scale > 0.0) {
+    if scale.is_nan() || scale <= 0.0 {
         return None;
     }
     let k = path.iter().position(|p| p.distance(s) >= 0.1 * scale)?;

@@ -15,7 +15,9 @@ use clap::Parser;
 use shared_intent::behavior::Gmr;
 use shared_intent::eval::lasa::{self, LasaOptions};
 use shared_intent::eval::speed::{goal_row, synthetic_params, time_step};
-use shared_intent::eval::{build_scenario, evaluate, EvalOptions, Evaluation, ScenarioOptions};
+use shared_intent::eval::{
+    build_scenario, evaluate, EvalOptions, Evaluation, ScenarioOptions, Trajectory,
+};
 use shared_intent::intent::{MemoryCost, Method, PredictorConfig};
 
 #[derive(Debug, Parser)]
@@ -193,60 +195,76 @@ fn memory_cost_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result
     writeln!(md, "## Which memory-based cost gives the collinear bias\n")?;
     writeln!(
         md,
-        "`collinear`, seed 1: the user approaches the nearer Goal 1. Share of scored steps on which \
-         the memory-based predictor picks each goal (a tie predicts nothing). Reproduce with \
-         `shared-intent eval ... --methods memory --config C.toml` where C.toml holds \
-         `[memory]\\ncost = \"path-length\"` or `\"squared-steps\"`.\n"
+        "`collinear`, seed 1: the user approaches the nearer Goal 1; and a straight approach along \
+         the line from the same start to Goal 1 (60 steps). Share of scored steps on which the \
+         memory-based predictor picks each goal (a tie predicts nothing) and the mean P(Goal 2). \
+         Reproduce with `shared-intent eval ... --methods memory --config C.toml`, C.toml holding \
+         `[memory]` `cost = \"path-length\"` or `cost = \"squared-steps\"`.\n"
     )?;
     let sc = build_scenario("collinear", &ScenarioOptions::default())?;
+    let s = sc.trajectories[0].positions[0];
+    let g1 = sc.goals.goals[0].position;
+    let straight = Trajectory {
+        id: "straight".into(),
+        times: (0..60).map(|i| i as f64 * 0.02).collect(),
+        positions: (0..60).map(|i| s.lerp(g1, i as f64 / 59.0)).collect(),
+        goals: vec![0; 60],
+    };
     writeln!(
         md,
-        "| cost | Goal 1 (intended, near) | Goal 2 (far) | tie |"
+        "| approach | cost | Goal 1 (intended, near) | Goal 2 (far) | tie | mean P(Goal 2) |"
     )?;
-    writeln!(md, "| --- | --- | --- | --- |")?;
-    for cost in [MemoryCost::PathLength, MemoryCost::SquaredSteps] {
-        let mut c = cfg.clone();
-        c.memory.cost = cost;
-        let opts = EvalOptions {
-            methods: vec![Method::Memory],
-            config: c,
-            keep_series: true,
-        };
-        let e = evaluate(
-            Arc::new(sc.model.gmr().clone()),
-            &sc.goals,
-            &sc.trajectories,
-            &opts,
-        )?;
-        let (mut g1, mut g2, mut tie, mut n) = (0, 0, 0, 0);
-        if let Some(r) = e.method(Method::Memory) {
-            for t in &r.trajectories {
-                for p in t.probabilities.iter().skip(cfg.window - 1) {
-                    n += 1;
-                    if (p[0] - p[1]).abs() < 1e-12 {
-                        tie += 1;
-                    } else if p[0] > p[1] {
-                        g1 += 1;
-                    } else {
-                        g2 += 1;
+    writeln!(md, "| --- | --- | --- | --- | --- | --- |")?;
+    for (label, trs) in [
+        ("simulated user (curved)", sc.trajectories.clone()),
+        ("straight line", vec![straight]),
+    ] {
+        for cost in [MemoryCost::PathLength, MemoryCost::SquaredSteps] {
+            let mut c = cfg.clone();
+            c.memory.cost = cost;
+            let opts = EvalOptions {
+                methods: vec![Method::Memory],
+                config: c,
+                keep_series: true,
+            };
+            let e = evaluate(Arc::new(sc.model.gmr().clone()), &sc.goals, &trs, &opts)?;
+            let (mut n1, mut n2, mut tie, mut n, mut p2) = (0, 0, 0, 0, 0.0);
+            if let Some(r) = e.method(Method::Memory) {
+                for t in &r.trajectories {
+                    for p in t.probabilities.iter().skip(cfg.window - 1) {
+                        n += 1;
+                        p2 += p[1];
+                        if (p[0] - p[1]).abs() < 1e-9 {
+                            tie += 1;
+                        } else if p[0] > p[1] {
+                            n1 += 1;
+                        } else {
+                            n2 += 1;
+                        }
                     }
                 }
             }
+            let f = |x: usize| format!("{:.1} %", 100.0 * x as f64 / n.max(1) as f64);
+            writeln!(
+                md,
+                "| {label} | {} | {} | {} | {} | {:.3} |",
+                match cost {
+                    MemoryCost::PathLength => "path length",
+                    MemoryCost::SquaredSteps => "squared steps (default)",
+                },
+                f(n1),
+                f(n2),
+                f(tie),
+                p2 / n.max(1) as f64
+            )?;
         }
-        let f = |x: usize| format!("{:.1} %", 100.0 * x as f64 / n.max(1) as f64);
-        writeln!(
-            md,
-            "| {} | {} | {} | {} |",
-            match cost {
-                MemoryCost::PathLength => "path length",
-                MemoryCost::SquaredSteps => "sum of squared steps (default)",
-            },
-            f(g1),
-            f(g2),
-            f(tie)
-        )?;
     }
-    writeln!(md)?;
+    writeln!(
+        md,
+        "\nOn a straight approach the path-length cost cannot tell collinear goals apart (the \
+         progress towards both is the same), while the squared cost prefers the farther goal; \
+         along a curved path both lean to the farther goal, the squared cost more strongly.\n"
+    )?;
     Ok(())
 }
 
@@ -293,7 +311,11 @@ fn window_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> 
 }
 
 fn lasa_section(md: &mut String, dir: &Path, cfg: &PredictorConfig) -> anyhow::Result<()> {
-    writeln!(md, "## Real human motion: LASA handwriting\n")?;
+    writeln!(
+        md,
+        "## Real human motion: LASA handwriting (N = {})\n",
+        cfg.window
+    )?;
     let t0 = Instant::now();
     let opts = LasaOptions {
         eval: EvalOptions {
@@ -499,7 +521,14 @@ fn main() -> anyhow::Result<()> {
     eprintln!("sweeps done ({:.0} s)", t0.elapsed().as_secs_f64());
     if !args.skip_lasa {
         match args.lasa.clone().or_else(find_lasa) {
-            Some(dir) => lasa_section(&mut md, &dir, &cfg)?,
+            Some(dir) => {
+                lasa_section(&mut md, &dir, &cfg)?;
+                let long = PredictorConfig {
+                    window: 20,
+                    ..cfg.clone()
+                };
+                lasa_section(&mut md, &dir, &long)?;
+            }
             None => {
                 writeln!(md, "## Real human motion: LASA handwriting\n\nSkipped: no LASA data found (pass --lasa DIR).\n")?;
                 eprintln!("LASA data not found; skipped");
