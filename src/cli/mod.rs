@@ -6,9 +6,12 @@ pub mod actuate;
 pub mod blend;
 pub mod eval;
 pub mod field;
+pub mod import_seds;
 pub mod infer;
 pub mod learn;
 pub mod model_check;
+pub mod pipeline_args;
+pub mod plot;
 pub mod publish;
 pub mod rollout;
 pub mod run;
@@ -48,6 +51,10 @@ pub enum Command {
     Actuate(actuate::ActuateArgs),
     /// Run the whole pipeline (the main job).
     Run(run::RunArgs),
+    /// Import a model learned by the SEDS MATLAB toolbox (its export for the C++ library).
+    ImportSeds(import_seds::ImportSedsArgs),
+    /// Pictures: a model's vector field, a run's latency percentiles (PNG).
+    Plot(plot::PlotArgs),
 }
 
 /// Runs the parsed command.
@@ -64,5 +71,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Blend(a) => blend::run(a),
         Command::Actuate(a) => actuate::run(a),
         Command::Run(a) => run::run(a),
+        Command::ImportSeds(a) => import_seds::run(a),
+        Command::Plot(a) => plot::run(a),
     }
 }
