@@ -11,18 +11,23 @@ pub enum SeqVerdict {
     Gap { missing: u64 },
     /// Older than or equal to one already seen: out of order or duplicated.
     Stale,
+    /// A lower seq with a newer stamp: the writer restarted and counts from scratch.
+    Restart,
 }
 
 /// Counts gaps and reorderings of a stream whose `seq` increases by one per message.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SeqTracker {
     last: Option<u64>,
+    last_stamp: u64,
     /// Messages accepted (first, next or after a gap).
     pub received: u64,
     /// Sequence numbers skipped.
     pub missing: u64,
     /// Messages that arrived with a seq not above the newest seen.
     pub out_of_order: u64,
+    /// Times the writer restarted its count.
+    pub restarts: u64,
 }
 
 impl SeqTracker {
@@ -33,6 +38,24 @@ impl SeqTracker {
     /// The newest accepted seq.
     pub fn last(&self) -> Option<u64> {
         self.last
+    }
+
+    /// As [`SeqTracker::observe`], but a lower seq carrying a newer stamp than the newest
+    /// seen is a restarted writer (accepted, counted in `restarts`), not a stale message.
+    pub fn observe_stamped(&mut self, seq: u64, stamp_ns: u64) -> SeqVerdict {
+        let restarted = self.last.is_some_and(|l| seq <= l) && stamp_ns > self.last_stamp;
+        let verdict = if restarted {
+            self.restarts += 1;
+            self.received += 1;
+            self.last = Some(seq);
+            SeqVerdict::Restart
+        } else {
+            self.observe(seq)
+        };
+        if verdict != SeqVerdict::Stale {
+            self.last_stamp = stamp_ns;
+        }
+        verdict
     }
 
     /// Records `seq` and classifies it. Stale messages do not move `last`.
@@ -76,5 +99,16 @@ mod tests {
         assert_eq!(t.observe(10), SeqVerdict::Next);
         assert_eq!((t.received, t.missing, t.out_of_order), (4, 2, 2));
         assert_eq!(t.last(), Some(10));
+    }
+
+    #[test]
+    fn a_restarted_writer_is_not_stale() {
+        let mut t = SeqTracker::new();
+        t.observe_stamped(100, 1_000);
+        t.observe_stamped(101, 2_000);
+        assert_eq!(t.observe_stamped(100, 1_500), SeqVerdict::Stale);
+        assert_eq!(t.observe_stamped(0, 5_000), SeqVerdict::Restart);
+        assert_eq!(t.observe_stamped(1, 6_000), SeqVerdict::Next);
+        assert_eq!((t.restarts, t.out_of_order, t.received), (1, 1, 4));
     }
 }

@@ -133,7 +133,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             }
             hop.record(now - cmd.sent_ns.min(now));
             waiter.on_arrival(cmd.seq, cmd.stamp_ns, now);
-            if seq.observe(cmd.seq) == ipc_types::SeqVerdict::Stale {
+            if seq.observe_stamped(cmd.seq, cmd.stamp_ns) == ipc_types::SeqVerdict::Stale {
                 continue;
             }
             report.first_seq.get_or_insert(cmd.seq);

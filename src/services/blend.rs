@@ -96,7 +96,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                 report.note_invalid(e);
                 continue;
             }
-            if seq.observe(pose.seq) == ipc_types::SeqVerdict::Stale {
+            if seq.observe_stamped(pose.seq, pose.stamp_ns) == ipc_types::SeqVerdict::Stale {
                 continue;
             }
             if let Some(p) = pending.take() {

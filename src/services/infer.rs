@@ -43,7 +43,7 @@ pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceR
                 report.note_invalid(e);
                 continue;
             }
-            if seq.observe(pose.seq) == ipc_types::SeqVerdict::Stale {
+            if seq.observe_stamped(pose.seq, pose.stamp_ns) == ipc_types::SeqVerdict::Stale {
                 continue;
             }
             pose_to_infer.record(now - pose.stamp_ns.min(now));

@@ -20,11 +20,17 @@ use super::ports::In;
 pub const MAX_BLOCK_NS: u64 = 100_000_000;
 
 /// Predicts when the next input of a periodic stream is due.
+///
+/// Capture stamps carry the writer's own wake-up jitter (always late, never early), so the
+/// schedule is anchored on the earliest stamps seen, not on the last one: a late pose does
+/// not make the reader sleep past the next, punctual one.
 #[derive(Debug, Clone, Copy)]
 pub struct Pacer {
     period_ns: f64,
     /// The smallest recent delay of an input behind its pose capture, ns.
     delay_ns: f64,
+    /// A (seq, stamp) on or before the capture schedule.
+    anchor: Option<(u64, f64)>,
     last: Option<(u64, u64)>,
 }
 
@@ -34,8 +40,28 @@ impl Pacer {
         Self {
             period_ns: period_ns.max(1) as f64,
             delay_ns: 0.0,
+            anchor: None,
             last: None,
         }
+    }
+
+    fn update_anchor(&mut self, seq: u64, stamp_ns: u64) {
+        let stamp = stamp_ns as f64;
+        self.anchor = Some(match self.anchor {
+            Some((s0, t0)) if seq >= s0 => {
+                let predicted = t0 + (seq - s0) as f64 * self.period_ns;
+                if stamp <= predicted || stamp > predicted + 0.5 * self.period_ns {
+                    // Earlier than the schedule (a better anchor), or a phase jump (the
+                    // writer paused or restarted its clock): re-anchor.
+                    (seq, stamp)
+                } else {
+                    // Creep towards later, 0.05 % of a period per input, so an anchor
+                    // taken on a stamp that was early by chance does not stay forever.
+                    (s0, t0 + 0.0005 * self.period_ns)
+                }
+            }
+            _ => (seq, stamp),
+        });
     }
 
     /// Records an input answering pose `seq` captured at `stamp_ns`, received at `now_ns`.
@@ -64,14 +90,17 @@ impl Pacer {
         } else {
             self.delay_ns = 0.0;
         }
+        self.update_anchor(seq, stamp_ns);
         self.last = Some((seq, stamp_ns));
     }
 
     /// When the next input should arrive, ns of CLOCK_MONOTONIC.
     #[inline]
     pub fn next_due_ns(&self) -> Option<u64> {
-        self.last
-            .map(|(_, stamp)| stamp + (self.period_ns + self.delay_ns) as u64)
+        let (last_seq, _) = self.last?;
+        let (s0, t0) = self.anchor?;
+        let capture = t0 + (last_seq + 1).saturating_sub(s0) as f64 * self.period_ns;
+        Some((capture + self.delay_ns) as u64)
     }
 
     pub fn period_ns(&self) -> f64 {
@@ -204,7 +233,26 @@ mod tests {
             p.period_ns()
         );
         let due = p.next_due_ns().unwrap();
-        let expected = t - 1_010_000 + 1_010_000 + 20_000;
-        assert!(due.abs_diff(expected) < 5_000, "{due} vs {expected}");
+        let expected = t + 20_000;
+        assert!(due.abs_diff(expected) < 10_000, "{due} vs {expected}");
+    }
+
+    #[test]
+    fn a_late_stamp_does_not_delay_the_next_wake_up() {
+        let mut p = Pacer::new(1_000_000);
+        for seq in 0..100u64 {
+            let stamp = 1_000_000_000 + seq * 1_000_000;
+            p.on_arrival(seq, stamp, stamp + 5_000, false);
+        }
+        // Pose 100 is captured 400 µs late; pose 101 is due on schedule again.
+        let late = 1_000_000_000 + 100 * 1_000_000 + 400_000;
+        p.on_arrival(100, late, late + 5_000, false);
+        let due = p.next_due_ns().unwrap();
+        let on_schedule = 1_000_000_000 + 101 * 1_000_000 + 5_000;
+        assert!(due.abs_diff(on_schedule) < 20_000, "{due} vs {on_schedule}");
+        // Oversleeping (censored samples) lowers the delay estimate instead of raising it.
+        let t = 1_000_000_000 + 101 * 1_000_000;
+        p.on_arrival(101, t, t + 300_000, true);
+        assert!(p.next_due_ns().unwrap() < 1_000_000_000 + 102 * 1_000_000 + 10_000);
     }
 }
