@@ -5,9 +5,15 @@ use iceoryx2::prelude::*;
 
 use super::ports::Ipc;
 
+/// iceoryx2 warns on stderr when no config file exists; its defaults are what we use.
+pub fn quiet() {
+    set_log_level_from_env_or(LogLevel::Error);
+}
+
 /// Removes the shared memory and state of every node whose process died without cleaning up.
 /// Returns how many were removed.
 pub fn remove_dead_nodes() -> usize {
+    quiet();
     let mut removed = 0;
     let _ = Node::<Ipc>::list(Config::global_config(), |state| {
         if let NodeState::Dead(view) = state {
@@ -35,6 +41,7 @@ impl Remaining {
 }
 
 pub fn remaining(prefix: &str) -> Remaining {
+    quiet();
     let start = format!("{prefix}/");
     let mut out = Remaining::default();
     let _ = Node::<Ipc>::list(Config::global_config(), |state| {

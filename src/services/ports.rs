@@ -35,8 +35,7 @@ impl Ports {
     /// Creates the node `PREFIX/role` with iceoryx2's signal handling disabled (this process
     /// owns the signals, see [`super::shutdown`]), after cleaning up what crashed runs left.
     pub fn new(prefix: &str, role: &str, queue_depth: usize) -> anyhow::Result<Self> {
-        // iceoryx2 warns on stderr when no config file exists; the defaults are what we use.
-        set_log_level_from_env_or(LogLevel::Error);
+        super::cleanup::quiet();
         let names = ServiceNames::new(prefix).context("invalid pipeline prefix")?;
         let node_name: NodeName = names
             .node(role)

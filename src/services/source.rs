@@ -26,6 +26,11 @@ pub trait PoseSource {
 pub fn load_points(path: &Path) -> anyhow::Result<Vec<[f64; 3]>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    parse_points(&text, path)
+}
+
+/// As [`load_points`], from text; `path` names the origin in errors.
+pub fn parse_points(text: &str, path: &Path) -> anyhow::Result<Vec<[f64; 3]>> {
     let mut cols: Option<(usize, usize, Option<usize>)> = None;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
