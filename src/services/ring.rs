@@ -184,11 +184,13 @@ mod tests {
         const N: usize = 8;
         const PUSHES: u64 = 200_000;
         let (mut w, r) = shared_window(N);
-        let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
+                let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let snapshots = Arc::new(AtomicU64::new(0));
         let readers: Vec<_> = (0..2)
             .map(|_| {
                 let r = r.clone();
                 let done = done.clone();
+                let snapshots = snapshots.clone();
                 std::thread::spawn(move || {
                     let mut out = Window::new(N);
                     let mut checked = 0u64;
@@ -207,14 +209,26 @@ mod tests {
                                 assert_eq!(out.len(), N);
                             }
                         }
-                        checked += 1;
+                                                checked += 1;
+                        snapshots.fetch_add(1, Ordering::Relaxed);
                     }
                     checked
                 })
             })
             .collect();
-        for i in 0..PUSHES {
+                // Push until both the push count and enough snapshots are reached (readers may be
+        // scheduled late on a busy machine), with short pauses so reads both collide with
+        // pushes and complete; bounded in time so the test always ends.
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(20);
+        let mut i = 0u64;
+        while (i < PUSHES || snapshots.load(Ordering::Relaxed) < 10_000)
+            && std::time::Instant::now() < until
+        {
             w.push(&obs(i));
+            i += 1;
+            for _ in 0..(i % 64) {
+                std::hint::spin_loop();
+            }
         }
         done.store(true, Ordering::Relaxed);
         for h in readers {
