@@ -100,7 +100,7 @@ fn actuator_stops_safely_when_commands_stop() {
         .expect("a safe-stop row in the command log");
     assert_eq!(rows[stop].3, [0.0; 3]);
     assert!(stop > 50, "commands were executed before the stop");
-        let r = read_report(&report);
+    let r = read_report(&report);
     assert_eq!(r["safe_stops"], 1);
     // The killed blend and publisher left their nodes behind; the next service to start
     // removes them, and once it stops nothing of the pipeline remains.
