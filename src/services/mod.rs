@@ -24,6 +24,7 @@ pub mod ring;
 pub mod shutdown;
 pub mod sim_source;
 pub mod source;
+pub mod stuck_services;
 pub mod wait;
 
 pub use config::{PipelineConfig, WaitMode};

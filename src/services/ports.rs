@@ -48,6 +48,7 @@ impl Ports {
             .create::<Ipc>()
             .map_err(|e| anyhow!("cannot create iceoryx2 node {node_name}: {e:?}"))?;
         super::cleanup::remove_dead_nodes();
+        super::stuck_services::remove_services_stuck_in_creation();
         let _ = node.try_cleanup_dead_nodes();
         Ok(Self {
             node,
