@@ -45,7 +45,7 @@ impl Default for ScenarioOptions {
         Self {
             seed: 1,
             user: SimUserConfig::default(),
-            demos: 16,
+            demos: 24,
             max_components: 5,
             smoothing: 1,
         }
