@@ -14,6 +14,9 @@ use crate::intent::{
     build_predictor, Method, Observation, Posterior, PredictorConfig, Window, MAX_GOALS,
 };
 
+/// A confidence at or below this is a tie (equal costs up to rounding): no prediction.
+pub const TIE_CONFIDENCE: f64 = 1e-9;
+
 /// What to evaluate.
 #[derive(Debug, Clone)]
 pub struct EvalOptions {
@@ -129,7 +132,7 @@ pub fn evaluate(
                 predictor.step(&window, &mut post);
                 timer.record(t0.elapsed().as_nanos() as u64);
                 // A tie predicts nothing: ties must never score.
-                let p = post.best.filter(|_| post.confidence > 0.0);
+                let p = post.best.filter(|_| post.confidence > TIE_CONFIDENCE);
                 predicted.push(p);
                 if i + 1 >= n {
                     scored += 1;

@@ -13,6 +13,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Parser;
 use shared_intent::behavior::Gmr;
+use shared_intent::eval::evaluate::TIE_CONFIDENCE;
 use shared_intent::eval::lasa::{self, LasaOptions};
 use shared_intent::eval::speed::{goal_row, synthetic_params, time_step};
 use shared_intent::eval::{
@@ -95,7 +96,12 @@ fn stats(v: &[f64]) -> (f64, f64, f64) {
     (mean, lo, hi)
 }
 
-fn scenario_section(md: &mut String, seeds: u64, cfg: &PredictorConfig) -> anyhow::Result<()> {
+fn scenario_section(
+    md: &mut String,
+    seeds: u64,
+    cfg: &PredictorConfig,
+) -> anyhow::Result<Vec<(&'static str, Vec<Seeded>)>> {
+    let mut all = Vec::new();
     writeln!(
         md,
         "## The paper's scenarios (simulated user, model learned from its demonstrations)\n"
@@ -187,8 +193,9 @@ fn scenario_section(md: &mut String, seeds: u64, cfg: &PredictorConfig) -> anyho
             })
             .collect();
         writeln!(md, "\nPer seed: {}.\n", per_seed.join("; "))?;
+        all.push((name, runs));
     }
-    Ok(())
+    Ok(all)
 }
 
 fn memory_cost_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> {
@@ -196,14 +203,16 @@ fn memory_cost_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result
     writeln!(
         md,
         "`collinear`, seed 1: the user approaches the nearer Goal 1; and a straight approach along \
-         the line from the same start to Goal 1 (60 steps). Share of scored steps on which the \
+         the goals' line, from the same distance, to Goal 1 (60 steps). Share of scored steps on which the \
          memory-based predictor picks each goal (a tie predicts nothing) and the mean P(Goal 2). \
          Reproduce with `shared-intent eval ... --methods memory --config C.toml`, C.toml holding \
          `[memory]` `cost = \"path-length\"` or `cost = \"squared-steps\"`.\n"
     )?;
     let sc = build_scenario("collinear", &ScenarioOptions::default())?;
-    let s = sc.trajectories[0].positions[0];
     let g1 = sc.goals.goals[0].position;
+    let g2 = sc.goals.goals[1].position;
+    // The same start distance, but exactly on the goals' line.
+    let s = g1 + (g1 - g2).normalize() * sc.trajectories[0].positions[0].distance(g1);
     let straight = Trajectory {
         id: "straight".into(),
         times: (0..60).map(|i| i as f64 * 0.02).collect(),
@@ -234,7 +243,7 @@ fn memory_cost_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result
                     for p in t.probabilities.iter().skip(cfg.window - 1) {
                         n += 1;
                         p2 += p[1];
-                        if (p[0] - p[1]).abs() < 1e-9 {
+                        if (p[0] - p[1]).abs() <= TIE_CONFIDENCE {
                             tie += 1;
                         } else if p[0] > p[1] {
                             n1 += 1;
@@ -310,7 +319,7 @@ fn window_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> 
     Ok(())
 }
 
-fn lasa_section(md: &mut String, dir: &Path, cfg: &PredictorConfig) -> anyhow::Result<()> {
+fn lasa_section(md: &mut String, dir: &Path, cfg: &PredictorConfig) -> anyhow::Result<(f64, f64)> {
     writeln!(
         md,
         "## Real human motion: LASA handwriting (N = {})\n",
@@ -382,10 +391,11 @@ fn lasa_section(md: &mut String, dir: &Path, cfg: &PredictorConfig) -> anyhow::R
         100.0 * (best - mem),
         if best >= 0.85 && best - mem >= 0.15 { "met" } else { "**not met**" }
     )?;
-    Ok(())
+    Ok((best, mem))
 }
 
-fn speed_section(md: &mut String, batches: usize) -> anyhow::Result<()> {
+fn speed_section(md: &mut String, batches: usize) -> anyhow::Result<(f64, f64)> {
+    let mut headline = (f64::NAN, f64::NAN);
     writeln!(md, "## Time per step (release build, this machine)\n")?;
     writeln!(
         md,
@@ -411,6 +421,11 @@ fn speed_section(md: &mut String, batches: usize) -> anyhow::Result<()> {
     let gmr8 = model(8)?;
     for m in Method::ALL {
         let v = t(m, &cfg_n(20), gmr8.clone(), 8);
+        match m {
+            Method::Spd => headline.0 = v.0,
+            Method::Sdd => headline.1 = v.0,
+            _ => {}
+        }
         let target = match m {
             Method::Sdd => format!(
                 "≤ 10 µs: {}",
@@ -444,7 +459,8 @@ fn speed_section(md: &mut String, batches: usize) -> anyhow::Result<()> {
     }
     writeln!(
         md,
-        "\nGrowth over the window N (8 goals, K = 8; SPD horizon 20), µs:\n"
+        "\nGrowth over the window N (8 goals, K = 8; SPD horizon {}), µs:\n",
+        PredictorConfig::default().spd.horizon
     )?;
     let ns = [10, 20, 40, 80];
     writeln!(
@@ -498,7 +514,100 @@ fn speed_section(md: &mut String, batches: usize) -> anyhow::Result<()> {
         })
         .collect();
     writeln!(md, "| spd | {} |\n", row.join(" | "))?;
-    Ok(())
+    Ok(headline)
+}
+
+fn mark(ok: bool) -> &'static str {
+    if ok {
+        "met"
+    } else {
+        "**not met**"
+    }
+}
+
+/// Mean accuracy over seeds and pooled censored lag of a method in a scenario.
+fn summary_of(runs: &[Seeded], m: Method) -> (f64, Option<f64>, Option<f64>) {
+    let acc: Vec<f64> = runs
+        .iter()
+        .filter_map(|r| r.eval.method(m).and_then(|x| x.accuracy))
+        .collect();
+    let (mean, _, _) = stats(&acc);
+    let (mut lag_sum, mut lag_n, mut cens_sum, mut changes) = (0.0, 0usize, 0.0, 0usize);
+    for r in runs {
+        if let Some(x) = r.eval.method(m) {
+            for t in &x.trajectories {
+                for l in t.lags.iter().flatten() {
+                    lag_sum += *l as f64;
+                    lag_n += 1;
+                }
+            }
+            if let Some(c) = x.lag.mean_censored {
+                cens_sum += c * x.lag.changes as f64;
+                changes += x.lag.changes;
+            }
+        }
+    }
+    (
+        mean,
+        (lag_n > 0).then(|| lag_sum / lag_n as f64),
+        (changes > 0).then(|| cens_sum / changes as f64),
+    )
+}
+
+fn targets(
+    runs: &[(&'static str, Vec<Seeded>)],
+    lasa: Option<(f64, f64)>,
+    speed: (f64, f64),
+) -> anyhow::Result<String> {
+    let mut md = String::new();
+    writeln!(md, "## Targets of the issue, as measured below\n")?;
+    writeln!(md, "| target | measured | |")?;
+    writeln!(md, "| --- | --- | --- |")?;
+    let get = |name: &str| runs.iter().find(|r| r.0 == name).map(|r| &r.1[..]);
+    if let Some(tb) = get("two-bins") {
+        let a = |m| summary_of(tb, m);
+        let (am, mm, sp, sd) = (
+            a(Method::Amnesic),
+            a(Method::Memory),
+            a(Method::Spd),
+            a(Method::Sdd),
+        );
+        let worst = am.0 < mm.0 && am.0 < sp.0 && am.0 < sd.0;
+        writeln!(md, "| two-bins: amnesic worst | amnesic {:.1} %, memory {:.1} %, spd {:.1} %, sdd {:.1} % | {} |",
+            100.0 * am.0, 100.0 * mm.0, 100.0 * sp.0, 100.0 * sd.0, mark(worst))?;
+        writeln!(md, "| two-bins: SPD and SDD ≥ memory-based accuracy | spd {:.1} %, sdd {:.1} % vs {:.1} % | {} |",
+            100.0 * sp.0, 100.0 * sd.0, 100.0 * mm.0, mark(sp.0 >= mm.0 && sd.0 >= mm.0))?;
+        let lag = |x: (f64, Option<f64>, Option<f64>)| x.2.unwrap_or(f64::INFINITY);
+        writeln!(md, "| two-bins: SPD, SDD follow a change in < 10 steps on average | spd {}, sdd {} (censored mean; followed only: {}, {}) | {} |",
+            num(sp.2), num(sd.2), num(sp.1), num(sd.1), mark(lag(sp) < 10.0 && lag(sd) < 10.0))?;
+        writeln!(md, "| two-bins: … and faster than memory-based | memory {} censored ({} followed only, {} of its changes never followed) | {} |",
+            num(mm.2), num(mm.1),
+            tb.iter().filter_map(|r| r.eval.method(Method::Memory)).map(|x| x.lag.never).sum::<usize>(),
+            mark(lag(sp) < lag(mm) && lag(sd) < lag(mm)))?;
+    }
+    for name in ["collinear", "unintended-right"] {
+        if let Some(r) = get(name) {
+            let a = |m| summary_of(r, m).0;
+            let per_seed_ok = r
+                .iter()
+                .filter(|s| {
+                    [Method::Spd, Method::Sdd]
+                        .iter()
+                        .all(|&m| s.eval.method(m).and_then(|x| x.accuracy).unwrap_or(0.0) >= 0.9)
+                })
+                .count();
+            writeln!(md, "| {name}: memory-based fooled, SPD and SDD right on ≥ 90 % of steps | memory {:.1} %; spd {:.1} %, sdd {:.1} % (both ≥ 90 % in {per_seed_ok} of {} seeds) | {} |",
+                100.0 * a(Method::Memory), 100.0 * a(Method::Spd), 100.0 * a(Method::Sdd), r.len(),
+                mark(a(Method::Memory) < 0.5 && a(Method::Spd) >= 0.9 && a(Method::Sdd) >= 0.9))?;
+        }
+    }
+    if let Some((best, mem)) = lasa {
+        writeln!(md, "| LASA: best of SDD/SPD ≥ 85 %, ≥ 15 points above memory-based (N = 12) | best {:.1} %, memory {:.1} % | {} |",
+            100.0 * best, 100.0 * mem, mark(best >= 0.85 && best - mem >= 0.15))?;
+    }
+    writeln!(md, "| SDD step ≤ 10 µs, SPD step ≤ 100 µs median (8 goals, N = 20, K = 8, d = 3) | sdd {:.2} µs, spd {:.1} µs | {} |\n",
+        speed.1, speed.0, mark(speed.1 <= 10.0 && speed.0 <= 100.0))?;
+    Ok(md)
 }
 
 fn main() -> anyhow::Result<()> {
@@ -514,15 +623,26 @@ fn main() -> anyhow::Result<()> {
         cfg.window, cfg.epsilon, cfg.spd.horizon
     )?;
     let t0 = Instant::now();
-    scenario_section(&mut md, args.seeds, &cfg)?;
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    writeln!(
+        md,
+        "Load average when the run started: {} (timings on a loaded machine are pessimistic).\n",
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    )?;
+    let head = std::mem::take(&mut md);
+    let runs = scenario_section(&mut md, args.seeds, &cfg)?;
     eprintln!("scenarios done ({:.0} s)", t0.elapsed().as_secs_f64());
     memory_cost_section(&mut md, &cfg)?;
     window_section(&mut md, &cfg)?;
     eprintln!("sweeps done ({:.0} s)", t0.elapsed().as_secs_f64());
+    let mut lasa_result = None;
     if !args.skip_lasa {
         match args.lasa.clone().or_else(find_lasa) {
             Some(dir) => {
-                lasa_section(&mut md, &dir, &cfg)?;
+                lasa_result = Some(lasa_section(&mut md, &dir, &cfg)?);
                 let long = PredictorConfig {
                     window: 20,
                     ..cfg.clone()
@@ -536,7 +656,8 @@ fn main() -> anyhow::Result<()> {
         }
         eprintln!("LASA done ({:.0} s)", t0.elapsed().as_secs_f64());
     }
-    speed_section(&mut md, args.batches)?;
+    let speed = speed_section(&mut md, args.batches)?;
+    let md = format!("{head}{}{md}", targets(&runs, lasa_result, speed)?);
     if let Some(dir) = args.out.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
