@@ -607,6 +607,17 @@ fn targets(
     }
     writeln!(md, "| SDD step ≤ 10 µs, SPD step ≤ 100 µs median (8 goals, N = 20, K = 8, d = 3) | sdd {:.2} µs, spd {:.1} µs | {} |\n",
         speed.1, speed.0, mark(speed.1 <= 10.0 && speed.0 <= 100.0))?;
+    writeln!(
+        md,
+        "How to read these: the scenario figures are means over seeds of a noisy simulated user \
+         whose model is learned anew each time, so single seeds vary (see the per-seed lines; a \
+         target met on the mean can miss on one seed). The memory-based lag over the changes it \
+         did follow is short only because it follows few of them; the censored mean counts the \
+         rest. On LASA, SPD/SDD are weakest where the learned model is poor far from the \
+         demonstrations (BendedLine, Leaf_1): the goals' relative positions then fall outside the \
+         region the model was learned in. Timings are medians of batch means on a shared 2-core \
+         machine; p99 columns mostly show preemption by other jobs.\n"
+    )?;
     Ok(md)
 }
 
