@@ -1,8 +1,10 @@
 //! After warm-up, a predictor step allocates nothing: counted with a global allocator in this
-//! test binary of its own (so no other test's allocations interfere).
+//! test binary of its own, and only on the thread that runs the steps (the test harness's
+//! own threads may allocate at any time).
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use glam::DVec3;
@@ -13,12 +15,22 @@ use shared_intent::intent::{
 
 struct Counting;
 
-static COUNTING: AtomicBool = AtomicBool::new(false);
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+fn counting() -> bool {
+    COUNTING.try_with(Cell::get).unwrap_or(false)
+}
+
+fn set_counting(on: bool) {
+    COUNTING.with(|c| c.set(on));
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::SeqCst) {
+        if counting() {
             ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
         }
         unsafe { System.alloc(layout) }
@@ -27,7 +39,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::SeqCst) {
+        if counting() {
             ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
         }
         unsafe { System.realloc(ptr, layout, new_size) }
@@ -57,9 +69,9 @@ fn model(k: usize) -> Arc<Gmr> {
 fn no_predictor_allocates_per_step_after_warm_up() {
     // The counter itself works: a deliberate allocation is seen.
     ALLOCATIONS.store(0, Ordering::SeqCst);
-    COUNTING.store(true, Ordering::SeqCst);
+    set_counting(true);
     drop(std::hint::black_box(Vec::<u8>::with_capacity(16)));
-    COUNTING.store(false, Ordering::SeqCst);
+    set_counting(false);
     assert!(ALLOCATIONS.load(Ordering::SeqCst) >= 1);
 
     let gmr = model(8);
@@ -87,7 +99,7 @@ fn no_predictor_allocates_per_step_after_warm_up() {
             p.step(&window, &mut out);
         }
         ALLOCATIONS.store(0, Ordering::SeqCst);
-        COUNTING.store(true, Ordering::SeqCst);
+        set_counting(true);
         for i in cfg.window..cfg.window + 200 {
             window.push(obs(i));
             p.step(&window, &mut out);
@@ -99,7 +111,7 @@ fn no_predictor_allocates_per_step_after_warm_up() {
             window.push(obs(i));
             p.step(&window, &mut out);
         }
-        COUNTING.store(false, Ordering::SeqCst);
+        set_counting(false);
         let n = ALLOCATIONS.load(Ordering::SeqCst);
         assert_eq!(n, 0, "{method}: {n} allocations in 230 steps");
         assert!(out.best.is_some(), "{method} predicted nothing");
