@@ -184,7 +184,7 @@ mod tests {
         const N: usize = 8;
         const PUSHES: u64 = 200_000;
         let (mut w, r) = shared_window(N);
-                let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
         let snapshots = Arc::new(AtomicU64::new(0));
         let readers: Vec<_> = (0..2)
             .map(|_| {
@@ -209,14 +209,14 @@ mod tests {
                                 assert_eq!(out.len(), N);
                             }
                         }
-                                                checked += 1;
+                        checked += 1;
                         snapshots.fetch_add(1, Ordering::Relaxed);
                     }
                     checked
                 })
             })
             .collect();
-                // Push until both the push count and enough snapshots are reached (readers may be
+        // Push until both the push count and enough snapshots are reached (readers may be
         // scheduled late on a busy machine), with short pauses so reads both collide with
         // pushes and complete; bounded in time so the test always ends.
         let until = std::time::Instant::now() + std::time::Duration::from_secs(20);
