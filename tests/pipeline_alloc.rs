@@ -82,9 +82,16 @@ fn infer_and_blend_steps_do_not_allocate() {
         };
         let g = gmr();
         let (pred, code) = predictor::build(&cfg, g.clone()).expect("predictor");
-        let mut infer = InferStep::new(pred, g, Default::default(), cfg.predictor.window, code);
+        let mut infer = InferStep::new(
+            pred,
+            g,
+            Default::default(),
+            cfg.predictor.window,
+            code,
+            1_000_000,
+        );
         infer.set_goals(&goals);
-        let mut blend = BlendStep::new(Default::default(), 5_000_000);
+        let mut blend = BlendStep::new(Default::default(), 5_000_000, 1_000_000);
         blend.set_goals(&goals);
         let mut last = Intent::default();
         let mut run = |from: u64, to: u64, last: &mut Intent| {

@@ -160,7 +160,7 @@ fn two_pipelines_run_side_by_side() {
     );
     for (j, prefix) in [(&ja, &pa), (&jb, &pb)] {
         assert_eq!(j["poses_published"], 250, "{prefix}");
-        assert_eq!(j["commands_received"], 250, "{prefix}");
+        assert_eq!(j["commands_received"], 250, "{prefix}: {j}");
         assert_eq!(j["lost"], 0);
         assert_eq!(j["out_of_order"], 0);
         check_every_pose_answered(&scene.path(&format!("{prefix}.log.csv")), 250);

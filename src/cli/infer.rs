@@ -45,7 +45,14 @@ pub fn run(args: InferArgs) -> anyhow::Result<()> {
     };
     let gmr = Arc::new(model.gmr().clone());
     let (pred, code) = predictor::build(&cfg.infer, gmr.clone())?;
-    let step = InferStep::new(pred, gmr, cfg.assist, cfg.infer.predictor.window, code);
+    let step = InferStep::new(
+        pred,
+        gmr,
+        cfg.assist,
+        cfg.infer.predictor.window,
+        code,
+        cfg.period_ns(),
+    );
     let report = infer::run(&cfg, step)?;
     args.service.finish(&report)
 }

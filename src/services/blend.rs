@@ -49,7 +49,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     let commands = ports.publisher::<Command>(Topic::Command)?;
     let limits = Limits::default();
     let max_age_ns = cfg.blend.max_intent_age_us * 1000;
-    let mut step = BlendStep::new(cfg.assist, max_age_ns);
+    let mut step = BlendStep::new(cfg.assist, max_age_ns, cfg.period_ns());
     let mut report = ServiceReport::new("blend");
     let mut seq = SeqTracker::new();
     let mut infer_to_blend = StageLatency::new(cfg.budgets.infer_to_blend);

@@ -4,7 +4,16 @@
 use glam::DVec3;
 use ipc_types::{command_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
-use crate::assist::{blend, AssistConfig};
+use crate::assist::{blend, clamp_speed, AssistConfig};
+
+/// The time step (s) between two poses `seq_gap` apart whose stamps differ by `stamp_gap_ns`:
+/// the stamp difference, but at least a quarter of the nominal interval, so a burst of
+/// poses after a stall does not turn a normal step into an absurd speed.
+#[inline]
+pub fn finite_difference_dt(stamp_gap_ns: u64, seq_gap: u64, period_ns: u64) -> f64 {
+    let floor = seq_gap.saturating_mul(period_ns) / 4;
+    stamp_gap_ns.max(floor).max(1) as f64 * 1e-9
+}
 
 /// A pose waiting for its intent, with the user's command derived from it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,6 +29,7 @@ pub struct PendingPose {
 pub struct BlendStep {
     assist: AssistConfig,
     max_intent_age_ns: u64,
+    period_ns: u64,
     goal_ids: [u32; MAX_GOALS],
     goal_count: usize,
     goal_version: Option<u64>,
@@ -27,10 +37,14 @@ pub struct BlendStep {
 }
 
 impl BlendStep {
-    pub fn new(assist: AssistConfig, max_intent_age_ns: u64) -> Self {
+    /// `period_ns`: the nominal pose period, which bounds the time step of the finite
+    /// differences from below (poses delivered in a burst after a stall carry stamps
+    /// microseconds apart, not their capture interval).
+    pub fn new(assist: AssistConfig, max_intent_age_ns: u64, period_ns: u64) -> Self {
         Self {
             assist,
             max_intent_age_ns,
+            period_ns,
             goal_ids: [NONE; MAX_GOALS],
             goal_count: 0,
             goal_version: None,
@@ -57,9 +71,10 @@ impl BlendStep {
         let position = DVec3::from_array(pose.position);
         let user_velocity = match self.last {
             Some((seq, stamp, prev)) if pose.seq > seq && pose.stamp_ns > stamp => {
-                let dt = (pose.stamp_ns - stamp) as f64 * 1e-9;
+                let dt =
+                    finite_difference_dt(pose.stamp_ns - stamp, pose.seq - seq, self.period_ns);
                 if dt < 1.0 {
-                    (position - prev) / dt
+                    clamp_speed((position - prev) / dt, self.assist.speed_limit)
                 } else {
                     DVec3::ZERO
                 }
@@ -136,7 +151,7 @@ mod tests {
     }
 
     fn setup() -> BlendStep {
-        let mut b = BlendStep::new(AssistConfig::default(), 5_000_000);
+        let mut b = BlendStep::new(AssistConfig::default(), 5_000_000, 10_000_000);
         let set = GoalSet {
             ids: [7; MAX_GOALS],
             ..GoalSet::from_positions(3, &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]).unwrap()
@@ -170,6 +185,22 @@ mod tests {
         assert_eq!(c.goal_id, 7);
         assert!((c.alpha - 0.6).abs() < 1e-12);
         assert!((c.velocity[0] - 0.04).abs() < 1e-9 && (c.velocity[1] - 0.12).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_burst_of_poses_does_not_make_an_absurd_speed() {
+        let mut b = setup();
+        b.on_pose(&pose(1, 0.0));
+        let mut burst = pose(2, 0.001);
+        burst.stamp_ns = pose(1, 0.0).stamp_ns + 1_000; // 1 µs after the previous one
+        let p = b.on_pose(&burst);
+        // 1 mm over a quarter period (2.5 ms), not over 1 µs.
+        assert!(
+            (p.user_velocity.x - 0.4).abs() < 1e-9,
+            "{}",
+            p.user_velocity.x
+        );
+        assert!(p.user_velocity.length() <= AssistConfig::default().speed_limit);
     }
 
     #[test]

@@ -6,6 +6,7 @@ use std::sync::Arc;
 use glam::DVec3;
 use ipc_types::{intent_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
+use super::blend_step::finite_difference_dt;
 use super::ring::{shared_window, WindowReader, WindowWriter};
 use crate::assist::{plan, AssistConfig};
 use crate::behavior::Gmr;
@@ -21,6 +22,7 @@ pub struct InferStep {
     gmr: Arc<Gmr>,
     assist: AssistConfig,
     method_code: u32,
+    period_ns: u64,
     writer: WindowWriter,
     reader: WindowReader,
     window: Window,
@@ -30,17 +32,19 @@ pub struct InferStep {
     goal_version: u64,
     has_goals: bool,
     origin_ns: Option<u64>,
-    last: Option<(u64, DVec3)>,
+    last: Option<(u64, u64, DVec3)>,
 }
 
 impl InferStep {
-    /// `window`: N; `method_code`: the value written to [`Intent::method`].
+    /// `window`: N; `method_code`: the value written to [`Intent::method`]; `period_ns`: the
+    /// nominal pose period (see [`finite_difference_dt`]).
     pub fn new(
         predictor: Box<dyn GoalPredictor>,
         gmr: Arc<Gmr>,
         assist: AssistConfig,
         window: usize,
         method_code: u32,
+        period_ns: u64,
     ) -> Self {
         let (writer, reader) = shared_window(window);
         Self {
@@ -48,6 +52,7 @@ impl InferStep {
             gmr,
             assist,
             method_code,
+            period_ns,
             writer,
             reader,
             window: Window::new(window),
@@ -88,14 +93,14 @@ impl InferStep {
     pub fn observe(&mut self, pose: &HandPose) {
         let position = DVec3::from_array(pose.position);
         let velocity = match self.last {
-            Some((stamp, prev)) if pose.stamp_ns > stamp => {
+            Some((seq, stamp, prev)) if pose.stamp_ns > stamp && pose.seq > seq => {
                 let gap = pose.stamp_ns - stamp;
                 if gap > RESET_AFTER_NS {
                     self.writer.clear();
                     self.predictor.reset();
                     DVec3::ZERO
                 } else {
-                    (position - prev) / (gap as f64 * 1e-9)
+                    (position - prev) / finite_difference_dt(gap, pose.seq - seq, self.period_ns)
                 }
             }
             _ => DVec3::ZERO,
@@ -107,7 +112,7 @@ impl InferStep {
             position,
             velocity,
         });
-        self.last = Some((pose.stamp_ns, position));
+        self.last = Some((pose.seq, pose.stamp_ns, position));
     }
 
     /// The intent for the newest observed pose `pose` (observe it first). `skipped`: older
