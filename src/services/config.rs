@@ -42,9 +42,12 @@ pub struct WaitConfig {
 }
 
 impl Default for WaitConfig {
+    /// Event: on this 2-core machine shared with other work it gave the lowest latency at
+    /// every percentile and the least CPU of the three (bench/results/pipeline.md); spinning
+    /// processes compete with the other load for the cores and lose.
     fn default() -> Self {
         Self {
-            mode: WaitMode::Hybrid,
+            mode: WaitMode::Event,
             spin_before_us: 60,
             spin_after_us: 150,
         }
