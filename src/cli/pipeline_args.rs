@@ -18,7 +18,7 @@ pub struct PipelineArgs {
     /// Pose rate, Hz [default: 50].
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
-        /// How to wait for input [default: event].
+    /// How to wait for input [default: event].
     #[arg(long, value_enum)]
     pub wait: Option<WaitMode>,
 }
