@@ -180,7 +180,11 @@ pub fn plot_latency(
     }
     chart
         .draw_series([Text::new(
-            "▲ maximum    × budget (value @ percentile)",
+            if budgets.is_empty() {
+                "▲ maximum"
+            } else {
+                "▲ maximum    × budget (value @ percentile)"
+            },
             (x_hi * 0.62, y_lo * 1.25),
             (FONT, 13).into_font().color(&ink),
         )])
