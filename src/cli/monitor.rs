@@ -130,7 +130,6 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<()> {
             }
             state.commands += 1;
             state.stages[1].record(c.stamp_ns, c.sent_ns);
-            state.stages[2].record(c.sent_ns, now);
             state.command = Some(command_view(&c));
         }
         let now = Instant::now();

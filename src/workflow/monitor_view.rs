@@ -2,8 +2,8 @@
 //! rates, and latency percentiles, as a text frame redrawn a few times a second.
 //!
 //! Latencies come from the messages' own stamps (CLOCK_MONOTONIC on one machine): pose
-//! capture → intent sent, pose capture → command sent, and command sent → seen here. They
-//! are the pipeline's latencies as the messages carry them, not the monitor's.
+//! capture → intent sent and pose capture → command sent. They are the pipeline's latencies
+//! as the messages carry them, not the monitor's (which polls and would add its own).
 
 use std::fmt::Write as _;
 
@@ -90,7 +90,7 @@ pub struct MonitorState {
     /// Rates over the last refresh interval, messages/s.
     pub intent_rate: f64,
     pub command_rate: f64,
-    pub stages: [Stage; 3],
+    pub stages: [Stage; 2],
     pub invalid: u64,
     pub elapsed_s: f64,
 }
@@ -109,7 +109,6 @@ impl MonitorState {
             stages: [
                 Stage::new("pose → intent sent"),
                 Stage::new("pose → command sent"),
-                Stage::new("command → monitor"),
             ],
             invalid: 0,
             elapsed_s: 0.0,
