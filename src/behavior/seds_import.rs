@@ -104,6 +104,8 @@ pub struct SedsGmm {
     pub target: Option<Vec<f64>>,
     /// 1-based line of the first value of each component's covariance (for messages).
     pub covariance_lines: Vec<usize>,
+    /// 1-based line of each prior.
+    pub prior_lines: Vec<usize>,
 }
 
 /// How strict the conversion is.
@@ -234,8 +236,11 @@ pub fn parse_seds_text(text: &str) -> Result<SedsGmm, SedsImportError> {
         }
     };
     let mut priors = Vec::with_capacity(k);
+    let mut prior_lines = Vec::with_capacity(k);
     for c in 0..k {
-        priors.push(take(&|| format!("Priors[{c}]"))?.0);
+        let (v, line) = take(&|| format!("Priors[{c}]"))?;
+        priors.push(v);
+        prior_lines.push(line);
     }
     let mut means = vec![vec![0.0; n]; k];
     match layout {
@@ -293,6 +298,7 @@ pub fn parse_seds_text(text: &str) -> Result<SedsGmm, SedsImportError> {
         covariances,
         target,
         covariance_lines,
+        prior_lines,
     })
 }
 
@@ -308,7 +314,7 @@ pub fn convert(gmm: &SedsGmm, opts: &ImportOptions) -> Result<SedsImport, SedsIm
     let sum: f64 = gmm.priors.iter().sum();
     if let Some(c) = gmm.priors.iter().position(|p| *p <= 0.0) {
         return Err(SedsImportError::BadValue {
-            line: 0,
+            line: gmm.prior_lines.get(c).copied().unwrap_or(0),
             field: format!("Priors[{c}]"),
             reason: format!("must be positive, got {}", gmm.priors[c]),
         });
@@ -671,6 +677,12 @@ mod tests {
         let inf = good.replacen(lines[1].split(' ').next().unwrap(), "inf", 1);
         let e = parse_seds_text(&inf).unwrap_err().to_string();
         assert!(e.contains("line 2") && e.contains("Priors[0]"), "{e}");
+
+        let neg = good.replacen(lines[1].split(' ').nth(1).unwrap(), "-0.6", 1);
+        let e = import_seds_text(&neg, &ImportOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 2: Priors[1]: must be positive"), "{e}");
 
         let mut gmm = parse_seds_text(&good).unwrap();
         gmm.covariances[1][1] += 5.0; // break symmetry

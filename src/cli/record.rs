@@ -244,7 +244,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<()> {
                         format!(
                             "demonstration {}: {n} samples, {length:.3} m, ends at {:.3?}",
                             set.demos.len() - 1,
-                            p.to_array()
+                            end.to_array()
                         ),
                         &set,
                     );
