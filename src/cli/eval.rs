@@ -99,16 +99,27 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
 
 fn print_table(e: &Evaluation) {
     println!(
-        "{} samples, window N = {} (accuracy over samples from the N-th of each trajectory on)",
+        "{} samples, window N = {} (accuracy over samples from the N-th of each trajectory on; \
+         lag mean/median/max over the changes followed, lag cens counting a change never \
+         followed as the steps left)",
         e.samples, e.window
     );
     println!(
-        "{:<8} {:>9} {:>9} {:>9} {:>9} {:>6} {:>6} {:>10} {:>10}",
-        "method", "accuracy", "scored", "lag mean", "lag med", "max", "never", "step µs", "p99 µs"
+        "{:<8} {:>9} {:>9} {:>9} {:>9} {:>6} {:>6} {:>9} {:>10} {:>10}",
+        "method",
+        "accuracy",
+        "scored",
+        "lag mean",
+        "lag med",
+        "max",
+        "never",
+        "lag cens",
+        "step µs",
+        "p99 µs"
     );
     for r in &e.methods {
         println!(
-            "{:<8} {:>9} {:>9} {:>9} {:>9} {:>6} {:>6} {:>10.2} {:>10.2}",
+            "{:<8} {:>9} {:>9} {:>9} {:>9} {:>6} {:>6} {:>9} {:>10.2} {:>10.2}",
             r.method.to_string(),
             fmt_opt(r.accuracy, 3),
             r.scored,
@@ -116,6 +127,7 @@ fn print_table(e: &Evaluation) {
             fmt_opt(r.lag.median, 1),
             r.lag.max.map_or_else(|| "-".into(), |m| m.to_string()),
             format!("{}/{}", r.lag.never, r.lag.changes),
+            fmt_opt(r.lag.mean_censored, 1),
             r.step_us.mean,
             r.step_us.p99
         );

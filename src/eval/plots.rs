@@ -180,17 +180,13 @@ fn lag(path: &Path, e: &Evaluation) -> Result<(), EvalError> {
     let top = e
         .methods
         .iter()
-        .filter_map(|r| r.lag.max)
-        .max()
-        .unwrap_or(10)
-        .max(10) as f64
+        .flat_map(|r| [r.lag.max.map(|m| m as f64), r.lag.mean_censored])
+        .flatten()
+        .fold(10.0, f64::max)
         * 1.15;
     let n = e.methods.len().max(1);
     let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Lag after a change of goal (bar: mean, line: median to max)",
-            (FONT, 20),
-        )
+        .caption("Lag after a change of goal", (FONT, 22))
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(50)
@@ -210,13 +206,13 @@ fn lag(path: &Path, e: &Evaluation) -> Result<(), EvalError> {
                 String::new()
             }
         })
-        .y_desc("motion steps")
+        .y_desc("steps (bar: mean, never-followed = steps left; line: median-max followed)")
         .label_style((FONT, 14))
         .draw()
         .map_err(&err)?;
     for (m, r) in e.methods.iter().enumerate() {
         let x = m as f64;
-        if let Some(mean) = r.lag.mean {
+        if let Some(mean) = r.lag.mean_censored.or(r.lag.mean) {
             chart
                 .draw_series([Rectangle::new(
                     [(x + 0.2, 0.0), (x + 0.8, mean)],
