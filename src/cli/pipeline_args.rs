@@ -18,9 +18,12 @@ pub struct PipelineArgs {
     /// Pose rate, Hz [default: 50].
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
-        /// How to wait for input [default: event].
+    /// How to wait for input [default: event].
     #[arg(long, value_enum)]
     pub wait: Option<WaitMode>,
+    /// Run the services with SCHED_FIFO at this priority (1-99; needs CAP_SYS_NICE).
+    #[arg(long, value_name = "PRIO")]
+    pub realtime: Option<u8>,
 }
 
 impl PipelineArgs {
@@ -38,6 +41,9 @@ impl PipelineArgs {
         }
         if let Some(w) = self.wait {
             cfg.wait.mode = w;
+        }
+        if let Some(p) = self.realtime {
+            cfg.realtime_priority = p;
         }
         cfg.validate().context("invalid pipeline configuration")?;
         Ok(cfg)

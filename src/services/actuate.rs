@@ -90,6 +90,7 @@ fn publish_state(out: &Out<RobotState>, seq: u64, arm: &Arm) -> anyhow::Result<(
 
 /// Runs until a termination signal, then drains its input and returns the report.
 pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
+    super::clock::apply_realtime_priority(cfg.realtime_priority, "actuate");
     let ports = Ports::new(&cfg.prefix, "actuate", cfg.queue_depth)?;
     let mut waiter = Waiter::new(&cfg.wait, cfg.period_ns());
     let commands =

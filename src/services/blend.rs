@@ -35,6 +35,7 @@ fn emit(
 
 /// Runs until a termination signal, then drains its inputs and returns the report.
 pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
+    super::clock::apply_realtime_priority(cfg.realtime_priority, "blend");
     let ports = Ports::new(&cfg.prefix, "blend", cfg.queue_depth)?;
     let mut waiter = Waiter::new(&cfg.wait, cfg.period_ns());
     let listen = Waiter::needs_listener(waiter.mode());

@@ -38,6 +38,30 @@ pub fn tighten_timer_slack() {
     unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
 }
 
+/// Switches this process to SCHED_FIFO at `priority` (1-99). Returns an error naming the
+/// reason (typically missing CAP_SYS_NICE or a zero real-time budget in the cgroup).
+pub fn set_realtime_priority(priority: u8) -> std::io::Result<()> {
+    let param = libc::sched_param {
+        sched_priority: i32::from(priority),
+    };
+    // SAFETY: sched_setscheduler on our own process (pid 0) with a valid param.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(())
+}
+
+/// Applies the configured real-time priority to this service process, warning (not
+/// failing) when the system refuses: the service still works, only with ordinary latency.
+pub fn apply_realtime_priority(priority: u8, role: &str) {
+    if priority == 0 {
+        return;
+    }
+    if let Err(e) = set_realtime_priority(priority) {
+        eprintln!("warning: {role}: cannot use SCHED_FIFO priority {priority}: {e}");
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

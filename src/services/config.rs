@@ -205,6 +205,11 @@ pub struct PipelineConfig {
     /// before the oldest are overwritten (and counted as lost).
     pub queue_depth: usize,
     pub wait: WaitConfig,
+    /// SCHED_FIFO priority (1-99) for the service processes, 0 for the normal scheduler.
+    /// A woken real-time process runs at once instead of queueing behind other work, which
+    /// is what decides the tail latency on a busy machine. Refused with spinning (a
+    /// spinning real-time process would monopolise a core).
+    pub realtime_priority: u8,
     pub budgets: Budgets,
     pub publish: PublishConfig,
     pub infer: InferConfig,
@@ -220,6 +225,7 @@ impl Default for PipelineConfig {
             rate_hz: 50.0,
             queue_depth: 64,
             wait: WaitConfig::default(),
+            realtime_priority: 0,
             budgets: Budgets::default(),
             publish: PublishConfig::default(),
             infer: InferConfig::default(),
@@ -278,6 +284,15 @@ impl PipelineConfig {
             return Err(invalid(
                 "rate_hz",
                 format!("must be in (0, 100000], got {}", self.rate_hz),
+            ));
+        }
+        if self.realtime_priority > 99 {
+            return Err(invalid("realtime_priority", "must be in 0..=99"));
+        }
+        if self.realtime_priority > 0 && self.wait.mode == WaitMode::Spin {
+            return Err(invalid(
+                "realtime_priority",
+                "cannot be combined with wait mode spin (it would monopolise a core)",
             ));
         }
         if !(1..=4096).contains(&self.queue_depth) {

@@ -14,6 +14,7 @@ use super::wait::Waiter;
 
 /// Runs until a termination signal, then drains its input and returns the report.
 pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceReport> {
+    super::clock::apply_realtime_priority(cfg.realtime_priority, "infer");
     let ports = Ports::new(&cfg.prefix, "infer", cfg.queue_depth)?;
     let mut waiter = Waiter::new(&cfg.wait, cfg.period_ns());
     let poses =

@@ -70,7 +70,7 @@ pub struct RunSummary {
     pub stale_commands: u64,
     pub assisted_commands: u64,
     pub safe_stops: u64,
-        pub invalid_messages: u64,
+    pub invalid_messages: u64,
     /// The first refused message per service, with the reason.
     pub invalid_reasons: BTreeMap<String, String>,
     pub seconds: f64,
@@ -191,7 +191,7 @@ pub fn summarize(
         stale_commands: blend.stale,
         assisted_commands: blend.assisted,
         safe_stops: actuate.safe_stops,
-                invalid_messages: publish.invalid + infer.invalid + blend.invalid + actuate.invalid,
+        invalid_messages: publish.invalid + infer.invalid + blend.invalid + actuate.invalid,
         invalid_reasons: reports
             .iter()
             .filter_map(|(role, r)| r.first_invalid.clone().map(|e| (role.clone(), e)))
@@ -215,7 +215,7 @@ impl RunSummary {
             self.commands_received, self.lost, self.out_of_order, self.skipped,
             self.stale_commands, self.assisted_commands, self.safe_stops, self.invalid_messages
         );
-                for (role, reason) in &self.invalid_reasons {
+        for (role, reason) in &self.invalid_reasons {
             s += &format!("  {role} refused a message: {reason}\n");
         }
         s += &latency_table(self.stages.iter());
