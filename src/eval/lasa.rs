@@ -30,6 +30,8 @@ pub struct LasaOptions {
     pub max_components: usize,
     /// Only shapes whose name contains this.
     pub only: Option<String>,
+    /// Write each case's figures (scene and posteriors) into this directory.
+    pub plot_dir: Option<PathBuf>,
 }
 
 impl Default for LasaOptions {
@@ -39,6 +41,7 @@ impl Default for LasaOptions {
             rate_hz: 50.0,
             max_components: 10,
             only: None,
+            plot_dir: None,
         }
     }
 }
@@ -149,8 +152,9 @@ fn rotate(v: DVec3, deg: f64) -> DVec3 {
 }
 
 /// The two distractors for a path ending at its target: (beside the path, along the initial
-/// heading). Scale S = max(|start − end|, half the path's extent); every goal keeps at least
-/// 0.4 S from the target and 0.3 S from the other distractor.
+/// heading — turned by up to 90° when the path itself runs through that point). Scale
+/// S = max(|start − end|, half the path's extent); the beside goal lies 0.15 S from the path,
+/// the heading goal at least that far; both keep 0.4 S from the target and 0.3 S apart.
 pub fn distractors(path: &[DVec3]) -> Option<(DVec3, DVec3)> {
     let (s, e) = (*path.first()?, *path.last()?);
     let (lo, hi) = path.iter().fold(
@@ -164,10 +168,12 @@ pub fn distractors(path: &[DVec3]) -> Option<(DVec3, DVec3)> {
     let k = path.iter().position(|p| p.distance(s) >= 0.1 * scale)?;
     let h = (path[k] - s).normalize_or_zero();
     let far_enough = |c: DVec3| c.distance(e) >= 0.4 * scale;
-    let heading = [0.0, 50.0, -50.0, 90.0, -90.0]
+    // Not on the path either: a goal the hand actually passes through is a fair guess.
+    let off_path = |c: DVec3| path.iter().all(|p| p.distance(c) >= 0.15 * scale);
+    let heading = [0.0, 30.0, -30.0, 50.0, -50.0, 70.0, -70.0, 90.0, -90.0]
         .iter()
         .map(|&a| s + rotate(h, a) * scale)
-        .find(|&c| far_enough(c))?;
+        .find(|&c| far_enough(c) && off_path(c))?;
     // Arc-length positions along the path.
     let mut arc = vec![0.0];
     for w in path.windows(2) {
@@ -241,7 +247,12 @@ pub fn run(dir: &Path, opts: &LasaOptions) -> Result<LasaReport, EvalError> {
                 goals,
             };
             tr.goals.iter_mut().for_each(|g| *g = true_goal);
-            let e = evaluate(gmr.clone(), &goals, std::slice::from_ref(&tr), &opts.eval)?;
+            let mut eval_opts = opts.eval.clone();
+            eval_opts.keep_series |= opts.plot_dir.is_some();
+            let e = evaluate(gmr.clone(), &goals, std::slice::from_ref(&tr), &eval_opts)?;
+            if let Some(dir) = &opts.plot_dir {
+                super::plots::write_all(&dir.join(&tr.id), &goals, std::slice::from_ref(&tr), &e)?;
+            }
             report.cases.push(LasaCase {
                 shape: shape.clone(),
                 demo: d.index,
