@@ -34,6 +34,9 @@ pub struct RunArgs {
     /// Print the combined report as one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Print the effective configuration (TOML, every field) and exit.
+    #[arg(long)]
+    pub print_config: bool,
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
@@ -65,6 +68,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         cfg.publish.goals = Some(g.clone());
     }
     cfg.validate().context("invalid pipeline configuration")?;
+    if args.print_config {
+        print!("{}", cfg.to_toml());
+        return Ok(());
+    }
     let summary = orchestrate::run(&cfg)?;
     if args.json {
         println!(

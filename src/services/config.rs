@@ -14,7 +14,8 @@ use crate::intent::{Method, PredictorConfig};
 pub enum WaitMode {
     /// Block on the topic's event service: no CPU while idle, a wake-up per message.
     Event,
-    /// Busy-poll the subscriber: lowest latency, one core per waiting process.
+    /// Busy-poll the subscriber: the lowest latency only with a free core per waiting
+    /// process; on a shared machine the worst.
     Spin,
     /// Sleep until shortly before the next sample is due (the input is periodic), spin
     /// briefly around the due time, then fall back to the event.
@@ -379,5 +380,18 @@ mod tests {
         std::fs::write(&p, "bogus = 1\n").unwrap();
         let e = PipelineConfig::load(&p).unwrap_err().to_string();
         assert!(e.contains("bogus"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod example_tests {
+    use super::*;
+
+    /// The example in config/ must stay loadable and equal to the defaults it documents.
+    #[test]
+    fn the_example_config_is_the_default() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/pipeline.toml");
+        let cfg = PipelineConfig::load(&path).unwrap();
+        assert_eq!(cfg, PipelineConfig::default());
     }
 }
