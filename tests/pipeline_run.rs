@@ -183,3 +183,31 @@ fn ctrl_c_stops_cleanly_with_a_report() {
     assert_eq!(j["lost"], 0);
     assert_no_resources(&prefix);
 }
+
+#[test]
+fn every_wait_mode_answers_every_pose() {
+    for mode in ["event", "hybrid", "spin"] {
+        let prefix = unique_prefix(mode);
+        let out = Command::new(EXE)
+            .args([
+                "run",
+                "--json",
+                "--rate",
+                "200",
+                "--duration",
+                "1.5",
+                "--goals",
+                "3",
+            ])
+            .args(["--wait", mode, "--prefix", &prefix])
+            .stdout(Stdio::piped())
+            .output()
+            .expect("run");
+        let j = json_of(&out);
+        assert_eq!(j["wait"], mode);
+        assert_eq!(j["poses_published"], 300, "{mode}");
+        assert_eq!(j["commands_received"], 300, "{mode}: {j}");
+        assert_eq!(j["out_of_order"], 0, "{mode}");
+        assert_no_resources(&prefix);
+    }
+}
