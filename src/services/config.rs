@@ -14,7 +14,8 @@ use crate::intent::{Method, PredictorConfig};
 pub enum WaitMode {
     /// Block on the topic's event service: no CPU while idle, a wake-up per message.
     Event,
-    /// Busy-poll the subscriber: lowest latency, one core per waiting process.
+    /// Busy-poll the subscriber: the lowest latency only with a free core per waiting
+    /// process; on a shared machine the worst.
     Spin,
     /// Sleep until shortly before the next sample is due (the input is periodic), spin
     /// briefly around the due time, then fall back to the event.
@@ -205,6 +206,11 @@ pub struct PipelineConfig {
     /// before the oldest are overwritten (and counted as lost).
     pub queue_depth: usize,
     pub wait: WaitConfig,
+    /// SCHED_FIFO priority (1-99) for the service processes, 0 for the normal scheduler.
+    /// A woken real-time process runs at once instead of queueing behind other work, which
+    /// is what decides the tail latency on a busy machine. Refused with spinning (a
+    /// spinning real-time process would monopolise a core).
+    pub realtime_priority: u8,
     pub budgets: Budgets,
     pub publish: PublishConfig,
     pub infer: InferConfig,
@@ -220,6 +226,7 @@ impl Default for PipelineConfig {
             rate_hz: 50.0,
             queue_depth: 64,
             wait: WaitConfig::default(),
+            realtime_priority: 0,
             budgets: Budgets::default(),
             publish: PublishConfig::default(),
             infer: InferConfig::default(),
@@ -278,6 +285,15 @@ impl PipelineConfig {
             return Err(invalid(
                 "rate_hz",
                 format!("must be in (0, 100000], got {}", self.rate_hz),
+            ));
+        }
+        if self.realtime_priority > 99 {
+            return Err(invalid("realtime_priority", "must be in 0..=99"));
+        }
+        if self.realtime_priority > 0 && self.wait.mode == WaitMode::Spin {
+            return Err(invalid(
+                "realtime_priority",
+                "cannot be combined with wait mode spin (it would monopolise a core)",
             ));
         }
         if !(1..=4096).contains(&self.queue_depth) {
@@ -364,5 +380,18 @@ mod tests {
         std::fs::write(&p, "bogus = 1\n").unwrap();
         let e = PipelineConfig::load(&p).unwrap_err().to_string();
         assert!(e.contains("bogus"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod example_tests {
+    use super::*;
+
+    /// The example in config/ must stay loadable and equal to the defaults it documents.
+    #[test]
+    fn the_example_config_is_the_default() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/pipeline.toml");
+        let cfg = PipelineConfig::load(&path).unwrap();
+        assert_eq!(cfg, PipelineConfig::default());
     }
 }
