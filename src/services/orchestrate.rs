@@ -288,8 +288,19 @@ impl Children {
         }
     }
 
+    /// Stops every child after a failure: SIGTERM first so none is killed half-way through
+    /// creating a service (which would leave it unopenable), SIGKILL for those still running
+    /// after the grace period.
     fn kill_all(&mut self) {
+        let roles: Vec<&'static str> = self.procs.iter().map(|(r, _)| *r).collect();
+        for role in &roles {
+            self.signal(role, libc::SIGTERM);
+        }
+        let until = Instant::now() + STOP_GRACE;
         for (_, c) in &mut self.procs {
+            while matches!(c.try_wait(), Ok(None)) && Instant::now() < until {
+                std::thread::sleep(Duration::from_millis(5));
+            }
             let _ = c.kill();
             let _ = c.wait();
         }
