@@ -442,3 +442,74 @@ fn arrow_head(a: [f64; 2], b: [f64; 2], len: f64, color: RGBColor) -> PathElemen
         color.stroke_width(1),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::behavior::{Component, Demonstration, Preprocessing, SedsParams, TrainingReport};
+
+    fn model_3d() -> Model {
+        let params = SedsParams {
+            dim: 3,
+            components: vec![Component {
+                prior: 1.0,
+                mu_x: vec![0.1, -0.2, 0.05],
+                sigma_x: vec![0.02, 0.001, 0.0, 0.001, 0.03, 0.002, 0.0, 0.002, 0.01],
+                a: vec![-1.0, 0.2, 0.0, -0.2, -1.5, 0.1, 0.0, -0.1, -2.0],
+            }],
+        };
+        let pre = Preprocessing {
+            length_unit: "m".into(),
+            ..Preprocessing::default()
+        };
+        Model::new(params, pre, TrainingReport::default()).unwrap()
+    }
+
+    #[test]
+    fn three_d_model_is_drawn_as_two_slices() {
+        let model = model_3d();
+        let g = model.gmr();
+        let start = DVec3::new(0.3, -0.4, 0.1);
+        let goal = DVec3::new(0.5, 0.5, 0.5);
+        let r = g.rollout(start + goal, goal, &RolloutOptions::default());
+        let demo = Demonstration {
+            index: 0,
+            times: (0..r.points.len()).map(|i| i as f64 * 0.01).collect(),
+            velocities: vec![DVec3::ZERO; r.points.len()],
+            positions: r.points,
+        };
+        let set = DemoSet {
+            dim: 3,
+            demos: vec![demo],
+            warnings: vec![],
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("m.png");
+        let s = plot_model(&model, Some(&set), &ModelPlotOptions::default(), &out).unwrap();
+        assert_eq!((s.panels, s.demos), (2, 1));
+        assert!(s.streamlines > 20, "{s:?}");
+        assert_eq!(s.converged, s.rollouts, "{s:?}");
+        assert!(s.rollouts >= 5);
+        assert!(std::fs::metadata(&out).unwrap().len() > 10_000);
+
+        let mut flat = set.clone();
+        flat.dim = 2;
+        assert!(plot_model(&model, Some(&flat), &ModelPlotOptions::default(), &out).is_err());
+    }
+
+    #[test]
+    fn clipping_splits_paths_at_the_border() {
+        let b = Bounds {
+            min: [0.0, 0.0],
+            max: [1.0, 1.0],
+        };
+        let path = [(0.1, 0.1), (0.5, 0.5), (1.5, 0.5), (0.5, 0.6), (0.4, 0.6)];
+        let runs = clip_runs(path.into_iter(), &b);
+        assert_eq!(
+            runs,
+            vec![vec![(0.1, 0.1), (0.5, 0.5)], vec![(0.5, 0.6), (0.4, 0.6)]]
+        );
+        let a = fit_aspect(&b, 200.0, 100.0);
+        assert!((a.width() / a.height() - 2.0).abs() < 1e-12 && a.contains([0.0, 0.0]));
+    }
+}
