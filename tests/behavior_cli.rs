@@ -129,6 +129,27 @@ fn learn_check_rollout_field() {
         .collect();
     assert!((end[1] - 10.0).hypot(end[2] - 10.0) < 0.01, "{end:?}");
 
+    // A goal that changes part-way: the rollout ends at the second goal.
+    let o = run(bin().args(["rollout", "--model"]).arg(&model).args([
+        "--start",
+        "-40,-5",
+        "--goal",
+        "10,10",
+        "--goal-change",
+        "100:-20,15",
+        "--max-steps",
+        "20000",
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let end: Vec<f64> = stdout(&o)
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|c| c.parse().unwrap())
+        .collect();
+    assert!((end[1] + 20.0).hypot(end[2] - 15.0) < 0.01, "{end:?}");
+
     // field at points with a header line.
     let pts = dir.path().join("pts.csv");
     std::fs::write(&pts, "x,y\n-40,-5\n0,0\n-10,2\n").unwrap();

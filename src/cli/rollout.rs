@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use glam::DVec3;
 
-use crate::behavior::{Model, RolloutOptions};
+use crate::behavior::{GoalChange, Model, RolloutOptions};
 
 /// Arguments of `shared-intent rollout`.
 #[derive(Debug, clap::Args)]
@@ -20,6 +20,9 @@ pub struct RolloutArgs {
     /// Goal `x,y[,z]`; default the origin (the model's own target).
     #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
     pub goal: Option<PointArg>,
+    /// Switch to another goal at a step, `STEP:x,y[,z]` (repeatable; paper Fig. 3d).
+    #[arg(long = "goal-change", value_parser = parse_change, allow_hyphen_values = true)]
+    pub goal_changes: Vec<ChangeArg>,
     /// Euler step, seconds.
     #[arg(long, default_value_t = RolloutOptions::default().dt)]
     pub dt: f64,
@@ -57,6 +60,28 @@ pub fn parse_point(s: &str) -> Result<PointArg, String> {
     Ok(PointArg(v))
 }
 
+/// A change of goal given on the command line, `STEP:x,y[,z]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChangeArg {
+    pub step: usize,
+    pub goal: PointArg,
+}
+
+/// Parses `STEP:x,y[,z]`.
+pub fn parse_change(s: &str) -> Result<ChangeArg, String> {
+    let (step, point) = s
+        .split_once(':')
+        .ok_or_else(|| format!("{s:?} is not STEP:x,y[,z]"))?;
+    let step = step
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?}: step {step:?} is not a non-negative integer"))?;
+    Ok(ChangeArg {
+        step,
+        goal: parse_point(point)?,
+    })
+}
+
 /// The point as a DVec3, checked against the model's dimension.
 pub fn to_model_point(v: &[f64], dim: usize, what: &str) -> anyhow::Result<DVec3> {
     if v.len() != dim {
@@ -88,7 +113,17 @@ pub fn run(args: RolloutArgs) -> anyhow::Result<()> {
         tolerance: args.tolerance,
         max_steps: args.max_steps,
     };
-    let r = model.gmr().rollout(start, goal, &opts);
+    let mut changes = Vec::with_capacity(args.goal_changes.len());
+    for c in &args.goal_changes {
+        changes.push(GoalChange {
+            step: c.step,
+            goal: to_model_point(&c.goal.0, d, "--goal-change")?,
+        });
+    }
+    changes.sort_by_key(|c| c.step);
+    let r = model
+        .gmr()
+        .rollout_with_changes(start, goal, &changes, &opts);
     let mut out: Box<dyn Write> = match &args.out {
         Some(p) => Box::new(std::io::BufWriter::new(
             std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?,
