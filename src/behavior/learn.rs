@@ -111,6 +111,8 @@ pub struct SedsTuning {
     pub density_weight: f64,
     /// Exponent γ of the per-sample MSE weights (see [`speed_weights`]); 0 = plain MSE.
     pub speed_weight_gamma: f64,
+    /// SEDS optimisations from different GMM initialisations; the lowest training cost wins.
+    pub restarts: usize,
 }
 
 impl Default for SedsTuning {
@@ -120,6 +122,7 @@ impl Default for SedsTuning {
             sigma_floor: 0.05,
             density_weight: 1e-2,
             speed_weight_gamma: 0.5,
+            restarts: 1,
         }
     }
 }
@@ -231,29 +234,41 @@ pub fn learn_tuned(
         sigma_floor: tuning.sigma_floor,
         density_weight: tuning.density_weight,
     };
-    let init = initial_components(&gmm, d, tuning.delta);
-    let theta0 = problem.pack(&init).ok_or_else(|| BehaviorError::Learning {
-        reason: "could not initialise SEDS from the GMM (a covariance is not positive definite)"
-            .into(),
-    })?;
     let lopts = LbfgsOptions {
         max_iterations: opts.max_iterations,
         ..LbfgsOptions::default()
     };
     let mut cost_fn = |th: &[f64], g: &mut [f64]| problem.cost_grad(th, g);
-    let result = lbfgs::minimize(&mut cost_fn, theta0, &lopts, &mut |it, cost| {
-        progress(&LearnProgress {
-            stage: LearnStage::Optimise { k },
-            iteration: it,
-            max_iterations: opts.max_iterations,
-            cost,
-        })
-    });
-    if !result.cost.is_finite() {
-        return Err(BehaviorError::Learning {
-            reason: format!("the SEDS objective is {} at the initial guess", result.cost),
+    // The first start is the BIC winner; further starts refit EM for the same K from other
+    // k-means++ seeds. The lowest training cost wins.
+    let mut best: Option<lbfgs::LbfgsResult> = None;
+    for start in 0..tuning.restarts.max(1) {
+        let g = if start == 0 {
+            gmm.clone()
+        } else {
+            gmm::fit(&joint, 2 * d, k, &em, &mut rng)?.gmm
+        };
+        let init = initial_components(&g, d, tuning.delta);
+        let Some(theta0) = problem.pack(&init) else {
+            continue;
+        };
+        let result = lbfgs::minimize(&mut cost_fn, theta0, &lopts, &mut |it, cost| {
+            progress(&LearnProgress {
+                stage: LearnStage::Optimise { k },
+                iteration: it,
+                max_iterations: opts.max_iterations,
+                cost,
+            })
         });
+        if result.cost.is_finite() && best.as_ref().is_none_or(|b| result.cost < b.cost) {
+            best = Some(result);
+        }
     }
+    let Some(result) = best else {
+        return Err(BehaviorError::Learning {
+            reason: "the SEDS objective is not finite at any initial guess from the GMM".into(),
+        });
+    };
     let comps = problem.unpack(&result.x);
     let params = SedsParams {
         dim: d,

@@ -53,6 +53,9 @@ struct Args {
     /// Exponent of the slow-sample weights of the MSE (0 = plain MSE).
     #[arg(long, default_value_t = SedsTuning::default().speed_weight_gamma)]
     speed_weight_gamma: f64,
+    /// SEDS optimisations per shape from different GMM initialisations (lowest cost wins).
+    #[arg(long, default_value_t = SedsTuning::default().restarts)]
+    restarts: usize,
     /// Objective: mse or likelihood.
     #[arg(long, default_value = "mse")]
     objective: String,
@@ -134,6 +137,7 @@ fn main() -> anyhow::Result<()> {
         sigma_floor: args.sigma_floor,
         density_weight: args.density_weight,
         speed_weight_gamma: args.speed_weight_gamma,
+        restarts: args.restarts,
     };
     let mut rows = Vec::new();
     for path in &shapes {
@@ -198,9 +202,9 @@ fn main() -> anyhow::Result<()> {
 
 fn print_table(rows: &[Row], args: &Args) {
     println!(
-        "Protocol: train demos 0-3, test 4-6, every {} sample(s), K by BIC up to {}, objective {}, L-BFGS ≤ {} iterations, seed {}, trim {}; tuning δ {}, Σ floor {}, density weight {}, speed-weight γ {}; time = median of {} learning run(s).\n",
+        "Protocol: train demos 0-3, test 4-6, every {} sample(s), K by BIC up to {}, objective {}, L-BFGS ≤ {} iterations, seed {}, trim {}; tuning δ {}, Σ floor {}, density weight {}, speed-weight γ {}, restarts {}; time = median of {} learning run(s).\n",
         args.subsample, args.k_max, args.objective, args.max_iterations, args.seed, args.trim,
-        args.delta, args.sigma_floor, args.density_weight, args.speed_weight_gamma, args.repeats.max(1)
+        args.delta, args.sigma_floor, args.density_weight, args.speed_weight_gamma, args.restarts, args.repeats.max(1)
     );
     println!("| shape | K | train vRMSE | test vRMSE | SEDS train / test vRMSE | train ė | test ė | SEDS train / test ė | test ė floor | train DTWD | test DTWD | max eig(A+Aᵀ) | converged | learn s |");
     println!(
