@@ -9,9 +9,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
 use shared_intent::behavior::{Gmr, RolloutOptions};
 
-#[path = "../src/gmr_params.rs"]
-mod gmr_params;
-use gmr_params::params;
+use shared_intent_bench::gmr_params::params;
 
 fn bench(c: &mut Criterion) {
     let p3 = params(8, 3);

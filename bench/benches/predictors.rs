@@ -1,6 +1,6 @@
 //! One predictor step, per method, at the operating point (8 goals, N = 20, K = 8,
 //! d = 3) and SPD/SDD over goals, N and K. The intent_study binary reports the same figures
-//! with its own harness into bench/results/intent.md; this is the criterion cross-check.
+//! with its own harness into BENCHMARKS.md; this is the criterion cross-check.
 //!
 //! cargo bench -p shared-intent-bench --bench predictors
 

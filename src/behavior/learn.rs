@@ -316,7 +316,7 @@ pub fn learn_tuned(
 /// Weights (s̄ / max(|ξ̇_i|, 0.1 s̄))^γ normalised to mean 1, s̄ the mean speed. The plain MSE
 /// is dominated by the fast middle of each motion; γ > 0 makes it care about the slow starts
 /// and ends too, which is where held-out demonstrations begin (its effect on LASA is in
-/// bench/results/behavior.md).
+/// BENCHMARKS.md).
 fn speed_weights(v: &[f64], d: usize, gamma: f64) -> Vec<f64> {
     if gamma == 0.0 {
         return Vec::new();

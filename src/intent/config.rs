@@ -15,7 +15,7 @@ pub const MAX_WINDOW: usize = 10_000;
 pub struct PredictorConfig {
     /// N, the number of latest observations SDD and SPD look at. The paper does not give
     /// its value; 12 samples (0.24 s at 50 Hz) is the default because after a change of goal
-    /// both follow in about N/2 steps (see bench/results/intent.md for the sweep over N).
+    /// both follow in about N/2 steps (see BENCHMARKS.md for the sweep over N).
     pub window: usize,
     /// ε of β = −ln ε / C_min (eq. 9): the probability ratio of a goal whose cost is twice
     /// the best one's. Must lie in (0, 1).

@@ -44,7 +44,7 @@ pub struct WaitConfig {
 
 impl Default for WaitConfig {
     /// Event: on this 2-core machine shared with other work it gave the lowest latency at
-    /// every percentile and the least CPU of the three (bench/results/pipeline.md); spinning
+    /// every percentile and the least CPU of the three (BENCHMARKS.md, pipeline section); spinning
     /// processes compete with the other load for the cores and lose.
     fn default() -> Self {
         Self {

@@ -9,8 +9,7 @@ use std::hint::black_box;
 use glam::DVec3;
 use shared_intent::behavior::Gmr;
 
-#[path = "../gmr_params.rs"]
-mod gmr_params;
+use shared_intent_bench::gmr_params;
 
 fn thread_cpu_seconds() -> f64 {
     let mut ts = libc::timespec {

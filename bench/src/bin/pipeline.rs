@@ -1,6 +1,6 @@
 //! The whole pipeline, once per wait strategy, on this machine: end-to-end and per-hop
 //! latency, losses, budget misses and the CPU the four services burn. Prints a markdown
-//! table (the figures of bench/results/pipeline.md) and optionally the raw JSON.
+//! table (the figures of BENCHMARKS.md, pipeline section) and optionally the raw JSON.
 //!
 //!     cargo build --release --workspace
 //!     target/release/pipeline --duration 10 --rate 1000 --goals 4
