@@ -143,7 +143,7 @@ pub struct Intent {
     pub probabilities: [f64; MAX_GOALS],
     /// p_T = f̂(ξ_T − G*), m/s; zero when there is no best goal.
     pub planned_velocity: [f64; 3],
-    /// Which predictor produced it (see `docs/ipc.md`: 0 sdd, 1 spd, 2 amnesic, 3 memory).
+    /// Which predictor produced it (see README.md, "Connect your own process": 0 sdd, 1 spd, 2 amnesic, 3 memory).
     pub method: u32,
     /// [`intent_flags`].
     pub flags: u32,

@@ -8,7 +8,7 @@ use super::config::InferConfig;
 use crate::behavior::Gmr;
 use crate::intent::{build_predictor, GoalPredictor, Method};
 
-/// The code written to `Intent::method` (documented in docs/ipc.md; never renumber).
+/// The code written to `Intent::method` (documented in README.md ("Connect your own process"); never renumber).
 pub fn method_code(method: Method) -> u32 {
     match method {
         Method::Sdd => 0,
