@@ -6,7 +6,7 @@ researcher would write, so the Rust predictors can be checked against it and tim
 Input (JSON on stdin or a file):
   {"model": <shared-intent model file object>, "goals": [[x,y,z], ...],
    "window": {"positions": [[...], ...], "velocities": [[...], ...]},
-   "epsilon": 0.01, "rollout": {"dt": .., "tolerance": .., "max_steps": ..},
+   "epsilon": 0.01, "spd": {"dt": .., "horizon": ..},
    "repeat": 1}
 Output (JSON on stdout): {"sdd": {"costs": [...], "posterior": [...], "confidence": c},
                           "spd": {...}, "seconds_per_step": {"sdd": s, "spd": s}}
@@ -97,11 +97,15 @@ def sdd_costs(f: Gmr, goals: np.ndarray, positions: np.ndarray, velocities: np.n
     return costs
 
 
-def spd_costs(f: Gmr, goals: np.ndarray, positions: np.ndarray, dt: float, tol: float, max_steps: int):
+def spd_costs(f: Gmr, goals: np.ndarray, positions: np.ndarray, dt: float, horizon: int):
+    """Eq. 7: the window continued by the model's path from U_T (horizon steps) against the
+    model's path from the window's first point, of the same length N + horizon."""
+    n = len(positions)
     costs = np.empty(len(goals))
     for g, goal in enumerate(goals):
-        observed_then_planned = np.vstack([positions, rollout(f, positions[-1], goal, dt, tol, max_steps)[1:]])
-        preferred = rollout(f, positions[0], goal, dt, tol, max_steps)
+        continuation = rollout(f, positions[-1], goal, dt, 0.0, horizon)[1:]
+        observed_then_planned = np.vstack([positions, continuation])
+        preferred = rollout(f, positions[0], goal, dt, 0.0, n + horizon - 1)
         costs[g] = dtw(observed_then_planned, preferred)
     return costs
 
@@ -115,12 +119,12 @@ def main() -> None:
     positions = np.array(job["window"]["positions"], dtype=float)[:, :d]
     velocities = np.array(job["window"]["velocities"], dtype=float)[:, :d]
     eps = job.get("epsilon", 0.01)
-    ro = job["rollout"]
+    spd = job["spd"]
     repeat = max(1, int(job.get("repeat", 1)))
     out = {"seconds_per_step": {}}
     for name, fn in (
         ("sdd", lambda: sdd_costs(f, goals, positions, velocities)),
-        ("spd", lambda: spd_costs(f, goals, positions, ro["dt"], ro["tolerance"], ro["max_steps"])),
+        ("spd", lambda: spd_costs(f, goals, positions, spd["dt"], spd["horizon"])),
     ):
         t0 = time.perf_counter()
         for _ in range(repeat):
