@@ -3,47 +3,16 @@
 //! every method (Fig. 7, 8). PNG via plotters, with the bundled DejaVu Sans (no system fonts).
 
 use std::path::Path;
-use std::sync::Once;
 
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 
 use super::data::{GoalSet, Trajectory};
 use super::evaluate::Evaluation;
 use super::EvalError;
-
-const FONT: &str = "sans-serif";
-static FONT_ONCE: Once = Once::new();
+use crate::plot::{color, ensure_font, FONT};
 
 /// Per-trajectory figures beyond this many are skipped (and said so), to keep runs bounded.
 pub const MAX_TRAJECTORY_PLOTS: usize = 100;
-
-const PALETTE: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-];
-
-fn color(i: usize) -> RGBColor {
-    PALETTE[i % PALETTE.len()]
-}
-
-fn register_font() {
-    FONT_ONCE.call_once(|| {
-        // The bundled font is a valid TrueType file; if it were not, text would be missing
-        // from the figures but nothing else would fail.
-        let _ = plotters::style::register_font(
-            FONT,
-            FontStyle::Normal,
-            include_bytes!("../../assets/DejaVuSans.ttf"),
-        );
-    });
-}
 
 fn plot_err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> EvalError + '_ {
     move |e| EvalError::Other(format!("{}: drawing failed: {e}", path.display()))
@@ -57,7 +26,7 @@ pub fn write_all(
     trajectories: &[Trajectory],
     e: &Evaluation,
 ) -> Result<Vec<std::path::PathBuf>, EvalError> {
-    register_font();
+    ensure_font().map_err(|e| EvalError::Other(e.to_string()))?;
     std::fs::create_dir_all(dir).map_err(|source| EvalError::Io {
         path: dir.to_path_buf(),
         source,

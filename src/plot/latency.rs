@@ -7,18 +7,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::latency_input::{LatencySource, StageCurve};
-use super::{draw_err, ensure_font, PlotError, FONT};
-
-const COLORS: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(23, 190, 207),
-];
+use super::{color, draw_err, ensure_font, PlotError, FONT};
 
 /// x coordinate of quantile q: log10(1/(1 − q)), 50 % at 0.3, 99 % at 2, 99.9 % at 3.
 fn x_of(q: f64) -> f64 {
@@ -120,7 +109,7 @@ pub fn plot_latency(
         )])
         .map_err(|e| err(e.to_string()))?;
     for (i, c) in curves.iter().enumerate() {
-        let color = COLORS[i % COLORS.len()];
+        let color = color(i);
         let pts: Vec<(f64, f64)> = c
             .points
             .iter()

@@ -12,10 +12,28 @@ pub mod model;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use plotters::style::FontStyle;
+use plotters::style::{FontStyle, RGBColor};
 
 /// The family name plots use; registered to the embedded font.
 pub const FONT: &str = "sans-serif";
+
+/// The categorical colours of every figure (matplotlib's tab10), so that a method or a goal
+/// has the same colour in all the pictures of a run.
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+/// The i-th categorical colour, cycling.
+pub fn color(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
 
 static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
