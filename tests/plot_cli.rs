@@ -206,3 +206,27 @@ fn latency_picture_errors_name_the_problem() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("notes.txt: line 1"), "{}", stderr(&o));
 }
+
+#[test]
+fn learn_and_run_draw_their_picture_with_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let demos = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/lasa/Angle.csv");
+    let model_png = dir.path().join("learned.png");
+    let o = run(bin()
+        .args(["learn", "--subsample", "4", "--components", "3", "--demos"])
+        .arg(&demos)
+        .arg("--out")
+        .arg(dir.path().join("m.json"))
+        .arg("--plot")
+        .arg(&model_png));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(png_size(&model_png).0 > 0);
+
+    let latency_png = dir.path().join("run.png");
+    let prefix = format!("si_test_runplot_{}", std::process::id());
+    let o = run(bin()
+        .args(["run", "--duration", "1", "--prefix", &prefix, "--plot"])
+        .arg(&latency_png));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(png_size(&latency_png).0 > 0);
+}

@@ -53,6 +53,9 @@ pub struct LearnArgs {
     /// L-BFGS iteration limit.
     #[arg(long, default_value_t = LearnOptions::default().max_iterations)]
     pub max_iterations: usize,
+    /// Also draw the learned field with the demonstrations and rollouts to this PNG.
+    #[arg(long, value_name = "FILE.png")]
+    pub plot: Option<PathBuf>,
 }
 
 /// `--components`.
@@ -147,5 +150,18 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
         t.iterations,
         args.out.display()
     );
+    if let Some(png) = &args.plot {
+        let opts = crate::plot::model::ModelPlotOptions {
+            title: format!(
+                "{} — learned from {}",
+                args.out.display(),
+                args.demos.display()
+            ),
+            ..Default::default()
+        };
+        crate::plot::model::plot_model(&model, Some(&demos), &opts, png)
+            .with_context(|| format!("drawing {}", png.display()))?;
+        eprintln!("wrote {}", png.display());
+    }
     Ok(())
 }

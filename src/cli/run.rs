@@ -34,6 +34,9 @@ pub struct RunArgs {
     /// Print the combined report as one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Also draw each stage's latency percentiles of this run to this PNG.
+    #[arg(long, value_name = "FILE.png")]
+    pub plot: Option<PathBuf>,
     /// Print the effective configuration (TOML, every field) and exit.
     #[arg(long)]
     pub print_config: bool,
@@ -73,6 +76,23 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let summary = orchestrate::run(&cfg)?;
+    if let Some(png) = &args.plot {
+        let json = serde_json::to_vec(&summary).context("serialising the report")?;
+        let curves = crate::plot::latency_input::report_curves(&json, png)?;
+        let title = format!(
+            "run at {} Hz, wait {}",
+            cfg.rate_hz,
+            format!("{:?}", cfg.wait.mode).to_lowercase()
+        );
+        crate::plot::latency::plot_latency(
+            &curves,
+            crate::plot::latency_input::LatencySource::Report,
+            &title,
+            png,
+        )
+        .with_context(|| format!("drawing {}", png.display()))?;
+        eprintln!("wrote {}", png.display());
+    }
     if args.json {
         println!(
             "{}",
