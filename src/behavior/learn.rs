@@ -109,7 +109,7 @@ pub struct SedsTuning {
     /// Weight of the position-density term of the MSE objective (see
     /// [`SedsProblem::density_weight`]).
     pub density_weight: f64,
-    /// Exponent γ of the per-sample MSE weights (see [`speed_weights`]); 0 = plain MSE.
+    /// Exponent γ of the per-sample MSE weights (see `speed_weights`); 0 = plain MSE.
     pub speed_weight_gamma: f64,
     /// SEDS optimisations from different GMM initialisations; the lowest training cost wins.
     pub restarts: usize,
