@@ -4,25 +4,20 @@
 use glam::DVec3;
 
 use super::config::PredictorConfig;
-use super::posterior::{max_entropy, normalised_priors};
+use super::goal_slots::GoalSlots;
+use super::posterior::max_entropy;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
 
 pub struct Amnesic {
     epsilon: f64,
-    priors_cfg: Option<Vec<f64>>,
-    priors: [f64; MAX_GOALS],
-    goals: [DVec3; MAX_GOALS],
-    count: usize,
+    slots: GoalSlots,
 }
 
 impl Amnesic {
     pub fn new(cfg: &PredictorConfig) -> Self {
         Self {
             epsilon: cfg.epsilon,
-            priors_cfg: cfg.priors.clone(),
-            priors: [0.0; MAX_GOALS],
-            goals: [DVec3::ZERO; MAX_GOALS],
-            count: 0,
+            slots: GoalSlots::new(cfg.priors.clone()),
         }
     }
 }
@@ -33,9 +28,7 @@ impl GoalPredictor for Amnesic {
     }
 
     fn set_goals(&mut self, goals: &[DVec3]) {
-        self.count = goals.len().min(MAX_GOALS);
-        self.goals[..self.count].copy_from_slice(&goals[..self.count]);
-        normalised_priors(self.priors_cfg.as_deref(), self.count, &mut self.priors);
+        self.slots.set(goals);
     }
 
     fn reset(&mut self) {}
@@ -43,11 +36,16 @@ impl GoalPredictor for Amnesic {
     fn step(&mut self, window: &Window, out: &mut Posterior) {
         let mut costs = [f64::INFINITY; MAX_GOALS];
         if let Some(o) = window.latest() {
-            for (c, g) in costs.iter_mut().zip(&self.goals[..self.count]) {
+            for (c, g) in costs.iter_mut().zip(&self.slots.goals[..self.slots.count]) {
                 *c = o.position.distance(*g);
             }
         }
-        max_entropy(&costs[..self.count], &self.priors, self.epsilon, out);
+        max_entropy(
+            &costs[..self.slots.count],
+            &self.slots.priors,
+            self.epsilon,
+            out,
+        );
     }
 }
 

@@ -14,16 +14,14 @@
 use glam::DVec3;
 
 use super::config::{MemoryCost, PredictorConfig};
-use super::posterior::{normalised_priors, softmin};
+use super::goal_slots::GoalSlots;
+use super::posterior::softmin;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
 
 pub struct Memory {
     cost: MemoryCost,
     epsilon: f64,
-    priors_cfg: Option<Vec<f64>>,
-    priors: [f64; MAX_GOALS],
-    goals: [DVec3; MAX_GOALS],
-    count: usize,
+    slots: GoalSlots,
     start: Option<DVec3>,
 }
 
@@ -32,10 +30,7 @@ impl Memory {
         Self {
             cost: cfg.memory.cost,
             epsilon: cfg.epsilon,
-            priors_cfg: cfg.priors.clone(),
-            priors: [0.0; MAX_GOALS],
-            goals: [DVec3::ZERO; MAX_GOALS],
-            count: 0,
+            slots: GoalSlots::new(cfg.priors.clone()),
             start: None,
         }
     }
@@ -54,9 +49,7 @@ impl GoalPredictor for Memory {
     }
 
     fn set_goals(&mut self, goals: &[DVec3]) {
-        self.count = goals.len().min(MAX_GOALS);
-        self.goals[..self.count].copy_from_slice(&goals[..self.count]);
-        normalised_priors(self.priors_cfg.as_deref(), self.count, &mut self.priors);
+        self.slots.set(goals);
         self.reset();
     }
 
@@ -66,7 +59,12 @@ impl GoalPredictor for Memory {
 
     fn step(&mut self, window: &Window, out: &mut Posterior) {
         let Some(x) = window.latest().map(|o| o.position) else {
-            softmin(&[f64::NAN; MAX_GOALS][..self.count], &self.priors, 1.0, out);
+            softmin(
+                &[f64::NAN; MAX_GOALS][..self.slots.count],
+                &self.slots.priors,
+                1.0,
+                out,
+            );
             return;
         };
         // A window holding a single observation is the start of a new approach.
@@ -76,18 +74,18 @@ impl GoalPredictor for Memory {
         let s = self.start.unwrap_or(x);
         let mut costs = [0.0; MAX_GOALS];
         let mut mean_start = 0.0;
-        for (c, g) in costs.iter_mut().zip(&self.goals[..self.count]) {
+        for (c, g) in costs.iter_mut().zip(&self.slots.goals[..self.slots.count]) {
             let from_start = self.optimal(s, *g);
             mean_start += from_start;
             *c = self.optimal(x, *g) - from_start;
         }
-        mean_start /= self.count.max(1) as f64;
+        mean_start /= self.slots.count.max(1) as f64;
         let beta = if mean_start > 0.0 && mean_start.is_finite() {
             -self.epsilon.ln() / mean_start
         } else {
             0.0
         };
-        softmin(&costs[..self.count], &self.priors, beta, out);
+        softmin(&costs[..self.slots.count], &self.slots.priors, beta, out);
     }
 }
 

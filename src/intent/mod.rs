@@ -6,6 +6,7 @@ pub mod amnesic;
 pub mod config;
 mod dtw_kernel;
 mod error;
+mod goal_slots;
 pub mod memory;
 pub mod method;
 mod mirror;

@@ -15,8 +15,9 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use super::config::{PredictorConfig, SddConfig};
+use super::goal_slots::GoalSlots;
 use super::mirror::{Mirror, Sync};
-use super::posterior::{max_entropy, normalised_priors};
+use super::posterior::max_entropy;
 use super::{GoalPredictor, Observation, Posterior, Window, MAX_GOALS};
 use crate::behavior::Gmr;
 
@@ -24,10 +25,7 @@ pub struct Sdd {
     gmr: Arc<Gmr>,
     cfg: SddConfig,
     epsilon: f64,
-    priors_cfg: Option<Vec<f64>>,
-    priors: [f64; MAX_GOALS],
-    goals: [DVec3; MAX_GOALS],
-    count: usize,
+    slots: GoalSlots,
     mirror: Mirror,
     /// terms[slot * MAX_GOALS + g]: the deviation of the observation in `slot` from goal g.
     terms: Vec<f64>,
@@ -41,10 +39,7 @@ impl Sdd {
             gmr,
             cfg: cfg.sdd,
             epsilon: cfg.epsilon,
-            priors_cfg: cfg.priors.clone(),
-            priors: [0.0; MAX_GOALS],
-            goals: [DVec3::ZERO; MAX_GOALS],
-            count: 0,
+            slots: GoalSlots::new(cfg.priors.clone()),
             mirror,
             terms,
         }
@@ -54,7 +49,7 @@ impl Sdd {
         let o = *self.mirror.get(i);
         let slot = self.mirror.slot(i);
         let row = &mut self.terms[slot * MAX_GOALS..(slot + 1) * MAX_GOALS];
-        for (g, goal) in self.goals[..self.count].iter().enumerate() {
+        for (g, goal) in self.slots.goals[..self.slots.count].iter().enumerate() {
             row[g] = deviation(&self.gmr, &self.cfg, &o, *goal);
         }
     }
@@ -82,9 +77,7 @@ impl GoalPredictor for Sdd {
     }
 
     fn set_goals(&mut self, goals: &[DVec3]) {
-        self.count = goals.len().min(MAX_GOALS);
-        self.goals[..self.count].copy_from_slice(&goals[..self.count]);
-        normalised_priors(self.priors_cfg.as_deref(), self.count, &mut self.priors);
+        self.slots.set(goals);
         self.reset();
     }
 
@@ -105,12 +98,17 @@ impl GoalPredictor for Sdd {
         let mut costs = [0.0; MAX_GOALS];
         for i in 0..self.mirror.view() {
             let slot = self.mirror.slot(i);
-            let row = &self.terms[slot * MAX_GOALS..slot * MAX_GOALS + self.count];
+            let row = &self.terms[slot * MAX_GOALS..slot * MAX_GOALS + self.slots.count];
             for (c, t) in costs.iter_mut().zip(row) {
                 *c += t;
             }
         }
-        max_entropy(&costs[..self.count], &self.priors, self.epsilon, out);
+        max_entropy(
+            &costs[..self.slots.count],
+            &self.slots.priors,
+            self.epsilon,
+            out,
+        );
     }
 }
 

@@ -14,8 +14,9 @@ use glam::DVec3;
 
 use super::config::{PredictorConfig, SpdConfig};
 use super::dtw_kernel::{dtw, DtwRows};
+use super::goal_slots::GoalSlots;
 use super::mirror::{Mirror, Sync};
-use super::posterior::{max_entropy, normalised_priors};
+use super::posterior::max_entropy;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
 use crate::behavior::Gmr;
 
@@ -26,10 +27,7 @@ pub struct Spd {
     gmr: Arc<Gmr>,
     cfg: SpdConfig,
     epsilon: f64,
-    priors_cfg: Option<Vec<f64>>,
-    priors: [f64; MAX_GOALS],
-    goals: [DVec3; MAX_GOALS],
-    count: usize,
+    slots: GoalSlots,
     mirror: Mirror,
     /// Points per stored rollout: N + horizon.
     len: usize,
@@ -49,10 +47,7 @@ impl Spd {
             gmr,
             cfg: cfg.spd,
             epsilon: cfg.epsilon,
-            priors_cfg: cfg.priors.clone(),
-            priors: [0.0; MAX_GOALS],
-            goals: [DVec3::ZERO; MAX_GOALS],
-            count: 0,
+            slots: GoalSlots::new(cfg.priors.clone()),
             mirror,
             len,
             rollouts: Vec::new(),
@@ -82,13 +77,13 @@ impl Spd {
     fn compute_slot(&mut self, i: usize, dt: f64) {
         let start = self.mirror.get(i).position;
         let slot = self.mirror.slot(i);
-        for g in 0..self.count {
-            let base = (slot * self.count + g) * self.len;
+        for g in 0..self.slots.count {
+            let base = (slot * self.slots.count + g) * self.len;
             let path = &mut self.rollouts[base..base + self.len];
-            self.lengths[slot * self.count + g] = rollout(
+            self.lengths[slot * self.slots.count + g] = rollout(
                 &self.gmr,
                 start,
-                self.goals[g],
+                self.slots.goals[g],
                 dt,
                 self.cfg.tolerance,
                 path,
@@ -129,11 +124,9 @@ impl GoalPredictor for Spd {
     }
 
     fn set_goals(&mut self, goals: &[DVec3]) {
-        self.count = goals.len().min(MAX_GOALS);
-        self.goals[..self.count].copy_from_slice(&goals[..self.count]);
-        normalised_priors(self.priors_cfg.as_deref(), self.count, &mut self.priors);
-        self.rollouts = vec![DVec3::ZERO; self.mirror.capacity() * self.count * self.len];
-        self.lengths = vec![1; self.mirror.capacity() * self.count];
+        self.slots.set(goals);
+        self.rollouts = vec![DVec3::ZERO; self.mirror.capacity() * self.slots.count * self.len];
+        self.lengths = vec![1; self.mirror.capacity() * self.slots.count];
         self.reset();
     }
 
@@ -157,11 +150,11 @@ impl GoalPredictor for Spd {
         if n > 0 {
             let first = self.mirror.slot(0);
             let last = self.mirror.slot(n - 1);
-            for (g, cost) in costs.iter_mut().enumerate().take(self.count) {
-                let reference = (first * self.count + g) * self.len;
-                let reference_len = self.lengths[first * self.count + g];
-                let tail = (last * self.count + g) * self.len;
-                let tail_len = self.lengths[last * self.count + g];
+            for (g, cost) in costs.iter_mut().enumerate().take(self.slots.count) {
+                let reference = (first * self.slots.count + g) * self.len;
+                let reference_len = self.lengths[first * self.slots.count + g];
+                let tail = (last * self.slots.count + g) * self.len;
+                let tail_len = self.lengths[last * self.slots.count + g];
                 self.joined.clear();
                 for i in 0..n {
                     self.joined.push(self.mirror.get(i).position);
@@ -178,7 +171,12 @@ impl GoalPredictor for Spd {
                 );
             }
         }
-        max_entropy(&costs[..self.count], &self.priors, self.epsilon, out);
+        max_entropy(
+            &costs[..self.slots.count],
+            &self.slots.priors,
+            self.epsilon,
+            out,
+        );
     }
 }
 
