@@ -23,8 +23,8 @@ pub struct MonitorArgs {
     /// Redraws per second.
     #[arg(long, default_value_t = 5.0)]
     pub refresh: f64,
-    /// Print one frame as soon as a command and an intent from a full window have arrived,
-    /// then exit (fails if none arrive within --duration, default 10 s).
+    /// Print one frame as soon as a command and an intent from a full window over the goal
+    /// set have arrived, then exit (fails if none arrive within --duration, default 10 s).
     #[arg(long)]
     pub once: bool,
     /// Stop after this many seconds (printing the last frame).
@@ -137,10 +137,13 @@ pub fn run(args: MonitorArgs) -> anyhow::Result<()> {
         let timed_out = limit.is_some_and(|l| now - started >= l);
         let stopping = shutdown::requested() || timed_out;
         if args.once {
-            let warm = state.intent.as_ref().is_some_and(|i| !i.warming_up);
+            let warm = state
+                .intent
+                .as_ref()
+                .is_some_and(|i| !i.warming_up && !i.no_goals);
             let seen = state.intent.is_some() && state.command.is_some();
-            // Wait for a full window (a warming-up posterior says little), but show what
-            // there is when time runs out.
+            // Wait for a full window over a known goal set (a warming-up or goal-less
+            // posterior says little), but show what there is when time runs out.
             if seen && (warm || stopping) {
                 writeln!(out, "{}", state.render(width))?;
                 return Ok(());
