@@ -29,19 +29,25 @@ pub enum BehaviorError {
         column: usize,
         reason: String,
     },
-    #[error("{path}: not a shared-intent model file (format field is {found:?})")]
+    #[error("{path}: not a shared-intent model file (format field is {})", .found.as_deref().map_or("missing".to_string(), |f| format!("{f:?}")))]
     ModelNotAModel {
         path: PathBuf,
         found: Option<String>,
     },
-    #[error("{path}: model file version {found:?} is not supported (this build reads version {expected})")]
+    #[error("{path}: model file version {} is not supported (this build reads version {expected})", .found.map_or("missing or not a whole number".to_string(), |v| v.to_string()))]
     ModelWrongVersion {
         path: PathBuf,
         found: Option<u64>,
         expected: u32,
     },
-    #[error("model is not globally asymptotically stable: max eigenvalue of A^k + A^kᵀ is {max_sym_eig} (must be < 0)")]
-    Unstable { max_sym_eig: f64 },
+    #[error("model is not globally asymptotically stable: components[{component}].a: max eigenvalue of A^k + A^kᵀ is {max_sym_eig} (must be < 0)")]
+    Unstable { component: usize, max_sym_eig: f64 },
+    #[error("{path}: model is not globally asymptotically stable: components[{component}].a: max eigenvalue of A^k + A^kᵀ is {max_sym_eig} (must be < 0)")]
+    ModelUnstable {
+        path: PathBuf,
+        component: usize,
+        max_sym_eig: f64,
+    },
     #[error("{path}: {reason}")]
     DemoHeader { path: PathBuf, reason: String },
     #[error("{path}: line {line}: {reason}")]

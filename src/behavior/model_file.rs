@@ -20,7 +20,7 @@ pub const MODEL_VERSION: u32 = 1;
 /// How the demonstrations were prepared before learning (recorded so a model can be
 /// reproduced and so evaluation can prepare test data the same way).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Preprocessing {
     /// Moving-average window (samples) applied to positions; 1 disables smoothing.
     pub smoothing_window: usize,
@@ -51,7 +51,7 @@ impl Default for Preprocessing {
 
 /// What happened during learning.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct TrainingReport {
     /// "mse" or "likelihood".
     pub objective: String,
@@ -77,7 +77,10 @@ pub struct TrainingReport {
     pub tuning: Option<super::learn::SedsTuning>,
 }
 
+/// Unknown keys are refused at every level: a hand-edited typo (`prior` spelled `priors`)
+/// must not silently fall back to a default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct ModelFileBody {
     format: String,
     version: u32,
@@ -104,9 +107,16 @@ impl Model {
         training: TrainingReport,
     ) -> Result<Self, BehaviorError> {
         let gmr = Gmr::new(&params)?;
-        let max_sym_eig = params.max_sym_eig();
-        if max_sym_eig.is_nan() || max_sym_eig >= 0.0 {
-            return Err(BehaviorError::Unstable { max_sym_eig });
+        if let Some((component, &max_sym_eig)) = params
+            .sym_eigs()
+            .iter()
+            .enumerate()
+            .find(|(_, e)| e.is_nan() || **e >= 0.0)
+        {
+            return Err(BehaviorError::Unstable {
+                component,
+                max_sym_eig,
+            });
         }
         Ok(Self {
             params,
@@ -139,10 +149,11 @@ impl Model {
         serde_json::to_string_pretty(&body).unwrap_or_default()
     }
 
-    /// Parses a model from JSON text; `origin` names the source in errors.
+    /// Parses a model from JSON text; `origin` names the source in errors. Every refusal
+    /// names the file and either the line and column (syntax, types) or the field (values).
     pub fn from_json(text: &str, origin: &Path) -> Result<Self, BehaviorError> {
         let file = || origin.to_path_buf();
-        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+        let syntax = |e: serde_json::Error| {
             if e.is_eof() {
                 BehaviorError::ModelTruncated {
                     path: file(),
@@ -157,7 +168,10 @@ impl Model {
                     reason: e.to_string(),
                 }
             }
-        })?;
+        };
+        // Format and version first, so that a file of another kind or version gets that
+        // message rather than a field error about whatever differs.
+        let value: serde_json::Value = serde_json::from_str(text).map_err(syntax)?;
         match value.get("format").and_then(|v| v.as_str()) {
             Some(MODEL_FORMAT) => {}
             other => {
@@ -177,15 +191,29 @@ impl Model {
                 })
             }
         }
-        let body: ModelFileBody =
-            serde_json::from_value(value).map_err(|e| BehaviorError::ModelCorrupt {
+        drop(value);
+        // Parse the text again (not the Value) so type errors keep their line and column,
+        // and through serde_path_to_error so they also name the field.
+        let mut de = serde_json::Deserializer::from_str(text);
+        let body: ModelFileBody = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            let field = e.path().to_string();
+            let inner = e.into_inner();
+            // serde_json's message ends with the position, which the error shows already.
+            let message = inner.to_string();
+            let message = match message.rfind(" at line ") {
+                Some(i) => message[..i].to_string(),
+                None => message,
+            };
+            BehaviorError::ModelCorrupt {
                 path: file(),
-                line: 0,
-                column: 0,
-                reason: e.to_string(),
-            })?;
+                line: inner.line(),
+                column: inner.column(),
+                reason: format!("field {field}: {message}"),
+            }
+        })?;
         if body.dim != body.params.dim {
-            return Err(BehaviorError::InvalidModel {
+            return Err(BehaviorError::ModelInvalidField {
+                path: file(),
                 field: "dim".into(),
                 reason: format!("says {} but params.dim is {}", body.dim, body.params.dim),
             });
@@ -193,8 +221,16 @@ impl Model {
         Self::new(body.params, body.preprocessing, body.training).map_err(|e| match e {
             BehaviorError::InvalidModel { field, reason } => BehaviorError::ModelInvalidField {
                 path: file(),
-                field,
+                field: format!("params.{field}"),
                 reason,
+            },
+            BehaviorError::Unstable {
+                component,
+                max_sym_eig,
+            } => BehaviorError::ModelUnstable {
+                path: file(),
+                component,
+                max_sym_eig,
             },
             other => other,
         })
@@ -202,11 +238,25 @@ impl Model {
 
     /// Loads and validates a model file.
     pub fn load(path: &Path) -> Result<Self, BehaviorError> {
-        let text = std::fs::read_to_string(path).map_err(|source| BehaviorError::Io {
+        let bytes = std::fs::read(path).map_err(|source| BehaviorError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_json(&text, path)
+        let text = std::str::from_utf8(&bytes).map_err(|e| {
+            let valid = &bytes[..e.valid_up_to()];
+            let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
+            let column = valid.iter().rev().take_while(|&&b| b != b'\n').count() + 1;
+            BehaviorError::ModelCorrupt {
+                path: path.to_path_buf(),
+                line,
+                column,
+                reason: format!(
+                    "not UTF-8 text (invalid byte at offset {})",
+                    e.valid_up_to()
+                ),
+            }
+        })?;
+        Self::from_json(text, path)
     }
 
     /// Writes the model file (the model is stable by construction of [`Model`]).

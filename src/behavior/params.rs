@@ -13,6 +13,7 @@ use super::BehaviorError;
 
 /// One Gaussian component of the mixture, in the form GMR needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Component {
     /// Mixing weight π^k, positive; the weights of a model sum to one.
     pub prior: f64,
@@ -26,6 +27,7 @@ pub struct Component {
 
 /// A complete SEDS parameter set.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SedsParams {
     /// State dimension d, 2 or 3.
     pub dim: usize,
@@ -95,15 +97,26 @@ impl SedsParams {
     /// contracts, which with b^k = 0 makes f̂ globally asymptotically stable at the origin
     /// (V(ξ) = ξᵀξ is a Lyapunov function: V̇ = Σ h_k ξᵀ(A^k + A^kᵀ)ξ / 2 < 0).
     pub fn max_sym_eig(&self) -> f64 {
+        self.sym_eigs()
+            .into_iter()
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The largest eigenvalue of A^k + A^kᵀ per component, so that a refusal can name the
+    /// component that breaks stability.
+    pub fn sym_eigs(&self) -> Vec<f64> {
         let d = self.dim;
         self.components
             .iter()
             .map(|c| {
+                if c.a.len() != d * d {
+                    return f64::NAN;
+                }
                 let a = DMatrix::from_row_slice(d, d, &c.a);
                 let sym = &a + a.transpose();
                 SymmetricEigen::new(sym).eigenvalues.max()
             })
-            .fold(f64::NEG_INFINITY, f64::max)
+            .collect()
     }
 
     /// The same dynamics in other length units: positions and velocities scaled by `s`

@@ -249,6 +249,15 @@ pub enum ConfigError {
     Parse { path: PathBuf, message: String },
     #[error("config field {field}: {reason}")]
     Invalid { field: String, reason: String },
+    /// As `Invalid`, for a value read from a file: names the file and, when the key is
+    /// written there, its line.
+    #[error("config {path}{}: field {field}: {reason}", .line.map_or(String::new(), |l| format!(", line {l}")))]
+    InvalidIn {
+        path: PathBuf,
+        line: Option<usize>,
+        field: String,
+        reason: String,
+    },
 }
 
 fn invalid(field: &str, reason: impl Into<String>) -> ConfigError {
@@ -261,15 +270,51 @@ fn invalid(field: &str, reason: impl Into<String>) -> ConfigError {
 impl PipelineConfig {
     /// Reads and validates a TOML file; errors name the file, the line and the field.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        let bytes = std::fs::read(path).map_err(|source| ConfigError::Io {
             path: path.into(),
             source,
         })?;
-        let cfg: Self = toml::from_str(&text).map_err(|e| ConfigError::Parse {
+        let text = std::str::from_utf8(&bytes).map_err(|e| ConfigError::Parse {
             path: path.into(),
-            message: e.to_string(),
+            message: format!(
+                "not UTF-8 text (invalid byte at offset {}, line {})",
+                e.valid_up_to(),
+                bytes[..e.valid_up_to()]
+                    .iter()
+                    .filter(|&&b| b == b'\n')
+                    .count()
+                    + 1
+            ),
         })?;
-        cfg.validate()?;
+        Self::from_toml(text, path)
+    }
+
+    /// Parses and validates TOML text; `path` names the origin in errors. A syntax or type
+    /// error names the line (toml's message) and the field; a value refused by
+    /// [`Self::validate`] names the field and the line where the file sets it.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let de = toml::Deserializer::new(text);
+        let cfg: Self = serde_path_to_error::deserialize(de).map_err(|e| {
+            let field = e.path().to_string();
+            let message = e.into_inner().to_string();
+            ConfigError::Parse {
+                path: path.into(),
+                message: if field.is_empty() || field == "." {
+                    message
+                } else {
+                    format!("field {field}: {message}")
+                },
+            }
+        })?;
+        cfg.validate().map_err(|e| match e {
+            ConfigError::Invalid { field, reason } => ConfigError::InvalidIn {
+                path: path.into(),
+                line: key_line(text, &field),
+                field,
+                reason,
+            },
+            other => other,
+        })?;
         Ok(cfg)
     }
 
@@ -317,14 +362,23 @@ impl PipelineConfig {
             .method
             .parse::<Method>()
             .map_err(|e| invalid("infer.method", e.to_string()))?;
-        self.infer
-            .predictor
-            .validate()
-            .map_err(|e| invalid("infer.predictor", e.to_string()))?;
+        self.infer.predictor.validate().map_err(|e| match e {
+            crate::intent::IntentError::InvalidConfig { field, reason } => {
+                invalid(&format!("infer.predictor.{field}"), reason)
+            }
+            other => invalid("infer.predictor", other.to_string()),
+        })?;
         if self.publish.goal_count == 0 || self.publish.goal_count > ipc_types::MAX_GOALS {
             return Err(invalid(
                 "publish.goal_count",
                 format!("must be in 1..={}", ipc_types::MAX_GOALS),
+            ));
+        }
+        let w = self.publish.wait_for_readers_s;
+        if !(w.is_finite() && (0.0..=3600.0).contains(&w)) {
+            return Err(invalid(
+                "publish.wait_for_readers_s",
+                format!("must be in [0, 3600] s, got {w}"),
             ));
         }
         if self.publish.source == SourceKind::Csv && self.publish.csv.is_none() {
@@ -349,6 +403,28 @@ impl PipelineConfig {
     pub fn period_ns(&self) -> u64 {
         (1e9 / self.rate_hz).round() as u64
     }
+}
+
+/// The line (1-based) where `text` sets `field` (a dotted path such as
+/// `infer.predictor.window` or `infer.predictor.priors[1]`); the line of the deepest table
+/// on the path that is present when the key itself is not, `None` when nothing is.
+fn key_line(text: &str, field: &str) -> Option<usize> {
+    let doc = toml_edit::ImDocument::parse(text).ok()?;
+    let mut table: &dyn toml_edit::TableLike = doc.as_table();
+    let mut span = None;
+    for seg in field.split('.') {
+        let name = seg.split('[').next().unwrap_or(seg);
+        let Some((key, item)) = table.get_key_value(name) else {
+            break;
+        };
+        span = key.span().or_else(|| item.span()).or(span);
+        match item.as_table_like() {
+            Some(t) => table = t,
+            None => break,
+        }
+    }
+    let start = span?.start;
+    Some(text.get(..start)?.matches('\n').count() + 1)
 }
 
 #[cfg(test)]
