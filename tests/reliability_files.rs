@@ -269,6 +269,14 @@ fn hand_edited_parameters_are_refused_by_field() {
         |m| set(m, 4, "a", json!([-1.0, 0.0, 0.0, -1.0])),
         &["params.components[4].a", "must have 9 values, got 4"],
     );
+    // Found by reliability_props: A^k with an entry of -1e300 is "stable" yet makes f̂
+    // overflow to -inf at ordinary far positions.
+    edited(
+        d,
+        "huge_a.json",
+        |m| m["params"]["components"][1]["a"][0] = json!(-1e300),
+        &["params.components[1].a", "value 0 (-1e300) is beyond"],
+    );
     edited(
         d,
         "dim4.json",

@@ -5,18 +5,25 @@ use glam::DVec3;
 use super::config::AssistConfig;
 use crate::behavior::Gmr;
 
-/// Clamps a velocity to `limit`; non-finite input becomes zero, the only safe answer.
+/// Relative margin below the limit a clamped velocity is scaled to: `v * (limit / |v|)`
+/// alone can come out an ulp above the limit, and the limit is a promise to the arm.
+const CLAMP_MARGIN: f64 = 1e-12;
+
+/// Clamps a velocity so that `|result| <= limit` holds as computed (`DVec3::length`);
+/// non-finite input (or limit) becomes zero, the only safe answer. A velocity whose length
+/// overflows keeps its direction.
 #[inline]
 pub fn clamp_speed(v: DVec3, limit: f64) -> DVec3 {
-    if !v.is_finite() {
+    if !v.is_finite() || !(limit.is_finite() && limit >= 0.0) {
         return DVec3::ZERO;
     }
     let speed = v.length();
-    if speed > limit {
-        v * (limit / speed)
-    } else {
-        v
+    if speed <= limit {
+        return v;
     }
+    // Normalise by the largest component first so that |u| cannot overflow.
+    let u = v / v.abs().max_element();
+    u * (limit * (1.0 - CLAMP_MARGIN) / u.length())
 }
 
 /// The user-preferred motion towards the predicted goal, bounded by the speed limit.
@@ -91,6 +98,21 @@ mod tests {
         assert_eq!(bad.velocity, DVec3::X * 0.3);
         let nan_user = blend(&c, DVec3::splat(f64::INFINITY), DVec3::Y * 0.5, 0.0);
         assert_eq!(nan_user.velocity, DVec3::ZERO);
+    }
+
+    /// Found by tests/reliability_props.rs: scaling by limit / |v| gave |u*| one ulp above
+    /// a 1e-6 limit.
+    #[test]
+    fn clamped_speed_never_exceeds_the_limit_by_rounding() {
+        let v = DVec3::new(0.0, 0.5211971069061013, -1.8390133848210393);
+        assert!(clamp_speed(v, 1e-6).length() <= 1e-6);
+        let v = DVec3::new(9.11527448215865e-1, 4.112392383383104e-1, 0.0);
+        assert!(clamp_speed(v, 1e-6).length() <= 1e-6);
+        // Lengths that overflow keep their direction instead of collapsing to zero.
+        let huge = clamp_speed(DVec3::new(1e300, -1e300, 0.0), 2.0);
+        assert!(huge.length() <= 2.0 && huge.length() > 1.99);
+        assert!(huge.x > 0.0 && huge.y < 0.0);
+        assert_eq!(clamp_speed(DVec3::X, f64::NAN), DVec3::ZERO);
     }
 
     #[test]

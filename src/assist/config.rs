@@ -2,6 +2,10 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The largest speed limit accepted: far beyond any arm in any length unit, and small
+/// enough that the square of a speed at the limit cannot overflow.
+pub const MAX_SPEED_LIMIT: f64 = 1e12;
+
 /// α as a piecewise-linear function of the confidence c(G*): 0 below `sigma_min`, rising
 /// linearly to `alpha_max` at `sigma_max`, constant above; plus the planner's speed limit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -67,10 +71,13 @@ impl AssistConfig {
                 ),
             );
         }
-        if !(self.speed_limit.is_finite() && self.speed_limit > 0.0) {
+        if !(self.speed_limit > 0.0 && self.speed_limit <= MAX_SPEED_LIMIT) {
             return err(
                 "speed_limit",
-                format!("must be positive and finite, got {}", self.speed_limit),
+                format!(
+                    "must be in (0, {MAX_SPEED_LIMIT:e}], got {}",
+                    self.speed_limit
+                ),
             );
         }
         Ok(())

@@ -5,4 +5,4 @@ mod blend;
 mod config;
 
 pub use blend::{blend, clamp_speed, plan, Blend};
-pub use config::{AssistConfig, AssistConfigError};
+pub use config::{AssistConfig, AssistConfigError, MAX_SPEED_LIMIT};

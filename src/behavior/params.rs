@@ -11,6 +11,11 @@ use serde::{Deserialize, Serialize};
 use super::gmr::MAX_COMPONENTS;
 use super::BehaviorError;
 
+/// The largest magnitude of any parameter value. Real models in any length unit are many
+/// orders below it (μ and A in mm and 1/s are ~1e3, Σ in mm² ~1e8); values beyond it come
+/// from corrupt or hand-edited files and would make f̂ overflow for ordinary inputs.
+pub const MAX_MAGNITUDE: f64 = 1e12;
+
 /// One Gaussian component of the mixture, in the form GMR needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -71,6 +76,15 @@ impl SedsParams {
                 }
                 if let Some(j) = v.iter().position(|x| !x.is_finite()) {
                     return Err(invalid(&field(name), format!("value {j} is not finite")));
+                }
+                if let Some(j) = v.iter().position(|x| x.abs() > MAX_MAGNITUDE) {
+                    return Err(invalid(
+                        &field(name),
+                        format!(
+                            "value {j} ({:e}) is beyond ±{MAX_MAGNITUDE:e}, not a real model",
+                            v[j]
+                        ),
+                    ));
                 }
             }
             let s = DMatrix::from_row_slice(d, d, &c.sigma_x);
