@@ -50,6 +50,8 @@ fn refused(args: &[&str]) -> String {
     assert!(!status.success(), "{args:?} was accepted; stderr:\n{err}");
     assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
     assert!(err.contains("error"), "{args:?}: no error message:\n{err}");
+    // `--nocapture` lists every case with the message a user gets (bench/results/reliability-files.md).
+    eprintln!("CASE {}\n  {}", args.join(" "), err.trim().replace('\n', "\n  "));
     err
 }
 
@@ -745,6 +747,13 @@ fn bad_demonstration_and_point_files_are_refused_by_the_binary() {
         "short.csv",
         b"demo,t,x,y\n0,0,1,1\n0,0.1,0,0\n",
         &["demonstration 0 has 2 samples"],
+    );
+    // Found reviewing the loader: finite samples 1e-320 s apart made an infinite velocity, and
+    // learning then failed with a message about covariances.
+    learn(
+        "tinydt.csv",
+        b"demo,t,x,y\n0,0,0,0\n0,1e-320,1,1\n0,1,0.5,0.5\n0,2,0,0\n",
+        &["line 3", "demonstration 0", "not finite"],
     );
     let demos = std::fs::read(repo("data/default/demos.csv")).unwrap();
     let cut = demos.len() / 2;

@@ -426,8 +426,16 @@ fn mutate(seed: &[u8], ms: &[Mutation]) -> Vec<u8> {
 fn load_all(bytes: &[u8]) -> Result<(), TestCaseError> {
     let origin = Path::new("fuzz.input");
     let text = String::from_utf8_lossy(bytes);
-    let _ = parse_demos(bytes, origin);
-    let _ = parse_points(&text, origin);
+    if let Ok(set) = parse_demos(bytes, origin) {
+        for d in &set.demos {
+            prop_assert!(d.len() >= 3);
+            prop_assert!(d.positions.iter().all(|p| p.is_finite()));
+            prop_assert!(d.velocities.iter().all(|v| v.is_finite()));
+        }
+    }
+    if let Ok(points) = parse_points(&text, origin) {
+        prop_assert!(points.iter().flatten().all(|v| v.is_finite()));
+    }
     let _ = PipelineConfig::from_toml(&text, origin);
     let _ = seds_import::parse_seds_text(&text);
     if let Ok(m) = seds_import::import_seds_text(&text, &seds_import::ImportOptions::default()) {

@@ -12,6 +12,7 @@ fuzz_target!(|data: &[u8]| {
         for d in &set.demos {
             assert!(d.len() >= 3);
             assert!(d.positions.iter().all(|p| p.is_finite()));
+            assert!(d.velocities.iter().all(|v| v.is_finite()));
             assert!(d.times.windows(2).all(|w| w[1] > w[0]));
         }
     }

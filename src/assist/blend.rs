@@ -14,7 +14,7 @@ const CLAMP_MARGIN: f64 = 1e-12;
 /// overflows keeps its direction.
 #[inline]
 pub fn clamp_speed(v: DVec3, limit: f64) -> DVec3 {
-    if !v.is_finite() || !(limit.is_finite() && limit >= 0.0) {
+    if !(v.is_finite() && limit.is_finite() && limit >= 0.0) {
         return DVec3::ZERO;
     }
     let speed = v.length();

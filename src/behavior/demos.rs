@@ -150,6 +150,8 @@ struct Builder {
     times: Vec<f64>,
     positions: Vec<DVec3>,
     velocities: Vec<DVec3>,
+    /// The file line of each sample, to name it when a derived value is unusable.
+    lines: Vec<u64>,
 }
 
 /// Parses demonstrations from CSV text; `origin` names the source in errors.
@@ -274,6 +276,7 @@ pub fn parse_demos<R: std::io::Read>(reader: R, origin: &Path) -> Result<DemoSet
             times: Vec::new(),
             positions: Vec::new(),
             velocities: Vec::new(),
+            lines: Vec::new(),
         });
         if let Some(&last) = b.times.last() {
             if t <= last {
@@ -285,6 +288,7 @@ pub fn parse_demos<R: std::io::Read>(reader: R, origin: &Path) -> Result<DemoSet
         b.times.push(t);
         b.positions.push(p);
         b.velocities.push(v);
+        b.lines.push(line);
     }
     if demos.is_empty() {
         return Err(BehaviorError::NoDemos { path: path() });
@@ -300,6 +304,17 @@ pub fn parse_demos<R: std::io::Read>(reader: R, origin: &Path) -> Result<DemoSet
         }
         if !cols.has_velocity {
             b.velocities = forward_differences(&b.times, &b.positions);
+            // Finite positions a tiny time step apart can still give an infinite speed.
+            if let Some(i) = b.velocities.iter().position(|v| !v.is_finite()) {
+                return Err(BehaviorError::DemoValue {
+                    path: path(),
+                    line: b.lines[i + 1],
+                    reason: format!(
+                        "demonstration {index}: the velocity from the previous sample (t = {}) to this one (t = {}) is not finite (|Δx| / Δt overflows)",
+                        b.times[i], b.times[i + 1]
+                    ),
+                });
+            }
         }
         out.push(Demonstration {
             index,
