@@ -26,6 +26,26 @@ pub fn remove_dead_nodes() -> usize {
     removed
 }
 
+/// Nodes under `prefix/` whose process died and whose resources nobody has removed yet: what a
+/// restarted service must clean before it joins (and a test checks it did).
+pub fn dead_nodes(prefix: &str) -> Vec<String> {
+    quiet();
+    let start = format!("{prefix}/");
+    let mut out = Vec::new();
+    let _ = Node::<Ipc>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = &state {
+            if let Some(d) = view.details() {
+                let name = d.name().as_str();
+                if name.starts_with(&start) {
+                    out.push(name.to_string());
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    out
+}
+
 /// Nodes (alive or dead) and services whose names start with `prefix/`: what a pipeline
 /// with that prefix still holds. Both are zero after a clean shutdown.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]

@@ -1,0 +1,403 @@
+//! Faults with real processes: `kill -9` of each service in turn during a run. The others keep
+//! running and stay safe, the restarted service rejoins the running pipeline and it recovers
+//! within a second, the dead node is cleaned; after a crash of everything a fresh run works.
+
+mod common;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use common::*;
+use ipc_types::{command_flags, Command, Topic};
+use shared_intent::services::cleanup;
+use shared_intent::services::clock::monotonic_ns;
+use shared_intent::services::ports::Ports;
+
+const RATE_HZ: u64 = 100;
+const PERIOD_NS: u64 = 1_000_000_000 / RATE_HZ;
+const TIMEOUT_MS: u64 = 100;
+/// The bounds: safe stop within two periods of the timeout, recovery within 1 s.
+const STOP_BOUND_NS: u64 = TIMEOUT_MS * 1_000_000 + 2 * PERIOD_NS;
+const RECOVERY_BOUND_NS: u64 = 1_000_000_000;
+
+/// Every command on the topic with its receive time, read as a foreign process would.
+struct CommandTap {
+    seen: Arc<Mutex<Vec<(u64, Command)>>>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl CommandTap {
+    fn start(prefix: &str) -> Self {
+        let seen = Arc::new(Mutex::new(Vec::new()));
+        let stop = Arc::new(AtomicBool::new(false));
+        let (prefix, s, st) = (prefix.to_string(), seen.clone(), stop.clone());
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let thread = std::thread::spawn(move || {
+            let ports = Ports::new(&prefix, "test_tap", 64).expect("tap node");
+            let sub = ports
+                .subscriber::<Command>(Topic::Command, false)
+                .expect("tap subscriber");
+            let _ = ready_tx.send(());
+            while !st.load(Ordering::Relaxed) {
+                while let Some(c) = sub.receive().expect("tap receive") {
+                    s.lock().expect("tap lock").push((monotonic_ns(), c));
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        });
+        ready_rx
+            .recv_timeout(Duration::from_secs(10))
+            .expect("tap ready");
+        Self {
+            seen,
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    /// Commands received after `since_ns`.
+    fn after(&self, since_ns: u64) -> Vec<(u64, Command)> {
+        let seen = self.seen.lock().expect("tap lock");
+        seen.iter()
+            .filter(|(t, _)| *t > since_ns)
+            .copied()
+            .collect()
+    }
+}
+
+impl Drop for CommandTap {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The four services under one prefix, the actuator logging every command it executes.
+struct Rig {
+    dir: tempfile::TempDir,
+    prefix: String,
+    actuator_runs: usize,
+}
+
+impl Rig {
+    fn new(name: &str) -> Self {
+        Self {
+            dir: tmp(),
+            prefix: unique_prefix(name),
+            actuator_runs: 0,
+        }
+    }
+
+    fn start(&mut self, role: &str) -> Proc {
+        let rate = RATE_HZ.to_string();
+        let mut args = vec!["--prefix", &self.prefix, "--rate", &rate, "--quiet"];
+        let log;
+        let timeout = TIMEOUT_MS.to_string();
+        if role == "actuate" {
+            self.actuator_runs += 1;
+            log = self.log_path(self.actuator_runs);
+            args.extend(["--command-timeout-ms", &timeout, "--log", s(&log)]);
+        }
+        Proc::start(role, &args)
+    }
+
+    fn log_path(&self, run: usize) -> std::path::PathBuf {
+        p(self.dir.path(), &format!("commands{run}.csv"))
+    }
+
+    /// All four, downstream first so no pose is published into nothing.
+    fn start_all(&mut self) -> [Proc; 4] {
+        let actuate = self.start("actuate");
+        let blend = self.start("blend");
+        let infer = self.start("infer");
+        std::thread::sleep(Duration::from_millis(300));
+        let publish = self.start("publish");
+        [publish, infer, blend, actuate]
+    }
+
+    fn dead_nodes(&self) -> Vec<String> {
+        cleanup::dead_nodes(&self.prefix)
+    }
+}
+
+/// Waits up to `limit` for `pred` on the commands received after `since_ns`; returns the
+/// receive time of the first that satisfies it.
+fn first_after(
+    tap: &CommandTap,
+    since_ns: u64,
+    limit: Duration,
+    pred: impl Fn(&Command) -> bool,
+) -> Option<u64> {
+    let until = monotonic_ns() + limit.as_nanos() as u64;
+    loop {
+        if let Some((t, _)) = tap.after(since_ns).into_iter().find(|(_, c)| pred(c)) {
+            return Some(t);
+        }
+        if monotonic_ns() > until {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Every command the arm executed is finite and within the assistance speed limit.
+fn assert_safe(rows: &[(u64, u32, i64, [f64; 3])]) {
+    let limit = shared_intent::assist::AssistConfig::default().speed_limit;
+    for r in rows {
+        assert!(
+            r.3.iter().all(|v| v.is_finite()),
+            "non-finite command {r:?}"
+        );
+        let speed = r.3.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(
+            speed <= limit + 1e-9,
+            "command above the speed limit: {r:?}"
+        );
+    }
+}
+
+/// The commands received between the last one before the stop and the safe stop row: the
+/// actuator must hold within two periods of its timeout after commands stop.
+fn assert_stopped_in_time(log: &[(u64, u32, i64, [f64; 3])], received_ns: &[u64]) {
+    let stop = log
+        .iter()
+        .position(|r| r.1 & command_flags::SAFE_STOP != 0)
+        .expect("a safe-stop row in the command log");
+    assert!(stop > 0, "safe stop before any command");
+    assert_eq!(log[stop].3, [0.0; 3]);
+    let gap = received_ns[stop] - received_ns[stop - 1];
+    assert!(
+        gap <= STOP_BOUND_NS,
+        "safe stop {:.1} ms after the last command (bound {:.1} ms)",
+        gap as f64 * 1e-6,
+        STOP_BOUND_NS as f64 * 1e-6
+    );
+}
+
+/// The receive time column of the actuator's log.
+fn received_column(path: &std::path::Path) -> Vec<u64> {
+    std::fs::read_to_string(path)
+        .expect("command log")
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .nth(2)
+                .and_then(|v| v.parse().ok())
+                .expect("received_ns")
+        })
+        .collect()
+}
+
+fn kill9(proc: Proc) -> u64 {
+    proc.signal(libc::SIGKILL);
+    let mut proc = proc;
+    proc.wait(Duration::from_secs(10));
+    monotonic_ns()
+}
+
+#[test]
+fn infer_killed_blend_passes_the_user_through_and_a_restart_recovers() {
+    let mut rig = Rig::new("kill_infer");
+    let [publish, infer, blend, actuate] = rig.start_all();
+    let tap = CommandTap::start(&rig.prefix);
+    let t0 = monotonic_ns();
+    first_after(&tap, t0, Duration::from_secs(10), |c| {
+        c.flags & command_flags::INTENT_STALE == 0
+    })
+    .expect("intent-based commands before the kill");
+
+    let killed = kill9(infer);
+    // Without intents: the user passes through, flagged stale, and nothing stops.
+    std::thread::sleep(Duration::from_millis(500));
+    let during = tap.after(killed + 100_000_000);
+    assert!(
+        during.len() > 20,
+        "{} commands while infer was dead",
+        during.len()
+    );
+    for (_, c) in &during {
+        assert_eq!(c.flags, command_flags::INTENT_STALE, "{c:?}");
+        assert_eq!(
+            c.velocity, c.user_velocity,
+            "not the user's own motion: {c:?}"
+        );
+    }
+
+    let restarted = monotonic_ns();
+    let infer = rig.start("infer");
+    let back = first_after(&tap, restarted, Duration::from_secs(5), |c| {
+        c.flags & command_flags::INTENT_STALE == 0
+    })
+    .expect("intents again after the restart");
+    assert!(
+        back - restarted <= RECOVERY_BOUND_NS,
+        "recovered {:.0} ms after the restart",
+        (back - restarted) as f64 * 1e-6
+    );
+    assert!(rig.dead_nodes().is_empty(), "dead: {:?}", rig.dead_nodes());
+
+    for proc in [publish, infer, blend] {
+        assert!(proc.stop().success());
+    }
+    assert!(actuate.stop().success());
+    let log = read_log(&rig.log_path(1));
+    assert_safe(&log);
+    // One command per pose throughout, in order: the kill cost the arm nothing.
+    let moving: Vec<_> = log
+        .iter()
+        .filter(|r| r.1 & command_flags::SAFE_STOP == 0)
+        .collect();
+    for w in moving.windows(2) {
+        assert_eq!(w[1].0, w[0].0 + 1, "gap or reorder at {w:?}");
+    }
+}
+
+#[test]
+fn blend_killed_the_arm_holds_and_a_restart_recovers() {
+    let mut rig = Rig::new("kill_blend");
+    let [publish, infer, blend, actuate] = rig.start_all();
+    let tap = CommandTap::start(&rig.prefix);
+    first_after(&tap, monotonic_ns(), Duration::from_secs(10), |_| true)
+        .expect("commands before the kill");
+    std::thread::sleep(Duration::from_millis(300));
+
+    kill9(blend);
+    std::thread::sleep(Duration::from_millis(400));
+    let restarted = monotonic_ns();
+    let blend = rig.start("blend");
+    let back = first_after(&tap, restarted, Duration::from_secs(5), |_| true)
+        .expect("commands again after the restart");
+    assert!(
+        back - restarted <= RECOVERY_BOUND_NS,
+        "recovered {:.0} ms after the restart",
+        (back - restarted) as f64 * 1e-6
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(rig.dead_nodes().is_empty(), "dead: {:?}", rig.dead_nodes());
+
+    for proc in [publish, infer, blend, actuate] {
+        assert!(proc.stop().success());
+    }
+    let path = rig.log_path(1);
+    let log = read_log(&path);
+    assert_safe(&log);
+    assert_stopped_in_time(&log, &received_column(&path));
+    let stop = log
+        .iter()
+        .position(|r| r.1 & command_flags::SAFE_STOP != 0)
+        .expect("safe stop");
+    assert!(
+        log[stop + 1..].len() > 10,
+        "the arm did not move again after the restart"
+    );
+}
+
+#[test]
+fn publish_killed_the_arm_holds_and_a_restarted_device_is_followed_again() {
+    let mut rig = Rig::new("kill_publish");
+    let [publish, infer, blend, actuate] = rig.start_all();
+    let tap = CommandTap::start(&rig.prefix);
+    first_after(&tap, monotonic_ns(), Duration::from_secs(10), |c| {
+        c.flags & command_flags::INTENT_STALE == 0
+    })
+    .expect("commands before the kill");
+
+    kill9(publish);
+    std::thread::sleep(Duration::from_millis(400));
+    let restarted = monotonic_ns();
+    // The device comes back counting from zero: a restarted writer, not stale input.
+    let publish = rig.start("publish");
+    let back = first_after(&tap, restarted, Duration::from_secs(5), |c| {
+        c.flags & command_flags::INTENT_STALE == 0
+    })
+    .expect("intent-based commands again after the restart");
+    assert!(
+        back - restarted <= RECOVERY_BOUND_NS,
+        "recovered {:.0} ms after the restart",
+        (back - restarted) as f64 * 1e-6
+    );
+    assert!(rig.dead_nodes().is_empty(), "dead: {:?}", rig.dead_nodes());
+
+    for proc in [publish, infer, blend, actuate] {
+        assert!(proc.stop().success());
+    }
+    let path = rig.log_path(1);
+    let log = read_log(&path);
+    assert_safe(&log);
+    assert_stopped_in_time(&log, &received_column(&path));
+}
+
+#[test]
+fn actuate_killed_the_others_keep_running_and_a_new_arm_joins() {
+    let mut rig = Rig::new("kill_actuate");
+    let [publish, infer, blend, actuate] = rig.start_all();
+    let tap = CommandTap::start(&rig.prefix);
+    first_after(&tap, monotonic_ns(), Duration::from_secs(10), |_| true)
+        .expect("commands before the kill");
+
+    let killed = kill9(actuate);
+    std::thread::sleep(Duration::from_millis(400));
+    // Upstream does not notice a missing reader.
+    let during = tap.after(killed);
+    assert!(
+        during.len() > 20,
+        "{} commands after the kill",
+        during.len()
+    );
+    assert!(during
+        .iter()
+        .any(|(_, c)| c.flags & command_flags::INTENT_STALE == 0));
+
+    let restarted = monotonic_ns();
+    let actuate = rig.start("actuate");
+    std::thread::sleep(Duration::from_millis(1000));
+    assert!(rig.dead_nodes().is_empty(), "dead: {:?}", rig.dead_nodes());
+    for proc in [publish, infer, blend, actuate] {
+        assert!(proc.stop().success());
+    }
+    let path = rig.log_path(2);
+    let log = read_log(&path);
+    assert_safe(&log);
+    let received = received_column(&path);
+    let first = *received.first().expect("the new arm executed commands");
+    assert!(
+        first - restarted <= RECOVERY_BOUND_NS,
+        "first command {:.0} ms after the restart",
+        (first - restarted) as f64 * 1e-6
+    );
+}
+
+#[test]
+fn after_everything_crashed_a_fresh_run_needs_no_manual_cleanup() {
+    let mut rig = Rig::new("kill_all");
+    let procs = rig.start_all();
+    let tap = CommandTap::start(&rig.prefix);
+    first_after(&tap, monotonic_ns(), Duration::from_secs(10), |_| true)
+        .expect("commands before the crash");
+    drop(tap);
+    for proc in procs {
+        kill9(proc);
+    }
+    assert!(!rig.dead_nodes().is_empty(), "the crash left no dead node?");
+
+    let out = std::process::Command::new(EXE)
+        .args(["run", "--prefix", &rig.prefix, "--duration", "1", "--json"])
+        .output()
+        .expect("start run");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "run failed: {stderr}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {stderr}"));
+    assert!(
+        report["commands_received"].as_u64().unwrap_or(0) > 0,
+        "{report}"
+    );
+    let left = cleanup::remaining(&rig.prefix);
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
