@@ -15,6 +15,7 @@ pub mod hdr_log;
 pub mod infer;
 pub mod infer_step;
 pub mod latency;
+pub mod memory;
 pub mod orchestrate;
 pub mod ports;
 pub mod predictor;

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::clock::monotonic_ns;
 use super::config::PipelineConfig;
+use super::memory::{RssFigures, RssSampler};
 use super::report::{goal_at, latency_table, GoalSegment, ServiceReport};
 use super::shutdown;
 
@@ -78,6 +79,9 @@ pub struct RunSummary {
     pub cpu_seconds: f64,
     /// The full per-stage summaries (with budgets).
     pub stages: BTreeMap<String, super::latency::LatencySummary>,
+    /// Resident memory per service over the run.
+    #[serde(default)]
+    pub memory: BTreeMap<String, RssFigures>,
 }
 
 fn prediction(
@@ -199,6 +203,7 @@ pub fn summarize(
         seconds,
         cpu_seconds: 0.0,
         stages,
+        memory: BTreeMap::new(),
     }
 }
 
@@ -217,6 +222,20 @@ impl RunSummary {
         );
         for (role, reason) in &self.invalid_reasons {
             s += &format!("  {role} refused a message: {reason}\n");
+        }
+        if !self.memory.is_empty() {
+            s += "  RSS KiB (start → end, peak):";
+            for (role, m) in &self.memory {
+                s += &format!(
+                    " {role} {} → {} ({:+}), {};",
+                    m.start_kib,
+                    m.end_kib,
+                    m.growth_kib(),
+                    m.peak_kib
+                );
+            }
+            s.pop();
+            s += "\n";
         }
         s += &latency_table(self.stages.iter());
         let p = &self.prediction;
@@ -263,6 +282,10 @@ impl Children {
             // SAFETY: kill with a pid of our own child; failure (already exited) is harmless.
             unsafe { libc::kill(c.id() as libc::pid_t, sig) };
         }
+    }
+
+    fn pids(&self) -> impl Iterator<Item = (&'static str, u32)> + '_ {
+        self.procs.iter().map(|(r, c)| (*r, c.id()))
     }
 
     fn try_wait(&mut self, role: &str) -> anyhow::Result<Option<ExitStatus>> {
@@ -374,7 +397,8 @@ pub fn run_with(cfg: &PipelineConfig, exe: &Path) -> anyhow::Result<RunSummary> 
         }
     }
     let started = Instant::now();
-    let result = supervise(&mut children);
+    let mut memory = RssSampler::new(started);
+    let result = supervise(&mut children, &mut memory);
     if result.is_err() {
         children.kill_all();
     }
@@ -388,12 +412,14 @@ pub fn run_with(cfg: &PipelineConfig, exe: &Path) -> anyhow::Result<RunSummary> 
     }
     let mut summary = summarize(cfg, &reports, seconds);
     summary.cpu_seconds = children_cpu_seconds() - cpu_before;
+    summary.memory = memory.figures();
     Ok(summary)
 }
 
-fn supervise(children: &mut Children) -> anyhow::Result<()> {
+fn supervise(children: &mut Children, memory: &mut RssSampler) -> anyhow::Result<()> {
     // Until the publisher is done: any other service ending early is a failure.
     loop {
+        memory.tick(Instant::now(), children.pids());
         if shutdown::requested() {
             children.signal("publish", libc::SIGTERM);
         }
@@ -410,6 +436,7 @@ fn supervise(children: &mut Children) -> anyhow::Result<()> {
         }
         std::thread::sleep(Duration::from_millis(10));
     }
+    memory.sample(Instant::now(), children.pids());
     for role in ["infer", "blend", "actuate"] {
         let status = children.stop(role)?;
         if !status.success() {
