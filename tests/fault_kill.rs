@@ -171,6 +171,10 @@ fn assert_stopped_in_time(log: &[(u64, u32, i64, [f64; 3])], received_ns: &[u64]
     assert!(stop > 0, "safe stop before any command");
     assert_eq!(log[stop].3, [0.0; 3]);
     let gap = received_ns[stop] - received_ns[stop - 1];
+    eprintln!(
+        "safe stop {:.1} ms after the last command",
+        gap as f64 * 1e-6
+    );
     assert!(
         gap <= STOP_BOUND_NS,
         "safe stop {:.1} ms after the last command (bound {:.1} ms)",
@@ -192,6 +196,16 @@ fn received_column(path: &std::path::Path) -> Vec<u64> {
                 .expect("received_ns")
         })
         .collect()
+}
+
+/// Within a second of the restart; the figure is printed (`-- --nocapture`) for the record.
+fn assert_recovered(rig: &Rig, restarted_ns: u64, back_ns: u64) {
+    let ms = (back_ns - restarted_ns) as f64 * 1e-6;
+    eprintln!("{}: recovered {ms:.0} ms after the restart", rig.prefix);
+    assert!(
+        back_ns - restarted_ns <= RECOVERY_BOUND_NS,
+        "recovered {ms:.0} ms after the restart"
+    );
 }
 
 fn kill9(proc: Proc) -> u64 {
@@ -235,11 +249,7 @@ fn infer_killed_blend_passes_the_user_through_and_a_restart_recovers() {
         c.flags & command_flags::INTENT_STALE == 0
     })
     .expect("intents again after the restart");
-    assert!(
-        back - restarted <= RECOVERY_BOUND_NS,
-        "recovered {:.0} ms after the restart",
-        (back - restarted) as f64 * 1e-6
-    );
+    assert_recovered(&rig, restarted, back);
     assert!(rig.dead_nodes().is_empty(), "dead: {:?}", rig.dead_nodes());
 
     for proc in [publish, infer, blend] {
@@ -273,11 +283,7 @@ fn blend_killed_the_arm_holds_and_a_restart_recovers() {
     let blend = rig.start("blend");
     let back = first_after(&tap, restarted, Duration::from_secs(5), |_| true)
         .expect("commands again after the restart");
-    assert!(
-        back - restarted <= RECOVERY_BOUND_NS,
-        "recovered {:.0} ms after the restart",
-        (back - restarted) as f64 * 1e-6
-    );
+    assert_recovered(&rig, restarted, back);
     std::thread::sleep(Duration::from_millis(300));
     assert!(rig.dead_nodes().is_empty(), "dead: {:?}", rig.dead_nodes());
 
@@ -317,11 +323,7 @@ fn publish_killed_the_arm_holds_and_a_restarted_device_is_followed_again() {
         c.flags & command_flags::INTENT_STALE == 0
     })
     .expect("intent-based commands again after the restart");
-    assert!(
-        back - restarted <= RECOVERY_BOUND_NS,
-        "recovered {:.0} ms after the restart",
-        (back - restarted) as f64 * 1e-6
-    );
+    assert_recovered(&rig, restarted, back);
     assert!(rig.dead_nodes().is_empty(), "dead: {:?}", rig.dead_nodes());
 
     for proc in [publish, infer, blend, actuate] {
@@ -366,11 +368,7 @@ fn actuate_killed_the_others_keep_running_and_a_new_arm_joins() {
     assert_safe(&log);
     let received = received_column(&path);
     let first = *received.first().expect("the new arm executed commands");
-    assert!(
-        first - restarted <= RECOVERY_BOUND_NS,
-        "first command {:.0} ms after the restart",
-        (first - restarted) as f64 * 1e-6
-    );
+    assert_recovered(&rig, restarted, first);
 }
 
 #[test]
