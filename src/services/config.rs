@@ -40,6 +40,11 @@ pub struct WaitConfig {
     pub spin_before_us: u64,
     /// Hybrid: keep spinning this long after it was due before blocking on the event, µs.
     pub spin_after_us: u64,
+    /// Spin by yielding the core (`sched_yield`) between polls instead of a pause
+    /// instruction. With more spinning stages than cores, a pure spinner holds its core
+    /// until the scheduler preempts it (milliseconds), so the stage it waits for cannot run;
+    /// a yielding one hands the core over at once.
+    pub spin_yield: bool,
 }
 
 impl Default for WaitConfig {
@@ -51,6 +56,7 @@ impl Default for WaitConfig {
             mode: WaitMode::Event,
             spin_before_us: 60,
             spin_after_us: 150,
+            spin_yield: true,
         }
     }
 }

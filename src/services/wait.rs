@@ -114,6 +114,7 @@ pub struct Waiter {
     mode: WaitMode,
     spin_before_ns: u64,
     spin_after_ns: u64,
+    spin_yield: bool,
     pacer: Pacer,
     /// The last idle() ended a sleep (not a spin or an event wake-up).
     just_slept: bool,
@@ -128,6 +129,7 @@ impl Waiter {
             mode: cfg.mode,
             spin_before_ns: cfg.spin_before_us * 1000,
             spin_after_ns: cfg.spin_after_us * 1000,
+            spin_yield: cfg.spin_yield,
             pacer: Pacer::new(period_ns),
             just_slept: false,
         }
@@ -166,7 +168,7 @@ impl Waiter {
         self.just_slept = false;
         match self.mode {
             WaitMode::Spin => {
-                std::hint::spin_loop();
+                self.spin_once();
                 Ok(())
             }
             WaitMode::Event => self.block(input, deadline_ns),
@@ -184,12 +186,22 @@ impl Waiter {
                     self.just_slept = true;
                     Ok(())
                 } else if now < due + self.spin_after_ns && deadline_ns.is_none_or(|d| now < d) {
-                    std::hint::spin_loop();
+                    self.spin_once();
                     Ok(())
                 } else {
                     self.block(input, deadline_ns)
                 }
             }
+        }
+    }
+
+    #[inline]
+    fn spin_once(&self) {
+        if self.spin_yield {
+            // SAFETY: sched_yield has no preconditions.
+            unsafe { libc::sched_yield() };
+        } else {
+            std::hint::spin_loop();
         }
     }
 
