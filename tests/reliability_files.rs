@@ -51,7 +51,11 @@ fn refused(args: &[&str]) -> String {
     assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
     assert!(err.contains("error"), "{args:?}: no error message:\n{err}");
     // `--nocapture` lists every case with the message a user gets (bench/results/reliability-files.md).
-    eprintln!("CASE {}\n  {}", args.join(" "), err.trim().replace('\n', "\n  "));
+    eprintln!(
+        "CASE {}\n  {}",
+        args.join(" "),
+        err.trim().replace('\n', "\n  ")
+    );
     err
 }
 
@@ -741,7 +745,7 @@ fn bad_demonstration_and_point_files_are_refused_by_the_binary() {
     learn(
         "utf8.csv",
         b"demo,t,x,y\n0,0,1,1\n0,0.1,\xff\xfe,1\n",
-        &["line 3"],
+        &["line 3", "field 3 is not UTF-8"],
     );
     learn(
         "short.csv",

@@ -310,7 +310,7 @@ pub fn parse_demos<R: std::io::Read>(reader: R, origin: &Path) -> Result<DemoSet
                     path: path(),
                     line: b.lines[i + 1],
                     reason: format!(
-                        "demonstration {index}: the velocity from the previous sample (t = {}) to this one (t = {}) is not finite (|Δx| / Δt overflows)",
+                        "demonstration {index}: the velocity from the previous sample (t = {:?}) to this one (t = {:?}) is not finite (|Δx| / Δt overflows)",
                         b.times[i], b.times[i + 1]
                     ),
                 });
@@ -412,15 +412,25 @@ pub fn write_demos<W: std::io::Write>(set: &DemoSet, writer: W) -> Result<(), Be
 
 fn csv_error(e: csv::Error, path: &Path) -> BehaviorError {
     let line = e.position().map(|p| p.line()).unwrap_or(0);
+    let message = e.to_string();
     match e.into_kind() {
         csv::ErrorKind::Io(source) => BehaviorError::Io {
             path: path.to_path_buf(),
             source,
         },
-        kind => BehaviorError::DemoValue {
+        csv::ErrorKind::Utf8 { err, .. } => BehaviorError::DemoValue {
             path: path.to_path_buf(),
             line,
-            reason: format!("{kind:?}"),
+            reason: format!(
+                "field {} is not UTF-8 text (invalid byte at index {} of the field)",
+                err.field() + 1,
+                err.valid_up_to()
+            ),
+        },
+        _ => BehaviorError::DemoValue {
+            path: path.to_path_buf(),
+            line,
+            reason: message,
         },
     }
 }

@@ -165,7 +165,7 @@ impl Model {
                     path: file(),
                     line: e.line(),
                     column: e.column(),
-                    reason: e.to_string(),
+                    reason: without_position(&e),
                 }
             }
         };
@@ -198,17 +198,11 @@ impl Model {
         let body: ModelFileBody = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let field = e.path().to_string();
             let inner = e.into_inner();
-            // serde_json's message ends with the position, which the error shows already.
-            let message = inner.to_string();
-            let message = match message.rfind(" at line ") {
-                Some(i) => message[..i].to_string(),
-                None => message,
-            };
             BehaviorError::ModelCorrupt {
                 path: file(),
                 line: inner.line(),
                 column: inner.column(),
-                reason: format!("field {field}: {message}"),
+                reason: format!("field {field}: {}", without_position(&inner)),
             }
         })?;
         if body.dim != body.params.dim {
@@ -265,5 +259,14 @@ impl Model {
             path: PathBuf::from(path),
             source,
         })
+    }
+}
+
+/// serde_json's message without its trailing " at line L column C", which the error shows.
+fn without_position(e: &serde_json::Error) -> String {
+    let message = e.to_string();
+    match message.rfind(" at line ") {
+        Some(i) => message[..i].to_string(),
+        None => message,
     }
 }
