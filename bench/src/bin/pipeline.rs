@@ -7,10 +7,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::Parser;
-use shared_intent::services::orchestrate::{run_with, RunSummary};
+use shared_intent::services::orchestrate::RunSummary;
 use shared_intent::services::{PipelineConfig, WaitMode};
+use shared_intent_bench::iox_run::{run_iox, service_exe};
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -41,20 +42,11 @@ struct Args {
 }
 
 fn main() -> anyhow::Result<()> {
-    let args = Args::parse();
-    let exe = match args.exe {
-        Some(e) => e,
-        None => std::env::current_exe()?
-            .parent()
-            .context("no directory")?
-            .join("shared-intent"),
-    };
-    if !exe.exists() {
-        bail!(
-            "{} not found; build it with cargo build --release",
-            exe.display()
-        );
+    if let Some(code) = shared_intent_bench::worker_dispatch() {
+        std::process::exit(code);
     }
+    let args = Args::parse();
+    let exe = service_exe(args.exe)?;
     let mut cfg = PipelineConfig {
         rate_hz: args.rate,
         ..PipelineConfig::default()
@@ -65,20 +57,29 @@ fn main() -> anyhow::Result<()> {
     cfg.infer.method = args.method.clone();
     let mut all: Vec<RunSummary> = Vec::new();
     println!(
-        "| wait | run | poses | lost | out of order | e2e p50 µs | e2e p99 µs | e2e p99.9 µs | e2e max µs | inference p50/p99 µs | pose→infer p99 µs | infer→blend p99 µs | blend→actuate p99 µs | e2e budget misses | stale | CPU % of a core |"
+        "| wait | run | poses | lost | out of order | e2e p50 µs | e2e p99 µs | e2e p99.9 µs | e2e max µs | inference p50/p99 µs | pose→infer p99 µs | infer→blend p99 µs | blend→actuate p99 µs | e2e budget misses | stale | CPU % of a core (publish / infer / blend / actuate) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for mode in &args.modes {
         for run in 0..args.repeat {
             cfg.wait.mode = *mode;
             cfg.prefix = format!("si_bench_{}_{}", std::process::id(), all.len());
-            let s = run_with(&cfg, &exe).with_context(|| format!("run with wait {mode}"))?;
+            let iox = run_iox(&cfg, &exe).with_context(|| format!("run with wait {mode}"))?;
+            let s = iox.summary;
+            let per: Vec<String> = ["publish", "infer", "blend", "actuate"]
+                .iter()
+                .map(|r| {
+                    iox.cpu.get(*r).map_or("?".into(), |c| {
+                        format!("{:.0}", 100.0 * c.total() / s.seconds.max(1e-9))
+                    })
+                })
+                .collect();
             let st = |k: &str| s.stages.get(k).copied();
             let p = |k: &str, f: fn(&shared_intent::services::latency::LatencySummary) -> f64| {
                 st(k).map_or("-".to_string(), |l| format!("{:.1}", f(&l)))
             };
             println!(
-                "| {mode} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} | {} | {} | {} | {} | {} | {:.0} |",
+                "| {mode} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} | {} | {} | {} | {} | {} | {:.0} ({}) |",
                 run + 1,
                 s.poses_published,
                 s.lost,
@@ -95,6 +96,7 @@ fn main() -> anyhow::Result<()> {
                 s.budget_misses.get("end_to_end").copied().unwrap_or(0),
                 s.stale_commands,
                 100.0 * s.cpu_seconds / s.seconds.max(1e-9),
+                per.join(" / "),
             );
             all.push(s);
         }
