@@ -7,7 +7,7 @@ Input (JSON on stdin or a file):
   {"model": <shared-intent model file object>, "goals": [[x,y,z], ...],
    "window": {"positions": [[...], ...], "velocities": [[...], ...]},
    "epsilon": 0.01, "spd": {"dt": .., "horizon": ..},
-   "repeat": 1}
+   "repeat": 1, "clock": "wall" | "cpu"}
 Output (JSON on stdout): {"sdd": {"costs": [...], "posterior": [...], "confidence": c},
                           "spd": {...}, "seconds_per_step": {"sdd": s, "spd": s}}
 """
@@ -121,15 +121,18 @@ def main() -> None:
     eps = job.get("epsilon", 0.01)
     spd = job["spd"]
     repeat = max(1, int(job.get("repeat", 1)))
+    # "cpu": process CPU time, immune to preemption on a shared machine (what the Rust side
+    # of the speed benchmark measures); "wall": elapsed time.
+    clock = time.process_time if job.get("clock") == "cpu" else time.perf_counter
     out = {"seconds_per_step": {}}
     for name, fn in (
         ("sdd", lambda: sdd_costs(f, goals, positions, velocities)),
         ("spd", lambda: spd_costs(f, goals, positions, spd["dt"], spd["horizon"])),
     ):
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(repeat):
             costs = fn()
-        out["seconds_per_step"][name] = (time.perf_counter() - t0) / repeat
+        out["seconds_per_step"][name] = (clock() - t0) / repeat
         p, conf = posterior(costs, eps)
         out[name] = {"costs": costs.tolist(), "posterior": p.tolist(), "confidence": conf}
     json.dump(out, sys.stdout)

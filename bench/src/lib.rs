@@ -9,6 +9,7 @@ pub mod framing;
 pub mod gmr_params;
 pub mod iox_run;
 pub mod net;
+pub mod predictor_timing;
 pub mod section;
 pub mod socket_run;
 pub mod socket_services;
