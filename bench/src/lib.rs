@@ -10,6 +10,7 @@ pub mod gmr_params;
 pub mod iox_run;
 pub mod net;
 pub mod predictor_timing;
+pub mod scaling_plot;
 pub mod section;
 pub mod socket_run;
 pub mod socket_services;

@@ -1,0 +1,257 @@
+//! How the per-step cost of SDD and SPD grows with the goals, the window N, the model's
+//! components K and the dimension d (one parameter at a time around N = 20, K = 8, d = 3,
+//! 8 goals), in thread CPU time per steady step (one new observation, one step), as
+//! markdown tables and PNG plots (docs/img/scaling_*.png); then the end-to-end p99 of the
+//! real iceoryx2 pipeline at 1 kHz against the number of goals.
+//!
+//!     cargo build --release --workspace
+//!     target/release/scaling
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::Context;
+use clap::Parser;
+use glam::DVec3;
+use shared_intent::behavior::Gmr;
+use shared_intent::intent::{Method, SpdConfig};
+use shared_intent::services::PipelineConfig;
+use shared_intent_bench::gmr_params;
+use shared_intent_bench::iox_run::{run_iox, service_exe};
+use shared_intent_bench::predictor_timing::{
+    calibrate, hand_path, predictor, ring_goals, time_steps, StepKind,
+};
+use shared_intent_bench::scaling_plot::{plot_scaling, Curve};
+use shared_intent_bench::stats::cell;
+
+#[derive(Debug, Parser)]
+struct Args {
+    /// Samples per point (each of about --sample-ms of CPU).
+    #[arg(long, default_value_t = 15)]
+    samples: usize,
+    #[arg(long, default_value_t = 30.0)]
+    sample_ms: f64,
+    /// Where the PNGs go.
+    #[arg(long, default_value = "docs/img")]
+    img_dir: PathBuf,
+    /// Seconds per end-to-end run (0 skips the end-to-end sweep).
+    #[arg(long, default_value_t = 5.0)]
+    e2e_duration: f64,
+    /// Predictors of the end-to-end sweep.
+    #[arg(long, value_delimiter = ',', default_value = "spd,sdd")]
+    e2e_methods: Vec<String>,
+    /// The shared-intent binary [default: next to this one].
+    #[arg(long)]
+    exe: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Point {
+    goals: usize,
+    n: usize,
+    k: usize,
+    d: usize,
+}
+
+const BASE: Point = Point {
+    goals: 8,
+    n: 20,
+    k: 8,
+    d: 3,
+};
+
+/// (median, p90) µs of a steady step of `method` at `p`.
+fn measure(method: Method, p: Point, args: &Args) -> anyhow::Result<(f64, f64)> {
+    let gmr = Arc::new(Gmr::new(&gmr_params::params(p.k, p.d))?);
+    let goals = ring_goals(p.goals, 30.0, p.d);
+    let z = if p.d == 3 { 10.0 } else { 0.0 };
+    let path = hand_path(&gmr, DVec3::new(45.0, -40.0, z), goals[0], 3.0, p.d, 4000);
+    let horizon = SpdConfig::default().horizon;
+    let mut pred = predictor(method, gmr, p.n, horizon, &goals);
+    let steps = calibrate(
+        pred.as_mut(),
+        &path,
+        p.n,
+        StepKind::Steady,
+        args.sample_ms * 1e-3,
+    );
+    Ok(time_steps(
+        pred.as_mut(),
+        &path,
+        p.n,
+        StepKind::Steady,
+        args.samples,
+        steps,
+    ))
+}
+
+/// log(c_b / c_a) / log(x_b / x_a): the local exponent of the growth between two points.
+fn exponent(a: (f64, f64), b: (f64, f64)) -> f64 {
+    (b.1 / a.1).ln() / (b.0 / a.0).ln()
+}
+
+struct Sweep {
+    name: &'static str,
+    x_desc: &'static str,
+    file: &'static str,
+    values: Vec<usize>,
+    set: fn(&mut Point, usize),
+}
+
+fn main() -> anyhow::Result<()> {
+    if let Some(code) = shared_intent_bench::worker_dispatch() {
+        std::process::exit(code);
+    }
+    let args = Args::parse();
+    let load = shared_intent_bench::cpu::load_average().unwrap_or([f64::NAN; 3]);
+    let mut out = format!(
+        "scaling: steady SDD/SPD steps, thread CPU time, {} samples of ~{} ms per point, SPD horizon {}, load average {:.2}\n\n",
+        args.samples,
+        args.sample_ms,
+        SpdConfig::default().horizon,
+        load[0]
+    );
+    let sweeps = [
+        Sweep {
+            name: "goals",
+            x_desc: "goals",
+            file: "scaling_goals.png",
+            values: vec![1, 2, 4, 8, 16],
+            set: |p, v| p.goals = v,
+        },
+        Sweep {
+            name: "window N",
+            x_desc: "window N (observations)",
+            file: "scaling_window.png",
+            values: vec![10, 20, 40, 80],
+            set: |p, v| p.n = v,
+        },
+        Sweep {
+            name: "components K",
+            x_desc: "GMM components K",
+            file: "scaling_components.png",
+            values: vec![2, 4, 6, 8, 10, 12],
+            set: |p, v| p.k = v,
+        },
+        Sweep {
+            name: "dimension d",
+            x_desc: "dimension d",
+            file: "",
+            values: vec![2, 3],
+            set: |p, v| p.d = v,
+        },
+    ];
+    for sweep in &sweeps {
+        let _ = writeln!(
+            out,
+            "#### Against {} (others: {} goals, N = {}, K = {}, d = {})\n",
+            sweep.name, BASE.goals, BASE.n, BASE.k, BASE.d
+        );
+        out += "| value | SDD median µs | SDD p90 µs | SPD median µs | SPD p90 µs | SPD µs per goal |\n|---|---|---|---|---|---|\n";
+        let mut sdd = Vec::new();
+        let mut spd = Vec::new();
+        for &v in &sweep.values {
+            let mut p = BASE;
+            (sweep.set)(&mut p, v);
+            eprintln!("{} = {v}", sweep.name);
+            let a = measure(Method::Sdd, p, &args)?;
+            let b = measure(Method::Spd, p, &args)?;
+            let _ = writeln!(
+                out,
+                "| {v} | {} | {} | {} | {} | {} |",
+                cell(a.0, 2),
+                cell(a.1, 2),
+                cell(b.0, 1),
+                cell(b.1, 1),
+                cell(b.0 / p.goals as f64, 2)
+            );
+            sdd.push((v as f64, a.0, a.1));
+            spd.push((v as f64, b.0, b.1));
+        }
+        let (first, last) = (0, sweep.values.len() - 1);
+        let ex = |c: &[(f64, f64, f64)], i: usize, j: usize| {
+            exponent((c[i].0, c[i].1), (c[j].0, c[j].1))
+        };
+        let _ = writeln!(
+            out,
+            "\nGrowth exponent (log-log slope of the median) over the whole range / between the two largest values: SDD {} / {}, SPD {} / {}\n",
+            cell(ex(&sdd, first, last), 2),
+            cell(ex(&sdd, last.saturating_sub(1), last), 2),
+            cell(ex(&spd, first, last), 2),
+            cell(ex(&spd, last.saturating_sub(1), last), 2),
+        );
+        if !sweep.file.is_empty() {
+            let path = args.img_dir.join(sweep.file);
+            plot_scaling(
+                &format!("Per-step cost against {}", sweep.name),
+                sweep.x_desc,
+                &[
+                    Curve {
+                        label: "SDD",
+                        points: sdd,
+                    },
+                    Curve {
+                        label: "SPD",
+                        points: spd,
+                    },
+                ],
+                &path,
+            )?;
+            let _ = writeln!(out, "![{}]({})\n", sweep.name, path.display());
+        }
+    }
+    let target = Point { goals: 16, ..BASE };
+    let (med, p90) = measure(Method::Spd, target, &args)?;
+    let _ = writeln!(
+        out,
+        "Target point SPD, 16 goals, N = 20, K = 8, d = 3: median {} µs, p90 {} µs (target ≤ 200 µs median: {})\n",
+        cell(med, 1),
+        cell(p90, 1),
+        if med <= 200.0 { "met" } else { "NOT met" }
+    );
+    print!("{out}");
+
+    if args.e2e_duration > 0.0 {
+        let exe = service_exe(args.exe.clone())?;
+        let mut e2e = String::from(
+            "#### End to end against goals, iceoryx2 pipeline, 1 kHz, default wait mode, default model and window\n\n| method | goals | poses | lost | e2e p50 µs | e2e p99 µs | e2e p99.9 µs | inference p50 µs | inference p99 µs | skipped | stale |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for method in &args.e2e_methods {
+            for goals in [1usize, 2, 4, 8, 16] {
+                eprintln!("end to end, {method}, {goals} goals");
+                let mut cfg = PipelineConfig {
+                    rate_hz: 1000.0,
+                    ..PipelineConfig::default()
+                };
+                cfg.publish.goal_count = goals;
+                cfg.publish.poses = (args.e2e_duration * 1000.0).round() as u64;
+                cfg.publish.wait_for_readers_s = 20.0;
+                cfg.infer.method = method.clone();
+                cfg.prefix = format!("si_scaling_{}_{method}_{goals}", std::process::id());
+                let run =
+                    run_iox(&cfg, &exe).with_context(|| format!("{method}, {goals} goals"))?;
+                let s = &run.summary;
+                let st =
+                    |k: &str, f: fn(&shared_intent::services::latency::LatencySummary) -> f64| {
+                        s.stages.get(k).map_or("-".into(), |l| cell(f(l), 1))
+                    };
+                let _ = writeln!(
+                    e2e,
+                    "| {method} | {goals} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    s.poses_published,
+                    s.lost,
+                    st("end_to_end", |l| l.p50),
+                    st("end_to_end", |l| l.p99),
+                    st("end_to_end", |l| l.p999),
+                    st("inference", |l| l.p50),
+                    st("inference", |l| l.p99),
+                    s.skipped,
+                    s.stale_commands
+                );
+            }
+        }
+        println!("{e2e}");
+    }
+    Ok(())
+}
