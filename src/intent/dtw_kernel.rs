@@ -2,6 +2,12 @@
 //! path), restructured for SPD's hot loop: each row's point distances are computed first in
 //! a loop without dependencies (which the compiler vectorises), then the DP recurrence runs
 //! over plain slices without bounds checks. Same result, about twice as fast.
+//!
+//! The recurrence is a chain (each cell needs its left neighbour), so one row runs at the
+//! latency of min + add per cell. Several rows are therefore advanced together, column by
+//! column: row r's cell j needs only row r − 1's cells j − 1 and j, so the processor overlaps
+//! the chains. The operations and their order per cell are unchanged: the result is bit for
+//! bit that of the one-row loop (profile and before/after figures: bench/results/perf.md).
 
 use glam::DVec3;
 
@@ -10,6 +16,7 @@ use glam::DVec3;
 pub(crate) struct DtwRows {
     prev: Vec<f64>,
     curr: Vec<f64>,
+    /// The point distances of a block of rows, row-major.
     dist: Vec<f64>,
 }
 
@@ -18,7 +25,7 @@ impl DtwRows {
         Self {
             prev: Vec::with_capacity(len),
             curr: Vec::with_capacity(len),
-            dist: Vec::with_capacity(len),
+            dist: Vec::with_capacity(ROWS * len),
         }
     }
 }
@@ -30,6 +37,49 @@ fn min(a: f64, b: f64) -> f64 {
     } else {
         b
     }
+}
+
+/// Rows advanced together: four chains keep the min/add units busy; more buys little at
+/// SPD's path lengths (measured in bench/results/perf.md).
+const ROWS: usize = 4;
+
+/// Advances the DP by the `R` rows of `a_rows` (R = a_rows.len()) from `prev` (the row above)
+/// into `curr` (the last of them). Per cell exactly the operations of the one-row loop, in
+/// the same order. Returns whether a row ended in NaN.
+#[inline(always)]
+fn rows_block<const R: usize>(
+    a_rows: &[DVec3],
+    b: &[DVec3],
+    prev: &[f64],
+    curr: &mut [f64],
+    dist: &mut [f64],
+) -> bool {
+    let m = b.len();
+    let dist = &mut dist[..R * m];
+    for (r, ai) in a_rows.iter().enumerate().take(R) {
+        for (d, bj) in dist[r * m..(r + 1) * m].iter_mut().zip(b) {
+            *d = ai.distance(*bj);
+        }
+    }
+    let mut left = [0.0f64; R];
+    let mut above = prev[0];
+    for (r, l) in left.iter_mut().enumerate() {
+        *l = above + dist[r * m];
+        above = *l;
+    }
+    curr[0] = left[R - 1];
+    for j in 1..m {
+        // The row above: its cells j − 1 and j.
+        let (mut diag, mut up) = (prev[j - 1], prev[j]);
+        for (r, l) in left.iter_mut().enumerate() {
+            let cell = min(min(diag, up), *l) + dist[r * m + j];
+            diag = *l;
+            up = cell;
+            *l = cell;
+        }
+        curr[j] = left[R - 1];
+    }
+    left.iter().any(|l| l.is_nan())
 }
 
 /// DTW distance between `a` and `b`; 0 when both are empty, ∞ when one is. A NaN point
@@ -46,24 +96,20 @@ pub(crate) fn dtw(a: &[DVec3], b: &[DVec3], rows: &mut DtwRows) -> f64 {
     let DtwRows { prev, curr, dist } = rows;
     prev.resize(m, 0.0);
     curr.resize(m, 0.0);
-    dist.resize(m, 0.0);
+    dist.resize(ROWS * m, 0.0);
     let mut acc = 0.0;
     for (p, bj) in prev.iter_mut().zip(b) {
         acc += a[0].distance(*bj);
         *p = acc;
     }
     let mut poisoned = !acc.is_finite();
-    for ai in &a[1..] {
-        for (d, bj) in dist.iter_mut().zip(b) {
-            *d = ai.distance(*bj);
-        }
-        let mut left = prev[0] + dist[0];
-        curr[0] = left;
-        for ((c, d), w) in curr[1..].iter_mut().zip(&dist[1..]).zip(prev.windows(2)) {
-            left = min(min(w[0], w[1]), left) + d;
-            *c = left;
-        }
-        poisoned |= left.is_nan();
+    let mut blocks = a[1..].chunks_exact(ROWS);
+    for block in &mut blocks {
+        poisoned |= rows_block::<ROWS>(block, b, prev, curr, dist);
+        std::mem::swap(prev, curr);
+    }
+    for row in blocks.remainder().chunks(1) {
+        poisoned |= rows_block::<1>(row, b, prev, curr, dist);
         std::mem::swap(prev, curr);
     }
     if poisoned {
@@ -78,6 +124,29 @@ mod tests {
     use super::*;
     use crate::behavior::{dtw_distance, DtwScratch};
 
+    /// The one-row loop the paired kernel replaced.
+    fn one_row(a: &[DVec3], b: &[DVec3]) -> f64 {
+        let m = b.len();
+        let mut prev: Vec<f64> = b
+            .iter()
+            .scan(0.0, |acc, bj| {
+                *acc += a[0].distance(*bj);
+                Some(*acc)
+            })
+            .collect();
+        let mut curr = vec![0.0; m];
+        for ai in &a[1..] {
+            let mut left = prev[0] + ai.distance(b[0]);
+            curr[0] = left;
+            for j in 1..m {
+                left = min(min(prev[j - 1], prev[j]), left) + ai.distance(b[j]);
+                curr[j] = left;
+            }
+            std::mem::swap(&mut prev, &mut curr);
+        }
+        prev[m - 1]
+    }
+
     #[test]
     fn equals_the_reference_dtw() {
         let path = |n: usize, f: f64| -> Vec<DVec3> {
@@ -90,10 +159,21 @@ mod tests {
         };
         let mut rows = DtwRows::default();
         let mut s = DtwScratch::default();
-        for (n, m) in [(1, 1), (1, 7), (9, 1), (20, 40), (40, 40), (33, 17)] {
+        for (n, m) in [
+            (1, 1),
+            (1, 7),
+            (2, 5),
+            (3, 3),
+            (9, 1),
+            (20, 40),
+            (40, 40),
+            (33, 17),
+            (30, 30),
+        ] {
             let a = path(n, 0.07);
             let b = path(m, 0.05);
             let fast = dtw(&a, &b, &mut rows);
+            assert_eq!(fast.to_bits(), one_row(&a, &b).to_bits(), "{n}x{m}");
             let slow = dtw_distance(&a, &b, &mut s);
             assert!(
                 (fast - slow).abs() <= 1e-12 * slow.max(1.0),
