@@ -23,7 +23,7 @@ use shared_intent_bench::predictor_timing::{
     calibrate, hand_path, predictor, ring_goals, time_steps, StepKind,
 };
 use shared_intent_bench::scaling_plot::{plot_scaling, Curve};
-use shared_intent_bench::stats::cell;
+use shared_intent_bench::stats::{cell, median_p90};
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -32,6 +32,10 @@ struct Args {
     samples: usize,
     #[arg(long, default_value_t = 30.0)]
     sample_ms: f64,
+    /// Passes over each sweep; a point's figure is the median over the passes, so a burst
+    /// of load on the machine during one pass does not bend a curve.
+    #[arg(long, default_value_t = 3)]
+    rounds: usize,
     /// Where the PNGs go.
     #[arg(long, default_value = "docs/img")]
     img_dir: PathBuf,
@@ -86,6 +90,14 @@ fn measure(method: Method, p: Point, args: &Args) -> anyhow::Result<(f64, f64)> 
     ))
 }
 
+/// The medians over passes of the medians and of the p90s.
+fn median_pair(xs: &[(f64, f64)]) -> (f64, f64) {
+    let mut a: Vec<f64> = xs.iter().map(|x| x.0).collect();
+    let mut b: Vec<f64> = xs.iter().map(|x| x.1).collect();
+    let m = |v: &mut Vec<f64>| median_p90(v).map_or(f64::NAN, |x| x.0);
+    (m(&mut a), m(&mut b))
+}
+
 /// log(c_b / c_a) / log(x_b / x_a): the local exponent of the growth between two points.
 fn exponent(a: (f64, f64), b: (f64, f64)) -> f64 {
     (b.1 / a.1).ln() / (b.0 / a.0).ln()
@@ -106,9 +118,10 @@ fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let load = shared_intent_bench::cpu::load_average().unwrap_or([f64::NAN; 3]);
     let mut out = format!(
-        "scaling: steady SDD/SPD steps, thread CPU time, {} samples of ~{} ms per point, SPD horizon {}, load average {:.2}\n\n",
+        "scaling: steady SDD/SPD steps, thread CPU time, {} samples of ~{} ms per point and pass, median over {} passes, SPD horizon {}, load average {:.2}\n\n",
         args.samples,
         args.sample_ms,
+        args.rounds,
         SpdConfig::default().horizon,
         load[0]
     );
@@ -151,12 +164,22 @@ fn main() -> anyhow::Result<()> {
         out += "| value | SDD median µs | SDD p90 µs | SPD median µs | SPD p90 µs | SPD µs per goal |\n|---|---|---|---|---|---|\n";
         let mut sdd = Vec::new();
         let mut spd = Vec::new();
-        for &v in &sweep.values {
+        // [value][method] -> per-pass (median, p90)
+        let mut passes = vec![[Vec::new(), Vec::new()]; sweep.values.len()];
+        for pass in 0..args.rounds.max(1) {
+            for (i, &v) in sweep.values.iter().enumerate() {
+                let mut p = BASE;
+                (sweep.set)(&mut p, v);
+                eprintln!("{} = {v}, pass {}", sweep.name, pass + 1);
+                passes[i][0].push(measure(Method::Sdd, p, &args)?);
+                passes[i][1].push(measure(Method::Spd, p, &args)?);
+            }
+        }
+        for (&v, pass) in sweep.values.iter().zip(&passes) {
             let mut p = BASE;
             (sweep.set)(&mut p, v);
-            eprintln!("{} = {v}", sweep.name);
-            let a = measure(Method::Sdd, p, &args)?;
-            let b = measure(Method::Spd, p, &args)?;
+            let a = median_pair(&pass[0]);
+            let b = median_pair(&pass[1]);
             let _ = writeln!(
                 out,
                 "| {v} | {} | {} | {} | {} | {} |",
@@ -202,7 +225,10 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let target = Point { goals: 16, ..BASE };
-    let (med, p90) = measure(Method::Spd, target, &args)?;
+    let at_target: Vec<(f64, f64)> = (0..args.rounds.max(1))
+        .map(|_| measure(Method::Spd, target, &args))
+        .collect::<anyhow::Result<_>>()?;
+    let (med, p90) = median_pair(&at_target);
     let _ = writeln!(
         out,
         "Target point SPD, 16 goals, N = 20, K = 8, d = 3: median {} µs, p90 {} µs (target ≤ 200 µs median: {})\n",

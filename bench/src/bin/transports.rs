@@ -65,7 +65,8 @@ struct Row {
     latency: Pct,
     /// CPU seconds per process.
     cpu: BTreeMap<String, f64>,
-    /// Nominal length of the run, s.
+    /// Length of the run the CPU time is divided by, s: nominal (poses / rate) for the
+    /// pipelines, whose CPU includes start-up alike for all transports; measured for floors.
     seconds: f64,
     stale: u64,
 }
@@ -174,7 +175,8 @@ fn floor_row(
         lost: 0,
         latency: f.hop,
         cpu: [(order("ping"), f.ping_cpu), (order("pong"), f.pong_cpu)].into(),
-        seconds: pings as f64 / rate,
+        // Measured: a floor's pings wait for their replies, so a stalled pong stretches it.
+        seconds: f.seconds,
         stale: 0,
     })
 }
