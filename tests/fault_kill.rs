@@ -14,6 +14,7 @@ use ipc_types::{command_flags, Command, Topic};
 use shared_intent::services::cleanup;
 use shared_intent::services::clock::monotonic_ns;
 use shared_intent::services::ports::Ports;
+use shared_intent::services::PipelineConfig;
 
 const RATE_HZ: u64 = 100;
 const PERIOD_NS: u64 = 1_000_000_000 / RATE_HZ;
@@ -36,7 +37,8 @@ impl CommandTap {
         let (prefix, s, st) = (prefix.to_string(), seen.clone(), stop.clone());
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let thread = std::thread::spawn(move || {
-            let ports = Ports::new(&prefix, "test_tap", 64).expect("tap node");
+            let ports = Ports::new(&prefix, "test_tap", PipelineConfig::default().queue_depth)
+                .expect("tap node");
             let sub = ports
                 .subscriber::<Command>(Topic::Command, false)
                 .expect("tap subscriber");

@@ -16,6 +16,7 @@ use std::time::Duration;
 use common::*;
 use ipc_types::{Intent, Topic};
 use shared_intent::services::ports::Ports;
+use shared_intent::services::PipelineConfig;
 
 const NOBODY: u32 = 65534;
 
@@ -148,7 +149,8 @@ fn intent_counts(prefix: &str, wait: Duration) -> std::thread::JoinHandle<Vec<u3
     let prefix = prefix.to_string();
     let (ready_tx, ready_rx) = mpsc::channel();
     let handle = std::thread::spawn(move || {
-        let ports = Ports::new(&prefix, "test_tap", 64).expect("tap node");
+        let ports = Ports::new(&prefix, "test_tap", PipelineConfig::default().queue_depth)
+            .expect("tap node");
         let sub = ports
             .subscriber::<Intent>(Topic::Intent, false)
             .expect("tap subscriber");

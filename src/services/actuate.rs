@@ -13,7 +13,7 @@ use super::config::PipelineConfig;
 use super::hdr_log::HdrIntervalLog;
 use super::latency::StageLatency;
 use super::ports::{Out, Ports};
-use super::report::{push_segment, ServiceReport};
+use super::report::ServiceReport;
 use super::shutdown;
 use super::wait::Waiter;
 
@@ -107,6 +107,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     let timeout_ns = cfg.actuate.command_timeout_ms * 1_000_000;
     let mut arm = Arm::new(cfg.actuate.start);
     let mut report = ServiceReport::new("actuate");
+    report.reserve_goals();
     let mut seq = SeqTracker::new();
     let mut e2e = StageLatency::new(cfg.budgets.end_to_end);
     let mut hop = StageLatency::new(cfg.budgets.blend_to_actuate);
@@ -138,7 +139,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                 continue;
             }
             report.first_seq.get_or_insert(cmd.seq);
-            push_segment(&mut report.goals, cmd.seq, cmd.goal_id);
+            report.note_goal(cmd.seq, cmd.goal_id);
             if cmd.flags & command_flags::ASSISTED != 0 {
                 report.assisted += 1;
             }

@@ -209,7 +209,9 @@ pub struct PipelineConfig {
     /// Pose rate, Hz.
     pub rate_hz: f64,
     /// Subscriber queue depth of every topic: how many messages a slow reader may fall behind
-    /// before the oldest are overwritten (and counted as lost).
+    /// before the oldest are overwritten (and counted as lost). 512 rides out stalls of half a
+    /// second at 1 kHz (with 64, a 10-min soak on a 2-core machine under load 10 lost 26
+    /// commands in stalls of up to 114 ms); the stages still act on the newest input only.
     pub queue_depth: usize,
     pub wait: WaitConfig,
     /// SCHED_FIFO priority (1-99) for the service processes, 0 for the normal scheduler.
@@ -230,7 +232,7 @@ impl Default for PipelineConfig {
         Self {
             prefix: ipc_types::DEFAULT_PREFIX.into(),
             rate_hz: 50.0,
-            queue_depth: 64,
+            queue_depth: 512,
             wait: WaitConfig::default(),
             realtime_priority: 0,
             budgets: Budgets::default(),

@@ -178,7 +178,21 @@ pub fn summarize(
         })
         .collect();
     let budget_misses = stages.iter().map(|(k, v)| (k.clone(), v.misses)).collect();
-    let range = actuate.first_seq.zip(actuate.last_seq);
+    // Scored only as far as both goal records reach.
+    let recorded_until = [publish.goals_truncated_at, actuate.goals_truncated_at]
+        .into_iter()
+        .flatten()
+        .min();
+    let range = actuate
+        .first_seq
+        .zip(actuate.last_seq)
+        .map(|(first, last)| {
+            (
+                first,
+                recorded_until.map_or(last, |t| last.min(t.saturating_sub(1))),
+            )
+        })
+        .filter(|(first, last)| first <= last);
     RunSummary {
         poses_published: publish.sent,
         commands_received: actuate.received,

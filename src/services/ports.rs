@@ -29,6 +29,8 @@ pub struct Ports {
     node: Node<Ipc>,
     names: ServiceNames,
     queue_depth: usize,
+    /// Topics already warned about (one bit per [`Topic`]), so polling code does not repeat it.
+    warned: std::cell::Cell<u32>,
 }
 
 impl Ports {
@@ -54,6 +56,7 @@ impl Ports {
             node,
             names,
             queue_depth,
+            warned: std::cell::Cell::new(0),
         })
     }
 
@@ -77,8 +80,12 @@ impl Ports {
         topic: Topic,
     ) -> anyhow::Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>>
     {
+        use iceoryx2::service::builder::publish_subscribe::{
+            PublishSubscribeOpenError as Open, PublishSubscribeOpenOrCreateError as OpenOrCreate,
+        };
         let name = self.service_name(topic)?;
-        self.node
+        let ours = self
+            .node
             .service_builder(&name)
             .publish_subscribe::<T>()
             .max_publishers(MAX_PUBLISHERS)
@@ -86,22 +93,77 @@ impl Ports {
             .subscriber_max_buffer_size(self.queue_depth.max(1))
             .history_size(topic.history())
             .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| anyhow!("cannot open publish-subscribe service {name}: {e:?}"))
+            .open_or_create();
+        match ours {
+            Ok(service) => Ok(service),
+            // Another process created the topic with smaller limits (a foreign peer on its
+            // defaults, a tool with another queue depth): join it as it is rather than refuse
+            // to run; its limits then apply, and what they cost shows as lost messages.
+            Err(OpenOrCreate::PublishSubscribeOpenError(
+                e @ (Open::DoesNotSupportRequestedMinBufferSize
+                | Open::DoesNotSupportRequestedMinHistorySize
+                | Open::DoesNotSupportRequestedAmountOfPublishers
+                | Open::DoesNotSupportRequestedAmountOfSubscribers),
+            )) => {
+                self.warn_once(topic as u32, name.as_str(), &format!("{e:?}"));
+                self.node
+                    .service_builder(&name)
+                    .publish_subscribe::<T>()
+                    .open()
+                    .map_err(|e| anyhow!("cannot open publish-subscribe service {name}: {e:?}"))
+            }
+            Err(e) => Err(anyhow!(
+                "cannot open publish-subscribe service {name}: {e:?}"
+            )),
+        }
     }
 
     fn event(
         &self,
         topic: Topic,
     ) -> anyhow::Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>> {
+        use iceoryx2::service::builder::event::{
+            EventOpenError as Open, EventOpenOrCreateError as OpenOrCreate,
+        };
         let name = self.service_name(topic)?;
-        self.node
+        let ours = self
+            .node
             .service_builder(&name)
             .event()
             .max_notifiers(MAX_PUBLISHERS)
             .max_listeners(MAX_SUBSCRIBERS)
-            .open_or_create()
-            .map_err(|e| anyhow!("cannot open event service {name}: {e:?}"))
+            .open_or_create();
+        match ours {
+            Ok(service) => Ok(service),
+            // As for the topic itself (see `pubsub`).
+            Err(OpenOrCreate::EventOpenError(
+                e @ (Open::DoesNotSupportRequestedAmountOfNotifiers
+                | Open::DoesNotSupportRequestedAmountOfListeners),
+            )) => {
+                self.warn_once(
+                    topic as u32 + 16,
+                    &format!("{name} (event)"),
+                    &format!("{e:?}"),
+                );
+                self.node
+                    .service_builder(&name)
+                    .event()
+                    .open()
+                    .map_err(|e| anyhow!("cannot open event service {name}: {e:?}"))
+            }
+            Err(e) => Err(anyhow!("cannot open event service {name}: {e:?}")),
+        }
+    }
+
+    /// `slot`: the topic's index, plus 16 for its event service.
+    fn warn_once(&self, slot: u32, what: &str, why: &str) {
+        let bit = 1u32 << slot;
+        if self.warned.get() & bit == 0 {
+            self.warned.set(self.warned.get() | bit);
+            eprintln!(
+                "warning: {what} was created by another process with smaller limits ({why}); joining it as it is"
+            );
+        }
     }
 
     /// A publisher on `topic` that wakes the topic's listeners after every send.

@@ -9,7 +9,7 @@ use ipc_types::{Command, GoalSet, HandPose, Intent, Topic};
 use super::clock::{monotonic_ns, sleep_until_ns, tighten_timer_slack};
 use super::config::PipelineConfig;
 use super::ports::{Out, Ports};
-use super::report::{push_segment, ServiceReport};
+use super::report::ServiceReport;
 use super::shutdown;
 use super::source::PoseSource;
 
@@ -62,6 +62,7 @@ pub fn run(cfg: &PipelineConfig, source: &mut dyn PoseSource) -> anyhow::Result<
     }
     tighten_timer_slack();
     let mut report = ServiceReport::new("publish");
+    report.reserve_goals();
     let period = cfg.period_ns();
     let start = monotonic_ns();
     let mut seq = 0u64;
@@ -85,7 +86,7 @@ pub fn run(cfg: &PipelineConfig, source: &mut dyn PoseSource) -> anyhow::Result<
             let id = p.true_goal.map_or(ipc_types::NONE, |g| {
                 set.ids[g as usize % ipc_types::MAX_GOALS]
             });
-            push_segment(&mut report.goals, seq, id);
+            report.note_goal(seq, id);
         }
         report.first_seq.get_or_insert(seq);
         report.last_seq = Some(seq);

@@ -27,6 +27,12 @@ pub fn push_segment(segments: &mut Vec<GoalSegment>, seq: u64, goal_id: u32) {
     }
 }
 
+/// Most goal segments a report keeps: 256 KiB, reserved (and touched) when the service
+/// starts, so a long run's record of goal changes never grows the process. A run that changes
+/// goals more often than this (stale intents flapping under overload) stops recording and
+/// says from which seq.
+pub const GOAL_SEGMENT_CAP: usize = 16_384;
+
 /// The goal id in force at `seq`.
 pub fn goal_at(segments: &[GoalSegment], seq: u64) -> Option<u32> {
     let i = segments.partition_point(|s| s.from_seq <= seq);
@@ -60,6 +66,9 @@ pub struct ServiceReport {
     pub goals: Vec<GoalSegment>,
     pub first_seq: Option<u64>,
     pub last_seq: Option<u64>,
+    /// The first seq whose goal could not be recorded (the list reached [`GOAL_SEGMENT_CAP`]).
+    #[serde(default)]
+    pub goals_truncated_at: Option<u64>,
     /// actuate: the arm's final position.
     pub final_position: Option<[f64; 3]>,
     pub seconds: f64,
@@ -71,6 +80,32 @@ impl ServiceReport {
             role: role.into(),
             ..Self::default()
         }
+    }
+
+    /// Reserves the goal record in full now, while the service starts (see
+    /// [`GOAL_SEGMENT_CAP`]).
+    pub fn reserve_goals(&mut self) {
+        self.goals.resize(
+            GOAL_SEGMENT_CAP,
+            GoalSegment {
+                from_seq: 0,
+                goal_id: 0,
+            },
+        );
+        self.goals.clear();
+    }
+
+    /// Records that `goal_id` is in force from `seq`, up to [`GOAL_SEGMENT_CAP`] changes.
+    pub fn note_goal(&mut self, seq: u64, goal_id: u32) {
+        if self.goals_truncated_at.is_some() {
+            return;
+        }
+        let changes = self.goals.last().is_none_or(|s| s.goal_id != goal_id);
+        if changes && self.goals.len() == GOAL_SEGMENT_CAP {
+            self.goals_truncated_at = Some(seq);
+            return;
+        }
+        push_segment(&mut self.goals, seq, goal_id);
     }
 
     pub fn note_invalid(&mut self, reason: impl std::fmt::Display) {
@@ -138,6 +173,23 @@ pub fn latency_table<'a>(rows: impl Iterator<Item = (&'a String, &'a LatencySumm
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_goal_record_is_bounded_and_says_where_it_stopped() {
+        let mut r = ServiceReport::new("actuate");
+        r.reserve_goals();
+        let cap = r.goals.capacity();
+        for seq in 0..(2 * GOAL_SEGMENT_CAP as u64) {
+            r.note_goal(seq, (seq % 2) as u32);
+        }
+        assert_eq!(r.goals.len(), GOAL_SEGMENT_CAP);
+        assert_eq!(r.goals.capacity(), cap, "the record reallocated");
+        assert_eq!(r.goals_truncated_at, Some(GOAL_SEGMENT_CAP as u64));
+        let mut r = ServiceReport::new("publish");
+        r.note_goal(5, 1);
+        r.note_goal(6, 1);
+        assert_eq!(r.goals.len(), 1);
+    }
 
     #[test]
     fn segments_run_length_encode() {
