@@ -210,6 +210,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     report
         .latency
         .insert("blend_to_actuate".into(), hop.summary());
+    report.wait = waiter.stats();
     report.seconds = (monotonic_ns() - started) as f64 * 1e-9;
     Ok(report)
 }

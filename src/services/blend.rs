@@ -146,6 +146,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     report
         .latency
         .insert("infer_to_blend".into(), infer_to_blend.summary());
+    report.wait = waiter.stats();
     report.seconds = (monotonic_ns() - started) as f64 * 1e-9;
     Ok(report)
 }

@@ -81,6 +81,7 @@ pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceR
     report
         .latency
         .insert("inference".into(), inference.summary());
+    report.wait = waiter.stats();
     report.seconds = (monotonic_ns() - started) as f64 * 1e-9;
     Ok(report)
 }

@@ -79,6 +79,9 @@ pub struct RunSummary {
     pub cpu_seconds: f64,
     /// The full per-stage summaries (with budgets).
     pub stages: BTreeMap<String, super::latency::LatencySummary>,
+    /// How each reader's input found it waiting (see [`super::wait::WaitStats`]).
+    #[serde(default)]
+    pub wait_stats: BTreeMap<String, super::wait::WaitStats>,
     /// Resident memory per service over the run.
     #[serde(default)]
     pub memory: BTreeMap<String, RssFigures>,
@@ -218,6 +221,11 @@ pub fn summarize(
         cpu_seconds: 0.0,
         stages,
         memory: BTreeMap::new(),
+        wait_stats: [("infer", infer), ("blend", blend), ("actuate", actuate)]
+            .into_iter()
+            .filter(|(_, r)| r.wait.total() > 0)
+            .map(|(role, r)| (role.to_string(), r.wait))
+            .collect(),
     }
 }
 
@@ -236,6 +244,13 @@ impl RunSummary {
         );
         for (role, reason) in &self.invalid_reasons {
             s += &format!("  {role} refused a message: {reason}\n");
+        }
+        for (role, w) in &self.wait_stats {
+            let pct = |n: u64| 100.0 * n as f64 / w.total().max(1) as f64;
+            s += &format!(
+                "  {role}: inputs found {:.0} % while spinning, {:.0} % after a sleep, {:.0} % after blocking, {:.0} % without waiting\n",
+                pct(w.while_spinning), pct(w.after_sleep), pct(w.after_block), pct(w.without_waiting)
+            );
         }
         if !self.memory.is_empty() {
             s += "  RSS KiB (start → end, peak):";

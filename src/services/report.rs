@@ -69,6 +69,9 @@ pub struct ServiceReport {
     /// The first seq whose goal could not be recorded (the list reached [`GOAL_SEGMENT_CAP`]).
     #[serde(default)]
     pub goals_truncated_at: Option<u64>,
+    /// How the main input found the service waiting (blend: its wait for intents).
+    #[serde(default)]
+    pub wait: super::wait::WaitStats,
     /// actuate: the arm's final position.
     pub final_position: Option<[f64; 3]>,
     pub seconds: f64,
@@ -138,6 +141,14 @@ impl ServiceReport {
         );
         if let Some(r) = &self.first_invalid {
             s += &format!("  first invalid message: {r}\n");
+        }
+        let w = &self.wait;
+        if w.total() > 0 {
+            let pct = |n: u64| 100.0 * n as f64 / w.total() as f64;
+            s += &format!(
+                "  inputs found: {:.0} % while spinning, {:.0} % after a sleep, {:.0} % after blocking, {:.0} % without waiting\n",
+                pct(w.while_spinning), pct(w.after_sleep), pct(w.after_block), pct(w.without_waiting)
+            );
         }
         if !self.latency.is_empty() {
             s += &latency_table(self.latency.iter());

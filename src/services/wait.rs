@@ -108,16 +108,56 @@ impl Pacer {
     }
 }
 
+/// How a service's inputs found it waiting: the figures to tune the hybrid by (inputs caught
+/// while spinning cost ~1 µs; after an oversleep or an event wake-up, tens of µs).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct WaitStats {
+    /// Found by the poll right after a spin step.
+    pub while_spinning: u64,
+    /// Already waiting when a timed sleep ended (the sleep overshot).
+    pub after_sleep: u64,
+    /// Found after blocking on the event service.
+    pub after_block: u64,
+    /// Found without waiting at all (the input was there at the first poll).
+    pub without_waiting: u64,
+}
+
+impl WaitStats {
+    pub fn add(&mut self, other: &WaitStats) {
+        self.while_spinning += other.while_spinning;
+        self.after_sleep += other.after_sleep;
+        self.after_block += other.after_block;
+        self.without_waiting += other.without_waiting;
+    }
+
+    pub fn total(&self) -> u64 {
+        self.while_spinning + self.after_sleep + self.after_block + self.without_waiting
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LastWait {
+    None,
+    Spun,
+    Slept,
+    Blocked,
+}
+
 /// One service's waiting policy.
 #[derive(Debug, Clone, Copy)]
 pub struct Waiter {
     mode: WaitMode,
     spin_before_ns: u64,
+    /// The hybrid's current lead before the due time, ≥ `spin_before_ns` (see `adapt_lead`).
+    lead_ns: f64,
+    max_lead_ns: f64,
     spin_after_ns: u64,
     spin_yield: bool,
     pacer: Pacer,
     /// The last idle() ended a sleep (not a spin or an event wake-up).
     just_slept: bool,
+    last_wait: LastWait,
+    stats: WaitStats,
 }
 
 impl Waiter {
@@ -128,10 +168,14 @@ impl Waiter {
         Self {
             mode: cfg.mode,
             spin_before_ns: cfg.spin_before_us * 1000,
+            lead_ns: (cfg.spin_before_us * 1000) as f64,
+            max_lead_ns: ((cfg.spin_before_us * 1000) as f64).max(period_ns as f64 / 4.0),
             spin_after_ns: cfg.spin_after_us * 1000,
             spin_yield: cfg.spin_yield,
             pacer: Pacer::new(period_ns),
             just_slept: false,
+            last_wait: LastWait::None,
+            stats: WaitStats::default(),
         }
     }
 
@@ -141,6 +185,38 @@ impl Waiter {
         let censored = self.just_slept;
         self.pacer.on_arrival(seq, stamp_ns, now_ns, censored);
         self.just_slept = false;
+        self.adapt_lead();
+        let counter = match self.last_wait {
+            LastWait::None => &mut self.stats.without_waiting,
+            LastWait::Spun => &mut self.stats.while_spinning,
+            LastWait::Slept => &mut self.stats.after_sleep,
+            LastWait::Blocked => &mut self.stats.after_block,
+        };
+        *counter += 1;
+        self.last_wait = LastWait::None;
+    }
+
+    /// Wake-up latency varies with the machine's load: an input that was already waiting when
+    /// a timed sleep ended means the lead was too short, and it grows by half; an input caught
+    /// while spinning shrinks it by 1 %. That settles where about 2-3 % of the inputs are
+    /// overslept, the lead tracking the wake-up latency's tail instead of a fixed guess,
+    /// between `spin_before_us` and a quarter period.
+    fn adapt_lead(&mut self) {
+        let least = self.spin_before_ns as f64;
+        match self.last_wait {
+            LastWait::Slept => self.lead_ns = (self.lead_ns * 1.5 + 5_000.0).min(self.max_lead_ns),
+            LastWait::Spun => self.lead_ns = (self.lead_ns * 0.99).max(least),
+            _ => {}
+        }
+    }
+
+    /// The current lead of the hybrid's wake-up before the due time, ns.
+    pub fn lead_ns(&self) -> u64 {
+        self.lead_ns as u64
+    }
+
+    pub fn stats(&self) -> WaitStats {
+        self.stats
     }
 
     pub fn pacer(&self) -> &Pacer {
@@ -171,24 +247,31 @@ impl Waiter {
                 self.spin_once();
                 Ok(())
             }
-            WaitMode::Event => self.block(input, deadline_ns),
+            WaitMode::Event => {
+                self.last_wait = LastWait::Blocked;
+                self.block(input, deadline_ns)
+            }
             WaitMode::Hybrid => {
                 let now = monotonic_ns();
                 let Some(due) = self.pacer.next_due_ns() else {
+                    self.last_wait = LastWait::Blocked;
                     return self.block(input, deadline_ns);
                 };
-                if now + self.spin_before_ns < due {
-                    let mut wake = due - self.spin_before_ns;
+                let lead = self.lead_ns as u64;
+                if now + lead < due {
+                    let mut wake = due - lead;
                     if let Some(d) = deadline_ns {
                         wake = wake.min(d);
                     }
                     sleep_until_ns(wake.min(now + MAX_BLOCK_NS));
                     self.just_slept = true;
+                    self.last_wait = LastWait::Slept;
                     Ok(())
                 } else if now < due + self.spin_after_ns && deadline_ns.is_none_or(|d| now < d) {
                     self.spin_once();
                     Ok(())
                 } else {
+                    self.last_wait = LastWait::Blocked;
                     self.block(input, deadline_ns)
                 }
             }
@@ -196,7 +279,8 @@ impl Waiter {
     }
 
     #[inline]
-    fn spin_once(&self) {
+    fn spin_once(&mut self) {
+        self.last_wait = LastWait::Spun;
         if self.spin_yield {
             // SAFETY: sched_yield has no preconditions.
             unsafe { libc::sched_yield() };
