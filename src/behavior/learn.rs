@@ -113,6 +113,11 @@ pub struct SedsTuning {
     pub speed_weight_gamma: f64,
     /// SEDS optimisations from different GMM initialisations; the lowest training cost wins.
     pub restarts: usize,
+    /// Weight of the direction term 1 − cos(f̂, ξ̇) of the MSE objective (see
+    /// [`SedsProblem::direction_weight`]); 0 = none. Absent in model files written before
+    /// the term existed, which were learned without it.
+    #[serde(default)]
+    pub direction_weight: f64,
 }
 
 impl Default for SedsTuning {
@@ -123,6 +128,7 @@ impl Default for SedsTuning {
             density_weight: 1e-2,
             speed_weight_gamma: 0.5,
             restarts: 1,
+            direction_weight: 0.0,
         }
     }
 }
@@ -233,6 +239,10 @@ pub fn learn_tuned(
         delta: tuning.delta,
         sigma_floor: tuning.sigma_floor,
         density_weight: tuning.density_weight,
+        direction_weight: match opts.objective {
+            Objective::Mse => tuning.direction_weight,
+            Objective::Likelihood => 0.0,
+        },
     };
     let lopts = LbfgsOptions {
         max_iterations: opts.max_iterations,

@@ -50,7 +50,17 @@ pub struct SedsProblem {
     pub sigma_floor: f64,
     /// Per-sample weights of the MSE term (empty: all 1).
     pub weights: Vec<f64>,
+    /// Weight of the direction term added to the MSE objective: the mean over the moving
+    /// samples of 1 − cos(f̂(ξ_i), ξ̇_i), the LASA direction error ė itself (with |f̂|
+    /// smoothed by [`DIRECTION_EPS`] so the term stays differentiable at f̂ = 0). The MSE
+    /// is dominated by the fast middle of each motion; ė weighs every sample alike, so
+    /// the slow starts and ends, where held-out motions begin, count as much as the rest.
+    pub direction_weight: f64,
 }
+
+/// Smoothing of |f̂| in the direction term: cos is computed as f̂·v̂ / sqrt(|f̂|² + ε²)
+/// (normalised units, where the RMS speed is 1), so its gradient is bounded near f̂ = 0.
+pub const DIRECTION_EPS: f64 = 1e-2;
 
 /// One component in natural form (row-major d×d matrices).
 #[derive(Debug, Clone, PartialEq)]
@@ -191,6 +201,7 @@ impl SedsProblem {
         let pc = self.per_component();
         let lik = self.cost == Cost::Likelihood;
         let lambda = self.density_weight;
+        let dir_w = self.direction_weight;
         let ln2pi = (2.0 * std::f64::consts::PI).ln();
         // Unpack into fixed-size form.
         let wmax = (0..k).map(|c| th[c * pc]).fold(f64::NEG_INFINITY, f64::max);
@@ -259,8 +270,21 @@ impl SedsProblem {
                     }
                 }
                 let wi = self.weights.get(i).copied().unwrap_or(1.0);
-                let g: [f64; D] = std::array::from_fn(|a| wi * (fx[a] - v[a]));
+                let mut g: [f64; D] = std::array::from_fn(|a| wi * (fx[a] - v[a]));
                 cost += 0.5 * norm2(&g) / wi.max(f64::MIN_POSITIVE) - lambda * (lmax + s.ln());
+                if dir_w > 0.0 {
+                    let vn = norm2(&v).sqrt();
+                    if vn > 1e-12 {
+                        // c = f̂·v̂ / r, r = sqrt(|f̂|² + ε²); ∂c/∂f̂ = v̂/r − c f̂/r².
+                        let r2 = norm2(&fx) + DIRECTION_EPS * DIRECTION_EPS;
+                        let r = r2.sqrt();
+                        let c = (0..D).map(|a| fx[a] * v[a]).sum::<f64>() / (vn * r);
+                        cost += dir_w * (1.0 - c);
+                        for a in 0..D {
+                            g[a] -= dir_w * (v[a] / (vn * r) - c * fx[a] / r2);
+                        }
+                    }
+                }
                 for c in 0..k {
                     let h = l[c];
                     let cc = h * ((0..D).map(|a| g[a] * (y[c][a] - fx[a])).sum::<f64>() - lambda);
@@ -571,6 +595,7 @@ mod tests {
             density_weight: 0.05,
             sigma_floor: 0.02,
             weights: (0..n).map(|i| 0.5 + (i % 3) as f64).collect(),
+            direction_weight: 0.3,
         };
         let th: Vec<f64> = (0..p.len()).map(|_| rng.gen_range(-0.6..0.6)).collect();
         (p, th)

@@ -56,6 +56,20 @@ struct Args {
     /// SEDS optimisations per shape from different GMM initialisations (lowest cost wins).
     #[arg(long, default_value_t = SedsTuning::default().restarts)]
     restarts: usize,
+    /// Weight of the direction term 1 − cos(f̂, ξ̇) added to the MSE (0 = none).
+    #[arg(long, default_value_t = SedsTuning::default().direction_weight)]
+    direction_weight: f64,
+    /// Moving-average window (samples) of the preprocessing; 1 = none (the protocol).
+    #[arg(long, default_value_t = 1)]
+    smoothing: usize,
+    /// Demonstrations learned from (the protocol: 0-3). With `--test-demos 3` and
+    /// `--train-demos 0-2` the "test" columns are a validation split of the training demos,
+    /// for choosing options without looking at demos 4-6.
+    #[arg(long, default_value = "0-3", value_parser = shared_intent::behavior::preprocess::parse_range)]
+    train_demos: (usize, usize),
+    /// Demonstrations scored as "test" (the protocol: 4-6).
+    #[arg(long, default_value = "4-6", value_parser = shared_intent::behavior::preprocess::parse_range)]
+    test_demos: (usize, usize),
     /// Objective: mse or likelihood.
     #[arg(long, default_value = "mse")]
     objective: String,
@@ -138,6 +152,7 @@ fn main() -> anyhow::Result<()> {
         density_weight: args.density_weight,
         speed_weight_gamma: args.speed_weight_gamma,
         restarts: args.restarts,
+        direction_weight: args.direction_weight,
     };
     let mut rows = Vec::new();
     for path in &shapes {
@@ -153,7 +168,8 @@ fn main() -> anyhow::Result<()> {
             max_iterations: args.max_iterations,
             ..LearnOptions::default()
         };
-        opts.preprocessing.train_demos = Some((0, 3));
+        opts.preprocessing.train_demos = Some(args.train_demos);
+        opts.preprocessing.smoothing_window = args.smoothing;
         opts.preprocessing.subsample = args.subsample;
         opts.seed = args.seed;
         opts.preprocessing.trim_speed_fraction = args.trim;
@@ -170,7 +186,7 @@ fn main() -> anyhow::Result<()> {
         times.sort_by(f64::total_cmp);
         let train_set = preprocess(&demos, &model.preprocessing)?;
         let mut test_p = model.preprocessing.clone();
-        test_p.train_demos = Some((4, 6));
+        test_p.train_demos = Some(args.test_demos);
         let test_set = preprocess(&demos, &test_p)?;
         let eig = model.params.max_sym_eig();
         let (train, grid) = metrics::evaluate(model.gmr(), eig, &train_set);
@@ -202,9 +218,10 @@ fn main() -> anyhow::Result<()> {
 
 fn print_table(rows: &[Row], args: &Args) {
     println!(
-        "Protocol: train demos 0-3, test 4-6, every {} sample(s), K by BIC up to {}, objective {}, L-BFGS ≤ {} iterations, seed {}, trim {}; tuning δ {}, Σ floor {}, density weight {}, speed-weight γ {}, restarts {}; time = median of {} learning run(s).\n",
-        args.subsample, args.k_max, args.objective, args.max_iterations, args.seed, args.trim,
-        args.delta, args.sigma_floor, args.density_weight, args.speed_weight_gamma, args.restarts, args.repeats.max(1)
+        "Protocol: train demos {}-{}, test {}-{}, every {} sample(s), smoothing {}, K by BIC up to {}, objective {}, L-BFGS ≤ {} iterations, seed {}, trim {}; tuning δ {}, Σ floor {}, density weight {}, speed-weight γ {}, direction weight {}, restarts {}; time = median of {} learning run(s).\n",
+        args.train_demos.0, args.train_demos.1, args.test_demos.0, args.test_demos.1,
+        args.subsample, args.smoothing, args.k_max, args.objective, args.max_iterations, args.seed, args.trim,
+        args.delta, args.sigma_floor, args.density_weight, args.speed_weight_gamma, args.direction_weight, args.restarts, args.repeats.max(1)
     );
     println!("| shape | K | train vRMSE | test vRMSE | SEDS train / test vRMSE | train ė | test ė | SEDS train / test ė | test ė floor | train DTWD | test DTWD | max eig(A+Aᵀ) | converged | learn s |");
     println!(
