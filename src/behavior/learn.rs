@@ -118,6 +118,10 @@ pub struct SedsTuning {
     /// the term existed, which were learned without it.
     #[serde(default)]
     pub direction_weight: f64,
+    /// Weight of the local-fit term Σ_k h_k ½|A^k ξ − ξ̇|² of the MSE objective (see
+    /// [`SedsProblem::local_fit_weight`]); 0 = none. Absent in older model files.
+    #[serde(default)]
+    pub local_fit_weight: f64,
 }
 
 impl Default for SedsTuning {
@@ -129,6 +133,7 @@ impl Default for SedsTuning {
             speed_weight_gamma: 0.5,
             restarts: 1,
             direction_weight: 0.0,
+            local_fit_weight: 0.0,
         }
     }
 }
@@ -241,6 +246,10 @@ pub fn learn_tuned(
         density_weight: tuning.density_weight,
         direction_weight: match opts.objective {
             Objective::Mse => tuning.direction_weight,
+            Objective::Likelihood => 0.0,
+        },
+        local_fit_weight: match opts.objective {
+            Objective::Mse => tuning.local_fit_weight,
             Objective::Likelihood => 0.0,
         },
     };

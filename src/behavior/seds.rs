@@ -56,6 +56,14 @@ pub struct SedsProblem {
     /// is dominated by the fast middle of each motion; ė weighs every sample alike, so
     /// the slow starts and ends, where held-out motions begin, count as much as the rest.
     pub direction_weight: f64,
+    /// Weight μ of the local-fit term added to the MSE objective: μ times the mean over
+    /// the samples of Σ_k h_k(ξ_i) ½|A^k ξ_i − ξ̇_i|², i.e. every component must fit the
+    /// samples it is responsible for, not only the mixture. The plain MSE lets two
+    /// overlapping components with large, opposite rotations cancel on the
+    /// demonstrations; a little away from them the balance tips and the field turns
+    /// fast and wrong, which is where held-out motions start (Σ_k h_k|y_k − ξ̇|² =
+    /// |f̂ − ξ̇|² + Σ_k h_k|y_k − f̂|², so the term penalises that disagreement).
+    pub local_fit_weight: f64,
 }
 
 /// Smoothing of |f̂| in the direction term: cos is computed as f̂·v̂ / sqrt(|f̂|² + ε²)
@@ -202,6 +210,7 @@ impl SedsProblem {
         let lik = self.cost == Cost::Likelihood;
         let lambda = self.density_weight;
         let dir_w = self.direction_weight;
+        let local_w = self.local_fit_weight;
         let ln2pi = (2.0 * std::f64::consts::PI).ln();
         // Unpack into fixed-size form.
         let wmax = (0..k).map(|c| th[c * pc]).fold(f64::NEG_INFINITY, f64::max);
@@ -222,6 +231,7 @@ impl SedsProblem {
         let mut y = [[0.0f64; D]; MAX_COMPONENTS];
         let mut u = [[0.0f64; D]; MAX_COMPONENTS];
         let mut w = [[0.0f64; D]; MAX_COMPONENTS];
+        let mut e_loc = [0.0f64; MAX_COMPONENTS];
         for i in 0..n {
             let x: [f64; D] = std::array::from_fn(|a| self.x[i * D + a]);
             let v: [f64; D] = std::array::from_fn(|a| self.v[i * D + a]);
@@ -285,15 +295,33 @@ impl SedsProblem {
                         }
                     }
                 }
+                // Local-fit term: μ Σ_k h_k ½ w_i |A^k ξ_i − ξ̇_i|², its mean over components
+                // e_bar; ∂/∂l_c = μ h_c (e_c − e_bar), ∂/∂y_c = μ h_c w_i (y_c − ξ̇).
+                let mut e_bar = 0.0;
+                if local_w > 0.0 {
+                    for c in 0..k {
+                        let e: [f64; D] = std::array::from_fn(|a| y[c][a] - v[a]);
+                        e_loc[c] = 0.5 * wi * norm2(&e);
+                        e_bar += l[c] * e_loc[c];
+                    }
+                    cost += local_w * e_bar;
+                }
                 for c in 0..k {
                     let h = l[c];
-                    let cc = h * ((0..D).map(|a| g[a] * (y[c][a] - fx[a])).sum::<f64>() - lambda);
+                    let mut cc =
+                        h * ((0..D).map(|a| g[a] * (y[c][a] - fx[a])).sum::<f64>() - lambda);
+                    if local_w > 0.0 {
+                        cc += local_w * h * (e_loc[c] - e_bar);
+                    }
                     let a = &mut acc[c];
                     a.add_common(cc, &u[c]);
                     for p in 0..D {
-                        let hg = h * g[p];
+                        let mut dy = h * g[p];
+                        if local_w > 0.0 {
+                            dy += local_w * h * wi * (y[c][p] - v[p]);
+                        }
                         for q in 0..D {
-                            a.g_a[p][q] += hg * x[q];
+                            a.g_a[p][q] += dy * x[q];
                         }
                     }
                 }
@@ -596,6 +624,7 @@ mod tests {
             sigma_floor: 0.02,
             weights: (0..n).map(|i| 0.5 + (i % 3) as f64).collect(),
             direction_weight: 0.3,
+            local_fit_weight: 0.4,
         };
         let th: Vec<f64> = (0..p.len()).map(|_| rng.gen_range(-0.6..0.6)).collect();
         (p, th)

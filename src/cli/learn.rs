@@ -7,8 +7,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::behavior::preprocess::parse_range;
 use crate::behavior::{
-    learn, load_demos, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective,
-    Preprocessing, MAX_COMPONENTS,
+    learn_tuned, load_demos, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective,
+    Preprocessing, SedsTuning, MAX_COMPONENTS,
 };
 
 /// Arguments of `shared-intent learn`.
@@ -53,6 +53,13 @@ pub struct LearnArgs {
     /// L-BFGS iteration limit.
     #[arg(long, default_value_t = LearnOptions::default().max_iterations)]
     pub max_iterations: usize,
+    /// Weight λ of the direction term λ·mean(1 − cos(f̂(ξ_i), ξ̇_i)) added to the MSE
+    /// objective: it makes the fit care about the direction of the slow starts and ends of
+    /// the demonstrations as much as about the fast middle (0 = plain SEDS MSE; ignored by
+    /// the likelihood objective). The default was chosen on a validation split of the
+    /// LASA training demos (bench/results/edot.md).
+    #[arg(long, default_value_t = SedsTuning::default().direction_weight, value_parser = parse_weight)]
+    pub direction_weight: f64,
     /// Also draw the learned field with the demonstrations and rollouts to this PNG.
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
@@ -74,6 +81,13 @@ fn parse_components(s: &str) -> Result<Components, String> {
         _ => Err(format!(
             "{s:?} is neither `auto` nor a number of components in 1..={MAX_COMPONENTS}"
         )),
+    }
+}
+
+fn parse_weight(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(w) if w.is_finite() && w >= 0.0 => Ok(w),
+        _ => Err(format!("{s:?} is not a finite non-negative number")),
     }
 }
 
@@ -129,7 +143,11 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
         }
         LearnStage::Done { .. } => bar.finish_and_clear(),
     };
-    let model = learn(&demos, &opts, &mut on_progress)
+    let tuning = SedsTuning {
+        direction_weight: args.direction_weight,
+        ..SedsTuning::default()
+    };
+    let model = learn_tuned(&demos, &opts, &tuning, &mut on_progress)
         .with_context(|| format!("learning from {}", args.demos.display()))?;
     bar.finish_and_clear();
     model
