@@ -133,7 +133,8 @@ impl Default for SedsTuning {
             speed_weight_gamma: 0.5,
             restarts: 1,
             direction_weight: 0.0,
-            local_fit_weight: 0.0,
+            // Chosen on validation splits of the LASA training demos (bench/results/edot.md).
+            local_fit_weight: 0.03,
         }
     }
 }

@@ -60,6 +60,13 @@ pub struct LearnArgs {
     /// LASA training demos (bench/results/edot.md).
     #[arg(long, default_value_t = SedsTuning::default().direction_weight, value_parser = parse_weight)]
     pub direction_weight: f64,
+    /// Weight μ of the local-fit term μ·mean(Σ_k h_k ½|A^k ξ_i − ξ̇_i|²) added to the MSE
+    /// objective: every component must fit the samples it is responsible for, which stops
+    /// overlapping components from cancelling large opposite rotations on the
+    /// demonstrations and sending held-out starts the wrong way (0 = plain SEDS MSE;
+    /// ignored by the likelihood objective). Default chosen as for --direction-weight.
+    #[arg(long, default_value_t = SedsTuning::default().local_fit_weight, value_parser = parse_weight)]
+    pub local_fit_weight: f64,
     /// Also draw the learned field with the demonstrations and rollouts to this PNG.
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
@@ -145,6 +152,7 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
     };
     let tuning = SedsTuning {
         direction_weight: args.direction_weight,
+        local_fit_weight: args.local_fit_weight,
         ..SedsTuning::default()
     };
     let model = learn_tuned(&demos, &opts, &tuning, &mut on_progress)
