@@ -665,6 +665,61 @@ mod tests {
         check_gradient(3, 2, Cost::Likelihood);
     }
 
+    /// Two identical Gaussians with A = −I ± R (R a large rotation) reproduce ξ̇ = −ξ exactly
+    /// as a mixture, so the MSE cannot tell them from A = −I; the local-fit term charges
+    /// them μ·mean ½|R ξ|² and charges A = −I nothing.
+    #[test]
+    fn local_fit_term_charges_cancelling_components_only() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 50;
+        let x: Vec<f64> = (0..n * 2).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let v: Vec<f64> = x.iter().map(|a| -a).collect();
+        let mut p = SedsProblem {
+            dim: 2,
+            k: 2,
+            cost: Cost::Mse,
+            x: x.clone(),
+            v,
+            delta: 1e-3,
+            density_weight: 0.0,
+            sigma_floor: 0.0,
+            weights: Vec::new(),
+            direction_weight: 0.0,
+            local_fit_weight: 0.0,
+        };
+        let comp = |r: f64| NaturalComponent {
+            prior: 0.5,
+            mu: vec![0.0, 0.0],
+            sigma: vec![1.0, 0.0, 0.0, 1.0],
+            a: vec![-1.0, -r, r, -1.0],
+            lambda: vec![1.0, 0.0, 0.0, 1.0],
+        };
+        let r = 3.0;
+        let cancelling = p.pack(&[comp(r), comp(-r)]).unwrap();
+        let agreeing = p.pack(&[comp(0.0), comp(0.0)]).unwrap();
+        let mut g = vec![0.0; p.len()];
+        let mse_c = p.cost_grad(&cancelling, &mut g);
+        let mse_a = p.cost_grad(&agreeing, &mut g);
+        assert!(
+            mse_c.abs() < 1e-12 && mse_a.abs() < 1e-12,
+            "{mse_c} {mse_a}"
+        );
+        p.local_fit_weight = 0.5;
+        let expected: f64 = x
+            .chunks(2)
+            .map(|c| 0.5 * r * r * (c[0] * c[0] + c[1] * c[1]))
+            .sum::<f64>()
+            / n as f64;
+        let local_c = p.cost_grad(&cancelling, &mut g);
+        let local_a = p.cost_grad(&agreeing, &mut g);
+        assert!(
+            (local_c - 0.5 * expected).abs() < 1e-9,
+            "{local_c} vs {}",
+            0.5 * expected
+        );
+        assert!(local_a.abs() < 1e-12, "{local_a}");
+    }
+
     #[test]
     fn every_theta_is_stable_and_pack_round_trips() {
         for seed in 0..20 {
