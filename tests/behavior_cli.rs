@@ -259,3 +259,50 @@ fn dimension_mismatches_are_refused() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("line 2"), "{}", stderr(&o));
 }
+
+/// The objective weights are recorded in the model file and a bad one is refused by name.
+#[test]
+fn learn_records_the_objective_weights_and_refuses_bad_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("w.json");
+    let o = run(bin()
+        .args(["learn", "--demos"])
+        .arg(angle())
+        .arg("--out")
+        .arg(&model)
+        .args([
+            "--train-demos",
+            "0-1",
+            "--subsample",
+            "8",
+            "--components",
+            "3",
+            "--max-iterations",
+            "100",
+            "--local-fit-weight",
+            "0.2",
+            "--direction-weight",
+            "0.5",
+        ]));
+    assert!(o.status.success(), "learn failed: {}", stderr(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    let tuning = &json["training"]["tuning"];
+    assert_eq!(tuning["local_fit_weight"], 0.2, "{tuning}");
+    assert_eq!(tuning["direction_weight"], 0.5, "{tuning}");
+    for (flag, value) in [("--local-fit-weight", "-1"), ("--direction-weight", "nan")] {
+        let o = run(bin()
+            .args(["learn", "--demos"])
+            .arg(angle())
+            .arg("--out")
+            .arg(dir.path().join("bad.json"))
+            .arg(format!("{flag}={value}")));
+        assert!(!o.status.success());
+        let e = stderr(&o);
+        assert!(
+            e.contains(flag) && e.contains("not a finite non-negative number"),
+            "{e}"
+        );
+        assert!(!dir.path().join("bad.json").exists());
+    }
+}
