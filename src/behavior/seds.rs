@@ -11,9 +11,10 @@
 //! covariance, is free and only used by the likelihood objective; it is a Cholesky factor P
 //! with log-diagonal too).
 //!
-//! Objectives (mean over the N samples): MSE ½|f̂(ξ_i) − ξ̇_i|² (the SEDS default) or the
-//! negative log-likelihood of the joint mixture. Gradients are analytic; both are checked
-//! against finite differences in the tests.
+//! Objectives (mean over the N samples): MSE ½|f̂(ξ_i) − ξ̇_i|² (the SEDS default), with
+//! optional position-density, local-fit and direction terms (fields below), or the negative
+//! log-likelihood of the joint mixture. Gradients are analytic; all are checked against
+//! finite differences in the tests.
 
 // Index loops mirror the matrix formulas they implement.
 #![allow(clippy::needless_range_loop)]
