@@ -313,6 +313,32 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_hybrid_lead_widens_on_oversleeps_and_narrows_while_spinning_catches() {
+        let cfg = WaitConfig {
+            mode: WaitMode::Hybrid,
+            ..WaitConfig::default()
+        };
+        let mut w = Waiter::new(&cfg, 1_000_000);
+        let least = cfg.spin_before_us * 1000;
+        assert_eq!(w.lead_ns(), least);
+        w.last_wait = LastWait::Slept;
+        w.on_arrival(0, 1_000, 2_000);
+        assert_eq!(w.lead_ns(), least * 3 / 2 + 5_000);
+        for _ in 0..20 {
+            w.last_wait = LastWait::Slept;
+            w.on_arrival(0, 1_000, 2_000);
+        }
+        assert_eq!(w.lead_ns(), 250_000, "capped at a quarter period");
+        for _ in 0..2_000 {
+            w.last_wait = LastWait::Spun;
+            w.on_arrival(0, 1_000, 2_000);
+        }
+        assert_eq!(w.lead_ns(), least);
+        let s = w.stats();
+        assert_eq!((s.after_sleep, s.while_spinning), (21, 2_000));
+    }
+
+    #[test]
     fn pacer_learns_period_and_delay() {
         let mut p = Pacer::new(1_000_000);
         assert_eq!(p.next_due_ns(), None);
