@@ -36,7 +36,8 @@ impl std::fmt::Display for WaitMode {
 #[serde(deny_unknown_fields, default)]
 pub struct WaitConfig {
     pub mode: WaitMode,
-    /// Hybrid: start spinning this long before the next sample is due, µs.
+    /// Hybrid: the least lead of the wake-up before the next sample is due, µs; the lead
+    /// widens by itself when the machine wakes the service late (see `Waiter::lead_ns`).
     pub spin_before_us: u64,
     /// Hybrid: keep spinning this long after it was due before blocking on the event, µs.
     pub spin_after_us: u64,
