@@ -19,4 +19,4 @@ pub use messages::{
 };
 pub use names::{ServiceNames, Topic, DEFAULT_PREFIX};
 pub use seq::{SeqTracker, SeqVerdict};
-pub use validate::{Limits, ValidationError};
+pub use validate::{IssueKind, Limits, ValidationError};

@@ -13,6 +13,9 @@ pub struct Limits {
     pub max_speed: f64,
     /// How far a stamp may lie in the receiver's future (clock skew between cores), ns.
     pub max_future_ns: u64,
+    /// How old a stamp may be at receive time, ns: older data describes a hand or an arm
+    /// that has moved on since (a stalled writer, a replayed recording, a wrong clock).
+    pub max_age_ns: u64,
     /// Tolerance on the norm of a quaternion.
     pub quaternion_tolerance: f64,
 }
@@ -23,6 +26,7 @@ impl Default for Limits {
             max_position: 100.0,
             max_speed: 100.0,
             max_future_ns: 1_000_000_000,
+            max_age_ns: 2_000_000_000,
             quaternion_tolerance: 1e-2,
         }
     }
@@ -69,6 +73,161 @@ pub enum ValidationError {
     },
 }
 
+/// The kinds of bad or noteworthy input a receiver counts, one counter each. Refused kinds
+/// never reach computation; the others are accepted and counted so an operator sees them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum IssueKind {
+    /// A NaN or infinite value.
+    NotFinite,
+    /// An absurd magnitude, or a probability, confidence or α outside [0, 1].
+    OutOfRange,
+    /// A goal count above [`MAX_GOALS`].
+    GoalCount,
+    /// `Intent::best` not below `count`.
+    BadIndex,
+    /// An orientation that is not a unit quaternion.
+    BadQuaternion,
+    /// A zero stamp.
+    StampZero,
+    /// A stamp further in the receiver's future than `Limits::max_future_ns`.
+    StampFuture,
+    /// A stamp older than `Limits::max_age_ns` at receive time.
+    StampPast,
+    /// A seq below the newest seen, with an older stamp: a stale or reordered message.
+    SeqBackwards,
+    /// The newest seq seen, again: a duplicate.
+    SeqRepeat,
+    /// A seq more than one above the newest: accepted, the skipped ones count as missing.
+    SeqJump,
+    /// A lower seq with a newer stamp: the writer restarted; accepted.
+    SeqRestart,
+    /// A new goal set while running: accepted, predictors re-target.
+    GoalSetChanged,
+    /// An intent computed on a goal set other than the current one: never blended.
+    GoalSetMismatch,
+    /// A command faster than the configured speed limit: refused by the actuator.
+    SpeedLimit,
+    /// A pose at exactly the previous position (hand at rest): accepted; the direction of
+    /// motion is undefined, so predictors must not divide by its length.
+    AtRest,
+    /// Anything else a validation refused.
+    Other,
+}
+
+impl IssueKind {
+    pub const ALL: [IssueKind; 17] = [
+        IssueKind::NotFinite,
+        IssueKind::OutOfRange,
+        IssueKind::GoalCount,
+        IssueKind::BadIndex,
+        IssueKind::BadQuaternion,
+        IssueKind::StampZero,
+        IssueKind::StampFuture,
+        IssueKind::StampPast,
+        IssueKind::SeqBackwards,
+        IssueKind::SeqRepeat,
+        IssueKind::SeqJump,
+        IssueKind::SeqRestart,
+        IssueKind::GoalSetChanged,
+        IssueKind::GoalSetMismatch,
+        IssueKind::SpeedLimit,
+        IssueKind::AtRest,
+        IssueKind::Other,
+    ];
+
+    /// Position in [`IssueKind::ALL`], for arrays of counters.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The key in reports (`snake_case`, stable).
+    pub fn name(self) -> &'static str {
+        match self {
+            IssueKind::NotFinite => "not_finite",
+            IssueKind::OutOfRange => "out_of_range",
+            IssueKind::GoalCount => "goal_count",
+            IssueKind::BadIndex => "bad_index",
+            IssueKind::BadQuaternion => "bad_quaternion",
+            IssueKind::StampZero => "stamp_zero",
+            IssueKind::StampFuture => "stamp_future",
+            IssueKind::StampPast => "stamp_past",
+            IssueKind::SeqBackwards => "seq_backwards",
+            IssueKind::SeqRepeat => "seq_repeat",
+            IssueKind::SeqJump => "seq_jump",
+            IssueKind::SeqRestart => "seq_restart",
+            IssueKind::GoalSetChanged => "goal_set_changed",
+            IssueKind::GoalSetMismatch => "goal_set_mismatch",
+            IssueKind::SpeedLimit => "speed_limit",
+            IssueKind::AtRest => "at_rest",
+            IssueKind::Other => "other",
+        }
+    }
+
+    /// A few words for log lines.
+    pub fn describe(self) -> &'static str {
+        match self {
+            IssueKind::NotFinite => "value not finite",
+            IssueKind::OutOfRange => "value out of range",
+            IssueKind::GoalCount => "goal count above MAX_GOALS",
+            IssueKind::BadIndex => "index out of range",
+            IssueKind::BadQuaternion => "not a unit quaternion",
+            IssueKind::StampZero => "zero stamp",
+            IssueKind::StampFuture => "stamp in the future",
+            IssueKind::StampPast => "stamp in the far past",
+            IssueKind::SeqBackwards => "seq went backwards",
+            IssueKind::SeqRepeat => "seq repeated",
+            IssueKind::SeqJump => "seq jumped, the skipped ones count as missing",
+            IssueKind::SeqRestart => "writer restarted its seq",
+            IssueKind::GoalSetChanged => "goal set changed",
+            IssueKind::GoalSetMismatch => "computed on another goal set",
+            IssueKind::SpeedLimit => "faster than the speed limit",
+            IssueKind::AtRest => "hand at rest (zero motion)",
+            IssueKind::Other => "invalid",
+        }
+    }
+
+    /// Whether messages of this kind are dropped (rather than accepted and counted).
+    pub fn is_refusal(self) -> bool {
+        !matches!(
+            self,
+            IssueKind::SeqJump | IssueKind::SeqRestart | IssueKind::GoalSetChanged | IssueKind::AtRest
+        )
+    }
+}
+
+impl ValidationError {
+    /// The counter this refusal goes to.
+    pub fn kind(&self) -> IssueKind {
+        match self {
+            ValidationError::NotFinite { .. } => IssueKind::NotFinite,
+            ValidationError::OutOfRange { .. } => IssueKind::OutOfRange,
+            ValidationError::Count { .. } => IssueKind::GoalCount,
+            ValidationError::Index { .. } => IssueKind::BadIndex,
+            ValidationError::Quaternion { .. } => IssueKind::BadQuaternion,
+            ValidationError::Stamp { reason, .. } => match *reason {
+                "zero" => IssueKind::StampZero,
+                "in the future" => IssueKind::StampFuture,
+                "in the far past" => IssueKind::StampPast,
+                _ => IssueKind::Other,
+            },
+            ValidationError::Prefix { .. } => IssueKind::Other,
+        }
+    }
+
+    /// The message type refused ("HandPose", …).
+    pub fn message(&self) -> &'static str {
+        match self {
+            ValidationError::NotFinite { message, .. }
+            | ValidationError::OutOfRange { message, .. }
+            | ValidationError::Count { message, .. }
+            | ValidationError::Index { message, .. }
+            | ValidationError::Stamp { message, .. }
+            | ValidationError::Quaternion { message, .. } => message,
+            ValidationError::Prefix { .. } => "prefix",
+        }
+    }
+}
+
 fn finite_vec(
     message: &'static str,
     field: &'static str,
@@ -112,6 +271,9 @@ fn stamp(
     }
     if stamp > now.saturating_add(limits.max_future_ns) {
         return err("in the future");
+    }
+    if now > stamp.saturating_add(limits.max_age_ns) {
+        return err("in the far past");
     }
     Ok(())
 }
@@ -280,11 +442,28 @@ mod tests {
         ));
         let mut p = pose();
         p.stamp_ns = NOW + 5_000_000_000;
-        assert!(p
-            .validate(NOW, &l)
-            .unwrap_err()
-            .to_string()
-            .contains("future"));
+        let e = p.validate(NOW, &l).unwrap_err();
+        assert!(e.to_string().contains("future"));
+        assert_eq!(e.kind(), IssueKind::StampFuture);
+        let mut p = pose();
+        p.stamp_ns = NOW - l.max_age_ns - 1;
+        let e = p.validate(NOW, &l).unwrap_err();
+        assert!(e.to_string().contains("far past"), "{e}");
+        assert_eq!((e.kind(), e.message()), (IssueKind::StampPast, "HandPose"));
+        p.stamp_ns = NOW - l.max_age_ns;
+        assert!(p.validate(NOW, &l).is_ok(), "exactly max_age old is accepted");
+    }
+
+    #[test]
+    fn issue_kinds_are_indexed_and_named_uniquely() {
+        for (i, k) in IssueKind::ALL.iter().enumerate() {
+            assert_eq!(k.index(), i);
+        }
+        let mut names: Vec<&str> = IssueKind::ALL.iter().map(|k| k.name()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), IssueKind::ALL.len());
+        assert!(IssueKind::NotFinite.is_refusal() && !IssueKind::SeqJump.is_refusal());
     }
 
     #[test]

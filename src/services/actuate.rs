@@ -6,8 +6,9 @@ use std::io::Write;
 use std::time::Duration;
 
 use anyhow::Context;
-use ipc_types::{command_flags, Command, Limits, RobotState, SeqTracker, Topic};
+use ipc_types::{command_flags, Command, IssueKind, Limits, RobotState, SeqTracker, Topic};
 
+use super::bad_input::BadInput;
 use super::clock::monotonic_ns;
 use super::config::PipelineConfig;
 use super::hdr_log::HdrIntervalLog;
@@ -88,6 +89,13 @@ fn publish_state(out: &Out<RobotState>, seq: u64, arm: &Arm) -> anyhow::Result<(
     Ok(())
 }
 
+/// |velocity| of `cmd` when it exceeds `limit` (with a relative tolerance for the rounding
+/// of blend's own clamping), else `None`.
+pub fn over_speed_limit(cmd: &Command, limit: f64) -> Option<f64> {
+    let speed = cmd.velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
+    (speed > limit * (1.0 + 1e-9)).then_some(speed)
+}
+
 /// Runs until a termination signal, then drains its input and returns the report.
 pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     super::clock::apply_realtime_priority(cfg.realtime_priority, "actuate");
@@ -107,6 +115,8 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     let timeout_ns = cfg.actuate.command_timeout_ms * 1_000_000;
     let mut arm = Arm::new(cfg.actuate.start);
     let mut report = ServiceReport::new("actuate");
+    let mut bad = BadInput::new("actuate");
+    let speed_limit = cfg.assist.speed_limit;
     let mut seq = SeqTracker::new();
     let mut e2e = StageLatency::new(cfg.budgets.end_to_end);
     let mut hop = StageLatency::new(cfg.budgets.blend_to_actuate);
@@ -125,7 +135,22 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             let now = monotonic_ns();
             progress = true;
             if let Err(e) = cmd.validate(now, &limits) {
-                report.note_invalid(e);
+                bad.refuse(&mut report, &e, now);
+                continue;
+            }
+            if let Some(speed) = over_speed_limit(&cmd, speed_limit) {
+                // Within the plausibility bounds but not what blend ever sends: a rogue
+                // writer or a misconfigured blender. The arm never moves faster.
+                let detail = format_args!(
+                    "seq {}: |velocity| = {speed} m/s above assist.speed_limit = {speed_limit} m/s",
+                    cmd.seq
+                );
+                bad.note(IssueKind::SpeedLimit, "Command", &detail, now);
+                report.invalid += 1;
+                continue;
+            }
+            let verdict = seq.observe_stamped(cmd.seq, cmd.stamp_ns);
+            if !bad.seq(verdict, "Command", cmd.seq, now) {
                 continue;
             }
             e2e.record(now - cmd.stamp_ns.min(now));
@@ -134,9 +159,6 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             }
             hop.record(now - cmd.sent_ns.min(now));
             waiter.on_arrival(cmd.seq, cmd.stamp_ns, now);
-            if seq.observe_stamped(cmd.seq, cmd.stamp_ns) == ipc_types::SeqVerdict::Stale {
-                continue;
-            }
             report.first_seq.get_or_insert(cmd.seq);
             push_segment(&mut report.goals, cmd.seq, cmd.goal_id);
             if cmd.flags & command_flags::ASSISTED != 0 {
@@ -186,6 +208,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
         if stopping {
             break;
         }
+        bad.poll(now);
         let deadline = if stopped {
             last_state_ns + timeout_ns + 1
         } else {
@@ -200,6 +223,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     if let Some(h) = hdr {
         h.finish(monotonic_ns())?;
     }
+    bad.finish(&mut report, monotonic_ns());
     report.received = seq.received;
     report.missing = seq.missing;
     report.out_of_order = seq.out_of_order;
@@ -216,6 +240,19 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn commands_above_the_speed_limit_are_caught() {
+        let mut c = Command {
+            velocity: [0.3, 0.4, 0.0],
+            ..Command::default()
+        };
+        assert_eq!(over_speed_limit(&c, 0.5), None, "exactly at the limit");
+        c.velocity[2] = 0.01;
+        assert!(over_speed_limit(&c, 0.5).is_some_and(|s| s > 0.5));
+        c.velocity = [f64::NAN; 3];
+        assert_eq!(over_speed_limit(&c, 0.5), None, "NaN is validation's job");
+    }
 
     #[test]
     fn arm_integrates_and_caps_stalls() {

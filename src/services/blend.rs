@@ -2,8 +2,11 @@
 //! answered as soon as its intent arrives, or passed through (intent stale) when the intent
 //! does not come within the configured age or a newer pose supersedes it.
 
-use ipc_types::{command_flags, Command, GoalSet, HandPose, Intent, Limits, SeqTracker, Topic};
+use ipc_types::{
+    command_flags, Command, GoalSet, HandPose, Intent, IssueKind, Limits, SeqTracker, Topic,
+};
 
+use super::bad_input::BadInput;
 use super::blend_step::{BlendStep, PendingPose};
 use super::clock::monotonic_ns;
 use super::config::PipelineConfig;
@@ -52,6 +55,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     let max_age_ns = cfg.blend.max_intent_age_us * 1000;
     let mut step = BlendStep::new(cfg.assist, max_age_ns, cfg.period_ns());
     let mut report = ServiceReport::new("blend");
+    let mut bad = BadInput::new("blend");
     let mut seq = SeqTracker::new();
     let mut infer_to_blend = StageLatency::new(cfg.budgets.infer_to_blend);
     let mut pending: Option<PendingPose> = None;
@@ -62,9 +66,16 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
         let stopping = shutdown::requested();
         let mut progress = false;
         while let Some(g) = goals.receive()? {
+            let now = monotonic_ns();
             match g.validate(&limits) {
-                Ok(()) => step.set_goals(&g),
-                Err(e) => report.note_invalid(e),
+                Ok(()) => {
+                    if step.goal_version().is_some_and(|v| v != g.version) {
+                        let detail = format_args!("version {}", g.version);
+                        bad.note(IssueKind::GoalSetChanged, "GoalSet", &detail, now);
+                    }
+                    step.set_goals(&g);
+                }
+                Err(e) => bad.refuse(&mut report, &e, now),
             }
         }
         while let Some(i) = intents.receive()? {
@@ -73,10 +84,24 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                 Ok(()) => {
                     infer_to_blend.record(now - i.sent_ns.min(now));
                     waiter.on_arrival(i.seq, i.stamp_ns, now);
-                    latest = Some(i);
                     last_intent_ns = Some(now);
+                    if step.matches_goals(&i) {
+                        latest = Some(i);
+                    } else {
+                        // Computed on another goal set: its indices and plan mean other
+                        // goals. Never blended; the pose waits for a matching one.
+                        let detail = format_args!(
+                            "seq {} on goal set {} ({} goals), current {:?} ({} goals)",
+                            i.seq,
+                            i.goal_set_version,
+                            i.count,
+                            step.goal_version(),
+                            step.goal_count()
+                        );
+                        bad.note(IssueKind::GoalSetMismatch, "Intent", &detail, now);
+                    }
                 }
-                Err(e) => report.note_invalid(e),
+                Err(e) => bad.refuse(&mut report, &e, now),
             }
             progress = true;
         }
@@ -92,14 +117,15 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             let Some(pose) = poses.receive()? else { break };
             progress = true;
             let now = monotonic_ns();
-            pose_waiter.on_arrival(pose.seq, pose.stamp_ns, now);
             if let Err(e) = pose.validate(now, &limits) {
-                report.note_invalid(e);
+                bad.refuse(&mut report, &e, now);
                 continue;
             }
-            if seq.observe_stamped(pose.seq, pose.stamp_ns) == ipc_types::SeqVerdict::Stale {
+            let verdict = seq.observe_stamped(pose.seq, pose.stamp_ns);
+            if !bad.seq(verdict, "HandPose", pose.seq, now) {
                 continue;
             }
+            pose_waiter.on_arrival(pose.seq, pose.stamp_ns, now);
             if let Some(p) = pending.take() {
                 emit(&commands, &step, &p, latest.as_ref(), &mut report)?;
             }
@@ -125,6 +151,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             }
             break;
         }
+        bad.poll(now);
         if infer_alive {
             // Without a pending pose, look again after one intent age at the latest, so
             // poses are answered even when the intents stop.
@@ -139,6 +166,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
         }
     }
 
+    bad.finish(&mut report, monotonic_ns());
     report.received = seq.received;
     report.missing = seq.missing;
     report.out_of_order = seq.out_of_order;

@@ -59,6 +59,23 @@ impl BlendStep {
         self.goal_version = Some(set.version);
     }
 
+    /// The version of the current goal set, `None` before the first.
+    pub fn goal_version(&self) -> Option<u64> {
+        self.goal_version
+    }
+
+    pub fn goal_count(&self) -> usize {
+        self.goal_count
+    }
+
+    /// Whether `intent` was computed on the current goal set (same version and count), the
+    /// condition for blending it: an intent for another set names other goals.
+    #[inline]
+    pub fn matches_goals(&self, intent: &Intent) -> bool {
+        self.goal_version == Some(intent.goal_set_version)
+            && intent.count as usize == self.goal_count
+    }
+
     /// When a pose captured at `stamp_ns` stops waiting for its intent.
     #[inline]
     pub fn deadline_ns(&self, pending: &PendingPose) -> u64 {
@@ -101,9 +118,7 @@ impl BlendStep {
         now_ns: u64,
     ) -> ipc_types::Command {
         let usable = intent.filter(|i| {
-            i.seq == pending.seq
-                && now_ns <= self.deadline_ns(pending)
-                && self.goal_version == Some(i.goal_set_version)
+            i.seq == pending.seq && now_ns <= self.deadline_ns(pending) && self.matches_goals(i)
         });
         let mut cmd = ipc_types::Command {
             seq: pending.seq,
@@ -212,6 +227,13 @@ mod tests {
             (None, p.stamp_ns),
             (Some(intent(1, p.stamp_ns, 3)), p.stamp_ns), // answers another pose
             (Some(intent(2, p.stamp_ns, 2)), p.stamp_ns), // older goal set
+            (
+                Some(Intent {
+                    count: 3,
+                    ..intent(2, p.stamp_ns, 3)
+                }),
+                p.stamp_ns,
+            ), // the right version but another number of goals
             (Some(intent(2, p.stamp_ns, 3)), p.stamp_ns + 6_000_000), // too old
         ] {
             let c = b.command(&p, i.as_ref(), now);

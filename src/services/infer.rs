@@ -1,8 +1,9 @@
 //! The `infer` service: hand poses (and the goal set) in, one [`Intent`] per pose out. On
 //! overrun it observes every queued pose but infers only on the newest.
 
-use ipc_types::{GoalSet, HandPose, Intent, Limits, SeqTracker, Topic};
+use ipc_types::{GoalSet, HandPose, Intent, IssueKind, Limits, SeqTracker, Topic};
 
+use super::bad_input::BadInput;
 use super::clock::monotonic_ns;
 use super::config::PipelineConfig;
 use super::infer_step::InferStep;
@@ -23,6 +24,7 @@ pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceR
     let intents = ports.publisher::<Intent>(Topic::Intent)?;
     let limits = Limits::default();
     let mut report = ServiceReport::new("infer");
+    let mut bad = BadInput::new("infer");
     let mut seq = SeqTracker::new();
     let mut pose_to_infer = StageLatency::new(cfg.budgets.pose_to_infer);
     let mut inference = StageLatency::new(cfg.budgets.inference);
@@ -31,9 +33,16 @@ pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceR
     loop {
         let stopping = shutdown::requested();
         while let Some(g) = goals.receive()? {
+            let now = monotonic_ns();
             match g.validate(&limits) {
-                Ok(()) => step.set_goals(&g),
-                Err(e) => report.note_invalid(e),
+                Ok(()) => {
+                    if step.goal_version().is_some_and(|v| v != g.version) {
+                        let detail = format_args!("version {}", g.version);
+                        bad.note(IssueKind::GoalSetChanged, "GoalSet", &detail, now);
+                    }
+                    step.set_goals(&g);
+                }
+                Err(e) => bad.refuse(&mut report, &e, now),
             }
         }
         let mut newest: Option<HandPose> = None;
@@ -41,15 +50,20 @@ pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceR
         while let Some(pose) = poses.receive()? {
             let now = monotonic_ns();
             if let Err(e) = pose.validate(now, &limits) {
-                report.note_invalid(e);
+                bad.refuse(&mut report, &e, now);
                 continue;
             }
-            if seq.observe_stamped(pose.seq, pose.stamp_ns) == ipc_types::SeqVerdict::Stale {
+            let verdict = seq.observe_stamped(pose.seq, pose.stamp_ns);
+            if !bad.seq(verdict, "HandPose", pose.seq, now) {
                 continue;
             }
             pose_to_infer.record(now - pose.stamp_ns.min(now));
             waiter.on_arrival(pose.seq, pose.stamp_ns, now);
             step.observe(&pose);
+            if step.at_rest() {
+                let detail = format_args!("seq {}", pose.seq);
+                bad.note(IssueKind::AtRest, "HandPose", &detail, now);
+            }
             newest = Some(pose);
             observed += 1;
         }
@@ -66,10 +80,14 @@ pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceR
                 poses.drain_events();
             }
             None if stopping => break,
-            None => waiter.idle(&poses, None)?,
+            None => {
+                bad.poll(monotonic_ns());
+                waiter.idle(&poses, None)?
+            }
         }
     }
 
+    bad.finish(&mut report, monotonic_ns());
     report.received = seq.received;
     report.missing = seq.missing;
     report.out_of_order = seq.out_of_order;

@@ -33,6 +33,7 @@ pub struct InferStep {
     has_goals: bool,
     origin_ns: Option<u64>,
     last: Option<(u64, u64, DVec3)>,
+    at_rest: bool,
 }
 
 impl InferStep {
@@ -63,6 +64,7 @@ impl InferStep {
             has_goals: false,
             origin_ns: None,
             last: None,
+            at_rest: false,
         }
     }
 
@@ -92,6 +94,7 @@ impl InferStep {
     #[inline]
     pub fn observe(&mut self, pose: &HandPose) {
         let position = DVec3::from_array(pose.position);
+        self.at_rest = self.last.is_some_and(|(_, _, prev)| prev == position);
         let velocity = match self.last {
             Some((seq, stamp, prev)) if pose.stamp_ns > stamp && pose.seq > seq => {
                 let gap = pose.stamp_ns - stamp;
@@ -113,6 +116,13 @@ impl InferStep {
             velocity,
         });
         self.last = Some((pose.seq, pose.stamp_ns, position));
+    }
+
+    /// Whether the last observed pose lay exactly where the previous one did (hand at rest:
+    /// zero velocity, no direction of motion).
+    #[inline]
+    pub fn at_rest(&self) -> bool {
+        self.at_rest
     }
 
     /// The intent for the newest observed pose `pose` (observe it first). `skipped`: older

@@ -5,6 +5,7 @@
 //! out again. The contract (messages, names, validation) lives in the `ipc_types` crate.
 
 pub mod actuate;
+pub mod bad_input;
 pub mod blend;
 pub mod blend_step;
 pub mod cleanup;

@@ -54,6 +54,10 @@ pub struct ServiceReport {
     pub stale: u64,
     pub assisted: u64,
     pub safe_stops: u64,
+    /// Bad or noteworthy input by [`ipc_types::IssueKind::name`] (non-zero ones only): the
+    /// refused kinds never reached computation, the others were accepted and counted.
+    #[serde(default)]
+    pub issues: BTreeMap<String, u64>,
     /// Latency per stage.
     pub latency: BTreeMap<String, LatencySummary>,
     /// publish: the simulated user's true goal per pose; actuate: the goal the commands named.
@@ -103,6 +107,10 @@ impl ServiceReport {
         );
         if let Some(r) = &self.first_invalid {
             s += &format!("  first invalid message: {r}\n");
+        }
+        if !self.issues.is_empty() {
+            let list: Vec<String> = self.issues.iter().map(|(k, n)| format!("{k} {n}")).collect();
+            s += &format!("  input issues: {}\n", list.join(", "));
         }
         if !self.latency.is_empty() {
             s += &latency_table(self.latency.iter());
