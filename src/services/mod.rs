@@ -15,6 +15,7 @@ pub mod defaults;
 pub mod hdr_log;
 pub mod infer;
 pub mod infer_step;
+pub mod inject;
 pub mod latency;
 pub mod orchestrate;
 pub mod ports;

@@ -1,0 +1,558 @@
+//! The fault injector: a foreign device (or rogue process) that publishes an otherwise valid
+//! stream — a goal set and a straight approach — with bad messages of one kind mixed in, so
+//! the receivers' hardening can be exercised over real shared memory. The message schedule
+//! ([`Injector`]) is pure; [`run`] only sends it through the pipeline's own [`Ports`].
+
+use std::time::Duration;
+
+use anyhow::bail;
+use ipc_types::{Command, GoalSet, HandPose, Intent, Topic, MAX_GOALS};
+use serde::Serialize;
+
+use super::clock::{monotonic_ns, sleep_until_ns};
+use super::ports::{Out, Ports};
+use super::shutdown;
+
+/// What is mixed into the stream, one kind per run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Case {
+    NanPosition,
+    InfPosition,
+    HugePosition,
+    BadQuaternion,
+    StampFuture,
+    StampPast,
+    StampZero,
+    SeqBackwards,
+    SeqRepeat,
+    SeqJump,
+    SeqRestart,
+    GoalCount,
+    NanGoal,
+    GoalsChange,
+    Still,
+    IntentNan,
+    IntentBest,
+    IntentConfidence,
+    IntentPlan,
+    IntentVersion,
+    CommandNan,
+    CommandHuge,
+    CommandAlpha,
+    CommandFast,
+}
+
+/// Every case with its name on the command line and what it sends.
+pub const CASES: [(Case, &str, &str); 24] = [
+    (Case::NanPosition, "nan-position", "HandPose with a NaN position (same seq as the good pose after it)"),
+    (Case::InfPosition, "inf-position", "HandPose with an infinite position"),
+    (Case::HugePosition, "huge-position", "HandPose 1000 km away (|component| > 100 m)"),
+    (Case::BadQuaternion, "bad-quaternion", "HandPose whose orientation is not a unit quaternion"),
+    (Case::StampFuture, "stamp-future", "HandPose stamped 10 s in the future"),
+    (Case::StampPast, "stamp-past", "HandPose stamped 10 s in the past"),
+    (Case::StampZero, "stamp-zero", "HandPose with stamp 0"),
+    (Case::SeqBackwards, "seq-backwards", "a pose sent 5 periods ago, again (seq and stamp older)"),
+    (Case::SeqRepeat, "seq-repeat", "the pose just sent, again (duplicate seq)"),
+    (Case::SeqJump, "seq-jump", "seq jumps by 5 (4 poses look lost)"),
+    (Case::SeqRestart, "seq-restart", "the device restarts: seq from 0 again, stamps newer"),
+    (Case::GoalCount, "goal-count", "GoalSet with count 17 (above MAX_GOALS)"),
+    (Case::NanGoal, "nan-goal", "GoalSet with a NaN goal position"),
+    (Case::GoalsChange, "goals-change", "a new, valid goal set mid-trajectory (2 and 3 goals alternating)"),
+    (Case::Still, "still", "the hand rests (zero motion) every other N poses"),
+    (Case::IntentNan, "intent-nan", "rogue Intent with NaN probabilities on PREFIX/intent"),
+    (Case::IntentBest, "intent-best", "rogue Intent whose best index is not below count"),
+    (Case::IntentConfidence, "intent-confidence", "rogue Intent with confidence 1.5"),
+    (Case::IntentPlan, "intent-plan", "rogue Intent with a NaN planned velocity"),
+    (Case::IntentVersion, "intent-version", "rogue, otherwise valid Intent computed on an unknown goal set"),
+    (Case::CommandNan, "command-nan", "rogue Command with a NaN velocity on PREFIX/command"),
+    (Case::CommandHuge, "command-huge", "rogue Command at 1e6 m/s"),
+    (Case::CommandAlpha, "command-alpha", "rogue Command with alpha 1.5"),
+    (Case::CommandFast, "command-fast", "rogue Command at 5 m/s: plausible, but above the speed limit"),
+];
+
+impl Case {
+    pub fn name(self) -> &'static str {
+        CASES.iter().find(|c| c.0 == self).map_or("?", |c| c.1)
+    }
+
+    /// The case named `name`; the error lists the valid names.
+    pub fn parse(name: &str) -> anyhow::Result<Case> {
+        match CASES.iter().find(|c| c.1 == name) {
+            Some(c) => Ok(c.0),
+            None => {
+                let names: Vec<&str> = CASES.iter().map(|c| c.1).collect();
+                bail!("unknown case {name:?}; the cases are {}", names.join(", "))
+            }
+        }
+    }
+
+    fn writes_intents(self) -> bool {
+        self.name().starts_with("intent-")
+    }
+
+    fn writes_commands(self) -> bool {
+        self.name().starts_with("command-")
+    }
+}
+
+/// One message to send, and whether it is one of the bad ones.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Msg {
+    Pose(HandPose),
+    Goals(GoalSet),
+    Intent(Intent),
+    Command(Command),
+}
+
+/// Hand speed of the approach, m/s.
+pub const SPEED: f64 = 0.15;
+const GOALS_A: [[f64; 3]; 2] = [[0.3, 0.1, 0.0], [0.3, -0.1, 0.0]];
+const GOALS_B: [[f64; 3]; 3] = [[-0.3, 0.1, 0.0], [0.3, 0.1, 0.05], [0.0, 0.3, 0.0]];
+
+/// The message schedule of one run: tick `i` is one pose period.
+#[derive(Debug, Clone)]
+pub struct Injector {
+    case: Case,
+    every: u64,
+    period_ns: u64,
+    tick: u64,
+    seq: u64,
+    position: [f64; 3],
+    goals: GoalSet,
+    use_b: bool,
+    history: Vec<HandPose>,
+    pub last_bad_seq: Option<u64>,
+}
+
+fn goal_set(version: u64, b: bool) -> GoalSet {
+    let mut set = if b {
+        GoalSet::from_positions(version, &GOALS_B)
+    } else {
+        GoalSet::from_positions(version, &GOALS_A)
+    }
+    .unwrap_or_default();
+    if b {
+        for (i, id) in set.ids.iter_mut().enumerate().take(GOALS_B.len()) {
+            *id = 10 + i as u32;
+        }
+    }
+    set
+}
+
+impl Injector {
+    /// `every`: one bad message (or fault) per this many poses; `version`: of the first set.
+    pub fn new(case: Case, rate_hz: f64, every: u64, version: u64) -> Self {
+        Self {
+            case,
+            every: every.max(1),
+            period_ns: (1e9 / rate_hz) as u64,
+            tick: 0,
+            seq: 0,
+            position: [0.0; 3],
+            goals: goal_set(version, false),
+            use_b: false,
+            history: Vec::with_capacity(8),
+            last_bad_seq: None,
+        }
+    }
+
+    /// The goal set to send before the stream.
+    pub fn initial_goals(&self) -> GoalSet {
+        self.goals
+    }
+
+    /// The messages of the next tick at `now_ns`, in sending order, each with `true` when
+    /// it is bad (or, for the accepted cases, the fault itself).
+    pub fn next(&mut self, now_ns: u64, out: &mut Vec<(Msg, bool)>) {
+        out.clear();
+        let i = self.tick;
+        self.tick += 1;
+        let faulty = (i + 1) % self.every == 0;
+        let moving = self.case != Case::Still || (i / self.every) % 2 == 0;
+        if i > 0 && moving {
+            let step = SPEED * self.period_ns as f64 * 1e-9;
+            let target = GOALS_A[0];
+            let d: Vec<f64> = (0..3).map(|k| target[k] - self.position[k]).collect();
+            let n = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if n > step {
+                for (k, dk) in d.iter().enumerate() {
+                    self.position[k] += step * dk / n;
+                }
+            }
+        }
+        if i > 0 {
+            self.seq += 1;
+        }
+        if faulty {
+            match self.case {
+                Case::SeqJump => self.seq += 4,
+                Case::SeqRestart => self.seq = 0,
+                _ => {}
+            }
+        }
+        let pose = HandPose {
+            seq: self.seq,
+            stamp_ns: now_ns,
+            position: self.position,
+            ..HandPose::default()
+        };
+        if faulty {
+            self.bad_before(pose, now_ns, out);
+        }
+        out.push((Msg::Pose(pose), faulty && self.fault_is_the_pose()));
+        if faulty {
+            self.bad_after(pose, now_ns, out);
+            self.last_bad_seq = Some(pose.seq);
+        }
+        if self.history.len() == 8 {
+            self.history.remove(0);
+        }
+        self.history.push(pose);
+    }
+
+    fn fault_is_the_pose(&self) -> bool {
+        matches!(self.case, Case::SeqJump | Case::SeqRestart | Case::Still)
+    }
+
+    fn bad_before(&mut self, pose: HandPose, now_ns: u64, out: &mut Vec<(Msg, bool)>) {
+        let mut bad = pose;
+        match self.case {
+            Case::NanPosition => bad.position[1] = f64::NAN,
+            Case::InfPosition => bad.position[0] = f64::INFINITY,
+            Case::HugePosition => bad.position = [1e6, 0.0, 0.0],
+            Case::BadQuaternion => bad.orientation = [0.5, 0.5, 0.5, 0.9],
+            Case::StampFuture => bad.stamp_ns = now_ns + 10_000_000_000,
+            Case::StampPast => bad.stamp_ns = now_ns.saturating_sub(10_000_000_000).max(1),
+            Case::StampZero => bad.stamp_ns = 0,
+            Case::GoalCount => {
+                let mut set = self.goals;
+                set.version += 1;
+                set.count = MAX_GOALS as u32 + 1;
+                out.push((Msg::Goals(set), true));
+                return;
+            }
+            Case::NanGoal => {
+                let mut set = self.goals;
+                set.version += 1;
+                set.positions[0][0] = f64::NAN;
+                out.push((Msg::Goals(set), true));
+                return;
+            }
+            Case::GoalsChange => {
+                self.use_b = !self.use_b;
+                self.goals = goal_set(self.goals.version + 1, self.use_b);
+                out.push((Msg::Goals(self.goals), true));
+                return;
+            }
+            _ => return,
+        }
+        out.push((Msg::Pose(bad), true));
+    }
+
+    fn bad_after(&mut self, pose: HandPose, now_ns: u64, out: &mut Vec<(Msg, bool)>) {
+        let intent = || {
+            let mut i = Intent {
+                seq: pose.seq,
+                stamp_ns: pose.stamp_ns,
+                sent_ns: now_ns,
+                goal_set_version: self.goals.version,
+                count: self.goals.count,
+                best: 0,
+                confidence: 0.9,
+                planned_velocity: [0.1, 0.0, 0.0],
+                ..Intent::default()
+            };
+            i.probabilities[0] = 0.95;
+            i.probabilities[1] = 0.05;
+            i
+        };
+        let command = || Command {
+            seq: pose.seq,
+            stamp_ns: pose.stamp_ns,
+            sent_ns: now_ns,
+            velocity: [0.1, 0.0, 0.0],
+            user_velocity: [0.1, 0.0, 0.0],
+            alpha: 0.0,
+            ..Command::default()
+        };
+        let msg = match self.case {
+            Case::SeqBackwards => match self.history.len().checked_sub(5) {
+                Some(k) => Msg::Pose(self.history[k]),
+                None => return,
+            },
+            Case::SeqRepeat => Msg::Pose(pose),
+            Case::IntentNan => {
+                let mut i = intent();
+                i.probabilities[0] = f64::NAN;
+                Msg::Intent(i)
+            }
+            Case::IntentBest => Msg::Intent(Intent {
+                best: self.goals.count + 3,
+                ..intent()
+            }),
+            Case::IntentConfidence => Msg::Intent(Intent {
+                confidence: 1.5,
+                ..intent()
+            }),
+            Case::IntentPlan => Msg::Intent(Intent {
+                planned_velocity: [f64::NAN, 0.0, 0.0],
+                ..intent()
+            }),
+            Case::IntentVersion => Msg::Intent(Intent {
+                goal_set_version: self.goals.version.wrapping_add(1000),
+                ..intent()
+            }),
+            Case::CommandNan => Msg::Command(Command {
+                velocity: [f64::NAN, 0.0, 0.0],
+                ..command()
+            }),
+            Case::CommandHuge => Msg::Command(Command {
+                velocity: [1e6, 0.0, 0.0],
+                ..command()
+            }),
+            Case::CommandAlpha => Msg::Command(Command {
+                alpha: 1.5,
+                ..command()
+            }),
+            Case::CommandFast => Msg::Command(Command {
+                velocity: [5.0, 0.0, 0.0],
+                ..command()
+            }),
+            _ => return,
+        };
+        out.push((msg, true));
+    }
+}
+
+/// How one injection run went (printed as JSON by `inject`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct InjectSummary {
+    pub case: String,
+    pub prefix: String,
+    /// Messages sent per topic.
+    pub poses: u64,
+    pub goal_sets: u64,
+    pub intents: u64,
+    pub commands: u64,
+    /// Bad messages (or faults) among them.
+    pub bad: u64,
+    /// seq of the last pose at which a bad message was sent.
+    pub last_bad_seq: Option<u64>,
+    pub last_seq: Option<u64>,
+}
+
+/// Options of one run.
+#[derive(Debug, Clone)]
+pub struct InjectOptions {
+    pub prefix: String,
+    pub case: Case,
+    pub rate_hz: f64,
+    pub duration_s: f64,
+    pub every: u64,
+    /// Wait this long for a whole pipeline to be listening (0: do not wait), s.
+    pub wait_s: f64,
+    pub queue_depth: usize,
+}
+
+fn wait_for_pipeline(ports: &Ports, goals: &Out<GoalSet>, wait_s: f64) -> anyhow::Result<()> {
+    let until = monotonic_ns() + (wait_s * 1e9) as u64;
+    loop {
+        goals.update_connections()?;
+        let poses = ports.subscribers_of::<HandPose>(Topic::HandPose)?;
+        let intents = ports.subscribers_of::<Intent>(Topic::Intent)?;
+        let commands = ports.subscribers_of::<Command>(Topic::Command)?;
+        if poses >= 2 && intents >= 1 && commands >= 1 {
+            return Ok(());
+        }
+        if shutdown::requested() {
+            bail!("stopped while waiting for the pipeline");
+        }
+        if monotonic_ns() > until {
+            bail!(
+                "no pipeline is listening on {} within {wait_s} s (hand_pose readers {poses}/2, intent readers {intents}/1, command readers {commands}/1); start infer, blend and actuate first or pass --wait 0",
+                ports.names().prefix()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Publishes the schedule of `opts.case` for `opts.duration_s` (or until a termination signal).
+pub fn run(opts: &InjectOptions) -> anyhow::Result<InjectSummary> {
+    let ports = Ports::new(&opts.prefix, "inject", opts.queue_depth)?;
+    let goals = ports.publisher::<GoalSet>(Topic::Goals)?;
+    let poses = ports.publisher::<HandPose>(Topic::HandPose)?;
+    let intents = opts
+        .case
+        .writes_intents()
+        .then(|| ports.publisher::<Intent>(Topic::Intent))
+        .transpose()?;
+    let commands = opts
+        .case
+        .writes_commands()
+        .then(|| ports.publisher::<Command>(Topic::Command))
+        .transpose()?;
+    let mut inj = Injector::new(opts.case, opts.rate_hz, opts.every, monotonic_ns());
+    let mut summary = InjectSummary {
+        case: opts.case.name().into(),
+        prefix: opts.prefix.clone(),
+        ..InjectSummary::default()
+    };
+    goals.send(inj.initial_goals())?;
+    summary.goal_sets += 1;
+    if opts.wait_s > 0.0 {
+        wait_for_pipeline(&ports, &goals, opts.wait_s)?;
+    }
+    let period = (1e9 / opts.rate_hz) as u64;
+    let ticks = (opts.duration_s * opts.rate_hz).round().max(1.0) as u64;
+    let start = monotonic_ns();
+    let mut batch = Vec::with_capacity(4);
+    for t in 0..ticks {
+        if shutdown::requested() {
+            break;
+        }
+        sleep_until_ns(start + t * period);
+        inj.next(monotonic_ns(), &mut batch);
+        for &(msg, bad) in &batch {
+            match msg {
+                Msg::Pose(p) => {
+                    poses.send(p)?;
+                    summary.poses += 1;
+                    if !bad {
+                        summary.last_seq = Some(p.seq);
+                    }
+                }
+                Msg::Goals(g) => {
+                    goals.send(g)?;
+                    summary.goal_sets += 1;
+                }
+                Msg::Intent(i) => {
+                    if let Some(out) = &intents {
+                        out.send(i)?;
+                        summary.intents += 1;
+                    }
+                }
+                Msg::Command(c) => {
+                    if let Some(out) = &commands {
+                        out.send(c)?;
+                        summary.commands += 1;
+                    }
+                }
+            }
+            summary.bad += u64::from(bad);
+        }
+        goals.update_connections()?;
+    }
+    summary.last_bad_seq = inj.last_bad_seq;
+    // Keep the ports a moment so the readers take the last messages.
+    std::thread::sleep(Duration::from_millis(200));
+    Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ipc_types::{Limits, SeqTracker, SeqVerdict};
+
+    const NOW: u64 = 100_000_000_000;
+    const P: u64 = 5_000_000;
+
+    fn schedule(case: Case, ticks: u64) -> Vec<(u64, Msg, bool)> {
+        let mut inj = Injector::new(case, 200.0, 10, 7);
+        let mut out = Vec::new();
+        let mut all = Vec::new();
+        for t in 0..ticks {
+            inj.next(NOW + t * P, &mut out);
+            all.extend(out.iter().map(|&(m, b)| (t, m, b)));
+        }
+        all
+    }
+
+    #[test]
+    fn names_parse_back_and_are_unique() {
+        for (c, name, _) in CASES {
+            assert_eq!(Case::parse(name).unwrap(), c);
+            assert_eq!(c.name(), name);
+        }
+        let e = Case::parse("nan").unwrap_err().to_string();
+        assert!(e.contains("nan-position") && e.contains("command-fast"), "{e}");
+    }
+
+    #[test]
+    fn the_good_stream_is_valid_and_each_bad_message_fails_as_intended() {
+        let l = Limits::default();
+        for (case, name, _) in CASES {
+            let all = schedule(case, 40);
+            let bad: Vec<_> = all.iter().filter(|m| m.2).collect();
+            assert_eq!(bad.len(), 4, "{name}: one fault per 10 poses");
+            let mut seq = SeqTracker::new();
+            let mut poses = 0;
+            for &(t, m, is_bad) in &all {
+                let now = NOW + t * P;
+                let valid = match m {
+                    Msg::Pose(p) => {
+                        let ok = p.validate(now, &l).is_ok()
+                            && seq.observe_stamped(p.seq, p.stamp_ns).accepted();
+                        poses += usize::from(ok);
+                        ok
+                    }
+                    Msg::Goals(g) => g.validate(&l).is_ok(),
+                    Msg::Intent(i) => {
+                        i.validate(now, &l).is_ok() && case != Case::IntentVersion
+                    }
+                    Msg::Command(c) => {
+                        c.validate(now, &l).is_ok()
+                            && super::super::actuate::over_speed_limit(&c, 0.5).is_none()
+                    }
+                };
+                let accepted_fault =
+                    matches!(case, Case::SeqJump | Case::SeqRestart | Case::Still | Case::GoalsChange);
+                assert_eq!(
+                    valid,
+                    !is_bad || accepted_fault,
+                    "{name} tick {t}: {m:?}"
+                );
+            }
+            assert_eq!(poses, 40, "{name}: every tick has one usable pose");
+        }
+    }
+
+    #[test]
+    fn faults_that_are_accepted_look_as_intended() {
+        let mut seq = SeqTracker::new();
+        let verdicts: Vec<SeqVerdict> = schedule(Case::SeqJump, 20)
+            .iter()
+            .filter_map(|(_, m, _)| match m {
+                Msg::Pose(p) => Some(seq.observe_stamped(p.seq, p.stamp_ns)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(verdicts[9], SeqVerdict::Gap { missing: 4 });
+        let mut seq = SeqTracker::new();
+        for (_, m, _) in schedule(Case::SeqRestart, 20) {
+            if let Msg::Pose(p) = m {
+                seq.observe_stamped(p.seq, p.stamp_ns);
+            }
+        }
+        assert_eq!(seq.restarts, 2);
+        // At rest: the position repeats exactly while resting, and moves otherwise.
+        let pos: Vec<[f64; 3]> = schedule(Case::Still, 30)
+            .iter()
+            .filter_map(|(_, m, _)| match m {
+                Msg::Pose(p) => Some(p.position),
+                _ => None,
+            })
+            .collect();
+        assert_ne!(pos[5], pos[6]);
+        assert_eq!(pos[15], pos[16]);
+        assert_ne!(pos[25], pos[26]);
+        let versions: Vec<(u64, u32)> = schedule(Case::GoalsChange, 20)
+            .iter()
+            .filter_map(|(_, m, _)| match m {
+                Msg::Goals(g) => Some((g.version, g.count)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(versions, vec![(8, 3), (9, 2)]);
+    }
+}
