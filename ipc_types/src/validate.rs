@@ -190,7 +190,10 @@ impl IssueKind {
     pub fn is_refusal(self) -> bool {
         !matches!(
             self,
-            IssueKind::SeqJump | IssueKind::SeqRestart | IssueKind::GoalSetChanged | IssueKind::AtRest
+            IssueKind::SeqJump
+                | IssueKind::SeqRestart
+                | IssueKind::GoalSetChanged
+                | IssueKind::AtRest
         )
     }
 }
@@ -451,7 +454,10 @@ mod tests {
         assert!(e.to_string().contains("far past"), "{e}");
         assert_eq!((e.kind(), e.message()), (IssueKind::StampPast, "HandPose"));
         p.stamp_ns = NOW - l.max_age_ns;
-        assert!(p.validate(NOW, &l).is_ok(), "exactly max_age old is accepted");
+        assert!(
+            p.validate(NOW, &l).is_ok(),
+            "exactly max_age old is accepted"
+        );
     }
 
     #[test]

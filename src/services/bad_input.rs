@@ -228,12 +228,18 @@ mod tests {
         assert!(lines[0].starts_with("infer: HandPose refused (value not finite)"));
         assert!(lines[0].contains("HandPose.position is not finite"));
         assert!(
-            lines[1].starts_with("infer: 1000 HandPose refused (value not finite) in the last 1.0 s"),
+            lines[1]
+                .starts_with("infer: 1000 HandPose refused (value not finite) in the last 1.0 s"),
             "{}",
             lines[1]
         );
         // Another kind has its own budget.
-        b.note(IssueKind::SeqJump, "HandPose", &"seq 9", 12 * S + 600_000_000);
+        b.note(
+            IssueKind::SeqJump,
+            "HandPose",
+            &"seq 9",
+            12 * S + 600_000_000,
+        );
         assert_eq!(b.lines().len(), 4);
         assert!(b.lines()[3].contains("HandPose accepted (seq jumped"));
         // What was suppressed since the last line comes out at the end.

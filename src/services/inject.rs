@@ -44,30 +44,122 @@ pub enum Case {
 
 /// Every case with its name on the command line and what it sends.
 pub const CASES: [(Case, &str, &str); 24] = [
-    (Case::NanPosition, "nan-position", "HandPose with a NaN position (same seq as the good pose after it)"),
-    (Case::InfPosition, "inf-position", "HandPose with an infinite position"),
-    (Case::HugePosition, "huge-position", "HandPose 1000 km away (|component| > 100 m)"),
-    (Case::BadQuaternion, "bad-quaternion", "HandPose whose orientation is not a unit quaternion"),
-    (Case::StampFuture, "stamp-future", "HandPose stamped 10 s in the future"),
-    (Case::StampPast, "stamp-past", "HandPose stamped 10 s in the past"),
+    (
+        Case::NanPosition,
+        "nan-position",
+        "HandPose with a NaN position (same seq as the good pose after it)",
+    ),
+    (
+        Case::InfPosition,
+        "inf-position",
+        "HandPose with an infinite position",
+    ),
+    (
+        Case::HugePosition,
+        "huge-position",
+        "HandPose 1000 km away (|component| > 100 m)",
+    ),
+    (
+        Case::BadQuaternion,
+        "bad-quaternion",
+        "HandPose whose orientation is not a unit quaternion",
+    ),
+    (
+        Case::StampFuture,
+        "stamp-future",
+        "HandPose stamped 10 s in the future",
+    ),
+    (
+        Case::StampPast,
+        "stamp-past",
+        "HandPose stamped 10 s in the past",
+    ),
     (Case::StampZero, "stamp-zero", "HandPose with stamp 0"),
-    (Case::SeqBackwards, "seq-backwards", "a pose sent 5 periods ago, again (seq and stamp older)"),
-    (Case::SeqRepeat, "seq-repeat", "the pose just sent, again (duplicate seq)"),
-    (Case::SeqJump, "seq-jump", "seq jumps by 5 (4 poses look lost)"),
-    (Case::SeqRestart, "seq-restart", "the device restarts: seq from 0 again, stamps newer"),
-    (Case::GoalCount, "goal-count", "GoalSet with count 17 (above MAX_GOALS)"),
-    (Case::NanGoal, "nan-goal", "GoalSet with a NaN goal position"),
-    (Case::GoalsChange, "goals-change", "a new, valid goal set mid-trajectory (2 and 3 goals alternating)"),
-    (Case::Still, "still", "the hand rests (zero motion) every other N poses"),
-    (Case::IntentNan, "intent-nan", "rogue Intent with NaN probabilities on PREFIX/intent"),
-    (Case::IntentBest, "intent-best", "rogue Intent whose best index is not below count"),
-    (Case::IntentConfidence, "intent-confidence", "rogue Intent with confidence 1.5"),
-    (Case::IntentPlan, "intent-plan", "rogue Intent with a NaN planned velocity"),
-    (Case::IntentVersion, "intent-version", "rogue, otherwise valid Intent computed on an unknown goal set"),
-    (Case::CommandNan, "command-nan", "rogue Command with a NaN velocity on PREFIX/command"),
-    (Case::CommandHuge, "command-huge", "rogue Command at 1e6 m/s"),
-    (Case::CommandAlpha, "command-alpha", "rogue Command with alpha 1.5"),
-    (Case::CommandFast, "command-fast", "rogue Command at 5 m/s: plausible, but above the speed limit"),
+    (
+        Case::SeqBackwards,
+        "seq-backwards",
+        "a pose sent 5 periods ago, again (seq and stamp older)",
+    ),
+    (
+        Case::SeqRepeat,
+        "seq-repeat",
+        "the pose just sent, again (duplicate seq)",
+    ),
+    (
+        Case::SeqJump,
+        "seq-jump",
+        "seq jumps by 5 (4 poses look lost)",
+    ),
+    (
+        Case::SeqRestart,
+        "seq-restart",
+        "the device restarts: seq from 0 again, stamps newer",
+    ),
+    (
+        Case::GoalCount,
+        "goal-count",
+        "GoalSet with count 17 (above MAX_GOALS)",
+    ),
+    (
+        Case::NanGoal,
+        "nan-goal",
+        "GoalSet with a NaN goal position",
+    ),
+    (
+        Case::GoalsChange,
+        "goals-change",
+        "a new, valid goal set mid-trajectory (2 and 3 goals alternating)",
+    ),
+    (
+        Case::Still,
+        "still",
+        "the hand rests (zero motion) every other N poses",
+    ),
+    (
+        Case::IntentNan,
+        "intent-nan",
+        "rogue Intent with NaN probabilities on PREFIX/intent",
+    ),
+    (
+        Case::IntentBest,
+        "intent-best",
+        "rogue Intent whose best index is not below count",
+    ),
+    (
+        Case::IntentConfidence,
+        "intent-confidence",
+        "rogue Intent with confidence 1.5",
+    ),
+    (
+        Case::IntentPlan,
+        "intent-plan",
+        "rogue Intent with a NaN planned velocity",
+    ),
+    (
+        Case::IntentVersion,
+        "intent-version",
+        "rogue, otherwise valid Intent computed on an unknown goal set",
+    ),
+    (
+        Case::CommandNan,
+        "command-nan",
+        "rogue Command with a NaN velocity on PREFIX/command",
+    ),
+    (
+        Case::CommandHuge,
+        "command-huge",
+        "rogue Command at 1e6 m/s",
+    ),
+    (
+        Case::CommandAlpha,
+        "command-alpha",
+        "rogue Command with alpha 1.5",
+    ),
+    (
+        Case::CommandFast,
+        "command-fast",
+        "rogue Command at 5 m/s: plausible, but above the speed limit",
+    ),
 ];
 
 impl Case {
@@ -121,6 +213,7 @@ pub struct Injector {
     goals: GoalSet,
     use_b: bool,
     history: Vec<HandPose>,
+    clean_from: u64,
     pub last_bad_seq: Option<u64>,
 }
 
@@ -152,8 +245,15 @@ impl Injector {
             goals: goal_set(version, false),
             use_b: false,
             history: Vec::with_capacity(8),
+            clean_from: u64::MAX,
             last_bad_seq: None,
         }
+    }
+
+    /// No faults from tick `tick` on: the clean tail shows the receivers recovered.
+    pub fn clean_from(mut self, tick: u64) -> Self {
+        self.clean_from = tick;
+        self
     }
 
     /// The goal set to send before the stream.
@@ -167,7 +267,7 @@ impl Injector {
         out.clear();
         let i = self.tick;
         self.tick += 1;
-        let faulty = (i + 1) % self.every == 0;
+        let faulty = (i + 1) % self.every == 0 && i < self.clean_from;
         let moving = self.case != Case::Still || (i / self.every) % 2 == 0;
         if i > 0 && moving {
             let step = SPEED * self.period_ns as f64 * 1e-9;
@@ -377,7 +477,8 @@ fn wait_for_pipeline(ports: &Ports, goals: &Out<GoalSet>, wait_s: f64) -> anyhow
     }
 }
 
-/// Publishes the schedule of `opts.case` for `opts.duration_s` (or until a termination signal).
+/// Publishes the schedule of `opts.case` for `opts.duration_s` (or until a termination
+/// signal); the last fifth of the run is clean.
 pub fn run(opts: &InjectOptions) -> anyhow::Result<InjectSummary> {
     let ports = Ports::new(&opts.prefix, "inject", opts.queue_depth)?;
     let goals = ports.publisher::<GoalSet>(Topic::Goals)?;
@@ -392,7 +493,10 @@ pub fn run(opts: &InjectOptions) -> anyhow::Result<InjectSummary> {
         .writes_commands()
         .then(|| ports.publisher::<Command>(Topic::Command))
         .transpose()?;
-    let mut inj = Injector::new(opts.case, opts.rate_hz, opts.every, monotonic_ns());
+    let period = (1e9 / opts.rate_hz) as u64;
+    let ticks = (opts.duration_s * opts.rate_hz).round().max(1.0) as u64;
+    let mut inj = Injector::new(opts.case, opts.rate_hz, opts.every, monotonic_ns())
+        .clean_from(ticks - ticks / 5);
     let mut summary = InjectSummary {
         case: opts.case.name().into(),
         prefix: opts.prefix.clone(),
@@ -403,8 +507,6 @@ pub fn run(opts: &InjectOptions) -> anyhow::Result<InjectSummary> {
     if opts.wait_s > 0.0 {
         wait_for_pipeline(&ports, &goals, opts.wait_s)?;
     }
-    let period = (1e9 / opts.rate_hz) as u64;
-    let ticks = (opts.duration_s * opts.rate_hz).round().max(1.0) as u64;
     let start = monotonic_ns();
     let mut batch = Vec::with_capacity(4);
     for t in 0..ticks {
@@ -475,7 +577,10 @@ mod tests {
             assert_eq!(c.name(), name);
         }
         let e = Case::parse("nan").unwrap_err().to_string();
-        assert!(e.contains("nan-position") && e.contains("command-fast"), "{e}");
+        assert!(
+            e.contains("nan-position") && e.contains("command-fast"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -497,21 +602,17 @@ mod tests {
                         ok
                     }
                     Msg::Goals(g) => g.validate(&l).is_ok(),
-                    Msg::Intent(i) => {
-                        i.validate(now, &l).is_ok() && case != Case::IntentVersion
-                    }
+                    Msg::Intent(i) => i.validate(now, &l).is_ok() && case != Case::IntentVersion,
                     Msg::Command(c) => {
                         c.validate(now, &l).is_ok()
                             && super::super::actuate::over_speed_limit(&c, 0.5).is_none()
                     }
                 };
-                let accepted_fault =
-                    matches!(case, Case::SeqJump | Case::SeqRestart | Case::Still | Case::GoalsChange);
-                assert_eq!(
-                    valid,
-                    !is_bad || accepted_fault,
-                    "{name} tick {t}: {m:?}"
+                let accepted_fault = matches!(
+                    case,
+                    Case::SeqJump | Case::SeqRestart | Case::Still | Case::GoalsChange
                 );
+                assert_eq!(valid, !is_bad || accepted_fault, "{name} tick {t}: {m:?}");
             }
             assert_eq!(poses, 40, "{name}: every tick has one usable pose");
         }
@@ -554,5 +655,16 @@ mod tests {
             })
             .collect();
         assert_eq!(versions, vec![(8, 3), (9, 2)]);
+        let mut inj = Injector::new(Case::NanPosition, 200.0, 10, 1).clean_from(25);
+        let mut out = Vec::new();
+        let mut bad_ticks = Vec::new();
+        for t in 0..50 {
+            inj.next(NOW + t * P, &mut out);
+            if out.iter().any(|m| m.1) {
+                bad_ticks.push(t);
+            }
+        }
+        assert_eq!(bad_ticks, vec![9, 19]);
+        assert_eq!(inj.last_bad_seq, Some(19));
     }
 }

@@ -109,7 +109,11 @@ impl ServiceReport {
             s += &format!("  first invalid message: {r}\n");
         }
         if !self.issues.is_empty() {
-            let list: Vec<String> = self.issues.iter().map(|(k, n)| format!("{k} {n}")).collect();
+            let list: Vec<String> = self
+                .issues
+                .iter()
+                .map(|(k, n)| format!("{k} {n}"))
+                .collect();
             s += &format!("  input issues: {}\n", list.join(", "));
         }
         if !self.latency.is_empty() {
