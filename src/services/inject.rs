@@ -188,10 +188,10 @@ impl Case {
 }
 
 /// One message to send, and whether it is one of the bad ones.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Msg {
     Pose(HandPose),
-    Goals(GoalSet),
+    Goals(Box<GoalSet>),
     Intent(Intent),
     Command(Command),
 }
@@ -267,8 +267,8 @@ impl Injector {
         out.clear();
         let i = self.tick;
         self.tick += 1;
-        let faulty = (i + 1) % self.every == 0 && i < self.clean_from;
-        let moving = self.case != Case::Still || (i / self.every) % 2 == 0;
+        let faulty = (i + 1).is_multiple_of(self.every) && i < self.clean_from;
+        let moving = self.case != Case::Still || (i / self.every).is_multiple_of(2);
         if i > 0 && moving {
             let step = SPEED * self.period_ns as f64 * 1e-9;
             let target = GOALS_A[0];
@@ -328,20 +328,20 @@ impl Injector {
                 let mut set = self.goals;
                 set.version += 1;
                 set.count = MAX_GOALS as u32 + 1;
-                out.push((Msg::Goals(set), true));
+                out.push((Msg::Goals(Box::new(set)), true));
                 return;
             }
             Case::NanGoal => {
                 let mut set = self.goals;
                 set.version += 1;
                 set.positions[0][0] = f64::NAN;
-                out.push((Msg::Goals(set), true));
+                out.push((Msg::Goals(Box::new(set)), true));
                 return;
             }
             Case::GoalsChange => {
                 self.use_b = !self.use_b;
                 self.goals = goal_set(self.goals.version + 1, self.use_b);
-                out.push((Msg::Goals(self.goals), true));
+                out.push((Msg::Goals(Box::new(self.goals)), true));
                 return;
             }
             _ => return,
@@ -515,7 +515,7 @@ pub fn run(opts: &InjectOptions) -> anyhow::Result<InjectSummary> {
         }
         sleep_until_ns(start + t * period);
         inj.next(monotonic_ns(), &mut batch);
-        for &(msg, bad) in &batch {
+        for (msg, bad) in batch.drain(..) {
             match msg {
                 Msg::Pose(p) => {
                     poses.send(p)?;
@@ -525,7 +525,7 @@ pub fn run(opts: &InjectOptions) -> anyhow::Result<InjectSummary> {
                     }
                 }
                 Msg::Goals(g) => {
-                    goals.send(g)?;
+                    goals.send(*g)?;
                     summary.goal_sets += 1;
                 }
                 Msg::Intent(i) => {
@@ -565,7 +565,7 @@ mod tests {
         let mut all = Vec::new();
         for t in 0..ticks {
             inj.next(NOW + t * P, &mut out);
-            all.extend(out.iter().map(|&(m, b)| (t, m, b)));
+            all.extend(out.drain(..).map(|(m, b)| (t, m, b)));
         }
         all
     }
@@ -592,9 +592,9 @@ mod tests {
             assert_eq!(bad.len(), 4, "{name}: one fault per 10 poses");
             let mut seq = SeqTracker::new();
             let mut poses = 0;
-            for &(t, m, is_bad) in &all {
+            for (t, m, is_bad) in all.iter().cloned() {
                 let now = NOW + t * P;
-                let valid = match m {
+                let valid = match &m {
                     Msg::Pose(p) => {
                         let ok = p.validate(now, &l).is_ok()
                             && seq.observe_stamped(p.seq, p.stamp_ns).accepted();
@@ -605,7 +605,7 @@ mod tests {
                     Msg::Intent(i) => i.validate(now, &l).is_ok() && case != Case::IntentVersion,
                     Msg::Command(c) => {
                         c.validate(now, &l).is_ok()
-                            && super::super::actuate::over_speed_limit(&c, 0.5).is_none()
+                            && super::super::actuate::over_speed_limit(c, 0.5).is_none()
                     }
                 };
                 let accepted_fault = matches!(
