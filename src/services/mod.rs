@@ -17,6 +17,7 @@ pub mod infer;
 pub mod infer_step;
 pub mod inject;
 pub mod latency;
+pub mod memory;
 pub mod orchestrate;
 pub mod ports;
 pub mod predictor;
