@@ -146,7 +146,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                     cmd.seq
                 );
                 bad.note(IssueKind::SpeedLimit, "Command", &detail, now);
-                report.invalid += 1;
+                report.note_invalid(detail);
                 continue;
             }
             let verdict = seq.observe_stamped(cmd.seq, cmd.stamp_ns);
