@@ -85,7 +85,8 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                     infer_to_blend.record(now - i.sent_ns.min(now));
                     waiter.on_arrival(i.seq, i.stamp_ns, now);
                     last_intent_ns = Some(now);
-                    if step.matches_goals(&i) {
+                    if step.goal_version().is_none() || step.matches_goals(&i) {
+                        // (Without a goal set nothing is blended: the pose passes through.)
                         latest = Some(i);
                     } else {
                         // Computed on another goal set: its indices and plan mean other

@@ -192,8 +192,8 @@ fn check_safe_and_flowing(o: &Outcome) {
         .iter()
         .filter(|r| r.flags & ipc_types::command_flags::SAFE_STOP == 0)
         .collect();
-    let good_poses =
-        o.injected["poses"].as_u64().unwrap_or(0) - o.injected["bad"].as_u64().unwrap_or(0);
+    let good_poses = (o.injected["poses"].as_u64().unwrap_or(0))
+        .saturating_sub(o.injected["bad"].as_u64().unwrap_or(0));
     assert!(
         commands.len() as u64 >= good_poses / 2,
         "{case}: {} commands for {good_poses} good poses",
