@@ -65,3 +65,29 @@ fn still() {
     assert_eq!(o.blend["invalid"], 0, "{}", o.blend);
     assert!(o.infer["sent"].as_u64().unwrap_or(0) > 100, "{}", o.infer);
 }
+
+/// Poses flagged tracking lost carry a stale position: infer does not observe them and the
+/// command answering each is a hold (zero velocity, α = 0), while the others move on.
+#[test]
+fn tracking_lost() {
+    let o = run_case("tracking-lost");
+    o.expect("infer", "tracking_lost");
+    o.expect("blend", "tracking_lost");
+    // The injector flags every 10th pose (seq 9, 19, …) outside the clean tail.
+    let flagged = o.issue("blend", "tracking_lost");
+    let holds: Vec<_> = o
+        .rows
+        .iter()
+        .filter(|r| r.seq % 10 == 9 && r.seq < 10 * flagged)
+        .collect();
+    assert!(!holds.is_empty());
+    for r in &holds {
+        assert_eq!((r.velocity, r.alpha), ([0.0; 3], 0.0), "{r:?}");
+    }
+    assert!(
+        o.rows
+            .iter()
+            .any(|r| r.seq % 10 != 9 && r.velocity != [0.0; 3]),
+        "the tracked poses still move the arm"
+    );
+}

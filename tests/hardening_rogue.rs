@@ -31,6 +31,11 @@ fn intent_plan() {
     refused("intent-plan", "blend", "not_finite");
 }
 
+#[test]
+fn intent_sum() {
+    refused("intent-sum", "blend", "out_of_range");
+}
+
 /// Valid in itself, but computed on a goal set blend does not have: never blended.
 #[test]
 fn intent_version() {

@@ -64,6 +64,12 @@ pub enum ValidationError {
         now: u64,
         reason: &'static str,
     },
+    #[error("{message}.{field} sum to {sum}, expected 1")]
+    Sum {
+        message: &'static str,
+        field: &'static str,
+        sum: f64,
+    },
     #[error("{message}.orientation has norm {norm}, expected a unit quaternion")]
     Quaternion { message: &'static str, norm: f64 },
     #[error("service prefix {prefix:?} {reason}")]
@@ -107,6 +113,8 @@ pub enum IssueKind {
     GoalSetMismatch,
     /// A command faster than the configured speed limit: refused by the actuator.
     SpeedLimit,
+    /// A pose flagged tracking lost: accepted, answered with a hold (zero velocity, α = 0).
+    TrackingLost,
     /// A pose at exactly the previous position (hand at rest): accepted; the direction of
     /// motion is undefined, so predictors must not divide by its length.
     AtRest,
@@ -115,7 +123,7 @@ pub enum IssueKind {
 }
 
 impl IssueKind {
-    pub const ALL: [IssueKind; 17] = [
+    pub const ALL: [IssueKind; 18] = [
         IssueKind::NotFinite,
         IssueKind::OutOfRange,
         IssueKind::GoalCount,
@@ -131,6 +139,7 @@ impl IssueKind {
         IssueKind::GoalSetChanged,
         IssueKind::GoalSetMismatch,
         IssueKind::SpeedLimit,
+        IssueKind::TrackingLost,
         IssueKind::AtRest,
         IssueKind::Other,
     ];
@@ -158,6 +167,7 @@ impl IssueKind {
             IssueKind::GoalSetChanged => "goal_set_changed",
             IssueKind::GoalSetMismatch => "goal_set_mismatch",
             IssueKind::SpeedLimit => "speed_limit",
+            IssueKind::TrackingLost => "tracking_lost",
             IssueKind::AtRest => "at_rest",
             IssueKind::Other => "other",
         }
@@ -181,6 +191,7 @@ impl IssueKind {
             IssueKind::GoalSetChanged => "goal set changed",
             IssueKind::GoalSetMismatch => "computed on another goal set",
             IssueKind::SpeedLimit => "faster than the speed limit",
+            IssueKind::TrackingLost => "tracking lost, answered with a hold",
             IssueKind::AtRest => "hand at rest (zero motion)",
             IssueKind::Other => "invalid",
         }
@@ -203,7 +214,9 @@ impl ValidationError {
     pub fn kind(&self) -> IssueKind {
         match self {
             ValidationError::NotFinite { .. } => IssueKind::NotFinite,
-            ValidationError::OutOfRange { .. } => IssueKind::OutOfRange,
+            ValidationError::OutOfRange { .. } | ValidationError::Sum { .. } => {
+                IssueKind::OutOfRange
+            }
             ValidationError::Count { .. } => IssueKind::GoalCount,
             ValidationError::Index { .. } => IssueKind::BadIndex,
             ValidationError::Quaternion { .. } => IssueKind::BadQuaternion,
@@ -225,6 +238,7 @@ impl ValidationError {
             | ValidationError::Count { message, .. }
             | ValidationError::Index { message, .. }
             | ValidationError::Stamp { message, .. }
+            | ValidationError::Sum { message, .. }
             | ValidationError::Quaternion { message, .. } => message,
             ValidationError::Prefix { .. } => "prefix",
         }
@@ -334,7 +348,8 @@ impl GoalSet {
 
 impl Intent {
     /// count ≤ MAX_GOALS, best < count (or NONE), probabilities and confidence in [0, 1],
-    /// bounded plan, plausible stamps.
+    /// probabilities summing to 1 (to 1e-6) when there are any, bounded plan, plausible
+    /// stamps.
     pub fn validate(&self, now_ns: u64, limits: &Limits) -> Result<(), ValidationError> {
         const M: &str = "Intent";
         stamp(M, "stamp_ns", self.stamp_ns, now_ns, limits)?;
@@ -354,8 +369,17 @@ impl Intent {
             });
         }
         unit_interval(M, "confidence", self.confidence)?;
-        for &p in &self.probabilities[..self.count as usize] {
+        let probabilities = &self.probabilities[..self.count as usize];
+        for &p in probabilities {
             unit_interval(M, "probabilities", p)?;
+        }
+        let sum: f64 = probabilities.iter().sum();
+        if !probabilities.is_empty() && (sum - 1.0).abs() > 1e-6 {
+            return Err(ValidationError::Sum {
+                message: M,
+                field: "probabilities",
+                sum,
+            });
         }
         finite_vec(
             M,
@@ -518,6 +542,10 @@ mod tests {
         i.confidence = 1.5;
         assert!(i.validate(NOW, &l).is_err());
         i.confidence = 0.5;
+        i.probabilities[1] = 0.9;
+        let e = i.validate(NOW, &l).unwrap_err();
+        assert!(matches!(e, ValidationError::Sum { .. }), "{e}");
+        assert_eq!(e.kind(), IssueKind::OutOfRange);
         i.probabilities[1] = f64::NAN;
         assert!(i.validate(NOW, &l).is_err());
 

@@ -127,10 +127,20 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                 continue;
             }
             pose_waiter.on_arrival(pose.seq, pose.stamp_ns, now);
+            if pose.flags & ipc_types::hand_pose_flags::TRACKING_LOST != 0 {
+                let detail = format_args!("seq {}", pose.seq);
+                bad.note(IssueKind::TrackingLost, "HandPose", &detail, now);
+            }
             if let Some(p) = pending.take() {
                 emit(&commands, &step, &p, latest.as_ref(), &mut report)?;
             }
-            pending = Some(step.on_pose(&pose));
+            let p = step.on_pose(&pose);
+            if p.hold {
+                // Nothing to wait for: the arm holds whatever infer says.
+                emit(&commands, &step, &p, None, &mut report)?;
+            } else {
+                pending = Some(p);
+            }
         }
         let now = monotonic_ns();
         let infer_alive = last_intent_ns.is_some_and(|t| now < t + infer_gone_ns);

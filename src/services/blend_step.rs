@@ -2,7 +2,7 @@
 //! the intent answering the same pose, u* = (1 − α) u_T + α p_T. IPC-free and allocation-free.
 
 use glam::DVec3;
-use ipc_types::{command_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
+use ipc_types::{command_flags, hand_pose_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
 use crate::assist::{blend, clamp_speed, AssistConfig};
 
@@ -22,6 +22,8 @@ pub struct PendingPose {
     pub stamp_ns: u64,
     /// u_T: the hand's velocity by finite differences, m/s.
     pub user_velocity: DVec3,
+    /// The device lost tracking: its position is stale, so the arm holds (u* = 0, α = 0).
+    pub hold: bool,
 }
 
 /// Blend state between poses.
@@ -82,9 +84,20 @@ impl BlendStep {
         pending.stamp_ns.saturating_add(self.max_intent_age_ns)
     }
 
-    /// Derives u_T from a (validated) pose and the previous one.
+    /// Derives u_T from a (validated) pose and the previous one. A pose flagged tracking
+    /// lost is answered with a hold and breaks the finite differences, so the jump to the
+    /// re-acquired position is not taken for motion.
     #[inline]
     pub fn on_pose(&mut self, pose: &HandPose) -> PendingPose {
+        if pose.flags & hand_pose_flags::TRACKING_LOST != 0 {
+            self.last = None;
+            return PendingPose {
+                seq: pose.seq,
+                stamp_ns: pose.stamp_ns,
+                user_velocity: DVec3::ZERO,
+                hold: true,
+            };
+        }
         let position = DVec3::from_array(pose.position);
         let user_velocity = match self.last {
             Some((seq, stamp, prev)) if pose.seq > seq && pose.stamp_ns > stamp => {
@@ -103,6 +116,7 @@ impl BlendStep {
             seq: pose.seq,
             stamp_ns: pose.stamp_ns,
             user_velocity,
+            hold: false,
         }
     }
 
@@ -117,14 +131,18 @@ impl BlendStep {
         intent: Option<&Intent>,
         now_ns: u64,
     ) -> ipc_types::Command {
-        let usable = intent.filter(|i| {
-            i.seq == pending.seq && now_ns <= self.deadline_ns(pending) && self.matches_goals(i)
-        });
         let mut cmd = ipc_types::Command {
             seq: pending.seq,
             stamp_ns: pending.stamp_ns,
             ..ipc_types::Command::default()
         };
+        if pending.hold {
+            cmd.flags = command_flags::INTENT_STALE;
+            return cmd;
+        }
+        let usable = intent.filter(|i| {
+            i.seq == pending.seq && now_ns <= self.deadline_ns(pending) && self.matches_goals(i)
+        });
         let (planned, confidence, goal_id) = match usable {
             Some(i) => {
                 let goal_id = if (i.best as usize) < self.goal_count {
@@ -216,6 +234,26 @@ mod tests {
             p.user_velocity.x
         );
         assert!(p.user_velocity.length() <= AssistConfig::default().speed_limit);
+    }
+
+    #[test]
+    fn tracking_lost_holds_and_restarts_the_differences() {
+        let mut b = setup();
+        b.on_pose(&pose(1, 0.0));
+        b.on_pose(&pose(2, 0.001));
+        let lost = HandPose {
+            flags: hand_pose_flags::TRACKING_LOST,
+            ..pose(3, 0.5)
+        };
+        let p = b.on_pose(&lost);
+        assert!(p.hold);
+        let c = b.command(&p, Some(&intent(3, p.stamp_ns, 3)), p.stamp_ns);
+        assert_eq!((c.velocity, c.alpha), ([0.0; 3], 0.0));
+        assert_eq!(c.flags, command_flags::INTENT_STALE);
+        // Re-acquired 0.3 m away: no velocity from the jump.
+        let p = b.on_pose(&pose(4, 0.3));
+        assert!(!p.hold);
+        assert_eq!(p.user_velocity, DVec3::ZERO);
     }
 
     #[test]

@@ -59,6 +59,12 @@ pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceR
             }
             pose_to_infer.record(now - pose.stamp_ns.min(now));
             waiter.on_arrival(pose.seq, pose.stamp_ns, now);
+            if pose.flags & ipc_types::hand_pose_flags::TRACKING_LOST != 0 {
+                // A stale position says nothing about the intent; blend holds the arm.
+                let detail = format_args!("seq {}", pose.seq);
+                bad.note(IssueKind::TrackingLost, "HandPose", &detail, now);
+                continue;
+            }
             step.observe(&pose);
             if step.at_rest() {
                 let detail = format_args!("seq {}", pose.seq);

@@ -31,11 +31,13 @@ pub enum Case {
     NanGoal,
     GoalsChange,
     Still,
+    TrackingLost,
     IntentNan,
     IntentBest,
     IntentConfidence,
     IntentPlan,
     IntentVersion,
+    IntentSum,
     CommandNan,
     CommandHuge,
     CommandAlpha,
@@ -43,7 +45,7 @@ pub enum Case {
 }
 
 /// Every case with its name on the command line and what it sends.
-pub const CASES: [(Case, &str, &str); 24] = [
+pub const CASES: [(Case, &str, &str); 26] = [
     (
         Case::NanPosition,
         "nan-position",
@@ -116,6 +118,11 @@ pub const CASES: [(Case, &str, &str); 24] = [
         "the hand rests (zero motion) every other N poses",
     ),
     (
+        Case::TrackingLost,
+        "tracking-lost",
+        "HandPose flagged tracking lost (position frozen): the arm must hold",
+    ),
+    (
         Case::IntentNan,
         "intent-nan",
         "rogue Intent with NaN probabilities on PREFIX/intent",
@@ -139,6 +146,11 @@ pub const CASES: [(Case, &str, &str); 24] = [
         Case::IntentVersion,
         "intent-version",
         "rogue, otherwise valid Intent computed on an unknown goal set",
+    ),
+    (
+        Case::IntentSum,
+        "intent-sum",
+        "rogue Intent whose probabilities sum to 1.8",
     ),
     (
         Case::CommandNan,
@@ -290,12 +302,18 @@ impl Injector {
                 _ => {}
             }
         }
-        let pose = HandPose {
+        let mut pose = HandPose {
             seq: self.seq,
             stamp_ns: now_ns,
             position: self.position,
             ..HandPose::default()
         };
+        if faulty && self.case == Case::TrackingLost {
+            pose.flags = ipc_types::hand_pose_flags::TRACKING_LOST;
+            if let Some(last) = self.history.last() {
+                pose.position = last.position;
+            }
+        }
         if faulty {
             self.bad_before(pose, now_ns, out);
         }
@@ -311,7 +329,10 @@ impl Injector {
     }
 
     fn fault_is_the_pose(&self) -> bool {
-        matches!(self.case, Case::SeqJump | Case::SeqRestart | Case::Still)
+        matches!(
+            self.case,
+            Case::SeqJump | Case::SeqRestart | Case::Still | Case::TrackingLost
+        )
     }
 
     fn bad_before(&mut self, pose: HandPose, now_ns: u64, out: &mut Vec<(Msg, bool)>) {
@@ -398,6 +419,11 @@ impl Injector {
                 planned_velocity: [f64::NAN, 0.0, 0.0],
                 ..intent()
             }),
+            Case::IntentSum => {
+                let mut i = intent();
+                i.probabilities[1] = 0.85;
+                Msg::Intent(i)
+            }
             Case::IntentVersion => Msg::Intent(Intent {
                 goal_set_version: self.goals.version.wrapping_add(1000),
                 ..intent()
@@ -610,7 +636,11 @@ mod tests {
                 };
                 let accepted_fault = matches!(
                     case,
-                    Case::SeqJump | Case::SeqRestart | Case::Still | Case::GoalsChange
+                    Case::SeqJump
+                        | Case::SeqRestart
+                        | Case::Still
+                        | Case::GoalsChange
+                        | Case::TrackingLost
                 );
                 assert_eq!(valid, !is_bad || accepted_fault, "{name} tick {t}: {m:?}");
             }

@@ -38,7 +38,7 @@ struct Args {
 }
 
 /// Per case: the receiver that must count it, the counter, what the pipeline does, the test.
-const EXPECTED: [(&str, &str, &str, &str); 24] = [
+const EXPECTED: [(&str, &str, &str, &str); 26] = [
     (
         "nan-position",
         "infer, blend",
@@ -120,6 +120,12 @@ const EXPECTED: [(&str, &str, &str, &str); 24] = [
         "accepted; posterior finite, no non-finite intent reached blend",
     ),
     (
+        "tracking-lost",
+        "infer, blend",
+        "tracking_lost",
+        "accepted; infer does not observe it, blend answers with a hold (u* = 0, α = 0)",
+    ),
+    (
         "intent-nan",
         "blend",
         "not_finite",
@@ -138,6 +144,12 @@ const EXPECTED: [(&str, &str, &str, &str); 24] = [
         "blend",
         "goal_set_mismatch",
         "valid but for another goal set: never blended",
+    ),
+    (
+        "intent-sum",
+        "blend",
+        "out_of_range",
+        "rogue intent dropped (probabilities must sum to 1)",
     ),
     (
         "command-nan",
