@@ -63,6 +63,7 @@ pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceR
                 // A stale position says nothing about the intent; blend holds the arm.
                 let detail = format_args!("seq {}", pose.seq);
                 bad.note(IssueKind::TrackingLost, "HandPose", &detail, now);
+                step.tracking_lost();
                 continue;
             }
             step.observe(&pose);

@@ -118,6 +118,12 @@ impl InferStep {
         self.last = Some((pose.seq, pose.stamp_ns, position));
     }
 
+    /// The device lost tracking (the pose is not observed): the next pose starts a new
+    /// finite difference, so the jump to the re-acquired position is not taken for motion.
+    pub fn tracking_lost(&mut self) {
+        self.last = None;
+    }
+
     /// Whether the last observed pose lay exactly where the previous one did (hand at rest:
     /// zero velocity, no direction of motion).
     #[inline]
