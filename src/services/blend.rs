@@ -85,8 +85,11 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
                     infer_to_blend.record(now - i.sent_ns.min(now));
                     waiter.on_arrival(i.seq, i.stamp_ns, now);
                     last_intent_ns = Some(now);
-                    if step.goal_version().is_none() || step.matches_goals(&i) {
-                        // (Without a goal set nothing is blended: the pose passes through.)
+                    let no_goals = step.goal_version().is_none()
+                        || i.flags & ipc_types::intent_flags::NO_GOALS != 0;
+                    if no_goals || step.matches_goals(&i) {
+                        // (Without a goal set on either side nothing is blended: the pose
+                        // passes through at once, as at start-up before the set arrives.)
                         latest = Some(i);
                     } else {
                         // Computed on another goal set: its indices and plan mean other
