@@ -14,7 +14,7 @@ use super::config::PipelineConfig;
 use super::hdr_log::HdrIntervalLog;
 use super::latency::StageLatency;
 use super::ports::{Out, Ports};
-use super::report::{push_segment, ServiceReport};
+use super::report::ServiceReport;
 use super::shutdown;
 use super::wait::Waiter;
 
@@ -117,6 +117,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     let mut report = ServiceReport::new("actuate");
     let mut bad = BadInput::new("actuate");
     let speed_limit = cfg.assist.speed_limit;
+    report.reserve_goals();
     let mut seq = SeqTracker::new();
     let mut e2e = StageLatency::new(cfg.budgets.end_to_end);
     let mut hop = StageLatency::new(cfg.budgets.blend_to_actuate);
@@ -160,7 +161,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
             hop.record(now - cmd.sent_ns.min(now));
             waiter.on_arrival(cmd.seq, cmd.stamp_ns, now);
             report.first_seq.get_or_insert(cmd.seq);
-            push_segment(&mut report.goals, cmd.seq, cmd.goal_id);
+            report.note_goal(cmd.seq, cmd.goal_id);
             if cmd.flags & command_flags::ASSISTED != 0 {
                 report.assisted += 1;
             }
