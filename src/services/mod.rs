@@ -5,6 +5,7 @@
 //! out again. The contract (messages, names, validation) lives in the `ipc_types` crate.
 
 pub mod actuate;
+pub mod bad_input;
 pub mod blend;
 pub mod blend_step;
 pub mod cleanup;
@@ -14,6 +15,7 @@ pub mod defaults;
 pub mod hdr_log;
 pub mod infer;
 pub mod infer_step;
+pub mod inject;
 pub mod latency;
 pub mod memory;
 pub mod orchestrate;

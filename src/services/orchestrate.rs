@@ -72,6 +72,9 @@ pub struct RunSummary {
     pub assisted_commands: u64,
     pub safe_stops: u64,
     pub invalid_messages: u64,
+    /// Bad or unusual input per kind, summed over the services (see `ipc_types::IssueKind`).
+    #[serde(default)]
+    pub input_issues: BTreeMap<String, u64>,
     /// The first refused message per service, with the reason.
     pub invalid_reasons: BTreeMap<String, String>,
     pub seconds: f64,
@@ -213,6 +216,13 @@ pub fn summarize(
         assisted_commands: blend.assisted,
         safe_stops: actuate.safe_stops,
         invalid_messages: publish.invalid + infer.invalid + blend.invalid + actuate.invalid,
+        input_issues: reports.values().flat_map(|r| r.issues.iter()).fold(
+            BTreeMap::new(),
+            |mut sum, (k, n)| {
+                *sum.entry(k.clone()).or_insert(0) += n;
+                sum
+            },
+        ),
         invalid_reasons: reports
             .iter()
             .filter_map(|(role, r)| r.first_invalid.clone().map(|e| (role.clone(), e)))
@@ -242,6 +252,14 @@ impl RunSummary {
             self.commands_received, self.lost, self.out_of_order, self.skipped,
             self.stale_commands, self.assisted_commands, self.safe_stops, self.invalid_messages
         );
+        if !self.input_issues.is_empty() {
+            let list: Vec<String> = self
+                .input_issues
+                .iter()
+                .map(|(k, n)| format!("{k} {n}"))
+                .collect();
+            s += &format!("  input issues: {}\n", list.join(", "));
+        }
         for (role, reason) in &self.invalid_reasons {
             s += &format!("  {role} refused a message: {reason}\n");
         }
