@@ -11,9 +11,10 @@
 //! covariance, is free and only used by the likelihood objective; it is a Cholesky factor P
 //! with log-diagonal too).
 //!
-//! Objectives (mean over the N samples): MSE ½|f̂(ξ_i) − ξ̇_i|² (the SEDS default) or the
-//! negative log-likelihood of the joint mixture. Gradients are analytic; both are checked
-//! against finite differences in the tests.
+//! Objectives (mean over the N samples): MSE ½|f̂(ξ_i) − ξ̇_i|² (the SEDS default), with
+//! optional position-density, local-fit and direction terms (fields below), or the negative
+//! log-likelihood of the joint mixture. Gradients are analytic; all are checked against
+//! finite differences in the tests.
 
 // Index loops mirror the matrix formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -50,7 +51,25 @@ pub struct SedsProblem {
     pub sigma_floor: f64,
     /// Per-sample weights of the MSE term (empty: all 1).
     pub weights: Vec<f64>,
+    /// Weight of the direction term added to the MSE objective: the mean over the moving
+    /// samples of 1 − cos(f̂(ξ_i), ξ̇_i), the LASA direction error ė itself (with |f̂|
+    /// smoothed by [`DIRECTION_EPS`] so the term stays differentiable at f̂ = 0). The MSE
+    /// is dominated by the fast middle of each motion; ė weighs every sample alike, so
+    /// the slow starts and ends, where held-out motions begin, count as much as the rest.
+    pub direction_weight: f64,
+    /// Weight μ of the local-fit term added to the MSE objective: μ times the mean over
+    /// the samples of Σ_k h_k(ξ_i) ½|A^k ξ_i − ξ̇_i|², i.e. every component must fit the
+    /// samples it is responsible for, not only the mixture. The plain MSE lets two
+    /// overlapping components with large, opposite rotations cancel on the
+    /// demonstrations; a little away from them the balance tips and the field turns
+    /// fast and wrong, which is where held-out motions start (Σ_k h_k|y_k − ξ̇|² =
+    /// |f̂ − ξ̇|² + Σ_k h_k|y_k − f̂|², so the term penalises that disagreement).
+    pub local_fit_weight: f64,
 }
+
+/// Smoothing of |f̂| in the direction term: cos is computed as f̂·v̂ / sqrt(|f̂|² + ε²)
+/// (normalised units, where the RMS speed is 1), so its gradient is bounded near f̂ = 0.
+pub const DIRECTION_EPS: f64 = 1e-2;
 
 /// One component in natural form (row-major d×d matrices).
 #[derive(Debug, Clone, PartialEq)]
@@ -191,6 +210,8 @@ impl SedsProblem {
         let pc = self.per_component();
         let lik = self.cost == Cost::Likelihood;
         let lambda = self.density_weight;
+        let dir_w = self.direction_weight;
+        let local_w = self.local_fit_weight;
         let ln2pi = (2.0 * std::f64::consts::PI).ln();
         // Unpack into fixed-size form.
         let wmax = (0..k).map(|c| th[c * pc]).fold(f64::NEG_INFINITY, f64::max);
@@ -211,6 +232,7 @@ impl SedsProblem {
         let mut y = [[0.0f64; D]; MAX_COMPONENTS];
         let mut u = [[0.0f64; D]; MAX_COMPONENTS];
         let mut w = [[0.0f64; D]; MAX_COMPONENTS];
+        let mut e_loc = [0.0f64; MAX_COMPONENTS];
         for i in 0..n {
             let x: [f64; D] = std::array::from_fn(|a| self.x[i * D + a]);
             let v: [f64; D] = std::array::from_fn(|a| self.v[i * D + a]);
@@ -259,17 +281,48 @@ impl SedsProblem {
                     }
                 }
                 let wi = self.weights.get(i).copied().unwrap_or(1.0);
-                let g: [f64; D] = std::array::from_fn(|a| wi * (fx[a] - v[a]));
+                let mut g: [f64; D] = std::array::from_fn(|a| wi * (fx[a] - v[a]));
                 cost += 0.5 * norm2(&g) / wi.max(f64::MIN_POSITIVE) - lambda * (lmax + s.ln());
+                if dir_w > 0.0 {
+                    let vn = norm2(&v).sqrt();
+                    if vn > 1e-12 {
+                        // c = f̂·v̂ / r, r = sqrt(|f̂|² + ε²); ∂c/∂f̂ = v̂/r − c f̂/r².
+                        let r2 = norm2(&fx) + DIRECTION_EPS * DIRECTION_EPS;
+                        let r = r2.sqrt();
+                        let c = (0..D).map(|a| fx[a] * v[a]).sum::<f64>() / (vn * r);
+                        cost += dir_w * (1.0 - c);
+                        for a in 0..D {
+                            g[a] -= dir_w * (v[a] / (vn * r) - c * fx[a] / r2);
+                        }
+                    }
+                }
+                // Local-fit term: μ Σ_k h_k ½ w_i |A^k ξ_i − ξ̇_i|², its mean over components
+                // e_bar; ∂/∂l_c = μ h_c (e_c − e_bar), ∂/∂y_c = μ h_c w_i (y_c − ξ̇).
+                let mut e_bar = 0.0;
+                if local_w > 0.0 {
+                    for c in 0..k {
+                        let e: [f64; D] = std::array::from_fn(|a| y[c][a] - v[a]);
+                        e_loc[c] = 0.5 * wi * norm2(&e);
+                        e_bar += l[c] * e_loc[c];
+                    }
+                    cost += local_w * e_bar;
+                }
                 for c in 0..k {
                     let h = l[c];
-                    let cc = h * ((0..D).map(|a| g[a] * (y[c][a] - fx[a])).sum::<f64>() - lambda);
+                    let mut cc =
+                        h * ((0..D).map(|a| g[a] * (y[c][a] - fx[a])).sum::<f64>() - lambda);
+                    if local_w > 0.0 {
+                        cc += local_w * h * (e_loc[c] - e_bar);
+                    }
                     let a = &mut acc[c];
                     a.add_common(cc, &u[c]);
                     for p in 0..D {
-                        let hg = h * g[p];
+                        let mut dy = h * g[p];
+                        if local_w > 0.0 {
+                            dy += local_w * h * wi * (y[c][p] - v[p]);
+                        }
                         for q in 0..D {
-                            a.g_a[p][q] += hg * x[q];
+                            a.g_a[p][q] += dy * x[q];
                         }
                     }
                 }
@@ -571,6 +624,8 @@ mod tests {
             density_weight: 0.05,
             sigma_floor: 0.02,
             weights: (0..n).map(|i| 0.5 + (i % 3) as f64).collect(),
+            direction_weight: 0.3,
+            local_fit_weight: 0.4,
         };
         let th: Vec<f64> = (0..p.len()).map(|_| rng.gen_range(-0.6..0.6)).collect();
         (p, th)
@@ -609,6 +664,61 @@ mod tests {
     fn likelihood_gradient_matches_finite_differences() {
         check_gradient(2, 3, Cost::Likelihood);
         check_gradient(3, 2, Cost::Likelihood);
+    }
+
+    /// Two identical Gaussians with A = −I ± R (R a large rotation) reproduce ξ̇ = −ξ exactly
+    /// as a mixture, so the MSE cannot tell them from A = −I; the local-fit term charges
+    /// them μ·mean ½|R ξ|² and charges A = −I nothing.
+    #[test]
+    fn local_fit_term_charges_cancelling_components_only() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 50;
+        let x: Vec<f64> = (0..n * 2).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let v: Vec<f64> = x.iter().map(|a| -a).collect();
+        let mut p = SedsProblem {
+            dim: 2,
+            k: 2,
+            cost: Cost::Mse,
+            x: x.clone(),
+            v,
+            delta: 1e-3,
+            density_weight: 0.0,
+            sigma_floor: 0.0,
+            weights: Vec::new(),
+            direction_weight: 0.0,
+            local_fit_weight: 0.0,
+        };
+        let comp = |r: f64| NaturalComponent {
+            prior: 0.5,
+            mu: vec![0.0, 0.0],
+            sigma: vec![1.0, 0.0, 0.0, 1.0],
+            a: vec![-1.0, -r, r, -1.0],
+            lambda: vec![1.0, 0.0, 0.0, 1.0],
+        };
+        let r = 3.0;
+        let cancelling = p.pack(&[comp(r), comp(-r)]).unwrap();
+        let agreeing = p.pack(&[comp(0.0), comp(0.0)]).unwrap();
+        let mut g = vec![0.0; p.len()];
+        let mse_c = p.cost_grad(&cancelling, &mut g);
+        let mse_a = p.cost_grad(&agreeing, &mut g);
+        assert!(
+            mse_c.abs() < 1e-12 && mse_a.abs() < 1e-12,
+            "{mse_c} {mse_a}"
+        );
+        p.local_fit_weight = 0.5;
+        let expected: f64 = x
+            .chunks(2)
+            .map(|c| 0.5 * r * r * (c[0] * c[0] + c[1] * c[1]))
+            .sum::<f64>()
+            / n as f64;
+        let local_c = p.cost_grad(&cancelling, &mut g);
+        let local_a = p.cost_grad(&agreeing, &mut g);
+        assert!(
+            (local_c - 0.5 * expected).abs() < 1e-9,
+            "{local_c} vs {}",
+            0.5 * expected
+        );
+        assert!(local_a.abs() < 1e-12, "{local_a}");
     }
 
     #[test]

@@ -36,7 +36,8 @@ impl std::fmt::Display for WaitMode {
 #[serde(deny_unknown_fields, default)]
 pub struct WaitConfig {
     pub mode: WaitMode,
-    /// Hybrid: start spinning this long before the next sample is due, µs.
+    /// Hybrid: the least lead of the wake-up before the next sample is due, µs; the lead
+    /// widens by itself when the machine wakes the service late (see `Waiter::lead_ns`).
     pub spin_before_us: u64,
     /// Hybrid: keep spinning this long after it was due before blocking on the event, µs.
     pub spin_after_us: u64,
@@ -209,7 +210,9 @@ pub struct PipelineConfig {
     /// Pose rate, Hz.
     pub rate_hz: f64,
     /// Subscriber queue depth of every topic: how many messages a slow reader may fall behind
-    /// before the oldest are overwritten (and counted as lost).
+    /// before the oldest are overwritten (and counted as lost). 512 rides out stalls of half a
+    /// second at 1 kHz (with 64, a 10-min soak on a 2-core machine under load 10 lost 26
+    /// commands in stalls of up to 114 ms); the stages still act on the newest input only.
     pub queue_depth: usize,
     pub wait: WaitConfig,
     /// SCHED_FIFO priority (1-99) for the service processes, 0 for the normal scheduler.
@@ -230,7 +233,7 @@ impl Default for PipelineConfig {
         Self {
             prefix: ipc_types::DEFAULT_PREFIX.into(),
             rate_hz: 50.0,
-            queue_depth: 64,
+            queue_depth: 512,
             wait: WaitConfig::default(),
             realtime_priority: 0,
             budgets: Budgets::default(),

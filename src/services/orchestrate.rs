@@ -72,6 +72,9 @@ pub struct RunSummary {
     pub assisted_commands: u64,
     pub safe_stops: u64,
     pub invalid_messages: u64,
+    /// Bad or unusual input per kind, summed over the services (see `ipc_types::IssueKind`).
+    #[serde(default)]
+    pub input_issues: BTreeMap<String, u64>,
     /// The first refused message per service, with the reason.
     pub invalid_reasons: BTreeMap<String, String>,
     pub seconds: f64,
@@ -79,6 +82,9 @@ pub struct RunSummary {
     pub cpu_seconds: f64,
     /// The full per-stage summaries (with budgets).
     pub stages: BTreeMap<String, super::latency::LatencySummary>,
+    /// How each reader's input found it waiting (see [`super::wait::WaitStats`]).
+    #[serde(default)]
+    pub wait_stats: BTreeMap<String, super::wait::WaitStats>,
     /// Resident memory per service over the run.
     #[serde(default)]
     pub memory: BTreeMap<String, RssFigures>,
@@ -178,7 +184,21 @@ pub fn summarize(
         })
         .collect();
     let budget_misses = stages.iter().map(|(k, v)| (k.clone(), v.misses)).collect();
-    let range = actuate.first_seq.zip(actuate.last_seq);
+    // Scored only as far as both goal records reach.
+    let recorded_until = [publish.goals_truncated_at, actuate.goals_truncated_at]
+        .into_iter()
+        .flatten()
+        .min();
+    let range = actuate
+        .first_seq
+        .zip(actuate.last_seq)
+        .map(|(first, last)| {
+            (
+                first,
+                recorded_until.map_or(last, |t| last.min(t.saturating_sub(1))),
+            )
+        })
+        .filter(|(first, last)| first <= last);
     RunSummary {
         poses_published: publish.sent,
         commands_received: actuate.received,
@@ -196,6 +216,13 @@ pub fn summarize(
         assisted_commands: blend.assisted,
         safe_stops: actuate.safe_stops,
         invalid_messages: publish.invalid + infer.invalid + blend.invalid + actuate.invalid,
+        input_issues: reports.values().flat_map(|r| r.issues.iter()).fold(
+            BTreeMap::new(),
+            |mut sum, (k, n)| {
+                *sum.entry(k.clone()).or_insert(0) += n;
+                sum
+            },
+        ),
         invalid_reasons: reports
             .iter()
             .filter_map(|(role, r)| r.first_invalid.clone().map(|e| (role.clone(), e)))
@@ -204,6 +231,11 @@ pub fn summarize(
         cpu_seconds: 0.0,
         stages,
         memory: BTreeMap::new(),
+        wait_stats: [("infer", infer), ("blend", blend), ("actuate", actuate)]
+            .into_iter()
+            .filter(|(_, r)| r.wait.total() > 0)
+            .map(|(role, r)| (role.to_string(), r.wait))
+            .collect(),
     }
 }
 
@@ -220,8 +252,23 @@ impl RunSummary {
             self.commands_received, self.lost, self.out_of_order, self.skipped,
             self.stale_commands, self.assisted_commands, self.safe_stops, self.invalid_messages
         );
+        if !self.input_issues.is_empty() {
+            let list: Vec<String> = self
+                .input_issues
+                .iter()
+                .map(|(k, n)| format!("{k} {n}"))
+                .collect();
+            s += &format!("  input issues: {}\n", list.join(", "));
+        }
         for (role, reason) in &self.invalid_reasons {
             s += &format!("  {role} refused a message: {reason}\n");
+        }
+        for (role, w) in &self.wait_stats {
+            let pct = |n: u64| 100.0 * n as f64 / w.total().max(1) as f64;
+            s += &format!(
+                "  {role}: inputs found {:.0} % while spinning, {:.0} % after a sleep, {:.0} % after blocking, {:.0} % without waiting\n",
+                pct(w.while_spinning), pct(w.after_sleep), pct(w.after_block), pct(w.without_waiting)
+            );
         }
         if !self.memory.is_empty() {
             s += "  RSS KiB (start → end, peak):";
