@@ -50,7 +50,7 @@ fn refused(args: &[&str]) -> String {
     assert!(!status.success(), "{args:?} was accepted; stderr:\n{err}");
     assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
     assert!(err.contains("error"), "{args:?}: no error message:\n{err}");
-    // `--nocapture` lists every case with the message a user gets (bench/results/reliability-files.md).
+    // `--nocapture` lists every case with the message a user gets (BENCHMARKS.md, reliability section).
     eprintln!(
         "CASE {}\n  {}",
         args.join(" "),

@@ -133,7 +133,7 @@ impl Default for SedsTuning {
             speed_weight_gamma: 0.5,
             restarts: 1,
             direction_weight: 0.0,
-            // Chosen on validation splits of the LASA training demos (bench/results/edot.md).
+            // Chosen on validation splits of the LASA training demos (BENCHMARKS.md, how the local-fit weight was chosen).
             local_fit_weight: 0.03,
         }
     }

@@ -57,7 +57,7 @@ pub struct LearnArgs {
     /// objective: it makes the fit care about the direction of the slow starts and ends of
     /// the demonstrations as much as about the fast middle (0 = plain SEDS MSE; ignored by
     /// the likelihood objective). The default was chosen on a validation split of the
-    /// LASA training demos (bench/results/edot.md).
+    /// LASA training demos (BENCHMARKS.md, how the local-fit weight was chosen).
     #[arg(long, default_value_t = SedsTuning::default().direction_weight, value_parser = parse_weight)]
     pub direction_weight: f64,
     /// Weight μ of the local-fit term μ·mean(Σ_k h_k ½|A^k ξ_i − ξ̇_i|²) added to the MSE

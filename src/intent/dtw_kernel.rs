@@ -7,7 +7,7 @@
 //! latency of min + add per cell. Several rows are therefore advanced together, column by
 //! column: row r's cell j needs only row r − 1's cells j − 1 and j, so the processor overlaps
 //! the chains. The operations and their order per cell are unchanged: the result is bit for
-//! bit that of the one-row loop (profile and before/after figures: bench/results/perf.md).
+//! bit that of the one-row loop (profile and before/after figures: BENCHMARKS.md, performance section).
 
 use glam::DVec3;
 
@@ -40,7 +40,7 @@ fn min(a: f64, b: f64) -> f64 {
 }
 
 /// Rows advanced together: four chains keep the min/add units busy; more buys little at
-/// SPD's path lengths (measured in bench/results/perf.md).
+/// SPD's path lengths (measured in BENCHMARKS.md, performance section).
 const ROWS: usize = 4;
 
 /// Advances the DP by the `R` rows of `a_rows` (R = a_rows.len()) from `prev` (the row above)

@@ -1,10 +1,10 @@
 //! Every fault-injection case against the real infer, blend and actuate services: what each
 //! receiver counted, how many commands reached the arm and the fastest one. Writes the
-//! markdown table of bench/results/hardening.md (the same runs `tests/hardening_*.rs` make,
+//! markdown table of BENCHMARKS.md (input hardening) (the same runs `tests/hardening_*.rs` make,
 //! with the counts shown instead of asserted).
 //!
 //!     cargo build --release --workspace
-//!     target/release/hardening --out bench/results/hardening.md
+//!     target/release/hardening --out hardening.md
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -368,7 +368,7 @@ fn main() -> anyhow::Result<()> {
          the last bad message, the fastest (limit {limit} m/s) and the non-finite ones. The \
          test named in the last column asserts the counter, exit 0 of every service, \
          commands after the last bad message, and no command non-finite or above the limit.\n\n\
-         Reproduce: `cargo build --release --workspace && target/release/hardening --out bench/results/hardening.md`\n\n\
+         Reproduce: `cargo build --release --workspace && target/release/hardening --out hardening.md`\n\n\
          | case | receiver | counter | what the pipeline did | bad sent | infer counted | blend counted | actuate counted | commands (after last bad) | max \\|u*\\| m/s | non-finite | test |\n\
          | --- | --- | --- | --- | ---: | --- | --- | --- | ---: | ---: | ---: | --- |\n",
         args.rate, args.duration
