@@ -130,8 +130,18 @@ fn every_pose_yields_a_command_and_the_prediction_follows() {
         .into_iter()
         .filter(|r| r.1 & command_flags::SAFE_STOP == 0)
         .collect();
+    // A command passed through stale (its intent came too late, as on a loaded machine)
+    // carries no prediction: only the answered ones score the predictor.
     let named = |range: std::ops::Range<usize>, goal: i64| {
-        rows[range.clone()].iter().filter(|r| r.2 == goal).count() as f64 / range.len() as f64
+        let answered: Vec<_> = rows[range]
+            .iter()
+            .filter(|r| r.1 & command_flags::INTENT_STALE == 0)
+            .collect();
+        assert!(
+            answered.len() >= 10,
+            "too few answered commands: {answered:?}"
+        );
+        answered.iter().filter(|r| r.2 == goal).count() as f64 / answered.len() as f64
     };
     // Heading for A (id 0) before the turn, B (id 1) well after it.
     let ids: Vec<i64> = rows.iter().map(|r| r.2).collect();
