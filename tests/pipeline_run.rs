@@ -196,7 +196,7 @@ fn ctrl_c_stops_cleanly_with_a_report() {
 
 #[test]
 fn every_wait_mode_answers_every_pose() {
-    for mode in ["event", "hybrid", "spin"] {
+    for mode in ["auto", "event", "hybrid", "spin"] {
         let prefix = unique_prefix(mode);
         let out = Command::new(EXE)
             .args([
@@ -215,6 +215,17 @@ fn every_wait_mode_answers_every_pose() {
             .expect("run");
         let j = json_of(&out);
         assert_eq!(j["wait"], mode);
+        let settled = j["scheduling"].as_object().expect("scheduling per service");
+        assert_eq!(settled.len(), 4, "{mode}: {settled:?}");
+        for (role, how) in settled {
+            let how = how.as_str().expect("text");
+            let expected = match mode {
+                // Where real-time priority is granted, the real-time hybrid; else events.
+                "auto" => how == "hybrid, SCHED_FIFO 50" || how.starts_with("event (auto: "),
+                _ => how == mode,
+            };
+            assert!(expected, "{mode}: {role} settled on {how:?}");
+        }
         assert_eq!(j["poses_published"], 300, "{mode}");
         assert_eq!(j["commands_received"], 300, "{mode}: {j}");
         assert_eq!(j["out_of_order"], 0, "{mode}");

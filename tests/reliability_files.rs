@@ -686,8 +686,8 @@ fn binary_and_truncated_config_files_are_refused() {
         assert_names(&err, &[&name]);
     }
     let text = std::fs::read_to_string(repo("config/pipeline.toml")).unwrap();
-    // Cut inside a value: `mode = "ev` leaves a string open.
-    let cut = text.find("\"event\"").unwrap() + 3;
+    // Cut inside a value: `mode = "au` leaves a string open.
+    let cut = text.find("mode = \"").expect("a wait mode in the example") + 10;
     let line = text[..cut].matches('\n').count() + 1;
     let err = config_refused(d, "cut.toml", &text[..cut], &[&format!("line {line}")]);
     assert!(!err.is_empty());

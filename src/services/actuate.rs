@@ -98,9 +98,9 @@ pub fn over_speed_limit(cmd: &Command, limit: f64) -> Option<f64> {
 
 /// Runs until a termination signal, then drains its input and returns the report.
 pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
-    super::clock::apply_realtime_priority(cfg.realtime_priority, "actuate");
+    let scheduling = super::scheduling::settle(cfg, "actuate");
     let ports = Ports::new(&cfg.prefix, "actuate", cfg.queue_depth)?;
-    let mut waiter = Waiter::new(&cfg.wait, cfg.period_ns());
+    let mut waiter = Waiter::new(&scheduling.wait, cfg.period_ns());
     let commands =
         ports.subscriber::<Command>(Topic::Command, Waiter::needs_listener(waiter.mode()))?;
     let states = ports.publisher::<RobotState>(Topic::RobotState)?;
@@ -115,6 +115,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     let timeout_ns = cfg.actuate.command_timeout_ms * 1_000_000;
     let mut arm = Arm::new(cfg.actuate.start);
     let mut report = ServiceReport::new("actuate");
+    report.scheduling = scheduling.describe();
     let mut bad = BadInput::new("actuate");
     let speed_limit = cfg.assist.speed_limit;
     report.reserve_goals();

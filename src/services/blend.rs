@@ -38,12 +38,12 @@ fn emit(
 
 /// Runs until a termination signal, then drains its inputs and returns the report.
 pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
-    super::clock::apply_realtime_priority(cfg.realtime_priority, "blend");
+    let scheduling = super::scheduling::settle(cfg, "blend");
     let ports = Ports::new(&cfg.prefix, "blend", cfg.queue_depth)?;
-    let mut waiter = Waiter::new(&cfg.wait, cfg.period_ns());
+    let mut waiter = Waiter::new(&scheduling.wait, cfg.period_ns());
     let listen = Waiter::needs_listener(waiter.mode());
     let poses = ports.subscriber::<HandPose>(Topic::HandPose, listen)?;
-    let mut pose_waiter = Waiter::new(&cfg.wait, cfg.period_ns());
+    let mut pose_waiter = Waiter::new(&scheduling.wait, cfg.period_ns());
     // Without an intent for this long, infer is taken to be gone: poses pass through at
     // once instead of each waiting out its intent age, and blend sleeps on the poses.
     let infer_gone_ns = (20 * cfg.period_ns()).max(200_000_000);
@@ -55,6 +55,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     let max_age_ns = cfg.blend.max_intent_age_us * 1000;
     let mut step = BlendStep::new(cfg.assist, max_age_ns, cfg.period_ns());
     let mut report = ServiceReport::new("blend");
+    report.scheduling = scheduling.describe();
     let mut bad = BadInput::new("blend");
     let mut seq = SeqTracker::new();
     let mut infer_to_blend = StageLatency::new(cfg.budgets.infer_to_blend);

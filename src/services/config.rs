@@ -12,6 +12,9 @@ use crate::intent::{Method, PredictorConfig};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum WaitMode {
+    /// The hybrid at real-time priority where the system grants SCHED_FIFO, else the event
+    /// (see `services::scheduling`): the default.
+    Auto,
     /// Block on the topic's event service: no CPU while idle, a wake-up per message.
     Event,
     /// Busy-poll the subscriber: the lowest latency only with a free core per waiting
@@ -25,6 +28,7 @@ pub enum WaitMode {
 impl std::fmt::Display for WaitMode {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
+            WaitMode::Auto => "auto",
             WaitMode::Event => "event",
             WaitMode::Spin => "spin",
             WaitMode::Hybrid => "hybrid",
@@ -49,12 +53,12 @@ pub struct WaitConfig {
 }
 
 impl Default for WaitConfig {
-    /// Event: on this 2-core machine shared with other work it gave the lowest latency at
-    /// every percentile and the least CPU of the three (BENCHMARKS.md, pipeline section); spinning
-    /// processes compete with the other load for the cores and lose.
+    /// Auto: the real-time hybrid met the latency targets on this 2-core machine both quiet
+    /// and under CPU-bound competition; without the privilege, events degrade least
+    /// (BENCHMARKS.md, pipeline section).
     fn default() -> Self {
         Self {
-            mode: WaitMode::Event,
+            mode: WaitMode::Auto,
             spin_before_us: 60,
             spin_after_us: 150,
             spin_yield: true,
@@ -215,7 +219,9 @@ pub struct PipelineConfig {
     /// commands in stalls of up to 114 ms); the stages still act on the newest input only.
     pub queue_depth: usize,
     pub wait: WaitConfig,
-    /// SCHED_FIFO priority (1-99) for the service processes, 0 for the normal scheduler.
+    /// SCHED_FIFO priority (1-99) for the service processes, 0 for the normal scheduler (under
+    /// wait mode `auto`, 0 means `scheduling::AUTO_REALTIME_PRIORITY`; choose `event` or
+    /// `hybrid` explicitly to run without real-time priority).
     /// A woken real-time process runs at once instead of queueing behind other work, which
     /// is what decides the tail latency on a busy machine. Refused with spinning (a
     /// spinning real-time process would monopolise a core).

@@ -15,15 +15,16 @@ use super::wait::Waiter;
 
 /// Runs until a termination signal, then drains its input and returns the report.
 pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceReport> {
-    super::clock::apply_realtime_priority(cfg.realtime_priority, "infer");
+    let scheduling = super::scheduling::settle(cfg, "infer");
     let ports = Ports::new(&cfg.prefix, "infer", cfg.queue_depth)?;
-    let mut waiter = Waiter::new(&cfg.wait, cfg.period_ns());
+    let mut waiter = Waiter::new(&scheduling.wait, cfg.period_ns());
     let poses =
         ports.subscriber::<HandPose>(Topic::HandPose, Waiter::needs_listener(waiter.mode()))?;
     let goals = ports.subscriber::<GoalSet>(Topic::Goals, false)?;
     let intents = ports.publisher::<Intent>(Topic::Intent)?;
     let limits = Limits::default();
     let mut report = ServiceReport::new("infer");
+    report.scheduling = scheduling.describe();
     let mut bad = BadInput::new("infer");
     let mut seq = SeqTracker::new();
     let mut pose_to_infer = StageLatency::new(cfg.budgets.pose_to_infer);

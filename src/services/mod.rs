@@ -24,6 +24,7 @@ pub mod predictor;
 pub mod publish;
 pub mod report;
 pub mod ring;
+pub mod scheduling;
 pub mod shutdown;
 pub mod sim_source;
 pub mod source;

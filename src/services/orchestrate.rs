@@ -61,7 +61,11 @@ pub struct RunSummary {
     pub latency_us: BTreeMap<String, Percentiles>,
     pub budget_misses: BTreeMap<String, u64>,
     pub prediction: Prediction,
+    /// The configured wait mode (`auto` resolves per service, see `scheduling`).
     pub wait: String,
+    /// What each service settled on: wait strategy and real-time priority.
+    #[serde(default)]
+    pub scheduling: BTreeMap<String, String>,
     pub rate_hz: f64,
     pub method: String,
     pub goals: usize,
@@ -208,6 +212,11 @@ pub fn summarize(
         budget_misses,
         prediction: prediction(&publish.goals, &actuate.goals, range),
         wait: cfg.wait.mode.to_string(),
+        scheduling: reports
+            .iter()
+            .filter(|(_, r)| !r.scheduling.is_empty())
+            .map(|(role, r)| (role.clone(), r.scheduling.clone()))
+            .collect(),
         rate_hz: cfg.rate_hz,
         method: cfg.infer.method.clone(),
         goals: cfg.publish.goal_count,
@@ -240,11 +249,30 @@ pub fn summarize(
 }
 
 impl RunSummary {
+    /// The configured mode and what the services made of it, e.g. `auto → hybrid, SCHED_FIFO
+    /// 50`, or one entry per service when they differ.
+    fn wait_settled(&self) -> String {
+        let mut settled: Vec<&String> = self.scheduling.values().collect();
+        settled.dedup();
+        match settled.as_slice() {
+            [] => self.wait.clone(),
+            [one] => format!("{} → {one}", self.wait),
+            _ => {
+                let each: Vec<String> = self
+                    .scheduling
+                    .iter()
+                    .map(|(role, s)| format!("{role}: {s}"))
+                    .collect();
+                format!("{} → {}", self.wait, each.join("; "))
+            }
+        }
+    }
+
     /// The human-readable report: counts, latency table, how the prediction followed.
     pub fn text(&self) -> String {
         let mut s = format!(
             "pipeline: {} poses at {} Hz, wait {}, method {}, {} goals, {:.1} s, CPU {:.2} s ({:.0} % of one core)\n",
-            self.poses_published, self.rate_hz, self.wait, self.method, self.goals, self.seconds,
+            self.poses_published, self.rate_hz, self.wait_settled(), self.method, self.goals, self.seconds,
             self.cpu_seconds, 100.0 * self.cpu_seconds / self.seconds.max(1e-9)
         );
         s += &format!(

@@ -40,7 +40,7 @@ fn wait_for_readers(ports: &Ports, goals: &Out<GoalSet>, timeout: Duration) -> a
 
 /// Publishes until the source ends, `cfg.publish.poses` were sent, or a termination signal.
 pub fn run(cfg: &PipelineConfig, source: &mut dyn PoseSource) -> anyhow::Result<ServiceReport> {
-    super::clock::apply_realtime_priority(cfg.realtime_priority, "publish");
+    let scheduling = super::scheduling::settle(cfg, "publish");
     let ports = Ports::new(&cfg.prefix, "publish", cfg.queue_depth)?;
     let goals_out = ports.publisher::<GoalSet>(Topic::Goals)?;
     let poses = ports.publisher::<HandPose>(Topic::HandPose)?;
@@ -62,6 +62,7 @@ pub fn run(cfg: &PipelineConfig, source: &mut dyn PoseSource) -> anyhow::Result<
     }
     tighten_timer_slack();
     let mut report = ServiceReport::new("publish");
+    report.scheduling = scheduling.describe();
     report.reserve_goals();
     let period = cfg.period_ns();
     let start = monotonic_ns();

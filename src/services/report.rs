@@ -76,6 +76,10 @@ pub struct ServiceReport {
     /// How the main input found the service waiting (blend: its wait for intents).
     #[serde(default)]
     pub wait: super::wait::WaitStats,
+    /// The wait strategy and real-time priority the service settled on (see
+    /// [`super::scheduling::Scheduling::describe`]).
+    #[serde(default)]
+    pub scheduling: String,
     /// actuate: the arm's final position.
     pub final_position: Option<[f64; 3]>,
     pub seconds: f64,
@@ -143,6 +147,9 @@ impl ServiceReport {
             self.role, self.sent, self.received, self.invalid, self.missing, self.out_of_order,
             self.skipped, self.stale, self.assisted, self.safe_stops
         );
+        if !self.scheduling.is_empty() {
+            s += &format!("  scheduling: {}\n", self.scheduling);
+        }
         if let Some(r) = &self.first_invalid {
             s += &format!("  first invalid message: {r}\n");
         }

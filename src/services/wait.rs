@@ -247,7 +247,9 @@ impl Waiter {
                 self.spin_once();
                 Ok(())
             }
-            WaitMode::Event => {
+            // `auto` is resolved by `scheduling::settle` before a Waiter is made; should an
+            // unsettled config arrive here, blocking is the choice that is safe everywhere.
+            WaitMode::Event | WaitMode::Auto => {
                 self.last_wait = LastWait::Blocked;
                 self.block(input, deadline_ns)
             }
