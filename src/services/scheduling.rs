@@ -12,7 +12,9 @@
 //! real-time budget) events are the robust choice: no CPU while idle and the least
 //! degradation under load. The hybrid's spinning is bounded by design (a lead of at most a
 //! quarter period before each due input, then a block on the event), so a real-time service
-//! never holds a core while its input is stopped.
+//! never holds a core while its input is stopped; should a bug make one spin anyway, the
+//! kernel's real-time throttling (`sched_rt_runtime_us`, 95 % by default) still leaves the
+//! core to ordinary processes 5 % of the time.
 
 use super::clock::set_realtime_priority;
 use super::config::{PipelineConfig, WaitConfig, WaitMode};
