@@ -32,7 +32,16 @@ pub struct Pacer {
     /// A (seq, stamp) on or before the capture schedule.
     anchor: Option<(u64, f64)>,
     last: Option<(u64, u64)>,
+    /// Consecutive per-pose intervals outside the band around `period_ns`, and their sum.
+    outliers: u32,
+    outlier_sum_ns: f64,
 }
+
+/// Intervals in a row, outside the tracking band, after which the period is taken to have
+/// changed: a writer whose rate differs from the configured one (a foreign device driver at
+/// 1 kHz against a config saying 50 Hz) would otherwise make the reader sleep a configured
+/// period past every input. One outlier alone is a pause, not a new rate.
+const RATE_CHANGE_AFTER: u32 = 8;
 
 impl Pacer {
     /// `period_ns`: the configured pose period, refined from the stamps as inputs arrive.
@@ -42,6 +51,28 @@ impl Pacer {
             delay_ns: 0.0,
             anchor: None,
             last: None,
+            outliers: 0,
+            outlier_sum_ns: 0.0,
+        }
+    }
+
+    /// Follows slow drift of the period inside a band of 0.5-2× the estimate; adopts the mean
+    /// of [`RATE_CHANGE_AFTER`] consecutive intervals outside it.
+    fn track_period(&mut self, per: f64) {
+        if per > 0.5 * self.period_ns && per < 2.0 * self.period_ns {
+            self.period_ns += 0.02 * (per - self.period_ns);
+            self.outliers = 0;
+            self.outlier_sum_ns = 0.0;
+            return;
+        }
+        self.outliers += 1;
+        self.outlier_sum_ns += per;
+        if self.outliers >= RATE_CHANGE_AFTER {
+            self.period_ns = (self.outlier_sum_ns / f64::from(self.outliers)).max(1.0);
+            self.outliers = 0;
+            self.outlier_sum_ns = 0.0;
+            // The schedule anchored on the old period says nothing about the new one.
+            self.anchor = None;
         }
     }
 
@@ -74,10 +105,7 @@ impl Pacer {
         if let Some((last_seq, last_stamp)) = self.last {
             if seq > last_seq && stamp_ns > last_stamp {
                 let per = (stamp_ns - last_stamp) as f64 / (seq - last_seq) as f64;
-                // Ignore outliers such as a paused publisher; follow slow rate drift.
-                if per > 0.5 * self.period_ns && per < 2.0 * self.period_ns {
-                    self.period_ns += 0.02 * (per - self.period_ns);
-                }
+                self.track_period(per);
             }
             if censored {
                 self.delay_ns = delay.min(0.5 * self.delay_ns);
@@ -359,6 +387,35 @@ mod tests {
         let due = p.next_due_ns().unwrap();
         let expected = t + 20_000;
         assert!(due.abs_diff(expected) < 10_000, "{due} vs {expected}");
+    }
+
+    #[test]
+    fn a_writer_at_another_rate_than_configured_is_followed_and_a_pause_is_not() {
+        // Configured for 50 Hz; the writer runs at 1 kHz.
+        let mut p = Pacer::new(20_000_000);
+        let mut t = 1_000_000_000u64;
+        for seq in 0..40u64 {
+            p.on_arrival(seq, t, t + 10_000, false);
+            t += 1_000_000;
+        }
+        assert!(
+            (p.period_ns() - 1_000_000.0).abs() < 20_000.0,
+            "{}",
+            p.period_ns()
+        );
+        let due = p.next_due_ns().unwrap();
+        assert!(due.abs_diff(t + 10_000) < 50_000, "{due} vs {}", t + 10_000);
+        // A pause of 0.5 s, then the same rate again: the period stays.
+        t += 500_000_000;
+        for seq in 40..50u64 {
+            p.on_arrival(seq, t, t + 10_000, false);
+            t += 1_000_000;
+        }
+        assert!(
+            (p.period_ns() - 1_000_000.0).abs() < 20_000.0,
+            "{}",
+            p.period_ns()
+        );
     }
 
     #[test]
