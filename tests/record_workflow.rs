@@ -170,3 +170,33 @@ fn record_without_a_device_says_so() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("rest radius"));
 }
+
+#[test]
+fn record_refuses_repeated_and_backward_poses() {
+    for (case, says) in [
+        ("seq-repeat", "repeats the last one"),
+        ("seq-backwards", "is older than the last one"),
+    ] {
+        let dir = tmp();
+        let prefix = unique_prefix("record_seq");
+        let out = p(dir.path(), "seq.csv");
+        let record = Command::new(EXE)
+            .args(["record", "--out", s(&out), "--prefix", &prefix])
+            .args(["--duration", "3"])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(300));
+        let inject = Command::new(EXE)
+            .args(["inject", "--prefix", &prefix, "--case", case, "--wait", "0"])
+            .output()
+            .unwrap();
+        assert!(inject.status.success(), "{case}: inject failed");
+        let o = record.wait_with_output().unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            e.contains("invalid poses ignored") && e.contains(says),
+            "{case}: {e}"
+        );
+    }
+}

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use glam::DVec3;
-use ipc_types::{hand_pose_flags, GoalSet, HandPose, Limits, Topic, DEFAULT_PREFIX};
+use ipc_types::{hand_pose_flags, GoalSet, HandPose, Limits, SeqTracker, Topic, DEFAULT_PREFIX};
 
 use crate::behavior::demos::forward_differences;
 use crate::behavior::{write_demos, DemoSet, Demonstration};
@@ -149,6 +149,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<()> {
     let mut received = 0u64;
     let mut invalid = 0u64;
     let mut first_invalid: Option<String> = None;
+    let mut seq = SeqTracker::new();
     let mut origin_ns: Option<u64> = None;
     let mut last_status = Instant::now();
     let note = |msg: String, set: &DemoSet| {
@@ -197,6 +198,17 @@ pub fn run(args: RecordArgs) -> anyhow::Result<()> {
             if let Err(e) = pose.validate(monotonic_ns(), &limits) {
                 invalid += 1;
                 first_invalid.get_or_insert_with(|| e.to_string());
+                continue;
+            }
+            // A repeated or backward pose would be a sample with no time step in the demo.
+            let verdict = seq.observe_stamped(pose.seq, pose.stamp_ns);
+            if !verdict.accepted() {
+                invalid += 1;
+                let how = match verdict {
+                    ipc_types::SeqVerdict::Repeat => "repeats the last one",
+                    _ => "is older than the last one",
+                };
+                first_invalid.get_or_insert_with(|| format!("HandPose seq {} {how}", pose.seq));
                 continue;
             }
             if pose.flags & hand_pose_flags::TRACKING_LOST != 0 {
