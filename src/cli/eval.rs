@@ -54,8 +54,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         config.window = n;
     }
     config.validate().context("predictor config")?;
-    let model = Model::load(&args.model)
-        .with_context(|| format!("loading model {}", args.model.display()))?;
+    let model = Model::load(&args.model).context("loading the model")?;
     let goals = load_goals(&args.goals)?;
     if model.dim() != goals.dim {
         anyhow::bail!(

@@ -20,8 +20,7 @@ pub struct FieldArgs {
 }
 
 pub fn run(args: FieldArgs) -> anyhow::Result<()> {
-    let model = Model::load(&args.model)
-        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let model = Model::load(&args.model).context("loading the model")?;
     let d = model.dim();
     let text = std::fs::read_to_string(&args.points)
         .with_context(|| format!("reading {}", args.points.display()))?;

@@ -40,7 +40,7 @@ pub fn run(args: InferArgs) -> anyhow::Result<()> {
     }
     cfg.validate().context("invalid pipeline configuration")?;
     let model = match &cfg.infer.model {
-        Some(p) => Model::load(p).with_context(|| format!("loading model {}", p.display()))?,
+        Some(p) => Model::load(p).context("loading the model")?,
         None => defaults::model()?,
     };
     let gmr = Arc::new(model.gmr().clone());

@@ -108,8 +108,7 @@ pub enum ObjectiveArg {
 }
 
 pub fn run(args: LearnArgs) -> anyhow::Result<()> {
-    let demos = load_demos(&args.demos)
-        .with_context(|| format!("loading demonstrations from {}", args.demos.display()))?;
+    let demos = load_demos(&args.demos).context("loading demonstrations")?;
     for w in &demos.warnings {
         eprintln!("warning: {}: {w}", args.demos.display());
     }

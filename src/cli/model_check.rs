@@ -28,10 +28,8 @@ pub struct ModelCheckArgs {
 }
 
 pub fn run(args: ModelCheckArgs) -> anyhow::Result<()> {
-    let model = Model::load(&args.model)
-        .with_context(|| format!("loading the model {}", args.model.display()))?;
-    let demos = load_demos(&args.demos)
-        .with_context(|| format!("loading demonstrations from {}", args.demos.display()))?;
+    let model = Model::load(&args.model).context("loading the model")?;
+    let demos = load_demos(&args.demos).context("loading demonstrations")?;
     if demos.dim != model.dim() {
         anyhow::bail!(
             "{} holds {}-D demonstrations but the model {} is {}-D",

@@ -94,8 +94,7 @@ pub fn to_model_point(v: &[f64], dim: usize, what: &str) -> anyhow::Result<DVec3
 }
 
 pub fn run(args: RolloutArgs) -> anyhow::Result<()> {
-    let model = Model::load(&args.model)
-        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let model = Model::load(&args.model).context("loading the model")?;
     let d = model.dim();
     let start = to_model_point(&args.start.0, d, "--start")?;
     let goal = match &args.goal {
