@@ -77,12 +77,6 @@ impl Scene {
     }
 }
 
-fn json_of(out: &std::process::Output) -> serde_json::Value {
-    assert!(out.status.success(), "run failed: {}", out.status);
-    let text = String::from_utf8_lossy(&out.stdout);
-    serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
-}
-
 fn assert_no_resources(prefix: &str) {
     let left = cleanup::remaining(prefix);
     assert!(left.is_empty(), "left behind: {left:?}");
