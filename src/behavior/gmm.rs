@@ -231,6 +231,32 @@ pub fn fit<R: Rng>(
     })
 }
 
+/// The best of `inits` runs of [`fit`] (k-means++ from successive states of `rng`, then EM),
+/// by log-likelihood — scikit-learn's `n_init`. One k-means++ draw can leave EM in a poor
+/// local optimum, which then decides both the BIC choice of K and SEDS's starting point;
+/// keeping the best of several makes the learned model depend much less on the seed. EM is
+/// cheap next to the SEDS optimisation. `inits` = 0 is treated as 1; with 1 this is exactly
+/// [`fit`] (same result, same use of `rng`).
+pub fn fit_best<R: Rng>(
+    data: &[f64],
+    dim: usize,
+    k: usize,
+    opts: &EmOptions,
+    inits: usize,
+    rng: &mut R,
+) -> Result<GmmFit, BehaviorError> {
+    let mut best = fit(data, dim, k, opts, rng)?;
+    for _ in 1..inits.max(1) {
+        // A run that fails numerically is skipped: the first run already gave a valid fit.
+        if let Ok(f) = fit(data, dim, k, opts, rng) {
+            if f.log_likelihood > best.log_likelihood {
+                best = f;
+            }
+        }
+    }
+    Ok(best)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -278,5 +304,49 @@ mod tests {
             fit(&data, 2, 8, &EmOptions::default(), &mut rng),
             Err(BehaviorError::TooManyComponents { .. })
         ));
+    }
+
+    #[test]
+    fn best_of_several_inits_is_never_worse_and_one_init_is_plain_fit() {
+        // Three well separated blobs of unequal size: a single k-means++ draw sometimes
+        // puts two centres in one blob; the best of several runs must not lose to any run.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let noise = Normal::new(0.0, 0.4).unwrap();
+        let mut data = Vec::new();
+        for i in 0..300 {
+            let (cx, cy) = match i % 6 {
+                0 => (6.0, 0.0),
+                1 | 2 => (0.0, 6.0),
+                _ => (-6.0, -6.0),
+            };
+            data.push(cx + noise.sample(&mut rng));
+            data.push(cy + noise.sample(&mut rng));
+        }
+        let opts = EmOptions::default();
+        for seed in 0..5 {
+            let mut a = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let mut b = a.clone();
+            let singles: Vec<f64> = (0..4)
+                .map(|_| fit(&data, 2, 3, &opts, &mut a).unwrap().log_likelihood)
+                .collect();
+            let best = fit_best(&data, 2, 3, &opts, 4, &mut b).unwrap();
+            let max = singles.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!(best.log_likelihood, max, "seed {seed}: {singles:?}");
+            let mut c = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let one = fit_best(&data, 2, 3, &opts, 1, &mut c).unwrap();
+            assert_eq!(one.log_likelihood, singles[0]);
+            assert_eq!(
+                one.gmm,
+                fit(
+                    &data,
+                    2,
+                    3,
+                    &opts,
+                    &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed)
+                )
+                .unwrap()
+                .gmm
+            );
+        }
     }
 }

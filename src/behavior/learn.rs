@@ -122,6 +122,16 @@ pub struct SedsTuning {
     /// [`SedsProblem::local_fit_weight`]); 0 = none. Absent in older model files.
     #[serde(default)]
     pub local_fit_weight: f64,
+    /// EM runs per K from successive k-means++ draws, the best log-likelihood kept (see
+    /// [`gmm::fit_best`]): makes the BIC choice of K and SEDS's starting point, and so the
+    /// model, less dependent on the seed. Absent in older model files, which used one run.
+    #[serde(default = "one")]
+    pub em_inits: usize,
+}
+
+/// Serde default of [`SedsTuning::em_inits`] for model files written before it existed.
+fn one() -> usize {
+    1
 }
 
 impl Default for SedsTuning {
@@ -135,6 +145,7 @@ impl Default for SedsTuning {
             direction_weight: 0.0,
             // Chosen on validation splits of the LASA training demos (BENCHMARKS.md, how the local-fit weight was chosen).
             local_fit_weight: 0.03,
+            em_inits: 1,
         }
     }
 }
@@ -197,7 +208,10 @@ pub fn learn_tuned(
                 max_iterations: opts.max_iterations,
                 cost: f64::NAN,
             });
-            (gmm::fit(&joint, 2 * d, k, &em, &mut rng)?.gmm, Vec::new())
+            (
+                gmm::fit_best(&joint, 2 * d, k, &em, tuning.em_inits, &mut rng)?.gmm,
+                Vec::new(),
+            )
         }
         ComponentChoice::Auto { max } => {
             let max = max.clamp(1, MAX_COMPONENTS);
@@ -214,7 +228,7 @@ pub fn learn_tuned(
                     max_iterations: opts.max_iterations,
                     cost: f64::NAN,
                 });
-                let fit = gmm::fit(&joint, 2 * d, k, &em, &mut rng)?;
+                let fit = gmm::fit_best(&joint, 2 * d, k, &em, tuning.em_inits, &mut rng)?;
                 let b = gmm::bic(fit.log_likelihood, k, 2 * d, n);
                 table.push((k, b));
                 if best.as_ref().is_none_or(|(bb, _)| b < *bb) {
