@@ -67,6 +67,12 @@ pub struct LearnArgs {
     /// ignored by the likelihood objective). Default chosen as for --direction-weight.
     #[arg(long, default_value_t = SedsTuning::default().local_fit_weight, value_parser = parse_weight)]
     pub local_fit_weight: f64,
+    /// EM runs per K from different k-means++ draws, the best log-likelihood kept
+    /// (scikit-learn's n_init): the GMM that chooses K and starts SEDS then depends less on
+    /// the seed, at the price of that many times the EM time. On LASA it did not lower the
+    /// validation ė (BENCHMARKS.md, seeds and K ≤ 10), hence the default of one run.
+    #[arg(long, default_value_t = u8::try_from(SedsTuning::default().em_inits).unwrap_or(1), value_parser = clap::value_parser!(u8).range(1..=100))]
+    pub em_inits: u8,
     /// Also draw the learned field with the demonstrations and rollouts to this PNG.
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
@@ -153,6 +159,7 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
     let tuning = SedsTuning {
         direction_weight: args.direction_weight,
         local_fit_weight: args.local_fit_weight,
+        em_inits: usize::from(args.em_inits),
         ..SedsTuning::default()
     };
     let model = learn_tuned(&demos, &opts, &tuning, &mut on_progress)
