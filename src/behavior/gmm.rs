@@ -202,6 +202,38 @@ pub fn fit<R: Rng>(
     let n = data.len() / dim;
     check_supported(k, dim, n)?;
     let assign = kmeans(data, dim, k, 30, rng);
+    fit_from_partition(data, dim, k, &assign, opts)
+}
+
+/// EM started from a given hard partition of the rows (`assign[i]` in 0..k), e.g. the
+/// time-based one of [`time_partition`]; no randomness. Fails when the partition does not
+/// match the data or leaves a cluster empty (EM could not start that component).
+pub fn fit_from_partition(
+    data: &[f64],
+    dim: usize,
+    k: usize,
+    assign: &[usize],
+    opts: &EmOptions,
+) -> Result<GmmFit, BehaviorError> {
+    let n = data.len() / dim;
+    check_supported(k, dim, n)?;
+    let mut counts = vec![0usize; k];
+    for &a in assign {
+        if a >= k {
+            return Err(BehaviorError::Learning {
+                reason: format!("initial partition names cluster {a} of {k}"),
+            });
+        }
+        counts[a] += 1;
+    }
+    if assign.len() != n || counts.contains(&0) {
+        return Err(BehaviorError::Learning {
+            reason: format!(
+                "initial partition of {} rows into {k} clusters does not cover {n} rows or leaves a cluster empty",
+                assign.len()
+            ),
+        });
+    }
     let mut resp = vec![0.0; n * k];
     for (i, &a) in assign.iter().enumerate() {
         resp[i * k + a] = 1.0;
@@ -229,6 +261,19 @@ pub fn fit<R: Rng>(
         log_likelihood: ll,
         iterations,
     })
+}
+
+/// SEDS's time-based initialisation (the toolbox's `init_GMM_timeBased`): sample j of a
+/// demonstration of m samples goes to cluster ⌊k·j/m⌋, so that every component starts on
+/// one phase of the motion, shared by all demonstrations. Unlike k-means++ it involves no
+/// random draw, so the learned model does not depend on the seed. `lengths` are the
+/// demonstrations' sample counts in the order their rows appear in the data.
+pub fn time_partition(lengths: &[usize], k: usize) -> Vec<usize> {
+    let k = k.max(1);
+    lengths
+        .iter()
+        .flat_map(|&m| (0..m).map(move |j| (j * k / m.max(1)).min(k - 1)))
+        .collect()
 }
 
 /// The best of `inits` runs of [`fit`] (k-means++ from successive states of `rng`, then EM),
@@ -348,5 +393,31 @@ mod tests {
                 .gmm
             );
         }
+    }
+
+    #[test]
+    fn time_partition_splits_each_demo_into_phases_and_em_starts_from_it() {
+        let p = time_partition(&[4, 6], 2);
+        assert_eq!(p, vec![0, 0, 1, 1, 0, 0, 0, 1, 1, 1]);
+        // Two demos moving along a line: phases are separated in space, EM keeps them.
+        let mut data = Vec::new();
+        for d in 0..2 {
+            for j in 0..50 {
+                let t = j as f64 / 50.0 + 0.001 * d as f64;
+                data.extend_from_slice(&[t, (t * 3.0).sin()]);
+            }
+        }
+        let assign = time_partition(&[50, 50], 3);
+        let f = fit_from_partition(&data, 2, 3, &assign, &EmOptions::default()).unwrap();
+        assert!(f.log_likelihood.is_finite());
+        let mut m: Vec<f64> = f.gmm.means.iter().map(|m| m[0]).collect();
+        m.sort_by(f64::total_cmp);
+        assert!(
+            m[0] < 0.34 && m[1] > 0.3 && m[1] < 0.7 && m[2] > 0.66,
+            "{m:?}"
+        );
+        // A partition that leaves a cluster empty, or has the wrong length, is refused.
+        assert!(fit_from_partition(&data, 2, 4, &assign, &EmOptions::default()).is_err());
+        assert!(fit_from_partition(&data, 2, 3, &assign[1..], &EmOptions::default()).is_err());
     }
 }

@@ -127,6 +127,11 @@ pub struct SedsTuning {
     /// model, less dependent on the seed. Absent in older model files, which used one run.
     #[serde(default = "one")]
     pub em_inits: usize,
+    /// Start EM from SEDS's time-based partition (each component one phase of the motion,
+    /// [`gmm::time_partition`]) instead of k-means++: deterministic, so the model no longer
+    /// depends on the seed. Absent in older model files, which used k-means++.
+    #[serde(default)]
+    pub time_based_init: bool,
 }
 
 /// Serde default of [`SedsTuning::em_inits`] for model files written before it existed.
@@ -146,6 +151,7 @@ impl Default for SedsTuning {
             // Chosen on validation splits of the LASA training demos (BENCHMARKS.md, how the local-fit weight was chosen).
             local_fit_weight: 0.03,
             em_inits: 1,
+            time_based_init: false,
         }
     }
 }
@@ -191,6 +197,18 @@ pub fn learn_tuned(
         .collect();
     let em = EmOptions::default();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+    let lengths: Vec<usize> = prepared.demos.iter().map(|m| m.positions.len()).collect();
+    // The GMM for one K: time-based (deterministic) or the best of `em_inits` k-means++ runs.
+    let fit_k = |k: usize, rng: &mut rand_chacha::ChaCha8Rng| {
+        if tuning.time_based_init {
+            let assign = gmm::time_partition(&lengths, k);
+            // A demonstration shorter than K samples leaves a phase empty: fall back.
+            gmm::fit_from_partition(&joint, 2 * d, k, &assign, &em)
+                .or_else(|_| gmm::fit_best(&joint, 2 * d, k, &em, tuning.em_inits, rng))
+        } else {
+            gmm::fit_best(&joint, 2 * d, k, &em, tuning.em_inits, rng)
+        }
+    };
     let (gmm, bic_table) = match opts.components {
         ComponentChoice::Fixed(0) => {
             return Err(BehaviorError::InvalidOption {
@@ -208,10 +226,7 @@ pub fn learn_tuned(
                 max_iterations: opts.max_iterations,
                 cost: f64::NAN,
             });
-            (
-                gmm::fit_best(&joint, 2 * d, k, &em, tuning.em_inits, &mut rng)?.gmm,
-                Vec::new(),
-            )
+            (fit_k(k, &mut rng)?.gmm, Vec::new())
         }
         ComponentChoice::Auto { max } => {
             let max = max.clamp(1, MAX_COMPONENTS);
@@ -228,7 +243,7 @@ pub fn learn_tuned(
                     max_iterations: opts.max_iterations,
                     cost: f64::NAN,
                 });
-                let fit = gmm::fit_best(&joint, 2 * d, k, &em, tuning.em_inits, &mut rng)?;
+                let fit = fit_k(k, &mut rng)?;
                 let b = gmm::bic(fit.log_likelihood, k, 2 * d, n);
                 table.push((k, b));
                 if best.as_ref().is_none_or(|(bb, _)| b < *bb) {

@@ -73,6 +73,11 @@ pub struct LearnArgs {
     /// validation ė (BENCHMARKS.md, seeds and K ≤ 10), hence the default of one run.
     #[arg(long, default_value_t = u8::try_from(SedsTuning::default().em_inits).unwrap_or(1), value_parser = clap::value_parser!(u8).range(1..=100))]
     pub em_inits: u8,
+    /// Start EM from SEDS's time-based partition (each component one phase of the motion)
+    /// instead of k-means++: the model then no longer depends on --seed. On LASA it tied
+    /// with k-means++ on validation (BENCHMARKS.md, seeds and K ≤ 10), so it is off.
+    #[arg(long)]
+    pub time_based_init: bool,
     /// Also draw the learned field with the demonstrations and rollouts to this PNG.
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
@@ -160,6 +165,7 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
         direction_weight: args.direction_weight,
         local_fit_weight: args.local_fit_weight,
         em_inits: usize::from(args.em_inits),
+        time_based_init: args.time_based_init,
         ..SedsTuning::default()
     };
     let model = learn_tuned(&demos, &opts, &tuning, &mut on_progress)

@@ -65,6 +65,9 @@ struct Args {
     /// EM runs per K from different k-means++ draws, the best log-likelihood kept (1 = one run).
     #[arg(long, default_value_t = SedsTuning::default().em_inits)]
     em_inits: usize,
+    /// Start EM from the time-based partition (each component one phase) instead of k-means++.
+    #[arg(long)]
+    time_based_init: bool,
     /// Moving-average window (samples) of the preprocessing; 1 = none (the protocol).
     #[arg(long, default_value_t = 1)]
     smoothing: usize,
@@ -161,6 +164,7 @@ fn main() -> anyhow::Result<()> {
         direction_weight: args.direction_weight,
         local_fit_weight: args.local_fit_weight,
         em_inits: args.em_inits,
+        time_based_init: args.time_based_init,
     };
     let mut rows = Vec::new();
     for path in &shapes {
@@ -226,10 +230,10 @@ fn main() -> anyhow::Result<()> {
 
 fn print_table(rows: &[Row], args: &Args) {
     println!(
-        "Protocol: train demos {}-{}, test {}-{}, every {} sample(s), smoothing {}, K by BIC up to {}, objective {}, L-BFGS ≤ {} iterations, seed {}, trim {}; tuning δ {}, Σ floor {}, density weight {}, speed-weight γ {}, direction weight {}, local-fit weight {}, restarts {}, EM inits {}; time = median of {} learning run(s).\n",
+        "Protocol: train demos {}-{}, test {}-{}, every {} sample(s), smoothing {}, K by BIC up to {}, objective {}, L-BFGS ≤ {} iterations, seed {}, trim {}; tuning δ {}, Σ floor {}, density weight {}, speed-weight γ {}, direction weight {}, local-fit weight {}, restarts {}, EM inits {}, time-based init {}; time = median of {} learning run(s).\n",
         args.train_demos.0, args.train_demos.1, args.test_demos.0, args.test_demos.1,
         args.subsample, args.smoothing, args.k_max, args.objective, args.max_iterations, args.seed, args.trim,
-        args.delta, args.sigma_floor, args.density_weight, args.speed_weight_gamma, args.direction_weight, args.local_fit_weight, args.restarts, args.em_inits, args.repeats.max(1)
+        args.delta, args.sigma_floor, args.density_weight, args.speed_weight_gamma, args.direction_weight, args.local_fit_weight, args.restarts, args.em_inits, args.time_based_init, args.repeats.max(1)
     );
     println!("| shape | K | train vRMSE | test vRMSE | SEDS train / test vRMSE | train ė | test ė | SEDS train / test ė | test ė floor | train DTWD | test DTWD | max eig(A+Aᵀ) | converged | learn s |");
     println!(
