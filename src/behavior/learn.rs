@@ -491,3 +491,22 @@ fn renormalised(mut p: SedsParams) -> SedsParams {
     p.components.iter_mut().for_each(|c| c.prior /= s);
     p
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tuning_of_older_model_files_reads_as_one_kmeans_start() {
+        // Written before em_inits and time_based_init existed: those models were learned
+        // with one k-means++ EM run, which is what the defaults of the missing fields say.
+        let old = r#"{"delta":0.01,"sigma_floor":0.05,"density_weight":0.01,
+            "speed_weight_gamma":0.5,"restarts":1,"local_fit_weight":0.03}"#;
+        let t: SedsTuning = serde_json::from_str(old).unwrap();
+        assert_eq!(t.em_inits, 1);
+        assert!(!t.time_based_init);
+        assert_eq!(t, SedsTuning::default());
+        let round: SedsTuning = serde_json::from_str(&serde_json::to_string(&t).unwrap()).unwrap();
+        assert_eq!(round, t);
+    }
+}
