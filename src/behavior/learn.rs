@@ -122,6 +122,21 @@ pub struct SedsTuning {
     /// [`SedsProblem::local_fit_weight`]); 0 = none. Absent in older model files.
     #[serde(default)]
     pub local_fit_weight: f64,
+    /// EM runs per K from successive k-means++ draws, the best log-likelihood kept (see
+    /// [`gmm::fit_best`]): makes the BIC choice of K and SEDS's starting point, and so the
+    /// model, less dependent on the seed. Absent in older model files, which used one run.
+    #[serde(default = "one")]
+    pub em_inits: usize,
+    /// Start EM from SEDS's time-based partition (each component one phase of the motion,
+    /// [`gmm::time_partition`]) instead of k-means++: deterministic, so the model no longer
+    /// depends on the seed. Absent in older model files, which used k-means++.
+    #[serde(default)]
+    pub time_based_init: bool,
+}
+
+/// Serde default of [`SedsTuning::em_inits`] for model files written before it existed.
+fn one() -> usize {
+    1
 }
 
 impl Default for SedsTuning {
@@ -135,6 +150,8 @@ impl Default for SedsTuning {
             direction_weight: 0.0,
             // Chosen on validation splits of the LASA training demos (BENCHMARKS.md, how the local-fit weight was chosen).
             local_fit_weight: 0.03,
+            em_inits: 1,
+            time_based_init: false,
         }
     }
 }
@@ -180,6 +197,18 @@ pub fn learn_tuned(
         .collect();
     let em = EmOptions::default();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+    let lengths: Vec<usize> = prepared.demos.iter().map(|m| m.positions.len()).collect();
+    // The GMM for one K: time-based (deterministic) or the best of `em_inits` k-means++ runs.
+    let fit_k = |k: usize, rng: &mut rand_chacha::ChaCha8Rng| {
+        if tuning.time_based_init {
+            let assign = gmm::time_partition(&lengths, k);
+            // A demonstration shorter than K samples leaves a phase empty: fall back.
+            gmm::fit_from_partition(&joint, 2 * d, k, &assign, &em)
+                .or_else(|_| gmm::fit_best(&joint, 2 * d, k, &em, tuning.em_inits, rng))
+        } else {
+            gmm::fit_best(&joint, 2 * d, k, &em, tuning.em_inits, rng)
+        }
+    };
     let (gmm, bic_table) = match opts.components {
         ComponentChoice::Fixed(0) => {
             return Err(BehaviorError::InvalidOption {
@@ -197,7 +226,7 @@ pub fn learn_tuned(
                 max_iterations: opts.max_iterations,
                 cost: f64::NAN,
             });
-            (gmm::fit(&joint, 2 * d, k, &em, &mut rng)?.gmm, Vec::new())
+            (fit_k(k, &mut rng)?.gmm, Vec::new())
         }
         ComponentChoice::Auto { max } => {
             let max = max.clamp(1, MAX_COMPONENTS);
@@ -214,7 +243,7 @@ pub fn learn_tuned(
                     max_iterations: opts.max_iterations,
                     cost: f64::NAN,
                 });
-                let fit = gmm::fit(&joint, 2 * d, k, &em, &mut rng)?;
+                let fit = fit_k(k, &mut rng)?;
                 let b = gmm::bic(fit.log_likelihood, k, 2 * d, n);
                 table.push((k, b));
                 if best.as_ref().is_none_or(|(bb, _)| b < *bb) {
@@ -461,4 +490,23 @@ fn renormalised(mut p: SedsParams) -> SedsParams {
     let s: f64 = p.components.iter().map(|c| c.prior).sum();
     p.components.iter_mut().for_each(|c| c.prior /= s);
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tuning_of_older_model_files_reads_as_one_kmeans_start() {
+        // Written before em_inits and time_based_init existed: those models were learned
+        // with one k-means++ EM run, which is what the defaults of the missing fields say.
+        let old = r#"{"delta":0.01,"sigma_floor":0.05,"density_weight":0.01,
+            "speed_weight_gamma":0.5,"restarts":1,"local_fit_weight":0.03}"#;
+        let t: SedsTuning = serde_json::from_str(old).unwrap();
+        assert_eq!(t.em_inits, 1);
+        assert!(!t.time_based_init);
+        assert_eq!(t, SedsTuning::default());
+        let round: SedsTuning = serde_json::from_str(&serde_json::to_string(&t).unwrap()).unwrap();
+        assert_eq!(round, t);
+    }
 }
