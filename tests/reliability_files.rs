@@ -360,6 +360,12 @@ fn hand_edited_parameters_are_refused_by_field() {
         |m| m["comment"] = json!("hand edited"),
         &["unknown field `comment`"],
     );
+    edited(
+        d,
+        "typo_tuning.json",
+        |m| m["training"]["tuning"]["detla"] = json!(0.5),
+        &["field training.tuning.detla", "unknown field"],
+    );
 }
 
 #[test]

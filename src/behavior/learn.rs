@@ -100,6 +100,7 @@ pub struct LearnProgress {
 /// divided by their RMS). The defaults were chosen on the LASA protocol; the LASA benchmark
 /// takes each as an option so that their effect can be measured.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SedsTuning {
     /// Stability margin δ: A + Aᵀ ≼ −2δ I. Large enough that convergence from far away
     /// takes a bounded time, small enough not to bias the fit.
