@@ -10,6 +10,7 @@ use super::bad_input::BadInput;
 use super::blend_step::{BlendStep, PendingPose};
 use super::clock::monotonic_ns;
 use super::config::PipelineConfig;
+use super::goal_input::receive_goal_sets;
 use super::latency::StageLatency;
 use super::ports::{Out, Ports};
 use super::report::ServiceReport;
@@ -66,19 +67,7 @@ pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
     loop {
         let stopping = shutdown::requested();
         let mut progress = false;
-        while let Some(g) = goals.receive()? {
-            let now = monotonic_ns();
-            match g.validate(&limits) {
-                Ok(()) => {
-                    if step.goal_version().is_some_and(|v| v != g.version) {
-                        let detail = format_args!("version {}", g.version);
-                        bad.note(IssueKind::GoalSetChanged, "GoalSet", &detail, now);
-                    }
-                    step.set_goals(&g);
-                }
-                Err(e) => bad.refuse(&mut report, &e, now),
-            }
-        }
+        receive_goal_sets(&goals, &limits, &mut bad, &mut report, &mut step)?;
         while let Some(i) = intents.receive()? {
             let now = monotonic_ns();
             match i.validate(now, &limits) {

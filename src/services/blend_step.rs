@@ -170,6 +170,16 @@ impl BlendStep {
     }
 }
 
+impl super::goal_input::GoalSink for BlendStep {
+    fn goal_version(&self) -> Option<u64> {
+        BlendStep::goal_version(self)
+    }
+
+    fn set_goals(&mut self, set: &GoalSet) {
+        BlendStep::set_goals(self, set)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -38,8 +38,9 @@ pub fn tighten_timer_slack() {
     unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
 }
 
-/// Switches this process to SCHED_FIFO at `priority` (1-99). Returns an error naming the
-/// reason (typically missing CAP_SYS_NICE or a zero real-time budget in the cgroup).
+/// Switches the calling thread (a service's main thread) to SCHED_FIFO at `priority`
+/// (1-99). Returns an error naming the reason (typically missing CAP_SYS_NICE or a zero
+/// real-time budget in the cgroup).
 pub fn set_realtime_priority(priority: u8) -> std::io::Result<()> {
     let param = libc::sched_param {
         sched_priority: i32::from(priority),
@@ -49,17 +50,6 @@ pub fn set_realtime_priority(priority: u8) -> std::io::Result<()> {
         return Err(std::io::Error::last_os_error());
     }
     Ok(())
-}
-
-/// Applies the configured real-time priority to this service process, warning (not
-/// failing) when the system refuses: the service still works, only with ordinary latency.
-pub fn apply_realtime_priority(priority: u8, role: &str) {
-    if priority == 0 {
-        return;
-    }
-    if let Err(e) = set_realtime_priority(priority) {
-        eprintln!("warning: {role}: cannot use SCHED_FIFO priority {priority}: {e}");
-    }
 }
 
 #[cfg(test)]

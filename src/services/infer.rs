@@ -6,6 +6,7 @@ use ipc_types::{GoalSet, HandPose, Intent, IssueKind, Limits, SeqTracker, Topic}
 use super::bad_input::BadInput;
 use super::clock::monotonic_ns;
 use super::config::PipelineConfig;
+use super::goal_input::receive_goal_sets;
 use super::infer_step::InferStep;
 use super::latency::StageLatency;
 use super::ports::Ports;
@@ -33,19 +34,7 @@ pub fn run(cfg: &PipelineConfig, mut step: InferStep) -> anyhow::Result<ServiceR
 
     loop {
         let stopping = shutdown::requested();
-        while let Some(g) = goals.receive()? {
-            let now = monotonic_ns();
-            match g.validate(&limits) {
-                Ok(()) => {
-                    if step.goal_version().is_some_and(|v| v != g.version) {
-                        let detail = format_args!("version {}", g.version);
-                        bad.note(IssueKind::GoalSetChanged, "GoalSet", &detail, now);
-                    }
-                    step.set_goals(&g);
-                }
-                Err(e) => bad.refuse(&mut report, &e, now),
-            }
-        }
+        receive_goal_sets(&goals, &limits, &mut bad, &mut report, &mut step)?;
         let mut newest: Option<HandPose> = None;
         let mut observed = 0u64;
         while let Some(pose) = poses.receive()? {

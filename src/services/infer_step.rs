@@ -178,3 +178,13 @@ impl InferStep {
         out
     }
 }
+
+impl super::goal_input::GoalSink for InferStep {
+    fn goal_version(&self) -> Option<u64> {
+        InferStep::goal_version(self)
+    }
+
+    fn set_goals(&mut self, set: &GoalSet) {
+        InferStep::set_goals(self, set)
+    }
+}

@@ -11,6 +11,7 @@ use serde::Serialize;
 
 use super::clock::{monotonic_ns, sleep_until_ns};
 use super::ports::{Out, Ports};
+use super::publish::{wait_for_readers, ReaderWait};
 use super::shutdown;
 
 /// What is mixed into the stream, one kind per run.
@@ -481,25 +482,13 @@ pub struct InjectOptions {
 }
 
 fn wait_for_pipeline(ports: &Ports, goals: &Out<GoalSet>, wait_s: f64) -> anyhow::Result<()> {
-    let until = monotonic_ns() + (wait_s * 1e9) as u64;
-    loop {
-        goals.update_connections()?;
-        let poses = ports.subscribers_of::<HandPose>(Topic::HandPose)?;
-        let intents = ports.subscribers_of::<Intent>(Topic::Intent)?;
-        let commands = ports.subscribers_of::<Command>(Topic::Command)?;
-        if poses >= 2 && intents >= 1 && commands >= 1 {
-            return Ok(());
-        }
-        if shutdown::requested() {
-            bail!("stopped while waiting for the pipeline");
-        }
-        if monotonic_ns() > until {
-            bail!(
-                "no pipeline is listening on {} within {wait_s} s (hand_pose readers {poses}/2, intent readers {intents}/1, command readers {commands}/1); start infer, blend and actuate first or pass --wait 0",
-                ports.names().prefix()
-            );
-        }
-        std::thread::sleep(Duration::from_millis(5));
+    match wait_for_readers(ports, goals, Duration::from_secs_f64(wait_s))? {
+        ReaderWait::Ready => Ok(()),
+        ReaderWait::Stopped => bail!("stopped while waiting for the pipeline"),
+        ReaderWait::TimedOut(readers) => bail!(
+            "no pipeline is listening on {} within {wait_s} s ({readers}); start infer, blend and actuate first or pass --wait 0",
+            ports.names().prefix()
+        ),
     }
 }
 

@@ -12,6 +12,7 @@ pub mod cleanup;
 pub mod clock;
 pub mod config;
 pub mod defaults;
+pub mod goal_input;
 pub mod hdr_log;
 pub mod infer;
 pub mod infer_step;

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use super::clock::monotonic_ns;
 use super::config::PipelineConfig;
 use super::memory::{RssFigures, RssSampler};
-use super::report::{goal_at, latency_table, GoalSegment, ServiceReport};
+use super::report::{goal_at, issue_line, latency_table, GoalSegment, ServiceReport};
 use super::shutdown;
 
 /// Roles in start order: readers first, the publisher last.
@@ -280,23 +280,12 @@ impl RunSummary {
             self.commands_received, self.lost, self.out_of_order, self.skipped,
             self.stale_commands, self.assisted_commands, self.safe_stops, self.invalid_messages
         );
-        if !self.input_issues.is_empty() {
-            let list: Vec<String> = self
-                .input_issues
-                .iter()
-                .map(|(k, n)| format!("{k} {n}"))
-                .collect();
-            s += &format!("  input issues: {}\n", list.join(", "));
-        }
+        s += &issue_line(&self.input_issues);
         for (role, reason) in &self.invalid_reasons {
             s += &format!("  {role} refused a message: {reason}\n");
         }
         for (role, w) in &self.wait_stats {
-            let pct = |n: u64| 100.0 * n as f64 / w.total().max(1) as f64;
-            s += &format!(
-                "  {role}: inputs found {:.0} % while spinning, {:.0} % after a sleep, {:.0} % after blocking, {:.0} % without waiting\n",
-                pct(w.while_spinning), pct(w.after_sleep), pct(w.after_block), pct(w.without_waiting)
-            );
+            s += &format!("  {role}: inputs found {w}\n");
         }
         if !self.memory.is_empty() {
             s += "  RSS KiB (start → end, peak):";

@@ -13,26 +13,56 @@ use super::report::ServiceReport;
 use super::shutdown;
 use super::source::PoseSource;
 
-/// Waits until `min` subscribers are connected to each topic the pipeline needs, so no pose
-/// is published into the void at start-up.
-fn wait_for_readers(ports: &Ports, goals: &Out<GoalSet>, timeout: Duration) -> anyhow::Result<()> {
+/// How many readers each topic the pipeline needs has: hand poses two (infer, blend),
+/// intents and commands one each.
+#[derive(Debug, Clone, Copy)]
+pub struct Readers {
+    poses: usize,
+    intents: usize,
+    commands: usize,
+}
+
+impl std::fmt::Display for Readers {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "hand_pose readers {}/2, intent readers {}/1, command readers {}/1",
+            self.poses, self.intents, self.commands
+        )
+    }
+}
+
+/// How waiting for the readers ended.
+pub enum ReaderWait {
+    Ready,
+    Stopped,
+    TimedOut(Readers),
+}
+
+/// Waits until infer, blend and actuate subscribe (or `timeout`, or a termination signal),
+/// so no pose is published into the void at start-up. Each caller says what the outcome
+/// means to its user.
+pub fn wait_for_readers(
+    ports: &Ports,
+    goals: &Out<GoalSet>,
+    timeout: Duration,
+) -> anyhow::Result<ReaderWait> {
     let until = monotonic_ns() + timeout.as_nanos() as u64;
     loop {
         goals.update_connections()?;
-        let poses = ports.subscribers_of::<HandPose>(Topic::HandPose)?;
-        let intents = ports.subscribers_of::<Intent>(Topic::Intent)?;
-        let commands = ports.subscribers_of::<Command>(Topic::Command)?;
-        if poses >= 2 && intents >= 1 && commands >= 1 {
-            return Ok(());
+        let readers = Readers {
+            poses: ports.subscribers_of::<HandPose>(Topic::HandPose)?,
+            intents: ports.subscribers_of::<Intent>(Topic::Intent)?,
+            commands: ports.subscribers_of::<Command>(Topic::Command)?,
+        };
+        if readers.poses >= 2 && readers.intents >= 1 && readers.commands >= 1 {
+            return Ok(ReaderWait::Ready);
         }
         if shutdown::requested() {
-            bail!("stopped while waiting for the other services");
+            return Ok(ReaderWait::Stopped);
         }
         if monotonic_ns() > until {
-            bail!(
-                "the other services did not connect within {:?} (hand_pose readers {poses}/2, intent readers {intents}/1, command readers {commands}/1)",
-                timeout
-            );
+            return Ok(ReaderWait::TimedOut(readers));
         }
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -54,11 +84,14 @@ pub fn run(cfg: &PipelineConfig, source: &mut dyn PoseSource) -> anyhow::Result<
     set.validate(&ipc_types::Limits::default())?;
     goals_out.send(set)?;
     if cfg.publish.wait_for_readers_s > 0.0 {
-        wait_for_readers(
-            &ports,
-            &goals_out,
-            Duration::from_secs_f64(cfg.publish.wait_for_readers_s),
-        )?;
+        let timeout = Duration::from_secs_f64(cfg.publish.wait_for_readers_s);
+        match wait_for_readers(&ports, &goals_out, timeout)? {
+            ReaderWait::Ready => {}
+            ReaderWait::Stopped => bail!("stopped while waiting for the other services"),
+            ReaderWait::TimedOut(readers) => {
+                bail!("the other services did not connect within {timeout:?} ({readers})")
+            }
+        }
     }
     tighten_timer_slack();
     let mut report = ServiceReport::new("publish");

@@ -153,27 +153,24 @@ impl ServiceReport {
         if let Some(r) = &self.first_invalid {
             s += &format!("  first invalid message: {r}\n");
         }
-        let w = &self.wait;
-        if w.total() > 0 {
-            let pct = |n: u64| 100.0 * n as f64 / w.total() as f64;
-            s += &format!(
-                "  inputs found: {:.0} % while spinning, {:.0} % after a sleep, {:.0} % after blocking, {:.0} % without waiting\n",
-                pct(w.while_spinning), pct(w.after_sleep), pct(w.after_block), pct(w.without_waiting)
-            );
+        if self.wait.total() > 0 {
+            s += &format!("  inputs found: {}\n", self.wait);
         }
-        if !self.issues.is_empty() {
-            let list: Vec<String> = self
-                .issues
-                .iter()
-                .map(|(k, n)| format!("{k} {n}"))
-                .collect();
-            s += &format!("  input issues: {}\n", list.join(", "));
-        }
+        s += &issue_line(&self.issues);
         if !self.latency.is_empty() {
             s += &latency_table(self.latency.iter());
         }
         s
     }
+}
+
+/// `  input issues: at_rest 3, seq_jump 1` for a non-empty count per kind, else nothing.
+pub fn issue_line(issues: &BTreeMap<String, u64>) -> String {
+    if issues.is_empty() {
+        return String::new();
+    }
+    let list: Vec<String> = issues.iter().map(|(k, n)| format!("{k} {n}")).collect();
+    format!("  input issues: {}\n", list.join(", "))
 }
 
 /// Latency rows in µs with their budgets.

@@ -151,15 +151,23 @@ pub struct WaitStats {
 }
 
 impl WaitStats {
-    pub fn add(&mut self, other: &WaitStats) {
-        self.while_spinning += other.while_spinning;
-        self.after_sleep += other.after_sleep;
-        self.after_block += other.after_block;
-        self.without_waiting += other.without_waiting;
-    }
-
     pub fn total(&self) -> u64 {
         self.while_spinning + self.after_sleep + self.after_block + self.without_waiting
+    }
+}
+
+/// The shares as reports print them: `93 % while spinning, 2 % after a sleep, …`.
+impl std::fmt::Display for WaitStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let pct = |n: u64| 100.0 * n as f64 / self.total().max(1) as f64;
+        write!(
+            f,
+            "{:.0} % while spinning, {:.0} % after a sleep, {:.0} % after blocking, {:.0} % without waiting",
+            pct(self.while_spinning),
+            pct(self.after_sleep),
+            pct(self.after_block),
+            pct(self.without_waiting)
+        )
     }
 }
 
@@ -394,28 +402,23 @@ mod tests {
         // Configured for 50 Hz; the writer runs at 1 kHz.
         let mut p = Pacer::new(20_000_000);
         let mut t = 1_000_000_000u64;
-        for seq in 0..40u64 {
-            p.on_arrival(seq, t, t + 10_000, false);
-            t += 1_000_000;
-        }
-        assert!(
-            (p.period_ns() - 1_000_000.0).abs() < 20_000.0,
-            "{}",
-            p.period_ns()
-        );
+        let feed = |p: &mut Pacer, t: &mut u64, seqs: std::ops::Range<u64>| {
+            for seq in seqs {
+                p.on_arrival(seq, *t, *t + 10_000, false);
+                *t += 1_000_000;
+            }
+            assert!(
+                (p.period_ns() - 1_000_000.0).abs() < 20_000.0,
+                "{}",
+                p.period_ns()
+            );
+        };
+        feed(&mut p, &mut t, 0..40);
         let due = p.next_due_ns().unwrap();
         assert!(due.abs_diff(t + 10_000) < 50_000, "{due} vs {}", t + 10_000);
         // A pause of 0.5 s, then the same rate again: the period stays.
         t += 500_000_000;
-        for seq in 40..50u64 {
-            p.on_arrival(seq, t, t + 10_000, false);
-            t += 1_000_000;
-        }
-        assert!(
-            (p.period_ns() - 1_000_000.0).abs() < 20_000.0,
-            "{}",
-            p.period_ns()
-        );
+        feed(&mut p, &mut t, 40..50);
     }
 
     #[test]
