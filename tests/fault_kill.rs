@@ -386,18 +386,7 @@ fn after_everything_crashed_a_fresh_run_needs_no_manual_cleanup() {
     }
     assert!(!rig.dead_nodes().is_empty(), "the crash left no dead node?");
 
-    let out = std::process::Command::new(EXE)
-        .args(["run", "--prefix", &rig.prefix, "--duration", "1", "--json"])
-        .output()
-        .expect("start run");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "run failed: {stderr}");
-    let report: serde_json::Value =
-        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {stderr}"));
-    assert!(
-        report["commands_received"].as_u64().unwrap_or(0) > 0,
-        "{report}"
-    );
+    brief_run(&rig.prefix);
     let left = cleanup::remaining(&rig.prefix);
     assert!(left.is_empty(), "left behind: {left:?}");
 }

@@ -1,36 +1,15 @@
 //! Property tests: any finite input, any configuration in range, and the predictors neither
 //! panic nor produce a posterior that is not a finite distribution.
 
-use std::sync::Arc;
+mod common;
 
+use common::two_component_gmr;
 use glam::DVec3;
 use proptest::prelude::*;
-use shared_intent::behavior::{Component, Gmr, SedsParams};
 use shared_intent::intent::{
     build_predictor, posterior::max_entropy, Method, Observation, Posterior, PredictorConfig,
     Window, MAX_GOALS,
 };
-
-fn gmr() -> Arc<Gmr> {
-    let p = SedsParams {
-        dim: 3,
-        components: vec![
-            Component {
-                prior: 0.5,
-                mu_x: vec![0.0, -0.4, 0.0],
-                sigma_x: vec![0.06, 0.0, 0.0, 0.0, 0.06, 0.0, 0.0, 0.0, 0.06],
-                a: vec![-3.0, -3.0, 0.0, 3.0, -3.0, 0.0, 0.0, 0.0, -3.0],
-            },
-            Component {
-                prior: 0.5,
-                mu_x: vec![0.0; 3],
-                sigma_x: vec![0.01, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.01],
-                a: vec![-3.0, 0.0, 0.0, 0.0, -3.0, 0.0, 0.0, 0.0, -3.0],
-            },
-        ],
-    };
-    Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")))
-}
 
 fn vec3(r: f64) -> impl Strategy<Value = DVec3> {
     (-r..r, -r..r, -r..r).prop_map(|(x, y, z)| DVec3::new(x, y, z))
@@ -63,7 +42,7 @@ proptest! {
         cfg.spd.horizon = horizon;
         prop_assert!(cfg.validate().is_ok());
         for method in Method::ALL {
-            let mut p = build_predictor(method, &cfg, gmr());
+            let mut p = build_predictor(method, &cfg, two_component_gmr());
             p.set_goals(&goals);
             let mut w = Window::new(window);
             let mut out = Posterior::default();

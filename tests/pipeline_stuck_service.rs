@@ -5,10 +5,9 @@
 mod common;
 
 use std::path::PathBuf;
-use std::process::Command;
 use std::time::{Duration, SystemTime};
 
-use common::{unique_prefix, Proc, EXE};
+use common::{brief_run, unique_prefix, Proc};
 
 const SERVICE_DIR: &str = "/tmp/iceoryx2/services";
 
@@ -54,18 +53,7 @@ fn a_service_left_in_creation_is_recreated() {
         .expect("age the file");
     drop(file);
 
-    let out = Command::new(EXE)
-        .args(["run", "--prefix", &prefix, "--duration", "1", "--json"])
-        .output()
-        .expect("start run");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "run failed: {stderr}");
-    let report: serde_json::Value =
-        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {stderr}"));
-    assert!(
-        report["commands_received"].as_u64().unwrap_or(0) > 0,
-        "{report}"
-    );
+    brief_run(&prefix);
     assert!(
         static_config_of(&service).is_none(),
         "run left {service} behind"

@@ -5,14 +5,16 @@
 //! above the configured limit. The loaders never panic on any bytes, random or mutated
 //! from the files in data/ and config/.
 
-use std::path::Path;
-use std::sync::Arc;
+mod common;
 
+use std::path::Path;
+
+use common::two_component_gmr;
 use glam::DVec3;
 use ipc_types::{GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 use proptest::prelude::*;
 use shared_intent::assist::{blend, clamp_speed, AssistConfig, MAX_SPEED_LIMIT};
-use shared_intent::behavior::{parse_demos, seds_import, Component, Gmr, Model, SedsParams};
+use shared_intent::behavior::{parse_demos, seds_import, Model};
 use shared_intent::intent::{
     build_predictor, MemoryCost, Method, Observation, Posterior, PredictorConfig, Window,
 };
@@ -22,27 +24,6 @@ use shared_intent::services::source::parse_points;
 use shared_intent::services::PipelineConfig;
 
 const CASES: u32 = 256;
-
-fn gmr() -> Arc<Gmr> {
-    let p = SedsParams {
-        dim: 3,
-        components: vec![
-            Component {
-                prior: 0.5,
-                mu_x: vec![0.0, -0.4, 0.0],
-                sigma_x: vec![0.06, 0.0, 0.0, 0.0, 0.06, 0.0, 0.0, 0.0, 0.06],
-                a: vec![-3.0, -3.0, 0.0, 3.0, -3.0, 0.0, 0.0, 0.0, -3.0],
-            },
-            Component {
-                prior: 0.5,
-                mu_x: vec![0.0; 3],
-                sigma_x: vec![0.01, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.01],
-                a: vec![-3.0, 0.0, 0.0, 0.0, -3.0, 0.0, 0.0, 0.0, -3.0],
-            },
-        ],
-    };
-    Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")))
-}
 
 /// Mostly ordinary values, often the ones that break arithmetic.
 fn hostile() -> impl Strategy<Value = f64> {
@@ -177,7 +158,7 @@ proptest! {
         let cfg = PredictorConfig { priors: prior, ..base };
         prop_assert!(cfg.validate_for_goals(goals.len()).is_ok() || goals.len() < 2);
         for method in Method::ALL {
-            let mut p = build_predictor(method, &cfg, gmr());
+            let mut p = build_predictor(method, &cfg, two_component_gmr());
             p.set_goals(&goals);
             let mut w = Window::new(cfg.window);
             let mut out = Posterior::default();
@@ -200,7 +181,7 @@ proptest! {
     ) {
         let cfg = PredictorConfig::default();
         for method in Method::ALL {
-            let mut p = build_predictor(method, &cfg, gmr());
+            let mut p = build_predictor(method, &cfg, two_component_gmr());
             let mut w = Window::new(cfg.window);
             let mut out = Posterior::default();
             for (s, goals) in sets.iter().enumerate() {
@@ -227,7 +208,7 @@ proptest! {
         check_velocity(b.velocity, cfg.speed_limit, "u*")?;
         prop_assert!(b.alpha.is_finite() && (0.0..=cfg.alpha_max).contains(&b.alpha));
         check_velocity(clamp_speed(user, cfg.speed_limit), cfg.speed_limit, "clamp")?;
-        let gmr = gmr();
+        let gmr = two_component_gmr();
         let p = shared_intent::assist::plan(&gmr, user, planned, &cfg);
         check_velocity(p, cfg.speed_limit, "plan")?;
     }
@@ -284,8 +265,8 @@ proptest! {
         window in 2usize..16,
     ) {
         let pcfg = PredictorConfig { window, ..Default::default() };
-        let pred = build_predictor(method, &pcfg, gmr());
-        let mut step = InferStep::new(pred, gmr(), cfg, window, 0, 20_000_000);
+        let pred = build_predictor(method, &pcfg, two_component_gmr());
+        let mut step = InferStep::new(pred, two_component_gmr(), cfg, window, 0, 20_000_000);
         let positions: Vec<[f64; 3]> = goals.iter().map(|g| g.to_array()).collect();
         let set = GoalSet::from_positions(1, &positions).unwrap_or_default();
         step.set_goals(&set);

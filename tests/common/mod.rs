@@ -184,3 +184,45 @@ pub fn json_of(out: &std::process::Output) -> serde_json::Value {
     let text = String::from_utf8_lossy(&out.stdout);
     serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
 }
+
+/// A stable two-component 3-D model (a swirl into a tight attractor at the origin) for tests
+/// of the predictors that need a real f̂ but no learning.
+pub fn two_component_gmr() -> std::sync::Arc<shared_intent::behavior::Gmr> {
+    use shared_intent::behavior::{Component, Gmr, SedsParams};
+    let p = SedsParams {
+        dim: 3,
+        components: vec![
+            Component {
+                prior: 0.5,
+                mu_x: vec![0.0, -0.4, 0.0],
+                sigma_x: vec![0.06, 0.0, 0.0, 0.0, 0.06, 0.0, 0.0, 0.0, 0.06],
+                a: vec![-3.0, -3.0, 0.0, 3.0, -3.0, 0.0, 0.0, 0.0, -3.0],
+            },
+            Component {
+                prior: 0.5,
+                mu_x: vec![0.0; 3],
+                sigma_x: vec![0.01, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.01],
+                a: vec![-3.0, 0.0, 0.0, 0.0, -3.0, 0.0, 0.0, 0.0, -3.0],
+            },
+        ],
+    };
+    std::sync::Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")))
+}
+
+/// A one-second `run --json` under `prefix`: it must succeed and deliver commands (a fresh
+/// pipeline after whatever the test left behind). Returns the report.
+pub fn brief_run(prefix: &str) -> serde_json::Value {
+    let out = Command::new(EXE)
+        .args(["run", "--prefix", prefix, "--duration", "1", "--json"])
+        .output()
+        .expect("start run");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "run failed: {stderr}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {stderr}"));
+    assert!(
+        report["commands_received"].as_u64().unwrap_or(0) > 0,
+        "{report}"
+    );
+    report
+}

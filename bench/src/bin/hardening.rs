@@ -343,19 +343,7 @@ fn run_case(exe: &Path, dir: &Path, case: &str, args: &Args) -> anyhow::Result<M
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let exe = match &args.exe {
-        Some(e) => e.clone(),
-        None => std::env::current_exe()?
-            .parent()
-            .context("no directory")?
-            .join("shared-intent"),
-    };
-    if !exe.exists() {
-        bail!(
-            "{} not found; build it with cargo build --release",
-            exe.display()
-        );
-    }
+    let exe = shared_intent_bench::iox_run::service_exe(args.exe.clone())?;
     let dir = std::env::temp_dir().join(format!("si_hardening_{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let limit = AssistConfig::default().speed_limit;

@@ -9,7 +9,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::Parser;
 use shared_intent::plot::latency::plot_latency;
 use shared_intent::plot::latency_input::{read_latency, StageCurve};
@@ -49,19 +49,7 @@ fn at_quantile(curve: &StageCurve, q: f64) -> Option<f64> {
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let exe = match args.exe {
-        Some(e) => e,
-        None => std::env::current_exe()?
-            .parent()
-            .context("no directory")?
-            .join("shared-intent"),
-    };
-    if !exe.exists() {
-        bail!(
-            "{} not found; build it with cargo build --release",
-            exe.display()
-        );
-    }
+    let exe = shared_intent_bench::iox_run::service_exe(args.exe.clone())?;
     let mut cfg = PipelineConfig {
         rate_hz: args.rate,
         prefix: format!("si_soak_{}", std::process::id()),
