@@ -125,7 +125,15 @@ fn shared_memory_is_owner_only_and_another_user_cannot_join() {
                 .expect("cat as nobody");
             assert!(!read.success(), "nobody could read {}", path.display());
         }
-        let join = Process::new(EXE)
+        // A copy nobody may execute: the checkout itself may sit in a directory only its
+        // owner can enter (a `mktemp -d` clone), which would refuse the exec, not the join.
+        let exe_dir = tempfile::tempdir().expect("temp dir");
+        let exe = exe_dir.path().join("shared-intent");
+        std::fs::copy(EXE, &exe).expect("copy the binary");
+        for p in [exe_dir.path(), exe.as_path()] {
+            std::fs::set_permissions(p, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+        }
+        let join = Process::new(&exe)
             .args(["monitor", "--prefix", &prefix, "--once"])
             .uid(NOBODY)
             .gid(NOBODY)
