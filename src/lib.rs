@@ -16,5 +16,6 @@ pub mod cli;
 pub mod eval;
 pub mod intent;
 pub mod plot;
+pub mod runtime;
 pub mod services;
 pub mod workflow;

@@ -11,9 +11,9 @@ use std::time::Duration;
 
 use common::*;
 use ipc_types::{command_flags, Command, Topic};
-use shared_intent::services::cleanup;
-use shared_intent::services::clock::monotonic_ns;
-use shared_intent::services::ports::Ports;
+use shared_intent::runtime::clock::monotonic_ns;
+use shared_intent::runtime::iceoryx::cleanup;
+use shared_intent::runtime::iceoryx::ports::Ports;
 use shared_intent::services::PipelineConfig;
 
 const RATE_HZ: u64 = 100;

@@ -15,7 +15,7 @@ use std::time::Duration;
 
 use common::*;
 use ipc_types::{Intent, Topic};
-use shared_intent::services::ports::Ports;
+use shared_intent::runtime::iceoryx::ports::Ports;
 use shared_intent::services::PipelineConfig;
 
 const NOBODY: u32 = 65534;

@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use common::*;
 use ipc_types::command_flags;
-use shared_intent::services::cleanup;
+use shared_intent::runtime::iceoryx::cleanup;
 
 const A: [f64; 3] = [0.3, 0.1, 0.0];
 const B: [f64; 3] = [-0.3, 0.1, 0.0];

@@ -109,7 +109,7 @@ impl Scratch {
         let dir = std::env::temp_dir().join(format!(
             "si-{tag}-{}-{}",
             std::process::id(),
-            shared_intent::services::clock::monotonic_ns()
+            shared_intent::runtime::clock::monotonic_ns()
         ));
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         Ok(Self(dir))

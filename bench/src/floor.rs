@@ -14,7 +14,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use ipc_types::HandPose;
 use serde::{Deserialize, Serialize};
-use shared_intent::services::clock::{monotonic_ns, sleep_until_ns, tighten_timer_slack};
+use shared_intent::runtime::clock::{monotonic_ns, sleep_until_ns, tighten_timer_slack};
 
 use crate::child::{Scratch, Worker};
 use crate::cpu::{thread_cpu_seconds, CpuTime};
@@ -86,7 +86,7 @@ fn name(s: &str) -> anyhow::Result<ServiceName> {
 
 impl IoxEnd {
     fn new(prefix: &str, tx: &str, rx: &str, event: bool) -> anyhow::Result<Self> {
-        shared_intent::services::cleanup::quiet();
+        shared_intent::runtime::iceoryx::cleanup::quiet();
         let node = NodeBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()

@@ -44,14 +44,14 @@ pub fn run_iox(cfg: &PipelineConfig, service: &Path) -> anyhow::Result<IoxRun> {
     let dir = std::env::temp_dir().join(format!(
         "si-bench-cpu-{}-{}",
         std::process::id(),
-        shared_intent::services::clock::monotonic_ns()
+        shared_intent::runtime::clock::monotonic_ns()
     ));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     // The children inherit these; this process never reads them again.
     std::env::set_var(WRAP_EXE, service);
     std::env::set_var(WRAP_DIR, &dir);
     let me = std::env::current_exe().context("cannot locate the bench binary")?;
-    let result = run_with(cfg, &me);
+    let result = run_with(cfg, &me, &shared_intent::runtime::StopToken::new());
     std::env::remove_var(WRAP_EXE);
     std::env::remove_var(WRAP_DIR);
     let cpu = read_wrapped(&dir);

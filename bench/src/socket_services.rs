@@ -20,9 +20,9 @@ use std::time::Duration;
 use anyhow::{bail, Context};
 use ipc_types::{command_flags, Command, GoalSet, HandPose, Intent, Limits, SeqTracker};
 use serde::{Deserialize, Serialize};
+use shared_intent::runtime::clock::{monotonic_ns, sleep_until_ns, tighten_timer_slack};
 use shared_intent::services::actuate::Arm;
 use shared_intent::services::blend_step::{BlendStep, PendingPose};
-use shared_intent::services::clock::{monotonic_ns, sleep_until_ns, tighten_timer_slack};
 use shared_intent::services::infer_step::InferStep;
 use shared_intent::services::{defaults, predictor, PipelineConfig};
 

@@ -118,12 +118,15 @@ pub enum IssueKind {
     /// A pose at exactly the previous position (hand at rest): accepted; the direction of
     /// motion is undefined, so predictors must not divide by its length.
     AtRest,
+    /// A pose while no goal set is known: accepted; the intent says `NO_GOALS` and nothing
+    /// is assisted until a set arrives (a goal publisher gone, or never started).
+    NoGoalSet,
     /// Anything else a validation refused.
     Other,
 }
 
 impl IssueKind {
-    pub const ALL: [IssueKind; 18] = [
+    pub const ALL: [IssueKind; 19] = [
         IssueKind::NotFinite,
         IssueKind::OutOfRange,
         IssueKind::GoalCount,
@@ -141,6 +144,7 @@ impl IssueKind {
         IssueKind::SpeedLimit,
         IssueKind::TrackingLost,
         IssueKind::AtRest,
+        IssueKind::NoGoalSet,
         IssueKind::Other,
     ];
 
@@ -169,6 +173,7 @@ impl IssueKind {
             IssueKind::SpeedLimit => "speed_limit",
             IssueKind::TrackingLost => "tracking_lost",
             IssueKind::AtRest => "at_rest",
+            IssueKind::NoGoalSet => "no_goal_set",
             IssueKind::Other => "other",
         }
     }
@@ -193,6 +198,9 @@ impl IssueKind {
             IssueKind::SpeedLimit => "faster than the speed limit",
             IssueKind::TrackingLost => "tracking lost, answered with a hold",
             IssueKind::AtRest => "hand at rest (zero motion)",
+            IssueKind::NoGoalSet => {
+                "no goal set known, nothing assisted (is a goal publisher running?)"
+            }
             IssueKind::Other => "invalid",
         }
     }
@@ -205,6 +213,7 @@ impl IssueKind {
                 | IssueKind::SeqRestart
                 | IssueKind::GoalSetChanged
                 | IssueKind::AtRest
+                | IssueKind::NoGoalSet
         )
     }
 }

@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 
 use super::pipeline_args::ServiceArgs;
-use crate::services::{actuate, shutdown};
+use crate::runtime::StopToken;
+use crate::services::actuate::ActuateStage;
+use crate::services::launch;
 
 /// Arguments of `shared-intent actuate`.
 #[derive(Debug, clap::Args)]
@@ -22,7 +24,7 @@ pub struct ActuateArgs {
 }
 
 pub fn run(args: ActuateArgs) -> anyhow::Result<()> {
-    shutdown::install()?;
+    let stop = StopToken::on_signals()?;
     let mut cfg = args.service.pipeline.load()?;
     if let Some(l) = &args.log {
         cfg.actuate.log = Some(l.clone());
@@ -34,6 +36,7 @@ pub fn run(args: ActuateArgs) -> anyhow::Result<()> {
         cfg.actuate.command_timeout_ms = t;
     }
     cfg.validate()?;
-    let report = actuate::run(&cfg)?;
+    let mut stage = ActuateStage::new(&cfg)?;
+    let report = launch::on_iceoryx(&cfg, &mut stage, &stop)?;
     args.service.finish(&report)
 }

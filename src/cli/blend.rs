@@ -1,7 +1,9 @@
 //! `shared-intent blend`: the shared-control blend as a service.
 
 use super::pipeline_args::ServiceArgs;
-use crate::services::{blend, shutdown};
+use crate::runtime::StopToken;
+use crate::services::blend::BlendStage;
+use crate::services::launch;
 
 /// Arguments of `shared-intent blend`.
 #[derive(Debug, clap::Args)]
@@ -14,12 +16,12 @@ pub struct BlendArgs {
 }
 
 pub fn run(args: BlendArgs) -> anyhow::Result<()> {
-    shutdown::install()?;
+    let stop = StopToken::on_signals()?;
     let mut cfg = args.service.pipeline.load()?;
     if let Some(a) = args.max_intent_age_us {
         cfg.blend.max_intent_age_us = a;
     }
     cfg.validate()?;
-    let report = blend::run(&cfg)?;
+    let report = launch::on_iceoryx(&cfg, &mut BlendStage::new(&cfg), &stop)?;
     args.service.finish(&report)
 }

@@ -7,8 +7,10 @@ use anyhow::Context;
 
 use super::pipeline_args::ServiceArgs;
 use crate::behavior::Model;
+use crate::runtime::StopToken;
+use crate::services::infer::InferStage;
 use crate::services::infer_step::InferStep;
-use crate::services::{defaults, infer, predictor, shutdown};
+use crate::services::{defaults, launch, predictor};
 
 /// Arguments of `shared-intent infer`.
 #[derive(Debug, clap::Args)]
@@ -27,7 +29,7 @@ pub struct InferArgs {
 }
 
 pub fn run(args: InferArgs) -> anyhow::Result<()> {
-    shutdown::install()?;
+    let stop = StopToken::on_signals()?;
     let mut cfg = args.service.pipeline.load()?;
     if let Some(m) = &args.model {
         cfg.infer.model = Some(m.clone());
@@ -53,6 +55,6 @@ pub fn run(args: InferArgs) -> anyhow::Result<()> {
         code,
         cfg.period_ns(),
     );
-    let report = infer::run(&cfg, step)?;
+    let report = launch::on_iceoryx(&cfg, &mut InferStage::new(&cfg, step), &stop)?;
     args.service.finish(&report)
 }

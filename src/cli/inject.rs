@@ -4,8 +4,9 @@
 use anyhow::{bail, Context};
 use ipc_types::DEFAULT_PREFIX;
 
+use crate::runtime::StopToken;
 use crate::services::inject::{self, Case, InjectOptions, CASES};
-use crate::services::{shutdown, PipelineConfig};
+use crate::services::PipelineConfig;
 
 /// Arguments of `shared-intent inject`.
 #[derive(Debug, clap::Args)]
@@ -56,16 +57,19 @@ pub fn run(args: InjectArgs) -> anyhow::Result<()> {
     if !(args.wait.is_finite() && args.wait >= 0.0) {
         bail!("--wait must be zero or positive, got {}", args.wait);
     }
-    shutdown::install()?;
-    let summary = inject::run(&InjectOptions {
-        prefix: args.prefix.clone(),
-        case,
-        rate_hz: args.rate,
-        duration_s: args.duration,
-        every: args.every,
-        wait_s: args.wait,
-        queue_depth: PipelineConfig::default().queue_depth,
-    })?;
+    let stop = StopToken::on_signals()?;
+    let summary = inject::run(
+        &InjectOptions {
+            prefix: args.prefix.clone(),
+            case,
+            rate_hz: args.rate,
+            duration_s: args.duration,
+            every: args.every,
+            wait_s: args.wait,
+            queue_depth: PipelineConfig::default().queue_depth,
+        },
+        &stop,
+    )?;
     println!(
         "{}",
         serde_json::to_string(&summary).context("serialising the summary")?

@@ -65,7 +65,7 @@ pub struct ServiceArgs {
 
 impl ServiceArgs {
     /// Writes and prints the report as asked.
-    pub fn finish(&self, report: &crate::services::report::ServiceReport) -> anyhow::Result<()> {
+    pub fn finish(&self, report: &crate::runtime::report::ServiceReport) -> anyhow::Result<()> {
         if let Some(p) = &self.report {
             report.write(p)?;
         }

@@ -5,8 +5,10 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use super::pipeline_args::ServiceArgs;
+use crate::runtime::StopToken;
 use crate::services::config::SourceKind;
-use crate::services::{defaults, publish, shutdown, source};
+use crate::services::publish::PublishStage;
+use crate::services::{defaults, launch, source};
 
 /// Arguments of `shared-intent publish`.
 #[derive(Debug, clap::Args)]
@@ -40,7 +42,7 @@ pub struct PublishArgs {
 }
 
 pub fn run(args: PublishArgs) -> anyhow::Result<()> {
-    shutdown::install()?;
+    let stop = StopToken::on_signals()?;
     let mut cfg = args.service.pipeline.load()?;
     let p = &mut cfg.publish;
     if let Some(s) = args.source {
@@ -88,6 +90,7 @@ pub fn run(args: PublishArgs) -> anyhow::Result<()> {
         }
         SourceKind::Sim => defaults::simulated_user(&cfg)?,
     };
-    let report = publish::run(&cfg, src.as_mut())?;
+    let mut stage = PublishStage::new(&cfg, src.as_mut());
+    let report = launch::on_iceoryx(&cfg, &mut stage, &stop)?;
     args.service.finish(&report)
 }

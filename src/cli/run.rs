@@ -5,8 +5,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use super::pipeline_args::PipelineArgs;
+use crate::runtime::StopToken;
 use crate::services::config::SourceKind;
-use crate::services::{orchestrate, shutdown};
+use crate::services::orchestrate;
 
 /// Arguments of `shared-intent run`.
 #[derive(Debug, clap::Args)]
@@ -43,7 +44,7 @@ pub struct RunArgs {
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
-    shutdown::install()?;
+    let stop = StopToken::on_signals()?;
     let mut cfg = args.pipeline.load()?;
     let duration = args.duration.unwrap_or(10.0);
     anyhow::ensure!(
@@ -75,7 +76,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         print!("{}", cfg.to_toml());
         return Ok(());
     }
-    let summary = orchestrate::run(&cfg)?;
+    let summary = orchestrate::run(&cfg, &stop)?;
     if let Some(png) = &args.plot {
         let json = serde_json::to_vec(&summary).context("serialising the report")?;
         let curves = crate::plot::latency_input::report_curves(&json, png)?;

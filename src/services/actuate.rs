@@ -1,22 +1,18 @@
-//! The `actuate` service: a simulated arm that integrates the commanded velocity u*,
+//! The `actuate` stage: a simulated arm that integrates the commanded velocity u*,
 //! publishes its state, records the end-to-end latency (pose capture → command received)
-//! and stops safely (zero velocity, flag safe stop) when commands stop arriving.
+//! and stops safely (zero velocity, flag safe stop) when commands stop arriving: the command
+//! timeout is a declared deadline of its input.
 
 use std::io::Write;
 use std::time::Duration;
 
-use anyhow::Context;
-use ipc_types::{command_flags, Command, IssueKind, Limits, RobotState, SeqTracker, Topic};
+use ipc_types::{command_flags, Command, IssueKind, RobotState, Topic};
 
-use super::bad_input::BadInput;
-use super::clock::monotonic_ns;
 use super::config::PipelineConfig;
-use super::hdr_log::HdrIntervalLog;
-use super::latency::StageLatency;
-use super::ports::{Out, Ports};
-use super::report::ServiceReport;
-use super::shutdown;
-use super::wait::Waiter;
+use crate::runtime::clock::monotonic_ns;
+use crate::runtime::hdr_log::HdrIntervalLog;
+use crate::runtime::report::ServiceReport;
+use crate::runtime::{Ctx, InputSpec, Msg, Since, Stage, StageError, WaitFor};
 
 /// A point-mass arm following velocity commands (first-order, perfect tracking).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,18 +50,19 @@ struct Log {
 }
 
 impl Log {
-    fn create(path: &std::path::Path) -> anyhow::Result<Self> {
-        let f = std::fs::File::create(path)
-            .with_context(|| format!("cannot create command log {}", path.display()))?;
+    fn create(path: &std::path::Path) -> Result<Self, StageError> {
+        let what = || format!("cannot create command log {}", path.display());
+        let f = std::fs::File::create(path).map_err(|e| StageError::io(what(), e))?;
         let mut file = std::io::BufWriter::new(f);
         writeln!(
             file,
             "seq,stamp_ns,received_ns,vx,vy,vz,ux,uy,uz,px,py,pz,alpha,goal_id,flags,x,y,z"
-        )?;
+        )
+        .map_err(|e| StageError::io(what(), e))?;
         Ok(Self { file })
     }
 
-    fn row(&mut self, c: &Command, received_ns: u64, arm: &Arm) -> anyhow::Result<()> {
+    fn row(&mut self, c: &Command, received_ns: u64, arm: &Arm) -> Result<(), StageError> {
         let [vx, vy, vz] = c.velocity;
         let [ux, uy, uz] = c.user_velocity;
         let [px, py, pz] = c.planned_velocity;
@@ -75,18 +72,8 @@ impl Log {
             "{},{},{received_ns},{vx},{vy},{vz},{ux},{uy},{uz},{px},{py},{pz},{},{},{},{x},{y},{z}",
             c.seq, c.stamp_ns, c.alpha, c.goal_id as i64, c.flags
         )
-        .context("writing the command log")
+        .map_err(|e| StageError::io("writing the command log", e))
     }
-}
-
-fn publish_state(out: &Out<RobotState>, seq: u64, arm: &Arm) -> anyhow::Result<()> {
-    out.send(RobotState {
-        seq,
-        stamp_ns: monotonic_ns(),
-        position: arm.position,
-        velocity: arm.velocity,
-    })?;
-    Ok(())
 }
 
 /// |velocity| of `cmd` when it exceeds `limit` (with a relative tolerance for the rounding
@@ -96,148 +83,187 @@ pub fn over_speed_limit(cmd: &Command, limit: f64) -> Option<f64> {
     (speed > limit * (1.0 + 1e-9)).then_some(speed)
 }
 
-/// Runs until a termination signal, then drains its input and returns the report.
-pub fn run(cfg: &PipelineConfig) -> anyhow::Result<ServiceReport> {
-    let scheduling = super::scheduling::settle(cfg, "actuate");
-    let ports = Ports::new(&cfg.prefix, "actuate", cfg.queue_depth)?;
-    let mut waiter = Waiter::new(&scheduling.wait, cfg.period_ns());
-    let commands =
-        ports.subscriber::<Command>(Topic::Command, Waiter::needs_listener(waiter.mode()))?;
-    let states = ports.publisher::<RobotState>(Topic::RobotState)?;
-    let mut log = cfg.actuate.log.as_deref().map(Log::create).transpose()?;
-    let mut hdr = cfg
-        .actuate
-        .hdr_log
-        .as_deref()
-        .map(|p| HdrIntervalLog::create(p, "end_to_end", Duration::from_secs(1), monotonic_ns()))
-        .transpose()?;
-    let limits = Limits::default();
-    let timeout_ns = cfg.actuate.command_timeout_ms * 1_000_000;
-    let mut arm = Arm::new(cfg.actuate.start);
-    let mut report = ServiceReport::new("actuate");
-    report.scheduling = scheduling.describe();
-    let mut bad = BadInput::new("actuate");
-    let speed_limit = cfg.assist.speed_limit;
-    report.reserve_goals();
-    let mut seq = SeqTracker::new();
-    let mut e2e = StageLatency::new(cfg.budgets.end_to_end);
-    let mut hop = StageLatency::new(cfg.budgets.blend_to_actuate);
-    let mut last_command_ns: Option<u64> = None;
-    let mut stopped = true;
-    let mut last_seq = 0u64;
-    let started = monotonic_ns();
-    publish_state(&states, 0, &arm)?;
-    // While holding, the state is republished at this interval so late readers see it.
-    let mut last_state_ns = started;
+const COMMANDS: usize = 0;
 
-    loop {
-        let stopping = shutdown::requested();
-        let mut progress = false;
-        while let Some(cmd) = commands.receive()? {
-            let now = monotonic_ns();
-            progress = true;
-            if let Err(e) = cmd.validate(now, &limits) {
-                bad.refuse(&mut report, &e, now);
-                continue;
-            }
-            if let Some(speed) = over_speed_limit(&cmd, speed_limit) {
+/// The actuator stage: the arm, its logs and the safe-stop policy.
+pub struct ActuateStage {
+    arm: Arm,
+    log: Option<Log>,
+    hdr: Option<HdrIntervalLog>,
+    budgets: super::config::Budgets,
+    speed_limit: f64,
+    timeout_ns: u64,
+    /// Holding: no command within the timeout (or none yet).
+    stopped: bool,
+    last_seq: u64,
+    last_state_ns: u64,
+}
+
+impl ActuateStage {
+    /// Opens the configured logs.
+    pub fn new(cfg: &PipelineConfig) -> Result<Self, StageError> {
+        let log = cfg.actuate.log.as_deref().map(Log::create).transpose()?;
+        let hdr = cfg
+            .actuate
+            .hdr_log
+            .as_deref()
+            .map(|p| {
+                HdrIntervalLog::create(p, "end_to_end", Duration::from_secs(1), monotonic_ns())
+                    .map_err(|e| StageError::Refused(format!("{e:#}")))
+            })
+            .transpose()?;
+        Ok(Self {
+            arm: Arm::new(cfg.actuate.start),
+            log,
+            hdr,
+            budgets: cfg.budgets,
+            speed_limit: cfg.assist.speed_limit,
+            timeout_ns: cfg.actuate.command_timeout_ms * 1_000_000,
+            stopped: true,
+            last_seq: 0,
+            last_state_ns: 0,
+        })
+    }
+
+    fn publish_state(&mut self, seq: u64, ctx: &mut Ctx) {
+        ctx.send(
+            0,
+            Msg::State(RobotState {
+                seq,
+                stamp_ns: monotonic_ns(),
+                position: self.arm.position,
+                velocity: self.arm.velocity,
+            }),
+        );
+        self.last_state_ns = ctx.now_ns;
+    }
+
+    fn on_command(&mut self, cmd: &Command, ctx: &mut Ctx) -> Result<(), StageError> {
+        let now = ctx.now_ns;
+        if let Some(h) = self.hdr.as_mut() {
+            h.record(now - cmd.stamp_ns.min(now), now)
+                .map_err(|e| StageError::Refused(format!("{e:#}")))?;
+        }
+        ctx.report.first_seq.get_or_insert(cmd.seq);
+        ctx.report.note_goal(cmd.seq, cmd.goal_id);
+        if cmd.flags & command_flags::ASSISTED != 0 {
+            ctx.report.assisted += 1;
+        }
+        self.arm.apply(cmd.velocity, now, self.timeout_ns);
+        self.publish_state(cmd.seq, ctx);
+        ctx.report.sent += 1;
+        if let Some(l) = self.log.as_mut() {
+            l.row(cmd, now, &self.arm)?;
+        }
+        self.last_seq = cmd.seq;
+        self.stopped = false;
+        Ok(())
+    }
+}
+
+impl Stage for ActuateStage {
+    fn role(&self) -> &'static str {
+        "actuate"
+    }
+
+    fn inputs(&self) -> Vec<InputSpec> {
+        vec![InputSpec::main(Topic::Command)
+            .with_latency("end_to_end", Since::Capture, self.budgets.end_to_end)
+            .with_latency(
+                "blend_to_actuate",
+                Since::Sent,
+                self.budgets.blend_to_actuate,
+            )
+            .with_deadline(self.timeout_ns)]
+    }
+
+    fn outputs(&self) -> Vec<Topic> {
+        vec![Topic::RobotState]
+    }
+
+    fn start(&mut self, ctx: &mut Ctx) -> Result<(), StageError> {
+        self.publish_state(0, ctx);
+        Ok(())
+    }
+
+    fn screen(&mut self, _input: usize, msg: &Msg, ctx: &mut Ctx) -> bool {
+        let Msg::Command(cmd) = msg else { return true };
+        match over_speed_limit(cmd, self.speed_limit) {
+            None => true,
+            Some(speed) => {
                 // Within the plausibility bounds but not what blend ever sends: a rogue
                 // writer or a misconfigured blender. The arm never moves faster.
                 let detail = format_args!(
-                    "seq {}: |velocity| = {speed} m/s above assist.speed_limit = {speed_limit} m/s",
-                    cmd.seq
+                    "seq {}: |velocity| = {speed} m/s above assist.speed_limit = {} m/s",
+                    cmd.seq, self.speed_limit
                 );
-                bad.note(IssueKind::SpeedLimit, "Command", &detail, now);
-                report.note_invalid(detail);
-                continue;
-            }
-            let verdict = seq.observe_stamped(cmd.seq, cmd.stamp_ns);
-            if !bad.seq(verdict, "Command", cmd.seq, now) {
-                continue;
-            }
-            e2e.record(now - cmd.stamp_ns.min(now));
-            if let Some(h) = hdr.as_mut() {
-                h.record(now - cmd.stamp_ns.min(now), now)?;
-            }
-            hop.record(now - cmd.sent_ns.min(now));
-            waiter.on_arrival(cmd.seq, cmd.stamp_ns, now);
-            report.first_seq.get_or_insert(cmd.seq);
-            report.note_goal(cmd.seq, cmd.goal_id);
-            if cmd.flags & command_flags::ASSISTED != 0 {
-                report.assisted += 1;
-            }
-            arm.apply(cmd.velocity, now, timeout_ns);
-            publish_state(&states, cmd.seq, &arm)?;
-            last_state_ns = now;
-            report.sent += 1;
-            if let Some(l) = log.as_mut() {
-                l.row(&cmd, now, &arm)?;
-            }
-            last_command_ns = Some(now);
-            last_seq = cmd.seq;
-            stopped = false;
-        }
-        let now = monotonic_ns();
-        if let Some(last) = last_command_ns {
-            if !stopped && now > last + timeout_ns {
-                // Commands stopped: hold position.
-                arm.apply([0.0; 3], now, timeout_ns);
-                stopped = true;
-                report.safe_stops += 1;
-                publish_state(&states, last_seq, &arm)?;
-                last_state_ns = now;
-                report.sent += 1;
-                if let Some(l) = log.as_mut() {
-                    let stop = Command {
-                        seq: last_seq,
-                        stamp_ns: now,
-                        sent_ns: now,
-                        flags: command_flags::SAFE_STOP,
-                        ..Command::default()
-                    };
-                    l.row(&stop, now, &arm)?;
-                }
+                ctx.refuse(IssueKind::SpeedLimit, "Command", &detail);
+                false
             }
         }
-        if stopped && now > last_state_ns + timeout_ns {
-            publish_state(&states, last_seq, &arm)?;
-            last_state_ns = now;
-        }
-        if progress {
-            commands.drain_events();
-            continue;
-        }
-        if stopping {
-            break;
-        }
-        bad.poll(now);
-        let deadline = if stopped {
-            last_state_ns + timeout_ns + 1
-        } else {
-            last_command_ns.map_or(now + timeout_ns, |l| l + timeout_ns + 1)
-        };
-        waiter.idle(&commands, Some(deadline))?;
     }
 
-    if let Some(l) = log.as_mut() {
-        l.file.flush().context("flushing the command log")?;
+    fn on_message(&mut self, _input: usize, msg: &Msg, ctx: &mut Ctx) -> Result<(), StageError> {
+        match msg {
+            Msg::Command(cmd) => self.on_command(cmd, ctx),
+            _ => Ok(()),
+        }
     }
-    if let Some(h) = hdr {
-        h.finish(monotonic_ns())?;
+
+    /// Commands stopped: hold position.
+    fn on_deadline(&mut self, _input: usize, ctx: &mut Ctx) -> Result<(), StageError> {
+        if self.stopped {
+            return Ok(());
+        }
+        let now = ctx.now_ns;
+        self.arm.apply([0.0; 3], now, self.timeout_ns);
+        self.stopped = true;
+        ctx.report.safe_stops += 1;
+        self.publish_state(self.last_seq, ctx);
+        ctx.report.sent += 1;
+        if let Some(l) = self.log.as_mut() {
+            let stop = Command {
+                seq: self.last_seq,
+                stamp_ns: now,
+                sent_ns: now,
+                flags: command_flags::SAFE_STOP,
+                ..Command::default()
+            };
+            l.row(&stop, now, &self.arm)?;
+        }
+        Ok(())
     }
-    bad.finish(&mut report, monotonic_ns());
-    report.received = seq.received;
-    report.missing = seq.missing;
-    report.out_of_order = seq.out_of_order;
-    report.last_seq = seq.last();
-    report.final_position = Some(arm.position);
-    report.latency.insert("end_to_end".into(), e2e.summary());
-    report
-        .latency
-        .insert("blend_to_actuate".into(), hop.summary());
-    report.wait = waiter.stats();
-    report.seconds = (monotonic_ns() - started) as f64 * 1e-9;
-    Ok(report)
+
+    /// While holding, the state is republished once per timeout so late readers see it.
+    fn process(&mut self, ctx: &mut Ctx) -> Result<bool, StageError> {
+        if self.stopped && ctx.now_ns > self.last_state_ns + self.timeout_ns {
+            self.publish_state(self.last_seq, ctx);
+        }
+        Ok(false)
+    }
+
+    fn wait_for(&self, _now_ns: u64) -> WaitFor {
+        let w = WaitFor::input(COMMANDS);
+        if self.stopped {
+            w.until(self.last_state_ns + self.timeout_ns + 1)
+        } else {
+            w
+        }
+    }
+
+    fn finish(&mut self, report: &mut ServiceReport) -> Result<(), StageError> {
+        if let Some(l) = self.log.as_mut() {
+            l.file
+                .flush()
+                .map_err(|e| StageError::io("flushing the command log", e))?;
+        }
+        if let Some(h) = self.hdr.take() {
+            h.finish(monotonic_ns())
+                .map_err(|e| StageError::Refused(format!("{e:#}")))?;
+        }
+        report.final_position = Some(self.arm.position);
+        Ok(())
+    }
 }
 
 #[cfg(test)]

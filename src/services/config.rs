@@ -8,72 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::assist::AssistConfig;
 use crate::intent::{Method, PredictorConfig};
 
-/// How a service waits for its next input.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum WaitMode {
-    /// The hybrid at real-time priority where the system grants SCHED_FIFO, else the event
-    /// (see `services::scheduling`): the default.
-    Auto,
-    /// Block on the topic's event service: no CPU while idle, a wake-up per message.
-    Event,
-    /// Busy-poll the subscriber: the lowest latency only with a free core per waiting
-    /// process; on a shared machine the worst.
-    Spin,
-    /// Sleep until shortly before the next sample is due (the input is periodic), spin
-    /// briefly around the due time, then fall back to the event.
-    Hybrid,
-}
-
-impl std::fmt::Display for WaitMode {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            WaitMode::Auto => "auto",
-            WaitMode::Event => "event",
-            WaitMode::Spin => "spin",
-            WaitMode::Hybrid => "hybrid",
-        })
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct WaitConfig {
-    pub mode: WaitMode,
-    /// Hybrid: the least lead of the wake-up before the next sample is due, µs; the lead
-    /// widens by itself when the machine wakes the service late (see `Waiter::lead_ns`).
-    pub spin_before_us: u64,
-    /// Hybrid: keep spinning this long after it was due before blocking on the event, µs.
-    pub spin_after_us: u64,
-    /// Spin by yielding the core (`sched_yield`) between polls instead of a pause
-    /// instruction. With more spinning stages than cores, a pure spinner holds its core
-    /// until the scheduler preempts it (milliseconds), so the stage it waits for cannot run;
-    /// a yielding one hands the core over at once.
-    pub spin_yield: bool,
-}
-
-impl Default for WaitConfig {
-    /// Auto: the real-time hybrid met the latency targets on this 2-core machine both quiet
-    /// and under CPU-bound competition; without the privilege, events degrade least
-    /// (BENCHMARKS.md, pipeline section).
-    fn default() -> Self {
-        Self {
-            mode: WaitMode::Auto,
-            spin_before_us: 60,
-            spin_after_us: 150,
-            spin_yield: true,
-        }
-    }
-}
-
-/// A latency budget: the `percentile` of a stage must stay at or below `value_us`; every
-/// sample above `value_us` counts as a miss.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Budget {
-    pub value_us: f64,
-    pub percentile: f64,
-}
+pub use crate::runtime::config::{Budget, WaitConfig, WaitMode};
 
 /// One budget per measured stage.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

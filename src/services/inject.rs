@@ -9,10 +9,9 @@ use anyhow::bail;
 use ipc_types::{Command, GoalSet, HandPose, Intent, Topic, MAX_GOALS};
 use serde::Serialize;
 
-use super::clock::{monotonic_ns, sleep_until_ns};
-use super::ports::{Out, Ports};
-use super::publish::{wait_for_readers, ReaderWait};
-use super::shutdown;
+use crate::runtime::clock::{monotonic_ns, sleep_until_ns};
+use crate::runtime::iceoryx::ports::{Out, Ports};
+use crate::runtime::StopToken;
 
 /// What is mixed into the stream, one kind per run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -481,20 +480,38 @@ pub struct InjectOptions {
     pub queue_depth: usize,
 }
 
-fn wait_for_pipeline(ports: &Ports, goals: &Out<GoalSet>, wait_s: f64) -> anyhow::Result<()> {
-    match wait_for_readers(ports, goals, Duration::from_secs_f64(wait_s))? {
-        ReaderWait::Ready => Ok(()),
-        ReaderWait::Stopped => bail!("stopped while waiting for the pipeline"),
-        ReaderWait::TimedOut(readers) => bail!(
-            "no pipeline is listening on {} within {wait_s} s ({readers}); start infer, blend and actuate first or pass --wait 0",
-            ports.names().prefix()
-        ),
+/// Waits until infer, blend and actuate subscribe, refreshing the goal set's late joiners.
+fn wait_for_pipeline(
+    ports: &Ports,
+    goals: &Out<GoalSet>,
+    wait_s: f64,
+    stop: &StopToken,
+) -> anyhow::Result<()> {
+    let until = monotonic_ns() + (wait_s * 1e9) as u64;
+    loop {
+        goals.update_connections()?;
+        let poses = ports.subscribers_of::<HandPose>(Topic::HandPose)?;
+        let intents = ports.subscribers_of::<Intent>(Topic::Intent)?;
+        let commands = ports.subscribers_of::<Command>(Topic::Command)?;
+        if poses >= 2 && intents >= 1 && commands >= 1 {
+            return Ok(());
+        }
+        if stop.requested() {
+            bail!("stopped while waiting for the pipeline");
+        }
+        if monotonic_ns() > until {
+            bail!(
+                "no pipeline is listening on {} within {wait_s} s (hand_pose readers {poses}/2, intent readers {intents}/1, command readers {commands}/1); start infer, blend and actuate first or pass --wait 0",
+                ports.names().prefix()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(5));
     }
 }
 
 /// Publishes the schedule of `opts.case` for `opts.duration_s` (or until a termination
 /// signal); the last fifth of the run is clean.
-pub fn run(opts: &InjectOptions) -> anyhow::Result<InjectSummary> {
+pub fn run(opts: &InjectOptions, stop: &StopToken) -> anyhow::Result<InjectSummary> {
     let ports = Ports::new(&opts.prefix, "inject", opts.queue_depth)?;
     let goals = ports.publisher::<GoalSet>(Topic::Goals)?;
     let poses = ports.publisher::<HandPose>(Topic::HandPose)?;
@@ -520,12 +537,12 @@ pub fn run(opts: &InjectOptions) -> anyhow::Result<InjectSummary> {
     goals.send(inj.initial_goals())?;
     summary.goal_sets += 1;
     if opts.wait_s > 0.0 {
-        wait_for_pipeline(&ports, &goals, opts.wait_s)?;
+        wait_for_pipeline(&ports, &goals, opts.wait_s, stop)?;
     }
     let start = monotonic_ns();
     let mut batch = Vec::with_capacity(4);
     for t in 0..ticks {
-        if shutdown::requested() {
+        if stop.requested() {
             break;
         }
         sleep_until_ns(start + t * period);

@@ -1,36 +1,30 @@
-//! The imperative shell: iceoryx2 ports, wait strategies, latency budgets, shutdown.
+//! The stages of the pipeline and the supervision of `run`.
 //!
-//! Thin by design: each service moves messages from its ports into a pure step
-//! ([`infer_step::InferStep`], [`blend_step::BlendStep`], [`actuate::Arm`]) and the result
-//! out again. The contract (messages, names, validation) lives in the `ipc_types` crate.
+//! Each service is a [`crate::runtime::Stage`] around a pure step
+//! ([`infer_step::InferStep`], [`blend_step::BlendStep`], [`actuate::Arm`]); the runner in
+//! [`crate::runtime`] owns the loop, so no file here receives from a port. [`launch`] runs a
+//! stage as a process on iceoryx2; [`orchestrate`] starts the four as `run`. The contract
+//! (messages, names, validation) lives in the `ipc_types` crate.
 
 pub mod actuate;
-pub mod bad_input;
 pub mod blend;
 pub mod blend_step;
-pub mod cleanup;
-pub mod clock;
 pub mod config;
 pub mod defaults;
 pub mod goal_input;
-pub mod hdr_log;
 pub mod infer;
 pub mod infer_step;
 pub mod inject;
-pub mod latency;
+pub mod launch;
 pub mod memory;
+pub mod monitor;
 pub mod orchestrate;
-pub mod ports;
 pub mod predictor;
 pub mod publish;
-pub mod report;
+pub mod record;
 pub mod ring;
-pub mod scheduling;
-pub mod shutdown;
 pub mod sim_source;
 pub mod source;
-pub mod stuck_services;
-pub mod wait;
 
 pub use config::{PipelineConfig, WaitMode};
 

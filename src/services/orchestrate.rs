@@ -10,11 +10,11 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
-use super::clock::monotonic_ns;
 use super::config::PipelineConfig;
 use super::memory::{RssFigures, RssSampler};
-use super::report::{goal_at, issue_line, latency_table, GoalSegment, ServiceReport};
-use super::shutdown;
+use crate::runtime::clock::monotonic_ns;
+use crate::runtime::report::{goal_at, issue_line, latency_table, GoalSegment, ServiceReport};
+use crate::runtime::StopToken;
 
 /// Roles in start order: readers first, the publisher last.
 const ROLES: [&str; 4] = ["actuate", "blend", "infer", "publish"];
@@ -85,10 +85,10 @@ pub struct RunSummary {
     /// CPU time the four services used together, s (user + system).
     pub cpu_seconds: f64,
     /// The full per-stage summaries (with budgets).
-    pub stages: BTreeMap<String, super::latency::LatencySummary>,
-    /// How each reader's input found it waiting (see [`super::wait::WaitStats`]).
+    pub stages: BTreeMap<String, crate::runtime::latency::LatencySummary>,
+    /// How each reader's input found it waiting (see [`crate::runtime::wait::WaitStats`]).
     #[serde(default)]
-    pub wait_stats: BTreeMap<String, super::wait::WaitStats>,
+    pub wait_stats: BTreeMap<String, crate::runtime::wait::WaitStats>,
     /// Resident memory per service over the run.
     #[serde(default)]
     pub memory: BTreeMap<String, RssFigures>,
@@ -429,14 +429,14 @@ fn children_cpu_seconds() -> f64 {
 
 /// Runs the pipeline until the publisher has sent `cfg.publish.poses` poses (or Ctrl-C) and
 /// returns the combined report. The services are this same binary.
-pub fn run(cfg: &PipelineConfig) -> anyhow::Result<RunSummary> {
+pub fn run(cfg: &PipelineConfig, stop: &StopToken) -> anyhow::Result<RunSummary> {
     let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
-    run_with(cfg, &exe)
+    run_with(cfg, &exe, stop)
 }
 
 /// As [`run`], with the services started from the `shared-intent` binary at `exe` (for
 /// benchmarks and tests that are not that binary).
-pub fn run_with(cfg: &PipelineConfig, exe: &Path) -> anyhow::Result<RunSummary> {
+pub fn run_with(cfg: &PipelineConfig, exe: &Path, stop: &StopToken) -> anyhow::Result<RunSummary> {
     let cpu_before = children_cpu_seconds();
     let dir = std::env::temp_dir().join(format!(
         "shared-intent-run-{}-{}",
@@ -462,7 +462,7 @@ pub fn run_with(cfg: &PipelineConfig, exe: &Path) -> anyhow::Result<RunSummary> 
     }
     let started = Instant::now();
     let mut memory = RssSampler::new(started);
-    let result = supervise(&mut children, &mut memory);
+    let result = supervise(&mut children, &mut memory, stop);
     if result.is_err() {
         children.kill_all();
     }
@@ -480,11 +480,15 @@ pub fn run_with(cfg: &PipelineConfig, exe: &Path) -> anyhow::Result<RunSummary> 
     Ok(summary)
 }
 
-fn supervise(children: &mut Children, memory: &mut RssSampler) -> anyhow::Result<()> {
+fn supervise(
+    children: &mut Children,
+    memory: &mut RssSampler,
+    stop: &StopToken,
+) -> anyhow::Result<()> {
     // Until the publisher is done: any other service ending early is a failure.
     loop {
         memory.tick(Instant::now(), children.pids());
-        if shutdown::requested() {
+        if stop.requested() {
             children.signal("publish", libc::SIGTERM);
         }
         if let Some(status) = children.try_wait("publish")? {

@@ -14,8 +14,8 @@ use anyhow::{bail, Context};
 use clap::Parser;
 use shared_intent::assist::AssistConfig;
 use shared_intent::behavior::{Component, Model, Preprocessing, SedsParams, TrainingReport};
+use shared_intent::runtime::report::ServiceReport;
 use shared_intent::services::inject::CASES;
-use shared_intent::services::report::ServiceReport;
 use shared_intent_bench::section::write_section;
 
 #[derive(Debug, Parser)]

@@ -75,7 +75,7 @@ fn main() -> anyhow::Result<()> {
                 })
                 .collect();
             let st = |k: &str| s.stages.get(k).copied();
-            let p = |k: &str, f: fn(&shared_intent::services::latency::LatencySummary) -> f64| {
+            let p = |k: &str, f: fn(&shared_intent::runtime::latency::LatencySummary) -> f64| {
                 st(k).map_or("-".to_string(), |l| format!("{:.1}", f(&l)))
             };
             println!(

@@ -259,7 +259,7 @@ fn main() -> anyhow::Result<()> {
                     run_iox(&cfg, &exe).with_context(|| format!("{method}, {goals} goals"))?;
                 let s = &run.summary;
                 let st =
-                    |k: &str, f: fn(&shared_intent::services::latency::LatencySummary) -> f64| {
+                    |k: &str, f: fn(&shared_intent::runtime::latency::LatencySummary) -> f64| {
                         s.stages.get(k).map_or("-".into(), |l| cell(f(l), 1))
                     };
                 let _ = writeln!(

@@ -65,7 +65,12 @@ fn main() -> anyhow::Result<()> {
         "soak: {} poses at {} Hz ({:.0} s) …",
         cfg.publish.poses, args.rate, args.duration
     );
-    let s = run_with(&cfg, &exe).context("the soak run")?;
+    let s = run_with(
+        &cfg,
+        &exe,
+        &shared_intent::runtime::StopToken::on_signals()?,
+    )
+    .context("the soak run")?;
     let load_after = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
 
     let (source, curves) = read_latency(&hdr_log, 1.0).context("reading the HDR log")?;

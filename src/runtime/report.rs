@@ -60,6 +60,9 @@ pub struct ServiceReport {
     pub stale: u64,
     pub assisted: u64,
     pub safe_stops: u64,
+    /// blend: times it republished the goal set for an infer that had none.
+    #[serde(default)]
+    pub goals_republished: u64,
     /// Bad or noteworthy input by [`ipc_types::IssueKind::name`] (non-zero ones only): the
     /// refused kinds never reached computation, the others were accepted and counted.
     #[serde(default)]

@@ -10,19 +10,45 @@ pub fn quiet() {
     set_log_level_from_env_or(LogLevel::Error);
 }
 
-/// Removes the shared memory and state of every node whose process died without cleaning up.
-/// Returns how many were removed.
-pub fn remove_dead_nodes() -> usize {
+/// What [`leftovers_of`] removed.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Removed {
+    pub dead_nodes: Vec<String>,
+    pub stuck_services: Vec<std::path::PathBuf>,
+}
+
+/// Removes what crashed processes of this pipeline left: the resources of dead nodes named
+/// `prefix/…` and this prefix's services stuck in creation (see [`super::stuck_services`]).
+/// Nothing of another prefix or another program is touched. Each removal is logged on
+/// stderr with `role`, so a restart says what it cleaned.
+pub fn leftovers_of(prefix: &str, role: &str) -> Removed {
     quiet();
-    let mut removed = 0;
+    let start = format!("{prefix}/");
+    let mut removed = Removed::default();
     let _ = Node::<Ipc>::list(Config::global_config(), |state| {
         if let NodeState::Dead(view) = state {
-            if view.try_remove_stale_resources().is_ok() {
-                removed += 1;
+            let name = view
+                .details()
+                .as_ref()
+                .map(|d| d.name().as_str().to_string());
+            if let Some(name) = name.filter(|n| n.starts_with(&start)) {
+                if view.try_remove_stale_resources().is_ok() {
+                    removed.dead_nodes.push(name);
+                }
             }
         }
         CallbackProgression::Continue
     });
+    removed.stuck_services = super::stuck_services::remove_services_stuck_in_creation(prefix);
+    for n in &removed.dead_nodes {
+        eprintln!("{role}: removed the resources of dead node {n}");
+    }
+    for p in &removed.stuck_services {
+        eprintln!(
+            "{role}: removed service file {} (its creator died half-way)",
+            p.display()
+        );
+    }
     removed
 }
 

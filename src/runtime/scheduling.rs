@@ -17,7 +17,7 @@
 //! core to ordinary processes 5 % of the time.
 
 use super::clock::set_realtime_priority;
-use super::config::{PipelineConfig, WaitConfig, WaitMode};
+use super::config::{WaitConfig, WaitMode};
 
 /// SCHED_FIFO priority `auto` asks for when `realtime_priority` is 0: above every ordinary
 /// process, below the 80-99 that robot and device drivers typically run at, and at the level
@@ -54,10 +54,10 @@ impl Scheduling {
 /// A refused real-time priority never fails the service: with an explicit mode it is warned
 /// about on stderr (the user asked for it), under `auto` it selects the event strategy and
 /// is said in the report.
-pub fn settle(cfg: &PipelineConfig, role: &str) -> Scheduling {
-    let mut wait = cfg.wait;
+pub fn settle(wait: WaitConfig, realtime_priority: u8, role: &str) -> Scheduling {
+    let mut wait = wait;
     if wait.mode != WaitMode::Auto {
-        let priority = cfg.realtime_priority;
+        let priority = realtime_priority;
         let realtime = (priority > 0).then_some(priority);
         let refused = realtime.and_then(|p| {
             set_realtime_priority(p).err().map(|e| {
@@ -71,7 +71,7 @@ pub fn settle(cfg: &PipelineConfig, role: &str) -> Scheduling {
             refused,
         };
     }
-    let priority = match cfg.realtime_priority {
+    let priority = match realtime_priority {
         0 => AUTO_REALTIME_PRIORITY,
         p => p,
     };
@@ -98,6 +98,7 @@ pub fn settle(cfg: &PipelineConfig, role: &str) -> Scheduling {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::services::PipelineConfig;
 
     #[test]
     fn auto_settles_on_a_concrete_mode_that_matches_the_priority_held() {
@@ -105,7 +106,7 @@ mod tests {
         assert_eq!(cfg.wait.mode, WaitMode::Auto);
         // Runs in a thread: SCHED_FIFO, if granted, applies to that thread only and ends
         // with it, so the rest of the test process keeps the ordinary scheduler.
-        let s = std::thread::spawn(move || settle(&cfg, "test"))
+        let s = std::thread::spawn(move || settle(cfg.wait, cfg.realtime_priority, "test"))
             .join()
             .expect("settle thread");
         match s.realtime {
@@ -126,7 +127,7 @@ mod tests {
     fn an_explicit_mode_is_kept_and_takes_no_priority_unless_asked() {
         let mut cfg = PipelineConfig::default();
         cfg.wait.mode = WaitMode::Event;
-        let s = std::thread::spawn(move || settle(&cfg, "test"))
+        let s = std::thread::spawn(move || settle(cfg.wait, cfg.realtime_priority, "test"))
             .join()
             .expect("settle thread");
         assert_eq!((s.wait.mode, s.realtime), (WaitMode::Event, None));

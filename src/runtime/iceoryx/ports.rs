@@ -7,7 +7,6 @@
 use std::fmt::Debug;
 use std::time::Duration;
 
-use anyhow::{anyhow, Context};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -15,6 +14,20 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use ipc_types::{ServiceNames, Topic};
+
+use crate::runtime::transport::{source, TransportError};
+
+fn open_error<E: std::error::Error + Send + Sync + 'static>(
+    what: &'static str,
+    topic: &str,
+) -> impl FnOnce(E) -> TransportError {
+    let topic = topic.to_string();
+    move |e| TransportError::Open {
+        what,
+        topic,
+        source: source(e),
+    }
+}
 
 /// The iceoryx2 service flavour of the pipeline: inter-process, single-threaded ports.
 pub type Ipc = ipc::Service;
@@ -35,23 +48,23 @@ pub struct Ports {
 
 impl Ports {
     /// Creates the node `PREFIX/role` with iceoryx2's signal handling disabled (this process
-    /// owns the signals, see [`super::shutdown`]), after cleaning up what crashed runs left.
-    pub fn new(prefix: &str, role: &str, queue_depth: usize) -> anyhow::Result<Self> {
+    /// owns the signals, see [`crate::runtime::stop`]). It removes nothing: cleaning up what
+    /// crashed runs left is [`super::cleanup::leftovers_of`], an explicit step of the
+    /// transport's start, limited to this prefix.
+    pub fn new(prefix: &str, role: &str, queue_depth: usize) -> Result<Self, TransportError> {
         super::cleanup::quiet();
-        let names = ServiceNames::new(prefix).context("invalid pipeline prefix")?;
-        let node_name: NodeName = names
-            .node(role)
-            .as_str()
-            .try_into()
-            .map_err(|e| anyhow!("invalid node name {:?}: {e:?}", names.node(role)))?;
+        let names = ServiceNames::new(prefix)
+            .map_err(|e| TransportError::Setup(format!("invalid pipeline prefix: {e}")))?;
+        let node_name: NodeName = names.node(role).as_str().try_into().map_err(|e| {
+            TransportError::Setup(format!("invalid node name {:?}: {e:?}", names.node(role)))
+        })?;
         let node = NodeBuilder::new()
             .name(&node_name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()
-            .map_err(|e| anyhow!("cannot create iceoryx2 node {node_name}: {e:?}"))?;
-        super::cleanup::remove_dead_nodes();
-        super::stuck_services::remove_services_stuck_in_creation();
-        let _ = node.try_cleanup_dead_nodes();
+            .map_err(|e| {
+                TransportError::Setup(format!("cannot create iceoryx2 node {node_name}: {e}"))
+            })?;
         Ok(Self {
             node,
             names,
@@ -68,18 +81,20 @@ impl Ports {
         &self.node
     }
 
-    fn service_name(&self, topic: Topic) -> anyhow::Result<ServiceName> {
+    fn service_name(&self, topic: Topic) -> Result<ServiceName, TransportError> {
         let name = self.names.of(topic);
         name.as_str()
             .try_into()
-            .map_err(|e| anyhow!("invalid service name {name:?}: {e:?}"))
+            .map_err(|e| TransportError::Setup(format!("invalid service name {name:?}: {e:?}")))
     }
 
     fn pubsub<T: Debug + ZeroCopySend>(
         &self,
         topic: Topic,
-    ) -> anyhow::Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>>
-    {
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
+        TransportError,
+    > {
         use iceoryx2::service::builder::publish_subscribe::{
             PublishSubscribeOpenError as Open, PublishSubscribeOpenOrCreateError as OpenOrCreate,
         };
@@ -110,10 +125,10 @@ impl Ports {
                     .service_builder(&name)
                     .publish_subscribe::<T>()
                     .open()
-                    .map_err(|e| anyhow!("cannot open publish-subscribe service {name}: {e:?}"))
+                    .map_err(open_error("the publish-subscribe service", name.as_str()))
             }
-            Err(e) => Err(anyhow!(
-                "cannot open publish-subscribe service {name}: {e:?}"
+            Err(e) => Err(open_error("the publish-subscribe service", name.as_str())(
+                e,
             )),
         }
     }
@@ -121,7 +136,7 @@ impl Ports {
     fn event(
         &self,
         topic: Topic,
-    ) -> anyhow::Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>> {
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, TransportError> {
         use iceoryx2::service::builder::event::{
             EventOpenError as Open, EventOpenOrCreateError as OpenOrCreate,
         };
@@ -149,9 +164,9 @@ impl Ports {
                     .service_builder(&name)
                     .event()
                     .open()
-                    .map_err(|e| anyhow!("cannot open event service {name}: {e:?}"))
+                    .map_err(open_error("the event service", name.as_str()))
             }
-            Err(e) => Err(anyhow!("cannot open event service {name}: {e:?}")),
+            Err(e) => Err(open_error("the event service", name.as_str())(e)),
         }
     }
 
@@ -170,21 +185,23 @@ impl Ports {
     pub fn publisher<T: Debug + ZeroCopySend + Copy>(
         &self,
         topic: Topic,
-    ) -> anyhow::Result<Out<T>> {
+    ) -> Result<Out<T>, TransportError> {
         let service = self.pubsub::<T>(topic)?;
+        let name = self.names.of(topic);
         let publisher = service
             .publisher_builder()
             .create()
-            .map_err(|e| anyhow!("cannot create publisher on {}: {e:?}", self.names.of(topic)))?;
+            .map_err(open_error("a publisher", &name))?;
         let notifier = self
             .event(topic)?
             .notifier_builder()
             .create()
-            .map_err(|e| anyhow!("cannot create notifier on {}: {e:?}", self.names.of(topic)))?;
+            .map_err(open_error("a notifier", &name))?;
         Ok(Out {
             publisher,
             notifier,
             service,
+            topic,
         })
     }
 
@@ -194,22 +211,19 @@ impl Ports {
         &self,
         topic: Topic,
         with_listener: bool,
-    ) -> anyhow::Result<In<T>> {
+    ) -> Result<In<T>, TransportError> {
         let service = self.pubsub::<T>(topic)?;
-        let subscriber = service.subscriber_builder().create().map_err(|e| {
-            anyhow!(
-                "cannot create subscriber on {}: {e:?}",
-                self.names.of(topic)
-            )
-        })?;
+        let name = self.names.of(topic);
+        let subscriber = service
+            .subscriber_builder()
+            .create()
+            .map_err(open_error("a subscriber", &name))?;
         let listener = if with_listener {
             Some(
                 self.event(topic)?
                     .listener_builder()
                     .create()
-                    .map_err(|e| {
-                        anyhow!("cannot create listener on {}: {e:?}", self.names.of(topic))
-                    })?,
+                    .map_err(open_error("a listener", &name))?,
             )
         } else {
             None
@@ -222,7 +236,10 @@ impl Ports {
     }
 
     /// Number of subscribers currently connected to `topic` (to wait for downstream readers).
-    pub fn subscribers_of<T: Debug + ZeroCopySend>(&self, topic: Topic) -> anyhow::Result<usize> {
+    pub fn subscribers_of<T: Debug + ZeroCopySend>(
+        &self,
+        topic: Topic,
+    ) -> Result<usize, TransportError> {
         Ok(self
             .pubsub::<T>(topic)?
             .dynamic_config()
@@ -235,34 +252,37 @@ pub struct Out<T: Debug + ZeroCopySend + 'static> {
     publisher: Publisher<Ipc, T, ()>,
     notifier: Notifier<Ipc>,
     service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
+    topic: Topic,
 }
 
 impl<T: Debug + ZeroCopySend + Copy> Out<T> {
     /// Writes `value` into a loaned shared-memory sample, sends it, wakes the listeners.
     /// Returns the number of subscribers reached.
     #[inline]
-    pub fn send(&self, value: T) -> anyhow::Result<usize> {
-        let sample = self
-            .publisher
-            .loan_uninit()
-            .map_err(|e| anyhow!("cannot loan a sample: {e:?}"))?;
+    pub fn send(&self, value: T) -> Result<usize, TransportError> {
+        let err = |e| TransportError::Send {
+            topic: self.topic.suffix().to_string(),
+            source: e,
+        };
+        let sample = self.publisher.loan_uninit().map_err(|e| err(source(e)))?;
         let reached = sample
             .write_payload(value)
             .send()
-            .map_err(|e| anyhow!("cannot send a sample: {e:?}"))?;
-        self.notifier
-            .notify()
-            .map_err(|e| anyhow!("cannot notify listeners: {e:?}"))?;
+            .map_err(|e| err(source(e)))?;
+        self.notifier.notify().map_err(|e| err(source(e)))?;
         Ok(reached)
     }
 
     /// Connects subscribers that joined since the last send and hands them the history
     /// (iceoryx2 does this only on send, so a writer that sends rarely, like the goal set's,
     /// must call it regularly for late joiners to get the current value).
-    pub fn update_connections(&self) -> anyhow::Result<()> {
+    pub fn update_connections(&self) -> Result<(), TransportError> {
         self.publisher
             .update_connections()
-            .map_err(|e| anyhow!("cannot update connections: {e:?}"))
+            .map_err(|e| TransportError::Send {
+                topic: self.topic.suffix().to_string(),
+                source: source(e),
+            })
     }
 
     /// Subscribers currently connected.
@@ -282,11 +302,14 @@ impl<T: Debug + ZeroCopySend + Copy> In<T> {
     /// The next message, copied out of shared memory (the messages are small and the sample
     /// is released at once, so a slow stage never holds the publisher's memory).
     #[inline]
-    pub fn receive(&self) -> anyhow::Result<Option<T>> {
+    pub fn receive(&self) -> Result<Option<T>, TransportError> {
         match self.subscriber.receive() {
             Ok(Some(sample)) => Ok(Some(*sample.payload())),
             Ok(None) => Ok(None),
-            Err(e) => Err(anyhow!("cannot receive from {:?}: {e:?}", self.topic)),
+            Err(e) => Err(TransportError::Receive {
+                topic: self.topic.suffix().to_string(),
+                source: source(e),
+            }),
         }
     }
 
@@ -296,12 +319,17 @@ impl<T: Debug + ZeroCopySend + Copy> In<T> {
 
     /// Sleeps until the topic's publisher notifies or `timeout` passes; consumes the pending
     /// notifications. Without a listener it returns at once.
-    pub fn wait_event(&self, timeout: Duration) -> anyhow::Result<()> {
+    pub fn wait_event(&self, timeout: Duration) -> Result<(), TransportError> {
         if let Some(l) = &self.listener {
             match l.timed_wait(|_| {}, timeout) {
                 // A signal (our own SIGTERM) ends the wait; the caller checks its stop flag.
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => return Err(anyhow!("cannot wait on {:?}: {e:?}", self.topic)),
+                Err(e) => {
+                    return Err(TransportError::Wait {
+                        topic: self.topic.suffix().to_string(),
+                        source: source(e),
+                    })
+                }
             }
         }
         Ok(())
@@ -314,5 +342,12 @@ impl<T: Debug + ZeroCopySend + Copy> In<T> {
         if let Some(l) = &self.listener {
             let _ = l.try_wait(|_| {});
         }
+    }
+}
+
+impl<T: Debug + ZeroCopySend + Copy> Out<T> {
+    /// The topic this publisher serves.
+    pub fn topic(&self) -> Topic {
+        self.topic
     }
 }

@@ -18,8 +18,11 @@ use iceoryx2::prelude::*;
 /// counts as abandoned.
 const GRACE: Duration = Duration::from_secs(2);
 
-/// Removes abandoned static service files; returns the paths removed.
-pub fn remove_services_stuck_in_creation() -> Vec<PathBuf> {
+/// Removes abandoned static service files of services named `prefix/…`; returns the paths
+/// removed. A static config file names its service in its text, which is how a file of
+/// another pipeline or program is told apart and left alone.
+pub fn remove_services_stuck_in_creation(prefix: &str) -> Vec<PathBuf> {
+    let ours = format!("{prefix}/");
     let config = Config::global_config();
     let global = &config.global;
     let dir = PathBuf::from(global.service_dir().to_string());
@@ -43,7 +46,13 @@ pub fn remove_services_stuck_in_creation() -> Vec<PathBuf> {
             .ok()
             .and_then(|m| now.duration_since(m).ok())
             .unwrap_or_default();
-        if unfinalized && age > max_age && std::fs::remove_file(entry.path()).is_ok() {
+        if !(unfinalized && age > max_age) {
+            continue;
+        }
+        let names_ours = std::fs::read(entry.path())
+            .map(|b| String::from_utf8_lossy(&b).contains(&ours))
+            .unwrap_or(false);
+        if names_ours && std::fs::remove_file(entry.path()).is_ok() {
             removed.push(entry.path());
         }
     }

@@ -7,14 +7,19 @@
 //! before the next input is due, spins briefly around the due time, and falls back to
 //! blocking on the event when the input is late, so a stopped input costs no CPU.
 
-use std::fmt::Debug;
 use std::time::Duration;
-
-use iceoryx2::prelude::ZeroCopySend;
 
 use super::clock::{monotonic_ns, sleep_until_ns, tighten_timer_slack};
 use super::config::{WaitConfig, WaitMode};
-use super::ports::In;
+use super::transport::TransportError;
+
+/// An input a [`Waiter`] can block on: the runner's view of one transport port.
+pub trait Wake {
+    /// Whether [`Wake::block`] really blocks (else the waiter sleeps a timer).
+    fn can_block(&self) -> bool;
+    /// Sleeps until the input may have data or `timeout` passes.
+    fn block(&mut self, timeout: Duration) -> Result<(), TransportError>;
+}
 
 /// Longest a service ever blocks before it looks at its stop flag again.
 pub const MAX_BLOCK_NS: u64 = 100_000_000;
@@ -272,11 +277,11 @@ impl Waiter {
     /// returns, so the caller polls again. Never waits past `deadline_ns` (when the caller has
     /// something to do then, such as declaring an intent stale) nor past [`MAX_BLOCK_NS`].
     #[inline]
-    pub fn idle<T: Debug + ZeroCopySend + Copy>(
+    pub fn idle<W: Wake>(
         &mut self,
-        input: &In<T>,
+        input: &mut W,
         deadline_ns: Option<u64>,
-    ) -> anyhow::Result<()> {
+    ) -> Result<(), TransportError> {
         self.just_slept = false;
         match self.mode {
             WaitMode::Spin => {
@@ -327,18 +332,18 @@ impl Waiter {
         }
     }
 
-    fn block<T: Debug + ZeroCopySend + Copy>(
+    fn block<W: Wake>(
         &self,
-        input: &In<T>,
+        input: &mut W,
         deadline_ns: Option<u64>,
-    ) -> anyhow::Result<()> {
+    ) -> Result<(), TransportError> {
         let now = monotonic_ns();
         let until = deadline_ns.map_or(MAX_BLOCK_NS, |d| d.saturating_sub(now).min(MAX_BLOCK_NS));
         if until == 0 {
             return Ok(());
         }
-        if input.has_listener() {
-            input.wait_event(Duration::from_nanos(until))
+        if input.can_block() {
+            input.block(Duration::from_nanos(until))
         } else {
             sleep_until_ns(now + until.min(1_000_000));
             Ok(())

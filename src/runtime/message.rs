@@ -1,0 +1,117 @@
+//! The messages a stage sees: the contract's five types behind one enum, so the runner can
+//! validate, sequence-check, time and move any of them without knowing which stage it feeds,
+//! and a transport can carry them without generics per topic.
+//!
+//! A closed enum rather than a generic port per type: the pipeline's contract is fixed (the
+//! `ipc_types` crate), every transport must carry exactly these five, and one `match` per
+//! message costs nothing beside a µs-scale hop.
+
+use ipc_types::{Command, GoalSet, HandPose, Intent, Limits, RobotState, Topic, ValidationError};
+
+/// One message of the pipeline, copied out of whatever carried it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Msg {
+    Pose(HandPose),
+    Goals(GoalSet),
+    Intent(Intent),
+    Command(Command),
+    State(RobotState),
+}
+
+impl Msg {
+    /// The topic this message travels on.
+    pub fn topic(&self) -> Topic {
+        match self {
+            Msg::Pose(_) => Topic::HandPose,
+            Msg::Goals(_) => Topic::Goals,
+            Msg::Intent(_) => Topic::Intent,
+            Msg::Command(_) => Topic::Command,
+            Msg::State(_) => Topic::RobotState,
+        }
+    }
+
+    /// The contract's type name, as logs and reports name it.
+    pub fn type_name(&self) -> &'static str {
+        type_name(self.topic())
+    }
+
+    /// The contract's checks (see `ipc_types::validate`).
+    #[inline]
+    pub fn validate(&self, now_ns: u64, limits: &Limits) -> Result<(), ValidationError> {
+        match self {
+            Msg::Pose(m) => m.validate(now_ns, limits),
+            Msg::Goals(m) => m.validate(limits),
+            Msg::Intent(m) => m.validate(now_ns, limits),
+            Msg::Command(m) => m.validate(now_ns, limits),
+            Msg::State(m) => m.validate(now_ns, limits),
+        }
+    }
+
+    /// The pose sequence number and capture stamp the message derives from (`None` for the
+    /// goal set, which is versioned, not sequenced).
+    #[inline]
+    pub fn seq_stamp(&self) -> Option<(u64, u64)> {
+        match self {
+            Msg::Pose(m) => Some((m.seq, m.stamp_ns)),
+            Msg::Goals(_) => None,
+            Msg::Intent(m) => Some((m.seq, m.stamp_ns)),
+            Msg::Command(m) => Some((m.seq, m.stamp_ns)),
+            Msg::State(m) => Some((m.seq, m.stamp_ns)),
+        }
+    }
+
+    /// When the previous stage sent it, for the messages that carry that stamp.
+    #[inline]
+    pub fn sent_ns(&self) -> Option<u64> {
+        match self {
+            Msg::Intent(m) => Some(m.sent_ns),
+            Msg::Command(m) => Some(m.sent_ns),
+            _ => None,
+        }
+    }
+
+    /// Stamps the send time into the messages that carry one (the runner does this just
+    /// before the transport sends, so the hop latency excludes the stage's compute).
+    #[inline]
+    pub fn stamp_sent(&mut self, now_ns: u64) {
+        match self {
+            Msg::Intent(m) => m.sent_ns = now_ns,
+            Msg::Command(m) => m.sent_ns = now_ns,
+            _ => {}
+        }
+    }
+}
+
+/// The contract's type name of the messages on `topic`.
+pub fn type_name(topic: Topic) -> &'static str {
+    match topic {
+        Topic::HandPose => "HandPose",
+        Topic::Goals => "GoalSet",
+        Topic::Intent => "Intent",
+        Topic::Command => "Command",
+        Topic::RobotState => "RobotState",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn send_stamps_go_only_where_the_contract_has_them() {
+        let mut m = Msg::Intent(Intent::default());
+        m.stamp_sent(42);
+        assert_eq!(m.sent_ns(), Some(42));
+        let mut p = Msg::Pose(HandPose {
+            seq: 3,
+            stamp_ns: 9,
+            ..HandPose::default()
+        });
+        p.stamp_sent(42);
+        assert_eq!((p.sent_ns(), p.seq_stamp()), (None, Some((3, 9))));
+        assert_eq!(Msg::Goals(GoalSet::default()).seq_stamp(), None);
+        for t in Topic::ALL {
+            assert!(!type_name(t).is_empty());
+        }
+    }
+}

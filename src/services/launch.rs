@@ -1,0 +1,53 @@
+//! Running a stage as a service process on iceoryx2: settle the scheduling, open the
+//! transport (after the explicit cleanup of this prefix's leftovers), hand both to the runner.
+
+use anyhow::Context;
+use ipc_types::Limits;
+
+use super::config::PipelineConfig;
+use crate::runtime::iceoryx::IceoryxTransport;
+use crate::runtime::report::ServiceReport;
+use crate::runtime::scheduling::settle;
+use crate::runtime::{run, RunOptions, Stage, StopToken};
+
+/// Runs `stage` on the pipeline `cfg.prefix` until `stop`; returns its report.
+pub fn on_iceoryx<S: Stage>(
+    cfg: &PipelineConfig,
+    stage: &mut S,
+    stop: &StopToken,
+) -> anyhow::Result<ServiceReport> {
+    let role = stage.role();
+    let scheduling = settle(cfg.wait, cfg.realtime_priority, role);
+    let mut transport = IceoryxTransport::open(&cfg.prefix, role, cfg.queue_depth)
+        .with_context(|| format!("{role}: opening the iceoryx2 ports of {}", cfg.prefix))?;
+    let opts = RunOptions {
+        wait: scheduling.wait,
+        period_ns: cfg.period_ns(),
+        scheduling: scheduling.describe(),
+        limits: Limits::default(),
+    };
+    Ok(run(&mut transport, stage, &opts, stop)?)
+}
+
+/// Runs a tool's stage (record, monitor) on the pipeline `prefix`: events, no real-time
+/// priority, the default queue depth; a tool watches a pipeline and must not compete with it.
+pub fn tool_on_iceoryx<S: Stage>(
+    prefix: &str,
+    stage: &mut S,
+    stop: &StopToken,
+) -> anyhow::Result<ServiceReport> {
+    let role = stage.role();
+    let defaults = PipelineConfig::default();
+    let mut transport = IceoryxTransport::open(prefix, role, defaults.queue_depth)
+        .with_context(|| format!("{role}: opening the iceoryx2 ports of {prefix}"))?;
+    let opts = RunOptions {
+        wait: crate::runtime::config::WaitConfig {
+            mode: crate::runtime::config::WaitMode::Event,
+            ..defaults.wait
+        },
+        period_ns: defaults.period_ns(),
+        scheduling: "event".into(),
+        limits: Limits::default(),
+    };
+    Ok(run(&mut transport, stage, &opts, stop)?)
+}
