@@ -14,6 +14,7 @@ pub mod scaling_plot;
 pub mod section;
 pub mod socket_run;
 pub mod socket_services;
+pub mod socket_transport;
 pub mod stats;
 
 /// Runs this process as a worker if its arguments say so (a socket service, a pong, or the

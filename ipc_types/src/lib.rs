@@ -14,8 +14,8 @@ mod seq;
 mod validate;
 
 pub use messages::{
-    command_flags, hand_pose_flags, intent_flags, Command, GoalSet, HandPose, Intent, RobotState,
-    MAX_GOALS, NONE,
+    command_flags, hand_pose_flags, intent_flags, method_codes, Command, GoalSet, HandPose, Intent,
+    RobotState, MAX_GOALS, NONE,
 };
 pub use names::{ServiceNames, Topic, DEFAULT_PREFIX};
 pub use seq::{SeqTracker, SeqVerdict};

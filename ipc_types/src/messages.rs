@@ -9,6 +9,19 @@ pub const MAX_GOALS: usize = 16;
 /// "No goal" / "no index" in `u32` fields (`Intent::best`, `Command::goal_id`).
 pub const NONE: u32 = u32::MAX;
 
+/// Values of [`Intent::method`]: which predictor produced an intent. Part of the wire
+/// contract (other languages decode them), so never renumbered.
+pub mod method_codes {
+    /// Short-term directionality deviation.
+    pub const SDD: u32 = 0;
+    /// Short-term path distance (DTW).
+    pub const SPD: u32 = 1;
+    /// The amnesic baseline.
+    pub const AMNESIC: u32 = 2;
+    /// The memory-based baseline.
+    pub const MEMORY: u32 = 3;
+}
+
 /// Bits of [`HandPose::flags`].
 pub mod hand_pose_flags {
     /// The device lost tracking; position is the last known one and must not be acted on.
@@ -143,7 +156,7 @@ pub struct Intent {
     pub probabilities: [f64; MAX_GOALS],
     /// p_T = f̂(ξ_T − G*), m/s; zero when there is no best goal.
     pub planned_velocity: [f64; 3],
-    /// Which predictor produced it (see README.md, "Connect your own process": 0 sdd, 1 spd, 2 amnesic, 3 memory).
+    /// Which predictor produced it: one of [`method_codes`] (0 sdd, 1 spd, 2 amnesic, 3 memory).
     pub method: u32,
     /// [`intent_flags`].
     pub flags: u32,

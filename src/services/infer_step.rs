@@ -7,7 +7,6 @@ use glam::DVec3;
 use ipc_types::{intent_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
 use super::blend_step::finite_difference_dt;
-use super::ring::{shared_window, WindowReader, WindowWriter};
 use crate::assist::{plan, AssistConfig};
 use crate::behavior::Gmr;
 use crate::intent::{GoalPredictor, Observation, Posterior, Window};
@@ -23,8 +22,6 @@ pub struct InferStep {
     assist: AssistConfig,
     method_code: u32,
     period_ns: u64,
-    writer: WindowWriter,
-    reader: WindowReader,
     window: Window,
     posterior: Posterior,
     goals: [DVec3; MAX_GOALS],
@@ -47,15 +44,12 @@ impl InferStep {
         method_code: u32,
         period_ns: u64,
     ) -> Self {
-        let (writer, reader) = shared_window(window);
         Self {
             predictor,
             gmr,
             assist,
             method_code,
             period_ns,
-            writer,
-            reader,
             window: Window::new(window),
             posterior: Posterior::default(),
             goals: [DVec3::ZERO; MAX_GOALS],
@@ -66,11 +60,6 @@ impl InferStep {
             last: None,
             at_rest: false,
         }
-    }
-
-    /// A reader of the live window, for a predictor or monitor on another thread.
-    pub fn window_reader(&self) -> WindowReader {
-        self.reader.clone()
     }
 
     pub fn goal_version(&self) -> Option<u64> {
@@ -99,7 +88,7 @@ impl InferStep {
             Some((seq, stamp, prev)) if pose.stamp_ns > stamp && pose.seq > seq => {
                 let gap = pose.stamp_ns - stamp;
                 if gap > RESET_AFTER_NS {
-                    self.writer.clear();
+                    self.window.clear();
                     self.predictor.reset();
                     DVec3::ZERO
                 } else {
@@ -109,7 +98,7 @@ impl InferStep {
             _ => DVec3::ZERO,
         };
         let origin = *self.origin_ns.get_or_insert(pose.stamp_ns);
-        self.writer.push(&Observation {
+        self.window.push(Observation {
             seq: pose.seq,
             time: pose.stamp_ns.saturating_sub(origin) as f64 * 1e-9,
             position,
@@ -149,7 +138,6 @@ impl InferStep {
             out.flags |= intent_flags::NO_GOALS;
             return out;
         }
-        self.reader.snapshot(&mut self.window);
         if !self.window.is_full() {
             out.flags |= intent_flags::WARMING_UP;
         }

@@ -22,7 +22,6 @@ pub mod orchestrate;
 pub mod predictor;
 pub mod publish;
 pub mod record;
-pub mod ring;
 pub mod sim_source;
 pub mod source;
 

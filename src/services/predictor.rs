@@ -8,13 +8,14 @@ use super::config::InferConfig;
 use crate::behavior::Gmr;
 use crate::intent::{build_predictor, GoalPredictor, Method};
 
-/// The code written to `Intent::method` (documented in README.md ("Connect your own process"); never renumber).
+/// The wire code written to `Intent::method` ([`ipc_types::method_codes`]).
 pub fn method_code(method: Method) -> u32 {
+    use ipc_types::method_codes as code;
     match method {
-        Method::Sdd => 0,
-        Method::Spd => 1,
-        Method::Amnesic => 2,
-        Method::Memory => 3,
+        Method::Sdd => code::SDD,
+        Method::Spd => code::SPD,
+        Method::Amnesic => code::AMNESIC,
+        Method::Memory => code::MEMORY,
     }
 }
 

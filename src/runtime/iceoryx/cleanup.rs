@@ -3,7 +3,7 @@
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 
-use super::ports::Ipc;
+use super::Ipc;
 
 /// iceoryx2 warns on stderr when no config file exists; its defaults are what we use.
 pub fn quiet() {

@@ -5,6 +5,9 @@
 //! behind the runner's [`crate::runtime::Transport`], [`cleanup`] and [`stuck_services`]
 //! remove what crashed runs of one prefix left.
 
+/// The iceoryx2 service flavour of the pipeline: inter-process, single-threaded ports.
+pub type Ipc = iceoryx2::prelude::ipc::Service;
+
 pub mod cleanup;
 pub mod ports;
 pub mod stuck_services;

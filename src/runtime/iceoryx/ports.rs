@@ -29,8 +29,7 @@ fn open_error<E: std::error::Error + Send + Sync + 'static>(
     }
 }
 
-/// The iceoryx2 service flavour of the pipeline: inter-process, single-threaded ports.
-pub type Ipc = ipc::Service;
+pub use super::Ipc;
 
 /// Most publishers per topic: the pipeline's own plus a foreign one (a second device, a test).
 pub const MAX_PUBLISHERS: usize = 4;
