@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 pub mod hardening;
+pub mod tap;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
