@@ -19,6 +19,7 @@ pub mod record;
 pub mod rollout;
 pub mod run;
 pub mod scenario;
+pub mod study;
 
 use clap::{Parser, Subcommand};
 
@@ -64,6 +65,8 @@ pub enum Command {
     Monitor(monitor::MonitorArgs),
     /// Fault injector: a valid stream with bad messages of one kind mixed in (`--list`).
     Inject(inject::InjectArgs),
+    /// Closed-loop assistance study: simulated operator in the loop, every condition.
+    Study(study::StudyArgs),
 }
 
 /// Runs the parsed command.
@@ -85,5 +88,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Record(a) => record::run(a),
         Command::Monitor(a) => monitor::run(a),
         Command::Inject(a) => inject::run(a),
+        Command::Study(a) => study::run(a),
     }
 }

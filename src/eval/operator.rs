@@ -128,9 +128,17 @@ impl OperatorConfig {
                 self.correction_time_s,
                 self.correction_time_s > 0.0,
             ),
-            ("settle_radius", self.settle_radius, self.settle_radius > 0.0),
+            (
+                "settle_radius",
+                self.settle_radius,
+                self.settle_radius > 0.0,
+            ),
             ("dwell_s", self.dwell_s, self.dwell_s >= 0.0),
-            ("velocity_gain", self.velocity_gain, self.velocity_gain > 0.0),
+            (
+                "velocity_gain",
+                self.velocity_gain,
+                self.velocity_gain > 0.0,
+            ),
             ("hand_lag_s", self.hand_lag_s, self.hand_lag_s >= 0.0),
         ];
         for (field, v, ok) in checks {
@@ -298,7 +306,8 @@ impl Operator {
         let along = deviation.dot(dir);
         let against = deviation - dir * along.max(0.0);
         let leak = (dt / self.cfg.correction_time_s).min(1.0);
-        self.correction = self.correction * (1.0 - leak) - against * (self.cfg.correction_gain * dt);
+        self.correction =
+            self.correction * (1.0 - leak) - against * (self.cfg.correction_gain * dt);
         self.correction = clamp_speed(self.correction, self.cfg.speed_limit);
 
         let rho = (-dt / self.cfg.drift_time_s).exp();
@@ -417,7 +426,10 @@ mod tests {
         };
         let mut op = Operator::new(own(), start, goal, cfg);
         let (path, outs) = run(&mut op, start, pull, 1500);
-        assert!(outs.last().is_some_and(|o| o.done), "never reached the goal");
+        assert!(
+            outs.last().is_some_and(|o| o.done),
+            "never reached the goal"
+        );
         assert!(path.last().is_some_and(|p| p.distance(goal) < 0.012));
         // Pushing back: the operator's commands point to -x on the whole once it has seen it.
         let later = &outs[20..outs.len().min(60)];
@@ -453,7 +465,10 @@ mod tests {
             let mut op = Operator::new(own(), start, g1, cfg).change_mind_at(40, g2);
             let (path, outs) = run(&mut op, start, |_| DVec3::ZERO, 2000);
             assert!(outs.last().is_some_and(|o| o.done), "{mapping:?}");
-            assert!(path.last().is_some_and(|p| p.distance(g2) < 0.012), "{mapping:?}");
+            assert!(
+                path.last().is_some_and(|p| p.distance(g2) < 0.012),
+                "{mapping:?}"
+            );
             assert_eq!(outs[39].target, g1);
             assert_eq!(outs[40].target, g2);
         }

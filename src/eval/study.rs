@@ -189,10 +189,16 @@ impl StudyOptions {
         }
         let pos = |v: f64| v.is_finite() && v > 0.0;
         if !pos(self.goal_radius) {
-            return bad(format!("goal radius must be positive, got {}", self.goal_radius));
+            return bad(format!(
+                "goal radius must be positive, got {}",
+                self.goal_radius
+            ));
         }
         if !pos(self.max_time_s) || self.max_time_s > 600.0 {
-            return bad(format!("max time must be in (0, 600] s, got {}", self.max_time_s));
+            return bad(format!(
+                "max time must be in (0, 600] s, got {}",
+                self.max_time_s
+            ));
         }
         if !(0.0..=1.0).contains(&self.change_probability) {
             return bad(format!(
@@ -207,8 +213,7 @@ impl StudyOptions {
             ));
         }
         let d = &self.detector;
-        if !(pos(d.time_s) && d.min_speed >= 0.0 && d.angle_on >= 0.0 && d.angle_off > d.angle_on)
-        {
+        if !(pos(d.time_s) && d.min_speed >= 0.0 && d.angle_on >= 0.0 && d.angle_off > d.angle_on) {
             return bad(format!("detector settings out of range: {d:?}"));
         }
         Ok(())
@@ -272,9 +277,7 @@ pub fn scene(name: &str) -> Result<Scene, StudyError> {
             TargetRule::Fixed(0),
         ),
         "table-4" => s(
-            (0..4)
-                .map(|i| v(0.3 - 0.2 * i as f64, 0.0, 0.1))
-                .collect(),
+            (0..4).map(|i| v(0.3 - 0.2 * i as f64, 0.0, 0.1)).collect(),
             (0..4)
                 .flat_map(|i| {
                     let x = -0.3 + 0.2 * i as f64;
@@ -494,7 +497,12 @@ fn run_trial(
         let u = out.command;
         // u* and the direction the assistance pulls in.
         let (u_star, alpha, pull, gate) = match arb.predictor.as_mut() {
-            None => (clamp_speed(u, opts.assist.speed_limit), 0.0, DVec3::ZERO, 1.0),
+            None => (
+                clamp_speed(u, opts.assist.speed_limit),
+                0.0,
+                DVec3::ZERO,
+                1.0,
+            ),
             Some(pred) => {
                 arb.window.push(Observation {
                     seq: k as u64 + 1,
@@ -522,7 +530,12 @@ fn run_trial(
                             let b = blend(&gated, u, p, arb.posterior.confidence);
                             (b.velocity, b.alpha, p, gate)
                         }
-                        None => (clamp_speed(u, opts.assist.speed_limit), 0.0, DVec3::ZERO, gate),
+                        None => (
+                            clamp_speed(u, opts.assist.speed_limit),
+                            0.0,
+                            DVec3::ZERO,
+                            gate,
+                        ),
                     }
                 }
             }
@@ -723,7 +736,10 @@ pub struct SceneReport {
 
 impl SceneReport {
     pub fn condition(&self, c: Condition) -> Option<&ConditionReport> {
-        self.conditions.iter().find(|(k, _)| *k == c).map(|(_, r)| r)
+        self.conditions
+            .iter()
+            .find(|(k, _)| *k == c)
+            .map(|(_, r)| r)
     }
 }
 
@@ -779,7 +795,8 @@ pub fn run_study(
                     .iter()
                     .enumerate()
                     .map(|(i, setup)| {
-                        let r = run_trial(&ctx, opts, &scenes[s], setup, &mut arb, i < opts.keep_paths);
+                        let r =
+                            run_trial(&ctx, opts, &scenes[s], setup, &mut arb, i < opts.keep_paths);
                         progress();
                         r
                     })
@@ -892,9 +909,19 @@ impl StudyReport {
                     continue;
                 }
                 let t = r.time_to_goal_s.mean / n.time_to_goal_s.mean;
-                out.push(Check::new(&s.name, format!("{name}: time / none <= 0.85"), t, t <= 0.85));
+                out.push(Check::new(
+                    &s.name,
+                    format!("{name}: time / none <= 0.85"),
+                    t,
+                    t <= 0.85,
+                ));
                 let e = r.effort.mean / n.effort.mean;
-                out.push(Check::new(&s.name, format!("{name}: effort / none <= 0.85"), e, e <= 0.85));
+                out.push(Check::new(
+                    &s.name,
+                    format!("{name}: effort / none <= 0.85"),
+                    e,
+                    e <= 0.85,
+                ));
                 out.push(Check::new(
                     &s.name,
                     format!("{name}: success >= none"),
@@ -902,7 +929,12 @@ impl StudyReport {
                     r.success_rate.mean >= n.success_rate.mean,
                 ));
                 let w = r.wrong_goal_rate.mean;
-                out.push(Check::new(&s.name, format!("{name}: wrong-goal <= 0.05"), w, w <= 0.05));
+                out.push(Check::new(
+                    &s.name,
+                    format!("{name}: wrong-goal <= 0.05"),
+                    w,
+                    w <= 0.05,
+                ));
                 if let Some(m) = memory {
                     out.push(Check::new(
                         &s.name,

@@ -1,0 +1,161 @@
+//! `shared-intent study`: the closed-loop assistance study on the embedded defaults. Every
+//! scene × condition × trial runs the simulated operator in the loop with the assistance;
+//! prints the table (or JSON) of success, time to goal, path, effort, disagreement and
+//! wrong-goal pulls with 95 % intervals over trials, and optionally the figures.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::eval::operator::{DeviceMapping, OperatorConfig};
+use crate::eval::study::{
+    run_study, total_trials, Condition, DetectorScope, StudyOptions, STUDY_SCENES,
+};
+use crate::eval::study_plots::write_study_plots;
+use crate::intent::Method;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MappingArg {
+    Position,
+    Velocity,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DetectorArg {
+    /// The none-of-these-goals gate on SDD and SPD only (the peers as published).
+    Ours,
+    /// On every assisted condition.
+    All,
+    /// Nowhere (ablation).
+    Off,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum HindsightPosteriorArg {
+    /// Javdani's own: the max-entropy posterior over the whole path (memory-based).
+    Memory,
+    Sdd,
+    Spd,
+}
+
+/// Arguments of `shared-intent study`.
+#[derive(Debug, clap::Args)]
+pub struct StudyArgs {
+    /// Trials per scene (every condition runs the same trials).
+    #[arg(long, default_value_t = StudyOptions::default().trials as u64,
+          value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    pub trials: u64,
+    /// Seed of the trials (starts, targets, changes of mind, operator noise).
+    #[arg(long, default_value_t = StudyOptions::default().seed)]
+    pub seed: u64,
+    /// Print one JSON object on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write PNG figures (robot paths, metrics with intervals) into this directory.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Comma-separated scenes (default: all).
+    #[arg(long, value_delimiter = ',',
+          value_parser = clap::builder::PossibleValuesParser::new(STUDY_SCENES))]
+    pub scenes: Vec<String>,
+    /// How the operator's device maps to the robot.
+    #[arg(long, value_enum, default_value_t = MappingArg::Position)]
+    pub mapping: MappingArg,
+    /// Where the none-of-these-goals gate applies.
+    #[arg(long, value_enum, default_value_t = DetectorArg::Ours)]
+    pub detector: DetectorArg,
+    /// The posterior the hindsight-optimisation peer weighs the goals with.
+    #[arg(long, value_enum, default_value_t = HindsightPosteriorArg::Memory)]
+    pub hindsight_posterior: HindsightPosteriorArg,
+    /// The operator's reaction delay, s.
+    #[arg(long, default_value_t = OperatorConfig::default().reaction_delay_s)]
+    pub reaction_delay: f64,
+    /// The operator's tremor, m/s per axis.
+    #[arg(long, default_value_t = OperatorConfig::default().tremor)]
+    pub tremor: f64,
+    /// The operator's slow drift, fraction of its speed per axis.
+    #[arg(long, default_value_t = OperatorConfig::default().drift)]
+    pub drift: f64,
+    /// Chance of one change of mind per trial (scenes with goals side by side).
+    #[arg(long, default_value_t = StudyOptions::default().change_probability)]
+    pub change_probability: f64,
+    /// Worker threads.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
+    pub threads: u64,
+}
+
+pub fn run(args: StudyArgs) -> anyhow::Result<()> {
+    let defaults = StudyOptions::default();
+    let opts = StudyOptions {
+        trials: args.trials as usize,
+        seed: args.seed,
+        scenes: if args.scenes.is_empty() {
+            defaults.scenes.clone()
+        } else {
+            args.scenes.clone()
+        },
+        conditions: Condition::ALL.to_vec(),
+        operator: OperatorConfig {
+            mapping: match args.mapping {
+                MappingArg::Position => DeviceMapping::Position,
+                MappingArg::Velocity => DeviceMapping::Velocity,
+            },
+            reaction_delay_s: args.reaction_delay,
+            tremor: args.tremor,
+            drift: args.drift,
+            ..OperatorConfig::default()
+        },
+        detector_scope: match args.detector {
+            DetectorArg::Ours => DetectorScope::Ours,
+            DetectorArg::All => DetectorScope::All,
+            DetectorArg::Off => DetectorScope::Off,
+        },
+        hindsight_predictor: match args.hindsight_posterior {
+            HindsightPosteriorArg::Memory => Method::Memory,
+            HindsightPosteriorArg::Sdd => Method::Sdd,
+            HindsightPosteriorArg::Spd => Method::Spd,
+        },
+        change_probability: args.change_probability,
+        threads: args.threads as usize,
+        ..defaults
+    };
+    opts.validate().context("study options")?;
+    let bar = ProgressBar::new(total_trials(&opts) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} study [{bar:30}] {pos}/{len} trials {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let started = std::time::Instant::now();
+    let report = run_study(&opts, &|| bar.inc(1)).context("running the study")?;
+    bar.finish_and_clear();
+    if let Some(dir) = &args.plot {
+        let files = write_study_plots(dir, &report)
+            .with_context(|| format!("writing figures into {}", dir.display()))?;
+        eprintln!("wrote {} figures into {}", files.len(), dir.display());
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report.to_json())?);
+    } else {
+        print!("{}", report.table());
+        println!();
+        for c in report.checks() {
+            println!(
+                "{:<17} {:<40} {:>8.3}  {}",
+                c.scene,
+                c.claim,
+                c.value,
+                if c.met { "met" } else { "NOT met" }
+            );
+        }
+    }
+    eprintln!(
+        "{} trials ({} per scene and condition, seed {}) in {:.1} s",
+        total_trials(&opts),
+        opts.trials,
+        opts.seed,
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
