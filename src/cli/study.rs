@@ -77,6 +77,10 @@ pub struct StudyArgs {
     /// The operator's slow drift, fraction of its speed per axis.
     #[arg(long, default_value_t = OperatorConfig::default().drift)]
     pub drift: f64,
+    /// The fastest the operator moves of its own accord, m/s (default: the speed limit of
+    /// the demonstrations the embedded model was learned from).
+    #[arg(long, default_value_t = OperatorConfig::default().cruise_speed)]
+    pub cruise_speed: f64,
     /// Chance of one change of mind per trial (scenes with goals side by side).
     #[arg(long, default_value_t = StudyOptions::default().change_probability)]
     pub change_probability: f64,
@@ -104,6 +108,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
             reaction_delay_s: args.reaction_delay,
             tremor: args.tremor,
             drift: args.drift,
+            cruise_speed: args.cruise_speed,
             ..OperatorConfig::default()
         },
         detector_scope: match args.detector {

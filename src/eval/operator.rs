@@ -12,9 +12,9 @@
 //!   it commanded, the sideways and backwards part of the difference is integrated into a
 //!   correction that pushes back (the forward part, help towards the goal, is accepted);
 //! - adds hand tremor (white) and slow drift (correlated, scaled with the speed);
-//! - may change its mind once, at a set time, and holds still (dwells) at the goal once the
-//!   robot is there, as a person does before letting go, so `record`'s rest segmentation cuts
-//!   its approaches.
+//! - starts moving one reaction delay after the trial begins, may change its mind once, at
+//!   a set time, and holds still (dwells) at the goal once the robot is there, as a person
+//!   does before letting go, so `record`'s rest segmentation cuts its approaches.
 //!
 //! Device mappings: in position control the hand's velocity is the command (the hand path is
 //! ∫u); in velocity control the hand's deflection from a home point is the command, and the
@@ -58,8 +58,12 @@ pub struct OperatorConfig {
     pub drift: f64,
     /// Correlation time of the drift, s.
     pub drift_time_s: f64,
-    /// The operator never commands faster than this, m/s.
-    pub speed_limit: f64,
+    /// The fastest the operator moves of its own accord, m/s: the speed limit of the
+    /// demonstrations the behaviour model was learned from (`SimUserConfig::speed_limit`).
+    pub cruise_speed: f64,
+    /// The fastest it commands when pushing back against the assistance, m/s (the
+    /// assistance's own speed limit: the device command is clamped to it anyway).
+    pub max_speed: f64,
     /// Gain (1/s) of the correction against the assistance's sideways or backwards pull.
     pub correction_gain: f64,
     /// Time constant (s) with which an unneeded correction fades.
@@ -84,7 +88,8 @@ impl Default for OperatorConfig {
             tremor: 0.003,
             drift: 0.15,
             drift_time_s: 1.0,
-            speed_limit: 0.3,
+            cruise_speed: 0.25,
+            max_speed: 0.5,
             correction_gain: 4.0,
             correction_time_s: 1.0,
             settle_radius: 0.006,
@@ -107,7 +112,7 @@ pub struct OperatorConfigError {
 impl OperatorConfig {
     /// Refuses values that make the model meaningless, naming the field.
     pub fn validate(&self) -> Result<(), OperatorConfigError> {
-        let checks: [(&'static str, f64, bool); 12] = [
+        let checks: [(&'static str, f64, bool); 13] = [
             ("rate_hz", self.rate_hz, self.rate_hz > 0.0),
             (
                 "reaction_delay_s",
@@ -117,7 +122,12 @@ impl OperatorConfig {
             ("tremor", self.tremor, self.tremor >= 0.0),
             ("drift", self.drift, self.drift >= 0.0),
             ("drift_time_s", self.drift_time_s, self.drift_time_s > 0.0),
-            ("speed_limit", self.speed_limit, self.speed_limit > 0.0),
+            ("cruise_speed", self.cruise_speed, self.cruise_speed > 0.0),
+            (
+                "max_speed",
+                self.max_speed,
+                self.max_speed >= self.cruise_speed,
+            ),
             (
                 "correction_gain",
                 self.correction_gain,
@@ -291,7 +301,7 @@ impl Operator {
 
         let mut wanted = clamp_speed(
             self.own.velocity_towards(believed, self.target),
-            self.cfg.speed_limit,
+            self.cfg.cruise_speed,
         );
         if !wanted.is_finite() {
             wanted = DVec3::ZERO;
@@ -308,20 +318,21 @@ impl Operator {
         let leak = (dt / self.cfg.correction_time_s).min(1.0);
         self.correction =
             self.correction * (1.0 - leak) - against * (self.cfg.correction_gain * dt);
-        self.correction = clamp_speed(self.correction, self.cfg.speed_limit);
+        self.correction = clamp_speed(self.correction, self.cfg.max_speed);
 
         let rho = (-dt / self.cfg.drift_time_s).exp();
         let white = self.gauss3();
         self.drift = rho * self.drift + (1.0 - rho * rho).sqrt() * white;
         let tremor = self.gauss3() * self.cfg.tremor;
-        let intended = if dwelling {
-            // Holding still: only the tremor moves the hand; drift is a property of motion.
+        let intended = if dwelling || k < self.cfg.delay_steps() {
+            // Holding still at the goal, or not yet reacting to the start of the trial: only
+            // the tremor moves the hand; drift is a property of motion.
             self.correction = DVec3::ZERO;
             DVec3::ZERO
         } else {
             wanted + self.correction + self.drift * (self.cfg.drift * wanted.length())
         };
-        let mut desired = clamp_speed(intended, self.cfg.speed_limit) + tremor;
+        let mut desired = clamp_speed(intended, self.cfg.max_speed) + tremor;
         if self.own.dim() == 2 {
             desired.z = 0.0;
         }
@@ -432,7 +443,7 @@ mod tests {
         );
         assert!(path.last().is_some_and(|p| p.distance(goal) < 0.012));
         // Pushing back: the operator's commands point to -x on the whole once it has seen it.
-        let later = &outs[20..outs.len().min(60)];
+        let later = &outs[30..outs.len().min(80)];
         let mean_x: f64 = later.iter().map(|o| o.command.x).sum::<f64>() / later.len() as f64;
         assert!(mean_x < -0.03, "{mean_x}");
         // Without the explicit correction the operator still gets there (position feedback),
@@ -447,7 +458,7 @@ mod tests {
             },
         );
         let (_, wo) = run(&mut weak, start, pull, 1500);
-        let wlater = &wo[20..wo.len().min(60)];
+        let wlater = &wo[30..wo.len().min(80)];
         let wmean: f64 = wlater.iter().map(|o| o.command.x).sum::<f64>() / wlater.len() as f64;
         assert!(mean_x < wmean, "{mean_x} vs {wmean}");
     }

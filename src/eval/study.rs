@@ -139,7 +139,8 @@ pub struct StudyOptions {
     pub max_time_s: f64,
     /// Chance that the operator changes its mind once, in the scenes with goals side by side.
     pub change_probability: f64,
-    /// A pull against the operator counts as a wrong-goal pull when it lasts longer, s.
+    /// A pull against the operator (before it reaches its goal) counts as a wrong-goal pull
+    /// when it lasts longer than this, s.
     pub push_against_s: f64,
     /// Robot paths kept per scene and condition, for the plots.
     pub keep_paths: usize,
@@ -150,7 +151,7 @@ pub struct StudyOptions {
 impl Default for StudyOptions {
     fn default() -> Self {
         Self {
-            trials: 40,
+            trials: 200,
             seed: 1,
             scenes: STUDY_SCENES.iter().map(|s| s.to_string()).collect(),
             conditions: Condition::ALL.to_vec(),
@@ -558,7 +559,10 @@ fn run_trial(
                 angle_n += 1;
             }
         }
-        let against = alpha > 0.05 && u.length() > MOVING && pull.dot(u) < 0.0;
+        // Pulling against the operator: a noticeable assistance (α|p| above the moving
+        // threshold) more than 90° from a moving command, on the way to the goal.
+        let against =
+            before && u.length() > MOVING && alpha * pull.length() > MOVING && pull.dot(u) < 0.0;
         run = if against { run + 1 } else { 0 };
         longest = longest.max(run);
         if push_limit > 0 && run > push_limit {

@@ -1,0 +1,74 @@
+//! The study's per-step code allocates nothing: the operator's step, the none-of-these-goals
+//! detector and the hindsight peer's action, counted with a global allocator on the thread
+//! that runs them.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
+use glam::DVec3;
+use shared_intent::assist::AssistConfig;
+use shared_intent::behavior::Gmr;
+use shared_intent::eval::hindsight::{expected_action, hindsight_blend};
+use shared_intent::eval::operator::{Operator, OperatorConfig};
+use shared_intent::eval::scenario::user_params;
+use shared_intent::eval::unknown_goal::{UnknownGoalConfig, UnknownGoalDetector};
+use shared_intent::intent::Posterior;
+
+struct Counting;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.try_with(Cell::get).unwrap_or(false) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn study_steps_do_not_allocate() {
+    let own = Arc::new(Gmr::new(&user_params()).unwrap_or_else(|e| panic!("{e}")));
+    let goals = [DVec3::new(0.2, 0.0, 0.1), DVec3::new(-0.2, 0.0, 0.1)];
+    let mut op = Operator::new(
+        own.clone(),
+        DVec3::new(0.1, -0.4, 0.02),
+        goals[1],
+        OperatorConfig::default(),
+    )
+    .change_mind_at(30, goals[0]);
+    let mut det = UnknownGoalDetector::new(UnknownGoalConfig::default());
+    let cfg = AssistConfig::default();
+    let mut post = Posterior {
+        count: 2,
+        ..Posterior::default()
+    };
+    post.probabilities[0] = 0.3;
+    post.probabilities[1] = 0.7;
+    let mut x = DVec3::new(0.1, -0.4, 0.02);
+    let mut checksum = 0.0;
+    COUNTING.with(|c| c.set(true));
+    for _ in 0..300 {
+        let o = op.step(x);
+        let gate = det.update(&own, &goals, x, o.command, 0.02);
+        let a = expected_action(&own, x, &goals, &post, &cfg);
+        let b = hindsight_blend(&cfg, o.command, a, 0.6 * gate);
+        x += b.velocity * 0.02;
+        checksum += b.alpha;
+    }
+    COUNTING.with(|c| c.set(false));
+    assert!(checksum.is_finite());
+    assert_eq!(ALLOCATIONS.load(Ordering::Relaxed), 0);
+}
