@@ -123,7 +123,7 @@ fn bad_input_is_refused_clearly() {
         (&["--trials", "x"], "--trials"),
         (&["--scenes", "kitchen"], "kitchen"),
         (&["--mapping", "telepathy"], "--mapping"),
-        (&["--tremor", "-1", "--trials", "1"], "tremor"),
+        (&["--tremor=-1", "--trials", "1"], "tremor"),
     ];
     for (args, needle) in cases {
         let o = study(args);

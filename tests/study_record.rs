@@ -29,7 +29,7 @@ fn default_segmentation_cuts_one_demonstration_per_approach() {
     let mut t = 0.0;
     let mut hand = DVec3::new(0.05, -0.45, 0.02);
     let mut finished = Vec::new();
-    let mut feed = |seg: &mut Segmenter, t: f64, p: DVec3, out: &mut Vec<_>| {
+    let feed = |seg: &mut Segmenter, t: f64, p: DVec3, out: &mut Vec<_>| {
         if let Some(SegmentEvent::Finished(s)) = seg.push(t, p, 0) {
             out.push(s);
         }

@@ -553,9 +553,8 @@ fn run_trial(
                 }
             }
             if u.length() > MOVING && u_star.length() > MOVING {
-                angle_sum += (u.dot(u_star) / (u.length() * u_star.length()))
-                    .clamp(-1.0, 1.0)
-                    .acos();
+                // atan2 rather than acos: exact for equal vectors, accurate for small angles.
+                angle_sum += u.cross(u_star).length().atan2(u.dot(u_star));
                 angle_n += 1;
             }
         }
