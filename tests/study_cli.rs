@@ -118,7 +118,12 @@ fn table_and_scene_selection() {
 
 #[test]
 fn bad_input_is_refused_clearly() {
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 7] = [
+        (&["--cruise-speed", "0.9", "--trials", "1"], "cruise_speed"),
+        (
+            &["--change-probability", "2", "--trials", "1"],
+            "change probability",
+        ),
         (&["--trials", "0"], "--trials"),
         (&["--trials", "x"], "--trials"),
         (&["--scenes", "kitchen"], "kitchen"),

@@ -123,11 +123,7 @@ impl OperatorConfig {
             ("drift", self.drift, self.drift >= 0.0),
             ("drift_time_s", self.drift_time_s, self.drift_time_s > 0.0),
             ("cruise_speed", self.cruise_speed, self.cruise_speed > 0.0),
-            (
-                "max_speed",
-                self.max_speed,
-                self.max_speed >= self.cruise_speed,
-            ),
+            ("max_speed", self.max_speed, self.max_speed > 0.0),
             (
                 "correction_gain",
                 self.correction_gain,
@@ -158,6 +154,15 @@ impl OperatorConfig {
                     reason: format!("out of range: {v}"),
                 });
             }
+        }
+        if self.cruise_speed > self.max_speed {
+            return Err(OperatorConfigError {
+                field: "cruise_speed",
+                reason: format!(
+                    "must not exceed max_speed ({} > {})",
+                    self.cruise_speed, self.max_speed
+                ),
+            });
         }
         Ok(())
     }

@@ -1069,6 +1069,18 @@ mod tests {
         assert_eq!(none.mean_alpha.mean, 0.0);
         let sdd = bins.condition(Condition::Sdd).unwrap_or_else(|| panic!());
         assert!(sdd.mean_alpha.mean > 0.05, "{}", sdd.mean_alpha.mean);
+        // For a target outside the goal set the gate hands control back; never without
+        // assistance.
+        let unknown = &rep.scenes[1];
+        let gated = unknown
+            .condition(Condition::Sdd)
+            .unwrap_or_else(|| panic!());
+        assert!(gated.handed_back.mean > 0.1, "{}", gated.handed_back.mean);
+        assert_eq!(gated.success_rate.mean, 1.0);
+        let none = unknown
+            .condition(Condition::None)
+            .unwrap_or_else(|| panic!());
+        assert_eq!(none.handed_back.mean, 0.0);
         let json = rep.to_json();
         assert!(json["scenes"]["unknown-goal"]["conditions"]["hindsight"]["trials"].is_u64());
         // Same seed, same numbers.
