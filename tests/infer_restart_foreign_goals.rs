@@ -40,7 +40,7 @@ fn a_restarted_infer_recovers_the_goal_set_of_a_writer_that_sent_it_once() {
     let tap = CommandTap::start(&prefix);
     std::thread::sleep(Duration::from_millis(500));
     let count = POSES.to_string();
-    let mut writer = Command::new(python)
+    let writer = Command::new(python)
         .arg(format!("{root}/examples/python/client.py"))
         .args([
             "--prefix", &prefix, "--count", &count, "--rate", &rate, "--quiet",

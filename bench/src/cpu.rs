@@ -161,3 +161,23 @@ mod tests {
         assert!(load_average().is_some());
     }
 }
+
+/// The machine's CPU time stolen by the hypervisor so far (the `steal` column of
+/// `/proc/stat`, all CPUs), and the total of all columns, in clock ticks: the difference of
+/// two readings over a run says how much of the run the host took away.
+pub fn steal_ticks() -> Option<(u64, u64)> {
+    let text = std::fs::read_to_string("/proc/stat").ok()?;
+    let line = text.lines().find(|l| l.starts_with("cpu "))?;
+    let v: Vec<u64> = line
+        .split_whitespace()
+        .skip(1)
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    Some((*v.get(7)?, v.iter().sum()))
+}
+
+/// The share of CPU time stolen between two [`steal_ticks`] readings, %.
+pub fn steal_percent(before: Option<(u64, u64)>, after: Option<(u64, u64)>) -> Option<f64> {
+    let ((s0, t0), (s1, t1)) = (before?, after?);
+    (t1 > t0).then(|| 100.0 * (s1 - s0) as f64 / (t1 - t0) as f64)
+}
