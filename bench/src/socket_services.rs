@@ -188,8 +188,8 @@ pub fn worker_main(args: &[String]) -> anyhow::Result<()> {
             announce(&a)?;
             let (_, poses) = accept_tagged(&listener)?;
             let poses = net.connection(poses);
-            net.route_in(Topic::Goals, poses);
-            net.route_in(Topic::HandPose, poses);
+            net.route_in(Topic::Goals, poses)?;
+            net.route_in(Topic::HandPose, poses)?;
             serve(&cfg, &mut net, &mut InferStage::new(&cfg, step))
         }
         "blend" => {
@@ -208,9 +208,9 @@ pub fn worker_main(args: &[String]) -> anyhow::Result<()> {
             let (Some(poses), Some(intents)) = (poses, intents) else {
                 bail!("blend: the pose and intent streams did not both connect")
             };
-            net.route_in(Topic::Goals, poses);
-            net.route_in(Topic::HandPose, poses);
-            net.route_in(Topic::Intent, intents);
+            net.route_in(Topic::Goals, poses)?;
+            net.route_in(Topic::HandPose, poses)?;
+            net.route_in(Topic::Intent, intents)?;
             serve(&cfg, &mut net, &mut BlendStage::new(&cfg))
         }
         "actuate" => {
@@ -218,7 +218,7 @@ pub fn worker_main(args: &[String]) -> anyhow::Result<()> {
             announce(&a)?;
             let (_, commands) = accept_tagged(&listener)?;
             let commands = net.connection(commands);
-            net.route_in(Topic::Command, commands);
+            net.route_in(Topic::Command, commands)?;
             serve(&cfg, &mut net, &mut ActuateStage::new(&cfg)?)
         }
         _ => bail!("unknown role {role:?}"),

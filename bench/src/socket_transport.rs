@@ -18,7 +18,7 @@ use shared_intent::runtime::transport::source;
 use shared_intent::runtime::{Msg, PortId, Received, Transport, TransportError};
 
 use crate::framing::{read_frame, Frame};
-use crate::net::{readable_now, wait_readable, Stream};
+use crate::net::{wait_readable, Stream};
 
 /// Frames queued per topic before the reader takes them: more than a burst after a stall.
 const QUEUE: usize = 64;
@@ -57,40 +57,65 @@ fn write_frame_bytes(s: &mut Stream, bytes: &[u8]) -> io::Result<()> {
     io::Write::write_all(s, bytes)
 }
 
-/// Reads one tagged frame; `None` at a clean end of stream.
-fn read_msg(s: &mut Stream) -> io::Result<Option<Msg>> {
-    let mut t = [0u8];
-    loop {
-        match s.read(&mut t) {
-            Ok(0) => return Ok(None),
-            Ok(_) => break,
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
+/// Bytes of the frame body after a tag, `None` for an unknown tag.
+fn body_len(tag: u8) -> Option<usize> {
+    Some(match tag {
+        b'P' => HandPose::SIZE,
+        b'G' => GoalSet::SIZE,
+        b'I' => Intent::SIZE,
+        b'C' => Command::SIZE,
+        _ => return None,
+    })
+}
+
+/// Decodes one frame from the start of `buf`: `Ok(None)` when it is not complete yet.
+fn decode(buf: &[u8]) -> io::Result<Option<(Msg, usize)>> {
+    let Some(&tag) = buf.first() else {
+        return Ok(None);
+    };
+    let len = body_len(tag).ok_or_else(|| {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("unknown frame tag {tag}"),
+        )
+    })?;
+    if buf.len() < 1 + len {
+        return Ok(None);
     }
-    let eof = || io::Error::new(io::ErrorKind::UnexpectedEof, "stream ended inside a frame");
-    Ok(Some(match t[0] {
-        b'P' => Msg::Pose(read_frame::<HandPose>(s)?.ok_or_else(eof)?),
-        b'G' => Msg::Goals(read_frame::<GoalSet>(s)?.ok_or_else(eof)?),
-        b'I' => Msg::Intent(read_frame::<Intent>(s)?.ok_or_else(eof)?),
-        b'C' => Msg::Command(read_frame::<Command>(s)?.ok_or_else(eof)?),
-        other => {
-            return Err(io::Error::new(
-                io::ErrorKind::InvalidData,
-                format!("unknown frame tag {other}"),
-            ))
-        }
-    }))
+    let mut body = &buf[1..1 + len];
+    let msg = match tag {
+        b'P' => read_frame::<HandPose>(&mut body)?.map(Msg::Pose),
+        b'G' => read_frame::<GoalSet>(&mut body)?.map(Msg::Goals),
+        b'I' => read_frame::<Intent>(&mut body)?.map(Msg::Intent),
+        _ => read_frame::<Command>(&mut body)?.map(Msg::Command),
+    };
+    Ok(msg.map(|m| (m, 1 + len)))
 }
 
 struct Connection {
     stream: Stream,
     /// Frames read but not yet taken, per topic.
     queues: Vec<(Topic, VecDeque<Msg>)>,
+    /// Bytes read but not yet decoded (at most a partial frame between pumps): `buf[..len]`.
+    buf: Box<[u8]>,
+    len: usize,
     ended: bool,
 }
 
+/// Read buffer per connection: many frames, so a burst is taken in one read.
+const BUF: usize = 64 * 1024;
+
 impl Connection {
+    fn new(stream: Stream) -> Self {
+        Self {
+            stream,
+            queues: Vec::new(),
+            buf: vec![0u8; BUF].into_boxed_slice(),
+            len: 0,
+            ended: false,
+        }
+    }
+
     fn queue(&mut self, topic: Topic) -> &mut VecDeque<Msg> {
         let i = match self.queues.iter().position(|(t, _)| *t == topic) {
             Some(i) => i,
@@ -102,16 +127,46 @@ impl Connection {
         &mut self.queues[i].1
     }
 
-    /// Reads every frame available now into the queues.
+    /// Reads what the socket holds now (non-blocking: one read when it is empty, one per
+    /// buffer-full otherwise) and sorts the complete frames into the queues.
     fn pump(&mut self, topic: Topic) -> Result<(), TransportError> {
         let err = |e: io::Error| TransportError::Receive {
             topic: topic.suffix().to_string(),
             source: source(e),
         };
-        while !self.ended && readable_now(self.stream.as_raw_fd()).map_err(err)? {
-            match read_msg(&mut self.stream).map_err(err)? {
-                Some(m) => self.queue(m.topic()).push_back(m),
-                None => self.ended = true,
+        while !self.ended {
+            let filled = self.len;
+            let r = self.stream.read(&mut self.buf[filled..]);
+            let n = match &r {
+                Ok(n) => *n,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+                Err(_) => 0,
+            };
+            self.len = filled + n;
+            let mut at = 0;
+            while let Some((m, used)) = decode(&self.buf[at..self.len]).map_err(err)? {
+                at += used;
+                let m: Msg = m;
+                self.queue(m.topic()).push_back(m);
+            }
+            // Keep the partial frame, if any, at the start.
+            self.buf.copy_within(at..self.len, 0);
+            self.len -= at;
+            match r {
+                Ok(0) => {
+                    self.ended = true;
+                    if self.len > 0 {
+                        return Err(err(io::Error::new(
+                            io::ErrorKind::UnexpectedEof,
+                            "stream ended inside a frame",
+                        )));
+                    }
+                }
+                // Less than asked for: the socket had no more.
+                Ok(n) if filled + n < BUF => return Ok(()),
+                Ok(_) => {}
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(()),
+                Err(e) => return Err(err(e)),
             }
         }
         Ok(())
@@ -138,17 +193,16 @@ impl SocketTransport {
 
     /// Adds a connected stream; returns its index for the routes.
     pub fn connection(&mut self, stream: Stream) -> usize {
-        self.connections.push(Connection {
-            stream,
-            queues: Vec::new(),
-            ended: false,
-        });
+        self.connections.push(Connection::new(stream));
         self.connections.len() - 1
     }
 
-    /// Messages of `topic` are read from connection `c`.
-    pub fn route_in(&mut self, topic: Topic, c: usize) {
+    /// Messages of `topic` are read from connection `c` (which becomes non-blocking: the
+    /// runner polls, and waits with ppoll).
+    pub fn route_in(&mut self, topic: Topic, c: usize) -> io::Result<()> {
+        self.connections[c].stream.set_nonblocking(true)?;
         self.routes_in.push((topic, c));
+        Ok(())
     }
 
     /// Messages of `topic` are written to connections `cs`, in this order.
@@ -243,8 +297,8 @@ mod tests {
         let mut w = Stream::Unix(a);
         let mut t = SocketTransport::new();
         let c = t.connection(Stream::Unix(b));
-        t.route_in(Topic::Goals, c);
-        t.route_in(Topic::HandPose, c);
+        t.route_in(Topic::Goals, c).unwrap();
+        t.route_in(Topic::HandPose, c).unwrap();
         let goals = t.subscribe(Topic::Goals, true).unwrap();
         let poses = t.subscribe(Topic::HandPose, true).unwrap();
         let pose = HandPose {

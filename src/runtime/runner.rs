@@ -97,6 +97,10 @@ struct Run<'a, T: Transport, S: Stage> {
     outbox: Vec<Action>,
     compute: Option<(&'static str, StageLatency)>,
     finished: bool,
+    /// Outputs below this index are required; the rest open lazily.
+    required: usize,
+    /// Optional outputs that could not be opened (warned about once, then dropped).
+    failed_optional: Vec<usize>,
 }
 
 /// Runs `stage` on `transport` until `stop` is requested (then drains its inputs), its
@@ -130,17 +134,11 @@ pub fn run<T: Transport, S: Stage>(
     for topic in stage.outputs() {
         outputs.push((topic, Some(transport.publish(topic)?)));
     }
+    // Opened on first use (see `Run::output_port`): an output a stage rarely needs adds no
+    // port, and no cost to its topic's readers, until then.
+    let required = outputs.len();
     for topic in stage.optional_outputs() {
-        let port = transport
-            .publish(topic)
-            .map_err(|e| {
-                eprintln!(
-                    "warning: {role}: running without its {} output: {e}",
-                    topic.suffix()
-                )
-            })
-            .ok();
-        outputs.push((topic, port));
+        outputs.push((topic, None));
     }
     let mut report = ServiceReport::new(role);
     report.scheduling = opts.scheduling.clone();
@@ -160,6 +158,8 @@ pub fn run<T: Transport, S: Stage>(
         outbox: Vec::with_capacity(OUTBOX),
         compute,
         finished: false,
+        required,
+        failed_optional: Vec::new(),
     };
     let started = monotonic_ns();
     run.step(started, |s, ctx| s.start(ctx))?;
@@ -201,7 +201,7 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
         for i in 0..self.outbox.len() {
             match self.outbox[i] {
                 Action::Send(o, mut msg) => {
-                    let Some(&(_, Some(port))) = self.outputs.get(o) else {
+                    let Some(port) = self.output_port(o) else {
                         continue;
                     };
                     msg.stamp_sent(monotonic_ns());
@@ -216,6 +216,29 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
         }
         self.outbox.clear();
         Ok(())
+    }
+
+    /// The port of output `o`, opening an optional one on its first use.
+    fn output_port(&mut self, o: usize) -> Option<PortId> {
+        let &(topic, port) = self.outputs.get(o)?;
+        if port.is_some() || o < self.required || self.failed_optional.contains(&o) {
+            return port;
+        }
+        match self.transport.publish(topic) {
+            Ok(p) => {
+                self.outputs[o].1 = Some(p);
+                Some(p)
+            }
+            Err(e) => {
+                eprintln!(
+                    "warning: {}: running without its {} output: {e}",
+                    self.stage.role(),
+                    topic.suffix()
+                );
+                self.failed_optional.push(o);
+                None
+            }
+        }
     }
 
     /// The input-driven loop.
@@ -263,7 +286,8 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
     /// The stage's round work, timed when it computes. Returns whether anything happened.
     #[inline]
     fn process(&mut self, now: u64) -> Result<bool, RunError> {
-        let t0 = monotonic_ns();
+        let timed = self.compute.is_some();
+        let t0 = if timed { monotonic_ns() } else { 0 };
         let mut ctx = Ctx {
             now_ns: now,
             report: &mut self.report,
@@ -278,8 +302,8 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
                 role: self.stage.role(),
                 source,
             })?;
-        let t1 = monotonic_ns();
-        if worked {
+        if worked && timed {
+            let t1 = monotonic_ns();
             if let Some((_, lat)) = self.compute.as_mut() {
                 lat.record(t1 - t0);
             }

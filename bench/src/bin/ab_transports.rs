@@ -55,7 +55,8 @@ fn run_side(dir: &Path, args: &Args, out: &Path) -> anyhow::Result<Vec<serde_jso
     if !status.success() {
         bail!("{} failed ({status})", dir.join("transports").display());
     }
-    let text = std::fs::read_to_string(out).with_context(|| format!("reading {}", out.display()))?;
+    let text =
+        std::fs::read_to_string(out).with_context(|| format!("reading {}", out.display()))?;
     serde_json::from_str(&text).with_context(|| format!("parsing {}", out.display()))
 }
 
