@@ -187,8 +187,8 @@ fn record_refuses_repeated_and_backward_poses() {
             .spawn()
             .unwrap();
         std::thread::sleep(Duration::from_millis(300));
-        let inject = Command::new(EXE)
-            .args(["inject", "--prefix", &prefix, "--case", case, "--wait", "0"])
+        let inject = Command::new(inject_exe())
+            .args(["--prefix", &prefix, "--case", case, "--wait", "0"])
             .output()
             .unwrap();
         assert!(inject.status.success(), "{case}: inject failed");

@@ -143,25 +143,6 @@ pub fn read_wrapped(dir: &Path) -> anyhow::Result<std::collections::BTreeMap<Str
     Ok(out)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn own_cpu_time_grows_with_work() {
-        let a = CpuTime::of_self();
-        let t = thread_cpu_seconds();
-        let mut x = 0u64;
-        while thread_cpu_seconds() - t < 0.02 {
-            x = x.wrapping_add(std::hint::black_box(1));
-        }
-        std::hint::black_box(x);
-        let b = CpuTime::of_self();
-        assert!(b.total() >= a.total() + 0.01, "{a:?} -> {b:?}");
-        assert!(load_average().is_some());
-    }
-}
-
 /// The machine's CPU time stolen by the hypervisor so far (the `steal` column of
 /// `/proc/stat`, all CPUs), and the total of all columns, in clock ticks: the difference of
 /// two readings over a run says how much of the run the host took away.
@@ -180,4 +161,23 @@ pub fn steal_ticks() -> Option<(u64, u64)> {
 pub fn steal_percent(before: Option<(u64, u64)>, after: Option<(u64, u64)>) -> Option<f64> {
     let ((s0, t0), (s1, t1)) = (before?, after?);
     (t1 > t0).then(|| 100.0 * (s1 - s0) as f64 / (t1 - t0) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn own_cpu_time_grows_with_work() {
+        let a = CpuTime::of_self();
+        let t = thread_cpu_seconds();
+        let mut x = 0u64;
+        while thread_cpu_seconds() - t < 0.02 {
+            x = x.wrapping_add(std::hint::black_box(1));
+        }
+        std::hint::black_box(x);
+        let b = CpuTime::of_self();
+        assert!(b.total() >= a.total() + 0.01, "{a:?} -> {b:?}");
+        assert!(load_average().is_some());
+    }
 }

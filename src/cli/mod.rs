@@ -8,7 +8,6 @@ pub mod eval;
 pub mod field;
 pub mod import_seds;
 pub mod infer;
-pub mod inject;
 pub mod learn;
 pub mod model_check;
 pub mod monitor;
@@ -63,8 +62,6 @@ pub enum Command {
     Record(record::RecordArgs),
     /// Watch a running pipeline: goal probabilities, confidence, alpha, latency.
     Monitor(monitor::MonitorArgs),
-    /// Fault injector: a valid stream with bad messages of one kind mixed in (`--list`).
-    Inject(inject::InjectArgs),
     /// Closed-loop assistance study: simulated operator in the loop, every condition.
     Study(study::StudyArgs),
 }
@@ -87,7 +84,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Plot(a) => plot::run(a),
         Command::Record(a) => record::run(a),
         Command::Monitor(a) => monitor::run(a),
-        Command::Inject(a) => inject::run(a),
         Command::Study(a) => study::run(a),
     }
 }

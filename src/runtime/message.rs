@@ -9,6 +9,9 @@
 use ipc_types::{Command, GoalSet, HandPose, Intent, Limits, RobotState, Topic, ValidationError};
 
 /// One message of the pipeline, copied out of whatever carried it.
+// The goal set makes the variants unequal (~0.5 KiB): boxing it would allocate on a
+// receive, and moving half a KiB costs ~20 ns beside a hop of µs.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Msg {
     Pose(HandPose),

@@ -162,6 +162,9 @@ pub struct Ctx<'a> {
 }
 
 /// A queued effect, carried out by the runner right after the step returns.
+// The goal set makes the variants unequal (~0.5 KiB): boxing it would allocate on a
+// receive, and moving half a KiB costs ~20 ns beside a hop of µs.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy)]
 pub enum Action {
     /// Send on output `0` (index into [`Stage::outputs`]).

@@ -13,6 +13,9 @@ use super::message::Msg;
 pub type PortId = usize;
 
 /// What one non-blocking receive found.
+// The goal set makes the variants unequal (~0.5 KiB): boxing it would allocate on a
+// receive, and moving half a KiB costs ~20 ns beside a hop of µs.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Received {
     Msg(Msg),

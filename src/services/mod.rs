@@ -14,7 +14,6 @@ pub mod defaults;
 pub mod goal_input;
 pub mod infer;
 pub mod infer_step;
-pub mod inject;
 pub mod launch;
 pub mod memory;
 pub mod monitor;

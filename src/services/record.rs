@@ -68,7 +68,7 @@ fn save(set: &DemoSet, path: &Path) -> Result<(), StageError> {
 
 impl RecordStage {
     pub fn new(opts: RecordOptions) -> Self {
-        let seg = Segmenter::new(opts.segment.clone());
+        let seg = Segmenter::new(opts.segment);
         Self {
             set: DemoSet {
                 dim: opts.dim,

@@ -125,9 +125,8 @@ pub fn run_case(case: &str) -> Outcome {
         ]
         .concat(),
     );
-    let out = Command::new(EXE)
+    let out = Command::new(inject_exe())
         .args([
-            "inject",
             "--prefix",
             &prefix,
             "--case",

@@ -12,6 +12,18 @@ use std::time::{Duration, Instant};
 
 pub const EXE: &str = env!("CARGO_BIN_EXE_shared-intent");
 
+/// The fault injector of the testkit crate, built beside [`EXE`] by
+/// `cargo test --workspace` (its own CLI test needs it).
+pub fn inject_exe() -> PathBuf {
+    let exe = Path::new(EXE).with_file_name("shared-intent-inject");
+    assert!(
+        exe.exists(),
+        "{} is missing: run the tests with cargo test --workspace (or cargo build --workspace first)",
+        exe.display()
+    );
+    exe
+}
+
 /// A prefix no other test (or earlier run) uses.
 pub fn unique_prefix(name: &str) -> String {
     let nanos = std::time::SystemTime::now()

@@ -15,8 +15,8 @@ use clap::Parser;
 use shared_intent::assist::AssistConfig;
 use shared_intent::behavior::{Component, Model, Preprocessing, SedsParams, TrainingReport};
 use shared_intent::runtime::report::ServiceReport;
-use shared_intent::services::inject::CASES;
 use shared_intent_bench::section::write_section;
+use shared_intent_testkit::inject::CASES;
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -284,13 +284,17 @@ fn run_case(exe: &Path, dir: &Path, case: &str, args: &Args) -> anyhow::Result<M
         "infer",
         &[&common[..], &["--model", &model_s, "--report", &r0]].concat(),
     )?;
-    let out = Command::new(exe)
-        .args([
-            "inject", "--prefix", &prefix, "--case", case, "--rate", &rate,
-        ])
+    let injector = exe.with_file_name("shared-intent-inject");
+    let out = Command::new(&injector)
+        .args(["--prefix", &prefix, "--case", case, "--rate", &rate])
         .args(["--duration", &args.duration.to_string(), "--wait", "20"])
         .output()
-        .context("running inject")?;
+        .with_context(|| {
+            format!(
+                "running {} (cargo build --release --workspace builds it)",
+                injector.display()
+            )
+        })?;
     if !out.status.success() {
         bail!(
             "inject --case {case}: {}",

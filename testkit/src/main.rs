@@ -1,15 +1,17 @@
-//! `shared-intent inject`: the fault injector, acting as a foreign device or rogue process
-//! on a running pipeline (see README, "Bad input and fault injection").
+//! `shared-intent-inject`: the fault injector, acting as a foreign device or rogue process
+//! on a running pipeline (see README, "Bad input and fault injection"). A test tool, so it
+//! lives beside the product, not in it.
 
 use anyhow::{bail, Context};
+use clap::Parser;
 use ipc_types::DEFAULT_PREFIX;
+use shared_intent::runtime::StopToken;
+use shared_intent::services::PipelineConfig;
+use shared_intent_testkit::inject::{self, Case, InjectOptions, CASES};
 
-use crate::runtime::StopToken;
-use crate::services::inject::{self, Case, InjectOptions, CASES};
-use crate::services::PipelineConfig;
-
-/// Arguments of `shared-intent inject`.
-#[derive(Debug, clap::Args)]
+/// A valid stream with bad messages of one kind mixed in (`--list` shows the cases).
+#[derive(Debug, Parser)]
+#[command(name = "shared-intent-inject", version, about)]
 pub struct InjectArgs {
     /// Service-name prefix of the pipeline to feed.
     #[arg(long, default_value = DEFAULT_PREFIX)]
@@ -34,7 +36,8 @@ pub struct InjectArgs {
     pub list: bool,
 }
 
-pub fn run(args: InjectArgs) -> anyhow::Result<()> {
+fn main() -> anyhow::Result<()> {
+    let args = InjectArgs::parse();
     if args.list {
         for (_, name, what) in CASES {
             println!("{name:<18} {what}");

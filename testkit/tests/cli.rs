@@ -1,18 +1,19 @@
 //! The injector's command line: the list of cases, and clear errors for bad arguments or a
 //! pipeline that is not there.
 
-mod common;
-
 use std::process::Command;
 
-use common::*;
+/// Built by `cargo test --workspace` for this test, and so there for the pipeline's
+/// hardening tests, which start it beside the `shared-intent` binary.
+const EXE: &str = env!("CARGO_BIN_EXE_shared-intent-inject");
+
+/// A prefix no other test uses.
+fn unique_prefix(name: &str) -> String {
+    format!("si_test_{name}_{}", std::process::id())
+}
 
 fn inject(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(EXE)
-        .arg("inject")
-        .args(args)
-        .output()
-        .expect("run inject");
+    let out = Command::new(EXE).args(args).output().expect("run inject");
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -28,7 +29,7 @@ fn list_prints_one_line_per_case() {
         .lines()
         .filter_map(|l| l.split_whitespace().next())
         .collect();
-    assert_eq!(names.len(), shared_intent::services::inject::CASES.len());
+    assert_eq!(names.len(), shared_intent_testkit::inject::CASES.len());
     for n in [
         "nan-position",
         "seq-restart",

@@ -9,9 +9,9 @@ use anyhow::bail;
 use ipc_types::{Command, GoalSet, HandPose, Intent, Topic, MAX_GOALS};
 use serde::Serialize;
 
-use crate::runtime::clock::{monotonic_ns, sleep_until_ns};
-use crate::runtime::iceoryx::ports::{Out, Ports};
-use crate::runtime::StopToken;
+use shared_intent::runtime::clock::{monotonic_ns, sleep_until_ns};
+use shared_intent::runtime::iceoryx::ports::{Out, Ports};
+use shared_intent::runtime::StopToken;
 
 /// What is mixed into the stream, one kind per run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -637,7 +637,7 @@ mod tests {
                     Msg::Intent(i) => i.validate(now, &l).is_ok() && case != Case::IntentVersion,
                     Msg::Command(c) => {
                         c.validate(now, &l).is_ok()
-                            && super::super::actuate::over_speed_limit(c, 0.5).is_none()
+                            && shared_intent::services::actuate::over_speed_limit(c, 0.5).is_none()
                     }
                 };
                 let accepted_fault = matches!(

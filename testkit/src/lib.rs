@@ -1,0 +1,5 @@
+//! Test support for shared-intent: tools that play foreign or hostile processes against a
+//! running pipeline. Kept out of the product library, which ships no fault injector; the
+//! `shared-intent-inject` binary runs [`inject`] from the command line.
+
+pub mod inject;
