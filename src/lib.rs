@@ -10,11 +10,25 @@
 //! `record` and `monitor` (segmenting poses into demonstrations, the monitor's text frame)
 //! so it is testable without IPC, while the cli files own their iceoryx2 ports.
 
-pub mod assist;
-pub mod behavior;
+// The pure layers live in the `shared-intent-core` crate (no iceoryx2, plotters, clap or
+// ctrlc); re-exported so `crate::behavior::…` and `shared_intent::intent::…` keep working.
+pub use shared_intent_core::{assist, behavior, intent};
+
 pub mod cli;
 pub mod eval;
-pub mod intent;
 pub mod plot;
 pub mod services;
 pub mod workflow;
+
+// The core crate cannot depend on the contract (ipc_types pulls in iceoryx2), so it keeps
+// its own MAX_GOALS; the application crate, which links both, holds them equal at compile
+// time (a Posterior and a GoalSet message must have the same number of slots).
+const _: () = assert!(intent::MAX_GOALS == ipc_types::MAX_GOALS);
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn max_goals_agree_across_layers() {
+        assert_eq!(crate::intent::MAX_GOALS, ipc_types::MAX_GOALS);
+    }
+}

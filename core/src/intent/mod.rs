@@ -24,7 +24,8 @@ pub use method::Method;
 pub use registry::build_predictor;
 pub use window::{Observation, Window};
 
-/// Most goals a scene may hold; equal to `ipc_types::MAX_GOALS` (asserted by a test there).
+/// Most goals a scene may hold. Equal to `ipc_types::MAX_GOALS`, which this crate cannot
+/// see (the contract pulls in iceoryx2); the application crate asserts the two agree.
 pub const MAX_GOALS: usize = 16;
 
 /// A posterior over the goals, with the costs it came from and the confidence of eq. 10.
