@@ -9,12 +9,8 @@
 use glam::DVec3;
 use nalgebra::{DMatrix, DVector};
 
-use super::params::{Component, SedsParams};
+use super::params::{Component, SedsParams, MAX_COMPONENTS};
 use super::BehaviorError;
-
-/// Upper bound on mixture components; BIC searches at most this many, and the evaluator's
-/// scratch space lives on the stack with this size.
-pub const MAX_COMPONENTS: usize = 16;
 
 #[derive(Debug, Clone, Copy)]
 struct PrecomputedComponent {

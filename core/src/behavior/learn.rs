@@ -12,14 +12,14 @@ use rand::SeedableRng;
 
 use super::demos::DemoSet;
 use super::gmm::{self, EmOptions, Gmm};
-use super::gmr::MAX_COMPONENTS;
 use super::lbfgs::{self, LbfgsOptions, StopReason};
 use super::linalg;
 use super::metrics;
-use super::model_file::{Model, Preprocessing, TrainingReport};
-use super::params::{Component, SedsParams};
+use super::model_file::{Model, TrainingReport};
+use super::preprocess::Preprocessing;
+use super::params::{Component, SedsParams, MAX_COMPONENTS};
 use super::preprocess::preprocess;
-use super::seds::{Cost, NaturalComponent, SedsProblem};
+use super::seds::{Cost, NaturalComponent, SedsProblem, SedsTuning};
 use super::BehaviorError;
 
 /// How many mixture components to use.
@@ -94,67 +94,6 @@ pub struct LearnProgress {
     pub max_iterations: usize,
     /// Current objective value (normalised units), NaN when not optimising.
     pub cost: f64,
-}
-
-/// The regularisation of the SEDS fit, all in normalised units (positions and velocities
-/// divided by their RMS). The defaults were chosen on the LASA protocol; the LASA benchmark
-/// takes each as an option so that their effect can be measured.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SedsTuning {
-    /// Stability margin δ: A + Aᵀ ≼ −2δ I. Large enough that convergence from far away
-    /// takes a bounded time, small enough not to bias the fit.
-    pub delta: f64,
-    /// Variance floor of every Σ_ξ^k (see [`SedsProblem::sigma_floor`]).
-    pub sigma_floor: f64,
-    /// Weight of the position-density term of the MSE objective (see
-    /// [`SedsProblem::density_weight`]).
-    pub density_weight: f64,
-    /// Exponent γ of the per-sample MSE weights (see `speed_weights`); 0 = plain MSE.
-    pub speed_weight_gamma: f64,
-    /// SEDS optimisations from different GMM initialisations; the lowest training cost wins.
-    pub restarts: usize,
-    /// Weight of the direction term 1 − cos(f̂, ξ̇) of the MSE objective (see
-    /// [`SedsProblem::direction_weight`]); 0 = none. Absent in model files written before
-    /// the term existed, which were learned without it.
-    #[serde(default)]
-    pub direction_weight: f64,
-    /// Weight of the local-fit term Σ_k h_k ½|A^k ξ − ξ̇|² of the MSE objective (see
-    /// [`SedsProblem::local_fit_weight`]); 0 = none. Absent in older model files.
-    #[serde(default)]
-    pub local_fit_weight: f64,
-    /// EM runs per K from successive k-means++ draws, the best log-likelihood kept (see
-    /// [`gmm::fit_best`]): makes the BIC choice of K and SEDS's starting point, and so the
-    /// model, less dependent on the seed. Absent in older model files, which used one run.
-    #[serde(default = "one")]
-    pub em_inits: usize,
-    /// Start EM from SEDS's time-based partition (each component one phase of the motion,
-    /// [`gmm::time_partition`]) instead of k-means++: deterministic, so the model no longer
-    /// depends on the seed. Absent in older model files, which used k-means++.
-    #[serde(default)]
-    pub time_based_init: bool,
-}
-
-/// Serde default of [`SedsTuning::em_inits`] for model files written before it existed.
-fn one() -> usize {
-    1
-}
-
-impl Default for SedsTuning {
-    fn default() -> Self {
-        Self {
-            delta: 1e-2,
-            sigma_floor: 0.05,
-            density_weight: 1e-2,
-            speed_weight_gamma: 0.5,
-            restarts: 1,
-            direction_weight: 0.0,
-            // Chosen on validation splits of the LASA training demos (BENCHMARKS.md, how the local-fit weight was chosen).
-            local_fit_weight: 0.03,
-            em_inits: 1,
-            time_based_init: false,
-        }
-    }
 }
 
 /// Learns a globally asymptotically stable model from `demos`.
@@ -491,23 +430,4 @@ fn renormalised(mut p: SedsParams) -> SedsParams {
     let s: f64 = p.components.iter().map(|c| c.prior).sum();
     p.components.iter_mut().for_each(|c| c.prior /= s);
     p
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn tuning_of_older_model_files_reads_as_one_kmeans_start() {
-        // Written before em_inits and time_based_init existed: those models were learned
-        // with one k-means++ EM run, which is what the defaults of the missing fields say.
-        let old = r#"{"delta":0.01,"sigma_floor":0.05,"density_weight":0.01,
-            "speed_weight_gamma":0.5,"restarts":1,"local_fit_weight":0.03}"#;
-        let t: SedsTuning = serde_json::from_str(old).unwrap();
-        assert_eq!(t.em_inits, 1);
-        assert!(!t.time_based_init);
-        assert_eq!(t, SedsTuning::default());
-        let round: SedsTuning = serde_json::from_str(&serde_json::to_string(&t).unwrap()).unwrap();
-        assert_eq!(round, t);
-    }
 }

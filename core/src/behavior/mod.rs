@@ -22,12 +22,13 @@ pub mod seds_import;
 pub use demos::{load_demos, parse_demos, write_demos, DemoSet, Demonstration};
 pub use dtw::{dtw_distance, DtwScratch};
 pub use error::BehaviorError;
-pub use gmr::{Gmr, MAX_COMPONENTS};
+pub use gmr::Gmr;
 pub use learn::{
     learn, learn_tuned, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective,
-    SedsTuning,
 };
 pub use metrics::{GridCheck, ModelMetrics};
-pub use model_file::{Model, Preprocessing, TrainingReport, MODEL_FORMAT, MODEL_VERSION};
-pub use params::{Component, SedsParams};
+pub use model_file::{Model, TrainingReport, MODEL_FORMAT, MODEL_VERSION};
+pub use params::{Component, SedsParams, MAX_COMPONENTS};
+pub use preprocess::Preprocessing;
 pub use rollout::{GoalChange, Rollout, RolloutOptions};
+pub use seds::SedsTuning;

@@ -10,44 +10,14 @@ use serde::{Deserialize, Serialize};
 
 use super::gmr::Gmr;
 use super::params::SedsParams;
+use super::preprocess::Preprocessing;
+use super::seds::SedsTuning;
 use super::BehaviorError;
 
 /// The value of the `format` field of every model file.
 pub const MODEL_FORMAT: &str = "shared-intent-model";
 /// The model file version this build writes and reads.
 pub const MODEL_VERSION: u32 = 1;
-
-/// How the demonstrations were prepared before learning (recorded so a model can be
-/// reproduced and so evaluation can prepare test data the same way).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Preprocessing {
-    /// Moving-average window (samples) applied to positions; 1 disables smoothing.
-    pub smoothing_window: usize,
-    /// Samples slower than this fraction of the demonstration's peak speed are trimmed at both ends.
-    pub trim_speed_fraction: f64,
-    /// Shift each demonstration so its last point is the origin.
-    pub shift_to_origin: bool,
-    /// Keep every n-th sample.
-    pub subsample: usize,
-    /// Indices of the demonstrations used, inclusive range; `None` for all.
-    pub train_demos: Option<(usize, usize)>,
-    /// Length unit of positions, as given by the user (informational).
-    pub length_unit: String,
-}
-
-impl Default for Preprocessing {
-    fn default() -> Self {
-        Self {
-            smoothing_window: 1,
-            trim_speed_fraction: 0.0,
-            shift_to_origin: true,
-            subsample: 1,
-            train_demos: None,
-            length_unit: "mm".into(),
-        }
-    }
-}
 
 /// What happened during learning.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -74,7 +44,7 @@ pub struct TrainingReport {
     /// Warnings raised while loading or preparing the demonstrations.
     pub warnings: Vec<String>,
     /// The regularisation the fit used.
-    pub tuning: Option<super::learn::SedsTuning>,
+    pub tuning: Option<SedsTuning>,
 }
 
 /// Unknown keys are refused at every level: a hand-edited typo (`prior` spelled `priors`)

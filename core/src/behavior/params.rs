@@ -8,8 +8,13 @@
 use nalgebra::{DMatrix, SymmetricEigen};
 use serde::{Deserialize, Serialize};
 
-use super::gmr::MAX_COMPONENTS;
 use super::BehaviorError;
+
+/// Upper bound on mixture components: a parameter set holds at most this many, BIC searches
+/// at most this many, and the evaluator's scratch space lives on the stack with this size.
+/// It lives with the parameters rather than with [`super::Gmr`], which depends on them, so
+/// that the imports between the two go one way.
+pub const MAX_COMPONENTS: usize = 16;
 
 /// The largest magnitude of any parameter value. Real models in any length unit are many
 /// orders below it (μ and A in mm and 1/s are ~1e3, Σ in mm² ~1e8); values beyond it come

@@ -4,10 +4,42 @@
 //! model is always evaluated on data prepared like the data it learned from.
 
 use glam::DVec3;
+use serde::{Deserialize, Serialize};
 
 use super::demos::{DemoSet, Demonstration};
-use super::model_file::Preprocessing;
 use super::BehaviorError;
+
+/// How the demonstrations were prepared before learning (recorded so a model can be
+/// reproduced and so evaluation can prepare test data the same way).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Preprocessing {
+    /// Moving-average window (samples) applied to positions; 1 disables smoothing.
+    pub smoothing_window: usize,
+    /// Samples slower than this fraction of the demonstration's peak speed are trimmed at both ends.
+    pub trim_speed_fraction: f64,
+    /// Shift each demonstration so its last point is the origin.
+    pub shift_to_origin: bool,
+    /// Keep every n-th sample.
+    pub subsample: usize,
+    /// Indices of the demonstrations used, inclusive range; `None` for all.
+    pub train_demos: Option<(usize, usize)>,
+    /// Length unit of positions, as given by the user (informational).
+    pub length_unit: String,
+}
+
+impl Default for Preprocessing {
+    fn default() -> Self {
+        Self {
+            smoothing_window: 1,
+            trim_speed_fraction: 0.0,
+            shift_to_origin: true,
+            subsample: 1,
+            train_demos: None,
+            length_unit: "mm".into(),
+        }
+    }
+}
 
 /// Parses an inclusive index range `A-B` (or a single index `A`), as `--train-demos` takes it.
 pub fn parse_range(text: &str) -> Result<(usize, usize), String> {

@@ -23,7 +23,7 @@ use std::fmt::Write as _;
 
 use nalgebra::{DMatrix, DVector};
 
-use super::gmr::MAX_COMPONENTS;
+use super::params::MAX_COMPONENTS;
 use super::params::{Component, SedsParams};
 
 /// Which of the two text layouts a file uses.
