@@ -16,9 +16,9 @@ use super::lbfgs::{self, LbfgsOptions, StopReason};
 use super::linalg;
 use super::metrics;
 use super::model_file::{Model, TrainingReport};
-use super::preprocess::Preprocessing;
 use super::params::{Component, SedsParams, MAX_COMPONENTS};
 use super::preprocess::preprocess;
+use super::preprocess::Preprocessing;
 use super::seds::{Cost, NaturalComponent, SedsProblem, SedsTuning};
 use super::BehaviorError;
 

@@ -7,7 +7,7 @@ pub mod config;
 mod dtw_kernel;
 mod error;
 mod goal_slots;
-pub mod memory;
+pub mod memory_based;
 pub mod method;
 mod mirror;
 pub mod posterior;

@@ -4,7 +4,8 @@
 use std::sync::Arc;
 
 use super::{
-    amnesic::Amnesic, memory::Memory, sdd::Sdd, spd::Spd, GoalPredictor, Method, PredictorConfig,
+    amnesic::Amnesic, memory_based::MemoryBased, sdd::Sdd, spd::Spd, GoalPredictor, Method,
+    PredictorConfig,
 };
 use crate::behavior::Gmr;
 
@@ -17,7 +18,7 @@ pub fn build_predictor(
 ) -> Box<dyn GoalPredictor> {
     match method {
         Method::Amnesic => Box::new(Amnesic::new(cfg)),
-        Method::Memory => Box::new(Memory::new(cfg)),
+        Method::Memory => Box::new(MemoryBased::new(cfg)),
         Method::Spd => Box::new(Spd::new(cfg, gmr)),
         Method::Sdd => Box::new(Sdd::new(cfg, gmr)),
     }

@@ -1,3 +1,7 @@
+//! (Named `memory_based` rather than `memory` so it is not confused with the services
+//! layer's `memory` module, which measures the processes' RSS; the method is still called
+//! `memory` in configs, CLIs and on the wire.)
+//!
 //! The memory-based baseline of Dragan & Srinivasa (paper eq. 13):
 //! P(g | ξ_{s→x}) ∝ P(g) · exp(−C(ξ_{s→x}) − C*(x→g)) / exp(−C*(s→g)).
 //!
@@ -18,14 +22,14 @@ use super::goal_slots::GoalSlots;
 use super::posterior::softmin;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
 
-pub struct Memory {
+pub struct MemoryBased {
     cost: MemoryCost,
     epsilon: f64,
     slots: GoalSlots,
     start: Option<DVec3>,
 }
 
-impl Memory {
+impl MemoryBased {
     pub fn new(cfg: &PredictorConfig) -> Self {
         Self {
             cost: cfg.memory.cost,
@@ -43,7 +47,7 @@ impl Memory {
     }
 }
 
-impl GoalPredictor for Memory {
+impl GoalPredictor for MemoryBased {
     fn name(&self) -> &'static str {
         "memory"
     }
@@ -97,7 +101,7 @@ mod tests {
     fn run(cost: MemoryCost, path: &[DVec3], goals: &[DVec3]) -> Posterior {
         let mut cfg = PredictorConfig::default();
         cfg.memory.cost = cost;
-        let mut m = Memory::new(&cfg);
+        let mut m = MemoryBased::new(&cfg);
         m.set_goals(goals);
         let mut w = Window::new(20);
         let mut out = Posterior::default();
