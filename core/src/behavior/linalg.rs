@@ -4,9 +4,23 @@
 // Index loops mirror the matrix formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-/// Lower Cholesky factor L of a symmetric positive-definite `a` (n×n); `None` if not SPD.
-pub fn cholesky(a: &[f64], n: usize) -> Option<Vec<f64>> {
-    let mut l = vec![0.0; n * n];
+/// What [`factor`] does with a pivot that is not positive (the matrix is not SPD).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pivot {
+    /// Stop and report failure: the caller asked whether the matrix is SPD.
+    Refuse,
+    /// Use `f64::MIN_POSITIVE` and go on: the matrix is SPD by construction and a
+    /// non-positive pivot can only be rounding, so the caller wants a factor regardless.
+    Floor,
+}
+
+/// The one Cholesky factorisation of the crate: writes the lower factor L of the n×n
+/// row-major `a` into `l` (A = L Lᵀ). Returns false when a pivot is not positive and
+/// `pivot` is [`Pivot::Refuse`]. Works on caller-provided storage so that the SEDS inner
+/// loop can factor fixed-size arrays without allocating (see
+/// [`cholesky_floored_into`]); `l` must be zero above the diagonal on entry.
+#[inline]
+fn factor(a: &[f64], n: usize, l: &mut [f64], pivot: Pivot) -> bool {
     for i in 0..n {
         for j in 0..=i {
             let mut s = a[i * n + j];
@@ -14,21 +28,43 @@ pub fn cholesky(a: &[f64], n: usize) -> Option<Vec<f64>> {
                 s -= l[i * n + k] * l[j * n + k];
             }
             if i == j {
-                if s.is_nan() || s <= 0.0 || !s.is_finite() {
-                    return None;
+                match pivot {
+                    Pivot::Refuse if s.is_nan() || s <= 0.0 || !s.is_finite() => return false,
+                    Pivot::Refuse => l[i * n + i] = s.sqrt(),
+                    Pivot::Floor => l[i * n + i] = s.max(f64::MIN_POSITIVE).sqrt(),
                 }
-                l[i * n + i] = s.sqrt();
             } else {
                 l[i * n + j] = s / l[j * n + j];
             }
         }
     }
-    Some(l)
+    true
+}
+
+/// Lower Cholesky factor L of a symmetric positive-definite `a` (n×n); `None` if not SPD.
+pub fn cholesky(a: &[f64], n: usize) -> Option<Vec<f64>> {
+    let mut l = vec![0.0; n * n];
+    factor(a, n, &mut l, Pivot::Refuse).then_some(l)
+}
+
+/// Cholesky factor of a matrix that is SPD by construction, into `l` (zeroed n×n), with
+/// non-positive pivots (rounding) floored at `f64::MIN_POSITIVE` instead of failing.
+#[inline]
+pub fn cholesky_floored_into(a: &[f64], n: usize, l: &mut [f64]) {
+    factor(a, n, l, Pivot::Floor);
 }
 
 /// Inverse of a lower-triangular matrix (lower triangular again).
 pub fn lower_inverse(l: &[f64], n: usize) -> Vec<f64> {
     let mut inv = vec![0.0; n * n];
+    lower_inverse_into(l, n, &mut inv);
+    inv
+}
+
+/// [`lower_inverse`] into caller-provided storage (zeroed n×n), for the allocation-free
+/// SEDS inner loop.
+#[inline]
+pub fn lower_inverse_into(l: &[f64], n: usize, inv: &mut [f64]) {
     for j in 0..n {
         inv[j * n + j] = 1.0 / l[j * n + j];
         for i in j + 1..n {
@@ -39,7 +75,6 @@ pub fn lower_inverse(l: &[f64], n: usize) -> Vec<f64> {
             inv[i * n + j] = s / l[i * n + i];
         }
     }
-    inv
 }
 
 /// ln |A| from its Cholesky factor.
@@ -105,5 +140,17 @@ mod tests {
             }
         }
         assert!(cholesky(&[1.0, 2.0, 2.0, 1.0], 2).is_none());
+    }
+
+    #[test]
+    fn floored_factor_matches_the_checked_one_on_spd_input_and_never_fails() {
+        let a = [4.0, 2.0, 0.6, 2.0, 5.0, 1.0, 0.6, 1.0, 3.0];
+        let mut l = [0.0; 9];
+        cholesky_floored_into(&a, 3, &mut l);
+        assert_eq!(cholesky(&a, 3).unwrap(), l.to_vec());
+        let mut l = [0.0; 4];
+        cholesky_floored_into(&[1.0, 2.0, 2.0, 1.0], 2, &mut l);
+        assert!(l.iter().all(|v| !v.is_nan()));
+        assert_eq!(l[3], f64::MIN_POSITIVE.sqrt());
     }
 }

@@ -594,22 +594,12 @@ impl<const D: usize> Fixed<D> {
 }
 
 /// Cholesky factor of an SPD matrix (Σ = L Lᵀ + floor·I with floor ≥ 0 and a factor with
-/// positive diagonal is SPD, so the square roots are of positive numbers).
+/// positive diagonal is SPD, so the square roots are of positive numbers; a rounding-level
+/// non-positive pivot is floored rather than failing). The crate's one factorisation, on the
+/// array's flat view: called once per component per cost evaluation, not per sample.
 fn cholesky_fixed<const D: usize>(a: &[[f64; D]; D]) -> [[f64; D]; D] {
     let mut l = [[0.0; D]; D];
-    for i in 0..D {
-        for j in 0..=i {
-            let mut s = a[i][j];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
-            if i == j {
-                l[i][i] = s.max(f64::MIN_POSITIVE).sqrt();
-            } else {
-                l[i][j] = s / l[j][j];
-            }
-        }
-    }
+    super::linalg::cholesky_floored_into(a.as_flattened(), D, l.as_flattened_mut());
     l
 }
 
@@ -625,18 +615,10 @@ fn read_fixed_log_chol<const D: usize>(t: &[f64]) -> [[f64; D]; D] {
     l
 }
 
+/// Inverse of a lower-triangular factor, through [`super::linalg::lower_inverse_into`].
 fn lower_inv<const D: usize>(l: &[[f64; D]; D]) -> [[f64; D]; D] {
     let mut inv = [[0.0; D]; D];
-    for j in 0..D {
-        inv[j][j] = 1.0 / l[j][j];
-        for i in j + 1..D {
-            let mut s = 0.0;
-            for k in j..i {
-                s -= l[i][k] * inv[k][j];
-            }
-            inv[i][j] = s / l[i][i];
-        }
-    }
+    super::linalg::lower_inverse_into(l.as_flattened(), D, inv.as_flattened_mut());
     inv
 }
 
