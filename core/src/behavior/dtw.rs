@@ -1,15 +1,29 @@
 //! Dynamic time warping distance between two paths: the sum of Euclidean distances along the
 //! optimal warping path (not normalised), as the LASA/SEDS figures define DTWD and as SPD
-//! (paper eq. 7) compares paths.
+//! (paper eq. 7) compares paths. The one implementation of the crate: the model metrics and
+//! SPD's hot loop both call [`dtw_distance`].
+//!
+//! It is written for SPD's hot loop, allocation-free once its [`DtwScratch`] has grown: each
+//! row's point distances are computed first in a loop without dependencies (which the
+//! compiler vectorises), then the DP recurrence runs over plain slices without bounds checks.
+//!
+//! The recurrence is a chain (each cell needs its left neighbour), so one row runs at the
+//! latency of min + add per cell. Several rows are therefore advanced together, column by
+//! column: row r's cell j needs only row r − 1's cells j − 1 and j, so the processor overlaps
+//! the chains. The operations and their order per cell are those of the textbook one-row
+//! loop, so the result is bit for bit that loop's (tested below; profile and before/after
+//! figures: BENCHMARKS.md, performance section, where this was `intent/dtw_kernel.rs`).
 
 use glam::DVec3;
 
 /// Reusable DP rows so that repeated distances (SPD, every step, every goal) allocate nothing
-/// once the scratch has grown to the longest path seen.
+/// once the scratch has grown to the longest second path seen.
 #[derive(Debug, Clone, Default)]
 pub struct DtwScratch {
     prev: Vec<f64>,
     curr: Vec<f64>,
+    /// The point distances of a block of rows, row-major.
+    dist: Vec<f64>,
 }
 
 impl DtwScratch {
@@ -18,11 +32,66 @@ impl DtwScratch {
         Self {
             prev: Vec::with_capacity(len),
             curr: Vec::with_capacity(len),
+            dist: Vec::with_capacity(ROWS * len),
         }
     }
 }
 
-/// DTW distance between `a` and `b`; zero when both are empty, infinite when only one is.
+#[inline]
+fn min(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// Rows advanced together: four chains keep the min/add units busy; more buys little at
+/// SPD's path lengths (measured in BENCHMARKS.md, performance section).
+const ROWS: usize = 4;
+
+/// Advances the DP by the `R` rows of `a_rows` (R = a_rows.len()) from `prev` (the row above)
+/// into `curr` (the last of them). Per cell exactly the operations of the one-row loop, in
+/// the same order. Returns whether a row ended in NaN.
+#[inline(always)]
+fn rows_block<const R: usize>(
+    a_rows: &[DVec3],
+    b: &[DVec3],
+    prev: &[f64],
+    curr: &mut [f64],
+    dist: &mut [f64],
+) -> bool {
+    let m = b.len();
+    let dist = &mut dist[..R * m];
+    for (r, ai) in a_rows.iter().enumerate().take(R) {
+        for (d, bj) in dist[r * m..(r + 1) * m].iter_mut().zip(b) {
+            *d = ai.distance(*bj);
+        }
+    }
+    let mut left = [0.0f64; R];
+    let mut above = prev[0];
+    for (r, l) in left.iter_mut().enumerate() {
+        *l = above + dist[r * m];
+        above = *l;
+    }
+    curr[0] = left[R - 1];
+    for j in 1..m {
+        // The row above: its cells j − 1 and j.
+        let (mut diag, mut up) = (prev[j - 1], prev[j]);
+        for (r, l) in left.iter_mut().enumerate() {
+            let cell = min(min(diag, up), *l) + dist[r * m + j];
+            diag = *l;
+            up = cell;
+            *l = cell;
+        }
+        curr[j] = left[R - 1];
+    }
+    left.iter().any(|l| l.is_nan())
+}
+
+/// DTW distance between `a` and `b`; zero when both are empty, infinite when only one is. A
+/// NaN point makes the result NaN (SPD's posterior treats it as +∞) rather than being
+/// skipped by a NaN-ignoring `min`, so a corrupt path can never look like a good match.
 pub fn dtw_distance(a: &[DVec3], b: &[DVec3], scratch: &mut DtwScratch) -> f64 {
     if a.is_empty() || b.is_empty() {
         return if a.len() == b.len() {
@@ -32,31 +101,93 @@ pub fn dtw_distance(a: &[DVec3], b: &[DVec3], scratch: &mut DtwScratch) -> f64 {
         };
     }
     let m = b.len();
-    let DtwScratch { prev, curr } = scratch;
-    prev.clear();
-    prev.resize(m, f64::INFINITY);
-    curr.clear();
-    curr.resize(m, f64::INFINITY);
-    // First row: a[0] against the prefix of b.
+    let DtwScratch { prev, curr, dist } = scratch;
+    prev.resize(m, 0.0);
+    curr.resize(m, 0.0);
+    dist.resize(ROWS * m, 0.0);
     let mut acc = 0.0;
-    for (j, bj) in b.iter().enumerate() {
+    for (p, bj) in prev.iter_mut().zip(b) {
         acc += a[0].distance(*bj);
-        prev[j] = acc;
+        *p = acc;
     }
-    for ai in &a[1..] {
-        curr[0] = prev[0] + ai.distance(b[0]);
-        for j in 1..m {
-            let best = prev[j].min(prev[j - 1]).min(curr[j - 1]);
-            curr[j] = best + ai.distance(b[j]);
-        }
+    let mut poisoned = !acc.is_finite();
+    let mut blocks = a[1..].chunks_exact(ROWS);
+    for block in &mut blocks {
+        poisoned |= rows_block::<ROWS>(block, b, prev, curr, dist);
         std::mem::swap(prev, curr);
     }
-    prev[m - 1]
+    for row in blocks.remainder().chunks(1) {
+        poisoned |= rows_block::<1>(row, b, prev, curr, dist);
+        std::mem::swap(prev, curr);
+    }
+    if poisoned {
+        f64::NAN
+    } else {
+        prev[m - 1]
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The textbook one-row loop (what this file computed before the blocked kernel, and what
+    /// `intent` had a second copy of).
+    fn one_row(a: &[DVec3], b: &[DVec3]) -> f64 {
+        let m = b.len();
+        let mut prev: Vec<f64> = b
+            .iter()
+            .scan(0.0, |acc, bj| {
+                *acc += a[0].distance(*bj);
+                Some(*acc)
+            })
+            .collect();
+        let mut curr = vec![0.0; m];
+        for ai in &a[1..] {
+            let mut left = prev[0] + ai.distance(b[0]);
+            curr[0] = left;
+            for j in 1..m {
+                left = min(min(prev[j - 1], prev[j]), left) + ai.distance(b[j]);
+                curr[j] = left;
+            }
+            std::mem::swap(&mut prev, &mut curr);
+        }
+        prev[m - 1]
+    }
+
+    #[test]
+    fn equals_the_one_row_loop_bit_for_bit() {
+        let path = |n: usize, f: f64| -> Vec<DVec3> {
+            (0..n)
+                .map(|i| {
+                    let t = i as f64 * f;
+                    DVec3::new(t, (3.0 * t).sin(), 0.2 * t * t)
+                })
+                .collect()
+        };
+        let mut rows = DtwScratch::default();
+        for (n, m) in [
+            (1, 1),
+            (1, 7),
+            (2, 5),
+            (3, 3),
+            (9, 1),
+            (20, 40),
+            (40, 40),
+            (33, 17),
+            (30, 30),
+        ] {
+            let a = path(n, 0.07);
+            let b = path(m, 0.05);
+            let fast = dtw_distance(&a, &b, &mut rows);
+            assert_eq!(fast.to_bits(), one_row(&a, &b).to_bits(), "{n}x{m}");
+        }
+        assert_eq!(dtw_distance(&[], &[], &mut rows), 0.0);
+        assert!(dtw_distance(&path(3, 0.1), &[], &mut rows).is_infinite());
+        let mut bad = path(5, 0.1);
+        bad[2] = DVec3::splat(f64::NAN);
+        assert!(dtw_distance(&bad, &path(5, 0.1), &mut rows).is_nan());
+    }
 
     fn line(n: usize, step: f64, offset: f64) -> Vec<DVec3> {
         (0..n)

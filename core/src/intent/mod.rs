@@ -4,7 +4,6 @@
 
 pub mod amnesic;
 pub mod config;
-mod dtw_kernel;
 mod error;
 mod goal_slots;
 pub mod memory_based;

@@ -13,12 +13,11 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use super::config::{PredictorConfig, SpdConfig};
-use super::dtw_kernel::{dtw, DtwRows};
 use super::goal_slots::GoalSlots;
 use super::mirror::{Mirror, Sync};
 use super::posterior::max_entropy;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
-use crate::behavior::Gmr;
+use crate::behavior::{dtw_distance, DtwScratch, Gmr};
 
 /// Rollout step used before two observations give a sample interval (50 Hz, the paper's rate).
 const FALLBACK_DT: f64 = 0.02;
@@ -36,7 +35,7 @@ pub struct Spd {
     /// Points actually used of each rollout (fewer than `len` when it converged early).
     lengths: Vec<usize>,
     joined: Vec<DVec3>,
-    dtw: DtwRows,
+    dtw: DtwScratch,
 }
 
 impl Spd {
@@ -53,7 +52,7 @@ impl Spd {
             rollouts: Vec::new(),
             lengths: Vec::new(),
             joined: Vec::with_capacity(2 * len),
-            dtw: DtwRows::with_capacity(2 * len),
+            dtw: DtwScratch::with_capacity(2 * len),
         }
     }
 
@@ -164,7 +163,7 @@ impl GoalPredictor for Spd {
                 let take = (tail_len - 1).min(self.len.saturating_sub(n));
                 self.joined
                     .extend_from_slice(&self.rollouts[tail + 1..tail + 1 + take]);
-                *cost = dtw(
+                *cost = dtw_distance(
                     &self.joined,
                     &self.rollouts[reference..reference + reference_len],
                     &mut self.dtw,
