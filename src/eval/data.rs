@@ -10,6 +10,7 @@ use glam::DVec3;
 
 use super::EvalError;
 use crate::intent::MAX_GOALS;
+use shared_intent_core::table::{CsvError, CsvOptions, CsvTable};
 
 /// A candidate goal.
 #[derive(Debug, Clone, PartialEq)]
@@ -94,44 +95,45 @@ fn parse_err(path: &Path, line: u64, reason: String) -> EvalError {
     }
 }
 
-fn reader(path: &Path) -> Result<csv::Reader<std::fs::File>, EvalError> {
-    let file = std::fs::File::open(path).map_err(io(path))?;
-    Ok(csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .flexible(false)
-        .comment(Some(b'#'))
-        .from_reader(file))
+/// The evaluation files are strict (every row as long as the header) and may hold `#`
+/// comment lines; reading goes through the core crate's one CSV reader.
+fn table(path: &Path) -> Result<CsvTable<std::fs::File>, EvalError> {
+    let options = CsvOptions {
+        flexible: false,
+        comment: Some(b'#'),
+    };
+    CsvTable::open(path, options).map_err(from_csv)
 }
 
-fn headers(path: &Path, rdr: &mut csv::Reader<std::fs::File>) -> Result<Vec<String>, EvalError> {
-    let h = rdr.headers().map_err(|e| csv_err(path, e))?;
-    Ok(h.iter().map(|s| s.to_ascii_lowercase()).collect())
+fn headers(table: &CsvTable<std::fs::File>) -> Vec<String> {
+    table
+        .header()
+        .iter()
+        .map(|s| s.to_ascii_lowercase())
+        .collect()
 }
 
-fn csv_err(path: &Path, e: csv::Error) -> EvalError {
-    let line = e.position().map_or(0, |p| p.line());
-    parse_err(path, line, e.to_string())
-}
-
-fn number(path: &Path, line: u64, column: &str, text: &str) -> Result<f64, EvalError> {
-    let v: f64 = text
-        .parse()
-        .map_err(|_| parse_err(path, line, format!("{column}: {text:?} is not a number")))?;
-    if !v.is_finite() {
-        return Err(parse_err(
+/// A CSV problem as an evaluation-file error, with the same file and line.
+fn from_csv(e: CsvError) -> EvalError {
+    match e {
+        CsvError::Io { path, source } => EvalError::Io { path, source },
+        CsvError::Line {
             path,
             line,
-            format!("{column}: {text} is not finite"),
-        ));
+            problem,
+        } => EvalError::Parse {
+            path,
+            line,
+            reason: problem.to_string(),
+        },
     }
-    Ok(v)
 }
 
 /// Loads GOALS.csv: `id,x,y` or `id,x,y,z`; at least 2 and at most [`MAX_GOALS`] goals,
 /// unique ids, finite coordinates.
 pub fn load_goals(path: &Path) -> Result<GoalSet, EvalError> {
-    let mut rdr = reader(path)?;
-    let h = headers(path, &mut rdr)?;
+    let mut rdr = table(path)?;
+    let h = headers(&rdr);
     let dim = match h.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
         ["id", "x", "y"] => 2,
         ["id", "x", "y", "z"] => 3,
@@ -144,10 +146,13 @@ pub fn load_goals(path: &Path) -> Result<GoalSet, EvalError> {
         }
     };
     let mut goals: Vec<Goal> = Vec::new();
-    for rec in rdr.records() {
-        let rec = rec.map_err(|e| csv_err(path, e))?;
-        let line = rec.position().map_or(0, |p| p.line());
-        let id = rec.get(0).unwrap_or_default().to_string();
+    while let Some(rec) = rdr.next_row().map_err(from_csv)? {
+        let line = rec.line();
+        let id = rec
+            .cell(0, "id")
+            .map_err(from_csv)?
+            .unwrap_or_default()
+            .to_string();
         if id.is_empty() {
             return Err(parse_err(path, line, "id is empty".into()));
         }
@@ -160,7 +165,7 @@ pub fn load_goals(path: &Path) -> Result<GoalSet, EvalError> {
         }
         let mut p = DVec3::ZERO;
         for (k, name) in ["x", "y", "z"].iter().enumerate().take(dim) {
-            p[k] = number(path, line, name, rec.get(k + 1).unwrap_or_default())?;
+            p[k] = rec.required_number(k + 1, name).map_err(from_csv)?;
         }
         goals.push(Goal { id, position: p });
     }
@@ -188,8 +193,8 @@ pub fn load_goals(path: &Path) -> Result<GoalSet, EvalError> {
 /// Loads TRAJ.csv: `traj,t,x,y[,z],goal` with the same dimension as `goals`. Rows of one
 /// trajectory must be contiguous with strictly increasing t; every goal id must be known.
 pub fn load_trajectories(path: &Path, goals: &GoalSet) -> Result<Vec<Trajectory>, EvalError> {
-    let mut rdr = reader(path)?;
-    let h = headers(path, &mut rdr)?;
+    let mut rdr = table(path)?;
+    let h = headers(&rdr);
     let dim = match h.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
         ["traj", "t", "x", "y", "goal"] => 2,
         ["traj", "t", "x", "y", "z", "goal"] => 3,
@@ -220,16 +225,22 @@ pub fn load_trajectories(path: &Path, goals: &GoalSet) -> Result<Vec<Trajectory>
     };
     let mut out: Vec<Trajectory> = Vec::new();
     let mut seen: HashMap<String, u64> = HashMap::new();
-    for rec in rdr.records() {
-        let rec = rec.map_err(|e| csv_err(path, e))?;
-        let line = rec.position().map_or(0, |p| p.line());
-        let id = rec.get(0).unwrap_or_default().to_string();
-        let t = number(path, line, "t", rec.get(1).unwrap_or_default())?;
+    while let Some(rec) = rdr.next_row().map_err(from_csv)? {
+        let line = rec.line();
+        let id = rec
+            .cell(0, "traj")
+            .map_err(from_csv)?
+            .unwrap_or_default()
+            .to_string();
+        let t = rec.required_number(1, "t").map_err(from_csv)?;
         let mut p = DVec3::ZERO;
         for (k, name) in ["x", "y", "z"].iter().enumerate().take(dim) {
-            p[k] = number(path, line, name, rec.get(k + 2).unwrap_or_default())?;
+            p[k] = rec.required_number(k + 2, name).map_err(from_csv)?;
         }
-        let gid = rec.get(dim + 2).unwrap_or_default();
+        let gid = rec
+            .cell(dim + 2, "goal")
+            .map_err(from_csv)?
+            .unwrap_or_default();
         let g = goals.index_of(gid).ok_or_else(|| EvalError::UnknownGoal {
             path: path.to_path_buf(),
             line,

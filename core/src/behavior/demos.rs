@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 
 use super::BehaviorError;
+use crate::table::{CsvError, CsvOptions, CsvTable};
 
 /// One demonstration: samples in time order. 2-D demonstrations have z = 0.
 #[derive(Debug, Clone, PartialEq)]
@@ -79,7 +80,7 @@ struct Columns {
 const EXPECTED: &str =
     "expected a header naming the columns demo,t,x,y[,z] and optionally vx,vy[,vz]";
 
-fn locate_columns(header: &csv::StringRecord, path: &Path) -> Result<Columns, BehaviorError> {
+fn locate_columns(header: &[String], path: &Path) -> Result<Columns, BehaviorError> {
     let err = |reason: String| BehaviorError::DemoHeader {
         path: path.to_path_buf(),
         reason,
@@ -93,7 +94,7 @@ fn locate_columns(header: &csv::StringRecord, path: &Path) -> Result<Columns, Be
     if names.iter().any(|n| n.parse::<f64>().is_ok()) {
         return Err(err(format!(
             "missing header: the first line holds numbers ({}); {EXPECTED}",
-            header.iter().collect::<Vec<_>>().join(",")
+            header.join(",")
         )));
     }
     let find = |name: &str| names.iter().position(|n| n == name);
@@ -157,29 +158,22 @@ struct Builder {
 /// Parses demonstrations from CSV text; `origin` names the source in errors.
 pub fn parse_demos<R: std::io::Read>(reader: R, origin: &Path) -> Result<DemoSet, BehaviorError> {
     let path = || origin.to_path_buf();
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .trim(csv::Trim::All)
-        .flexible(true)
-        .from_reader(reader);
-    let header = rdr.headers().map_err(|e| csv_error(e, origin))?.clone();
-    if header.is_empty() {
+    let options = CsvOptions {
+        flexible: true,
+        comment: None,
+    };
+    let mut table = CsvTable::from_reader(reader, origin, options).map_err(from_csv)?;
+    if table.header().is_empty() {
         return Err(BehaviorError::DemoHeader {
             path: path(),
             reason: format!("missing header: the file is empty; {EXPECTED}"),
         });
     }
-    let cols = locate_columns(&header, origin)?;
+    let cols = locate_columns(table.header(), origin)?;
     let mut demos: BTreeMap<usize, Builder> = BTreeMap::new();
-    let mut record = csv::StringRecord::new();
-    loop {
-        match rdr.read_record(&mut record) {
-            Ok(true) => {}
-            Ok(false) => break,
-            Err(e) => return Err(csv_error(e, origin)),
-        }
-        let line = record.position().map(|p| p.line()).unwrap_or(0);
-        if record.iter().all(str::is_empty) {
+    while let Some(row) = table.next_row().map_err(from_csv)? {
+        let line = row.line();
+        if row.is_blank() {
             continue;
         }
         let value_err = |reason: String| BehaviorError::DemoValue {
@@ -187,41 +181,9 @@ pub fn parse_demos<R: std::io::Read>(reader: R, origin: &Path) -> Result<DemoSet
             line,
             reason,
         };
-        let cell = |i: usize, name: &str| -> Result<Option<&str>, BehaviorError> {
-            match record.get(i) {
-                Some(s) if !s.is_empty() => Ok(Some(s)),
-                Some(_) | None => {
-                    if record.len() < header.len() && i >= record.len() {
-                        Err(value_err(format!(
-                            "row has {} fields but the header has {} (column `{name}` missing)",
-                            record.len(),
-                            header.len()
-                        )))
-                    } else {
-                        Ok(None)
-                    }
-                }
-            }
-        };
-        let number = |i: usize, name: &str| -> Result<Option<f64>, BehaviorError> {
-            let Some(s) = cell(i, name)? else {
-                return Ok(None);
-            };
-            let v: f64 = s
-                .parse()
-                .map_err(|_| value_err(format!("column `{name}`: {s:?} is not a number")))?;
-            if !v.is_finite() {
-                return Err(value_err(format!(
-                    "column `{name}`: value {s} is not finite (NaN or infinite)"
-                )));
-            }
-            Ok(Some(v))
-        };
-        let need = |i: usize, name: &str| -> Result<f64, BehaviorError> {
-            number(i, name)?.ok_or_else(|| value_err(format!("column `{name}` is empty")))
-        };
-        let demo_text =
-            cell(cols.demo, "demo")?.ok_or_else(|| value_err("column `demo` is empty".into()))?;
+        let number = |i: usize, name: &str| row.number(i, name).map_err(from_csv);
+        let need = |i: usize, name: &str| row.required_number(i, name).map_err(from_csv);
+        let demo_text = row.text(cols.demo, "demo").map_err(from_csv)?;
         let index: usize = demo_text
             .parse::<usize>()
             .ok()
@@ -410,27 +372,18 @@ pub fn write_demos<W: std::io::Write>(set: &DemoSet, writer: W) -> Result<(), Be
     w.flush().map_err(io)
 }
 
-fn csv_error(e: csv::Error, path: &Path) -> BehaviorError {
-    let line = e.position().map(|p| p.line()).unwrap_or(0);
-    let message = e.to_string();
-    match e.into_kind() {
-        csv::ErrorKind::Io(source) => BehaviorError::Io {
-            path: path.to_path_buf(),
-            source,
-        },
-        csv::ErrorKind::Utf8 { err, .. } => BehaviorError::DemoValue {
-            path: path.to_path_buf(),
+/// A CSV problem as a demonstration-file error: the same file and line, the same words.
+fn from_csv(e: CsvError) -> BehaviorError {
+    match e {
+        CsvError::Io { path, source } => BehaviorError::Io { path, source },
+        CsvError::Line {
+            path,
             line,
-            reason: format!(
-                "field {} is not UTF-8 text (invalid byte at index {} of the field)",
-                err.field() + 1,
-                err.valid_up_to()
-            ),
-        },
-        _ => BehaviorError::DemoValue {
-            path: path.to_path_buf(),
+            problem,
+        } => BehaviorError::DemoValue {
+            path,
             line,
-            reason: message,
+            reason: problem.to_string(),
         },
     }
 }
