@@ -1,5 +1,27 @@
 use std::path::PathBuf;
 
+/// A learning setting that cannot give a model, named by its field (`components`,
+/// `preprocessing.subsample`, `tuning.delta`, …). Settings are checked as a whole before a fit
+/// starts (as linfa checks its params), so a bad value is refused at once, not after
+/// minutes of EM, and never silently replaced by a different value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("invalid learning option {field}: {reason}")]
+pub struct LearnConfigError {
+    /// The path of the field in [`LearnOptions`](super::LearnOptions) or, prefixed
+    /// `tuning.`, in [`SedsTuning`](super::SedsTuning).
+    pub field: &'static str,
+    pub reason: String,
+}
+
+impl LearnConfigError {
+    pub(crate) fn new(field: &'static str, reason: impl Into<String>) -> Self {
+        Self {
+            field,
+            reason: reason.into(),
+        }
+    }
+}
+
 /// Everything that can go wrong loading data, learning or loading a model.
 #[derive(Debug, thiserror::Error)]
 pub enum BehaviorError {
@@ -76,8 +98,10 @@ pub enum BehaviorError {
         last: usize,
         reason: String,
     },
-    #[error("invalid preprocessing option {field}: {reason}")]
-    InvalidOption { field: String, reason: String },
+    /// A learning setting refused by [`LearnOptions::check`](super::LearnOptions::check) or
+    /// [`SedsTuning::check`](super::SedsTuning::check), before any data was touched.
+    #[error(transparent)]
+    Config(#[from] LearnConfigError),
     #[error("{components} components need at least {needed} samples ({parameters} free parameters), but the data has {samples}; use fewer components or more data")]
     TooManyComponents {
         components: usize,

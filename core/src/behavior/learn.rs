@@ -19,16 +19,18 @@ use super::model_file::{Model, TrainingReport};
 use super::params::{Component, SedsParams, MAX_COMPONENTS};
 use super::preprocess::preprocess;
 use super::preprocess::Preprocessing;
+#[cfg(test)]
+use super::seds::MAX_EM_INITS;
 use super::seds::{Cost, NaturalComponent, SedsProblem, SedsTuning};
-use super::BehaviorError;
+use super::{BehaviorError, LearnConfigError};
 
 /// How many mixture components to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ComponentChoice {
-    /// The K in 1..=max with the lowest BIC of the unconstrained GMM (as SEDS chooses K).
-    Auto {
-        max: usize,
-    },
+    /// The K in 1..=max with the lowest BIC of the unconstrained GMM (as SEDS chooses K);
+    /// `max` must lie in 1..=[`MAX_COMPONENTS`].
+    Auto { max: usize },
+    /// Exactly this K, in 1..=[`MAX_COMPONENTS`].
     Fixed(usize),
 }
 
@@ -74,6 +76,46 @@ impl Default for LearnOptions {
     }
 }
 
+impl LearnOptions {
+    /// Refuses settings that cannot give a model, naming the field, before any data is
+    /// touched: [`learn`] and [`learn_tuned`] call it first, and a front end can call it
+    /// before it even loads the demonstrations. Nothing is clamped: a value out of range is
+    /// an error, never silently a different model.
+    pub fn check(&self) -> Result<(), LearnConfigError> {
+        super::preprocess::validate(&self.preprocessing)?;
+        match self.components {
+            ComponentChoice::Fixed(0) => {
+                return Err(LearnConfigError::new(
+                    "components",
+                    "a fixed number of components must be at least 1",
+                ))
+            }
+            ComponentChoice::Fixed(k) if k > MAX_COMPONENTS => {
+                return Err(LearnConfigError::new(
+                    "components",
+                    format!("must be at most {MAX_COMPONENTS} (the most a model holds), got {k}"),
+                ))
+            }
+            ComponentChoice::Auto { max } if !(1..=MAX_COMPONENTS).contains(&max) => {
+                return Err(LearnConfigError::new(
+                    "components.max",
+                    format!(
+                        "the largest K that BIC tries must be in 1..={MAX_COMPONENTS}, got {max}"
+                    ),
+                ))
+            }
+            ComponentChoice::Fixed(_) | ComponentChoice::Auto { .. } => {}
+        }
+        if self.max_iterations == 0 {
+            return Err(LearnConfigError::new(
+                "max_iterations",
+                "must be at least 1 (the SEDS optimisation would not run)",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Where learning is.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LearnStage {
@@ -112,6 +154,9 @@ pub fn learn_tuned(
     tuning: &SedsTuning,
     progress: &mut dyn FnMut(&LearnProgress),
 ) -> Result<Model, BehaviorError> {
+    // Check every setting before any work (params → check → fit).
+    opts.check()?;
+    tuning.check()?;
     let started = Instant::now();
     let prepared = preprocess(demos, &opts.preprocessing)?;
     let d = prepared.dim;
@@ -150,16 +195,7 @@ pub fn learn_tuned(
         }
     };
     let (gmm, bic_table) = match opts.components {
-        ComponentChoice::Fixed(0) => {
-            return Err(BehaviorError::InvalidOption {
-                field: "components".into(),
-                reason: "must be at least 1".into(),
-            })
-        }
         ComponentChoice::Fixed(k) => {
-            if k > MAX_COMPONENTS {
-                return Err(too_many(k, n, 2 * d));
-            }
             progress(&LearnProgress {
                 stage: LearnStage::Bic { k, max: k },
                 iteration: 0,
@@ -168,8 +204,8 @@ pub fn learn_tuned(
             });
             (fit_k(k, &mut rng)?.gmm, Vec::new())
         }
+        // `max` is in 1..=MAX_COMPONENTS (checked above).
         ComponentChoice::Auto { max } => {
-            let max = max.clamp(1, MAX_COMPONENTS);
             gmm::check_supported(1, 2 * d, n)?;
             let mut best: Option<(f64, Gmm)> = None;
             let mut table = Vec::new();
@@ -231,7 +267,7 @@ pub fn learn_tuned(
     // The first start is the BIC winner; further starts refit EM for the same K from other
     // k-means++ seeds. The lowest training cost wins.
     let mut best: Option<lbfgs::LbfgsResult> = None;
-    for start in 0..tuning.restarts.max(1) {
+    for start in 0..tuning.restarts {
         let g = if start == 0 {
             gmm.clone()
         } else {
@@ -430,4 +466,146 @@ fn renormalised(mut p: SedsParams) -> SedsParams {
     let s: f64 = p.components.iter().map(|c| c.prior).sum();
     p.components.iter_mut().for_each(|c| c.prior /= s);
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::behavior::Demonstration;
+    use glam::DVec3;
+
+    /// A demonstration set that learning would accept, so that a refusal can only come from
+    /// the settings.
+    fn demos() -> DemoSet {
+        let demo = |index: usize, y0: f64| {
+            let times: Vec<f64> = (0..40).map(|i| i as f64 * 0.05).collect();
+            let positions: Vec<DVec3> = times
+                .iter()
+                .map(|t| DVec3::new(-(-t).exp() * 10.0, y0 * (-2.0 * t).exp(), 0.0))
+                .collect();
+            let velocities = crate::behavior::demos::forward_differences(&times, &positions);
+            Demonstration {
+                index,
+                times,
+                positions,
+                velocities,
+            }
+        };
+        DemoSet {
+            dim: 2,
+            demos: vec![demo(0, 3.0), demo(1, -2.0)],
+            warnings: Vec::new(),
+        }
+    }
+
+    /// `learn_tuned` must refuse at once (no progress reported: no EM ran) and name `field`.
+    fn refused(opts: &LearnOptions, tuning: &SedsTuning, field: &str) {
+        let mut calls = 0;
+        let err = learn_tuned(&demos(), opts, tuning, &mut |_| calls += 1)
+            .expect_err("invalid settings were accepted");
+        match &err {
+            BehaviorError::Config(e) => assert_eq!(e.field, field, "{err}"),
+            other => panic!("expected a config error naming {field}, got {other}"),
+        }
+        assert!(err.to_string().contains(field), "{err}");
+        assert_eq!(calls, 0, "the fit started before the settings were refused");
+    }
+
+    fn with(components: ComponentChoice) -> LearnOptions {
+        LearnOptions {
+            components,
+            ..LearnOptions::default()
+        }
+    }
+
+    #[test]
+    fn zero_components_are_refused_before_the_fit() {
+        refused(
+            &with(ComponentChoice::Fixed(0)),
+            &SedsTuning::default(),
+            "components",
+        );
+    }
+
+    #[test]
+    fn more_components_than_a_model_holds_are_refused() {
+        let k = MAX_COMPONENTS + 1;
+        refused(
+            &with(ComponentChoice::Fixed(k)),
+            &SedsTuning::default(),
+            "components",
+        );
+    }
+
+    #[test]
+    fn auto_max_out_of_range_is_refused_not_clamped() {
+        for max in [0, MAX_COMPONENTS + 1, 1000] {
+            let opts = with(ComponentChoice::Auto { max });
+            refused(&opts, &SedsTuning::default(), "components.max");
+        }
+        for max in [1, MAX_COMPONENTS] {
+            assert_eq!(with(ComponentChoice::Auto { max }).check(), Ok(()));
+        }
+    }
+
+    #[test]
+    fn zero_iterations_are_refused() {
+        let opts = LearnOptions {
+            max_iterations: 0,
+            ..LearnOptions::default()
+        };
+        refused(&opts, &SedsTuning::default(), "max_iterations");
+    }
+
+    #[test]
+    fn preprocessing_settings_are_refused_naming_their_field() {
+        let cases: [(fn(&mut Preprocessing), &str); 5] = [
+            (|p| p.smoothing_window = 0, "preprocessing.smoothing_window"),
+            (|p| p.subsample = 0, "preprocessing.subsample"),
+            (
+                |p| p.trim_speed_fraction = 1.0,
+                "preprocessing.trim_speed_fraction",
+            ),
+            (
+                |p| p.trim_speed_fraction = f64::NAN,
+                "preprocessing.trim_speed_fraction",
+            ),
+            (
+                |p| p.train_demos = Some((3, 1)),
+                "preprocessing.train_demos",
+            ),
+        ];
+        for (edit, field) in cases {
+            let mut opts = LearnOptions::default();
+            edit(&mut opts.preprocessing);
+            refused(&opts, &SedsTuning::default(), field);
+        }
+    }
+
+    #[test]
+    fn tuning_settings_are_refused_naming_their_field() {
+        let cases: [(fn(&mut SedsTuning), &str); 10] = [
+            (|t| t.delta = 0.0, "tuning.delta"),
+            (|t| t.delta = f64::INFINITY, "tuning.delta"),
+            (|t| t.sigma_floor = -1.0, "tuning.sigma_floor"),
+            (|t| t.density_weight = f64::NAN, "tuning.density_weight"),
+            (|t| t.speed_weight_gamma = -0.5, "tuning.speed_weight_gamma"),
+            (|t| t.direction_weight = -1.0, "tuning.direction_weight"),
+            (|t| t.local_fit_weight = f64::NAN, "tuning.local_fit_weight"),
+            (|t| t.restarts = 0, "tuning.restarts"),
+            (|t| t.em_inits = 0, "tuning.em_inits"),
+            (|t| t.em_inits = MAX_EM_INITS + 1, "tuning.em_inits"),
+        ];
+        for (edit, field) in cases {
+            let mut tuning = SedsTuning::default();
+            edit(&mut tuning);
+            refused(&LearnOptions::default(), &tuning, field);
+        }
+    }
+
+    #[test]
+    fn the_defaults_pass_the_check() {
+        assert_eq!(LearnOptions::default().check(), Ok(()));
+        assert_eq!(SedsTuning::default().check(), Ok(()));
+    }
 }

@@ -21,7 +21,7 @@ pub mod seds_import;
 
 pub use demos::{load_demos, parse_demos, write_demos, DemoSet, Demonstration};
 pub use dtw::{dtw_distance, DtwScratch};
-pub use error::BehaviorError;
+pub use error::{BehaviorError, LearnConfigError};
 pub use gmr::Gmr;
 pub use learn::{
     learn, learn_tuned, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective,

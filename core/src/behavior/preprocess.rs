@@ -7,7 +7,7 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use super::demos::{DemoSet, Demonstration};
-use super::BehaviorError;
+use super::{BehaviorError, LearnConfigError};
 
 /// How the demonstrations were prepared before learning (recorded so a model can be
 /// reproduced and so evaluation can prepare test data the same way).
@@ -89,23 +89,34 @@ pub fn select(set: &DemoSet, range: Option<(usize, usize)>) -> Result<DemoSet, B
     })
 }
 
-/// Checks that the options make sense before any work is done.
-pub fn validate(p: &Preprocessing) -> Result<(), BehaviorError> {
-    let bad = |field: &str, reason: String| BehaviorError::InvalidOption {
-        field: field.into(),
-        reason,
-    };
+/// Checks that the options make sense before any work is done; fields are named as in
+/// [`LearnOptions`](super::LearnOptions) (`preprocessing.…`).
+pub fn validate(p: &Preprocessing) -> Result<(), LearnConfigError> {
     if p.smoothing_window == 0 {
-        return Err(bad("smoothing_window", "must be at least 1".into()));
+        return Err(LearnConfigError::new(
+            "preprocessing.smoothing_window",
+            "must be at least 1 (1 = no smoothing)",
+        ));
     }
     if p.subsample == 0 {
-        return Err(bad("subsample", "must be at least 1".into()));
+        return Err(LearnConfigError::new(
+            "preprocessing.subsample",
+            "must be at least 1 (1 = every sample)",
+        ));
     }
     if !(p.trim_speed_fraction.is_finite() && (0.0..1.0).contains(&p.trim_speed_fraction)) {
-        return Err(bad(
-            "trim_speed_fraction",
+        return Err(LearnConfigError::new(
+            "preprocessing.trim_speed_fraction",
             format!("must lie in [0, 1), got {}", p.trim_speed_fraction),
         ));
+    }
+    if let Some((first, last)) = p.train_demos {
+        if first > last {
+            return Err(LearnConfigError::new(
+                "preprocessing.train_demos",
+                format!("range {first}-{last} is empty (first index after last)"),
+            ));
+        }
     }
     Ok(())
 }

@@ -20,6 +20,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::params::MAX_COMPONENTS;
+use super::LearnConfigError;
 
 /// The regularisation of the SEDS fit, all in normalised units (positions and velocities
 /// divided by their RMS). The defaults were chosen on the LASA protocol; the LASA benchmark
@@ -58,6 +59,55 @@ pub struct SedsTuning {
     /// depends on the seed. Absent in older model files, which used k-means++.
     #[serde(default)]
     pub time_based_init: bool,
+}
+
+/// Most EM runs per K [`SedsTuning::check`] accepts: each costs a full EM, and beyond this
+/// the choice of K no longer changes (scikit-learn's n_init is 1 to 10 in practice).
+pub const MAX_EM_INITS: usize = 100;
+
+impl SedsTuning {
+    /// Refuses settings that cannot give a model, naming the field (`tuning.…`), before
+    /// any data is touched. Nothing is clamped: before this check, zero restarts or EM
+    /// runs silently became one.
+    pub fn check(&self) -> Result<(), LearnConfigError> {
+        if !(self.delta.is_finite() && self.delta > 0.0) {
+            return Err(LearnConfigError::new(
+                "tuning.delta",
+                format!(
+                    "the stability margin must be positive and finite, got {} (with 0, \
+                     A + Aᵀ may become singular and the finished model be refused as unstable)",
+                    self.delta
+                ),
+            ));
+        }
+        for (field, value) in [
+            ("tuning.sigma_floor", self.sigma_floor),
+            ("tuning.density_weight", self.density_weight),
+            ("tuning.speed_weight_gamma", self.speed_weight_gamma),
+            ("tuning.direction_weight", self.direction_weight),
+            ("tuning.local_fit_weight", self.local_fit_weight),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(LearnConfigError::new(
+                    field,
+                    format!("must be finite and ≥ 0, got {value}"),
+                ));
+            }
+        }
+        if self.restarts == 0 {
+            return Err(LearnConfigError::new(
+                "tuning.restarts",
+                "must be at least 1 (the first start is the BIC winner)",
+            ));
+        }
+        if !(1..=MAX_EM_INITS).contains(&self.em_inits) {
+            return Err(LearnConfigError::new(
+                "tuning.em_inits",
+                format!("must be in 1..={MAX_EM_INITS}, got {}", self.em_inits),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// Serde default of [`SedsTuning::em_inits`] for model files written before it existed.

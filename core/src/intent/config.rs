@@ -252,4 +252,18 @@ mod tests {
         let r: Result<PredictorConfig, _> = toml::from_str("[memory]\ncost = \"path-length\"\n");
         assert_eq!(r.map(|c| c.memory.cost).ok(), Some(MemoryCost::PathLength));
     }
+
+    #[test]
+    fn a_window_below_two_is_refused_by_the_check() {
+        for window in [0, 1, MAX_WINDOW + 1] {
+            let c = PredictorConfig {
+                window,
+                ..PredictorConfig::default()
+            };
+            match c.validate() {
+                Err(IntentError::InvalidConfig { field, .. }) => assert_eq!(field, "window"),
+                other => panic!("window {window}: {other:?}"),
+            }
+        }
+    }
 }

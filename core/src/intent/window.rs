@@ -5,6 +5,10 @@
 
 use glam::DVec3;
 
+use super::config::MAX_WINDOW;
+use super::error::invalid;
+use super::IntentError;
+
 /// One observation of the user's input: where the hand is and how it moves.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Observation {
@@ -26,9 +30,33 @@ pub struct Window {
 }
 
 impl Window {
-    /// A window of capacity `n` (at least 2; callers validate the config first).
+    /// A window of capacity `n`, refusing a size no predictor can use (field `window`):
+    /// below 2 there is no direction to compare, above [`MAX_WINDOW`] the allocation is
+    /// unbounded. The checked constructor for sizes that come from a user.
+    pub fn try_new(n: usize) -> Result<Self, IntentError> {
+        if !(2..=MAX_WINDOW).contains(&n) {
+            return Err(invalid(
+                "window",
+                format!("must be in 2..={MAX_WINDOW}, got {n}"),
+            ));
+        }
+        Ok(Self::new(n))
+    }
+
+    /// A window of capacity `n`, for a size already checked ([`PredictorConfig::validate`]
+    /// or [`Window::try_new`]).
+    ///
+    /// # Panics
+    ///
+    /// If `n < 2`. It used to be enlarged to 2 silently, which ran a different predictor
+    /// than the one configured; a size that comes from a user goes through the checks.
+    ///
+    /// [`PredictorConfig::validate`]: super::PredictorConfig::validate
     pub fn new(n: usize) -> Self {
-        let n = n.max(2);
+        assert!(
+            n >= 2,
+            "a window needs at least 2 observations, got {n} (check the config first)"
+        );
         Self {
             buf: vec![Observation::default(); n],
             head: 0,
@@ -124,5 +152,22 @@ mod tests {
         assert!(!w.is_full());
         w.clear();
         assert!(w.is_empty());
+    }
+
+    #[test]
+    fn sizes_no_predictor_can_use_are_refused_naming_the_window() {
+        for n in [0, 1, MAX_WINDOW + 1] {
+            match Window::try_new(n) {
+                Err(IntentError::InvalidConfig { field, .. }) => assert_eq!(field, "window"),
+                other => panic!("window {n}: {other:?}"),
+            }
+        }
+        assert_eq!(Window::try_new(2).map(|w| w.capacity()), Ok(2));
+    }
+
+    #[test]
+    #[should_panic(expected = "at least 2 observations")]
+    fn an_unchecked_window_of_one_is_a_bug_not_a_silent_two() {
+        let _ = Window::new(1);
     }
 }
