@@ -511,6 +511,9 @@ mod tests {
         assert_eq!(calls, 0, "the fit started before the settings were refused");
     }
 
+    /// An edit that makes a setting invalid, and the field the refusal must name.
+    type Case<T> = (fn(&mut T), &'static str);
+
     fn with(components: ComponentChoice) -> LearnOptions {
         LearnOptions {
             components,
@@ -559,7 +562,7 @@ mod tests {
 
     #[test]
     fn preprocessing_settings_are_refused_naming_their_field() {
-        let cases: [(fn(&mut Preprocessing), &str); 5] = [
+        let cases: [Case<Preprocessing>; 5] = [
             (|p| p.smoothing_window = 0, "preprocessing.smoothing_window"),
             (|p| p.subsample = 0, "preprocessing.subsample"),
             (
@@ -584,7 +587,7 @@ mod tests {
 
     #[test]
     fn tuning_settings_are_refused_naming_their_field() {
-        let cases: [(fn(&mut SedsTuning), &str); 10] = [
+        let cases: [Case<SedsTuning>; 10] = [
             (|t| t.delta = 0.0, "tuning.delta"),
             (|t| t.delta = f64::INFINITY, "tuning.delta"),
             (|t| t.sigma_floor = -1.0, "tuning.sigma_floor"),
