@@ -6,10 +6,24 @@ use std::io::Write;
 use std::path::Path;
 use std::time::{Duration, SystemTime};
 
-use anyhow::{anyhow, Context};
 use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
 use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::Histogram;
+
+/// A failure writing the log; the path is named in the message.
+#[derive(Debug, thiserror::Error)]
+pub enum HdrLogError {
+    #[error("{what} {path}")]
+    Io {
+        what: &'static str,
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// hdrhistogram's encoder errors implement `Debug` only, so they travel as text.
+    #[error("encoding the HDR log {path}: {detail}")]
+    Encode { path: String, detail: String },
+}
 
 /// Writes one interval histogram per `interval` of recorded latencies.
 pub struct HdrIntervalLog {
@@ -20,6 +34,7 @@ pub struct HdrIntervalLog {
     origin_ns: u64,
     start_ns: u64,
     tag: &'static str,
+    path: String,
 }
 
 impl HdrIntervalLog {
@@ -28,9 +43,13 @@ impl HdrIntervalLog {
         tag: &'static str,
         interval: Duration,
         now_ns: u64,
-    ) -> anyhow::Result<Self> {
-        let f = std::fs::File::create(path)
-            .with_context(|| format!("cannot create HDR log {}", path.display()))?;
+    ) -> Result<Self, HdrLogError> {
+        let shown = path.display().to_string();
+        let f = std::fs::File::create(path).map_err(|source| HdrLogError::Io {
+            what: "cannot create HDR log",
+            path: shown.clone(),
+            source,
+        })?;
         let mut file = std::io::BufWriter::new(f);
         let mut serializer = V2DeflateSerializer::new();
         {
@@ -40,10 +59,14 @@ impl HdrIntervalLog {
                 .with_base_time(SystemTime::now())
                 .with_max_value_divisor(1000.0);
             b.begin_log_with(&mut file, &mut serializer)
-                .context("writing the HDR log header")?;
+                .map_err(|e| HdrLogError::Encode {
+                    path: shown.clone(),
+                    detail: format!("header: {e:?}"),
+                })?;
         }
+        // Constant bounds within hdrhistogram's limits: creation cannot fail.
         let current = Histogram::new_with_bounds(1, 60_000_000_000, 3)
-            .map_err(|e| anyhow!("histogram: {e:?}"))?;
+            .unwrap_or_else(|_| unreachable!("constant histogram bounds are valid"));
         Ok(Self {
             file,
             serializer,
@@ -52,11 +75,12 @@ impl HdrIntervalLog {
             origin_ns: now_ns,
             start_ns: now_ns,
             tag,
+            path: shown,
         })
     }
 
     /// Records one value, closing the interval first when it is over.
-    pub fn record(&mut self, ns: u64, now_ns: u64) -> anyhow::Result<()> {
+    pub fn record(&mut self, ns: u64, now_ns: u64) -> Result<(), HdrLogError> {
         if now_ns >= self.start_ns + self.interval_ns {
             self.flush_interval(now_ns)?;
         }
@@ -64,23 +88,34 @@ impl HdrIntervalLog {
         Ok(())
     }
 
-    fn flush_interval(&mut self, now_ns: u64) -> anyhow::Result<()> {
+    fn flush_interval(&mut self, now_ns: u64) -> Result<(), HdrLogError> {
+        let encode = |detail: String| HdrLogError::Encode {
+            path: self.path.clone(),
+            detail,
+        };
         if !self.current.is_empty() {
             let mut buf = Vec::new();
             {
                 let mut w = IntervalLogWriterBuilder::new()
                     .with_max_value_divisor(1000.0)
                     .begin_log_with(&mut buf, &mut self.serializer)
-                    .context("HDR log")?;
+                    .map_err(|e| encode(format!("{e:?}")))?;
                 w.write_histogram(
                     &self.current,
                     Duration::from_nanos(self.start_ns - self.origin_ns),
                     Duration::from_nanos(now_ns - self.start_ns),
                     Tag::new(self.tag),
                 )
-                .map_err(|e| anyhow!("writing an HDR interval: {e:?}"))?;
+                .map_err(|e| encode(format!("interval: {e:?}")))?;
             }
-            self.file.write_all(&buf).context("writing the HDR log")?;
+            let path = &self.path;
+            self.file
+                .write_all(&buf)
+                .map_err(|source| HdrLogError::Io {
+                    what: "writing the HDR log",
+                    path: path.clone(),
+                    source,
+                })?;
             self.current.reset();
         }
         self.start_ns = now_ns;
@@ -88,9 +123,14 @@ impl HdrIntervalLog {
     }
 
     /// Writes the last interval and flushes the file.
-    pub fn finish(mut self, now_ns: u64) -> anyhow::Result<()> {
+    pub fn finish(mut self, now_ns: u64) -> Result<(), HdrLogError> {
         self.flush_interval(now_ns)?;
-        self.file.flush().context("flushing the HDR log")
+        let path = self.path.clone();
+        self.file.flush().map_err(|source| HdrLogError::Io {
+            what: "flushing the HDR log",
+            path,
+            source,
+        })
     }
 }
 

@@ -109,7 +109,7 @@ impl ActuateStage {
             .as_deref()
             .map(|p| {
                 HdrIntervalLog::create(p, "end_to_end", Duration::from_secs(1), monotonic_ns())
-                    .map_err(|e| StageError::Refused(format!("{e:#}")))
+                    .map_err(|e| StageError::Refused(e.to_string()))
             })
             .transpose()?;
         Ok(Self {
@@ -142,7 +142,7 @@ impl ActuateStage {
         let now = ctx.now_ns;
         if let Some(h) = self.hdr.as_mut() {
             h.record(now - cmd.stamp_ns.min(now), now)
-                .map_err(|e| StageError::Refused(format!("{e:#}")))?;
+                .map_err(|e| StageError::Refused(e.to_string()))?;
         }
         ctx.report.first_seq.get_or_insert(cmd.seq);
         ctx.report.note_goal(cmd.seq, cmd.goal_id);
@@ -259,7 +259,7 @@ impl Stage for ActuateStage {
         }
         if let Some(h) = self.hdr.take() {
             h.finish(monotonic_ns())
-                .map_err(|e| StageError::Refused(format!("{e:#}")))?;
+                .map_err(|e| StageError::Refused(e.to_string()))?;
         }
         report.final_position = Some(self.arm.position);
         Ok(())

@@ -54,9 +54,16 @@ impl Ports {
         super::cleanup::quiet();
         let names = ServiceNames::new(prefix)
             .map_err(|e| TransportError::Setup(format!("invalid pipeline prefix: {e}")))?;
-        let node_name: NodeName = names.node(role).as_str().try_into().map_err(|e| {
-            TransportError::Setup(format!("invalid node name {:?}: {e:?}", names.node(role)))
-        })?;
+        let node_name: NodeName =
+            names
+                .node(role)
+                .as_str()
+                .try_into()
+                .map_err(|e| TransportError::Open {
+                    what: "a node named",
+                    topic: names.node(role),
+                    source: source(e),
+                })?;
         let node = NodeBuilder::new()
             .name(&node_name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -82,9 +89,11 @@ impl Ports {
 
     fn service_name(&self, topic: Topic) -> Result<ServiceName, TransportError> {
         let name = self.names.of(topic);
-        name.as_str()
-            .try_into()
-            .map_err(|e| TransportError::Setup(format!("invalid service name {name:?}: {e:?}")))
+        name.as_str().try_into().map_err(|e| TransportError::Open {
+            what: "a service named",
+            topic: name.clone(),
+            source: source(e),
+        })
     }
 
     fn pubsub<T: Debug + ZeroCopySend>(
