@@ -100,6 +100,9 @@ struct Connection {
     buf: Box<[u8]>,
     len: usize,
     ended: bool,
+    /// The last read found the socket empty, and the runner has not slept since: another
+    /// read now would only cost a syscall (anything arriving meanwhile wakes the next wait).
+    drained: bool,
 }
 
 /// Read buffer per connection: many frames, so a burst is taken in one read.
@@ -113,6 +116,7 @@ impl Connection {
             buf: vec![0u8; BUF].into_boxed_slice(),
             len: 0,
             ended: false,
+            drained: false,
         }
     }
 
@@ -163,9 +167,15 @@ impl Connection {
                     }
                 }
                 // Less than asked for: the socket had no more.
-                Ok(n) if filled + n < BUF => return Ok(()),
+                Ok(n) if filled + n < BUF => {
+                    self.drained = true;
+                    return Ok(());
+                }
                 Ok(_) => {}
-                Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(()),
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
+                    self.drained = true;
+                    return Ok(());
+                }
                 Err(e) => return Err(err(e)),
             }
         }
@@ -242,7 +252,7 @@ impl Transport for SocketTransport {
     fn receive(&mut self, input: PortId) -> Result<Received, TransportError> {
         let (c, topic) = self.inputs[input];
         let conn = &mut self.connections[c];
-        if conn.queue(topic).is_empty() {
+        if conn.queue(topic).is_empty() && !conn.drained {
             conn.pump(topic)?;
         }
         Ok(match conn.queue(topic).pop_front() {
@@ -270,6 +280,10 @@ impl Transport for SocketTransport {
     }
 
     fn wait(&mut self, input: PortId, timeout: Duration) -> Result<(), TransportError> {
+        // After any sleep every connection is read again.
+        for conn in &mut self.connections {
+            conn.drained = false;
+        }
         let (c, topic) = self.inputs[input];
         let conn = &mut self.connections[c];
         if conn.ended || !conn.queue(topic).is_empty() {
@@ -313,6 +327,9 @@ mod tests {
             Received::Msg(Msg::Goals(_))
         ));
         assert_eq!(t.receive(poses).unwrap(), Received::Msg(Msg::Pose(pose)));
+        // Read dry until the runner sleeps; the end shows after the wait.
+        assert_eq!(t.receive(poses).unwrap(), Received::Empty);
+        t.wait(poses, Duration::from_millis(10)).unwrap();
         assert_eq!(t.receive(poses).unwrap(), Received::Closed);
         assert_eq!(t.receive(goals).unwrap(), Received::Closed);
     }

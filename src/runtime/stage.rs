@@ -267,3 +267,52 @@ pub trait Stage {
         Ok(())
     }
 }
+
+/// What a stage's step did, for unit tests of a stage without a runner or transport: owns
+/// what a [`Ctx`] borrows and hands one out per call.
+pub struct StepHarness {
+    pub report: ServiceReport,
+    pub sent: Vec<(usize, Msg)>,
+    outbox: Vec<Action>,
+    bad: BadInput,
+    finished: bool,
+}
+
+impl StepHarness {
+    pub fn new(role: &'static str) -> Self {
+        Self {
+            report: ServiceReport::new(role),
+            sent: Vec::new(),
+            outbox: Vec::new(),
+            bad: BadInput::capturing(role),
+            finished: false,
+        }
+    }
+
+    /// Calls `f` with a context at `now_ns`; what it queued to send lands in [`Self::sent`].
+    pub fn at<R>(&mut self, now_ns: u64, f: impl FnOnce(&mut Ctx) -> R) -> R {
+        let mut ctx = Ctx {
+            now_ns,
+            report: &mut self.report,
+            outbox: &mut self.outbox,
+            bad: &mut self.bad,
+            finished: &mut self.finished,
+        };
+        let r = f(&mut ctx);
+        for a in self.outbox.drain(..) {
+            if let Action::Send(o, m) = a {
+                self.sent.push((o, m));
+            }
+        }
+        r
+    }
+
+    /// The count of one kind of noted input.
+    pub fn noted(&self, kind: IssueKind) -> u64 {
+        self.bad.count(kind)
+    }
+
+    pub fn finished(&self) -> bool {
+        self.finished
+    }
+}

@@ -294,3 +294,59 @@ mod tests {
         assert_eq!(a.velocity, [0.0; 3]);
     }
 }
+
+#[cfg(test)]
+mod stage_tests {
+    use super::*;
+    use crate::runtime::stage::StepHarness;
+
+    #[test]
+    fn commands_move_the_arm_and_silence_holds_it() {
+        let cfg = PipelineConfig::default();
+        let mut a = ActuateStage::new(&cfg).unwrap();
+        let mut h = StepHarness::new("actuate");
+        h.at(0, |c| a.start(c)).unwrap();
+        let cmd = Command {
+            seq: 3,
+            stamp_ns: 1,
+            velocity: [0.1, 0.0, 0.0],
+            ..Command::default()
+        };
+        let msg = Msg::Command(cmd);
+        assert!(h.at(10, |c| a.screen(COMMANDS, &msg, c)));
+        h.at(10, |c| a.on_message(COMMANDS, &msg, c)).unwrap();
+        assert_eq!(h.report.sent, 1);
+        h.at(10 + a.timeout_ns + 1, |c| a.on_deadline(COMMANDS, c))
+            .unwrap();
+        assert_eq!(h.report.safe_stops, 1);
+        assert_eq!(a.arm.velocity, [0.0; 3]);
+        let moved = a.arm.position[0];
+        assert!(moved > 0.0, "{moved}");
+        // Held: a second deadline does nothing; the state is republished once per timeout.
+        h.at(20 + a.timeout_ns, |c| a.on_deadline(COMMANDS, c))
+            .unwrap();
+        assert_eq!(h.report.safe_stops, 1);
+        let before = h.sent.len();
+        h.at(20 + 3 * a.timeout_ns, |c| a.process(c)).unwrap();
+        assert_eq!(h.sent.len(), before + 1);
+    }
+
+    #[test]
+    fn a_command_above_the_speed_limit_is_refused_by_name() {
+        let cfg = PipelineConfig::default();
+        let mut a = ActuateStage::new(&cfg).unwrap();
+        let mut h = StepHarness::new("actuate");
+        let msg = Msg::Command(Command {
+            velocity: [10.0, 0.0, 0.0],
+            ..Command::default()
+        });
+        assert!(!h.at(0, |c| a.screen(COMMANDS, &msg, c)));
+        assert_eq!(h.report.invalid, 1);
+        assert!(h
+            .report
+            .first_invalid
+            .as_deref()
+            .is_some_and(|r| r.contains("assist.speed_limit")));
+        assert_eq!(h.noted(IssueKind::SpeedLimit), 1);
+    }
+}

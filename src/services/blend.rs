@@ -210,3 +210,156 @@ impl Stage for BlendStage {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runtime::stage::StepHarness;
+    use ipc_types::{GoalSet, HandPose};
+
+    const MS: u64 = 1_000_000;
+
+    fn stage() -> BlendStage {
+        BlendStage::new(&PipelineConfig {
+            rate_hz: 100.0,
+            ..PipelineConfig::default()
+        })
+    }
+
+    fn pose(seq: u64, x: f64) -> Msg {
+        Msg::Pose(HandPose {
+            seq,
+            stamp_ns: 1_000 * MS + seq * 10 * MS,
+            position: [x, 0.0, 0.0],
+            ..HandPose::default()
+        })
+    }
+
+    fn goals() -> GoalSet {
+        GoalSet::from_positions(7, &[[0.2, 0.0, 0.1], [-0.2, 0.0, 0.1]]).unwrap()
+    }
+
+    fn intent_for(seq: u64, set: &GoalSet) -> Intent {
+        Intent {
+            seq,
+            stamp_ns: 1_000 * MS + seq * 10 * MS,
+            goal_set_version: set.version,
+            count: 2,
+            best: 0,
+            confidence: 1.0,
+            probabilities: {
+                let mut p = [0.0; ipc_types::MAX_GOALS];
+                p[0] = 1.0;
+                p
+            },
+            planned_velocity: [0.1, 0.0, 0.0],
+            ..Intent::default()
+        }
+    }
+
+    fn commands(h: &StepHarness) -> Vec<Command> {
+        h.sent
+            .iter()
+            .filter_map(|(_, m)| match m {
+                Msg::Command(c) => Some(*c),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_pose_waits_for_its_intent_and_is_then_blended() {
+        let (mut b, mut h) = (stage(), StepHarness::new("blend"));
+        let set = goals();
+        let t = 1_000 * MS;
+        h.at(t, |c| b.on_message(GOALS, &Msg::Goals(set), c))
+            .unwrap();
+        h.at(t, |c| {
+            b.on_message(INTENTS, &Msg::Intent(intent_for(0, &set)), c)
+        })
+        .unwrap();
+        h.at(t, |c| b.on_message(POSES, &pose(0, 0.0), c)).unwrap();
+        h.at(t, |c| b.on_message(POSES, &pose(1, 0.001), c))
+            .unwrap();
+        // Pose 0 was superseded by pose 1 with its intent in: answered, assisted.
+        let c = commands(&h);
+        assert_eq!(c.len(), 1);
+        assert_eq!(
+            c[0].flags & command_flags::ASSISTED,
+            command_flags::ASSISTED
+        );
+        // Pose 1 waits; its intent comes; the round answers it.
+        h.at(t + MS, |c| {
+            b.on_message(INTENTS, &Msg::Intent(intent_for(1, &set)), c)
+        })
+        .unwrap();
+        h.at(t + MS, |c| b.process(c)).unwrap();
+        let c = commands(&h);
+        assert_eq!(c.len(), 2);
+        assert_eq!(c[1].seq, 1);
+        assert_eq!(c[1].flags & command_flags::INTENT_STALE, 0);
+    }
+
+    #[test]
+    fn without_infer_a_pose_passes_through_at_once_and_late_ones_go_stale() {
+        let (mut b, mut h) = (stage(), StepHarness::new("blend"));
+        let t = 1_000 * MS;
+        // No intent ever came: infer counts as gone, the pose is answered in the round.
+        h.at(t, |c| b.on_message(POSES, &pose(0, 0.0), c)).unwrap();
+        h.at(t, |c| b.process(c)).unwrap();
+        let c = commands(&h);
+        assert_eq!(c.len(), 1);
+        assert_ne!(c[0].flags & command_flags::INTENT_STALE, 0);
+        // Infer alive, the intent does not come: stale once the intent age has passed.
+        let set = goals();
+        h.at(t, |c| b.on_message(GOALS, &Msg::Goals(set), c))
+            .unwrap();
+        h.at(t, |c| {
+            b.on_message(INTENTS, &Msg::Intent(intent_for(0, &set)), c)
+        })
+        .unwrap();
+        h.at(t, |c| b.on_message(POSES, &pose(1, 0.001), c))
+            .unwrap();
+        h.at(t + MS, |c| b.process(c)).unwrap();
+        assert_eq!(commands(&h).len(), 1, "still within the intent age");
+        let late = b.step.deadline_ns(&b.pending.unwrap()) + 1;
+        h.at(late, |c| b.process(c)).unwrap();
+        let c = commands(&h);
+        assert_eq!(c.len(), 2);
+        assert_ne!(c[1].flags & command_flags::INTENT_STALE, 0);
+        // The intents' deadline says infer is gone: the wait moves to the poses.
+        assert_eq!(b.wait_for(late).input, Some(INTENTS));
+        h.at(late, |c| b.on_deadline(INTENTS, c)).unwrap();
+        assert_eq!(b.wait_for(late).input, Some(POSES));
+    }
+
+    #[test]
+    fn an_infer_without_goals_gets_the_kept_set_again() {
+        let (mut b, mut h) = (stage(), StepHarness::new("blend"));
+        let set = goals();
+        let t = 1_000 * MS;
+        h.at(t, |c| b.on_message(GOALS, &Msg::Goals(set), c))
+            .unwrap();
+        let no_goals = Intent {
+            flags: ipc_types::intent_flags::NO_GOALS,
+            ..intent_for(0, &set)
+        };
+        for i in 0..5 {
+            h.at(t + i * MS, |c| {
+                b.on_message(INTENTS, &Msg::Intent(no_goals), c)
+            })
+            .unwrap();
+        }
+        let republished: Vec<_> = h
+            .sent
+            .iter()
+            .filter(|(o, m)| *o == OUT_GOALS && matches!(m, Msg::Goals(g) if *g == set))
+            .collect();
+        assert_eq!(republished.len(), 1, "rate-limited to one per 20 ms");
+        assert_eq!(h.report.goals_republished, 1);
+        // A copy of the same set coming back changes nothing.
+        h.at(t, |c| b.on_message(GOALS, &Msg::Goals(set), c))
+            .unwrap();
+        assert_eq!(h.noted(IssueKind::GoalSetChanged), 0);
+    }
+}

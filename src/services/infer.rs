@@ -107,3 +107,70 @@ impl Stage for InferStage {
         WaitFor::input(POSES)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runtime::stage::StepHarness;
+    use ipc_types::{GoalSet, HandPose};
+    use std::sync::Arc;
+
+    fn stage() -> InferStage {
+        let cfg = PipelineConfig::default();
+        let gmr = Arc::new(super::super::defaults::model().unwrap().gmr().clone());
+        let (pred, code) = super::super::predictor::build(&cfg.infer, gmr.clone()).unwrap();
+        let step = InferStep::new(pred, gmr, cfg.assist, 20, code, cfg.period_ns());
+        InferStage::new(&cfg, step)
+    }
+
+    fn pose(seq: u64) -> Msg {
+        Msg::Pose(HandPose {
+            seq,
+            stamp_ns: 1_000_000_000 + seq * 20_000_000,
+            position: [0.01 * seq as f64, 0.0, 0.1],
+            ..HandPose::default()
+        })
+    }
+
+    fn intents(h: &StepHarness) -> Vec<ipc_types::Intent> {
+        h.sent
+            .iter()
+            .filter_map(|(_, m)| match m {
+                Msg::Intent(i) => Some(*i),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn without_a_goal_set_intents_say_so_and_it_is_noted() {
+        let (mut s, mut h) = (stage(), StepHarness::new("infer"));
+        h.at(0, |c| s.on_message(POSES, &pose(0), c)).unwrap();
+        assert!(h.at(0, |c| s.process(c)).unwrap());
+        let i = intents(&h);
+        assert_eq!(i.len(), 1);
+        assert_ne!(i[0].flags & intent_flags::NO_GOALS, 0);
+        assert_eq!(h.noted(IssueKind::NoGoalSet), 1);
+    }
+
+    #[test]
+    fn on_overrun_every_pose_is_observed_and_the_newest_inferred() {
+        let (mut s, mut h) = (stage(), StepHarness::new("infer"));
+        let set = GoalSet::from_positions(1, &[[0.2, 0.0, 0.1], [-0.2, 0.0, 0.1]]).unwrap();
+        h.at(0, |c| s.on_message(GOALS, &Msg::Goals(set), c))
+            .unwrap();
+        for seq in 0..3 {
+            h.at(0, |c| s.on_message(POSES, &pose(seq), c)).unwrap();
+        }
+        assert!(h.at(0, |c| s.process(c)).unwrap());
+        assert!(
+            !h.at(0, |c| s.process(c)).unwrap(),
+            "nothing new, nothing inferred"
+        );
+        let i = intents(&h);
+        assert_eq!(i.len(), 1);
+        assert_eq!(i[0].seq, 2);
+        assert_ne!(i[0].flags & intent_flags::SKIPPED_POSES, 0);
+        assert_eq!((h.report.sent, h.report.skipped), (1, 2));
+    }
+}

@@ -68,8 +68,10 @@ impl Ports {
             .name(&node_name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()
-            .map_err(|e| {
-                TransportError::Setup(format!("cannot create iceoryx2 node {node_name}: {e}"))
+            .map_err(|e| TransportError::Open {
+                what: "the iceoryx2 node",
+                topic: node_name.to_string(),
+                source: source(e),
             })?;
         Ok(Self {
             node,
