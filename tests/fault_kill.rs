@@ -11,7 +11,6 @@ use std::time::Duration;
 
 use common::*;
 use ipc_types::{command_flags, Command, Topic};
-use shared_intent::services::cleanup;
 use shared_intent::services::clock::monotonic_ns;
 use shared_intent::services::ports::Ports;
 use shared_intent::services::PipelineConfig;
@@ -123,7 +122,7 @@ impl Rig {
     }
 
     fn dead_nodes(&self) -> Vec<String> {
-        cleanup::dead_nodes(&self.prefix)
+        dead_nodes(&self.prefix)
     }
 }
 
@@ -387,6 +386,6 @@ fn after_everything_crashed_a_fresh_run_needs_no_manual_cleanup() {
     assert!(!rig.dead_nodes().is_empty(), "the crash left no dead node?");
 
     brief_run(&rig.prefix);
-    let left = cleanup::remaining(&rig.prefix);
+    let left = left_behind(&rig.prefix);
     assert!(left.is_empty(), "left behind: {left:?}");
 }

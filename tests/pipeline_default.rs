@@ -33,7 +33,8 @@ fn default_run_follows_the_change_of_mind() {
         "the prediction followed the first change of mind: {p}"
     );
     assert!(p["accuracy"].as_f64().unwrap_or(0.0) > 0.6, "{p}");
-    assert!(shared_intent::services::cleanup::remaining(&prefix).is_empty());
+    let left = left_behind(&prefix);
+    assert!(left.is_empty(), "left behind: {left:?}");
 }
 
 #[test]

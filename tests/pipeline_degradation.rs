@@ -107,7 +107,7 @@ fn actuator_stops_safely_when_commands_stop() {
     let next = Proc::start("actuate", &["--prefix", &prefix, "--quiet"]);
     std::thread::sleep(Duration::from_millis(300));
     assert!(next.stop().success());
-    let left = shared_intent::services::cleanup::remaining(&prefix);
+    let left = left_behind(&prefix);
     assert!(left.is_empty(), "left behind after a crash: {left:?}");
 }
 

@@ -10,7 +10,6 @@ use std::time::Duration;
 
 use common::*;
 use ipc_types::command_flags;
-use shared_intent::services::cleanup;
 
 const A: [f64; 3] = [0.3, 0.1, 0.0];
 const B: [f64; 3] = [-0.3, 0.1, 0.0];
@@ -78,7 +77,7 @@ impl Scene {
 }
 
 fn assert_no_resources(prefix: &str) {
-    let left = cleanup::remaining(prefix);
+    let left = left_behind(prefix);
     assert!(left.is_empty(), "left behind: {left:?}");
 }
 

@@ -1,9 +1,18 @@
 //! Helpers for the pipeline integration tests: real service processes of the built binary
-//! over real shared memory, each test under its own prefix so tests run in parallel.
+//! over real shared memory, each test under its own prefix. Pipelines never overlap: every
+//! test that starts services holds the [`pipeline_lock`] (a [`Proc`] takes it itself), so
+//! tests in one binary and test binaries run side by side take turns. Run as root, every
+//! service spins at SCHED_FIFO; two pipelines at once on two cores would starve each other
+//! and turn every wall-clock bound into a coin toss.
+//!
+//! Tests needing something outside the repository ask [`peers`] for it (the one skip
+//! policy: fail under CI, skip loudly elsewhere); the resources a prefix left behind are
+//! listed by [`left_behind`], which fails when it cannot list.
 
 #![allow(dead_code)]
 
 pub mod hardening;
+pub mod peers;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -24,14 +33,74 @@ pub fn unique_prefix(name: &str) -> String {
     )
 }
 
-/// A started service; killed on drop if still running.
+/// Holds the machine-wide pipeline lock: an exclusive `flock` on a file in the system temp
+/// dir. Each guard opens the file itself, so the lock excludes other threads of this test
+/// binary as well as other processes; it is released when the last holder on this thread
+/// drops (see [`pipeline_lock`]).
+pub struct PipelineLock {
+    _file: std::fs::File,
+}
+
+/// The lock file every test binary of every checkout on the machine shares.
+pub fn pipeline_lock_path() -> PathBuf {
+    std::env::temp_dir().join("shared-intent-test-pipelines.lock")
+}
+
+thread_local! {
+    static HELD: std::cell::RefCell<std::sync::Weak<PipelineLock>> =
+        const { std::cell::RefCell::new(std::sync::Weak::new()) };
+}
+
+/// Waits until no other test runs a pipeline, then holds the lock until the returned guard
+/// (and every other guard this thread took meanwhile) is dropped. Re-entrant on one thread:
+/// a test holding it can start any number of [`Proc`]s.
+pub fn pipeline_lock() -> std::sync::Arc<PipelineLock> {
+    use std::os::fd::AsRawFd;
+    if let Some(held) = HELD.with(|h| h.borrow().upgrade()) {
+        return held;
+    }
+    let path = pipeline_lock_path();
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .or_else(|_| std::fs::File::open(&path))
+        .unwrap_or_else(|e| panic!("cannot open the pipeline lock {}: {e}", path.display()));
+    // Anyone may take the lock, whoever created the file.
+    let _ = std::fs::set_permissions(
+        &path,
+        std::os::unix::fs::PermissionsExt::from_mode(0o666),
+    );
+    loop {
+        // SAFETY: flock on a descriptor we own.
+        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX) } == 0 {
+            break;
+        }
+        let e = std::io::Error::last_os_error();
+        assert_eq!(
+            e.kind(),
+            std::io::ErrorKind::Interrupted,
+            "flock {}: {e}",
+            path.display()
+        );
+    }
+    let lock = std::sync::Arc::new(PipelineLock { _file: file });
+    HELD.with(|h| *h.borrow_mut() = std::sync::Arc::downgrade(&lock));
+    lock
+}
+
+/// A started service; killed on drop if still running. Holds the pipeline lock.
 pub struct Proc {
     pub role: String,
     pub child: Child,
+    _lock: std::sync::Arc<PipelineLock>,
 }
 
 impl Proc {
     pub fn start(role: &str, args: &[&str]) -> Self {
+        let lock = pipeline_lock();
         let child = Command::new(EXE)
             .arg(role)
             .args(args)
@@ -42,6 +111,7 @@ impl Proc {
         Self {
             role: role.into(),
             child,
+            _lock: lock,
         }
     }
 
@@ -212,6 +282,7 @@ pub fn two_component_gmr() -> std::sync::Arc<shared_intent::behavior::Gmr> {
 /// A one-second `run --json` under `prefix`: it must succeed and deliver commands (a fresh
 /// pipeline after whatever the test left behind). Returns the report.
 pub fn brief_run(prefix: &str) -> serde_json::Value {
+    let _pipeline = pipeline_lock();
     let out = Command::new(EXE)
         .args(["run", "--prefix", prefix, "--duration", "1", "--json"])
         .output()
@@ -225,4 +296,74 @@ pub fn brief_run(prefix: &str) -> serde_json::Value {
         "{report}"
     );
     report
+}
+
+/// Nodes (alive or dead) and services whose names start with `prefix/`, as iceoryx2 lists
+/// them under `config`; an error if either list cannot be read, so that "nothing left" is never claimed on a failed
+/// look.
+pub fn left_behind_in(
+    config: &iceoryx2::config::Config,
+    prefix: &str,
+) -> Result<Vec<String>, String> {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
+    let start = format!("{prefix}/");
+    let mut out = Vec::new();
+    Node::<ipc::Service>::list(config, |state| {
+        let details = match &state {
+            NodeState::Alive(v) => v.details().clone(),
+            NodeState::Dead(v) => v.details().clone(),
+            // Another user's node, or one being created or removed this instant: its name
+            // cannot be read, so it cannot be ours to account for.
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => None,
+        };
+        if let Some(d) = details {
+            let name = d.name().as_str().to_string();
+            if name.starts_with(&start) {
+                out.push(format!("node {name}"));
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| format!("cannot list the iceoryx2 nodes: {e:?}"))?;
+    <ipc::Service as iceoryx2::service::Service>::list(config, |details| {
+        let name = details.static_details.name().as_str().to_string();
+        if name.starts_with(&start) {
+            out.push(format!("service {name}"));
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| format!("cannot list the iceoryx2 services: {e:?}"))?;
+    Ok(out)
+}
+
+/// What the pipeline under `prefix` left behind (global iceoryx2 config); panics when the
+/// lists cannot be read.
+pub fn left_behind(prefix: &str) -> Vec<String> {
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    left_behind_in(iceoryx2::config::Config::global_config(), prefix)
+        .unwrap_or_else(|e| panic!("cannot check what {prefix} left behind: {e}"))
+}
+
+/// Nodes under `prefix/` whose process died and whose resources nobody removed; panics when
+/// the node list cannot be read.
+pub fn dead_nodes(prefix: &str) -> Vec<String> {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
+    set_log_level_from_env_or(LogLevel::Error);
+    let start = format!("{prefix}/");
+    let mut out = Vec::new();
+    Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = &state {
+            if let Some(d) = view.details() {
+                let name = d.name().as_str();
+                if name.starts_with(&start) {
+                    out.push(name.to_string());
+                }
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .unwrap_or_else(|e| panic!("cannot list the iceoryx2 nodes: {e:?}"));
+    out
 }

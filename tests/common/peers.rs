@@ -1,0 +1,194 @@
+//! The one skip policy of the test suite. A test that needs something outside the repository
+//! (a "peer": Python with the iceoryx2 binding, numpy, `setpriv`, root, a C compiler, the
+//! shared LASA data) asks [`require_peer`] for it:
+//!
+//! * under CI (the environment variable `CI` set to anything but "", "0" or "false") a missing
+//!   peer FAILS the test, naming what is missing and how to provide it: a green CI run has
+//!   run every test;
+//! * elsewhere the test skips, loudly: the message goes straight to the terminal (libtest
+//!   does not capture it, so it shows on a pass too) and a line is appended to
+//!   `<target dir>/test-skips.txt`, which `.ci/run` prints at the end.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+/// Whether this run is CI's, where nothing may be skipped.
+pub fn under_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| !matches!(v.trim(), "" | "0" | "false" | "FALSE" | "False"))
+}
+
+/// The cargo target directory of this build (the test binaries' `<target>/<profile>/deps/..`).
+pub fn target_dir() -> PathBuf {
+    let exe = Path::new(super::EXE);
+    exe.parent()
+        .and_then(Path::parent)
+        .map(Path::to_path_buf)
+        .unwrap_or_else(std::env::temp_dir)
+}
+
+/// Where skipped tests are listed, one line each.
+pub fn skips_file() -> PathBuf {
+    target_dir().join("test-skips.txt")
+}
+
+/// `probe` found the peer (`Ok`) or says why not (`Err`). Returns the peer, or `None` to skip
+/// (outside CI only; under CI a missing peer panics). `what` names the peer, `how_to_get` how
+/// to provide it.
+pub fn require_peer<T>(what: &str, how_to_get: &str, probe: Result<T, String>) -> Option<T> {
+    let why = match probe {
+        Ok(t) => return Some(t),
+        Err(why) => why,
+    };
+    let test = std::thread::current()
+        .name()
+        .unwrap_or("<unnamed test>")
+        .to_string();
+    let binary = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .unwrap_or_default();
+    let binary = binary.rsplit_once('-').map_or(binary.as_str(), |(b, _)| b);
+    if under_ci() {
+        panic!(
+            "missing test peer: {what} ({why}). Provide it: {how_to_get}. \
+             CI (the CI environment variable is set) runs every test, so this fails instead \
+             of skipping."
+        );
+    }
+    let line = format!("SKIPPED {binary}::{test}: {what} is missing ({why}); to run it: {how_to_get}\n");
+    // Straight to the terminal, past libtest's capture: a skip must be seen on a pass too.
+    let _ = std::io::stderr().write_all(line.as_bytes());
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(skips_file())
+    {
+        let _ = f.write_all(line.as_bytes());
+    }
+    None
+}
+
+/// The Python to use: `SHARED_INTENT_PYTHON`, else `python3`.
+pub fn python_candidate() -> String {
+    std::env::var("SHARED_INTENT_PYTHON").unwrap_or_else(|_| "python3".into())
+}
+
+/// A Python that can import numpy.
+pub fn python_with_numpy() -> Option<String> {
+    let py = python_candidate();
+    require_peer(
+        "Python with numpy",
+        "set SHARED_INTENT_PYTHON to a Python with numpy, e.g. \
+         `python3 -m venv V && V/bin/pip install iceoryx2==0.10.0 numpy` \
+         (`bash .ci/run` does this)",
+        python_probe(&py, "import numpy"),
+    )
+}
+
+/// A Python with the official iceoryx2 binding at the version matching the crate (0.10.0).
+/// Only `SHARED_INTENT_PYTHON` is considered: a system Python with some other iceoryx2 would
+/// test the wrong binding.
+pub fn python_with_iceoryx2() -> Option<String> {
+    let probe = match std::env::var("SHARED_INTENT_PYTHON") {
+        Err(_) => Err("SHARED_INTENT_PYTHON is not set".to_string()),
+        Ok(py) => python_probe(
+            &py,
+            "import importlib.metadata as m, iceoryx2\n\
+             v = m.version('iceoryx2')\n\
+             assert v == '0.10.0', 'iceoryx2 ' + v + ' installed, 0.10.0 needed'",
+        ),
+    };
+    require_peer(
+        "Python with iceoryx2==0.10.0",
+        "set SHARED_INTENT_PYTHON to a Python with it, e.g. \
+         `python3 -m venv V && V/bin/pip install iceoryx2==0.10.0 numpy` \
+         (`bash .ci/run` does this)",
+        probe,
+    )
+}
+
+/// Runs `code` with `py`; Ok(py) if it exits 0, else why not.
+fn python_probe(py: &str, code: &str) -> Result<String, String> {
+    match Command::new(py)
+        .args(["-c", code])
+        .stdin(Stdio::null())
+        .output()
+    {
+        Err(e) => Err(format!("cannot run {py}: {e}")),
+        Ok(o) if o.status.success() => Ok(py.to_string()),
+        Ok(o) => {
+            let err = String::from_utf8_lossy(&o.stderr);
+            let last = err.lines().last().unwrap_or("").trim().to_string();
+            Err(format!("{py}: {last}"))
+        }
+    }
+}
+
+/// `setpriv` from util-linux, to drop capabilities.
+pub fn setpriv() -> Option<()> {
+    let probe = match Command::new("setpriv")
+        .arg("--version")
+        .stdin(Stdio::null())
+        .output()
+    {
+        Ok(o) if o.status.success() => Ok(()),
+        Ok(o) => Err(format!("setpriv --version exited with {}", o.status)),
+        Err(e) => Err(format!("cannot run setpriv: {e}")),
+    };
+    require_peer(
+        "setpriv (util-linux)",
+        "install util-linux (`apt-get install util-linux`)",
+        probe,
+    )
+}
+
+/// Root, to run processes as another user.
+pub fn root() -> Option<()> {
+    // SAFETY: geteuid has no preconditions.
+    let uid = unsafe { libc::geteuid() };
+    require_peer(
+        "root",
+        "run the tests as root (CI does), e.g. `sudo -E cargo test --release --test NAME`",
+        if uid == 0 {
+            Ok(())
+        } else {
+            Err(format!("running as uid {uid}"))
+        },
+    )
+}
+
+/// A C compiler: `CC`, else `cc`.
+pub fn c_compiler() -> Option<String> {
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let probe = match Command::new(&cc)
+        .arg("--version")
+        .stdin(Stdio::null())
+        .output()
+    {
+        Ok(o) if o.status.success() => Ok(cc.clone()),
+        Ok(o) => Err(format!("{cc} --version exited with {}", o.status)),
+        Err(e) => Err(format!("cannot run {cc}: {e}")),
+    };
+    require_peer(
+        "a C compiler",
+        "install one (`apt-get install gcc`) or set CC",
+        probe,
+    )
+}
+
+/// The full LASA handwriting set, `shared/datasets/lasa` in a directory above the checkout
+/// (beside the clone in CI).
+pub fn shared_lasa() -> Option<PathBuf> {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let found = repo
+        .ancestors()
+        .skip(1)
+        .map(|a| a.join("shared/datasets/lasa"))
+        .find(|p| p.is_dir());
+    require_peer(
+        "the LASA data set (shared/datasets/lasa)",
+        "place the shared/ directory beside (or above) the checkout",
+        found.ok_or_else(|| format!("no shared/datasets/lasa above {}", repo.display())),
+    )
+}
