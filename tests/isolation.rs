@@ -21,14 +21,18 @@ use shared_intent::services::PipelineConfig;
 const NOBODY: u32 = 65534;
 
 /// Every iceoryx2 file and directory on this machine: shared memory in /dev/shm, sockets,
-/// static configs and node state under /tmp/iceoryx2.
+/// static configs and node state under /tmp/iceoryx2. A directory that cannot be listed
+/// fails the test (an unlistable directory would make every check below vacuous); one that
+/// vanished meanwhile (another test's node, removed) is passed over.
 fn iceoryx2_resources() -> Vec<PathBuf> {
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
-        let Ok(entries) = std::fs::read_dir(dir) else {
-            return;
+        let entries = match std::fs::read_dir(dir) {
+            Ok(entries) => entries,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return,
+            Err(e) => panic!("cannot list {}: {e}", dir.display()),
         };
-        for e in entries.flatten() {
-            let path = e.path();
+        for e in entries {
+            let path = e.unwrap_or_else(|e| panic!("listing {}: {e}", dir.display())).path();
             out.push(path.clone());
             if path.is_dir() {
                 walk(&path, out);
@@ -36,17 +40,16 @@ fn iceoryx2_resources() -> Vec<PathBuf> {
         }
     }
     let mut out: Vec<PathBuf> = std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.path())
-                .filter(|p| {
-                    p.file_name()
-                        .is_some_and(|n| n.to_string_lossy().starts_with("iox2_"))
-                })
-                .collect()
+        .unwrap_or_else(|e| panic!("cannot list /dev/shm: {e}"))
+        .map(|e| e.unwrap_or_else(|e| panic!("listing /dev/shm: {e}")).path())
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("iox2_"))
         })
-        .unwrap_or_default();
-    walk(Path::new("/tmp/iceoryx2"), &mut out);
+        .collect();
+    let root = Path::new("/tmp/iceoryx2");
+    assert!(root.is_dir(), "no {} while a pipeline runs", root.display());
+    walk(root, &mut out);
     out
 }
 
@@ -78,6 +81,7 @@ fn finish_run(child: std::process::Child) -> serde_json::Value {
 
 #[test]
 fn shared_memory_is_owner_only_and_another_user_cannot_join() {
+    let _pipeline = pipeline_lock();
     let prefix = unique_prefix("owner_only");
     let run = start_run(&prefix, "3", "2", "200");
     std::thread::sleep(Duration::from_millis(1500));
@@ -86,6 +90,10 @@ fn shared_memory_is_owner_only_and_another_user_cannot_join() {
     assert!(
         resources.iter().any(|p| p.starts_with("/dev/shm")),
         "no iceoryx2 shared memory while a pipeline runs"
+    );
+    assert!(
+        resources.iter().any(|p| p.starts_with("/tmp/iceoryx2/")),
+        "nothing under /tmp/iceoryx2 while a pipeline runs"
     );
     for path in &resources {
         let Ok(meta) = std::fs::symlink_metadata(path) else {
@@ -106,10 +114,8 @@ fn shared_memory_is_owner_only_and_another_user_cannot_join() {
         }
     }
 
-    // SAFETY: geteuid has no preconditions.
-    if unsafe { libc::geteuid() } != 0 {
-        eprintln!("skipping the other-user checks: they need root to run a process as nobody");
-    } else {
+    // The other-user checks need root to run a process as nobody.
+    if peers::root().is_some() {
         let shm: Vec<&PathBuf> = resources
             .iter()
             .filter(|p| p.starts_with("/dev/shm"))
@@ -181,6 +187,8 @@ fn intent_counts(prefix: &str, wait: Duration) -> std::thread::JoinHandle<Vec<u3
 
 #[test]
 fn pipelines_with_different_prefixes_never_see_each_other() {
+    // Two pipelines at once, on purpose: the lock keeps out everyone else's.
+    let _pipeline = pipeline_lock();
     let (a, b) = (unique_prefix("iso_a"), unique_prefix("iso_b"));
     let taps = [
         intent_counts(&a, Duration::from_secs(4)),

@@ -1,7 +1,8 @@
 //! A foreign process that only knows README.md ("Connect your own process") — the Python client over the official
 //! iceoryx2 binding with ctypes structures — publishes hand poses and goals into the real
-//! infer/blend/actuate services and reads the commands back. Skipped (with a message) unless
-//! SHARED_INTENT_PYTHON names a Python with `iceoryx2==0.10.0` installed (CI sets it).
+//! infer/blend/actuate services and reads the commands back. Needs SHARED_INTENT_PYTHON naming a
+//! Python with `iceoryx2==0.10.0` (`.ci/run` installs one); fails under CI without it, skips
+//! loudly elsewhere (tests/common/peers.rs).
 
 mod common;
 
@@ -12,8 +13,7 @@ use common::*;
 
 #[test]
 fn python_client_publishes_poses_and_reads_commands() {
-    let Ok(python) = std::env::var("SHARED_INTENT_PYTHON") else {
-        eprintln!("skipped: set SHARED_INTENT_PYTHON to a Python with iceoryx2==0.10.0");
+    let Some(python) = peers::python_with_iceoryx2() else {
         return;
     };
     let root = env!("CARGO_MANIFEST_DIR");

@@ -11,12 +11,11 @@ use common::*;
 
 #[test]
 fn auto_without_real_time_privilege_falls_back_to_events() {
-    if Command::new("setpriv").arg("--version").output().is_err() {
-        eprintln!(
-            "skipped: setpriv (util-linux) is not installed, so CAP_SYS_NICE cannot be dropped"
-        );
+    // Without setpriv CAP_SYS_NICE cannot be dropped.
+    if peers::setpriv().is_none() {
         return;
     }
+    let _pipeline = pipeline_lock();
     let prefix = unique_prefix("auto_fallback");
     let mut cmd = Command::new("setpriv");
     cmd.args(["--bounding-set=-sys_nice", "--inh-caps=-sys_nice", EXE])

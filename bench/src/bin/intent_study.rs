@@ -661,6 +661,14 @@ fn main() -> anyhow::Result<()> {
                 lasa_section(&mut md, &dir, &long)?;
             }
             None => {
+                // Under CI the shared data sits beside the clone: not finding it is an error,
+                // not a section to leave out.
+                if std::env::var("CI").is_ok_and(|v| !matches!(v.as_str(), "" | "0" | "false")) {
+                    anyhow::bail!(
+                        "no LASA data found (looked for shared/datasets/lasa above the \
+                         repository; pass --lasa DIR or --skip-lasa); CI does not skip it"
+                    );
+                }
                 writeln!(md, "### Real human motion: LASA handwriting\n\nSkipped: no LASA data found (pass --lasa DIR).\n")?;
                 eprintln!("LASA data not found; skipped");
             }
