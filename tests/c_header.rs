@@ -138,7 +138,11 @@ fn the_c_header_has_the_rust_layout() {
         String::from_utf8_lossy(&out.stderr)
     );
     let run = Process::new(&exe).output().expect("run layout_check");
-    assert!(run.status.success(), "layout_check exited with {}", run.status);
+    assert!(
+        run.status.success(),
+        "layout_check exited with {}",
+        run.status
+    );
     let c = parse(&String::from_utf8_lossy(&run.stdout));
     let rust = rust_layout();
     let mut differences = Vec::new();
@@ -150,7 +154,9 @@ fn the_c_header_has_the_rust_layout() {
         }
     }
     for k in c.keys().filter(|k| !rust.contains_key(*k)) {
-        differences.push(format!("{k}: printed by layout_check.c, unknown to this test"));
+        differences.push(format!(
+            "{k}: printed by layout_check.c, unknown to this test"
+        ));
     }
     assert!(differences.is_empty(), "{}", differences.join("\n"));
 }
@@ -166,10 +172,18 @@ fn the_c_header_names_the_registered_types_and_topics() {
     // SAFETY: type_name only returns the string given in #[type_name].
     let expected = unsafe {
         [
-            (Topic::HandPose, HandPose::type_name(), "shared_intent_hand_pose"),
+            (
+                Topic::HandPose,
+                HandPose::type_name(),
+                "shared_intent_hand_pose",
+            ),
             (Topic::Goals, GoalSet::type_name(), "shared_intent_goal_set"),
             (Topic::Intent, Intent::type_name(), "shared_intent_intent"),
-            (Topic::Command, Command::type_name(), "shared_intent_command"),
+            (
+                Topic::Command,
+                Command::type_name(),
+                "shared_intent_command",
+            ),
             (
                 Topic::RobotState,
                 RobotState::type_name(),
@@ -190,7 +204,9 @@ fn the_c_header_names_the_registered_types_and_topics() {
         );
         let typedef_end = rest.find('}').expect("struct body");
         assert!(
-            rest[typedef_end..].trim_start_matches(['}', ' ']).starts_with(c_name),
+            rest[typedef_end..]
+                .trim_start_matches(['}', ' '])
+                .starts_with(c_name),
             "the struct after {comment} is not {c_name}"
         );
     }

@@ -32,7 +32,9 @@ fn iceoryx2_resources() -> Vec<PathBuf> {
             Err(e) => panic!("cannot list {}: {e}", dir.display()),
         };
         for e in entries {
-            let path = e.unwrap_or_else(|e| panic!("listing {}: {e}", dir.display())).path();
+            let path = e
+                .unwrap_or_else(|e| panic!("listing {}: {e}", dir.display()))
+                .path();
             out.push(path.clone());
             if path.is_dir() {
                 walk(&path, out);

@@ -21,7 +21,12 @@ fn every_shared_shape_loads_as_documented_and_the_bundled_copy_is_unchanged() {
         .filter(|p| p.extension().is_some_and(|x| x == "csv"))
         .collect();
     shapes.sort();
-    assert!(shapes.len() >= 20, "{} shapes in {}", shapes.len(), dir.display());
+    assert!(
+        shapes.len() >= 20,
+        "{} shapes in {}",
+        shapes.len(),
+        dir.display()
+    );
     for path in &shapes {
         let set = load_demos(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let name = path.display();

@@ -57,5 +57,8 @@ fn an_unreadable_list_is_an_error_not_an_empty_list() {
         .global
         .set_root_path(&Path::new(root.as_bytes()).expect("iceoryx2 path"));
     let listed = left_behind_in(&config, "anything");
-    assert!(listed.is_err(), "listing under a file succeeded: {listed:?}");
+    assert!(
+        listed.is_err(),
+        "listing under a file succeeded: {listed:?}"
+    );
 }

@@ -262,7 +262,14 @@ fn cases() -> Vec<Case> {
         let model = default();
         let goals = spread_goals(n);
         let start = DVec3::new(0.35 - 0.1 * k as f64, -0.45, 0.05);
-        let obs = path(&model, start, goals[n / 2], 0.05 + 0.02 * k as f64, 30, 0..0);
+        let obs = path(
+            &model,
+            start,
+            goals[n / 2],
+            0.05 + 0.02 * k as f64,
+            30,
+            0..0,
+        );
         out.push(Case {
             name: format!("default model, {n} goals"),
             model_text: default_text.clone(),

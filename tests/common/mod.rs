@@ -69,10 +69,7 @@ pub fn pipeline_lock() -> std::sync::Arc<PipelineLock> {
         .or_else(|_| std::fs::File::open(&path))
         .unwrap_or_else(|e| panic!("cannot open the pipeline lock {}: {e}", path.display()));
     // Anyone may take the lock, whoever created the file.
-    let _ = std::fs::set_permissions(
-        &path,
-        std::os::unix::fs::PermissionsExt::from_mode(0o666),
-    );
+    let _ = std::fs::set_permissions(&path, std::os::unix::fs::PermissionsExt::from_mode(0o666));
     loop {
         // SAFETY: flock on a descriptor we own.
         if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX) } == 0 {

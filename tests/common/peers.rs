@@ -56,7 +56,8 @@ pub fn require_peer<T>(what: &str, how_to_get: &str, probe: Result<T, String>) -
              of skipping."
         );
     }
-    let line = format!("SKIPPED {binary}::{test}: {what} is missing ({why}); to run it: {how_to_get}\n");
+    let line =
+        format!("SKIPPED {binary}::{test}: {what} is missing ({why}); to run it: {how_to_get}\n");
     // Straight to the terminal, past libtest's capture: a skip must be seen on a pass too.
     let _ = std::io::stderr().write_all(line.as_bytes());
     if let Ok(mut f) = std::fs::OpenOptions::new()
