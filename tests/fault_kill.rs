@@ -18,9 +18,21 @@ use shared_intent::services::PipelineConfig;
 const RATE_HZ: u64 = 100;
 const PERIOD_NS: u64 = 1_000_000_000 / RATE_HZ;
 const TIMEOUT_MS: u64 = 100;
-/// The bounds: safe stop within two periods of the timeout, recovery within 1 s.
+/// The bounds, the claims under test: safe stop within two periods of the timeout,
+/// recovery within 1 s. Margins, measured on the 2-core CI machine with the pipeline lock
+/// held (no other pipeline running), run as root (SCHED_FIFO services):
+/// * safe stop: 108–109 ms after the last command. The actuator notices the timeout on its
+///   next 10 ms tick, so 100–110 ms is inherent; the bound's second period is the slack for
+///   scheduling, 10 ms, about ten times the wake-up delay of a SCHED_FIFO service here.
+/// * recovery: 12–30 ms after the restart (process start, iceoryx2 join, first command);
+///   the 1 s bound is over 30× that.
 const STOP_BOUND_NS: u64 = TIMEOUT_MS * 1_000_000 + 2 * PERIOD_NS;
 const RECOVERY_BOUND_NS: u64 = 1_000_000_000;
+/// Commands expected in a stretch of `ms` milliseconds at RATE_HZ, with a margin of 2×: a
+/// stretch fails only if the pipeline stalled for half of it.
+fn at_least_half_of(ms: u64) -> usize {
+    (ms * RATE_HZ / 1000 / 2) as usize
+}
 
 /// Every command on the topic with its receive time, read as a foreign process would.
 struct CommandTap {
@@ -228,11 +240,12 @@ fn infer_killed_blend_passes_the_user_through_and_a_restart_recovers() {
     .expect("intent-based commands before the kill");
 
     let killed = kill9(infer);
-    // Without intents: the user passes through, flagged stale, and nothing stops.
+    // Without intents: the user passes through, flagged stale, and nothing stops. The first
+    // 100 ms are left out (intents still in flight); 400 ms at 100 Hz is 40 commands.
     std::thread::sleep(Duration::from_millis(500));
     let during = tap.after(killed + 100_000_000);
     assert!(
-        during.len() > 20,
+        during.len() >= at_least_half_of(400),
         "{} commands while infer was dead",
         during.len()
     );
@@ -346,10 +359,10 @@ fn actuate_killed_the_others_keep_running_and_a_new_arm_joins() {
 
     let killed = kill9(actuate);
     std::thread::sleep(Duration::from_millis(400));
-    // Upstream does not notice a missing reader.
+    // Upstream does not notice a missing reader: 400 ms at 100 Hz is 40 commands.
     let during = tap.after(killed);
     assert!(
-        during.len() > 20,
+        during.len() >= at_least_half_of(400),
         "{} commands after the kill",
         during.len()
     );

@@ -86,6 +86,8 @@ fn shared_memory_is_owner_only_and_another_user_cannot_join() {
     let _pipeline = pipeline_lock();
     let prefix = unique_prefix("owner_only");
     let run = start_run(&prefix, "3", "2", "200");
+    // `run` has its services up and its shared memory created within ~0.3 s here: 1.5 s is
+    // 5× that, and the run lasts 3 s, so the look falls inside it either way.
     std::thread::sleep(Duration::from_millis(1500));
 
     let resources = iceoryx2_resources();

@@ -9,6 +9,7 @@ use common::*;
 
 #[test]
 fn monitor_shows_a_running_pipeline() {
+    let _pipeline = common::pipeline_lock();
     let dir = tmp();
     let model = p(dir.path(), "model.json");
     write_linear_model(&model);

@@ -9,6 +9,7 @@ use common::*;
 
 #[test]
 fn default_run_follows_the_change_of_mind() {
+    let _pipeline = common::pipeline_lock();
     let prefix = unique_prefix("default");
     let out = Command::new(EXE)
         .args(["run", "--json", "--duration", "6", "--prefix", &prefix])

@@ -83,11 +83,16 @@ fn actuator_stops_safely_when_commands_stop() {
         ]
         .concat(),
     );
+    // Timing margins (2-core CI machine, pipeline lock held): the services are joined and
+    // commands flow within ~50 ms of the publisher's start, so 1.5 s is 30×; a 200 ms look
+    // sees ~20 robot states at 100 Hz and needs one.
     std::thread::sleep(Duration::from_millis(1500));
     // The arm moves while commands flow.
     let moving = latest_state(&prefix, Duration::from_millis(200)).expect("robot state");
     assert!(moving.velocity[0] > 0.0, "arm should move: {moving:?}");
     blend.kill(); // commands stop without warning
+                  // The safe stop comes 100–110 ms after the last command (timeout 100 ms, 10 ms ticks;
+                  // fault_kill.rs measures it): 600 ms is over 5× that.
     std::thread::sleep(Duration::from_millis(600));
     let held = latest_state(&prefix, Duration::from_millis(300)).expect("robot state");
     assert_eq!(held.velocity, [0.0; 3], "arm must hold after the timeout");
@@ -149,6 +154,8 @@ fn blender_passes_the_user_through_when_intents_stop() {
         ]
         .concat(),
     );
+    // 1.5 s of each phase at 100 Hz is ~150 commands (less the ~50 ms start-up); the
+    // checks below need 50 of each, a margin of about 3×.
     std::thread::sleep(Duration::from_millis(1500));
     infer.kill(); // intents stop without warning
     std::thread::sleep(Duration::from_millis(1500));

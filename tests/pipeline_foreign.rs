@@ -28,6 +28,8 @@ fn python_client_publishes_poses_and_reads_commands() {
         "infer",
         &[&common[..], &["--model", s(&model), "--quiet"]].concat(),
     );
+    // The services are up and subscribed within ~50 ms here; the client counts a command for
+    // each of its poses, so they must be listening first: 500 ms is 10× that.
     std::thread::sleep(Duration::from_millis(500));
     let out = Command::new(python)
         .arg(format!("{root}/examples/python/client.py"))

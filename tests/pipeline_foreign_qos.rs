@@ -10,6 +10,7 @@ use ipc_types::{HandPose, Intent, ServiceNames, Topic};
 
 #[test]
 fn topics_created_by_a_foreign_process_on_defaults_are_joined() {
+    let _pipeline = common::pipeline_lock();
     let prefix = unique_prefix("foreign_qos");
     let names = ServiceNames::new(&prefix).expect("prefix");
     let node = NodeBuilder::new()

@@ -96,6 +96,7 @@ fn check_every_pose_answered(log: &Path, poses: u64) {
 
 #[test]
 fn every_pose_yields_a_command_and_the_prediction_follows() {
+    let _pipeline = common::pipeline_lock();
     let scene = Scene::new(300, 120);
     let prefix = unique_prefix("run");
     let out = scene.run_cmd(&prefix, 100.0).output().expect("run");
@@ -152,6 +153,7 @@ fn every_pose_yields_a_command_and_the_prediction_follows() {
 
 #[test]
 fn two_pipelines_run_side_by_side() {
+    let _pipeline = common::pipeline_lock();
     let scene = Scene::new(250, 100);
     let (pa, pb) = (unique_prefix("left"), unique_prefix("right"));
     let a = scene.run_cmd(&pa, 100.0).spawn().expect("run a");
@@ -173,9 +175,12 @@ fn two_pipelines_run_side_by_side() {
 
 #[test]
 fn ctrl_c_stops_cleanly_with_a_report() {
+    let _pipeline = common::pipeline_lock();
     let scene = Scene::new(5000, 4000);
     let prefix = unique_prefix("ctrlc");
     let child = scene.run_cmd(&prefix, 100.0).spawn().expect("run");
+    // 2.5 s at 100 Hz is ~240 poses after start-up; the check needs more than 20 (over 10×
+    // margin) and fewer than all 5000 (50 s).
     std::thread::sleep(Duration::from_millis(2500));
     // SAFETY: signalling our own child.
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
@@ -189,6 +194,7 @@ fn ctrl_c_stops_cleanly_with_a_report() {
 
 #[test]
 fn every_wait_mode_answers_every_pose() {
+    let _pipeline = common::pipeline_lock();
     for mode in ["auto", "event", "hybrid", "spin"] {
         let prefix = unique_prefix(mode);
         let out = Command::new(EXE)

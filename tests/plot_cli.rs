@@ -1,6 +1,8 @@
 //! `plot model` and `plot latency` through the real binary: the pictures are written, have
 //! the expected size and colours, and bad input gets a clear error.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, SystemTime};
@@ -209,6 +211,7 @@ fn latency_picture_errors_name_the_problem() {
 
 #[test]
 fn learn_and_run_draw_their_picture_with_plot() {
+    let _pipeline = common::pipeline_lock();
     let dir = tempfile::tempdir().unwrap();
     let demos = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/lasa/Angle.csv");
     let model_png = dir.path().join("learned.png");

@@ -11,6 +11,7 @@ use common::*;
 
 #[test]
 fn publish_record_learn_check_run() {
+    let _pipeline = common::pipeline_lock();
     let dir = tmp();
     let prefix = unique_prefix("record");
     let demos = p(dir.path(), "demos.csv");
@@ -33,6 +34,7 @@ fn publish_record_learn_check_run() {
             "60",
         ],
     );
+    // record subscribes within ~50 ms here; 500 ms (10×) before the device starts.
     std::thread::sleep(Duration::from_millis(500));
     let publish = Proc::start(
         "publish",
@@ -173,6 +175,7 @@ fn record_without_a_device_says_so() {
 
 #[test]
 fn record_refuses_repeated_and_backward_poses() {
+    let _pipeline = common::pipeline_lock();
     for (case, says) in [
         ("seq-repeat", "repeats the last one"),
         ("seq-backwards", "is older than the last one"),
@@ -186,6 +189,8 @@ fn record_refuses_repeated_and_backward_poses() {
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap();
+        // record subscribes within ~50 ms here; inject does not wait for readers (--wait 0),
+        // so record must be listening first: 300 ms is 6× that.
         std::thread::sleep(Duration::from_millis(300));
         let inject = Command::new(EXE)
             .args(["inject", "--prefix", &prefix, "--case", case, "--wait", "0"])

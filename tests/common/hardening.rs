@@ -151,6 +151,8 @@ pub fn run_case(case: &str) -> Outcome {
     );
     let injected: serde_json::Value =
         serde_json::from_str(stdout.lines().last().unwrap_or("")).expect("inject summary");
+    // Lets the last commands through: pose to command takes well under 1 ms here (SCHED_FIFO,
+    // pipeline lock held), 150 ms is over 100× that, and 30 periods at 200 Hz.
     std::thread::sleep(Duration::from_millis(150));
     // Upstream first, so each stage drains what the one before sent.
     for proc in [infer, blend, actuate] {
