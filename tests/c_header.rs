@@ -2,8 +2,9 @@
 //! with the Rust `#[repr(C)]` types of ipc_types: examples/c/layout_check.c is compiled with
 //! the system C compiler and run, and every size, alignment, field offset and constant it
 //! prints must equal Rust's; the type name and topic the header gives each struct must be
-//! the ones the pipeline registers. Needs a C compiler (`CC`, else `cc`): fails under CI
-//! without one, skips loudly elsewhere (tests/common/peers.rs).
+//! the ones the pipeline registers. The same for the Python ctypes mirror. Needs a C
+//! compiler (`CC`, else `cc`) and a Python: fails under CI without them, skips loudly
+//! elsewhere (tests/common/peers.rs).
 
 mod common;
 
@@ -116,6 +117,82 @@ fn parse(stdout: &str) -> BTreeMap<String, u64> {
     m
 }
 
+/// Every difference between what a foreign mirror printed and the Rust layout, both ways.
+fn differences(foreign: &BTreeMap<String, u64>, what: &str) -> Vec<String> {
+    let rust = rust_layout();
+    let mut out = Vec::new();
+    for (k, v) in &rust {
+        match foreign.get(k) {
+            Some(f) if f == v => {}
+            Some(f) => out.push(format!("{k}: {what} {f}, Rust {v}")),
+            None => out.push(format!("{k}: not printed by {what}")),
+        }
+    }
+    for k in foreign.keys().filter(|k| !rust.contains_key(*k)) {
+        out.push(format!("{k}: printed by {what}, unknown to this test"));
+    }
+    out
+}
+
+/// Prints the ctypes mirror's layout in layout_check's format, then `typename <C name> <name>`.
+const PYTHON_LAYOUT: &str = r#"
+import ctypes, sys
+sys.path.insert(0, sys.argv[1])
+import shared_intent_ipc as m
+for c, cls in [("hand_pose", m.HandPose), ("goal_set", m.GoalSet), ("intent", m.Intent),
+               ("command", m.Command), ("robot_state", m.RobotState)]:
+    c = "shared_intent_" + c
+    print(c, "size", ctypes.sizeof(cls), "align", ctypes.alignment(cls))
+    for name, _ in cls._fields_:
+        print(c + "." + name, getattr(cls, name).offset)
+    print("typename", c, cls.type_name())
+for c, v in [("MAX_GOALS", m.MAX_GOALS), ("NO_GOAL", m.NO_GOAL),
+             ("COMMAND_ASSISTED", m.COMMAND_ASSISTED),
+             ("COMMAND_INTENT_STALE", m.COMMAND_INTENT_STALE),
+             ("COMMAND_SAFE_STOP", m.COMMAND_SAFE_STOP)]:
+    print("const", "SHARED_INTENT_" + c, v)
+"#;
+
+/// The Python client's ctypes mirror (examples/python/shared_intent_ipc.py, which README.md
+/// offers to Python peers) has the same layout, constants and type names.
+#[test]
+fn the_python_ctypes_mirror_has_the_rust_layout() {
+    let Some(python) = common::peers::python() else {
+        return;
+    };
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/python");
+    let out = Process::new(&python)
+        .args(["-c", PYTHON_LAYOUT])
+        .arg(&dir)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {python}: {e}"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let (names, layout): (Vec<&str>, Vec<&str>) =
+        text.lines().partition(|l| l.starts_with("typename "));
+    let diff = differences(&parse(&layout.join("\n")), "shared_intent_ipc.py");
+    assert!(diff.is_empty(), "{}", diff.join("\n"));
+    // SAFETY: type_name only returns the string given in #[type_name].
+    let expected = unsafe {
+        [
+            HandPose::type_name(),
+            GoalSet::type_name(),
+            Intent::type_name(),
+            Command::type_name(),
+            RobotState::type_name(),
+        ]
+    };
+    let got: Vec<&str> = names
+        .iter()
+        .map(|l| l.split_whitespace().nth(2).unwrap_or_default())
+        .collect();
+    assert_eq!(got, expected);
+}
+
 #[test]
 fn the_c_header_has_the_rust_layout() {
     let Some(cc) = common::peers::c_compiler() else {
@@ -144,21 +221,8 @@ fn the_c_header_has_the_rust_layout() {
         run.status
     );
     let c = parse(&String::from_utf8_lossy(&run.stdout));
-    let rust = rust_layout();
-    let mut differences = Vec::new();
-    for (k, v) in &rust {
-        match c.get(k) {
-            Some(cv) if cv == v => {}
-            Some(cv) => differences.push(format!("{k}: C {cv}, Rust {v}")),
-            None => differences.push(format!("{k}: not printed by layout_check.c")),
-        }
-    }
-    for k in c.keys().filter(|k| !rust.contains_key(*k)) {
-        differences.push(format!(
-            "{k}: printed by layout_check.c, unknown to this test"
-        ));
-    }
-    assert!(differences.is_empty(), "{}", differences.join("\n"));
+    let diff = differences(&c, "layout_check.c");
+    assert!(diff.is_empty(), "{}", diff.join("\n"));
 }
 
 /// The header's `/* topic "…", type name "…" */` line above each struct, and its default

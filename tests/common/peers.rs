@@ -75,6 +75,16 @@ pub fn python_candidate() -> String {
     std::env::var("SHARED_INTENT_PYTHON").unwrap_or_else(|_| "python3".into())
 }
 
+/// Any Python 3 (`SHARED_INTENT_PYTHON`, else `python3`).
+pub fn python() -> Option<String> {
+    let py = python_candidate();
+    require_peer(
+        "Python 3",
+        "install python3 or set SHARED_INTENT_PYTHON",
+        python_probe(&py, "import ctypes, sys; assert sys.version_info >= (3,)"),
+    )
+}
+
 /// A Python that can import numpy.
 pub fn python_with_numpy() -> Option<String> {
     let py = python_candidate();
