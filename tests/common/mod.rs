@@ -13,6 +13,7 @@
 
 pub mod hardening;
 pub mod peers;
+pub mod tap;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
