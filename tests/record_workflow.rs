@@ -192,8 +192,8 @@ fn record_refuses_repeated_and_backward_poses() {
         // record subscribes within ~50 ms here; inject does not wait for readers (--wait 0),
         // so record must be listening first: 300 ms is 6× that.
         std::thread::sleep(Duration::from_millis(300));
-        let inject = Command::new(EXE)
-            .args(["inject", "--prefix", &prefix, "--case", case, "--wait", "0"])
+        let inject = Command::new(inject_exe())
+            .args(["--prefix", &prefix, "--case", case, "--wait", "0"])
             .output()
             .unwrap();
         assert!(inject.status.success(), "{case}: inject failed");

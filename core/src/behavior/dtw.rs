@@ -1,27 +1,34 @@
-//! The DTW distance of `behavior::dtw` (sum of Euclidean distances along the optimal warping
-//! path), restructured for SPD's hot loop: each row's point distances are computed first in
-//! a loop without dependencies (which the compiler vectorises), then the DP recurrence runs
-//! over plain slices without bounds checks. Same result, about twice as fast.
+//! Dynamic time warping distance between two paths: the sum of Euclidean distances along the
+//! optimal warping path (not normalised), as the LASA/SEDS figures define DTWD and as SPD
+//! (paper eq. 7) compares paths. The one implementation of the crate: the model metrics and
+//! SPD's hot loop both call [`dtw_distance`].
+//!
+//! It is written for SPD's hot loop, allocation-free once its [`DtwScratch`] has grown: each
+//! row's point distances are computed first in a loop without dependencies (which the
+//! compiler vectorises), then the DP recurrence runs over plain slices without bounds checks.
 //!
 //! The recurrence is a chain (each cell needs its left neighbour), so one row runs at the
 //! latency of min + add per cell. Several rows are therefore advanced together, column by
 //! column: row r's cell j needs only row r − 1's cells j − 1 and j, so the processor overlaps
-//! the chains. The operations and their order per cell are unchanged: the result is bit for
-//! bit that of the one-row loop (profile and before/after figures: BENCHMARKS.md, performance section).
+//! the chains. The operations and their order per cell are those of the textbook one-row
+//! loop, so the result is bit for bit that loop's (tested below; profile and before/after
+//! figures: BENCHMARKS.md, performance section, where this was `intent/dtw_kernel.rs`).
 
 use glam::DVec3;
 
-/// Reusable rows; grown once to the longest second path, then never reallocated.
+/// Reusable DP rows so that repeated distances (SPD, every step, every goal) allocate nothing
+/// once the scratch has grown to the longest second path seen.
 #[derive(Debug, Clone, Default)]
-pub(crate) struct DtwRows {
+pub struct DtwScratch {
     prev: Vec<f64>,
     curr: Vec<f64>,
     /// The point distances of a block of rows, row-major.
     dist: Vec<f64>,
 }
 
-impl DtwRows {
-    pub(crate) fn with_capacity(len: usize) -> Self {
+impl DtwScratch {
+    /// Scratch that needs no growth for paths whose second argument has up to `len` points.
+    pub fn with_capacity(len: usize) -> Self {
         Self {
             prev: Vec::with_capacity(len),
             curr: Vec::with_capacity(len),
@@ -82,9 +89,10 @@ fn rows_block<const R: usize>(
     left.iter().any(|l| l.is_nan())
 }
 
-/// DTW distance between `a` and `b`; 0 when both are empty, ∞ when one is. A NaN point
-/// makes the result NaN (the posterior treats it as +∞).
-pub(crate) fn dtw(a: &[DVec3], b: &[DVec3], rows: &mut DtwRows) -> f64 {
+/// DTW distance between `a` and `b`; zero when both are empty, infinite when only one is. A
+/// NaN point makes the result NaN (SPD's posterior treats it as +∞) rather than being
+/// skipped by a NaN-ignoring `min`, so a corrupt path can never look like a good match.
+pub fn dtw_distance(a: &[DVec3], b: &[DVec3], scratch: &mut DtwScratch) -> f64 {
     if a.is_empty() || b.is_empty() {
         return if a.len() == b.len() {
             0.0
@@ -93,7 +101,7 @@ pub(crate) fn dtw(a: &[DVec3], b: &[DVec3], rows: &mut DtwRows) -> f64 {
         };
     }
     let m = b.len();
-    let DtwRows { prev, curr, dist } = rows;
+    let DtwScratch { prev, curr, dist } = scratch;
     prev.resize(m, 0.0);
     curr.resize(m, 0.0);
     dist.resize(ROWS * m, 0.0);
@@ -122,9 +130,9 @@ pub(crate) fn dtw(a: &[DVec3], b: &[DVec3], rows: &mut DtwRows) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::behavior::{dtw_distance, DtwScratch};
 
-    /// The one-row loop the paired kernel replaced.
+    /// The textbook one-row loop (what this file computed before the blocked kernel, and what
+    /// `intent` had a second copy of).
     fn one_row(a: &[DVec3], b: &[DVec3]) -> f64 {
         let m = b.len();
         let mut prev: Vec<f64> = b
@@ -148,7 +156,7 @@ mod tests {
     }
 
     #[test]
-    fn equals_the_reference_dtw() {
+    fn equals_the_one_row_loop_bit_for_bit() {
         let path = |n: usize, f: f64| -> Vec<DVec3> {
             (0..n)
                 .map(|i| {
@@ -157,8 +165,7 @@ mod tests {
                 })
                 .collect()
         };
-        let mut rows = DtwRows::default();
-        let mut s = DtwScratch::default();
+        let mut rows = DtwScratch::default();
         for (n, m) in [
             (1, 1),
             (1, 7),
@@ -172,18 +179,54 @@ mod tests {
         ] {
             let a = path(n, 0.07);
             let b = path(m, 0.05);
-            let fast = dtw(&a, &b, &mut rows);
+            let fast = dtw_distance(&a, &b, &mut rows);
             assert_eq!(fast.to_bits(), one_row(&a, &b).to_bits(), "{n}x{m}");
-            let slow = dtw_distance(&a, &b, &mut s);
-            assert!(
-                (fast - slow).abs() <= 1e-12 * slow.max(1.0),
-                "{n}x{m}: {fast} vs {slow}"
-            );
         }
-        assert_eq!(dtw(&[], &[], &mut rows), 0.0);
-        assert!(dtw(&path(3, 0.1), &[], &mut rows).is_infinite());
+        assert_eq!(dtw_distance(&[], &[], &mut rows), 0.0);
+        assert!(dtw_distance(&path(3, 0.1), &[], &mut rows).is_infinite());
         let mut bad = path(5, 0.1);
         bad[2] = DVec3::splat(f64::NAN);
-        assert!(dtw(&bad, &path(5, 0.1), &mut rows).is_nan());
+        assert!(dtw_distance(&bad, &path(5, 0.1), &mut rows).is_nan());
+    }
+
+    fn line(n: usize, step: f64, offset: f64) -> Vec<DVec3> {
+        (0..n)
+            .map(|i| DVec3::new(i as f64 * step, offset, 0.0))
+            .collect()
+    }
+
+    #[test]
+    fn identical_paths_are_zero() {
+        let a = line(10, 1.0, 0.0);
+        assert_eq!(dtw_distance(&a, &a, &mut DtwScratch::default()), 0.0);
+    }
+
+    #[test]
+    fn resampled_path_is_cheap_and_offset_path_is_not() {
+        let a = line(10, 1.0, 0.0);
+        let dense = line(19, 0.5, 0.0);
+        let shifted = line(10, 1.0, 2.0);
+        let mut s = DtwScratch::default();
+        let d_dense = dtw_distance(&a, &dense, &mut s);
+        let d_shift = dtw_distance(&a, &shifted, &mut s);
+        // Every point of the dense path is within 0.5 of a point of `a`.
+        assert!(d_dense <= 0.5 * 19.0, "{d_dense}");
+        // Each of the ≥10 warping steps costs at least the offset 2.
+        assert!(d_shift >= 20.0 - 1e-12, "{d_shift}");
+        assert!(d_dense < d_shift);
+    }
+
+    #[test]
+    fn symmetric_and_handles_empty() {
+        let a = line(5, 1.0, 0.0);
+        let b: Vec<DVec3> = (0..7)
+            .map(|i| DVec3::new(i as f64 * 0.7, (i as f64).sin(), 0.0))
+            .collect();
+        let mut s = DtwScratch::default();
+        let ab = dtw_distance(&a, &b, &mut s);
+        let ba = dtw_distance(&b, &a, &mut s);
+        assert!((ab - ba).abs() < 1e-12);
+        assert_eq!(dtw_distance(&[], &[], &mut s), 0.0);
+        assert!(dtw_distance(&a, &[], &mut s).is_infinite());
     }
 }
