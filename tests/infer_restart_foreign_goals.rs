@@ -20,8 +20,7 @@ const POSES: u32 = 1400; // 7 s
 
 #[test]
 fn a_restarted_infer_recovers_the_goal_set_of_a_writer_that_sent_it_once() {
-    let Ok(python) = std::env::var("SHARED_INTENT_PYTHON") else {
-        eprintln!("skipped: set SHARED_INTENT_PYTHON to a Python with iceoryx2==0.10.0");
+    let Some(python) = peers::python_with_iceoryx2() else {
         return;
     };
     let root = env!("CARGO_MANIFEST_DIR");
@@ -38,6 +37,7 @@ fn a_restarted_infer_recovers_the_goal_set_of_a_writer_that_sent_it_once() {
     let blend = Proc::start("blend", &args);
     let infer = Proc::start("infer", &args);
     let tap = CommandTap::start(&prefix);
+    // The services are up and subscribed within ~50 ms here: 500 ms (10×) before the writer.
     std::thread::sleep(Duration::from_millis(500));
     let count = POSES.to_string();
     let writer = Command::new(python)
@@ -64,6 +64,8 @@ fn a_restarted_infer_recovers_the_goal_set_of_a_writer_that_sent_it_once() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
+    // Lets the last commands through: pose to command takes well under 1 ms here, 300 ms is
+    // 60 periods at 200 Hz.
     std::thread::sleep(Duration::from_millis(300));
     let seen = tap.all();
     for p in [infer, blend, actuate] {
@@ -125,6 +127,8 @@ fn a_restarted_infer_recovers_the_goal_set_of_a_writer_that_sent_it_once() {
         100.0 * rate(stale_before, before.len()),
         100.0 * rate(stale_later, n_later)
     );
+    // The writer runs 7 s and infer restarts after 2 s: ~4 s (800 commands at 200 Hz) lie
+    // more than 1 s after the restart; 400 is a 2× margin.
     assert!(
         n_later > 400,
         "only {n_later} commands more than 1 s after the restart"
@@ -136,6 +140,7 @@ fn a_restarted_infer_recovers_the_goal_set_of_a_writer_that_sent_it_once() {
         "commands still intent-stale more than 1 s after the restart: {stale_later}/{n_later} against {stale_before}/{} before",
         before.len()
     );
+    // The claim under test (1 s); measured here: tens of ms (the test prints it).
     assert!(
         first_fresh < 1000.0,
         "first fresh intent {first_fresh} ms after the restart"

@@ -9,6 +9,7 @@ use common::*;
 
 #[test]
 fn default_run_follows_the_change_of_mind() {
+    let _pipeline = common::pipeline_lock();
     let prefix = unique_prefix("default");
     let out = Command::new(EXE)
         .args(["run", "--json", "--duration", "6", "--prefix", &prefix])
@@ -33,7 +34,8 @@ fn default_run_follows_the_change_of_mind() {
         "the prediction followed the first change of mind: {p}"
     );
     assert!(p["accuracy"].as_f64().unwrap_or(0.0) > 0.6, "{p}");
-    assert!(shared_intent::runtime::iceoryx::cleanup::remaining(&prefix).is_empty());
+    let left = left_behind(&prefix);
+    assert!(left.is_empty(), "left behind: {left:?}");
 }
 
 #[test]
