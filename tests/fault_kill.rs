@@ -4,16 +4,12 @@
 
 mod common;
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
 use std::time::Duration;
 
+use common::tap::CommandTap;
 use common::*;
-use ipc_types::{command_flags, Command, Topic};
+use ipc_types::{command_flags, Command};
 use shared_intent::runtime::clock::monotonic_ns;
-use shared_intent::runtime::iceoryx::ports::Ports;
-use shared_intent::services::PipelineConfig;
 
 const RATE_HZ: u64 = 100;
 const PERIOD_NS: u64 = 1_000_000_000 / RATE_HZ;
@@ -32,62 +28,6 @@ const RECOVERY_BOUND_NS: u64 = 1_000_000_000;
 /// stretch fails only if the pipeline stalled for half of it.
 fn at_least_half_of(ms: u64) -> usize {
     (ms * RATE_HZ / 1000 / 2) as usize
-}
-
-/// Every command on the topic with its receive time, read as a foreign process would.
-struct CommandTap {
-    seen: Arc<Mutex<Vec<(u64, Command)>>>,
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
-}
-
-impl CommandTap {
-    fn start(prefix: &str) -> Self {
-        let seen = Arc::new(Mutex::new(Vec::new()));
-        let stop = Arc::new(AtomicBool::new(false));
-        let (prefix, s, st) = (prefix.to_string(), seen.clone(), stop.clone());
-        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-        let thread = std::thread::spawn(move || {
-            let ports = Ports::new(&prefix, "test_tap", PipelineConfig::default().queue_depth)
-                .expect("tap node");
-            let sub = ports
-                .subscriber::<Command>(Topic::Command, false)
-                .expect("tap subscriber");
-            let _ = ready_tx.send(());
-            while !st.load(Ordering::Relaxed) {
-                while let Some(c) = sub.receive().expect("tap receive") {
-                    s.lock().expect("tap lock").push((monotonic_ns(), c));
-                }
-                std::thread::sleep(Duration::from_millis(1));
-            }
-        });
-        ready_rx
-            .recv_timeout(Duration::from_secs(10))
-            .expect("tap ready");
-        Self {
-            seen,
-            stop,
-            thread: Some(thread),
-        }
-    }
-
-    /// Commands received after `since_ns`.
-    fn after(&self, since_ns: u64) -> Vec<(u64, Command)> {
-        let seen = self.seen.lock().expect("tap lock");
-        seen.iter()
-            .filter(|(t, _)| *t > since_ns)
-            .copied()
-            .collect()
-    }
-}
-
-impl Drop for CommandTap {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
 }
 
 /// The four services under one prefix, the actuator logging every command it executes.

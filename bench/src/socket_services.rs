@@ -13,7 +13,6 @@
 use std::collections::BTreeMap;
 use std::io::{Read, Write};
 use std::path::Path;
-use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{bail, Context};
@@ -25,9 +24,8 @@ use shared_intent::runtime::{run, RunOptions, Stage, StopToken};
 use shared_intent::services::actuate::ActuateStage;
 use shared_intent::services::blend::BlendStage;
 use shared_intent::services::infer::InferStage;
-use shared_intent::services::infer_step::InferStep;
 use shared_intent::services::publish::PublishStage;
-use shared_intent::services::{defaults, predictor, PipelineConfig};
+use shared_intent::services::{defaults, PipelineConfig};
 
 use crate::cpu::CpuTime;
 use crate::net::{connect, Listener, Stream, Transport};
@@ -167,21 +165,7 @@ pub fn worker_main(args: &[String]) -> anyhow::Result<()> {
             )
         }
         "infer" => {
-            let model = match &cfg.infer.model {
-                Some(p) => shared_intent::behavior::Model::load(p)
-                    .with_context(|| format!("loading model {}", p.display()))?,
-                None => defaults::model()?,
-            };
-            let gmr = Arc::new(model.gmr().clone());
-            let (pred, code) = predictor::build(&cfg.infer, gmr.clone())?;
-            let step = InferStep::new(
-                pred,
-                gmr,
-                cfg.assist,
-                cfg.infer.predictor.window,
-                code,
-                cfg.period_ns(),
-            );
+            let mut stage = InferStage::from_config(&cfg)?;
             let out = net.connection(open(t, addr(0)?, b'I')?);
             net.route_out(Topic::Intent, vec![out]);
             let (listener, a) = Listener::bind(t, dir, "infer")?;
@@ -190,7 +174,7 @@ pub fn worker_main(args: &[String]) -> anyhow::Result<()> {
             let poses = net.connection(poses);
             net.route_in(Topic::Goals, poses)?;
             net.route_in(Topic::HandPose, poses)?;
-            serve(&cfg, &mut net, &mut InferStage::new(&cfg, step))
+            serve(&cfg, &mut net, &mut stage)
         }
         "blend" => {
             let out = net.connection(open(t, addr(0)?, b'C')?);

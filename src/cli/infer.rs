@@ -1,16 +1,13 @@
 //! `shared-intent infer`: goal inference as a service.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use anyhow::Context;
 
 use super::pipeline_args::ServiceArgs;
-use crate::behavior::Model;
 use crate::runtime::StopToken;
 use crate::services::infer::InferStage;
-use crate::services::infer_step::InferStep;
-use crate::services::{defaults, launch, predictor};
+use crate::services::launch;
 
 /// Arguments of `shared-intent infer`.
 #[derive(Debug, clap::Args)]
@@ -41,20 +38,6 @@ pub fn run(args: InferArgs) -> anyhow::Result<()> {
         cfg.infer.predictor.window = n;
     }
     cfg.validate().context("invalid pipeline configuration")?;
-    let model = match &cfg.infer.model {
-        Some(p) => Model::load(p).context("loading the model")?,
-        None => defaults::model()?,
-    };
-    let gmr = Arc::new(model.gmr().clone());
-    let (pred, code) = predictor::build(&cfg.infer, gmr.clone())?;
-    let step = InferStep::new(
-        pred,
-        gmr,
-        cfg.assist,
-        cfg.infer.predictor.window,
-        code,
-        cfg.period_ns(),
-    );
-    let report = launch::on_iceoryx(&cfg, &mut InferStage::new(&cfg, step), &stop)?;
+    let report = launch::on_iceoryx(&cfg, &mut InferStage::from_config(&cfg)?, &stop)?;
     args.service.finish(&report)
 }

@@ -22,6 +22,28 @@ pub struct InferStage {
 }
 
 impl InferStage {
+    /// The stage as configured: the model (`infer.model`, else the embedded default), the
+    /// predictor with its buffers, the window.
+    pub fn from_config(cfg: &PipelineConfig) -> anyhow::Result<Self> {
+        use anyhow::Context;
+        let model = match &cfg.infer.model {
+            Some(p) => crate::behavior::Model::load(p)
+                .with_context(|| format!("loading the model {}", p.display()))?,
+            None => super::defaults::model()?,
+        };
+        let gmr = std::sync::Arc::new(model.gmr().clone());
+        let (pred, code) = super::predictor::build(&cfg.infer, gmr.clone())?;
+        let step = InferStep::new(
+            pred,
+            gmr,
+            cfg.assist,
+            cfg.infer.predictor.window,
+            code,
+            cfg.period_ns(),
+        );
+        Ok(Self::new(cfg, step))
+    }
+
     pub fn new(cfg: &PipelineConfig, step: InferStep) -> Self {
         Self {
             step,

@@ -47,6 +47,15 @@ impl CommandTap {
         }
     }
 
+    /// Commands received after `since_ns`.
+    pub fn after(&self, since_ns: u64) -> Vec<(u64, Command)> {
+        let seen = self.seen.lock().expect("tap lock");
+        seen.iter()
+            .filter(|(t, _)| *t > since_ns)
+            .copied()
+            .collect()
+    }
+
     /// Every command seen so far, with its receive time.
     pub fn all(&self) -> Vec<(u64, Command)> {
         self.seen.lock().expect("tap lock").clone()
