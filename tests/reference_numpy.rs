@@ -87,6 +87,56 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
 }
 
+/// Runs `python ARGS` with `job` as JSON on stdin and returns its JSON answer.
+fn run_reference(
+    python: &str,
+    args: &[&std::ffi::OsStr],
+    job: &serde_json::Value,
+) -> serde_json::Value {
+    let mut child = Command::new(python)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start the reference");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(job.to_string().as_bytes())
+        .expect("write job");
+    let out = child.wait_with_output().expect("reference output");
+    assert!(out.status.success(), "reference failed");
+    serde_json::from_slice(&out.stdout).expect("reference json")
+}
+
+/// Asserts that `post` agrees with numpy's `expected` (costs, posterior, confidence) for
+/// every one of `goals` goals; `at` names the case in the messages.
+fn assert_agrees(at: &str, post: &Posterior, expected: &serde_json::Value, goals: usize) {
+    let costs = expected["costs"].as_array().expect("costs");
+    let probs = expected["posterior"].as_array().expect("posterior");
+    assert_eq!(costs.len(), goals, "{at}");
+    for g in 0..goals {
+        let (ec, ep) = (costs[g].as_f64().expect("c"), probs[g].as_f64().expect("p"));
+        assert!(
+            close(post.costs[g], ec),
+            "{at}: cost of goal {g}: rust {} numpy {ec}",
+            post.costs[g]
+        );
+        assert!(
+            close(post.probabilities[g], ep),
+            "{at}: P(goal {g}): rust {} numpy {ep}",
+            post.probabilities[g]
+        );
+    }
+    let ec = expected["confidence"].as_f64().expect("confidence");
+    assert!(
+        close(post.confidence, ec),
+        "{at}: confidence: rust {} numpy {ec}",
+        post.confidence
+    );
+}
+
 #[test]
 fn sdd_and_spd_match_the_numpy_reference() {
     let Some(python) = common::peers::python_with_numpy() else {
@@ -114,48 +164,12 @@ fn sdd_and_spd_match_the_numpy_reference() {
         "epsilon": 0.01,
         "spd": {"dt": DT, "horizon": HORIZON},
     });
-    let mut child = Command::new(&python)
-        .arg(root.join("bench/reference/reference.py"))
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("start the reference");
-    child
-        .stdin
-        .take()
-        .expect("stdin")
-        .write_all(job.to_string().as_bytes())
-        .expect("write job");
-    let out = child.wait_with_output().expect("reference output");
-    assert!(out.status.success(), "reference failed");
-    let reference: serde_json::Value = serde_json::from_slice(&out.stdout).expect("reference json");
+    let script = root.join("bench/reference/reference.py");
+    let reference = run_reference(&python, &[script.as_os_str()], &job);
 
     for (method, key) in [(Method::Sdd, "sdd"), (Method::Spd, "spd")] {
         let post = rust_posterior(method, &model, &goals, &obs);
-        let costs = reference[key]["costs"].as_array().expect("costs");
-        let probs = reference[key]["posterior"].as_array().expect("posterior");
-        for g in 0..goals.len() {
-            let (c, p) = (
-                costs[g].as_f64().expect("cost"),
-                probs[g].as_f64().expect("p"),
-            );
-            assert!(
-                close(post.costs[g], c),
-                "{key} cost of goal {g}: rust {} numpy {c}",
-                post.costs[g]
-            );
-            assert!(
-                close(post.probabilities[g], p),
-                "{key} P(goal {g}): rust {} numpy {p}",
-                post.probabilities[g]
-            );
-        }
-        let conf = reference[key]["confidence"].as_f64().expect("confidence");
-        assert!(
-            close(post.confidence, conf),
-            "{key} confidence: rust {} numpy {conf}",
-            post.confidence
-        );
+        assert_agrees(key, &post, &reference[key], goals.len());
         // The window is informative: the costs differ between goals.
         assert!(post.confidence > 0.0, "{key}: no preference at all");
     }
@@ -350,22 +364,12 @@ fn every_window_at_every_goal_count_matches_the_numpy_reference() {
             })
         })
         .collect();
-    let mut child = Command::new(&python)
-        .args(["-c", DRIVER])
-        .arg(root.join("bench/reference"))
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("start the reference");
-    child
-        .stdin
-        .take()
-        .expect("stdin")
-        .write_all(serde_json::Value::from(jobs).to_string().as_bytes())
-        .expect("write jobs");
-    let out = child.wait_with_output().expect("reference output");
-    assert!(out.status.success(), "reference failed");
-    let reference: serde_json::Value = serde_json::from_slice(&out.stdout).expect("reference json");
+    let dir = root.join("bench/reference");
+    let reference = run_reference(
+        &python,
+        &["-c".as_ref(), DRIVER.as_ref(), dir.as_os_str()],
+        &serde_json::Value::from(jobs),
+    );
 
     let mut compared = 0;
     let mut resting_windows = 0;
@@ -376,28 +380,7 @@ fn every_window_at_every_goal_count_matches_the_numpy_reference() {
             assert_eq!(posts.len(), expected.len(), "{}: windows", c.name);
             for (w, (post, e)) in posts.iter().zip(expected).enumerate() {
                 let at = format!("{}, {key}, window ending at sample {}", c.name, w + N - 1);
-                let costs = e[key]["costs"].as_array().expect("costs");
-                let probs = e[key]["posterior"].as_array().expect("posterior");
-                assert_eq!(costs.len(), c.goals.len(), "{at}");
-                for g in 0..c.goals.len() {
-                    let (ec, ep) = (costs[g].as_f64().expect("c"), probs[g].as_f64().expect("p"));
-                    assert!(
-                        close(post.costs[g], ec),
-                        "{at}: cost of goal {g}: rust {} numpy {ec}",
-                        post.costs[g]
-                    );
-                    assert!(
-                        close(post.probabilities[g], ep),
-                        "{at}: P(goal {g}): rust {} numpy {ep}",
-                        post.probabilities[g]
-                    );
-                }
-                let ec = e[key]["confidence"].as_f64().expect("confidence");
-                assert!(
-                    close(post.confidence, ec),
-                    "{at}: confidence: rust {} numpy {ec}",
-                    post.confidence
-                );
+                assert_agrees(&at, post, &e[key], c.goals.len());
                 compared += 1;
                 let window = &c.obs[w..w + N];
                 if window.iter().all(|o| o.velocity == DVec3::ZERO) {
