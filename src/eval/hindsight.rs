@@ -64,21 +64,8 @@ pub fn hindsight_blend(cfg: &AssistConfig, user: DVec3, action: DVec3, weight: f
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::behavior::{Component, SedsParams};
+    use crate::eval::test_models::straight;
     use crate::intent::MAX_GOALS;
-
-    fn straight() -> Gmr {
-        let p = SedsParams {
-            dim: 3,
-            components: vec![Component {
-                prior: 1.0,
-                mu_x: vec![0.0; 3],
-                sigma_x: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-                a: vec![-1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0],
-            }],
-        };
-        Gmr::new(&p).unwrap_or_else(|e| panic!("{e}"))
-    }
 
     fn posterior(p: &[f64]) -> Posterior {
         let mut out = Posterior {

@@ -23,3 +23,6 @@ pub use error::EvalError;
 pub use evaluate::{evaluate, to_json, EvalOptions, Evaluation, MethodReport};
 pub use scenario::{build_scenario, Scenario, ScenarioOptions, SCENARIOS};
 pub use sim_user::{Replay, SimUserConfig, SimulatedUser, UserInput, UserSample};
+
+#[cfg(test)]
+mod test_models;

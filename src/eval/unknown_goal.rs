@@ -145,21 +145,7 @@ pub fn gate_of(angle: f64, cfg: &UnknownGoalConfig) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::behavior::{Component, SedsParams};
-
-    /// f̂(x) = −x: straight to every goal.
-    fn straight() -> Gmr {
-        let p = SedsParams {
-            dim: 3,
-            components: vec![Component {
-                prior: 1.0,
-                mu_x: vec![0.0; 3],
-                sigma_x: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-                a: vec![-1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0],
-            }],
-        };
-        Gmr::new(&p).unwrap_or_else(|e| panic!("{e}"))
-    }
+    use crate::eval::test_models::straight;
 
     #[test]
     fn known_goal_keeps_assistance_and_unknown_target_hands_back() {
