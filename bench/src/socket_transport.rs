@@ -41,7 +41,7 @@ pub fn write_msg(s: &mut Stream, msg: &Msg) -> io::Result<()> {
         buf[0] = t;
         let bytes = crate::framing::as_bytes(v);
         buf[1..1 + bytes.len()].copy_from_slice(bytes);
-        write_frame_bytes(s, &buf[..1 + bytes.len()])
+        io::Write::write_all(s, &buf[..1 + bytes.len()])
     }
     let t = tag(msg.topic());
     match msg {
@@ -51,10 +51,6 @@ pub fn write_msg(s: &mut Stream, msg: &Msg) -> io::Result<()> {
         Msg::Command(m) => put(s, t, m),
         Msg::State(_) => Ok(()), // not carried: nobody reads it in the benchmark
     }
-}
-
-fn write_frame_bytes(s: &mut Stream, bytes: &[u8]) -> io::Result<()> {
-    io::Write::write_all(s, bytes)
 }
 
 /// Bytes of the frame body after a tag, `None` for an unknown tag.

@@ -174,9 +174,9 @@ pub fn run<T: Transport, S: Stage>(
 }
 
 impl<T: Transport, S: Stage> Run<'_, T, S> {
-    /// Calls `f` with a context at `now_ns`, then carries out what it queued.
+    /// Calls `f` with a context at `now_ns`; what it queues stays queued.
     #[inline]
-    fn step<R>(
+    fn call<R>(
         &mut self,
         now_ns: u64,
         f: impl FnOnce(&mut S, &mut Ctx) -> Result<R, StageError>,
@@ -188,10 +188,20 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
             bad: &mut self.bad,
             finished: &mut self.finished,
         };
-        let r = f(self.stage, &mut ctx).map_err(|source| RunError::Stage {
+        f(self.stage, &mut ctx).map_err(|source| RunError::Stage {
             role: self.stage.role(),
             source,
-        })?;
+        })
+    }
+
+    /// [`Self::call`], then carries out what it queued.
+    #[inline]
+    fn step<R>(
+        &mut self,
+        now_ns: u64,
+        f: impl FnOnce(&mut S, &mut Ctx) -> Result<R, StageError>,
+    ) -> Result<R, RunError> {
+        let r = self.call(now_ns, f)?;
         self.flush()?;
         Ok(r)
     }
@@ -288,20 +298,8 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
     fn process(&mut self, now: u64) -> Result<bool, RunError> {
         let timed = self.compute.is_some();
         let t0 = if timed { monotonic_ns() } else { 0 };
-        let mut ctx = Ctx {
-            now_ns: now,
-            report: &mut self.report,
-            outbox: &mut self.outbox,
-            bad: &mut self.bad,
-            finished: &mut self.finished,
-        };
-        let worked = self
-            .stage
-            .process(&mut ctx)
-            .map_err(|source| RunError::Stage {
-                role: self.stage.role(),
-                source,
-            })?;
+        // Timed without the sends: they are the next hop's latency, not this stage's.
+        let worked = self.call(now, |s, ctx| s.process(ctx))?;
         if worked && timed {
             let t1 = monotonic_ns();
             if let Some((_, lat)) = self.compute.as_mut() {
@@ -350,14 +348,7 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
             self.bad.refuse(&mut self.report, &e, now);
             return Ok(());
         }
-        let mut ctx = Ctx {
-            now_ns: now,
-            report: &mut self.report,
-            outbox: &mut self.outbox,
-            bad: &mut self.bad,
-            finished: &mut self.finished,
-        };
-        if !self.stage.screen(i, &msg, &mut ctx) {
+        if !self.step(now, |s, ctx| Ok(s.screen(i, &msg, ctx)))? {
             return Ok(());
         }
         let input = &mut self.inputs[i];

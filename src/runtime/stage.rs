@@ -311,8 +311,4 @@ impl StepHarness {
     pub fn noted(&self, kind: IssueKind) -> u64 {
         self.bad.count(kind)
     }
-
-    pub fn finished(&self) -> bool {
-        self.finished
-    }
 }

@@ -60,10 +60,6 @@ impl IceoryxTransport {
         })
     }
 
-    pub fn ports(&self) -> &Ports {
-        &self.ports
-    }
-
     fn input(&self, port: PortId) -> Result<&AnyIn, TransportError> {
         self.ins
             .get(port)
