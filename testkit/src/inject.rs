@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use shared_intent::runtime::clock::{monotonic_ns, sleep_until_ns};
 use shared_intent::runtime::iceoryx::ports::{Out, Ports};
-use shared_intent::runtime::StopToken;
+use shared_intent::runtime::{Msg, StopToken};
 
 /// What is mixed into the stream, one kind per run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -199,15 +199,6 @@ impl Case {
     }
 }
 
-/// One message to send, and whether it is one of the bad ones.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Msg {
-    Pose(HandPose),
-    Goals(Box<GoalSet>),
-    Intent(Intent),
-    Command(Command),
-}
-
 /// Hand speed of the approach, m/s.
 pub const SPEED: f64 = 0.15;
 const GOALS_A: [[f64; 3]; 2] = [[0.3, 0.1, 0.0], [0.3, -0.1, 0.0]];
@@ -349,20 +340,20 @@ impl Injector {
                 let mut set = self.goals;
                 set.version += 1;
                 set.count = MAX_GOALS as u32 + 1;
-                out.push((Msg::Goals(Box::new(set)), true));
+                out.push((Msg::Goals(set), true));
                 return;
             }
             Case::NanGoal => {
                 let mut set = self.goals;
                 set.version += 1;
                 set.positions[0][0] = f64::NAN;
-                out.push((Msg::Goals(Box::new(set)), true));
+                out.push((Msg::Goals(set), true));
                 return;
             }
             Case::GoalsChange => {
                 self.use_b = !self.use_b;
                 self.goals = goal_set(self.goals.version + 1, self.use_b);
-                out.push((Msg::Goals(Box::new(self.goals)), true));
+                out.push((Msg::Goals(self.goals), true));
                 return;
             }
             _ => return,
@@ -557,7 +548,7 @@ pub fn run(opts: &InjectOptions, stop: &StopToken) -> anyhow::Result<InjectSumma
                     }
                 }
                 Msg::Goals(g) => {
-                    goals.send(*g)?;
+                    goals.send(g)?;
                     summary.goal_sets += 1;
                 }
                 Msg::Intent(i) => {
@@ -572,6 +563,7 @@ pub fn run(opts: &InjectOptions, stop: &StopToken) -> anyhow::Result<InjectSumma
                         summary.commands += 1;
                     }
                 }
+                Msg::State(_) => {} // the injector writes no robot state
             }
             summary.bad += u64::from(bad);
         }
@@ -639,6 +631,7 @@ mod tests {
                         c.validate(now, &l).is_ok()
                             && shared_intent::services::actuate::over_speed_limit(c, 0.5).is_none()
                     }
+                    Msg::State(_) => unreachable!("the injector writes no robot state"),
                 };
                 let accepted_fault = matches!(
                     case,
