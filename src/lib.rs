@@ -17,6 +17,8 @@ pub use shared_intent_core::{assist, behavior, intent};
 pub mod cli;
 pub mod eval;
 pub mod plot;
+/// The ROS 2 bridge, a stage with its own transport (feature `ros2`; its config always).
+pub mod ros2;
 pub mod runtime;
 pub mod services;
 pub mod workflow;

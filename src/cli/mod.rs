@@ -16,6 +16,7 @@ pub mod plot;
 pub mod publish;
 pub mod record;
 pub mod rollout;
+pub mod ros2;
 pub mod run;
 pub mod scenario;
 pub mod study;
@@ -64,6 +65,8 @@ pub enum Command {
     Monitor(monitor::MonitorArgs),
     /// Closed-loop assistance study: simulated operator in the loop, every condition.
     Study(study::StudyArgs),
+    /// The ROS 2 bridge: ROS hand poses and goals in; commands, intent, markers, diagnostics out.
+    Ros2(ros2::Ros2Args),
 }
 
 /// Runs the parsed command.
@@ -85,5 +88,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Record(a) => record::run(a),
         Command::Monitor(a) => monitor::run(a),
         Command::Study(a) => study::run(a),
+        Command::Ros2(a) => ros2::run(a),
     }
 }

@@ -167,6 +167,8 @@ pub struct PipelineConfig {
     pub blend: BlendConfig,
     pub actuate: ActuateConfig,
     pub assist: AssistConfig,
+    /// The ROS 2 bridge's topics and checks (`shared-intent ros2`, `run --ros2`).
+    pub ros2: crate::ros2::config::Ros2Config,
 }
 
 impl Default for PipelineConfig {
@@ -183,6 +185,7 @@ impl Default for PipelineConfig {
             blend: BlendConfig::default(),
             actuate: ActuateConfig::default(),
             assist: AssistConfig::default(),
+            ros2: Default::default(),
         }
     }
 }
@@ -308,6 +311,9 @@ impl PipelineConfig {
                 return Err(invalid(name, "percentile must be in (0, 100]"));
             }
         }
+        self.ros2
+            .validate()
+            .map_err(|(field, reason)| invalid(field, reason))?;
         self.infer
             .method
             .parse::<Method>()

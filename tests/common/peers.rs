@@ -203,3 +203,23 @@ pub fn shared_lasa() -> Option<PathBuf> {
         found.ok_or_else(|| format!("no shared/datasets/lasa above {}", repo.display())),
     )
 }
+
+/// A Python with the Cyclone DDS binding at the version the ROS 2 tests use (11.0.1): the
+/// independent DDS peer of the bridge. Only `SHARED_INTENT_PYTHON` is considered.
+pub fn python_with_cyclonedds() -> Option<String> {
+    let probe = match std::env::var("SHARED_INTENT_PYTHON") {
+        Err(_) => Err("SHARED_INTENT_PYTHON is not set".to_string()),
+        Ok(py) => python_probe(
+            &py,
+            "import importlib.metadata as m, cyclonedds\n\
+             v = m.version('cyclonedds')\n\
+             assert v == '11.0.1', 'cyclonedds ' + v + ' installed, 11.0.1 needed'",
+        ),
+    };
+    require_peer(
+        "Python with cyclonedds==11.0.1",
+        "set SHARED_INTENT_PYTHON to a Python with it, e.g. \
+         `python3 -m venv V && V/bin/pip install cyclonedds==11.0.1` (`bash .ci/run` does this)",
+        probe,
+    )
+}

@@ -1,0 +1,345 @@
+//! The `ros2` stage: ROS hand poses and goals into the pipeline, the pipeline's commands,
+//! posterior, markers and health out to ROS. Inputs arrive through
+//! [`super::transport::BridgeTransport`] like any stage's; the ROS writers are the stage's
+//! own, because what it publishes (a twist with the source pose's stamp, a marker array, a
+//! diagnostic array) is not one of the pipeline's five messages.
+//!
+//! Waiting: after forwarding a pose the stage sleeps on `PREFIX/command` (its answer comes
+//! within the pipeline's e2e, ~0.1–0.3 ms), waking every [`ANSWER_POLL_NS`] to look at the
+//! DDS readers too; with nothing in flight it sleeps in the DDS poll, so a pose wakes it at
+//! once. Both sleeps end by the next diagnostics second.
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use ipc_types::{command_flags, Command, GoalSet, Intent, IssueKind, Topic};
+
+use super::config::Ros2Config;
+use super::convert;
+use super::diagnostics::Window;
+use super::markers;
+use super::msgs::{DiagnosticArray, Header, Time};
+use super::node::{Outputs, RosNode};
+use super::time;
+use super::transport::{Intake, RING};
+use crate::runtime::config::Budget;
+use crate::runtime::report::ServiceReport;
+use crate::runtime::{Ctx, InputSpec, Msg, Since, Stage, StageError, WaitFor};
+use crate::services::config::Budgets;
+
+const POSE: usize = 0;
+const GOALS: usize = 1;
+const INTENT: usize = 2;
+const COMMAND: usize = 3;
+
+const OUT_POSE: usize = 0;
+const OUT_GOALS: usize = 1;
+
+const SECOND_NS: u64 = 1_000_000_000;
+/// While a pose's command is outstanding, how often the stage also looks at DDS, ns.
+pub const ANSWER_POLL_NS: u64 = 100_000;
+/// A forwarded pose whose command has not come by then is given up on (counted lost).
+const ANSWER_WAIT_NS: u64 = 50_000_000;
+
+/// The bridge stage.
+pub struct Ros2Stage {
+    node: RosNode,
+    out: Outputs,
+    intake: Rc<RefCell<Intake>>,
+    frame_id: String,
+    hardware_id: String,
+    marker_period_ns: u64,
+    command_timeout_ns: u64,
+    chain_budget: Budget,
+    /// Our numbering of forwarded poses → the source pose's ROS stamp.
+    echo: Vec<(u64, Time)>,
+    next_seq: u64,
+    goals: Option<GoalSet>,
+    hand: [f64; 3],
+    intent: Option<Intent>,
+    /// The newest forwarded pose without its command yet: (seq, when forwarded).
+    pending: Option<(u64, u64)>,
+    window: Window,
+    next_diag_ns: u64,
+    next_marker_ns: u64,
+    mismatches: Vec<(String, String)>,
+}
+
+impl Ros2Stage {
+    pub fn new(
+        node: RosNode,
+        out: Outputs,
+        intake: Rc<RefCell<Intake>>,
+        cfg: &Ros2Config,
+        budgets: &Budgets,
+        command_timeout_ms: u64,
+    ) -> Self {
+        let infer_budget = Budget {
+            value_us: budgets.pose_to_infer.value_us + budgets.inference.value_us,
+            percentile: budgets.inference.percentile,
+        };
+        Self {
+            node,
+            out,
+            intake,
+            frame_id: cfg.frame_id.clone(),
+            hardware_id: format!("shared_intent bridge, domain {}", cfg.domain_id),
+            marker_period_ns: (1e9 / cfg.markers_hz) as u64,
+            command_timeout_ns: command_timeout_ms * 1_000_000,
+            chain_budget: budgets.end_to_end,
+            echo: vec![(u64::MAX, Time::default()); RING],
+            next_seq: 1,
+            goals: None,
+            hand: [0.0; 3],
+            intent: None,
+            pending: None,
+            window: Window::new(infer_budget, budgets.end_to_end),
+            next_diag_ns: 0,
+            next_marker_ns: 0,
+            mismatches: Vec::new(),
+        }
+    }
+
+    fn echoed(&self, seq: u64) -> Option<Time> {
+        let (s, t) = self.echo[(seq % RING as u64) as usize];
+        (s == seq).then_some(t)
+    }
+
+    /// Moves the transport's refusals into the runner's bad-input accounting.
+    fn drain_refusals(&mut self, ctx: &mut Ctx) {
+        let mut intake = self.intake.borrow_mut();
+        for r in intake.refusals.drain(..) {
+            ctx.refuse(r.kind, r.message, &r.detail);
+            self.window.refused += 1;
+        }
+        for _ in 0..std::mem::take(&mut intake.overflow) {
+            ctx.refuse(
+                IssueKind::Other,
+                "ROS input",
+                &"more bad input than was queued",
+            );
+            self.window.refused += 1;
+        }
+    }
+
+    /// Writers of another type on our input topics, each reported once.
+    fn check_types(&mut self, ctx: &mut Ctx) {
+        for (topic, theirs, ours) in self.node.mismatched_writers() {
+            if self
+                .mismatches
+                .iter()
+                .any(|(t, y)| *t == topic && *y == theirs)
+            {
+                continue;
+            }
+            let detail = format!(
+                "{topic}: a publisher of type {theirs} is on this topic; the bridge reads {ours} (its samples cannot reach the pipeline)"
+            );
+            ctx.refuse(IssueKind::Other, "type mismatch", &detail);
+            self.window.refused += 1;
+            self.mismatches.push((topic, theirs));
+        }
+    }
+
+    fn publish_diagnostics(&mut self, ctx: &mut Ctx) {
+        let msg = DiagnosticArray {
+            header: Header {
+                stamp: time::now(),
+                frame_id: String::new(),
+            },
+            status: self.window.statuses(&self.hardware_id),
+        };
+        if let Err(e) = self.out.diagnostics.publish(msg) {
+            ctx.note(
+                IssueKind::Other,
+                "DiagnosticArray",
+                &format!("not sent: {e:?}"),
+            );
+        }
+        self.window = self.window.next();
+    }
+
+    fn on_command(&mut self, c: &Command, ctx: &mut Ctx) {
+        let Some(stamp) = self.echoed(c.seq) else {
+            let detail = format!(
+                "a command for pose {} that this bridge did not forward (another publisher on hand_pose?)",
+                c.seq
+            );
+            ctx.refuse(IssueKind::Other, "Command", &detail);
+            return;
+        };
+        if self.pending.is_some_and(|(s, _)| s <= c.seq) {
+            self.pending = None;
+        }
+        let twist = convert::command_twist(c, stamp, &self.frame_id);
+        match self.out.command.publish(twist) {
+            Ok(()) => ctx.report.sent += 1,
+            Err(e) => ctx.note(
+                IssueKind::Other,
+                "TwistStamped",
+                &format!("not sent: {e:?}"),
+            ),
+        }
+        self.window.commands += 1;
+        self.window
+            .chain
+            .record(c.sent_ns.saturating_sub(c.stamp_ns));
+        if c.flags & command_flags::INTENT_STALE != 0 {
+            self.window.stale += 1;
+            ctx.report.stale += 1;
+        }
+        if c.flags & command_flags::ASSISTED != 0 {
+            ctx.report.assisted += 1;
+        }
+        if let Some(i) = self.intent.filter(|i| i.seq == c.seq) {
+            if let Err(e) = self
+                .out
+                .intent
+                .publish(convert::intent_array(&i, c.alpha, stamp))
+            {
+                ctx.note(
+                    IssueKind::Other,
+                    "Float64MultiArray",
+                    &format!("not sent: {e:?}"),
+                );
+            }
+        }
+        if ctx.now_ns >= self.next_marker_ns {
+            if let Some(goals) = &self.goals {
+                let header = Header {
+                    stamp,
+                    frame_id: self.frame_id.clone(),
+                };
+                let intent = self.intent.as_ref().filter(|i| i.seq == c.seq);
+                let m = markers::belief(&header, goals, intent, c, self.hand);
+                if let Err(e) = self.out.markers.publish(m) {
+                    ctx.note(IssueKind::Other, "MarkerArray", &format!("not sent: {e:?}"));
+                }
+                self.next_marker_ns = ctx.now_ns + self.marker_period_ns;
+            }
+        }
+    }
+}
+
+impl Stage for Ros2Stage {
+    fn role(&self) -> &'static str {
+        "ros2"
+    }
+
+    fn inputs(&self) -> Vec<InputSpec> {
+        vec![
+            InputSpec::main(Topic::HandPose),
+            InputSpec::side(Topic::Goals),
+            InputSpec::side(Topic::Intent),
+            InputSpec::side(Topic::Command)
+                .waking()
+                .with_latency("ros_pose_to_command", Since::Capture, self.chain_budget)
+                .with_deadline(self.command_timeout_ns),
+        ]
+    }
+
+    fn outputs(&self) -> Vec<Topic> {
+        vec![Topic::HandPose, Topic::Goals]
+    }
+
+    fn start(&mut self, ctx: &mut Ctx) -> Result<(), StageError> {
+        self.next_diag_ns = ctx.now_ns + SECOND_NS;
+        Ok(())
+    }
+
+    fn on_message(&mut self, input: usize, msg: &Msg, ctx: &mut Ctx) -> Result<(), StageError> {
+        match (input, msg) {
+            (POSE, Msg::Pose(p)) => {
+                let Some(stamp) = self.intake.borrow().stamp(p.seq) else {
+                    // Only if more than RING poses arrived in one round.
+                    ctx.refuse(
+                        IssueKind::Other,
+                        "PoseStamped",
+                        &"its stamp was overwritten",
+                    );
+                    return Ok(());
+                };
+                let mut out = *p;
+                out.seq = self.next_seq;
+                self.next_seq += 1;
+                self.echo[(out.seq % RING as u64) as usize] = (out.seq, stamp);
+                self.hand = out.position;
+                self.pending = Some((out.seq, ctx.now_ns));
+                self.window.poses_in += 1;
+                self.window.forwarded += 1;
+                ctx.send(OUT_POSE, Msg::Pose(out));
+            }
+            (GOALS, Msg::Goals(g)) => {
+                self.goals = Some(*g);
+                ctx.send(OUT_GOALS, Msg::Goals(*g));
+            }
+            (INTENT, Msg::Intent(i)) => {
+                self.window
+                    .infer
+                    .record(i.sent_ns.saturating_sub(i.stamp_ns));
+                self.intent = Some(*i);
+            }
+            (COMMAND, Msg::Command(c)) => self.on_command(c, ctx),
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn on_deadline(&mut self, input: usize, ctx: &mut Ctx) -> Result<(), StageError> {
+        if input != COMMAND {
+            return Ok(());
+        }
+        // Commands stopped: tell the robot to stop rather than leave it on the last twist
+        // (MoveIt Servo halts on its own timeout too; this makes it explicit and immediate).
+        let stop = convert::stop_twist(time::now(), &self.frame_id);
+        if let Err(e) = self.out.command.publish(stop) {
+            ctx.note(
+                IssueKind::Other,
+                "TwistStamped",
+                &format!("stop not sent: {e:?}"),
+            );
+        }
+        self.window.safe_stops += 1;
+        ctx.report.safe_stops += 1;
+        self.pending = None;
+        Ok(())
+    }
+
+    fn process(&mut self, ctx: &mut Ctx) -> Result<bool, StageError> {
+        self.drain_refusals(ctx);
+        if let Some((_, at)) = self.pending {
+            if ctx.now_ns.saturating_sub(at) > ANSWER_WAIT_NS {
+                self.pending = None;
+            }
+        }
+        if ctx.now_ns >= self.next_diag_ns {
+            self.check_types(ctx);
+            self.publish_diagnostics(ctx);
+            // Late joiners of PREFIX/goals (an infer restarted) get the set.
+            if self.goals.is_some() {
+                ctx.refresh(OUT_GOALS);
+            }
+            self.next_diag_ns = (self.next_diag_ns + SECOND_NS).max(ctx.now_ns + 1);
+        }
+        Ok(false)
+    }
+
+    fn wait_for(&self, now_ns: u64) -> WaitFor {
+        match self.pending {
+            Some(_) => {
+                WaitFor::input(COMMAND).until((now_ns + ANSWER_POLL_NS).min(self.next_diag_ns))
+            }
+            None => WaitFor::input(POSE).until(self.next_diag_ns),
+        }
+    }
+
+    fn on_stop(&mut self, ctx: &mut Ctx) -> Result<(), StageError> {
+        self.drain_refusals(ctx);
+        Ok(())
+    }
+
+    fn finish(&mut self, report: &mut ServiceReport) -> Result<(), StageError> {
+        report.final_position = Some(self.hand);
+        Ok(())
+    }
+}

@@ -1,0 +1,176 @@
+//! The ROS 2 bridge against an independent ROS 2 peer: the real infer/blend/actuate services
+//! on iceoryx2, `shared-intent ros2` on DDS, and Cyclone DDS from Python
+//! (`examples/ros2/cyclone_peer.py`, the DDS of rmw_cyclonedds_cpp, ROS types as IDL structs
+//! under their DDS names). No ROS install, no mocks. Needs SHARED_INTENT_PYTHON naming a
+//! Python with `cyclonedds==11.0.1` (`.ci/run` installs one); fails under CI without it,
+//! skips loudly elsewhere (tests/common/peers.rs).
+//!
+//! Each test runs on its own DDS domain (and iceoryx2 prefix), so the two never see each
+//! other's topics even if run side by side.
+#![cfg(feature = "ros2")]
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+use common::*;
+
+/// The services of the pipeline without a publisher: the bridge is the input device.
+fn pipeline(prefix: &str, model: &Path, rate: &str) -> Vec<Proc> {
+    let common = ["--prefix", prefix, "--rate", rate, "--quiet"];
+    vec![
+        Proc::start("actuate", &common),
+        Proc::start("blend", &common),
+        Proc::start("infer", &[&common[..], &["--model", s(model)]].concat()),
+    ]
+}
+
+fn bridge(prefix: &str, domain: &str, rate: &str, report: &Path) -> Proc {
+    Proc::start(
+        "ros2",
+        &[
+            "--prefix",
+            prefix,
+            "--rate",
+            rate,
+            "--domain-id",
+            domain,
+            "--report",
+            s(report),
+            "--quiet",
+        ],
+    )
+}
+
+/// Runs the peer in `mode`; its JSON summary.
+fn peer(python: &str, mode: &str, domain: &str, args: &[&str]) -> serde_json::Value {
+    let script = format!(
+        "{}/examples/ros2/cyclone_peer.py",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let out = Command::new(python)
+        .arg(script)
+        .args([mode, "--domain", domain])
+        .args(args)
+        .output()
+        .expect("run the Cyclone DDS peer");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "peer failed: {stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().unwrap_or("")).expect("the peer's JSON");
+    assert!(v.get("error").is_none(), "{v}");
+    v
+}
+
+fn u(v: &serde_json::Value, k: &str) -> u64 {
+    v[k].as_u64()
+        .unwrap_or_else(|| panic!("{k} missing in {v}"))
+}
+
+fn issue(report: &serde_json::Value, k: &str) -> u64 {
+    report["issues"][k].as_u64().unwrap_or(0)
+}
+
+#[test]
+fn ros_poses_are_answered_with_stamped_commands_intent_markers_and_diagnostics() {
+    let Some(python) = peers::python_with_cyclonedds() else {
+        return;
+    };
+    let dir = tmp();
+    let model = p(dir.path(), "model.json");
+    write_linear_model(&model);
+    let report = p(dir.path(), "ros2.json");
+    let prefix = unique_prefix("ros2");
+    let domain = (20 + std::process::id() % 100).to_string();
+    let services = pipeline(&prefix, &model, "200");
+    let ros2 = bridge(&prefix, &domain, "200", &report);
+    let v = peer(
+        &python,
+        "run",
+        &domain,
+        &["--count", "1000", "--rate", "200"],
+    );
+    assert!(ros2.stop().success());
+    for s in services {
+        assert!(s.stop().success());
+    }
+    assert_eq!(u(&v, "poses_sent"), 1000);
+    // ≥ 99 % of the poses answered, every command echoing the stamp of one of our poses.
+    assert!(u(&v, "answered") >= 990, "{v}");
+    assert_eq!(u(&v, "foreign_stamps"), 0, "{v}");
+    assert_eq!(v["all_finite"], true, "{v}");
+    assert_eq!(v["angular_zero"], true, "{v}");
+    assert_eq!(v["frames"], serde_json::json!(["world"]), "{v}");
+    // The posterior in its documented layout, naming the goal the hand heads for.
+    assert!(u(&v, "intents") >= 990, "{v}");
+    assert_eq!(v["intent_layout_ok"], true, "{v}");
+    assert_eq!(v["last_best"], v["target"], "{v}");
+    // The markers show the goal the intent of the same pose names, at the goals' places.
+    assert!(u(&v, "markers_agree") >= 20, "{v}");
+    assert_eq!(u(&v, "markers_disagree"), 0, "{v}");
+    assert_eq!(v["marker_goal_positions_ok"], true, "{v}");
+    // Diagnostics once a second over the ~8 s run; the median gap within 20 % of a second
+    // (the peer samples its readers every ≤ 5 ms, so that margin is 40× its resolution).
+    assert!(u(&v, "diagnostics") >= 5, "{v}");
+    let gap = v["diagnostics_gap_median_s"].as_f64().unwrap_or(0.0);
+    assert!((0.8..=1.2).contains(&gap), "{v}");
+    for name in ["bridge", "infer", "blend"] {
+        let full = format!("shared_intent: {name}");
+        assert!(
+            v["diagnostics_names"]
+                .as_array()
+                .is_some_and(|a| a.iter().any(|n| n == &full)),
+            "{v}"
+        );
+    }
+    let r = read_report(&report);
+    assert!(r["sent"].as_u64().unwrap_or(0) >= 990, "{r}");
+    assert_eq!(r["invalid"], 0, "{r}");
+}
+
+#[test]
+fn bad_ros_input_is_refused_and_counted_and_a_silent_peer_stops_the_robot() {
+    let Some(python) = peers::python_with_cyclonedds() else {
+        return;
+    };
+    let dir = tmp();
+    let model = p(dir.path(), "model.json");
+    write_linear_model(&model);
+    let report = p(dir.path(), "ros2.json");
+    let prefix = unique_prefix("ros2bad");
+    let domain = (130 + std::process::id() % 100).to_string();
+    let services = pipeline(&prefix, &model, "100");
+    let ros2 = bridge(&prefix, &domain, "100", &report);
+    let v = peer(
+        &python,
+        "bad",
+        &domain,
+        &["--count", "300", "--rate", "100"],
+    );
+    assert!(ros2.stop().success(), "the bridge must survive bad input");
+    for s in services {
+        assert!(s.stop().success());
+    }
+    // Nothing non-finite reached a command; the good poses were still answered.
+    assert_eq!(v["all_finite"], true, "{v}");
+    let good = u(&v, "good_sent");
+    assert!(u(&v, "answered") * 100 >= good * 99, "{v}");
+    // Every command echoes a pose of ours but the stop after the peer went silent.
+    assert_eq!(u(&v, "foreign_stamps"), 0, "{v}");
+    assert!(u(&v, "safe_stops") >= 1, "{v}");
+    let r = read_report(&report);
+    let bad = &v["bad_sent"];
+    assert!(issue(&r, "not_finite") >= u(bad, "nan"), "{r}");
+    assert!(issue(&r, "stamp_past") >= u(bad, "past"), "{r}");
+    assert!(issue(&r, "stamp_future") >= u(bad, "future"), "{r}");
+    assert!(issue(&r, "stamp_zero") >= u(bad, "zero"), "{r}");
+    assert!(issue(&r, "goal_count") >= 1, "{r}");
+    // Wrong frames, plus the writer of another type on the hand pose topic.
+    assert!(issue(&r, "other") > u(bad, "frame"), "{r}");
+    assert!(r["safe_stops"].as_u64().unwrap_or(0) >= 1, "{r}");
+}
