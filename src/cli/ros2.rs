@@ -24,6 +24,15 @@ pub struct Ros2Flags {
 }
 
 impl Ros2Flags {
+    /// Whether any flag was given (`run` refuses them without `--ros2`).
+    pub fn any(&self) -> bool {
+        self.domain_id.is_some()
+            || self.namespace.is_some()
+            || self.localhost_only
+            || self.frame_id.is_some()
+            || self.hand_twist.is_some()
+    }
+
     /// Applies the flags to `cfg.ros2` and validates the result.
     pub fn apply(&self, cfg: &mut PipelineConfig) -> anyhow::Result<()> {
         let r = &mut cfg.ros2;
@@ -67,6 +76,53 @@ pub fn run(args: Ros2Args) -> anyhow::Result<()> {
 
 #[cfg(not(feature = "ros2"))]
 pub fn run(_args: Ros2Args) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "this shared-intent was built without the ROS 2 bridge: rebuild with `cargo build --release --features ros2`"
+    )
+}
+
+/// `run --ros2`: the pipeline with the bridge as its input device (see `ros2::pipeline`).
+#[cfg(feature = "ros2")]
+pub fn run_pipeline(
+    args: &super::run::RunArgs,
+    mut cfg: PipelineConfig,
+    stop: &crate::runtime::StopToken,
+) -> anyhow::Result<()> {
+    if let Some(d) = args.duration {
+        anyhow::ensure!(
+            d.is_finite() && d > 0.0,
+            "--duration must be positive, got {d}"
+        );
+    }
+    if let Some(m) = &args.method {
+        cfg.infer.method = m.clone();
+    }
+    if let Some(m) = &args.model {
+        cfg.infer.model = Some(m.clone());
+    }
+    args.ros2_flags.apply(&mut cfg)?;
+    if args.print_config {
+        print!("{}", cfg.to_toml());
+        return Ok(());
+    }
+    let (bridge, others) = crate::ros2::pipeline::run(&cfg, args.duration, stop)?;
+    if args.json {
+        let all: Vec<_> = std::iter::once(&bridge).chain(&others).collect();
+        println!("{}", serde_json::to_string(&all)?);
+    } else {
+        for r in std::iter::once(&bridge).chain(&others) {
+            eprint!("{}", r.table());
+        }
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "ros2"))]
+pub fn run_pipeline(
+    _args: &super::run::RunArgs,
+    _cfg: PipelineConfig,
+    _stop: &crate::runtime::StopToken,
+) -> anyhow::Result<()> {
     anyhow::bail!(
         "this shared-intent was built without the ROS 2 bridge: rebuild with `cargo build --release --features ros2`"
     )

@@ -41,11 +41,24 @@ pub struct RunArgs {
     /// Print the effective configuration (TOML, every field) and exit.
     #[arg(long)]
     pub print_config: bool,
+    /// Take hand poses and goals from ROS 2 (the bridge) instead of the publisher, and
+    /// answer over ROS 2; runs until Ctrl-C unless --duration is given.
+    #[arg(long)]
+    pub ros2: bool,
+    #[command(flatten)]
+    pub ros2_flags: super::ros2::Ros2Flags,
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let stop = StopToken::on_signals()?;
     let mut cfg = args.pipeline.load()?;
+    if args.ros2 {
+        return super::ros2::run_pipeline(&args, cfg, &stop);
+    }
+    anyhow::ensure!(
+        !args.ros2_flags.any(),
+        "--domain-id, --namespace, --localhost-only, --frame-id and --hand-twist need --ros2"
+    );
     let duration = args.duration.unwrap_or(10.0);
     anyhow::ensure!(
         duration.is_finite() && duration > 0.0,

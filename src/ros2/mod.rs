@@ -26,7 +26,8 @@
 //!
 //! Files: [`msgs`] (the ROS types, Jazzy layouts), [`time`] (ROS time ↔ CLOCK_MONOTONIC),
 //! [`convert`] (messages ↔ contract, and the refusals), [`markers`], [`diagnostics`] (pure
-//! builders), [`node`] (the DDS node, QoS), [`transport`], [`stage`].
+//! builders), [`node`] (the DDS node, QoS), [`transport`], [`stage`], [`pipeline`]
+//! (`run --ros2`).
 
 pub mod config;
 
@@ -40,6 +41,8 @@ pub mod markers;
 pub mod msgs;
 #[cfg(feature = "ros2")]
 pub mod node;
+#[cfg(feature = "ros2")]
+pub mod pipeline;
 #[cfg(feature = "ros2")]
 pub mod stage;
 #[cfg(feature = "ros2")]

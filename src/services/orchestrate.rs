@@ -336,8 +336,8 @@ impl RunSummary {
     }
 }
 
-struct Children {
-    procs: Vec<(&'static str, Child)>,
+pub(crate) struct Children {
+    pub(crate) procs: Vec<(&'static str, Child)>,
 }
 
 impl Children {
@@ -352,7 +352,7 @@ impl Children {
         self.procs.iter().map(|(r, c)| (*r, c.id()))
     }
 
-    fn try_wait(&mut self, role: &str) -> anyhow::Result<Option<ExitStatus>> {
+    pub(crate) fn try_wait(&mut self, role: &str) -> anyhow::Result<Option<ExitStatus>> {
         match self.procs.iter_mut().find(|(r, _)| *r == role) {
             Some((_, c)) => c.try_wait().with_context(|| format!("waiting for {role}")),
             None => Ok(None),
@@ -360,7 +360,7 @@ impl Children {
     }
 
     /// SIGTERM, then wait for a drained exit; SIGKILL after the grace period.
-    fn stop(&mut self, role: &str) -> anyhow::Result<ExitStatus> {
+    pub(crate) fn stop(&mut self, role: &str) -> anyhow::Result<ExitStatus> {
         self.signal(role, libc::SIGTERM);
         let until = Instant::now() + STOP_GRACE;
         loop {
@@ -378,7 +378,7 @@ impl Children {
     /// Stops every child after a failure: SIGTERM first so none is killed half-way through
     /// creating a service (which would leave it unopenable), SIGKILL for those still running
     /// after the grace period.
-    fn kill_all(&mut self) {
+    pub(crate) fn kill_all(&mut self) {
         let roles: Vec<&'static str> = self.procs.iter().map(|(r, _)| *r).collect();
         for role in &roles {
             self.signal(role, libc::SIGTERM);
@@ -395,7 +395,7 @@ impl Children {
 }
 
 /// A scratch directory for the run's config and reports, removed when dropped.
-struct Scratch(PathBuf);
+pub(crate) struct Scratch(pub(crate) PathBuf);
 
 impl Drop for Scratch {
     fn drop(&mut self) {
@@ -403,7 +403,12 @@ impl Drop for Scratch {
     }
 }
 
-fn spawn(exe: &Path, role: &'static str, config: &Path, report: &Path) -> anyhow::Result<Child> {
+pub(crate) fn spawn(
+    exe: &Path,
+    role: &'static str,
+    config: &Path,
+    report: &Path,
+) -> anyhow::Result<Child> {
     use std::os::unix::process::CommandExt;
     Process::new(exe)
         .arg(role)
