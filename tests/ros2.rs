@@ -174,3 +174,115 @@ fn bad_ros_input_is_refused_and_counted_and_a_silent_peer_stops_the_robot() {
     assert!(issue(&r, "other") > u(bad, "frame"), "{r}");
     assert!(r["safe_stops"].as_u64().unwrap_or(0) >= 1, "{r}");
 }
+
+/// A path of `rows` positions at 50 Hz: rest, an approach to `a`, rest, an approach to `b`,
+/// rest — two approaches the segmenter must find.
+fn approaches(path: &Path, a: [f64; 3], b: [f64; 3]) {
+    let start = [0.0, 0.0, 0.3];
+    let mut rows: Vec<[f64; 3]> = vec![start; 20];
+    let mut go = |from: [f64; 3], to: [f64; 3], rows: &mut Vec<[f64; 3]>| {
+        for i in 1..=150 {
+            let f = i as f64 / 150.0;
+            rows.push([0, 1, 2].map(|k| from[k] + (to[k] - from[k]) * f));
+        }
+    };
+    go(start, a, &mut rows);
+    rows.extend(vec![a; 40]);
+    go(a, b, &mut rows);
+    rows.extend(vec![b; 140]);
+    let text: String = std::iter::once("x,y,z\n".to_string())
+        .chain(rows.iter().map(|p| format!("{},{},{}\n", p[0], p[1], p[2])))
+        .collect();
+    std::fs::write(path, text).expect("write the path");
+}
+
+#[test]
+fn an_mcap_recording_of_a_10_s_run_decodes_in_mcap_and_rosbags_and_teaches_learn() {
+    let Some(python) = peers::python_with_mcap_readers() else {
+        return;
+    };
+    let _lock = pipeline_lock();
+    let dir = tmp();
+    let (a, b) = ([0.3, 0.2, 0.1], [-0.3, 0.2, 0.1]);
+    let path = p(dir.path(), "path.csv");
+    approaches(&path, a, b);
+    let goals = p(dir.path(), "goals.csv");
+    write_goals(&goals, &[a, b]);
+    let mcap = p(dir.path(), "run.mcap");
+    let prefix = unique_prefix("mcap");
+    let mut log = Proc::start(
+        "log",
+        &["--mcap", s(&mcap), "--prefix", &prefix, "--duration", "14"],
+    );
+    // The recorder subscribes within ~50 ms; 500 ms is 10× that.
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let run = Command::new(EXE)
+        .args(["run", "--prefix", &prefix, "--duration", "10"])
+        .args(["--csv", s(&path), "--goal-file", s(&goals)])
+        .output()
+        .expect("run");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let status = log.wait(std::time::Duration::from_secs(30));
+    assert!(status.success(), "log failed: {status}");
+
+    let script = format!("{}/examples/ros2/read_mcap.py", env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new(&python)
+        .arg(script)
+        .arg(&mcap)
+        .output()
+        .expect("read the MCAP");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).expect("the reader's JSON");
+    assert_eq!(v["failures"], serde_json::json!([]), "{v}");
+    let topics = v["topics"].as_object().expect("topics");
+    for (topic, ty, least) in [
+        (
+            "/shared_intent/hand_pose",
+            "geometry_msgs/msg/PoseStamped",
+            495,
+        ),
+        (
+            "/shared_intent/command",
+            "geometry_msgs/msg/TwistStamped",
+            495,
+        ),
+        (
+            "/shared_intent/intent",
+            "std_msgs/msg/Float64MultiArray",
+            400,
+        ),
+        ("/shared_intent/goals", "geometry_msgs/msg/PoseArray", 1),
+    ] {
+        let t = &topics[topic];
+        assert_eq!(t["type"], ty, "{v}");
+        assert!(u(t, "messages") >= least, "{topic}: {v}");
+        assert_eq!(t["decoded"], t["messages"], "every message decodes: {v}");
+    }
+    for (name, sch) in v["schemas"].as_object().expect("schemas") {
+        assert_eq!(sch["encoding"], "ros2msg", "{name}: {v}");
+        assert_eq!(sch["parses"], true, "{name}: {v}");
+    }
+    assert_eq!(v["commands_finite"], true, "{v}");
+
+    let model = p(dir.path(), "model.json");
+    let learn = Command::new(EXE)
+        .args(["learn", "--demos", s(&mcap), "--out", s(&model)])
+        .output()
+        .expect("learn");
+    let err = String::from_utf8_lossy(&learn.stderr);
+    assert!(learn.status.success(), "{err}");
+    assert!(
+        err.contains("of 2 demos"),
+        "both approaches become demonstrations: {err}"
+    );
+    shared_intent::behavior::Model::load(&model).expect("learn wrote a model that loads");
+}

@@ -14,7 +14,9 @@ use crate::behavior::{
 /// Arguments of `shared-intent learn`.
 #[derive(Debug, clap::Args)]
 pub struct LearnArgs {
-    /// Demonstrations, CSV with header `demo,t,x,y[,z]` and optionally `vx,vy[,vz]`.
+    /// Demonstrations, CSV with header `demo,t,x,y[,z]` and optionally `vx,vy[,vz]`; or an
+    /// MCAP recording (`.mcap`, needs the `ros2` feature) whose `PoseStamped` hand poses are
+    /// cut into approaches as `record` cuts a live stream.
     #[arg(long)]
     pub demos: PathBuf,
     /// Where to write the model (JSON).
@@ -119,7 +121,11 @@ pub enum ObjectiveArg {
 }
 
 pub fn run(args: LearnArgs) -> anyhow::Result<()> {
-    let demos = load_demos(&args.demos).context("loading demonstrations")?;
+    let demos = if args.demos.extension().is_some_and(|e| e == "mcap") {
+        demos_from_mcap(&args.demos)?
+    } else {
+        load_demos(&args.demos).context("loading demonstrations")?
+    };
     for w in &demos.warnings {
         eprintln!("warning: {}: {w}", args.demos.display());
     }
@@ -202,4 +208,19 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
         eprintln!("wrote {}", png.display());
     }
     Ok(())
+}
+
+/// An MCAP recording's hand poses as demonstrations (approaches ending within 5 cm of a
+/// recorded goal, as `record --goal-radius` defaults to).
+#[cfg(feature = "ros2")]
+fn demos_from_mcap(path: &std::path::Path) -> anyhow::Result<crate::behavior::DemoSet> {
+    Ok(crate::ros2::mcap::load_demos(path, 0.05)?)
+}
+
+#[cfg(not(feature = "ros2"))]
+fn demos_from_mcap(path: &std::path::Path) -> anyhow::Result<crate::behavior::DemoSet> {
+    anyhow::bail!(
+        "{}: reading MCAP needs the ros2 feature (cargo build --release --features ros2)",
+        path.display()
+    )
 }

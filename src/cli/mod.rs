@@ -9,6 +9,7 @@ pub mod field;
 pub mod import_seds;
 pub mod infer;
 pub mod learn;
+pub mod log;
 pub mod model_check;
 pub mod monitor;
 pub mod pipeline_args;
@@ -67,6 +68,8 @@ pub enum Command {
     Study(study::StudyArgs),
     /// The ROS 2 bridge: ROS hand poses and goals in; commands, intent, markers, diagnostics out.
     Ros2(ros2::Ros2Args),
+    /// Record the pipeline's topics as ROS 2 messages in an MCAP file.
+    Log(log::LogArgs),
 }
 
 /// Runs the parsed command.
@@ -89,5 +92,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Monitor(a) => monitor::run(a),
         Command::Study(a) => study::run(a),
         Command::Ros2(a) => ros2::run(a),
+        Command::Log(a) => log::run(a),
     }
 }

@@ -27,7 +27,8 @@
 //! Files: [`msgs`] (the ROS types, Jazzy layouts), [`time`] (ROS time ↔ CLOCK_MONOTONIC),
 //! [`convert`] (messages ↔ contract, and the refusals), [`markers`], [`diagnostics`] (pure
 //! builders), [`node`] (the DDS node, QoS), [`transport`], [`stage`], [`pipeline`]
-//! (`run --ros2`).
+//! (`run --ros2`), [`mcap`] (recordings as rosbag2 writes them, and demonstrations from
+//! them).
 
 pub mod config;
 
@@ -37,6 +38,8 @@ pub mod convert;
 pub mod diagnostics;
 #[cfg(feature = "ros2")]
 pub mod markers;
+#[cfg(feature = "ros2")]
+pub mod mcap;
 #[cfg(feature = "ros2")]
 pub mod msgs;
 #[cfg(feature = "ros2")]

@@ -23,6 +23,7 @@ use super::node::{Outputs, RosNode};
 use super::time;
 use super::transport::{Intake, RING};
 use crate::runtime::config::Budget;
+use crate::runtime::latency::StageLatency;
 use crate::runtime::report::ServiceReport;
 use crate::runtime::{Ctx, InputSpec, Msg, Since, Stage, StageError, WaitFor};
 use crate::services::config::Budgets;
@@ -51,8 +52,11 @@ pub struct Ros2Stage {
     marker_period_ns: u64,
     command_timeout_ns: u64,
     chain_budget: Budget,
-    /// Our numbering of forwarded poses → the source pose's ROS stamp.
-    echo: Vec<(u64, Time)>,
+    /// Our numbering of forwarded poses → the source pose's ROS stamp and when we sent it.
+    echo: Vec<(u64, Time, u64)>,
+    /// Forwarded pose sent → its command back, on iceoryx2: the pipeline's own share of the
+    /// bridge's round trip, so a benchmark can subtract it (report key `pipeline_round_trip`).
+    pipeline: StageLatency,
     next_seq: u64,
     goals: Option<GoalSet>,
     hand: [f64; 3],
@@ -87,7 +91,8 @@ impl Ros2Stage {
             marker_period_ns: (1e9 / cfg.markers_hz) as u64,
             command_timeout_ns: command_timeout_ms * 1_000_000,
             chain_budget: budgets.end_to_end,
-            echo: vec![(u64::MAX, Time::default()); RING],
+            echo: vec![(u64::MAX, Time::default(), 0); RING],
+            pipeline: StageLatency::new(budgets.end_to_end),
             next_seq: 1,
             goals: None,
             hand: [0.0; 3],
@@ -100,9 +105,9 @@ impl Ros2Stage {
         }
     }
 
-    fn echoed(&self, seq: u64) -> Option<Time> {
-        let (s, t) = self.echo[(seq % RING as u64) as usize];
-        (s == seq).then_some(t)
+    fn echoed(&self, seq: u64) -> Option<(Time, u64)> {
+        let (s, t, sent) = self.echo[(seq % RING as u64) as usize];
+        (s == seq).then_some((t, sent))
     }
 
     /// Moves the transport's refusals into the runner's bad-input accounting.
@@ -160,7 +165,7 @@ impl Ros2Stage {
     }
 
     fn on_command(&mut self, c: &Command, ctx: &mut Ctx) {
-        let Some(stamp) = self.echoed(c.seq) else {
+        let Some((stamp, forwarded_ns)) = self.echoed(c.seq) else {
             let detail = format!(
                 "a command for pose {} that this bridge did not forward (another publisher on hand_pose?)",
                 c.seq
@@ -181,6 +186,8 @@ impl Ros2Stage {
             ),
         }
         self.window.commands += 1;
+        self.pipeline
+            .record(ctx.now_ns.saturating_sub(forwarded_ns));
         self.window
             .chain
             .record(c.sent_ns.saturating_sub(c.stamp_ns));
@@ -262,7 +269,7 @@ impl Stage for Ros2Stage {
                 let mut out = *p;
                 out.seq = self.next_seq;
                 self.next_seq += 1;
-                self.echo[(out.seq % RING as u64) as usize] = (out.seq, stamp);
+                self.echo[(out.seq % RING as u64) as usize] = (out.seq, stamp, ctx.now_ns);
                 self.hand = out.position;
                 self.pending = Some((out.seq, ctx.now_ns));
                 self.window.poses_in += 1;
@@ -340,6 +347,9 @@ impl Stage for Ros2Stage {
 
     fn finish(&mut self, report: &mut ServiceReport) -> Result<(), StageError> {
         report.final_position = Some(self.hand);
+        report
+            .latency
+            .insert("pipeline_round_trip".into(), self.pipeline.summary());
         Ok(())
     }
 }

@@ -223,3 +223,19 @@ pub fn python_with_cyclonedds() -> Option<String> {
         probe,
     )
 }
+
+/// A Python with the MCAP readers the recording test checks against: `mcap` (the container)
+/// and `rosbags` (ROS 2 CDR decoding without ROS). Only `SHARED_INTENT_PYTHON` is considered.
+pub fn python_with_mcap_readers() -> Option<String> {
+    let probe = match std::env::var("SHARED_INTENT_PYTHON") {
+        Err(_) => Err("SHARED_INTENT_PYTHON is not set".to_string()),
+        Ok(py) => python_probe(&py, "import mcap.reader, rosbags.typesys"),
+    };
+    require_peer(
+        "Python with mcap and rosbags",
+        "set SHARED_INTENT_PYTHON to a Python with them, e.g. \
+         `python3 -m venv V && V/bin/pip install mcap==1.6.0 rosbags==0.11.9` \
+         (`bash .ci/run` does this)",
+        probe,
+    )
+}

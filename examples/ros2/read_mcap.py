@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""Reads an MCAP recording of `shared-intent log` with two independent readers: the `mcap`
+package (the container: schemas, channels, messages) and `rosbags` (decodes each message's CDR
+as the ROS 2 Jazzy type its schema names, and parses the ros2msg schema text). Prints one JSON
+summary: messages per topic, how many decoded, the first failures, and the schemas' names.
+
+    python read_mcap.py FILE.mcap
+"""
+
+import json
+import math
+import sys
+
+from mcap.reader import make_reader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+
+def main(path):
+    store = get_typestore(Stores.ROS2_JAZZY)
+    topics = {}
+    failures = []
+    schemas = {}
+    finite = True
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages():
+            t = topics.setdefault(channel.topic, {"messages": 0, "decoded": 0, "type": schema.name})
+            t["messages"] += 1
+            if schema.name not in schemas:
+                text = schema.data.decode()
+                main_part = text.split("=" * 80)[0]
+                try:
+                    get_types_from_msg(main_part, schema.name)
+                    schemas[schema.name] = {"encoding": schema.encoding, "parses": True}
+                except Exception as e:  # noqa: BLE001 - reported, not hidden
+                    schemas[schema.name] = {"encoding": schema.encoding, "parses": False, "error": str(e)}
+            try:
+                msg = store.deserialize_cdr(message.data, schema.name)
+                t["decoded"] += 1
+                if schema.name == "geometry_msgs/msg/TwistStamped":
+                    v = msg.twist.linear
+                    finite &= all(math.isfinite(x) for x in (v.x, v.y, v.z))
+            except Exception as e:  # noqa: BLE001 - counted and reported
+                if len(failures) < 5:
+                    failures.append(f"{channel.topic}: {e}")
+        summary = reader.get_summary()
+    print(json.dumps({
+        "topics": topics,
+        "schemas": schemas,
+        "failures": failures,
+        "commands_finite": finite,
+        "message_count": summary.statistics.message_count if summary and summary.statistics else None,
+    }))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
