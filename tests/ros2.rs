@@ -43,26 +43,38 @@ fn bridge(prefix: &str, domain: &str, rate: &str, report: &Path) -> Proc {
     )
 }
 
-/// Runs the peer in `mode`; its JSON summary.
-fn peer(python: &str, mode: &str, domain: &str, args: &[&str]) -> serde_json::Value {
+/// Runs the peer in `mode` (Cyclone configured by `cyclone_uri`, else its defaults); its
+/// JSON summary.
+fn peer_with(
+    python: &str,
+    mode: &str,
+    domain: &str,
+    args: &[&str],
+    cyclone_uri: Option<&str>,
+) -> serde_json::Value {
     let script = format!(
         "{}/examples/ros2/cyclone_peer.py",
         env!("CARGO_MANIFEST_DIR")
     );
-    let out = Command::new(python)
-        .arg(script)
-        .args([mode, "--domain", domain])
-        .args(args)
-        .output()
-        .expect("run the Cyclone DDS peer");
+    let mut cmd = Command::new(python);
+    cmd.arg(script).args([mode, "--domain", domain]).args(args);
+    if let Some(uri) = cyclone_uri {
+        cmd.env("CYCLONEDDS_URI", uri);
+    }
+    let out = cmd.output().expect("run the Cyclone DDS peer");
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
         "peer failed: {stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let v: serde_json::Value =
-        serde_json::from_str(stdout.lines().last().unwrap_or("")).expect("the peer's JSON");
+    serde_json::from_str(stdout.lines().last().unwrap_or("")).expect("the peer's JSON")
+}
+
+/// Runs the peer in `mode` with Cyclone's defaults; its JSON summary, which must not be an
+/// error.
+fn peer(python: &str, mode: &str, domain: &str, args: &[&str]) -> serde_json::Value {
+    let v = peer_with(python, mode, domain, args, None);
     assert!(v.get("error").is_none(), "{v}");
     v
 }
@@ -180,7 +192,7 @@ fn bad_ros_input_is_refused_and_counted_and_a_silent_peer_stops_the_robot() {
 fn approaches(path: &Path, a: [f64; 3], b: [f64; 3]) {
     let start = [0.0, 0.0, 0.3];
     let mut rows: Vec<[f64; 3]> = vec![start; 20];
-    let mut go = |from: [f64; 3], to: [f64; 3], rows: &mut Vec<[f64; 3]>| {
+    let go = |from: [f64; 3], to: [f64; 3], rows: &mut Vec<[f64; 3]>| {
         for i in 1..=150 {
             let f = i as f64 / 150.0;
             rows.push([0, 1, 2].map(|k| from[k] + (to[k] - from[k]) * f));
@@ -285,4 +297,65 @@ fn an_mcap_recording_of_a_10_s_run_decodes_in_mcap_and_rosbags_and_teaches_learn
         "both approaches become demonstrations: {err}"
     );
     shared_intent::behavior::Model::load(&model).expect("learn wrote a model that loads");
+}
+
+/// Cyclone DDS on the loopback interface only, discovering by unicast to 127.0.0.1 (the
+/// interface has no multicast): how a peer on the same host reaches a localhost-only bridge.
+const CYCLONE_LOOPBACK: &str = "<CycloneDDS><Domain><General><Interfaces>\
+    <NetworkInterface name=\"lo\" multicast=\"false\"/></Interfaces>\
+    <AllowMulticast>false</AllowMulticast></General><Discovery>\
+    <ParticipantIndex>auto</ParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers>\
+    </Discovery></Domain></CycloneDDS>";
+
+#[test]
+fn localhost_only_answers_over_loopback_and_is_not_discovered_on_the_network_interface() {
+    let Some(python) = peers::python_with_cyclonedds() else {
+        return;
+    };
+    let dir = tmp();
+    let model = p(dir.path(), "model.json");
+    write_linear_model(&model);
+    let report = p(dir.path(), "ros2.json");
+    let prefix = unique_prefix("ros2lo");
+    let domain = (60 + std::process::id() % 60).to_string();
+    let services = pipeline(&prefix, &model, "100");
+    let ros2 = Proc::start(
+        "ros2",
+        &[
+            "--prefix",
+            &prefix,
+            "--rate",
+            "100",
+            "--domain-id",
+            &domain,
+            "--localhost-only",
+            "--report",
+            s(&report),
+            "--quiet",
+        ],
+    );
+    let v = peer_with(
+        &python,
+        "run",
+        &domain,
+        &["--count", "200", "--rate", "100"],
+        Some(CYCLONE_LOOPBACK),
+    );
+    assert!(v.get("error").is_none(), "{v}");
+    assert!(u(&v, "answered") >= 198, "{v}");
+    // A peer with Cyclone's defaults talks over the host's network interface (multicast
+    // discovery there), as a peer on another host would: it must not find the bridge. Its
+    // wait for discovery is 8 s, 4× the ~2 s discovery takes when it works.
+    let far = peer_with(
+        &python,
+        "run",
+        &domain,
+        &["--count", "10", "--rate", "100", "--discovery", "8"],
+        None,
+    );
+    assert_eq!(far["error"], "the bridge was not discovered", "{far}");
+    assert!(ros2.stop().success());
+    for s in services {
+        assert!(s.stop().success());
+    }
 }
