@@ -63,12 +63,16 @@ fn peer_with(
     }
     let out = cmd.output().expect("run the Cyclone DDS peer");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap_or(""))
+        .unwrap_or_else(|e| panic!("peer printed no JSON ({e}): {stdout}\n{stderr}"));
+    // The peer exits 1 exactly when it reports an error.
+    assert_eq!(
         out.status.success(),
-        "peer failed: {stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+        v.get("error").is_none(),
+        "peer: {stdout}\n{stderr}"
     );
-    serde_json::from_str(stdout.lines().last().unwrap_or("")).expect("the peer's JSON")
+    v
 }
 
 /// Runs the peer in `mode` with Cyclone's defaults; its JSON summary, which must not be an
