@@ -363,3 +363,59 @@ fn localhost_only_answers_over_loopback_and_is_not_discovered_on_the_network_int
         assert!(s.stop().success());
     }
 }
+
+#[test]
+fn a_velocity_device_drives_a_virtual_hand_inside_its_box() {
+    let Some(python) = peers::python_with_cyclonedds() else {
+        return;
+    };
+    let dir = tmp();
+    let model = p(dir.path(), "model.json");
+    write_linear_model(&model);
+    let report = p(dir.path(), "ros2.json");
+    let prefix = unique_prefix("ros2tw");
+    let domain = (180 + std::process::id() % 40).to_string();
+    let services = pipeline(&prefix, &model, "100");
+    let ros2 = Proc::start(
+        "ros2",
+        &[
+            "--prefix",
+            &prefix,
+            "--rate",
+            "100",
+            "--domain-id",
+            &domain,
+            "--hand-twist",
+            "hand_twist",
+            "--report",
+            s(&report),
+            "--quiet",
+        ],
+    );
+    // 3 s of 0.1 m/s along x from the default home (0, 0, 0.3).
+    let v = peer(
+        &python,
+        "twist",
+        &domain,
+        &["--count", "300", "--rate", "100"],
+    );
+    assert!(ros2.stop().success());
+    for s in services {
+        assert!(s.stop().success());
+    }
+    assert!(u(&v, "answered") * 100 >= u(&v, "twists_sent") * 99, "{v}");
+    assert_eq!(u(&v, "foreign_stamps"), 0, "{v}");
+    assert_eq!(v["all_finite"], true, "{v}");
+    let first = v["hand_first"].as_array().expect("hand markers");
+    let last = v["hand_last"].as_array().expect("hand markers");
+    let x = |a: &Vec<serde_json::Value>, k: usize| a[k].as_f64().unwrap_or(f64::NAN);
+    // The hand moved along +x only, by 0.1 m/s × the span of the twists' stamps (the
+    // bridge integrates by stamps, not by arrival). Tolerance 1 cm = 100 ms at 0.1 m/s: the
+    // last marker (at most 30 Hz) may lag the last twist by 33 ms. Never outside the box.
+    let dx = x(last, 0) - x(first, 0);
+    let span = v["twist_span_s"].as_f64().unwrap_or(0.0);
+    assert!((dx - 0.1 * span).abs() < 0.01, "dx {dx} over {span} s: {v}");
+    assert!(x(last, 0) <= 1.0, "{v}");
+    assert!((x(last, 1) - x(first, 1)).abs() < 1e-9, "{v}");
+    assert!((x(last, 2) - 0.3).abs() < 1e-9, "{v}");
+}

@@ -230,6 +230,7 @@ class Peer:
             return Topic(self.dp, "rt" + name, ty)
 
         self.poses = DataWriter(self.dp, topic(ns + "/hand_pose", PoseStamped), best_effort)
+        self.twists = DataWriter(self.dp, topic(ns + "/hand_twist", TwistStamped), best_effort)
         self.goals = DataWriter(self.dp, topic(ns + "/goals", PoseArray), latched)
         self.commands = DataReader(self.dp, topic(ns + "/command", TwistStamped), reader_qos)
         self.intents = DataReader(self.dp, topic(ns + "/intent", Float64MultiArray), reader_qos)
@@ -390,6 +391,49 @@ def run(args):
     return 0
 
 
+def twist(args):
+    """A velocity device: TwistStamped at --rate towards goal TARGET at 0.1 m/s from the
+    virtual hand's home; reports the commands and the hand the markers show."""
+    peer = Peer(args.domain, args.namespace)
+    until = time.monotonic() + args.discovery
+    while time.monotonic() < until and not (
+        peer.twists.get_matched_subscriptions() and peer.commands.get_matched_publications()
+    ):
+        time.sleep(0.05)
+    if not peer.twists.get_matched_subscriptions():
+        print(json.dumps({"error": "the bridge was not discovered"}))
+        return 1
+    time.sleep(0.5)
+    peer.send_goals(GOALS)
+    time.sleep(0.3)
+    stamps = []
+    v = (0.1, 0.0, 0.0)
+    for _ in range(args.count):
+        ns = time.time_ns()
+        m = TwistStamped(header=Header(stamp_of(ns), "world"), twist=Twist(linear=Vector3(*v)))
+        peer.twists.write(m)
+        stamps.append(m.header.stamp)
+        peer.drain()
+        time.sleep(1.0 / args.rate)
+    until = time.monotonic() + args.tail
+    while time.monotonic() < until:
+        peer.drain()
+        time.sleep(0.005)
+    out = summarize_outputs(peer, stamps)
+    hands = [
+        (k.pose.position.x, k.pose.position.y, k.pose.position.z)
+        for _, m in peer.got["markers"] for k in m.markers if k.ns == "hand"
+    ]
+    out.update({
+        "twists_sent": len(stamps),
+        "hand_first": hands[0] if hands else None,
+        "hand_last": hands[-1] if hands else None,
+        "twist_span_s": seconds(stamps[-1]) - seconds(stamps[0]) if stamps else 0.0,
+    })
+    print(json.dumps(out))
+    return 0
+
+
 def bad(args):
     peer = Peer(args.domain, args.namespace)
     if not peer.wait_for_bridge(args.discovery):
@@ -450,7 +494,7 @@ def bad(args):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("mode", choices=["run", "bad"])
+    ap.add_argument("mode", choices=["run", "bad", "twist"])
     ap.add_argument("--domain", type=int, default=0)
     ap.add_argument("--namespace", default="/shared_intent")
     ap.add_argument("--count", type=int, default=1000)
@@ -458,7 +502,7 @@ def main():
     ap.add_argument("--tail", type=float, default=2.5, help="seconds to read after the last pose")
     ap.add_argument("--discovery", type=float, default=20.0, help="seconds to wait for the bridge")
     args = ap.parse_args()
-    return run(args) if args.mode == "run" else bad(args)
+    return {"run": run, "bad": bad, "twist": twist}[args.mode](args)
 
 
 if __name__ == "__main__":
