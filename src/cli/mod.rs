@@ -4,6 +4,8 @@
 
 pub mod actuate;
 pub mod blend;
+#[cfg(feature = "zenoh")]
+pub mod bridge;
 pub mod eval;
 pub mod field;
 pub mod import_seds;
@@ -64,6 +66,9 @@ pub enum Command {
     Monitor(monitor::MonitorArgs),
     /// Closed-loop assistance study: simulated operator in the loop, every condition.
     Study(study::StudyArgs),
+    /// This host's end of a two-host pipeline over Zenoh (operator station or robot PC).
+    #[cfg(feature = "zenoh")]
+    Bridge(bridge::BridgeArgs),
 }
 
 /// Runs the parsed command.
@@ -85,5 +90,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Record(a) => record::run(a),
         Command::Monitor(a) => monitor::run(a),
         Command::Study(a) => study::run(a),
+        #[cfg(feature = "zenoh")]
+        Command::Bridge(a) => bridge::run(a),
     }
 }

@@ -41,6 +41,11 @@ pub struct RunArgs {
     /// Print the effective configuration (TOML, every field) and exit.
     #[arg(long)]
     pub print_config: bool,
+    /// Run one side of a two-host pipeline joined over Zenoh: `operator` (publish + bridge)
+    /// or `robot` (bridge + infer, blend, actuate; runs for --duration). Needs the `zenoh`
+    /// feature; the bridge's settings are the config's `[bridge]` section.
+    #[arg(long, value_enum)]
+    pub side: Option<crate::services::bridge_config::Side>,
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
@@ -71,12 +76,36 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     if let Some(g) = &args.goal_file {
         cfg.publish.goals = Some(g.clone());
     }
+    if let Some(side) = args.side {
+        anyhow::ensure!(
+            cfg!(feature = "zenoh"),
+            "--side needs the bridge, which this binary was built without (cargo feature zenoh)"
+        );
+        cfg.bridge.side = side;
+        if side == crate::services::bridge_config::Side::Operator {
+            // The readers publish waits for (infer, blend, actuate) are on the other host; the
+            // bridge re-announces the goal set to a robot side that connects later.
+            cfg.publish.wait_for_readers_s = 0.0;
+        }
+    }
     cfg.validate().context("invalid pipeline configuration")?;
     if args.print_config {
         print!("{}", cfg.to_toml());
         return Ok(());
     }
-    let summary = orchestrate::run(&cfg, &stop)?;
+    let summary = match args.side {
+        None => orchestrate::run(&cfg, &stop)?,
+        Some(side) => {
+            use crate::services::bridge_config::Side;
+            let part = match side {
+                Side::Operator => orchestrate::Part::Operator,
+                Side::Robot => orchestrate::Part::Robot,
+            };
+            let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
+            let d = std::time::Duration::from_secs_f64(duration);
+            orchestrate::run_part(&cfg, &exe, &stop, part, Some(d))?
+        }
+    };
     if let Some(png) = &args.plot {
         let json = serde_json::to_vec(&summary).context("serialising the report")?;
         let curves = crate::plot::latency_input::report_curves(&json, png)?;

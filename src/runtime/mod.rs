@@ -25,7 +25,11 @@
 //!   and what it does with one message); run it with [`run`] on any transport. No loop.
 //! - **a new transport**: a type implementing [`Transport`] (open by topic, non-blocking
 //!   receive, send, wait): [`iceoryx::IceoryxTransport`] is the model; the benchmark's
-//!   sockets (`bench/src/socket_transport.rs`) are another.
+//!   sockets (`bench/src/socket_transport.rs`) are another; [`zenoh_edge::ZenohTransport`]
+//!   (feature `zenoh`) carries them between hosts, in the byte layout of [`wire`].
+//! - **a stage whose inputs and outputs are on different transports** (a bridge): the
+//!   [`crossing::Crossing`] transport routes inputs to one and outputs to the other; freshness
+//!   of what crosses a network is judged on arrival ([`link_clock`]).
 //! - **a new predictor**: one file in the core crate's `intent/` and one line in its
 //!   registry; the runtime never sees predictors.
 //!
@@ -46,9 +50,11 @@
 pub mod bad_input;
 pub mod clock;
 pub mod config;
+pub mod crossing;
 pub mod hdr_log;
 pub mod iceoryx;
 pub mod latency;
+pub mod link_clock;
 pub mod message;
 pub mod report;
 pub mod runner;
@@ -57,6 +63,9 @@ pub mod stage;
 pub mod stop;
 pub mod transport;
 pub mod wait;
+pub mod wire;
+#[cfg(feature = "zenoh")]
+pub mod zenoh_edge;
 
 pub use message::Msg;
 pub use runner::{run, RunError, RunOptions};

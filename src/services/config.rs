@@ -167,6 +167,8 @@ pub struct PipelineConfig {
     pub blend: BlendConfig,
     pub actuate: ActuateConfig,
     pub assist: AssistConfig,
+    /// The two-host bridge (`shared-intent bridge`, feature `zenoh`).
+    pub bridge: super::bridge_config::BridgeConfig,
 }
 
 impl Default for PipelineConfig {
@@ -183,6 +185,7 @@ impl Default for PipelineConfig {
             blend: BlendConfig::default(),
             actuate: ActuateConfig::default(),
             assist: AssistConfig::default(),
+            bridge: Default::default(),
         }
     }
 }
@@ -275,6 +278,9 @@ impl PipelineConfig {
     }
 
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.bridge
+            .validate()
+            .map_err(|(field, reason)| invalid(&field, reason))?;
         ipc_types::ServiceNames::new(&self.prefix).map_err(|e| invalid("prefix", e.to_string()))?;
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= 100_000.0) {
             return Err(invalid(

@@ -9,6 +9,8 @@
 pub mod actuate;
 pub mod blend;
 pub mod blend_step;
+pub mod bridge;
+pub mod bridge_config;
 pub mod config;
 pub mod defaults;
 pub mod goal_input;
@@ -21,6 +23,8 @@ pub mod orchestrate;
 pub mod predictor;
 pub mod publish;
 pub mod record;
+#[cfg(feature = "zenoh")]
+pub mod remote;
 pub mod sim_source;
 pub mod source;
 

@@ -18,6 +18,28 @@ use crate::runtime::StopToken;
 
 /// Roles in start order: readers first, the publisher last.
 const ROLES: [&str; 4] = ["actuate", "blend", "infer", "publish"];
+
+/// Which part of the pipeline one host runs: all of it, or one side of a two-host split
+/// (the bridge joins the two over Zenoh, feature `zenoh`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Part {
+    Whole,
+    /// The operator station: the publisher and the bridge.
+    Operator,
+    /// The robot PC: the bridge, infer, blend and actuate.
+    Robot,
+}
+
+impl Part {
+    /// The roles of this part in start order (readers first).
+    fn roles(self) -> &'static [&'static str] {
+        match self {
+            Part::Whole => &ROLES,
+            Part::Operator => &["bridge", "publish"],
+            Part::Robot => &["actuate", "blend", "infer", "bridge"],
+        }
+    }
+}
 /// How long a child may take to drain and exit after SIGTERM.
 const STOP_GRACE: Duration = Duration::from_secs(10);
 
@@ -437,6 +459,19 @@ pub fn run(cfg: &PipelineConfig, stop: &StopToken) -> anyhow::Result<RunSummary>
 /// As [`run`], with the services started from the `shared-intent` binary at `exe` (for
 /// benchmarks and tests that are not that binary).
 pub fn run_with(cfg: &PipelineConfig, exe: &Path, stop: &StopToken) -> anyhow::Result<RunSummary> {
+    run_part(cfg, exe, stop, Part::Whole, None)
+}
+
+/// As [`run_with`], for one `part` of the pipeline. With a publisher (the whole pipeline,
+/// the operator side) the run lasts as long as it publishes; the robot side, which has none,
+/// runs for `duration` (or until `stop`).
+pub fn run_part(
+    cfg: &PipelineConfig,
+    exe: &Path,
+    stop: &StopToken,
+    part: Part,
+    duration: Option<Duration>,
+) -> anyhow::Result<RunSummary> {
     let cpu_before = children_cpu_seconds();
     let dir = std::env::temp_dir().join(format!(
         "shared-intent-run-{}-{}",
@@ -451,7 +486,7 @@ pub fn run_with(cfg: &PipelineConfig, exe: &Path, stop: &StopToken) -> anyhow::R
     let report_path = |role: &str| scratch.0.join(format!("{role}.json"));
 
     let mut children = Children { procs: Vec::new() };
-    for role in ROLES {
+    for &role in part.roles() {
         match spawn(exe, role, &config_path, &report_path(role)) {
             Ok(c) => children.procs.push((role, c)),
             Err(e) => {
@@ -462,14 +497,19 @@ pub fn run_with(cfg: &PipelineConfig, exe: &Path, stop: &StopToken) -> anyhow::R
     }
     let started = Instant::now();
     let mut memory = RssSampler::new(started);
-    let result = supervise(&mut children, &mut memory, stop);
+    let until = duration.map(|d| started + d);
+    let result = supervise(&mut children, &mut memory, stop, part, until);
     if result.is_err() {
         children.kill_all();
     }
     result?;
     let seconds = started.elapsed().as_secs_f64();
     let mut reports = BTreeMap::new();
-    for role in ROLES {
+    for &role in part.roles() {
+        if role == "bridge" {
+            // Its report has both directions and the link; the bridge printed its summary.
+            continue;
+        }
         let r = ServiceReport::read(&report_path(role))
             .with_context(|| format!("the {role} service left no report"))?;
         reports.insert(role.to_string(), r);
@@ -484,20 +524,29 @@ fn supervise(
     children: &mut Children,
     memory: &mut RssSampler,
     stop: &StopToken,
+    part: Part,
+    until: Option<Instant>,
 ) -> anyhow::Result<()> {
-    // Until the publisher is done: any other service ending early is a failure.
+    let roles = part.roles();
+    let has_publisher = roles.contains(&"publish");
+    // Until the publisher is done (or, without one, the time is up or a stop is asked): any
+    // other service ending early is a failure.
     loop {
         memory.tick(Instant::now(), children.pids());
-        if stop.requested() {
-            children.signal("publish", libc::SIGTERM);
-        }
-        if let Some(status) = children.try_wait("publish")? {
-            if !status.success() {
-                bail!("the publish service failed ({status})");
+        if has_publisher {
+            if stop.requested() {
+                children.signal("publish", libc::SIGTERM);
             }
+            if let Some(status) = children.try_wait("publish")? {
+                if !status.success() {
+                    bail!("the publish service failed ({status})");
+                }
+                break;
+            }
+        } else if stop.requested() || until.is_some_and(|u| Instant::now() >= u) {
             break;
         }
-        for role in ["actuate", "blend", "infer"] {
+        for &role in roles.iter().filter(|&&r| r != "publish") {
             if let Some(status) = children.try_wait(role)? {
                 bail!("the {role} service exited early ({status})");
             }
@@ -505,7 +554,11 @@ fn supervise(
         std::thread::sleep(Duration::from_millis(10));
     }
     memory.sample(Instant::now(), children.pids());
-    for role in ["infer", "blend", "actuate"] {
+    // In pipeline order, so each drains what the previous one sent.
+    for role in ["bridge", "infer", "blend", "actuate"]
+        .into_iter()
+        .filter(|r| roles.contains(r))
+    {
         let status = children.stop(role)?;
         if !status.success() {
             bail!("the {role} service failed ({status})");

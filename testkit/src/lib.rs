@@ -2,4 +2,5 @@
 //! running pipeline. Kept out of the product library, which ships no fault injector; the
 //! `shared-intent-inject` binary runs [`inject`] from the command line.
 
+pub mod fault_proxy;
 pub mod inject;

@@ -125,6 +125,15 @@ impl Proc {
         }
     }
 
+    /// A process the caller started itself (its own stdio), under the pipeline lock.
+    pub fn adopt(role: &str, child: Child) -> Self {
+        Self {
+            role: role.into(),
+            child,
+            _lock: pipeline_lock(),
+        }
+    }
+
     pub fn signal(&self, sig: i32) {
         // SAFETY: signalling our own child.
         unsafe { libc::kill(self.child.id() as i32, sig) };

@@ -203,3 +203,25 @@ pub fn shared_lasa() -> Option<PathBuf> {
         found.ok_or_else(|| format!("no shared/datasets/lasa above {}", repo.display())),
     )
 }
+
+/// A Python with the official Zenoh binding at the version matching the crate
+/// (eclipse-zenoh 1.10.2), the independent peer of the two-host tests. Only
+/// `SHARED_INTENT_PYTHON` is considered, as for iceoryx2.
+pub fn python_with_zenoh() -> Option<String> {
+    let probe = match std::env::var("SHARED_INTENT_PYTHON") {
+        Err(_) => Err("SHARED_INTENT_PYTHON is not set".to_string()),
+        Ok(py) => python_probe(
+            &py,
+            "import importlib.metadata as m, zenoh\n\
+             v = m.version('eclipse-zenoh')\n\
+             assert v == '1.10.2', 'eclipse-zenoh ' + v + ' installed, 1.10.2 needed'",
+        ),
+    };
+    require_peer(
+        "Python with eclipse-zenoh==1.10.2",
+        "set SHARED_INTENT_PYTHON to a Python with it, e.g. \
+         `python3 -m venv V && V/bin/pip install eclipse-zenoh==1.10.2` \
+         (`bash .ci/run` does this)",
+        probe,
+    )
+}

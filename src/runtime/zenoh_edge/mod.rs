@@ -1,0 +1,17 @@
+//! The Zenoh edge (cargo feature `zenoh`): the pipeline's messages between two hosts.
+//!
+//! - [`ZenohLink`]: one Zenoh session of a host and what both directions of its bridge share
+//!   (the key prefix, the stamps of the poses this host sent, for the clock estimate).
+//! - [`ZenohTransport`]: the runner's [`crate::runtime::Transport`] on that session. Key
+//!   `PREFIX/<topic>`, payload the little-endian layout of [`crate::runtime::wire`], encoding
+//!   `application/octet-stream;shared_intent::<Type>`. Subscriber callbacks (Zenoh's own
+//!   threads) decode into a bounded queue per input and wake the runner through a condition
+//!   variable, so waiting blocks instead of polling. On arrival each message is judged and
+//!   re-stamped onto this host's clock ([`crate::runtime::link_clock`]).
+
+mod link;
+mod queue;
+mod transport;
+
+pub use link::{encoding_of, ZenohLink};
+pub use transport::{describe, LinkFigures, ZenohTransport};
