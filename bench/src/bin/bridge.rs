@@ -536,14 +536,16 @@ fn fault_run(
 ) -> anyhow::Result<FaultRow> {
     let robot_port = free_port()?;
     let proxy = FaultProxy::start("127.0.0.1:0", ([127, 0, 0, 1], robot_port).into())?;
+    // The link has its delay from the start, as a real one would: the robot side's arrival
+    // judge learns it as part of the best-case delay.
+    proxy
+        .faults
+        .set_delay(Duration::from_millis(delay_ms), Duration::ZERO);
     let rig = Rig::start(exe, dir, rate, Some(proxy.addr().port()), robot_port)?;
     let back = Returns::start(&rig.op_prefix)?;
     let mut dev = Device::open(&rig.op_prefix)?;
     dev.connect()?;
     dev.warm_up(rate, &back)?;
-    proxy
-        .faults
-        .set_delay(Duration::from_millis(delay_ms), Duration::ZERO);
     // Accuracy: 4 s to goal 0, then 4 s to goal 1.
     let first = dev.seq;
     let half = (4.0 * rate) as u64;
