@@ -108,7 +108,7 @@ impl Stage for BridgeStage {
         Ok(())
     }
 
-    fn on_deadline(&mut self, input: usize, ctx: &mut Ctx) -> Result<(), StageError> {
+    fn on_deadline(&mut self, input: usize, _ctx: &mut Ctx) -> Result<(), StageError> {
         self.silences += 1;
         let ms = self.silence_ns.unwrap_or(0) as f64 * 1e-6;
         eprintln!(
@@ -117,7 +117,6 @@ impl Stage for BridgeStage {
             self.role,
             self.topics[input].suffix()
         );
-        let _ = ctx;
         Ok(())
     }
 

@@ -111,6 +111,9 @@ pub struct BridgeReport {
     pub link: LinkFigures,
 }
 
+/// What one direction's thread returns: its report, and the link figures (incoming only).
+type DirectionResult = anyhow::Result<(ServiceReport, Option<LinkFigures>)>;
+
 /// One direction: `topics` from this host's iceoryx2 to the session (`outgoing`), or from
 /// the session to iceoryx2.
 fn direction(
@@ -119,7 +122,7 @@ fn direction(
     topics: Vec<Topic>,
     outgoing: bool,
     stop: &StopToken,
-) -> anyhow::Result<(ServiceReport, Option<LinkFigures>)> {
+) -> DirectionResult {
     let role = if outgoing { "bridge_out" } else { "bridge_in" };
     let timeout_ns = cfg.actuate.command_timeout_ms * 1_000_000;
     let max_excess_ns = cfg

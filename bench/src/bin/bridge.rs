@@ -124,7 +124,6 @@ struct Rig {
     robot: Option<Kid>,
     bridge: Option<Kid>,
     op_prefix: String,
-    robot_port: u16,
 }
 
 impl Rig {
@@ -181,7 +180,6 @@ impl Rig {
             robot: Some(robot),
             bridge: Some(bridge),
             op_prefix,
-            robot_port,
         })
     }
 
@@ -192,7 +190,6 @@ impl Rig {
         if let Some(r) = self.robot.take() {
             r.stop()?;
         }
-        let _ = self.robot_port;
         read_rows(&self.dir.join("commands.csv"))
     }
 }
@@ -286,7 +283,8 @@ impl Drop for Returns {
 
 /// The operator's device: the goal set and poses on the operator's iceoryx2.
 struct Device {
-    ports: Ports,
+    /// The node the ports belong to, kept alive with them.
+    _ports: Ports,
     poses: shared_intent::runtime::iceoryx::ports::Out<HandPose>,
     goals: shared_intent::runtime::iceoryx::ports::Out<GoalSet>,
     set: GoalSet,
@@ -304,7 +302,7 @@ impl Device {
         let goals = ports.publisher::<GoalSet>(Topic::Goals)?;
         let set = GoalSet::from_positions(1, &GOALS).context("the goal set")?;
         Ok(Self {
-            ports,
+            _ports: ports,
             poses,
             goals,
             set,
@@ -330,7 +328,6 @@ impl Device {
             std::thread::sleep(Duration::from_millis(20));
         }
         self.goals.send(self.set)?;
-        let _ = &self.ports;
         Ok(())
     }
 
