@@ -128,6 +128,15 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             "{}",
             serde_json::to_string(&summary).context("serialising the report")?
         );
+    } else if args.side == Some(crate::services::bridge_config::Side::Operator) {
+        // The commands are executed (and counted) on the robot side; the operator side has
+        // the poses it sent and what came back (the bridge's link line on stderr).
+        println!(
+            "operator side: {} poses published at {} Hz in {:.1} s; the robot side executes and \
+             counts the commands; those that came back, and the intents, are on this host's \
+             pipeline `{}` (watch them with `shared-intent monitor --prefix {}`)",
+            summary.poses_published, cfg.rate_hz, summary.seconds, cfg.prefix, cfg.prefix
+        );
     } else {
         print!("{}", summary.text());
     }

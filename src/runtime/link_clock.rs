@@ -87,8 +87,8 @@ impl ArrivalJudge {
         }
     }
 
-    /// Offset + best one-way delay (remote clock → ours), ns: an upper bound of the offset,
-    /// for the report.
+    /// min(arrival − remote stamp) over the windows: (our clock − the remote's) + the best
+    /// one-way delay, ns.
     pub fn offset_bound_ns(&self) -> Option<i64> {
         self.base
             .min()

@@ -45,7 +45,8 @@ pub struct LinkFigures {
     pub overflowed: u64,
     /// NTP estimate of the other host's clock against ours (from round trips of poses).
     pub offset: Option<OffsetEstimate>,
-    /// Upper bound of the offset from one-way arrivals: offset + the best delay, ns.
+    /// From one-way arrivals: min(arrival − remote stamp) = (local − remote clock) + the best
+    /// delay, ns; what the remote stamps are shifted by.
     pub offset_bound_ns: Option<i64>,
 }
 
@@ -169,7 +170,7 @@ pub fn describe(f: &LinkFigures) -> String {
             o.round_trip_ns as f64 * 1e-6
         ),
         (None, Some(b)) => format!(
-            "clock offset + best one-way delay (remote → local) {:.3} ms",
+            "clock offset (remote − local) minus the best one-way delay {:.3} ms",
             -(b as f64) * 1e-6
         ),
         (None, None) => "no clock estimate yet".into(),
