@@ -4,6 +4,8 @@
 
 pub mod actuate;
 pub mod blend;
+#[cfg(feature = "zenoh")]
+pub mod bridge;
 pub mod eval;
 pub mod field;
 pub mod import_seds;
@@ -70,6 +72,9 @@ pub enum Command {
     Ros2(ros2::Ros2Args),
     /// Record the pipeline's topics as ROS 2 messages in an MCAP file.
     Log(log::LogArgs),
+    /// This host's end of a two-host pipeline over Zenoh (operator station or robot PC).
+    #[cfg(feature = "zenoh")]
+    Bridge(bridge::BridgeArgs),
 }
 
 /// Runs the parsed command.
@@ -93,5 +98,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Study(a) => study::run(a),
         Command::Ros2(a) => ros2::run(a),
         Command::Log(a) => log::run(a),
+        #[cfg(feature = "zenoh")]
+        Command::Bridge(a) => bridge::run(a),
     }
 }

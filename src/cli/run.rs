@@ -47,12 +47,21 @@ pub struct RunArgs {
     pub ros2: bool,
     #[command(flatten)]
     pub ros2_flags: super::ros2::Ros2Flags,
+    /// Run one side of a two-host pipeline joined over Zenoh: `operator` (publish + bridge)
+    /// or `robot` (bridge + infer, blend, actuate; runs for --duration). Needs the `zenoh`
+    /// feature; the bridge's settings are the config's `[bridge]` section.
+    #[arg(long, value_enum)]
+    pub side: Option<crate::services::bridge_config::Side>,
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let stop = StopToken::on_signals()?;
     let mut cfg = args.pipeline.load()?;
     if args.ros2 {
+        anyhow::ensure!(
+            args.side.is_none(),
+            "--ros2 and --side are two different pipelines: choose one"
+        );
         return super::ros2::run_pipeline(&args, cfg, &stop);
     }
     anyhow::ensure!(
@@ -84,12 +93,36 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     if let Some(g) = &args.goal_file {
         cfg.publish.goals = Some(g.clone());
     }
+    if let Some(side) = args.side {
+        anyhow::ensure!(
+            cfg!(feature = "zenoh"),
+            "--side needs the bridge, which this binary was built without (cargo feature zenoh)"
+        );
+        cfg.bridge.side = side;
+        if side == crate::services::bridge_config::Side::Operator {
+            // The readers publish waits for (infer, blend, actuate) are on the other host; the
+            // bridge re-announces the goal set to a robot side that connects later.
+            cfg.publish.wait_for_readers_s = 0.0;
+        }
+    }
     cfg.validate().context("invalid pipeline configuration")?;
     if args.print_config {
         print!("{}", cfg.to_toml());
         return Ok(());
     }
-    let summary = orchestrate::run(&cfg, &stop)?;
+    let summary = match args.side {
+        None => orchestrate::run(&cfg, &stop)?,
+        Some(side) => {
+            use crate::services::bridge_config::Side;
+            let part = match side {
+                Side::Operator => orchestrate::Part::Operator,
+                Side::Robot => orchestrate::Part::Robot,
+            };
+            let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
+            let d = std::time::Duration::from_secs_f64(duration);
+            orchestrate::run_part(&cfg, &exe, &stop, part, Some(d))?
+        }
+    };
     if let Some(png) = &args.plot {
         let json = serde_json::to_vec(&summary).context("serialising the report")?;
         let curves = crate::plot::latency_input::report_curves(&json, png)?;
@@ -111,6 +144,15 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         println!(
             "{}",
             serde_json::to_string(&summary).context("serialising the report")?
+        );
+    } else if args.side == Some(crate::services::bridge_config::Side::Operator) {
+        // The commands are executed (and counted) on the robot side; the operator side has
+        // the poses it sent and what came back (the bridge's link line on stderr).
+        println!(
+            "operator side: {} poses published at {} Hz in {:.1} s; the robot side executes and \
+             counts the commands; those that came back, and the intents, are on this host's \
+             pipeline `{}` (watch them with `shared-intent monitor --prefix {}`)",
+            summary.poses_published, cfg.rate_hz, summary.seconds, cfg.prefix, cfg.prefix
         );
     } else {
         print!("{}", summary.text());

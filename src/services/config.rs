@@ -169,6 +169,8 @@ pub struct PipelineConfig {
     pub assist: AssistConfig,
     /// The ROS 2 bridge's topics and checks (`shared-intent ros2`, `run --ros2`).
     pub ros2: crate::ros2::config::Ros2Config,
+    /// The two-host bridge (`shared-intent bridge`, feature `zenoh`).
+    pub bridge: super::bridge_config::BridgeConfig,
 }
 
 impl Default for PipelineConfig {
@@ -186,6 +188,7 @@ impl Default for PipelineConfig {
             actuate: ActuateConfig::default(),
             assist: AssistConfig::default(),
             ros2: Default::default(),
+            bridge: Default::default(),
         }
     }
 }
@@ -278,6 +281,9 @@ impl PipelineConfig {
     }
 
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.bridge
+            .validate()
+            .map_err(|(field, reason)| invalid(&field, reason))?;
         ipc_types::ServiceNames::new(&self.prefix).map_err(|e| invalid("prefix", e.to_string()))?;
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= 100_000.0) {
             return Err(invalid(

@@ -205,21 +205,38 @@ pub fn shared_lasa() -> Option<PathBuf> {
 }
 
 /// A Python with the Cyclone DDS binding at the version the ROS 2 tests use (11.0.1): the
-/// independent DDS peer of the bridge. Only `SHARED_INTENT_PYTHON` is considered.
+/// independent DDS peer of the bridge.
 pub fn python_with_cyclonedds() -> Option<String> {
+    python_with_pinned("cyclonedds", "cyclonedds", "11.0.1")
+}
+
+/// A Python with the official Zenoh binding at the version matching the crate
+/// (eclipse-zenoh 1.10.2), the independent peer of the two-host tests.
+pub fn python_with_zenoh() -> Option<String> {
+    python_with_pinned("zenoh", "eclipse-zenoh", "1.10.2")
+}
+
+/// A Python (only `SHARED_INTENT_PYTHON` is considered) where `import module` works and the
+/// distribution `dist` is exactly `version`: a peer at another version may speak another
+/// wire format, so it fails the probe rather than the test's checks.
+fn python_with_pinned(module: &str, dist: &str, version: &str) -> Option<String> {
     let probe = match std::env::var("SHARED_INTENT_PYTHON") {
         Err(_) => Err("SHARED_INTENT_PYTHON is not set".to_string()),
         Ok(py) => python_probe(
             &py,
-            "import importlib.metadata as m, cyclonedds\n\
-             v = m.version('cyclonedds')\n\
-             assert v == '11.0.1', 'cyclonedds ' + v + ' installed, 11.0.1 needed'",
+            &format!(
+                "import importlib.metadata as m, {module}\n\
+                 v = m.version('{dist}')\n\
+                 assert v == '{version}', '{dist} ' + v + ' installed, {version} needed'"
+            ),
         ),
     };
     require_peer(
-        "Python with cyclonedds==11.0.1",
-        "set SHARED_INTENT_PYTHON to a Python with it, e.g. \
-         `python3 -m venv V && V/bin/pip install cyclonedds==11.0.1` (`bash .ci/run` does this)",
+        &format!("Python with {dist}=={version}"),
+        &format!(
+            "set SHARED_INTENT_PYTHON to a Python with it, e.g. \
+             `python3 -m venv V && V/bin/pip install {dist}=={version}` (`bash .ci/run` does this)"
+        ),
         probe,
     )
 }
