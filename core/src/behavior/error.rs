@@ -62,9 +62,9 @@ pub enum BehaviorError {
         found: Option<u64>,
         expected: u32,
     },
-    #[error("model is not globally asymptotically stable: components[{component}].a: max eigenvalue of A^k + A^kᵀ is {max_sym_eig} (must be < 0)")]
+    #[error("model is not globally asymptotically stable: components[{component}].a: max eigenvalue of A^kᵀP + PA^k (P = I for SEDS) is {max_sym_eig} (must be < 0)")]
     Unstable { component: usize, max_sym_eig: f64 },
-    #[error("{path}: model is not globally asymptotically stable: components[{component}].a: max eigenvalue of A^k + A^kᵀ is {max_sym_eig} (must be < 0)")]
+    #[error("{path}: model is not globally asymptotically stable: components[{component}].a: max eigenvalue of A^kᵀP + PA^k (P = I for SEDS) is {max_sym_eig} (must be < 0)")]
     ModelUnstable {
         path: PathBuf,
         component: usize,

@@ -324,6 +324,7 @@ pub fn learn_tuned(
         stop: stop_name(result.stop).into(),
         warnings: prepared.warnings.clone(),
         tuning: Some(*tuning),
+        lpv: None,
     };
     // Model::new refuses anything not provably stable.
     let model = Model::new(params.clone(), opts.preprocessing.clone(), report.clone())?;
@@ -342,7 +343,7 @@ pub fn learn_tuned(
 /// is dominated by the fast middle of each motion; γ > 0 makes it care about the slow starts
 /// and ends too, which is where held-out demonstrations begin (its effect on LASA is in
 /// BENCHMARKS.md).
-fn speed_weights(v: &[f64], d: usize, gamma: f64) -> Vec<f64> {
+pub(super) fn speed_weights(v: &[f64], d: usize, gamma: f64) -> Vec<f64> {
     if gamma == 0.0 {
         return Vec::new();
     }
@@ -359,7 +360,7 @@ fn speed_weights(v: &[f64], d: usize, gamma: f64) -> Vec<f64> {
     w.iter().map(|x| x / wm).collect()
 }
 
-fn too_many(k: usize, samples: usize, dim: usize) -> BehaviorError {
+pub(super) fn too_many(k: usize, samples: usize, dim: usize) -> BehaviorError {
     let parameters = gmm::parameter_count(k, dim);
     BehaviorError::TooManyComponents {
         components: k,
@@ -369,7 +370,7 @@ fn too_many(k: usize, samples: usize, dim: usize) -> BehaviorError {
     }
 }
 
-fn stop_name(s: StopReason) -> &'static str {
+pub(super) fn stop_name(s: StopReason) -> &'static str {
     match s {
         StopReason::Gradient => "gradient below tolerance",
         StopReason::Progress => "no further progress",
@@ -379,7 +380,7 @@ fn stop_name(s: StopReason) -> &'static str {
 }
 
 /// Positions and velocities of all samples, stride d.
-fn flatten(set: &DemoSet) -> (Vec<f64>, Vec<f64>) {
+pub(super) fn flatten(set: &DemoSet) -> (Vec<f64>, Vec<f64>) {
     let d = set.dim;
     let mut xs = Vec::with_capacity(set.samples() * d);
     let mut vs = Vec::with_capacity(set.samples() * d);
@@ -462,7 +463,7 @@ fn symmetrised(s: &[f64], d: usize, scale: f64) -> Vec<f64> {
 }
 
 /// Priors summing to one exactly (softmax output can be off by rounding).
-fn renormalised(mut p: SedsParams) -> SedsParams {
+pub(super) fn renormalised(mut p: SedsParams) -> SedsParams {
     let s: f64 = p.components.iter().map(|c| c.prior).sum();
     p.components.iter_mut().for_each(|c| c.prior /= s);
     p

@@ -11,6 +11,7 @@ pub mod kmeans;
 pub mod lbfgs;
 pub mod learn;
 mod linalg;
+pub mod lpv;
 pub mod metrics;
 pub mod model_file;
 pub mod params;
@@ -26,8 +27,9 @@ pub use gmr::Gmr;
 pub use learn::{
     learn, learn_tuned, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective,
 };
+pub use lpv::{learn_lpv, LpvTuning};
 pub use metrics::{GridCheck, ModelMetrics};
-pub use model_file::{Model, TrainingReport, MODEL_FORMAT, MODEL_VERSION};
+pub use model_file::{Learner, Model, TrainingReport, MODEL_FORMAT, MODEL_VERSION};
 pub use params::{Component, SedsParams, MAX_COMPONENTS};
 pub use preprocess::Preprocessing;
 pub use rollout::{GoalChange, Rollout, RolloutOptions};

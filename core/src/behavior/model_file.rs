@@ -8,7 +8,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use nalgebra::{DMatrix, SymmetricEigen};
+
 use super::gmr::Gmr;
+use super::lpv::LpvTuning;
 use super::params::SedsParams;
 use super::preprocess::Preprocessing;
 use super::seds::SedsTuning;
@@ -45,6 +48,30 @@ pub struct TrainingReport {
     pub warnings: Vec<String>,
     /// The regularisation the fit used.
     pub tuning: Option<SedsTuning>,
+    /// The LPV-DS learner's settings, for a model it learned. `max_sym_eig` is then the
+    /// largest eigenvalue of A^kᵀP + PA^k (the learned Lyapunov condition).
+    pub lpv: Option<LpvTuning>,
+}
+
+/// Which learner made a model. Files written before LPV-DS existed have no `learner` field
+/// and are SEDS models (P = I).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Learner {
+    /// SEDS: A^k + A^kᵀ ≺ 0, V(ξ) = ξᵀξ.
+    #[default]
+    Seds,
+    /// LPV-DS: A^kᵀP + PA^k ≺ 0 for the learned P, V(ξ) = ξᵀPξ.
+    Lpv,
+}
+
+impl Learner {
+    pub fn name(self) -> &'static str {
+        match self {
+            Learner::Seds => "seds",
+            Learner::Lpv => "lpv",
+        }
+    }
 }
 
 /// Unknown keys are refused at every level: a hand-edited typo (`prior` spelled `priors`)
@@ -58,6 +85,11 @@ struct ModelFileBody {
     params: SedsParams,
     preprocessing: Preprocessing,
     training: TrainingReport,
+    #[serde(default)]
+    learner: Learner,
+    /// P of the Lyapunov function V(ξ) = ξᵀPξ, d×d row-major; absent means P = I.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    lyapunov: Option<Vec<f64>>,
 }
 
 /// A learned, validated and stable model, ready to evaluate.
@@ -66,19 +98,40 @@ pub struct Model {
     pub params: SedsParams,
     pub preprocessing: Preprocessing,
     pub training: TrainingReport,
+    pub learner: Learner,
+    /// P of the stability certificate V(ξ) = ξᵀPξ (d×d row-major; the identity for SEDS).
+    pub lyapunov: Vec<f64>,
     gmr: Gmr,
 }
 
 impl Model {
-    /// Builds a model, refusing parameters that are invalid or not provably stable.
+    /// Builds a SEDS model (P = I), refusing parameters that are invalid or not provably
+    /// stable.
     pub fn new(
         params: SedsParams,
         preprocessing: Preprocessing,
         training: TrainingReport,
     ) -> Result<Self, BehaviorError> {
+        Self::with_lyapunov(params, preprocessing, training, Learner::Seds, None)
+    }
+
+    /// Builds a model whose stability certificate is V(ξ) = ξᵀPξ (`lyapunov` = P row-major,
+    /// `None` = I): every component must satisfy A^kᵀP + PA^k ≺ 0, which with b^k = 0 makes
+    /// V̇ = Σ_k h_k ξᵀ(A^kᵀP + PA^k)ξ < 0 away from the origin.
+    pub fn with_lyapunov(
+        params: SedsParams,
+        preprocessing: Preprocessing,
+        training: TrainingReport,
+        learner: Learner,
+        lyapunov: Option<Vec<f64>>,
+    ) -> Result<Self, BehaviorError> {
         let gmr = Gmr::new(&params)?;
-        if let Some((component, &max_sym_eig)) = params
-            .sym_eigs()
+        let d = params.dim;
+        let p = match lyapunov {
+            None => DMatrix::identity(d, d),
+            Some(p) => validated_lyapunov(&p, d)?,
+        };
+        if let Some((component, &max_sym_eig)) = lyapunov_eigs(&params, &p)
             .iter()
             .enumerate()
             .find(|(_, e)| e.is_nan() || **e >= 0.0)
@@ -92,8 +145,20 @@ impl Model {
             params,
             preprocessing,
             training,
+            learner,
+            lyapunov: (0..d * d).map(|i| p[(i / d, i % d)]).collect(),
             gmr,
         })
+    }
+
+    /// The largest eigenvalue of A^kᵀP + PA^k over the components (for SEDS, P = I, this
+    /// is max eig(A^k + A^kᵀ)); negative proves global asymptotic stability.
+    pub fn lyapunov_max_eig(&self) -> f64 {
+        let d = self.params.dim;
+        let p = DMatrix::from_row_slice(d, d, &self.lyapunov);
+        lyapunov_eigs(&self.params, &p)
+            .into_iter()
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// The precomputed evaluator f̂.
@@ -114,6 +179,8 @@ impl Model {
             params: self.params.clone(),
             preprocessing: self.preprocessing.clone(),
             training: self.training.clone(),
+            learner: self.learner,
+            lyapunov: (self.learner != Learner::Seds).then(|| self.lyapunov.clone()),
         };
         // Serialising plain data with finite floats cannot fail.
         serde_json::to_string_pretty(&body).unwrap_or_default()
@@ -182,10 +249,21 @@ impl Model {
                 reason: format!("says {} but params.dim is {}", body.dim, body.params.dim),
             });
         }
-        Self::new(body.params, body.preprocessing, body.training).map_err(|e| match e {
+        Self::with_lyapunov(
+            body.params,
+            body.preprocessing,
+            body.training,
+            body.learner,
+            body.lyapunov,
+        )
+        .map_err(|e| match e {
             BehaviorError::InvalidModel { field, reason } => BehaviorError::ModelInvalidField {
                 path: file(),
-                field: format!("params.{field}"),
+                field: if field == "lyapunov" {
+                    field
+                } else {
+                    format!("params.{field}")
+                },
                 reason,
             },
             BehaviorError::Unstable {
@@ -230,6 +308,46 @@ impl Model {
             source,
         })
     }
+}
+
+/// P checked: d×d, finite, symmetric and positive definite (else V is no Lyapunov function).
+fn validated_lyapunov(p: &[f64], d: usize) -> Result<DMatrix<f64>, BehaviorError> {
+    let bad = |reason: String| BehaviorError::InvalidModel {
+        field: "lyapunov".into(),
+        reason,
+    };
+    if p.len() != d * d {
+        return Err(bad(format!("must have {} values, got {}", d * d, p.len())));
+    }
+    if let Some(j) = p.iter().position(|x| !x.is_finite()) {
+        return Err(bad(format!("value {j} is not finite")));
+    }
+    let m = DMatrix::from_row_slice(d, d, p);
+    if (&m - m.transpose()).abs().max() > 1e-9 * m.abs().max().max(1e-300) {
+        return Err(bad("is not symmetric".into()));
+    }
+    if m.clone().cholesky().is_none() {
+        return Err(bad("is not positive definite".into()));
+    }
+    Ok(m)
+}
+
+/// max eig(A^kᵀP + PA^k) per component.
+fn lyapunov_eigs(params: &SedsParams, p: &DMatrix<f64>) -> Vec<f64> {
+    let d = params.dim;
+    params
+        .components
+        .iter()
+        .map(|c| {
+            if c.a.len() != d * d {
+                return f64::NAN;
+            }
+            let a = DMatrix::from_row_slice(d, d, &c.a);
+            SymmetricEigen::new(a.transpose() * p + p * &a)
+                .eigenvalues
+                .max()
+        })
+        .collect()
 }
 
 /// serde_json's message without its trailing " at line L column C", which the error shows.

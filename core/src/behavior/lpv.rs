@@ -1,0 +1,839 @@
+//! The LPV-DS learner: f̂(ξ) = Σ_k γ_k(ξ) A^k ξ with the scheduling weights γ_k from a GMM
+//! fitted on positions, and every A^k stable with respect to one learned Lyapunov function
+//! V(ξ) = ξᵀPξ, A^kᵀP + PA^k ≺ 0 (Figueroa & Billard, CoRL 2018, "A Physically-Consistent
+//! Bayesian Non-Parametric Mixture Model for Dynamical System Learning", objective O2).
+//!
+//! Why it is written in the SEDS parameter form: with μ_ξ̇ = A^k μ_ξ and Σ_ξ̇ξ = A^k Σ_ξ the
+//! joint GMM's regression is exactly Σ_k γ_k(ξ) A^k ξ, so [`super::Gmr`], rollouts and every
+//! predictor take an LPV-DS model unchanged; only the stability certificate differs (a
+//! learned P instead of P = I), and the model file carries it.
+//!
+//! Why not a semidefinite solver: the paper solves the A^k from an SDP, and `clarabel` could
+//! do it, but its PSD cones need its `sdp` feature, which links a system BLAS/LAPACK into
+//! the core crate and so into the main binary. The constraint here is tiny (d ≤ 3), and it
+//! has an exact parameterisation that is stable by construction: for P ≻ 0,
+//! A^kᵀP + PA^k ≼ −2εP holds iff PA^k = S^k − Q^k − εP with S^k skew-symmetric and
+//! Q^k ≽ 0. So A^k = P⁻¹(S^k − L^k L^kᵀ) − εI with P = L_P L_Pᵀ, and the velocity error is
+//! minimised over (L_P, S^k, L^k) with the crate's L-BFGS, P and the A^k jointly as in O2.
+//! Every iterate, not only the optimum, is a stable model, so an early stop is still safe.
+//!
+//! With the GMM fixed, the velocity error is a quadratic form in the A^k whose coefficients
+//! (Σ_i γ_ik γ_il ξ_i ξ_iᵀ, Σ_i γ_ik ξ̇_i ξ_iᵀ) are accumulated once, so one cost evaluation
+//! costs O(K² d³), independent of the number of samples: learning takes milliseconds after EM.
+
+// Index loops mirror the matrix formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+use super::gmm::{self, EmOptions, Gmm};
+use super::lbfgs::{self, LbfgsOptions};
+use super::learn::{
+    flatten, renormalised, speed_weights, stop_name, too_many, ComponentChoice, LearnOptions,
+    LearnProgress, LearnStage,
+};
+use super::linalg;
+use super::metrics;
+use super::model_file::{Learner, Model, TrainingReport};
+use super::params::{Component, SedsParams};
+use super::preprocess::preprocess;
+use super::{BehaviorError, LearnConfigError};
+
+/// The LPV-DS learner's settings. The defaults were chosen by leave-shapes-out
+/// cross-validation on LASA (`bench/src/bin/lasa.rs --learner lpv --cv`; BENCHMARKS.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LpvTuning {
+    /// Weight β of the unit velocity direction in the features EM clusters, [ξ, β ξ̇/|ξ̇|]
+    /// (positions in units of their RMS). 0 is the plain GMM on positions (EM-LPV-DS).
+    /// β > 0 keeps samples that pass the same place in different directions in different
+    /// components — what the physically-consistent GMM of the paper achieves with its
+    /// direction-aware prior — while γ_k still depends on position only (the position
+    /// marginal of that GMM).
+    pub direction_feature: f64,
+    /// Decay margin ε: A^kᵀP + PA^k ≼ −2εP, so V falls at least at rate 2ε (in units of the
+    /// data's RMS speed over RMS distance); it bounds the time to reach the target from far.
+    pub margin: f64,
+    /// Ridge λ on the A^k (normalised units): keeps components that few samples weigh on
+    /// from taking arbitrary large matrices that only matter away from the demonstrations.
+    pub ridge: f64,
+    /// Weight μ of the local-fit term Σ_i Σ_k γ_ik |A^k ξ_i − ξ̇_i|²: each component must fit
+    /// the samples it is responsible for, not only the mixture as a whole, which stops
+    /// overlapping components from cancelling large opposite rotations (see SEDS's term).
+    pub local_fit: f64,
+    /// Exponent γ of the slow-sample weights of the velocity error (as for SEDS); 0 = plain.
+    pub speed_weight_gamma: f64,
+    /// EM runs per K (the best log-likelihood kept).
+    pub em_inits: usize,
+}
+
+impl Default for LpvTuning {
+    fn default() -> Self {
+        Self {
+            direction_feature: 1.0,
+            margin: 0.01,
+            ridge: 1e-4,
+            local_fit: 0.03,
+            speed_weight_gamma: 0.5,
+            em_inits: 1,
+        }
+    }
+}
+
+impl LpvTuning {
+    /// Refuses settings that cannot give a model, naming the field (`lpv.…`).
+    pub fn check(&self) -> Result<(), LearnConfigError> {
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        if !non_negative(self.direction_feature) {
+            return Err(LearnConfigError::new(
+                "lpv.direction_feature",
+                format!("must be finite and ≥ 0, got {}", self.direction_feature),
+            ));
+        }
+        if !(self.margin.is_finite() && self.margin > 0.0) {
+            return Err(LearnConfigError::new(
+                "lpv.margin",
+                format!(
+                    "must be positive (0 would allow a model that never arrives), got {}",
+                    self.margin
+                ),
+            ));
+        }
+        for (field, v) in [
+            ("lpv.ridge", self.ridge),
+            ("lpv.local_fit", self.local_fit),
+            ("lpv.speed_weight_gamma", self.speed_weight_gamma),
+        ] {
+            if !non_negative(v) {
+                return Err(LearnConfigError::new(
+                    field,
+                    format!("must be finite and ≥ 0, got {v}"),
+                ));
+            }
+        }
+        if !(1..=super::seds::MAX_EM_INITS).contains(&self.em_inits) {
+            return Err(LearnConfigError::new(
+                "lpv.em_inits",
+                format!(
+                    "must be in 1..={}, got {}",
+                    super::seds::MAX_EM_INITS,
+                    self.em_inits
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Learns an LPV-DS model from `demos` (`opts.objective` is not used: the fit is the
+/// weighted mean squared velocity error).
+pub fn learn_lpv(
+    demos: &super::DemoSet,
+    opts: &LearnOptions,
+    tuning: &LpvTuning,
+    progress: &mut dyn FnMut(&LearnProgress),
+) -> Result<Model, BehaviorError> {
+    opts.check()?;
+    tuning.check()?;
+    let started = Instant::now();
+    let prepared = preprocess(demos, &opts.preprocessing)?;
+    let d = prepared.dim;
+    let (xs, vs) = flatten(&prepared);
+    let n = xs.len() / d;
+    let rms = |v: &[f64]| (v.iter().map(|a| a * a).sum::<f64>() / v.len().max(1) as f64).sqrt();
+    let (sx, sv) = (rms(&xs), rms(&vs));
+    if !(sx > 0.0 && sv > 0.0) {
+        return Err(BehaviorError::Learning {
+            reason: "the demonstrations do not move (all positions or all velocities are zero)"
+                .into(),
+        });
+    }
+    let x: Vec<f64> = xs.iter().map(|a| a / sx).collect();
+    let v: Vec<f64> = vs.iter().map(|a| a / sv).collect();
+    let gmm = choose_gmm(&x, &v, d, opts, tuning, progress)?;
+    let (g, bic) = gmm;
+    let k = g.priors.len();
+    let marginal = position_marginal(&g, d);
+    let gamma = responsibilities(&marginal, &x, d)?;
+    let weights = speed_weights(&v, d, tuning.speed_weight_gamma);
+    let moments = Moments::new(&x, &v, &gamma, &weights, d, k);
+    let problem = Problem {
+        d,
+        k,
+        moments,
+        margin: tuning.margin,
+        ridge: tuning.ridge,
+        local_fit: tuning.local_fit,
+    };
+    let theta0 = problem.initial_guess();
+    let lopts = LbfgsOptions {
+        max_iterations: opts.max_iterations,
+        ..LbfgsOptions::default()
+    };
+    let mut cost_fn = |th: &[f64], grad: &mut [f64]| problem.cost_grad(th, grad);
+    let result = lbfgs::minimize(&mut cost_fn, theta0, &lopts, &mut |it, cost| {
+        progress(&LearnProgress {
+            stage: LearnStage::Optimise { k },
+            iteration: it,
+            max_iterations: opts.max_iterations,
+            cost,
+        })
+    });
+    if !result.cost.is_finite() {
+        return Err(BehaviorError::Learning {
+            reason: format!("the LPV-DS velocity error became {}", result.cost),
+        });
+    }
+    let (p, a_norm) = problem.unpack(&result.x);
+    // P is defined up to a positive factor; scale it to a largest eigenvalue of one so the
+    // file's figures are comparable across models.
+    let p_max = SymmetricEigen::new(p.clone()).eigenvalues.max();
+    let p = p / p_max;
+    let params = renormalised(SedsParams {
+        dim: d,
+        components: (0..k)
+            .map(|c| Component {
+                prior: marginal.priors[c].max(1e-300),
+                mu_x: marginal.means[c].iter().map(|m| m * sx).collect(),
+                sigma_x: marginal.covs[c].iter().map(|s| s * sx * sx).collect(),
+                a: row_major(&a_norm[c]).iter().map(|a| a * sv / sx).collect(),
+            })
+            .collect(),
+    });
+    let lyapunov = row_major(&p);
+    let mut report = TrainingReport {
+        objective: "mse".into(),
+        components: k,
+        bic,
+        iterations: result.iterations,
+        final_cost: result.cost,
+        train_vrmse: f64::NAN,
+        max_sym_eig: f64::NAN,
+        samples: n,
+        demos: prepared.demos.len(),
+        seconds: 0.0,
+        seed: opts.seed,
+        stop: stop_name(result.stop).into(),
+        warnings: prepared.warnings.clone(),
+        tuning: None,
+        lpv: Some(*tuning),
+    };
+    // The model refuses anything whose certificate does not hold.
+    let model = Model::with_lyapunov(
+        params.clone(),
+        opts.preprocessing.clone(),
+        report.clone(),
+        Learner::Lpv,
+        Some(lyapunov.clone()),
+    )?;
+    report.max_sym_eig = model.lyapunov_max_eig();
+    report.train_vrmse = metrics::vrmse(model.gmr(), &prepared);
+    report.seconds = started.elapsed().as_secs_f64();
+    progress(&LearnProgress {
+        stage: LearnStage::Done { k },
+        iteration: result.iterations,
+        max_iterations: opts.max_iterations,
+        cost: result.cost,
+    });
+    Model::with_lyapunov(
+        params,
+        opts.preprocessing.clone(),
+        report,
+        Learner::Lpv,
+        Some(lyapunov),
+    )
+}
+
+/// EM on the clustering features for the chosen or BIC-best K, with the BIC table.
+fn choose_gmm(
+    x: &[f64],
+    v: &[f64],
+    d: usize,
+    opts: &LearnOptions,
+    tuning: &LpvTuning,
+    progress: &mut dyn FnMut(&LearnProgress),
+) -> Result<(Gmm, Vec<(usize, f64)>), BehaviorError> {
+    let n = x.len() / d;
+    let beta = tuning.direction_feature;
+    let fd = if beta > 0.0 { 2 * d } else { d };
+    let features: Vec<f64> = if beta > 0.0 {
+        (0..n)
+            .flat_map(|i| {
+                let vi = &v[i * d..(i + 1) * d];
+                let s = vi.iter().map(|a| a * a).sum::<f64>().sqrt();
+                let dir: Vec<f64> = vi
+                    .iter()
+                    .map(|a| if s > 0.0 { beta * a / s } else { 0.0 })
+                    .collect();
+                x[i * d..(i + 1) * d].iter().copied().chain(dir)
+            })
+            .collect()
+    } else {
+        x.to_vec()
+    };
+    let em = EmOptions::default();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+    let stage = |k, max| LearnProgress {
+        stage: LearnStage::Bic { k, max },
+        iteration: 0,
+        max_iterations: opts.max_iterations,
+        cost: f64::NAN,
+    };
+    match opts.components {
+        ComponentChoice::Fixed(k) => {
+            progress(&stage(k, k));
+            let fit = gmm::fit_best(&features, fd, k, &em, tuning.em_inits, &mut rng)?;
+            Ok((fit.gmm, Vec::new()))
+        }
+        ComponentChoice::Auto { max } => {
+            gmm::check_supported(1, fd, n)?;
+            let mut best: Option<(f64, Gmm)> = None;
+            let mut table = Vec::new();
+            for k in 1..=max {
+                if gmm::check_supported(k, fd, n).is_err() {
+                    break;
+                }
+                progress(&stage(k, max));
+                let fit = gmm::fit_best(&features, fd, k, &em, tuning.em_inits, &mut rng)?;
+                let b = gmm::bic(fit.log_likelihood, k, fd, n);
+                table.push((k, b));
+                if best.as_ref().is_none_or(|(bb, _)| b < *bb) {
+                    best = Some((b, fit.gmm));
+                }
+            }
+            best.map(|(_, g)| (g, table))
+                .ok_or_else(|| too_many(1, n, fd))
+        }
+    }
+}
+
+/// The position part of a GMM fitted on [ξ, ·]: priors, μ_ξ and Σ_ξξ (symmetrised).
+fn position_marginal(g: &Gmm, d: usize) -> Gmm {
+    let fd = g.dim;
+    Gmm {
+        dim: d,
+        priors: g.priors.clone(),
+        means: g.means.iter().map(|m| m[..d].to_vec()).collect(),
+        covs: g
+            .covs
+            .iter()
+            .map(|c| {
+                let mut s = vec![0.0; d * d];
+                for i in 0..d {
+                    for j in 0..d {
+                        s[i * d + j] = 0.5 * (c[i * fd + j] + c[j * fd + i]);
+                    }
+                }
+                s
+            })
+            .collect(),
+    }
+}
+
+/// γ_ik = π_k N(ξ_i; μ_k, Σ_k) / Σ_j π_j N(ξ_i; μ_j, Σ_j), row-major n × K, computed as GMR
+/// computes it (log-sum-exp), so the fit sees the weights the model will use.
+fn responsibilities(g: &Gmm, x: &[f64], d: usize) -> Result<Vec<f64>, BehaviorError> {
+    let k = g.priors.len();
+    let n = x.len() / d;
+    let mut factors = Vec::with_capacity(k);
+    for c in 0..k {
+        let l = linalg::cholesky(&g.covs[c], d).ok_or_else(|| BehaviorError::Learning {
+            reason: format!("the position covariance of component {c} is not positive definite"),
+        })?;
+        let log_w = g.priors[c].ln() - 0.5 * linalg::log_det_from_cholesky(&l, d);
+        factors.push((linalg::lower_inverse(&l, d), log_w));
+    }
+    let mut out = vec![0.0; n * k];
+    let mut logs = vec![0.0; k];
+    for i in 0..n {
+        let xi = &x[i * d..(i + 1) * d];
+        for (c, (inv, log_w)) in factors.iter().enumerate() {
+            let mut m2 = 0.0;
+            for r in 0..d {
+                let z: f64 = (0..=r)
+                    .map(|j| inv[r * d + j] * (xi[j] - g.means[c][j]))
+                    .sum();
+                m2 += z * z;
+            }
+            logs[c] = log_w - 0.5 * m2;
+        }
+        let max = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let sum: f64 = logs.iter().map(|l| (l - max).exp()).sum();
+        for c in 0..k {
+            out[i * k + c] = (logs[c] - max).exp() / sum;
+        }
+    }
+    Ok(out)
+}
+
+/// The sufficient statistics of the weighted velocity error, divided by the total weight:
+/// C_kl = Σ w γ_k γ_l ξξᵀ, B_k = Σ w γ_k ξ̇ξᵀ, D_k = Σ w γ_k ξξᵀ (local fit), vv = Σ w |ξ̇|².
+struct Moments {
+    c: Vec<DMatrix<f64>>,
+    b: Vec<DMatrix<f64>>,
+    dk: Vec<DMatrix<f64>>,
+    vv: f64,
+}
+
+impl Moments {
+    fn new(x: &[f64], v: &[f64], gamma: &[f64], w: &[f64], d: usize, k: usize) -> Self {
+        let n = x.len() / d;
+        let mut c = vec![DMatrix::zeros(d, d); k * k];
+        let mut b = vec![DMatrix::zeros(d, d); k];
+        let mut dk = vec![DMatrix::zeros(d, d); k];
+        let mut vv = 0.0;
+        let mut total = 0.0;
+        for i in 0..n {
+            let wi = if w.is_empty() { 1.0 } else { w[i] };
+            total += wi;
+            let xi = DVector::from_column_slice(&x[i * d..(i + 1) * d]);
+            let vi = DVector::from_column_slice(&v[i * d..(i + 1) * d]);
+            let xx = &xi * xi.transpose();
+            let vx = &vi * xi.transpose();
+            vv += wi * vi.norm_squared();
+            let g = &gamma[i * k..(i + 1) * k];
+            for a in 0..k {
+                if g[a] < 1e-12 {
+                    continue;
+                }
+                b[a] += &vx * (wi * g[a]);
+                dk[a] += &xx * (wi * g[a]);
+                for l in 0..k {
+                    if g[l] >= 1e-12 {
+                        c[a * k + l] += &xx * (wi * g[a] * g[l]);
+                    }
+                }
+            }
+        }
+        let s = 1.0 / total.max(f64::MIN_POSITIVE);
+        c.iter_mut().for_each(|m| *m *= s);
+        b.iter_mut().for_each(|m| *m *= s);
+        dk.iter_mut().for_each(|m| *m *= s);
+        Self {
+            c,
+            b,
+            dk,
+            vv: vv * s,
+        }
+    }
+}
+
+/// The optimisation over θ = [L_P (lower triangle), then per component S^k (strict upper
+/// triangle) and L^k (lower triangle)].
+struct Problem {
+    d: usize,
+    k: usize,
+    moments: Moments,
+    margin: f64,
+    ridge: f64,
+    local_fit: f64,
+}
+
+/// Weight of (ln det P)²: P is defined up to a positive factor, this pins the factor
+/// without otherwise constraining P.
+const SCALE_PIN: f64 = 1e-3;
+
+impl Problem {
+    fn tri(&self) -> usize {
+        self.d * (self.d + 1) / 2
+    }
+    fn skew(&self) -> usize {
+        self.d * (self.d - 1) / 2
+    }
+    fn per_component(&self) -> usize {
+        self.tri() + self.skew()
+    }
+
+    fn lower(&self, th: &[f64]) -> DMatrix<f64> {
+        let d = self.d;
+        let mut l = DMatrix::zeros(d, d);
+        let mut t = 0;
+        for i in 0..d {
+            for j in 0..=i {
+                l[(i, j)] = th[t];
+                t += 1;
+            }
+        }
+        l
+    }
+
+    fn skew_matrix(&self, th: &[f64]) -> DMatrix<f64> {
+        let d = self.d;
+        let mut s = DMatrix::zeros(d, d);
+        let mut t = 0;
+        for i in 0..d {
+            for j in i + 1..d {
+                s[(i, j)] = th[t];
+                s[(j, i)] = -th[t];
+                t += 1;
+            }
+        }
+        s
+    }
+
+    /// P, P⁻¹, and per component M^k = S^k − L^k L^kᵀ and A^k = P⁻¹M^k − εI.
+    #[allow(clippy::type_complexity)]
+    fn expand(
+        &self,
+        th: &[f64],
+    ) -> (
+        DMatrix<f64>,
+        DMatrix<f64>,
+        DMatrix<f64>,
+        Vec<DMatrix<f64>>,
+        Vec<DMatrix<f64>>,
+        Vec<DMatrix<f64>>,
+    ) {
+        let (d, tri, skew) = (self.d, self.tri(), self.skew());
+        let lp = self.lower(&th[..tri]);
+        let p = &lp * lp.transpose();
+        let p_inv = p
+            .clone()
+            .try_inverse()
+            .unwrap_or_else(|| DMatrix::from_element(d, d, f64::NAN));
+        let mut ms = Vec::with_capacity(self.k);
+        let mut ls = Vec::with_capacity(self.k);
+        let mut a = Vec::with_capacity(self.k);
+        for c in 0..self.k {
+            let o = tri + c * self.per_component();
+            let s = self.skew_matrix(&th[o..o + skew]);
+            let l = self.lower(&th[o + skew..o + skew + tri]);
+            let m = s - &l * l.transpose();
+            a.push(&p_inv * &m - DMatrix::identity(d, d) * self.margin);
+            ms.push(m);
+            ls.push(l);
+        }
+        (lp, p, p_inv, ms, ls, a)
+    }
+
+    /// P and the A^k (normalised units) of θ.
+    fn unpack(&self, th: &[f64]) -> (DMatrix<f64>, Vec<DMatrix<f64>>) {
+        let (_, p, _, _, _, a) = self.expand(th);
+        (p, a)
+    }
+
+    /// The cost of the A^k and its gradient with respect to them.
+    fn cost_in_a(&self, a: &[DMatrix<f64>]) -> (f64, Vec<DMatrix<f64>>) {
+        let k = self.k;
+        let m = &self.moments;
+        let mut cost = m.vv * (1.0 + self.local_fit);
+        let mut grads = Vec::with_capacity(k);
+        for r in 0..k {
+            let mut mix = DMatrix::zeros(self.d, self.d);
+            for l in 0..k {
+                mix += &a[l] * &m.c[r * k + l];
+            }
+            let local = &a[r] * &m.dk[r];
+            cost += a[r].dot(&mix) - 2.0 * a[r].dot(&m.b[r]);
+            cost += self.local_fit * (a[r].dot(&local) - 2.0 * a[r].dot(&m.b[r]));
+            cost += self.ridge * a[r].norm_squared();
+            grads.push(
+                (mix - &m.b[r]) * 2.0
+                    + (local - &m.b[r]) * (2.0 * self.local_fit)
+                    + &a[r] * (2.0 * self.ridge),
+            );
+        }
+        (cost, grads)
+    }
+
+    fn cost_grad(&self, th: &[f64], grad: &mut [f64]) -> f64 {
+        let (d, tri, skew) = (self.d, self.tri(), self.skew());
+        let (lp, _p, p_inv, ms, ls, a) = self.expand(th);
+        let (mut cost, ga) = self.cost_in_a(&a);
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        // dA = P⁻¹ dM − P⁻¹ dP P⁻¹ M.
+        let mut gp = DMatrix::zeros(d, d);
+        for c in 0..self.k {
+            let h = &p_inv * &ga[c];
+            gp -= &h * ms[c].transpose() * &p_inv;
+            let o = tri + c * self.per_component();
+            let mut t = 0;
+            for i in 0..d {
+                for j in i + 1..d {
+                    grad[o + t] = h[(i, j)] - h[(j, i)];
+                    t += 1;
+                }
+            }
+            let gl = -(&h + h.transpose()) * &ls[c];
+            let mut t = 0;
+            for i in 0..d {
+                for j in 0..=i {
+                    grad[o + skew + t] = gl[(i, j)];
+                    t += 1;
+                }
+            }
+        }
+        // P = L_P L_Pᵀ: ∂/∂L_P = (G + Gᵀ) L_P; plus the scale pin on ln det P.
+        let log_det: f64 = (0..d).map(|i| 2.0 * lp[(i, i)].abs().ln()).sum();
+        cost += SCALE_PIN * log_det * log_det;
+        let glp = (&gp + gp.transpose()) * &lp;
+        let mut t = 0;
+        for i in 0..d {
+            for j in 0..=i {
+                grad[t] = glp[(i, j)];
+                if i == j {
+                    grad[t] += SCALE_PIN * 2.0 * log_det * 2.0 / lp[(i, i)];
+                }
+                t += 1;
+            }
+        }
+        if cost.is_finite() {
+            cost
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// P = I and each A^k the unconstrained least-squares fit projected onto
+    /// A + Aᵀ ≼ −4εI (skew part kept, symmetric part's eigenvalues clamped), so that L-BFGS
+    /// starts from the best model stable in the Euclidean metric.
+    fn initial_guess(&self) -> Vec<f64> {
+        let (d, k, tri, skew) = (self.d, self.k, self.tri(), self.skew());
+        let mut th = vec![0.0; tri + k * self.per_component()];
+        let mut t = 0;
+        for i in 0..d {
+            for j in 0..=i {
+                th[t] = if i == j { 1.0 } else { 0.0 };
+                t += 1;
+            }
+        }
+        let a_ls = self.least_squares();
+        for c in 0..k {
+            // PA = M − εP with P = I: M = A + εI.
+            let m = &a_ls[c] + DMatrix::identity(d, d) * self.margin;
+            let s = (&m - m.transpose()) * 0.5;
+            let sym = (&m + m.transpose()) * 0.5;
+            let eig = SymmetricEigen::new(-sym);
+            let q_vals = eig.eigenvalues.map(|l| l.max(self.margin));
+            let q =
+                &eig.eigenvectors * DMatrix::from_diagonal(&q_vals) * eig.eigenvectors.transpose();
+            let l = q
+                .cholesky()
+                .map(|c| c.l())
+                .unwrap_or_else(|| DMatrix::identity(d, d));
+            let o = tri + c * self.per_component();
+            let mut t = 0;
+            for i in 0..d {
+                for j in i + 1..d {
+                    th[o + t] = s[(i, j)];
+                    t += 1;
+                }
+            }
+            let mut t = 0;
+            for i in 0..d {
+                for j in 0..=i {
+                    th[o + skew + t] = l[(i, j)];
+                    t += 1;
+                }
+            }
+        }
+        th
+    }
+
+    /// The A^k minimising the quadratic cost without the stability constraint (normal
+    /// equations of the K·d² unknowns; the ridge keeps them regular).
+    fn least_squares(&self) -> Vec<DMatrix<f64>> {
+        let (d, k) = (self.d, self.k);
+        let nn = k * d * d;
+        // Unknown index: component c, row r, column s → c·d² + r·d + s. The cost's Hessian
+        // is block-diagonal in r: H[(c,r,s),(l,r,u)] = 2(C_cl + μ δ_cl D_c + λ δ_cl δ_su)[s,u].
+        let mut h = DMatrix::zeros(nn, nn);
+        let mut rhs = DVector::zeros(nn);
+        let m = &self.moments;
+        for c in 0..k {
+            for r in 0..d {
+                for s in 0..d {
+                    let row = c * d * d + r * d + s;
+                    rhs[row] = (1.0 + self.local_fit) * m.b[c][(r, s)];
+                    for l in 0..k {
+                        for u in 0..d {
+                            let col = l * d * d + r * d + u;
+                            let mut v = m.c[c * k + l][(s, u)];
+                            if l == c {
+                                v += self.local_fit * m.dk[c][(s, u)];
+                                if s == u {
+                                    v += self.ridge.max(1e-9);
+                                }
+                            }
+                            h[(row, col)] = v;
+                        }
+                    }
+                }
+            }
+        }
+        let sol = h
+            .cholesky()
+            .map(|ch| ch.solve(&rhs))
+            .unwrap_or_else(|| DVector::zeros(nn));
+        (0..k)
+            .map(|c| DMatrix::from_row_slice(d, d, &sol.as_slice()[c * d * d..(c + 1) * d * d]))
+            .collect()
+    }
+}
+
+fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
+    let d = m.nrows();
+    (0..d * d).map(|i| m[(i / d, i % d)]).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::behavior::{DemoSet, Demonstration};
+    use glam::DVec3;
+
+    /// Demonstrations of a spiral into the origin: far from the origin the motion turns
+    /// away from the straight line, which a P = I model (A + Aᵀ ≺ 0) cannot follow as
+    /// closely as one with a learned P.
+    fn spiral(demos: usize) -> DemoSet {
+        let a = DMatrix::from_row_slice(2, 2, &[-0.3, -4.0, 0.5, -0.3]);
+        let set = (0..demos)
+            .map(|index| {
+                let angle = index as f64 * 0.7;
+                let mut p = DVector::from_column_slice(&[100.0 * angle.cos(), 100.0 * angle.sin()]);
+                let dt = 0.01;
+                let mut times = Vec::new();
+                let mut positions = Vec::new();
+                for i in 0..2000 {
+                    times.push(i as f64 * dt);
+                    positions.push(DVec3::new(p[0], p[1], 0.0));
+                    p = &p + (&a * &p) * dt;
+                }
+                let velocities = crate::behavior::demos::forward_differences(&times, &positions);
+                Demonstration {
+                    index,
+                    times,
+                    positions,
+                    velocities,
+                }
+            })
+            .collect();
+        DemoSet {
+            dim: 2,
+            demos: set,
+            warnings: Vec::new(),
+        }
+    }
+
+    fn opts(k: usize) -> LearnOptions {
+        LearnOptions {
+            components: ComponentChoice::Fixed(k),
+            ..LearnOptions::default()
+        }
+    }
+
+    #[test]
+    fn the_learned_model_is_stable_in_its_own_metric_and_fits_a_linear_system() {
+        let demos = spiral(3);
+        let model = learn_lpv(&demos, &opts(1), &LpvTuning::default(), &mut |_| {}).unwrap();
+        assert_eq!(model.learner, Learner::Lpv);
+        assert!(model.lyapunov_max_eig() < 0.0);
+        // One component can represent the generating system exactly (it is stable with a
+        // suitable P), so the fit must be close: the RMS speed is ~100 mm/s.
+        let t = &model.training;
+        assert!(t.train_vrmse < 3.0, "train vRMSE {}", t.train_vrmse);
+        // A + Aᵀ of that system has a positive eigenvalue: the fit needed P ≠ I.
+        assert!(
+            model.params.max_sym_eig() > 0.0,
+            "P = I would have sufficed"
+        );
+    }
+
+    #[test]
+    fn the_gradient_matches_finite_differences() {
+        let demos = spiral(2);
+        let prepared = preprocess(&demos, &LearnOptions::default().preprocessing).unwrap();
+        let (x, v) = flatten(&prepared);
+        let x: Vec<f64> = x.iter().map(|a| a / 50.0).collect();
+        let v: Vec<f64> = v.iter().map(|a| a / 200.0).collect();
+        let k = 3;
+        let gamma: Vec<f64> = (0..x.len() / 2)
+            .flat_map(|i| {
+                let w = [1.0 + (i % 3) as f64, 1.0 + (i % 5) as f64, 2.0];
+                let s: f64 = w.iter().sum();
+                w.map(|a| a / s)
+            })
+            .collect();
+        let problem = Problem {
+            d: 2,
+            k,
+            moments: Moments::new(&x, &v, &gamma, &[], 2, k),
+            margin: 0.05,
+            ridge: 0.01,
+            local_fit: 0.2,
+        };
+        let th: Vec<f64> = (0..3 + k * 4)
+            .map(|i| 0.3 + 0.1 * ((i * 7) % 5) as f64 - if i == 1 { 0.5 } else { 0.0 })
+            .collect();
+        let mut g = vec![0.0; th.len()];
+        problem.cost_grad(&th, &mut g);
+        let mut scratch = vec![0.0; th.len()];
+        for i in 0..th.len() {
+            let h = 1e-6;
+            let mut plus = th.clone();
+            plus[i] += h;
+            let mut minus = th.clone();
+            minus[i] -= h;
+            let fd = (problem.cost_grad(&plus, &mut scratch)
+                - problem.cost_grad(&minus, &mut scratch))
+                / (2.0 * h);
+            assert!(
+                (fd - g[i]).abs() <= 1e-5 * (1.0 + fd.abs()),
+                "parameter {i}: analytic {} vs numeric {fd}",
+                g[i]
+            );
+        }
+    }
+
+    #[test]
+    fn every_parameter_vector_is_a_stable_model() {
+        // Stability by construction: arbitrary θ give A^kᵀP + PA^k ≼ −2εP.
+        let problem = Problem {
+            d: 3,
+            k: 2,
+            moments: Moments::new(&[1.0, 0.0, 0.0], &[0.0, 1.0, 0.0], &[0.5, 0.5], &[], 3, 2),
+            margin: 0.01,
+            ridge: 0.0,
+            local_fit: 0.0,
+        };
+        let mut seed = 1u64;
+        for _ in 0..200 {
+            let th: Vec<f64> = (0..6 + 2 * 9)
+                .map(|_| {
+                    seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+                    ((seed >> 11) as f64 / (1u64 << 53) as f64) * 4.0 - 2.0
+                })
+                .collect();
+            let (p, a) = problem.unpack(&th);
+            if p.clone().cholesky().is_none() {
+                continue;
+            }
+            for ak in &a {
+                let cond = ak.transpose() * &p + &p * ak + &p * 0.02;
+                let max = SymmetricEigen::new(cond).eigenvalues.max();
+                assert!(max <= 1e-9 * p.norm(), "condition {max}");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_settings_are_refused_naming_the_field() {
+        let cases: [(fn(&mut LpvTuning), &str); 5] = [
+            (|t| t.margin = 0.0, "lpv.margin"),
+            (|t| t.direction_feature = -1.0, "lpv.direction_feature"),
+            (|t| t.ridge = f64::NAN, "lpv.ridge"),
+            (|t| t.local_fit = -0.1, "lpv.local_fit"),
+            (|t| t.em_inits = 0, "lpv.em_inits"),
+        ];
+        for (edit, field) in cases {
+            let mut t = LpvTuning::default();
+            edit(&mut t);
+            let err = learn_lpv(&spiral(1), &opts(1), &t, &mut |_| {}).unwrap_err();
+            assert!(err.to_string().contains(field), "{err}");
+        }
+    }
+}
