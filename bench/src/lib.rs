@@ -5,6 +5,7 @@
 pub mod child;
 pub mod cpu;
 pub mod floor;
+pub mod folds;
 pub mod framing;
 pub mod gmr_params;
 pub mod iox_run;

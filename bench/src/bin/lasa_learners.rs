@@ -1,0 +1,359 @@
+//! Both learners on the published LASA protocol (demos 0-3 train, 4-6 test, every 2nd
+//! sample, K by BIC ≤ 15), side by side in one run, with the LPV-DS settings chosen by
+//! leave-shapes-out cross-validation: every candidate setting is learned on every shape once;
+//! for each fold of shapes the candidate with the best mean score on the *other* folds is
+//! taken, and the fold's shapes are reported with it. No held-out shape ever chooses a
+//! setting. SEDS runs with its defaults (chosen earlier on validation splits of the training
+//! demos).
+//!
+//! `cargo run --release -p shared-intent-bench --bin lasa_learners [-- --folds 3]`
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::Parser;
+use shared_intent::behavior::{
+    learn_lpv, learn_tuned, load_demos, metrics, preprocess::preprocess, ComponentChoice,
+    DemoSet, LearnOptions, LpvTuning, Model, SedsTuning,
+};
+use shared_intent_bench::cpu;
+use shared_intent_bench::folds::{choose_per_fold, fold_of};
+
+#[derive(Debug, Parser)]
+#[command(about = "LASA: SEDS and LPV-DS side by side, LPV settings by leave-shapes-out CV")]
+struct Args {
+    /// Directory of LASA CSV files; default: the first `shared/datasets/lasa` found above the repository.
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// Largest K tried by BIC (the published protocol's 15).
+    #[arg(long, default_value_t = 15)]
+    k_max: usize,
+    /// Number of shape folds.
+    #[arg(long, default_value_t = 3)]
+    folds: usize,
+    /// Candidate weights β of the velocity direction in the clustering features.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 1.0, 2.0])]
+    direction_feature: Vec<f64>,
+    /// Candidate local-fit weights.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.03, 0.3])]
+    local_fit: Vec<f64>,
+    /// Candidate slow-sample weight exponents.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.5])]
+    speed_weight_gamma: Vec<f64>,
+    /// Candidate decay margins ε.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![LpvTuning::default().margin])]
+    margin: Vec<f64>,
+    /// Candidate ridge weights.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![LpvTuning::default().ridge])]
+    ridge: Vec<f64>,
+    /// Skip SEDS (its learning takes most of the run's time).
+    #[arg(long)]
+    no_seds: bool,
+    /// Only shapes whose name contains this.
+    #[arg(long)]
+    only: Option<String>,
+}
+
+struct Scored {
+    k: usize,
+    train: metrics::ModelMetrics,
+    test: metrics::ModelMetrics,
+    converged: usize,
+    starts: usize,
+    seconds: f64,
+}
+
+fn find_data() -> Option<PathBuf> {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).parent()?;
+    repo.ancestors()
+        .skip(1)
+        .map(|a| a.join("shared/datasets/lasa"))
+        .find(|p| p.is_dir())
+}
+
+fn options(k_max: usize) -> LearnOptions {
+    let mut opts = LearnOptions {
+        components: ComponentChoice::Auto { max: k_max },
+        ..LearnOptions::default()
+    };
+    opts.preprocessing.train_demos = Some((0, 3));
+    opts.preprocessing.subsample = 2;
+    opts
+}
+
+fn score(model: &Model, demos: &DemoSet, seconds: f64) -> anyhow::Result<Scored> {
+    let train_set = preprocess(demos, &model.preprocessing)?;
+    let mut test_p = model.preprocessing.clone();
+    test_p.train_demos = Some((4, 6));
+    let test_set = preprocess(demos, &test_p)?;
+    let eig = model.lyapunov_max_eig();
+    let (train, grid) = metrics::evaluate(model.gmr(), eig, &train_set);
+    let (test, _) = metrics::evaluate(model.gmr(), eig, &test_set);
+    Ok(Scored {
+        k: model.training.components,
+        train,
+        test,
+        converged: grid.converged,
+        starts: grid.starts,
+        seconds,
+    })
+}
+
+/// The CV criterion: test ė and vRMSE, each relative to its target (0.065, 4.6 mm/s), so
+/// that neither dominates; a model whose grid rollouts do not all converge is inadmissible.
+fn criterion(s: &Scored) -> f64 {
+    if s.converged < s.starts {
+        return f64::INFINITY;
+    }
+    s.test.edot / 0.065 + s.test.vrmse / 4.6
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let dir = match args.data.clone().or_else(find_data) {
+        Some(d) => d,
+        None => bail!(
+            "no LASA data: pass --data DIR (looked for shared/datasets/lasa above the repository)"
+        ),
+    };
+    let mut shapes: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "csv"))
+        .filter(|p| {
+            let name = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+            !name.starts_with("Multi_Models")
+                && args.only.as_deref().is_none_or(|o| name.contains(o))
+        })
+        .collect();
+    shapes.sort_by_key(|p| p.file_stem().map(|s| s.to_ascii_lowercase()));
+    if shapes.is_empty() {
+        bail!("no single-pattern shapes in {}", dir.display());
+    }
+    let names: Vec<String> = shapes
+        .iter()
+        .map(|p| {
+            p.file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("?")
+                .to_string()
+        })
+        .collect();
+    let data: Vec<DemoSet> = shapes
+        .iter()
+        .map(|p| load_demos(p).with_context(|| format!("loading {}", p.display())))
+        .collect::<anyhow::Result<_>>()?;
+    let mut candidates = Vec::new();
+    for &direction_feature in &args.direction_feature {
+        for &local_fit in &args.local_fit {
+            for &speed_weight_gamma in &args.speed_weight_gamma {
+                for &margin in &args.margin {
+                    for &ridge in &args.ridge {
+                        candidates.push(LpvTuning {
+                            direction_feature,
+                            local_fit,
+                            speed_weight_gamma,
+                            margin,
+                            ridge,
+                            ..LpvTuning::default()
+                        });
+                    }
+                }
+            }
+        }
+    }
+    let started = chrono_now();
+    let load_before = cpu::load_average();
+    let steal_before = cpu::steal_ticks();
+    let opts = options(args.k_max);
+    // results[c][s]
+    let mut results: Vec<Vec<Scored>> = Vec::new();
+    for (c, t) in candidates.iter().enumerate() {
+        let mut row = Vec::new();
+        for (s, demos) in data.iter().enumerate() {
+            let t0 = Instant::now();
+            let model = learn_lpv(demos, &opts, t, &mut |_| {})
+                .with_context(|| format!("learning {} with LPV-DS {t:?}", names[s]))?;
+            let sc = score(&model, demos, t0.elapsed().as_secs_f64())?;
+            row.push(sc);
+        }
+        let mean = |f: &dyn Fn(&Scored) -> f64| row.iter().map(f).sum::<f64>() / row.len() as f64;
+        eprintln!(
+            "candidate {c} {}: test ė {:.3} vRMSE {:.2} train {:.2}",
+            label(t),
+            mean(&|s| s.test.edot),
+            mean(&|s| s.test.vrmse),
+            mean(&|s| s.train.vrmse)
+        );
+        results.push(row);
+    }
+    let seds: Vec<Scored> = if args.no_seds {
+        Vec::new()
+    } else {
+        data.iter()
+            .zip(&names)
+            .map(|(demos, name)| {
+                let t0 = Instant::now();
+                let model = learn_tuned(demos, &opts, &SedsTuning::default(), &mut |_| {})
+                    .with_context(|| format!("learning {name} with SEDS"))?;
+                eprintln!("SEDS {name} done");
+                score(&model, demos, t0.elapsed().as_secs_f64())
+            })
+            .collect::<anyhow::Result<_>>()?
+    };
+    let steal = cpu::steal_percent(steal_before, cpu::steal_ticks());
+    let load_after = cpu::load_average();
+    let table: Vec<Vec<f64>> = results
+        .iter()
+        .map(|row| row.iter().map(criterion).collect())
+        .collect();
+    let chosen = choose_per_fold(&table, names.len(), args.folds);
+
+    println!(
+        "Run started {started}; load average {} → {}; steal {}; candidates: {}; folds: {} (shape i in fold i mod {}).\n",
+        fmt_load(load_before),
+        fmt_load(load_after),
+        steal.map_or("unknown".into(), |s| format!("{s:.1} %")),
+        candidates.len(),
+        args.folds,
+        args.folds
+    );
+    for (f, c) in chosen.iter().enumerate() {
+        let members: Vec<&str> = (0..names.len())
+            .filter(|&s| fold_of(s, args.folds) == f)
+            .map(|s| names[s].as_str())
+            .collect();
+        match c {
+            Some(c) => println!(
+                "- fold {f} ({}): chosen on the other folds: {}",
+                members.join(", "),
+                label(&candidates[*c])
+            ),
+            None => println!(
+                "- fold {f} ({}): no candidate converged on every tuning shape",
+                members.join(", ")
+            ),
+        }
+    }
+    println!("\nHeld-out figures: each shape with the LPV-DS setting chosen on the other folds; SEDS with its defaults, learned in the same run.\n");
+    println!("| shape | fold | learner | K | train vRMSE | test vRMSE | train ė | test ė | max eig(AᵀP+PA) | converged | learn s |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let mut held: Vec<&Scored> = Vec::new();
+    for (s, name) in names.iter().enumerate() {
+        let f = fold_of(s, args.folds);
+        if let Some(c) = chosen[f] {
+            let r = &results[c][s];
+            held.push(r);
+            print_row(name, f, "lpv", r);
+        }
+        if let Some(r) = seds.get(s) {
+            print_row(name, f, "seds", r);
+        }
+    }
+    println!("\n| means over the shapes (held-out for LPV-DS) | train vRMSE | test vRMSE | train ė | test ė | worst max eig | worst converged | learn s median / max |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+    summary("LPV-DS, CV-chosen per fold", &held);
+    if !seds.is_empty() {
+        summary("SEDS, defaults", &seds.iter().collect::<Vec<_>>());
+    }
+    // Which candidate the defaults are, and how it does on every shape (a setting chosen by
+    // all folds alike is the one the learner ships with).
+    if let Some(d) = candidates.iter().position(|t| *t == LpvTuning::default()) {
+        let all: Vec<&Scored> = results[d].iter().collect();
+        summary(
+            &format!("LPV-DS defaults ({}), all shapes", label(&candidates[d])),
+            &all,
+        );
+    }
+    println!("\nEvery candidate, mean over all 17 shapes (for reading only; the choice above never sees a fold's own shapes):\n");
+    println!("| candidate | train vRMSE | test vRMSE | test ė | worst converged | CV score |");
+    println!("| --- | --- | --- | --- | --- | --- |");
+    for (c, row) in results.iter().enumerate() {
+        let n = row.len() as f64;
+        println!(
+            "| {} | {:.2} | {:.2} | {:.3} | {:.4} | {:.3} |",
+            label(&candidates[c]),
+            row.iter().map(|s| s.train.vrmse).sum::<f64>() / n,
+            row.iter().map(|s| s.test.vrmse).sum::<f64>() / n,
+            row.iter().map(|s| s.test.edot).sum::<f64>() / n,
+            row.iter()
+                .map(|s| s.converged as f64 / s.starts.max(1) as f64)
+                .fold(f64::INFINITY, f64::min),
+            table[c].iter().sum::<f64>() / n,
+        );
+    }
+    Ok(())
+}
+
+fn label(t: &LpvTuning) -> String {
+    format!(
+        "β {} local-fit {} γ {} ε {} ridge {}",
+        t.direction_feature, t.local_fit, t.speed_weight_gamma, t.margin, t.ridge
+    )
+}
+
+fn print_row(name: &str, fold: usize, learner: &str, r: &Scored) {
+    println!(
+        "| {name} | {fold} | {learner} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3e} | {}/{} | {:.3} |",
+        r.k,
+        r.train.vrmse,
+        r.test.vrmse,
+        r.train.edot,
+        r.test.edot,
+        r.train.max_sym_eig,
+        r.converged,
+        r.starts,
+        r.seconds
+    );
+}
+
+fn summary(what: &str, rows: &[&Scored]) {
+    let n = rows.len().max(1) as f64;
+    let mean = |f: &dyn Fn(&Scored) -> f64| rows.iter().map(|r| f(r)).sum::<f64>() / n;
+    let mut secs: Vec<f64> = rows.iter().map(|r| r.seconds).collect();
+    secs.sort_by(f64::total_cmp);
+    println!(
+        "| {what} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3e} | {:.4} | {:.3} / {:.3} |",
+        mean(&|r| r.train.vrmse),
+        mean(&|r| r.test.vrmse),
+        mean(&|r| r.train.edot),
+        mean(&|r| r.test.edot),
+        rows.iter()
+            .map(|r| r.train.max_sym_eig)
+            .fold(f64::NEG_INFINITY, f64::max),
+        rows.iter()
+            .map(|r| r.converged as f64 / r.starts.max(1) as f64)
+            .fold(f64::INFINITY, f64::min),
+        secs.get(secs.len() / 2).copied().unwrap_or(f64::NAN),
+        secs.last().copied().unwrap_or(f64::NAN),
+    );
+}
+
+fn fmt_load(l: Option<[f64; 3]>) -> String {
+    l.map_or("unknown".into(), |l| format!("{:.2}", l[0]))
+}
+
+/// UTC wall-clock time of the run, for the record in BENCHMARKS.md (civil date from the
+/// Unix day count, H. Hinnant's `civil_from_days`).
+fn chrono_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year}-{month:02}-{day:02} {:02}:{:02} UTC",
+        rem / 3600,
+        (rem % 3600) / 60
+    )
+}
