@@ -7,8 +7,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::behavior::preprocess::parse_range;
 use crate::behavior::{
-    learn_tuned, load_demos, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective,
-    Preprocessing, SedsTuning, MAX_COMPONENTS,
+    learn_lpv, learn_tuned, load_demos, ComponentChoice, LearnOptions, LearnProgress, LearnStage,
+    LpvTuning, Objective, Preprocessing, SedsTuning, MAX_COMPONENTS,
 };
 
 /// Arguments of `shared-intent learn`.
@@ -78,6 +78,12 @@ pub struct LearnArgs {
     /// with k-means++ on validation (BENCHMARKS.md, seeds and K ≤ 10), so it is off.
     #[arg(long)]
     pub time_based_init: bool,
+    /// The learner: `seds` (A^k + A^kᵀ ≺ 0) or `lpv` (LPV-DS: a GMM on positions and
+    /// A^kᵀP + PA^k ≺ 0 for a learned P). The SEDS options above do not apply to `lpv`,
+    /// whose settings are the ones cross-validated across LASA shapes (BENCHMARKS.md,
+    /// the two learners).
+    #[arg(long, value_enum, default_value_t = LearnerArg::Seds)]
+    pub learner: LearnerArg,
     /// Also draw the learned field with the demonstrations and rollouts to this PNG.
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
@@ -107,6 +113,15 @@ fn parse_weight(s: &str) -> Result<f64, String> {
         Ok(w) if w.is_finite() && w >= 0.0 => Ok(w),
         _ => Err(format!("{s:?} is not a finite non-negative number")),
     }
+}
+
+/// `--learner`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LearnerArg {
+    /// SEDS (Khansari-Zadeh & Billard 2011).
+    Seds,
+    /// LPV-DS (Figueroa & Billard 2018).
+    Lpv,
 }
 
 /// `--objective`.
@@ -143,6 +158,10 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
         seed: args.seed,
         max_iterations: args.max_iterations,
     };
+    let learner = match args.learner {
+        LearnerArg::Seds => "SEDS",
+        LearnerArg::Lpv => "LPV-DS",
+    };
     let bar = ProgressBar::new(opts.max_iterations as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {pos}/{len} {elapsed}")
@@ -155,7 +174,7 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
             bar.tick();
         }
         LearnStage::Optimise { k } => {
-            bar.set_message(format!("SEDS K={k} cost {:.5}", p.cost));
+            bar.set_message(format!("{learner} K={k} cost {:.5}", p.cost));
             bar.set_position(p.iteration as u64);
         }
         LearnStage::Done { .. } => bar.finish_and_clear(),
@@ -167,16 +186,20 @@ pub fn run(args: LearnArgs) -> anyhow::Result<()> {
         time_based_init: args.time_based_init,
         ..SedsTuning::default()
     };
-    let model = learn_tuned(&demos, &opts, &tuning, &mut on_progress)
-        .with_context(|| format!("learning from {}", args.demos.display()))?;
+    let model = match args.learner {
+        LearnerArg::Seds => learn_tuned(&demos, &opts, &tuning, &mut on_progress),
+        LearnerArg::Lpv => learn_lpv(&demos, &opts, &LpvTuning::default(), &mut on_progress),
+    }
+    .with_context(|| format!("learning from {}", args.demos.display()))?;
     bar.finish_and_clear();
     model
         .save(&args.out)
         .with_context(|| format!("writing the model to {}", args.out.display()))?;
     let t = &model.training;
     eprintln!(
-        "learned K={} ({}) from {} samples of {} demos in {:.2} s: train vRMSE {:.3} {}/s, max eig(A+Aᵀ) {:.3e}, {} after {} iterations; wrote {}",
+        "learned K={} ({}, {}) from {} samples of {} demos in {:.2} s: train vRMSE {:.3} {}/s, max eig(AᵀP+PA) {:.3e}, {} after {} iterations; wrote {}",
         t.components,
+        model.learner.name(),
         t.objective,
         t.samples,
         t.demos,

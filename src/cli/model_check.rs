@@ -50,13 +50,16 @@ pub fn run(args: ModelCheckArgs) -> anyhow::Result<()> {
     }
     let set =
         preprocess(&demos, &prep).with_context(|| format!("preparing {}", args.demos.display()))?;
-    let (m, grid) = metrics::evaluate(model.gmr(), model.params.max_sym_eig(), &set);
+    let (m, grid) = metrics::evaluate(model.gmr(), model.lyapunov_max_eig(), &set);
     if args.json {
         let v = serde_json::json!({
             "vrmse": m.vrmse,
             "edot": m.edot,
             "dtwd": m.dtwd,
+            // max eig(A^kᵀP + PA^k): for SEDS (P = I) the same as max eig(A^k + A^kᵀ).
             "max_sym_eig": m.max_sym_eig,
+            "lyapunov_max_eig": m.max_sym_eig,
+            "learner": model.learner.name(),
             "converged_fraction": m.converged_fraction,
             "grid_starts": grid.starts,
             "grid_converged": grid.converged,
@@ -71,15 +74,24 @@ pub fn run(args: ModelCheckArgs) -> anyhow::Result<()> {
     } else {
         let u = &model.preprocessing.length_unit;
         println!(
-            "{} demos, {} samples, K = {}",
+            "{} demos, {} samples, K = {}, learner {}",
             set.demos.len(),
             set.samples(),
-            model.params.components.len()
+            model.params.components.len(),
+            model.learner.name()
         );
         println!("velocity RMSE        {:.4} {u}/s", m.vrmse);
         println!("direction error ė    {:.4}", m.edot);
         println!("DTWD (mean per demo) {:.1} {u}", m.dtwd);
-        println!("max eig(A^k + A^kᵀ)  {:.4e}", m.max_sym_eig);
+        println!(
+            "max eig(AᵀP + PA)    {:.4e} (V = ξᵀPξ{})",
+            m.max_sym_eig,
+            if model.learner == crate::behavior::Learner::Seds {
+                ", P = I"
+            } else {
+                ", P learned"
+            }
+        );
         println!(
             "converged fraction   {:.4} ({}/{} grid starts within {:.3} {u} of the target in {:.1} s)",
             m.converged_fraction, grid.converged, grid.starts, grid.tolerance, grid.horizon

@@ -14,8 +14,8 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use clap::Parser;
 use shared_intent::behavior::{
-    learn_lpv, learn_tuned, load_demos, metrics, preprocess::preprocess, ComponentChoice,
-    DemoSet, LearnOptions, LpvTuning, Model, SedsTuning,
+    learn_lpv, learn_tuned, load_demos, metrics, preprocess::preprocess, ComponentChoice, DemoSet,
+    LearnOptions, LpvTuning, Model, SedsTuning,
 };
 use shared_intent_bench::cpu;
 use shared_intent_bench::folds::{choose_per_fold, fold_of};
@@ -33,16 +33,16 @@ struct Args {
     #[arg(long, default_value_t = 3)]
     folds: usize,
     /// Candidate weights β of the velocity direction in the clustering features.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 1.0, 2.0])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.5, 1.0])]
     direction_feature: Vec<f64>,
     /// Candidate local-fit weights.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.03, 0.3])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.03, 0.3])]
     local_fit: Vec<f64>,
     /// Candidate slow-sample weight exponents.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.5])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.5])]
     speed_weight_gamma: Vec<f64>,
     /// Candidate decay margins ε.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![LpvTuning::default().margin])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.01, 0.05])]
     margin: Vec<f64>,
     /// Candidate ridge weights.
     #[arg(long, value_delimiter = ',', default_values_t = vec![LpvTuning::default().ridge])]
@@ -62,6 +62,8 @@ struct Scored {
     converged: usize,
     starts: usize,
     seconds: f64,
+    /// CPU time of the learning thread, s: the fair figure on a shared machine.
+    cpu_seconds: f64,
 }
 
 fn find_data() -> Option<PathBuf> {
@@ -82,7 +84,7 @@ fn options(k_max: usize) -> LearnOptions {
     opts
 }
 
-fn score(model: &Model, demos: &DemoSet, seconds: f64) -> anyhow::Result<Scored> {
+fn score(model: &Model, demos: &DemoSet, seconds: f64, cpu_seconds: f64) -> anyhow::Result<Scored> {
     let train_set = preprocess(demos, &model.preprocessing)?;
     let mut test_p = model.preprocessing.clone();
     test_p.train_demos = Some((4, 6));
@@ -97,6 +99,7 @@ fn score(model: &Model, demos: &DemoSet, seconds: f64) -> anyhow::Result<Scored>
         converged: grid.converged,
         starts: grid.starts,
         seconds,
+        cpu_seconds,
     })
 }
 
@@ -172,10 +175,11 @@ fn main() -> anyhow::Result<()> {
     for (c, t) in candidates.iter().enumerate() {
         let mut row = Vec::new();
         for (s, demos) in data.iter().enumerate() {
-            let t0 = Instant::now();
+            let (t0, c0) = (Instant::now(), cpu::thread_cpu_seconds());
             let model = learn_lpv(demos, &opts, t, &mut |_| {})
                 .with_context(|| format!("learning {} with LPV-DS {t:?}", names[s]))?;
-            let sc = score(&model, demos, t0.elapsed().as_secs_f64())?;
+            let cpu_s = cpu::thread_cpu_seconds() - c0;
+            let sc = score(&model, demos, t0.elapsed().as_secs_f64(), cpu_s)?;
             row.push(sc);
         }
         let mean = |f: &dyn Fn(&Scored) -> f64| row.iter().map(f).sum::<f64>() / row.len() as f64;
@@ -194,11 +198,12 @@ fn main() -> anyhow::Result<()> {
         data.iter()
             .zip(&names)
             .map(|(demos, name)| {
-                let t0 = Instant::now();
+                let (t0, c0) = (Instant::now(), cpu::thread_cpu_seconds());
                 let model = learn_tuned(demos, &opts, &SedsTuning::default(), &mut |_| {})
                     .with_context(|| format!("learning {name} with SEDS"))?;
+                let cpu_s = cpu::thread_cpu_seconds() - c0;
                 eprintln!("SEDS {name} done");
-                score(&model, demos, t0.elapsed().as_secs_f64())
+                score(&model, demos, t0.elapsed().as_secs_f64(), cpu_s)
             })
             .collect::<anyhow::Result<_>>()?
     };
@@ -237,8 +242,8 @@ fn main() -> anyhow::Result<()> {
         }
     }
     println!("\nHeld-out figures: each shape with the LPV-DS setting chosen on the other folds; SEDS with its defaults, learned in the same run.\n");
-    println!("| shape | fold | learner | K | train vRMSE | test vRMSE | train ė | test ė | max eig(AᵀP+PA) | converged | learn s |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!("| shape | fold | learner | K | train vRMSE | test vRMSE | train ė | test ė | max eig(AᵀP+PA) | converged | learn s (wall) | learn s (CPU) |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let mut held: Vec<&Scored> = Vec::new();
     for (s, name) in names.iter().enumerate() {
         let f = fold_of(s, args.folds);
@@ -251,8 +256,8 @@ fn main() -> anyhow::Result<()> {
             print_row(name, f, "seds", r);
         }
     }
-    println!("\n| means over the shapes (held-out for LPV-DS) | train vRMSE | test vRMSE | train ė | test ė | worst max eig | worst converged | learn s median / max |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!("\n| means over the shapes (held-out for LPV-DS) | train vRMSE | test vRMSE | train ė | test ė | worst max eig | worst converged | learn s median / max (wall) | learn s median / max (CPU) |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     summary("LPV-DS, CV-chosen per fold", &held);
     if !seds.is_empty() {
         summary("SEDS, defaults", &seds.iter().collect::<Vec<_>>());
@@ -295,7 +300,7 @@ fn label(t: &LpvTuning) -> String {
 
 fn print_row(name: &str, fold: usize, learner: &str, r: &Scored) {
     println!(
-        "| {name} | {fold} | {learner} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3e} | {}/{} | {:.3} |",
+        "| {name} | {fold} | {learner} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3e} | {}/{} | {:.3} | {:.3} |",
         r.k,
         r.train.vrmse,
         r.test.vrmse,
@@ -304,7 +309,8 @@ fn print_row(name: &str, fold: usize, learner: &str, r: &Scored) {
         r.train.max_sym_eig,
         r.converged,
         r.starts,
-        r.seconds
+        r.seconds,
+        r.cpu_seconds
     );
 }
 
@@ -313,8 +319,10 @@ fn summary(what: &str, rows: &[&Scored]) {
     let mean = |f: &dyn Fn(&Scored) -> f64| rows.iter().map(|r| f(r)).sum::<f64>() / n;
     let mut secs: Vec<f64> = rows.iter().map(|r| r.seconds).collect();
     secs.sort_by(f64::total_cmp);
+    let mut cpu_secs: Vec<f64> = rows.iter().map(|r| r.cpu_seconds).collect();
+    cpu_secs.sort_by(f64::total_cmp);
     println!(
-        "| {what} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3e} | {:.4} | {:.3} / {:.3} |",
+        "| {what} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3e} | {:.4} | {:.3} / {:.3} | {:.3} / {:.3} |",
         mean(&|r| r.train.vrmse),
         mean(&|r| r.test.vrmse),
         mean(&|r| r.train.edot),
@@ -327,6 +335,8 @@ fn summary(what: &str, rows: &[&Scored]) {
             .fold(f64::INFINITY, f64::min),
         secs.get(secs.len() / 2).copied().unwrap_or(f64::NAN),
         secs.last().copied().unwrap_or(f64::NAN),
+        cpu_secs.get(cpu_secs.len() / 2).copied().unwrap_or(f64::NAN),
+        cpu_secs.last().copied().unwrap_or(f64::NAN),
     );
 }
 
