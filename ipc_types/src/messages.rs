@@ -20,6 +20,8 @@ pub mod method_codes {
     pub const AMNESIC: u32 = 2;
     /// The memory-based baseline.
     pub const MEMORY: u32 = 3;
+    /// The product of the SDD and SPD posteriors.
+    pub const FUSION: u32 = 4;
 }
 
 /// Bits of [`HandPose::flags`].

@@ -16,7 +16,8 @@ use super::data::{Goal, GoalSet, Trajectory};
 use super::evaluate::{evaluate, EvalOptions};
 use super::EvalError;
 use crate::behavior::{
-    learn, load_demos, ComponentChoice, DemoSet, Demonstration, LearnOptions, Model,
+    learn, learn_lpv, load_demos, ComponentChoice, DemoSet, Demonstration, LearnOptions, Learner,
+    LpvTuning, Model,
 };
 use crate::intent::Method;
 
@@ -32,6 +33,8 @@ pub struct LasaOptions {
     pub only: Option<String>,
     /// Write each case's figures (scene and posteriors) into this directory.
     pub plot_dir: Option<PathBuf>,
+    /// The learner of the shapes' models (its default settings).
+    pub learner: Learner,
 }
 
 impl Default for LasaOptions {
@@ -42,6 +45,7 @@ impl Default for LasaOptions {
             max_components: 10,
             only: None,
             plot_dir: None,
+            learner: Learner::Seds,
         }
     }
 }
@@ -96,8 +100,12 @@ pub fn single_pattern_files(dir: &Path) -> Result<Vec<(String, PathBuf)>, EvalEr
     Ok(out)
 }
 
-/// Learns a shape's model with the SEDS protocol from demos 0-3.
-pub fn learn_shape(set: &DemoSet, max_components: usize) -> Result<Model, EvalError> {
+/// Learns a shape's model with the published protocol from demos 0-3 (every 2nd sample).
+pub fn learn_shape(
+    set: &DemoSet,
+    max_components: usize,
+    learner: Learner,
+) -> Result<Model, EvalError> {
     let mut opts = LearnOptions {
         components: ComponentChoice::Auto {
             max: max_components,
@@ -106,7 +114,10 @@ pub fn learn_shape(set: &DemoSet, max_components: usize) -> Result<Model, EvalEr
     };
     opts.preprocessing.train_demos = Some((0, 3));
     opts.preprocessing.subsample = 2;
-    Ok(learn(set, &opts, &mut |_| {})?)
+    Ok(match learner {
+        Learner::Seds => learn(set, &opts, &mut |_| {})?,
+        Learner::Lpv => learn_lpv(set, &opts, &LpvTuning::default(), &mut |_| {})?,
+    })
 }
 
 /// Linear resampling of a demonstration at `rate_hz`, as a trajectory labelled `goal`.
@@ -213,7 +224,7 @@ pub fn run(dir: &Path, opts: &LasaOptions) -> Result<LasaReport, EvalError> {
             continue;
         }
         let set = load_demos(&path)?;
-        let model = learn_shape(&set, opts.max_components)?;
+        let model = learn_shape(&set, opts.max_components, opts.learner)?;
         report
             .shapes
             .push((shape.clone(), model.params.components.len()));

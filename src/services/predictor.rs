@@ -16,6 +16,7 @@ pub fn method_code(method: Method) -> u32 {
         Method::Spd => code::SPD,
         Method::Amnesic => code::AMNESIC,
         Method::Memory => code::MEMORY,
+        Method::Fusion => code::FUSION,
     }
 }
 

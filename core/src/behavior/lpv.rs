@@ -74,10 +74,10 @@ pub struct LpvTuning {
 impl Default for LpvTuning {
     fn default() -> Self {
         Self {
-            direction_feature: 1.0,
-            margin: 0.01,
+            direction_feature: 0.5,
+            margin: 0.05,
             ridge: 1e-4,
-            local_fit: 0.03,
+            local_fit: 0.3,
             speed_weight_gamma: 0.5,
             em_inits: 1,
         }

@@ -19,11 +19,19 @@ pub enum Method {
     Spd,
     /// Short-term directionality deviation (eq. 8).
     Sdd,
+    /// The product of the SDD and SPD posteriors (not in the paper; see `fusion.rs`).
+    Fusion,
 }
 
 impl Method {
     /// Every method, in the order reports list them (baselines first, as in the paper's figures).
-    pub const ALL: [Method; 4] = [Method::Amnesic, Method::Memory, Method::Spd, Method::Sdd];
+    pub const ALL: [Method; 5] = [
+        Method::Amnesic,
+        Method::Memory,
+        Method::Spd,
+        Method::Sdd,
+        Method::Fusion,
+    ];
 
     pub fn as_str(self) -> &'static str {
         match self {
@@ -31,6 +39,7 @@ impl Method {
             Method::Memory => "memory",
             Method::Spd => "spd",
             Method::Sdd => "sdd",
+            Method::Fusion => "fusion",
         }
     }
 
@@ -65,6 +74,7 @@ impl FromStr for Method {
             "memory" | "memory-based" => Ok(Method::Memory),
             "spd" => Ok(Method::Spd),
             "sdd" => Ok(Method::Sdd),
+            "fusion" => Ok(Method::Fusion),
             _ => Err(IntentError::UnknownMethod(s.to_string())),
         }
     }

@@ -5,6 +5,7 @@
 pub mod amnesic;
 pub mod config;
 mod error;
+pub mod fusion;
 mod goal_slots;
 pub mod memory_based;
 pub mod method;

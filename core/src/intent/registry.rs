@@ -4,8 +4,8 @@
 use std::sync::Arc;
 
 use super::{
-    amnesic::Amnesic, memory_based::MemoryBased, sdd::Sdd, spd::Spd, GoalPredictor, Method,
-    PredictorConfig,
+    amnesic::Amnesic, fusion::Fusion, memory_based::MemoryBased, sdd::Sdd, spd::Spd, GoalPredictor,
+    Method, PredictorConfig,
 };
 use crate::behavior::Gmr;
 
@@ -21,5 +21,6 @@ pub fn build_predictor(
         Method::Memory => Box::new(MemoryBased::new(cfg)),
         Method::Spd => Box::new(Spd::new(cfg, gmr)),
         Method::Sdd => Box::new(Sdd::new(cfg, gmr)),
+        Method::Fusion => Box::new(Fusion::new(cfg, gmr)),
     }
 }
