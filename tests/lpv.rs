@@ -122,7 +122,8 @@ fn a_broken_certificate_is_refused_naming_the_field() {
     let dir = tempfile::tempdir().unwrap();
     let model = learn(dir.path(), "lpv");
     let text = std::fs::read_to_string(&model).unwrap();
-    let cases: [(&str, fn(&mut serde_json::Value), &str); 3] = [
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, Edit, &str); 3] = [
         (
             "not positive definite",
             |f| f["lyapunov"] = serde_json::json!([1.0, 0.0, 0.0, -1.0]),

@@ -822,7 +822,8 @@ mod tests {
 
     #[test]
     fn bad_settings_are_refused_naming_the_field() {
-        let cases: [(fn(&mut LpvTuning), &str); 5] = [
+        type Edit = fn(&mut LpvTuning);
+        let cases: [(Edit, &str); 5] = [
             (|t| t.margin = 0.0, "lpv.margin"),
             (|t| t.direction_feature = -1.0, "lpv.direction_feature"),
             (|t| t.ridge = f64::NAN, "lpv.ridge"),

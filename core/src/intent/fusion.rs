@@ -167,12 +167,12 @@ mod tests {
             .map(|g| a.probabilities[g] * b.probabilities[g] * 3.0)
             .collect();
         let sum: f64 = prod.iter().sum();
-        for g in 0..3 {
+        for (g, p) in prod.iter().enumerate() {
             assert!(
-                (o.probabilities[g] - prod[g] / sum).abs() < 1e-9,
+                (o.probabilities[g] - p / sum).abs() < 1e-9,
                 "goal {g}: fused {} vs product {}",
                 o.probabilities[g],
-                prod[g] / sum
+                p / sum
             );
         }
         assert_eq!(o.best, Some(0));
