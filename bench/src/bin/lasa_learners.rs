@@ -7,6 +7,10 @@
 //! demos).
 //!
 //! `cargo run --release -p shared-intent-bench --bin lasa_learners [-- --folds 3]`
+//!
+//! The default candidate grid is the second of the two grids in BENCHMARKS.md; the first
+//! (β 0, 0.5, 1 × local-fit 0.03, 0.3 × ε 0.01, 0.05) showed that ε 0.01 leaves slow regions
+//! (grid rollouts not arriving) with β 1 and that a larger local-fit weight helps.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -33,16 +37,16 @@ struct Args {
     #[arg(long, default_value_t = 3)]
     folds: usize,
     /// Candidate weights β of the velocity direction in the clustering features.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.5, 1.0])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.5, 1.0])]
     direction_feature: Vec<f64>,
     /// Candidate local-fit weights.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.03, 0.3])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.3, 1.0, 3.0])]
     local_fit: Vec<f64>,
     /// Candidate slow-sample weight exponents.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.5])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.5])]
     speed_weight_gamma: Vec<f64>,
     /// Candidate decay margins ε.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.01, 0.05])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.05])]
     margin: Vec<f64>,
     /// Candidate ridge weights.
     #[arg(long, value_delimiter = ',', default_values_t = vec![LpvTuning::default().ridge])]

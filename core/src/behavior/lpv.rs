@@ -43,8 +43,10 @@ use super::params::{Component, SedsParams};
 use super::preprocess::preprocess;
 use super::{BehaviorError, LearnConfigError};
 
-/// The LPV-DS learner's settings. The defaults were chosen by leave-shapes-out
-/// cross-validation on LASA (`bench/src/bin/lasa.rs --learner lpv --cv`; BENCHMARKS.md).
+/// The LPV-DS learner's settings. The defaults are the setting that leave-shapes-out
+/// cross-validation on LASA chose for most folds (`bench/src/bin/lasa_learners.rs`; every
+/// fold chose local-fit 3 and ε 0.05, two of three β 0.5 and γ 0.5; BENCHMARKS.md, the two
+/// learners).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LpvTuning {
@@ -77,7 +79,7 @@ impl Default for LpvTuning {
             direction_feature: 0.5,
             margin: 0.05,
             ridge: 1e-4,
-            local_fit: 0.3,
+            local_fit: 3.0,
             speed_weight_gamma: 0.5,
             em_inits: 1,
         }
