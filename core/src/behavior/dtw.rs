@@ -16,6 +16,8 @@
 
 use glam::DVec3;
 
+use super::lanes::{blocks_for, Lanes, LANES};
+
 /// Reusable DP rows so that repeated distances (SPD, every step, every goal) allocate nothing
 /// once the scratch has grown to the longest second path seen.
 #[derive(Debug, Clone, Default)]
@@ -127,6 +129,142 @@ pub fn dtw_distance(a: &[DVec3], b: &[DVec3], scratch: &mut DtwScratch) -> f64 {
     }
 }
 
+/// Reusable rows for [`dtw_distance_lanes`]: one cell per lane per column.
+#[derive(Debug, Clone, Default)]
+pub struct DtwLanesScratch {
+    prev: Vec<f64>,
+    curr: Vec<f64>,
+    dist: Vec<f64>,
+    poisoned: Vec<bool>,
+}
+
+impl DtwLanesScratch {
+    /// Scratch that needs no growth for `lanes` pairs whose second paths have up to `len`
+    /// points.
+    pub fn with_capacity(lanes: usize, len: usize) -> Self {
+        let width = blocks_for(lanes) * LANES;
+        Self {
+            prev: Vec::with_capacity(width * len),
+            curr: Vec::with_capacity(width * len),
+            dist: Vec::with_capacity(width * len),
+            poisoned: Vec::with_capacity(lanes),
+        }
+    }
+}
+
+/// The point distances of one row: `a_row` (one point per lane, `blocks` blocks) against
+/// the first `cols` points of `b`, lane-major per column.
+#[inline(always)]
+fn lane_row_distances(a_row: &[Lanes], b: &[Lanes], cols: usize, dist: &mut [f64]) {
+    let blocks = a_row.len();
+    let b = &b[..cols * blocks];
+    for (d, (q, p)) in dist
+        .chunks_exact_mut(LANES)
+        .zip(b.iter().zip(a_row.iter().cycle()))
+    {
+        for l in 0..LANES {
+            let dx = p.x[l] - q.x[l];
+            let dy = p.y[l] - q.y[l];
+            let dz = p.z[l] - q.z[l];
+            d[l] = (dx * dx + dy * dy + dz * dz).sqrt();
+        }
+    }
+}
+
+/// DTW distances of `out.len()` pairs at once, one pair per lane: pair l is lane l of the
+/// first `a_len[l]` points of `a` against lane l of the first `b_len[l]` points of `b`
+/// (paths point-major, `blocks_for(out.len())` [`Lanes`] per point; points past a lane's
+/// length are ignored). Each `out[l]` is bit for bit [`dtw_distance`] of that pair: the
+/// same operations per cell in the same order, only run for all lanes side by side, which
+/// is what makes SPD's per-goal DTWs vector code.
+///
+/// # Panics
+///
+/// If `a_len`/`b_len` are shorter than `out` or a length exceeds its path (a caller bug).
+pub fn dtw_distance_lanes(
+    a: &[Lanes],
+    a_len: &[usize],
+    b: &[Lanes],
+    b_len: &[usize],
+    scratch: &mut DtwLanesScratch,
+    out: &mut [f64],
+) {
+    let lanes = out.len();
+    let (a_len, b_len) = (&a_len[..lanes], &b_len[..lanes]);
+    let blocks = blocks_for(lanes);
+    let width = blocks * LANES;
+    let rows = a_len.iter().copied().max().unwrap_or(0);
+    let cols = b_len.iter().copied().max().unwrap_or(0);
+    assert!(a.len() >= rows * blocks && b.len() >= cols * blocks);
+    for (o, (&n, &m)) in out.iter_mut().zip(a_len.iter().zip(b_len)) {
+        *o = if n == m { 0.0 } else { f64::INFINITY };
+    }
+    if rows == 0 || cols == 0 {
+        return;
+    }
+    let DtwLanesScratch {
+        prev,
+        curr,
+        dist,
+        poisoned,
+    } = scratch;
+    prev.resize(cols * width, 0.0);
+    curr.resize(cols * width, 0.0);
+    dist.resize(cols * width, 0.0);
+    poisoned.clear();
+    poisoned.resize(lanes, false);
+    lane_row_distances(&a[..blocks], b, cols, dist);
+    prev[..width].copy_from_slice(&dist[..width]);
+    for j in 1..cols {
+        let (done, rest) = prev.split_at_mut(j * width);
+        for ((p, l), d) in rest[..width]
+            .iter_mut()
+            .zip(&done[(j - 1) * width..])
+            .zip(&dist[j * width..(j + 1) * width])
+        {
+            *p = l + d;
+        }
+    }
+    for i in 0..rows {
+        if i > 0 {
+            lane_row_distances(&a[i * blocks..(i + 1) * blocks], b, cols, dist);
+            for ((c, p), d) in curr[..width].iter_mut().zip(&prev[..width]).zip(&dist[..]) {
+                *c = p + d;
+            }
+            for j in 1..cols {
+                let (done, rest) = curr.split_at_mut(j * width);
+                let left = &done[(j - 1) * width..];
+                let diag = &prev[(j - 1) * width..j * width];
+                let up = &prev[j * width..(j + 1) * width];
+                let d = &dist[j * width..(j + 1) * width];
+                for ((((c, l), dg), u), d) in
+                    rest[..width].iter_mut().zip(left).zip(diag).zip(up).zip(d)
+                {
+                    *c = min(min(*dg, *u), *l) + d;
+                }
+            }
+            std::mem::swap(prev, curr);
+        }
+        // `prev` now holds row i. Per lane: the last cell of its row, NaN-checked as
+        // `dtw_distance` does (the first row's sum must be finite), and its result.
+        for (l, ((o, p), (&n, &m))) in out
+            .iter_mut()
+            .zip(poisoned.iter_mut())
+            .zip(a_len.iter().zip(b_len))
+            .enumerate()
+        {
+            if i >= n || m == 0 {
+                continue;
+            }
+            let v = prev[(m - 1) * width + l];
+            *p |= if i == 0 { !v.is_finite() } else { v.is_nan() };
+            if i == n - 1 {
+                *o = if *p { f64::NAN } else { v };
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -187,6 +325,56 @@ mod tests {
         let mut bad = path(5, 0.1);
         bad[2] = DVec3::splat(f64::NAN);
         assert!(dtw_distance(&bad, &path(5, 0.1), &mut rows).is_nan());
+    }
+
+    #[test]
+    fn lanes_equal_the_single_pair_distance_bit_for_bit() {
+        let path = |n: usize, f: f64, phase: f64| -> Vec<DVec3> {
+            (0..n)
+                .map(|i| {
+                    let t = i as f64 * f + phase;
+                    DVec3::new(t, (3.0 * t).sin(), 0.2 * t * t)
+                })
+                .collect()
+        };
+        // Ragged lengths, an empty pair, a NaN point and an infinite one, over two blocks.
+        let a_len = [5, 30, 1, 0, 12, 7, 30];
+        let b_len = [9, 30, 4, 0, 1, 30, 17];
+        let lanes = a_len.len();
+        let blocks = blocks_for(lanes);
+        let mut a = vec![Lanes::default(); 30 * blocks];
+        let mut b = vec![Lanes::default(); 30 * blocks];
+        let mut pairs = Vec::new();
+        for l in 0..lanes {
+            let mut pa = path(30, 0.07, l as f64 * 0.3);
+            let pb = path(30, 0.05, l as f64 * 0.1);
+            if l == 4 {
+                pa[3] = DVec3::splat(f64::NAN);
+            }
+            if l == 5 {
+                pa[2] = DVec3::new(f64::INFINITY, 0.0, 0.0);
+            }
+            for j in 0..30 {
+                a[j * blocks + l / LANES].set(l % LANES, pa[j]);
+                b[j * blocks + l / LANES].set(l % LANES, pb[j]);
+            }
+            pairs.push((pa, pb));
+        }
+        let mut out = vec![0.0; lanes];
+        let mut s = DtwLanesScratch::default();
+        dtw_distance_lanes(&a, &a_len, &b, &b_len, &mut s, &mut out);
+        let mut rows = DtwScratch::default();
+        for l in 0..lanes {
+            let (pa, pb) = &pairs[l];
+            let one = dtw_distance(&pa[..a_len[l]], &pb[..b_len[l]], &mut rows);
+            assert_eq!(
+                out[l].to_bits(),
+                one.to_bits(),
+                "lane {l}: {} vs {one}",
+                out[l]
+            );
+        }
+        assert!(out[4].is_nan());
     }
 
     fn line(n: usize, step: f64, offset: f64) -> Vec<DVec3> {

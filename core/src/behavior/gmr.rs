@@ -9,6 +9,8 @@
 use glam::DVec3;
 use nalgebra::{DMatrix, DVector};
 
+use super::fast_exp::{exp_weight, EXP_WEIGHT_MIN};
+use super::lanes::{Lanes, LANES};
 use super::params::{Component, SedsParams, MAX_COMPONENTS};
 use super::BehaviorError;
 
@@ -72,42 +74,66 @@ impl Gmr {
     }
 
     /// f̂(ξ) for a model whose target is the origin. For 2-D models the z input is ignored and
-    /// the z output is zero.
+    /// the z output is zero. The same arithmetic as [`Gmr::velocity_lanes`], lane 0 of it.
     #[inline]
     pub fn velocity(&self, xi: DVec3) -> DVec3 {
-        let x = xi * self.mask;
-        let mut log_h = [0.0f64; MAX_COMPONENTS];
-        let mut max_log = f64::NEG_INFINITY;
-        for (k, c) in self.components[..self.count].iter().enumerate() {
-            let diff = x - c.mean;
-            let z = DVec3::new(
-                c.inv_chol[0].dot(diff),
-                c.inv_chol[1].dot(diff),
-                c.inv_chol[2].dot(diff),
-            );
-            let l = c.log_weight - 0.5 * z.length_squared();
-            log_h[k] = l;
-            if l > max_log {
-                max_log = l;
+        self.velocity_lanes(&Lanes::splat(xi)).get(0)
+    }
+
+    /// f̂ at [`LANES`] points at once (structure of arrays, every lane the same operations,
+    /// so the loops below compile to vector instructions). The hot path: SPD rolls out
+    /// towards several goals in step, one lane per goal.
+    ///
+    /// Per lane: ln h_k = ln π_k − ½ ln|Σ_k| − ½ |L_k⁻¹(ξ − μ_k)|², normalised by the largest,
+    /// weights below e^-40 ≈ 4e-18 of the largest cut to zero (they cannot change the
+    /// weighted mean in f64), e^x by [`exp_weight`]. A lane whose every ln h_k is −∞ or NaN
+    /// gives zero; a NaN input gives NaN.
+    #[inline]
+    pub fn velocity_lanes(&self, xi: &Lanes) -> Lanes {
+        let mut x = *xi;
+        for l in 0..LANES {
+            x.x[l] *= self.mask.x;
+            x.y[l] *= self.mask.y;
+            x.z[l] *= self.mask.z;
+        }
+        let comps = &self.components[..self.count];
+        let mut log_h = [[0.0f64; LANES]; MAX_COMPONENTS];
+        let mut max_log = [f64::NEG_INFINITY; LANES];
+        for (c, lh) in comps.iter().zip(log_h.iter_mut()) {
+            let [r0, r1, r2] = c.inv_chol;
+            for l in 0..LANES {
+                let dx = x.x[l] - c.mean.x;
+                let dy = x.y[l] - c.mean.y;
+                let dz = x.z[l] - c.mean.z;
+                let z0 = r0.x * dx + r0.y * dy + r0.z * dz;
+                let z1 = r1.x * dx + r1.y * dy + r1.z * dz;
+                let z2 = r2.x * dx + r2.y * dy + r2.z * dz;
+                let v = c.log_weight - 0.5 * (z0 * z0 + z1 * z1 + z2 * z2);
+                lh[l] = v;
+                max_log[l] = if v > max_log[l] { v } else { max_log[l] };
             }
         }
-        if !max_log.is_finite() {
-            return DVec3::ZERO;
-        }
-        let mut total = 0.0;
-        let mut acc = DVec3::ZERO;
-        for (k, c) in self.components[..self.count].iter().enumerate() {
-            let dl = log_h[k] - max_log;
-            // Weights below e^-40 ≈ 4e-18 of the largest cannot change the weighted mean in
-            // f64; skipping their exp is most of the cost away from a component.
-            if dl < -40.0 {
-                continue;
+        let mut total = [0.0f64; LANES];
+        let mut acc = Lanes::default();
+        for (c, lh) in comps.iter().zip(log_h.iter()) {
+            let [a0, a1, a2] = c.a_rows;
+            for l in 0..LANES {
+                let dl = lh[l] - max_log[l];
+                let e = exp_weight(if dl < EXP_WEIGHT_MIN { 0.0 } else { dl });
+                let h = if dl < EXP_WEIGHT_MIN { 0.0 } else { e };
+                total[l] += h;
+                acc.x[l] += h * (a0.x * x.x[l] + a0.y * x.y[l] + a0.z * x.z[l]);
+                acc.y[l] += h * (a1.x * x.x[l] + a1.y * x.y[l] + a1.z * x.z[l]);
+                acc.z[l] += h * (a2.x * x.x[l] + a2.y * x.y[l] + a2.z * x.z[l]);
             }
-            let h = dl.exp();
-            total += h;
-            acc += h * DVec3::new(c.a_rows[0].dot(x), c.a_rows[1].dot(x), c.a_rows[2].dot(x));
         }
-        acc / total
+        for l in 0..LANES {
+            let ok = max_log[l].is_finite();
+            acc.x[l] = if ok { acc.x[l] / total[l] } else { 0.0 };
+            acc.y[l] = if ok { acc.y[l] / total[l] } else { 0.0 };
+            acc.z[l] = if ok { acc.z[l] / total[l] } else { 0.0 };
+        }
+        acc
     }
 
     /// f̂(ξ − G): the model translated so that its attractor is `goal` (paper eq. 11).

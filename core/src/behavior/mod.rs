@@ -5,9 +5,11 @@
 pub mod demos;
 pub mod dtw;
 mod error;
+pub mod fast_exp;
 pub mod gmm;
 pub mod gmr;
 pub mod kmeans;
+pub mod lanes;
 pub mod lbfgs;
 pub mod learn;
 mod linalg;
@@ -20,9 +22,10 @@ pub mod seds;
 pub mod seds_import;
 
 pub use demos::{load_demos, parse_demos, write_demos, DemoSet, Demonstration};
-pub use dtw::{dtw_distance, DtwScratch};
+pub use dtw::{dtw_distance, dtw_distance_lanes, DtwLanesScratch, DtwScratch};
 pub use error::{BehaviorError, LearnConfigError};
 pub use gmr::Gmr;
+pub use lanes::{Lanes, LANES};
 pub use learn::{
     learn, learn_tuned, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective,
 };

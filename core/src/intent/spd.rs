@@ -17,7 +17,8 @@ use super::goal_slots::GoalSlots;
 use super::mirror::{Mirror, Sync};
 use super::posterior::max_entropy;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
-use crate::behavior::{dtw_distance, DtwScratch, Gmr};
+use crate::behavior::lanes::blocks_for;
+use crate::behavior::{dtw_distance_lanes, DtwLanesScratch, Gmr, Lanes, LANES};
 
 /// Rollout step used before two observations give a sample interval (50 Hz, the paper's rate).
 const FALLBACK_DT: f64 = 0.02;
@@ -30,12 +31,19 @@ pub struct Spd {
     mirror: Mirror,
     /// Points per stored rollout: N + horizon.
     len: usize,
-    /// rollouts[(slot * count + g) * len ..][..len]: the rollout from that slot's position to g.
-    rollouts: Vec<DVec3>,
-    /// Points actually used of each rollout (fewer than `len` when it converged early).
+    /// [`Lanes`] blocks that hold one point per goal.
+    blocks: usize,
+    /// rollouts[(slot * len + j) * blocks + b]: point j of the rollouts from that slot's
+    /// position, goal `b * LANES + lane` in each lane (point-major, as the DTW reads them).
+    rollouts: Vec<Lanes>,
+    /// lengths[slot * MAX_GOALS + g]: points actually used of a rollout (fewer than `len`
+    /// when it converged early; the lane still holds `len` integrated points).
     lengths: Vec<usize>,
-    joined: Vec<DVec3>,
-    dtw: DtwScratch,
+    /// The goals in lanes, padded by repeating the last goal.
+    goal_lanes: Vec<Lanes>,
+    /// ζ_{U_{T−(N−1)}→U_T} ⊕ ξ*_{U_T→G} per goal, point-major like `rollouts`.
+    joined: Vec<Lanes>,
+    dtw: DtwLanesScratch,
 }
 
 impl Spd {
@@ -49,10 +57,12 @@ impl Spd {
             slots: GoalSlots::new(cfg.priors.clone()),
             mirror,
             len,
+            blocks: 0,
             rollouts: Vec::new(),
             lengths: Vec::new(),
-            joined: Vec::with_capacity(2 * len),
-            dtw: DtwScratch::with_capacity(2 * len),
+            goal_lanes: Vec::new(),
+            joined: Vec::new(),
+            dtw: DtwLanesScratch::with_capacity(MAX_GOALS, len),
         }
     }
 
@@ -73,48 +83,75 @@ impl Spd {
         }
     }
 
+    /// Rolls out from view index `i`'s position to every goal, [`LANES`] goals in step.
     fn compute_slot(&mut self, i: usize, dt: f64) {
         let start = self.mirror.get(i).position;
         let slot = self.mirror.slot(i);
-        for g in 0..self.slots.count {
-            let base = (slot * self.slots.count + g) * self.len;
-            let path = &mut self.rollouts[base..base + self.len];
-            self.lengths[slot * self.slots.count + g] = rollout(
+        let (len, blocks) = (self.len, self.blocks);
+        let paths = &mut self.rollouts[slot * len * blocks..(slot + 1) * len * blocks];
+        for (b, goal) in self.goal_lanes.iter().enumerate() {
+            let mut lengths = [len; LANES];
+            rollout_lanes(
                 &self.gmr,
                 start,
-                self.slots.goals[g],
+                goal,
                 dt,
                 self.cfg.tolerance,
-                path,
+                paths[b..].iter_mut().step_by(blocks),
+                &mut lengths,
             );
+            let first = b * LANES;
+            let n = LANES.min(self.slots.count - first);
+            let row = &mut self.lengths[slot * MAX_GOALS + first..][..n];
+            row.copy_from_slice(&lengths[..n]);
         }
     }
 }
 
-/// Forward Euler of ξ̇ = f̂(ξ − G) into `path`, at most `path.len()` points, stopping after
-/// the first point within `tolerance` of the goal; returns the number of points written. A
-/// non-finite state repeats the last finite point, so the path stays usable.
-fn rollout(
+/// Forward Euler of ξ̇ = f̂(ξ − G) from `start` towards the [`LANES`] goals of `goal`, one
+/// point per lane into each element of `path`. Per lane as the one-goal rollout: the
+/// path stops counting (`lengths[l]`, initially the full length) after the first point
+/// within `tolerance` of its goal, and a non-finite state repeats the last finite point, so
+/// the path stays usable. Lanes keep integrating after they stop, so every point written
+/// is a real state of the rollout (the DTW reads past a short lane's end and ignores it).
+fn rollout_lanes<'a>(
     gmr: &Gmr,
     start: DVec3,
-    goal: DVec3,
+    goal: &Lanes,
     dt: f64,
     tolerance: f64,
-    path: &mut [DVec3],
-) -> usize {
-    let mut x = start;
+    path: impl Iterator<Item = &'a mut Lanes>,
+    lengths: &mut [usize; LANES],
+) {
+    let mut x = Lanes::splat(start);
     let tol2 = tolerance * tolerance;
-    for (i, p) in path.iter_mut().enumerate() {
+    let mut stopped = [false; LANES];
+    for (i, p) in path.enumerate() {
         *p = x;
-        if tol2 > 0.0 && x.distance_squared(goal) <= tol2 {
-            return i + 1;
+        let diff = x.sub(goal);
+        if tol2 > 0.0 {
+            for l in 0..LANES {
+                if !stopped[l] && diff.get(l).length_squared() <= tol2 {
+                    stopped[l] = true;
+                    lengths[l] = i + 1;
+                }
+            }
+            if stopped.iter().all(|&s| s) {
+                return;
+            }
         }
-        let next = x + gmr.velocity_towards(x, goal) * dt;
-        if next.is_finite() {
-            x = next;
+        let v = gmr.velocity_lanes(&diff);
+        for l in 0..LANES {
+            let next = DVec3::new(
+                x.x[l] + v.x[l] * dt,
+                x.y[l] + v.y[l] * dt,
+                x.z[l] + v.z[l] * dt,
+            );
+            if next.is_finite() {
+                x.set(l, next);
+            }
         }
     }
-    path.len()
 }
 
 impl GoalPredictor for Spd {
@@ -124,8 +161,17 @@ impl GoalPredictor for Spd {
 
     fn set_goals(&mut self, goals: &[DVec3]) {
         self.slots.set(goals);
-        self.rollouts = vec![DVec3::ZERO; self.mirror.capacity() * self.slots.count * self.len];
-        self.lengths = vec![1; self.mirror.capacity() * self.slots.count];
+        let count = self.slots.count;
+        self.blocks = blocks_for(count);
+        let cap = self.mirror.capacity();
+        self.rollouts = vec![Lanes::default(); cap * self.len * self.blocks];
+        self.lengths = vec![1; cap * MAX_GOALS];
+        self.joined = vec![Lanes::default(); self.len * self.blocks];
+        self.goal_lanes = vec![Lanes::default(); self.blocks];
+        for l in 0..self.blocks * LANES {
+            let g = self.slots.goals[l.min(count.saturating_sub(1))];
+            self.goal_lanes[l / LANES].set(l % LANES, g);
+        }
         self.reset();
     }
 
@@ -145,44 +191,50 @@ impl GoalPredictor for Spd {
             }
         }
         let n = self.mirror.view();
+        let count = self.slots.count;
         let mut costs = [f64::INFINITY; MAX_GOALS];
-        if n > 0 {
+        if n > 0 && count > 0 {
+            let (len, blocks) = (self.len, self.blocks);
             let first = self.mirror.slot(0);
             let last = self.mirror.slot(n - 1);
-            for (g, cost) in costs.iter_mut().enumerate().take(self.slots.count) {
-                let reference = (first * self.slots.count + g) * self.len;
-                let reference_len = self.lengths[first * self.slots.count + g];
-                let tail = (last * self.slots.count + g) * self.len;
-                let tail_len = self.lengths[last * self.slots.count + g];
-                self.joined.clear();
-                for i in 0..n {
-                    self.joined.push(self.mirror.get(i).position);
-                }
-                // ξ*_{U_T→G} without U_T itself, cut so the joined path is no longer than the
-                // stored rollouts (a model-following user then scores exactly zero).
-                let take = (tail_len - 1).min(self.len.saturating_sub(n));
-                self.joined
-                    .extend_from_slice(&self.rollouts[tail + 1..tail + 1 + take]);
-                *cost = dtw_distance(
-                    &self.joined,
-                    &self.rollouts[reference..reference + reference_len],
-                    &mut self.dtw,
-                );
+            // ξ*_{U_T→G} without U_T itself, cut so the joined path is no longer than the
+            // stored rollouts (a model-following user then scores exactly zero).
+            let room = len.saturating_sub(n);
+            let mut joined_len = [0usize; MAX_GOALS];
+            let mut reference_len = [0usize; MAX_GOALS];
+            for g in 0..count {
+                let tail_len = self.lengths[last * MAX_GOALS + g];
+                joined_len[g] = n + (tail_len - 1).min(room);
+                reference_len[g] = self.lengths[first * MAX_GOALS + g];
             }
+            let widest = joined_len[..count].iter().copied().max().unwrap_or(n);
+            for (i, point) in self.joined[..n * blocks]
+                .chunks_exact_mut(blocks)
+                .enumerate()
+            {
+                point.fill(Lanes::splat(self.mirror.get(i).position));
+            }
+            let tail = &self.rollouts[(last * len + 1) * blocks..];
+            self.joined[n * blocks..widest * blocks]
+                .copy_from_slice(&tail[..(widest - n) * blocks]);
+            let reference = &self.rollouts[first * len * blocks..(first + 1) * len * blocks];
+            dtw_distance_lanes(
+                &self.joined,
+                &joined_len[..count],
+                reference,
+                &reference_len[..count],
+                &mut self.dtw,
+                &mut costs[..count],
+            );
         }
-        max_entropy(
-            &costs[..self.slots.count],
-            &self.slots.priors,
-            self.epsilon,
-            out,
-        );
+        max_entropy(&costs[..count], &self.slots.priors, self.epsilon, out);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::behavior::{Component, SedsParams};
+    use crate::behavior::{Component, RolloutOptions, SedsParams};
     use crate::intent::Observation;
 
     fn spiral() -> Arc<Gmr> {
@@ -209,15 +261,14 @@ mod tests {
         };
         let mut spd = Spd::new(&cfg, gmr.clone());
         spd.set_goals(&goals);
-        let mut path = vec![DVec3::ZERO; 30];
-        rollout(
-            &gmr,
-            DVec3::new(0.0, -0.5, 0.0),
-            goals[0],
-            0.02,
-            0.0,
-            &mut path,
-        );
+        let opts = RolloutOptions {
+            dt: 0.02,
+            tolerance: 0.0,
+            max_steps: 29,
+        };
+        let path = gmr
+            .rollout(DVec3::new(0.0, -0.5, 0.0), goals[0], &opts)
+            .points;
         let mut w = Window::new(6);
         let mut out = Posterior::default();
         for (s, p) in path.iter().enumerate() {
