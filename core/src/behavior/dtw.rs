@@ -16,7 +16,9 @@
 
 use glam::DVec3;
 
-use super::lanes::{blocks_for, Lanes, LANES};
+use wide::CmpLt;
+
+use super::lanes::{blocks_for, f64x4, Lanes, LANES};
 
 /// Reusable DP rows so that repeated distances (SPD, every step, every goal) allocate nothing
 /// once the scratch has grown to the longest second path seen.
@@ -129,12 +131,12 @@ pub fn dtw_distance(a: &[DVec3], b: &[DVec3], scratch: &mut DtwScratch) -> f64 {
     }
 }
 
-/// Reusable rows for [`dtw_distance_lanes`]: one cell per lane per column.
+/// Reusable rows for [`dtw_distance_lanes`]: one vector of cells per block per column.
 #[derive(Debug, Clone, Default)]
 pub struct DtwLanesScratch {
-    prev: Vec<f64>,
-    curr: Vec<f64>,
-    dist: Vec<f64>,
+    prev: Vec<f64x4>,
+    curr: Vec<f64x4>,
+    dist: Vec<f64x4>,
     poisoned: Vec<bool>,
 }
 
@@ -142,32 +144,32 @@ impl DtwLanesScratch {
     /// Scratch that needs no growth for `lanes` pairs whose second paths have up to `len`
     /// points.
     pub fn with_capacity(lanes: usize, len: usize) -> Self {
-        let width = blocks_for(lanes) * LANES;
+        let width = blocks_for(lanes) * len;
         Self {
-            prev: Vec::with_capacity(width * len),
-            curr: Vec::with_capacity(width * len),
-            dist: Vec::with_capacity(width * len),
+            prev: Vec::with_capacity(width),
+            curr: Vec::with_capacity(width),
+            dist: Vec::with_capacity(width),
             poisoned: Vec::with_capacity(lanes),
         }
     }
 }
 
-/// The point distances of one row: `a_row` (one point per lane, `blocks` blocks) against
-/// the first `cols` points of `b`, lane-major per column.
+/// `min` lane by lane, with its NaN behaviour (`a < b` false → `b`).
 #[inline(always)]
-fn lane_row_distances(a_row: &[Lanes], b: &[Lanes], cols: usize, dist: &mut [f64]) {
+fn min_lanes(a: f64x4, b: f64x4) -> f64x4 {
+    a.cmp_lt(b).blend(a, b)
+}
+
+/// The point distances of one row: `a_row` (one point per lane, `blocks` blocks) against
+/// the first `cols` points of `b`, block-major per column.
+#[inline(always)]
+fn lane_row_distances(a_row: &[Lanes], b: &[Lanes], cols: usize, dist: &mut [f64x4]) {
     let blocks = a_row.len();
-    let b = &b[..cols * blocks];
     for (d, (q, p)) in dist
-        .chunks_exact_mut(LANES)
-        .zip(b.iter().zip(a_row.iter().cycle()))
+        .iter_mut()
+        .zip(b[..cols * blocks].iter().zip(a_row.iter().cycle()))
     {
-        for l in 0..LANES {
-            let dx = p.x[l] - q.x[l];
-            let dy = p.y[l] - q.y[l];
-            let dz = p.z[l] - q.z[l];
-            d[l] = (dx * dx + dy * dy + dz * dz).sqrt();
-        }
+        *d = p.distance(q);
     }
 }
 
@@ -175,8 +177,8 @@ fn lane_row_distances(a_row: &[Lanes], b: &[Lanes], cols: usize, dist: &mut [f64
 /// first `a_len[l]` points of `a` against lane l of the first `b_len[l]` points of `b`
 /// (paths point-major, `blocks_for(out.len())` [`Lanes`] per point; points past a lane's
 /// length are ignored). Each `out[l]` is bit for bit [`dtw_distance`] of that pair: the
-/// same operations per cell in the same order, only run for all lanes side by side, which
-/// is what makes SPD's per-goal DTWs vector code.
+/// same operations per cell in the same order, only run for all lanes side by side as
+/// vector instructions, which is what makes SPD's per-goal DTWs cheap.
 ///
 /// # Panics
 ///
@@ -192,7 +194,6 @@ pub fn dtw_distance_lanes(
     let lanes = out.len();
     let (a_len, b_len) = (&a_len[..lanes], &b_len[..lanes]);
     let blocks = blocks_for(lanes);
-    let width = blocks * LANES;
     let rows = a_len.iter().copied().max().unwrap_or(0);
     let cols = b_len.iter().copied().max().unwrap_or(0);
     assert!(a.len() >= rows * blocks && b.len() >= cols * blocks);
@@ -208,40 +209,26 @@ pub fn dtw_distance_lanes(
         dist,
         poisoned,
     } = scratch;
-    prev.resize(cols * width, 0.0);
-    curr.resize(cols * width, 0.0);
-    dist.resize(cols * width, 0.0);
+    let width = cols * blocks;
+    prev.resize(width, f64x4::ZERO);
+    curr.resize(width, f64x4::ZERO);
+    dist.resize(width, f64x4::ZERO);
     poisoned.clear();
     poisoned.resize(lanes, false);
     lane_row_distances(&a[..blocks], b, cols, dist);
-    prev[..width].copy_from_slice(&dist[..width]);
-    for j in 1..cols {
-        let (done, rest) = prev.split_at_mut(j * width);
-        for ((p, l), d) in rest[..width]
-            .iter_mut()
-            .zip(&done[(j - 1) * width..])
-            .zip(&dist[j * width..(j + 1) * width])
-        {
-            *p = l + d;
-        }
+    prev[..blocks].copy_from_slice(&dist[..blocks]);
+    for j in blocks..width {
+        prev[j] = prev[j - blocks] + dist[j];
     }
     for i in 0..rows {
         if i > 0 {
             lane_row_distances(&a[i * blocks..(i + 1) * blocks], b, cols, dist);
-            for ((c, p), d) in curr[..width].iter_mut().zip(&prev[..width]).zip(&dist[..]) {
-                *c = p + d;
+            for k in 0..blocks {
+                curr[k] = prev[k] + dist[k];
             }
-            for j in 1..cols {
-                let (done, rest) = curr.split_at_mut(j * width);
-                let left = &done[(j - 1) * width..];
-                let diag = &prev[(j - 1) * width..j * width];
-                let up = &prev[j * width..(j + 1) * width];
-                let d = &dist[j * width..(j + 1) * width];
-                for ((((c, l), dg), u), d) in
-                    rest[..width].iter_mut().zip(left).zip(diag).zip(up).zip(d)
-                {
-                    *c = min(min(*dg, *u), *l) + d;
-                }
+            for j in blocks..width {
+                curr[j] =
+                    min_lanes(min_lanes(prev[j - blocks], prev[j]), curr[j - blocks]) + dist[j];
             }
             std::mem::swap(prev, curr);
         }
@@ -256,7 +243,7 @@ pub fn dtw_distance_lanes(
             if i >= n || m == 0 {
                 continue;
             }
-            let v = prev[(m - 1) * width + l];
+            let v = prev[(m - 1) * blocks + l / LANES].as_array_ref()[l % LANES];
             *p |= if i == 0 { !v.is_finite() } else { v.is_nan() };
             if i == n - 1 {
                 *o = if *p { f64::NAN } else { v };

@@ -9,8 +9,9 @@
 use glam::DVec3;
 use nalgebra::{DMatrix, DVector};
 
-use super::fast_exp::{exp_weight, EXP_WEIGHT_MIN};
-use super::lanes::{Lanes, LANES};
+use wide::{CmpGe, CmpGt};
+
+use super::lanes::{f64x4, Lanes};
 use super::params::{Component, SedsParams, MAX_COMPONENTS};
 use super::BehaviorError;
 
@@ -25,13 +26,38 @@ struct PrecomputedComponent {
     a_rows: [DVec3; 3],
 }
 
+/// ln of the smallest weight relative to the largest that [`Gmr::velocity_lanes`] keeps.
+const WEIGHT_CUT: f64 = -40.0;
+
+/// A [`PrecomputedComponent`] with every coefficient broadcast to all lanes, so the vector
+/// loop loads them instead of shuffling scalars on every call.
+#[derive(Debug, Clone, Copy)]
+struct LaneComponent {
+    mean: [f64x4; 3],
+    inv_chol: [[f64x4; 3]; 3],
+    log_weight: f64x4,
+    a_rows: [[f64x4; 3]; 3],
+}
+
+impl From<&PrecomputedComponent> for LaneComponent {
+    fn from(c: &PrecomputedComponent) -> Self {
+        let v = |p: DVec3| [p.x, p.y, p.z].map(f64x4::splat);
+        Self {
+            mean: v(c.mean),
+            inv_chol: c.inv_chol.map(v),
+            log_weight: f64x4::splat(c.log_weight),
+            a_rows: c.a_rows.map(v),
+        }
+    }
+}
+
 /// A ready-to-evaluate stable dynamical system with its attractor at the origin.
 #[derive(Debug, Clone)]
 pub struct Gmr {
     dim: usize,
     mask: DVec3,
     count: usize,
-    components: [PrecomputedComponent; MAX_COMPONENTS],
+    lanes: [LaneComponent; MAX_COMPONENTS],
 }
 
 impl Gmr {
@@ -59,7 +85,7 @@ impl Gmr {
             dim: d,
             mask,
             count: params.components.len(),
-            components,
+            lanes: components.each_ref().map(LaneComponent::from),
         })
     }
 
@@ -80,60 +106,55 @@ impl Gmr {
         self.velocity_lanes(&Lanes::splat(xi)).get(0)
     }
 
-    /// f̂ at [`LANES`] points at once (structure of arrays, every lane the same operations,
-    /// so the loops below compile to vector instructions). The hot path: SPD rolls out
-    /// towards several goals in step, one lane per goal.
+    /// f̂ at [`LANES`](super::lanes::LANES) points at once (structure of arrays, every lane the same vector
+    /// operations). The hot path: SPD rolls out towards several goals in step, one lane per
+    /// goal.
     ///
-    /// Per lane: ln h_k = ln π_k − ½ ln|Σ_k| − ½ |L_k⁻¹(ξ − μ_k)|², normalised by the largest,
-    /// weights below e^-40 ≈ 4e-18 of the largest cut to zero (they cannot change the
-    /// weighted mean in f64), e^x by [`exp_weight`]. A lane whose every ln h_k is −∞ or NaN
-    /// gives zero; a NaN input gives NaN.
+    /// Per lane: ln h_k = ln π_k − ½ ln|Σ_k| − ½ |L_k⁻¹(ξ − μ_k)|², normalised by the largest;
+    /// weights below e^-40 ≈ 4e-18 of the largest are cut to zero (they cannot change the
+    /// weighted mean in f64), the rest go through `wide`'s vector e^x (Cody–Waite reduction
+    /// and a degree-13 polynomial, within an ulp or two of the library `exp`: tested below,
+    /// far inside the numpy reference test's 1e-9). A lane whose every ln h_k is −∞ or NaN
+    /// (a non-finite input) gives zero.
     #[inline]
     pub fn velocity_lanes(&self, xi: &Lanes) -> Lanes {
-        let mut x = *xi;
-        for l in 0..LANES {
-            x.x[l] *= self.mask.x;
-            x.y[l] *= self.mask.y;
-            x.z[l] *= self.mask.z;
-        }
-        let comps = &self.components[..self.count];
-        let mut log_h = [[0.0f64; LANES]; MAX_COMPONENTS];
-        let mut max_log = [f64::NEG_INFINITY; LANES];
+        let x = xi.x * f64x4::splat(self.mask.x);
+        let y = xi.y * f64x4::splat(self.mask.y);
+        let z = xi.z * f64x4::splat(self.mask.z);
+        let comps = &self.lanes[..self.count];
+        let half = f64x4::splat(0.5);
+        let mut log_h = [f64x4::ZERO; MAX_COMPONENTS];
+        let mut max_log = f64x4::splat(f64::NEG_INFINITY);
         for (c, lh) in comps.iter().zip(log_h.iter_mut()) {
-            let [r0, r1, r2] = c.inv_chol;
-            for l in 0..LANES {
-                let dx = x.x[l] - c.mean.x;
-                let dy = x.y[l] - c.mean.y;
-                let dz = x.z[l] - c.mean.z;
-                let z0 = r0.x * dx + r0.y * dy + r0.z * dz;
-                let z1 = r1.x * dx + r1.y * dy + r1.z * dz;
-                let z2 = r2.x * dx + r2.y * dy + r2.z * dz;
-                let v = c.log_weight - 0.5 * (z0 * z0 + z1 * z1 + z2 * z2);
-                lh[l] = v;
-                max_log[l] = if v > max_log[l] { v } else { max_log[l] };
-            }
+            let dx = x - c.mean[0];
+            let dy = y - c.mean[1];
+            let dz = z - c.mean[2];
+            let [r0, r1, r2] = &c.inv_chol;
+            let z0 = r0[0] * dx + r0[1] * dy + r0[2] * dz;
+            let z1 = r1[0] * dx + r1[1] * dy + r1[2] * dz;
+            let z2 = r2[0] * dx + r2[1] * dy + r2[2] * dz;
+            let v = c.log_weight - half * (z0 * z0 + z1 * z1 + z2 * z2);
+            *lh = v;
+            max_log = v.cmp_gt(max_log).blend(v, max_log);
         }
-        let mut total = [0.0f64; LANES];
+        let cut = f64x4::splat(WEIGHT_CUT);
+        let mut total = f64x4::ZERO;
         let mut acc = Lanes::default();
         for (c, lh) in comps.iter().zip(log_h.iter()) {
-            let [a0, a1, a2] = c.a_rows;
-            for l in 0..LANES {
-                let dl = lh[l] - max_log[l];
-                let e = exp_weight(if dl < EXP_WEIGHT_MIN { 0.0 } else { dl });
-                let h = if dl < EXP_WEIGHT_MIN { 0.0 } else { e };
-                total[l] += h;
-                acc.x[l] += h * (a0.x * x.x[l] + a0.y * x.y[l] + a0.z * x.z[l]);
-                acc.y[l] += h * (a1.x * x.x[l] + a1.y * x.y[l] + a1.z * x.z[l]);
-                acc.z[l] += h * (a2.x * x.x[l] + a2.y * x.y[l] + a2.z * x.z[l]);
-            }
+            let dl = *lh - max_log;
+            let h = dl.cmp_ge(cut).blend(dl.exp(), f64x4::ZERO);
+            let [a0, a1, a2] = &c.a_rows;
+            total += h;
+            acc.x += h * (a0[0] * x + a0[1] * y + a0[2] * z);
+            acc.y += h * (a1[0] * x + a1[1] * y + a1[2] * z);
+            acc.z += h * (a2[0] * x + a2[1] * y + a2[2] * z);
         }
-        for l in 0..LANES {
-            let ok = max_log[l].is_finite();
-            acc.x[l] = if ok { acc.x[l] / total[l] } else { 0.0 };
-            acc.y[l] = if ok { acc.y[l] / total[l] } else { 0.0 };
-            acc.z[l] = if ok { acc.z[l] / total[l] } else { 0.0 };
+        let ok = max_log.is_finite();
+        Lanes {
+            x: ok.blend(acc.x / total, f64x4::ZERO),
+            y: ok.blend(acc.y / total, f64x4::ZERO),
+            z: ok.blend(acc.z / total, f64x4::ZERO),
         }
-        acc
     }
 
     /// f̂(ξ − G): the model translated so that its attractor is `goal` (paper eq. 11).
@@ -188,4 +209,25 @@ fn precompute(k: usize, d: usize, c: &Component) -> Result<PrecomputedComponent,
         log_weight: c.prior.ln() - 0.5 * log_det,
         a_rows,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The vector e^x agrees with the library's over the whole range the weights use.
+    #[test]
+    fn vector_exp_is_within_two_ulp_of_the_library_exp() {
+        let steps = 100_000;
+        let mut worst = 0.0f64;
+        for i in 0..=steps {
+            let x = WEIGHT_CUT * i as f64 / steps as f64;
+            let fast = f64x4::splat(x).exp().as_array_ref()[0];
+            worst = worst.max(((fast - x.exp()) / x.exp()).abs());
+        }
+        assert!(
+            worst <= 2.0 * f64::EPSILON,
+            "worst relative error {worst:e}"
+        );
+    }
 }

@@ -1,19 +1,20 @@
 //! Points in structure-of-arrays form, [`LANES`] at a time, so that the hot loops over
-//! goals (GMR evaluation, rollouts, DTW) run the same arithmetic on every lane and the
-//! compiler turns each of them into vector instructions. A path of several goal blocks is
-//! stored point-major: point j of block b at `j * blocks + b`.
+//! goals (GMR evaluation, rollouts, DTW) run the same arithmetic on every lane as vector
+//! instructions (`wide::f64x4`: one AVX or two SSE2 registers, picked at compile time). A
+//! path of several goal blocks is stored point-major: point j of block b at `j * blocks + b`.
 
 use glam::DVec3;
+pub use wide::f64x4;
 
-/// Points per [`Lanes`]: four f64 fill one AVX register or two SSE2 registers.
+/// Points per [`Lanes`].
 pub const LANES: usize = 4;
 
-/// [`LANES`] points, one coordinate per array.
+/// [`LANES`] points, one vector per coordinate.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Lanes {
-    pub x: [f64; LANES],
-    pub y: [f64; LANES],
-    pub z: [f64; LANES],
+    pub x: f64x4,
+    pub y: f64x4,
+    pub z: f64x4,
 }
 
 impl Lanes {
@@ -21,36 +22,45 @@ impl Lanes {
     #[inline]
     pub fn splat(p: DVec3) -> Self {
         Self {
-            x: [p.x; LANES],
-            y: [p.y; LANES],
-            z: [p.z; LANES],
+            x: f64x4::splat(p.x),
+            y: f64x4::splat(p.y),
+            z: f64x4::splat(p.z),
         }
     }
 
     /// Lane `l` as a point.
     #[inline]
     pub fn get(&self, l: usize) -> DVec3 {
-        DVec3::new(self.x[l], self.y[l], self.z[l])
+        DVec3::new(
+            self.x.as_array_ref()[l],
+            self.y.as_array_ref()[l],
+            self.z.as_array_ref()[l],
+        )
     }
 
     /// Sets lane `l`.
     #[inline]
     pub fn set(&mut self, l: usize, p: DVec3) {
-        self.x[l] = p.x;
-        self.y[l] = p.y;
-        self.z[l] = p.z;
+        self.x.as_array_mut()[l] = p.x;
+        self.y.as_array_mut()[l] = p.y;
+        self.z.as_array_mut()[l] = p.z;
     }
 
     /// Lane-wise `self − other`.
     #[inline]
     pub fn sub(&self, other: &Self) -> Self {
-        let mut out = *self;
-        for l in 0..LANES {
-            out.x[l] -= other.x[l];
-            out.y[l] -= other.y[l];
-            out.z[l] -= other.z[l];
+        Self {
+            x: self.x - other.x,
+            y: self.y - other.y,
+            z: self.z - other.z,
         }
-        out
+    }
+
+    /// Lane-wise Euclidean distance, the same operations as `DVec3::distance`.
+    #[inline]
+    pub fn distance(&self, other: &Self) -> f64x4 {
+        let d = self.sub(other);
+        (d.x * d.x + d.y * d.y + d.z * d.z).sqrt()
     }
 }
 

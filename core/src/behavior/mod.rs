@@ -5,7 +5,6 @@
 pub mod demos;
 pub mod dtw;
 mod error;
-pub mod fast_exp;
 pub mod gmm;
 pub mod gmr;
 pub mod kmeans;

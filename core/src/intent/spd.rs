@@ -17,7 +17,7 @@ use super::goal_slots::GoalSlots;
 use super::mirror::{Mirror, Sync};
 use super::posterior::max_entropy;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
-use crate::behavior::lanes::blocks_for;
+use crate::behavior::lanes::{blocks_for, f64x4};
 use crate::behavior::{dtw_distance_lanes, DtwLanesScratch, Gmr, Lanes, LANES};
 
 /// Rollout step used before two observations give a sample interval (50 Hz, the paper's rate).
@@ -141,16 +141,18 @@ fn rollout_lanes<'a>(
             }
         }
         let v = gmr.velocity_lanes(&diff);
-        for l in 0..LANES {
-            let next = DVec3::new(
-                x.x[l] + v.x[l] * dt,
-                x.y[l] + v.y[l] * dt,
-                x.z[l] + v.z[l] * dt,
-            );
-            if next.is_finite() {
-                x.set(l, next);
-            }
-        }
+        let dt = f64x4::splat(dt);
+        let next = Lanes {
+            x: x.x + v.x * dt,
+            y: x.y + v.y * dt,
+            z: x.z + v.z * dt,
+        };
+        let ok = next.x.is_finite() & next.y.is_finite() & next.z.is_finite();
+        x = Lanes {
+            x: ok.blend(next.x, x.x),
+            y: ok.blend(next.y, x.y),
+            z: ok.blend(next.z, x.z),
+        };
     }
 }
 
