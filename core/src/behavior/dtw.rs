@@ -16,8 +16,6 @@
 
 use glam::DVec3;
 
-use wide::CmpLt;
-
 use super::lanes::{blocks_for, f64x4, Lanes, LANES};
 
 /// Reusable DP rows so that repeated distances (SPD, every step, every goal) allocate nothing
@@ -131,12 +129,16 @@ pub fn dtw_distance(a: &[DVec3], b: &[DVec3], scratch: &mut DtwScratch) -> f64 {
     }
 }
 
+/// Blocks of [`Lanes`] one [`dtw_distance_lanes`] call handles (SPD's 16 goals).
+const MAX_LANE_BLOCKS: usize = 4;
+/// Pairs one [`dtw_distance_lanes`] call handles.
+pub const MAX_LANE_PAIRS: usize = MAX_LANE_BLOCKS * LANES;
+
 /// Reusable rows for [`dtw_distance_lanes`]: one vector of cells per block per column.
 #[derive(Debug, Clone, Default)]
 pub struct DtwLanesScratch {
     prev: Vec<f64x4>,
     curr: Vec<f64x4>,
-    dist: Vec<f64x4>,
     poisoned: Vec<bool>,
 }
 
@@ -148,28 +150,71 @@ impl DtwLanesScratch {
         Self {
             prev: Vec::with_capacity(width),
             curr: Vec::with_capacity(width),
-            dist: Vec::with_capacity(width),
             poisoned: Vec::with_capacity(lanes),
         }
     }
 }
 
-/// `min` lane by lane, with its NaN behaviour (`a < b` false → `b`).
+/// The first DP row, `B` blocks per column: running sums of the distances from `a0`.
 #[inline(always)]
-fn min_lanes(a: f64x4, b: f64x4) -> f64x4 {
-    a.cmp_lt(b).blend(a, b)
+fn first_row<const B: usize>(a0: &[Lanes], b: &[Lanes], row: &mut [f64x4]) {
+    let a0: &[Lanes; B] = a0.try_into().expect("B blocks");
+    let mut acc = [f64x4::ZERO; B];
+    for (c, q) in row.chunks_exact_mut(B).zip(b.chunks_exact(B)) {
+        for k in 0..B {
+            acc[k] += a0[k].distance(&q[k]);
+            c[k] = acc[k];
+        }
+    }
 }
 
-/// The point distances of one row: `a_row` (one point per lane, `blocks` blocks) against
-/// the first `cols` points of `b`, block-major per column.
+/// One DP row after the first, `B` blocks per column: per cell
+/// `min(min(diag, up), left) + d(a_i, b_j)` with `min` as `a < b ? a : b` (x86 `minpd`,
+/// which is what the one-pair loop's `min` compiles to), so every lane is bit for bit the
+/// one-pair recurrence. The point distances are computed in the same pass; they are off
+/// the recurrence's critical path.
 #[inline(always)]
-fn lane_row_distances(a_row: &[Lanes], b: &[Lanes], cols: usize, dist: &mut [f64x4]) {
-    let blocks = a_row.len();
-    for (d, (q, p)) in dist
-        .iter_mut()
-        .zip(b[..cols * blocks].iter().zip(a_row.iter().cycle()))
+fn next_row<const B: usize>(ai: &[Lanes], b: &[Lanes], prev: &[f64x4], curr: &mut [f64x4]) {
+    let ai: &[Lanes; B] = ai.try_into().expect("B blocks");
+    let mut left = [f64x4::ZERO; B];
+    let mut diag = [f64x4::ZERO; B];
+    for (j, ((c, up), q)) in curr
+        .chunks_exact_mut(B)
+        .zip(prev.chunks_exact(B))
+        .zip(b.chunks_exact(B))
+        .enumerate()
     {
-        *d = p.distance(q);
+        for k in 0..B {
+            let d = ai[k].distance(&q[k]);
+            let v = if j == 0 {
+                up[k] + d
+            } else {
+                diag[k].fast_min(up[k]).fast_min(left[k]) + d
+            };
+            diag[k] = up[k];
+            left[k] = v;
+            c[k] = v;
+        }
+    }
+}
+
+/// The DP over `rows` rows with `B` blocks per column, calling `row_done(i, row)` after
+/// each row.
+#[inline(always)]
+fn lanes_dp<const B: usize>(
+    a: &[Lanes],
+    b: &[Lanes],
+    rows: usize,
+    prev: &mut Vec<f64x4>,
+    curr: &mut Vec<f64x4>,
+    mut row_done: impl FnMut(usize, &[f64x4]),
+) {
+    first_row::<B>(&a[..B], b, prev);
+    row_done(0, prev);
+    for i in 1..rows {
+        next_row::<B>(&a[i * B..(i + 1) * B], b, prev, curr);
+        std::mem::swap(prev, curr);
+        row_done(i, prev);
     }
 }
 
@@ -182,7 +227,8 @@ fn lane_row_distances(a_row: &[Lanes], b: &[Lanes], cols: usize, dist: &mut [f64
 ///
 /// # Panics
 ///
-/// If `a_len`/`b_len` are shorter than `out` or a length exceeds its path (a caller bug).
+/// If `a_len`/`b_len` are shorter than `out`, a length exceeds its path, or there are more
+/// than [`MAX_LANE_PAIRS`] pairs (caller bugs).
 pub fn dtw_distance_lanes(
     a: &[Lanes],
     a_len: &[usize],
@@ -194,6 +240,10 @@ pub fn dtw_distance_lanes(
     let lanes = out.len();
     let (a_len, b_len) = (&a_len[..lanes], &b_len[..lanes]);
     let blocks = blocks_for(lanes);
+    assert!(
+        blocks <= MAX_LANE_BLOCKS,
+        "{lanes} pairs, at most {MAX_LANE_PAIRS}"
+    );
     let rows = a_len.iter().copied().max().unwrap_or(0);
     let cols = b_len.iter().copied().max().unwrap_or(0);
     assert!(a.len() >= rows * blocks && b.len() >= cols * blocks);
@@ -206,34 +256,17 @@ pub fn dtw_distance_lanes(
     let DtwLanesScratch {
         prev,
         curr,
-        dist,
         poisoned,
     } = scratch;
     let width = cols * blocks;
     prev.resize(width, f64x4::ZERO);
     curr.resize(width, f64x4::ZERO);
-    dist.resize(width, f64x4::ZERO);
     poisoned.clear();
     poisoned.resize(lanes, false);
-    lane_row_distances(&a[..blocks], b, cols, dist);
-    prev[..blocks].copy_from_slice(&dist[..blocks]);
-    for j in blocks..width {
-        prev[j] = prev[j - blocks] + dist[j];
-    }
-    for i in 0..rows {
-        if i > 0 {
-            lane_row_distances(&a[i * blocks..(i + 1) * blocks], b, cols, dist);
-            for k in 0..blocks {
-                curr[k] = prev[k] + dist[k];
-            }
-            for j in blocks..width {
-                curr[j] =
-                    min_lanes(min_lanes(prev[j - blocks], prev[j]), curr[j - blocks]) + dist[j];
-            }
-            std::mem::swap(prev, curr);
-        }
-        // `prev` now holds row i. Per lane: the last cell of its row, NaN-checked as
-        // `dtw_distance` does (the first row's sum must be finite), and its result.
+    let b = &b[..width];
+    // Per lane after each row: the last cell of its row, NaN-checked as `dtw_distance`
+    // does (the first row's sum must be finite), and its result after its last row.
+    let row_done = |i: usize, row: &[f64x4]| {
         for (l, ((o, p), (&n, &m))) in out
             .iter_mut()
             .zip(poisoned.iter_mut())
@@ -243,12 +276,19 @@ pub fn dtw_distance_lanes(
             if i >= n || m == 0 {
                 continue;
             }
-            let v = prev[(m - 1) * blocks + l / LANES].as_array_ref()[l % LANES];
+            let v = row[(m - 1) * blocks + l / LANES].as_array_ref()[l % LANES];
             *p |= if i == 0 { !v.is_finite() } else { v.is_nan() };
             if i == n - 1 {
                 *o = if *p { f64::NAN } else { v };
             }
         }
+    };
+    // Monomorphised per block count (MAX_GOALS = 16 is 4 blocks) so the lane loops unroll.
+    match blocks {
+        1 => lanes_dp::<1>(a, b, rows, prev, curr, row_done),
+        2 => lanes_dp::<2>(a, b, rows, prev, curr, row_done),
+        3 => lanes_dp::<3>(a, b, rows, prev, curr, row_done),
+        _ => lanes_dp::<4>(a, b, rows, prev, curr, row_done),
     }
 }
 

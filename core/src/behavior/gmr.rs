@@ -9,7 +9,8 @@
 use glam::DVec3;
 use nalgebra::{DMatrix, DVector};
 
-use wide::{CmpGe, CmpGt};
+use bytemuck::cast;
+use wide::{u64x4, CmpGe};
 
 use super::lanes::{f64x4, Lanes};
 use super::params::{Component, SedsParams, MAX_COMPONENTS};
@@ -28,6 +29,51 @@ struct PrecomputedComponent {
 
 /// ln of the smallest weight relative to the largest that [`Gmr::velocity_lanes`] keeps.
 const WEIGHT_CUT: f64 = -40.0;
+
+/// 1.5 · 2⁵²: adding it rounds to an integer held in the low mantissa bits.
+const ROUND: f64 = 6_755_399_441_055_744.0;
+/// ln 2 split (fdlibm): the high part has 32 significant bits, so n · LN2_HI is exact.
+const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+/// 1/k! for k = 12 down to 2 (Horner order).
+const INV_FACT: [f64; 11] = [
+    1.0 / 479_001_600.0,
+    1.0 / 39_916_800.0,
+    1.0 / 3_628_800.0,
+    1.0 / 362_880.0,
+    1.0 / 40_320.0,
+    1.0 / 5_040.0,
+    1.0 / 720.0,
+    1.0 / 120.0,
+    1.0 / 24.0,
+    1.0 / 6.0,
+    1.0 / 2.0,
+];
+
+/// e^x for x ∈ [[`WEIGHT_CUT`], 0], the only arguments GMR's weights need, on four lanes.
+/// `wide::f64x4::exp` is the same algorithm plus overflow and non-finite handling that
+/// cannot arise here and costs a third of its instructions on SSE2, so it is spelled out:
+/// Cody–Waite reduction x = n ln 2 + r with |r| ≤ ½ ln 2, then the Taylor polynomial of e^r
+/// to degree 12, whose truncation error |r|¹³/13! < 1.7e-16 is below one ulp; the result
+/// is within a few ulp of the library `exp` (tested below), far inside the 1e-9 agreement
+/// the numpy reference test asserts.
+#[inline(always)]
+fn exp_weights(x: f64x4) -> f64x4 {
+    let t = x * f64x4::splat(std::f64::consts::LOG2_E) + f64x4::splat(ROUND);
+    let n = t - f64x4::splat(ROUND);
+    let r = (x - n * f64x4::splat(LN2_HI)) - n * f64x4::splat(LN2_LO);
+    let mut p = f64x4::splat(INV_FACT[0]);
+    for c in &INV_FACT[1..] {
+        p = p * r + f64x4::splat(*c);
+    }
+    p = p * r + f64x4::ONE;
+    p = p * r + f64x4::ONE;
+    // 2ⁿ: t's bits are ROUND's plus n, and ROUND's bits shifted by 52 vanish, so shifting
+    // t's bits plus the exponent bias gives the exponent field of 2ⁿ.
+    let bits: u64x4 = cast(t);
+    let scale: f64x4 = cast((bits + u64x4::splat(1023)) << 52);
+    p * scale
+}
 
 /// A [`PrecomputedComponent`] with every coefficient broadcast to all lanes, so the vector
 /// loop loads them instead of shuffling scalars on every call.
@@ -135,14 +181,22 @@ impl Gmr {
             let z2 = r2[0] * dx + r2[1] * dy + r2[2] * dz;
             let v = c.log_weight - half * (z0 * z0 + z1 * z1 + z2 * z2);
             *lh = v;
-            max_log = v.cmp_gt(max_log).blend(v, max_log);
+            // maxpd: `v > max_log ? v : max_log`, so a NaN ln h_k is passed over.
+            max_log = v.fast_max(max_log);
         }
         let cut = f64x4::splat(WEIGHT_CUT);
         let mut total = f64x4::ZERO;
         let mut acc = Lanes::default();
         for (c, lh) in comps.iter().zip(log_h.iter()) {
             let dl = *lh - max_log;
-            let h = dl.cmp_ge(cut).blend(dl.exp(), f64x4::ZERO);
+            let keep = dl.cmp_ge(cut);
+            // A component far from all four points (the usual case for most of them)
+            // costs no exp at all, as in a one-point loop that skips it.
+            if keep.none() {
+                continue;
+            }
+            // The exp runs on every lane, so a cut lane's argument is clamped into its range.
+            let h = keep.blend(exp_weights(dl.fast_max(cut)), f64x4::ZERO);
             let [a0, a1, a2] = &c.a_rows;
             total += h;
             acc.x += h * (a0[0] * x + a0[1] * y + a0[2] * z);
@@ -215,19 +269,60 @@ fn precompute(k: usize, d: usize, c: &Component) -> Result<PrecomputedComponent,
 mod tests {
     use super::*;
 
-    /// The vector e^x agrees with the library's over the whole range the weights use.
+    /// The lane e^x agrees with the library's over the whole range the weights use.
     #[test]
-    fn vector_exp_is_within_two_ulp_of_the_library_exp() {
-        let steps = 100_000;
+    fn lane_exp_is_within_a_few_ulp_of_the_library_exp() {
+        let steps = 400_000;
         let mut worst = 0.0f64;
         for i in 0..=steps {
             let x = WEIGHT_CUT * i as f64 / steps as f64;
-            let fast = f64x4::splat(x).exp().as_array_ref()[0];
-            worst = worst.max(((fast - x.exp()) / x.exp()).abs());
+            let fast = exp_weights(f64x4::from([x, 0.5 * x, x, 0.0]));
+            assert_eq!(fast.as_array_ref()[3], 1.0);
+            for (v, e) in fast.as_array_ref()[..2]
+                .iter()
+                .zip([x.exp(), (0.5 * x).exp()])
+            {
+                worst = worst.max(((v - e) / e).abs());
+            }
         }
+        // Both are within an ulp or so of e^x; 4 ulp (≈ 8.9e-16) bounds their difference.
         assert!(
-            worst <= 2.0 * f64::EPSILON,
+            worst <= 4.0 * f64::EPSILON,
             "worst relative error {worst:e}"
         );
+    }
+
+    /// Lanes are independent: each equals the point evaluated alone, whatever its
+    /// neighbours (near, far, non-finite).
+    #[test]
+    fn lanes_equal_single_points() {
+        let p = SedsParams {
+            dim: 3,
+            components: (0..4)
+                .map(|k| Component {
+                    prior: 0.25,
+                    mu_x: vec![10.0 * k as f64, 1.0, -2.0],
+                    sigma_x: vec![4.0, 1.0, 0.0, 1.0, 3.0, 0.0, 0.0, 0.0, 2.0],
+                    a: vec![-1.0, 0.5, 0.0, -0.5, -1.0, 0.0, 0.0, 0.0, -2.0],
+                })
+                .collect(),
+        };
+        let g = Gmr::new(&p).unwrap_or_else(|e| panic!("{e}"));
+        let pts = [
+            DVec3::new(1.0, 2.0, 3.0),
+            DVec3::new(300.0, -200.0, 5.0),
+            DVec3::new(f64::NAN, 0.0, 0.0),
+            DVec3::new(25.0, 1.0, -2.0),
+        ];
+        let mut lanes = Lanes::default();
+        for (l, p) in pts.iter().enumerate() {
+            lanes.set(l, *p);
+        }
+        let v = g.velocity_lanes(&lanes);
+        for (l, p) in pts.iter().enumerate() {
+            assert_eq!(v.get(l), g.velocity(*p), "lane {l}");
+        }
+        assert_eq!(v.get(2), DVec3::ZERO);
+        assert!(v.get(0).length() > 0.0 && v.get(1).is_finite());
     }
 }
