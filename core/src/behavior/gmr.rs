@@ -164,51 +164,74 @@ impl Gmr {
     /// (a non-finite input) gives zero.
     #[inline]
     pub fn velocity_lanes(&self, xi: &Lanes) -> Lanes {
-        let x = xi.x * f64x4::splat(self.mask.x);
-        let y = xi.y * f64x4::splat(self.mask.y);
-        let z = xi.z * f64x4::splat(self.mask.z);
+        let [v] = self.velocity_blocks(&[*xi]);
+        v
+    }
+
+    /// [`Gmr::velocity_lanes`] for `B` blocks of lanes, their operations interleaved: one
+    /// evaluation is a long dependency chain (weights → max → e^x → sums → divide), and a
+    /// rollout's next step waits for it, so two independent blocks in one loop keep the
+    /// processor busy where one leaves it waiting. Every lane is the same arithmetic as
+    /// `velocity_lanes`.
+    #[inline]
+    pub fn velocity_blocks<const B: usize>(&self, xi: &[Lanes; B]) -> [Lanes; B] {
+        let mask = [self.mask.x, self.mask.y, self.mask.z].map(f64x4::splat);
+        let p = xi.map(|v| [v.x * mask[0], v.y * mask[1], v.z * mask[2]]);
         let comps = &self.lanes[..self.count];
         let half = f64x4::splat(0.5);
-        let mut log_h = [f64x4::ZERO; MAX_COMPONENTS];
-        let mut max_log = f64x4::splat(f64::NEG_INFINITY);
+        let mut log_h = [[f64x4::ZERO; B]; MAX_COMPONENTS];
+        let mut max_log = [f64x4::splat(f64::NEG_INFINITY); B];
         for (c, lh) in comps.iter().zip(log_h.iter_mut()) {
-            let dx = x - c.mean[0];
-            let dy = y - c.mean[1];
-            let dz = z - c.mean[2];
             let [r0, r1, r2] = &c.inv_chol;
-            let z0 = r0[0] * dx + r0[1] * dy + r0[2] * dz;
-            let z1 = r1[0] * dx + r1[1] * dy + r1[2] * dz;
-            let z2 = r2[0] * dx + r2[1] * dy + r2[2] * dz;
-            let v = c.log_weight - half * (z0 * z0 + z1 * z1 + z2 * z2);
-            *lh = v;
-            // maxpd: `v > max_log ? v : max_log`, so a NaN ln h_k is passed over.
-            max_log = v.fast_max(max_log);
+            for b in 0..B {
+                let dx = p[b][0] - c.mean[0];
+                let dy = p[b][1] - c.mean[1];
+                let dz = p[b][2] - c.mean[2];
+                let z0 = r0[0] * dx + r0[1] * dy + r0[2] * dz;
+                let z1 = r1[0] * dx + r1[1] * dy + r1[2] * dz;
+                let z2 = r2[0] * dx + r2[1] * dy + r2[2] * dz;
+                let v = c.log_weight - half * (z0 * z0 + z1 * z1 + z2 * z2);
+                lh[b] = v;
+                // maxpd: `v > max_log ? v : max_log`, so a NaN ln h_k is passed over.
+                max_log[b] = v.fast_max(max_log[b]);
+            }
         }
         let cut = f64x4::splat(WEIGHT_CUT);
-        let mut total = f64x4::ZERO;
-        let mut acc = Lanes::default();
+        let mut total = [f64x4::ZERO; B];
+        let mut acc = [[f64x4::ZERO; 3]; B];
         for (c, lh) in comps.iter().zip(log_h.iter()) {
-            let dl = *lh - max_log;
-            let keep = dl.cmp_ge(cut);
-            // A component far from all four points (the usual case for most of them)
-            // costs no exp at all, as in a one-point loop that skips it.
-            if keep.none() {
+            let mut dl = [f64x4::ZERO; B];
+            let mut keep = [f64x4::ZERO; B];
+            let mut any = false;
+            for b in 0..B {
+                dl[b] = lh[b] - max_log[b];
+                keep[b] = dl[b].cmp_ge(cut);
+                any |= keep[b].any();
+            }
+            // A component far from all the points (the usual case for most of them) costs
+            // no exp at all, as in a one-point loop that skips it.
+            if !any {
                 continue;
             }
-            // The exp runs on every lane, so a cut lane's argument is clamped into its range.
-            let h = keep.blend(exp_weights(dl.fast_max(cut)), f64x4::ZERO);
             let [a0, a1, a2] = &c.a_rows;
-            total += h;
-            acc.x += h * (a0[0] * x + a0[1] * y + a0[2] * z);
-            acc.y += h * (a1[0] * x + a1[1] * y + a1[2] * z);
-            acc.z += h * (a2[0] * x + a2[1] * y + a2[2] * z);
+            for b in 0..B {
+                // The exp runs on every lane, so a cut lane's argument is clamped into range.
+                let h = keep[b].blend(exp_weights(dl[b].fast_max(cut)), f64x4::ZERO);
+                let [x, y, z] = p[b];
+                total[b] += h;
+                acc[b][0] += h * (a0[0] * x + a0[1] * y + a0[2] * z);
+                acc[b][1] += h * (a1[0] * x + a1[1] * y + a1[2] * z);
+                acc[b][2] += h * (a2[0] * x + a2[1] * y + a2[2] * z);
+            }
         }
-        let ok = max_log.is_finite();
-        Lanes {
-            x: ok.blend(acc.x / total, f64x4::ZERO),
-            y: ok.blend(acc.y / total, f64x4::ZERO),
-            z: ok.blend(acc.z / total, f64x4::ZERO),
-        }
+        std::array::from_fn(|b| {
+            let ok = max_log[b].is_finite();
+            Lanes {
+                x: ok.blend(acc[b][0] / total[b], f64x4::ZERO),
+                y: ok.blend(acc[b][1] / total[b], f64x4::ZERO),
+                z: ok.blend(acc[b][2] / total[b], f64x4::ZERO),
+            }
+        })
     }
 
     /// f̂(ξ − G): the model translated so that its attractor is `goal` (paper eq. 11).

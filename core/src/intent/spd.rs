@@ -83,76 +83,111 @@ impl Spd {
         }
     }
 
-    /// Rolls out from view index `i`'s position to every goal, [`LANES`] goals in step.
+    /// Rolls out from view index `i`'s position to every goal, [`LANES`] goals in step and
+    /// two such blocks interleaved where there are two.
     fn compute_slot(&mut self, i: usize, dt: f64) {
         let start = self.mirror.get(i).position;
         let slot = self.mirror.slot(i);
         let (len, blocks) = (self.len, self.blocks);
         let paths = &mut self.rollouts[slot * len * blocks..(slot + 1) * len * blocks];
-        for (b, goal) in self.goal_lanes.iter().enumerate() {
-            let mut lengths = [len; LANES];
-            rollout_lanes(
-                &self.gmr,
-                start,
-                goal,
-                dt,
-                self.cfg.tolerance,
-                paths[b..].iter_mut().step_by(blocks),
-                &mut lengths,
-            );
-            let first = b * LANES;
-            let n = LANES.min(self.slots.count - first);
-            let row = &mut self.lengths[slot * MAX_GOALS + first..][..n];
-            row.copy_from_slice(&lengths[..n]);
+        let mut b = 0;
+        while b < blocks {
+            let mut lengths = [[len; LANES]; 2];
+            let step = if blocks - b >= 2 {
+                let goals = [self.goal_lanes[b], self.goal_lanes[b + 1]];
+                let lens = &mut lengths;
+                rollout_lanes::<2>(
+                    &self.gmr,
+                    start,
+                    &goals,
+                    dt,
+                    self.cfg.tolerance,
+                    paths,
+                    blocks,
+                    b,
+                    lens,
+                );
+                2
+            } else {
+                let goals = [self.goal_lanes[b]];
+                let lens = (&mut lengths[..1]).try_into().expect("one block");
+                rollout_lanes::<1>(
+                    &self.gmr,
+                    start,
+                    &goals,
+                    dt,
+                    self.cfg.tolerance,
+                    paths,
+                    blocks,
+                    b,
+                    lens,
+                );
+                1
+            };
+            for (k, lens) in lengths.iter().enumerate().take(step) {
+                let first = (b + k) * LANES;
+                let n = LANES.min(self.slots.count.saturating_sub(first));
+                let row = &mut self.lengths[slot * MAX_GOALS + first..][..n];
+                row.copy_from_slice(&lens[..n]);
+            }
+            b += step;
         }
     }
 }
 
-/// Forward Euler of ξ̇ = f̂(ξ − G) from `start` towards the [`LANES`] goals of `goal`, one
-/// point per lane into each element of `path`. Per lane as the one-goal rollout: the
-/// path stops counting (`lengths[l]`, initially the full length) after the first point
-/// within `tolerance` of its goal, and a non-finite state repeats the last finite point, so
-/// the path stays usable. Lanes keep integrating after they stop, so every point written
-/// is a real state of the rollout (the DTW reads past a short lane's end and ignores it).
-fn rollout_lanes<'a>(
+/// Forward Euler of ξ̇ = f̂(ξ − G) from `start` towards the goals of blocks `first..first
+/// + B` (`goals`), one point per lane into point-major `paths` (`blocks` blocks a point).
+/// Per lane as the one-goal rollout: the path stops counting (`lengths`, initially the full
+/// length) after the first point within `tolerance` of its goal, and a non-finite state
+/// repeats the last finite point, so the path stays usable. Lanes keep integrating after
+/// they stop, so every point written is a real state of the rollout (the DTW reads past a
+/// short lane's end and ignores it).
+#[allow(clippy::too_many_arguments)]
+fn rollout_lanes<const B: usize>(
     gmr: &Gmr,
     start: DVec3,
-    goal: &Lanes,
+    goals: &[Lanes; B],
     dt: f64,
     tolerance: f64,
-    path: impl Iterator<Item = &'a mut Lanes>,
-    lengths: &mut [usize; LANES],
+    paths: &mut [Lanes],
+    blocks: usize,
+    first: usize,
+    lengths: &mut [[usize; LANES]; B],
 ) {
-    let mut x = Lanes::splat(start);
+    let mut x = [Lanes::splat(start); B];
     let tol2 = tolerance * tolerance;
-    let mut stopped = [false; LANES];
-    for (i, p) in path.enumerate() {
-        *p = x;
-        let diff = x.sub(goal);
+    let mut stopped = [[false; LANES]; B];
+    let dt = f64x4::splat(dt);
+    for (i, point) in paths.chunks_exact_mut(blocks).enumerate() {
+        point[first..first + B].copy_from_slice(&x);
+        let diff: [Lanes; B] = std::array::from_fn(|b| x[b].sub(&goals[b]));
         if tol2 > 0.0 {
-            for l in 0..LANES {
-                if !stopped[l] && diff.get(l).length_squared() <= tol2 {
-                    stopped[l] = true;
-                    lengths[l] = i + 1;
+            for b in 0..B {
+                for l in 0..LANES {
+                    if !stopped[b][l] && diff[b].get(l).length_squared() <= tol2 {
+                        stopped[b][l] = true;
+                        lengths[b][l] = i + 1;
+                    }
                 }
             }
-            if stopped.iter().all(|&s| s) {
+            if stopped.iter().flatten().all(|&s| s) {
                 return;
             }
         }
-        let v = gmr.velocity_lanes(&diff);
-        let dt = f64x4::splat(dt);
-        let next = Lanes {
-            x: x.x + v.x * dt,
-            y: x.y + v.y * dt,
-            z: x.z + v.z * dt,
-        };
-        let ok = next.x.is_finite() & next.y.is_finite() & next.z.is_finite();
-        x = Lanes {
-            x: ok.blend(next.x, x.x),
-            y: ok.blend(next.y, x.y),
-            z: ok.blend(next.z, x.z),
-        };
+        let v = gmr.velocity_blocks(&diff);
+        for b in 0..B {
+            let next = Lanes {
+                x: x[b].x + v[b].x * dt,
+                y: x[b].y + v[b].y * dt,
+                z: x[b].z + v[b].z * dt,
+            };
+            let ok = next.x.is_finite() & next.y.is_finite() & next.z.is_finite();
+            x[b] = Lanes {
+                x: ok.blend(next.x, x[b].x),
+                y: ok.blend(next.y, x[b].y),
+                z: ok.blend(next.z, x[b].z),
+            };
+        }
     }
 }
 
