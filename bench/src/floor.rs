@@ -47,6 +47,14 @@ impl FloorKind {
         }
     }
 
+    fn iox_wait(self) -> IoxWait {
+        if self == FloorKind::IoxEvent {
+            IoxWait::Event
+        } else {
+            IoxWait::Spin
+        }
+    }
+
     fn parse(s: &str) -> anyhow::Result<Self> {
         Self::ALL
             .into_iter()
@@ -69,14 +77,27 @@ pub struct FloorRun {
 
 type Ipc = ipc::Service;
 
-/// One side of an iceoryx2 ping-pong: publishes on `tx`, subscribes to `rx`.
-struct IoxEnd {
+/// How a bare iceoryx2 end waits for its next message (the floors use spin and event, the
+/// bare chain all three).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IoxWait {
+    /// Poll the subscriber in a busy loop.
+    Spin,
+    /// Poll the subscriber, yielding the core between polls.
+    Yield,
+    /// Sleep on the event service until the sender notifies.
+    Event,
+}
+
+/// One bare iceoryx2 end: publishes on `tx`, subscribes to `rx` (a ping-pong side or a
+/// link of the bare chain).
+pub(crate) struct IoxEnd {
     _node: Node<Ipc>,
     publisher: Publisher<Ipc, HandPose, ()>,
     subscriber: Subscriber<Ipc, HandPose, ()>,
     notifier: Notifier<Ipc>,
     listener: IoxListener<Ipc>,
-    event: bool,
+    wait: IoxWait,
 }
 
 fn name(s: &str) -> anyhow::Result<ServiceName> {
@@ -85,7 +106,7 @@ fn name(s: &str) -> anyhow::Result<ServiceName> {
 }
 
 impl IoxEnd {
-    fn new(prefix: &str, tx: &str, rx: &str, event: bool) -> anyhow::Result<Self> {
+    pub(crate) fn new(prefix: &str, tx: &str, rx: &str, wait: IoxWait) -> anyhow::Result<Self> {
         shared_intent::runtime::iceoryx::cleanup::quiet();
         let node = NodeBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -127,16 +148,16 @@ impl IoxEnd {
             subscriber,
             notifier,
             listener,
-            event,
+            wait,
         })
     }
 
     #[inline]
-    fn send(&self, p: HandPose) -> anyhow::Result<()> {
+    pub(crate) fn send(&self, p: HandPose) -> anyhow::Result<()> {
         self.publisher
             .send_copy(p)
             .map_err(|e| anyhow!("send: {e:?}"))?;
-        if self.event {
+        if self.wait == IoxWait::Event {
             self.notifier
                 .notify()
                 .map_err(|e| anyhow!("notify: {e:?}"))?;
@@ -144,10 +165,10 @@ impl IoxEnd {
         Ok(())
     }
 
-    /// The next message, busy-polling or sleeping on the event service; `None` after
-    /// `timeout` without one.
+    /// The next message, busy-polling, yielding or sleeping on the event service; `None`
+    /// after `timeout` without one.
     #[inline]
-    fn receive(&self, timeout: Duration) -> anyhow::Result<Option<HandPose>> {
+    pub(crate) fn receive(&self, timeout: Duration) -> anyhow::Result<Option<HandPose>> {
         let until = monotonic_ns() + timeout.as_nanos() as u64;
         loop {
             if let Some(s) = self
@@ -160,19 +181,21 @@ impl IoxEnd {
             if monotonic_ns() > until {
                 return Ok(None);
             }
-            if self.event {
-                self.listener
-                    .timed_wait(|_| {}, Duration::from_millis(100))
-                    .map_err(|e| anyhow!("wait: {e:?}"))?;
-            } else {
-                std::hint::spin_loop();
+            match self.wait {
+                IoxWait::Event => {
+                    self.listener
+                        .timed_wait(|_| {}, Duration::from_millis(100))
+                        .map_err(|e| anyhow!("wait: {e:?}"))?;
+                }
+                IoxWait::Yield => std::thread::yield_now(),
+                IoxWait::Spin => std::hint::spin_loop(),
             }
         }
     }
 }
 
-const STOP: u64 = u64::MAX;
-const READY_TIMEOUT: Duration = Duration::from_secs(20);
+pub(crate) const STOP: u64 = u64::MAX;
+pub(crate) const READY_TIMEOUT: Duration = Duration::from_secs(20);
 const REPLY_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// Entry of the pong process: `args` = kind, then the iceoryx2 prefix or the socket path.
@@ -183,7 +206,7 @@ pub fn pong_main(args: &[String]) -> anyhow::Result<()> {
     let kind = FloorKind::parse(kind)?;
     match kind {
         FloorKind::IoxSpin | FloorKind::IoxEvent => {
-            let end = IoxEnd::new(target, "pong", "ping", kind == FloorKind::IoxEvent)?;
+            let end = IoxEnd::new(target, "pong", "ping", kind.iox_wait())?;
             println!("ready");
             loop {
                 // A generous timeout: the pinger paces at its rate and may pause.
@@ -219,7 +242,7 @@ pub fn run_floor(kind: FloorKind, rate_hz: f64, pings: u64, me: &Path) -> anyhow
     let (pong, cpu0, t_start) = match kind {
         FloorKind::IoxSpin | FloorKind::IoxEvent => {
             let prefix = format!("si_floor_{}_{}", std::process::id(), monotonic_ns());
-            let end = IoxEnd::new(&prefix, "ping", "pong", kind == FloorKind::IoxEvent)?;
+            let end = IoxEnd::new(&prefix, "ping", "pong", kind.iox_wait())?;
             let mut pong = Worker::start("pong", me, &args(prefix))?;
             pong.expect("ready", READY_TIMEOUT)?;
             let round = |seq: u64| -> anyhow::Result<u64> {

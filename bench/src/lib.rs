@@ -1,7 +1,8 @@
 //! Shared pieces of the benchmarks: the synthetic model the f̂ timings use, writing a
 //! generated section into BENCHMARKS.md, and the machinery of the transport comparison
-//! (framing, sockets, the socket services, the floors, per-service CPU of the iceoryx2 run).
+//! (framing, sockets, the socket services, the floors and the bare chain, per-service CPU of the iceoryx2 run).
 
+pub mod chain;
 pub mod child;
 pub mod cpu;
 pub mod floor;
@@ -28,6 +29,7 @@ pub fn worker_dispatch() -> Option<i32> {
     let result = match args.first().map(String::as_str) {
         Some(socket_run::SOCKET_WORKER) => socket_services::worker_main(&args[1..]),
         Some(floor::PONG_WORKER) => floor::pong_main(&args[1..]),
+        Some(chain::CHAIN_WORKER) => chain::worker_main(&args[1..]),
         _ => return None,
     };
     Some(match result {

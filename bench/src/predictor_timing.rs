@@ -136,6 +136,33 @@ pub fn time_steps(
     median_p90(&mut per_step).unwrap_or((f64::NAN, f64::NAN))
 }
 
+/// The thread CPU time of each of `steps` single steady steps, into `lat` (ns): the
+/// distribution a `--json` report's median and p99 come from (a per-step p99 needs every
+/// step timed; the clock read costs well under 1 % of an SPD step).
+pub fn time_each_step(
+    p: &mut dyn GoalPredictor,
+    path: &[Observation],
+    n: usize,
+    steps: usize,
+    lat: &mut crate::stats::Lat,
+) {
+    let mut window = Window::new(n);
+    let mut post = Posterior::default();
+    for (i, o) in path.iter().cycle().take(n + steps).enumerate() {
+        let mut o = *o;
+        o.time = i as f64 * DT;
+        o.seq = i as u64;
+        window.push(o);
+        let t0 = thread_cpu_seconds();
+        p.step(&window, &mut post);
+        let t1 = thread_cpu_seconds();
+        if i >= n {
+            lat.record(((t1 - t0) * 1e9).round() as u64);
+        }
+    }
+    std::hint::black_box(&post);
+}
+
 /// Steps per sample so one sample takes about `target_s` of CPU, from a quick probe.
 pub fn calibrate(
     p: &mut dyn GoalPredictor,

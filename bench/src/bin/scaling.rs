@@ -6,6 +6,11 @@
 //!
 //!     cargo build --release --workspace
 //!     target/release/scaling
+//!
+//! With `--json` it prints only `{"rows": [{"method", "goals", "window", "components",
+//! "dim", "median_us", "p99_us"}]}`: every sweep point, both methods, the median and p99 of
+//! individually timed steps (thread CPU time) pooled over the passes; no tables, plots or
+//! end-to-end sweep.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -20,10 +25,10 @@ use shared_intent::services::PipelineConfig;
 use shared_intent_bench::gmr_params;
 use shared_intent_bench::iox_run::{run_iox, service_exe};
 use shared_intent_bench::predictor_timing::{
-    calibrate, hand_path, predictor, ring_goals, time_steps, StepKind,
+    calibrate, hand_path, predictor, ring_goals, time_each_step, time_steps, StepKind,
 };
 use shared_intent_bench::scaling_plot::{plot_scaling, Curve};
-use shared_intent_bench::stats::{cell, median_p90};
+use shared_intent_bench::stats::{cell, median_p90, Lat};
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -48,6 +53,79 @@ struct Args {
     /// The shared-intent binary [default: next to this one].
     #[arg(long)]
     exe: Option<PathBuf>,
+    /// Print the per-step rows as JSON instead of the report (see the module docs).
+    #[arg(long)]
+    json: bool,
+    /// Individually timed steps per point and pass in `--json` mode.
+    #[arg(long, default_value_t = 3000)]
+    json_steps: usize,
+}
+
+/// One `--json` row.
+#[derive(Debug, serde::Serialize)]
+struct Row {
+    method: &'static str,
+    goals: usize,
+    window: usize,
+    components: usize,
+    dim: usize,
+    median_us: f64,
+    p99_us: f64,
+}
+
+/// Per-step median and p99 of `method` at `p`, every step timed, pooled over `rounds`.
+fn measure_each(method: Method, p: Point, args: &Args) -> anyhow::Result<(f64, f64)> {
+    let gmr = Arc::new(Gmr::new(&gmr_params::params(p.k, p.d))?);
+    let goals = ring_goals(p.goals, 30.0, p.d);
+    let z = if p.d == 3 { 10.0 } else { 0.0 };
+    let path = hand_path(&gmr, DVec3::new(45.0, -40.0, z), goals[0], 3.0, p.d, 4000);
+    let horizon = SpdConfig::default().horizon;
+    let mut lat = Lat::new();
+    for _ in 0..args.rounds.max(1) {
+        let mut pred = predictor(method, gmr.clone(), p.n, horizon, &goals);
+        time_each_step(pred.as_mut(), &path, p.n, args.json_steps, &mut lat);
+    }
+    let s = lat.summary();
+    Ok((s.p50, s.p99))
+}
+
+/// The `--json` report: every point of every sweep (the base point once), both methods.
+fn json_rows(sweeps: &[Sweep], args: &Args) -> anyhow::Result<String> {
+    let mut points: Vec<Point> = Vec::new();
+    for sweep in sweeps {
+        for &v in &sweep.values {
+            let mut p = BASE;
+            (sweep.set)(&mut p, v);
+            let seen = points
+                .iter()
+                .any(|q| (q.goals, q.n, q.k, q.d) == (p.goals, p.n, p.k, p.d));
+            if !seen {
+                points.push(p);
+            }
+        }
+    }
+    let mut rows = Vec::new();
+    for p in points {
+        for (method, name) in [(Method::Sdd, "sdd"), (Method::Spd, "spd")] {
+            eprintln!(
+                "{name}: {} goals, N = {}, K = {}, d = {}",
+                p.goals, p.n, p.k, p.d
+            );
+            let (median_us, p99_us) = measure_each(method, p, args)?;
+            rows.push(Row {
+                method: name,
+                goals: p.goals,
+                window: p.n,
+                components: p.k,
+                dim: p.d,
+                median_us,
+                p99_us,
+            });
+        }
+    }
+    Ok(serde_json::to_string_pretty(
+        &serde_json::json!({ "rows": rows }),
+    )?)
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -155,6 +233,10 @@ fn main() -> anyhow::Result<()> {
             set: |p, v| p.d = v,
         },
     ];
+    if args.json {
+        println!("{}", json_rows(&sweeps, &args)?);
+        return Ok(());
+    }
     for sweep in &sweeps {
         let _ = writeln!(
             out,

@@ -5,8 +5,15 @@
 //! Configurations run interleaved within one invocation, rate by rate, so every ratio
 //! compares measurements taken minutes apart at most, under the same load.
 //!
+//! Each round also runs the bare four-process iceoryx2 chain (source → relay → relay →
+//! sink, `bench/src/chain.rs`) with yielding, event and spinning waits, the like-for-like
+//! floor of the pipeline, and reports pipeline / chain for p50 and p99 in that round; every
+//! row carries the host's steal time over its run.
+//!
 //!     cargo build --release --workspace
 //!     target/release/transports --duration 5 --rates 50,1000,5000 --goals 4
+//!     target/release/transports --duration 10 --rates 1000 --goals 4 --repeat 5 \
+//!         --modes auto,event,spin,hybrid
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -16,8 +23,9 @@ use anyhow::Context;
 use clap::Parser;
 use serde::Serialize;
 use shared_intent::services::{PipelineConfig, WaitMode};
-use shared_intent_bench::cpu::load_average;
-use shared_intent_bench::floor::{run_floor, FloorKind};
+use shared_intent_bench::chain::run_chain;
+use shared_intent_bench::cpu::{load_average, steal_percent, steal_ticks};
+use shared_intent_bench::floor::{run_floor, FloorKind, IoxWait};
 use shared_intent_bench::iox_run::{run_iox, service_exe};
 use shared_intent_bench::net::Transport;
 use shared_intent_bench::socket_run::run_sockets;
@@ -49,6 +57,9 @@ struct Args {
     /// Also write every measurement as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Waits of the bare four-process chain (empty: no chain).
+    #[arg(long, value_delimiter = ',', default_value = "yield,event,spin")]
+    chain_waits: Vec<String>,
 }
 
 /// One configuration's result.
@@ -69,6 +80,8 @@ struct Row {
     /// pipelines, whose CPU includes start-up alike for all transports; measured for floors.
     seconds: f64,
     stale: u64,
+    /// The host's steal time over this configuration's run, %.
+    steal_pct: Option<f64>,
 }
 
 impl Row {
@@ -120,6 +133,7 @@ fn iox_row(
             .collect(),
         seconds: cfg.publish.poses as f64 / rate,
         stale: s.stale_commands,
+        steal_pct: None,
     })
 }
 
@@ -155,6 +169,7 @@ fn socket_row(
             .collect(),
         seconds: cfg.publish.poses as f64 / rate,
         stale: run.reports.get("blend").map_or(0, |b| b.stale),
+        steal_pct: None,
     })
 }
 
@@ -178,20 +193,114 @@ fn floor_row(
         // Measured: a floor's pings wait for their replies, so a stalled pong stretches it.
         seconds: f.seconds,
         stale: 0,
+        steal_pct: None,
     })
+}
+
+fn chain_row(
+    wait: IoxWait,
+    rate: f64,
+    poses: u64,
+    round: usize,
+    me: &std::path::Path,
+) -> anyhow::Result<Row> {
+    let c = run_chain(wait, rate, poses, me).with_context(|| format!("chain {}", wait.name()))?;
+    Ok(Row {
+        rate_hz: rate,
+        round,
+        config: chain_name(wait),
+        samples: c.sent,
+        commands: c.received,
+        lost: c.sent.saturating_sub(c.received),
+        latency: c.e2e,
+        cpu: ["source", "relay 1", "relay 2", "sink"]
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (format!("{i}{r}"), c.cpu[i]))
+            .collect(),
+        seconds: c.seconds,
+        stale: 0,
+        steal_pct: None,
+    })
+}
+
+fn chain_name(wait: IoxWait) -> String {
+    format!("chain {} (source → sink)", wait.name())
+}
+
+/// Runs one configuration, recording the steal time around it.
+fn with_steal(f: impl FnOnce() -> anyhow::Result<Row>) -> anyhow::Result<Row> {
+    let before = steal_ticks();
+    let mut row = f()?;
+    row.steal_pct = steal_percent(before, steal_ticks());
+    Ok(row)
+}
+
+/// Pipeline / bare chain within one round: p50 and p99 against each chain wait, and the
+/// issue's test for each pipeline: p50 ≤ 0.5 × the chain's best p50, p99 ≤ that chain's p99.
+fn chain_ratios(rows: &[&Row]) -> String {
+    let chains: Vec<&Row> = rows
+        .iter()
+        .copied()
+        .filter(|r| r.config.starts_with("chain"))
+        .collect();
+    if chains.is_empty() {
+        return String::new();
+    }
+    let Some(best) = chains
+        .iter()
+        .copied()
+        .filter(|c| c.latency.count > 0)
+        .min_by(|a, b| a.latency.p50.total_cmp(&b.latency.p50))
+    else {
+        return String::new();
+    };
+    let mut s = String::from("| pipeline | steal % |");
+    for c in &chains {
+        let _ = write!(s, " p50 / {0} p50 | p99 / {0} p99 |", c.config);
+    }
+    s += " p50 ≤ 0.5 × best chain p50 and p99 ≤ its p99 |\n|---|---|";
+    s += &"---|---|".repeat(chains.len());
+    s += "---|\n";
+    for r in rows.iter().filter(|r| r.config.starts_with("iceoryx2")) {
+        let p = r.latency;
+        let _ = write!(
+            s,
+            "| {} | {} |",
+            r.config,
+            r.steal_pct.map_or("?".into(), |x| cell(x, 1))
+        );
+        for c in &chains {
+            let _ = write!(
+                s,
+                " {} | {} |",
+                cell(ratio(p.p50, c.latency.p50), 2),
+                cell(ratio(p.p99, c.latency.p99), 2)
+            );
+        }
+        let met = p.p50 <= 0.5 * best.latency.p50 && p.p99 <= best.latency.p99;
+        let _ = writeln!(
+            s,
+            " {} (best: {}) |",
+            if met { "met" } else { "not met" },
+            best.config
+        );
+    }
+    s
 }
 
 fn table(rows: &[&Row]) -> String {
     let mut s = String::from(
-        "| configuration | round | poses / pings | lost | stale | p50 µs | p99 µs | p99.9 µs | max µs | CPU % of a core: total (per process) |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| configuration | round | steal % | poses / pings | lost | stale | p50 µs | p99 µs | p99.9 µs | max µs | CPU % of a core: total (per process) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let l = r.latency;
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.config,
             r.round + 1,
+            r.steal_pct.map_or("?".into(), |x| cell(x, 1)),
             r.samples,
             r.lost,
             r.stale,
@@ -215,7 +324,10 @@ fn ratios(rows: &[&Row]) -> String {
     let mut s = String::from(
         "| pipeline | p50 / UDS p50 | p99 / UDS p99 | p50 / (3 × iox-spin hop p50) | p50 / (3 × iox-event hop p50) | p50 / (3 × UDS hop p50) |\n|---|---|---|---|---|---|\n",
     );
-    for r in rows.iter().filter(|r| !r.config.starts_with("floor")) {
+    for r in rows
+        .iter()
+        .filter(|r| !r.config.starts_with("floor") && !r.config.starts_with("chain"))
+    {
         let p = r.latency;
         let f = |h: Option<Pct>| h.map_or(f64::NAN, |h| ratio(p.p50, 3.0 * h.p50));
         let _ = writeln!(
@@ -247,6 +359,13 @@ fn main() -> anyhow::Result<()> {
             .all(|r| r.is_finite() && *r > 0.0 && *r <= 20_000.0),
         "--rates must lie in (0, 20000] Hz"
     );
+    let chain_waits = args
+        .chain_waits
+        .iter()
+        .filter(|w| !w.is_empty())
+        .map(|w| IoxWait::parse(w))
+        .collect::<anyhow::Result<Vec<_>>>()
+        .context("--chain-waits")?;
     let exe = service_exe(args.exe.clone())?;
     let me = std::env::current_exe()?;
     let load_before = load_average();
@@ -270,15 +389,21 @@ fn main() -> anyhow::Result<()> {
             );
             for &mode in &args.modes {
                 eprintln!("  iceoryx2 {mode}");
-                rows.push(iox_row(&cfg, mode, rate, round, &exe)?);
+                rows.push(with_steal(|| iox_row(&cfg, mode, rate, round, &exe))?);
+            }
+            for &wait in &chain_waits {
+                eprintln!("  chain {}", wait.name());
+                let poses = cfg.publish.poses;
+                rows.push(with_steal(|| chain_row(wait, rate, poses, round, &me))?);
             }
             for t in [Transport::Uds, Transport::Tcp] {
                 eprintln!("  {}", t.name());
-                rows.push(socket_row(&cfg, t, rate, round, &me)?);
+                rows.push(with_steal(|| socket_row(&cfg, t, rate, round, &me))?);
             }
             for kind in FloorKind::ALL {
                 eprintln!("  floor {}", kind.name());
-                rows.push(floor_row(kind, rate, cfg.publish.poses, round, &me)?);
+                let poses = cfg.publish.poses;
+                rows.push(with_steal(|| floor_row(kind, rate, poses, round, &me))?);
             }
         }
     }
@@ -299,6 +424,14 @@ fn main() -> anyhow::Result<()> {
         for round in 0..args.repeat {
             let these: Vec<&Row> = at.iter().copied().filter(|r| r.round == round).collect();
             let _ = writeln!(out, "Ratios, round {}:\n\n{}", round + 1, ratios(&these));
+            let chain = chain_ratios(&these);
+            if !chain.is_empty() {
+                let _ = writeln!(
+                    out,
+                    "Pipeline / bare chain, round {}:\n\n{chain}",
+                    round + 1
+                );
+            }
         }
     }
     print!("{out}");
