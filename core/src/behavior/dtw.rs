@@ -161,10 +161,10 @@ fn first_row<const B: usize>(a0: &[Lanes], b: &[Lanes], row: &mut [f64x4]) {
     let a0: &[Lanes; B] = a0.try_into().expect("B blocks");
     let mut acc = [f64x4::ZERO; B];
     for (c, q) in row.chunks_exact_mut(B).zip(b.chunks_exact(B)) {
-        for k in 0..B {
-            acc[k] += a0[k].distance(&q[k]);
-            c[k] = acc[k];
+        for (a, (p, q)) in acc.iter_mut().zip(a0.iter().zip(q)) {
+            *a += p.distance(q);
         }
+        c.copy_from_slice(&acc);
     }
 }
 

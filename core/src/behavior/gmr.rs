@@ -33,8 +33,8 @@ const WEIGHT_CUT: f64 = -40.0;
 /// 1.5 · 2⁵²: adding it rounds to an integer held in the low mantissa bits.
 const ROUND: f64 = 6_755_399_441_055_744.0;
 /// ln 2 split (fdlibm): the high part has 32 significant bits, so n · LN2_HI is exact.
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LN2_HI: f64 = f64::from_bits(0x3fe62e42fee00000); // 6.93147180369123816490e-01
+const LN2_LO: f64 = f64::from_bits(0x3dea39ef35793c76); // 1.90821492927058770002e-10
 /// 1/k! for k = 12 down to 2 (Horner order).
 const INV_FACT: [f64; 11] = [
     1.0 / 479_001_600.0,

@@ -135,8 +135,8 @@ impl Spd {
     }
 }
 
-/// Forward Euler of ξ̇ = f̂(ξ − G) from `start` towards the goals of blocks `first..first
-/// + B` (`goals`), one point per lane into point-major `paths` (`blocks` blocks a point).
+/// Forward Euler of ξ̇ = f̂(ξ − G) from `start` towards the goals of the `B` blocks from
+/// `first` on (`goals`), one point per lane into point-major `paths` (`blocks` a point).
 /// Per lane as the one-goal rollout: the path stops counting (`lengths`, initially the full
 /// length) after the first point within `tolerance` of its goal, and a non-finite state
 /// repeats the last finite point, so the path stays usable. Lanes keep integrating after
