@@ -19,7 +19,7 @@ use super::goal_slots::GoalSlots;
 use super::mirror::{Mirror, Sync};
 use super::posterior::max_entropy;
 use super::{GoalPredictor, Observation, Posterior, Window, MAX_GOALS};
-use crate::behavior::Gmr;
+use crate::behavior::{Gmr, Lanes, LANES};
 
 pub struct Sdd {
     gmr: Arc<Gmr>,
@@ -45,24 +45,34 @@ impl Sdd {
         }
     }
 
+    /// The observation's term for every goal, f̂ evaluated for [`LANES`] goals at once.
     fn compute_slot(&mut self, i: usize) {
         let o = *self.mirror.get(i);
         let slot = self.mirror.slot(i);
         let row = &mut self.terms[slot * MAX_GOALS..(slot + 1) * MAX_GOALS];
-        for (g, goal) in self.slots.goals[..self.slots.count].iter().enumerate() {
-            row[g] = deviation(&self.gmr, &self.cfg, &o, *goal);
+        let count = self.slots.count;
+        let pos = Lanes::splat(o.position);
+        for (b, goals) in self.slots.goals[..count].chunks(LANES).enumerate() {
+            let mut g = Lanes::splat(goals[goals.len() - 1]);
+            for (l, goal) in goals.iter().enumerate() {
+                g.set(l, *goal);
+            }
+            let f = self.gmr.velocity_lanes(&pos.sub(&g));
+            for l in 0..goals.len() {
+                row[b * LANES + l] = deviation(&self.cfg, &o, f.get(l));
+            }
         }
     }
 }
 
-/// One term of eq. 8, with the near-zero rules of the module docs.
-fn deviation(gmr: &Gmr, cfg: &SddConfig, o: &Observation, goal: DVec3) -> f64 {
+/// One term of eq. 8 given the model's velocity `f` = f̂(ξ_t − G), with the near-zero rules
+/// of the module docs.
+fn deviation(cfg: &SddConfig, o: &Observation, f: DVec3) -> f64 {
     let v = o.velocity;
     let speed = v.length();
     if !(speed.is_finite() && speed > cfg.min_speed) || speed == 0.0 {
         return 1.0;
     }
-    let f = gmr.velocity_towards(o.position, goal);
     let model_speed = f.length();
     if !(model_speed.is_finite() && model_speed > cfg.min_model_speed) || model_speed == 0.0 {
         return 1.0;
@@ -170,12 +180,15 @@ mod tests {
     fn resting_hand_ties_and_arrival_costs_one() {
         let cfg = PredictorConfig::default();
         let g = radial();
+        let dev = |o: &Observation, goal: DVec3| {
+            deviation(&cfg.sdd, o, g.velocity_towards(o.position, goal))
+        };
         let o = obs(0, DVec3::X, DVec3::ZERO);
-        assert_eq!(deviation(&g, &cfg.sdd, &o, DVec3::ZERO), 1.0);
+        assert_eq!(dev(&o, DVec3::ZERO), 1.0);
         let at_goal = obs(0, DVec3::X, DVec3::Y);
-        assert_eq!(deviation(&g, &cfg.sdd, &at_goal, DVec3::X), 1.0);
+        assert_eq!(dev(&at_goal, DVec3::X), 1.0);
         let away = obs(0, DVec3::X, DVec3::X);
-        assert!((deviation(&g, &cfg.sdd, &away, DVec3::ZERO) - 2.0).abs() < 1e-12);
+        assert!((dev(&away, DVec3::ZERO) - 2.0).abs() < 1e-12);
         let mut sdd = Sdd::new(&cfg, g);
         sdd.set_goals(&[DVec3::ZERO, DVec3::Y]);
         let mut w = Window::new(20);
