@@ -16,6 +16,8 @@
 
 use glam::DVec3;
 
+use super::lanes::{blocks_for, f64x4, Lanes, LANES};
+
 /// Reusable DP rows so that repeated distances (SPD, every step, every goal) allocate nothing
 /// once the scratch has grown to the longest second path seen.
 #[derive(Debug, Clone, Default)]
@@ -127,6 +129,169 @@ pub fn dtw_distance(a: &[DVec3], b: &[DVec3], scratch: &mut DtwScratch) -> f64 {
     }
 }
 
+/// Blocks of [`Lanes`] one [`dtw_distance_lanes`] call handles (SPD's 16 goals).
+const MAX_LANE_BLOCKS: usize = 4;
+/// Pairs one [`dtw_distance_lanes`] call handles.
+pub const MAX_LANE_PAIRS: usize = MAX_LANE_BLOCKS * LANES;
+
+/// Reusable rows for [`dtw_distance_lanes`]: one vector of cells per block per column.
+#[derive(Debug, Clone, Default)]
+pub struct DtwLanesScratch {
+    prev: Vec<f64x4>,
+    curr: Vec<f64x4>,
+    poisoned: Vec<bool>,
+}
+
+impl DtwLanesScratch {
+    /// Scratch that needs no growth for `lanes` pairs whose second paths have up to `len`
+    /// points.
+    pub fn with_capacity(lanes: usize, len: usize) -> Self {
+        let width = blocks_for(lanes) * len;
+        Self {
+            prev: Vec::with_capacity(width),
+            curr: Vec::with_capacity(width),
+            poisoned: Vec::with_capacity(lanes),
+        }
+    }
+}
+
+/// The first DP row, `B` blocks per column: running sums of the distances from `a0`.
+#[inline(always)]
+fn first_row<const B: usize>(a0: &[Lanes], b: &[Lanes], row: &mut [f64x4]) {
+    let a0: &[Lanes; B] = a0.try_into().expect("B blocks");
+    let mut acc = [f64x4::ZERO; B];
+    for (c, q) in row.chunks_exact_mut(B).zip(b.chunks_exact(B)) {
+        for (a, (p, q)) in acc.iter_mut().zip(a0.iter().zip(q)) {
+            *a += p.distance(q);
+        }
+        c.copy_from_slice(&acc);
+    }
+}
+
+/// One DP row after the first, `B` blocks per column: per cell
+/// `min(min(diag, up), left) + d(a_i, b_j)` with `min` as `a < b ? a : b` (x86 `minpd`,
+/// which is what the one-pair loop's `min` compiles to), so every lane is bit for bit the
+/// one-pair recurrence. The point distances are computed in the same pass; they are off
+/// the recurrence's critical path.
+#[inline(always)]
+fn next_row<const B: usize>(ai: &[Lanes], b: &[Lanes], prev: &[f64x4], curr: &mut [f64x4]) {
+    let ai: &[Lanes; B] = ai.try_into().expect("B blocks");
+    let mut left = [f64x4::ZERO; B];
+    let mut diag = [f64x4::ZERO; B];
+    for (j, ((c, up), q)) in curr
+        .chunks_exact_mut(B)
+        .zip(prev.chunks_exact(B))
+        .zip(b.chunks_exact(B))
+        .enumerate()
+    {
+        for k in 0..B {
+            let d = ai[k].distance(&q[k]);
+            let v = if j == 0 {
+                up[k] + d
+            } else {
+                diag[k].fast_min(up[k]).fast_min(left[k]) + d
+            };
+            diag[k] = up[k];
+            left[k] = v;
+            c[k] = v;
+        }
+    }
+}
+
+/// The DP over `rows` rows with `B` blocks per column, calling `row_done(i, row)` after
+/// each row.
+#[inline(always)]
+fn lanes_dp<const B: usize>(
+    a: &[Lanes],
+    b: &[Lanes],
+    rows: usize,
+    prev: &mut Vec<f64x4>,
+    curr: &mut Vec<f64x4>,
+    mut row_done: impl FnMut(usize, &[f64x4]),
+) {
+    first_row::<B>(&a[..B], b, prev);
+    row_done(0, prev);
+    for i in 1..rows {
+        next_row::<B>(&a[i * B..(i + 1) * B], b, prev, curr);
+        std::mem::swap(prev, curr);
+        row_done(i, prev);
+    }
+}
+
+/// DTW distances of `out.len()` pairs at once, one pair per lane: pair l is lane l of the
+/// first `a_len[l]` points of `a` against lane l of the first `b_len[l]` points of `b`
+/// (paths point-major, `blocks_for(out.len())` [`Lanes`] per point; points past a lane's
+/// length are ignored). Each `out[l]` is bit for bit [`dtw_distance`] of that pair: the
+/// same operations per cell in the same order, only run for all lanes side by side as
+/// vector instructions, which is what makes SPD's per-goal DTWs cheap.
+///
+/// # Panics
+///
+/// If `a_len`/`b_len` are shorter than `out`, a length exceeds its path, or there are more
+/// than [`MAX_LANE_PAIRS`] pairs (caller bugs).
+pub fn dtw_distance_lanes(
+    a: &[Lanes],
+    a_len: &[usize],
+    b: &[Lanes],
+    b_len: &[usize],
+    scratch: &mut DtwLanesScratch,
+    out: &mut [f64],
+) {
+    let lanes = out.len();
+    let (a_len, b_len) = (&a_len[..lanes], &b_len[..lanes]);
+    let blocks = blocks_for(lanes);
+    assert!(
+        blocks <= MAX_LANE_BLOCKS,
+        "{lanes} pairs, at most {MAX_LANE_PAIRS}"
+    );
+    let rows = a_len.iter().copied().max().unwrap_or(0);
+    let cols = b_len.iter().copied().max().unwrap_or(0);
+    assert!(a.len() >= rows * blocks && b.len() >= cols * blocks);
+    for (o, (&n, &m)) in out.iter_mut().zip(a_len.iter().zip(b_len)) {
+        *o = if n == m { 0.0 } else { f64::INFINITY };
+    }
+    if rows == 0 || cols == 0 {
+        return;
+    }
+    let DtwLanesScratch {
+        prev,
+        curr,
+        poisoned,
+    } = scratch;
+    let width = cols * blocks;
+    prev.resize(width, f64x4::ZERO);
+    curr.resize(width, f64x4::ZERO);
+    poisoned.clear();
+    poisoned.resize(lanes, false);
+    let b = &b[..width];
+    // Per lane after each row: the last cell of its row, NaN-checked as `dtw_distance`
+    // does (the first row's sum must be finite), and its result after its last row.
+    let row_done = |i: usize, row: &[f64x4]| {
+        for (l, ((o, p), (&n, &m))) in out
+            .iter_mut()
+            .zip(poisoned.iter_mut())
+            .zip(a_len.iter().zip(b_len))
+            .enumerate()
+        {
+            if i >= n || m == 0 {
+                continue;
+            }
+            let v = row[(m - 1) * blocks + l / LANES].as_array_ref()[l % LANES];
+            *p |= if i == 0 { !v.is_finite() } else { v.is_nan() };
+            if i == n - 1 {
+                *o = if *p { f64::NAN } else { v };
+            }
+        }
+    };
+    // Monomorphised per block count (MAX_GOALS = 16 is 4 blocks) so the lane loops unroll.
+    match blocks {
+        1 => lanes_dp::<1>(a, b, rows, prev, curr, row_done),
+        2 => lanes_dp::<2>(a, b, rows, prev, curr, row_done),
+        3 => lanes_dp::<3>(a, b, rows, prev, curr, row_done),
+        _ => lanes_dp::<4>(a, b, rows, prev, curr, row_done),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -187,6 +352,56 @@ mod tests {
         let mut bad = path(5, 0.1);
         bad[2] = DVec3::splat(f64::NAN);
         assert!(dtw_distance(&bad, &path(5, 0.1), &mut rows).is_nan());
+    }
+
+    #[test]
+    fn lanes_equal_the_single_pair_distance_bit_for_bit() {
+        let path = |n: usize, f: f64, phase: f64| -> Vec<DVec3> {
+            (0..n)
+                .map(|i| {
+                    let t = i as f64 * f + phase;
+                    DVec3::new(t, (3.0 * t).sin(), 0.2 * t * t)
+                })
+                .collect()
+        };
+        // Ragged lengths, an empty pair, a NaN point and an infinite one, over two blocks.
+        let a_len = [5, 30, 1, 0, 12, 7, 30];
+        let b_len = [9, 30, 4, 0, 1, 30, 17];
+        let lanes = a_len.len();
+        let blocks = blocks_for(lanes);
+        let mut a = vec![Lanes::default(); 30 * blocks];
+        let mut b = vec![Lanes::default(); 30 * blocks];
+        let mut pairs = Vec::new();
+        for l in 0..lanes {
+            let mut pa = path(30, 0.07, l as f64 * 0.3);
+            let pb = path(30, 0.05, l as f64 * 0.1);
+            if l == 4 {
+                pa[3] = DVec3::splat(f64::NAN);
+            }
+            if l == 5 {
+                pa[2] = DVec3::new(f64::INFINITY, 0.0, 0.0);
+            }
+            for j in 0..30 {
+                a[j * blocks + l / LANES].set(l % LANES, pa[j]);
+                b[j * blocks + l / LANES].set(l % LANES, pb[j]);
+            }
+            pairs.push((pa, pb));
+        }
+        let mut out = vec![0.0; lanes];
+        let mut s = DtwLanesScratch::default();
+        dtw_distance_lanes(&a, &a_len, &b, &b_len, &mut s, &mut out);
+        let mut rows = DtwScratch::default();
+        for l in 0..lanes {
+            let (pa, pb) = &pairs[l];
+            let one = dtw_distance(&pa[..a_len[l]], &pb[..b_len[l]], &mut rows);
+            assert_eq!(
+                out[l].to_bits(),
+                one.to_bits(),
+                "lane {l}: {} vs {one}",
+                out[l]
+            );
+        }
+        assert!(out[4].is_nan());
     }
 
     fn line(n: usize, step: f64, offset: f64) -> Vec<DVec3> {
