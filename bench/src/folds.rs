@@ -54,8 +54,10 @@ mod tests {
 
     #[test]
     fn an_inadmissible_candidate_is_never_chosen() {
+        // Candidate 0 fails on shape 0: fold 1 (tuned on shape 0) must take candidate 1,
+        // fold 0 (tuned on shape 1 only) may take candidate 0.
         let score = vec![vec![f64::NAN, 0.0], vec![5.0, 5.0]];
-        assert_eq!(choose_per_fold(&score, 2, 2), vec![Some(1), Some(1)]);
+        assert_eq!(choose_per_fold(&score, 2, 2), vec![Some(0), Some(1)]);
         let none = vec![vec![f64::INFINITY, f64::NAN]];
         assert_eq!(choose_per_fold(&none, 2, 2), vec![None, None]);
     }
