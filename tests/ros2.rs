@@ -123,7 +123,10 @@ fn ros_poses_are_answered_with_stamped_commands_intent_markers_and_diagnostics()
     assert_eq!(v["angular_zero"], true, "{v}");
     assert_eq!(v["frames"], serde_json::json!(["world"]), "{v}");
     // The posterior in its documented layout, naming the goal the hand heads for.
-    assert!(u(&v, "intents") >= 990, "{v}");
+    // One per intent infer sent: after an overrun infer answers the newest pose only (the
+    // skipped ones get none, and blend passes the user through), so under load fewer than
+    // the poses; 90 % leaves room for that on a loaded 2-core machine.
+    assert!(u(&v, "intents") >= 900, "{v}");
     assert_eq!(v["intent_layout_ok"], true, "{v}");
     assert_eq!(v["last_best"], v["target"], "{v}");
     // The markers show the goal the intent of the same pose names, at the goals' places.
@@ -409,12 +412,13 @@ fn a_velocity_device_drives_a_virtual_hand_inside_its_box() {
     let first = v["hand_first"].as_array().expect("hand markers");
     let last = v["hand_last"].as_array().expect("hand markers");
     let x = |a: &Vec<serde_json::Value>, k: usize| a[k].as_f64().unwrap_or(f64::NAN);
-    // The hand moved along +x only, by 0.1 m/s × the span of the twists' stamps (the
-    // bridge integrates by stamps, not by arrival). Tolerance 1 cm = 100 ms at 0.1 m/s: the
-    // last marker (at most 30 Hz) may lag the last twist by 33 ms. Never outside the box.
-    let dx = x(last, 0) - x(first, 0);
-    let span = v["twist_span_s"].as_f64().unwrap_or(0.0);
-    assert!((dx - 0.1 * span).abs() < 0.01, "dx {dx} over {span} s: {v}");
+    // The hand moved along +x only, to where the documented integration of the twists'
+    // stamps puts it (by stamps, at most 100 ms a step, home after 1 s of silence; the peer
+    // computes it from what it sent). Tolerance 1 cm = 100 ms at 0.1 m/s: the last marker
+    // (at most 30 Hz) may lag the last twist. Never outside the box.
+    let expected = v["expected_x"].as_f64().unwrap_or(f64::NAN);
+    assert!(x(first, 0).abs() < 0.01, "{v}");
+    assert!((x(last, 0) - expected).abs() < 0.01, "{v}");
     assert!(x(last, 0) <= 1.0, "{v}");
     assert!((x(last, 1) - x(first, 1)).abs() < 1e-9, "{v}");
     assert!((x(last, 2) - 0.3).abs() < 1e-9, "{v}");

@@ -391,6 +391,19 @@ def run(args):
     return 0
 
 
+def expected_x(stamps, v=0.1, home=0.0, lo=-1.0, hi=1.0, max_step=0.1, reset=1.0):
+    """The virtual hand's x as the bridge documents it: integrated by the stamps' spacing,
+    at most max_step s per step, back home after more than reset s of silence, in the box."""
+    x = home
+    for a, b in zip(stamps, stamps[1:]):
+        gap = seconds(b) - seconds(a)
+        if gap > reset:
+            x = home
+        else:
+            x = min(max(x + v * min(max(gap, 0.0), max_step), lo), hi)
+    return x
+
+
 def twist(args):
     """A velocity device: TwistStamped at --rate towards goal TARGET at 0.1 m/s from the
     virtual hand's home; reports the commands and the hand the markers show."""
@@ -428,7 +441,7 @@ def twist(args):
         "twists_sent": len(stamps),
         "hand_first": hands[0] if hands else None,
         "hand_last": hands[-1] if hands else None,
-        "twist_span_s": seconds(stamps[-1]) - seconds(stamps[0]) if stamps else 0.0,
+        "expected_x": expected_x(stamps),
     })
     print(json.dumps(out))
     return 0

@@ -61,6 +61,8 @@ pub struct Ros2Stage {
     goals: Option<GoalSet>,
     hand: [f64; 3],
     intent: Option<Intent>,
+    /// The newest command: (seq, α, source stamp), for an intent that arrives after it.
+    last_command: Option<(u64, f64, Time)>,
     /// The newest forwarded pose without its command yet: (seq, when forwarded).
     pending: Option<(u64, u64)>,
     window: Window,
@@ -97,6 +99,7 @@ impl Ros2Stage {
             goals: None,
             hand: [0.0; 3],
             intent: None,
+            last_command: None,
             pending: None,
             window: Window::new(infer_budget, budgets.end_to_end),
             next_diag_ns: 0,
@@ -164,6 +167,17 @@ impl Ros2Stage {
         self.window = self.window.next();
     }
 
+    fn publish_intent(&mut self, i: &Intent, alpha: f64, stamp: Time, ctx: &mut Ctx) {
+        let m = convert::intent_array(i, alpha, stamp);
+        if let Err(e) = self.out.intent.publish(m) {
+            ctx.note(
+                IssueKind::Other,
+                "Float64MultiArray",
+                &format!("not sent: {e:?}"),
+            );
+        }
+    }
+
     fn on_command(&mut self, c: &Command, ctx: &mut Ctx) {
         let Some((stamp, forwarded_ns)) = self.echoed(c.seq) else {
             let detail = format!(
@@ -198,18 +212,9 @@ impl Ros2Stage {
         if c.flags & command_flags::ASSISTED != 0 {
             ctx.report.assisted += 1;
         }
+        self.last_command = Some((c.seq, c.alpha, stamp));
         if let Some(i) = self.intent.filter(|i| i.seq == c.seq) {
-            if let Err(e) = self
-                .out
-                .intent
-                .publish(convert::intent_array(&i, c.alpha, stamp))
-            {
-                ctx.note(
-                    IssueKind::Other,
-                    "Float64MultiArray",
-                    &format!("not sent: {e:?}"),
-                );
-            }
+            self.publish_intent(&i, c.alpha, stamp, ctx);
         }
         if ctx.now_ns >= self.next_marker_ns {
             if let Some(goals) = &self.goals {
@@ -285,6 +290,13 @@ impl Stage for Ros2Stage {
                     .infer
                     .record(i.sent_ns.saturating_sub(i.stamp_ns));
                 self.intent = Some(*i);
+                // Its command went out first (blend did not wait for it): publish it now,
+                // with that command's α.
+                if let Some((seq, alpha, stamp)) = self.last_command {
+                    if seq == i.seq {
+                        self.publish_intent(i, alpha, stamp, ctx);
+                    }
+                }
             }
             (COMMAND, Msg::Command(c)) => self.on_command(c, ctx),
             _ => {}
