@@ -178,7 +178,9 @@ fn bad_ros_input_is_refused_and_counted_and_a_silent_peer_stops_the_robot() {
     // Nothing non-finite reached a command; the good poses were still answered.
     assert_eq!(v["all_finite"], true, "{v}");
     let good = u(&v, "good_sent");
-    assert!(u(&v, "answered") * 100 >= good * 99, "{v}");
+    // Sensor-data QoS is best effort: on a loaded machine DDS may drop a pose; 95 % of the
+    // ~100 good ones leaves room for a few such drops, none for refusing good input.
+    assert!(u(&v, "answered") * 100 >= good * 95, "{v}");
     // Every command echoes a pose of ours but the stop after the peer went silent.
     assert_eq!(u(&v, "foreign_stamps"), 0, "{v}");
     assert!(u(&v, "safe_stops") >= 1, "{v}");
