@@ -24,6 +24,10 @@
 //! `process` step, would add up to a polling period to every pose. The outputs to ROS are the
 //! stage's own writers, since none of them is one of the pipeline's five messages.
 //!
+//! A module of its own beside `services/` (where ARCHITECTURE.md puts the bridges' stages):
+//! the bridge brings a transport, message types and a recorder besides its stage, and all of
+//! it compiles only with the feature, so it is kept together behind one `cfg`.
+//!
 //! Files: [`msgs`] (the ROS types, Jazzy layouts), [`time`] (ROS time ↔ CLOCK_MONOTONIC),
 //! [`convert`] (messages ↔ contract, and the refusals), [`markers`], [`diagnostics`] (pure
 //! builders), [`node`] (the DDS node, QoS), [`transport`], [`stage`], [`pipeline`]
