@@ -338,8 +338,8 @@ impl Device {
         let g = GOALS[target];
         let d: Vec<f64> = (0..3).map(|i| g[i] - self.position[i]).collect();
         let n = d.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-9);
-        for i in 0..3 {
-            self.position[i] += SPEED * dt * d[i] / n;
+        for (p, di) in self.position.iter_mut().zip(&d) {
+            *p += SPEED * dt * di / n;
         }
         self.last_ns = now;
         self.poses.send(HandPose {

@@ -10,6 +10,9 @@ use std::time::Duration;
 use crate::runtime::message::Msg;
 
 /// One sample as it arrived: decoded, or why it could not be.
+// The goal set makes the variants unequal (~0.5 KiB): boxing it would allocate per sample in
+// Zenoh's callback, and the queue is reserved once.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Arrival {
     Msg {
