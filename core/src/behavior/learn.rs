@@ -158,20 +158,15 @@ pub fn learn_tuned(
     opts.check()?;
     tuning.check()?;
     let started = Instant::now();
-    let prepared = preprocess(demos, &opts.preprocessing)?;
-    let d = prepared.dim;
-    let (xs, vs) = flatten(&prepared);
-    let n = xs.len() / d;
-    let rms = |v: &[f64]| (v.iter().map(|a| a * a).sum::<f64>() / v.len().max(1) as f64).sqrt();
-    let (sx, sv) = (rms(&xs), rms(&vs));
-    if !(sx > 0.0 && sv > 0.0) {
-        return Err(BehaviorError::Learning {
-            reason: "the demonstrations do not move (all positions or all velocities are zero)"
-                .into(),
-        });
-    }
-    let x: Vec<f64> = xs.iter().map(|a| a / sx).collect();
-    let v: Vec<f64> = vs.iter().map(|a| a / sv).collect();
+    let ScaledSamples {
+        prepared,
+        d,
+        n,
+        x,
+        v,
+        sx,
+        sv,
+    } = scaled_samples(demos, opts)?;
     let joint: Vec<f64> = (0..n)
         .flat_map(|i| {
             x[i * d..(i + 1) * d]
@@ -380,6 +375,50 @@ pub(super) fn stop_name(s: StopReason) -> &'static str {
 }
 
 /// Positions and velocities of all samples, stride d.
+/// The demonstrations preprocessed and flattened, positions and velocities each divided by
+/// their RMS so that either learner fits numbers of order one; the learners multiply the
+/// scales back into the parameters they learn.
+pub(super) struct ScaledSamples {
+    pub prepared: DemoSet,
+    pub d: usize,
+    /// Samples (points) over all demonstrations.
+    pub n: usize,
+    pub x: Vec<f64>,
+    pub v: Vec<f64>,
+    pub sx: f64,
+    pub sv: f64,
+}
+
+/// Preprocesses and scales `demos` for a learner; refuses demonstrations that do not move.
+pub(super) fn scaled_samples(
+    demos: &DemoSet,
+    opts: &LearnOptions,
+) -> Result<ScaledSamples, BehaviorError> {
+    let prepared = preprocess(demos, &opts.preprocessing)?;
+    let d = prepared.dim;
+    let (xs, vs) = flatten(&prepared);
+    let n = xs.len() / d;
+    let rms = |v: &[f64]| (v.iter().map(|a| a * a).sum::<f64>() / v.len().max(1) as f64).sqrt();
+    let (sx, sv) = (rms(&xs), rms(&vs));
+    if !(sx > 0.0 && sv > 0.0) {
+        return Err(BehaviorError::Learning {
+            reason: "the demonstrations do not move (all positions or all velocities are zero)"
+                .into(),
+        });
+    }
+    let x = xs.iter().map(|a| a / sx).collect();
+    let v = vs.iter().map(|a| a / sv).collect();
+    Ok(ScaledSamples {
+        prepared,
+        d,
+        n,
+        x,
+        v,
+        sx,
+        sv,
+    })
+}
+
 pub(super) fn flatten(set: &DemoSet) -> (Vec<f64>, Vec<f64>) {
     let d = set.dim;
     let mut xs = Vec::with_capacity(set.samples() * d);

@@ -33,14 +33,13 @@ use serde::{Deserialize, Serialize};
 use super::gmm::{self, EmOptions, Gmm};
 use super::lbfgs::{self, LbfgsOptions};
 use super::learn::{
-    flatten, renormalised, speed_weights, stop_name, too_many, ComponentChoice, LearnOptions,
-    LearnProgress, LearnStage,
+    renormalised, scaled_samples, speed_weights, stop_name, too_many, ComponentChoice,
+    LearnOptions, LearnProgress, LearnStage, ScaledSamples,
 };
 use super::linalg;
 use super::metrics;
 use super::model_file::{Learner, Model, TrainingReport};
 use super::params::{Component, SedsParams};
-use super::preprocess::preprocess;
 use super::{BehaviorError, LearnConfigError};
 
 /// The LPV-DS learner's settings. The defaults are the setting that leave-shapes-out
@@ -142,20 +141,15 @@ pub fn learn_lpv(
     opts.check()?;
     tuning.check()?;
     let started = Instant::now();
-    let prepared = preprocess(demos, &opts.preprocessing)?;
-    let d = prepared.dim;
-    let (xs, vs) = flatten(&prepared);
-    let n = xs.len() / d;
-    let rms = |v: &[f64]| (v.iter().map(|a| a * a).sum::<f64>() / v.len().max(1) as f64).sqrt();
-    let (sx, sv) = (rms(&xs), rms(&vs));
-    if !(sx > 0.0 && sv > 0.0) {
-        return Err(BehaviorError::Learning {
-            reason: "the demonstrations do not move (all positions or all velocities are zero)"
-                .into(),
-        });
-    }
-    let x: Vec<f64> = xs.iter().map(|a| a / sx).collect();
-    let v: Vec<f64> = vs.iter().map(|a| a / sv).collect();
+    let ScaledSamples {
+        prepared,
+        d,
+        n,
+        x,
+        v,
+        sx,
+        sv,
+    } = scaled_samples(demos, opts)?;
     let gmm = choose_gmm(&x, &v, d, opts, tuning, progress)?;
     let (g, bic) = gmm;
     let k = g.priors.len();
@@ -685,6 +679,8 @@ fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::behavior::learn::flatten;
+    use crate::behavior::preprocess::preprocess;
     use crate::behavior::{DemoSet, Demonstration};
     use glam::DVec3;
 
