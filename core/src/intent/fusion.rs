@@ -108,22 +108,9 @@ impl GoalPredictor for Fusion {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::behavior::{Component, SedsParams};
     use crate::intent::posterior::max_entropy;
+    use crate::intent::sdd::tests::radial;
     use crate::intent::Observation;
-
-    fn radial() -> Arc<Gmr> {
-        let p = SedsParams {
-            dim: 3,
-            components: vec![Component {
-                prior: 1.0,
-                mu_x: vec![0.0; 3],
-                sigma_x: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-                a: vec![-1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0],
-            }],
-        };
-        Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")))
-    }
 
     #[test]
     fn the_fused_posterior_is_the_normalised_product_of_both() {

@@ -123,7 +123,7 @@ impl GoalPredictor for Sdd {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::behavior::{Component, SedsParams};
 
