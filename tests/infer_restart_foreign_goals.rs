@@ -133,10 +133,13 @@ fn a_restarted_infer_recovers_the_goal_set_of_a_writer_that_sent_it_once() {
         n_later > 400,
         "only {n_later} commands more than 1 s after the restart"
     );
-    // Margin: 2 points over the baseline, for a late intent now and then on a loaded host; a
-    // goal set that never reached the restarted infer would flag every command (100 %).
+    // A goal set that never reached the restarted infer flags every command (100 %). Late
+    // intents on a loaded host flag some anyway, in bursts: with four builds beside the test
+    // on 2 cores, 7-12 % of the commands more than 1 s after the restart were flagged while
+    // the 1.5 s baseline before the kill happened to see none. The margin, 25 points over
+    // the baseline, keeps the test far from both.
     assert!(
-        rate(stale_later, n_later) <= rate(stale_before, before.len()) + 0.02,
+        rate(stale_later, n_later) <= rate(stale_before, before.len()) + 0.25,
         "commands still intent-stale more than 1 s after the restart: {stale_later}/{n_later} against {stale_before}/{} before",
         before.len()
     );

@@ -1,5 +1,5 @@
-//! Shared pieces of the benchmarks: the synthetic model the f̂ timings use, writing a
-//! generated section into BENCHMARKS.md, and the machinery of the transport comparison
+//! Shared pieces of the benchmarks: the synthetic model the f̂ timings use,
+//! the report that generates BENCHMARKS.md, and the machinery of the transport comparison
 //! (framing, sockets, the socket services, the floors and the bare chain, per-service CPU of the iceoryx2 run).
 
 pub mod chain;
@@ -12,11 +12,12 @@ pub mod gmr_params;
 pub mod iox_run;
 pub mod net;
 pub mod predictor_timing;
+pub mod report;
 pub mod scaling_plot;
-pub mod section;
 pub mod socket_run;
 pub mod socket_services;
 pub mod socket_transport;
+pub mod stamp;
 pub mod stats;
 
 /// Runs this process as a worker if its arguments say so (a socket service, a pong, or the

@@ -145,14 +145,20 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
     } else {
         print!("{}", report.table());
         println!();
-        for c in report.checks() {
-            println!(
-                "{:<17} {:<40} {:>8.3}  {}",
-                c.scene,
-                c.claim,
-                c.value,
-                if c.met { "met" } else { "NOT met" }
-            );
+        // One line per scene and predictor: its claims, each with the measured value.
+        let checks = report.checks();
+        let mut lines: Vec<(String, String, Vec<String>)> = Vec::new();
+        for c in &checks {
+            let (who, claim) = c.claim.split_once(": ").unwrap_or(("", c.claim.as_str()));
+            let verdict = if c.met { "met" } else { "NOT met" };
+            let item = format!("{claim}: {:.3} {verdict}", c.value);
+            match lines.last_mut() {
+                Some((scene, w, items)) if *scene == c.scene && w == who => items.push(item),
+                _ => lines.push((c.scene.clone(), who.to_string(), vec![item])),
+            }
+        }
+        for (scene, who, items) in lines {
+            println!("{scene:<17} {who:<4} {}", items.join("; "));
         }
     }
     eprintln!(

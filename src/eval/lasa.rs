@@ -29,7 +29,7 @@ pub struct LasaOptions {
     pub rate_hz: f64,
     /// Largest K for BIC.
     pub max_components: usize,
-    /// Only shapes whose name contains this.
+    /// Only shapes whose name contains one of these (comma-separated).
     pub only: Option<String>,
     /// Write each case's figures (scene and posteriors) into this directory.
     pub plot_dir: Option<PathBuf>,
@@ -219,7 +219,7 @@ pub fn run(dir: &Path, opts: &LasaOptions) -> Result<LasaReport, EvalError> {
         if opts
             .only
             .as_ref()
-            .is_some_and(|o| !shape.contains(o.as_str()))
+            .is_some_and(|o| !o.split(',').any(|p| shape.contains(p)))
         {
             continue;
         }

@@ -4,3 +4,4 @@
 
 pub mod fault_proxy;
 pub mod inject;
+pub mod pipeline_lock;

@@ -46,57 +46,23 @@ pub fn unique_prefix(name: &str) -> String {
     )
 }
 
-/// Holds the machine-wide pipeline lock: an exclusive `flock` on a file in the system temp
-/// dir. Each guard opens the file itself, so the lock excludes other threads of this test
-/// binary as well as other processes; it is released when the last holder on this thread
-/// drops (see [`pipeline_lock`]).
-pub struct PipelineLock {
-    _file: std::fs::File,
-}
-
-/// The lock file every test binary of every checkout on the machine shares.
-pub fn pipeline_lock_path() -> PathBuf {
-    std::env::temp_dir().join("shared-intent-test-pipelines.lock")
-}
+pub use shared_intent_testkit::pipeline_lock::{pipeline_lock_path, PipelineLock};
 
 thread_local! {
     static HELD: std::cell::RefCell<std::sync::Weak<PipelineLock>> =
         const { std::cell::RefCell::new(std::sync::Weak::new()) };
 }
 
-/// Waits until no other test runs a pipeline, then holds the lock until the returned guard
-/// (and every other guard this thread took meanwhile) is dropped. Re-entrant on one thread:
-/// a test holding it can start any number of [`Proc`]s.
+/// Waits until no other test (or benchmark) runs a pipeline, then holds the machine-wide
+/// lock until the returned guard (and every other guard this thread took meanwhile) is
+/// dropped. Re-entrant on one thread: a test holding it can start any number of [`Proc`]s.
 pub fn pipeline_lock() -> std::sync::Arc<PipelineLock> {
-    use std::os::fd::AsRawFd;
     if let Some(held) = HELD.with(|h| h.borrow().upgrade()) {
         return held;
     }
-    let path = pipeline_lock_path();
-    let file = std::fs::OpenOptions::new()
-        .read(true)
-        .write(true)
-        .create(true)
-        .truncate(false)
-        .open(&path)
-        .or_else(|_| std::fs::File::open(&path))
-        .unwrap_or_else(|e| panic!("cannot open the pipeline lock {}: {e}", path.display()));
-    // Anyone may take the lock, whoever created the file.
-    let _ = std::fs::set_permissions(&path, std::os::unix::fs::PermissionsExt::from_mode(0o666));
-    loop {
-        // SAFETY: flock on a descriptor we own.
-        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX) } == 0 {
-            break;
-        }
-        let e = std::io::Error::last_os_error();
-        assert_eq!(
-            e.kind(),
-            std::io::ErrorKind::Interrupted,
-            "flock {}: {e}",
-            path.display()
-        );
-    }
-    let lock = std::sync::Arc::new(PipelineLock { _file: file });
+    let lock = std::sync::Arc::new(
+        PipelineLock::acquire().unwrap_or_else(|e| panic!("the pipeline lock: {e}")),
+    );
     HELD.with(|h| *h.borrow_mut() = std::sync::Arc::downgrade(&lock));
     lock
 }

@@ -632,7 +632,6 @@ fn main() -> anyhow::Result<()> {
     let scratch = std::env::temp_dir().join(format!("si-bench-bridge-{}", std::process::id()));
     let steal0 = steal_ticks();
     let load0 = load_average();
-    let started = std::time::SystemTime::now();
     let mut lat_rows = Vec::new();
     for (i, &rate) in args.rates.iter().enumerate() {
         let (a_to_b, round_trip, poses, executed, returned) =
@@ -662,12 +661,12 @@ fn main() -> anyhow::Result<()> {
     let load1 = load_average();
     let _ = std::fs::remove_dir_all(&scratch);
 
-    let secs = started
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    println!("bridge benchmark, started at unix time {secs}; steal {}; load average before {:?}, after {:?}",
-        steal.map_or("unknown".into(), |s| format!("{s:.1} %")), load0, load1);
-    println!();
+    println!(
+        "Steal {} over the run; load average {} → {}.\n",
+        steal.map_or("unknown".into(), |s| format!("{s:.1} %")),
+        load0.map_or("unknown".into(), |l| format!("{:.2}", l[0])),
+        load1.map_or("unknown".into(), |l| format!("{:.2}", l[0]))
+    );
     println!("| rate | poses | pose A → command B p50 / p99 µs | A → B → A p50 / p99 µs | bare Zenoh round trip p50 / p99 µs | A → B → A ÷ bare (p50) | executed on B | back on A |");
     println!("| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
     for r in &lat_rows {

@@ -1,10 +1,10 @@
 //! Every fault-injection case against the real infer, blend and actuate services: what each
-//! receiver counted, how many commands reached the arm and the fastest one. Writes the
-//! markdown table of BENCHMARKS.md (input hardening) (the same runs `tests/hardening_*.rs` make,
+//! receiver counted, how many commands reached the arm and the fastest one, as a markdown
+//! table on stdout (the same runs `tests/hardening_*.rs` make,
 //! with the counts shown instead of asserted).
 //!
 //!     cargo build --release --workspace
-//!     target/release/hardening --out hardening.md
+//!     target/release/hardening
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -15,7 +15,6 @@ use clap::Parser;
 use shared_intent::assist::AssistConfig;
 use shared_intent::behavior::{Component, Model, Preprocessing, SedsParams, TrainingReport};
 use shared_intent::runtime::report::ServiceReport;
-use shared_intent_bench::section::write_section;
 use shared_intent_testkit::inject::CASES;
 
 #[derive(Debug, Parser)]
@@ -32,9 +31,6 @@ struct Args {
     /// The shared-intent binary [default: next to this one].
     #[arg(long)]
     exe: Option<PathBuf>,
-    /// Write the markdown here (BENCHMARKS.md: its `hardening` section only).
-    #[arg(long)]
-    out: Option<PathBuf>,
 }
 
 /// Per case: the receiver that must count it, the counter, what the pipeline does, the test.
@@ -352,15 +348,13 @@ fn main() -> anyhow::Result<()> {
     std::fs::create_dir_all(&dir)?;
     let limit = AssistConfig::default().speed_limit;
     let mut body = format!(
-        "## Input hardening\n\n\
-         Each case of `shared-intent inject` against the real `infer`, `blend` and `actuate` \
+        "Each case of `shared-intent-inject` against the real `infer`, `blend` and `actuate` \
          processes over shared memory, {} Hz for {} s, one bad message per 10 poses, the last \
          fifth clean. Columns: the receiver that must count the case and its counter; what \
          each service counted (its report's `issues`); commands the arm executed, those after \
          the last bad message, the fastest (limit {limit} m/s) and the non-finite ones. The \
          test named in the last column asserts the counter, exit 0 of every service, \
          commands after the last bad message, and no command non-finite or above the limit.\n\n\
-         Reproduce: `cargo build --release --workspace && target/release/hardening --out hardening.md`\n\n\
          | case | receiver | counter | what the pipeline did | bad sent | infer counted | blend counted | actuate counted | commands (after last bad) | max \\|u*\\| m/s | non-finite | test |\n\
          | --- | --- | --- | --- | ---: | --- | --- | --- | ---: | ---: | ---: | --- |\n",
         args.rate, args.duration
@@ -391,9 +385,6 @@ fn main() -> anyhow::Result<()> {
         body += &row;
     }
     let _ = std::fs::remove_dir_all(&dir);
-    match &args.out {
-        Some(p) => write_section(p, "hardening", &body)?,
-        None => print!("{body}"),
-    }
+    print!("{body}");
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! Every predictor on models from both learners: the LASA intent benchmark (3 goals, 50 Hz,
 //! test demos 4-6 of each shape, models from demos 0-3) for SEDS and LPV-DS models side by
-//! side, and the paper's scenarios two-bins, collinear and unintended-right (seeds 1-5).
+//! side (the paper's scenarios, whose models SEDS learns, are `intent_study`'s).
 //!
 //! Held out: no predictor has a setting chosen on these figures (the paper's N = 12,
 //! ε = 0.01, SPD horizon 10; the fusion adds none), and the LPV-DS learner runs with its
@@ -11,29 +11,25 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::Parser;
 use shared_intent::behavior::Learner;
-use shared_intent::eval::evaluate::{evaluate, EvalOptions};
+use shared_intent::eval::evaluate::EvalOptions;
 use shared_intent::eval::lasa::{self, LasaOptions, LasaReport};
-use shared_intent::eval::scenario::{build_scenario, ScenarioOptions};
 use shared_intent::intent::Method;
 use shared_intent_bench::cpu;
 
 #[derive(Debug, Parser)]
-#[command(
-    about = "Every predictor on SEDS and LPV-DS models: LASA intent and the paper's scenarios"
-)]
+#[command(about = "Every predictor on SEDS and LPV-DS models: the LASA intent benchmark")]
 struct Args {
     /// Directory of LASA CSV files; default: the first `shared/datasets/lasa` above the repository.
     #[arg(long)]
     lasa: Option<PathBuf>,
-    /// Seeds of the simulated user in the scenarios (1..=seeds).
-    #[arg(long, default_value_t = 5)]
-    seeds: u64,
+    /// Only shapes whose name contains one of these (comma-separated; the quick run uses a few).
+    #[arg(long)]
+    only: Option<String>,
     /// Largest K for BIC in the LASA models (as the existing intent benchmark).
     #[arg(long, default_value_t = 10)]
     k_max: usize,
@@ -84,6 +80,7 @@ fn main() -> anyhow::Result<()> {
             },
             max_components: args.k_max,
             learner,
+            only: args.only.clone(),
             ..Default::default()
         };
         let rep = lasa::run(&dir, &opts)
@@ -91,7 +88,7 @@ fn main() -> anyhow::Result<()> {
         eprintln!("LASA with {} models done", learner.name());
         reports.push((learner, rep));
     }
-    writeln!(md, "LASA intent benchmark: 17 single-pattern shapes, models from demos 0-3 (every 2nd sample, K by BIC ≤ {}), 3 test cases per shape (demos 4-6 at 50 Hz) among 3 goals; accuracy = share of samples from the N-th on whose most probable goal is the true one.\n", args.k_max)?;
+    writeln!(md, "LASA intent benchmark: {} single-pattern shapes, models from demos 0-3 (every 2nd sample, K by BIC ≤ {}), 3 test cases per shape (demos 4-6 at 50 Hz) among 3 goals; accuracy = share of samples from the N-th on whose most probable goal is the true one.\n", reports[0].1.shapes.len(), args.k_max)?;
     write!(md, "| shape |")?;
     for (learner, _) in &reports {
         for m in METHODS {
@@ -142,62 +139,6 @@ fn main() -> anyhow::Result<()> {
         }
     }
 
-    writeln!(md, "\nThe paper's scenarios (simulated user, model learned by SEDS from its demonstrations, as in the existing study), seeds 1..={}: accuracy mean [min – max] over seeds; two-bins also the censored mean lag after a change of goal (steps).\n", args.seeds)?;
-    writeln!(
-        md,
-        "| scenario | predictor | accuracy | lag (censored mean) |"
-    )?;
-    writeln!(md, "| --- | --- | --- | --- |")?;
-    for name in ["two-bins", "collinear", "unintended-right"] {
-        let mut acc: Vec<Vec<f64>> = vec![Vec::new(); PREDICTORS.len()];
-        let mut lag: Vec<Vec<f64>> = vec![Vec::new(); PREDICTORS.len()];
-        for seed in 1..=args.seeds {
-            let sc = build_scenario(
-                name,
-                &ScenarioOptions {
-                    seed,
-                    ..Default::default()
-                },
-            )?;
-            let opts = EvalOptions {
-                methods: PREDICTORS.to_vec(),
-                ..Default::default()
-            };
-            let e = evaluate(
-                Arc::new(sc.model.gmr().clone()),
-                &sc.goals,
-                &sc.trajectories,
-                &opts,
-            )?;
-            for (i, m) in PREDICTORS.iter().enumerate() {
-                if let Some(r) = e.method(*m) {
-                    acc[i].push(r.accuracy.unwrap_or(0.0));
-                    if let Some(l) = r.lag.mean_censored {
-                        lag[i].push(l);
-                    }
-                }
-            }
-        }
-        for (i, m) in PREDICTORS.iter().enumerate() {
-            let a = &acc[i];
-            let mean = a.iter().sum::<f64>() / a.len().max(1) as f64;
-            let lo = a.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = a.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let l = &lag[i];
-            writeln!(
-                md,
-                "| {name} | {m} | {} [{} – {}] | {} |",
-                pct(Some(mean)),
-                pct(Some(lo)),
-                pct(Some(hi)),
-                if l.is_empty() {
-                    "–".into()
-                } else {
-                    format!("{:.1}", l.iter().sum::<f64>() / l.len() as f64)
-                }
-            )?;
-        }
-    }
     let steal = cpu::steal_percent(steal_before, cpu::steal_ticks());
     writeln!(
         md,

@@ -1,55 +1,30 @@
-//! Regenerates the intent-inference section of BENCHMARKS.md (between its markers) in one
-//! command: the paper's scenarios over several seeds, the memory-based cost that gives the
-//! collinear bias, the window length sweep, the LASA real-motion benchmark and the step times
-//! of every predictor with their growth over goals, N and K.
+//! The paper's study of the predictors, as markdown on stdout (the report puts it in
+//! BENCHMARKS.md): the scenarios over several seeds, the memory-based cost that gives the
+//! collinear bias, and the window length sweep. Real motion (LASA) is `intent_learners`'s,
+//! step times are `scaling`'s: each figure has one home.
 //!
-//! cargo run --release -p shared-intent-bench --bin intent_study [-- --out FILE.md]
+//! cargo run --release -p shared-intent-bench --bin intent_study
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::Context;
 use clap::Parser;
-use shared_intent::behavior::Gmr;
 use shared_intent::eval::evaluate::TIE_CONFIDENCE;
-use shared_intent::eval::lasa::{self, LasaOptions};
-use shared_intent::eval::speed::{goal_row, synthetic_params, time_step};
 use shared_intent::eval::{
     build_scenario, evaluate, EvalOptions, Evaluation, ScenarioOptions, Trajectory,
 };
 use shared_intent::intent::{MemoryCost, Method, PredictorConfig};
 
 #[derive(Debug, Parser)]
-#[command(about = "Intent-inference study: scenarios, LASA benchmark, predictor speed")]
+#[command(
+    about = "Intent-inference study: the paper's scenarios, the memory-based cost, the window length"
+)]
 struct Args {
-    /// Where to write the markdown section.
-    #[arg(long, default_value = "BENCHMARKS.md")]
-    out: PathBuf,
     /// Seeds of the simulated user for the scenarios (1..=seeds).
     #[arg(long, default_value_t = 5)]
     seeds: u64,
-    /// Directory of LASA CSV files; default: the first `shared/datasets/lasa` above the repository.
-    #[arg(long)]
-    lasa: Option<PathBuf>,
-    /// Skip the LASA benchmark (it learns 17 models).
-    #[arg(long)]
-    skip_lasa: bool,
-    /// Batches of the speed measurement (each 200 steps).
-    #[arg(long, default_value_t = 40)]
-    batches: usize,
 }
-
-fn find_lasa() -> Option<PathBuf> {
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).parent()?;
-    repo.ancestors()
-        .skip(1)
-        .map(|a| a.join("shared/datasets/lasa"))
-        .find(|p| p.is_dir())
-}
-
-const RUN: &str = "cargo run --release -p shared-intent-bench --bin intent_study";
 
 fn pct(v: Option<f64>) -> String {
     v.map_or_else(|| "–".into(), |x| format!("{:.1} %", 100.0 * x))
@@ -319,204 +294,6 @@ fn window_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> 
     Ok(())
 }
 
-fn lasa_section(md: &mut String, dir: &Path, cfg: &PredictorConfig) -> anyhow::Result<(f64, f64)> {
-    writeln!(
-        md,
-        "### Real human motion: LASA handwriting (N = {})\n",
-        cfg.window
-    )?;
-    let t0 = Instant::now();
-    let opts = LasaOptions {
-        eval: EvalOptions {
-            config: cfg.clone(),
-            ..Default::default()
-        },
-        ..Default::default()
-    };
-    let rep =
-        lasa::run(dir, &opts).with_context(|| format!("LASA benchmark on {}", dir.display()))?;
-    writeln!(
-        md,
-        "{} single-pattern shapes, models learned from demos 0-3 (every 2nd sample, K by BIC ≤ {}, \
-         MSE); {} test cases (demos 4-6 resampled to {} Hz) among 3 goals: the true end, one beside \
-         the path, one along the initial heading; the true goal's id rotates. Window N = {}. \
-         Accuracy = share of samples from the N-th on whose most probable goal is the true one; mean \
-         over cases. ({:.0} s.)\n",
-        rep.shapes.len(),
-        opts.max_components,
-        rep.cases.len(),
-        opts.rate_hz,
-        cfg.window,
-        t0.elapsed().as_secs_f64()
-    )?;
-    writeln!(md, "| shape | K | amnesic | memory | spd | sdd |")?;
-    writeln!(md, "| --- | --- | --- | --- | --- | --- |")?;
-    for (shape, k) in &rep.shapes {
-        let cases: Vec<_> = rep.cases.iter().filter(|c| &c.shape == shape).collect();
-        let mean = |m: Method| {
-            let v: Vec<f64> = cases
-                .iter()
-                .filter_map(|c| c.accuracy.iter().find(|a| a.0 == m).map(|a| a.1))
-                .collect();
-            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
-        };
-        writeln!(
-            md,
-            "| {shape} | {k} | {} | {} | {} | {} |",
-            pct(mean(Method::Amnesic)),
-            pct(mean(Method::Memory)),
-            pct(mean(Method::Spd)),
-            pct(mean(Method::Sdd))
-        )?;
-    }
-    writeln!(
-        md,
-        "| **mean** | | **{}** | **{}** | **{}** | **{}** |\n",
-        pct(rep.mean(Method::Amnesic)),
-        pct(rep.mean(Method::Memory)),
-        pct(rep.mean(Method::Spd)),
-        pct(rep.mean(Method::Sdd))
-    )?;
-    let best = rep
-        .mean(Method::Sdd)
-        .unwrap_or(0.0)
-        .max(rep.mean(Method::Spd).unwrap_or(0.0));
-    let mem = rep.mean(Method::Memory).unwrap_or(0.0);
-    writeln!(
-        md,
-        "Target: best of SDD/SPD ≥ 85 % and ≥ 15 points above memory-based. Measured: best {:.1} %, \
-         memory-based {:.1} %, margin {:.1} points — {}.\n",
-        100.0 * best,
-        100.0 * mem,
-        100.0 * (best - mem),
-        if best >= 0.85 && best - mem >= 0.15 { "met" } else { "**not met**" }
-    )?;
-    Ok((best, mem))
-}
-
-fn speed_section(md: &mut String, batches: usize) -> anyhow::Result<(f64, f64)> {
-    let mut headline = (f64::NAN, f64::NAN);
-    writeln!(md, "### Time per step (release build, this machine)\n")?;
-    writeln!(
-        md,
-        "Median [p99] over {batches} batches of the mean time of 200 consecutive steps along an \
-         approach (the caches work as in use), d = 3, synthetic stable models. Headline: 8 goals, \
-         N = 20, K = 8. Targets: SDD ≤ 10 µs, SPD ≤ 100 µs median. Cross-check with criterion: \
-         `cargo bench -p shared-intent-bench --bench predictors`.\n"
-    )?;
-    let model = |k: usize| -> anyhow::Result<Arc<Gmr>> {
-        Ok(Arc::new(Gmr::new(&synthetic_params(3, k, 7))?))
-    };
-    let cfg_n = |n: usize| PredictorConfig {
-        window: n,
-        ..Default::default()
-    };
-    let t = |m, cfg: &PredictorConfig, gmr: Arc<Gmr>, goals: usize| {
-        let tm = time_step(m, cfg, gmr, &goal_row(goals), batches, 200);
-        (tm.median_ns / 1000.0, tm.p99_ns / 1000.0)
-    };
-    let cell = |(a, b): (f64, f64)| format!("{a:.2} [{b:.2}]");
-    writeln!(md, "| method | 8 goals, N = 20, K = 8 (µs) | target |")?;
-    writeln!(md, "| --- | --- | --- |")?;
-    let gmr8 = model(8)?;
-    for m in Method::ALL {
-        let v = t(m, &cfg_n(20), gmr8.clone(), 8);
-        match m {
-            Method::Spd => headline.0 = v.0,
-            Method::Sdd => headline.1 = v.0,
-            _ => {}
-        }
-        let target = match m {
-            Method::Sdd => format!(
-                "≤ 10 µs: {}",
-                if v.0 <= 10.0 { "met" } else { "**not met**" }
-            ),
-            Method::Spd => format!(
-                "≤ 100 µs: {}",
-                if v.0 <= 100.0 { "met" } else { "**not met**" }
-            ),
-            _ => "–".into(),
-        };
-        writeln!(md, "| {m} | {} | {target} |", cell(v))?;
-    }
-    writeln!(
-        md,
-        "\nGrowth over the number of goals (N = 20, K = 8), µs:\n"
-    )?;
-    let goals = [2, 4, 8, 16];
-    writeln!(
-        md,
-        "| method | {} |",
-        goals.map(|g| format!("{g} goals")).join(" | ")
-    )?;
-    writeln!(md, "| --- |{}", " --- |".repeat(goals.len()))?;
-    for m in Method::ALL {
-        let row: Vec<String> = goals
-            .iter()
-            .map(|&g| cell(t(m, &cfg_n(20), gmr8.clone(), g)))
-            .collect();
-        writeln!(md, "| {m} | {} |", row.join(" | "))?;
-    }
-    writeln!(
-        md,
-        "\nGrowth over the window N (8 goals, K = 8; SPD horizon {}), µs:\n",
-        PredictorConfig::default().spd.horizon
-    )?;
-    let ns = [10, 20, 40, 80];
-    writeln!(
-        md,
-        "| method | {} |",
-        ns.map(|n| format!("N = {n}")).join(" | ")
-    )?;
-    writeln!(md, "| --- |{}", " --- |".repeat(ns.len()))?;
-    for m in [Method::Spd, Method::Sdd] {
-        let row: Vec<String> = ns
-            .iter()
-            .map(|&n| cell(t(m, &cfg_n(n), gmr8.clone(), 8)))
-            .collect();
-        writeln!(md, "| {m} | {} |", row.join(" | "))?;
-    }
-    writeln!(
-        md,
-        "\nGrowth over the components K (8 goals, N = 20), µs:\n"
-    )?;
-    let ks = [1, 2, 4, 8, 16];
-    writeln!(
-        md,
-        "| method | {} |",
-        ks.map(|k| format!("K = {k}")).join(" | ")
-    )?;
-    writeln!(md, "| --- |{}", " --- |".repeat(ks.len()))?;
-    for m in [Method::Spd, Method::Sdd] {
-        let mut row = Vec::new();
-        for &k in &ks {
-            row.push(cell(t(m, &cfg_n(20), model(k)?, 8)));
-        }
-        writeln!(md, "| {m} | {} |", row.join(" | "))?;
-    }
-    writeln!(
-        md,
-        "\nSPD's horizon (points of the predicted continuation; 8 goals, N = 20, K = 8), µs:\n"
-    )?;
-    let hs = [10, 20, 40];
-    writeln!(
-        md,
-        "| horizon | {} |",
-        hs.map(|h| h.to_string()).join(" | ")
-    )?;
-    writeln!(md, "| --- |{}", " --- |".repeat(hs.len()))?;
-    let row: Vec<String> = hs
-        .iter()
-        .map(|&h| {
-            let mut c = cfg_n(20);
-            c.spd.horizon = h;
-            cell(t(Method::Spd, &c, gmr8.clone(), 8))
-        })
-        .collect();
-    writeln!(md, "| spd | {} |\n", row.join(" | "))?;
-    Ok(headline)
-}
-
 fn mark(ok: bool) -> &'static str {
     if ok {
         "met"
@@ -554,13 +331,9 @@ fn summary_of(runs: &[Seeded], m: Method) -> (f64, Option<f64>, Option<f64>) {
     )
 }
 
-fn targets(
-    runs: &[(&'static str, Vec<Seeded>)],
-    lasa: Option<(f64, f64)>,
-    speed: (f64, f64),
-) -> anyhow::Result<String> {
+fn targets(runs: &[(&'static str, Vec<Seeded>)]) -> anyhow::Result<String> {
     let mut md = String::new();
-    writeln!(md, "### Targets of the issue, as measured below\n")?;
+    writeln!(md, "### The paper's claims, as measured below\n")?;
     writeln!(md, "| target | measured | |")?;
     writeln!(md, "| --- | --- | --- |")?;
     let get = |name: &str| runs.iter().find(|r| r.0 == name).map(|r| &r.1[..]);
@@ -601,22 +374,15 @@ fn targets(
                 mark(a(Method::Memory) < 0.5 && a(Method::Spd) >= 0.9 && a(Method::Sdd) >= 0.9))?;
         }
     }
-    if let Some((best, mem)) = lasa {
-        writeln!(md, "| LASA: best of SDD/SPD ≥ 85 %, ≥ 15 points above memory-based (N = 12) | best {:.1} %, memory {:.1} % | {} |",
-            100.0 * best, 100.0 * mem, mark(best >= 0.85 && best - mem >= 0.15))?;
-    }
-    writeln!(md, "| SDD step ≤ 10 µs, SPD step ≤ 100 µs median (8 goals, N = 20, K = 8, d = 3) | sdd {:.2} µs, spd {:.1} µs | {} |\n",
-        speed.1, speed.0, mark(speed.1 <= 10.0 && speed.0 <= 100.0))?;
+    md.push('\n');
     writeln!(
         md,
         "How to read these: the scenario figures are means over seeds of a noisy simulated user \
          whose model is learned anew each time, so single seeds vary (see the per-seed lines; a \
          target met on the mean can miss on one seed). The memory-based lag over the changes it \
          did follow is short only because it follows few of them; the censored mean counts the \
-         rest. On LASA, SPD/SDD are weakest where the learned model is poor far from the \
-         demonstrations (BendedLine, Leaf_1): the goals' relative positions then fall outside the \
-         region the model was learned in. Timings are medians of batch means on a shared 2-core \
-         machine; p99 columns mostly show preemption by other jobs.\n"
+         rest. Real motion (LASA) and step times are in \
+         their own sections.\n"
     )?;
     Ok(md)
 }
@@ -625,62 +391,20 @@ fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let cfg = PredictorConfig::default();
     let mut md = String::new();
-    writeln!(md, "## Intent inference: the paper's study replicated\n")?;
     writeln!(
         md,
-        "Everything below is regenerated by `{RUN}` (release build) and was measured on this \
-         machine (2 cores, shared). The predictors' defaults: N = {}, ε = {}, SPD horizon {}, \
-         memory-based cost squared steps.\n",
+        "The predictors' defaults: N = {}, ε = {}, SPD horizon {}, memory-based cost squared \
+         steps.\n",
         cfg.window, cfg.epsilon, cfg.spd.horizon
     )?;
     let t0 = Instant::now();
-    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    writeln!(
-        md,
-        "Load average when the run started: {} (timings on a loaded machine are pessimistic).\n",
-        load.split_whitespace()
-            .take(3)
-            .collect::<Vec<_>>()
-            .join(" ")
-    )?;
     let head = std::mem::take(&mut md);
     let runs = scenario_section(&mut md, args.seeds, &cfg)?;
     eprintln!("scenarios done ({:.0} s)", t0.elapsed().as_secs_f64());
     memory_cost_section(&mut md, &cfg)?;
     window_section(&mut md, &cfg)?;
     eprintln!("sweeps done ({:.0} s)", t0.elapsed().as_secs_f64());
-    let mut lasa_result = None;
-    if !args.skip_lasa {
-        match args.lasa.clone().or_else(find_lasa) {
-            Some(dir) => {
-                lasa_result = Some(lasa_section(&mut md, &dir, &cfg)?);
-                let long = PredictorConfig {
-                    window: 20,
-                    ..cfg.clone()
-                };
-                lasa_section(&mut md, &dir, &long)?;
-            }
-            None => {
-                // Under CI the shared data sits beside the clone: not finding it is an error,
-                // not a section to leave out.
-                if std::env::var("CI").is_ok_and(|v| !matches!(v.as_str(), "" | "0" | "false")) {
-                    anyhow::bail!(
-                        "no LASA data found (looked for shared/datasets/lasa above the \
-                         repository; pass --lasa DIR or --skip-lasa); CI does not skip it"
-                    );
-                }
-                writeln!(md, "### Real human motion: LASA handwriting\n\nSkipped: no LASA data found (pass --lasa DIR).\n")?;
-                eprintln!("LASA data not found; skipped");
-            }
-        }
-        eprintln!("LASA done ({:.0} s)", t0.elapsed().as_secs_f64());
-    }
-    let speed = speed_section(&mut md, args.batches)?;
-    let md = format!("{head}{}{md}", targets(&runs, lasa_result, speed)?);
-    if let Some(dir) = args.out.parent() {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    shared_intent_bench::section::write_section(&args.out, "intent_study", &md)?;
+    let md = format!("{head}{}{md}", targets(&runs)?);
     print!("{md}");
     Ok(())
 }

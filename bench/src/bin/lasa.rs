@@ -26,7 +26,7 @@ struct Args {
     /// Learning runs per shape (the time reported is the median; figures are from the first run).
     #[arg(long, default_value_t = 3)]
     repeats: usize,
-    /// Only shapes whose name contains this.
+    /// Only shapes whose name contains one of these (comma-separated).
     #[arg(long)]
     only: Option<String>,
     /// Keep every n-th sample.
@@ -148,7 +148,10 @@ fn main() -> anyhow::Result<()> {
         .filter(|p| {
             let name = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
             !name.starts_with("Multi_Models")
-                && args.only.as_deref().is_none_or(|o| name.contains(o))
+                && args
+                    .only
+                    .as_deref()
+                    .is_none_or(|o| o.split(',').any(|p| name.contains(p)))
         })
         .collect();
     shapes.sort_by_key(|p| p.file_stem().map(|s| s.to_ascii_lowercase()));

@@ -54,7 +54,7 @@ struct Args {
     /// Skip SEDS (its learning takes most of the run's time).
     #[arg(long)]
     no_seds: bool,
-    /// Only shapes whose name contains this.
+    /// Only shapes whose name contains one of these (comma-separated).
     #[arg(long)]
     only: Option<String>,
 }
@@ -131,7 +131,10 @@ fn main() -> anyhow::Result<()> {
         .filter(|p| {
             let name = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
             !name.starts_with("Multi_Models")
-                && args.only.as_deref().is_none_or(|o| name.contains(o))
+                && args
+                    .only
+                    .as_deref()
+                    .is_none_or(|o| o.split(',').any(|p| name.contains(p)))
         })
         .collect();
     shapes.sort_by_key(|p| p.file_stem().map(|s| s.to_ascii_lowercase()));
@@ -170,7 +173,7 @@ fn main() -> anyhow::Result<()> {
             }
         }
     }
-    let started = chrono_now();
+    let started = shared_intent_bench::stamp::utc_minute();
     let load_before = cpu::load_average();
     let steal_before = cpu::steal_ticks();
     let opts = options(args.k_max);
@@ -246,19 +249,14 @@ fn main() -> anyhow::Result<()> {
         }
     }
     println!("\nHeld-out figures: each shape with the LPV-DS setting chosen on the other folds; SEDS with its defaults, learned in the same run.\n");
-    println!("| shape | fold | learner | K | train vRMSE | test vRMSE | train ė | test ė | max eig(AᵀP+PA) | converged | learn s (wall) | learn s (CPU) |");
-    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    println!("| shape | fold | K SEDS / LPV | train vRMSE SEDS / LPV | test vRMSE SEDS / LPV | train ė SEDS / LPV | test ė SEDS / LPV | max eig SEDS / LPV | converged SEDS / LPV | learn s CPU SEDS / LPV |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let mut held: Vec<&Scored> = Vec::new();
     for (s, name) in names.iter().enumerate() {
         let f = fold_of(s, args.folds);
-        if let Some(c) = chosen[f] {
-            let r = &results[c][s];
-            held.push(r);
-            print_row(name, f, "lpv", r);
-        }
-        if let Some(r) = seds.get(s) {
-            print_row(name, f, "seds", r);
-        }
+        let lpv = chosen[f].map(|c| &results[c][s]);
+        held.extend(lpv);
+        print_row(name, f, seds.get(s), lpv);
     }
     println!("\n| means over the shapes (held-out for LPV-DS) | train vRMSE | test vRMSE | train ė | test ė | worst max eig | worst converged | learn s median / max (wall) | learn s median / max (CPU) |");
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
@@ -275,7 +273,10 @@ fn main() -> anyhow::Result<()> {
             &all,
         );
     }
-    println!("\nEvery candidate, mean over all 17 shapes (for reading only; the choice above never sees a fold's own shapes):\n");
+    println!(
+        "\nEvery candidate, mean over all {} shapes (for reading only; the choice above never sees a fold's own shapes):\n",
+        names.len()
+    );
     println!("| candidate | train vRMSE | test vRMSE | test ė | worst converged | CV score |");
     println!("| --- | --- | --- | --- | --- | --- |");
     for (c, row) in results.iter().enumerate() {
@@ -302,19 +303,23 @@ fn label(t: &LpvTuning) -> String {
     )
 }
 
-fn print_row(name: &str, fold: usize, learner: &str, r: &Scored) {
+/// One shape, both learners side by side ("–" where a learner has no model: SEDS skipped,
+/// or no LPV-DS candidate admissible on the fold).
+fn print_row(name: &str, fold: usize, seds: Option<&Scored>, lpv: Option<&Scored>) {
+    let pair = |f: &dyn Fn(&Scored) -> String| {
+        let one = |r: Option<&Scored>| r.map_or("–".to_string(), f);
+        format!("{} / {}", one(seds), one(lpv))
+    };
     println!(
-        "| {name} | {fold} | {learner} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3e} | {}/{} | {:.3} | {:.3} |",
-        r.k,
-        r.train.vrmse,
-        r.test.vrmse,
-        r.train.edot,
-        r.test.edot,
-        r.train.max_sym_eig,
-        r.converged,
-        r.starts,
-        r.seconds,
-        r.cpu_seconds
+        "| {name} | {fold} | {} | {} | {} | {} | {} | {} | {} | {} |",
+        pair(&|r| r.k.to_string()),
+        pair(&|r| format!("{:.2}", r.train.vrmse)),
+        pair(&|r| format!("{:.2}", r.test.vrmse)),
+        pair(&|r| format!("{:.3}", r.train.edot)),
+        pair(&|r| format!("{:.3}", r.test.edot)),
+        pair(&|r| format!("{:.1e}", r.train.max_sym_eig)),
+        pair(&|r| format!("{}/{}", r.converged, r.starts)),
+        pair(&|r| format!("{:.2}", r.cpu_seconds)),
     );
 }
 
@@ -346,28 +351,4 @@ fn summary(what: &str, rows: &[&Scored]) {
 
 fn fmt_load(l: Option<[f64; 3]>) -> String {
     l.map_or("unknown".into(), |l| format!("{:.2}", l[0]))
-}
-
-/// UTC wall-clock time of the run, for the record in BENCHMARKS.md (civil date from the
-/// Unix day count, H. Hinnant's `civil_from_days`).
-fn chrono_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year}-{month:02}-{day:02} {:02}:{:02} UTC",
-        rem / 3600,
-        (rem % 3600) / 60
-    )
 }

@@ -1,11 +1,11 @@
 //! Soak: the whole pipeline at 1 kHz for ten minutes. Reports each service's resident memory
 //! after warm-up and at the end, budget misses, lost and reordered messages, and the
 //! end-to-end latency distribution read from the actuator's HDR interval log; draws that
-//! distribution and rewrites the soak section of BENCHMARKS.md.
+//! distribution; prints the markdown on stdout (the report puts it in BENCHMARKS.md).
 //!
 //!     cargo build --release --workspace
 //!     target/release/soak                     # 600 s at 1 kHz, 4 goals
-//!     target/release/soak --duration 60 --out /tmp/soak.md
+//!     target/release/soak --duration 60
 
 use std::path::PathBuf;
 
@@ -15,7 +15,6 @@ use shared_intent::plot::latency::plot_latency;
 use shared_intent::plot::latency_input::{read_latency, StageCurve};
 use shared_intent::services::orchestrate::run_with;
 use shared_intent::services::PipelineConfig;
-use shared_intent_bench::section::write_section;
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -37,9 +36,6 @@ struct Args {
     /// The latency plot.
     #[arg(long, default_value = "docs/img/soak_latency.png")]
     plot: PathBuf,
-    /// BENCHMARKS.md (section `soak` rewritten) or any other file (written whole).
-    #[arg(long, default_value = "BENCHMARKS.md")]
-    out: PathBuf,
 }
 
 /// The latency at the first curve point at or above quantile `q`, µs.
@@ -60,7 +56,6 @@ fn main() -> anyhow::Result<()> {
     cfg.publish.wait_for_readers_s = 20.0;
     let hdr_log = std::env::current_dir()?.join(&args.hdr_log);
     cfg.actuate.hdr_log = Some(hdr_log.clone());
-    let load_before = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     eprintln!(
         "soak: {} poses at {} Hz ({:.0} s) …",
         cfg.publish.poses, args.rate, args.duration
@@ -71,7 +66,6 @@ fn main() -> anyhow::Result<()> {
         &shared_intent::runtime::StopToken::on_signals()?,
     )
     .context("the soak run")?;
-    let load_after = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
 
     let (source, curves) = read_latency(&hdr_log, 1.0).context("reading the HDR log")?;
     let e2e = curves
@@ -89,14 +83,8 @@ fn main() -> anyhow::Result<()> {
     )?;
 
     let mut body = format!(
-        "`target/release/soak --duration {} --rate {} --goals {}` (wait {}, method {}; load average before: {}, after: {})\n\n",
-        args.duration,
-        args.rate,
-        args.goals,
-        s.wait,
-        s.method,
-        load_before.split_whitespace().take(3).collect::<Vec<_>>().join(" "),
-        load_after.split_whitespace().take(3).collect::<Vec<_>>().join(" "),
+        "{} Hz, {} goals, wait {}, method {}.\n\n",
+        args.rate, args.goals, s.wait, s.method
     );
     body += &format!(
         "{:.0} s, {} poses published, {} commands received, lost {}, out of order {}, skipped by infer {}, stale intents {}, safe stops {}, invalid {}; CPU {:.1} s ({:.0} % of one core).\n\n",
@@ -134,7 +122,6 @@ fn main() -> anyhow::Result<()> {
         s.lost,
         if s.lost == 0 { "met" } else { "NOT met" }
     );
-    write_section(&args.out, "soak", &body)?;
     print!("{body}");
     Ok(())
 }

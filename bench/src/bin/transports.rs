@@ -1,4 +1,4 @@
-//! The transport comparison of issue 5: the same four-process pipeline (same messages, same
+//! The transport comparison: the same four-process pipeline (same messages, same
 //! per-pose compute, same rate and duration) over (a) iceoryx2 in each wait mode, (b) Unix
 //! domain sockets and (c) TCP on loopback, beside (d) the floors: bare ping-pongs of one
 //! HandPose over iceoryx2 (busy-polling; event wake-ups) and over a Unix domain socket.
@@ -46,7 +46,7 @@ struct Args {
     #[arg(long, default_value = "sdd")]
     method: String,
     /// iceoryx2 wait modes to run.
-    #[arg(long, value_delimiter = ',', default_value = "event,spin,hybrid")]
+    #[arg(long, value_delimiter = ',', default_value = "auto,event,spin,hybrid")]
     modes: Vec<WaitMode>,
     /// Rounds of all configurations per rate (each round is complete before the next).
     #[arg(long, default_value_t = 1)]
@@ -236,109 +236,139 @@ fn with_steal(f: impl FnOnce() -> anyhow::Result<Row>) -> anyhow::Result<Row> {
     Ok(row)
 }
 
-/// Pipeline / bare chain within one round: p50 and p99 against each chain wait, and the
-/// issue's test for each pipeline: p50 ≤ 0.5 × the chain's best p50, p99 ≤ that chain's p99.
-fn chain_ratios(rows: &[&Row]) -> String {
-    let chains: Vec<&Row> = rows
-        .iter()
-        .copied()
-        .filter(|r| r.config.starts_with("chain"))
-        .collect();
-    if chains.is_empty() {
-        return String::new();
+/// The median of finite values (NaN when there are none).
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.retain(|x| x.is_finite());
+    xs.sort_by(f64::total_cmp);
+    match xs.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => xs[n / 2],
+        n => 0.5 * (xs[n / 2 - 1] + xs[n / 2]),
     }
-    let Some(best) = chains
+}
+
+/// Values per round, ` · `-separated, so repeats stay visible in one cell.
+fn per_round(values: impl Iterator<Item = f64>, digits: usize) -> String {
+    values
+        .map(|v| cell(v, digits))
+        .collect::<Vec<_>>()
+        .join(" · ")
+}
+
+/// The chain wait with the lowest p50 in a round: the like-for-like floor.
+fn best_chain<'a>(round: &[&'a Row]) -> Option<&'a Row> {
+    round
         .iter()
         .copied()
-        .filter(|c| c.latency.count > 0)
+        .filter(|r| r.config.starts_with("chain") && r.latency.count > 0)
         .min_by(|a, b| a.latency.p50.total_cmp(&b.latency.p50))
-    else {
-        return String::new();
-    };
-    let mut s = String::from("| pipeline | steal % |");
-    for c in &chains {
-        let _ = write!(s, " p50 / {0} p50 | p99 / {0} p99 |", c.config);
-    }
-    s += " p50 ≤ 0.5 × best chain p50 and p99 ≤ its p99 |\n|---|---|";
-    s += &"---|---|".repeat(chains.len());
-    s += "---|\n";
-    for r in rows.iter().filter(|r| r.config.starts_with("iceoryx2")) {
-        let p = r.latency;
-        let _ = write!(
-            s,
-            "| {} | {} |",
-            r.config,
-            r.steal_pct.map_or("?".into(), |x| cell(x, 1))
-        );
-        for c in &chains {
-            let _ = write!(
-                s,
-                " {} | {} |",
-                cell(ratio(p.p50, c.latency.p50), 2),
-                cell(ratio(p.p99, c.latency.p99), 2)
-            );
-        }
-        let met = p.p50 <= 0.5 * best.latency.p50 && p.p99 <= best.latency.p99;
+}
+
+/// Every configuration, one row, its rounds side by side.
+fn table(configs: &[String], rounds: &[Vec<&Row>]) -> String {
+    let mut s = String::from(
+        "| configuration | p50 µs per round | p99 µs per round | p99.9 µs (median) | lost | stale | CPU % of a core (median round; per process) |\n|---|---|---|---|---|---|---|\n",
+    );
+    for c in configs {
+        let rows: Vec<&Row> = rounds
+            .iter()
+            .filter_map(|r| r.iter().copied().find(|x| &x.config == c))
+            .collect();
+        let mid = rows.get(rows.len() / 2);
         let _ = writeln!(
             s,
-            " {} (best: {}) |",
-            if met { "met" } else { "not met" },
-            best.config
+            "| {c} | {} | {} | {} | {} | {} | {} |",
+            per_round(rows.iter().map(|r| r.latency.p50), 1),
+            per_round(rows.iter().map(|r| r.latency.p99), 1),
+            cell(median(rows.iter().map(|r| r.latency.p999).collect()), 1),
+            rows.iter().map(|r| r.lost).sum::<u64>(),
+            rows.iter().map(|r| r.stale).sum::<u64>(),
+            mid.map_or("-".into(), |r| r.cpu_percent())
         );
     }
     s
 }
 
-fn table(rows: &[&Row]) -> String {
+/// Each pipeline against the floors, as the median over rounds of the ratio within a round:
+/// a ratio is only ever taken between measurements of the same round.
+fn ratios(configs: &[String], rounds: &[Vec<&Row>]) -> String {
     let mut s = String::from(
-        "| configuration | round | steal % | poses / pings | lost | stale | p50 µs | p99 µs | p99.9 µs | max µs | CPU % of a core: total (per process) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| pipeline | p50 / UDS p50 | p99 / UDS p99 | p50 / (3 × iox-spin hop) | p50 / (3 × iox-event hop) | p50 / (3 × UDS hop) | p50 / best chain p50 | p99 / best chain p99 |\n|---|---|---|---|---|---|---|---|\n",
     );
-    for r in rows {
-        let l = r.latency;
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            r.config,
-            r.round + 1,
-            r.steal_pct.map_or("?".into(), |x| cell(x, 1)),
-            r.samples,
-            r.lost,
-            r.stale,
-            cell(l.p50, 1),
-            cell(l.p99, 1),
-            cell(l.p999, 1),
-            cell(l.max, 1),
-            r.cpu_percent()
-        );
-    }
-    s
-}
-
-/// Ratios within one round at one rate.
-fn ratios(rows: &[&Row]) -> String {
-    let get = |name: &str| rows.iter().find(|r| r.config == name).map(|r| r.latency);
-    let uds = get("UDS");
-    let hop_spin = get("floor iox-spin (hop)");
-    let hop_event = get("floor iox-event (hop)");
-    let hop_uds = get("floor uds (hop)");
-    let mut s = String::from(
-        "| pipeline | p50 / UDS p50 | p99 / UDS p99 | p50 / (3 × iox-spin hop p50) | p50 / (3 × iox-event hop p50) | p50 / (3 × UDS hop p50) |\n|---|---|---|---|---|---|\n",
-    );
-    for r in rows
+    for c in configs
         .iter()
-        .filter(|r| !r.config.starts_with("floor") && !r.config.starts_with("chain"))
+        .filter(|c| !c.starts_with("floor") && !c.starts_with("chain"))
     {
-        let p = r.latency;
-        let f = |h: Option<Pct>| h.map_or(f64::NAN, |h| ratio(p.p50, 3.0 * h.p50));
+        let over = |f: &dyn Fn(&[&Row], Pct) -> f64| {
+            median(
+                rounds
+                    .iter()
+                    .filter_map(|r| {
+                        let me = r.iter().find(|x| &x.config == c)?;
+                        Some(f(r, me.latency))
+                    })
+                    .collect(),
+            )
+        };
+        let get = |r: &[&Row], name: &str| r.iter().find(|x| x.config == name).map(|x| x.latency);
+        let hop = |name: &'static str| {
+            move |r: &[&Row], p: Pct| get(r, name).map_or(f64::NAN, |h| ratio(p.p50, 3.0 * h.p50))
+        };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} |",
-            r.config,
-            cell(uds.map_or(f64::NAN, |u| ratio(p.p50, u.p50)), 2),
-            cell(uds.map_or(f64::NAN, |u| ratio(p.p99, u.p99)), 2),
-            cell(f(hop_spin), 2),
-            cell(f(hop_event), 2),
-            cell(f(hop_uds), 2),
+            "| {c} | {} | {} | {} | {} | {} | {} | {} |",
+            cell(
+                over(&|r, p| get(r, "UDS").map_or(f64::NAN, |u| ratio(p.p50, u.p50))),
+                2
+            ),
+            cell(
+                over(&|r, p| get(r, "UDS").map_or(f64::NAN, |u| ratio(p.p99, u.p99))),
+                2
+            ),
+            cell(over(&hop("floor iox-spin (hop)")), 2),
+            cell(over(&hop("floor iox-event (hop)")), 2),
+            cell(over(&hop("floor uds (hop)")), 2),
+            cell(
+                over(&|r, p| best_chain(r).map_or(f64::NAN, |b| ratio(p.p50, b.latency.p50))),
+                2
+            ),
+            cell(
+                over(&|r, p| best_chain(r).map_or(f64::NAN, |b| ratio(p.p99, b.latency.p99))),
+                2
+            ),
+        );
+    }
+    s
+}
+
+/// The default wait mode against the bare chain, round by round, with the round's steal:
+/// p50 ≤ 0.5 × the best chain's p50 and p99 ≤ that chain's p99, and p99 ≤ 100 µs.
+fn default_vs_chain(rounds: &[Vec<&Row>]) -> String {
+    let default = format!("iceoryx2 {}", PipelineConfig::default().wait.mode);
+    let mut s = format!(
+        "| round | steal % (round mean) | {default} p50 / p99 µs | best chain | chain p50 / p99 µs | p50 ratio | p99 ratio | p50 ≤ 0.5 × and p99 ≤ chain | p99 ≤ 100 µs |\n|---|---|---|---|---|---|---|---|---|\n"
+    );
+    for (i, r) in rounds.iter().enumerate() {
+        let (Some(me), Some(best)) = (r.iter().find(|x| x.config == default), best_chain(r)) else {
+            continue;
+        };
+        let steal = median(r.iter().filter_map(|x| x.steal_pct).collect());
+        let (p, b) = (me.latency, best.latency);
+        let yes = |ok: bool| if ok { "yes" } else { "no" };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} / {} | {} | {} / {} | {} | {} | {} | {} |",
+            i + 1,
+            cell(steal, 1),
+            cell(p.p50, 1),
+            cell(p.p99, 1),
+            best.config,
+            cell(b.p50, 1),
+            cell(b.p99, 1),
+            cell(ratio(p.p50, b.p50), 2),
+            cell(ratio(p.p99, b.p99), 2),
+            yes(p.p50 <= 0.5 * b.p50 && p.p99 <= b.p99),
+            yes(p.p99 <= 100.0)
         );
     }
     s
@@ -420,18 +450,27 @@ fn main() -> anyhow::Result<()> {
     );
     for &rate in &args.rates {
         let at: Vec<&Row> = rows.iter().filter(|r| r.rate_hz == rate).collect();
-        let _ = writeln!(out, "### {rate} Hz\n\n{}", table(&at));
-        for round in 0..args.repeat {
-            let these: Vec<&Row> = at.iter().copied().filter(|r| r.round == round).collect();
-            let _ = writeln!(out, "Ratios, round {}:\n\n{}", round + 1, ratios(&these));
-            let chain = chain_ratios(&these);
-            if !chain.is_empty() {
-                let _ = writeln!(
-                    out,
-                    "Pipeline / bare chain, round {}:\n\n{chain}",
-                    round + 1
-                );
+        let rounds: Vec<Vec<&Row>> = (0..args.repeat)
+            .map(|round| at.iter().copied().filter(|r| r.round == round).collect())
+            .collect();
+        let mut configs: Vec<String> = Vec::new();
+        for r in &at {
+            if !configs.contains(&r.config) {
+                configs.push(r.config.clone());
             }
+        }
+        let _ = writeln!(out, "### {rate} Hz\n\n{}", table(&configs, &rounds));
+        let _ = writeln!(
+            out,
+            "Ratios (median over rounds of the ratio within a round):\n\n{}",
+            ratios(&configs, &rounds)
+        );
+        if !chain_waits.is_empty() && args.modes.contains(&PipelineConfig::default().wait.mode) {
+            let _ = writeln!(
+                out,
+                "The default wait mode against the bare chain, round by round:\n\n{}",
+                default_vs_chain(&rounds)
+            );
         }
     }
     print!("{out}");

@@ -1,0 +1,320 @@
+//! What BENCHMARKS.md measures: one [`Area`] per section, each a few [`Step`]s, each one
+//! benchmark command with the arguments of the published (full) run and of the quick run.
+//!
+//! The quick run keeps every table's shape (the same columns, fewer rows, shorter runs) so a
+//! change that breaks a benchmark shows in minutes; its figures are not published. Arguments
+//! may name `{img}` (where pictures go: docs/img for the full run, the quick run's own
+//! directory otherwise) and `{scratch}` (a directory for a run's by-products).
+
+/// How a step's benchmark hands over its result.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Output {
+    /// Markdown on stdout.
+    Markdown,
+    /// Plain text on stdout, shown as a code block.
+    Text,
+}
+
+/// One benchmark command of an area.
+#[derive(Clone, Copy, Debug)]
+pub struct Step {
+    /// Binary name, next to the report binary (`shared-intent` is the product itself).
+    pub bin: &'static str,
+    pub full: &'static [&'static str],
+    pub quick: &'static [&'static str],
+    pub output: Output,
+    /// Starts real-time pipelines: runs under the machine-wide pipeline lock, so that no
+    /// test or other benchmark runs a pipeline beside it.
+    pub pipeline: bool,
+    /// Needs Python with numpy (`SHARED_INTENT_PYTHON`).
+    pub python: bool,
+    /// A sentence shown above the step's table: what it measures.
+    pub what: &'static str,
+}
+
+/// One section of BENCHMARKS.md.
+#[derive(Clone, Copy, Debug)]
+pub struct Area {
+    /// Name for `--only` and the results' file names.
+    pub id: &'static str,
+    pub title: &'static str,
+    /// The section's opening paragraph: what is measured and how to read it (no figures:
+    /// every figure comes from a step's output).
+    pub about: &'static str,
+    pub steps: &'static [Step],
+}
+
+const fn step(
+    bin: &'static str,
+    full: &'static [&'static str],
+    quick: &'static [&'static str],
+) -> Step {
+    Step {
+        bin,
+        full,
+        quick,
+        output: Output::Markdown,
+        pipeline: false,
+        python: false,
+        what: "",
+    }
+}
+
+impl Step {
+    const fn text(mut self) -> Self {
+        self.output = Output::Text;
+        self
+    }
+    const fn pipeline(mut self) -> Self {
+        self.pipeline = true;
+        self
+    }
+    const fn python(mut self) -> Self {
+        self.python = true;
+        self
+    }
+    const fn what(mut self, what: &'static str) -> Self {
+        self.what = what;
+        self
+    }
+}
+
+/// Every area, in the order of BENCHMARKS.md.
+pub const AREAS: &[Area] = &[
+    Area {
+        id: "model",
+        title: "Behaviour model on LASA handwriting",
+        about: "The published SEDS protocol on the 26 LASA shapes: demonstrations 1-4 train, \
+                5-7 test, every 2nd sample. vRMSE is the velocity error in mm/s, ė the mean \
+                direction error (1 − cos), DTWD the path distance of rollouts from the \
+                demonstrations' starts; every model must be stable (max eigenvalue of the \
+                stability condition below 0) with every grid rollout converging. The SEDS \
+                rows are the reference figures of the SEDS paper's per-shape table.",
+        steps: &[
+            step("lasa", &[], &["--only", "Angle", "--repeats", "1"]).what(
+                "SEDS as this project learns it (the default learner), K chosen by BIC up to 15.",
+            ),
+            step(
+                "lasa_learners",
+                &[],
+                &[
+                    "--only",
+                    "Angle,Spoon,Worm",
+                    "--folds",
+                    "3",
+                    "--local-fit",
+                    "1.0",
+                    "--direction-feature",
+                    "1.0",
+                    "--speed-weight-gamma",
+                    "0.0",
+                ],
+            )
+            .what(
+                "SEDS and LPV-DS side by side. LPV-DS's settings are chosen by \
+                   leave-shapes-out cross-validation: each shape is reported with the setting \
+                   chosen on the other folds, never on itself.",
+            ),
+        ],
+    },
+    Area {
+        id: "prediction",
+        title: "Goal prediction",
+        about: "The paper's scenarios with the simulated user (accuracy = share of steps whose \
+                most probable goal is the true one; lag = steps from a change of goal until the \
+                prediction follows), and real human motion from LASA (three goals, one the \
+                shape's end). The time per predictor step is under Scaling.",
+        steps: &[
+            step("intent_study", &[], &["--seeds", "1"]).what(
+                "The paper's study: its scenarios, the memory-based cost, the window length.",
+            ),
+            step("intent_learners", &[], &["--only", "Angle,Spoon"]).what(
+                "Real human motion: every predictor on LASA models from both learners (LPV-DS \
+                 with the settings cross-validation chose on other shapes).",
+            ),
+        ],
+    },
+    Area {
+        id: "study",
+        title: "Closed-loop assistance study",
+        about: "A simulated operator steers the robot (it sees the robot, not its hand) with a \
+                reaction delay, tremor, drift, changes of mind and a dwell at the goal, under \
+                five conditions on five scenes, the same trials for every condition. Intervals \
+                are 95 % (Wilson for rates, Student's t for means); time, path and effort are \
+                over the successful trials. The lines after the table compare each assisted \
+                condition with the thresholds it is judged by.",
+        steps: &[
+            step("shared-intent", &["study"], &["study", "--trials", "20"])
+                .text()
+                .what("`shared-intent study` on its embedded defaults."),
+        ],
+    },
+    Area {
+        id: "pipeline",
+        title: "Pipeline latency",
+        about: "The four services (publish → infer → blend → actuate) on iceoryx2 shared \
+                memory, end to end from the pose's stamp to the actuator's receipt, in each \
+                wait mode. `auto` is the default: the hybrid wait at real-time priority where \
+                the system grants it, else the event wait.",
+        steps: &[
+            step(
+                "pipeline",
+                &[
+                    "--duration",
+                    "10",
+                    "--modes",
+                    "auto,event,spin,hybrid",
+                    "--repeat",
+                    "3",
+                ],
+                &["--duration", "1", "--modes", "auto,event"],
+            )
+            .pipeline()
+            .what("1 kHz, 4 goals, SDD."),
+            step("shared-intent", &["run"], &["run", "--duration", "2"])
+                .text()
+                .pipeline()
+                .what("The main job, `shared-intent run`, on its embedded defaults."),
+        ],
+    },
+    Area {
+        id: "transports",
+        title: "Transports and the bare chain",
+        about: "The same services over iceoryx2 (each wait mode), Unix sockets and TCP, beside \
+                the floors measured in the same invocation: a bare iceoryx2 ping-pong, a UDS \
+                ping-pong, and a bare four-process iceoryx2 chain (source → relay → relay → \
+                sink) with yielding, event and spinning waits. Ratios are pipeline / floor in \
+                the same repeat.",
+        steps: &[step(
+            "transports",
+            &["--rates", "1000", "--duration", "10", "--repeat", "5"],
+            &["--rates", "1000", "--duration", "1"],
+        )
+        .pipeline()
+        .what("1 kHz, 4 goals.")],
+    },
+    Area {
+        id: "scaling",
+        title: "Scaling and the numpy reference",
+        about: "Time of one predictor step against the number of goals, the window length N, \
+                the model's components K and the dimension d; end to end against the number of \
+                goals; and the Rust predictors against a straightforward numpy implementation \
+                of the same equations, which they must agree with.",
+        steps: &[
+            step(
+                "scaling",
+                &["--img-dir", "{img}"],
+                &[
+                    "--samples",
+                    "3",
+                    "--rounds",
+                    "1",
+                    "--e2e-duration",
+                    "1",
+                    "--img-dir",
+                    "{img}",
+                ],
+            )
+            .pipeline()
+            .what(
+                "Per-step medians over repeated samples; the end-to-end sweep runs the pipeline.",
+            ),
+            step("reference_speed", &[], &["--runs", "1", "--repeat", "5"])
+                .python()
+                .what("Rust against the numpy reference, same inputs, 8 goals."),
+        ],
+    },
+    Area {
+        id: "bridges",
+        title: "Bridges: ROS 2 and two hosts over Zenoh",
+        about: "What each bridge adds to a command's latency, measured beside the bare \
+                transport in the same run (a plain DDS round trip; a bare Zenoh round trip), \
+                and for Zenoh, accuracy under link delay and the safe stop when the link fails.",
+        steps: &[
+            step(
+                "ros2_bridge",
+                &["--rates", "200,1000", "--seconds", "10"],
+                &["--rates", "200", "--seconds", "1"],
+            )
+            .pipeline()
+            .what("ROS 2 (DDS) in and out, 4 goals."),
+            step(
+                "bridge",
+                &[],
+                &["--seconds", "1", "--rates", "200", "--delays-ms", "0,20"],
+            )
+            .pipeline()
+            .what("Operator station → robot PC over Zenoh on one machine (two pipeline prefixes)."),
+        ],
+    },
+    Area {
+        id: "reliability",
+        title: "Reliability under bad input",
+        about: "Every bad-input case injected into the real services: what each receiver \
+                counts, what the pipeline does, and that nothing non-finite or too fast \
+                reaches a command.",
+        steps: &[step("hardening", &[], &["--duration", "0.5"])
+            .pipeline()
+            .what("200 Hz, one pipeline per case.")],
+    },
+    Area {
+        id: "soak",
+        title: "Soak",
+        about: "The pipeline at 1 kHz for a long run: samples lost, memory growth of each \
+                service, and the latency over time.",
+        steps: &[step(
+            "soak",
+            &[
+                "--duration",
+                "600",
+                "--plot",
+                "{img}/soak_latency.png",
+                "--hdr-log",
+                "{scratch}/soak.hlog",
+            ],
+            &[
+                "--duration",
+                "10",
+                "--plot",
+                "{img}/soak_latency.png",
+                "--hdr-log",
+                "{scratch}/soak.hlog",
+            ],
+        )
+        .pipeline()
+        .what("1 kHz, 4 goals, ten minutes.")],
+    },
+];
+
+/// The areas named in `only` (comma-separated ids), or all; an unknown id is an error that
+/// lists the known ones.
+pub fn select(only: Option<&str>) -> Result<Vec<&'static Area>, String> {
+    let Some(only) = only else {
+        return Ok(AREAS.iter().collect());
+    };
+    only.split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|id| {
+            AREAS.iter().find(|a| a.id == id).ok_or_else(|| {
+                let known: Vec<_> = AREAS.iter().map(|a| a.id).collect();
+                format!("unknown area `{id}` (known: {})", known.join(", "))
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_are_unique_and_selectable() {
+        let mut ids: Vec<_> = AREAS.iter().map(|a| a.id).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        assert_eq!(ids.len(), AREAS.len());
+        assert_eq!(select(Some("soak,model")).map(|v| v.len()), Ok(2));
+        assert!(select(Some("nope")).unwrap_err().contains("known: model"));
+    }
+}
