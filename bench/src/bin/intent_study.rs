@@ -93,14 +93,13 @@ fn scenario_section(
          --goals DIR/goals.csv --trajectories DIR/traj.csv`.\n",
         cfg.window, cfg.epsilon
     )?;
+    writeln!(
+        md,
+        "| scenario | method | accuracy mean [min – max over seeds] | lag mean (followed) | lag median | lag max | never followed | lag mean (censored) |"
+    )?;
+    writeln!(md, "| --- | --- | --- | --- | --- | --- | --- | --- |")?;
     for name in ["two-bins", "collinear", "unintended-right"] {
         let runs = scenario_runs(name, seeds, cfg)?;
-        writeln!(md, "#### `{name}`\n")?;
-        writeln!(
-            md,
-            "| method | accuracy | lag mean (followed) | lag median | lag max | never followed | lag mean (censored) |"
-        )?;
-        writeln!(md, "| --- | --- | --- | --- | --- | --- | --- |")?;
         for m in Method::ALL {
             let acc: Vec<f64> = runs
                 .iter()
@@ -131,7 +130,7 @@ fn scenario_section(
             let censored = (changes > 0).then(|| cens.iter().sum::<f64>() / changes as f64);
             writeln!(
                 md,
-                "| {m} | {:.1} % [{:.1} – {:.1}] | {} | {} | {} | {never}/{changes} | {} |",
+                "| {name} | {m} | {:.1} % [{:.1} – {:.1}] | {} | {} | {} | {never}/{changes} | {} |",
                 100.0 * mean,
                 100.0 * lo,
                 100.0 * hi,
@@ -153,23 +152,9 @@ fn scenario_section(
                 },
             )?;
         }
-        let per_seed: Vec<String> = runs
-            .iter()
-            .map(|r| {
-                let a = |m| pct(r.eval.method(m).and_then(|x| x.accuracy));
-                format!(
-                    "seed {}: amnesic {}, memory {}, spd {}, sdd {}",
-                    r.seed,
-                    a(Method::Amnesic),
-                    a(Method::Memory),
-                    a(Method::Spd),
-                    a(Method::Sdd)
-                )
-            })
-            .collect();
-        writeln!(md, "\nPer seed: {}.\n", per_seed.join("; "))?;
         all.push((name, runs));
     }
+    md.push('\n');
     Ok(all)
 }
 
@@ -378,7 +363,7 @@ fn targets(runs: &[(&'static str, Vec<Seeded>)]) -> anyhow::Result<String> {
     writeln!(
         md,
         "How to read these: the scenario figures are means over seeds of a noisy simulated user \
-         whose model is learned anew each time, so single seeds vary (see the per-seed lines; a \
+         whose model is learned anew each time, so single seeds vary (see the min – max; a \
          target met on the mean can miss on one seed). The memory-based lag over the changes it \
          did follow is short only because it follows few of them; the censored mean counts the \
          rest. Real motion (LASA) and step times are in \

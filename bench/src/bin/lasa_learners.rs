@@ -264,6 +264,13 @@ fn main() -> anyhow::Result<()> {
     if !seds.is_empty() {
         summary("SEDS, defaults", &seds.iter().collect::<Vec<_>>());
     }
+    // The published anchors (ds-opt, the same protocol on the 26 shapes): not measured here,
+    // shown so the rows above can be read against them.
+    println!(
+        "| *published:* SEDS (Khansari-Zadeh & Billard) | 3.58 | 6.34 | 0.066 | 0.099 | | | | |"
+    );
+    println!("| *published:* EM-LPV-DS, O2 (Figueroa & Billard 2018) | | 6.52 | | 0.079 | | | | |");
+    println!("| *published:* PC-LPV-DS, O2 (Figueroa & Billard 2018) | | 5.19 | | 0.062 | | | | |");
     // Which candidate the defaults are, and how it does on every shape (a setting chosen by
     // all folds alike is the one the learner ships with).
     if let Some(d) = candidates.iter().position(|t| *t == LpvTuning::default()) {

@@ -9,15 +9,16 @@
 //!
 //! Run it from the repository root (the benchmarks read and write paths relative to it).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
 use anyhow::{bail, Context};
 use clap::Parser;
-use shared_intent_bench::report::areas::{select, Area, AREAS};
-use shared_intent_bench::report::document::{render, AreaResults};
-use shared_intent_bench::report::results::{self, StepResult};
+use shared_intent_bench::report::areas::select;
+use shared_intent_bench::report::document::render;
+use shared_intent_bench::report::results;
 use shared_intent_bench::report::runner::{self, RunPlan};
+use shared_intent_bench::report::stored;
 
 #[derive(Debug, Parser)]
 #[command(about = "Run the benchmarks and generate BENCHMARKS.md from their output")]
@@ -36,9 +37,9 @@ struct Args {
     /// List the areas and their commands, and exit.
     #[arg(long)]
     list: bool,
-    /// Kill a benchmark that runs longer than this, s.
-    #[arg(long, default_value_t = 3600.0)]
-    timeout: f64,
+    /// Kill a benchmark that runs longer than this, s [default: 3600, quick 600].
+    #[arg(long)]
+    timeout: Option<f64>,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -46,27 +47,15 @@ fn main() -> anyhow::Result<()> {
     if !Path::new("bench/Cargo.toml").is_file() {
         bail!("run the report from the repository root (no bench/Cargo.toml here)");
     }
-    let quick_root = PathBuf::from("target/report-quick");
-    let (results_dir, document, img_dir) = if args.quick {
-        (
-            quick_root.join("results"),
-            quick_root.join("BENCHMARKS.md"),
-            quick_root.join("img"),
-        )
+    let bin_dir = runner::own_bin_dir()?;
+    let mut plan = if args.quick {
+        RunPlan::quick(bin_dir)
     } else {
-        (
-            PathBuf::from("bench/results"),
-            PathBuf::from("BENCHMARKS.md"),
-            PathBuf::from("docs/img"),
-        )
+        RunPlan::published(bin_dir)
     };
-    let plan = RunPlan {
-        bin_dir: runner::own_bin_dir()?,
-        img_dir,
-        scratch_dir: PathBuf::from("target/report-scratch"),
-        quick: args.quick,
-        timeout: Duration::from_secs_f64(args.timeout),
-    };
+    if let Some(t) = args.timeout {
+        plan.timeout = Duration::from_secs_f64(t);
+    }
     let chosen = select(args.only.as_deref()).map_err(anyhow::Error::msg)?;
     if args.list {
         for area in &chosen {
@@ -86,7 +75,7 @@ fn main() -> anyhow::Result<()> {
             for (i, step) in area.steps.iter().enumerate() {
                 match runner::run(step, &plan) {
                     Ok(result) => results::write(
-                        &results::path_of(&results_dir, area.id, i, step.bin),
+                        &results::path_of(&plan.results_dir, area.id, i, step.bin),
                         &result,
                     )?,
                     Err(e) => {
@@ -97,12 +86,12 @@ fn main() -> anyhow::Result<()> {
             }
         }
     }
-    let stored = load_all(&results_dir, &plan)?;
-    let text = render(&stored);
-    std::fs::write(&document, &text).with_context(|| format!("writing {}", document.display()))?;
+    let text = render(&stored(Path::new("."), &plan)?);
+    std::fs::write(&plan.document, &text)
+        .with_context(|| format!("writing {}", plan.document.display()))?;
     eprintln!(
         "report: wrote {} ({} lines)",
-        document.display(),
+        plan.document.display(),
         text.lines().count()
     );
     if !failures.is_empty() {
@@ -113,40 +102,4 @@ fn main() -> anyhow::Result<()> {
         );
     }
     Ok(())
-}
-
-/// Every area's stored results. A missing result, or one measured with other arguments than
-/// the area now names, is an error: the document never shows a table nobody can reproduce
-/// with the command beside it.
-fn load_all(dir: &Path, plan: &RunPlan) -> anyhow::Result<Vec<AreaResults<'static>>> {
-    AREAS
-        .iter()
-        .map(|area: &'static Area| {
-            let steps = area
-                .steps
-                .iter()
-                .enumerate()
-                .map(|(i, step)| {
-                    let path = results::path_of(dir, area.id, i, step.bin);
-                    let hint = format!(
-                        "run `target/release/report{} --only {}`",
-                        if plan.quick { " --quick" } else { "" },
-                        area.id
-                    );
-                    let r: StepResult = results::read(&path).with_context(|| hint.clone())?;
-                    let now = runner::command_line(step, &runner::arguments(step, plan));
-                    if r.provenance.command != now {
-                        bail!(
-                            "{}: measured with `{}`, but area {} now runs `{now}`; {hint}",
-                            path.display(),
-                            r.provenance.command,
-                            area.id
-                        );
-                    }
-                    Ok(r)
-                })
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            Ok(AreaResults { area, steps })
-        })
-        .collect()
 }

@@ -237,13 +237,17 @@ fn main() -> anyhow::Result<()> {
         println!("{}", json_rows(&sweeps, &args)?);
         return Ok(());
     }
+    // One table for every sweep (each varies one parameter, the others at the base point);
+    // growth exponents and pictures below it.
+    let _ = writeln!(
+        out,
+        "Each row varies one parameter; the others stay at {} goals, N = {}, K = {}, d = {}.\n",
+        BASE.goals, BASE.n, BASE.k, BASE.d
+    );
+    out += "| parameter | value | SDD median µs | SDD p90 µs | SPD median µs | SPD p90 µs | SPD µs per goal |\n|---|---|---|---|---|---|---|\n";
+    let mut growth = Vec::new();
+    let mut pictures = Vec::new();
     for sweep in &sweeps {
-        let _ = writeln!(
-            out,
-            "#### Against {} (others: {} goals, N = {}, K = {}, d = {})\n",
-            sweep.name, BASE.goals, BASE.n, BASE.k, BASE.d
-        );
-        out += "| value | SDD median µs | SDD p90 µs | SPD median µs | SPD p90 µs | SPD µs per goal |\n|---|---|---|---|---|---|\n";
         let mut sdd = Vec::new();
         let mut spd = Vec::new();
         // [value][method] -> per-pass (median, p90)
@@ -264,7 +268,8 @@ fn main() -> anyhow::Result<()> {
             let b = median_pair(&pass[1]);
             let _ = writeln!(
                 out,
-                "| {v} | {} | {} | {} | {} | {} |",
+                "| {} | {v} | {} | {} | {} | {} | {} |",
+                sweep.name,
                 cell(a.0, 2),
                 cell(a.1, 2),
                 cell(b.0, 1),
@@ -278,14 +283,14 @@ fn main() -> anyhow::Result<()> {
         let ex = |c: &[(f64, f64, f64)], i: usize, j: usize| {
             exponent((c[i].0, c[i].1), (c[j].0, c[j].1))
         };
-        let _ = writeln!(
-            out,
-            "\nGrowth exponent (log-log slope of the median) over the whole range / between the two largest values: SDD {} / {}, SPD {} / {}\n",
+        growth.push(format!(
+            "{}: SDD {} / {}, SPD {} / {}",
+            sweep.name,
             cell(ex(&sdd, first, last), 2),
             cell(ex(&sdd, last.saturating_sub(1), last), 2),
             cell(ex(&spd, first, last), 2),
             cell(ex(&spd, last.saturating_sub(1), last), 2),
-        );
+        ));
         if !sweep.file.is_empty() {
             let path = args.img_dir.join(sweep.file);
             plot_scaling(
@@ -303,9 +308,15 @@ fn main() -> anyhow::Result<()> {
                 ],
                 &path,
             )?;
-            let _ = writeln!(out, "![{}]({})\n", sweep.name, path.display());
+            pictures.push(format!("![{}]({})", sweep.name, path.display()));
         }
     }
+    let _ = writeln!(
+        out,
+        "\nGrowth exponent (log-log slope of the median) over the whole range / between the two largest values: {}.\n\n{}\n",
+        growth.join("; "),
+        pictures.join(" ")
+    );
     // The SPD step's targets: 8 goals ≤ 20 µs and 16 goals ≤ 40 µs median (N = 20, K = 8, d = 3).
     for (goals, limit) in [(8, 20.0), (16, 40.0)] {
         let target = Point { goals, ..BASE };

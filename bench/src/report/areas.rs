@@ -88,34 +88,30 @@ pub const AREAS: &[Area] = &[
                 5-7 test, every 2nd sample. vRMSE is the velocity error in mm/s, ė the mean \
                 direction error (1 − cos), DTWD the path distance of rollouts from the \
                 demonstrations' starts; every model must be stable (max eigenvalue of the \
-                stability condition below 0) with every grid rollout converging. The SEDS \
-                rows are the reference figures of the SEDS paper's per-shape table.",
-        steps: &[
-            step("lasa", &[], &["--only", "Angle", "--repeats", "1"]).what(
-                "SEDS as this project learns it (the default learner), K chosen by BIC up to 15.",
-            ),
-            step(
-                "lasa_learners",
-                &[],
-                &[
-                    "--only",
-                    "Angle,Spoon,Worm",
-                    "--folds",
-                    "3",
-                    "--local-fit",
-                    "1.0",
-                    "--direction-feature",
-                    "1.0",
-                    "--speed-weight-gamma",
-                    "0.0",
-                ],
-            )
-            .what(
-                "SEDS and LPV-DS side by side. LPV-DS's settings are chosen by \
-                   leave-shapes-out cross-validation: each shape is reported with the setting \
-                   chosen on the other folds, never on itself.",
-            ),
-        ],
+                stability condition below 0) with every grid rollout converging. Rows marked \
+                *published* are the papers' figures on the same protocol, for reference.",
+        steps: &[step(
+            "lasa_learners",
+            &[],
+            &[
+                "--only",
+                "Angle,Spoon,Worm",
+                "--folds",
+                "3",
+                "--local-fit",
+                "1.0",
+                "--direction-feature",
+                "1.0",
+                "--speed-weight-gamma",
+                "0.0",
+            ],
+        )
+        .what(
+            "SEDS (the default learner) and LPV-DS side by side, K by BIC up to 15. \
+                 LPV-DS's settings are chosen by leave-shapes-out cross-validation: each shape \
+                 is reported with the setting chosen on the other folds, never on itself. \
+                 (`target/release/lasa` gives SEDS's per-shape path distances and options.)",
+        )],
     },
     Area {
         id: "prediction",
@@ -187,7 +183,7 @@ pub const AREAS: &[Area] = &[
                 the same repeat.",
         steps: &[step(
             "transports",
-            &["--rates", "1000", "--duration", "10", "--repeat", "5"],
+            &["--rates", "1000", "--duration", "5", "--repeat", "3"],
             &["--rates", "1000", "--duration", "1"],
         )
         .pipeline()
@@ -266,7 +262,7 @@ pub const AREAS: &[Area] = &[
             "soak",
             &[
                 "--duration",
-                "600",
+                "300",
                 "--plot",
                 "{img}/soak_latency.png",
                 "--hdr-log",
@@ -282,7 +278,7 @@ pub const AREAS: &[Area] = &[
             ],
         )
         .pipeline()
-        .what("1 kHz, 4 goals, ten minutes.")],
+        .what("1 kHz, 4 goals, five minutes.")],
     },
 ];
 

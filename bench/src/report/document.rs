@@ -1,4 +1,4 @@
-//! BENCHMARKS.md from the stored results: a short head (how the file is made, the machines),
+//! BENCHMARKS.md from the stored results: a short head (how the file is made),
 //! a contents list, then per area its paragraph and, per step, the command, when and how it
 //! ran, and exactly what it printed. Nothing else goes in: no history, no hand-typed figure.
 
@@ -42,17 +42,7 @@ pub fn render(areas: &[AreaResults<'_>]) -> String {
          tail latencies follow it. What was tried and rejected is in \
          [docs/design-notes.md](docs/design-notes.md).\n"
     );
-    let mut machines: Vec<&str> = areas
-        .iter()
-        .flat_map(|a| &a.steps)
-        .map(|s| s.provenance.machine.as_str())
-        .collect();
-    machines.sort_unstable();
-    machines.dedup();
-    for m in &machines {
-        let _ = writeln!(out, "Machine: {m}.");
-    }
-    out.push('\n');
+
     for a in areas {
         let _ = writeln!(out, "- [{}](#{})", a.area.title, anchor(a.area.title));
     }
@@ -68,9 +58,7 @@ pub fn render(areas: &[AreaResults<'_>]) -> String {
             if let Some([l0, l1]) = p.load {
                 let _ = write!(when, ", load {l0:.1} → {l1:.1}");
             }
-            if machines.len() > 1 {
-                let _ = write!(when, ", {}", p.machine);
-            }
+            let _ = write!(when, "; {}", p.machine);
             let what = step_what(a.area, &p.command);
             let _ = write!(
                 out,

@@ -14,3 +14,48 @@ pub mod document;
 pub mod machine;
 pub mod results;
 pub mod runner;
+
+use std::path::Path;
+
+use anyhow::{bail, Context};
+
+use areas::{Area, AREAS};
+use document::AreaResults;
+use runner::RunPlan;
+
+/// Every area's stored results under `root` (the repository root). A missing result, or one
+/// measured with other arguments than the area now names, is an error: the document never
+/// shows a table that the command beside it does not make.
+pub fn stored(root: &Path, plan: &RunPlan) -> anyhow::Result<Vec<AreaResults<'static>>> {
+    let dir = root.join(&plan.results_dir);
+    AREAS
+        .iter()
+        .map(|area: &'static Area| {
+            let steps = area
+                .steps
+                .iter()
+                .enumerate()
+                .map(|(i, step)| {
+                    let path = results::path_of(&dir, area.id, i, step.bin);
+                    let hint = format!(
+                        "run `target/release/report{} --only {}`",
+                        if plan.quick { " --quick" } else { "" },
+                        area.id
+                    );
+                    let r = results::read(&path).with_context(|| hint.clone())?;
+                    let now = runner::command_line(step, &runner::arguments(step, plan));
+                    if r.provenance.command != now {
+                        bail!(
+                            "{}: measured with `{}`, but area {} now runs `{now}`; {hint}",
+                            path.display(),
+                            r.provenance.command,
+                            area.id
+                        );
+                    }
+                    Ok(r)
+                })
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            Ok(AreaResults { area, steps })
+        })
+        .collect()
+}

@@ -15,11 +15,16 @@ use super::areas::{Output, Step};
 use super::results::{Provenance, StepResult};
 use crate::cpu::{load_average, steal_percent, steal_ticks};
 
-/// Where a run's pictures and by-products go, and whether it is the quick run.
+/// Where a run's results, document, pictures and by-products go, and whether it is the
+/// quick run.
 #[derive(Clone, Debug)]
 pub struct RunPlan {
     /// The directory holding the benchmark binaries (the report binary's own).
     pub bin_dir: PathBuf,
+    /// Where each step's result is stored.
+    pub results_dir: PathBuf,
+    /// The generated document.
+    pub document: PathBuf,
     /// Replaces `{img}` in a step's arguments.
     pub img_dir: PathBuf,
     /// Replaces `{scratch}`.
@@ -28,6 +33,36 @@ pub struct RunPlan {
     /// A step that runs longer is killed and reported as failed: a hung benchmark must not
     /// hang the report.
     pub timeout: Duration,
+}
+
+impl RunPlan {
+    /// The published run, paths relative to the repository root: results in bench/results/,
+    /// the document BENCHMARKS.md, pictures in docs/img/.
+    pub fn published(bin_dir: PathBuf) -> Self {
+        Self {
+            bin_dir,
+            results_dir: PathBuf::from("bench/results"),
+            document: PathBuf::from("BENCHMARKS.md"),
+            img_dir: PathBuf::from("docs/img"),
+            scratch_dir: PathBuf::from("target/report-scratch"),
+            quick: false,
+            timeout: Duration::from_secs(3600),
+        }
+    }
+
+    /// The quick run: everything under target/report-quick/, nothing published replaced.
+    pub fn quick(bin_dir: PathBuf) -> Self {
+        let root = PathBuf::from("target/report-quick");
+        Self {
+            bin_dir,
+            results_dir: root.join("results"),
+            document: root.join("BENCHMARKS.md"),
+            img_dir: root.join("img"),
+            scratch_dir: PathBuf::from("target/report-scratch"),
+            quick: true,
+            timeout: Duration::from_secs(600),
+        }
+    }
 }
 
 /// The arguments of `step` in this plan, placeholders filled in.
