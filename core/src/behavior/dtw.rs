@@ -17,6 +17,7 @@
 use glam::DVec3;
 
 use super::lanes::{blocks_for, f64x4, Lanes, LANES};
+use super::simd::use_avx2_fma;
 
 /// Reusable DP rows so that repeated distances (SPD, every step, every goal) allocate nothing
 /// once the scratch has grown to the longest second path seen.
@@ -237,6 +238,43 @@ pub fn dtw_distance_lanes(
     scratch: &mut DtwLanesScratch,
     out: &mut [f64],
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if use_avx2_fma() {
+        // SAFETY: the processor has AVX2 and FMA (checked just above).
+        return unsafe { dtw_lanes_avx2(a, a_len, b, b_len, scratch, out) };
+    }
+    dtw_lanes_in(a, a_len, b, b_len, scratch, out)
+}
+
+/// [`dtw_lanes_in`] compiled for AVX2: the same operations (no multiply-add is fused, so
+/// the result is still bit for bit [`dtw_distance`]'s), on 256-bit registers.
+///
+/// # Safety
+///
+/// The processor must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dtw_lanes_avx2(
+    a: &[Lanes],
+    a_len: &[usize],
+    b: &[Lanes],
+    b_len: &[usize],
+    scratch: &mut DtwLanesScratch,
+    out: &mut [f64],
+) {
+    dtw_lanes_in(a, a_len, b, b_len, scratch, out)
+}
+
+/// The body of [`dtw_distance_lanes`], inlined into the build that calls it.
+#[inline(always)]
+fn dtw_lanes_in(
+    a: &[Lanes],
+    a_len: &[usize],
+    b: &[Lanes],
+    b_len: &[usize],
+    scratch: &mut DtwLanesScratch,
+    out: &mut [f64],
+) {
     let lanes = out.len();
     let (a_len, b_len) = (&a_len[..lanes], &b_len[..lanes]);
     let blocks = blocks_for(lanes);
@@ -390,6 +428,9 @@ mod tests {
         let mut out = vec![0.0; lanes];
         let mut s = DtwLanesScratch::default();
         dtw_distance_lanes(&a, &a_len, &b, &b_len, &mut s, &mut out);
+        // The portable build (the call above takes the AVX2 one where the processor has it).
+        let mut portable = vec![0.0; lanes];
+        dtw_lanes_in(&a, &a_len, &b, &b_len, &mut s, &mut portable);
         let mut rows = DtwScratch::default();
         for l in 0..lanes {
             let (pa, pb) = &pairs[l];
@@ -400,6 +441,7 @@ mod tests {
                 "lane {l}: {} vs {one}",
                 out[l]
             );
+            assert_eq!(portable[l].to_bits(), one.to_bits(), "portable lane {l}");
         }
         assert!(out[4].is_nan());
     }

@@ -9,11 +9,9 @@
 use glam::DVec3;
 use nalgebra::{DMatrix, DVector};
 
-use bytemuck::cast;
-use wide::{u64x4, CmpGe};
-
 use super::lanes::{f64x4, Lanes};
 use super::params::{Component, SedsParams, MAX_COMPONENTS};
+use super::simd::{use_avx2_fma, Fma, Fused, Portable};
 use super::BehaviorError;
 
 #[derive(Debug, Clone, Copy)]
@@ -51,28 +49,27 @@ const INV_FACT: [f64; 11] = [
 ];
 
 /// e^x for x ∈ [[`WEIGHT_CUT`], 0], the only arguments GMR's weights need, on four lanes.
-/// `wide::f64x4::exp` is the same algorithm plus overflow and non-finite handling that
-/// cannot arise here and costs a third of its instructions on SSE2, so it is spelled out:
-/// Cody–Waite reduction x = n ln 2 + r with |r| ≤ ½ ln 2, then the Taylor polynomial of e^r
-/// to degree 12, whose truncation error |r|¹³/13! < 1.7e-16 is below one ulp; the result
-/// is within a few ulp of the library `exp` (tested below), far inside the 1e-9 agreement
-/// the numpy reference test asserts.
+/// A general vector exp adds overflow and non-finite handling that cannot arise here and
+/// costs a third of its instructions on SSE2, so it is spelled out: Cody–Waite reduction
+/// x = n ln 2 + r with |r| ≤ ½ ln 2, then the Taylor polynomial of e^r to degree 12, whose
+/// truncation error |r|¹³/13! < 1.7e-16 is below one ulp; the result is within a few ulp of
+/// the library `exp` in both builds (tested below; the fused one rounds less), far inside
+/// the 1e-9 agreement the numpy reference test asserts.
 #[inline(always)]
-fn exp_weights(x: f64x4) -> f64x4 {
-    let t = x * f64x4::splat(std::f64::consts::LOG2_E) + f64x4::splat(ROUND);
+fn exp_weights<F: Fma>(x: f64x4) -> f64x4 {
+    let t = x.mul_add::<F>(f64x4::splat(std::f64::consts::LOG2_E), f64x4::splat(ROUND));
     let n = t - f64x4::splat(ROUND);
-    let r = (x - n * f64x4::splat(LN2_HI)) - n * f64x4::splat(LN2_LO);
+    // n · LN2_HI is exact, so fusing the first step changes nothing; the second gains.
+    let minus_n = f64x4::ZERO - n;
+    let r = minus_n.mul_add::<F>(f64x4::splat(LN2_HI), x);
+    let r = minus_n.mul_add::<F>(f64x4::splat(LN2_LO), r);
     let mut p = f64x4::splat(INV_FACT[0]);
     for c in &INV_FACT[1..] {
-        p = p * r + f64x4::splat(*c);
+        p = p.mul_add::<F>(r, f64x4::splat(*c));
     }
-    p = p * r + f64x4::ONE;
-    p = p * r + f64x4::ONE;
-    // 2ⁿ: t's bits are ROUND's plus n, and ROUND's bits shifted by 52 vanish, so shifting
-    // t's bits plus the exponent bias gives the exponent field of 2ⁿ.
-    let bits: u64x4 = cast(t);
-    let scale: f64x4 = cast((bits + u64x4::splat(1023)) << 52);
-    p * scale
+    p = p.mul_add::<F>(r, f64x4::ONE);
+    p = p.mul_add::<F>(r, f64x4::ONE);
+    p * t.pow2_of_rounded()
 }
 
 /// A [`PrecomputedComponent`] with every coefficient broadcast to all lanes, so the vector
@@ -158,9 +155,9 @@ impl Gmr {
     ///
     /// Per lane: ln h_k = ln π_k − ½ ln|Σ_k| − ½ |L_k⁻¹(ξ − μ_k)|², normalised by the largest;
     /// weights below e^-40 ≈ 4e-18 of the largest are cut to zero (they cannot change the
-    /// weighted mean in f64), the rest go through `wide`'s vector e^x (Cody–Waite reduction
-    /// and a degree-13 polynomial, within an ulp or two of the library `exp`: tested below,
-    /// far inside the numpy reference test's 1e-9). A lane whose every ln h_k is −∞ or NaN
+    /// weighted mean in f64), the rest go through a vector e^x (Cody–Waite reduction and a
+    /// degree-12 polynomial, within a few ulp of the library `exp`: tested below, far
+    /// inside the numpy reference test's 1e-9). A lane whose every ln h_k is −∞ or NaN
     /// (a non-finite input) gives zero.
     #[inline]
     pub fn velocity_lanes(&self, xi: &Lanes) -> Lanes {
@@ -172,13 +169,39 @@ impl Gmr {
     /// evaluation is a long dependency chain (weights → max → e^x → sums → divide), and a
     /// rollout's next step waits for it, so two independent blocks in one loop keep the
     /// processor busy where one leaves it waiting. Every lane is the same arithmetic as
-    /// `velocity_lanes`.
+    /// `velocity_lanes`. Runs the AVX2+FMA build where the processor has it (see
+    /// [`super::simd`]).
     #[inline]
     pub fn velocity_blocks<const B: usize>(&self, xi: &[Lanes; B]) -> [Lanes; B] {
+        #[cfg(target_arch = "x86_64")]
+        if use_avx2_fma() {
+            // SAFETY: the processor has AVX2 and FMA (checked just above).
+            return unsafe { self.velocity_blocks_avx2(xi) };
+        }
+        self.velocity_blocks_in::<Portable, B>(xi)
+    }
+
+    /// [`Gmr::velocity_blocks_in`] compiled for AVX2 and FMA.
+    ///
+    /// # Safety
+    ///
+    /// The processor must support AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn velocity_blocks_avx2<const B: usize>(&self, xi: &[Lanes; B]) -> [Lanes; B] {
+        self.velocity_blocks_in::<Fused, B>(xi)
+    }
+
+    /// The kernel of [`Gmr::velocity_blocks`] in build `F`, inlined into its caller so a
+    /// caller compiled for AVX2 (a whole rollout) gets it in AVX2 too. With `F` =
+    /// [`Portable`] the arithmetic is exactly that of a plain multiply-add loop; the
+    /// [`Fused`] build rounds each multiply-add once.
+    #[inline(always)]
+    pub(crate) fn velocity_blocks_in<F: Fma, const B: usize>(&self, xi: &[Lanes; B]) -> [Lanes; B] {
         let mask = [self.mask.x, self.mask.y, self.mask.z].map(f64x4::splat);
         let p = xi.map(|v| [v.x * mask[0], v.y * mask[1], v.z * mask[2]]);
         let comps = &self.lanes[..self.count];
-        let half = f64x4::splat(0.5);
+        let minus_half = f64x4::splat(-0.5);
         let mut log_h = [[f64x4::ZERO; B]; MAX_COMPONENTS];
         let mut max_log = [f64x4::splat(f64::NEG_INFINITY); B];
         for (c, lh) in comps.iter().zip(log_h.iter_mut()) {
@@ -187,10 +210,13 @@ impl Gmr {
                 let dx = p[b][0] - c.mean[0];
                 let dy = p[b][1] - c.mean[1];
                 let dz = p[b][2] - c.mean[2];
-                let z0 = r0[0] * dx + r0[1] * dy + r0[2] * dz;
-                let z1 = r1[0] * dx + r1[1] * dy + r1[2] * dz;
-                let z2 = r2[0] * dx + r2[1] * dy + r2[2] * dz;
-                let v = c.log_weight - half * (z0 * z0 + z1 * z1 + z2 * z2);
+                // L⁻¹ is lower triangular: its zero entries are skipped (for finite input
+                // they added exact zeros).
+                let z0 = r0[0] * dx;
+                let z1 = r1[1].mul_add::<F>(dy, r1[0] * dx);
+                let z2 = r2[2].mul_add::<F>(dz, r2[1].mul_add::<F>(dy, r2[0] * dx));
+                let q = z2.mul_add::<F>(z2, z1.mul_add::<F>(z1, z0 * z0));
+                let v = minus_half.mul_add::<F>(q, c.log_weight);
                 lh[b] = v;
                 // maxpd: `v > max_log ? v : max_log`, so a NaN ln h_k is passed over.
                 max_log[b] = v.fast_max(max_log[b]);
@@ -201,12 +227,10 @@ impl Gmr {
         let mut acc = [[f64x4::ZERO; 3]; B];
         for (c, lh) in comps.iter().zip(log_h.iter()) {
             let mut dl = [f64x4::ZERO; B];
-            let mut keep = [f64x4::ZERO; B];
             let mut any = false;
             for b in 0..B {
                 dl[b] = lh[b] - max_log[b];
-                keep[b] = dl[b].cmp_ge(cut);
-                any |= keep[b].any();
+                any |= dl[b].cmp_ge(cut).any();
             }
             // A component far from all the points (the usual case for most of them) costs
             // no exp at all, as in a one-point loop that skips it.
@@ -216,12 +240,14 @@ impl Gmr {
             let [a0, a1, a2] = &c.a_rows;
             for b in 0..B {
                 // The exp runs on every lane, so a cut lane's argument is clamped into range.
-                let h = keep[b].blend(exp_weights(dl[b].fast_max(cut)), f64x4::ZERO);
+                let keep = dl[b].cmp_ge(cut);
+                let h = keep.blend(exp_weights::<F>(dl[b].fast_max(cut)), f64x4::ZERO);
                 let [x, y, z] = p[b];
+                let dot = |a: &[f64x4; 3]| a[2].mul_add::<F>(z, a[1].mul_add::<F>(y, a[0] * x));
                 total[b] += h;
-                acc[b][0] += h * (a0[0] * x + a0[1] * y + a0[2] * z);
-                acc[b][1] += h * (a1[0] * x + a1[1] * y + a1[2] * z);
-                acc[b][2] += h * (a2[0] * x + a2[1] * y + a2[2] * z);
+                acc[b][0] = h.mul_add::<F>(dot(a0), acc[b][0]);
+                acc[b][1] = h.mul_add::<F>(dot(a1), acc[b][1]);
+                acc[b][2] = h.mul_add::<F>(dot(a2), acc[b][2]);
             }
         }
         std::array::from_fn(|b| {
@@ -264,8 +290,12 @@ fn precompute(k: usize, d: usize, c: &Component) -> Result<PrecomputedComponent,
     for i in 0..d {
         let mut row = DVec3::ZERO;
         let mut a_row = DVec3::ZERO;
-        for j in 0..d {
+        // L⁻¹ is lower triangular (nalgebra's closed-form inverse for d ≤ 3 gives exact
+        // zeros above the diagonal); the kernel skips those entries.
+        for j in 0..=i {
             row[j] = l_inv[(i, j)];
+        }
+        for j in 0..d {
             a_row[j] = c.a[i * d + j];
         }
         inv_chol[i] = row;
@@ -292,14 +322,20 @@ fn precompute(k: usize, d: usize, c: &Component) -> Result<PrecomputedComponent,
 mod tests {
     use super::*;
 
-    /// The lane e^x agrees with the library's over the whole range the weights use.
+    /// The lane e^x agrees with the library's over the whole range the weights use, in both
+    /// builds (the fused build off AVX2 uses libm's `fma`, which rounds as the instruction).
     #[test]
     fn lane_exp_is_within_a_few_ulp_of_the_library_exp() {
+        lane_exp_within::<Portable>();
+        lane_exp_within::<Fused>();
+    }
+
+    fn lane_exp_within<F: Fma>() {
         let steps = 400_000;
         let mut worst = 0.0f64;
         for i in 0..=steps {
             let x = WEIGHT_CUT * i as f64 / steps as f64;
-            let fast = exp_weights(f64x4::from([x, 0.5 * x, x, 0.0]));
+            let fast = exp_weights::<F>(f64x4::from([x, 0.5 * x, x, 0.0]));
             assert_eq!(fast.as_array_ref()[3], 1.0);
             for (v, e) in fast.as_array_ref()[..2]
                 .iter()
@@ -347,5 +383,57 @@ mod tests {
         }
         assert_eq!(v.get(2), DVec3::ZERO);
         assert!(v.get(0).length() > 0.0 && v.get(1).is_finite());
+    }
+
+    /// The AVX2+FMA build is the fused kernel bit for bit, and the fused kernel agrees with
+    /// the portable one to rounding (each multiply-add rounds once instead of twice).
+    #[test]
+    fn builds_agree() {
+        let p = SedsParams {
+            dim: 3,
+            components: (0..8)
+                .map(|k| Component {
+                    prior: 0.125,
+                    mu_x: vec![10.0 * (k as f64 - 3.5), 1.0 + k as f64, -2.0],
+                    sigma_x: vec![24.0, 3.0, 1.0, 3.0, 20.0, 0.5, 1.0, 0.5, 28.0],
+                    a: vec![-1.0, 0.5, 0.1, -0.5, -1.0, 0.0, 0.0, 0.2, -2.0],
+                })
+                .collect(),
+        };
+        let g = Gmr::new(&p).unwrap_or_else(|e| panic!("{e}"));
+        let mut worst = 0.0f64;
+        for i in 0..500 {
+            let t = i as f64 * 0.37;
+            let mut xi = [Lanes::default(); 2];
+            for b in 0..2 {
+                for l in 0..4 {
+                    let s = t + (b * 4 + l) as f64;
+                    xi[b].set(
+                        l,
+                        DVec3::new(40.0 * s.sin(), 30.0 * (0.7 * s).cos(), 5.0 * s.sin()),
+                    );
+                }
+            }
+            let portable = g.velocity_blocks_in::<Portable, 2>(&xi);
+            let fused = g.velocity_blocks_in::<Fused, 2>(&xi);
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the processor has AVX2 and FMA (checked just above).
+                let avx = unsafe { g.velocity_blocks_avx2(&xi) };
+                assert_eq!(avx, fused, "point {i}");
+            }
+            for b in 0..2 {
+                for l in 0..4 {
+                    let (a, f) = (portable[b].get(l), fused[b].get(l));
+                    worst = worst.max((a - f).length() / a.length().max(1e-300));
+                }
+            }
+        }
+        assert!(
+            worst > 0.0 && worst < 1e-13,
+            "worst relative difference {worst:e}"
+        );
     }
 }

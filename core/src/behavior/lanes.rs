@@ -1,10 +1,11 @@
 //! Points in structure-of-arrays form, [`LANES`] at a time, so that the hot loops over
 //! goals (GMR evaluation, rollouts, DTW) run the same arithmetic on every lane as vector
-//! instructions (`wide::f64x4`: one AVX or two SSE2 registers, picked at compile time). A
-//! path of several goal blocks is stored point-major: point j of block b at `j * blocks + b`.
+//! instructions ([`f64x4`]: two SSE2 or one AVX register, picked at run time, see
+//! [`super::simd`]). A path of several goal blocks is stored point-major: point j of block
+//! b at `j * blocks + b`.
 
+pub use super::simd::f64x4;
 use glam::DVec3;
-pub use wide::f64x4;
 
 /// Points per [`Lanes`].
 pub const LANES: usize = 4;
@@ -19,7 +20,7 @@ pub struct Lanes {
 
 impl Lanes {
     /// The same point in every lane.
-    #[inline]
+    #[inline(always)]
     pub fn splat(p: DVec3) -> Self {
         Self {
             x: f64x4::splat(p.x),
@@ -29,7 +30,7 @@ impl Lanes {
     }
 
     /// Lane `l` as a point.
-    #[inline]
+    #[inline(always)]
     pub fn get(&self, l: usize) -> DVec3 {
         DVec3::new(
             self.x.as_array_ref()[l],
@@ -39,7 +40,7 @@ impl Lanes {
     }
 
     /// Sets lane `l`.
-    #[inline]
+    #[inline(always)]
     pub fn set(&mut self, l: usize, p: DVec3) {
         self.x.as_array_mut()[l] = p.x;
         self.y.as_array_mut()[l] = p.y;
@@ -47,7 +48,7 @@ impl Lanes {
     }
 
     /// Lane-wise `self − other`.
-    #[inline]
+    #[inline(always)]
     pub fn sub(&self, other: &Self) -> Self {
         Self {
             x: self.x - other.x,
@@ -57,7 +58,7 @@ impl Lanes {
     }
 
     /// Lane-wise Euclidean distance, the same operations as `DVec3::distance`.
-    #[inline]
+    #[inline(always)]
     pub fn distance(&self, other: &Self) -> f64x4 {
         let d = self.sub(other);
         (d.x * d.x + d.y * d.y + d.z * d.z).sqrt()

@@ -20,6 +20,7 @@ pub mod preprocess;
 pub mod rollout;
 pub mod seds;
 pub mod seds_import;
+pub mod simd;
 
 pub use demos::{load_demos, parse_demos, write_demos, DemoSet, Demonstration};
 pub use dtw::{dtw_distance, dtw_distance_lanes, DtwLanesScratch, DtwScratch};

@@ -18,6 +18,7 @@ use super::mirror::{Mirror, Sync};
 use super::posterior::max_entropy;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
 use crate::behavior::lanes::{blocks_for, f64x4};
+use crate::behavior::simd::{use_avx2_fma, Fma, Fused, Portable};
 use crate::behavior::{dtw_distance_lanes, DtwLanesScratch, Gmr, Lanes, LANES};
 
 /// Rollout step used before two observations give a sample interval (50 Hz, the paper's rate).
@@ -84,8 +85,30 @@ impl Spd {
     }
 
     /// Rolls out from view index `i`'s position to every goal, [`LANES`] goals in step and
-    /// two such blocks interleaved where there are two.
+    /// two such blocks interleaved where there are two; in the AVX2+FMA build where the
+    /// processor has it (the rollouts are most of a step, see [`crate::behavior::simd`]).
     fn compute_slot(&mut self, i: usize, dt: f64) {
+        #[cfg(target_arch = "x86_64")]
+        if use_avx2_fma() {
+            // SAFETY: the processor has AVX2 and FMA (checked just above).
+            return unsafe { self.compute_slot_avx2(i, dt) };
+        }
+        self.compute_slot_in::<Portable>(i, dt)
+    }
+
+    /// [`Spd::compute_slot_in`] compiled for AVX2 and FMA.
+    ///
+    /// # Safety
+    ///
+    /// The processor must support AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn compute_slot_avx2(&mut self, i: usize, dt: f64) {
+        self.compute_slot_in::<Fused>(i, dt)
+    }
+
+    #[inline(always)]
+    fn compute_slot_in<F: Fma>(&mut self, i: usize, dt: f64) {
         let start = self.mirror.get(i).position;
         let slot = self.mirror.slot(i);
         let (len, blocks) = (self.len, self.blocks);
@@ -96,7 +119,7 @@ impl Spd {
             let step = if blocks - b >= 2 {
                 let goals = [self.goal_lanes[b], self.goal_lanes[b + 1]];
                 let lens = &mut lengths;
-                rollout_lanes::<2>(
+                rollout_lanes::<F, 2>(
                     &self.gmr,
                     start,
                     &goals,
@@ -111,7 +134,7 @@ impl Spd {
             } else {
                 let goals = [self.goal_lanes[b]];
                 let lens = (&mut lengths[..1]).try_into().expect("one block");
-                rollout_lanes::<1>(
+                rollout_lanes::<F, 1>(
                     &self.gmr,
                     start,
                     &goals,
@@ -143,7 +166,8 @@ impl Spd {
 /// they stop, so every point written is a real state of the rollout (the DTW reads past a
 /// short lane's end and ignores it).
 #[allow(clippy::too_many_arguments)]
-fn rollout_lanes<const B: usize>(
+#[inline(always)]
+fn rollout_lanes<F: Fma, const B: usize>(
     gmr: &Gmr,
     start: DVec3,
     goals: &[Lanes; B],
@@ -174,7 +198,7 @@ fn rollout_lanes<const B: usize>(
                 return;
             }
         }
-        let v = gmr.velocity_blocks(&diff);
+        let v = gmr.velocity_blocks_in::<F, B>(&diff);
         for b in 0..B {
             let next = Lanes {
                 x: x[b].x + v[b].x * dt,

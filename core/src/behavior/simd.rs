@@ -1,0 +1,258 @@
+//! Four-lane f64 vectors for the hot kernels (GMR, rollouts, DTW), and the choice between
+//! their portable and AVX2+FMA builds at run time.
+//!
+//! Why a hand-written vector rather than `wide::f64x4`: `wide` picks its implementation
+//! when the crate is compiled, and the release binary is built for baseline x86-64, so
+//! there every f64x4 operation is two SSE2 instructions even on processors with 256-bit
+//! units and FMA. Here a vector is
+//! a plain `[f64; 4]` whose operations are lane loops marked `#[inline(always)]`: LLVM turns
+//! them into two SSE2 instructions in ordinary code and into one AVX instruction inside a
+//! function compiled with `#[target_feature(enable = "avx2,fma")]`. Each hot kernel is
+//! written once, generic over [`Fma`] (whether `mul_add` is fused), and instantiated twice:
+//! portable, and inside such a function, which [`use_avx2_fma`] selects once per call from
+//! the processor's features (std caches the CPUID probe, so the check is a load).
+//!
+//! The two builds agree bit for bit except where a kernel asks for [`f64x4::mul_add`]:
+//! fused, that rounds once instead of twice (within an ulp or so per operation; the
+//! kernels' tests compare both builds).
+
+use std::cell::Cell;
+use std::ops::{Add, AddAssign, Div, Mul, Sub};
+
+/// Four f64 lanes; every operation is the scalar operation on each lane.
+#[allow(non_camel_case_types)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C, align(32))]
+pub struct f64x4([f64; 4]);
+
+/// A lane-wise comparison result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Mask4([bool; 4]);
+
+/// Whether a kernel build fuses [`f64x4::mul_add`] (true only inside AVX2+FMA code, where
+/// `f64::mul_add` is one instruction; elsewhere it would be a libm call).
+pub trait Fma: Copy {
+    const FUSED: bool;
+}
+
+/// The portable build: `mul_add` is a multiply and an add.
+#[derive(Debug, Clone, Copy)]
+pub struct Portable;
+
+/// The AVX2+FMA build: `mul_add` is fused.
+#[derive(Debug, Clone, Copy)]
+pub struct Fused;
+
+impl Fma for Portable {
+    const FUSED: bool = false;
+}
+
+impl Fma for Fused {
+    const FUSED: bool = true;
+}
+
+impl f64x4 {
+    pub const ZERO: Self = Self([0.0; 4]);
+    pub const ONE: Self = Self([1.0; 4]);
+
+    #[inline(always)]
+    pub fn splat(v: f64) -> Self {
+        Self([v; 4])
+    }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        Self([f(self.0[0]), f(self.0[1]), f(self.0[2]), f(self.0[3])])
+    }
+
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Self([
+            f(self.0[0], o.0[0]),
+            f(self.0[1], o.0[1]),
+            f(self.0[2], o.0[2]),
+            f(self.0[3], o.0[3]),
+        ])
+    }
+
+    #[inline(always)]
+    fn test(self, o: Self, f: impl Fn(f64, f64) -> bool) -> Mask4 {
+        Mask4([
+            f(self.0[0], o.0[0]),
+            f(self.0[1], o.0[1]),
+            f(self.0[2], o.0[2]),
+            f(self.0[3], o.0[3]),
+        ])
+    }
+
+    #[inline(always)]
+    pub fn as_array_ref(&self) -> &[f64; 4] {
+        &self.0
+    }
+
+    #[inline(always)]
+    pub fn as_array_mut(&mut self) -> &mut [f64; 4] {
+        &mut self.0
+    }
+
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        self.map(f64::sqrt)
+    }
+
+    /// `self > o ? self : o` per lane (x86 `maxpd`): a NaN in `self` gives `o`.
+    #[inline(always)]
+    pub fn fast_max(self, o: Self) -> Self {
+        self.zip(o, |a, b| if a > b { a } else { b })
+    }
+
+    /// `self < o ? self : o` per lane (x86 `minpd`): a NaN in `self` gives `o`.
+    #[inline(always)]
+    pub fn fast_min(self, o: Self) -> Self {
+        self.zip(o, |a, b| if a < b { a } else { b })
+    }
+
+    /// `self · m + a`, rounded once in the [`Fused`] build and twice in the [`Portable`] one.
+    #[inline(always)]
+    pub fn mul_add<F: Fma>(self, m: Self, a: Self) -> Self {
+        if F::FUSED {
+            Self([
+                self.0[0].mul_add(m.0[0], a.0[0]),
+                self.0[1].mul_add(m.0[1], a.0[1]),
+                self.0[2].mul_add(m.0[2], a.0[2]),
+                self.0[3].mul_add(m.0[3], a.0[3]),
+            ])
+        } else {
+            self * m + a
+        }
+    }
+
+    #[inline(always)]
+    pub fn cmp_ge(self, o: Self) -> Mask4 {
+        self.test(o, |a, b| a >= b)
+    }
+
+    #[inline(always)]
+    pub fn is_finite(self) -> Mask4 {
+        self.test(self, |a, _| a.is_finite())
+    }
+
+    /// Lane-wise 2ⁿ for integral `n` held as `n + ROUND` (see `gmr::exp_weights`): the low
+    /// mantissa bits of such a value are n, so shifting them plus the exponent bias into
+    /// the exponent field gives 2ⁿ.
+    #[inline(always)]
+    pub fn pow2_of_rounded(self) -> Self {
+        self.map(|t| f64::from_bits(t.to_bits().wrapping_add(1023) << 52))
+    }
+}
+
+impl From<[f64; 4]> for f64x4 {
+    #[inline(always)]
+    fn from(v: [f64; 4]) -> Self {
+        Self(v)
+    }
+}
+
+impl Mask4 {
+    /// Whether any lane is set.
+    #[inline(always)]
+    pub fn any(self) -> bool {
+        (self.0[0] | self.0[1]) | (self.0[2] | self.0[3])
+    }
+
+    /// Per lane: `t` where set, else `f`.
+    #[inline(always)]
+    pub fn blend(self, t: f64x4, f: f64x4) -> f64x4 {
+        let pick = |l: usize| if self.0[l] { t.0[l] } else { f.0[l] };
+        f64x4([pick(0), pick(1), pick(2), pick(3)])
+    }
+}
+
+impl std::ops::BitAnd for Mask4 {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        Self([
+            self.0[0] & o.0[0],
+            self.0[1] & o.0[1],
+            self.0[2] & o.0[2],
+            self.0[3] & o.0[3],
+        ])
+    }
+}
+
+macro_rules! lane_op {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl $trait for f64x4 {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, o: Self) -> Self {
+                self.zip(o, |a, b| a $op b)
+            }
+        }
+    };
+}
+
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+impl AddAssign for f64x4 {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
+thread_local! {
+    /// Set by [`force_portable`]: this thread runs the portable kernels even where AVX2
+    /// and FMA are present (for side-by-side benchmarks of the two builds).
+    static PORTABLE_ONLY: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Makes the calling thread run the portable kernels (`true`) or the best its processor
+/// supports (`false`, the default). For benchmarks that compare the two in one run.
+pub fn force_portable(on: bool) {
+    PORTABLE_ONLY.with(|c| c.set(on));
+}
+
+/// Whether the hot kernels take their AVX2+FMA build on this thread.
+#[inline]
+pub fn use_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        !PORTABLE_ONLY.with(|c| c.get())
+            && std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn min_max_follow_the_x86_nan_rule_and_fused_rounds_once() {
+        let a = f64x4::from([1.0, f64::NAN, 3.0, -0.0]);
+        let b = f64x4::from([2.0, 5.0, f64::NAN, 0.0]);
+        assert_eq!(a.fast_min(b).as_array_ref()[..2], [1.0, 5.0]);
+        assert!(a.fast_min(b).as_array_ref()[2].is_nan());
+        assert_eq!(a.fast_max(b).as_array_ref()[..2], [2.0, 5.0]);
+        // 0.1 · 10 − 1 is 0 rounded twice and 2⁻⁵⁴·5 rounded once.
+        let x = f64x4::splat(0.1);
+        let m = f64x4::splat(10.0);
+        let c = f64x4::splat(-1.0);
+        assert_eq!(x.mul_add::<Portable>(m, c).as_array_ref()[0], 0.0);
+        assert_eq!(
+            x.mul_add::<Fused>(m, c).as_array_ref()[0],
+            0.1f64.mul_add(10.0, -1.0)
+        );
+        let t = f64x4::splat(6_755_399_441_055_744.0 + 3.0);
+        assert_eq!(t.pow2_of_rounded().as_array_ref()[0], 8.0);
+    }
+}
