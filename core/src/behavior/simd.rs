@@ -25,9 +25,11 @@ use std::ops::{Add, AddAssign, Div, Mul, Sub};
 #[repr(C, align(32))]
 pub struct f64x4([f64; 4]);
 
-/// A lane-wise comparison result.
+/// A lane-wise comparison result, each lane all ones or all zeros as an x86 compare writes
+/// it, so a comparison, a blend and [`Mask4::any`] are single instructions (a `[bool; 4]`
+/// costs conversions on every use).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Mask4([bool; 4]);
+pub struct Mask4([u64; 4]);
 
 /// Whether a kernel build fuses [`f64x4::mul_add`] (true only inside AVX2+FMA code, where
 /// `f64::mul_add` is one instruction; elsewhere it would be a libm call).
@@ -77,12 +79,8 @@ impl f64x4 {
 
     #[inline(always)]
     fn test(self, o: Self, f: impl Fn(f64, f64) -> bool) -> Mask4 {
-        Mask4([
-            f(self.0[0], o.0[0]),
-            f(self.0[1], o.0[1]),
-            f(self.0[2], o.0[2]),
-            f(self.0[3], o.0[3]),
-        ])
+        let m = |l: usize| (f(self.0[l], o.0[l]) as u64).wrapping_neg();
+        Mask4([m(0), m(1), m(2), m(3)])
     }
 
     #[inline(always)]
@@ -157,13 +155,16 @@ impl Mask4 {
     /// Whether any lane is set.
     #[inline(always)]
     pub fn any(self) -> bool {
-        (self.0[0] | self.0[1]) | (self.0[2] | self.0[3])
+        ((self.0[0] | self.0[1]) | (self.0[2] | self.0[3])) != 0
     }
 
     /// Per lane: `t` where set, else `f`.
     #[inline(always)]
     pub fn blend(self, t: f64x4, f: f64x4) -> f64x4 {
-        let pick = |l: usize| if self.0[l] { t.0[l] } else { f.0[l] };
+        let pick = |l: usize| {
+            let m = self.0[l];
+            f64::from_bits((t.0[l].to_bits() & m) | (f.0[l].to_bits() & !m))
+        };
         f64x4([pick(0), pick(1), pick(2), pick(3)])
     }
 }
