@@ -405,10 +405,10 @@ mod tests {
         for i in 0..500 {
             let t = i as f64 * 0.37;
             let mut xi = [Lanes::default(); 2];
-            for b in 0..2 {
+            for (b, block) in xi.iter_mut().enumerate() {
                 for l in 0..4 {
                     let s = t + (b * 4 + l) as f64;
-                    xi[b].set(
+                    block.set(
                         l,
                         DVec3::new(40.0 * s.sin(), 30.0 * (0.7 * s).cos(), 5.0 * s.sin()),
                     );
