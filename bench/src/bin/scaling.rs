@@ -317,21 +317,6 @@ fn main() -> anyhow::Result<()> {
         growth.join("; "),
         pictures.join(" ")
     );
-    // The SPD step's targets: 8 goals ≤ 20 µs and 16 goals ≤ 40 µs median (N = 20, K = 8, d = 3).
-    for (goals, limit) in [(8, 20.0), (16, 40.0)] {
-        let target = Point { goals, ..BASE };
-        let at_target: Vec<(f64, f64)> = (0..args.rounds.max(1))
-            .map(|_| measure(Method::Spd, target, &args))
-            .collect::<anyhow::Result<_>>()?;
-        let (med, p90) = median_pair(&at_target);
-        let _ = writeln!(
-            out,
-            "Target point SPD, {goals} goals, N = 20, K = 8, d = 3: median {} µs, p90 {} µs (target ≤ {limit} µs median: {})\n",
-            cell(med, 1),
-            cell(p90, 1),
-            if med <= limit { "met" } else { "NOT met" }
-        );
-    }
     print!("{out}");
 
     if args.e2e_duration > 0.0 {

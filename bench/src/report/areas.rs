@@ -215,6 +215,12 @@ pub const AREAS: &[Area] = &[
             .what(
                 "Per-step medians over repeated samples; the end-to-end sweep runs the pipeline.",
             ),
+            step("spd_step", &[], &["--quick"]).what(
+                "The SPD step at 8 and 16 goals in both builds of its kernels (portable, and \
+                 AVX2+FMA chosen at run time where the CPU has it), alternating rounds of one \
+                 run. Each step is timed on its own, clock reads included, so these figures sit \
+                 a little above the batched ones of the sweep.",
+            ),
             step("reference_speed", &[], &["--runs", "1", "--repeat", "5"])
                 .python()
                 .what("Rust against the numpy reference, same inputs, 8 goals."),
