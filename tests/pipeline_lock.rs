@@ -9,6 +9,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use common::*;
+use shared_intent_testkit::pipeline_lock::pipeline_lock_path;
 
 #[test]
 fn the_lock_excludes_other_threads_and_processes_and_is_reentrant() {

@@ -46,7 +46,7 @@ pub fn unique_prefix(name: &str) -> String {
     )
 }
 
-pub use shared_intent_testkit::pipeline_lock::{pipeline_lock_path, PipelineLock};
+pub use shared_intent_testkit::pipeline_lock::PipelineLock;
 
 thread_local! {
     static HELD: std::cell::RefCell<std::sync::Weak<PipelineLock>> =
