@@ -1,4 +1,4 @@
-//! A foreign process that only knows README.md ("Connect your own process") — the Python client over the official
+//! A foreign process that only knows docs/interfaces.md — the Python client over the official
 //! iceoryx2 binding with ctypes structures — publishes hand poses and goals into the real
 //! infer/blend/actuate services and reads the commands back. Needs SHARED_INTENT_PYTHON naming a
 //! Python with `iceoryx2==0.10.0` (`.ci/run` installs one); fails under CI without it, skips

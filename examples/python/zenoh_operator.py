@@ -1,7 +1,7 @@
 """An operator station in Python over Zenoh: publishes a goal set and hand poses to a robot
 side started with `shared-intent run --side robot` (or `shared-intent bridge`), and reads
 the commands and intents that come back. It uses only the official binding
-(`pip install eclipse-zenoh==1.10.2`) and the byte layouts of README.md ("Message layouts"):
+(`pip install eclipse-zenoh==1.10.2`) and the byte layouts of docs/interfaces.md ("Message layouts"):
 little-endian, keys KEY_PREFIX/<topic>, encoding application/octet-stream;shared_intent::<Type>.
 
     python3 examples/python/zenoh_operator.py --connect tcp/127.0.0.1:7447 --poses 1000

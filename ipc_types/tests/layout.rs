@@ -1,5 +1,5 @@
 //! The byte layout is the contract with other languages: these numbers are documented in
-//! README.md ("Connect your own process") and must never change for a given type name.
+//! docs/interfaces.md ("Message layouts") and must never change for a given type name.
 
 use std::mem::{align_of, offset_of, size_of};
 
