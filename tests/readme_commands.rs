@@ -268,7 +268,7 @@ fn step_of(text: &str) -> Result<Step, String> {
         "sleep" => rest
             .first()
             .and_then(|s| s.parse::<f64>().ok())
-            .filter(|s| *s >= 0.0 && *s <= 30.0)
+            .filter(|s| (0.0..=30.0).contains(s))
             .map(Step::Sleep)
             .ok_or_else(|| format!("`{text}`: sleep takes seconds (0-30)")),
         "kill" => rest
@@ -435,7 +435,11 @@ fn run_document(name: &str, text: &str) -> Vec<String> {
         for (line_no, text, background, step) in steps {
             let here = format!("{name}:{line_no}: `{text}`");
             let (mut cmd, stdout_to) = match step {
-                Step::NotRun(_) | Step::NeedsFeature(_) => continue,
+                Step::NotRun(why) => {
+                    eprintln!("{here}: not run: {why}");
+                    continue;
+                }
+                Step::NeedsFeature(_) => continue,
                 Step::Sleep(s) => {
                     std::thread::sleep(Duration::from_secs_f64(s));
                     continue;
