@@ -192,11 +192,12 @@ fn feature_of(args: &[String]) -> Option<&'static str> {
 }
 
 fn feature_enabled(feature: &str) -> bool {
-    match feature {
-        "ros2" => cfg!(feature = "ros2"),
-        "zenoh" => cfg!(feature = "zenoh"),
-        _ => false,
-    }
+    /// The cargo features this test binary was built with.
+    const BUILT: [(&str, bool); 2] = [
+        ("ros2", cfg!(feature = "ros2")),
+        ("zenoh", cfg!(feature = "zenoh")),
+    ];
+    BUILT.iter().any(|(f, on)| *f == feature && *on)
 }
 
 /// Classifies one command; `Err` names what is wrong with it.

@@ -4,7 +4,7 @@
 //! receiver applies before trusting a message.
 //!
 //! Everything here is `#[repr(C)]` with a fixed layout (asserted by tests and documented in
-//! README.md, "Connect your own process"), carries an explicit `#[type_name]` so that a peer in another language can
+//! docs/interfaces.md), carries an explicit `#[type_name]` so that a peer in another language can
 //! name the same type, and uses SI units as in ROS REP 103: metres, metres per second,
 //! nanoseconds of CLOCK_MONOTONIC.
 

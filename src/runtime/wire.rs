@@ -1,4 +1,4 @@
-//! The contract's messages as bytes on a network: the little-endian C layout of README.md's
+//! The contract's messages as bytes on a network: the little-endian C layout of docs/interfaces.md's
 //! "Message layouts" table, field by field, so a peer in any language decodes them from that
 //! table alone (and this side decodes theirs), whatever the byte order of either host.
 //!
@@ -22,7 +22,7 @@ pub enum WireError {
     },
 }
 
-/// The payload size of `topic`'s message (README.md's layout table).
+/// The payload size of `topic`'s message (docs/interfaces.md, "Message layouts").
 pub fn size_of(topic: Topic) -> usize {
     match topic {
         Topic::HandPose => 80,

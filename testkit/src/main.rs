@@ -1,5 +1,5 @@
 //! `shared-intent-inject`: the fault injector, acting as a foreign device or rogue process
-//! on a running pipeline (see README, "Bad input and fault injection"). A test tool, so it
+//! on a running pipeline (see docs/troubleshooting.md, "Bad input and fault injection"). A test tool, so it
 //! lives beside the product, not in it.
 
 use anyhow::{bail, Context};
