@@ -89,6 +89,10 @@ pub fn run(args: PublishArgs) -> anyhow::Result<()> {
             Box::new(source::CsvSource::new(rows, goals))
         }
         SourceKind::Sim => defaults::simulated_user(&cfg)?,
+        SourceKind::Operator => Box::new(
+            crate::services::operator_source::OperatorSource::from_config(&cfg)
+                .context("the operator source (publish.operator)")?,
+        ),
     };
     let mut stage = PublishStage::new(&cfg, src.as_mut());
     let report = launch::on_iceoryx(&cfg, &mut stage, &stop)?;

@@ -2,6 +2,11 @@
 //! scene × condition × trial runs the simulated operator in the loop with the assistance;
 //! prints the table (or JSON) of success, time to goal, path, effort, disagreement and
 //! wrong-goal pulls with 95 % intervals over trials, and optionally the figures.
+//!
+//! With `--pipeline N` the first N trials of each scene and condition also run through the
+//! real four-process pipeline on iceoryx2, with the operator in the loop (see
+//! [`crate::services::study_pipeline`]); it prints the in-process and pipeline figures of the
+//! same trials side by side and fails when a trial disagrees beyond the tolerance.
 
 use std::path::PathBuf;
 
@@ -87,6 +92,48 @@ pub struct StudyArgs {
     /// Worker threads.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
     pub threads: u64,
+    /// Comma-separated conditions [default: all; with --pipeline: none,memory,sdd,spd].
+    #[arg(long, value_delimiter = ',', value_enum)]
+    pub conditions: Vec<ConditionArg>,
+    /// Run the first N trials of each scene and condition through the real pipeline (four
+    /// processes on iceoryx2, the operator in the loop) and compare them one by one with
+    /// the same trials in process [scenes default to two-bins].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=100))]
+    pub pipeline: Option<u64>,
+    /// With --pipeline: the pipeline configuration (TOML) the trials start from.
+    #[arg(long, value_name = "FILE", requires = "pipeline")]
+    pub config: Option<PathBuf>,
+    /// With --pipeline: service-name prefix of the trials' pipelines [default: from the config].
+    #[arg(long, requires = "pipeline")]
+    pub prefix: Option<String>,
+    /// With --pipeline: keep the actuator's command logs here [default: a temporary directory].
+    #[arg(long, value_name = "DIR", requires = "pipeline")]
+    pub log_dir: Option<PathBuf>,
+    /// With --pipeline: the largest time-to-goal difference of a trial that still agrees, s.
+    #[arg(long, value_name = "S", requires = "pipeline",
+          default_value_t = crate::services::study_pipeline::Tolerance::default().time_s)]
+    pub time_tolerance: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ConditionArg {
+    None,
+    Memory,
+    Sdd,
+    Spd,
+    Hindsight,
+}
+
+impl From<ConditionArg> for Condition {
+    fn from(c: ConditionArg) -> Self {
+        match c {
+            ConditionArg::None => Condition::None,
+            ConditionArg::Memory => Condition::Memory,
+            ConditionArg::Sdd => Condition::Sdd,
+            ConditionArg::Spd => Condition::Spd,
+            ConditionArg::Hindsight => Condition::Hindsight,
+        }
+    }
 }
 
 pub fn run(args: StudyArgs) -> anyhow::Result<()> {
@@ -94,12 +141,25 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
     let opts = StudyOptions {
         trials: args.trials as usize,
         seed: args.seed,
-        scenes: if args.scenes.is_empty() {
+        scenes: if args.scenes.is_empty() && args.pipeline.is_some() {
+            vec!["two-bins".to_string()]
+        } else if args.scenes.is_empty() {
             defaults.scenes.clone()
         } else {
             args.scenes.clone()
         },
-        conditions: Condition::ALL.to_vec(),
+        conditions: if !args.conditions.is_empty() {
+            args.conditions.iter().map(|&c| c.into()).collect()
+        } else if args.pipeline.is_some() {
+            vec![
+                Condition::None,
+                Condition::Memory,
+                Condition::Sdd,
+                Condition::Spd,
+            ]
+        } else {
+            Condition::ALL.to_vec()
+        },
         operator: OperatorConfig {
             mapping: match args.mapping {
                 MappingArg::Position => DeviceMapping::Position,
@@ -126,6 +186,9 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         ..defaults
     };
     opts.validate().context("study options")?;
+    if let Some(n) = args.pipeline {
+        return run_through_pipeline(&args, opts, n as usize);
+    }
     let bar = ProgressBar::new(total_trials(&opts) as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} study [{bar:30}] {pos}/{len} trials {elapsed}")
@@ -161,6 +224,96 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         opts.trials,
         opts.seed,
         started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// `study --pipeline N`: the first N trials through the pipeline and in process.
+fn run_through_pipeline(args: &StudyArgs, opts: StudyOptions, n: usize) -> anyhow::Result<()> {
+    use crate::services::study_pipeline::{self, PipelineStudyOptions, Tolerance};
+    let stop = crate::runtime::StopToken::on_signals()?;
+    let mut base = match &args.config {
+        Some(p) => crate::services::PipelineConfig::load(p)?,
+        None => crate::services::PipelineConfig::default(),
+    };
+    if let Some(p) = &args.prefix {
+        base.prefix = p.clone();
+    }
+    anyhow::ensure!(
+        args.time_tolerance.is_finite() && args.time_tolerance >= 0.0,
+        "--time-tolerance must be non-negative, got {}",
+        args.time_tolerance
+    );
+    /// The command logs' directory when none is asked for, removed at the end.
+    struct Scratch(Option<PathBuf>);
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            if let Some(d) = &self.0 {
+                let _ = std::fs::remove_dir_all(d);
+            }
+        }
+    }
+    let scratch =
+        Scratch(args.log_dir.is_none().then(|| {
+            std::env::temp_dir().join(format!("shared-intent-study-{}", std::process::id()))
+        }));
+    let dir = args
+        .log_dir
+        .clone()
+        .or_else(|| scratch.0.clone())
+        .context("no directory for the command logs")?;
+    let popts = PipelineStudyOptions {
+        study: StudyOptions { trials: n, ..opts },
+        base,
+        dir,
+        tolerance: Tolerance {
+            time_s: args.time_tolerance,
+            ..Tolerance::default()
+        },
+    };
+    let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
+    let total = popts.study.scenes.len() * popts.study.conditions.len() * n;
+    let bar = ProgressBar::new(total as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} study through the pipeline [{bar:30}] {pos}/{len} trials {elapsed} {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let started = std::time::Instant::now();
+    let cmp = study_pipeline::run(&popts, &exe, &stop, &|scene, c, i| {
+        bar.set_message(format!("{scene} {} #{i}", c.as_str()));
+        bar.inc(1);
+    })?;
+    bar.finish_and_clear();
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&cmp)?);
+    } else {
+        print!("{}", cmp.markdown());
+    }
+    let disagreeing: Vec<String> = cmp
+        .results
+        .iter()
+        .flat_map(|r| {
+            r.trials
+                .iter()
+                .filter(|t| !t.agrees)
+                .map(move |t| format!("{} / {} #{}", r.scene, r.condition.as_str(), t.trial))
+        })
+        .collect();
+    eprintln!(
+        "{total} trials through the pipeline (seed {}) in {:.1} s; tolerance: time to goal {} s, path and effort {} %",
+        popts.study.seed,
+        started.elapsed().as_secs_f64(),
+        cmp.tolerance.time_s,
+        cmp.tolerance.relative * 100.0
+    );
+    anyhow::ensure!(
+        disagreeing.is_empty(),
+        "the pipeline disagrees with the in-process study in {} trial(s): {}",
+        disagreeing.len(),
+        disagreeing.join(", ")
     );
     Ok(())
 }

@@ -475,21 +475,13 @@ fn run_trial(
     if let Some(d) = arb.detector.as_mut() {
         d.reset();
     }
-    let change_step = setup.change.map_or(0, |c| c.0);
-    let final_target = setup.final_target();
     let max_steps = (opts.max_time_s * cfg.rate_hz).ceil() as usize;
-    let push_limit = (opts.push_against_s * cfg.rate_hz).round() as usize;
+    let mut meter = TrialMeter::new(opts, cfg.rate_hz, goals, setup, arb.predictor.is_some());
     let mut path = keep_path.then(|| Vec::with_capacity(max_steps.min(2000) + 1));
     let mut x = setup.start;
     if let Some(p) = path.as_mut() {
         p.push(x);
     }
-    let (mut length, mut effort, mut angle_sum, mut angle_n) = (0.0, 0.0, 0.0, 0usize);
-    let (mut alpha_sum, mut assisted, mut handed) = (0.0, 0usize, 0usize);
-    let mut arrived: Option<usize> = None;
-    let mut wrong_goal = false;
-    let (mut run, mut longest) = (0usize, 0usize);
-    const MOVING: f64 = 0.01;
     for k in 0..max_steps {
         let out = op.step(x);
         if out.done {
@@ -541,71 +533,215 @@ fn run_trial(
                 }
             }
         };
-        // Metrics of this step.
-        let before = arrived.is_none();
-        if before {
-            effort += u.length() * dt;
-            alpha_sum += alpha;
-            if arb.predictor.is_some() {
-                assisted += 1;
-                if gate < 0.5 {
-                    handed += 1;
-                }
-            }
-            if u.length() > MOVING && u_star.length() > MOVING {
-                // atan2 rather than acos: exact for equal vectors, accurate for small angles.
-                angle_sum += u.cross(u_star).length().atan2(u.dot(u_star));
-                angle_n += 1;
-            }
-        }
-        // Pulling against the operator: a noticeable assistance (α|p| above the moving
-        // threshold) more than 90° from a moving command, on the way to the goal.
-        let against =
-            before && u.length() > MOVING && alpha * pull.length() > MOVING && pull.dot(u) < 0.0;
-        run = if against { run + 1 } else { 0 };
-        longest = longest.max(run);
-        if push_limit > 0 && run > push_limit {
-            wrong_goal = true;
-        }
         let next = x + u_star * dt;
-        if before {
-            length += next.distance(x);
-        }
+        meter.step(&MeterStep {
+            k,
+            u,
+            u_star,
+            alpha,
+            pull,
+            gate,
+            from: x,
+            to: next,
+            target: out.target,
+        });
         x = next;
         if let Some(p) = path.as_mut() {
             p.push(x);
         }
-        let current = out.target;
-        for g in goals {
-            if g.distance(current) > 1e-9 && g.distance(x) <= opts.goal_radius {
-                wrong_goal = true;
+    }
+    TrialResult {
+        path,
+        ..meter.finish()
+    }
+}
+
+/// What one step of a trial did, as the metrics need it: the same for the in-process loop
+/// and for a trial read back from the pipeline's command log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeterStep {
+    /// The sample (pose seq).
+    pub k: usize,
+    /// The operator's command u and the executed u*.
+    pub u: DVec3,
+    pub u_star: DVec3,
+    pub alpha: f64,
+    /// The direction the assistance pulls in (p_T, or the hindsight action).
+    pub pull: DVec3,
+    /// The none-of-these-goals gate (1: not handing back).
+    pub gate: f64,
+    /// The robot before and after the step.
+    pub from: DVec3,
+    pub to: DVec3,
+    /// The goal the operator wants in this step.
+    pub target: DVec3,
+}
+
+/// The metrics of one trial, accumulated step by step (see [`TrialResult`] for their
+/// definitions). One place computes them, so the in-process and pipeline trials are
+/// measured alike.
+#[derive(Debug, Clone)]
+pub struct TrialMeter {
+    dt: f64,
+    goal_radius: f64,
+    max_time_s: f64,
+    push_limit: usize,
+    change_step: usize,
+    final_target: DVec3,
+    goals: Vec<DVec3>,
+    assisted_condition: bool,
+    length: f64,
+    effort: f64,
+    angle_sum: f64,
+    angle_n: usize,
+    alpha_sum: f64,
+    assisted: usize,
+    handed: usize,
+    arrived: Option<usize>,
+    wrong_goal: bool,
+    run: usize,
+    longest: usize,
+    max_steps: usize,
+}
+
+impl TrialMeter {
+    /// For `setup` in a scene with `goals`, sampled at `rate_hz`; `assisted_condition`: a
+    /// predictor runs (the hand-back fraction is counted over its samples).
+    pub fn new(
+        opts: &StudyOptions,
+        rate_hz: f64,
+        goals: &[DVec3],
+        setup: &TrialSetup,
+        assisted_condition: bool,
+    ) -> Self {
+        Self {
+            dt: 1.0 / rate_hz,
+            goal_radius: opts.goal_radius,
+            max_time_s: opts.max_time_s,
+            push_limit: (opts.push_against_s * rate_hz).round() as usize,
+            change_step: setup.change.map_or(0, |c| c.0),
+            final_target: setup.final_target(),
+            goals: goals.to_vec(),
+            assisted_condition,
+            length: 0.0,
+            effort: 0.0,
+            angle_sum: 0.0,
+            angle_n: 0,
+            alpha_sum: 0.0,
+            assisted: 0,
+            handed: 0,
+            arrived: None,
+            wrong_goal: false,
+            run: 0,
+            longest: 0,
+            max_steps: (opts.max_time_s * rate_hz).ceil() as usize,
+        }
+    }
+
+    /// The goal the operator wants at sample `k` of `setup`.
+    pub fn target_at(setup: &TrialSetup, k: usize) -> DVec3 {
+        match setup.change {
+            Some((at, t, _)) if k >= at => t,
+            _ => setup.target,
+        }
+    }
+
+    pub fn step(&mut self, s: &MeterStep) {
+        const MOVING: f64 = 0.01;
+        let dt = self.dt;
+        let (u, u_star) = (s.u, s.u_star);
+        let before = self.arrived.is_none();
+        if before {
+            self.effort += u.length() * dt;
+            self.alpha_sum += s.alpha;
+            if self.assisted_condition {
+                self.assisted += 1;
+                if s.gate < 0.5 {
+                    self.handed += 1;
+                }
+            }
+            if u.length() > MOVING && u_star.length() > MOVING {
+                // atan2 rather than acos: exact for equal vectors, accurate for small angles.
+                self.angle_sum += u.cross(u_star).length().atan2(u.dot(u_star));
+                self.angle_n += 1;
             }
         }
-        if before && k + 1 >= change_step && x.distance(final_target) <= opts.goal_radius {
-            arrived = Some(k + 1);
+        // Pulling against the operator: a noticeable assistance (α|p| above the moving
+        // threshold) more than 90° from a moving command, on the way to the goal.
+        let against = before
+            && u.length() > MOVING
+            && s.alpha * s.pull.length() > MOVING
+            && s.pull.dot(u) < 0.0;
+        self.run = if against { self.run + 1 } else { 0 };
+        self.longest = self.longest.max(self.run);
+        if self.push_limit > 0 && self.run > self.push_limit {
+            self.wrong_goal = true;
+        }
+        if before {
+            self.length += s.to.distance(s.from);
+        }
+        for g in &self.goals {
+            if g.distance(s.target) > 1e-9 && g.distance(s.to) <= self.goal_radius {
+                self.wrong_goal = true;
+            }
+        }
+        if before
+            && s.k + 1 >= self.change_step
+            && s.to.distance(self.final_target) <= self.goal_radius
+        {
+            self.arrived = Some(s.k + 1);
         }
     }
-    let steps = arrived.unwrap_or(max_steps).max(1);
-    TrialResult {
-        success: arrived.is_some(),
-        time_to_goal_s: arrived.map_or(opts.max_time_s, |k| k as f64 * dt),
-        path_length_m: length,
-        effort,
-        disagreement_rad: if angle_n > 0 {
-            angle_sum / angle_n as f64
-        } else {
-            0.0
-        },
-        wrong_goal,
-        longest_push_against_s: longest as f64 * dt,
-        mean_alpha: alpha_sum / steps as f64,
-        handed_back: if assisted > 0 {
-            handed as f64 / assisted as f64
-        } else {
-            0.0
-        },
-        path,
+
+    /// The trial's figures (no path: the caller keeps it if it wants).
+    pub fn finish(&self) -> TrialResult {
+        let dt = self.dt;
+        let steps = self.arrived.unwrap_or(self.max_steps).max(1);
+        TrialResult {
+            success: self.arrived.is_some(),
+            time_to_goal_s: self.arrived.map_or(self.max_time_s, |k| k as f64 * dt),
+            path_length_m: self.length,
+            effort: self.effort,
+            disagreement_rad: if self.angle_n > 0 {
+                self.angle_sum / self.angle_n as f64
+            } else {
+                0.0
+            },
+            wrong_goal: self.wrong_goal,
+            longest_push_against_s: self.longest as f64 * dt,
+            mean_alpha: self.alpha_sum / steps as f64,
+            handed_back: if self.assisted > 0 {
+                self.handed as f64 / self.assisted as f64
+            } else {
+                0.0
+            },
+            path: None,
+        }
     }
+}
+
+/// Runs trials `indices` of `scene_name` under `condition` in process, exactly as
+/// [`run_study`] does (for comparing them one by one with the same trials run elsewhere,
+/// e.g. through the pipeline).
+pub fn in_process_trials(
+    opts: &StudyOptions,
+    scene_name: &str,
+    condition: Condition,
+    indices: &[usize],
+) -> Result<Vec<(TrialSetup, TrialResult)>, StudyError> {
+    opts.validate()?;
+    let ctx = StudyContext::embedded()?;
+    let sc = scene(scene_name)?;
+    opts.predictor.validate_for_goals(sc.goals.len())?;
+    let mut arb = Arbiter::new(condition, &ctx, opts);
+    Ok(indices
+        .iter()
+        .map(|&i| {
+            let setup = trial_setup(&sc, i, opts.seed, opts.change_probability);
+            let r = run_trial(&ctx, opts, &sc, &setup, &mut arb, true);
+            (setup, r)
+        })
+        .collect())
 }
 
 /// A figure over trials with its 95 % confidence interval.

@@ -5,7 +5,8 @@
 //! deadlines of inputs that fell silent, let the stage [`Stage::process`] the round, send what
 //! it queued; with nothing done, stop if asked, else sleep on the input the stage names
 //! (with that input's wait strategy) no later than the earliest deadline. A source stage
-//! (one with a period) instead ticks at start + n × period.
+//! (one with a period) instead ticks at start + n × period, taking what its inputs hold
+//! (feedback) just before each tick.
 //!
 //! Nothing here allocates per message: the outbox and histograms are reserved at start.
 
@@ -422,6 +423,11 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
         let mut n = 0u64;
         while !stop.requested() {
             sleep_until_ns(start + n * period);
+            // A source's inputs are feedback (the robot state an operator in the loop looks
+            // at): taken as they come, without waiting, just before the tick that uses them.
+            for i in 0..self.inputs.len() {
+                self.drain(i)?;
+            }
             let more = self.step(monotonic_ns(), |s, ctx| s.tick(n, ctx))?;
             n += 1;
             if !more || self.finished {

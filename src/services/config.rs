@@ -45,6 +45,56 @@ pub enum SourceKind {
     Sim,
     /// Replay of a CSV file of positions.
     Csv,
+    /// One trial of the closed-loop study: the simulated operator looks at the robot (the
+    /// actuator's state) and steers it (`publish.operator`).
+    Operator,
+}
+
+/// The study trial the operator source runs (`publish.source = "operator"`): the same
+/// scene, trial and seed give the same start, target, change of mind and operator noise as
+/// `shared-intent study`. The actuator should start at the trial's start (`study
+/// --pipeline` sets `actuate.start`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OperatorTrialConfig {
+    /// One of the study's scenes (two-bins, collinear, unintended-right, table-4, unknown-goal).
+    pub scene: String,
+    /// Index of the trial in the scene.
+    pub trial: usize,
+    /// The study's seed.
+    pub seed: u64,
+    pub change_probability: f64,
+    /// The trial ends (failed) after this long, s.
+    pub max_time_s: f64,
+    /// The operator's parameters (its `seed` is the trial's, derived from the above).
+    pub operator: crate::eval::operator::OperatorConfig,
+}
+
+impl Default for OperatorTrialConfig {
+    fn default() -> Self {
+        let study = crate::eval::study::StudyOptions::default();
+        Self {
+            scene: "two-bins".into(),
+            trial: 0,
+            seed: study.seed,
+            change_probability: study.change_probability,
+            max_time_s: study.max_time_s,
+            operator: study.operator,
+        }
+    }
+}
+
+/// Where `infer` places the observation and plans p_T from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlanFrom {
+    /// The hand pose: right when the device and the robot share a frame and the robot
+    /// follows the hand (no assistance, or an open-loop replay).
+    Hand,
+    /// The robot's position (the actuator's state, moved on to the pose's capture time):
+    /// where an assisted robot really is, so where p_T must start from. The window keeps the
+    /// hand's velocity, the user's command u.
+    Robot,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -64,6 +114,8 @@ pub struct PublishConfig {
     pub seed: u64,
     /// Wait for the downstream services to subscribe before the first pose, s (0: do not wait).
     pub wait_for_readers_s: f64,
+    /// The study trial of `source = "operator"`.
+    pub operator: OperatorTrialConfig,
 }
 
 impl Default for PublishConfig {
@@ -76,6 +128,7 @@ impl Default for PublishConfig {
             poses: 0,
             seed: 7,
             wait_for_readers_s: 0.0,
+            operator: OperatorTrialConfig::default(),
         }
     }
 }
@@ -87,6 +140,8 @@ pub struct InferConfig {
     pub method: String,
     /// Model file; the embedded default model when absent.
     pub model: Option<PathBuf>,
+    /// Where the observation is placed and p_T planned from.
+    pub plan_from: PlanFrom,
     /// The predictors' settings: window N, ε, priors, per-method options.
     pub predictor: PredictorConfig,
 }
@@ -96,6 +151,7 @@ impl Default for InferConfig {
         Self {
             method: "sdd".into(),
             model: None,
+            plan_from: PlanFrom::Hand,
             predictor: PredictorConfig::default(),
         }
     }
@@ -335,6 +391,26 @@ impl PipelineConfig {
                 "publish.goal_count",
                 format!("must be in 1..={}", ipc_types::MAX_GOALS),
             ));
+        }
+        if self.publish.source == SourceKind::Operator {
+            let t = &self.publish.operator;
+            crate::eval::study::scene(&t.scene)
+                .map_err(|e| invalid("publish.operator.scene", e.to_string()))?;
+            if !(t.max_time_s.is_finite() && t.max_time_s > 0.0 && t.max_time_s <= 600.0) {
+                return Err(invalid(
+                    "publish.operator.max_time_s",
+                    "must be in (0, 600] s",
+                ));
+            }
+            if !(0.0..=1.0).contains(&t.change_probability) {
+                return Err(invalid(
+                    "publish.operator.change_probability",
+                    "must be in [0, 1]",
+                ));
+            }
+            t.operator.validate().map_err(|e| {
+                invalid(&format!("publish.operator.operator.{}", e.field), e.reason)
+            })?;
         }
         let w = self.publish.wait_for_readers_s;
         if !(w.is_finite() && (0.0..=3600.0).contains(&w)) {

@@ -1,5 +1,7 @@
 //! The `infer` stage: hand poses (and the goal set) in, one [`Intent`] per pose out. On
-//! overrun it observes every queued pose but infers only on the newest.
+//! overrun it observes every queued pose but infers only on the newest. With
+//! `infer.plan_from = "robot"` it also reads the actuator's robot state (a side input, taken
+//! before the poses of the same round) and plans from the robot.
 
 use ipc_types::{hand_pose_flags, intent_flags, IssueKind, Topic};
 
@@ -9,7 +11,9 @@ use super::infer_step::InferStep;
 use crate::runtime::{Ctx, InputSpec, Msg, Since, Stage, StageError, WaitFor};
 
 const GOALS: usize = 0;
-const POSES: usize = 1;
+/// The robot state's input, when planning from the robot; the poses come after it, so a
+/// round's poses see the newest state.
+const ROBOT: usize = 1;
 
 /// The inference stage around its pure step.
 pub struct InferStage {
@@ -19,6 +23,8 @@ pub struct InferStage {
     prefix: String,
     newest: Option<ipc_types::HandPose>,
     observed: u64,
+    /// Index of the pose input (after the robot state's, when there is one).
+    poses: usize,
 }
 
 impl InferStage {
@@ -33,7 +39,7 @@ impl InferStage {
         };
         let gmr = std::sync::Arc::new(model.gmr().clone());
         let (pred, code) = super::predictor::build(&cfg.infer, gmr.clone())?;
-        let step = InferStep::new(
+        let mut step = InferStep::new(
             pred,
             gmr,
             cfg.assist,
@@ -41,11 +47,18 @@ impl InferStage {
             code,
             cfg.period_ns(),
         );
+        if cfg.infer.plan_from == super::config::PlanFrom::Robot {
+            step = step.plan_from_robot(
+                cfg.actuate.start,
+                cfg.actuate.command_timeout_ms * 1_000_000,
+            );
+        }
         Ok(Self::new(cfg, step))
     }
 
     pub fn new(cfg: &PipelineConfig, step: InferStep) -> Self {
         Self {
+            poses: if step.uses_robot() { ROBOT + 1 } else { ROBOT },
             step,
             goals: GoalInput::new(),
             budgets: cfg.budgets,
@@ -62,14 +75,16 @@ impl Stage for InferStage {
     }
 
     fn inputs(&self) -> Vec<InputSpec> {
-        vec![
-            InputSpec::side(Topic::Goals),
-            InputSpec::main(Topic::HandPose).with_latency(
-                "pose_to_infer",
-                Since::Capture,
-                self.budgets.pose_to_infer,
-            ),
-        ]
+        let mut inputs = vec![InputSpec::side(Topic::Goals)];
+        if self.step.uses_robot() {
+            inputs.push(InputSpec::side(Topic::RobotState));
+        }
+        inputs.push(InputSpec::main(Topic::HandPose).with_latency(
+            "pose_to_infer",
+            Since::Capture,
+            self.budgets.pose_to_infer,
+        ));
+        inputs
     }
 
     fn outputs(&self) -> Vec<Topic> {
@@ -81,7 +96,8 @@ impl Stage for InferStage {
             (GOALS, Msg::Goals(set)) => {
                 self.goals.accept(set, &mut self.step, ctx);
             }
-            (POSES, Msg::Pose(pose)) => {
+            (_, Msg::State(state)) => self.step.on_robot_state(state),
+            (i, Msg::Pose(pose)) if i == self.poses => {
                 if pose.flags & hand_pose_flags::TRACKING_LOST != 0 {
                     // A stale position says nothing about the intent; blend holds the arm.
                     let detail = format_args!("seq {}", pose.seq);
@@ -126,7 +142,7 @@ impl Stage for InferStage {
     }
 
     fn wait_for(&self, _now_ns: u64) -> WaitFor {
-        WaitFor::input(POSES)
+        WaitFor::input(self.poses)
     }
 }
 
@@ -136,6 +152,9 @@ mod tests {
     use crate::runtime::stage::StepHarness;
     use ipc_types::{GoalSet, HandPose};
     use std::sync::Arc;
+
+    /// Planning from the hand, the poses are the second input.
+    const POSES: usize = ROBOT;
 
     fn stage() -> InferStage {
         let cfg = PipelineConfig::default();

@@ -1,5 +1,11 @@
 //! The per-pose computation of the `infer` service, free of IPC so it can be tested and
 //! proven allocation-free: pose → window → predictor → posterior → p_T → [`Intent`].
+//!
+//! With [`InferStep::plan_from_robot`] the observation's position and the start of p_T are
+//! the robot's (from its published state) rather than the hand's, while the velocity stays
+//! the hand's (the user's command u): once the assistance moves the robot away from where
+//! the hand alone would have put it, the robot is what p_T = f̂(ξ − G*) must start from, and
+//! the predictor asks whether u is what the behaviour would do *from there*.
 
 use std::sync::Arc;
 
@@ -7,6 +13,7 @@ use glam::DVec3;
 use ipc_types::{intent_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
 use super::blend_step::finite_difference_dt;
+use super::robot_feedback::RobotFeedback;
 use crate::assist::{plan, AssistConfig};
 use crate::behavior::Gmr;
 use crate::intent::{GoalPredictor, Observation, Posterior, Window};
@@ -31,6 +38,10 @@ pub struct InferStep {
     origin_ns: Option<u64>,
     last: Option<(u64, u64, DVec3)>,
     at_rest: bool,
+    /// Plan from the robot (its newest state), not the hand.
+    robot: Option<RobotFeedback>,
+    /// The position of the newest observation (hand or robot).
+    observed_at: DVec3,
 }
 
 impl InferStep {
@@ -59,6 +70,29 @@ impl InferStep {
             origin_ns: None,
             last: None,
             at_rest: false,
+            robot: None,
+            observed_at: DVec3::ZERO,
+        }
+    }
+
+    /// Places observations at the robot and plans from it: before the first state the robot
+    /// is at `start`; states are moved on by their velocity for at most
+    /// `max_extrapolation_ns` (see [`RobotFeedback`]).
+    pub fn plan_from_robot(mut self, start: [f64; 3], max_extrapolation_ns: u64) -> Self {
+        self.robot = Some(RobotFeedback::new(start, max_extrapolation_ns));
+        self
+    }
+
+    /// Whether observations are placed at the robot.
+    pub fn uses_robot(&self) -> bool {
+        self.robot.is_some()
+    }
+
+    /// The actuator's newest (validated) state. Ignored when planning from the hand.
+    #[inline]
+    pub fn on_robot_state(&mut self, state: &ipc_types::RobotState) {
+        if let Some(r) = self.robot.as_mut() {
+            r.update(state);
         }
     }
 
@@ -98,10 +132,14 @@ impl InferStep {
             _ => DVec3::ZERO,
         };
         let origin = *self.origin_ns.get_or_insert(pose.stamp_ns);
+        self.observed_at = match &self.robot {
+            Some(r) => r.position_at(pose.stamp_ns),
+            None => position,
+        };
         self.window.push(Observation {
             seq: pose.seq,
             time: pose.stamp_ns.saturating_sub(origin) as f64 * 1e-9,
-            position,
+            position: self.observed_at,
             velocity,
         });
         self.last = Some((pose.seq, pose.stamp_ns, position));
@@ -120,7 +158,8 @@ impl InferStep {
         self.at_rest
     }
 
-    /// The intent for the newest observed pose `pose` (observe it first). `skipped`: older
+    /// The intent for the newest observed pose `pose` (observe it first; p_T starts where
+    /// that observation was placed). `skipped`: older
     /// poses were observed but not inferred on. `sent_ns` is left for the sender to fill.
     #[inline]
     pub fn infer(&mut self, pose: &HandPose, skipped: bool) -> Intent {
@@ -153,12 +192,7 @@ impl InferStep {
         match self.posterior.best.filter(|&b| b < count) {
             Some(b) => {
                 out.best = b as u32;
-                let p = plan(
-                    &self.gmr,
-                    DVec3::from_array(pose.position),
-                    self.goals[b],
-                    &self.assist,
-                );
+                let p = plan(&self.gmr, self.observed_at, self.goals[b], &self.assist);
                 out.planned_velocity = p.to_array();
             }
             None => out.best = NONE,

@@ -19,14 +19,17 @@ pub mod infer_step;
 pub mod launch;
 pub mod memory;
 pub mod monitor;
+pub mod operator_source;
 pub mod orchestrate;
 pub mod predictor;
 pub mod publish;
 pub mod record;
 #[cfg(feature = "zenoh")]
 pub mod remote;
+pub mod robot_feedback;
 pub mod sim_source;
 pub mod source;
+pub mod study_pipeline;
 
 pub use config::{PipelineConfig, WaitMode};
 

@@ -1,5 +1,7 @@
 //! The `publish` stage: the goal set once (history 1), then one [`HandPose`] per period
-//! from a [`PoseSource`], stamped with CLOCK_MONOTONIC just before it is sent.
+//! from a [`PoseSource`], stamped with CLOCK_MONOTONIC just before it is sent. A source that
+//! looks at the robot (the study's operator in the loop) gets the actuator's robot state as
+//! a side input, taken just before each tick: the feedback path of a closed loop.
 
 use ipc_types::{GoalSet, HandPose, Topic};
 
@@ -40,7 +42,11 @@ impl Stage for PublishStage<'_> {
     }
 
     fn inputs(&self) -> Vec<InputSpec> {
-        Vec::new()
+        if self.source.wants_robot_state() {
+            vec![InputSpec::side(Topic::RobotState)]
+        } else {
+            Vec::new()
+        }
     }
 
     fn outputs(&self) -> Vec<Topic> {
@@ -109,7 +115,10 @@ impl Stage for PublishStage<'_> {
         Ok(self.max_poses == 0 || seq + 1 < self.max_poses)
     }
 
-    fn on_message(&mut self, _: usize, _: &Msg, _: &mut Ctx) -> Result<(), StageError> {
+    fn on_message(&mut self, _: usize, msg: &Msg, _: &mut Ctx) -> Result<(), StageError> {
+        if let Msg::State(state) = msg {
+            self.source.on_robot_state(state);
+        }
         Ok(())
     }
 

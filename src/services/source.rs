@@ -18,6 +18,14 @@ pub trait PoseSource {
     fn goals(&self) -> &[[f64; 3]];
     /// The next pose; `None` at the end of the stream.
     fn next_pose(&mut self) -> Option<SourcePose>;
+    /// Whether the source looks at the robot (an operator in the loop): the publisher then
+    /// subscribes to the actuator's robot state and hands each one to
+    /// [`PoseSource::on_robot_state`] before the next pose.
+    fn wants_robot_state(&self) -> bool {
+        false
+    }
+    /// A (validated) robot state, newest last.
+    fn on_robot_state(&mut self, _state: &ipc_types::RobotState) {}
 }
 
 /// Reads points from CSV: 2 or 3 numeric columns (x, y[, z]) in metres, or with a header

@@ -1,0 +1,492 @@
+//! The closed-loop study through the real pipeline: the same trials as the in-process study
+//! (`shared-intent study`), each run by the four services on iceoryx2 with the operator in
+//! the loop ([`super::operator_source`]), measured from the actuator's command log with the
+//! same [`TrialMeter`], and set beside the in-process result of the same trial.
+//!
+//! What is made equal, so that a difference means the pipeline diverged:
+//! - the trial (start, target, change of mind, operator seed), the model, predictor, window
+//!   and assistance settings;
+//! - where p_T starts: `infer.plan_from = robot` (the in-process loop plans from the robot,
+//!   which is right once the robot is assisted away from the hand);
+//! - the none-of-these-goals gate, which the pipeline does not have: the in-process side runs
+//!   with it off ([`DetectorScope::Off`]), and the hindsight peer, which the pipeline does not
+//!   run, is refused;
+//! - "no assistance" is the pipeline with `assist.alpha_max = 0` (blend passes u through).
+//!
+//! What differs, and is the pipeline's own timing: poses are stamped when sent and the user's
+//! command is the hand's finite difference over those stamps (not the operator's exact u);
+//! the arm integrates each command over the wall-clock time to the next one; an intent that
+//! misses blend's age limit leaves that command unassisted. Each perturbs the path by a
+//! fraction of a millimetre per period, which the closed loop (operator and predictor alike)
+//! corrects, so the time to goal agrees to within a few periods — [`Tolerance`].
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use glam::DVec3;
+use serde::Serialize;
+
+use super::config::{OperatorTrialConfig, PipelineConfig, PlanFrom, SourceKind};
+use super::orchestrate;
+use crate::eval::study::{
+    in_process_trials, scene, Condition, DetectorScope, MeterStep, StudyOptions, TrialMeter,
+    TrialResult, TrialSetup,
+};
+use crate::runtime::StopToken;
+
+/// How closely a pipeline trial must reproduce its in-process twin.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Tolerance {
+    /// Time to goal, s. Default 0.1 s (5 periods at 50 Hz): the operator reacts 0.2 s late
+    /// and settles within 6 mm, so a sub-millimetre difference in the path moves the moment
+    /// the robot crosses the goal radius by a period or two; five leave room for a
+    /// scheduling stall on a loaded machine.
+    pub time_s: f64,
+    /// Path length and effort, relative (default 5 %).
+    pub relative: f64,
+}
+
+impl Default for Tolerance {
+    fn default() -> Self {
+        Self {
+            time_s: 0.1,
+            relative: 0.05,
+        }
+    }
+}
+
+/// Options of the pipeline comparison.
+#[derive(Debug, Clone)]
+pub struct PipelineStudyOptions {
+    /// The study's settings; `trials` is how many of each scene's first trials run.
+    pub study: StudyOptions,
+    /// The pipeline's settings (prefix, wait mode, queue depth, budgets); the trial, the
+    /// method, the start, the log and the assistance are set per trial.
+    pub base: PipelineConfig,
+    /// Where the command logs go.
+    pub dir: PathBuf,
+    pub tolerance: Tolerance,
+}
+
+/// One trial run both ways.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrialPair {
+    pub trial: usize,
+    pub in_process: Figures,
+    pub pipeline: Figures,
+    /// Commands the pipeline executed, and those of them that passed the user through
+    /// because no fresh intent answered their pose.
+    pub commands: u64,
+    pub stale_commands: u64,
+    /// Poses or commands lost on the way.
+    pub lost: u64,
+    /// Within [`Tolerance`]: same success and wrong-goal verdicts; time, path and effort close.
+    pub agrees: bool,
+}
+
+/// A trial's figures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Figures {
+    pub success: bool,
+    pub time_to_goal_s: f64,
+    pub path_length_m: f64,
+    pub effort: f64,
+    pub wrong_goal: bool,
+    pub mean_alpha: f64,
+}
+
+impl From<&TrialResult> for Figures {
+    fn from(r: &TrialResult) -> Self {
+        Self {
+            success: r.success,
+            time_to_goal_s: r.time_to_goal_s,
+            path_length_m: r.path_length_m,
+            effort: r.effort,
+            wrong_goal: r.wrong_goal,
+            mean_alpha: r.mean_alpha,
+        }
+    }
+}
+
+/// The trials of one scene and condition.
+#[derive(Debug, Clone, Serialize)]
+pub struct PairedCondition {
+    pub scene: String,
+    pub condition: Condition,
+    pub trials: Vec<TrialPair>,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct PipelineComparison {
+    pub seed: u64,
+    pub tolerance: Tolerance,
+    pub results: Vec<PairedCondition>,
+}
+
+/// Whether the pipeline trial reproduces the in-process one within `tol`.
+pub fn agrees(a: &Figures, b: &Figures, tol: &Tolerance) -> bool {
+    let close = |x: f64, y: f64| (x - y).abs() <= tol.relative * x.abs().max(y.abs()).max(1e-9);
+    a.success == b.success
+        && a.wrong_goal == b.wrong_goal
+        && (a.time_to_goal_s - b.time_to_goal_s).abs() <= tol.time_s
+        && close(a.path_length_m, b.path_length_m)
+        && close(a.effort, b.effort)
+}
+
+/// One row of the actuator's command log (`actuate.log`).
+#[derive(Debug, serde::Deserialize)]
+struct LogRow {
+    seq: u64,
+    vx: f64,
+    vy: f64,
+    vz: f64,
+    ux: f64,
+    uy: f64,
+    uz: f64,
+    px: f64,
+    py: f64,
+    pz: f64,
+    alpha: f64,
+    flags: u32,
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+/// Reads the executed commands of a log, in order, without the safe-stop rows.
+fn read_log(path: &Path) -> anyhow::Result<Vec<LogRow>> {
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("opening {}", path.display()))?;
+    let mut rows = Vec::new();
+    for (i, r) in reader.deserialize::<LogRow>().enumerate() {
+        let row: LogRow = r.with_context(|| format!("{}: row {}", path.display(), i + 2))?;
+        if row.flags & ipc_types::command_flags::SAFE_STOP == 0 {
+            rows.push(row);
+        }
+    }
+    Ok(rows)
+}
+
+/// The metrics of a pipeline trial from its command log: u is the user's command as blend
+/// derived it, u* the executed command, the robot the arm's logged position.
+fn measure_log(
+    rows: &[LogRow],
+    opts: &StudyOptions,
+    goals: &[DVec3],
+    setup: &TrialSetup,
+    condition: Condition,
+) -> TrialResult {
+    let rate = opts.operator.rate_hz;
+    let mut meter = TrialMeter::new(opts, rate, goals, setup, condition != Condition::None);
+    for (j, r) in rows.iter().enumerate() {
+        let from = DVec3::new(r.x, r.y, r.z);
+        let u_star = DVec3::new(r.vx, r.vy, r.vz);
+        // Where this command took the arm: the next row's position (the arm moved by it until
+        // then), or, after the last, one period on.
+        let to = match rows.get(j + 1) {
+            Some(n) if n.seq == r.seq + 1 => DVec3::new(n.x, n.y, n.z),
+            _ => from + u_star / rate,
+        };
+        let k = r.seq as usize;
+        meter.step(&MeterStep {
+            k,
+            u: DVec3::new(r.ux, r.uy, r.uz),
+            u_star,
+            alpha: r.alpha,
+            pull: DVec3::new(r.px, r.py, r.pz),
+            gate: 1.0,
+            from,
+            to,
+            target: TrialMeter::target_at(setup, k),
+        });
+    }
+    meter.finish()
+}
+
+/// The pipeline's settings for trial `trial` of `scene_name` under `condition`.
+pub fn trial_config(
+    opts: &PipelineStudyOptions,
+    scene_name: &str,
+    condition: Condition,
+    trial: usize,
+    setup: &TrialSetup,
+    log: &Path,
+) -> anyhow::Result<PipelineConfig> {
+    let s = &opts.study;
+    let mut cfg = opts.base.clone();
+    cfg.prefix = format!(
+        "{}_{}_{}_{trial}",
+        opts.base.prefix,
+        scene_name.replace('-', "_"),
+        condition.as_str()
+    );
+    cfg.rate_hz = s.operator.rate_hz;
+    cfg.publish.source = SourceKind::Operator;
+    cfg.publish.operator = OperatorTrialConfig {
+        scene: scene_name.to_string(),
+        trial,
+        seed: s.seed,
+        change_probability: s.change_probability,
+        max_time_s: s.max_time_s,
+        operator: s.operator,
+    };
+    cfg.publish.poses = 0;
+    if cfg.publish.wait_for_readers_s <= 0.0 {
+        cfg.publish.wait_for_readers_s = 20.0;
+    }
+    cfg.actuate.start = setup.start.to_array();
+    cfg.actuate.log = Some(log.to_path_buf());
+    cfg.infer.plan_from = PlanFrom::Robot;
+    cfg.infer.model = None;
+    cfg.infer.predictor = s.predictor.clone();
+    cfg.assist = s.assist;
+    cfg.infer.method = match condition {
+        // The predictor runs, but blend never uses it.
+        Condition::None => {
+            cfg.assist.alpha_max = 0.0;
+            "sdd".into()
+        }
+        Condition::Memory | Condition::Sdd | Condition::Spd => condition.as_str().into(),
+        Condition::Hindsight => {
+            bail!("the pipeline has no hindsight-optimisation blend: compare none, memory, sdd or spd")
+        }
+    };
+    cfg.validate()
+        .context("the trial's pipeline configuration")?;
+    Ok(cfg)
+}
+
+/// Runs every scene × condition × trial through the pipeline (services from the binary at
+/// `exe`) and in process; `progress` is called after each pipeline trial.
+pub fn run(
+    opts: &PipelineStudyOptions,
+    exe: &Path,
+    stop: &StopToken,
+    progress: &dyn Fn(&str, Condition, usize),
+) -> anyhow::Result<PipelineComparison> {
+    let study = StudyOptions {
+        detector_scope: DetectorScope::Off,
+        ..opts.study.clone()
+    };
+    study.validate().context("study options")?;
+    if let Some(c) = study
+        .conditions
+        .iter()
+        .find(|c| **c == Condition::Hindsight)
+    {
+        bail!(
+            "condition {}: the pipeline has no hindsight-optimisation blend",
+            c.as_str()
+        );
+    }
+    if study.operator.mapping != crate::eval::operator::DeviceMapping::Position {
+        bail!(
+            "the operator's mapping: the pipeline derives the user's command from the hand's \
+             motion, so trials through it need position control"
+        );
+    }
+    std::fs::create_dir_all(&opts.dir)
+        .with_context(|| format!("creating {}", opts.dir.display()))?;
+    let indices: Vec<usize> = (0..study.trials).collect();
+    let mut results = Vec::new();
+    for scene_name in &study.scenes {
+        let goals = scene(scene_name)?.goals;
+        for &condition in &study.conditions {
+            let twins = in_process_trials(&study, scene_name, condition, &indices)?;
+            let mut trials = Vec::new();
+            for (i, (setup, in_process)) in twins.iter().enumerate() {
+                if stop.requested() {
+                    bail!("stopped");
+                }
+                let log = opts
+                    .dir
+                    .join(format!("{scene_name}-{}-{i}.csv", condition.as_str()));
+                let cfg = trial_config(opts, scene_name, condition, i, setup, &log)?;
+                let summary = orchestrate::run_with(&cfg, exe, stop).with_context(|| {
+                    format!(
+                        "the pipeline run of {scene_name} / {} trial {i}",
+                        condition.as_str()
+                    )
+                })?;
+                let rows = read_log(&log)?;
+                let piped = measure_log(&rows, &study, &goals, setup, condition);
+                let (a, b) = (Figures::from(in_process), Figures::from(&piped));
+                trials.push(TrialPair {
+                    trial: i,
+                    agrees: agrees(&a, &b, &opts.tolerance),
+                    in_process: a,
+                    pipeline: b,
+                    commands: summary.commands_received,
+                    stale_commands: summary.stale_commands,
+                    lost: summary.lost,
+                });
+                progress(scene_name, condition, i);
+            }
+            results.push(PairedCondition {
+                scene: scene_name.clone(),
+                condition,
+                trials,
+            });
+        }
+    }
+    Ok(PipelineComparison {
+        seed: study.seed,
+        tolerance: opts.tolerance,
+        results,
+    })
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    if n == 0 {
+        f64::NAN
+    } else {
+        s / n as f64
+    }
+}
+
+impl PairedCondition {
+    /// The mean of `f` over the trials, in process and through the pipeline.
+    fn means(&self, f: impl Fn(&Figures) -> f64) -> (f64, f64) {
+        (
+            mean(self.trials.iter().map(|t| f(&t.in_process))),
+            mean(self.trials.iter().map(|t| f(&t.pipeline))),
+        )
+    }
+
+    /// The largest time-to-goal difference of one trial, s.
+    pub fn max_time_difference_s(&self) -> f64 {
+        self.trials
+            .iter()
+            .map(|t| (t.pipeline.time_to_goal_s - t.in_process.time_to_goal_s).abs())
+            .fold(0.0, f64::max)
+    }
+
+    pub fn all_agree(&self) -> bool {
+        self.trials.iter().all(|t| t.agrees)
+    }
+}
+
+impl PipelineComparison {
+    pub fn all_agree(&self) -> bool {
+        self.results.iter().all(|r| r.all_agree())
+    }
+
+    /// Compact GitHub markdown: per scene and condition the in-process and pipeline means
+    /// over the same trials and their difference.
+    pub fn markdown(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "| scene | condition | trials | success in / pipe | time to goal s in / pipe (Δ) | path m in / pipe (Δ) | effort m in / pipe (Δ) | wrong-goal in / pipe | max \\|Δt\\| s | stale cmds | agree |"
+        );
+        let _ = writeln!(s, "|---|---|---:|---|---|---|---|---|---:|---:|---|");
+        for r in &self.results {
+            let pair = |(a, b): (f64, f64), p: usize| format!("{a:.p$} / {b:.p$} ({:+.p$})", b - a);
+            let rate = |(a, b): (f64, f64)| format!("{a:.2} / {b:.2}");
+            let stale: u64 = r.trials.iter().map(|t| t.stale_commands).sum();
+            let agreeing = r.trials.iter().filter(|t| t.agrees).count();
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {} | {}/{} |",
+                r.scene,
+                r.condition.as_str(),
+                r.trials.len(),
+                rate(r.means(|f| f64::from(u8::from(f.success)))),
+                pair(r.means(|f| f.time_to_goal_s), 2),
+                pair(r.means(|f| f.path_length_m), 3),
+                pair(r.means(|f| f.effort), 3),
+                rate(r.means(|f| f64::from(u8::from(f.wrong_goal)))),
+                r.max_time_difference_s(),
+                stale,
+                agreeing,
+                r.trials.len(),
+            );
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn figures(t: f64) -> Figures {
+        Figures {
+            success: true,
+            time_to_goal_s: t,
+            path_length_m: 0.5,
+            effort: 0.5,
+            wrong_goal: false,
+            mean_alpha: 0.3,
+        }
+    }
+
+    #[test]
+    fn agreement_is_within_the_tolerance_and_on_the_verdicts() {
+        let tol = Tolerance::default();
+        let a = figures(2.0);
+        assert!(agrees(&a, &figures(2.08), &tol));
+        assert!(!agrees(&a, &figures(2.2), &tol));
+        assert!(!agrees(
+            &a,
+            &Figures {
+                wrong_goal: true,
+                ..a
+            },
+            &tol
+        ));
+        assert!(!agrees(
+            &a,
+            &Figures {
+                path_length_m: 0.6,
+                ..a
+            },
+            &tol
+        ));
+    }
+
+    #[test]
+    fn a_log_is_measured_like_the_loop() {
+        // A robot moving straight at 0.1 m/s to a goal 0.105 m away: within 3 cm once it
+        // has gone 0.075 m, after 38 steps.
+        let opts = StudyOptions::default();
+        let setup = TrialSetup {
+            start: DVec3::ZERO,
+            target: DVec3::new(0.105, 0.0, 0.0),
+            target_goal: Some(0),
+            change: None,
+            operator_seed: 0,
+        };
+        let rows: Vec<LogRow> = (0..60)
+            .map(|k| LogRow {
+                seq: k,
+                vx: 0.1,
+                vy: 0.0,
+                vz: 0.0,
+                ux: 0.1,
+                uy: 0.0,
+                uz: 0.0,
+                px: 0.0,
+                py: 0.0,
+                pz: 0.0,
+                alpha: 0.0,
+                flags: 0,
+                x: 0.1 * k as f64 / 50.0,
+                y: 0.0,
+                z: 0.0,
+            })
+            .collect();
+        let r = measure_log(&rows, &opts, &[setup.target], &setup, Condition::None);
+        assert!(r.success);
+        assert!(
+            (r.time_to_goal_s - 0.76).abs() < 1e-9,
+            "{}",
+            r.time_to_goal_s
+        );
+        assert!((r.path_length_m - 0.076).abs() < 1e-9);
+        assert!((r.effort - 0.076).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,135 @@
+//! `study --pipeline`: trials of the closed-loop study run by the four real services over
+//! iceoryx2, with the operator steering the robot it sees on the actuator's robot-state
+//! topic, agree one by one with the same trials run in process.
+//!
+//! Each trial starts its own pipeline under this test's prefix (the pipeline lock is held
+//! throughout). The run lasts about 4 s per trial (real time at 50 Hz: ~2-3 s to the goal, the
+//! operator's 0.5 s dwell, the services' start and stop), ~20 s here.
+
+mod common;
+
+use std::process::Command;
+
+fn trials(j: &serde_json::Value) -> Vec<(String, serde_json::Value)> {
+    j["results"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no results: {j}"))
+        .iter()
+        .flat_map(|r| {
+            let c = r["condition"].as_str().unwrap_or_default().to_string();
+            r["trials"]
+                .as_array()
+                .cloned()
+                .unwrap_or_default()
+                .into_iter()
+                .map(move |t| (c.clone(), t))
+        })
+        .collect()
+}
+
+fn f(v: &serde_json::Value, k: &str) -> f64 {
+    v[k].as_f64()
+        .unwrap_or_else(|| panic!("{k} is not a number in {v}"))
+}
+
+#[test]
+fn pipeline_trials_agree_with_the_in_process_study() {
+    let _pipeline = common::pipeline_lock();
+    let prefix = common::unique_prefix("study_pipe");
+    let dir = common::tmp();
+    let out = Command::new(common::EXE)
+        .args([
+            "study",
+            "--pipeline",
+            "2",
+            "--scenes",
+            "two-bins",
+            "--conditions",
+            "none,sdd",
+            "--prefix",
+            &prefix,
+            "--log-dir",
+            common::s(dir.path()),
+            "--json",
+        ])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start the binary: {e}"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    // The command itself fails when a trial disagrees beyond the tolerance.
+    assert!(out.status.success(), "study --pipeline failed: {stderr}");
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {stderr}"));
+    let tol = f(&j["tolerance"], "time_s");
+    assert!(tol > 0.0 && tol <= 0.1, "{tol}");
+    let all = trials(&j);
+    assert_eq!(all.len(), 4, "{j}");
+    for (cond, t) in &all {
+        let (a, b) = (&t["in_process"], &t["pipeline"]);
+        assert_eq!(t["agrees"], true, "{cond}: {t}");
+        assert_eq!(a["success"], true, "{cond}: {t}");
+        assert_eq!(b["success"], a["success"], "{cond}: {t}");
+        assert_eq!(b["wrong_goal"], a["wrong_goal"], "{cond}: {t}");
+        let dt = (f(b, "time_to_goal_s") - f(a, "time_to_goal_s")).abs();
+        assert!(
+            dt <= tol + 1e-9,
+            "{cond}: time to goal differs by {dt} s: {t}"
+        );
+        // The pipeline really carried the trial: a command per pose until the operator let go.
+        let commands = t["commands"].as_u64().unwrap_or(0) as f64;
+        assert!(
+            commands >= f(b, "time_to_goal_s") * 50.0,
+            "{cond}: {commands} commands: {t}"
+        );
+        match cond.as_str() {
+            // Unassisted, both loops integrate the same commands: the same path to a period.
+            "none" => {
+                assert_eq!(f(b, "mean_alpha"), 0.0, "{t}");
+                assert!(dt <= 0.02 + 1e-9, "{t}");
+                let dp = (f(b, "path_length_m") - f(a, "path_length_m")).abs();
+                assert!(dp < 0.005, "unassisted paths differ by {dp} m: {t}");
+            }
+            // Assisted, and assisted as much through the pipeline as in process.
+            "sdd" => {
+                assert!(f(a, "mean_alpha") > 0.1, "{t}");
+                assert!((f(b, "mean_alpha") - f(a, "mean_alpha")).abs() < 0.1, "{t}");
+            }
+            other => panic!("unexpected condition {other}"),
+        }
+    }
+    // Every trial left its command log, and its pipeline nothing behind in shared memory.
+    for cond in ["none", "sdd"] {
+        for i in 0..2 {
+            let log = dir.path().join(format!("two-bins-{cond}-{i}.csv"));
+            assert!(log.exists(), "{} missing", log.display());
+            let trial_prefix = format!("{prefix}_two_bins_{cond}_{i}");
+            let left = common::left_behind(&trial_prefix);
+            assert!(left.is_empty(), "{trial_prefix} left {left:?}");
+        }
+    }
+}
+
+#[test]
+fn what_the_pipeline_cannot_run_is_refused_by_name() {
+    let o = Command::new(common::EXE)
+        .args(["study", "--pipeline", "1", "--conditions", "hindsight"])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start the binary: {e}"));
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("hindsight"), "{e}");
+    let o = Command::new(common::EXE)
+        .args([
+            "study",
+            "--pipeline",
+            "1",
+            "--mapping",
+            "velocity",
+            "--conditions",
+            "none",
+        ])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start the binary: {e}"));
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("position control"), "{e}");
+}
