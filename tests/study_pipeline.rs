@@ -1,6 +1,8 @@
 //! `study --pipeline`: trials of the closed-loop study run by the four real services over
 //! iceoryx2, with the operator steering the robot it sees on the actuator's robot-state
-//! topic, agree one by one with the same trials run in process.
+//! topic, agree one by one with the same trials run in process — loosely with the study's
+//! own trial (the pipeline cannot know the first command), tightly with the twin that
+//! shares that one difference.
 //!
 //! Each trial starts its own pipeline under this test's prefix (the pipeline lock is held
 //! throughout). The run lasts about 4 s per trial (real time at 50 Hz: ~2-3 s to the goal, the
@@ -60,12 +62,24 @@ fn pipeline_trials_agree_with_the_in_process_study() {
     let j: serde_json::Value = serde_json::from_slice(&out.stdout)
         .unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {stderr}"));
     let tol = f(&j["tolerance"], "time_s");
+    let twin_tol = f(&j["tolerance"], "twin_time_s");
     assert!(tol > 0.0 && tol <= 0.1, "{tol}");
+    assert!(twin_tol > 0.0 && twin_tol <= 0.04, "{twin_tol}");
     let all = trials(&j);
     assert_eq!(all.len(), 4, "{j}");
     for (cond, t) in &all {
-        let (a, b) = (&t["in_process"], &t["pipeline"]);
+        let (a, twin, b) = (&t["in_process"], &t["twin"], &t["pipeline"]);
         assert_eq!(t["agrees"], true, "{cond}: {t}");
+        assert_eq!(t["matches_twin"], true, "{cond}: {t}");
+        // The twin differs from the pipeline by its timing only: within two periods, and
+        // the same effort to 2 %.
+        let dtwin = (f(b, "time_to_goal_s") - f(twin, "time_to_goal_s")).abs();
+        assert!(
+            dtwin <= twin_tol + 1e-9,
+            "{cond}: {dtwin} s from the twin: {t}"
+        );
+        let de = (f(b, "effort") - f(twin, "effort")).abs() / f(twin, "effort");
+        assert!(de <= 0.02, "{cond}: effort {de} from the twin: {t}");
         assert_eq!(a["success"], true, "{cond}: {t}");
         assert_eq!(b["success"], a["success"], "{cond}: {t}");
         assert_eq!(b["wrong_goal"], a["wrong_goal"], "{cond}: {t}");

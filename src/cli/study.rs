@@ -6,7 +6,8 @@
 //! With `--pipeline N` the first N trials of each scene and condition also run through the
 //! real four-process pipeline on iceoryx2, with the operator in the loop (see
 //! [`crate::services::study_pipeline`]); it prints the in-process and pipeline figures of the
-//! same trials side by side and fails when a trial disagrees beyond the tolerance.
+//! same trials side by side and fails when a trial disagrees beyond the tolerance (with the
+//! study's trial, and with its twin that shares the pipeline's unknown first command).
 
 use std::path::PathBuf;
 
@@ -109,10 +110,6 @@ pub struct StudyArgs {
     /// With --pipeline: keep the actuator's command logs here [default: a temporary directory].
     #[arg(long, value_name = "DIR", requires = "pipeline")]
     pub log_dir: Option<PathBuf>,
-    /// With --pipeline: the largest time-to-goal difference of a trial that still agrees, s.
-    #[arg(long, value_name = "S", requires = "pipeline",
-          default_value_t = crate::services::study_pipeline::Tolerance::default().time_s)]
-    pub time_tolerance: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -239,11 +236,6 @@ fn run_through_pipeline(args: &StudyArgs, opts: StudyOptions, n: usize) -> anyho
     if let Some(p) = &args.prefix {
         base.prefix = p.clone();
     }
-    anyhow::ensure!(
-        args.time_tolerance.is_finite() && args.time_tolerance >= 0.0,
-        "--time-tolerance must be non-negative, got {}",
-        args.time_tolerance
-    );
     /// The command logs' directory when none is asked for, removed at the end.
     struct Scratch(Option<PathBuf>);
     impl Drop for Scratch {
@@ -266,10 +258,7 @@ fn run_through_pipeline(args: &StudyArgs, opts: StudyOptions, n: usize) -> anyho
         study: StudyOptions { trials: n, ..opts },
         base,
         dir,
-        tolerance: Tolerance {
-            time_s: args.time_tolerance,
-            ..Tolerance::default()
-        },
+        tolerance: Tolerance::default(),
     };
     let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
     let total = popts.study.scenes.len() * popts.study.conditions.len() * n;
@@ -296,18 +285,31 @@ fn run_through_pipeline(args: &StudyArgs, opts: StudyOptions, n: usize) -> anyho
         .results
         .iter()
         .flat_map(|r| {
-            r.trials
-                .iter()
-                .filter(|t| !t.agrees)
-                .map(move |t| format!("{} / {} #{}", r.scene, r.condition.as_str(), t.trial))
+            r.trials.iter().filter(|t| !t.ok()).map(move |t| {
+                let what = match (t.agrees, t.matches_twin) {
+                    (false, false) => "the study's trial and its twin",
+                    (false, true) => "the study's trial",
+                    _ => "its twin",
+                };
+                format!(
+                    "{} / {} #{} ({what})",
+                    r.scene,
+                    r.condition.as_str(),
+                    t.trial
+                )
+            })
         })
         .collect();
     eprintln!(
-        "{total} trials through the pipeline (seed {}) in {:.1} s; tolerance: time to goal {} s, path and effort {} %",
+        "{total} trials through the pipeline (seed {}) in {:.1} s; tolerance against the study's \
+         trial: time to goal {} s, path and effort {} %; against its twin (the pipeline's \
+         unknown first command): {} s, {} %",
         popts.study.seed,
         started.elapsed().as_secs_f64(),
         cmp.tolerance.time_s,
-        cmp.tolerance.relative * 100.0
+        cmp.tolerance.relative * 100.0,
+        cmp.tolerance.twin_time_s,
+        cmp.tolerance.twin_relative * 100.0
     );
     anyhow::ensure!(
         disagreeing.is_empty(),

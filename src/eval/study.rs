@@ -144,6 +144,10 @@ pub struct StudyOptions {
     pub push_against_s: f64,
     /// Robot paths kept per scene and condition, for the plots.
     pub keep_paths: usize,
+    /// The first sample's command is not known to the assistance (observed and blended as
+    /// zero), as in the pipeline, which derives u from two successive hand poses and has only
+    /// one at the first. Off in the study: there the loop knows u from the start.
+    pub first_command_unknown: bool,
     /// Worker threads (scenes × conditions are spread over them).
     pub threads: usize,
 }
@@ -166,6 +170,7 @@ impl Default for StudyOptions {
             change_probability: 0.25,
             push_against_s: 0.3,
             keep_paths: 8,
+            first_command_unknown: false,
             threads: 2,
         }
     }
@@ -487,7 +492,11 @@ fn run_trial(
         if out.done {
             break;
         }
-        let u = out.command;
+        let u = if opts.first_command_unknown && k == 0 {
+            DVec3::ZERO
+        } else {
+            out.command
+        };
         // u* and the direction the assistance pulls in.
         let (u_star, alpha, pull, gate) = match arb.predictor.as_mut() {
             None => (

@@ -13,12 +13,21 @@
 //!   run, is refused;
 //! - "no assistance" is the pipeline with `assist.alpha_max = 0` (blend passes u through).
 //!
-//! What differs, and is the pipeline's own timing: poses are stamped when sent and the user's
-//! command is the hand's finite difference over those stamps (not the operator's exact u);
-//! the arm integrates each command over the wall-clock time to the next one; an intent that
-//! misses blend's age limit leaves that command unassisted. Each perturbs the path by a
-//! fraction of a millimetre per period, which the closed loop (operator and predictor alike)
-//! corrects, so the time to goal agrees to within a few periods — [`Tolerance`].
+//! What differs:
+//! - the first sample: the pipeline derives the user's command u from two successive hand
+//!   poses, so at the first pose it knows none (u = 0 is observed and blended), where the
+//!   in-process loop knows the operator's first command. The assistance already acts on
+//!   the tremor before the operator reacts (0.2 s), so this one sample moves the early
+//!   posterior, and the closed loop carries it on: with SDD, whose cost weighs every
+//!   sample's direction, effort differs by up to 7 % and time to goal by up to 3 periods
+//!   over the first 5 two-bins trials. Each trial is therefore also run in process with
+//!   that one difference ([`StudyOptions::first_command_unknown`]): the *twin*, which the
+//!   pipeline must reproduce tightly;
+//! - the pipeline's timing: poses are stamped when sent and u is the hand's finite
+//!   difference over those stamps (jitter of ~10 µs on 20 ms), the arm integrates each
+//!   command over the wall-clock time to the next one, and the first intent misses blend's
+//!   age limit (the first message through each hop pays for its page faults), so the first
+//!   command passes u through. Each is a fraction of a millimetre; see [`Tolerance`].
 
 use std::path::{Path, PathBuf};
 
@@ -34,23 +43,30 @@ use crate::eval::study::{
 };
 use crate::runtime::StopToken;
 
-/// How closely a pipeline trial must reproduce its in-process twin.
+/// How closely a pipeline trial must reproduce the in-process ones.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Tolerance {
-    /// Time to goal, s. Default 0.1 s (5 periods at 50 Hz): the operator reacts 0.2 s late
-    /// and settles within 6 mm, so a sub-millimetre difference in the path moves the moment
-    /// the robot crosses the goal radius by a period or two; five leave room for a
-    /// scheduling stall on a loaded machine.
+    /// Against the study's own trial, time to goal, s. Default 0.1 s (5 periods at 50 Hz):
+    /// the first-sample difference moved it by up to 3 periods in the trials measured.
     pub time_s: f64,
-    /// Path length and effort, relative (default 5 %).
+    /// Against the study's own trial, path length and effort, relative (default 10 %: the
+    /// first-sample difference moved effort by up to 7.3 %).
     pub relative: f64,
+    /// Against the twin (the same first sample), time to goal, s. Default 0.04 s (2
+    /// periods): what is left is the pipeline's timing, sub-millimetre per period, which
+    /// moves the moment the robot crosses the goal radius by at most a period or so.
+    pub twin_time_s: f64,
+    /// Against the twin, path length and effort, relative (default 2 %).
+    pub twin_relative: f64,
 }
 
 impl Default for Tolerance {
     fn default() -> Self {
         Self {
             time_s: 0.1,
-            relative: 0.05,
+            relative: 0.10,
+            twin_time_s: 0.04,
+            twin_relative: 0.02,
         }
     }
 }
@@ -72,7 +88,10 @@ pub struct PipelineStudyOptions {
 #[derive(Debug, Clone, Serialize)]
 pub struct TrialPair {
     pub trial: usize,
+    /// As the study runs it.
     pub in_process: Figures,
+    /// In process with the pipeline's unknown first command.
+    pub twin: Figures,
     pub pipeline: Figures,
     /// Commands the pipeline executed, and those of them that passed the user through
     /// because no fresh intent answered their pose.
@@ -80,8 +99,18 @@ pub struct TrialPair {
     pub stale_commands: u64,
     /// Poses or commands lost on the way.
     pub lost: u64,
-    /// Within [`Tolerance`]: same success and wrong-goal verdicts; time, path and effort close.
+    /// Within [`Tolerance`] of the study's trial: same success and wrong-goal verdicts;
+    /// time, path and effort close.
     pub agrees: bool,
+    /// Within the (tighter) tolerance of the twin.
+    pub matches_twin: bool,
+}
+
+impl TrialPair {
+    /// Both checks.
+    pub fn ok(&self) -> bool {
+        self.agrees && self.matches_twin
+    }
 }
 
 /// A trial's figures.
@@ -124,12 +153,13 @@ pub struct PipelineComparison {
     pub results: Vec<PairedCondition>,
 }
 
-/// Whether the pipeline trial reproduces the in-process one within `tol`.
-pub fn agrees(a: &Figures, b: &Figures, tol: &Tolerance) -> bool {
-    let close = |x: f64, y: f64| (x - y).abs() <= tol.relative * x.abs().max(y.abs()).max(1e-9);
+/// Whether trial `b` reproduces `a`: the same success and wrong-goal verdicts, time to goal
+/// within `time_s`, path and effort within `relative`.
+pub fn agrees(a: &Figures, b: &Figures, time_s: f64, relative: f64) -> bool {
+    let close = |x: f64, y: f64| (x - y).abs() <= relative * x.abs().max(y.abs()).max(1e-9);
     a.success == b.success
         && a.wrong_goal == b.wrong_goal
-        && (a.time_to_goal_s - b.time_to_goal_s).abs() <= tol.time_s
+        && (a.time_to_goal_s - b.time_to_goal_s).abs() <= time_s
         && close(a.path_length_m, b.path_length_m)
         && close(a.effort, b.effort)
 }
@@ -293,9 +323,14 @@ pub fn run(
     for scene_name in &study.scenes {
         let goals = scene(scene_name)?.goals;
         for &condition in &study.conditions {
-            let twins = in_process_trials(&study, scene_name, condition, &indices)?;
+            let own = in_process_trials(&study, scene_name, condition, &indices)?;
+            let twin_opts = StudyOptions {
+                first_command_unknown: true,
+                ..study.clone()
+            };
+            let twins = in_process_trials(&twin_opts, scene_name, condition, &indices)?;
             let mut trials = Vec::new();
-            for (i, (setup, in_process)) in twins.iter().enumerate() {
+            for (i, ((setup, in_process), (_, twin))) in own.iter().zip(&twins).enumerate() {
                 if stop.requested() {
                     bail!("stopped");
                 }
@@ -311,11 +346,18 @@ pub fn run(
                 })?;
                 let rows = read_log(&log)?;
                 let piped = measure_log(&rows, &study, &goals, setup, condition);
-                let (a, b) = (Figures::from(in_process), Figures::from(&piped));
+                let (a, t, b) = (
+                    Figures::from(in_process),
+                    Figures::from(twin),
+                    Figures::from(&piped),
+                );
+                let tol = &opts.tolerance;
                 trials.push(TrialPair {
                     trial: i,
-                    agrees: agrees(&a, &b, &opts.tolerance),
+                    agrees: agrees(&a, &b, tol.time_s, tol.relative),
+                    matches_twin: agrees(&t, &b, tol.twin_time_s, tol.twin_relative),
                     in_process: a,
+                    twin: t,
                     pipeline: b,
                     commands: summary.commands_received,
                     stale_commands: summary.stale_commands,
@@ -355,16 +397,20 @@ impl PairedCondition {
         )
     }
 
-    /// The largest time-to-goal difference of one trial, s.
-    pub fn max_time_difference_s(&self) -> f64 {
+    /// The largest difference of `f` between the pipeline and `of` in one trial.
+    fn max_difference(
+        &self,
+        of: impl Fn(&TrialPair) -> &Figures,
+        f: impl Fn(&Figures) -> f64,
+    ) -> f64 {
         self.trials
             .iter()
-            .map(|t| (t.pipeline.time_to_goal_s - t.in_process.time_to_goal_s).abs())
+            .map(|t| (f(&t.pipeline) - f(of(t))).abs())
             .fold(0.0, f64::max)
     }
 
     pub fn all_agree(&self) -> bool {
-        self.trials.iter().all(|t| t.agrees)
+        self.trials.iter().all(TrialPair::ok)
     }
 }
 
@@ -374,35 +420,39 @@ impl PipelineComparison {
     }
 
     /// Compact GitHub markdown: per scene and condition the in-process and pipeline means
-    /// over the same trials and their difference.
+    /// over the same trials and their difference; the largest per-trial differences of time
+    /// and effort from the study's trial and from the twin; how many trials pass each check.
     pub fn markdown(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "| scene | condition | trials | success in / pipe | time to goal s in / pipe (Δ) | path m in / pipe (Δ) | effort m in / pipe (Δ) | wrong-goal in / pipe | max \\|Δt\\| s | stale cmds | agree |"
+            "| scene | condition | trials | success in / pipe | time to goal s in / pipe (Δ) | path m in / pipe (Δ) | effort m in / pipe (Δ) | wrong-goal in / pipe | max \\|Δt\\| s study / twin | max \\|Δeffort\\| m study / twin | stale cmds | agree study / twin |"
         );
-        let _ = writeln!(s, "|---|---|---:|---|---|---|---|---|---:|---:|---|");
+        let _ = writeln!(s, "|---|---|---:|---|---|---|---|---|---|---|---:|---|");
         for r in &self.results {
             let pair = |(a, b): (f64, f64), p: usize| format!("{a:.p$} / {b:.p$} ({:+.p$})", b - a);
             let rate = |(a, b): (f64, f64)| format!("{a:.2} / {b:.2}");
             let stale: u64 = r.trials.iter().map(|t| t.stale_commands).sum();
-            let agreeing = r.trials.iter().filter(|t| t.agrees).count();
+            let n = r.trials.len();
+            let agree = r.trials.iter().filter(|t| t.agrees).count();
+            let twin = r.trials.iter().filter(|t| t.matches_twin).count();
+            let time = |f: &Figures| f.time_to_goal_s;
+            let effort = |f: &Figures| f.effort;
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {} | {}/{} |",
+                "| {} | {} | {n} | {} | {} | {} | {} | {} | {:.2} / {:.2} | {:.3} / {:.3} | {stale} | {agree}/{n} / {twin}/{n} |",
                 r.scene,
                 r.condition.as_str(),
-                r.trials.len(),
                 rate(r.means(|f| f64::from(u8::from(f.success)))),
                 pair(r.means(|f| f.time_to_goal_s), 2),
                 pair(r.means(|f| f.path_length_m), 3),
                 pair(r.means(|f| f.effort), 3),
                 rate(r.means(|f| f64::from(u8::from(f.wrong_goal)))),
-                r.max_time_difference_s(),
-                stale,
-                agreeing,
-                r.trials.len(),
+                r.max_difference(|t| &t.in_process, time),
+                r.max_difference(|t| &t.twin, time),
+                r.max_difference(|t| &t.in_process, effort),
+                r.max_difference(|t| &t.twin, effort),
             );
         }
         s
@@ -426,26 +476,21 @@ mod tests {
 
     #[test]
     fn agreement_is_within_the_tolerance_and_on_the_verdicts() {
-        let tol = Tolerance::default();
+        let (t, r) = (0.1, 0.1);
         let a = figures(2.0);
-        assert!(agrees(&a, &figures(2.08), &tol));
-        assert!(!agrees(&a, &figures(2.2), &tol));
-        assert!(!agrees(
-            &a,
-            &Figures {
-                wrong_goal: true,
-                ..a
-            },
-            &tol
-        ));
-        assert!(!agrees(
-            &a,
-            &Figures {
-                path_length_m: 0.6,
-                ..a
-            },
-            &tol
-        ));
+        assert!(agrees(&a, &figures(2.08), t, r));
+        assert!(!agrees(&a, &figures(2.2), t, r));
+        let wrong = Figures {
+            wrong_goal: true,
+            ..a
+        };
+        assert!(!agrees(&a, &wrong, t, r));
+        let longer = Figures {
+            path_length_m: 0.6,
+            ..a
+        };
+        assert!(!agrees(&a, &longer, t, r));
+        assert!(agrees(&a, &longer, t, 0.2));
     }
 
     #[test]
