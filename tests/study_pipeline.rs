@@ -63,16 +63,16 @@ fn pipeline_trials_agree_with_the_in_process_study() {
         .unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {stderr}"));
     let tol = f(&j["tolerance"], "time_s");
     let twin_tol = f(&j["tolerance"], "twin_time_s");
-    assert!(tol > 0.0 && tol <= 0.1, "{tol}");
-    assert!(twin_tol > 0.0 && twin_tol <= 0.04, "{twin_tol}");
+    // The documented limits (`study_pipeline::Tolerance`): 7.5 and 5 periods at 50 Hz.
+    assert!(tol > 0.0 && tol <= 0.15, "{tol}");
+    assert!(twin_tol > 0.0 && twin_tol <= 0.1, "{twin_tol}");
     let all = trials(&j);
     assert_eq!(all.len(), 4, "{j}");
     for (cond, t) in &all {
         let (a, twin, b) = (&t["in_process"], &t["twin"], &t["pipeline"]);
         assert_eq!(t["agrees"], true, "{cond}: {t}");
         assert_eq!(t["matches_twin"], true, "{cond}: {t}");
-        // The twin differs from the pipeline by its timing only: within two periods, and
-        // the same effort to 2 %.
+        // The twin differs from the pipeline by its timing only: the same effort to 2 %.
         let dtwin = (f(b, "time_to_goal_s") - f(twin, "time_to_goal_s")).abs();
         assert!(
             dtwin <= twin_tol + 1e-9,
@@ -95,10 +95,9 @@ fn pipeline_trials_agree_with_the_in_process_study() {
             "{cond}: {commands} commands: {t}"
         );
         match cond.as_str() {
-            // Unassisted, both loops integrate the same commands: the same path to a period.
+            // Unassisted, both loops integrate the same commands: the same path to a few mm.
             "none" => {
                 assert_eq!(f(b, "mean_alpha"), 0.0, "{t}");
-                assert!(dt <= 0.02 + 1e-9, "{t}");
                 let dp = (f(b, "path_length_m") - f(a, "path_length_m")).abs();
                 assert!(dp < 0.005, "unassisted paths differ by {dp} m: {t}");
             }

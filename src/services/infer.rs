@@ -214,4 +214,57 @@ mod tests {
         assert_ne!(i[0].flags & intent_flags::SKIPPED_POSES, 0);
         assert_eq!((h.report.sent, h.report.skipped), (1, 2));
     }
+
+    #[test]
+    fn planning_from_the_robot_observes_and_plans_where_the_robot_is() {
+        let cfg = PipelineConfig::default();
+        let gmr = Arc::new(super::super::defaults::model().unwrap().gmr().clone());
+        let (pred, code) = super::super::predictor::build(&cfg.infer, gmr.clone()).unwrap();
+        let step = InferStep::new(pred, gmr.clone(), cfg.assist, 20, code, cfg.period_ns())
+            .plan_from_robot([0.0, -0.4, 0.1], 100_000_000);
+        let mut s = InferStage::new(&cfg, step);
+        let inputs = s.inputs();
+        assert_eq!(inputs.len(), 3);
+        assert_eq!(inputs[ROBOT].topic, Topic::RobotState);
+        assert_eq!(inputs[ROBOT + 1].topic, Topic::HandPose);
+        let mut h = StepHarness::new("infer");
+        let goals = [[0.2, 0.0, 0.1], [-0.2, 0.0, 0.1]];
+        let set = GoalSet::from_positions(1, &goals).unwrap();
+        h.at(0, |c| s.on_message(GOALS, &Msg::Goals(set), c))
+            .unwrap();
+        // The robot stands 0.15 m beside the hand (the assistance moved it), still.
+        let robot = [0.15, -0.3, 0.1];
+        let state = Msg::State(ipc_types::RobotState {
+            seq: 0,
+            stamp_ns: 1_000_000_000,
+            position: robot,
+            velocity: [0.0; 3],
+        });
+        h.at(0, |c| s.on_message(ROBOT, &state, c)).unwrap();
+        for seq in 0..5 {
+            h.at(0, |c| s.on_message(ROBOT + 1, &pose(seq), c)).unwrap();
+            assert!(h.at(0, |c| s.process(c)).unwrap());
+        }
+        let last = intents(&h).pop().unwrap();
+        let best = last.best as usize;
+        assert!(best < 2, "{last:?}");
+        let from_robot = crate::assist::plan(
+            &gmr,
+            glam::DVec3::from_array(robot),
+            glam::DVec3::from_array(goals[best]),
+            &cfg.assist,
+        );
+        assert_eq!(last.planned_velocity, from_robot.to_array());
+        let hand = match pose(4) {
+            Msg::Pose(p) => p.position,
+            _ => unreachable!(),
+        };
+        let from_hand = crate::assist::plan(
+            &gmr,
+            glam::DVec3::from_array(hand),
+            glam::DVec3::from_array(goals[best]),
+            &cfg.assist,
+        );
+        assert_ne!(last.planned_velocity, from_hand.to_array());
+    }
 }
