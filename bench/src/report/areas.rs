@@ -143,6 +143,17 @@ pub const AREAS: &[Area] = &[
             step("shared-intent", &["study"], &["study", "--trials", "20"])
                 .text()
                 .what("`shared-intent study` on its embedded defaults."),
+            step(
+                "shared-intent",
+                &["study", "--pipeline", "3"],
+                &["study", "--pipeline", "1", "--conditions", "none,sdd"],
+            )
+            .pipeline()
+            .what(
+                "The first trials of two-bins through the real four-process pipeline, each \
+                 beside the same trial in process and its twin that, like the pipeline, does \
+                 not know the operator's first command.",
+            ),
         ],
     },
     Area {
