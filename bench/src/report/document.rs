@@ -38,8 +38,8 @@ pub fn render(areas: &[AreaResults<'_>]) -> String {
          (`{COMMAND}`; `--only AREA[,AREA]` reruns some sections and keeps the others; \
          `--quick` checks every table's shape in a few minutes into `target/report-quick/`). \
          Steal is the share of CPU time the hypervisor took from this virtual machine during \
-         the command (`/proc/stat`); the host of these runs steals up to 20 % at times, and \
-         tail latencies follow it. What was tried and rejected is in \
+         the command (`/proc/stat`) and load the 1-minute load average before → after it; the \
+         host of these runs steals up to 20 % at times, and tail latencies follow it. What was tried and rejected is in \
          [docs/design-notes.md](docs/design-notes.md).\n"
     );
 
@@ -48,7 +48,7 @@ pub fn render(areas: &[AreaResults<'_>]) -> String {
     }
     for a in areas {
         let _ = write!(out, "\n## {}\n\n{}\n", a.area.title, a.area.about);
-        for s in &a.steps {
+        for (step, s) in a.area.steps.iter().zip(&a.steps) {
             let p = &s.provenance;
             let _ = write!(out, "\n```sh\n{}\n```\n\n", p.command);
             let mut when = format!("{}, {:.0} s", p.started_utc, p.wall_s);
@@ -59,7 +59,7 @@ pub fn render(areas: &[AreaResults<'_>]) -> String {
                 let _ = write!(when, ", load {l0:.1} → {l1:.1}");
             }
             let _ = write!(when, "; {}", p.machine);
-            let what = step_what(a.area, &p.command);
+            let what = step.what;
             let _ = write!(
                 out,
                 "{what}{}*{when}*\n\n",
@@ -70,17 +70,6 @@ pub fn render(areas: &[AreaResults<'_>]) -> String {
         }
     }
     out
-}
-
-/// The step sentence of the step whose command this is.
-fn step_what(area: &Area, command: &str) -> &'static str {
-    area.steps
-        .iter()
-        .find(|s| {
-            command.starts_with(&format!("target/release/{} ", s.bin))
-                || command == format!("target/release/{}", s.bin)
-        })
-        .map_or("", |s| s.what)
 }
 
 /// GitHub's anchor of a heading: lower case, punctuation dropped, spaces to hyphens.
