@@ -34,8 +34,8 @@ fn num(v: Option<f64>) -> String {
     v.map_or_else(|| "–".into(), |x| format!("{x:.1}"))
 }
 
+/// One seed's evaluation of a scenario.
 struct Seeded {
-    seed: u64,
     eval: Evaluation,
 }
 
@@ -59,7 +59,7 @@ fn scenario_runs(name: &str, seeds: u64, cfg: &PredictorConfig) -> anyhow::Resul
                 &sc.trajectories,
                 &opts,
             )?;
-            Ok(Seeded { seed, eval })
+            Ok(Seeded { eval })
         })
         .collect()
 }
