@@ -84,10 +84,10 @@ pub const AREAS: &[Area] = &[
     Area {
         id: "model",
         title: "Behaviour model on LASA handwriting",
-        about: "The published SEDS protocol on the 26 LASA shapes: demonstrations 1-4 train, \
+        about: "The published SEDS protocol on the 17 single-pattern LASA shapes (the published \
+                figures are over all 26): demonstrations 1-4 train, \
                 5-7 test, every 2nd sample. vRMSE is the velocity error in mm/s, ė the mean \
-                direction error (1 − cos), DTWD the path distance of rollouts from the \
-                demonstrations' starts; every model must be stable (max eigenvalue of the \
+                direction error (1 − cos); every model must be stable (max eigenvalue of the \
                 stability condition below 0) with every grid rollout converging. Rows marked \
                 *published* are the papers' figures on the same protocol, for reference.",
         steps: &[step(
