@@ -33,7 +33,7 @@ pub fn render(areas: &[AreaResults<'_>]) -> String {
     }
     let _ = writeln!(
         out,
-        "Every table below is what the command above it printed, on the machine and at the time \
+        "Every table below is what the command named before it printed, on the machine and at the time \
          shown beside it. This file is generated from the results in `bench/results/` \
          (`{COMMAND}`; `--only AREA[,AREA]` reruns some sections and keeps the others; \
          `--quick` checks every table's shape in a few minutes into `target/report-quick/`). \
@@ -50,7 +50,6 @@ pub fn render(areas: &[AreaResults<'_>]) -> String {
         let _ = write!(out, "\n## {}\n\n{}\n", a.area.title, a.area.about);
         for (step, s) in a.area.steps.iter().zip(&a.steps) {
             let p = &s.provenance;
-            let _ = write!(out, "\n```sh\n{}\n```\n\n", p.command);
             let mut when = format!("{}, {:.0} s", p.started_utc, p.wall_s);
             if let Some(steal) = p.steal_pct {
                 let _ = write!(when, ", steal {steal:.1} %");
@@ -62,12 +61,31 @@ pub fn render(areas: &[AreaResults<'_>]) -> String {
             let what = step.what;
             let _ = write!(
                 out,
-                "{what}{}*{when}*\n\n",
+                "\n`{}` — {what}{}*{when}*\n\n",
+                p.command,
                 if what.is_empty() { "" } else { " " }
             );
-            out.push_str(&demote_headings(s.body.trim_end(), 4));
+            out.push_str(&single_blank_lines(&demote_headings(s.body.trim(), 4)));
+        }
+    }
+    out
+}
+
+/// At most one empty line in a row (outside code blocks): the benchmarks' spacing is theirs,
+/// the document's length is ours.
+pub fn single_blank_lines(body: &str) -> String {
+    let mut out = String::with_capacity(body.len());
+    let (mut in_code, mut blank) = (false, false);
+    for l in body.lines() {
+        if l.starts_with("```") {
+            in_code = !in_code;
+        }
+        let empty = !in_code && l.trim().is_empty();
+        if !(empty && blank) {
+            out.push_str(l);
             out.push('\n');
         }
+        blank = empty;
     }
     out
 }
@@ -123,6 +141,14 @@ pub fn demote_headings(body: &str, level: usize) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn one_blank_line_at_most() {
+        assert_eq!(
+            single_blank_lines("a\n\n\nb\n```\n\n\n```\n"),
+            "a\n\nb\n```\n\n\n```\n"
+        );
+    }
 
     #[test]
     fn anchors_like_github() {
