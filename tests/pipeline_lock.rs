@@ -46,8 +46,11 @@ fn the_lock_excludes_other_threads_and_processes_and_is_reentrant() {
     waiter.join().expect("waiter");
     assert!(got.load(Ordering::SeqCst));
 
+    // Released: another process gets it. Not with --nonblock: the lock is machine-wide, and a
+    // test of another binary or checkout (or a benchmark) may take it in the meantime and
+    // hold it for the length of its pipeline, which is seconds to minutes; 600 s is far more.
     if let Ok(status) = std::process::Command::new("flock")
-        .args(["--nonblock", "--exclusive"])
+        .args(["--timeout", "600", "--exclusive"])
         .arg(&path)
         .arg("true")
         .status()

@@ -481,7 +481,10 @@ fn run_document(name: &str, text: &str) -> Vec<String> {
                     stdout_to,
                 } => {
                     let sub = args.first().cloned().unwrap_or_default();
-                    let takes = takes_prefix(&program, &sub, &mut help_cache);
+                    // `study` touches iceoryx2 (and accepts `--prefix`) only with `--pipeline`.
+                    let in_process_study =
+                        sub == "study" && !args.iter().any(|a| a == "--pipeline");
+                    let takes = !in_process_study && takes_prefix(&program, &sub, &mut help_cache);
                     let mut cmd = Command::new(&program);
                     cmd.args(with_prefix(&args, &base, takes));
                     (cmd, stdout_to)
