@@ -2,9 +2,6 @@
 //! test binary of its own, and only on the thread that runs the steps (the test harness's
 //! own threads may allocate at any time).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use glam::DVec3;
@@ -12,42 +9,10 @@ use shared_intent::behavior::{Component, Gmr, SedsParams};
 use shared_intent::intent::{
     build_predictor, Method, Observation, Posterior, PredictorConfig, Window,
 };
-
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-fn counting() -> bool {
-    COUNTING.try_with(Cell::get).unwrap_or(false)
-}
-
-fn set_counting(on: bool) {
-    COUNTING.with(|c| c.set(on));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if counting() {
-            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if counting() {
-            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        }
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use shared_intent_testkit::alloc_count::{allocations_in, ThreadCounting};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: ThreadCounting = ThreadCounting;
 
 fn model(k: usize) -> Arc<Gmr> {
     let components = (0..k)
@@ -68,11 +33,8 @@ fn model(k: usize) -> Arc<Gmr> {
 #[test]
 fn no_predictor_allocates_per_step_after_warm_up() {
     // The counter itself works: a deliberate allocation is seen.
-    ALLOCATIONS.store(0, Ordering::SeqCst);
-    set_counting(true);
-    drop(std::hint::black_box(Vec::<u8>::with_capacity(16)));
-    set_counting(false);
-    assert!(ALLOCATIONS.load(Ordering::SeqCst) >= 1);
+    let (_, n) = allocations_in(|| std::hint::black_box(Vec::<u8>::with_capacity(16)));
+    assert!(n >= 1, "the counting allocator saw no allocation");
 
     let gmr = model(8);
     let goals: Vec<DVec3> = (0..8)
@@ -98,21 +60,19 @@ fn no_predictor_allocates_per_step_after_warm_up() {
             window.push(obs(i));
             p.step(&window, &mut out);
         }
-        ALLOCATIONS.store(0, Ordering::SeqCst);
-        set_counting(true);
-        for i in cfg.window..cfg.window + 200 {
-            window.push(obs(i));
-            p.step(&window, &mut out);
-        }
-        // A reset and a new approach also reuse the buffers.
-        p.reset();
-        window.clear();
-        for i in 0..30 {
-            window.push(obs(i));
-            p.step(&window, &mut out);
-        }
-        set_counting(false);
-        let n = ALLOCATIONS.load(Ordering::SeqCst);
+        let ((), n) = allocations_in(|| {
+            for i in cfg.window..cfg.window + 200 {
+                window.push(obs(i));
+                p.step(&window, &mut out);
+            }
+            // A reset and a new approach also reuse the buffers.
+            p.reset();
+            window.clear();
+            for i in 0..30 {
+                window.push(obs(i));
+                p.step(&window, &mut out);
+            }
+        });
         assert_eq!(n, 0, "{method}: {n} allocations in 230 steps");
         assert!(out.best.is_some(), "{method} predicted nothing");
     }

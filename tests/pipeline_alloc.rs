@@ -1,9 +1,6 @@
 //! The per-pose path of `infer` and `blend` allocates nothing once running: a counting global
-//! allocator watches many steps after warm-up. One test only in this binary, so no other
-//! test thread allocates meanwhile.
+//! allocator watches many steps after warm-up, on the thread that runs them.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use ipc_types::{GoalSet, HandPose, Intent};
@@ -12,31 +9,10 @@ use shared_intent::services::blend_step::BlendStep;
 use shared_intent::services::config::InferConfig;
 use shared_intent::services::infer_step::InferStep;
 use shared_intent::services::predictor;
-
-struct Counting;
-
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(p, l, n) }
-    }
-    unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc_zeroed(l) }
-    }
-}
+use shared_intent_testkit::alloc_count::{allocations_in, ThreadCounting};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: ThreadCounting = ThreadCounting;
 
 fn gmr() -> Arc<Gmr> {
     // Two components so the GMR weighting is exercised.
@@ -65,6 +41,9 @@ fn pose(seq: u64) -> HandPose {
 
 #[test]
 fn infer_and_blend_steps_do_not_allocate() {
+    // The counter itself works: a deliberate allocation is seen.
+    let (_, n) = allocations_in(|| std::hint::black_box(Vec::<u8>::with_capacity(16)));
+    assert!(n >= 1, "the counting allocator saw no allocation");
     let goals = GoalSet::from_positions(
         1,
         &[
@@ -107,15 +86,8 @@ fn infer_and_blend_steps_do_not_allocate() {
             }
         };
         run(0, 500, &mut last); // warm-up: window fills, scratch grows to size
-        let before = ALLOCS.load(Ordering::Relaxed);
-        run(500, 5_500, &mut last);
-        let after = ALLOCS.load(Ordering::Relaxed);
-        assert_eq!(
-            after - before,
-            0,
-            "{method}: {} allocations in 5000 steps",
-            after - before
-        );
+        let ((), n) = allocations_in(|| run(500, 5_500, &mut last));
+        assert_eq!(n, 0, "{method}: {n} allocations in 5000 steps");
         // The steps did real work: a goal was predicted with a plan.
         assert_ne!(last.best, ipc_types::NONE, "{method}");
         assert_eq!(last.count, 4);

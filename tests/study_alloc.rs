@@ -2,9 +2,6 @@
 //! detector and the hindsight peer's action, counted with a global allocator on the thread
 //! that runs them.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use glam::DVec3;
@@ -15,28 +12,10 @@ use shared_intent::eval::operator::{Operator, OperatorConfig};
 use shared_intent::eval::scenario::user_params;
 use shared_intent::eval::unknown_goal::{UnknownGoalConfig, UnknownGoalDetector};
 use shared_intent::intent::Posterior;
-
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.try_with(Cell::get).unwrap_or(false) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-}
+use shared_intent_testkit::alloc_count::{allocations_in, ThreadCounting};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: ThreadCounting = ThreadCounting;
 
 #[test]
 fn study_steps_do_not_allocate() {
@@ -59,16 +38,16 @@ fn study_steps_do_not_allocate() {
     post.probabilities[1] = 0.7;
     let mut x = DVec3::new(0.1, -0.4, 0.02);
     let mut checksum = 0.0;
-    COUNTING.with(|c| c.set(true));
-    for _ in 0..300 {
-        let o = op.step(x);
-        let gate = det.update(&own, &goals, x, o.command, 0.02);
-        let a = expected_action(&own, x, &goals, &post, &cfg);
-        let b = hindsight_blend(&cfg, o.command, a, 0.6 * gate);
-        x += b.velocity * 0.02;
-        checksum += b.alpha;
-    }
-    COUNTING.with(|c| c.set(false));
+    let ((), n) = allocations_in(|| {
+        for _ in 0..300 {
+            let o = op.step(x);
+            let gate = det.update(&own, &goals, x, o.command, 0.02);
+            let a = expected_action(&own, x, &goals, &post, &cfg);
+            let b = hindsight_blend(&cfg, o.command, a, 0.6 * gate);
+            x += b.velocity * 0.02;
+            checksum += b.alpha;
+        }
+    });
     assert!(checksum.is_finite());
-    assert_eq!(ALLOCATIONS.load(Ordering::Relaxed), 0);
+    assert_eq!(n, 0, "{n} allocations in 300 study steps");
 }

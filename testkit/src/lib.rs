@@ -2,6 +2,7 @@
 //! running pipeline. Kept out of the product library, which ships no fault injector; the
 //! `shared-intent-inject` binary runs [`inject`] from the command line.
 
+pub mod alloc_count;
 pub mod fault_proxy;
 pub mod inject;
 pub mod pipeline_lock;
