@@ -51,6 +51,9 @@ struct Args {
     /// Candidate ridge weights.
     #[arg(long, value_delimiter = ',', default_values_t = vec![LpvTuning::default().ridge])]
     ridge: Vec<f64>,
+    /// Candidate rounds of the physically-consistent GMM refinement.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0])]
+    refine_rounds: Vec<usize>,
     /// Skip SEDS (its learning takes most of the run's time).
     #[arg(long)]
     no_seds: bool,
@@ -160,14 +163,17 @@ fn main() -> anyhow::Result<()> {
             for &speed_weight_gamma in &args.speed_weight_gamma {
                 for &margin in &args.margin {
                     for &ridge in &args.ridge {
-                        candidates.push(LpvTuning {
-                            direction_feature,
-                            local_fit,
-                            speed_weight_gamma,
-                            margin,
-                            ridge,
-                            ..LpvTuning::default()
-                        });
+                        for &refine_rounds in &args.refine_rounds {
+                            candidates.push(LpvTuning {
+                                direction_feature,
+                                local_fit,
+                                speed_weight_gamma,
+                                margin,
+                                ridge,
+                                refine_rounds,
+                                ..LpvTuning::default()
+                            });
+                        }
                     }
                 }
             }
@@ -305,8 +311,8 @@ fn main() -> anyhow::Result<()> {
 
 fn label(t: &LpvTuning) -> String {
     format!(
-        "β {} local-fit {} γ {} ε {} ridge {}",
-        t.direction_feature, t.local_fit, t.speed_weight_gamma, t.margin, t.ridge
+        "β {} local-fit {} γ {} ε {} ridge {} refine {}",
+        t.direction_feature, t.local_fit, t.speed_weight_gamma, t.margin, t.ridge, t.refine_rounds
     )
 }
 

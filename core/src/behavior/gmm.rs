@@ -138,7 +138,9 @@ fn e_step(g: &Gmm, data: &[f64], resp: &mut [f64]) -> Result<f64, BehaviorError>
     Ok(ll)
 }
 
-fn m_step(data: &[f64], resp: &[f64], k: usize, d: usize, reg: f64) -> Gmm {
+/// The M-step: priors, means and covariances (plus `reg` on the diagonal) of the rows of
+/// `data` weighted by `resp` (N×K). Also the LPV-DS refinement's M-step on positions.
+pub(crate) fn m_step(data: &[f64], resp: &[f64], k: usize, d: usize, reg: f64) -> Gmm {
     let n = data.len() / d;
     let mut priors = vec![0.0; k];
     let mut means = vec![vec![0.0; d]; k];

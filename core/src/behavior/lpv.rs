@@ -36,7 +36,7 @@ use super::learn::{
     renormalised, scaled_samples, speed_weights, stop_name, too_many, ComponentChoice,
     LearnOptions, LearnProgress, LearnStage, ScaledSamples,
 };
-use super::linalg;
+use super::lpv_refine;
 use super::metrics;
 use super::model_file::{Learner, Model, TrainingReport};
 use super::params::{Component, SedsParams};
@@ -70,7 +70,16 @@ pub struct LpvTuning {
     pub speed_weight_gamma: f64,
     /// EM runs per K (the best log-likelihood kept).
     pub em_inits: usize,
+    /// Rounds of the physically-consistent refinement ([`super::lpv_refine`]): joint EM
+    /// that moves each position Gaussian to the samples its A^k explains, then a re-fit of
+    /// the A^k. 0 keeps the GMM of the clustering features.
+    #[serde(default)]
+    pub refine_rounds: usize,
 }
+
+/// Most refinement rounds accepted: the refinement settles within a few rounds, and each
+/// costs a full fit of the A^k.
+pub const MAX_REFINE_ROUNDS: usize = 50;
 
 impl Default for LpvTuning {
     fn default() -> Self {
@@ -81,6 +90,7 @@ impl Default for LpvTuning {
             local_fit: 3.0,
             speed_weight_gamma: 0.5,
             em_inits: 1,
+            refine_rounds: 0,
         }
     }
 }
@@ -116,6 +126,15 @@ impl LpvTuning {
                 ));
             }
         }
+        if self.refine_rounds > MAX_REFINE_ROUNDS {
+            return Err(LearnConfigError::new(
+                "lpv.refine_rounds",
+                format!(
+                    "must be at most {MAX_REFINE_ROUNDS}, got {}",
+                    self.refine_rounds
+                ),
+            ));
+        }
         if !(1..=super::seds::MAX_EM_INITS).contains(&self.em_inits) {
             return Err(LearnConfigError::new(
                 "lpv.em_inits",
@@ -150,40 +169,56 @@ pub fn learn_lpv(
         sx,
         sv,
     } = scaled_samples(demos, opts)?;
-    let gmm = choose_gmm(&x, &v, d, opts, tuning, progress)?;
-    let (g, bic) = gmm;
+    let (g, bic) = choose_gmm(&x, &v, d, opts, tuning, progress)?;
     let k = g.priors.len();
-    let marginal = position_marginal(&g, d);
-    let gamma = responsibilities(&marginal, &x, d)?;
     let weights = speed_weights(&v, d, tuning.speed_weight_gamma);
-    let moments = Moments::new(&x, &v, &gamma, &weights, d, k);
-    let problem = Problem {
-        d,
-        k,
-        moments,
-        margin: tuning.margin,
-        ridge: tuning.ridge,
-        local_fit: tuning.local_fit,
-    };
-    let theta0 = problem.initial_guess();
     let lopts = LbfgsOptions {
         max_iterations: opts.max_iterations,
         ..LbfgsOptions::default()
     };
-    let mut cost_fn = |th: &[f64], grad: &mut [f64]| problem.cost_grad(th, grad);
-    let result = lbfgs::minimize(&mut cost_fn, theta0, &lopts, &mut |it, cost| {
-        progress(&LearnProgress {
-            stage: LearnStage::Optimise { k },
-            iteration: it,
-            max_iterations: opts.max_iterations,
-            cost,
-        })
-    });
-    if !result.cost.is_finite() {
-        return Err(BehaviorError::Learning {
-            reason: format!("the LPV-DS velocity error became {}", result.cost),
-        });
+    let mut current = fit_dynamics(
+        position_marginal(&g, d),
+        &x,
+        &v,
+        &weights,
+        d,
+        tuning,
+        None,
+        &lopts,
+        progress,
+    )?;
+    let mut iterations = current.result.iterations;
+    let mut best = current.clone();
+    // The refinement keeps the round whose mixture fits the training velocities best: the
+    // joint likelihood EM raises is not the velocity error the model is judged by.
+    for _ in 0..tuning.refine_rounds {
+        let (_, a) = current.problem.unpack(&current.result.x);
+        let h =
+            lpv_refine::joint_responsibilities(&current.marginal, &a, &current.gamma, &x, &v, d)?;
+        let moved = gmm::m_step(&x, &h, k, d, EmOptions::default().regularization);
+        let next = fit_dynamics(
+            moved,
+            &x,
+            &v,
+            &weights,
+            d,
+            tuning,
+            Some(current.result.x.clone()),
+            &lopts,
+            progress,
+        )?;
+        iterations += next.result.iterations;
+        if next.error < best.error {
+            best = next.clone();
+        }
+        current = next;
     }
+    let Fit {
+        marginal,
+        problem,
+        result,
+        ..
+    } = best;
     let (p, a_norm) = problem.unpack(&result.x);
     // P is defined up to a positive factor; scale it to a largest eigenvalue of one so the
     // file's figures are comparable across models.
@@ -205,7 +240,7 @@ pub fn learn_lpv(
         objective: "mse".into(),
         components: k,
         bic,
-        iterations: result.iterations,
+        iterations,
         final_cost: result.cost,
         train_vrmse: f64::NAN,
         max_sym_eig: f64::NAN,
@@ -242,6 +277,70 @@ pub fn learn_lpv(
         Learner::Lpv,
         Some(lyapunov),
     )
+}
+
+/// One fit of the A^k (and P) for a fixed scheduling GMM.
+#[derive(Clone)]
+struct Fit {
+    marginal: Gmm,
+    /// γ_ik of `marginal` on the training samples.
+    gamma: Vec<f64>,
+    problem: Problem,
+    result: lbfgs::LbfgsResult,
+    /// The weighted mean squared velocity error of the mixture alone (no local-fit or
+    /// ridge term), normalised units: what the refinement rounds are compared by.
+    error: f64,
+}
+
+/// Fits P and the A^k by L-BFGS for the scheduling weights of `marginal`, from `start` or
+/// from the projected least-squares guess.
+#[allow(clippy::too_many_arguments)]
+fn fit_dynamics(
+    marginal: Gmm,
+    x: &[f64],
+    v: &[f64],
+    weights: &[f64],
+    d: usize,
+    tuning: &LpvTuning,
+    start: Option<Vec<f64>>,
+    lopts: &LbfgsOptions,
+    progress: &mut dyn FnMut(&LearnProgress),
+) -> Result<Fit, BehaviorError> {
+    let k = marginal.priors.len();
+    let gamma = responsibilities(&marginal, x, d)?;
+    let moments = Moments::new(x, v, &gamma, weights, d, k);
+    let problem = Problem {
+        d,
+        k,
+        moments,
+        margin: tuning.margin,
+        ridge: tuning.ridge,
+        local_fit: tuning.local_fit,
+    };
+    let theta0 = start.unwrap_or_else(|| problem.initial_guess());
+    let mut cost_fn = |th: &[f64], grad: &mut [f64]| problem.cost_grad(th, grad);
+    let result = lbfgs::minimize(&mut cost_fn, theta0, lopts, &mut |it, cost| {
+        progress(&LearnProgress {
+            stage: LearnStage::Optimise { k },
+            iteration: it,
+            max_iterations: lopts.max_iterations,
+            cost,
+        })
+    });
+    if !result.cost.is_finite() {
+        return Err(BehaviorError::Learning {
+            reason: format!("the LPV-DS velocity error became {}", result.cost),
+        });
+    }
+    let (_, a) = problem.unpack(&result.x);
+    let error = problem.mixture_error(&a);
+    Ok(Fit {
+        marginal,
+        gamma,
+        problem,
+        result,
+        error,
+    })
 }
 
 /// EM on the clustering features for the chosen or BIC-best K, with the BIC table.
@@ -333,41 +432,14 @@ fn position_marginal(g: &Gmm, d: usize) -> Gmm {
 /// γ_ik = π_k N(ξ_i; μ_k, Σ_k) / Σ_j π_j N(ξ_i; μ_j, Σ_j), row-major n × K, computed as GMR
 /// computes it (log-sum-exp), so the fit sees the weights the model will use.
 fn responsibilities(g: &Gmm, x: &[f64], d: usize) -> Result<Vec<f64>, BehaviorError> {
-    let k = g.priors.len();
-    let n = x.len() / d;
-    let mut factors = Vec::with_capacity(k);
-    for c in 0..k {
-        let l = linalg::cholesky(&g.covs[c], d).ok_or_else(|| BehaviorError::Learning {
-            reason: format!("the position covariance of component {c} is not positive definite"),
-        })?;
-        let log_w = g.priors[c].ln() - 0.5 * linalg::log_det_from_cholesky(&l, d);
-        factors.push((linalg::lower_inverse(&l, d), log_w));
-    }
-    let mut out = vec![0.0; n * k];
-    let mut logs = vec![0.0; k];
-    for i in 0..n {
-        let xi = &x[i * d..(i + 1) * d];
-        for (c, (inv, log_w)) in factors.iter().enumerate() {
-            let mut m2 = 0.0;
-            for r in 0..d {
-                let z: f64 = (0..=r)
-                    .map(|j| inv[r * d + j] * (xi[j] - g.means[c][j]))
-                    .sum();
-                m2 += z * z;
-            }
-            logs[c] = log_w - 0.5 * m2;
-        }
-        let max = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let sum: f64 = logs.iter().map(|l| (l - max).exp()).sum();
-        for c in 0..k {
-            out[i * k + c] = (logs[c] - max).exp() / sum;
-        }
-    }
+    let mut out = lpv_refine::position_log_terms(g, x, d)?;
+    lpv_refine::normalise_rows(&mut out, g.priors.len());
     Ok(out)
 }
 
 /// The sufficient statistics of the weighted velocity error, divided by the total weight:
 /// C_kl = Σ w γ_k γ_l ξξᵀ, B_k = Σ w γ_k ξ̇ξᵀ, D_k = Σ w γ_k ξξᵀ (local fit), vv = Σ w |ξ̇|².
+#[derive(Clone)]
 struct Moments {
     c: Vec<DMatrix<f64>>,
     b: Vec<DMatrix<f64>>,
@@ -420,6 +492,7 @@ impl Moments {
 
 /// The optimisation over θ = [L_P (lower triangle), then per component S^k (strict upper
 /// triangle) and L^k (lower triangle)].
+#[derive(Clone)]
 struct Problem {
     d: usize,
     k: usize,
@@ -510,6 +583,20 @@ impl Problem {
     fn unpack(&self, th: &[f64]) -> (DMatrix<f64>, Vec<DMatrix<f64>>) {
         let (_, p, _, _, _, a) = self.expand(th);
         (p, a)
+    }
+
+    /// The weighted mean squared velocity error of the mixture Σ_k γ_k A^k ξ alone.
+    fn mixture_error(&self, a: &[DMatrix<f64>]) -> f64 {
+        let (k, m) = (self.k, &self.moments);
+        let mut cost = m.vv;
+        for r in 0..k {
+            let mut mix = DMatrix::zeros(self.d, self.d);
+            for l in 0..k {
+                mix += &a[l] * &m.c[r * k + l];
+            }
+            cost += a[r].dot(&mix) - 2.0 * a[r].dot(&m.b[r]);
+        }
+        cost
     }
 
     /// The cost of the A^k and its gradient with respect to them.

@@ -13,6 +13,7 @@ pub mod lbfgs;
 pub mod learn;
 mod linalg;
 pub mod lpv;
+mod lpv_refine;
 pub mod metrics;
 pub mod model_file;
 pub mod params;
