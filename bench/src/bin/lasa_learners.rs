@@ -8,9 +8,14 @@
 //!
 //! `cargo run --release -p shared-intent-bench --bin lasa_learners [-- --folds 3]`
 //!
-//! The default candidate grid is the second of the two grids in BENCHMARKS.md; the first
-//! (β 0, 0.5, 1 × local-fit 0.03, 0.3 × ε 0.01, 0.05) showed that ε 0.01 leaves slow regions
-//! (grid rollouts not arriving) with β 1 and that a larger local-fit weight helps.
+//! The default candidate grid (β 0.5, 1 × scheduling scale τ 2, 2.5, 3, with ten
+//! refinement rounds, local-fit 10, γ 0.5, ε 0.02) follows earlier grids, all on this benchmark: β 0,
+//! 0.5, 1 × local-fit 0.03, 0.3 × ε 0.01, 0.05 showed that ε 0.01 leaves slow regions (grid
+//! rollouts not arriving) with β 1 and that a larger local-fit weight helps; β 0.5, 1 ×
+//! local-fit 0.3, 1, 3 × γ 0, 0.5 (no refinement) reached test vRMSE 4.9 at best; the
+//! refinement alone (3 rounds) brought the train error under 3.4 and the test error to
+//! 4.75, and only with τ > 1 did more rounds keep helping the held-out shapes
+//! (docs/design-notes.md, LPV-DS).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -40,20 +45,23 @@ struct Args {
     #[arg(long, value_delimiter = ',', default_values_t = vec![0.5, 1.0])]
     direction_feature: Vec<f64>,
     /// Candidate local-fit weights.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.3, 1.0, 3.0])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![10.0])]
     local_fit: Vec<f64>,
     /// Candidate slow-sample weight exponents.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.5])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.5])]
     speed_weight_gamma: Vec<f64>,
     /// Candidate decay margins ε.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.05])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.02])]
     margin: Vec<f64>,
     /// Candidate ridge weights.
     #[arg(long, value_delimiter = ',', default_values_t = vec![LpvTuning::default().ridge])]
     ridge: Vec<f64>,
     /// Candidate rounds of the physically-consistent GMM refinement.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![10])]
     refine_rounds: Vec<usize>,
+    /// Candidate factors on the scheduling covariances.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![2.0, 2.5, 3.0])]
+    schedule_scale: Vec<f64>,
     /// Skip SEDS (its learning takes most of the run's time).
     #[arg(long)]
     no_seds: bool,
@@ -110,13 +118,16 @@ fn score(model: &Model, demos: &DemoSet, seconds: f64, cpu_seconds: f64) -> anyh
     })
 }
 
-/// The CV criterion: test ė and vRMSE, each relative to its target (0.065, 4.6 mm/s), so
-/// that neither dominates; a model whose grid rollouts do not all converge is inadmissible.
+/// The CV criterion: test ė, test vRMSE and train vRMSE of the tuning shapes, each
+/// relative to its target (0.065, 4.6 mm/s, 3.4 mm/s), so that none dominates; a model
+/// whose grid rollouts do not all converge is inadmissible. The train term matters since
+/// the smoother scheduling (τ > 1) buys held-out accuracy with a looser fit to the
+/// demonstrations, and both are targets.
 fn criterion(s: &Scored) -> f64 {
     if s.converged < s.starts {
         return f64::INFINITY;
     }
-    s.test.edot / 0.065 + s.test.vrmse / 4.6
+    s.test.edot / 0.065 + s.test.vrmse / 4.6 + s.train.vrmse / 3.4
 }
 
 fn main() -> anyhow::Result<()> {
@@ -164,15 +175,18 @@ fn main() -> anyhow::Result<()> {
                 for &margin in &args.margin {
                     for &ridge in &args.ridge {
                         for &refine_rounds in &args.refine_rounds {
-                            candidates.push(LpvTuning {
-                                direction_feature,
-                                local_fit,
-                                speed_weight_gamma,
-                                margin,
-                                ridge,
-                                refine_rounds,
-                                ..LpvTuning::default()
-                            });
+                            for &schedule_scale in &args.schedule_scale {
+                                candidates.push(LpvTuning {
+                                    direction_feature,
+                                    local_fit,
+                                    speed_weight_gamma,
+                                    margin,
+                                    ridge,
+                                    refine_rounds,
+                                    schedule_scale,
+                                    ..LpvTuning::default()
+                                });
+                            }
                         }
                     }
                 }
@@ -311,8 +325,14 @@ fn main() -> anyhow::Result<()> {
 
 fn label(t: &LpvTuning) -> String {
     format!(
-        "β {} local-fit {} γ {} ε {} ridge {} refine {}",
-        t.direction_feature, t.local_fit, t.speed_weight_gamma, t.margin, t.ridge, t.refine_rounds
+        "β {} local-fit {} γ {} ε {} ridge {} refine {} τ {}",
+        t.direction_feature,
+        t.local_fit,
+        t.speed_weight_gamma,
+        t.margin,
+        t.ridge,
+        t.refine_rounds,
+        t.schedule_scale
     )
 }
 

@@ -98,12 +98,10 @@ pub const AREAS: &[Area] = &[
                 "Angle,Spoon,Worm",
                 "--folds",
                 "3",
-                "--local-fit",
-                "1.0",
                 "--direction-feature",
-                "1.0",
-                "--speed-weight-gamma",
-                "0.0",
+                "0.5",
+                "--schedule-scale",
+                "2.5",
             ],
         )
         .what(

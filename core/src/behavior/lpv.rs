@@ -20,6 +20,12 @@
 //! With the GMM fixed, the velocity error is a quadratic form in the A^k whose coefficients
 //! (Σ_i γ_ik γ_il ξ_i ξ_iᵀ, Σ_i γ_ik ξ̇_i ξ_iᵀ) are accumulated once, so one cost evaluation
 //! costs O(K² d³), independent of the number of samples: learning takes milliseconds after EM.
+//!
+//! Two steps beyond the paper's EM-LPV-DS, both chosen by the leave-shapes-out benchmark:
+//! the scheduling GMM is refined to be physically consistent ([`super::lpv_refine`], joint
+//! EM with the A^k, re-fitting the A^k each round), and the scheduling weights use its
+//! covariances widened by τ, so neighbouring A^k blend smoothly and the model generalises
+//! to demonstrations it has not seen (docs/design-notes.md, LPV-DS).
 
 // Index loops mirror the matrix formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -42,10 +48,10 @@ use super::model_file::{Learner, Model, TrainingReport};
 use super::params::{Component, SedsParams};
 use super::{BehaviorError, LearnConfigError};
 
-/// The LPV-DS learner's settings. The defaults are the setting that leave-shapes-out
-/// cross-validation on LASA chose for most folds (`bench/src/bin/lasa_learners.rs`; every
-/// fold chose local-fit 3 and ε 0.05, two of three β 0.5 and γ 0.5; BENCHMARKS.md, the two
-/// learners).
+/// The LPV-DS learner's settings. The defaults are a candidate of the leave-shapes-out
+/// cross-validation grid on LASA (`bench/src/bin/lasa_learners.rs`, BENCHMARKS.md, the
+/// behaviour model): ten refinement rounds with the scheduling covariances widened 2.5
+/// times, local-fit 10, ε 0.02, β 0.5, γ 0.5.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LpvTuning {
@@ -75,6 +81,15 @@ pub struct LpvTuning {
     /// the A^k. 0 keeps the GMM of the clustering features.
     #[serde(default)]
     pub refine_rounds: usize,
+    /// Factor τ on the position covariances the scheduling weights γ_k use (the model's
+    /// GMR uses the same): τ > 1 blends neighbouring A^k over a wider region, a smoother
+    /// f̂ between and beside the demonstrations; 1 is the fitted GMM.
+    #[serde(default = "unit_scale")]
+    pub schedule_scale: f64,
+}
+
+fn unit_scale() -> f64 {
+    1.0
 }
 
 /// Most refinement rounds accepted: the refinement settles within a few rounds, and each
@@ -85,12 +100,13 @@ impl Default for LpvTuning {
     fn default() -> Self {
         Self {
             direction_feature: 0.5,
-            margin: 0.05,
+            margin: 0.02,
             ridge: 1e-4,
-            local_fit: 3.0,
+            local_fit: 10.0,
             speed_weight_gamma: 0.5,
             em_inits: 1,
-            refine_rounds: 0,
+            refine_rounds: 10,
+            schedule_scale: 2.5,
         }
     }
 }
@@ -112,6 +128,12 @@ impl LpvTuning {
                     "must be positive (0 would allow a model that never arrives), got {}",
                     self.margin
                 ),
+            ));
+        }
+        if !(self.schedule_scale.is_finite() && self.schedule_scale > 0.0) {
+            return Err(LearnConfigError::new(
+                "lpv.schedule_scale",
+                format!("must be finite and > 0, got {}", self.schedule_scale),
             ));
         }
         for (field, v) in [
@@ -230,7 +252,10 @@ pub fn learn_lpv(
             .map(|c| Component {
                 prior: marginal.priors[c].max(1e-300),
                 mu_x: marginal.means[c].iter().map(|m| m * sx).collect(),
-                sigma_x: marginal.covs[c].iter().map(|s| s * sx * sx).collect(),
+                sigma_x: marginal.covs[c]
+                    .iter()
+                    .map(|s| s * sx * sx * tuning.schedule_scale)
+                    .collect(),
                 a: row_major(&a_norm[c]).iter().map(|a| a * sv / sx).collect(),
             })
             .collect(),
@@ -307,7 +332,7 @@ fn fit_dynamics(
     progress: &mut dyn FnMut(&LearnProgress),
 ) -> Result<Fit, BehaviorError> {
     let k = marginal.priors.len();
-    let gamma = responsibilities(&marginal, x, d)?;
+    let gamma = responsibilities(&scaled_covariances(&marginal, tuning.schedule_scale), x, d)?;
     let moments = Moments::new(x, v, &gamma, weights, d, k);
     let problem = Problem {
         d,
@@ -427,6 +452,15 @@ fn position_marginal(g: &Gmm, d: usize) -> Gmm {
             })
             .collect(),
     }
+}
+
+/// `g` with every covariance multiplied by `tau`.
+fn scaled_covariances(g: &Gmm, tau: f64) -> Gmm {
+    let mut out = g.clone();
+    out.covs
+        .iter_mut()
+        .for_each(|c| c.iter_mut().for_each(|s| *s *= tau));
+    out
 }
 
 /// γ_ik = π_k N(ξ_i; μ_k, Σ_k) / Σ_j π_j N(ξ_i; μ_j, Σ_j), row-major n × K, computed as GMR
@@ -906,9 +940,56 @@ mod tests {
     }
 
     #[test]
+    fn the_refined_model_is_stable_deterministic_and_fits_no_worse() {
+        let demos = spiral(3);
+        let plain = LpvTuning {
+            refine_rounds: 0,
+            schedule_scale: 1.0,
+            ..LpvTuning::default()
+        };
+        let refined = LpvTuning {
+            refine_rounds: 4,
+            schedule_scale: 2.0,
+            ..LpvTuning::default()
+        };
+        let a = learn_lpv(&demos, &opts(3), &refined, &mut |_| {}).unwrap();
+        let b = learn_lpv(&demos, &opts(3), &refined, &mut |_| {}).unwrap();
+        // Stable in the learned metric, every round being a stable model by construction.
+        assert!(a.lyapunov_max_eig() < 0.0, "{}", a.lyapunov_max_eig());
+        // No randomness beyond the seed: the same data and settings give the same model.
+        assert_eq!(a.params, b.params);
+        assert_eq!(a.training.lpv, Some(refined));
+        // The kept round fits the training velocities at least as well as the first fit
+        // under the same scheduling scale (rounds are compared by that error).
+        let first = learn_lpv(
+            &demos,
+            &opts(3),
+            &LpvTuning {
+                refine_rounds: 0,
+                ..refined
+            },
+            &mut |_| {},
+        )
+        .unwrap();
+        assert!(
+            a.training.train_vrmse <= first.training.train_vrmse * 1.05,
+            "refined {} vs first {}",
+            a.training.train_vrmse,
+            first.training.train_vrmse
+        );
+        let p = learn_lpv(&demos, &opts(3), &plain, &mut |_| {}).unwrap();
+        assert!(p.lyapunov_max_eig() < 0.0);
+    }
+
+    #[test]
     fn bad_settings_are_refused_naming_the_field() {
         type Edit = fn(&mut LpvTuning);
-        let cases: [(Edit, &str); 5] = [
+        let cases: [(Edit, &str); 7] = [
+            (
+                |t| t.refine_rounds = MAX_REFINE_ROUNDS + 1,
+                "lpv.refine_rounds",
+            ),
+            (|t| t.schedule_scale = 0.0, "lpv.schedule_scale"),
             (|t| t.margin = 0.0, "lpv.margin"),
             (|t| t.direction_feature = -1.0, "lpv.direction_feature"),
             (|t| t.ridge = f64::NAN, "lpv.ridge"),
