@@ -211,6 +211,12 @@ pub fn learn_lpv(
     )?;
     let mut iterations = current.result.iterations;
     let mut best = current.clone();
+    // Each round starts from the previous round's A^k and P, a few steps from its optimum:
+    // a quarter of the budget keeps the rounds' cost below the first fit's.
+    let round_lopts = LbfgsOptions {
+        max_iterations: (opts.max_iterations / 4).max(1),
+        ..lopts
+    };
     // The refinement keeps the round whose mixture fits the training velocities best: the
     // joint likelihood EM raises is not the velocity error the model is judged by.
     for _ in 0..tuning.refine_rounds {
@@ -226,7 +232,7 @@ pub fn learn_lpv(
             d,
             tuning,
             Some(current.result.x.clone()),
-            &lopts,
+            &round_lopts,
             progress,
         )?;
         iterations += next.result.iterations;
@@ -979,6 +985,18 @@ mod tests {
         );
         let p = learn_lpv(&demos, &opts(3), &plain, &mut |_| {}).unwrap();
         assert!(p.lyapunov_max_eig() < 0.0);
+    }
+
+    #[test]
+    fn settings_written_before_the_refinement_load_as_the_unrefined_learner() {
+        // Model files record their tuning; older ones lack the refinement's fields and
+        // must keep meaning what they meant: no refinement, the fitted covariances.
+        let old = r#"{"direction_feature":0.5,"margin":0.05,"ridge":0.0001,
+            "local_fit":3.0,"speed_weight_gamma":0.5,"em_inits":1}"#;
+        let t: LpvTuning = serde_json::from_str(old).unwrap();
+        assert_eq!(t.refine_rounds, 0);
+        assert_eq!(t.schedule_scale, 1.0);
+        assert!(t.check().is_ok());
     }
 
     #[test]
