@@ -50,8 +50,8 @@ use super::{BehaviorError, LearnConfigError};
 
 /// The LPV-DS learner's settings. The defaults are a candidate of the leave-shapes-out
 /// cross-validation grid on LASA (`bench/src/bin/lasa_learners.rs`, BENCHMARKS.md, the
-/// behaviour model): ten refinement rounds with the scheduling covariances widened 2.5
-/// times, local-fit 10, ε 0.02, β 0.5, γ 0.5.
+/// behaviour model), the one two of its three folds chose: ten refinement rounds with the
+/// scheduling covariances widened 2.5 times, local-fit 10, ε 0.02, β 0.5, γ 0.5.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LpvTuning {
