@@ -8,15 +8,15 @@
 //!
 //! `cargo run --release -p shared-intent-bench --bin lasa_learners [-- --folds 3]`
 //!
-//! The default candidate grid (scheduling scale τ 2, 2.5, 3, with ten refinement rounds,
-//! β 0.5, local-fit 10, γ 0.5, ε 0.02) follows earlier grids, all on this benchmark: β 0,
+//! The default candidate grid (β 0.5, 1 × scheduling scale τ 2, 2.5, 3, with ten refinement
+//! rounds, local-fit 10, γ 0.5, ε 0.02) follows earlier grids, all on this benchmark: β 0,
 //! 0.5, 1 × local-fit 0.03, 0.3 × ε 0.01, 0.05 showed that ε 0.01 leaves slow regions (grid
 //! rollouts not arriving) with β 1 and that a larger local-fit weight helps; β 0.5, 1 ×
 //! local-fit 0.3, 1, 3 × γ 0, 0.5 (no refinement) reached test vRMSE 4.9 at best; the
 //! refinement alone (3 rounds) brought the train error under 3.4 and the test error to
-//! 4.75, and only with τ > 1 did more rounds keep helping the held-out shapes; with them,
-//! β 1 fit worse than β 0.5 at every τ (test vRMSE 4.63 against 4.45–4.55, mean over the
-//! shapes, in two runs), so β 1 left the grid (docs/design-notes.md, LPV-DS).
+//! 4.75, and only with τ > 1 did more rounds keep helping the held-out shapes. β 1 stays a
+//! candidate although its all-shape means were worse with the refinement: those means
+//! include every shape's test demonstrations, so only the folds may drop it.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -43,7 +43,7 @@ struct Args {
     #[arg(long, default_value_t = 3)]
     folds: usize,
     /// Candidate weights β of the velocity direction in the clustering features.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![0.5])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.5, 1.0])]
     direction_feature: Vec<f64>,
     /// Candidate local-fit weights.
     #[arg(long, value_delimiter = ',', default_values_t = vec![10.0])]
