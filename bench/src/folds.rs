@@ -16,20 +16,27 @@ pub fn choose_per_fold(score: &[Vec<f64>], shapes: usize, folds: usize) -> Vec<O
     (0..folds.max(1))
         .map(|f| {
             let tuning: Vec<usize> = (0..shapes).filter(|&s| fold_of(s, folds) != f).collect();
-            let mut best: Option<(usize, f64)> = None;
-            for (c, row) in score.iter().enumerate() {
-                let values: Vec<f64> = tuning.iter().map(|&s| row[s]).collect();
-                if values.is_empty() || values.iter().any(|v| !v.is_finite()) {
-                    continue;
-                }
-                let mean = values.iter().sum::<f64>() / values.len() as f64;
-                if best.is_none_or(|(_, b)| mean < b) {
-                    best = Some((c, mean));
-                }
-            }
-            best.map(|(c, _)| c)
+            choose_on(score, &tuning)
         })
         .collect()
+}
+
+/// The index of the candidate whose mean `score` over the shapes `tuning` is lowest (the
+/// rule of [`choose_per_fold`] for one set of tuning shapes; with every shape, the setting
+/// to ship once the held-out figures are reported). `None` when none is admissible.
+pub fn choose_on(score: &[Vec<f64>], tuning: &[usize]) -> Option<usize> {
+    let mut best: Option<(usize, f64)> = None;
+    for (c, row) in score.iter().enumerate() {
+        let values: Vec<f64> = tuning.iter().map(|&s| row[s]).collect();
+        if values.is_empty() || values.iter().any(|v| !v.is_finite()) {
+            continue;
+        }
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        if best.is_none_or(|(_, b)| mean < b) {
+            best = Some((c, mean));
+        }
+    }
+    best.map(|(c, _)| c)
 }
 
 #[cfg(test)]
@@ -60,5 +67,9 @@ mod tests {
         assert_eq!(choose_per_fold(&score, 2, 2), vec![Some(0), Some(1)]);
         let none = vec![vec![f64::INFINITY, f64::NAN]];
         assert_eq!(choose_per_fold(&none, 2, 2), vec![None, None]);
+        // On all shapes candidate 0 is out (NaN on shape 0); on shape 1 alone it is best.
+        assert_eq!(choose_on(&score, &[0, 1]), Some(1));
+        assert_eq!(choose_on(&score, &[1]), Some(0));
+        assert_eq!(choose_on(&score, &[]), None);
     }
 }

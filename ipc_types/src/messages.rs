@@ -22,6 +22,8 @@ pub mod method_codes {
     pub const MEMORY: u32 = 3;
     /// The product of the SDD and SPD posteriors.
     pub const FUSION: u32 = 4;
+    /// The window's likelihood under the model's joint density.
+    pub const LIKELIHOOD: u32 = 5;
 }
 
 /// Bits of [`HandPose::flags`].
@@ -158,7 +160,7 @@ pub struct Intent {
     pub probabilities: [f64; MAX_GOALS],
     /// p_T = f̂(ξ_T − G*), m/s; zero when there is no best goal.
     pub planned_velocity: [f64; 3],
-    /// Which predictor produced it: one of [`method_codes`] (0 sdd, 1 spd, 2 amnesic, 3 memory).
+    /// Which predictor produced it: one of [`method_codes`] (0 sdd, 1 spd, 2 amnesic, 3 memory, 4 fusion, 5 likelihood).
     pub method: u32,
     /// [`intent_flags`].
     pub flags: u32,

@@ -19,7 +19,7 @@ use crate::behavior::{
     learn, learn_lpv, load_demos, ComponentChoice, DemoSet, Demonstration, LearnOptions, Learner,
     LpvTuning, Model,
 };
-use crate::intent::Method;
+use crate::intent::{Method, PredictorConfig};
 
 /// Options of the benchmark.
 #[derive(Debug, Clone)]
@@ -35,6 +35,10 @@ pub struct LasaOptions {
     pub plot_dir: Option<PathBuf>,
     /// The learner of the shapes' models (its default settings).
     pub learner: Learner,
+    /// Further (method, config) pairs run on every case besides `eval`: the candidate
+    /// settings a benchmark chooses among by cross-validation, scored on the same models
+    /// (learning is most of the run). Their accuracies go to [`LasaCase::variants`].
+    pub variants: Vec<(Method, PredictorConfig)>,
 }
 
 impl Default for LasaOptions {
@@ -46,6 +50,7 @@ impl Default for LasaOptions {
             only: None,
             plot_dir: None,
             learner: Learner::Seds,
+            variants: Vec::new(),
         }
     }
 }
@@ -60,6 +65,8 @@ pub struct LasaCase {
     pub samples: usize,
     /// (method, accuracy) in the order of the options' methods.
     pub accuracy: Vec<(Method, f64)>,
+    /// The accuracy of each of the options' `variants`, in their order.
+    pub variants: Vec<f64>,
 }
 
 /// The whole benchmark.
@@ -261,6 +268,16 @@ pub fn run(dir: &Path, opts: &LasaOptions) -> Result<LasaReport, EvalError> {
             let mut eval_opts = opts.eval.clone();
             eval_opts.keep_series |= opts.plot_dir.is_some();
             let e = evaluate(gmr.clone(), &goals, std::slice::from_ref(&tr), &eval_opts)?;
+            let mut variants = Vec::with_capacity(opts.variants.len());
+            for (method, config) in &opts.variants {
+                let v = EvalOptions {
+                    methods: vec![*method],
+                    config: config.clone(),
+                    keep_series: false,
+                };
+                let ev = evaluate(gmr.clone(), &goals, std::slice::from_ref(&tr), &v)?;
+                variants.push(ev.method(*method).and_then(|r| r.accuracy).unwrap_or(0.0));
+            }
             if let Some(dir) = &opts.plot_dir {
                 super::plots::write_all(&dir.join(&tr.id), &goals, std::slice::from_ref(&tr), &e)?;
             }
@@ -274,6 +291,7 @@ pub fn run(dir: &Path, opts: &LasaOptions) -> Result<LasaReport, EvalError> {
                     .iter()
                     .map(|r| (r.method, r.accuracy.unwrap_or(0.0)))
                     .collect(),
+                variants,
             });
         }
     }

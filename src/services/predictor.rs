@@ -17,6 +17,7 @@ pub fn method_code(method: Method) -> u32 {
         Method::Amnesic => code::AMNESIC,
         Method::Memory => code::MEMORY,
         Method::Fusion => code::FUSION,
+        Method::Likelihood => code::LIKELIHOOD,
     }
 }
 

@@ -2,12 +2,16 @@
 //! test demos 4-6 of each shape, models from demos 0-3) for SEDS and LPV-DS models side by
 //! side (the paper's scenarios, whose models SEDS learns, are `intent_study`'s).
 //!
-//! Held out: no predictor has a setting chosen on these figures (the paper's N = 12,
+//! Held out: the paper's predictors have no setting chosen on these figures (N = 12,
 //! ε = 0.01, SPD horizon 10; the fusion adds none), and the LPV-DS learner runs with its
 //! defaults, which leave-shapes-out cross-validation chose on the other shapes
-//! (`lasa_learners`); every shape's figure is therefore a held-out figure.
+//! (`lasa_learners`). The likelihood predictor's two settings (κ, R) are chosen here by
+//! leave-shapes-out cross-validation (the folds of `lasa_learners`): every candidate runs
+//! on every case, and each shape is reported with the candidate whose mean accuracy over
+//! the *other* folds' shapes, models of both learners, is best. Its column is therefore a
+//! held-out figure too; the shipped default is the candidate chosen on all shapes.
 //!
-//! `cargo run --release -p shared-intent-bench --bin intent_learners`
+//! `cargo run --release -p shared-intent-bench --bin intent_learners [-- --folds 3]`
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -18,8 +22,9 @@ use clap::Parser;
 use shared_intent::behavior::Learner;
 use shared_intent::eval::evaluate::EvalOptions;
 use shared_intent::eval::lasa::{self, LasaOptions, LasaReport};
-use shared_intent::intent::Method;
+use shared_intent::intent::{LikelihoodConfig, Method, PredictorConfig};
 use shared_intent_bench::cpu;
+use shared_intent_bench::folds::{choose_on, choose_per_fold, fold_of};
 
 #[derive(Debug, Parser)]
 #[command(about = "Every predictor on SEDS and LPV-DS models: the LASA intent benchmark")]
@@ -33,10 +38,29 @@ struct Args {
     /// Largest K for BIC in the LASA models (as the existing intent benchmark).
     #[arg(long, default_value_t = 10)]
     k_max: usize,
+    /// Number of shape folds of the cross-validation (shape i in fold i mod folds).
+    #[arg(long, default_value_t = 3)]
+    folds: usize,
+    /// Candidate concentrations κ of the likelihood predictor's direction term.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 1.0, 2.0, 4.0, 8.0, 16.0])]
+    concentration: Vec<f64>,
+    /// Candidate outlier radii R (Mahalanobis) of its position term.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![2.0, 3.0, 4.0, 6.0, 8.0])]
+    outlier_radius: Vec<f64>,
 }
 
-const METHODS: [Method; 5] = Method::ALL;
+/// The methods with fixed settings; the likelihood predictor is reported with its
+/// cross-validated setting instead (`Method::ALL` less it).
+const METHODS: [Method; 5] = [
+    Method::Amnesic,
+    Method::Memory,
+    Method::Spd,
+    Method::Sdd,
+    Method::Fusion,
+];
 const PREDICTORS: [Method; 3] = [Method::Spd, Method::Sdd, Method::Fusion];
+/// The column of the cross-validated likelihood predictor.
+const HELD_OUT: &str = "likelihood (CV)";
 
 fn find_lasa() -> Option<PathBuf> {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).parent()?;
@@ -60,8 +84,47 @@ fn shape_mean(rep: &LasaReport, shape: &str, m: Method) -> Option<f64> {
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
+/// Mean accuracy of variant `v` on a shape's cases.
+fn variant_mean(rep: &LasaReport, shape: &str, v: usize) -> Option<f64> {
+    let a: Vec<f64> = rep
+        .cases
+        .iter()
+        .filter(|c| c.shape == shape)
+        .filter_map(|c| c.variants.get(v).copied())
+        .collect();
+    (!a.is_empty()).then(|| a.iter().sum::<f64>() / a.len() as f64)
+}
+
+fn mean(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
+    if args.concentration.is_empty() || args.outlier_radius.is_empty() {
+        bail!("--concentration and --outlier-radius need at least one candidate each");
+    }
+    // Candidates, simplest first (ties go to the earlier one): κ ascending, then R.
+    let mut candidates = Vec::new();
+    for &concentration in &args.concentration {
+        for &outlier_radius in &args.outlier_radius {
+            let config = PredictorConfig {
+                likelihood: LikelihoodConfig {
+                    concentration,
+                    outlier_radius,
+                },
+                ..Default::default()
+            };
+            config
+                .validate()
+                .with_context(|| format!("candidate κ = {concentration}, R = {outlier_radius}"))?;
+            candidates.push((Method::Likelihood, config));
+        }
+    }
+    let describe = |c: usize| {
+        let l = candidates[c].1.likelihood;
+        format!("κ = {}, R = {}", l.concentration, l.outlier_radius)
+    };
     let Some(dir) = args.lasa.clone().or_else(find_lasa) else {
         bail!(
             "no LASA data: pass --lasa DIR (looked for shared/datasets/lasa above the repository)"
@@ -81,6 +144,7 @@ fn main() -> anyhow::Result<()> {
             max_components: args.k_max,
             learner,
             only: args.only.clone(),
+            variants: candidates.clone(),
             ..Default::default()
         };
         let rep = lasa::run(&dir, &opts)
@@ -89,41 +153,110 @@ fn main() -> anyhow::Result<()> {
         reports.push((learner, rep));
     }
     writeln!(md, "LASA intent benchmark: {} single-pattern shapes, models from demos 0-3 (every 2nd sample, K by BIC ≤ {}), 3 test cases per shape (demos 4-6 at 50 Hz) among 3 goals; accuracy = share of samples from the N-th on whose most probable goal is the true one.\n", reports[0].1.shapes.len(), args.k_max)?;
-    write!(md, "| shape |")?;
+    let shapes: Vec<String> = reports[0].1.shapes.iter().map(|s| s.0.clone()).collect();
+    // Cross-validation: score[c][s] = 1 − accuracy of candidate c on shape s, averaged
+    // over both learners' models (NaN when a case is missing, which makes it inadmissible).
+    let score: Vec<Vec<f64>> = (0..candidates.len())
+        .map(|c| {
+            shapes
+                .iter()
+                .map(|s| {
+                    let a: Vec<f64> = reports
+                        .iter()
+                        .map(|(_, rep)| variant_mean(rep, s, c).unwrap_or(f64::NAN))
+                        .collect();
+                    1.0 - mean(&a).unwrap_or(f64::NAN)
+                })
+                .collect()
+        })
+        .collect();
+    let chosen = choose_per_fold(&score, shapes.len(), args.folds);
+    let all: Vec<usize> = (0..shapes.len()).collect();
+    let everywhere = choose_on(&score, &all);
+    // The held-out figure of shape s: its fold's choice (None: no admissible candidate).
+    let held_out = |rep: &LasaReport, s: usize| {
+        chosen[fold_of(s, args.folds)].and_then(|c| variant_mean(rep, &shapes[s], c))
+    };
+    write!(md, "| shape | fold |")?;
     for (learner, _) in &reports {
         for m in METHODS {
             write!(md, " {} {m} |", learner.name())?;
         }
+        write!(md, " {} {HELD_OUT} |", learner.name())?;
     }
     writeln!(md)?;
     writeln!(
         md,
         "|{}",
-        " --- |".repeat(1 + METHODS.len() * reports.len())
+        " --- |".repeat(2 + (METHODS.len() + 1) * reports.len())
     )?;
-    let shapes: Vec<String> = reports[0].1.shapes.iter().map(|s| s.0.clone()).collect();
-    for shape in &shapes {
-        write!(md, "| {shape} |")?;
+    for (i, shape) in shapes.iter().enumerate() {
+        write!(md, "| {shape} | {} |", fold_of(i, args.folds))?;
         for (_, rep) in &reports {
             for m in METHODS {
                 write!(md, " {} |", pct(shape_mean(rep, shape, m)))?;
             }
+            write!(md, " {} |", pct(held_out(rep, i)))?;
         }
         writeln!(md)?;
     }
-    write!(md, "| **mean** |")?;
+    write!(md, "| **mean** | |")?;
+    let mut held_means = Vec::new();
     for (_, rep) in &reports {
         for m in METHODS {
             write!(md, " **{}** |", pct(rep.mean(m)))?;
         }
+        let per_shape: Vec<f64> = (0..shapes.len()).filter_map(|s| held_out(rep, s)).collect();
+        let complete = per_shape.len() == shapes.len();
+        let m = mean(&per_shape).filter(|_| complete);
+        held_means.push(m);
+        write!(md, " **{}** |", pct(m))?;
     }
     writeln!(md, "\n")?;
+    writeln!(
+        md,
+        "Likelihood predictor, leave-shapes-out cross-validation: {} candidates (κ ∈ {:?} × R ∈ {:?}), {} folds (shape i in fold i mod {}); each fold's setting is the candidate with the best mean accuracy over the other folds' shapes (models of both learners):\n",
+        candidates.len(),
+        args.concentration,
+        args.outlier_radius,
+        args.folds,
+        args.folds
+    )?;
+    for (f, c) in chosen.iter().enumerate() {
+        let names: Vec<&str> = shapes
+            .iter()
+            .enumerate()
+            .filter(|(s, _)| fold_of(*s, args.folds) == f)
+            .map(|(_, n)| n.as_str())
+            .collect();
+        writeln!(
+            md,
+            "- fold {f} ({}): {}",
+            names.join(", "),
+            c.map_or("no admissible candidate".into(), describe)
+        )?;
+    }
+    writeln!(
+        md,
+        "- chosen on all shapes (the shipped default, not a held-out figure): {}\n",
+        everywhere.map_or("none".into(), describe)
+    )?;
     writeln!(
         md,
         "| models | predictor | mean over shapes | worst shape |"
     )?;
     writeln!(md, "| --- | --- | --- | --- |")?;
-    for (learner, rep) in &reports {
+    for ((learner, rep), held) in reports.iter().zip(&held_means) {
+        let worst = (0..shapes.len())
+            .filter_map(|s| held_out(rep, s).map(|v| (v, &shapes[s])))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        writeln!(
+            md,
+            "| {} | {HELD_OUT}, held out | {} | {} |",
+            learner.name(),
+            pct(*held),
+            worst.map_or("–".into(), |(v, s)| format!("{} ({s})", pct(Some(v))))
+        )?;
         for m in PREDICTORS {
             let worst = shapes
                 .iter()
@@ -137,6 +270,35 @@ fn main() -> anyhow::Result<()> {
                 worst.map_or("–".into(), |(v, s)| format!("{} ({s})", pct(Some(v))))
             )?;
         }
+    }
+
+    writeln!(
+        md,
+        "\nEvery likelihood candidate on all {} shapes (for reading only; no held-out figure above saw its own fold):\n",
+        shapes.len()
+    )?;
+    write!(md, "| candidate |")?;
+    for (learner, _) in &reports {
+        write!(md, " {0} mean | {0} worst shape |", learner.name())?;
+    }
+    writeln!(md)?;
+    writeln!(md, "|{}", " --- |".repeat(1 + 2 * reports.len()))?;
+    for c in 0..candidates.len() {
+        write!(md, "| {} |", describe(c))?;
+        for (_, rep) in &reports {
+            let per: Vec<f64> = shapes
+                .iter()
+                .filter_map(|s| variant_mean(rep, s, c))
+                .collect();
+            let worst = per.iter().copied().fold(f64::INFINITY, f64::min);
+            write!(
+                md,
+                " {} | {} |",
+                pct(mean(&per)),
+                pct(worst.is_finite().then_some(worst))
+            )?;
+        }
+        writeln!(md)?;
     }
 
     let steal = cpu::steal_percent(steal_before, cpu::steal_ticks());

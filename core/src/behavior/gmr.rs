@@ -265,6 +265,43 @@ impl Gmr {
     pub fn velocity_towards(&self, xi: DVec3, goal: DVec3) -> DVec3 {
         self.velocity(xi - goal)
     }
+
+    /// ln Σ_k π_k |Σ_ξ^k|^{-1/2} e^{−½ |L_k⁻¹(ξ − μ_k)|²}: the log of the mixture's density of
+    /// positions, p(ξ) = Σ_k π_k N(ξ; μ_ξ^k, Σ_ξ^k), without the (2π)^{d/2} every model of the
+    /// same dimension shares. The same weights GMR normalises into h_k, summed instead of
+    /// normalised, so it says how much the learned motion visits ξ at all, which f̂ alone
+    /// cannot tell (f̂ is defined everywhere). Log-sum-exp, so far points give a finite,
+    /// quadratically falling value rather than 0 and −∞; a non-finite input gives −∞.
+    /// Scalar: the goal predictors call it once per observation and goal, not per rollout step.
+    pub fn log_density(&self, xi: DVec3) -> f64 {
+        let p = xi * self.mask;
+        let mut logs = [f64::NEG_INFINITY; MAX_COMPONENTS];
+        for (c, l) in self.lanes[..self.count].iter().zip(logs.iter_mut()) {
+            let lane0 = |v: f64x4| v.as_array_ref()[0];
+            let d = p - DVec3::from_array(c.mean.map(lane0));
+            let z = DVec3::new(
+                DVec3::from_array(c.inv_chol[0].map(lane0)).dot(d),
+                DVec3::from_array(c.inv_chol[1].map(lane0)).dot(d),
+                DVec3::from_array(c.inv_chol[2].map(lane0)).dot(d),
+            );
+            *l = lane0(c.log_weight) - 0.5 * z.length_squared();
+        }
+        let logs = &logs[..self.count];
+        let max = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if !max.is_finite() {
+            return f64::NEG_INFINITY;
+        }
+        max + logs.iter().map(|l| (l - max).exp()).sum::<f64>().ln()
+    }
+
+    /// max_k (ln π_k − ½ ln |Σ_ξ^k|): [`Gmr::log_density`] at the centre of the heaviest
+    /// component ignoring the others, the reference a Mahalanobis radius is measured from.
+    pub fn peak_log_weight(&self) -> f64 {
+        self.lanes[..self.count]
+            .iter()
+            .map(|c| c.log_weight.as_array_ref()[0])
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
 }
 
 fn precompute(k: usize, d: usize, c: &Component) -> Result<PrecomputedComponent, BehaviorError> {
@@ -348,6 +385,61 @@ mod tests {
         assert!(
             worst <= 4.0 * f64::EPSILON,
             "worst relative error {worst:e}"
+        );
+    }
+
+    /// The log density is the mixture's Gaussian density (less its (2π)^{d/2}), computed
+    /// straight from the parameters here with nalgebra.
+    #[test]
+    fn log_density_is_the_mixture_density() {
+        let comps = [
+            (0.3, [1.0, 2.0], [2.0, 0.5, 0.5, 1.0]),
+            (0.7, [-3.0, 0.5], [1.5, -0.2, -0.2, 0.8]),
+        ];
+        let p = SedsParams {
+            dim: 2,
+            components: comps
+                .iter()
+                .map(|(pi, mu, s)| Component {
+                    prior: *pi,
+                    mu_x: mu.to_vec(),
+                    sigma_x: s.to_vec(),
+                    a: vec![-1.0, 0.0, 0.0, -1.0],
+                })
+                .collect(),
+        };
+        let g = Gmr::new(&p).unwrap_or_else(|e| panic!("{e}"));
+        for x in [
+            DVec3::new(0.5, 1.0, 7.0),
+            DVec3::new(-2.0, -1.0, 0.0),
+            DVec3::new(40.0, 3.0, 0.0),
+        ] {
+            let mut sum = 0.0;
+            for (pi, mu, s) in &comps {
+                let sig = DMatrix::from_row_slice(2, 2, s);
+                let d = DVector::from_column_slice(&[x.x - mu[0], x.y - mu[1]]);
+                let inv = sig
+                    .clone()
+                    .try_inverse()
+                    .unwrap_or_else(|| panic!("singular"));
+                let q = (d.transpose() * inv * &d)[(0, 0)];
+                sum += pi * sig.determinant().powf(-0.5) * (-0.5 * q).exp();
+            }
+            let got = g.log_density(x);
+            assert!(
+                (got - sum.ln()).abs() < 1e-9 * sum.ln().abs().max(1.0),
+                "{x}: {got} vs {}",
+                sum.ln()
+            );
+        }
+        let peak = comps
+            .iter()
+            .map(|(pi, _, s)| pi.ln() - 0.5 * DMatrix::from_row_slice(2, 2, s).determinant().ln())
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!((g.peak_log_weight() - peak).abs() < 1e-12);
+        assert_eq!(
+            g.log_density(DVec3::new(f64::NAN, 0.0, 0.0)),
+            f64::NEG_INFINITY
         );
     }
 

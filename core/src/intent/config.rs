@@ -25,6 +25,7 @@ pub struct PredictorConfig {
     pub sdd: SddConfig,
     pub spd: SpdConfig,
     pub memory: MemoryConfig,
+    pub likelihood: LikelihoodConfig,
 }
 
 impl Default for PredictorConfig {
@@ -36,6 +37,7 @@ impl Default for PredictorConfig {
             sdd: SddConfig::default(),
             spd: SpdConfig::default(),
             memory: MemoryConfig::default(),
+            likelihood: LikelihoodConfig::default(),
         }
     }
 }
@@ -84,6 +86,33 @@ impl Default for SpdConfig {
             horizon: 10,
             dt: None,
             tolerance: 0.0,
+        }
+    }
+}
+
+/// Options of the likelihood predictor (`likelihood.rs`): the two settings of its joint
+/// density of a position and a direction.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LikelihoodConfig {
+    /// κ, the concentration of the von Mises–Fisher density of the observed direction about
+    /// the model's direction f̂(ξ − G): the weight of direction evidence against position
+    /// evidence. 0 uses positions only.
+    pub concentration: f64,
+    /// R, the Mahalanobis radius beyond which a position counts as an outlier of the learned
+    /// motion: the density has a floor equal to the heaviest component's at distance R, so
+    /// a point far from every demonstration (relative to some goal) says "unlikely", not
+    /// "impossible", and cannot outweigh all direction evidence by itself.
+    pub outlier_radius: f64,
+}
+
+impl Default for LikelihoodConfig {
+    /// Chosen by leave-shapes-out cross-validation on the LASA intent benchmark
+    /// (`intent_learners`, which reports the choice of every fold).
+    fn default() -> Self {
+        Self {
+            concentration: 4.0,
+            outlier_radius: 6.0,
         }
     }
 }
@@ -176,6 +205,19 @@ impl PredictorConfig {
                 ));
             }
         }
+        let l = &self.likelihood;
+        if !(l.concentration.is_finite() && l.concentration >= 0.0) {
+            return Err(invalid(
+                "likelihood.concentration",
+                format!("must be finite and ≥ 0, got {}", l.concentration),
+            ));
+        }
+        if !(l.outlier_radius.is_finite() && l.outlier_radius > 0.0) {
+            return Err(invalid(
+                "likelihood.outlier_radius",
+                format!("must be positive and finite, got {}", l.outlier_radius),
+            ));
+        }
         Ok(())
     }
 
@@ -243,6 +285,14 @@ mod tests {
         assert!(c.validate_for_goals(2).is_ok());
         c.spd.dt = Some(0.0);
         assert_eq!(field_of(&c).as_deref(), Some("spd.dt"));
+        c.spd.dt = None;
+        c.likelihood.concentration = -1.0;
+        assert_eq!(field_of(&c).as_deref(), Some("likelihood.concentration"));
+        c.likelihood.concentration = 1.0;
+        for r in [0.0, f64::INFINITY, f64::NAN] {
+            c.likelihood.outlier_radius = r;
+            assert_eq!(field_of(&c).as_deref(), Some("likelihood.outlier_radius"));
+        }
     }
 
     #[test]

@@ -21,16 +21,19 @@ pub enum Method {
     Sdd,
     /// The product of the SDD and SPD posteriors (not in the paper; see `fusion.rs`).
     Fusion,
+    /// The window's likelihood under the model's own joint density (see `likelihood.rs`).
+    Likelihood,
 }
 
 impl Method {
     /// Every method, in the order reports list them (baselines first, as in the paper's figures).
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::Amnesic,
         Method::Memory,
         Method::Spd,
         Method::Sdd,
         Method::Fusion,
+        Method::Likelihood,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -40,6 +43,7 @@ impl Method {
             Method::Spd => "spd",
             Method::Sdd => "sdd",
             Method::Fusion => "fusion",
+            Method::Likelihood => "likelihood",
         }
     }
 
@@ -75,6 +79,7 @@ impl FromStr for Method {
             "spd" => Ok(Method::Spd),
             "sdd" => Ok(Method::Sdd),
             "fusion" => Ok(Method::Fusion),
+            "likelihood" => Ok(Method::Likelihood),
             _ => Err(IntentError::UnknownMethod(s.to_string())),
         }
     }

@@ -7,6 +7,7 @@ pub mod config;
 mod error;
 pub mod fusion;
 mod goal_slots;
+pub mod likelihood;
 pub mod memory_based;
 pub mod method;
 mod mirror;
@@ -18,7 +19,9 @@ pub mod window;
 
 use glam::DVec3;
 
-pub use config::{MemoryConfig, MemoryCost, PredictorConfig, SddConfig, SpdConfig};
+pub use config::{
+    LikelihoodConfig, MemoryConfig, MemoryCost, PredictorConfig, SddConfig, SpdConfig,
+};
 pub use error::IntentError;
 pub use method::Method;
 pub use registry::build_predictor;

@@ -4,8 +4,8 @@
 use std::sync::Arc;
 
 use super::{
-    amnesic::Amnesic, fusion::Fusion, memory_based::MemoryBased, sdd::Sdd, spd::Spd, GoalPredictor,
-    Method, PredictorConfig,
+    amnesic::Amnesic, fusion::Fusion, likelihood::Likelihood, memory_based::MemoryBased, sdd::Sdd,
+    spd::Spd, GoalPredictor, Method, PredictorConfig,
 };
 use crate::behavior::Gmr;
 
@@ -22,5 +22,6 @@ pub fn build_predictor(
         Method::Spd => Box::new(Spd::new(cfg, gmr)),
         Method::Sdd => Box::new(Sdd::new(cfg, gmr)),
         Method::Fusion => Box::new(Fusion::new(cfg, gmr)),
+        Method::Likelihood => Box::new(Likelihood::new(cfg, gmr)),
     }
 }

@@ -67,7 +67,7 @@ impl Sdd {
 
 /// One term of eq. 8 given the model's velocity `f` = f̂(ξ_t − G), with the near-zero rules
 /// of the module docs.
-fn deviation(cfg: &SddConfig, o: &Observation, f: DVec3) -> f64 {
+pub(super) fn deviation(cfg: &SddConfig, o: &Observation, f: DVec3) -> f64 {
     let v = o.velocity;
     let speed = v.length();
     if !(speed.is_finite() && speed > cfg.min_speed) || speed == 0.0 {

@@ -1,0 +1,278 @@
+//! Likelihood: the goal under which the window's observations are most probable according to
+//! the learned motion itself, P(G | ζ) ∝ P(G) Π_t p(ξ_t − G, ξ̇_t) (not in the paper).
+//!
+//! Why: SDD and SPD only ask the model's *regression* f̂ where to go, and f̂ answers
+//! everywhere, also far from every demonstration, where it is an extrapolation. On real
+//! motion that is where they fail: a distractor whose translated field happens to point
+//! along the hand's motion scores as well as the true goal. The model also holds a
+//! *density*, the GMM of positions p(ξ) = Σ_k π_k N(ξ; μ_ξ^k, Σ_ξ^k) that the regression
+//! weights come from: relative to the true goal the hand is where the demonstrations went,
+//! relative to a wrong one it usually is not. This predictor uses both halves of a joint
+//! density of the observation:
+//!
+//! p(ξ, ξ̇ | G) = p(ξ − G) · vMF(ξ̇/|ξ̇| ; f̂(ξ − G)/|f̂|, κ)
+//!
+//! - the position density with an outlier floor: ln(p(ξ − G) + p_R), with p_R the heaviest
+//!   component's density at Mahalanobis radius R, so a point far from the learned motion
+//!   relative to every goal leaves them all at the floor instead of comparing the far
+//!   tails of Gaussians (whose ratio is arbitrary there);
+//! - a von Mises–Fisher density of the observed direction about the model's, whose log is
+//!   κ cos θ + const, so the direction term is κ times SDD's 1 − cos θ (eq. 8, with the same
+//!   rules for directions that are undefined: that sample adds κ for every such goal).
+//!
+//! The cost is the negative log likelihood of the window, C_G = Σ_t [−ln(p + p_R) + κ (1 −
+//! cos θ_t)], and the posterior is Bayes' rule, P(G) ∝ P(G) e^{−(C_G − C_min)} (no ε: the
+//! costs are log-probabilities already). Costs may be negative; only differences matter, and
+//! they are the same in millimetres and metres (a change of units shifts every ln p equally).
+//! The two settings, κ and R, are chosen by leave-shapes-out cross-validation
+//! (`intent_learners`). Each observation's terms are computed once, when it enters the
+//! window; a step allocates nothing.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+
+use super::config::{LikelihoodConfig, PredictorConfig, SddConfig};
+use super::goal_slots::GoalSlots;
+use super::mirror::{Mirror, Sync};
+use super::posterior::softmin;
+use super::sdd::deviation;
+use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
+use crate::behavior::{Gmr, Lanes, LANES};
+
+pub struct Likelihood {
+    gmr: Arc<Gmr>,
+    cfg: LikelihoodConfig,
+    sdd: SddConfig,
+    /// ln p_R, the density floor: the heaviest component's log weight less ½R².
+    log_floor: f64,
+    slots: GoalSlots,
+    mirror: Mirror,
+    /// terms[slot * MAX_GOALS + g]: the negative log likelihood of the observation in
+    /// `slot` under goal g.
+    terms: Vec<f64>,
+}
+
+impl Likelihood {
+    pub fn new(cfg: &PredictorConfig, gmr: Arc<Gmr>) -> Self {
+        let mirror = Mirror::new(cfg.window);
+        let terms = vec![0.0; mirror.capacity() * MAX_GOALS];
+        let r = cfg.likelihood.outlier_radius;
+        Self {
+            log_floor: gmr.peak_log_weight() - 0.5 * r * r,
+            gmr,
+            cfg: cfg.likelihood,
+            sdd: cfg.sdd,
+            slots: GoalSlots::new(cfg.priors.clone()),
+            mirror,
+            terms,
+        }
+    }
+
+    fn compute_slot(&mut self, i: usize) {
+        let o = *self.mirror.get(i);
+        let slot = self.mirror.slot(i);
+        let row = &mut self.terms[slot * MAX_GOALS..(slot + 1) * MAX_GOALS];
+        let count = self.slots.count;
+        let pos = Lanes::splat(o.position);
+        for (b, goals) in self.slots.goals[..count].chunks(LANES).enumerate() {
+            let mut g = Lanes::splat(goals[goals.len() - 1]);
+            for (l, goal) in goals.iter().enumerate() {
+                g.set(l, *goal);
+            }
+            let f = self.gmr.velocity_lanes(&pos.sub(&g));
+            for (l, goal) in goals.iter().enumerate() {
+                let position =
+                    neg_log_floored(self.gmr.log_density(o.position - *goal), self.log_floor);
+                let direction = self.cfg.concentration * deviation(&self.sdd, &o, f.get(l));
+                row[b * LANES + l] = position + direction;
+            }
+        }
+    }
+}
+
+/// −ln(e^a + e^floor), computed without overflow; a NaN or −∞ density is the floor alone.
+fn neg_log_floored(log_density: f64, log_floor: f64) -> f64 {
+    let a = if log_density.is_nan() {
+        f64::NEG_INFINITY
+    } else {
+        log_density
+    };
+    let hi = a.max(log_floor);
+    let lo = a.min(log_floor);
+    -(hi + (lo - hi).exp().ln_1p())
+}
+
+impl GoalPredictor for Likelihood {
+    fn name(&self) -> &'static str {
+        "likelihood"
+    }
+
+    fn set_goals(&mut self, goals: &[DVec3]) {
+        self.slots.set(goals);
+        self.reset();
+    }
+
+    fn reset(&mut self) {
+        self.mirror.clear();
+    }
+
+    fn step(&mut self, window: &Window, out: &mut Posterior) {
+        match self.mirror.sync(window) {
+            Sync::Unchanged => {}
+            Sync::Appended => self.compute_slot(self.mirror.view() - 1),
+            Sync::Rebuilt => {
+                for i in 0..self.mirror.view() {
+                    self.compute_slot(i);
+                }
+            }
+        }
+        let mut costs = [0.0; MAX_GOALS];
+        for i in 0..self.mirror.view() {
+            let slot = self.mirror.slot(i);
+            let row = &self.terms[slot * MAX_GOALS..slot * MAX_GOALS + self.slots.count];
+            for (c, t) in costs.iter_mut().zip(row) {
+                *c += t;
+            }
+        }
+        // Bayes' rule on log likelihoods: β = 1.
+        softmin(&costs[..self.slots.count], &self.slots.priors, 1.0, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::behavior::{Component, SedsParams};
+    use crate::intent::Observation;
+
+    /// f̂(ξ) = −ξ, demonstrations within about `spread` of the origin.
+    fn narrow(spread: f64) -> Arc<Gmr> {
+        let v = spread * spread;
+        let p = SedsParams {
+            dim: 3,
+            components: vec![Component {
+                prior: 1.0,
+                mu_x: vec![0.0; 3],
+                sigma_x: vec![v, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0, v],
+                a: vec![-1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0],
+            }],
+        };
+        Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")))
+    }
+
+    fn run(
+        cfg: &PredictorConfig,
+        gmr: Arc<Gmr>,
+        goals: &[DVec3],
+        obs: &[(DVec3, DVec3)],
+    ) -> Posterior {
+        let mut pred = Likelihood::new(cfg, gmr);
+        pred.set_goals(goals);
+        let mut w = Window::new(cfg.window);
+        let mut out = Posterior::default();
+        for (s, (p, v)) in obs.iter().enumerate() {
+            w.push(Observation {
+                seq: s as u64,
+                time: s as f64 * 0.02,
+                position: *p,
+                velocity: *v,
+            });
+            pred.step(&w, &mut out);
+        }
+        out
+    }
+
+    /// The costs are the window's summed −ln(p + p_R) + κ(1 − cos), and the posterior is
+    /// Bayes' rule on them.
+    #[test]
+    fn costs_are_the_negative_log_likelihood_of_the_window() {
+        let cfg = PredictorConfig {
+            window: 4,
+            likelihood: LikelihoodConfig {
+                concentration: 2.5,
+                outlier_radius: 3.0,
+            },
+            ..Default::default()
+        };
+        let gmr = narrow(0.5);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..7)
+            .map(|s| {
+                let p = DVec3::new(0.1 * s as f64, 0.2, 0.0);
+                (p, DVec3::new(1.0, -0.3 + 0.05 * s as f64, 0.0))
+            })
+            .collect();
+        let out = run(&cfg, gmr.clone(), &goals, &obs);
+        let floor = gmr.peak_log_weight() - 4.5;
+        for (g, goal) in goals.iter().enumerate() {
+            let mut c = 0.0;
+            for (p, v) in &obs[3..] {
+                let density = gmr.log_density(*p - *goal);
+                let f = gmr.velocity(*p - *goal);
+                let cos = f.dot(*v) / (f.length() * v.length());
+                c += -(density.exp() + floor.exp()).ln() + 2.5 * (1.0 - cos);
+            }
+            assert!(
+                (out.costs[g] - c).abs() < 1e-9,
+                "goal {g}: {} vs {c}",
+                out.costs[g]
+            );
+        }
+        let odds = (out.costs[1] - out.costs[0]).exp();
+        assert!((out.probabilities[0] / out.probabilities[1] - odds).abs() < 1e-6 * odds);
+    }
+
+    /// Where the hand is, relative to each goal, decides when the directions cannot: moving
+    /// straight along x passes both goals' fields in the same direction, but only relative
+    /// to the first goal is the hand where the demonstrations were.
+    #[test]
+    fn the_goal_the_demonstrations_fit_wins_when_directions_agree() {
+        let cfg = PredictorConfig {
+            window: 6,
+            ..Default::default()
+        };
+        let gmr = narrow(0.3);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(1.8, 0.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..10)
+            .map(|s| (DVec3::new(0.6 + 0.02 * s as f64, 0.0, 0.0), DVec3::X))
+            .collect();
+        let out = run(&cfg, gmr, &goals, &obs);
+        assert_eq!(out.best, Some(0));
+        assert!(out.confidence > 0.99, "{}", out.confidence);
+    }
+
+    /// Far from the learned motion relative to every goal, all positions sit at the floor
+    /// and the direction decides; with κ = 0 nothing decides and the goals tie.
+    #[test]
+    fn outliers_leave_the_decision_to_the_direction() {
+        let mut cfg = PredictorConfig {
+            window: 6,
+            ..Default::default()
+        };
+        let gmr = narrow(0.01);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..8)
+            .map(|s| {
+                (
+                    DVec3::new(-5.0, -5.0 + 0.01 * s as f64, 0.0),
+                    DVec3::new(5.0, 6.0, 0.0),
+                )
+            })
+            .collect();
+        let out = run(&cfg, gmr.clone(), &goals, &obs);
+        assert_eq!(out.best, Some(1));
+        cfg.likelihood.concentration = 0.0;
+        let out = run(&cfg, gmr, &goals, &obs);
+        assert!(out.confidence < 1e-9, "{}", out.confidence);
+    }
+
+    #[test]
+    fn the_floor_is_a_soft_maximum() {
+        assert!((neg_log_floored(0.0, f64::NEG_INFINITY) - 0.0).abs() < 1e-15);
+        assert!((neg_log_floored(0.0, 0.0) + std::f64::consts::LN_2).abs() < 1e-15);
+        assert_eq!(neg_log_floored(f64::NAN, -3.0), 3.0);
+        assert_eq!(neg_log_floored(f64::NEG_INFINITY, -3.0), 3.0);
+        assert!((neg_log_floored(-1000.0, -3.0) - 3.0).abs() < 1e-12);
+    }
+}
