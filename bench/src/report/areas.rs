@@ -126,7 +126,8 @@ pub const AREAS: &[Area] = &[
             ),
             step("intent_learners", &[], &["--only", "Angle,Spoon"]).what(
                 "Real human motion: every predictor on LASA models from both learners (LPV-DS \
-                 with the settings cross-validation chose on other shapes).",
+                 and the likelihood predictor with the settings cross-validation chose on other \
+                 shapes).",
             ),
         ],
     },

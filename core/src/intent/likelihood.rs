@@ -27,6 +27,17 @@
 //! The two settings, κ and R, are chosen by leave-shapes-out cross-validation
 //! (`intent_learners`). Each observation's terms are computed once, when it enters the
 //! window; a step allocates nothing.
+//!
+//! Where it is wrong: the position density is only evidence when the user starts where the
+//! demonstrations started. In the `two-bins` scenario the cubes lie partly outside the
+//! demonstrations' start region relative to the bin they go to, and inside it relative to
+//! the other bin, so the position term points to the wrong bin for much of the approach
+//! (BENCHMARKS.md, the paper's scenarios); SDD and SPD, which ignore where the
+//! demonstrations were, stay the choice there. On LASA, whose test motions start where the
+//! training motions did, the position term is what separates the goals. A mixture that used
+//! the density only to weight the direction evidence (an outlier model for the direction)
+//! was tried in the same benchmarks and was worse on both LASA and two-bins, so it was not
+//! kept.
 
 use std::sync::Arc;
 
