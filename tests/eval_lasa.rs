@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use shared_intent::eval::lasa::{run, LasaOptions};
-use shared_intent::intent::Method;
+use shared_intent::intent::{Method, PredictorConfig};
 
 #[test]
 fn angle_shape_cases_rotate_ids_and_sdd_beats_the_baselines() {
@@ -31,4 +31,35 @@ fn angle_shape_cases_rotate_ids_and_sdd_beats_the_baselines() {
         m(Method::Memory)
     );
     assert!(m(Method::Sdd) > m(Method::Amnesic) + 0.15);
+}
+
+/// A variant is scored on the same cases as the main methods: the same method and config
+/// as a main column gives that column's figure, and the likelihood predictor, which knows
+/// where the demonstrations went, is right on this shape at least as often as SDD.
+#[test]
+fn variants_are_scored_on_the_same_cases() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/lasa");
+    let opts = LasaOptions {
+        only: Some("Angle".into()),
+        variants: vec![
+            (Method::Sdd, PredictorConfig::default()),
+            (Method::Likelihood, PredictorConfig::default()),
+        ],
+        ..Default::default()
+    };
+    let rep = run(&dir, &opts).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(rep.cases.len(), 3);
+    for c in &rep.cases {
+        let sdd = c.accuracy.iter().find(|a| a.0 == Method::Sdd).map(|a| a.1);
+        let likelihood = c
+            .accuracy
+            .iter()
+            .find(|a| a.0 == Method::Likelihood)
+            .map(|a| a.1);
+        assert_eq!(c.variants.len(), 2, "{}", c.demo);
+        assert_eq!(Some(c.variants[0]), sdd, "demo {}", c.demo);
+        assert_eq!(Some(c.variants[1]), likelihood, "demo {}", c.demo);
+    }
+    let mean = |i: usize| rep.cases.iter().map(|c| c.variants[i]).sum::<f64>() / 3.0;
+    assert!(mean(1) >= mean(0), "likelihood {} sdd {}", mean(1), mean(0));
 }
