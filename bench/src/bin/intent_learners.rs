@@ -5,7 +5,7 @@
 //! Held out: the paper's predictors have no setting chosen on these figures (N = 12,
 //! ε = 0.01, SPD horizon 10; the fusion adds none), and the LPV-DS learner runs with its
 //! defaults, which leave-shapes-out cross-validation chose on the other shapes
-//! (`lasa_learners`). The likelihood predictor's two settings (κ, R) are chosen here by
+//! (`lasa_learners`). The likelihood predictor's three settings (κ, R, L) are chosen here by
 //! leave-shapes-out cross-validation (the folds of `lasa_learners`): every candidate runs
 //! on every case, and each shape is reported with the candidate whose mean accuracy over
 //! the *other* folds' shapes, models of both learners, is best. Its column is therefore a
@@ -47,6 +47,9 @@ struct Args {
     /// Candidate outlier radii R (Mahalanobis) of its position term.
     #[arg(long, value_delimiter = ',', default_values_t = vec![2.0, 3.0, 4.0, 6.0, 8.0])]
     outlier_radius: Vec<f64>,
+    /// Candidate caps L (nats) on one observation's position evidence; `inf` = unbounded.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![f64::INFINITY, 4.0, 2.0, 1.0, 0.5])]
+    evidence_cap: Vec<f64>,
 }
 
 /// The methods with fixed settings; the likelihood predictor is reported with its
@@ -101,29 +104,43 @@ fn mean(v: &[f64]) -> Option<f64> {
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    if args.concentration.is_empty() || args.outlier_radius.is_empty() {
-        bail!("--concentration and --outlier-radius need at least one candidate each");
+    if args.concentration.is_empty()
+        || args.outlier_radius.is_empty()
+        || args.evidence_cap.is_empty()
+    {
+        bail!(
+            "--concentration, --outlier-radius and --evidence-cap need at least one candidate each"
+        );
     }
-    // Candidates, simplest first (ties go to the earlier one): κ ascending, then R.
+    // Candidates, simplest first (ties go to the earlier one): uncapped first, then κ
+    // ascending, then R.
     let mut candidates = Vec::new();
-    for &concentration in &args.concentration {
-        for &outlier_radius in &args.outlier_radius {
-            let config = PredictorConfig {
-                likelihood: LikelihoodConfig {
-                    concentration,
-                    outlier_radius,
-                },
-                ..Default::default()
-            };
-            config
-                .validate()
-                .with_context(|| format!("candidate κ = {concentration}, R = {outlier_radius}"))?;
-            candidates.push((Method::Likelihood, config));
+    for &cap in &args.evidence_cap {
+        let evidence_cap = cap.is_finite().then_some(cap);
+        for &concentration in &args.concentration {
+            for &outlier_radius in &args.outlier_radius {
+                let config = PredictorConfig {
+                    likelihood: LikelihoodConfig {
+                        concentration,
+                        outlier_radius,
+                        evidence_cap,
+                    },
+                    ..Default::default()
+                };
+                config.validate().with_context(|| {
+                    format!("candidate κ = {concentration}, R = {outlier_radius}, L = {cap}")
+                })?;
+                candidates.push((Method::Likelihood, config));
+            }
         }
     }
     let describe = |c: usize| {
         let l = candidates[c].1.likelihood;
-        format!("κ = {}, R = {}", l.concentration, l.outlier_radius)
+        let cap = l.evidence_cap.map_or("∞".into(), |c| c.to_string());
+        format!(
+            "κ = {}, R = {}, L = {cap}",
+            l.concentration, l.outlier_radius
+        )
     };
     let Some(dir) = args.lasa.clone().or_else(find_lasa) else {
         bail!(
@@ -215,10 +232,11 @@ fn main() -> anyhow::Result<()> {
     writeln!(md, "\n")?;
     writeln!(
         md,
-        "Likelihood predictor, leave-shapes-out cross-validation: {} candidates (κ ∈ {:?} × R ∈ {:?}), {} folds (shape i in fold i mod {}); each fold's setting is the candidate with the best mean accuracy over the other folds' shapes (models of both learners):\n",
+        "Likelihood predictor, leave-shapes-out cross-validation: {} candidates (κ ∈ {:?} × R ∈ {:?} × L ∈ {:?}), {} folds (shape i in fold i mod {}); each fold's setting is the candidate with the best mean accuracy over the other folds' shapes (models of both learners):\n",
         candidates.len(),
         args.concentration,
         args.outlier_radius,
+        args.evidence_cap,
         args.folds,
         args.folds
     )?;

@@ -1,7 +1,8 @@
 //! The paper's study of the predictors, as markdown on stdout (the report puts it in
 //! BENCHMARKS.md): the scenarios over several seeds, the memory-based cost that gives the
-//! collinear bias, and the window length sweep. Real motion (LASA) is `intent_learners`'s,
-//! step times are `scaling`'s: each figure has one home.
+//! collinear bias, the window length sweep and the likelihood predictor's evidence cap.
+//! Real motion (LASA) is `intent_learners`'s, step times are `scaling`'s: each figure has
+//! one home.
 //!
 //! cargo run --release -p shared-intent-bench --bin intent_study
 
@@ -279,6 +280,59 @@ fn window_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> 
     Ok(())
 }
 
+/// For reading only, never for choosing (the settings are `intent_learners`'s
+/// cross-validation on LASA): the likelihood predictor with its position evidence capped at
+/// L nats per observation, in every scenario (seed 1), to show what the cap trades.
+fn evidence_cap_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> {
+    writeln!(
+        md,
+        "### Likelihood: cap L on one observation's position evidence (seed 1)\n"
+    )?;
+    writeln!(
+        md,
+        "κ = {}, R = {} (the defaults); L = ∞ is the default. Reproduce a row with \
+         `shared-intent eval ... --config C` where C holds `[likelihood] evidence_cap = L`.\n",
+        cfg.likelihood.concentration, cfg.likelihood.outlier_radius
+    )?;
+    let scenarios = ["two-bins", "collinear", "unintended-right"];
+    let built: Vec<_> = scenarios
+        .iter()
+        .map(|n| build_scenario(n, &ScenarioOptions::default()))
+        .collect::<Result<_, _>>()?;
+    writeln!(
+        md,
+        "| L | two-bins accuracy | two-bins lag mean | collinear accuracy | unintended-right accuracy |"
+    )?;
+    writeln!(md, "| --- | --- | --- | --- | --- |")?;
+    for cap in [None, Some(4.0), Some(2.0), Some(1.0), Some(0.5)] {
+        let mut c = cfg.clone();
+        c.likelihood.evidence_cap = cap;
+        let mut cells = Vec::new();
+        for (i, sc) in built.iter().enumerate() {
+            let opts = EvalOptions {
+                methods: vec![Method::Likelihood],
+                config: c.clone(),
+                keep_series: false,
+            };
+            let e = evaluate(
+                Arc::new(sc.model.gmr().clone()),
+                &sc.goals,
+                &sc.trajectories,
+                &opts,
+            )?;
+            let r = e.method(Method::Likelihood);
+            cells.push(pct(r.and_then(|r| r.accuracy)));
+            if i == 0 {
+                cells.push(num(r.and_then(|r| r.lag.mean_censored)));
+            }
+        }
+        let l = cap.map_or("∞".into(), |c| c.to_string());
+        writeln!(md, "| {l} | {} |", cells.join(" | "))?;
+    }
+    writeln!(md)?;
+    Ok(())
+}
+
 fn mark(ok: bool) -> &'static str {
     if ok {
         "met"
@@ -388,6 +442,7 @@ fn main() -> anyhow::Result<()> {
     eprintln!("scenarios done ({:.0} s)", t0.elapsed().as_secs_f64());
     memory_cost_section(&mut md, &cfg)?;
     window_section(&mut md, &cfg)?;
+    evidence_cap_section(&mut md, &cfg)?;
     eprintln!("sweeps done ({:.0} s)", t0.elapsed().as_secs_f64());
     let md = format!("{head}{}{md}", targets(&runs)?);
     print!("{md}");

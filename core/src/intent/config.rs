@@ -90,7 +90,7 @@ impl Default for SpdConfig {
     }
 }
 
-/// Options of the likelihood predictor (`likelihood.rs`): the two settings of its joint
+/// Options of the likelihood predictor (`likelihood.rs`): the settings of its joint
 /// density of a position and a direction.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -104,6 +104,13 @@ pub struct LikelihoodConfig {
     /// a point far from every demonstration (relative to some goal) says "unlikely", not
     /// "impossible", and cannot outweigh all direction evidence by itself.
     pub outlier_radius: f64,
+    /// L, the most one observation's position may say about the goal, in nats: each goal's
+    /// position term is at most L above the best goal's for that observation. `None`:
+    /// unbounded. Why a bound: the positions in one window are nearly one place, so their
+    /// terms are not independent evidence, and a place that lies inside the demonstrations
+    /// relative to one goal and outside relative to another would otherwise outvote every
+    /// direction in the window.
+    pub evidence_cap: Option<f64>,
 }
 
 impl Default for LikelihoodConfig {
@@ -113,6 +120,7 @@ impl Default for LikelihoodConfig {
         Self {
             concentration: 4.0,
             outlier_radius: 6.0,
+            evidence_cap: None,
         }
     }
 }
@@ -218,6 +226,14 @@ impl PredictorConfig {
                 format!("must be positive and finite, got {}", l.outlier_radius),
             ));
         }
+        if let Some(cap) = l.evidence_cap {
+            if !(cap.is_finite() && cap > 0.0) {
+                return Err(invalid(
+                    "likelihood.evidence_cap",
+                    format!("must be positive and finite, got {cap}"),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -293,6 +309,13 @@ mod tests {
             c.likelihood.outlier_radius = r;
             assert_eq!(field_of(&c).as_deref(), Some("likelihood.outlier_radius"));
         }
+        c.likelihood.outlier_radius = 6.0;
+        for cap in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+            c.likelihood.evidence_cap = Some(cap);
+            assert_eq!(field_of(&c).as_deref(), Some("likelihood.evidence_cap"));
+        }
+        c.likelihood.evidence_cap = Some(2.0);
+        assert!(c.validate().is_ok());
     }
 
     #[test]

@@ -24,7 +24,7 @@
 //! cos θ_t)], and the posterior is Bayes' rule, P(G) ∝ P(G) e^{−(C_G − C_min)} (no ε: the
 //! costs are log-probabilities already). Costs may be negative; only differences matter, and
 //! they are the same in millimetres and metres (a change of units shifts every ln p equally).
-//! The two settings, κ and R, are chosen by leave-shapes-out cross-validation
+//! The settings, κ, R and the cap L, are chosen by leave-shapes-out cross-validation
 //! (`intent_learners`). Each observation's terms are computed once, when it enters the
 //! window; a step allocates nothing.
 //!
@@ -37,7 +37,10 @@
 //! training motions did, the position term is what separates the goals. A mixture that used
 //! the density only to weight the direction evidence (an outlier model for the direction)
 //! was tried in the same benchmarks and was worse on both LASA and two-bins, so it was not
-//! kept.
+//! kept. A cap L on one observation's position evidence (`evidence_cap`: no goal's position
+//! term more than L above the best goal's) lets directions overrule positions; it is a
+//! cross-validated candidate, but LASA never chooses it (every cap costs accuracy there),
+//! and only a small one fixes two-bins, so it is off by default (docs/design-notes.md).
 
 use std::sync::Arc;
 
@@ -85,6 +88,7 @@ impl Likelihood {
         let slot = self.mirror.slot(i);
         let row = &mut self.terms[slot * MAX_GOALS..(slot + 1) * MAX_GOALS];
         let count = self.slots.count;
+        let mut positions = [0.0; MAX_GOALS];
         let pos = Lanes::splat(o.position);
         for (b, goals) in self.slots.goals[..count].chunks(LANES).enumerate() {
             let mut g = Lanes::splat(goals[goals.len() - 1]);
@@ -96,9 +100,27 @@ impl Likelihood {
                 let position =
                     neg_log_floored(self.gmr.log_density(o.position - *goal), self.log_floor);
                 let direction = self.cfg.concentration * deviation(&self.sdd, &o, f.get(l));
-                row[b * LANES + l] = position + direction;
+                positions[b * LANES + l] = position;
+                row[b * LANES + l] = direction;
             }
         }
+        cap_evidence(&mut positions[..count], self.cfg.evidence_cap);
+        for (t, p) in row[..count].iter_mut().zip(&positions[..count]) {
+            *t += p;
+        }
+    }
+}
+
+/// Bounds one observation's position evidence: every goal's term at most `cap` above the
+/// best goal's (a bounded log-likelihood ratio); `None` leaves the terms as they are.
+fn cap_evidence(terms: &mut [f64], cap: Option<f64>) {
+    let Some(cap) = cap else { return };
+    let best = terms.iter().copied().fold(f64::INFINITY, f64::min);
+    if !best.is_finite() {
+        return;
+    }
+    for t in terms {
+        *t = t.min(best + cap);
     }
 }
 
@@ -203,6 +225,7 @@ mod tests {
             likelihood: LikelihoodConfig {
                 concentration: 2.5,
                 outlier_radius: 3.0,
+                evidence_cap: None,
             },
             ..Default::default()
         };
@@ -276,6 +299,41 @@ mod tests {
         cfg.likelihood.concentration = 0.0;
         let out = run(&cfg, gmr, &goals, &obs);
         assert!(out.confidence < 1e-9, "{}", out.confidence);
+    }
+
+    /// With a cap L, one observation's position terms differ by at most L between goals,
+    /// so a window of N observations whose directions favour another goal by more than N·L
+    /// in total is decided by the directions.
+    #[test]
+    fn the_cap_bounds_what_positions_say() {
+        let mut t = [3.0, 10.0, 4.0, f64::INFINITY];
+        cap_evidence(&mut t, Some(2.0));
+        assert_eq!(t, [3.0, 5.0, 4.0, 5.0]);
+        let mut u = [3.0, 10.0];
+        cap_evidence(&mut u, None);
+        assert_eq!(u, [3.0, 10.0]);
+        // Positions favour goal 0 (inside the demonstrations relative to it only), the
+        // direction favours goal 1: uncapped the position wins, capped the direction does.
+        let gmr = narrow(0.05);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..8)
+            .map(|s| {
+                (
+                    DVec3::new(1.0, -0.01 * s as f64, 0.0),
+                    DVec3::new(-1.0, 1.0, 0.0),
+                )
+            })
+            .collect();
+        let mut cfg = PredictorConfig {
+            window: 6,
+            ..Default::default()
+        };
+        assert_eq!(run(&cfg, gmr.clone(), &goals, &obs).best, Some(0));
+        cfg.likelihood.evidence_cap = Some(0.5);
+        let out = run(&cfg, gmr, &goals, &obs);
+        assert_eq!(out.best, Some(1));
+        let spread = (out.costs[0] - out.costs[1]).abs();
+        assert!(spread > 0.0, "{spread}");
     }
 
     #[test]
