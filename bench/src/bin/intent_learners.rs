@@ -5,7 +5,7 @@
 //! Held out: the paper's predictors have no setting chosen on these figures (N = 12,
 //! ε = 0.01, SPD horizon 10; the fusion adds none), and the LPV-DS learner runs with its
 //! defaults, which leave-shapes-out cross-validation chose on the other shapes
-//! (`lasa_learners`). The likelihood predictor's three settings (κ, R, L) are chosen here by
+//! (`lasa_learners`). The likelihood predictor's settings (κ, R, cap L, gate) are chosen here by
 //! leave-shapes-out cross-validation (the folds of `lasa_learners`): every candidate runs
 //! on every case, and each shape is reported with the candidate whose mean accuracy over
 //! the *other* folds' shapes, models of both learners, is best. Its column is therefore a
@@ -50,6 +50,9 @@ struct Args {
     /// Candidate caps L (nats) on one observation's position evidence; `inf` = unbounded.
     #[arg(long, value_delimiter = ',', default_values_t = vec![f64::INFINITY, 4.0, 2.0, 1.0, 0.5])]
     evidence_cap: Vec<f64>,
+    /// Candidate gates of the position evidence by the direction's agreement.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![false, true])]
+    gate_position: Vec<bool>,
 }
 
 /// The methods with fixed settings; the likelihood predictor is reported with its
@@ -112,10 +115,14 @@ fn main() -> anyhow::Result<()> {
             "--concentration, --outlier-radius and --evidence-cap need at least one candidate each"
         );
     }
-    // Candidates, simplest first (ties go to the earlier one): uncapped first, then κ
-    // ascending, then R.
+    // Candidates, simplest first (ties go to the earlier one): ungated, uncapped first,
+    // then κ ascending, then R.
     let mut candidates = Vec::new();
-    for &cap in &args.evidence_cap {
+    for (&gate_position, &cap) in args
+        .gate_position
+        .iter()
+        .flat_map(|g| args.evidence_cap.iter().map(move |c| (g, c)))
+    {
         let evidence_cap = cap.is_finite().then_some(cap);
         for &concentration in &args.concentration {
             for &outlier_radius in &args.outlier_radius {
@@ -124,6 +131,7 @@ fn main() -> anyhow::Result<()> {
                         concentration,
                         outlier_radius,
                         evidence_cap,
+                        gate_position,
                     },
                     ..Default::default()
                 };
@@ -137,8 +145,9 @@ fn main() -> anyhow::Result<()> {
     let describe = |c: usize| {
         let l = candidates[c].1.likelihood;
         let cap = l.evidence_cap.map_or("∞".into(), |c| c.to_string());
+        let gate = if l.gate_position { ", gated" } else { "" };
         format!(
-            "κ = {}, R = {}, L = {cap}",
+            "κ = {}, R = {}, L = {cap}{gate}",
             l.concentration, l.outlier_radius
         )
     };
@@ -232,11 +241,12 @@ fn main() -> anyhow::Result<()> {
     writeln!(md, "\n")?;
     writeln!(
         md,
-        "Likelihood predictor, leave-shapes-out cross-validation: {} candidates (κ ∈ {:?} × R ∈ {:?} × L ∈ {:?}), {} folds (shape i in fold i mod {}); each fold's setting is the candidate with the best mean accuracy over the other folds' shapes (models of both learners):\n",
+        "Likelihood predictor, leave-shapes-out cross-validation: {} candidates (κ ∈ {:?} × R ∈ {:?} × L ∈ {:?} × gated ∈ {:?}), {} folds (shape i in fold i mod {}); each fold's setting is the candidate with the best mean accuracy over the other folds' shapes (models of both learners):\n",
         candidates.len(),
         args.concentration,
         args.outlier_radius,
         args.evidence_cap,
+        args.gate_position,
         args.folds,
         args.folds
     )?;

@@ -1,6 +1,6 @@
 //! The paper's study of the predictors, as markdown on stdout (the report puts it in
 //! BENCHMARKS.md): the scenarios over several seeds, the memory-based cost that gives the
-//! collinear bias, the window length sweep and the likelihood predictor's evidence cap.
+//! collinear bias, the window length sweep and the likelihood predictor's cap and gate.
 //! Real motion (LASA) is `intent_learners`'s, step times are `scaling`'s: each figure has
 //! one home.
 //!
@@ -282,16 +282,19 @@ fn window_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> 
 
 /// For reading only, never for choosing (the settings are `intent_learners`'s
 /// cross-validation on LASA): the likelihood predictor with its position evidence capped at
-/// L nats per observation, in every scenario (seed 1), to show what the cap trades.
+/// L nats per observation and its position evidence gated by the direction, in every
+/// scenario (seed 1), to show what each trades.
 fn evidence_cap_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> {
     writeln!(
         md,
-        "### Likelihood: cap L on one observation's position evidence (seed 1)\n"
+        "### Likelihood: cap L on one observation's position evidence, gate by direction (seed 1)\n"
     )?;
     writeln!(
         md,
-        "κ = {}, R = {} (the defaults); L = ∞ is the default. Reproduce a row with \
-         `shared-intent eval ... --config C` where C holds `[likelihood] evidence_cap = L`.\n",
+        "κ = {}, R = {} (the defaults); L = ∞, not gated is the default. For reading only: the \
+         settings are chosen by cross-validation on LASA (the LASA intent benchmark). Reproduce \
+         a row with `shared-intent eval ... --config C` where C holds `[likelihood]` with \
+         `evidence_cap = L` and `gate_position = true`.\n",
         cfg.likelihood.concentration, cfg.likelihood.outlier_radius
     )?;
     let scenarios = ["two-bins", "collinear", "unintended-right"];
@@ -301,12 +304,22 @@ fn evidence_cap_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Resul
         .collect::<Result<_, _>>()?;
     writeln!(
         md,
-        "| L | two-bins accuracy | two-bins lag mean | collinear accuracy | unintended-right accuracy |"
+        "| L | gated | two-bins accuracy | two-bins lag mean | collinear accuracy | unintended-right accuracy |"
     )?;
-    writeln!(md, "| --- | --- | --- | --- | --- |")?;
-    for cap in [None, Some(4.0), Some(2.0), Some(1.0), Some(0.5)] {
+    writeln!(md, "| --- | --- | --- | --- | --- | --- |")?;
+    let rows = [
+        (None, false),
+        (Some(4.0), false),
+        (Some(2.0), false),
+        (Some(1.0), false),
+        (Some(0.5), false),
+        (None, true),
+        (Some(1.0), true),
+    ];
+    for (cap, gate) in rows {
         let mut c = cfg.clone();
         c.likelihood.evidence_cap = cap;
+        c.likelihood.gate_position = gate;
         let mut cells = Vec::new();
         for (i, sc) in built.iter().enumerate() {
             let opts = EvalOptions {
@@ -327,7 +340,8 @@ fn evidence_cap_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Resul
             }
         }
         let l = cap.map_or("∞".into(), |c| c.to_string());
-        writeln!(md, "| {l} | {} |", cells.join(" | "))?;
+        let gate = if gate { "yes" } else { "no" };
+        writeln!(md, "| {l} | {gate} | {} |", cells.join(" | "))?;
     }
     writeln!(md)?;
     Ok(())

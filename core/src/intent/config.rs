@@ -111,6 +111,11 @@ pub struct LikelihoodConfig {
     /// relative to one goal and outside relative to another would otherwise outvote every
     /// direction in the window.
     pub evidence_cap: Option<f64>,
+    /// Count a goal's position evidence (its density above the floor) only as far as the
+    /// observed direction agrees with the model's there, weighted by max(cos θ, 0): being
+    /// where the demonstrations were is evidence for a goal only when the hand also moves
+    /// as they did there.
+    pub gate_position: bool,
 }
 
 impl Default for LikelihoodConfig {
@@ -121,6 +126,7 @@ impl Default for LikelihoodConfig {
             concentration: 4.0,
             outlier_radius: 6.0,
             evidence_cap: None,
+            gate_position: false,
         }
     }
 }

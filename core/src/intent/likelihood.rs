@@ -37,10 +37,16 @@
 //! training motions did, the position term is what separates the goals. A mixture that used
 //! the density only to weight the direction evidence (an outlier model for the direction)
 //! was tried in the same benchmarks and was worse on both LASA and two-bins, so it was not
-//! kept. A cap L on one observation's position evidence (`evidence_cap`: no goal's position
-//! term more than L above the best goal's) lets directions overrule positions; it is a
-//! cross-validated candidate, but LASA never chooses it (every cap costs accuracy there),
-//! and only a small one fixes two-bins, so it is off by default (docs/design-notes.md).
+//! kept. Two ways to let directions overrule positions are cross-validated candidates, off
+//! by default because LASA does not choose them (docs/design-notes.md): a cap L on one
+//! observation's position evidence (`evidence_cap`: no goal's position term more than L
+//! above the best goal's), and a gate (`gate_position`) that credits a goal with its
+//! density above the floor only in proportion to max(cos θ, 0), since being where the
+//! demonstrations were is evidence for a goal only if the hand also moves as they did there.
+//! The gate is what two-bins needs (its lag then meets SPD's; BENCHMARKS.md, the paper's
+//! scenarios, "cap L … gate"), and it keeps LPV-DS models' LASA accuracy, but it costs SEDS
+//! models accuracy on LASA, so the cross-validation, which scores both learners, keeps it
+//! off.
 
 use std::sync::Arc;
 
@@ -99,9 +105,13 @@ impl Likelihood {
             for (l, goal) in goals.iter().enumerate() {
                 let position =
                     neg_log_floored(self.gmr.log_density(o.position - *goal), self.log_floor);
-                let direction = self.cfg.concentration * deviation(&self.sdd, &o, f.get(l));
-                positions[b * LANES + l] = position;
-                row[b * LANES + l] = direction;
+                let dev = deviation(&self.sdd, &o, f.get(l));
+                positions[b * LANES + l] = if self.cfg.gate_position {
+                    gated(position, self.log_floor, dev)
+                } else {
+                    position
+                };
+                row[b * LANES + l] = self.cfg.concentration * dev;
             }
         }
         cap_evidence(&mut positions[..count], self.cfg.evidence_cap);
@@ -109,6 +119,13 @@ impl Likelihood {
             *t += p;
         }
     }
+}
+
+/// The position term with its gain over the floor, −ln p_R − term ≥ 0, weighted by the
+/// direction's agreement max(cos θ, 0) = max(1 − deviation, 0).
+fn gated(term: f64, log_floor: f64, deviation: f64) -> f64 {
+    let gain = (-log_floor - term).max(0.0);
+    -log_floor - gain * (1.0 - deviation).max(0.0)
 }
 
 /// Bounds one observation's position evidence: every goal's term at most `cap` above the
@@ -226,6 +243,7 @@ mod tests {
                 concentration: 2.5,
                 outlier_radius: 3.0,
                 evidence_cap: None,
+                gate_position: false,
             },
             ..Default::default()
         };
@@ -334,6 +352,38 @@ mod tests {
         assert_eq!(out.best, Some(1));
         let spread = (out.costs[0] - out.costs[1]).abs();
         assert!(spread > 0.0, "{spread}");
+    }
+
+    /// Gated, a goal gains its density above the floor in proportion to cos θ: all of it
+    /// along the model's direction, none across or against it, and never below the floor.
+    #[test]
+    fn the_gate_weights_the_gain_by_the_direction() {
+        let floor = -8.0;
+        assert_eq!(gated(2.0, floor, 0.0), 2.0);
+        assert_eq!(gated(2.0, floor, 0.5), 5.0);
+        assert_eq!(gated(2.0, floor, 1.0), 8.0);
+        assert_eq!(gated(2.0, floor, 2.0), 8.0);
+        assert_eq!(gated(8.0, floor, 0.0), 8.0);
+        // A hand inside goal 0's demonstrations but moving across goal 0's field (+y there)
+        // and within 45° of goal 1's: ungated the position wins, gated the direction does.
+        let gmr = narrow(0.05);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..8)
+            .map(|s| {
+                (
+                    DVec3::new(1.0, -0.01 * s as f64, 0.0),
+                    DVec3::new(-1.0, 0.0, 0.0),
+                )
+            })
+            .collect();
+        let mut cfg = PredictorConfig {
+            window: 6,
+            ..Default::default()
+        };
+        cfg.likelihood.concentration = 1.0;
+        assert_eq!(run(&cfg, gmr.clone(), &goals, &obs).best, Some(0));
+        cfg.likelihood.gate_position = true;
+        assert_eq!(run(&cfg, gmr, &goals, &obs).best, Some(1));
     }
 
     #[test]
