@@ -25,6 +25,7 @@ pub struct PredictorConfig {
     pub sdd: SddConfig,
     pub spd: SpdConfig,
     pub memory: MemoryConfig,
+    pub likelihood: LikelihoodConfig,
 }
 
 impl Default for PredictorConfig {
@@ -36,6 +37,7 @@ impl Default for PredictorConfig {
             sdd: SddConfig::default(),
             spd: SpdConfig::default(),
             memory: MemoryConfig::default(),
+            likelihood: LikelihoodConfig::default(),
         }
     }
 }
@@ -84,6 +86,47 @@ impl Default for SpdConfig {
             horizon: 10,
             dt: None,
             tolerance: 0.0,
+        }
+    }
+}
+
+/// Options of the likelihood predictor (`likelihood.rs`): the settings of its joint
+/// density of a position and a direction.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LikelihoodConfig {
+    /// κ, the concentration of the von Mises–Fisher density of the observed direction about
+    /// the model's direction f̂(ξ − G): the weight of direction evidence against position
+    /// evidence. 0 uses positions only.
+    pub concentration: f64,
+    /// R, the Mahalanobis radius beyond which a position counts as an outlier of the learned
+    /// motion: the density has a floor equal to the heaviest component's at distance R, so
+    /// a point far from every demonstration (relative to some goal) says "unlikely", not
+    /// "impossible", and cannot outweigh all direction evidence by itself.
+    pub outlier_radius: f64,
+    /// L, the most one observation's position may say about the goal, in nats: each goal's
+    /// position term is at most L above the best goal's for that observation. `None`:
+    /// unbounded. Why a bound: the positions in one window are nearly one place, so their
+    /// terms are not independent evidence, and a place that lies inside the demonstrations
+    /// relative to one goal and outside relative to another would otherwise outvote every
+    /// direction in the window.
+    pub evidence_cap: Option<f64>,
+    /// Count a goal's position evidence (its density above the floor) only as far as the
+    /// observed direction agrees with the model's there, weighted by max(cos θ, 0): being
+    /// where the demonstrations were is evidence for a goal only when the hand also moves
+    /// as they did there.
+    pub gate_position: bool,
+}
+
+impl Default for LikelihoodConfig {
+    /// Chosen by leave-shapes-out cross-validation on the LASA intent benchmark
+    /// (`intent_learners`, which reports the choice of every fold).
+    fn default() -> Self {
+        Self {
+            concentration: 4.0,
+            outlier_radius: 6.0,
+            evidence_cap: None,
+            gate_position: false,
         }
     }
 }
@@ -176,6 +219,27 @@ impl PredictorConfig {
                 ));
             }
         }
+        let l = &self.likelihood;
+        if !(l.concentration.is_finite() && l.concentration >= 0.0) {
+            return Err(invalid(
+                "likelihood.concentration",
+                format!("must be finite and ≥ 0, got {}", l.concentration),
+            ));
+        }
+        if !(l.outlier_radius.is_finite() && l.outlier_radius > 0.0) {
+            return Err(invalid(
+                "likelihood.outlier_radius",
+                format!("must be positive and finite, got {}", l.outlier_radius),
+            ));
+        }
+        if let Some(cap) = l.evidence_cap {
+            if !(cap.is_finite() && cap > 0.0) {
+                return Err(invalid(
+                    "likelihood.evidence_cap",
+                    format!("must be positive and finite, got {cap}"),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -243,6 +307,21 @@ mod tests {
         assert!(c.validate_for_goals(2).is_ok());
         c.spd.dt = Some(0.0);
         assert_eq!(field_of(&c).as_deref(), Some("spd.dt"));
+        c.spd.dt = None;
+        c.likelihood.concentration = -1.0;
+        assert_eq!(field_of(&c).as_deref(), Some("likelihood.concentration"));
+        c.likelihood.concentration = 1.0;
+        for r in [0.0, f64::INFINITY, f64::NAN] {
+            c.likelihood.outlier_radius = r;
+            assert_eq!(field_of(&c).as_deref(), Some("likelihood.outlier_radius"));
+        }
+        c.likelihood.outlier_radius = 6.0;
+        for cap in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+            c.likelihood.evidence_cap = Some(cap);
+            assert_eq!(field_of(&c).as_deref(), Some("likelihood.evidence_cap"));
+        }
+        c.likelihood.evidence_cap = Some(2.0);
+        assert!(c.validate().is_ok());
     }
 
     #[test]

@@ -1,0 +1,397 @@
+//! Likelihood: the goal under which the window's observations are most probable according to
+//! the learned motion itself, P(G | ζ) ∝ P(G) Π_t p(ξ_t − G, ξ̇_t) (not in the paper).
+//!
+//! Why: SDD and SPD only ask the model's *regression* f̂ where to go, and f̂ answers
+//! everywhere, also far from every demonstration, where it is an extrapolation. On real
+//! motion that is where they fail: a distractor whose translated field happens to point
+//! along the hand's motion scores as well as the true goal. The model also holds a
+//! *density*, the GMM of positions p(ξ) = Σ_k π_k N(ξ; μ_ξ^k, Σ_ξ^k) that the regression
+//! weights come from: relative to the true goal the hand is where the demonstrations went,
+//! relative to a wrong one it usually is not. This predictor uses both halves of a joint
+//! density of the observation:
+//!
+//! p(ξ, ξ̇ | G) = p(ξ − G) · vMF(ξ̇/|ξ̇| ; f̂(ξ − G)/|f̂|, κ)
+//!
+//! - the position density with an outlier floor: ln(p(ξ − G) + p_R), with p_R the heaviest
+//!   component's density at Mahalanobis radius R, so a point far from the learned motion
+//!   relative to every goal leaves them all at the floor instead of comparing the far
+//!   tails of Gaussians (whose ratio is arbitrary there);
+//! - a von Mises–Fisher density of the observed direction about the model's, whose log is
+//!   κ cos θ + const, so the direction term is κ times SDD's 1 − cos θ (eq. 8, with the same
+//!   rules for directions that are undefined: that sample adds κ for every such goal).
+//!
+//! The cost is the negative log likelihood of the window, C_G = Σ_t [−ln(p + p_R) + κ (1 −
+//! cos θ_t)], and the posterior is Bayes' rule, P(G) ∝ P(G) e^{−(C_G − C_min)} (no ε: the
+//! costs are log-probabilities already). Costs may be negative; only differences matter, and
+//! they are the same in millimetres and metres (a change of units shifts every ln p equally).
+//! The settings, κ, R and the cap L, are chosen by leave-shapes-out cross-validation
+//! (`intent_learners`). Each observation's terms are computed once, when it enters the
+//! window; a step allocates nothing.
+//!
+//! Where it is wrong: the position density is only evidence when the user starts where the
+//! demonstrations started. In the `two-bins` scenario the cubes lie partly outside the
+//! demonstrations' start region relative to the bin they go to, and inside it relative to
+//! the other bin, so the position term points to the wrong bin for much of the approach
+//! (BENCHMARKS.md, the paper's scenarios); SDD and SPD, which ignore where the
+//! demonstrations were, stay the choice there. On LASA, whose test motions start where the
+//! training motions did, the position term is what separates the goals. A mixture that used
+//! the density only to weight the direction evidence (an outlier model for the direction)
+//! was tried in the same benchmarks and was worse on both LASA and two-bins, so it was not
+//! kept. Two ways to let directions overrule positions are cross-validated candidates, off
+//! by default because LASA does not choose them (docs/design-notes.md): a cap L on one
+//! observation's position evidence (`evidence_cap`: no goal's position term more than L
+//! above the best goal's), and a gate (`gate_position`) that credits a goal with its
+//! density above the floor only in proportion to max(cos θ, 0), since being where the
+//! demonstrations were is evidence for a goal only if the hand also moves as they did there.
+//! The gate is what two-bins needs (its lag then meets SPD's; BENCHMARKS.md, the paper's
+//! scenarios, "cap L … gate"), and it keeps LPV-DS models' LASA accuracy, but it costs SEDS
+//! models accuracy on LASA, so the cross-validation, which scores both learners, keeps it
+//! off.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+
+use super::config::{LikelihoodConfig, PredictorConfig, SddConfig};
+use super::goal_slots::GoalSlots;
+use super::mirror::{Mirror, Sync};
+use super::posterior::softmin;
+use super::sdd::deviation;
+use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
+use crate::behavior::{Gmr, Lanes, LANES};
+
+pub struct Likelihood {
+    gmr: Arc<Gmr>,
+    cfg: LikelihoodConfig,
+    sdd: SddConfig,
+    /// ln p_R, the density floor: the heaviest component's log weight less ½R².
+    log_floor: f64,
+    slots: GoalSlots,
+    mirror: Mirror,
+    /// terms[slot * MAX_GOALS + g]: the negative log likelihood of the observation in
+    /// `slot` under goal g.
+    terms: Vec<f64>,
+}
+
+impl Likelihood {
+    pub fn new(cfg: &PredictorConfig, gmr: Arc<Gmr>) -> Self {
+        let mirror = Mirror::new(cfg.window);
+        let terms = vec![0.0; mirror.capacity() * MAX_GOALS];
+        let r = cfg.likelihood.outlier_radius;
+        Self {
+            log_floor: gmr.peak_log_weight() - 0.5 * r * r,
+            gmr,
+            cfg: cfg.likelihood,
+            sdd: cfg.sdd,
+            slots: GoalSlots::new(cfg.priors.clone()),
+            mirror,
+            terms,
+        }
+    }
+
+    fn compute_slot(&mut self, i: usize) {
+        let o = *self.mirror.get(i);
+        let slot = self.mirror.slot(i);
+        let row = &mut self.terms[slot * MAX_GOALS..(slot + 1) * MAX_GOALS];
+        let count = self.slots.count;
+        let mut positions = [0.0; MAX_GOALS];
+        let pos = Lanes::splat(o.position);
+        for (b, goals) in self.slots.goals[..count].chunks(LANES).enumerate() {
+            let mut g = Lanes::splat(goals[goals.len() - 1]);
+            for (l, goal) in goals.iter().enumerate() {
+                g.set(l, *goal);
+            }
+            let f = self.gmr.velocity_lanes(&pos.sub(&g));
+            for (l, goal) in goals.iter().enumerate() {
+                let position =
+                    neg_log_floored(self.gmr.log_density(o.position - *goal), self.log_floor);
+                let dev = deviation(&self.sdd, &o, f.get(l));
+                positions[b * LANES + l] = if self.cfg.gate_position {
+                    gated(position, self.log_floor, dev)
+                } else {
+                    position
+                };
+                row[b * LANES + l] = self.cfg.concentration * dev;
+            }
+        }
+        cap_evidence(&mut positions[..count], self.cfg.evidence_cap);
+        for (t, p) in row[..count].iter_mut().zip(&positions[..count]) {
+            *t += p;
+        }
+    }
+}
+
+/// The position term with its gain over the floor, −ln p_R − term ≥ 0, weighted by the
+/// direction's agreement max(cos θ, 0) = max(1 − deviation, 0).
+fn gated(term: f64, log_floor: f64, deviation: f64) -> f64 {
+    let gain = (-log_floor - term).max(0.0);
+    -log_floor - gain * (1.0 - deviation).max(0.0)
+}
+
+/// Bounds one observation's position evidence: every goal's term at most `cap` above the
+/// best goal's (a bounded log-likelihood ratio); `None` leaves the terms as they are.
+fn cap_evidence(terms: &mut [f64], cap: Option<f64>) {
+    let Some(cap) = cap else { return };
+    let best = terms.iter().copied().fold(f64::INFINITY, f64::min);
+    if !best.is_finite() {
+        return;
+    }
+    for t in terms {
+        *t = t.min(best + cap);
+    }
+}
+
+/// −ln(e^a + e^floor), computed without overflow; a NaN or −∞ density is the floor alone.
+fn neg_log_floored(log_density: f64, log_floor: f64) -> f64 {
+    let a = if log_density.is_nan() {
+        f64::NEG_INFINITY
+    } else {
+        log_density
+    };
+    let hi = a.max(log_floor);
+    let lo = a.min(log_floor);
+    -(hi + (lo - hi).exp().ln_1p())
+}
+
+impl GoalPredictor for Likelihood {
+    fn name(&self) -> &'static str {
+        "likelihood"
+    }
+
+    fn set_goals(&mut self, goals: &[DVec3]) {
+        self.slots.set(goals);
+        self.reset();
+    }
+
+    fn reset(&mut self) {
+        self.mirror.clear();
+    }
+
+    fn step(&mut self, window: &Window, out: &mut Posterior) {
+        match self.mirror.sync(window) {
+            Sync::Unchanged => {}
+            Sync::Appended => self.compute_slot(self.mirror.view() - 1),
+            Sync::Rebuilt => {
+                for i in 0..self.mirror.view() {
+                    self.compute_slot(i);
+                }
+            }
+        }
+        let mut costs = [0.0; MAX_GOALS];
+        for i in 0..self.mirror.view() {
+            let slot = self.mirror.slot(i);
+            let row = &self.terms[slot * MAX_GOALS..slot * MAX_GOALS + self.slots.count];
+            for (c, t) in costs.iter_mut().zip(row) {
+                *c += t;
+            }
+        }
+        // Bayes' rule on log likelihoods: β = 1.
+        softmin(&costs[..self.slots.count], &self.slots.priors, 1.0, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::behavior::{Component, SedsParams};
+    use crate::intent::Observation;
+
+    /// f̂(ξ) = −ξ, demonstrations within about `spread` of the origin.
+    fn narrow(spread: f64) -> Arc<Gmr> {
+        let v = spread * spread;
+        let p = SedsParams {
+            dim: 3,
+            components: vec![Component {
+                prior: 1.0,
+                mu_x: vec![0.0; 3],
+                sigma_x: vec![v, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0, v],
+                a: vec![-1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0],
+            }],
+        };
+        Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")))
+    }
+
+    fn run(
+        cfg: &PredictorConfig,
+        gmr: Arc<Gmr>,
+        goals: &[DVec3],
+        obs: &[(DVec3, DVec3)],
+    ) -> Posterior {
+        let mut pred = Likelihood::new(cfg, gmr);
+        pred.set_goals(goals);
+        let mut w = Window::new(cfg.window);
+        let mut out = Posterior::default();
+        for (s, (p, v)) in obs.iter().enumerate() {
+            w.push(Observation {
+                seq: s as u64,
+                time: s as f64 * 0.02,
+                position: *p,
+                velocity: *v,
+            });
+            pred.step(&w, &mut out);
+        }
+        out
+    }
+
+    /// The costs are the window's summed −ln(p + p_R) + κ(1 − cos), and the posterior is
+    /// Bayes' rule on them.
+    #[test]
+    fn costs_are_the_negative_log_likelihood_of_the_window() {
+        let cfg = PredictorConfig {
+            window: 4,
+            likelihood: LikelihoodConfig {
+                concentration: 2.5,
+                outlier_radius: 3.0,
+                evidence_cap: None,
+                gate_position: false,
+            },
+            ..Default::default()
+        };
+        let gmr = narrow(0.5);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..7)
+            .map(|s| {
+                let p = DVec3::new(0.1 * s as f64, 0.2, 0.0);
+                (p, DVec3::new(1.0, -0.3 + 0.05 * s as f64, 0.0))
+            })
+            .collect();
+        let out = run(&cfg, gmr.clone(), &goals, &obs);
+        let floor = gmr.peak_log_weight() - 4.5;
+        for (g, goal) in goals.iter().enumerate() {
+            let mut c = 0.0;
+            for (p, v) in &obs[3..] {
+                let density = gmr.log_density(*p - *goal);
+                let f = gmr.velocity(*p - *goal);
+                let cos = f.dot(*v) / (f.length() * v.length());
+                c += -(density.exp() + floor.exp()).ln() + 2.5 * (1.0 - cos);
+            }
+            assert!(
+                (out.costs[g] - c).abs() < 1e-9,
+                "goal {g}: {} vs {c}",
+                out.costs[g]
+            );
+        }
+        let odds = (out.costs[1] - out.costs[0]).exp();
+        assert!((out.probabilities[0] / out.probabilities[1] - odds).abs() < 1e-6 * odds);
+    }
+
+    /// Where the hand is, relative to each goal, decides when the directions cannot: moving
+    /// straight along x passes both goals' fields in the same direction, but only relative
+    /// to the first goal is the hand where the demonstrations were.
+    #[test]
+    fn the_goal_the_demonstrations_fit_wins_when_directions_agree() {
+        let cfg = PredictorConfig {
+            window: 6,
+            ..Default::default()
+        };
+        let gmr = narrow(0.3);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(1.8, 0.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..10)
+            .map(|s| (DVec3::new(0.6 + 0.02 * s as f64, 0.0, 0.0), DVec3::X))
+            .collect();
+        let out = run(&cfg, gmr, &goals, &obs);
+        assert_eq!(out.best, Some(0));
+        assert!(out.confidence > 0.99, "{}", out.confidence);
+    }
+
+    /// Far from the learned motion relative to every goal, all positions sit at the floor
+    /// and the direction decides; with κ = 0 nothing decides and the goals tie.
+    #[test]
+    fn outliers_leave_the_decision_to_the_direction() {
+        let mut cfg = PredictorConfig {
+            window: 6,
+            ..Default::default()
+        };
+        let gmr = narrow(0.01);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..8)
+            .map(|s| {
+                (
+                    DVec3::new(-5.0, -5.0 + 0.01 * s as f64, 0.0),
+                    DVec3::new(5.0, 6.0, 0.0),
+                )
+            })
+            .collect();
+        let out = run(&cfg, gmr.clone(), &goals, &obs);
+        assert_eq!(out.best, Some(1));
+        cfg.likelihood.concentration = 0.0;
+        let out = run(&cfg, gmr, &goals, &obs);
+        assert!(out.confidence < 1e-9, "{}", out.confidence);
+    }
+
+    /// With a cap L, one observation's position terms differ by at most L between goals,
+    /// so a window of N observations whose directions favour another goal by more than N·L
+    /// in total is decided by the directions.
+    #[test]
+    fn the_cap_bounds_what_positions_say() {
+        let mut t = [3.0, 10.0, 4.0, f64::INFINITY];
+        cap_evidence(&mut t, Some(2.0));
+        assert_eq!(t, [3.0, 5.0, 4.0, 5.0]);
+        let mut u = [3.0, 10.0];
+        cap_evidence(&mut u, None);
+        assert_eq!(u, [3.0, 10.0]);
+        // Positions favour goal 0 (inside the demonstrations relative to it only), the
+        // direction favours goal 1: uncapped the position wins, capped the direction does.
+        let gmr = narrow(0.05);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..8)
+            .map(|s| {
+                (
+                    DVec3::new(1.0, -0.01 * s as f64, 0.0),
+                    DVec3::new(-1.0, 1.0, 0.0),
+                )
+            })
+            .collect();
+        let mut cfg = PredictorConfig {
+            window: 6,
+            ..Default::default()
+        };
+        assert_eq!(run(&cfg, gmr.clone(), &goals, &obs).best, Some(0));
+        cfg.likelihood.evidence_cap = Some(0.5);
+        let out = run(&cfg, gmr, &goals, &obs);
+        assert_eq!(out.best, Some(1));
+        let spread = (out.costs[0] - out.costs[1]).abs();
+        assert!(spread > 0.0, "{spread}");
+    }
+
+    /// Gated, a goal gains its density above the floor in proportion to cos θ: all of it
+    /// along the model's direction, none across or against it, and never below the floor.
+    #[test]
+    fn the_gate_weights_the_gain_by_the_direction() {
+        let floor = -8.0;
+        assert_eq!(gated(2.0, floor, 0.0), 2.0);
+        assert_eq!(gated(2.0, floor, 0.5), 5.0);
+        assert_eq!(gated(2.0, floor, 1.0), 8.0);
+        assert_eq!(gated(2.0, floor, 2.0), 8.0);
+        assert_eq!(gated(8.0, floor, 0.0), 8.0);
+        // A hand inside goal 0's demonstrations but moving across goal 0's field (+y there)
+        // and within 45° of goal 1's: ungated the position wins, gated the direction does.
+        let gmr = narrow(0.05);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..8)
+            .map(|s| {
+                (
+                    DVec3::new(1.0, -0.01 * s as f64, 0.0),
+                    DVec3::new(-1.0, 0.0, 0.0),
+                )
+            })
+            .collect();
+        let mut cfg = PredictorConfig {
+            window: 6,
+            ..Default::default()
+        };
+        cfg.likelihood.concentration = 1.0;
+        assert_eq!(run(&cfg, gmr.clone(), &goals, &obs).best, Some(0));
+        cfg.likelihood.gate_position = true;
+        assert_eq!(run(&cfg, gmr, &goals, &obs).best, Some(1));
+    }
+
+    #[test]
+    fn the_floor_is_a_soft_maximum() {
+        assert!((neg_log_floored(0.0, f64::NEG_INFINITY) - 0.0).abs() < 1e-15);
+        assert!((neg_log_floored(0.0, 0.0) + std::f64::consts::LN_2).abs() < 1e-15);
+        assert_eq!(neg_log_floored(f64::NAN, -3.0), 3.0);
+        assert_eq!(neg_log_floored(f64::NEG_INFINITY, -3.0), 3.0);
+        assert!((neg_log_floored(-1000.0, -3.0) - 3.0).abs() < 1e-12);
+    }
+}
