@@ -4,8 +4,8 @@
 //!
 //! Held out: the paper's predictors have no setting chosen on these figures (N = 12,
 //! ε = 0.01, SPD horizon 10; the fusion adds none), and the LPV-DS learner runs with its
-//! defaults, which leave-shapes-out cross-validation chose on the other shapes
-//! (`lasa_learners`). The likelihood predictor's settings (κ, R, cap L, gate) are chosen here by
+//! defaults, which were chosen on the learner's own benchmark (`lasa_learners`, motion
+//! error over all shapes), never on prediction accuracy. The likelihood predictor's settings (κ, R, cap L, gate) are chosen here by
 //! leave-shapes-out cross-validation (the folds of `lasa_learners`): every candidate runs
 //! on every case, and each shape is reported with the candidate whose mean accuracy over
 //! the *other* folds' shapes, models of both learners, is best. Its column is therefore a
@@ -53,6 +53,10 @@ struct Args {
     /// Candidate gates of the position evidence by the direction's agreement.
     #[arg(long, value_delimiter = ',', default_values_t = vec![false, true])]
     gate_position: Vec<bool>,
+    /// How many of the best candidates a table for reading lists (0: no table, as in
+    /// BENCHMARKS.md, which stays short).
+    #[arg(long, default_value_t = 0)]
+    candidates_shown: usize,
 }
 
 /// The methods with fixed settings; the likelihood predictor is reported with its
@@ -300,44 +304,55 @@ fn main() -> anyhow::Result<()> {
         }
     }
 
-    writeln!(
-        md,
-        "\nEvery likelihood candidate on all {} shapes (for reading only; no held-out figure above saw its own fold):\n",
-        shapes.len()
-    )?;
-    write!(md, "| candidate |")?;
-    for (learner, _) in &reports {
-        write!(md, " {0} mean | {0} worst shape |", learner.name())?;
-    }
-    writeln!(md)?;
-    writeln!(md, "|{}", " --- |".repeat(1 + 2 * reports.len()))?;
-    for c in 0..candidates.len() {
-        write!(md, "| {} |", describe(c))?;
-        for (_, rep) in &reports {
-            let per: Vec<f64> = shapes
-                .iter()
-                .filter_map(|s| variant_mean(rep, s, c))
-                .collect();
-            let worst = per.iter().copied().fold(f64::INFINITY, f64::min);
-            write!(
-                md,
-                " {} | {} |",
-                pct(mean(&per)),
-                pct(worst.is_finite().then_some(worst))
-            )?;
+    // The candidates in the order of their all-shape score (the criterion of the
+    // cross-validation), best first; only the best few are printed, to keep the document
+    // readable: the grid is a few hundred candidates.
+    let all_shape_score = |c: usize| mean(&score[c]).unwrap_or(f64::NAN);
+    let mut ranked: Vec<usize> = (0..candidates.len()).collect();
+    ranked.sort_by(|a, b| all_shape_score(*a).total_cmp(&all_shape_score(*b)));
+    ranked.truncate(args.candidates_shown);
+    if !ranked.is_empty() {
+        writeln!(
+            md,
+            "\nThe {} best of the {} likelihood candidates by their mean over all {} shapes (for reading only; no held-out figure above saw its own fold):\n",
+            ranked.len(),
+            candidates.len(),
+            shapes.len()
+        )?;
+        write!(md, "| candidate |")?;
+        for (learner, _) in &reports {
+            write!(md, " {0} mean | {0} worst shape |", learner.name())?;
         }
         writeln!(md)?;
+        writeln!(md, "|{}", " --- |".repeat(1 + 2 * reports.len()))?;
+        for &c in &ranked {
+            write!(md, "| {} |", describe(c))?;
+            for (_, rep) in &reports {
+                let per: Vec<f64> = shapes
+                    .iter()
+                    .filter_map(|s| variant_mean(rep, s, c))
+                    .collect();
+                let worst = per.iter().copied().fold(f64::INFINITY, f64::min);
+                write!(
+                    md,
+                    " {} | {} |",
+                    pct(mean(&per)),
+                    pct(worst.is_finite().then_some(worst))
+                )?;
+            }
+            writeln!(md)?;
+        }
     }
 
+    // On stderr: the report stamps every result with the same, so the document has it once.
     let steal = cpu::steal_percent(steal_before, cpu::steal_ticks());
-    writeln!(
-        md,
-        "\nRun: {:.0} s; load average {} → {}; steal {}.",
+    eprintln!(
+        "run: {:.0} s; load average {} → {}; steal {}",
         t0.elapsed().as_secs_f64(),
         load_before.map_or("unknown".into(), |l| format!("{:.2}", l[0])),
         cpu::load_average().map_or("unknown".into(), |l| format!("{:.2}", l[0])),
         steal.map_or("unknown".into(), |s| format!("{s:.1} %"))
-    )?;
+    );
     print!("{md}");
     Ok(())
 }

@@ -25,6 +25,10 @@ struct Args {
     /// Seeds of the simulated user for the scenarios (1..=seeds).
     #[arg(long, default_value_t = 5)]
     seeds: u64,
+    /// Also print the likelihood predictor with its position evidence capped or gated, in
+    /// every scenario (for reading; BENCHMARKS.md leaves it out to stay short).
+    #[arg(long)]
+    likelihood_variants: bool,
 }
 
 fn pct(v: Option<f64>) -> String {
@@ -456,7 +460,9 @@ fn main() -> anyhow::Result<()> {
     eprintln!("scenarios done ({:.0} s)", t0.elapsed().as_secs_f64());
     memory_cost_section(&mut md, &cfg)?;
     window_section(&mut md, &cfg)?;
-    evidence_cap_section(&mut md, &cfg)?;
+    if args.likelihood_variants {
+        evidence_cap_section(&mut md, &cfg)?;
+    }
     eprintln!("sweeps done ({:.0} s)", t0.elapsed().as_secs_f64());
     let md = format!("{head}{}{md}", targets(&runs)?);
     print!("{md}");

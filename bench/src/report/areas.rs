@@ -124,8 +124,8 @@ pub const AREAS: &[Area] = &[
             ),
             step("intent_learners", &[], &["--only", "Angle,Spoon"]).what(
                 "Real human motion: every predictor on LASA models from both learners (LPV-DS \
-                 and the likelihood predictor with the settings cross-validation chose on other \
-                 shapes).",
+                 with its defaults; the likelihood predictor with the setting cross-validation \
+                 chose on the other shapes).",
             ),
         ],
     },
