@@ -5,15 +5,20 @@
 //! time: libtest's main thread clones the test's description and queues its timeout right
 //! after it starts the test thread, and on a loaded machine that work lands inside the
 //! measured steps (4 allocations seen in `pipeline_alloc` at load 9). A test binary installs
-//! it with
+//! it and measures like this:
 //!
-//! ```ignore
-//! #[global_allocator]
-//! static GLOBAL: shared_intent_testkit::alloc_count::ThreadCounting =
-//!     shared_intent_testkit::alloc_count::ThreadCounting;
 //! ```
+//! use shared_intent_testkit::alloc_count::{allocations_in, ThreadCounting};
 //!
-//! and measures with [`allocations_in`].
+//! #[global_allocator]
+//! static GLOBAL: ThreadCounting = ThreadCounting;
+//!
+//! let mut buffer = Vec::<u64>::with_capacity(64);
+//! let ((), n) = allocations_in(|| buffer.extend(0..64));
+//! assert_eq!(n, 0, "filling reserved capacity allocates nothing");
+//! let (_, n) = allocations_in(|| std::hint::black_box(vec![0u8; 16]));
+//! assert_eq!(n, 1);
+//! ```
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
