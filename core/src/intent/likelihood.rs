@@ -54,7 +54,7 @@ use glam::DVec3;
 
 use super::config::{LikelihoodConfig, PredictorConfig, SddConfig};
 use super::goal_slots::GoalSlots;
-use super::mirror::{Mirror, Sync};
+use super::mirror::Mirror;
 use super::posterior::softmin;
 use super::sdd::deviation;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
@@ -168,23 +168,10 @@ impl GoalPredictor for Likelihood {
     }
 
     fn step(&mut self, window: &Window, out: &mut Posterior) {
-        match self.mirror.sync(window) {
-            Sync::Unchanged => {}
-            Sync::Appended => self.compute_slot(self.mirror.view() - 1),
-            Sync::Rebuilt => {
-                for i in 0..self.mirror.view() {
-                    self.compute_slot(i);
-                }
-            }
+        for i in self.mirror.sync(window).stale(self.mirror.view()) {
+            self.compute_slot(i);
         }
-        let mut costs = [0.0; MAX_GOALS];
-        for i in 0..self.mirror.view() {
-            let slot = self.mirror.slot(i);
-            let row = &self.terms[slot * MAX_GOALS..slot * MAX_GOALS + self.slots.count];
-            for (c, t) in costs.iter_mut().zip(row) {
-                *c += t;
-            }
-        }
+        let costs = self.mirror.sum_in_view(&self.terms, self.slots.count);
         // Bayes' rule on log likelihoods: β = 1.
         softmin(&costs[..self.slots.count], &self.slots.priors, 1.0, out);
     }

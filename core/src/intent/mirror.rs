@@ -7,7 +7,9 @@
 //! case is "the previous window plus one new observation" and only that one needs work; any
 //! other change (a reset, a cleared window, a jump) rebuilds every slot.
 
-use super::{Observation, Window};
+use std::ops::Range;
+
+use super::{Observation, Window, MAX_GOALS};
 
 /// What the predictor must recompute after [`Mirror::sync`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -18,6 +20,18 @@ pub(crate) enum Sync {
     Appended,
     /// Every observation in view is new.
     Rebuilt,
+}
+
+impl Sync {
+    /// The view indices whose cached terms must be recomputed, given the view after the
+    /// sync: none, the newest, or all.
+    pub(crate) fn stale(self, view: usize) -> Range<usize> {
+        match self {
+            Sync::Unchanged => view..view,
+            Sync::Appended => view.saturating_sub(1)..view,
+            Sync::Rebuilt => 0..view,
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -57,6 +71,20 @@ impl Mirror {
     /// The physical slot of view index `i` (0 = oldest in view).
     pub(crate) fn slot(&self, i: usize) -> usize {
         (self.head + self.len - self.view + i) % self.obs.len()
+    }
+
+    /// Per goal, the sum over the observations in view of a per-observation cache laid out
+    /// as `terms[slot * MAX_GOALS + g]` (SDD's deviations, the likelihood's log terms).
+    pub(crate) fn sum_in_view(&self, terms: &[f64], count: usize) -> [f64; MAX_GOALS] {
+        let mut sums = [0.0; MAX_GOALS];
+        for i in 0..self.view {
+            let slot = self.slot(i);
+            let row = &terms[slot * MAX_GOALS..slot * MAX_GOALS + count];
+            for (c, t) in sums.iter_mut().zip(row) {
+                *c += t;
+            }
+        }
+        sums
     }
 
     /// The observation in view at index `i`.

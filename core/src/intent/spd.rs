@@ -14,7 +14,7 @@ use glam::DVec3;
 
 use super::config::{PredictorConfig, SpdConfig};
 use super::goal_slots::GoalSlots;
-use super::mirror::{Mirror, Sync};
+use super::mirror::Mirror;
 use super::posterior::max_entropy;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
 use crate::behavior::lanes::{blocks_for, f64x4};
@@ -242,14 +242,8 @@ impl GoalPredictor for Spd {
 
     fn step(&mut self, window: &Window, out: &mut Posterior) {
         let dt = self.dt(window);
-        match self.mirror.sync(window) {
-            Sync::Unchanged => {}
-            Sync::Appended => self.compute_slot(self.mirror.view() - 1, dt),
-            Sync::Rebuilt => {
-                for i in 0..self.mirror.view() {
-                    self.compute_slot(i, dt);
-                }
-            }
+        for i in self.mirror.sync(window).stale(self.mirror.view()) {
+            self.compute_slot(i, dt);
         }
         let n = self.mirror.view();
         let count = self.slots.count;
