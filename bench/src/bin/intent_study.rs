@@ -13,7 +13,7 @@ use std::time::Instant;
 use clap::Parser;
 use shared_intent::eval::evaluate::TIE_CONFIDENCE;
 use shared_intent::eval::{
-    build_scenario, evaluate, EvalOptions, Evaluation, ScenarioOptions, Trajectory,
+    build_scenario, evaluate, EvalOptions, Evaluation, Scenario, ScenarioOptions, Trajectory,
 };
 use shared_intent::intent::{MemoryCost, Method, PredictorConfig};
 
@@ -44,6 +44,25 @@ struct Seeded {
     eval: Evaluation,
 }
 
+/// The scenario's own trajectories evaluated with `methods` under `config`, on its model.
+fn evaluate_scenario(
+    sc: &Scenario,
+    methods: Vec<Method>,
+    config: PredictorConfig,
+) -> anyhow::Result<Evaluation> {
+    let opts = EvalOptions {
+        methods,
+        config,
+        keep_series: false,
+    };
+    Ok(evaluate(
+        Arc::new(sc.model.gmr().clone()),
+        &sc.goals,
+        &sc.trajectories,
+        &opts,
+    )?)
+}
+
 fn scenario_runs(name: &str, seeds: u64, cfg: &PredictorConfig) -> anyhow::Result<Vec<Seeded>> {
     (1..=seeds)
         .map(|seed| {
@@ -54,16 +73,7 @@ fn scenario_runs(name: &str, seeds: u64, cfg: &PredictorConfig) -> anyhow::Resul
                     ..Default::default()
                 },
             )?;
-            let opts = EvalOptions {
-                config: cfg.clone(),
-                ..Default::default()
-            };
-            let eval = evaluate(
-                Arc::new(sc.model.gmr().clone()),
-                &sc.goals,
-                &sc.trajectories,
-                &opts,
-            )?;
+            let eval = evaluate_scenario(&sc, Method::ALL.to_vec(), cfg.clone())?;
             Ok(Seeded { eval })
         })
         .collect()
@@ -259,17 +269,7 @@ fn window_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> 
     for n in [6, 8, 10, 12, 16, 20, 30] {
         let mut c = cfg.clone();
         c.window = n;
-        let opts = EvalOptions {
-            methods: vec![Method::Spd, Method::Sdd],
-            config: c,
-            keep_series: false,
-        };
-        let e = evaluate(
-            Arc::new(sc.model.gmr().clone()),
-            &sc.goals,
-            &sc.trajectories,
-            &opts,
-        )?;
+        let e = evaluate_scenario(&sc, vec![Method::Spd, Method::Sdd], c)?;
         let g = |m| e.method(m);
         writeln!(
             md,
@@ -326,17 +326,7 @@ fn evidence_cap_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Resul
         c.likelihood.gate_position = gate;
         let mut cells = Vec::new();
         for (i, sc) in built.iter().enumerate() {
-            let opts = EvalOptions {
-                methods: vec![Method::Likelihood],
-                config: c.clone(),
-                keep_series: false,
-            };
-            let e = evaluate(
-                Arc::new(sc.model.gmr().clone()),
-                &sc.goals,
-                &sc.trajectories,
-                &opts,
-            )?;
+            let e = evaluate_scenario(sc, vec![Method::Likelihood], c.clone())?;
             let r = e.method(Method::Likelihood);
             cells.push(pct(r.and_then(|r| r.accuracy)));
             if i == 0 {
