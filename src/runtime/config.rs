@@ -46,6 +46,12 @@ pub struct WaitConfig {
     /// until the scheduler preempts it (milliseconds), so the stage it waits for cannot run;
     /// a yielding one hands the core over at once.
     pub spin_yield: bool,
+    /// With a real-time priority, rank every stage above the stages it feeds (the priority
+    /// is the base plus the stage's places above the chain's end, see
+    /// `runtime::scheduling`): on a machine with fewer cores than waiting stages, the cores
+    /// go to the stages whose input comes next instead of being shared by turns. Off: every
+    /// stage at the one configured priority.
+    pub chain_priority: bool,
 }
 
 impl Default for WaitConfig {
@@ -58,6 +64,7 @@ impl Default for WaitConfig {
             spin_before_us: 60,
             spin_after_us: 150,
             spin_yield: true,
+            chain_priority: true,
         }
     }
 }

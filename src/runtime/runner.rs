@@ -65,9 +65,20 @@ struct Input {
 }
 
 /// One transport port seen as something a [`Waiter`] blocks on.
+///
+/// Wake-ups of data already taken by polling are consumed here, just before the first block
+/// after some progress, not right after the progress: a drain is a system call per waking
+/// input, and right after progress is exactly when a spinning stage's next input arrives
+/// (the blender drains after the pose and then catches the intent a few µs later). So a
+/// block after progress first drains every waking input and returns without blocking; the
+/// runner polls once more (a sample that arrived before the drain is found, not lost) and
+/// blocks for real on the next call.
 struct PortWake<'a, T: Transport> {
     transport: &'a mut T,
     port: PortId,
+    /// The waking inputs' ports, and whether any wake-ups of them may be pending.
+    wake_ports: &'a [PortId],
+    undrained: &'a mut bool,
 }
 
 impl<T: Transport> Wake for PortWake<'_, T> {
@@ -78,6 +89,13 @@ impl<T: Transport> Wake for PortWake<'_, T> {
 
     #[inline]
     fn block(&mut self, timeout: Duration) -> Result<(), TransportError> {
+        if *self.undrained {
+            for &p in self.wake_ports {
+                self.transport.drain_wakeups(p);
+            }
+            *self.undrained = false;
+            return Ok(());
+        }
         self.transport.wait(self.port, timeout)
     }
 }
@@ -102,6 +120,10 @@ struct Run<'a, T: Transport, S: Stage> {
     required: usize,
     /// Optional outputs that could not be opened (warned about once, then dropped).
     failed_optional: Vec<usize>,
+    /// The ports of the waking inputs, and whether progress since the last drain may have
+    /// left wake-ups of them pending (see [`PortWake`]).
+    wake_ports: Vec<PortId>,
+    undrained: bool,
 }
 
 /// Runs `stage` on `transport` until `stop` is requested (then drains its inputs), its
@@ -161,7 +183,15 @@ pub fn run<T: Transport, S: Stage>(
         finished: false,
         required,
         failed_optional: Vec::new(),
+        wake_ports: Vec::new(),
+        undrained: false,
     };
+    run.wake_ports = run
+        .inputs
+        .iter()
+        .filter(|i| i.spec.wake)
+        .map(|i| i.port)
+        .collect();
     let started = monotonic_ns();
     run.step(started, |s, ctx| s.start(ctx))?;
     let started = match run.stage.period_ns() {
@@ -277,11 +307,7 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
                 return Ok(());
             }
             if progress {
-                for input in &self.inputs {
-                    if input.spec.wake {
-                        self.transport.drain_wakeups(input.port);
-                    }
-                }
+                self.undrained = true;
                 continue;
             }
             let all_closed = !self.inputs.is_empty() && self.inputs.iter().all(|i| i.closed);
@@ -398,6 +424,8 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
                         let mut wake = PortWake {
                             transport: &mut *self.transport,
                             port,
+                            wake_ports: &self.wake_ports,
+                            undrained: &mut self.undrained,
                         };
                         waiter.idle(&mut wake, until)?;
                     }

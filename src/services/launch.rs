@@ -7,7 +7,7 @@ use ipc_types::Limits;
 use super::config::PipelineConfig;
 use crate::runtime::iceoryx::IceoryxTransport;
 use crate::runtime::report::ServiceReport;
-use crate::runtime::scheduling::settle;
+use crate::runtime::scheduling::{settle, stage_depth};
 use crate::runtime::{run, RunOptions, Stage, StopToken};
 
 /// Runs `stage` on the pipeline `cfg.prefix` until `stop`; returns its report.
@@ -17,7 +17,8 @@ pub fn on_iceoryx<S: Stage>(
     stop: &StopToken,
 ) -> anyhow::Result<ServiceReport> {
     let role = stage.role();
-    let scheduling = settle(cfg.wait, cfg.realtime_priority, role);
+    let depth = stage_depth(&stage.inputs());
+    let scheduling = settle(cfg.wait, cfg.realtime_priority, role, depth);
     let mut transport = IceoryxTransport::open(&cfg.prefix, role, cfg.queue_depth)
         .with_context(|| format!("{role}: opening the iceoryx2 ports of {}", cfg.prefix))?;
     let opts = RunOptions {

@@ -17,7 +17,7 @@ use super::config::PipelineConfig;
 use crate::runtime::crossing::Crossing;
 use crate::runtime::iceoryx::IceoryxTransport;
 use crate::runtime::report::ServiceReport;
-use crate::runtime::scheduling::settle;
+use crate::runtime::scheduling::{chain_depth, settle};
 use crate::runtime::zenoh_edge::{LinkFigures, ZenohLink, ZenohTransport};
 use crate::runtime::{run, RunOptions, StopToken};
 
@@ -129,7 +129,9 @@ fn direction(
         .bridge
         .max_link_delay_ms
         .map_or(timeout_ns, |ms| ms * 1_000_000);
-    let scheduling = settle(cfg.wait, cfg.realtime_priority, role);
+    // The runner sleeps on the first topic (see `BridgeStage::new`).
+    let depth = chain_depth(topics.first().copied());
+    let scheduling = settle(cfg.wait, cfg.realtime_priority, role, depth);
     let opts = RunOptions {
         wait: scheduling.wait,
         period_ns: cfg.period_ns(),

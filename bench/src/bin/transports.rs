@@ -8,7 +8,8 @@
 //! Each round also runs the bare four-process iceoryx2 chain (source → relay → relay →
 //! sink, `bench/src/chain.rs`) with yielding, event and spinning waits, the like-for-like
 //! floor of the pipeline, and reports pipeline / chain for p50 and p99 in that round; every
-//! row carries the host's steal time over its run.
+//! row carries the host's steal time over its run. The default mode runs twice per round:
+//! with the chain's priority order and with one priority for all stages.
 //!
 //!     cargo build --release --workspace
 //!     target/release/transports --duration 5 --rates 50,1000,5000 --goals 4
@@ -57,6 +58,10 @@ struct Args {
     /// Also write every measurement as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Leave out the default mode with one priority for every stage, which otherwise runs
+    /// right after it (the chain-ordered priorities against the same schedule without).
+    #[arg(long)]
+    no_one_priority: bool,
     /// Waits of the bare four-process chain (empty: no chain).
     #[arg(long, value_delimiter = ',', default_value = "yield,event,spin")]
     chain_waits: Vec<String>,
@@ -100,15 +105,21 @@ impl Row {
     }
 }
 
+/// The label of the default mode with every stage at one real-time priority: the same
+/// schedule without the chain's order (`runtime::scheduling`), run beside it.
+const ONE_PRIORITY: &str = "(one priority)";
+
 fn iox_row(
     cfg: &PipelineConfig,
     mode: WaitMode,
+    chain_priority: bool,
     rate: f64,
     round: usize,
     exe: &std::path::Path,
 ) -> anyhow::Result<Row> {
     let mut cfg = cfg.clone();
     cfg.wait.mode = mode;
+    cfg.wait.chain_priority = chain_priority;
     cfg.prefix = format!("si_tr_{}_{}_{round}", std::process::id(), rate as u64);
     let run = run_iox(&cfg, exe).with_context(|| format!("iceoryx2 pipeline, wait {mode}"))?;
     let s = &run.summary;
@@ -116,7 +127,11 @@ fn iox_row(
     Ok(Row {
         rate_hz: rate,
         round,
-        config: format!("iceoryx2 {mode}"),
+        config: if chain_priority {
+            format!("iceoryx2 {mode}")
+        } else {
+            format!("iceoryx2 {mode} {ONE_PRIORITY}")
+        },
         samples: s.poses_published,
         commands: s.commands_received,
         lost: s.lost,
@@ -419,7 +434,13 @@ fn main() -> anyhow::Result<()> {
             );
             for &mode in &args.modes {
                 eprintln!("  iceoryx2 {mode}");
-                rows.push(with_steal(|| iox_row(&cfg, mode, rate, round, &exe))?);
+                rows.push(with_steal(|| iox_row(&cfg, mode, true, rate, round, &exe))?);
+                if mode == WaitMode::Auto && !args.no_one_priority {
+                    eprintln!("  iceoryx2 {mode} {ONE_PRIORITY}");
+                    rows.push(with_steal(|| {
+                        iox_row(&cfg, mode, false, rate, round, &exe)
+                    })?);
+                }
             }
             for &wait in &chain_waits {
                 eprintln!("  chain {}", wait.name());
