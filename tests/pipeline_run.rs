@@ -218,9 +218,13 @@ fn every_wait_mode_answers_every_pose() {
         assert_eq!(settled.len(), 4, "{mode}: {settled:?}");
         for (role, how) in settled {
             let how = how.as_str().expect("text");
+            // Where real-time priority is granted, the real-time hybrid with every stage
+            // above the stages it feeds; else events.
             let expected = match mode {
-                // Where real-time priority is granted, the real-time hybrid; else events.
-                "auto" => how == "hybrid, SCHED_FIFO 50" || how.starts_with("event (auto: "),
+                "auto" => {
+                    how == format!("hybrid, SCHED_FIFO {}", common::auto_priority(role))
+                        || how.starts_with("event (auto: ")
+                }
                 _ => how == mode,
             };
             assert!(expected, "{mode}: {role} settled on {how:?}");

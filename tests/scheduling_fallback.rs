@@ -42,10 +42,11 @@ fn auto_without_real_time_privilege_falls_back_to_events() {
     assert_eq!(settled.len(), 4, "{settled:?}");
     for (role, how) in settled {
         let how = how.as_str().unwrap_or_default();
-        assert!(
-            how.starts_with("event (auto: SCHED_FIFO 50 refused: "),
-            "{role} settled on {how:?}"
+        let refused = format!(
+            "event (auto: SCHED_FIFO {} refused: ",
+            common::auto_priority(role)
         );
+        assert!(how.starts_with(&refused), "{role} settled on {how:?}");
     }
     assert_eq!(j["poses_published"], 300);
     assert_eq!(j["commands_received"], 300, "{j}");

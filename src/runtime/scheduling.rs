@@ -182,7 +182,7 @@ mod tests {
             None => {
                 assert_eq!(s.wait.mode, WaitMode::Event);
                 let why = s.refused.as_deref().unwrap_or_default();
-                assert!(why.starts_with("auto: SCHED_FIFO 50 refused"), "{why}");
+                assert!(why.starts_with("auto: SCHED_FIFO 51 refused"), "{why}");
             }
         }
     }

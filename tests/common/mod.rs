@@ -233,6 +233,18 @@ pub fn s(path: &Path) -> &str {
     path.to_str().expect("utf-8 path")
 }
 
+/// The SCHED_FIFO priority `auto` asks for on behalf of each service of `run`: every stage
+/// above the stages it feeds (`runtime::scheduling`), on the base 50.
+pub fn auto_priority(role: &str) -> u8 {
+    match role {
+        "publish" => 54,
+        "infer" => 53,
+        "blend" => 52,
+        "actuate" => 51,
+        other => panic!("no chain place for a service named {other}"),
+    }
+}
+
 /// The JSON object a successful `run --json` printed.
 pub fn json_of(out: &std::process::Output) -> serde_json::Value {
     assert!(out.status.success(), "run failed: {}", out.status);

@@ -199,7 +199,7 @@ fn floor_row(
     Ok(Row {
         rate_hz: rate,
         round,
-        config: format!("floor {} (hop)", kind.name()),
+        config: floor_name(kind),
         samples: f.hop.count,
         commands: f.hop.count,
         lost: 0,
@@ -210,6 +210,10 @@ fn floor_row(
         stale: 0,
         steal_pct: None,
     })
+}
+
+fn floor_name(kind: FloorKind) -> String {
+    format!("floor {} (hop)", kind.name())
 }
 
 fn chain_row(
@@ -357,22 +361,30 @@ fn ratios(configs: &[String], rounds: &[Vec<&Row>]) -> String {
 }
 
 /// The default wait mode against the bare chain, round by round, with the round's steal:
-/// p50 ≤ 0.5 × the best chain's p50 and p99 ≤ that chain's p99, and p99 ≤ 100 µs.
+/// p50 ≤ 0.5 × the best chain's p50 and p99 ≤ that chain's p99, and p99 ≤ 100 µs. Beside
+/// them the least any three-hop pipeline can take in that round, three bare spinning hops
+/// (the iox-spin floor's p50): where half the chain's p50 lies below it, the first test
+/// cannot be passed by any schedule over this transport.
 fn default_vs_chain(rounds: &[Vec<&Row>]) -> String {
     let default = format!("iceoryx2 {}", PipelineConfig::default().wait.mode);
+    let spin_hop = floor_name(FloorKind::IoxSpin);
     let mut s = format!(
-        "| round | steal % (round mean) | {default} p50 / p99 µs | best chain | chain p50 / p99 µs | p50 ratio | p99 ratio | p50 ≤ 0.5 × and p99 ≤ chain | p99 ≤ 100 µs |\n|---|---|---|---|---|---|---|---|---|\n"
+        "| round | steal % (round mean) | {default} p50 / p99 µs | best chain | chain p50 / p99 µs | p50 ratio | p99 ratio | 3 × bare spinning hop p50 µs | p50 ≤ 0.5 × and p99 ≤ chain | p99 ≤ 100 µs |\n|---|---|---|---|---|---|---|---|---|---|\n"
     );
     for (i, r) in rounds.iter().enumerate() {
         let (Some(me), Some(best)) = (r.iter().find(|x| x.config == default), best_chain(r)) else {
             continue;
         };
         let steal = median(r.iter().filter_map(|x| x.steal_pct).collect());
+        let floor = r
+            .iter()
+            .find(|x| x.config == spin_hop)
+            .map_or(f64::NAN, |x| 3.0 * x.latency.p50);
         let (p, b) = (me.latency, best.latency);
         let yes = |ok: bool| if ok { "yes" } else { "no" };
         let _ = writeln!(
             s,
-            "| {} | {} | {} / {} | {} | {} / {} | {} | {} | {} | {} |",
+            "| {} | {} | {} / {} | {} | {} / {} | {} | {} | {} | {} | {} |",
             i + 1,
             cell(steal, 1),
             cell(p.p50, 1),
@@ -382,6 +394,7 @@ fn default_vs_chain(rounds: &[Vec<&Row>]) -> String {
             cell(b.p99, 1),
             cell(ratio(p.p50, b.p50), 2),
             cell(ratio(p.p99, b.p99), 2),
+            cell(floor, 1),
             yes(p.p50 <= 0.5 * b.p50 && p.p99 <= b.p99),
             yes(p.p99 <= 100.0)
         );

@@ -193,11 +193,11 @@ pub const AREAS: &[Area] = &[
                 the same repeat.",
         steps: &[step(
             "transports",
-            &["--rates", "1000", "--duration", "5", "--repeat", "3"],
+            &["--rates", "1000", "--duration", "10", "--repeat", "5"],
             &["--rates", "1000", "--duration", "1"],
         )
         .pipeline()
-        .what("1 kHz, 4 goals.")],
+        .what("1 kHz, 4 goals, five rounds of 10 s.")],
     },
     Area {
         id: "scaling",
