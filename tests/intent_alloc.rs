@@ -27,7 +27,9 @@ fn model(k: usize) -> Arc<Gmr> {
         })
         .collect();
     let p = SedsParams { dim: 3, components };
-    Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")))
+    // With a training ė, so the likelihood predictor's default fits its mixture to it.
+    let gmr = Gmr::new(&p).unwrap_or_else(|e| panic!("{e}"));
+    Arc::new(gmr.with_train_edot(Some(0.05)))
 }
 
 #[test]
@@ -44,7 +46,14 @@ fn no_predictor_allocates_per_step_after_warm_up() {
         window: 20,
         ..Default::default()
     };
-    for method in Method::ALL {
+    // Every method with the defaults, and the likelihood predictor's product form too.
+    let mut product = cfg.clone();
+    product.likelihood.inside_from_model = false;
+    let runs = Method::ALL
+        .iter()
+        .map(|&m| (m, cfg.clone()))
+        .chain([(Method::Likelihood, product)]);
+    for (method, cfg) in runs {
         let mut p = build_predictor(method, &cfg, gmr.clone());
         p.set_goals(&goals);
         let mut window = Window::new(cfg.window);

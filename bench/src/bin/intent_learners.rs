@@ -53,6 +53,10 @@ struct Args {
     /// Candidate gates of the position evidence by the direction's agreement.
     #[arg(long, value_delimiter = ',', default_values_t = vec![false, true])]
     gate_position: Vec<bool>,
+    /// Candidate inside concentrations κ_in of the two-component mixture (each with every
+    /// R and every κ below it as the outside concentration); empty: no mixture candidates.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![8.0, 16.0, 32.0, 64.0])]
+    inside_concentration: Vec<f64>,
     /// How many of the best candidates a table for reading lists (0: no table, as in
     /// BENCHMARKS.md, which stays short).
     #[arg(long, default_value_t = 0)]
@@ -136,6 +140,8 @@ fn main() -> anyhow::Result<()> {
                         outlier_radius,
                         evidence_cap,
                         gate_position,
+                        inside_concentration: None,
+                        inside_from_model: false,
                     },
                     ..Default::default()
                 };
@@ -146,8 +152,58 @@ fn main() -> anyhow::Result<()> {
             }
         }
     }
+    // Then the mixtures: κ_in fitted to each model's training directions, and fixed ones
+    // sharper inside than outside (κ_in = κ is the product form above).
+    for &concentration in &args.concentration {
+        for &outlier_radius in &args.outlier_radius {
+            let config = PredictorConfig {
+                likelihood: LikelihoodConfig {
+                    concentration,
+                    outlier_radius,
+                    inside_from_model: true,
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
+            config.validate().with_context(|| {
+                format!("candidate κ_in from the model, κ = {concentration}, R = {outlier_radius}")
+            })?;
+            candidates.push((Method::Likelihood, config));
+        }
+    }
+    for &inside in &args.inside_concentration {
+        for &concentration in args.concentration.iter().filter(|&&k| k < inside) {
+            for &outlier_radius in &args.outlier_radius {
+                let config = PredictorConfig {
+                    likelihood: LikelihoodConfig {
+                        concentration,
+                        outlier_radius,
+                        inside_concentration: Some(inside),
+                        ..Default::default()
+                    },
+                    ..Default::default()
+                };
+                config.validate().with_context(|| {
+                    format!("candidate κ_in = {inside}, κ = {concentration}, R = {outlier_radius}")
+                })?;
+                candidates.push((Method::Likelihood, config));
+            }
+        }
+    }
     let describe = |c: usize| {
         let l = candidates[c].1.likelihood;
+        if l.inside_from_model {
+            return format!(
+                "mixture κ_in from the model, κ = {}, R = {}",
+                l.concentration, l.outlier_radius
+            );
+        }
+        if let Some(inside) = l.inside_concentration {
+            return format!(
+                "mixture κ_in = {inside}, κ = {}, R = {}",
+                l.concentration, l.outlier_radius
+            );
+        }
         let cap = l.evidence_cap.map_or("∞".into(), |c| c.to_string());
         let gate = if l.gate_position { ", gated" } else { "" };
         format!(
@@ -245,12 +301,13 @@ fn main() -> anyhow::Result<()> {
     writeln!(md, "\n")?;
     writeln!(
         md,
-        "Likelihood predictor, leave-shapes-out cross-validation: {} candidates (κ ∈ {:?} × R ∈ {:?} × L ∈ {:?} × gated ∈ {:?}), {} folds (shape i in fold i mod {}); each fold's setting is the candidate with the best mean accuracy over the other folds' shapes (models of both learners):\n",
+        "Likelihood predictor, leave-shapes-out cross-validation: {} candidates (κ ∈ {:?} × R ∈ {:?} × L ∈ {:?} × gated ∈ {:?}, and the mixture of inside and outside components with κ_in fitted to the model or κ_in ∈ {:?} × every κ below it, × R), {} folds (shape i in fold i mod {}); each fold's setting is the candidate with the best mean accuracy over the other folds' shapes (models of both learners):\n",
         candidates.len(),
         args.concentration,
         args.outlier_radius,
         args.evidence_cap,
         args.gate_position,
+        args.inside_concentration,
         args.folds,
         args.folds
     )?;

@@ -15,7 +15,7 @@ use shared_intent::eval::evaluate::TIE_CONFIDENCE;
 use shared_intent::eval::{
     build_scenario, evaluate, EvalOptions, Evaluation, Scenario, ScenarioOptions, Trajectory,
 };
-use shared_intent::intent::{MemoryCost, Method, PredictorConfig};
+use shared_intent::intent::{LikelihoodConfig, MemoryCost, Method, PredictorConfig};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -285,20 +285,22 @@ fn window_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> 
 }
 
 /// For reading only, never for choosing (the settings are `intent_learners`'s
-/// cross-validation on LASA): the likelihood predictor with its position evidence capped at
-/// L nats per observation and its position evidence gated by the direction, in every
-/// scenario (seed 1), to show what each trades.
+/// cross-validation on LASA): the likelihood predictor in its product form, with its position
+/// evidence capped at L nats per observation or gated by the direction, and in its mixture
+/// form with κ_in fitted to the model (the default) or fixed, in every scenario (seed 1), to
+/// show what each trades.
 fn evidence_cap_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Result<()> {
     writeln!(
         md,
-        "### Likelihood: cap L on one observation's position evidence, gate by direction (seed 1)\n"
+        "### Likelihood: product or mixture form, cap L, gate by direction (seed 1)\n"
     )?;
     writeln!(
         md,
-        "κ = {}, R = {} (the defaults); L = ∞, not gated is the default. For reading only: the \
-         settings are chosen by cross-validation on LASA (the LASA intent benchmark). Reproduce \
-         a row with `shared-intent eval ... --config C` where C holds `[likelihood]` with \
-         `evidence_cap = L` and `gate_position = true`.\n",
+        "κ = {}, R = {} (the defaults) in every row; the default form is the mixture with κ_in \
+         fitted to the model. For reading only: the settings are chosen by cross-validation on \
+         LASA (the LASA intent benchmark). Reproduce a row with `shared-intent eval ... --config \
+         C` where C holds `[likelihood]` with `inside_from_model = false` and `evidence_cap = L`, \
+         `gate_position = true` or `inside_concentration = κ_in`.\n",
         cfg.likelihood.concentration, cfg.likelihood.outlier_radius
     )?;
     let scenarios = ["two-bins", "collinear", "unintended-right"];
@@ -308,10 +310,17 @@ fn evidence_cap_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Resul
         .collect::<Result<_, _>>()?;
     writeln!(
         md,
-        "| L | gated | two-bins accuracy | two-bins lag mean | collinear accuracy | unintended-right accuracy |"
+        "| form | two-bins accuracy | two-bins lag mean | collinear accuracy | unintended-right accuracy |"
     )?;
-    writeln!(md, "| --- | --- | --- | --- | --- | --- |")?;
-    let rows = [
+    writeln!(md, "| --- | --- | --- | --- | --- |")?;
+    let base = LikelihoodConfig {
+        evidence_cap: None,
+        gate_position: false,
+        inside_concentration: None,
+        inside_from_model: false,
+        ..cfg.likelihood
+    };
+    let mut rows: Vec<LikelihoodConfig> = [
         (None, false),
         (Some(4.0), false),
         (Some(2.0), false),
@@ -319,11 +328,28 @@ fn evidence_cap_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Resul
         (Some(0.5), false),
         (None, true),
         (Some(1.0), true),
-    ];
-    for (cap, gate) in rows {
+    ]
+    .iter()
+    .map(|&(evidence_cap, gate_position)| LikelihoodConfig {
+        evidence_cap,
+        gate_position,
+        ..base
+    })
+    .collect();
+    // The mixture with κ_in fitted to the model (the default) and fixed ones.
+    rows.push(LikelihoodConfig {
+        inside_from_model: true,
+        ..base
+    });
+    for inside in [8.0, 16.0, 32.0, 64.0] {
+        rows.push(LikelihoodConfig {
+            inside_concentration: Some(inside),
+            ..base
+        });
+    }
+    for l in rows {
         let mut c = cfg.clone();
-        c.likelihood.evidence_cap = cap;
-        c.likelihood.gate_position = gate;
+        c.likelihood = l;
         let mut cells = Vec::new();
         for (i, sc) in built.iter().enumerate() {
             let e = evaluate_scenario(sc, vec![Method::Likelihood], c.clone())?;
@@ -333,12 +359,29 @@ fn evidence_cap_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Resul
                 cells.push(num(r.and_then(|r| r.lag.mean_censored)));
             }
         }
-        let l = cap.map_or("∞".into(), |c| c.to_string());
-        let gate = if gate { "yes" } else { "no" };
-        writeln!(md, "| {l} | {gate} | {} |", cells.join(" | "))?;
+        writeln!(md, "| {} | {} |", form_of(&l), cells.join(" | "))?;
     }
     writeln!(md)?;
     Ok(())
+}
+
+/// A likelihood setting as the variants table names it.
+fn form_of(l: &LikelihoodConfig) -> String {
+    if l.inside_from_model {
+        return format!(
+            "mixture, κ_in from the model, κ = {}, R = {}",
+            l.concentration, l.outlier_radius
+        );
+    }
+    if let Some(inside) = l.inside_concentration {
+        return format!(
+            "mixture κ_in = {inside}, κ = {}, R = {}",
+            l.concentration, l.outlier_radius
+        );
+    }
+    let cap = l.evidence_cap.map_or("∞".into(), |c| c.to_string());
+    let gate = if l.gate_position { ", gated" } else { "" };
+    format!("product, L = {cap}{gate}")
 }
 
 fn mark(ok: bool) -> &'static str {
@@ -404,6 +447,9 @@ fn targets(runs: &[(&'static str, Vec<Seeded>)]) -> anyhow::Result<String> {
             num(mm.2), num(mm.1),
             tb.iter().filter_map(|r| r.eval.method(Method::Memory)).map(|x| x.lag.never).sum::<usize>(),
             mark(lag(sp) < lag(mm) && lag(sd) < lag(mm)))?;
+        let lk = a(Method::Likelihood);
+        writeln!(md, "| two-bins: the likelihood predictor follows a change in ≤ 6 steps on average | likelihood {} censored ({:.1} % accurate) | {} |",
+            lk.2.map_or("–".into(), |l| format!("{l:.2}")), 100.0 * lk.0, mark(lag(lk) <= 6.0))?;
     }
     for name in ["collinear", "unintended-right"] {
         if let Some(r) = get(name) {
@@ -419,6 +465,9 @@ fn targets(runs: &[(&'static str, Vec<Seeded>)]) -> anyhow::Result<String> {
             writeln!(md, "| {name}: memory-based fooled, SPD and SDD right on ≥ 90 % of steps | memory {:.1} %; spd {:.1} %, sdd {:.1} % (both ≥ 90 % in {per_seed_ok} of {} seeds) | {} |",
                 100.0 * a(Method::Memory), 100.0 * a(Method::Spd), 100.0 * a(Method::Sdd), r.len(),
                 mark(a(Method::Memory) < 0.5 && a(Method::Spd) >= 0.9 && a(Method::Sdd) >= 0.9))?;
+            let lk = a(Method::Likelihood);
+            writeln!(md, "| {name}: the likelihood predictor right on ≥ 95 % of steps | likelihood {:.1} % | {} |",
+                100.0 * lk, mark(lk >= 0.95))?;
         }
     }
     md.push('\n');

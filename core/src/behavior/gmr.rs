@@ -101,6 +101,10 @@ pub struct Gmr {
     mask: DVec3,
     count: usize,
     lanes: [LaneComponent; MAX_COMPONENTS],
+    /// The model's direction error ė on its own training demonstrations, when known
+    /// (`TrainingReport::train_edot`): carried with the evaluator so that a predictor
+    /// built from it can judge how sharply demonstrated motion follows f̂.
+    train_edot: Option<f64>,
 }
 
 impl Gmr {
@@ -129,7 +133,20 @@ impl Gmr {
             mask,
             count: params.components.len(),
             lanes: components.each_ref().map(LaneComponent::from),
+            train_edot: None,
         })
+    }
+
+    /// The same evaluator, recording the model's training direction error ė (finite and
+    /// in [0, 2], else none).
+    pub fn with_train_edot(mut self, edot: Option<f64>) -> Self {
+        self.train_edot = edot.filter(|e| e.is_finite() && (0.0..=2.0).contains(e));
+        self
+    }
+
+    /// ė on the training demonstrations, when the model recorded it.
+    pub fn train_edot(&self) -> Option<f64> {
+        self.train_edot
     }
 
     /// The dimension of the state space (2 or 3).

@@ -311,6 +311,7 @@ pub fn learn_tuned(
         iterations: result.iterations,
         final_cost: result.cost,
         train_vrmse: f64::NAN,
+        train_edot: None,
         max_sym_eig,
         samples: n,
         demos: prepared.demos.len(),
@@ -324,6 +325,7 @@ pub fn learn_tuned(
     // Model::new refuses anything not provably stable.
     let model = Model::new(params.clone(), opts.preprocessing.clone(), report.clone())?;
     report.train_vrmse = metrics::vrmse(model.gmr(), &prepared);
+    report.train_edot = Some(metrics::edot(model.gmr(), &prepared)).filter(|e| e.is_finite());
     report.seconds = started.elapsed().as_secs_f64();
     progress(&LearnProgress {
         stage: LearnStage::Done { k },

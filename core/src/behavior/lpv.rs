@@ -274,6 +274,7 @@ pub fn learn_lpv(
         iterations,
         final_cost: result.cost,
         train_vrmse: f64::NAN,
+        train_edot: None,
         max_sym_eig: f64::NAN,
         samples: n,
         demos: prepared.demos.len(),
@@ -294,6 +295,7 @@ pub fn learn_lpv(
     )?;
     report.max_sym_eig = model.lyapunov_max_eig();
     report.train_vrmse = metrics::vrmse(model.gmr(), &prepared);
+    report.train_edot = Some(metrics::edot(model.gmr(), &prepared)).filter(|e| e.is_finite());
     report.seconds = started.elapsed().as_secs_f64();
     progress(&LearnProgress {
         stage: LearnStage::Done { k },

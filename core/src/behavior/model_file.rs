@@ -36,6 +36,11 @@ pub struct TrainingReport {
     /// and velocities divided by their RMS), so comparable across data sets.
     pub final_cost: f64,
     pub train_vrmse: f64,
+    /// ė on the training demonstrations (mean 1 − cos between f̂ and the recorded
+    /// velocity): how closely demonstrated motion follows the model's directions, which
+    /// is what the likelihood predictor's `inside_from_model` calibrates its directions
+    /// by. Absent in files written before it was recorded, and in imported models.
+    pub train_edot: Option<f64>,
     pub max_sym_eig: f64,
     pub samples: usize,
     pub demos: usize,
@@ -125,7 +130,7 @@ impl Model {
         learner: Learner,
         lyapunov: Option<Vec<f64>>,
     ) -> Result<Self, BehaviorError> {
-        let gmr = Gmr::new(&params)?;
+        let gmr = Gmr::new(&params)?.with_train_edot(training.train_edot);
         let d = params.dim;
         let p = match lyapunov {
             None => DMatrix::identity(d, d),

@@ -116,6 +116,26 @@ pub struct LikelihoodConfig {
     /// where the demonstrations were is evidence for a goal only when the hand also moves
     /// as they did there.
     pub gate_position: bool,
+    /// κ_in, the direction concentration of the observations the demonstrations explain;
+    /// `None`: the same as `concentration`, which makes the density the product
+    /// (p + p_R) · vMF(κ). When set, each observation's density is a two-component
+    /// mixture, p(ξ − G) · vMF(κ_in) + p_R · vMF(κ): "where and how the demonstrations
+    /// moved" against "outside them", whose directions spread more (κ = `concentration`).
+    /// Why: a place the demonstrations visited is evidence for a goal only together with
+    /// the direction they took there; with κ_in ≫ κ a hand inside one goal's
+    /// demonstrations but moving otherwise is explained by the outside component, which
+    /// the floor p_R weighs, so its position stops counting and the direction decides.
+    /// Cannot be combined with `evidence_cap` or `gate_position`, which bound the
+    /// position term of the product form.
+    pub inside_concentration: Option<f64>,
+    /// Take κ_in from the model itself: the maximum-likelihood concentration of its
+    /// training demonstrations' directions about f̂, estimated from its recorded training ė
+    /// (mean cos θ = 1 − ė). Why: how sharply demonstrated motion follows the field is a
+    /// property of the fit, not a constant — a model that follows its demonstrations'
+    /// directions closely may demand the same of the hand, a loose one may not. A model
+    /// without a recorded ė (an imported or older file) uses `inside_concentration`, or the
+    /// product when that is unset.
+    pub inside_from_model: bool,
 }
 
 impl Default for LikelihoodConfig {
@@ -123,10 +143,12 @@ impl Default for LikelihoodConfig {
     /// (`intent_learners`, which reports the choice of every fold).
     fn default() -> Self {
         Self {
-            concentration: 4.0,
-            outlier_radius: 6.0,
+            concentration: 0.0,
+            outlier_radius: 4.0,
             evidence_cap: None,
             gate_position: false,
+            inside_concentration: None,
+            inside_from_model: true,
         }
     }
 }
@@ -240,6 +262,29 @@ impl PredictorConfig {
                 ));
             }
         }
+        if let Some(k) = l.inside_concentration {
+            if !(k.is_finite() && k >= 0.0) {
+                return Err(invalid(
+                    "likelihood.inside_concentration",
+                    format!("must be finite and ≥ 0, got {k}"),
+                ));
+            }
+        }
+        if l.inside_concentration.is_some() || l.inside_from_model {
+            let field = if l.inside_from_model {
+                "likelihood.inside_from_model"
+            } else {
+                "likelihood.inside_concentration"
+            };
+            if l.evidence_cap.is_some() || l.gate_position {
+                return Err(invalid(
+                    field,
+                    "the mixture cannot be combined with likelihood.evidence_cap or \
+                     likelihood.gate_position, which act on the product form"
+                        .to_string(),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -308,6 +353,8 @@ mod tests {
         c.spd.dt = Some(0.0);
         assert_eq!(field_of(&c).as_deref(), Some("spd.dt"));
         c.spd.dt = None;
+        // The product form, which the cap applies to.
+        c.likelihood.inside_from_model = false;
         c.likelihood.concentration = -1.0;
         assert_eq!(field_of(&c).as_deref(), Some("likelihood.concentration"));
         c.likelihood.concentration = 1.0;
@@ -321,6 +368,34 @@ mod tests {
             assert_eq!(field_of(&c).as_deref(), Some("likelihood.evidence_cap"));
         }
         c.likelihood.evidence_cap = Some(2.0);
+        assert!(c.validate().is_ok());
+        c.likelihood.inside_concentration = Some(16.0);
+        assert_eq!(
+            field_of(&c).as_deref(),
+            Some("likelihood.inside_concentration")
+        );
+        c.likelihood.evidence_cap = None;
+        assert!(c.validate().is_ok());
+        for k in [-1.0, f64::NAN, f64::INFINITY] {
+            c.likelihood.inside_concentration = Some(k);
+            assert_eq!(
+                field_of(&c).as_deref(),
+                Some("likelihood.inside_concentration")
+            );
+        }
+        c.likelihood.inside_concentration = Some(16.0);
+        c.likelihood.gate_position = true;
+        assert_eq!(
+            field_of(&c).as_deref(),
+            Some("likelihood.inside_concentration")
+        );
+        c.likelihood.inside_concentration = None;
+        c.likelihood.inside_from_model = true;
+        assert_eq!(
+            field_of(&c).as_deref(),
+            Some("likelihood.inside_from_model")
+        );
+        c.likelihood.gate_position = false;
         assert!(c.validate().is_ok());
     }
 

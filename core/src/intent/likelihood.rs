@@ -24,29 +24,38 @@
 //! cos θ_t)], and the posterior is Bayes' rule, P(G) ∝ P(G) e^{−(C_G − C_min)} (no ε: the
 //! costs are log-probabilities already). Costs may be negative; only differences matter, and
 //! they are the same in millimetres and metres (a change of units shifts every ln p equally).
-//! The settings, κ, R and the cap L, are chosen by leave-shapes-out cross-validation
-//! (`intent_learners`). Each observation's terms are computed once, when it enters the
+//! The settings (κ, R, the form and its options) are chosen by leave-shapes-out
+//! cross-validation on LASA (`intent_learners`). Each observation's terms are computed once, when it enters the
 //! window; a step allocates nothing.
 //!
-//! Where it is wrong: the position density is only evidence when the user starts where the
-//! demonstrations started. In the `two-bins` scenario the cubes lie partly outside the
-//! demonstrations' start region relative to the bin they go to, and inside it relative to
-//! the other bin, so the position term points to the wrong bin for much of the approach
-//! (BENCHMARKS.md, the paper's scenarios); SDD and SPD, which ignore where the
-//! demonstrations were, stay the choice there. On LASA, whose test motions start where the
-//! training motions did, the position term is what separates the goals. A mixture that used
-//! the density only to weight the direction evidence (an outlier model for the direction)
-//! was tried in the same benchmarks and was worse on both LASA and two-bins, so it was not
-//! kept. Two ways to let directions overrule positions are cross-validated candidates, off
-//! by default because LASA does not choose them (docs/design-notes.md): a cap L on one
+//! The default is a mixture instead of that product (`inside_from_model`): each observation
+//! is explained either by the demonstrations or by an "outside" component,
+//!
+//! p(ξ, ξ̇ | G) = p(ξ − G) · vMF(ξ̇/|ξ̇| ; f̂, κ_in) + p_R · vMF(ξ̇/|ξ̇| ; f̂, κ),
+//!
+//! with each vMF density normalised (`vmf.rs`) and κ_in the concentration of the model's own
+//! training directions about f̂, fitted from its recorded training ė (maximum likelihood,
+//! mean cos θ = 1 − ė). Why: being where the demonstrations were is evidence for a goal
+//! only if the hand also moves as they did there, and how closely "as they did" is a
+//! property of the fit, known from learning. In the product form a place inside one goal's
+//! demonstrations gives that goal up to R²/2 nats per observation whatever the direction:
+//! in `two-bins`, whose cubes lie outside the demonstrations' start region relative to the
+//! bin they go to and inside it relative to the other bin, the position then points to the
+//! wrong bin for much of the approach. In the mixture, a hand inside a goal's
+//! demonstrations but moving across their directions is explained by the outside
+//! component, whose position term is the floor for every goal, and the directions decide;
+//! a loosely fitted model (low κ_in) keeps more of the position evidence, because its own
+//! directions are no better. On LASA the fitted mixture is as accurate as the product, and
+//! leave-shapes-out cross-validation chooses it; fixed κ_in of 16 and more cost SEDS models
+//! accuracy there (docs/design-notes.md).
+//!
+//! The product form's two ways to let directions overrule positions remain options and
+//! cross-validated candidates, off because LASA does not choose them: a cap L on one
 //! observation's position evidence (`evidence_cap`: no goal's position term more than L
 //! above the best goal's), and a gate (`gate_position`) that credits a goal with its
-//! density above the floor only in proportion to max(cos θ, 0), since being where the
-//! demonstrations were is evidence for a goal only if the hand also moves as they did there.
-//! The gate is what two-bins needs (its lag then meets SPD's; BENCHMARKS.md, the paper's
-//! scenarios, "cap L … gate"), and it keeps LPV-DS models' LASA accuracy, but it costs SEDS
-//! models accuracy on LASA, so the cross-validation, which scores both learners, keeps it
-//! off.
+//! density above the floor only in proportion to max(cos θ, 0). A mixture that used the
+//! density only to weight the direction evidence (an outlier model for the direction) was
+//! worse on both LASA and two-bins, so it was not kept.
 
 use std::sync::Arc;
 
@@ -57,6 +66,7 @@ use super::goal_slots::GoalSlots;
 use super::mirror::Mirror;
 use super::posterior::softmin;
 use super::sdd::deviation;
+use super::vmf::{concentration_from_mean_cos, log_normaliser};
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
 use crate::behavior::{Gmr, Lanes, LANES};
 
@@ -66,6 +76,9 @@ pub struct Likelihood {
     sdd: SddConfig,
     /// ln p_R, the density floor: the heaviest component's log weight less ½R².
     log_floor: f64,
+    /// The mixture's two log constants, when `inside_concentration` is set: ln C_d(κ_in)
+    /// of the inside component and ln p_R + ln C_d(κ) of the outside one.
+    mixture: Option<Mixture>,
     slots: GoalSlots,
     mirror: Mirror,
     /// terms[slot * MAX_GOALS + g]: the negative log likelihood of the observation in
@@ -78,8 +91,21 @@ impl Likelihood {
         let mirror = Mirror::new(cfg.window);
         let terms = vec![0.0; mirror.capacity() * MAX_GOALS];
         let r = cfg.likelihood.outlier_radius;
+        let log_floor = gmr.peak_log_weight() - 0.5 * r * r;
+        let l = &cfg.likelihood;
+        let fitted = l
+            .inside_from_model
+            .then(|| gmr.train_edot())
+            .flatten()
+            .map(|edot| concentration_from_mean_cos(gmr.dim(), 1.0 - edot));
+        let mixture = fitted.or(l.inside_concentration).map(|inside| Mixture {
+            inside,
+            inside_log_c: log_normaliser(gmr.dim(), inside),
+            outside_log_c: log_floor + log_normaliser(gmr.dim(), l.concentration),
+        });
         Self {
-            log_floor: gmr.peak_log_weight() - 0.5 * r * r,
+            log_floor,
+            mixture,
             gmr,
             cfg: cfg.likelihood,
             sdd: cfg.sdd,
@@ -103,9 +129,17 @@ impl Likelihood {
             }
             let f = self.gmr.velocity_lanes(&pos.sub(&g));
             for (l, goal) in goals.iter().enumerate() {
-                let position =
-                    neg_log_floored(self.gmr.log_density(o.position - *goal), self.log_floor);
+                let density = self.gmr.log_density(o.position - *goal);
                 let dev = deviation(&self.sdd, &o, f.get(l));
+                if let Some(m) = &self.mixture {
+                    let cos = 1.0 - dev;
+                    row[b * LANES + l] = neg_log_floored(
+                        density + m.inside_log_c + m.inside * cos,
+                        m.outside_log_c + self.cfg.concentration * cos,
+                    );
+                    continue;
+                }
+                let position = neg_log_floored(density, self.log_floor);
                 positions[b * LANES + l] = if self.cfg.gate_position {
                     gated(position, self.log_floor, dev)
                 } else {
@@ -114,11 +148,22 @@ impl Likelihood {
                 row[b * LANES + l] = self.cfg.concentration * dev;
             }
         }
+        if self.mixture.is_some() {
+            return;
+        }
         cap_evidence(&mut positions[..count], self.cfg.evidence_cap);
         for (t, p) in row[..count].iter_mut().zip(&positions[..count]) {
             *t += p;
         }
     }
+}
+
+/// The constants of the two-component density p(ξ − G) · vMF(κ_in) + p_R · vMF(κ).
+struct Mixture {
+    /// κ_in.
+    inside: f64,
+    inside_log_c: f64,
+    outside_log_c: f64,
 }
 
 /// The position term with its gain over the floor, −ln p_R − term ≥ 0, weighted by the
@@ -198,6 +243,20 @@ mod tests {
         Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")))
     }
 
+    /// The product form with κ = 4, R = 6, which the tests of its terms are written for.
+    fn product(window: usize) -> PredictorConfig {
+        PredictorConfig {
+            window,
+            likelihood: LikelihoodConfig {
+                concentration: 4.0,
+                outlier_radius: 6.0,
+                inside_from_model: false,
+                ..Default::default()
+            },
+            ..Default::default()
+        }
+    }
+
     fn run(
         cfg: &PredictorConfig,
         gmr: Arc<Gmr>,
@@ -231,6 +290,8 @@ mod tests {
                 outlier_radius: 3.0,
                 evidence_cap: None,
                 gate_position: false,
+                inside_concentration: None,
+                inside_from_model: false,
             },
             ..Default::default()
         };
@@ -267,10 +328,7 @@ mod tests {
     /// to the first goal is the hand where the demonstrations were.
     #[test]
     fn the_goal_the_demonstrations_fit_wins_when_directions_agree() {
-        let cfg = PredictorConfig {
-            window: 6,
-            ..Default::default()
-        };
+        let cfg = product(6);
         let gmr = narrow(0.3);
         let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(1.8, 0.0, 0.0)];
         let obs: Vec<(DVec3, DVec3)> = (0..10)
@@ -285,10 +343,7 @@ mod tests {
     /// and the direction decides; with κ = 0 nothing decides and the goals tie.
     #[test]
     fn outliers_leave_the_decision_to_the_direction() {
-        let mut cfg = PredictorConfig {
-            window: 6,
-            ..Default::default()
-        };
+        let mut cfg = product(6);
         let gmr = narrow(0.01);
         let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
         let obs: Vec<(DVec3, DVec3)> = (0..8)
@@ -329,10 +384,7 @@ mod tests {
                 )
             })
             .collect();
-        let mut cfg = PredictorConfig {
-            window: 6,
-            ..Default::default()
-        };
+        let mut cfg = product(6);
         assert_eq!(run(&cfg, gmr.clone(), &goals, &obs).best, Some(0));
         cfg.likelihood.evidence_cap = Some(0.5);
         let out = run(&cfg, gmr, &goals, &obs);
@@ -363,14 +415,146 @@ mod tests {
                 )
             })
             .collect();
-        let mut cfg = PredictorConfig {
-            window: 6,
-            ..Default::default()
-        };
+        let mut cfg = product(6);
         cfg.likelihood.concentration = 1.0;
         assert_eq!(run(&cfg, gmr.clone(), &goals, &obs).best, Some(0));
         cfg.likelihood.gate_position = true;
         assert_eq!(run(&cfg, gmr, &goals, &obs).best, Some(1));
+    }
+
+    /// The mixture's cost per observation is −ln(p · C(κ_in) e^{κ_in cos} + p_R · C(κ)
+    /// e^{κ cos}), the 2-D constants being von Mises'.
+    #[test]
+    fn the_mixture_costs_are_its_negative_log_density() {
+        let mut cfg = product(4);
+        cfg.likelihood.concentration = 2.0;
+        cfg.likelihood.outlier_radius = 3.0;
+        cfg.likelihood.inside_concentration = Some(12.0);
+        let p = SedsParams {
+            dim: 2,
+            components: vec![Component {
+                prior: 1.0,
+                mu_x: vec![0.0; 2],
+                sigma_x: vec![0.25, 0.0, 0.0, 0.25],
+                a: vec![-1.0, 0.0, 0.0, -1.0],
+            }],
+        };
+        let gmr = Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")));
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..6)
+            .map(|s| {
+                let p = DVec3::new(0.1 * s as f64, 0.2, 0.0);
+                (p, DVec3::new(1.0, -0.3 + 0.05 * s as f64, 0.0))
+            })
+            .collect();
+        let out = run(&cfg, gmr.clone(), &goals, &obs);
+        let floor = gmr.peak_log_weight() - 4.5;
+        let (c_in, c_out) = (log_normaliser(2, 12.0), log_normaliser(2, 2.0));
+        for (g, goal) in goals.iter().enumerate() {
+            let mut c = 0.0;
+            for (p, v) in &obs[2..] {
+                let f = gmr.velocity(*p - *goal);
+                let cos = f.dot(*v) / (f.length() * v.length());
+                let inside = (gmr.log_density(*p - *goal) + c_in + 12.0 * cos).exp();
+                let outside = (floor + c_out + 2.0 * cos).exp();
+                c += -(inside + outside).ln();
+            }
+            assert!(
+                (out.costs[g] - c).abs() < 1e-9,
+                "goal {g}: {} vs {c}",
+                out.costs[g]
+            );
+        }
+    }
+
+    /// With κ_in = κ the mixture is the product (p + p_R) · vMF(κ): the same posterior.
+    #[test]
+    fn equal_concentrations_give_the_product() {
+        let mut cfg = product(5);
+        let gmr = narrow(0.4);
+        let goals = [
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+            DVec3::new(0.5, 0.5, 0.3),
+        ];
+        let obs: Vec<(DVec3, DVec3)> = (0..9)
+            .map(|s| {
+                let p = DVec3::new(0.05 * s as f64, 0.3, 0.1);
+                (p, DVec3::new(1.0, -0.2, 0.1 * s as f64))
+            })
+            .collect();
+        let product = run(&cfg, gmr.clone(), &goals, &obs);
+        cfg.likelihood.inside_concentration = Some(cfg.likelihood.concentration);
+        let mixture = run(&cfg, gmr, &goals, &obs);
+        for g in 0..3 {
+            let (a, b) = (product.probabilities[g], mixture.probabilities[g]);
+            assert!((a - b).abs() < 1e-9, "goal {g}: {a} vs {b}");
+        }
+        assert_eq!(product.best, mixture.best);
+    }
+
+    /// A hand inside goal 0's demonstrations (whose field there points along +y) but moving
+    /// almost across it, nearer goal 1's direction: the product lets the position win; the
+    /// mixture with sharp inside directions explains the observation by its outside
+    /// component for goal 0 and follows the direction.
+    #[test]
+    fn the_mixture_lets_directions_decide_where_the_hand_moves_otherwise() {
+        let gmr = narrow(0.05);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..8)
+            .map(|s| {
+                (
+                    DVec3::new(1.0, -0.01 * s as f64, 0.0),
+                    DVec3::new(-1.0, 0.2, 0.0),
+                )
+            })
+            .collect();
+        let mut cfg = product(6);
+        cfg.likelihood.concentration = 2.0;
+        assert_eq!(run(&cfg, gmr.clone(), &goals, &obs).best, Some(0));
+        cfg.likelihood.inside_concentration = Some(32.0);
+        assert_eq!(run(&cfg, gmr.clone(), &goals, &obs).best, Some(1));
+        // And where the hand moves as goal 0's demonstrations did, inside them, the
+        // mixture keeps the position's evidence: goal 0 wins.
+        let along: Vec<(DVec3, DVec3)> = (0..8)
+            .map(|s| (DVec3::new(1.08 - 0.005 * s as f64, 0.0, 0.0), -DVec3::X))
+            .collect();
+        let out = run(&cfg, gmr, &goals, &along);
+        assert_eq!(out.best, Some(0));
+        assert!(out.confidence > 0.99, "{}", out.confidence);
+    }
+
+    /// With `inside_from_model` κ_in is the concentration fitted to the model's training ė,
+    /// and a model without one falls back to the configured form.
+    #[test]
+    fn the_inside_concentration_comes_from_the_model() {
+        let edot = 0.02;
+        let fitted = concentration_from_mean_cos(3, 1.0 - edot);
+        assert!(fitted > 40.0 && fitted < 60.0, "{fitted}");
+        let with = Arc::new((*narrow(0.05)).clone().with_train_edot(Some(edot)));
+        let without = narrow(0.05);
+        let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..8)
+            .map(|s| {
+                (
+                    DVec3::new(1.0, -0.01 * s as f64, 0.0),
+                    DVec3::new(-1.0, 0.5, 0.0),
+                )
+            })
+            .collect();
+        let mut from_model = product(6);
+        from_model.likelihood.inside_from_model = true;
+        let mut fixed = product(6);
+        fixed.likelihood.inside_concentration = Some(fitted);
+        let a = run(&from_model, with.clone(), &goals, &obs);
+        let b = run(&fixed, with.clone(), &goals, &obs);
+        assert_eq!(a.costs, b.costs);
+        let c = run(&from_model, without.clone(), &goals, &obs);
+        let d = run(&product(6), without, &goals, &obs);
+        assert_eq!(c.costs, d.costs);
+        // The fitted mixture follows the direction here; the product follows the position.
+        assert_eq!(a.best, Some(1));
+        assert_eq!(run(&product(6), with, &goals, &obs).best, Some(0));
     }
 
     #[test]

@@ -15,6 +15,7 @@ pub mod posterior;
 mod registry;
 pub mod sdd;
 pub mod spd;
+mod vmf;
 pub mod window;
 
 use glam::DVec3;
