@@ -75,6 +75,10 @@ fn learns_a_stable_3d_model_that_reproduces_the_demonstrations() {
         "train vRMSE {} vs mean speed {mean_speed}",
         t.train_vrmse
     );
+    // The training direction error is recorded and reaches the evaluator.
+    let edot = t.train_edot.unwrap_or(f64::NAN);
+    assert!((0.0..0.05).contains(&edot), "train ė {edot}");
+    assert_eq!(model.gmr().train_edot(), Some(edot));
     // Rollouts from the demonstrations' starts follow them to the target.
     let mut scratch = DtwScratch::default();
     for d in &set.demos {

@@ -93,3 +93,39 @@ fn bad_files_say_what_is_wrong() {
     let e = Model::from_json(&bad_field, origin).unwrap_err();
     assert!(e.to_string().contains("components[0].prior"), "{e}");
 }
+
+/// The training ė travels with the file into the evaluator the predictors get (the
+/// likelihood predictor fits its mixture to it); a file without it, or with a value that is
+/// no direction error, gives none.
+#[test]
+fn the_training_direction_error_reaches_the_evaluator() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.json");
+    let training = TrainingReport {
+        train_edot: Some(0.04),
+        ..TrainingReport::default()
+    };
+    let m = Model::new(params(), Preprocessing::default(), training).unwrap();
+    assert_eq!(m.gmr().train_edot(), Some(0.04));
+    m.save(&path).unwrap();
+    let back = Model::load(&path).unwrap();
+    assert_eq!(back.training.train_edot, Some(0.04));
+    assert_eq!(back.gmr().train_edot(), Some(0.04));
+    assert_eq!(model().gmr().train_edot(), None);
+    for bad in [-0.1, 2.5, f64::NAN] {
+        let training = TrainingReport {
+            train_edot: Some(bad),
+            ..TrainingReport::default()
+        };
+        let m = Model::new(params(), Preprocessing::default(), training).unwrap();
+        assert_eq!(m.gmr().train_edot(), None, "{bad}");
+    }
+    // The embedded default model records it.
+    let default = Model::from_json(
+        shared_intent_core::DEFAULT_MODEL_JSON,
+        Path::new("model.json"),
+    )
+    .unwrap();
+    let edot = default.gmr().train_edot().unwrap_or(f64::NAN);
+    assert!(edot > 0.0 && edot < 0.1, "{edot}");
+}

@@ -863,6 +863,9 @@ mod tests {
         // suitable P), so the fit must be close: the RMS speed is ~100 mm/s.
         let t = &model.training;
         assert!(t.train_vrmse < 3.0, "train vRMSE {}", t.train_vrmse);
+        let edot = t.train_edot.unwrap_or(f64::NAN);
+        assert!((0.0..0.1).contains(&edot), "train ė {edot}");
+        assert_eq!(model.gmr().train_edot(), Some(edot));
         // A + Aᵀ of that system has a positive eigenvalue: the fit needed P ≠ I.
         assert!(
             model.params.max_sym_eig() > 0.0,
