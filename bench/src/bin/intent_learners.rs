@@ -5,7 +5,9 @@
 //! Held out: the paper's predictors have no setting chosen on these figures (N = 12,
 //! ε = 0.01, SPD horizon 10; the fusion adds none), and the LPV-DS learner runs with its
 //! defaults, which were chosen on the learner's own benchmark (`lasa_learners`, motion
-//! error over all shapes), never on prediction accuracy. The likelihood predictor's settings (κ, R, cap L, gate) are chosen here by
+//! error over all shapes), never on prediction accuracy. The likelihood predictor's settings
+//! (κ, R, and its form: the product with a cap L or gate, or the mixture with κ_in fitted to
+//! the model or fixed) are chosen here by
 //! leave-shapes-out cross-validation (the folds of `lasa_learners`): every candidate runs
 //! on every case, and each shape is reported with the candidate whose mean accuracy over
 //! the *other* folds' shapes, models of both learners, is best. Its column is therefore a
