@@ -274,6 +274,7 @@ pub fn learn_lpv(
         iterations,
         final_cost: result.cost,
         train_vrmse: f64::NAN,
+        train_edot: None,
         max_sym_eig: f64::NAN,
         samples: n,
         demos: prepared.demos.len(),
@@ -294,6 +295,7 @@ pub fn learn_lpv(
     )?;
     report.max_sym_eig = model.lyapunov_max_eig();
     report.train_vrmse = metrics::vrmse(model.gmr(), &prepared);
+    report.train_edot = Some(metrics::edot(model.gmr(), &prepared)).filter(|e| e.is_finite());
     report.seconds = started.elapsed().as_secs_f64();
     progress(&LearnProgress {
         stage: LearnStage::Done { k },
@@ -861,6 +863,9 @@ mod tests {
         // suitable P), so the fit must be close: the RMS speed is ~100 mm/s.
         let t = &model.training;
         assert!(t.train_vrmse < 3.0, "train vRMSE {}", t.train_vrmse);
+        let edot = t.train_edot.unwrap_or(f64::NAN);
+        assert!((0.0..0.1).contains(&edot), "train ė {edot}");
+        assert_eq!(model.gmr().train_edot(), Some(edot));
         // A + Aᵀ of that system has a positive eigenvalue: the fit needed P ≠ I.
         assert!(
             model.params.max_sym_eig() > 0.0,
