@@ -421,6 +421,30 @@ fn summary_of(runs: &[Seeded], m: Method) -> (f64, Option<f64>, Option<f64>) {
     )
 }
 
+/// The likelihood predictor's targets in one row: it follows a change of goal in two-bins in
+/// ≤ 6 steps on average and is right on ≥ 95 % of the steps of collinear and
+/// unintended-right.
+fn likelihood_target(
+    md: &mut String,
+    two_bins: Option<&[Seeded]>,
+    collinear: Option<&[Seeded]>,
+    unintended: Option<&[Seeded]>,
+) -> anyhow::Result<()> {
+    let (Some(tb), Some(co), Some(un)) = (two_bins, collinear, unintended) else {
+        return Ok(());
+    };
+    let lk = summary_of(tb, Method::Likelihood);
+    let lag = lk.2.unwrap_or(f64::INFINITY);
+    let (c, u) = (
+        summary_of(co, Method::Likelihood).0,
+        summary_of(un, Method::Likelihood).0,
+    );
+    writeln!(md, "| likelihood: two-bins lag ≤ 6 steps on average; collinear and unintended-right right on ≥ 95 % of steps | two-bins {} censored ({:.1} % accurate); collinear {:.1} %; unintended-right {:.1} % | {} |",
+        lk.2.map_or("–".into(), |l| format!("{l:.2}")), 100.0 * lk.0, 100.0 * c, 100.0 * u,
+        mark(lag <= 6.0 && c >= 0.95 && u >= 0.95))?;
+    Ok(())
+}
+
 fn targets(runs: &[(&'static str, Vec<Seeded>)]) -> anyhow::Result<String> {
     let mut md = String::new();
     writeln!(md, "### The paper's claims, as measured below\n")?;
@@ -447,9 +471,6 @@ fn targets(runs: &[(&'static str, Vec<Seeded>)]) -> anyhow::Result<String> {
             num(mm.2), num(mm.1),
             tb.iter().filter_map(|r| r.eval.method(Method::Memory)).map(|x| x.lag.never).sum::<usize>(),
             mark(lag(sp) < lag(mm) && lag(sd) < lag(mm)))?;
-        let lk = a(Method::Likelihood);
-        writeln!(md, "| two-bins: the likelihood predictor follows a change in ≤ 6 steps on average | likelihood {} censored ({:.1} % accurate) | {} |",
-            lk.2.map_or("–".into(), |l| format!("{l:.2}")), 100.0 * lk.0, mark(lag(lk) <= 6.0))?;
     }
     for name in ["collinear", "unintended-right"] {
         if let Some(r) = get(name) {
@@ -465,11 +486,14 @@ fn targets(runs: &[(&'static str, Vec<Seeded>)]) -> anyhow::Result<String> {
             writeln!(md, "| {name}: memory-based fooled, SPD and SDD right on ≥ 90 % of steps | memory {:.1} %; spd {:.1} %, sdd {:.1} % (both ≥ 90 % in {per_seed_ok} of {} seeds) | {} |",
                 100.0 * a(Method::Memory), 100.0 * a(Method::Spd), 100.0 * a(Method::Sdd), r.len(),
                 mark(a(Method::Memory) < 0.5 && a(Method::Spd) >= 0.9 && a(Method::Sdd) >= 0.9))?;
-            let lk = a(Method::Likelihood);
-            writeln!(md, "| {name}: the likelihood predictor right on ≥ 95 % of steps | likelihood {:.1} % | {} |",
-                100.0 * lk, mark(lk >= 0.95))?;
         }
     }
+    likelihood_target(
+        &mut md,
+        get("two-bins"),
+        get("collinear"),
+        get("unintended-right"),
+    )?;
     md.push('\n');
     writeln!(
         md,

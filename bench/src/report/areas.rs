@@ -159,8 +159,10 @@ pub const AREAS: &[Area] = &[
         id: "pipeline",
         title: "Pipeline latency",
         about: "The four services (publish → infer → blend → actuate) on iceoryx2 shared \
-                memory, end to end from the pose's stamp to the actuator's receipt, in each \
-                wait mode. `auto` is the default: the hybrid wait at real-time priority where \
+                memory, end to end from the pose's stamp to the actuator's receipt, per hop, \
+                in the default wait and the two extremes (every mode, and the default with one \
+                priority for all stages, are under Transports). `auto` is the default: the \
+                hybrid wait at real-time priority, each stage above the stages it feeds, where \
                 the system grants it, else the event wait.",
         steps: &[
             step(
@@ -169,7 +171,7 @@ pub const AREAS: &[Area] = &[
                     "--duration",
                     "10",
                     "--modes",
-                    "auto,event,spin,hybrid",
+                    "auto,event,spin",
                     "--repeat",
                     "3",
                 ],
