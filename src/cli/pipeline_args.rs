@@ -18,10 +18,11 @@ pub struct PipelineArgs {
     /// Pose rate, Hz [default: 50].
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
-    /// How to wait for input [default: event].
+    /// How to wait for input [default: auto].
     #[arg(long, value_enum)]
     pub wait: Option<WaitMode>,
-    /// Run the services with SCHED_FIFO at this priority (1-99; needs CAP_SYS_NICE).
+    /// Run the services with SCHED_FIFO on this base priority (1-99; needs CAP_SYS_NICE):
+    /// each stage above the stages it feeds, up to base + 4 (`[wait] chain_priority`).
     #[arg(long, value_name = "PRIO")]
     pub realtime: Option<u8>,
 }

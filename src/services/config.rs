@@ -210,9 +210,10 @@ pub struct PipelineConfig {
     /// commands in stalls of up to 114 ms); the stages still act on the newest input only.
     pub queue_depth: usize,
     pub wait: WaitConfig,
-    /// SCHED_FIFO priority (1-99) for the service processes, 0 for the normal scheduler (under
-    /// wait mode `auto`, 0 means `scheduling::AUTO_REALTIME_PRIORITY`; choose `event` or
-    /// `hybrid` explicitly to run without real-time priority).
+    /// The base SCHED_FIFO priority (1-99) of the service processes, 0 for the normal
+    /// scheduler (under wait mode `auto`, 0 means `scheduling::AUTO_REALTIME_PRIORITY`;
+    /// choose `event` or `hybrid` explicitly to run without real-time priority). With
+    /// `wait.chain_priority` each stage runs above the stages it feeds, up to base + 4.
     /// A woken real-time process runs at once instead of queueing behind other work, which
     /// is what decides the tail latency on a busy machine. Refused with spinning (a
     /// spinning real-time process would monopolise a core).
