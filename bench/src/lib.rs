@@ -10,6 +10,7 @@ pub mod folds;
 pub mod framing;
 pub mod gmr_params;
 pub mod iox_run;
+pub mod likelihood_form;
 pub mod net;
 pub mod predictor_timing;
 pub mod report;

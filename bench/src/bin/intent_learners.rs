@@ -27,6 +27,7 @@ use shared_intent::eval::lasa::{self, LasaOptions, LasaReport};
 use shared_intent::intent::{LikelihoodConfig, Method, PredictorConfig};
 use shared_intent_bench::cpu;
 use shared_intent_bench::folds::{choose_on, choose_per_fold, fold_of};
+use shared_intent_bench::likelihood_form::{cap_and_gate, mixture_name};
 
 #[derive(Debug, Parser)]
 #[command(about = "Every predictor on SEDS and LPV-DS models: the LASA intent benchmark")]
@@ -111,6 +112,18 @@ fn variant_mean(rep: &LasaReport, shape: &str, v: usize) -> Option<f64> {
     (!a.is_empty()).then(|| a.iter().sum::<f64>() / a.len() as f64)
 }
 
+/// A candidate as the fold choices name it.
+fn describe(l: &LikelihoodConfig) -> String {
+    mixture_name(l).unwrap_or_else(|| {
+        format!(
+            "κ = {}, R = {}, {}",
+            l.concentration,
+            l.outlier_radius,
+            cap_and_gate(l)
+        )
+    })
+}
+
 fn mean(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
@@ -128,6 +141,17 @@ fn main() -> anyhow::Result<()> {
     // Candidates, simplest first (ties go to the earlier one): ungated, uncapped first,
     // then κ ascending, then R.
     let mut candidates = Vec::new();
+    let mut add = |likelihood: LikelihoodConfig| -> anyhow::Result<()> {
+        let config = PredictorConfig {
+            likelihood,
+            ..Default::default()
+        };
+        config
+            .validate()
+            .with_context(|| format!("candidate {}", describe(&likelihood)))?;
+        candidates.push((Method::Likelihood, config));
+        Ok(())
+    };
     for (&gate_position, &cap) in args
         .gate_position
         .iter()
@@ -136,21 +160,14 @@ fn main() -> anyhow::Result<()> {
         let evidence_cap = cap.is_finite().then_some(cap);
         for &concentration in &args.concentration {
             for &outlier_radius in &args.outlier_radius {
-                let config = PredictorConfig {
-                    likelihood: LikelihoodConfig {
-                        concentration,
-                        outlier_radius,
-                        evidence_cap,
-                        gate_position,
-                        inside_concentration: None,
-                        inside_from_model: false,
-                    },
-                    ..Default::default()
-                };
-                config.validate().with_context(|| {
-                    format!("candidate κ = {concentration}, R = {outlier_radius}, L = {cap}")
+                add(LikelihoodConfig {
+                    concentration,
+                    outlier_radius,
+                    evidence_cap,
+                    gate_position,
+                    inside_concentration: None,
+                    inside_from_model: false,
                 })?;
-                candidates.push((Method::Likelihood, config));
             }
         }
     }
@@ -158,61 +175,27 @@ fn main() -> anyhow::Result<()> {
     // sharper inside than outside (κ_in = κ is the product form above).
     for &concentration in &args.concentration {
         for &outlier_radius in &args.outlier_radius {
-            let config = PredictorConfig {
-                likelihood: LikelihoodConfig {
-                    concentration,
-                    outlier_radius,
-                    inside_from_model: true,
-                    ..Default::default()
-                },
+            add(LikelihoodConfig {
+                concentration,
+                outlier_radius,
+                inside_from_model: true,
                 ..Default::default()
-            };
-            config.validate().with_context(|| {
-                format!("candidate κ_in from the model, κ = {concentration}, R = {outlier_radius}")
             })?;
-            candidates.push((Method::Likelihood, config));
         }
     }
     for &inside in &args.inside_concentration {
         for &concentration in args.concentration.iter().filter(|&&k| k < inside) {
             for &outlier_radius in &args.outlier_radius {
-                let config = PredictorConfig {
-                    likelihood: LikelihoodConfig {
-                        concentration,
-                        outlier_radius,
-                        inside_concentration: Some(inside),
-                        ..Default::default()
-                    },
+                add(LikelihoodConfig {
+                    concentration,
+                    outlier_radius,
+                    inside_concentration: Some(inside),
                     ..Default::default()
-                };
-                config.validate().with_context(|| {
-                    format!("candidate κ_in = {inside}, κ = {concentration}, R = {outlier_radius}")
                 })?;
-                candidates.push((Method::Likelihood, config));
             }
         }
     }
-    let describe = |c: usize| {
-        let l = candidates[c].1.likelihood;
-        if l.inside_from_model {
-            return format!(
-                "mixture κ_in from the model, κ = {}, R = {}",
-                l.concentration, l.outlier_radius
-            );
-        }
-        if let Some(inside) = l.inside_concentration {
-            return format!(
-                "mixture κ_in = {inside}, κ = {}, R = {}",
-                l.concentration, l.outlier_radius
-            );
-        }
-        let cap = l.evidence_cap.map_or("∞".into(), |c| c.to_string());
-        let gate = if l.gate_position { ", gated" } else { "" };
-        format!(
-            "κ = {}, R = {}, L = {cap}{gate}",
-            l.concentration, l.outlier_radius
-        )
-    };
+    let describe = |c: usize| describe(&candidates[c].1.likelihood);
     let Some(dir) = args.lasa.clone().or_else(find_lasa) else {
         bail!(
             "no LASA data: pass --lasa DIR (looked for shared/datasets/lasa above the repository)"

@@ -16,6 +16,7 @@ use shared_intent::eval::{
     build_scenario, evaluate, EvalOptions, Evaluation, Scenario, ScenarioOptions, Trajectory,
 };
 use shared_intent::intent::{LikelihoodConfig, MemoryCost, Method, PredictorConfig};
+use shared_intent_bench::likelihood_form::{cap_and_gate, mixture_name};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -367,21 +368,7 @@ fn evidence_cap_section(md: &mut String, cfg: &PredictorConfig) -> anyhow::Resul
 
 /// A likelihood setting as the variants table names it.
 fn form_of(l: &LikelihoodConfig) -> String {
-    if l.inside_from_model {
-        return format!(
-            "mixture, κ_in from the model, κ = {}, R = {}",
-            l.concentration, l.outlier_radius
-        );
-    }
-    if let Some(inside) = l.inside_concentration {
-        return format!(
-            "mixture κ_in = {inside}, κ = {}, R = {}",
-            l.concentration, l.outlier_radius
-        );
-    }
-    let cap = l.evidence_cap.map_or("∞".into(), |c| c.to_string());
-    let gate = if l.gate_position { ", gated" } else { "" };
-    format!("product, L = {cap}{gate}")
+    mixture_name(l).unwrap_or_else(|| format!("product, {}", cap_and_gate(l)))
 }
 
 fn mark(ok: bool) -> &'static str {

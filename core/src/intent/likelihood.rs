@@ -243,6 +243,14 @@ mod tests {
         Arc::new(Gmr::new(&p).unwrap_or_else(|e| panic!("{e}")))
     }
 
+    /// Eight observations at x = 1, inside goal 0's demonstrations when goal 0 is at x = 1
+    /// (`narrow`), drifting down by 1 cm a step and moving with `velocity`.
+    fn inside_goal_0_moving(velocity: DVec3) -> Vec<(DVec3, DVec3)> {
+        (0..8)
+            .map(|s| (DVec3::new(1.0, -0.01 * s as f64, 0.0), velocity))
+            .collect()
+    }
+
     /// The product form with κ = 4, R = 6, which the tests of its terms are written for.
     fn product(window: usize) -> PredictorConfig {
         PredictorConfig {
@@ -376,14 +384,7 @@ mod tests {
         // direction favours goal 1: uncapped the position wins, capped the direction does.
         let gmr = narrow(0.05);
         let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
-        let obs: Vec<(DVec3, DVec3)> = (0..8)
-            .map(|s| {
-                (
-                    DVec3::new(1.0, -0.01 * s as f64, 0.0),
-                    DVec3::new(-1.0, 1.0, 0.0),
-                )
-            })
-            .collect();
+        let obs = inside_goal_0_moving(DVec3::new(-1.0, 1.0, 0.0));
         let mut cfg = product(6);
         assert_eq!(run(&cfg, gmr.clone(), &goals, &obs).best, Some(0));
         cfg.likelihood.evidence_cap = Some(0.5);
@@ -407,14 +408,7 @@ mod tests {
         // and within 45° of goal 1's: ungated the position wins, gated the direction does.
         let gmr = narrow(0.05);
         let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
-        let obs: Vec<(DVec3, DVec3)> = (0..8)
-            .map(|s| {
-                (
-                    DVec3::new(1.0, -0.01 * s as f64, 0.0),
-                    DVec3::new(-1.0, 0.0, 0.0),
-                )
-            })
-            .collect();
+        let obs = inside_goal_0_moving(DVec3::new(-1.0, 0.0, 0.0));
         let mut cfg = product(6);
         cfg.likelihood.concentration = 1.0;
         assert_eq!(run(&cfg, gmr.clone(), &goals, &obs).best, Some(0));
@@ -501,14 +495,7 @@ mod tests {
     fn the_mixture_lets_directions_decide_where_the_hand_moves_otherwise() {
         let gmr = narrow(0.05);
         let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
-        let obs: Vec<(DVec3, DVec3)> = (0..8)
-            .map(|s| {
-                (
-                    DVec3::new(1.0, -0.01 * s as f64, 0.0),
-                    DVec3::new(-1.0, 0.2, 0.0),
-                )
-            })
-            .collect();
+        let obs = inside_goal_0_moving(DVec3::new(-1.0, 0.2, 0.0));
         let mut cfg = product(6);
         cfg.likelihood.concentration = 2.0;
         assert_eq!(run(&cfg, gmr.clone(), &goals, &obs).best, Some(0));
@@ -534,14 +521,7 @@ mod tests {
         let with = Arc::new((*narrow(0.05)).clone().with_train_edot(Some(edot)));
         let without = narrow(0.05);
         let goals = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
-        let obs: Vec<(DVec3, DVec3)> = (0..8)
-            .map(|s| {
-                (
-                    DVec3::new(1.0, -0.01 * s as f64, 0.0),
-                    DVec3::new(-1.0, 0.5, 0.0),
-                )
-            })
-            .collect();
+        let obs = inside_goal_0_moving(DVec3::new(-1.0, 0.5, 0.0));
         let mut from_model = product(6);
         from_model.likelihood.inside_from_model = true;
         let mut fixed = product(6);
