@@ -68,6 +68,11 @@ pub struct Ros2Stage {
     window: Window,
     next_diag_ns: u64,
     next_marker_ns: u64,
+    /// A marker whose time had come when its command arrived before the pose's intent:
+    /// (command, its source stamp, the hand then). It goes out when that intent arrives,
+    /// or without probabilities when the next command comes first (infer skipped the pose),
+    /// so a marker never shows an empty belief for a pose that had one.
+    marker_due: Option<(Command, Time, [f64; 3])>,
     mismatches: Vec<(String, String)>,
 }
 
@@ -104,6 +109,7 @@ impl Ros2Stage {
             window: Window::new(infer_budget, budgets.end_to_end),
             next_diag_ns: 0,
             next_marker_ns: 0,
+            marker_due: None,
             mismatches: Vec::new(),
         }
     }
@@ -178,6 +184,29 @@ impl Ros2Stage {
         }
     }
 
+    /// The belief markers for command `c` (source stamp `stamp`), with the probabilities of
+    /// `intent` when it is the intent of the same pose.
+    fn publish_markers(
+        &mut self,
+        c: &Command,
+        intent: Option<&Intent>,
+        stamp: Time,
+        hand: [f64; 3],
+        ctx: &mut Ctx,
+    ) {
+        let Some(goals) = &self.goals else {
+            return;
+        };
+        let header = Header {
+            stamp,
+            frame_id: self.frame_id.clone(),
+        };
+        let m = markers::belief(&header, goals, intent.filter(|i| i.seq == c.seq), c, hand);
+        if let Err(e) = self.out.markers.publish(m) {
+            ctx.note(IssueKind::Other, "MarkerArray", &format!("not sent: {e:?}"));
+        }
+    }
+
     fn on_command(&mut self, c: &Command, ctx: &mut Ctx) {
         let Some((stamp, forwarded_ns)) = self.echoed(c.seq) else {
             let detail = format!(
@@ -216,18 +245,15 @@ impl Ros2Stage {
         if let Some(i) = self.intent.filter(|i| i.seq == c.seq) {
             self.publish_intent(&i, c.alpha, stamp, ctx);
         }
-        if ctx.now_ns >= self.next_marker_ns {
-            if let Some(goals) = &self.goals {
-                let header = Header {
-                    stamp,
-                    frame_id: self.frame_id.clone(),
-                };
-                let intent = self.intent.as_ref().filter(|i| i.seq == c.seq);
-                let m = markers::belief(&header, goals, intent, c, self.hand);
-                if let Err(e) = self.out.markers.publish(m) {
-                    ctx.note(IssueKind::Other, "MarkerArray", &format!("not sent: {e:?}"));
-                }
-                self.next_marker_ns = ctx.now_ns + self.marker_period_ns;
+        // A marker still waiting for an intent that did not come: its pose got none.
+        if let Some((due, stamp, hand)) = self.marker_due.take() {
+            self.publish_markers(&due, None, stamp, hand, ctx);
+        }
+        if ctx.now_ns >= self.next_marker_ns && self.goals.is_some() {
+            self.next_marker_ns = ctx.now_ns + self.marker_period_ns;
+            match self.intent.filter(|i| i.seq == c.seq) {
+                Some(i) => self.publish_markers(c, Some(&i), stamp, self.hand, ctx),
+                None => self.marker_due = Some((*c, stamp, self.hand)),
             }
         }
     }
@@ -296,6 +322,10 @@ impl Stage for Ros2Stage {
                     if seq == i.seq {
                         self.publish_intent(i, alpha, stamp, ctx);
                     }
+                }
+                if let Some((due, stamp, hand)) = self.marker_due.take_if(|(c, ..)| c.seq == i.seq)
+                {
+                    self.publish_markers(&due, Some(i), stamp, hand, ctx);
                 }
             }
             (COMMAND, Msg::Command(c)) => self.on_command(c, ctx),
