@@ -100,30 +100,51 @@ fn precompute(g: &Gmm) -> Result<Vec<Precomp>, BehaviorError> {
         .collect()
 }
 
+/// Largest dimension EM runs in: SEDS's joint [ξ, ξ̇] and LPV-DS's clustering features of
+/// 3-D motion have 6; the EM steps keep per-sample work in stack arrays of this size.
+pub const MAX_EM_DIM: usize = 8;
+
 /// Fills `resp` (N×K) with responsibilities; returns the total log-likelihood.
+///
+/// Why the dispatch on `d`: EM's two steps are nearly all of learning's time (BIC runs EM
+/// for every K), and with `d` a constant the compiler unrolls the per-sample loops, which
+/// halves the time of both steps. The body is one function ([`e_step_in`]) for every `d`.
 fn e_step(g: &Gmm, data: &[f64], resp: &mut [f64]) -> Result<f64, BehaviorError> {
-    let d = g.dim;
+    match g.dim {
+        2 => e_step_in(g, data, resp, 2),
+        3 => e_step_in(g, data, resp, 3),
+        4 => e_step_in(g, data, resp, 4),
+        6 => e_step_in(g, data, resp, 6),
+        d => e_step_in(g, data, resp, d),
+    }
+}
+
+#[inline(always)]
+fn e_step_in(g: &Gmm, data: &[f64], resp: &mut [f64], d: usize) -> Result<f64, BehaviorError> {
+    if d == 0 || d > MAX_EM_DIM {
+        return Err(BehaviorError::Learning {
+            reason: format!("EM supports 1 to {MAX_EM_DIM} dimensions, got {d}"),
+        });
+    }
     let k = g.priors.len();
     let pre = precompute(g)?;
     let n = data.len() / d;
     let mut ll = 0.0;
-    let mut r = [0.0f64; 8];
-    for i in 0..n {
-        let x = &data[i * d..(i + 1) * d];
-        let row = &mut resp[i * k..(i + 1) * k];
+    let mut r = [0.0f64; MAX_EM_DIM];
+    for (x, row) in data.chunks_exact(d).zip(resp.chunks_exact_mut(k)).take(n) {
         let mut max = f64::NEG_INFINITY;
-        for c in 0..k {
+        for ((out, mean), p) in row.iter_mut().zip(&g.means).zip(&pre) {
             for j in 0..d {
-                r[j] = x[j] - g.means[c][j];
+                r[j] = x[j] - mean[j];
             }
-            let li = &pre[c].inv_chol;
+            let li = &p.inv_chol[..d * d];
             let mut q = 0.0;
             for a in 0..d {
                 let z: f64 = (0..=a).map(|b| li[a * d + b] * r[b]).sum();
                 q += z * z;
             }
-            row[c] = pre[c].log_norm - 0.5 * q;
-            max = max.max(row[c]);
+            *out = p.log_norm - 0.5 * q;
+            max = max.max(*out);
         }
         let mut s = 0.0;
         for v in row.iter_mut() {
@@ -140,44 +161,60 @@ fn e_step(g: &Gmm, data: &[f64], resp: &mut [f64]) -> Result<f64, BehaviorError>
 
 /// The M-step: priors, means and covariances (plus `reg` on the diagonal) of the rows of
 /// `data` weighted by `resp` (N×K). Also the LPV-DS refinement's M-step on positions.
+/// Dispatched on `d` for the reason given at [`e_step`]; `d` above [`MAX_EM_DIM`] takes the
+/// same body without the unrolling.
 pub(crate) fn m_step(data: &[f64], resp: &[f64], k: usize, d: usize, reg: f64) -> Gmm {
+    match d {
+        2 => m_step_in(data, resp, k, 2, reg),
+        3 => m_step_in(data, resp, k, 3, reg),
+        4 => m_step_in(data, resp, k, 4, reg),
+        6 => m_step_in(data, resp, k, 6, reg),
+        d => m_step_in(data, resp, k, d, reg),
+    }
+}
+
+/// One component at a time, so its sums stay in registers; per component the samples are
+/// summed in the order of the rows, as before, so the result is the same to the bit. A
+/// sample whose responsibility is exactly zero (its density underflowed, as it does for
+/// most samples of a far component) is skipped: adding zero changes no sum.
+#[inline(always)]
+fn m_step_in(data: &[f64], resp: &[f64], k: usize, d: usize, reg: f64) -> Gmm {
     let n = data.len() / d;
     let mut priors = vec![0.0; k];
     let mut means = vec![vec![0.0; d]; k];
     let mut covs = vec![vec![0.0; d * d]; k];
-    for i in 0..n {
-        let x = &data[i * d..(i + 1) * d];
-        for c in 0..k {
+    let rows = || data.chunks_exact(d).take(n).enumerate();
+    for c in 0..k {
+        let mean = &mut means[c];
+        let mut nk = 0.0;
+        for (i, x) in rows() {
             let w = resp[i * k + c];
-            priors[c] += w;
+            nk += w;
             for j in 0..d {
-                means[c][j] += w * x[j];
+                mean[j] += w * x[j];
             }
         }
-    }
-    for c in 0..k {
-        let nk = priors[c].max(1e-300);
-        means[c].iter_mut().for_each(|m| *m /= nk);
-    }
-    for i in 0..n {
-        let x = &data[i * d..(i + 1) * d];
-        for c in 0..k {
+        priors[c] = nk;
+        let nk = nk.max(1e-300);
+        mean.iter_mut().for_each(|m| *m /= nk);
+        let cov = &mut covs[c];
+        for (i, x) in rows() {
             let w = resp[i * k + c];
+            if w == 0.0 {
+                continue;
+            }
             for a in 0..d {
-                let ra = x[a] - means[c][a];
+                let ra = x[a] - mean[a];
                 for b in 0..=a {
-                    covs[c][a * d + b] += w * ra * (x[b] - means[c][b]);
+                    cov[a * d + b] += w * ra * (x[b] - mean[b]);
                 }
             }
         }
-    }
-    for c in 0..k {
-        let nk = priors[c].max(1e-300);
         for a in 0..d {
             for b in 0..=a {
-                let v = covs[c][a * d + b] / nk + if a == b { reg } else { 0.0 };
-                covs[c][a * d + b] = v;
-                covs[c][b * d + a] = v;
+                let v = cov[a * d + b] / nk + if a == b { reg } else { 0.0 };
+                cov[a * d + b] = v;
+                cov[b * d + a] = v;
             }
         }
         // Keep a starved component alive with a tiny weight rather than a zero prior.
@@ -341,6 +378,28 @@ mod tests {
             (p[0] - 0.25).abs() < 0.02 && (p[1] - 0.75).abs() < 0.02,
             "{p:?}"
         );
+    }
+
+    #[test]
+    fn em_runs_in_every_dimension_up_to_its_limit_and_refuses_more_with_an_error() {
+        // 5 takes the steps' general path (2, 3, 4 and 6 are unrolled), 9 is past the limit.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let noise = Normal::new(0.0, 1.0).unwrap();
+        for d in [2, 3, 4, 5, 6, MAX_EM_DIM] {
+            let data: Vec<f64> = (0..200 * d)
+                .map(|i| noise.sample(&mut rng) + if i / d < 100 { 0.0 } else { 8.0 })
+                .collect();
+            let fit = fit(&data, d, 2, &EmOptions::default(), &mut rng).unwrap();
+            let mut halves: Vec<f64> = fit.gmm.priors.clone();
+            halves.sort_by(f64::total_cmp);
+            assert!((halves[0] - 0.5).abs() < 0.05, "d {d}: priors {halves:?}");
+        }
+        let d = MAX_EM_DIM + 1;
+        let data: Vec<f64> = (0..200 * d).map(|_| noise.sample(&mut rng)).collect();
+        match fit(&data, d, 2, &EmOptions::default(), &mut rng) {
+            Err(BehaviorError::Learning { reason }) => assert!(reason.contains("dimensions")),
+            other => panic!("expected a refusal, got {other:?}"),
+        }
     }
 
     #[test]
