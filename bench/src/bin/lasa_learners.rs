@@ -8,15 +8,19 @@
 //!
 //! `cargo run --release -p shared-intent-bench --bin lasa_learners [-- --folds 3]`
 //!
-//! The default candidate grid (β 0.5, 1 × scheduling scale τ 2, 2.5, 3, with ten refinement
-//! rounds, local-fit 10, γ 0.5, ε 0.02) follows earlier grids, all on this benchmark: β 0,
-//! 0.5, 1 × local-fit 0.03, 0.3 × ε 0.01, 0.05 showed that ε 0.01 leaves slow regions (grid
-//! rollouts not arriving) with β 1 and that a larger local-fit weight helps; β 0.5, 1 ×
-//! local-fit 0.3, 1, 3 × γ 0, 0.5 (no refinement) reached test vRMSE 4.9 at best; the
-//! refinement alone (3 rounds) brought the train error under 3.4 and the test error to
-//! 4.75, and only with τ > 1 did more rounds keep helping the held-out shapes. β 1 stays a
-//! candidate although its all-shape means were worse with the refinement: those means
-//! include every shape's test demonstrations, so only the folds may drop it.
+//! The default candidate grid (β 0.5, 1 × local-fit 1, 3, 10 × scheduling scale τ 2.5, 3.5,
+//! with ten refinement rounds, γ 0.5, ε 0.02) follows earlier grids, all on this benchmark:
+//! β 0, 0.5, 1 × local-fit 0.03, 0.3 × ε 0.01, 0.05 showed that ε 0.01 leaves slow regions
+//! (grid rollouts not arriving) with β 1; β 0.5, 1 × local-fit 0.3, 1, 3 × γ 0, 0.5 (no
+//! refinement) reached test vRMSE 4.9 at best; the refinement alone (3 rounds) brought the
+//! train error under 3.4 and the test error to 4.75, and only with τ > 1 did more rounds keep
+//! helping. With the refinement, single-axis sweeps around β 0.5 τ 2.5 local-fit 10 (γ 0,
+//! 0.25, 1; ridge 1e-3, 1e-2, 0.1; 5, 20 rounds; local-fit 0.3, 1, 3, 30) found nothing
+//! better than γ 0.5, ridge 1e-4 and 10 rounds by more than 0.05 mm/s of all-shape test
+//! error (γ 1, ridge ≥ 1e-2 and 5 rounds were worse), but local-fit 1 and 3 beat 10 (0.3
+//! loosened ė), and τ trades train against test error: those two axes are the grid. β 1 stays a
+//! candidate although its all-shape means were worse: those means include every shape's
+//! test demonstrations, so only the folds may drop it.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -46,7 +50,7 @@ struct Args {
     #[arg(long, value_delimiter = ',', default_values_t = vec![0.5, 1.0])]
     direction_feature: Vec<f64>,
     /// Candidate local-fit weights.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![10.0])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![1.0, 3.0, 10.0])]
     local_fit: Vec<f64>,
     /// Candidate slow-sample weight exponents.
     #[arg(long, value_delimiter = ',', default_values_t = vec![0.5])]
@@ -61,7 +65,7 @@ struct Args {
     #[arg(long, value_delimiter = ',', default_values_t = vec![10])]
     refine_rounds: Vec<usize>,
     /// Candidate factors on the scheduling covariances.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![2.0, 2.5, 3.0])]
+    #[arg(long, value_delimiter = ',', default_values_t = vec![2.5, 3.5])]
     schedule_scale: Vec<f64>,
     /// Skip SEDS (its learning takes most of the run's time).
     #[arg(long)]
