@@ -50,8 +50,9 @@ use super::{BehaviorError, LearnConfigError};
 
 /// The LPV-DS learner's settings. The defaults are a candidate of the leave-shapes-out
 /// cross-validation grid on LASA (`bench/src/bin/lasa_learners.rs`, BENCHMARKS.md, the
-/// behaviour model), the one two of its three folds chose: ten refinement rounds with the
-/// scheduling covariances widened 2.5 times, local-fit 10, ε 0.02, β 0.5, γ 0.5.
+/// behaviour model), the one two of its three folds chose and the best by the criterion
+/// over all folds: ten refinement rounds with the scheduling covariances widened 2.5
+/// times, local-fit 3, ε 0.02, β 0.5, γ 0.5.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LpvTuning {
@@ -102,7 +103,7 @@ impl Default for LpvTuning {
             direction_feature: 0.5,
             margin: 0.02,
             ridge: 1e-4,
-            local_fit: 10.0,
+            local_fit: 3.0,
             speed_weight_gamma: 0.5,
             em_inits: 1,
             refine_rounds: 10,
