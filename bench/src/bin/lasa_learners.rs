@@ -305,40 +305,78 @@ fn main() -> anyhow::Result<()> {
             &all,
         );
     }
-    println!(
-        "\nEvery candidate, mean over all {} shapes (for reading only; the choice above never sees a fold's own shapes):\n",
-        names.len()
-    );
-    println!("| candidate | train vRMSE | test vRMSE | test ė | worst converged | CV score |");
-    println!("| --- | --- | --- | --- | --- | --- |");
-    for (c, row) in results.iter().enumerate() {
-        let n = row.len() as f64;
-        println!(
-            "| {} | {:.2} | {:.2} | {:.3} | {:.4} | {:.3} |",
-            label(&candidates[c]),
-            row.iter().map(|s| s.train.vrmse).sum::<f64>() / n,
-            row.iter().map(|s| s.test.vrmse).sum::<f64>() / n,
-            row.iter().map(|s| s.test.edot).sum::<f64>() / n,
-            row.iter()
-                .map(|s| s.converged as f64 / s.starts.max(1) as f64)
-                .fold(f64::INFINITY, f64::min),
-            table[c].iter().sum::<f64>() / n,
-        );
-    }
+    print_candidates(&candidates, &results, &table, names.len());
     Ok(())
 }
 
-fn label(t: &LpvTuning) -> String {
+/// Every candidate's all-shape means, one row per setting and one column per β, so the
+/// grid reads as the grid it is.
+fn print_candidates(
+    candidates: &[LpvTuning],
+    results: &[Vec<Scored>],
+    table: &[Vec<f64>],
+    shapes: usize,
+) {
+    let mut betas: Vec<f64> = Vec::new();
+    let mut rows: Vec<String> = Vec::new();
+    for t in candidates {
+        if !betas.contains(&t.direction_feature) {
+            betas.push(t.direction_feature);
+        }
+        let rest = label_without_beta(t);
+        if !rows.contains(&rest) {
+            rows.push(rest);
+        }
+    }
+    println!(
+        "\nEvery candidate, mean over all {shapes} shapes (for reading only; the choice above never sees a fold's own shapes). Each cell: train vRMSE / test vRMSE / test ė / CV score, and the worst share of converged grid rollouts where it is below 1:\n"
+    );
+    let head: Vec<String> = betas.iter().map(|b| format!("β {b}")).collect();
+    println!("| setting | {} |", head.join(" | "));
+    println!("| --- |{}", " --- |".repeat(betas.len()));
+    for rest in &rows {
+        let cells: Vec<String> = betas
+            .iter()
+            .map(|b| {
+                let Some(c) = candidates
+                    .iter()
+                    .position(|t| t.direction_feature == *b && label_without_beta(t) == *rest)
+                else {
+                    return "–".to_string();
+                };
+                let row = &results[c];
+                let n = row.len() as f64;
+                let mean = |f: &dyn Fn(&Scored) -> f64| row.iter().map(f).sum::<f64>() / n;
+                let converged = row
+                    .iter()
+                    .map(|s| s.converged as f64 / s.starts.max(1) as f64)
+                    .fold(f64::INFINITY, f64::min);
+                let mut cell = format!(
+                    "{:.2} / {:.2} / {:.3} / {:.3}",
+                    mean(&|s| s.train.vrmse),
+                    mean(&|s| s.test.vrmse),
+                    mean(&|s| s.test.edot),
+                    table[c].iter().sum::<f64>() / n,
+                );
+                if converged < 1.0 {
+                    cell.push_str(&format!(", converged {converged:.4}"));
+                }
+                cell
+            })
+            .collect();
+        println!("| {rest} | {} |", cells.join(" | "));
+    }
+}
+
+fn label_without_beta(t: &LpvTuning) -> String {
     format!(
-        "β {} local-fit {} γ {} ε {} ridge {} refine {} τ {}",
-        t.direction_feature,
-        t.local_fit,
-        t.speed_weight_gamma,
-        t.margin,
-        t.ridge,
-        t.refine_rounds,
-        t.schedule_scale
+        "local-fit {} γ {} ε {} ridge {} refine {} τ {}",
+        t.local_fit, t.speed_weight_gamma, t.margin, t.ridge, t.refine_rounds, t.schedule_scale
     )
+}
+
+fn label(t: &LpvTuning) -> String {
+    format!("β {} {}", t.direction_feature, label_without_beta(t))
 }
 
 /// One shape, both learners side by side ("–" where a learner has no model: SEDS skipped,
