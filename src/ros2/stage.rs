@@ -185,7 +185,7 @@ impl Ros2Stage {
     }
 
     /// The belief markers for command `c` (source stamp `stamp`), with the probabilities of
-    /// `intent` when it is the intent of the same pose.
+    /// `intent`, which callers pass only when it is the intent of the same pose.
     fn publish_markers(
         &mut self,
         c: &Command,
@@ -201,7 +201,7 @@ impl Ros2Stage {
             stamp,
             frame_id: self.frame_id.clone(),
         };
-        let m = markers::belief(&header, goals, intent.filter(|i| i.seq == c.seq), c, hand);
+        let m = markers::belief(&header, goals, intent, c, hand);
         if let Err(e) = self.out.markers.publish(m) {
             ctx.note(IssueKind::Other, "MarkerArray", &format!("not sent: {e:?}"));
         }
@@ -242,8 +242,9 @@ impl Ros2Stage {
             ctx.report.assisted += 1;
         }
         self.last_command = Some((c.seq, c.alpha, stamp));
-        if let Some(i) = self.intent.filter(|i| i.seq == c.seq) {
-            self.publish_intent(&i, c.alpha, stamp, ctx);
+        let own_intent = self.intent.filter(|i| i.seq == c.seq);
+        if let Some(i) = &own_intent {
+            self.publish_intent(i, c.alpha, stamp, ctx);
         }
         // A marker still waiting for an intent that did not come: its pose got none.
         if let Some((due, stamp, hand)) = self.marker_due.take() {
@@ -251,7 +252,7 @@ impl Ros2Stage {
         }
         if ctx.now_ns >= self.next_marker_ns && self.goals.is_some() {
             self.next_marker_ns = ctx.now_ns + self.marker_period_ns;
-            match self.intent.filter(|i| i.seq == c.seq) {
+            match own_intent {
                 Some(i) => self.publish_markers(c, Some(&i), stamp, self.hand, ctx),
                 None => self.marker_due = Some((*c, stamp, self.hand)),
             }

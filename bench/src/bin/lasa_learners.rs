@@ -347,10 +347,7 @@ fn print_candidates(
                 let row = &results[c];
                 let n = row.len() as f64;
                 let mean = |f: &dyn Fn(&Scored) -> f64| row.iter().map(f).sum::<f64>() / n;
-                let converged = row
-                    .iter()
-                    .map(|s| s.converged as f64 / s.starts.max(1) as f64)
-                    .fold(f64::INFINITY, f64::min);
+                let converged = worst_converged(row);
                 let mut cell = format!(
                     "{:.2} / {:.2} / {:.3} / {:.3}",
                     mean(&|s| s.train.vrmse),
@@ -366,6 +363,13 @@ fn print_candidates(
             .collect();
         println!("| {rest} | {} |", cells.join(" | "));
     }
+}
+
+/// The smallest share of grid rollouts that converged, over `rows`.
+fn worst_converged<'a>(rows: impl IntoIterator<Item = &'a Scored>) -> f64 {
+    rows.into_iter()
+        .map(|s| s.converged as f64 / s.starts.max(1) as f64)
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn label_without_beta(t: &LpvTuning) -> String {
@@ -415,9 +419,7 @@ fn summary(what: &str, rows: &[&Scored]) {
         rows.iter()
             .map(|r| r.train.max_sym_eig)
             .fold(f64::NEG_INFINITY, f64::max),
-        rows.iter()
-            .map(|r| r.converged as f64 / r.starts.max(1) as f64)
-            .fold(f64::INFINITY, f64::min),
+        worst_converged(rows.iter().copied()),
         secs.get(secs.len() / 2).copied().unwrap_or(f64::NAN),
         secs.last().copied().unwrap_or(f64::NAN),
         cpu_secs.get(cpu_secs.len() / 2).copied().unwrap_or(f64::NAN),

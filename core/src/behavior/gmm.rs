@@ -106,9 +106,9 @@ pub const MAX_EM_DIM: usize = 8;
 
 /// Fills `resp` (N×K) with responsibilities; returns the total log-likelihood.
 ///
-/// Why the dispatch on `d`: EM's two steps are nearly all of learning's time (BIC runs EM
-/// for every K), and with `d` a constant the compiler unrolls the per-sample loops, which
-/// halves the time of both steps. The body is one function ([`e_step_in`]) for every `d`.
+/// Why the dispatch on `d`: EM's two steps are most of learning's time (BIC runs EM for
+/// every K), and with `d` a constant the compiler unrolls the per-sample loops. The body is
+/// one function ([`e_step_in`]) for every `d`.
 fn e_step(g: &Gmm, data: &[f64], resp: &mut [f64]) -> Result<f64, BehaviorError> {
     match g.dim {
         2 => e_step_in(g, data, resp, 2),
