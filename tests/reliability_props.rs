@@ -128,6 +128,7 @@ fn assist_config() -> impl Strategy<Value = AssistConfig> {
             sigma_max: a.max(b),
             alpha_max,
             speed_limit,
+            ..AssistConfig::default()
         })
 }
 

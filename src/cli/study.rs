@@ -1,10 +1,12 @@
-//! `shared-intent study`: the closed-loop assistance study on the embedded defaults. Every
-//! scene × condition × trial runs the simulated operator in the loop with the assistance;
-//! prints the table (or JSON) of success, time to goal, path, effort, disagreement and
-//! wrong-goal pulls with 95 % intervals over trials, and optionally the figures.
+//! `shared-intent study`: the closed-loop assistance study on the embedded defaults. For
+//! every operator profile and scene the operator's unassisted demonstrations are recorded
+//! and its model learned; then every condition runs the same trials with that operator in
+//! the loop. Prints the table (or JSON) of success, time to goal (and its ratio to the same
+//! trial unassisted), effort (likewise), submovements, path, placement error and wrong-goal
+//! pulls with 95 % intervals over trials, the claims checked, and optionally the figures.
 //!
-//! With `--pipeline N` the first N trials of each scene and condition also run through the
-//! real four-process pipeline on iceoryx2, with the operator in the loop (see
+//! With `--pipeline N` the first N trials of each profile, scene and condition also run
+//! through the real four-process pipeline on iceoryx2, with the operator in the loop (see
 //! [`crate::services::study_pipeline`]); it prints the in-process and pipeline figures of the
 //! same trials side by side and fails when a trial disagrees beyond the tolerance (with the
 //! study's trial, and with its twin that shares the pipeline's unknown first command).
@@ -14,9 +16,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::eval::operator::{DeviceMapping, OperatorConfig};
+use crate::eval::operator::{DeviceMapping, OperatorConfig, PROFILES};
 use crate::eval::study::{
-    run_study, total_trials, Condition, DetectorScope, StudyOptions, STUDY_SCENES,
+    run_study, total_trials, Condition, DetectorScope, Scene, StudyOptions, STUDY_SCENES,
 };
 use crate::eval::study_plots::write_study_plots;
 use crate::intent::Method;
@@ -29,9 +31,9 @@ pub enum MappingArg {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum DetectorArg {
-    /// The none-of-these-goals gate on SDD and SPD only (the peers as published).
+    /// The none-of-these-goals gate on SDD, SPD and likelihood only (the peers as published).
     Ours,
-    /// On every assisted condition.
+    /// On every assisted condition but `default` (which runs as `run` does).
     All,
     /// Nowhere (ablation).
     Off,
@@ -43,12 +45,13 @@ pub enum HindsightPosteriorArg {
     Memory,
     Sdd,
     Spd,
+    Likelihood,
 }
 
 /// Arguments of `shared-intent study`.
 #[derive(Debug, clap::Args)]
 pub struct StudyArgs {
-    /// Trials per scene (every condition runs the same trials).
+    /// Trials per profile and scene (every condition runs the same trials).
     #[arg(long, default_value_t = StudyOptions::default().trials as u64,
           value_parser = clap::value_parser!(u64).range(1..=100_000))]
     pub trials: u64,
@@ -61,44 +64,40 @@ pub struct StudyArgs {
     /// Write PNG figures (robot paths, metrics with intervals) into this directory.
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Comma-separated scenes (default: all).
-    #[arg(long, value_delimiter = ',',
-          value_parser = clap::builder::PossibleValuesParser::new(STUDY_SCENES))]
+    /// Operator profiles, comma-separated: built-in names (expert, novice, degraded) or TOML
+    /// files (copy config/operators/novice.toml) [default: the three built-in ones].
+    #[arg(long = "operator", value_delimiter = ',', value_name = "NAME|FILE")]
+    pub operators: Vec<String>,
+    /// Scenes, comma-separated: built-in names (two-bins, collinear, unintended-right,
+    /// table-4, unknown-goal) or TOML scene files [default: the five built-in ones].
+    #[arg(long = "scene", alias = "scenes", value_delimiter = ',', value_name = "NAME|FILE")]
     pub scenes: Vec<String>,
-    /// How the operator's device maps to the robot.
-    #[arg(long, value_enum, default_value_t = MappingArg::Position)]
-    pub mapping: MappingArg,
+    /// Override every profile's device mapping.
+    #[arg(long, value_enum)]
+    pub mapping: Option<MappingArg>,
     /// Where the none-of-these-goals gate applies.
     #[arg(long, value_enum, default_value_t = DetectorArg::Ours)]
     pub detector: DetectorArg,
     /// The posterior the hindsight-optimisation peer weighs the goals with.
     #[arg(long, value_enum, default_value_t = HindsightPosteriorArg::Memory)]
     pub hindsight_posterior: HindsightPosteriorArg,
-    /// The operator's reaction delay, s.
-    #[arg(long, default_value_t = OperatorConfig::default().reaction_delay_s)]
-    pub reaction_delay: f64,
-    /// The operator's tremor, m/s per axis.
-    #[arg(long, default_value_t = OperatorConfig::default().tremor)]
-    pub tremor: f64,
-    /// The operator's slow drift, fraction of its speed per axis.
-    #[arg(long, default_value_t = OperatorConfig::default().drift)]
-    pub drift: f64,
-    /// The fastest the operator moves of its own accord, m/s (default: the speed limit of
-    /// the demonstrations the embedded model was learned from).
-    #[arg(long, default_value_t = OperatorConfig::default().cruise_speed)]
-    pub cruise_speed: f64,
-    /// Chance of one change of mind per trial (scenes with goals side by side).
+    /// Chance of one change of mind per trial (scenes with random targets).
     #[arg(long, default_value_t = StudyOptions::default().change_probability)]
     pub change_probability: f64,
+    /// Unassisted demonstrations recorded per profile and scene to learn its model from.
+    #[arg(long, default_value_t = StudyOptions::default().demos as u64,
+          value_parser = clap::value_parser!(u64).range(2..=200))]
+    pub demos: u64,
     /// Worker threads.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
     pub threads: u64,
-    /// Comma-separated conditions [default: all; with --pipeline: none,memory,sdd,spd].
+    /// Comma-separated conditions [default: all; with --pipeline: none,memory,sdd,spd,likelihood,default].
     #[arg(long, value_delimiter = ',', value_enum)]
     pub conditions: Vec<ConditionArg>,
-    /// Run the first N trials of each scene and condition through the real pipeline (four
-    /// processes on iceoryx2, the operator in the loop) and compare them one by one with
-    /// the same trials in process [scenes default to two-bins].
+    /// Run the first N trials of each profile, scene and condition through the real
+    /// pipeline (four processes on iceoryx2, the operator in the loop) and compare them one
+    /// by one with the same trials in process [scenes default to two-bins, operators to
+    /// novice].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=100))]
     pub pipeline: Option<u64>,
     /// With --pipeline: the pipeline configuration (TOML) the trials start from.
@@ -107,7 +106,8 @@ pub struct StudyArgs {
     /// With --pipeline: service-name prefix of the trials' pipelines [default: from the config].
     #[arg(long, requires = "pipeline")]
     pub prefix: Option<String>,
-    /// With --pipeline: keep the actuator's command logs here [default: a temporary directory].
+    /// With --pipeline: keep the actuator's command logs and the models here [default: a
+    /// temporary directory].
     #[arg(long, value_name = "DIR", requires = "pipeline")]
     pub log_dir: Option<PathBuf>,
 }
@@ -118,7 +118,10 @@ pub enum ConditionArg {
     Memory,
     Sdd,
     Spd,
+    Likelihood,
     Hindsight,
+    /// What `run` does on its defaults (predictor and arbitration).
+    Default,
 }
 
 impl From<ConditionArg> for Condition {
@@ -128,23 +131,55 @@ impl From<ConditionArg> for Condition {
             ConditionArg::Memory => Condition::Memory,
             ConditionArg::Sdd => Condition::Sdd,
             ConditionArg::Spd => Condition::Spd,
+            ConditionArg::Likelihood => Condition::Likelihood,
             ConditionArg::Hindsight => Condition::Hindsight,
+            ConditionArg::Default => Condition::Default,
         }
+    }
+}
+
+/// The names or files of the scenes to run, as given (or the defaults).
+fn scene_sources(args: &StudyArgs) -> Vec<String> {
+    if !args.scenes.is_empty() {
+        args.scenes.clone()
+    } else if args.pipeline.is_some() {
+        vec!["two-bins".to_string()]
+    } else {
+        STUDY_SCENES.iter().map(|s| s.to_string()).collect()
     }
 }
 
 pub fn run(args: StudyArgs) -> anyhow::Result<()> {
     let defaults = StudyOptions::default();
+    let operators: Vec<String> = if !args.operators.is_empty() {
+        args.operators.clone()
+    } else if args.pipeline.is_some() {
+        vec!["novice".into()]
+    } else {
+        PROFILES.iter().map(|s| s.to_string()).collect()
+    };
+    let mut profiles = Vec::new();
+    for o in &operators {
+        let mut p = OperatorConfig::load(o).with_context(|| format!("--operator {o}"))?;
+        if let Some(m) = args.mapping {
+            p.mapping = match m {
+                MappingArg::Position => DeviceMapping::Position,
+                MappingArg::Velocity => DeviceMapping::Velocity,
+            };
+        }
+        profiles.push(p);
+    }
+    let sources = scene_sources(&args);
+    let rate = profiles.first().map_or(50.0, |p| p.rate_hz);
+    let scenes = sources
+        .iter()
+        .map(|s| Scene::load(s, rate).with_context(|| format!("--scene {s}")))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let opts = StudyOptions {
         trials: args.trials as usize,
         seed: args.seed,
-        scenes: if args.scenes.is_empty() && args.pipeline.is_some() {
-            vec!["two-bins".to_string()]
-        } else if args.scenes.is_empty() {
-            defaults.scenes.clone()
-        } else {
-            args.scenes.clone()
-        },
+        profiles,
+        scenes,
         conditions: if !args.conditions.is_empty() {
             args.conditions.iter().map(|&c| c.into()).collect()
         } else if args.pipeline.is_some() {
@@ -153,20 +188,11 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
                 Condition::Memory,
                 Condition::Sdd,
                 Condition::Spd,
+                Condition::Likelihood,
+                Condition::Default,
             ]
         } else {
             Condition::ALL.to_vec()
-        },
-        operator: OperatorConfig {
-            mapping: match args.mapping {
-                MappingArg::Position => DeviceMapping::Position,
-                MappingArg::Velocity => DeviceMapping::Velocity,
-            },
-            reaction_delay_s: args.reaction_delay,
-            tremor: args.tremor,
-            drift: args.drift,
-            cruise_speed: args.cruise_speed,
-            ..OperatorConfig::default()
         },
         detector_scope: match args.detector {
             DetectorArg::Ours => DetectorScope::Ours,
@@ -177,14 +203,16 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
             HindsightPosteriorArg::Memory => Method::Memory,
             HindsightPosteriorArg::Sdd => Method::Sdd,
             HindsightPosteriorArg::Spd => Method::Spd,
+            HindsightPosteriorArg::Likelihood => Method::Likelihood,
         },
         change_probability: args.change_probability,
+        demos: args.demos as usize,
         threads: args.threads as usize,
         ..defaults
     };
     opts.validate().context("study options")?;
     if let Some(n) = args.pipeline {
-        return run_through_pipeline(&args, opts, n as usize);
+        return run_through_pipeline(&args, opts, sources, n as usize);
     }
     let bar = ProgressBar::new(total_trials(&opts) as u64);
     bar.set_style(
@@ -205,24 +233,10 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
     } else {
         print!("{}", report.table());
         println!();
-        // One line per scene and predictor: its claims, each with the measured value.
-        let checks = report.checks();
-        let mut lines: Vec<(String, String, Vec<String>)> = Vec::new();
-        for c in &checks {
-            let (who, claim) = c.claim.split_once(": ").unwrap_or(("", c.claim.as_str()));
-            let verdict = if c.met { "met" } else { "NOT met" };
-            let item = format!("{claim}: {:.3} {verdict}", c.value);
-            match lines.last_mut() {
-                Some((scene, w, items)) if *scene == c.scene && w == who => items.push(item),
-                _ => lines.push((c.scene.clone(), who.to_string(), vec![item])),
-            }
-        }
-        for (scene, who, items) in lines {
-            println!("{scene:<17} {who:<4} {}", items.join("; "));
-        }
+        print!("{}", report.checks_text());
     }
     eprintln!(
-        "{} trials ({} per scene and condition, seed {}) in {:.1} s",
+        "{} trials ({} per profile, scene and condition, seed {}) in {:.1} s",
         total_trials(&opts),
         opts.trials,
         opts.seed,
@@ -232,7 +246,12 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
 }
 
 /// `study --pipeline N`: the first N trials through the pipeline and in process.
-fn run_through_pipeline(args: &StudyArgs, opts: StudyOptions, n: usize) -> anyhow::Result<()> {
+fn run_through_pipeline(
+    args: &StudyArgs,
+    opts: StudyOptions,
+    scene_sources: Vec<String>,
+    n: usize,
+) -> anyhow::Result<()> {
     use crate::services::study_pipeline::{self, PipelineStudyOptions, Tolerance};
     let stop = crate::runtime::StopToken::on_signals()?;
     let mut base = match &args.config {
@@ -264,10 +283,14 @@ fn run_through_pipeline(args: &StudyArgs, opts: StudyOptions, n: usize) -> anyho
         study: StudyOptions { trials: n, ..opts },
         base,
         dir,
+        scene_sources,
         tolerance: Tolerance::default(),
     };
     let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
-    let total = popts.study.scenes.len() * popts.study.conditions.len() * n;
+    let total = popts.study.profiles.len()
+        * popts.study.scenes.len()
+        * popts.study.conditions.len()
+        * n;
     let bar = ProgressBar::new(total as u64);
     bar.set_style(
         ProgressStyle::with_template(
@@ -277,8 +300,8 @@ fn run_through_pipeline(args: &StudyArgs, opts: StudyOptions, n: usize) -> anyho
         .progress_chars("=> "),
     );
     let started = std::time::Instant::now();
-    let cmp = study_pipeline::run(&popts, &exe, &stop, &|scene, c, i| {
-        bar.set_message(format!("{scene} {} #{i}", c.as_str()));
+    let cmp = study_pipeline::run(&popts, &exe, &stop, &|profile, scene, c, i| {
+        bar.set_message(format!("{profile} {scene} {} #{i}", c.as_str()));
         bar.inc(1);
     })?;
     bar.finish_and_clear();
@@ -298,7 +321,8 @@ fn run_through_pipeline(args: &StudyArgs, opts: StudyOptions, n: usize) -> anyho
                     _ => "its twin",
                 };
                 format!(
-                    "{} / {} #{} ({what})",
+                    "{} / {} / {} #{} ({what})",
+                    r.profile,
                     r.scene,
                     r.condition.as_str(),
                     t.trial

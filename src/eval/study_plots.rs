@@ -14,7 +14,7 @@ fn plot_err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> EvalError + '_ {
     move |e| EvalError::Other(format!("{}: drawing failed: {e}", path.display()))
 }
 
-/// Writes paths-SCENE.png and metrics-SCENE.png per scene into `dir` (created if missing).
+/// Writes paths-PROFILE-SCENE.png and metrics-PROFILE-SCENE.png per profile and scene into `dir` (created if missing).
 pub fn write_study_plots(dir: &Path, report: &StudyReport) -> Result<Vec<PathBuf>, EvalError> {
     ensure_font().map_err(|e| EvalError::Other(e.to_string()))?;
     std::fs::create_dir_all(dir).map_err(|source| EvalError::Io {
@@ -22,13 +22,15 @@ pub fn write_study_plots(dir: &Path, report: &StudyReport) -> Result<Vec<PathBuf
         source,
     })?;
     let mut written = Vec::new();
-    for s in &report.scenes {
-        let p = dir.join(format!("paths-{}.png", s.name));
-        paths(&p, s)?;
-        written.push(p);
-        let p = dir.join(format!("metrics-{}.png", s.name));
-        metrics(&p, s)?;
-        written.push(p);
+    for profile in &report.profiles {
+        for s in &profile.scenes {
+            let p = dir.join(format!("paths-{}-{}.png", profile.name, s.name));
+            paths(&p, s)?;
+            written.push(p);
+            let p = dir.join(format!("metrics-{}-{}.png", profile.name, s.name));
+            metrics(&p, s)?;
+            written.push(p);
+        }
     }
     Ok(written)
 }
@@ -115,11 +117,12 @@ fn bounds(s: &SceneReport) -> ((f64, f64), (f64, f64)) {
 
 type Metric = (&'static str, fn(&ConditionReport) -> Interval);
 
-const METRICS: [Metric; 6] = [
+const METRICS: [Metric; 7] = [
     ("success rate", |r| r.success_rate),
     ("time to goal (s)", |r| r.time_to_goal_s),
-    ("path length (m)", |r| r.path_length_m),
-    ("effort ∫|u|dt (m)", |r| r.effort),
+    ("path length (m)", |r| r.path_m),
+    ("effort ∫|u|dt (m)", |r| r.effort_m),
+    ("submovements", |r| r.submovements),
     ("disagreement (rad)", |r| r.disagreement_rad),
     ("wrong-goal rate", |r| r.wrong_goal_rate),
 ];

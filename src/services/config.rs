@@ -57,7 +57,8 @@ pub enum SourceKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OperatorTrialConfig {
-    /// One of the study's scenes (two-bins, collinear, unintended-right, table-4, unknown-goal).
+    /// One of the study's scenes (two-bins, collinear, unintended-right, table-4,
+    /// unknown-goal) or a scene file (TOML).
     pub scene: String,
     /// Index of the trial in the scene.
     pub trial: usize,
@@ -66,7 +67,7 @@ pub struct OperatorTrialConfig {
     pub change_probability: f64,
     /// The trial ends (failed) after this long, s.
     pub max_time_s: f64,
-    /// The operator's parameters (its `seed` is the trial's, derived from the above).
+    /// The operator's profile (its `seed` is the trial's, derived from the above).
     pub operator: crate::eval::operator::OperatorConfig,
 }
 
@@ -79,7 +80,7 @@ impl Default for OperatorTrialConfig {
             seed: study.seed,
             change_probability: study.change_probability,
             max_time_s: study.max_time_s,
-            operator: study.operator,
+            operator: crate::eval::operator::OperatorConfig::default(),
         }
     }
 }
@@ -395,7 +396,7 @@ impl PipelineConfig {
         }
         if self.publish.source == SourceKind::Operator {
             let t = &self.publish.operator;
-            crate::eval::study::scene(&t.scene)
+            crate::eval::study::Scene::load(&t.scene, self.rate_hz)
                 .map_err(|e| invalid("publish.operator.scene", e.to_string()))?;
             if !(t.max_time_s.is_finite() && t.max_time_s > 0.0 && t.max_time_s <= 600.0) {
                 return Err(invalid(

@@ -17,8 +17,8 @@ use glam::DVec3;
 use super::config::PipelineConfig;
 use super::robot_feedback::RobotFeedback;
 use super::source::{PoseSource, SourcePose};
-use crate::eval::operator::{DeviceMapping, Operator, OperatorConfig};
-use crate::eval::study::{scene, trial_setup, StudyContext, TrialSetup};
+use crate::eval::operator::{DeviceMapping, Operator};
+use crate::eval::study::{trial_operator, trial_setup, Scene, TrialSetup};
 use crate::runtime::clock::monotonic_ns;
 
 /// One study trial, driven by the robot state.
@@ -52,17 +52,9 @@ impl OperatorSource {
                 cfg.rate_hz
             );
         }
-        let scene = scene(&t.scene).context("publish.operator.scene")?;
+        let scene = Scene::load(&t.scene, cfg.rate_hz).context("publish.operator.scene")?;
         let setup = trial_setup(&scene, t.trial, t.seed, t.change_probability);
-        let ctx = StudyContext::embedded().context("the study's operator behaviour")?;
-        let op_cfg = OperatorConfig {
-            seed: setup.operator_seed,
-            ..t.operator
-        };
-        let mut operator = Operator::new(ctx.own.clone(), setup.start, setup.target, op_cfg);
-        if let Some((step, target, _)) = setup.change {
-            operator = operator.change_mind_at(step, target);
-        }
+        let operator = trial_operator(&t.operator, &setup);
         Ok(Self {
             goals: scene.goals.iter().map(|g| g.to_array()).collect(),
             goal_vecs: scene.goals.clone(),

@@ -38,9 +38,10 @@ use serde::Serialize;
 
 use super::config::{OperatorTrialConfig, PipelineConfig, PlanFrom, SourceKind};
 use super::orchestrate;
+use crate::eval::operator::{DeviceMapping, OperatorConfig};
 use crate::eval::study::{
-    in_process_trials, scene, Condition, DetectorScope, MeterStep, StudyOptions, TrialMeter,
-    TrialResult, TrialSetup,
+    in_process_trials, learn_models, meter_settings, Condition, DetectorScope, MeterStep,
+    StudyOptions, TrialMeter, TrialResult, TrialSetup,
 };
 use crate::runtime::StopToken;
 
@@ -84,8 +85,10 @@ pub struct PipelineStudyOptions {
     /// The pipeline's settings (prefix, wait mode, queue depth, budgets); the trial, the
     /// method, the start, the log and the assistance are set per trial.
     pub base: PipelineConfig,
-    /// Where the command logs go.
+    /// Where the command logs and the operators' model files go.
     pub dir: PathBuf,
+    /// How the publisher loads each of `study.scenes`: its built-in name or its file.
+    pub scene_sources: Vec<String>,
     pub tolerance: Tolerance,
 }
 
@@ -123,8 +126,8 @@ impl TrialPair {
 pub struct Figures {
     pub success: bool,
     pub time_to_goal_s: f64,
-    pub path_length_m: f64,
-    pub effort: f64,
+    pub path_m: f64,
+    pub effort_m: f64,
     pub wrong_goal: bool,
     pub mean_alpha: f64,
 }
@@ -134,8 +137,8 @@ impl From<&TrialResult> for Figures {
         Self {
             success: r.success,
             time_to_goal_s: r.time_to_goal_s,
-            path_length_m: r.path_length_m,
-            effort: r.effort,
+            path_m: r.path_m,
+            effort_m: r.effort_m,
             wrong_goal: r.wrong_goal,
             mean_alpha: r.mean_alpha,
         }
@@ -145,6 +148,7 @@ impl From<&TrialResult> for Figures {
 /// The trials of one scene and condition.
 #[derive(Debug, Clone, Serialize)]
 pub struct PairedCondition {
+    pub profile: String,
     pub scene: String,
     pub condition: Condition,
     pub trials: Vec<TrialPair>,
@@ -167,8 +171,8 @@ pub fn agrees(a: &Figures, b: &Figures, time_s: f64, relative: f64) -> bool {
     a.success == b.success
         && a.wrong_goal == b.wrong_goal
         && (a.time_to_goal_s - b.time_to_goal_s).abs() <= time_s + SLACK
-        && close(a.path_length_m, b.path_length_m)
-        && close(a.effort, b.effort)
+        && close(a.path_m, b.path_m)
+        && close(a.effort_m, b.effort_m)
 }
 
 /// One row of the actuator's command log (`actuate.log`).
@@ -210,12 +214,18 @@ fn read_log(path: &Path) -> anyhow::Result<Vec<LogRow>> {
 fn measure_log(
     rows: &[LogRow],
     opts: &StudyOptions,
+    profile: &OperatorConfig,
     goals: &[DVec3],
     setup: &TrialSetup,
     condition: Condition,
 ) -> TrialResult {
-    let rate = opts.operator.rate_hz;
-    let mut meter = TrialMeter::new(opts, rate, goals, setup, condition != Condition::None);
+    let rate = profile.rate_hz;
+    let mut meter = TrialMeter::new(
+        &meter_settings(opts, profile),
+        goals,
+        setup,
+        condition != Condition::None,
+    );
     for (j, r) in rows.iter().enumerate() {
         let from = DVec3::new(r.x, r.y, r.z);
         let u_star = DVec3::new(r.vx, r.vy, r.vz);
@@ -235,58 +245,73 @@ fn measure_log(
             gate: 1.0,
             from,
             to,
-            target: TrialMeter::target_at(setup, k),
+            target: setup.target_at(k),
         });
     }
     meter.finish()
 }
 
-/// The pipeline's settings for trial `trial` of `scene_name` under `condition`.
-pub fn trial_config(
-    opts: &PipelineStudyOptions,
-    scene_name: &str,
-    condition: Condition,
-    trial: usize,
-    setup: &TrialSetup,
-    log: &Path,
-) -> anyhow::Result<PipelineConfig> {
+/// One trial to run through the pipeline: who, where, under what, with which model.
+pub struct TrialSpec<'a> {
+    pub profile: &'a OperatorConfig,
+    /// The scene as `publish.operator.scene` names it (a built-in name or a file).
+    pub scene: &'a str,
+    pub scene_label: &'a str,
+    pub condition: Condition,
+    pub trial: usize,
+    pub setup: &'a TrialSetup,
+    /// The operator's learned model file, which `infer` loads.
+    pub model: &'a Path,
+    pub log: &'a Path,
+}
+
+/// The pipeline's settings for one trial.
+pub fn trial_config(opts: &PipelineStudyOptions, t: &TrialSpec) -> anyhow::Result<PipelineConfig> {
     let s = &opts.study;
     let mut cfg = opts.base.clone();
     cfg.prefix = format!(
-        "{}_{}_{}_{trial}",
+        "{}_{}_{}_{}_{}",
         opts.base.prefix,
-        scene_name.replace('-', "_"),
-        condition.as_str()
+        t.profile.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_"),
+        t.scene_label.replace(|c: char| !c.is_ascii_alphanumeric(), "_"),
+        t.condition.as_str(),
+        t.trial
     );
-    cfg.rate_hz = s.operator.rate_hz;
+    cfg.rate_hz = t.profile.rate_hz;
     cfg.publish.source = SourceKind::Operator;
     cfg.publish.operator = OperatorTrialConfig {
-        scene: scene_name.to_string(),
-        trial,
+        scene: t.scene.to_string(),
+        trial: t.trial,
         seed: s.seed,
         change_probability: s.change_probability,
         max_time_s: s.max_time_s,
-        operator: s.operator,
+        operator: t.profile.clone(),
     };
     cfg.publish.poses = 0;
     if cfg.publish.wait_for_readers_s <= 0.0 {
         cfg.publish.wait_for_readers_s = 20.0;
     }
-    cfg.actuate.start = setup.start.to_array();
-    cfg.actuate.log = Some(log.to_path_buf());
+    cfg.actuate.start = t.setup.start.to_array();
+    cfg.actuate.log = Some(t.log.to_path_buf());
     cfg.infer.plan_from = PlanFrom::Robot;
-    cfg.infer.model = None;
+    cfg.infer.model = Some(t.model.to_path_buf());
     cfg.infer.predictor = s.predictor.clone();
     cfg.assist = s.assist;
-    cfg.infer.method = match condition {
+    cfg.infer.method = match t.condition {
         // The predictor runs, but blend never uses it.
         Condition::None => {
             cfg.assist.alpha_max = 0.0;
-            "sdd".into()
+            s.default_method.as_str().into()
         }
-        Condition::Memory | Condition::Sdd | Condition::Spd => condition.as_str().into(),
+        Condition::Memory | Condition::Sdd | Condition::Spd | Condition::Likelihood => {
+            t.condition.as_str().into()
+        }
+        Condition::Default => {
+            cfg.assist = s.default_assist;
+            s.default_method.as_str().into()
+        }
         Condition::Hindsight => {
-            bail!("the pipeline has no hindsight-optimisation blend: compare none, memory, sdd or spd")
+            bail!("the pipeline has no hindsight-optimisation blend: compare none, memory, sdd, spd, likelihood or default")
         }
     };
     cfg.validate()
@@ -294,13 +319,13 @@ pub fn trial_config(
     Ok(cfg)
 }
 
-/// Runs every scene × condition × trial through the pipeline (services from the binary at
-/// `exe`) and in process; `progress` is called after each pipeline trial.
+/// Runs every profile × scene × condition × trial through the pipeline (services from the
+/// binary at `exe`) and in process; `progress` is called after each pipeline trial.
 pub fn run(
     opts: &PipelineStudyOptions,
     exe: &Path,
     stop: &StopToken,
-    progress: &dyn Fn(&str, Condition, usize),
+    progress: &dyn Fn(&str, &str, Condition, usize),
 ) -> anyhow::Result<PipelineComparison> {
     let study = StudyOptions {
         detector_scope: DetectorScope::Off,
@@ -317,66 +342,101 @@ pub fn run(
             c.as_str()
         );
     }
-    if study.operator.mapping != crate::eval::operator::DeviceMapping::Position {
+    if let Some(p) = study
+        .profiles
+        .iter()
+        .find(|p| p.mapping != DeviceMapping::Position)
+    {
         bail!(
-            "the operator's mapping: the pipeline derives the user's command from the hand's \
-             motion, so trials through it need position control"
+            "operator {}: mapping: the pipeline derives the user's command from the hand's \
+             motion, so trials through it need position control",
+            p.name
         );
+    }
+    if study.scenes.len() != opts.scene_sources.len() {
+        bail!("every scene needs the name or file the publisher loads it from");
     }
     std::fs::create_dir_all(&opts.dir)
         .with_context(|| format!("creating {}", opts.dir.display()))?;
+    let models = learn_models(&study).context("learning the operators' models")?;
     let indices: Vec<usize> = (0..study.trials).collect();
+    let ns = study.scenes.len();
     let mut results = Vec::new();
-    for scene_name in &study.scenes {
-        let goals = scene(scene_name)?.goals;
-        for &condition in &study.conditions {
-            let own = in_process_trials(&study, scene_name, condition, &indices)?;
-            let twin_opts = StudyOptions {
-                first_command_unknown: true,
-                ..study.clone()
-            };
-            let twins = in_process_trials(&twin_opts, scene_name, condition, &indices)?;
-            let mut trials = Vec::new();
-            for (i, ((setup, in_process), (_, twin))) in own.iter().zip(&twins).enumerate() {
-                if stop.requested() {
-                    bail!("stopped");
-                }
-                let log = opts
-                    .dir
-                    .join(format!("{scene_name}-{}-{i}.csv", condition.as_str()));
-                let cfg = trial_config(opts, scene_name, condition, i, setup, &log)?;
-                let summary = orchestrate::run_with(&cfg, exe, stop).with_context(|| {
-                    format!(
-                        "the pipeline run of {scene_name} / {} trial {i}",
+    for (p, profile) in study.profiles.iter().enumerate() {
+        for (s, sc) in study.scenes.iter().enumerate() {
+            let learned = &models[p * ns + s];
+            let model_path = opts.dir.join(format!("model-{}-{}.json", profile.name, sc.name));
+            learned
+                .file
+                .save(&model_path)
+                .with_context(|| format!("writing {}", model_path.display()))?;
+            for &condition in &study.conditions {
+                let own = in_process_trials(&study, profile, sc, learned, condition, &indices)?;
+                let twin_opts = StudyOptions {
+                    first_command_unknown: true,
+                    ..study.clone()
+                };
+                let twins =
+                    in_process_trials(&twin_opts, profile, sc, learned, condition, &indices)?;
+                let mut trials = Vec::new();
+                for (i, ((setup, in_process), (_, twin))) in own.iter().zip(&twins).enumerate() {
+                    if stop.requested() {
+                        bail!("stopped");
+                    }
+                    let log = opts.dir.join(format!(
+                        "{}-{}-{}-{i}.csv",
+                        profile.name,
+                        sc.name,
                         condition.as_str()
-                    )
-                })?;
-                let rows = read_log(&log)?;
-                let piped = measure_log(&rows, &study, &goals, setup, condition);
-                let (a, t, b) = (
-                    Figures::from(in_process),
-                    Figures::from(twin),
-                    Figures::from(&piped),
-                );
-                let tol = &opts.tolerance;
-                trials.push(TrialPair {
-                    trial: i,
-                    agrees: agrees(&a, &b, tol.time_s, tol.relative),
-                    matches_twin: agrees(&t, &b, tol.twin_time_s, tol.twin_relative),
-                    in_process: a,
-                    twin: t,
-                    pipeline: b,
-                    commands: summary.commands_received,
-                    stale_commands: summary.stale_commands,
-                    lost: summary.lost,
+                    ));
+                    let spec = TrialSpec {
+                        profile,
+                        scene: &opts.scene_sources[s],
+                        scene_label: &sc.name,
+                        condition,
+                        trial: i,
+                        setup,
+                        model: &model_path,
+                        log: &log,
+                    };
+                    let cfg = trial_config(opts, &spec)?;
+                    let summary = orchestrate::run_with(&cfg, exe, stop).with_context(|| {
+                        format!(
+                            "the pipeline run of {} / {} / {} trial {i}",
+                            profile.name,
+                            sc.name,
+                            condition.as_str()
+                        )
+                    })?;
+                    let rows = read_log(&log)?;
+                    let piped =
+                        measure_log(&rows, &study, profile, &sc.goals, setup, condition);
+                    let (a, t, b) = (
+                        Figures::from(in_process),
+                        Figures::from(twin),
+                        Figures::from(&piped),
+                    );
+                    let tol = &opts.tolerance;
+                    trials.push(TrialPair {
+                        trial: i,
+                        agrees: agrees(&a, &b, tol.time_s, tol.relative),
+                        matches_twin: agrees(&t, &b, tol.twin_time_s, tol.twin_relative),
+                        in_process: a,
+                        twin: t,
+                        pipeline: b,
+                        commands: summary.commands_received,
+                        stale_commands: summary.stale_commands,
+                        lost: summary.lost,
+                    });
+                    progress(&profile.name, &sc.name, condition, i);
+                }
+                results.push(PairedCondition {
+                    profile: profile.name.clone(),
+                    scene: sc.name.clone(),
+                    condition,
+                    trials,
                 });
-                progress(scene_name, condition, i);
             }
-            results.push(PairedCondition {
-                scene: scene_name.clone(),
-                condition,
-                trials,
-            });
         }
     }
     Ok(PipelineComparison {
@@ -434,9 +494,9 @@ impl PipelineComparison {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "| scene | condition | trials | success in / pipe | time to goal s in / pipe (Δ) | path m in / pipe (Δ) | effort m in / pipe (Δ) | wrong-goal in / pipe | max \\|Δt\\| s study / twin | max \\|Δeffort\\| m study / twin | stale cmds | agree study / twin |"
+            "| operator | scene | condition | trials | success in / pipe | time to goal s in / pipe (Δ) | path m in / pipe (Δ) | effort m in / pipe (Δ) | wrong-goal in / pipe | max \\|Δt\\| s study / twin | max \\|Δeffort\\| m study / twin | stale cmds | agree study / twin |"
         );
-        let _ = writeln!(s, "|---|---|---:|---|---|---|---|---|---|---|---:|---|");
+        let _ = writeln!(s, "|---|---|---|---:|---|---|---|---|---|---|---|---:|---|");
         for r in &self.results {
             let pair = |(a, b): (f64, f64), p: usize| format!("{a:.p$} / {b:.p$} ({:+.p$})", b - a);
             let rate = |(a, b): (f64, f64)| format!("{a:.2} / {b:.2}");
@@ -445,16 +505,17 @@ impl PipelineComparison {
             let agree = r.trials.iter().filter(|t| t.agrees).count();
             let twin = r.trials.iter().filter(|t| t.matches_twin).count();
             let time = |f: &Figures| f.time_to_goal_s;
-            let effort = |f: &Figures| f.effort;
+            let effort = |f: &Figures| f.effort_m;
             let _ = writeln!(
                 s,
-                "| {} | {} | {n} | {} | {} | {} | {} | {} | {:.2} / {:.2} | {:.3} / {:.3} | {stale} | {agree}/{n} / {twin}/{n} |",
+                "| {} | {} | {} | {n} | {} | {} | {} | {} | {} | {:.2} / {:.2} | {:.3} / {:.3} | {stale} | {agree}/{n} / {twin}/{n} |",
+                r.profile,
                 r.scene,
                 r.condition.as_str(),
                 rate(r.means(|f| f64::from(u8::from(f.success)))),
                 pair(r.means(|f| f.time_to_goal_s), 2),
-                pair(r.means(|f| f.path_length_m), 3),
-                pair(r.means(|f| f.effort), 3),
+                pair(r.means(|f| f.path_m), 3),
+                pair(r.means(|f| f.effort_m), 3),
                 rate(r.means(|f| f64::from(u8::from(f.wrong_goal)))),
                 r.max_difference(|t| &t.in_process, time),
                 r.max_difference(|t| &t.twin, time),
@@ -474,8 +535,8 @@ mod tests {
         Figures {
             success: true,
             time_to_goal_s: t,
-            path_length_m: 0.5,
-            effort: 0.5,
+            path_m: 0.5,
+            effort_m: 0.5,
             wrong_goal: false,
             mean_alpha: 0.3,
         }
@@ -494,7 +555,7 @@ mod tests {
         };
         assert!(!agrees(&a, &wrong, t, r));
         let longer = Figures {
-            path_length_m: 0.6,
+            path_m: 0.6,
             ..a
         };
         assert!(!agrees(&a, &longer, t, r));
@@ -503,43 +564,45 @@ mod tests {
 
     #[test]
     fn a_log_is_measured_like_the_loop() {
-        // A robot moving straight at 0.1 m/s to a goal 0.105 m away: within 3 cm once it
-        // has gone 0.075 m, after 38 steps.
+        // A robot moving straight at 0.1 m/s towards a goal 0.105 m away and stopping 5 mm
+        // short of it: within 1 cm once it has gone 0.096 m, after 48 steps, and there for
+        // the whole dwell.
         let opts = StudyOptions::default();
+        let profile = OperatorConfig::default();
         let setup = TrialSetup {
             start: DVec3::ZERO,
             target: DVec3::new(0.105, 0.0, 0.0),
             target_goal: Some(0),
-            change: None,
+            changes: Vec::new(),
             operator_seed: 0,
         };
-        let rows: Vec<LogRow> = (0..60)
-            .map(|k| LogRow {
-                seq: k,
-                vx: 0.1,
-                vy: 0.0,
-                vz: 0.0,
-                ux: 0.1,
-                uy: 0.0,
-                uz: 0.0,
-                px: 0.0,
-                py: 0.0,
-                pz: 0.0,
-                alpha: 0.0,
-                flags: 0,
-                x: 0.1 * k as f64 / 50.0,
-                y: 0.0,
-                z: 0.0,
+        let rows: Vec<LogRow> = (0..100)
+            .map(|k| {
+                let v = if k < 50 { 0.1 } else { 0.0 };
+                LogRow {
+                    seq: k,
+                    vx: v,
+                    vy: 0.0,
+                    vz: 0.0,
+                    ux: v,
+                    uy: 0.0,
+                    uz: 0.0,
+                    px: 0.0,
+                    py: 0.0,
+                    pz: 0.0,
+                    alpha: 0.0,
+                    flags: 0,
+                    x: (0.1 * k as f64 / 50.0).min(0.1),
+                    y: 0.0,
+                    z: 0.0,
+                }
             })
             .collect();
-        let r = measure_log(&rows, &opts, &[setup.target], &setup, Condition::None);
+        let r = measure_log(&rows, &opts, &profile, &[setup.target, DVec3::Y], &setup, Condition::None);
         assert!(r.success);
-        assert!(
-            (r.time_to_goal_s - 0.76).abs() < 1e-9,
-            "{}",
-            r.time_to_goal_s
-        );
-        assert!((r.path_length_m - 0.076).abs() < 1e-9);
-        assert!((r.effort - 0.076).abs() < 1e-9);
+        assert!((r.time_to_goal_s - 0.96).abs() < 1e-9, "{}", r.time_to_goal_s);
+        assert!((r.path_m - 0.096).abs() < 1e-9, "{}", r.path_m);
+        assert!((r.effort_m - 0.096).abs() < 1e-9, "{}", r.effort_m);
+        assert!((r.placement_error_m - 0.005).abs() < 1e-9);
     }
 }

@@ -72,6 +72,7 @@ mod tests {
             sigma_max: 0.6,
             alpha_max: 0.8,
             speed_limit: 1.0,
+            ..AssistConfig::default()
         }
     }
 
@@ -126,6 +127,12 @@ mod tests {
         let mut c = cfg();
         c.speed_limit = -1.0;
         assert_eq!(c.validate().map_err(|e| e.field), Err("speed_limit"));
+        let mut c = cfg();
+        c.angle_off = c.angle_on;
+        assert_eq!(c.validate().map_err(|e| e.field), Err("angle_off"));
+        let mut c = cfg();
+        c.agreement_length_m = 0.0;
+        assert_eq!(c.validate().map_err(|e| e.field), Err("agreement_length_m"));
         assert!(cfg().validate().is_ok());
     }
 }

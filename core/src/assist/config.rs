@@ -2,12 +2,16 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::arbitration::ArbitrationKind;
+
 /// The largest speed limit accepted: far beyond any arm in any length unit, and small
 /// enough that the square of a speed at the limit cannot overflow.
 pub const MAX_SPEED_LIMIT: f64 = 1e12;
 
 /// α as a piecewise-linear function of the confidence c(G*): 0 below `sigma_min`, rising
-/// linearly to `alpha_max` at `sigma_max`, constant above; plus the planner's speed limit.
+/// linearly to `alpha_max` at `sigma_max`, constant above; the planner's speed limit; and
+/// the arbitration around them ([`super::Arbitration`]). The defaults are the ones the
+/// closed-loop study chose (on its training scenes, with the `novice` operator).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AssistConfig {
@@ -19,6 +23,25 @@ pub struct AssistConfig {
     pub alpha_max: f64,
     /// Upper bound on |p_T| and |u*|, model units per second (m/s in the pipeline).
     pub speed_limit: f64,
+    /// `paper`: α(confidence) alone; `agreement`: α(confidence) × the agreement gate, and
+    /// p_T at the operator's pace.
+    pub arbitration: ArbitrationKind,
+    /// Agreement: the distance the operator's command travels over which u and p_T are
+    /// averaged (model units: m in the pipeline).
+    pub agreement_length_m: f64,
+    /// Agreement: commands slower than this (model units/s) carry no direction.
+    pub min_speed: f64,
+    /// Agreement: up to this angle (rad) between u and p_T the gate is fully open ...
+    pub angle_on: f64,
+    /// ... and from this one on, closed (the operator is not going where the plan goes).
+    pub angle_off: f64,
+    /// Agreement: up to this (smoothed) operator speed the whole plan acts ...
+    pub slow_speed: f64,
+    /// ... and from this one on only its part along the operator's direction and
+    /// `fast_lateral` of its part across it (model units/s).
+    pub fast_speed: f64,
+    /// Agreement: the share of the plan's sideways part a fast operator gets, in [0, 1].
+    pub fast_lateral: f64,
 }
 
 impl Default for AssistConfig {
@@ -28,6 +51,14 @@ impl Default for AssistConfig {
             sigma_max: 0.6,
             alpha_max: 0.6,
             speed_limit: 0.5,
+            arbitration: ArbitrationKind::Agreement,
+            agreement_length_m: 0.05,
+            min_speed: 0.02,
+            angle_on: 25f64.to_radians(),
+            angle_off: 45f64.to_radians(),
+            slow_speed: 0.05,
+            fast_speed: 0.15,
+            fast_lateral: 0.0,
         }
     }
 }
@@ -78,6 +109,59 @@ impl AssistConfig {
                     "must be in (0, {MAX_SPEED_LIMIT:e}], got {}",
                     self.speed_limit
                 ),
+            );
+        }
+        if !(self.agreement_length_m.is_finite()
+            && self.agreement_length_m > 0.0
+            && self.agreement_length_m <= 60.0)
+        {
+            return err(
+                "agreement_length_m",
+                format!("must be in (0, 60] model units, got {}", self.agreement_length_m),
+            );
+        }
+        if !(self.min_speed.is_finite() && self.min_speed >= 0.0) {
+            return err(
+                "min_speed",
+                format!("must be non-negative, got {}", self.min_speed),
+            );
+        }
+        let pi = std::f64::consts::PI;
+        if !(self.angle_on.is_finite() && (0.0..pi).contains(&self.angle_on)) {
+            return err(
+                "angle_on",
+                format!("must be in [0, π) rad, got {}", self.angle_on),
+            );
+        }
+        if !(self.angle_off.is_finite() && self.angle_off > self.angle_on && self.angle_off <= pi)
+        {
+            return err(
+                "angle_off",
+                format!(
+                    "must be in (angle_on, π] rad = ({}, {pi}], got {}",
+                    self.angle_on, self.angle_off
+                ),
+            );
+        }
+        if !(self.slow_speed.is_finite() && self.slow_speed >= 0.0) {
+            return err(
+                "slow_speed",
+                format!("must be non-negative, got {}", self.slow_speed),
+            );
+        }
+        if !(self.fast_speed.is_finite() && self.fast_speed > self.slow_speed) {
+            return err(
+                "fast_speed",
+                format!(
+                    "must be above slow_speed ({}), got {}",
+                    self.slow_speed, self.fast_speed
+                ),
+            );
+        }
+        if !(0.0..=1.0).contains(&self.fast_lateral) {
+            return err(
+                "fast_lateral",
+                format!("must be in [0, 1], got {}", self.fast_lateral),
             );
         }
         Ok(())

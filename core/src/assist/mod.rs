@@ -1,8 +1,11 @@
 //! Assistance: the planner p_T = f̂(ξ_T − P_G*) and the blend u* = (1 − α)u_T + α p_T
-//! (paper eq. 11, 12). Pure and allocation-free.
+//! (paper eq. 11, 12), and the arbitration that sets α step by step. Pure and
+//! allocation-free.
 
+mod arbitration;
 mod blend;
 mod config;
 
+pub use arbitration::{Arbitration, ArbitrationKind};
 pub use blend::{blend, clamp_speed, plan, Blend};
 pub use config::{AssistConfig, AssistConfigError, MAX_SPEED_LIMIT};

@@ -25,6 +25,11 @@ pub enum Method {
     Likelihood,
 }
 
+/// The predictor `run` and `infer` use unless told otherwise: the one the closed-loop
+/// study's search chose with the default arbitration (BENCHMARKS.md, "Closed-loop assistance
+/// study").
+pub const DEFAULT_METHOD: Method = Method::Likelihood;
+
 impl Method {
     /// Every method, in the order reports list them (baselines first, as in the paper's figures).
     pub const ALL: [Method; 6] = [

@@ -24,7 +24,7 @@ pub use config::{
     LikelihoodConfig, MemoryConfig, MemoryCost, PredictorConfig, SddConfig, SpdConfig,
 };
 pub use error::IntentError;
-pub use method::Method;
+pub use method::{Method, DEFAULT_METHOD};
 pub use registry::build_predictor;
 pub use window::{Observation, Window};
 

@@ -1,0 +1,228 @@
+//! The search that chose `run`'s default assistance: the predictor and the arbitration's
+//! settings, on the training scenes (two-bins, collinear, unintended-right) with the
+//! `novice` operator only, on a seed the reported study does not use. Every other scene
+//! (table-4, unknown-goal) and profile (expert, degraded) is held out: `shared-intent study`
+//! reports them with the choice fixed.
+//!
+//! Criterion, fixed before the search ran: among the candidates whose wrong-goal rate is at
+//! most 5 % and whose success is at least the unassisted one on every training scene, the
+//! smallest mean of the time and effort ratios (each trial against itself unassisted),
+//! averaged over the training scenes. It prints every candidate and the choice, and says
+//! whether the choice is the code's default (`AssistConfig::default`, `DEFAULT_METHOD`).
+//!
+//! ```sh
+//! cargo run --release -p shared-intent-bench --bin study_search
+//! ```
+
+use anyhow::Context;
+use clap::Parser;
+use shared_intent::assist::{ArbitrationKind, AssistConfig};
+use shared_intent::eval::operator::OperatorConfig;
+use shared_intent::eval::study::{
+    learn_models, run_study_with, scene, Condition, StudyOptions, TRAINING_SCENES,
+};
+use shared_intent::intent::{Method, DEFAULT_METHOD};
+
+#[derive(Debug, Parser)]
+struct Args {
+    /// Trials per training scene.
+    #[arg(long, default_value_t = 60)]
+    trials: usize,
+    /// The search's seed (the reported study runs seed 1).
+    #[arg(long, default_value_t = 1001)]
+    seed: u64,
+    /// Print the candidates as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// One candidate and how it did.
+#[derive(Debug, Clone, serde::Serialize)]
+struct Row {
+    method: &'static str,
+    arbitration: &'static str,
+    alpha_max: f64,
+    agreement_length_m: f64,
+    angle_on_deg: f64,
+    angle_off_deg: f64,
+    fast_lateral: f64,
+    time_ratio: f64,
+    effort_ratio: f64,
+    success_gain_min: f64,
+    wrong_goal_max: f64,
+    eligible: bool,
+    score: f64,
+}
+
+fn candidates() -> Vec<(Method, AssistConfig)> {
+    let mut out = Vec::new();
+    for method in [Method::Sdd, Method::Spd, Method::Likelihood] {
+        for alpha_max in [0.6, 0.8] {
+            out.push((
+                method,
+                AssistConfig {
+                    arbitration: ArbitrationKind::Paper,
+                    alpha_max,
+                    ..AssistConfig::default()
+                },
+            ));
+            for length in [0.03, 0.1] {
+                for (on, off) in [(25.0, 45.0), (35.0, 60.0)] {
+                    for fast_lateral in [0.0, 0.5, 1.0] {
+                        out.push((
+                            method,
+                            AssistConfig {
+                                arbitration: ArbitrationKind::Agreement,
+                                alpha_max,
+                                agreement_length_m: length,
+                                angle_on: f64::to_radians(on),
+                                angle_off: f64::to_radians(off),
+                                fast_lateral,
+                                ..AssistConfig::default()
+                            },
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let started = std::time::Instant::now();
+    let novice = OperatorConfig::builtin("novice")?;
+    let base = StudyOptions {
+        trials: args.trials,
+        seed: args.seed,
+        profiles: vec![novice],
+        scenes: TRAINING_SCENES
+            .iter()
+            .map(|s| scene(s))
+            .collect::<Result<_, _>>()?,
+        conditions: vec![Condition::None, Condition::Default],
+        keep_paths: 0,
+        ..StudyOptions::default()
+    };
+    let models = learn_models(&base).context("learning the novice's models")?;
+    let mut rows = Vec::new();
+    for (method, assist) in candidates() {
+        let opts = StudyOptions {
+            default_method: method,
+            default_assist: assist,
+            ..base.clone()
+        };
+        let rep = run_study_with(&opts, &models, &|| {})?;
+        let scenes = &rep.profiles[0].scenes;
+        let mut t = 0.0;
+        let mut e = 0.0;
+        let mut gain = f64::INFINITY;
+        let mut wrong: f64 = 0.0;
+        for s in scenes {
+            let (Some(d), Some(n)) = (s.condition(Condition::Default), s.condition(Condition::None))
+            else {
+                anyhow::bail!("scene {} lacks a condition", s.name);
+            };
+            t += d.time_ratio.mean / scenes.len() as f64;
+            e += d.effort_ratio.mean / scenes.len() as f64;
+            gain = gain.min(d.success_rate.mean - n.success_rate.mean);
+            wrong = wrong.max(d.wrong_goal_rate.mean);
+        }
+        let eligible = wrong <= 0.05 && gain >= 0.0;
+        rows.push(Row {
+            method: method.as_str(),
+            arbitration: assist.arbitration.as_str(),
+            alpha_max: assist.alpha_max,
+            agreement_length_m: assist.agreement_length_m,
+            angle_on_deg: assist.angle_on.to_degrees(),
+            angle_off_deg: assist.angle_off.to_degrees(),
+            fast_lateral: assist.fast_lateral,
+            time_ratio: t,
+            effort_ratio: e,
+            success_gain_min: gain,
+            wrong_goal_max: wrong,
+            eligible,
+            score: (t + e) / 2.0,
+        });
+    }
+    let best = rows
+        .iter()
+        .filter(|r| r.eligible)
+        .min_by(|a, b| a.score.total_cmp(&b.score))
+        .cloned();
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({ "candidates": rows, "chosen": best }))?
+        );
+    } else {
+        println!(
+            "| predictor | arbitration | α_max | agreement m | angles ° | fast share | time / none | effort / none | min success gain | max wrong-goal | score |"
+        );
+        println!("|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|");
+        let mut sorted = rows.clone();
+        sorted.sort_by(|a, b| a.score.total_cmp(&b.score));
+        for r in &sorted {
+            let (time, angles, fast) = if r.arbitration == "paper" {
+                ("-".to_string(), "-".to_string(), "-".to_string())
+            } else {
+                (
+                    format!("{}", r.agreement_length_m),
+                    format!("{:.0}–{:.0}", r.angle_on_deg, r.angle_off_deg),
+                    format!("{}", r.fast_lateral),
+                )
+            };
+            println!(
+                "| {} | {} | {} | {time} | {angles} | {fast} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.3}{} |",
+                r.method,
+                r.arbitration,
+                r.alpha_max,
+                r.time_ratio,
+                r.effort_ratio,
+                r.success_gain_min,
+                r.wrong_goal_max,
+                r.score,
+                if r.eligible { "" } else { " (not eligible)" }
+            );
+        }
+    }
+    let d = AssistConfig::default();
+    match &best {
+        Some(b) => {
+            let is_default = b.method == DEFAULT_METHOD.as_str()
+                && b.arbitration == d.arbitration.as_str()
+                && b.alpha_max == d.alpha_max
+                && (b.arbitration == "paper"
+                    || (b.agreement_length_m == d.agreement_length_m
+                        && b.fast_lateral == d.fast_lateral
+                        && (b.angle_on_deg - d.angle_on.to_degrees()).abs() < 1e-9
+                        && (b.angle_off_deg - d.angle_off.to_degrees()).abs() < 1e-9));
+            eprintln!(
+                "chosen: {} + {} (α_max {}, agreement {} s, {:.0}–{:.0}°): score {:.3}; {}",
+                b.method,
+                b.arbitration,
+                b.alpha_max,
+                b.agreement_length_m,
+                b.angle_on_deg,
+                b.angle_off_deg,
+                b.score,
+                if is_default {
+                    "this is the code's default"
+                } else {
+                    "NOT the code's default (AssistConfig::default, DEFAULT_METHOD)"
+                }
+            );
+        }
+        None => eprintln!("no candidate met the eligibility criterion"),
+    }
+    eprintln!(
+        "{} candidates × {} training scenes × {} trials (novice, seed {}) in {:.1} s",
+        rows.len(),
+        TRAINING_SCENES.len(),
+        args.trials,
+        args.seed,
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

@@ -1,0 +1,294 @@
+//! How much authority the assistance takes, and in which direction, step by step: the
+//! paper's α(confidence), or the agreement arbitration that the closed-loop study chose as
+//! the default (BENCHMARKS.md, "Closed-loop assistance study"; `docs/design-notes.md` says
+//! what was tried).
+//!
+//! The paper's blend gives α from the confidence alone, so a confident prediction pulls
+//! however the operator moves, and the planner p_T = f̂(ξ − G*) moves at the model's speed,
+//! slower than a fast operator (blending then brakes them) and faster than a slow one. A
+//! person's reach is not the model's average: it curves its own way this time, so a blend
+//! towards the average path in mid-reach pulls sideways, and the operator pushes back. The
+//! agreement arbitration keeps α(confidence) and adds what people need of it:
+//! - **hand-back on disagreement**: averages of u and of p_T over the last
+//!   `agreement_length_m` the operator's command travelled (each sample weighs |u|·dt: a
+//!   direction is evidence in proportion to the motion that shows it, so the slow, noisy
+//!   end of a reach, where a millimetre sideways is a large angle, barely counts, and a
+//!   still hand (|u| < `min_speed`) keeps the verdict); when the averaged operator steers
+//!   more than `angle_on` away from the averaged plan, α falls linearly to 0 at
+//!   `angle_off`. An operator heading for a goal outside the set, or fighting a wrong
+//!   prediction, gets control back;
+//! - **a planner at the operator's pace**: p_T keeps its direction and takes the larger of
+//!   its own speed and the operator's, so blending never brakes a fast operator;
+//! - **help along the operator's own line while it moves fast, towards the goal where it is
+//!   slow**: while the operator's (smoothed) speed is at least `fast_speed`, the plan keeps
+//!   only `fast_lateral` of its part across the operator's direction, and its part along it
+//!   is at least the operator's speed (so the help is a push along the person's own path,
+//!   never a brake and never a sideways pull it would fight); at `slow_speed` and below the
+//!   whole plan acts, linearly between. The last centimetres, the pause before a corrective
+//!   submovement and the submovement's slow start are where a person loses time, and there
+//!   the plan goes straight to the goal.
+//!
+//! Only u, p_T and c(G*) are needed, so the blend service computes it without the model.
+//! Pure and allocation-free; one [`Arbitration`] per approach (reset it when the goal set
+//! changes or tracking is lost).
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use super::blend::{blend, clamp_speed, Blend};
+use super::config::AssistConfig;
+
+/// Which arbitration the blend uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ArbitrationKind {
+    /// α(confidence) and p_T at the model's speed, as the paper has it.
+    Paper,
+    /// α(confidence) × agreement gate, p_T at the operator's pace (see the module doc).
+    Agreement,
+}
+
+impl ArbitrationKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ArbitrationKind::Paper => "paper",
+            ArbitrationKind::Agreement => "agreement",
+        }
+    }
+}
+
+/// The arbitration's state for one approach.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arbitration {
+    cfg: AssistConfig,
+    /// The averages of u and p_T (zero before any evidence: assistance allowed).
+    user_mean: DVec3,
+    plan_mean: DVec3,
+    gate: f64,
+    /// The operator's speed, smoothed over [`SPEED_TIME_S`].
+    speed: f64,
+}
+
+/// Time constant of the operator's smoothed speed, s: long enough that the tremor (8–12 Hz)
+/// does not flicker the authority, short against a reach.
+const SPEED_TIME_S: f64 = 0.1;
+
+impl Arbitration {
+    pub fn new(cfg: AssistConfig) -> Self {
+        Self {
+            cfg,
+            user_mean: DVec3::ZERO,
+            plan_mean: DVec3::ZERO,
+            gate: 1.0,
+            speed: 0.0,
+        }
+    }
+
+    pub fn config(&self) -> &AssistConfig {
+        &self.cfg
+    }
+
+    /// Forgets the approach: no evidence, assistance allowed.
+    pub fn reset(&mut self) {
+        self.user_mean = DVec3::ZERO;
+        self.plan_mean = DVec3::ZERO;
+        self.gate = 1.0;
+        self.speed = 0.0;
+    }
+
+    /// The current agreement gate in [0, 1] (1 under the paper's arbitration).
+    pub fn gate(&self) -> f64 {
+        self.gate
+    }
+
+    /// How much of the plan's part across the operator's direction acts at the current
+    /// (smoothed) speed: 1 when slow, `fast_lateral` when fast.
+    fn lateral_share(&self) -> f64 {
+        let (slow, fast) = (self.cfg.slow_speed, self.cfg.fast_speed);
+        let low = self.cfg.fast_lateral;
+        if self.speed <= slow {
+            1.0
+        } else if self.speed >= fast {
+            low
+        } else {
+            1.0 - (1.0 - low) * (self.speed - slow) / (fast - slow)
+        }
+    }
+
+    /// The planner's velocity as this arbitration uses it: p_T itself (paper), or (agreement)
+    /// p_T at the operator's pace and, the faster the operator moves, the more along its own
+    /// direction (see the module doc); within the speed limit. Non-finite input gives a
+    /// non-finite result, which [`blend`] refuses.
+    #[inline]
+    pub fn shaped_plan(&self, user: DVec3, planned: DVec3) -> DVec3 {
+        if self.cfg.arbitration == ArbitrationKind::Paper || !planned.is_finite() {
+            return planned;
+        }
+        let limit = self.cfg.speed_limit;
+        let user = clamp_speed(user, limit);
+        let (own, user_speed) = (planned.length(), user.length());
+        let paced = if own > 0.0 && user_speed > own {
+            clamp_speed(planned * (user_speed / own), limit)
+        } else {
+            planned
+        };
+        if user_speed < self.cfg.min_speed {
+            return paced;
+        }
+        let dir = user / user_speed;
+        let along = paced.dot(dir).max(user_speed);
+        let across = paced - dir * paced.dot(dir);
+        clamp_speed(dir * along + across * self.lateral_share(), limit)
+    }
+
+    /// One step of `dt` s: u (the operator's command), p_T (the plan towards the most
+    /// probable goal; zero without one) and c(G*) in, u* and α out. The result is always
+    /// finite and within the speed limit; a non-finite plan or confidence gives α = 0.
+    #[inline]
+    pub fn step(&mut self, user: DVec3, planned: DVec3, confidence: f64, dt: f64) -> Blend {
+        self.step_gated(user, planned, confidence, dt, 1.0)
+    }
+
+    /// [`Arbitration::step`] with an outside gate in [0, 1] that scales the authority
+    /// further (the study's none-of-these-goals detector, which needs the model and so
+    /// lives beside the predictors).
+    #[inline]
+    pub fn step_gated(
+        &mut self,
+        user: DVec3,
+        planned: DVec3,
+        confidence: f64,
+        dt: f64,
+        outside_gate: f64,
+    ) -> Blend {
+        if self.cfg.arbitration == ArbitrationKind::Agreement {
+            self.update_gate(user, planned, dt);
+            let speed = user.length();
+            if speed.is_finite() && dt.is_finite() && dt > 0.0 {
+                self.speed += (speed - self.speed) * (dt / SPEED_TIME_S).min(1.0);
+            }
+        }
+        let shaped = self.shaped_plan(user, planned);
+        let outside = if outside_gate.is_finite() {
+            outside_gate.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let gated = AssistConfig {
+            alpha_max: self.cfg.alpha_max * self.gate * outside,
+            ..self.cfg
+        };
+        blend(&gated, user, shaped, confidence)
+    }
+
+    fn update_gate(&mut self, user: DVec3, planned: DVec3, dt: f64) {
+        if !(user.is_finite() && planned.is_finite() && dt.is_finite() && dt > 0.0) {
+            return;
+        }
+        if user.length() < self.cfg.min_speed || planned.length() <= 0.0 {
+            return;
+        }
+        let w = (user.length() * dt / self.cfg.agreement_length_m).min(1.0);
+        self.user_mean += (user - self.user_mean) * w;
+        self.plan_mean += (planned - self.plan_mean) * w;
+        let (us, ps) = (self.user_mean.length(), self.plan_mean.length());
+        if !(us > 0.0 && ps > 0.0) {
+            return;
+        }
+        // atan2 rather than acos: accurate for small angles.
+        let angle = self
+            .user_mean
+            .cross(self.plan_mean)
+            .length()
+            .atan2(self.user_mean.dot(self.plan_mean));
+        let (on, off) = (self.cfg.angle_on, self.cfg.angle_off);
+        self.gate = if angle <= on {
+            1.0
+        } else if angle >= off {
+            0.0
+        } else {
+            (off - angle) / (off - on)
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn agreement() -> AssistConfig {
+        AssistConfig {
+            arbitration: ArbitrationKind::Agreement,
+            ..AssistConfig::default()
+        }
+    }
+
+    #[test]
+    fn paper_arbitration_is_the_plain_blend() {
+        let cfg = AssistConfig {
+            arbitration: ArbitrationKind::Paper,
+            ..AssistConfig::default()
+        };
+        let mut a = Arbitration::new(cfg);
+        for (u, p, c) in [
+            (DVec3::X * 0.2, DVec3::Y * 0.1, 0.9),
+            (DVec3::NEG_X * 0.3, DVec3::Y * 0.1, 0.4),
+        ] {
+            assert_eq!(a.step(u, p, c, 0.02), blend(&cfg, u, p, c));
+        }
+        assert_eq!(a.gate(), 1.0);
+    }
+
+    #[test]
+    fn hands_back_when_the_operator_disagrees_and_returns_when_it_agrees() {
+        let mut a = Arbitration::new(agreement());
+        let p = DVec3::Y * 0.2;
+        // Agreeing: full α(1) = α_max.
+        let b = a.step(DVec3::Y * 0.2, p, 1.0, 0.02);
+        assert!((b.alpha - agreement().alpha_max).abs() < 1e-12);
+        // Steering 90° away for a while: the gate closes.
+        for _ in 0..50 {
+            a.step(DVec3::X * 0.2, p, 1.0, 0.02);
+        }
+        assert_eq!(a.gate(), 0.0);
+        assert_eq!(a.step(DVec3::X * 0.2, p, 1.0, 0.02).alpha, 0.0);
+        // Agreeing again: it opens.
+        for _ in 0..50 {
+            a.step(DVec3::Y * 0.2, p, 1.0, 0.02);
+        }
+        assert_eq!(a.gate(), 1.0);
+        // A still hand carries no direction: the gate holds.
+        a.step(DVec3::ZERO, p, 1.0, 0.02);
+        assert_eq!(a.gate(), 1.0);
+        a.reset();
+        assert_eq!(a.gate(), 1.0);
+    }
+
+    #[test]
+    fn the_plan_follows_the_operators_pace_and_never_brakes_it() {
+        let mut a = Arbitration::new(agreement());
+        let p = DVec3::new(0.0, 0.1, 0.0);
+        // At rest (smoothed speed 0) the whole plan acts, at the operator's pace.
+        let fast = a.shaped_plan(DVec3::new(0.0, 0.3, 0.0), p);
+        assert!((fast - DVec3::new(0.0, 0.3, 0.0)).length() < 1e-12);
+        assert_eq!(a.shaped_plan(DVec3::ZERO, p), p);
+        // Within the speed limit, even for a command beyond it.
+        assert!(a.shaped_plan(DVec3::X * 10.0, p).length() <= agreement().speed_limit);
+        // A fast operator: the plan acts along its line only, at least at its speed.
+        for _ in 0..50 {
+            a.step(DVec3::new(0.1, 0.3, 0.0), DVec3::new(0.0, 0.4, 0.0), 1.0, 0.02);
+        }
+        let u = DVec3::new(0.1, 0.3, 0.0);
+        let shaped = a.shaped_plan(u, DVec3::new(0.0, 0.4, 0.0));
+        assert!(shaped.cross(u).length() < 1e-9, "{shaped}");
+        assert!(shaped.length() >= u.length() - 1e-12);
+        // Behind the operator: still never a brake.
+        let behind = a.shaped_plan(u, DVec3::new(0.0, -0.4, 0.0));
+        assert!(behind.dot(u) >= u.length_squared() - 1e-12);
+        // Non-finite input: α = 0 and u passes.
+        let mut a = Arbitration::new(agreement());
+        let b = a.step(DVec3::X * 0.1, DVec3::splat(f64::NAN), 1.0, 0.02);
+        assert_eq!(b.alpha, 0.0);
+        assert_eq!(b.velocity, DVec3::X * 0.1);
+    }
+}

@@ -1,0 +1,381 @@
+//! The study's scenes — the goal set the assistance knows, where trials start, what the
+//! operator wants — built in by name or read from a TOML file, and the trials drawn from
+//! them, fixed before any condition runs them.
+//!
+//! A scene file:
+//! ```toml
+//! goals = [[0.2, 0.0, 0.1], [-0.2, 0.0, 0.1]]   # metres, 2 to MAX_GOALS of them
+//! start = [0.1, -0.4, 0.02]
+//! start_spread_m = 0.02                        # each trial's start: ± this per axis (z: half)
+//! goal = 1                                     # the true goal's index
+//! changes = [{ t_s = 0.8, goal = 0 }]          # optional changes of mind
+//! ```
+
+use glam::DVec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+
+use super::StudyError;
+use crate::intent::MAX_GOALS;
+
+/// The built-in scenes, in report order.
+pub const STUDY_SCENES: [&str; 5] = [
+    "two-bins",
+    "collinear",
+    "unintended-right",
+    "table-4",
+    "unknown-goal",
+];
+
+/// The scenes the default arbitration was chosen on (with the `novice` operator); the rest,
+/// and the other profiles, are held out.
+pub const TRAINING_SCENES: [&str; 3] = ["two-bins", "collinear", "unintended-right"];
+
+/// How a scene picks a trial's target.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TargetRule {
+    /// Always this goal of the set, with these changes of mind (step, goal).
+    Fixed {
+        goal: usize,
+        changes: Vec<(usize, usize)>,
+    },
+    /// Uniformly among the goals; the operator may change its mind to another one.
+    Random,
+    /// A point outside the goal set, at least this far from every goal.
+    Unknown { clearance: f64 },
+}
+
+/// A scene of the study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    pub name: String,
+    pub goals: Vec<DVec3>,
+    pub starts: Vec<DVec3>,
+    /// Each trial's start is a start ± this per axis (half of it vertically), m.
+    pub jitter: f64,
+    pub rule: TargetRule,
+    /// Whether the scene has a known true goal (the figures averaged over "known-goal
+    /// scenes" are over these).
+    pub known_goal: bool,
+}
+
+fn v(x: f64, y: f64, z: f64) -> DVec3 {
+    DVec3::new(x, y, z)
+}
+
+/// The scene-file form.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    goals: Vec<[f64; 3]>,
+    start: [f64; 3],
+    #[serde(default)]
+    start_spread_m: f64,
+    goal: usize,
+    #[serde(default)]
+    changes: Vec<ChangeFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ChangeFile {
+    t_s: f64,
+    goal: usize,
+}
+
+impl Scene {
+    /// One of [`STUDY_SCENES`] or a scene file.
+    pub fn load(name_or_path: &str, rate_hz: f64) -> Result<Self, StudyError> {
+        if STUDY_SCENES.contains(&name_or_path) {
+            return scene(name_or_path);
+        }
+        let path = std::path::Path::new(name_or_path);
+        if path.extension().is_none_or(|e| e != "toml") && !path.exists() {
+            return Err(StudyError::UnknownScene(name_or_path.to_string()));
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| StudyError::SceneFile {
+            file: path.display().to_string(),
+            reason: format!("cannot read it: {e}"),
+        })?;
+        let name = path
+            .file_stem()
+            .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
+        Self::from_toml(&text, &name, &path.display().to_string(), rate_hz)
+    }
+
+    /// Parses a scene file's text (`origin` names it in errors); change times become steps
+    /// at `rate_hz`.
+    pub fn from_toml(
+        text: &str,
+        name: &str,
+        origin: &str,
+        rate_hz: f64,
+    ) -> Result<Self, StudyError> {
+        let fail = |reason: String| StudyError::SceneFile {
+            file: origin.to_string(),
+            reason,
+        };
+        let de = toml::Deserializer::new(text);
+        let f: SceneFile = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            fail(format!("at {path}: {}", e.into_inner().message().trim()))
+        })?;
+        if !(2..=MAX_GOALS).contains(&f.goals.len()) {
+            return Err(fail(format!(
+                "goals: {} goals; a scene holds 2 to {MAX_GOALS}",
+                f.goals.len()
+            )));
+        }
+        let finite = |p: &[f64; 3]| p.iter().all(|c| c.is_finite() && c.abs() <= 100.0);
+        if let Some(i) = f.goals.iter().position(|g| !finite(g)) {
+            return Err(fail(format!(
+                "goals[{i}]: {:?} is not a finite position within 100 m",
+                f.goals[i]
+            )));
+        }
+        if !finite(&f.start) {
+            return Err(fail(format!("start: {:?} is not a finite position", f.start)));
+        }
+        if !(f.start_spread_m.is_finite() && (0.0..=1.0).contains(&f.start_spread_m)) {
+            return Err(fail(format!(
+                "start_spread_m: must be in [0, 1] m, got {}",
+                f.start_spread_m
+            )));
+        }
+        let n = f.goals.len();
+        if f.goal >= n {
+            return Err(fail(format!(
+                "goal: index {} but the scene has {n} goals (0 to {})",
+                f.goal,
+                n - 1
+            )));
+        }
+        let mut changes = Vec::new();
+        let mut last = 0.0;
+        for (i, c) in f.changes.iter().enumerate() {
+            if !(c.t_s.is_finite() && c.t_s > last) {
+                return Err(fail(format!(
+                    "changes[{i}].t_s: {} must be positive and later than the change before",
+                    c.t_s
+                )));
+            }
+            if c.goal >= n {
+                return Err(fail(format!(
+                    "changes[{i}].goal: index {} but the scene has {n} goals",
+                    c.goal
+                )));
+            }
+            last = c.t_s;
+            changes.push(((c.t_s * rate_hz).round() as usize, c.goal));
+        }
+        Ok(Self {
+            name: name.to_string(),
+            goals: f.goals.iter().map(|g| DVec3::from_array(*g)).collect(),
+            starts: vec![DVec3::from_array(f.start)],
+            jitter: f.start_spread_m,
+            rule: TargetRule::Fixed {
+                goal: f.goal,
+                changes,
+            },
+            known_goal: true,
+        })
+    }
+}
+
+/// One of [`STUDY_SCENES`]. The first three are the paper's scenes (as `scenario` builds
+/// them), `table-4` is the pipeline's 4-goal scene, `unknown-goal` the two bins with the
+/// operator heading elsewhere on the table.
+pub fn scene(name: &str) -> Result<Scene, StudyError> {
+    let cubes: Vec<DVec3> = [0.05, 0.15, 0.25, 0.35]
+        .iter()
+        .flat_map(|&x| [v(x, -0.45, 0.02), v(x, -0.3, 0.02)])
+        .collect();
+    let bins = vec![v(0.2, 0.0, 0.1), v(-0.2, 0.0, 0.1)];
+    let fixed = |goal| TargetRule::Fixed {
+        goal,
+        changes: Vec::new(),
+    };
+    let s = |goals, starts, jitter, rule| Scene {
+        name: name.to_string(),
+        goals,
+        starts,
+        jitter,
+        known_goal: !matches!(rule, TargetRule::Unknown { .. }),
+        rule,
+    };
+    Ok(match name {
+        "two-bins" => s(bins, cubes, 0.02, TargetRule::Random),
+        "collinear" => s(
+            vec![v(0.0, -0.15, 0.05), v(0.0, 0.3, 0.05)],
+            vec![v(0.0, -0.55, 0.05)],
+            0.01,
+            fixed(0),
+        ),
+        "unintended-right" => s(
+            vec![v(0.0, 0.0, 0.05), v(0.3, -0.05, 0.05)],
+            vec![v(0.0, -0.5, 0.05)],
+            0.01,
+            fixed(0),
+        ),
+        "table-4" => s(
+            (0..4).map(|i| v(0.3 - 0.2 * i as f64, 0.0, 0.1)).collect(),
+            (0..4)
+                .flat_map(|i| {
+                    let x = -0.3 + 0.2 * i as f64;
+                    [v(x, -0.5, 0.02), v(x, -0.35, 0.02)]
+                })
+                .collect(),
+            0.03,
+            TargetRule::Random,
+        ),
+        "unknown-goal" => s(bins, cubes, 0.02, TargetRule::Unknown { clearance: 0.15 }),
+        other => return Err(StudyError::UnknownScene(other.to_string())),
+    })
+}
+
+/// What one trial is, fixed before any condition runs it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialSetup {
+    pub start: DVec3,
+    /// The first target, and the index of the goal it is (`None`: not in the goal set).
+    pub target: DVec3,
+    pub target_goal: Option<usize>,
+    /// (step, new target, its goal index): the changes of mind, in order.
+    pub changes: Vec<(usize, DVec3, usize)>,
+    pub operator_seed: u64,
+}
+
+impl TrialSetup {
+    /// The target the operator wants at the end.
+    pub fn final_target(&self) -> DVec3 {
+        self.changes.last().map_or(self.target, |c| c.1)
+    }
+
+    /// The step of the last change of mind (0 without one).
+    pub fn last_change_step(&self) -> usize {
+        self.changes.last().map_or(0, |c| c.0)
+    }
+
+    /// The goal the operator wants at sample `k`.
+    pub fn target_at(&self, k: usize) -> DVec3 {
+        self.changes
+            .iter()
+            .rev()
+            .find(|c| k >= c.0)
+            .map_or(self.target, |c| c.1)
+    }
+}
+
+/// SplitMix64's finaliser: nearby (seed, index) pairs give unrelated streams.
+pub fn mix(a: u64, b: u64) -> u64 {
+    let mut z = a ^ b.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A stable number for a scene's name (so a scene's trials do not depend on which other
+/// scenes run).
+fn scene_id(name: &str) -> u64 {
+    STUDY_SCENES
+        .iter()
+        .position(|s| *s == name)
+        .map_or_else(
+            || name.bytes().fold(1469598103934665603u64, |h, b| mix(h, b as u64)),
+            |i| i as u64,
+        )
+}
+
+/// The `i`-th trial of `scene` for `seed`, identical for every condition.
+pub fn trial_setup(scene: &Scene, i: usize, seed: u64, change_probability: f64) -> TrialSetup {
+    let mut rng = ChaCha8Rng::seed_from_u64(mix(mix(seed, scene_id(&scene.name)), i as u64));
+    let j = scene.jitter;
+    let base = scene.starts[i % scene.starts.len()];
+    let mut jit = |s: f64| if s > 0.0 { rng.gen_range(-s..=s) } else { 0.0 };
+    let start = base + DVec3::new(jit(j), jit(j), jit(j * 0.5));
+    let n = scene.goals.len();
+    let (target, target_goal, changes) = match &scene.rule {
+        TargetRule::Fixed { goal, changes } => (
+            scene.goals[*goal],
+            Some(*goal),
+            changes
+                .iter()
+                .map(|&(k, g)| (k, scene.goals[g], g))
+                .collect(),
+        ),
+        TargetRule::Random => {
+            let g = rng.gen_range(0..n);
+            let change = (n > 1 && rng.gen_bool(change_probability)).then(|| {
+                let step = rng.gen_range(30..=60);
+                let other = (g + rng.gen_range(1..n)) % n;
+                (step, scene.goals[other], other)
+            });
+            (scene.goals[g], Some(g), change.into_iter().collect())
+        }
+        TargetRule::Unknown { clearance } => {
+            let mut p = DVec3::ZERO;
+            for _ in 0..1000 {
+                p = v(rng.gen_range(-0.35..0.35), rng.gen_range(-0.2..0.1), 0.1);
+                if scene.goals.iter().all(|g| g.distance(p) >= *clearance) {
+                    break;
+                }
+            }
+            (p, None, Vec::new())
+        }
+    };
+    TrialSetup {
+        start,
+        target,
+        target_goal,
+        changes,
+        operator_seed: rng.gen(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scenes_and_setups_are_reproducible() {
+        for name in STUDY_SCENES {
+            let s = scene(name).unwrap_or_else(|e| panic!("{e}"));
+            let a = trial_setup(&s, 3, 7, 0.5);
+            assert_eq!(a, trial_setup(&s, 3, 7, 0.5));
+            assert_ne!(a.operator_seed, trial_setup(&s, 3, 8, 0.5).operator_seed);
+            if name == "unknown-goal" {
+                assert!(a.target_goal.is_none());
+                assert!(s.goals.iter().all(|g| g.distance(a.target) >= 0.15));
+            }
+        }
+        assert!(scene("kitchen").is_err());
+    }
+
+    #[test]
+    fn scene_files_load_and_bad_ones_name_the_field() {
+        let text = "goals = [[0.2, 0.0, 0.1], [-0.2, 0.0, 0.1], [0.0, 0.2, 0.1]]\n\
+                    start = [0.0, -0.4, 0.02]\nstart_spread_m = 0.01\ngoal = 2\n\
+                    changes = [{ t_s = 0.8, goal = 0 }]\n";
+        let s = Scene::from_toml(text, "shelf", "shelf.toml", 50.0)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(s.goals.len(), 3);
+        let t = trial_setup(&s, 0, 1, 0.0);
+        assert_eq!(t.target_goal, Some(2));
+        assert_eq!(t.changes, vec![(40, s.goals[0], 0)]);
+        assert_eq!(t.target_at(39), s.goals[2]);
+        assert_eq!(t.target_at(40), s.goals[0]);
+        for (bad, field) in [
+            (text.replace("goal = 2", "goal = 3"), "goal: index 3"),
+            (text.replace("t_s = 0.8", "t_s = -1.0"), "changes[0].t_s"),
+            (text.replace("start_spread_m", "start_sprad_m"), "start_sprad_m"),
+            ("goals = [[0.0, 0.0, 0.0]]\nstart = [0.0, 0.0, 0.0]\ngoal = 0\n".into(), "goals: 1"),
+        ] {
+            let e = Scene::from_toml(&bad, "x", "x.toml", 50.0)
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default();
+            assert!(e.contains("x.toml") && e.contains(field), "{e}");
+        }
+    }
+}

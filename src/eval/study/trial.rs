@@ -1,0 +1,206 @@
+//! One trial in process: the loop the pipeline runs, at the operator's rate. The
+//! [`Operator`] looks at the robot (with its reaction delay) and emits the device command u;
+//! the predictor sees the observation (robot position, u); the planner p_T = f̂(ξ − G*) and
+//! the arbitration give u*; the robot integrates u*. The same pure functions as the
+//! pipeline's `infer` and `blend` steps are used (`build_predictor`, `plan`,
+//! [`Arbitration`]), so the numbers describe the shipped assistance.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+
+use super::meter::{MeterSettings, MeterStep, TrialMeter, TrialResult};
+use super::scene::{Scene, TrialSetup};
+use super::{Condition, DetectorScope, StudyOptions};
+use crate::assist::{clamp_speed, plan, Arbitration, AssistConfig};
+use crate::behavior::Gmr;
+use crate::eval::hindsight::{expected_action, hindsight_blend};
+use crate::eval::operator::{Operator, OperatorConfig};
+use crate::eval::unknown_goal::UnknownGoalDetector;
+use crate::intent::{build_predictor, GoalPredictor, Method, Observation, Posterior, Window};
+
+/// A condition's machinery, built once and reused trial after trial.
+pub struct Arbiter {
+    condition: Condition,
+    predictor: Option<Box<dyn GoalPredictor>>,
+    window: Window,
+    posterior: Posterior,
+    detector: Option<UnknownGoalDetector>,
+    arbitration: Arbitration,
+    /// The arbitration's settings (the paper's for the peers, the default's for `default`).
+    assist: AssistConfig,
+}
+
+impl Arbiter {
+    pub fn new(condition: Condition, model: &Arc<Gmr>, opts: &StudyOptions) -> Self {
+        let method = match condition {
+            Condition::None => None,
+            Condition::Memory => Some(Method::Memory),
+            Condition::Sdd => Some(Method::Sdd),
+            Condition::Spd => Some(Method::Spd),
+            Condition::Likelihood => Some(Method::Likelihood),
+            Condition::Hindsight => Some(opts.hindsight_predictor),
+            Condition::Default => Some(opts.default_method),
+        };
+        let gated = match opts.detector_scope {
+            DetectorScope::Off => false,
+            DetectorScope::Ours => condition.is_ours(),
+            DetectorScope::All => !matches!(condition, Condition::None | Condition::Default),
+        };
+        let assist = if condition == Condition::Default {
+            opts.default_assist
+        } else {
+            opts.assist
+        };
+        Self {
+            condition,
+            predictor: method.map(|m| build_predictor(m, &opts.predictor, model.clone())),
+            window: Window::new(opts.predictor.window),
+            posterior: Posterior::default(),
+            detector: gated.then(|| UnknownGoalDetector::new(opts.detector)),
+            arbitration: Arbitration::new(assist),
+            assist,
+        }
+    }
+}
+
+/// The settings of a trial's metrics for this operator.
+pub fn meter_settings(opts: &StudyOptions, op: &OperatorConfig) -> MeterSettings {
+    MeterSettings {
+        rate_hz: op.rate_hz,
+        radius: op.settle_radius(),
+        dwell_s: op.dwell_s,
+        max_time_s: opts.max_time_s,
+        push_against_s: opts.push_against_s,
+    }
+}
+
+/// The operator of `setup` with profile `profile`.
+pub fn trial_operator(profile: &OperatorConfig, setup: &TrialSetup) -> Operator {
+    let cfg = OperatorConfig {
+        seed: setup.operator_seed,
+        ..profile.clone()
+    };
+    let mut op = Operator::new(setup.start, setup.target, cfg);
+    for &(step, t, _) in &setup.changes {
+        op = op.change_mind_at(step, t);
+    }
+    op
+}
+
+/// Runs one trial of `scene` under the arbiter's condition, the assistance planning with
+/// `model`.
+pub fn run_trial(
+    model: &Gmr,
+    opts: &StudyOptions,
+    profile: &OperatorConfig,
+    scene: &Scene,
+    setup: &TrialSetup,
+    arb: &mut Arbiter,
+    keep_path: bool,
+) -> TrialResult {
+    let dt = 1.0 / profile.rate_hz;
+    let mut op = trial_operator(profile, setup);
+    let goals = &scene.goals;
+    if let Some(p) = arb.predictor.as_mut() {
+        p.set_goals(goals);
+        p.reset();
+    }
+    arb.window.clear();
+    arb.arbitration.reset();
+    if let Some(d) = arb.detector.as_mut() {
+        d.reset();
+    }
+    let max_steps = (opts.max_time_s * profile.rate_hz).ceil() as usize;
+    let mut meter = TrialMeter::new(
+        &meter_settings(opts, profile),
+        goals,
+        setup,
+        arb.predictor.is_some(),
+    );
+    let mut path = keep_path.then(|| Vec::with_capacity(max_steps.min(2000) + 1));
+    let mut x = setup.start;
+    if let Some(p) = path.as_mut() {
+        p.push(x);
+    }
+    let limit = arb.assist.speed_limit;
+    for k in 0..max_steps {
+        let out = op.step(x);
+        let u = if opts.first_command_unknown && k == 0 {
+            DVec3::ZERO
+        } else {
+            out.command
+        };
+        // u* and the direction the assistance pulls in.
+        let (u_star, alpha, pull, gate) = match arb.predictor.as_mut() {
+            None => (clamp_speed(u, limit), 0.0, DVec3::ZERO, 1.0),
+            Some(pred) => {
+                arb.window.push(Observation {
+                    seq: k as u64 + 1,
+                    time: k as f64 * dt,
+                    position: x,
+                    velocity: u,
+                });
+                pred.step(&arb.window, &mut arb.posterior);
+                let detector_gate = match arb.detector.as_mut() {
+                    Some(d) => d.update(model, goals, x, u, dt),
+                    None => 1.0,
+                };
+                if arb.condition == Condition::Hindsight {
+                    let a = expected_action(model, x, goals, &arb.posterior, &arb.assist);
+                    let b = hindsight_blend(
+                        &arb.assist,
+                        u,
+                        a,
+                        arb.assist.alpha_max * detector_gate,
+                    );
+                    (b.velocity, b.alpha, a, detector_gate)
+                } else {
+                    let p = match arb.posterior.best.filter(|&b| b < goals.len()) {
+                        Some(best) => plan(model, x, goals[best], &arb.assist),
+                        None => DVec3::ZERO,
+                    };
+                    let b = arb.arbitration.step_gated(
+                        u,
+                        p,
+                        arb.posterior.confidence,
+                        dt,
+                        detector_gate,
+                    );
+                    (
+                        b.velocity,
+                        b.alpha,
+                        arb.arbitration.shaped_plan(u, p),
+                        detector_gate.min(arb.arbitration.gate()),
+                    )
+                }
+            }
+        };
+        let next = x + u_star * dt;
+        if std::env::var_os("STUDY_TRACE").is_some() {
+            eprintln!("TRACE {:?} k {k} x {:.3} {:.3} u {:.3} {:.3} |u| {:.3} u* {:.3} {:.3} a {alpha:.2} p {:.3} {:.3} gate {gate:.2} d {:.4} dw {}", arb.condition, x.x, x.y, u.x, u.y, u.length(), u_star.x, u_star.y, pull.x, pull.y, x.distance(out.target), out.dwelling);
+        }
+        meter.step(&MeterStep {
+            k,
+            u,
+            u_star,
+            alpha,
+            pull,
+            gate,
+            from: x,
+            to: next,
+            target: out.target,
+        });
+        x = next;
+        if let Some(p) = path.as_mut() {
+            p.push(x);
+        }
+        if meter.succeeded() {
+            break;
+        }
+    }
+    TrialResult {
+        path,
+        ..meter.finish()
+    }
+}
