@@ -1,11 +1,11 @@
 //! The study's per-step code allocates nothing: the operator's step, the none-of-these-goals
-//! detector and the hindsight peer's action, counted with a global allocator on the thread
+//! detector, the hindsight peer's action and the agreement arbitration, counted with a global allocator on the thread
 //! that runs them.
 
 use std::sync::Arc;
 
 use glam::DVec3;
-use shared_intent::assist::AssistConfig;
+use shared_intent::assist::{Arbitration, AssistConfig};
 use shared_intent::behavior::Gmr;
 use shared_intent::eval::hindsight::{expected_action, hindsight_blend};
 use shared_intent::eval::operator::{Operator, OperatorConfig};
@@ -22,12 +22,12 @@ fn study_steps_do_not_allocate() {
     let own = Arc::new(Gmr::new(&user_params()).unwrap_or_else(|e| panic!("{e}")));
     let goals = [DVec3::new(0.2, 0.0, 0.1), DVec3::new(-0.2, 0.0, 0.1)];
     let mut op = Operator::new(
-        own.clone(),
         DVec3::new(0.1, -0.4, 0.02),
         goals[1],
-        OperatorConfig::default(),
+        OperatorConfig::builtin("degraded").unwrap_or_else(|e| panic!("{e}")),
     )
     .change_mind_at(30, goals[0]);
+    let mut arb = Arbitration::new(AssistConfig::default());
     let mut det = UnknownGoalDetector::new(UnknownGoalConfig::default());
     let cfg = AssistConfig::default();
     let mut post = Posterior {
@@ -44,8 +44,9 @@ fn study_steps_do_not_allocate() {
             let gate = det.update(&own, &goals, x, o.command, 0.02);
             let a = expected_action(&own, x, &goals, &post, &cfg);
             let b = hindsight_blend(&cfg, o.command, a, 0.6 * gate);
-            x += b.velocity * 0.02;
-            checksum += b.alpha;
+            let c = arb.step(o.command, a, 0.7, 0.02);
+            x += (b.velocity + c.velocity) * 0.01;
+            checksum += b.alpha + c.alpha;
         }
     });
     assert!(checksum.is_finite());

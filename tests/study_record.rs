@@ -1,13 +1,11 @@
 //! `record` with its default options records the demonstrations of the simulated operator:
 //! its hand poses, fed through the recording segmenter's pure API with `record`'s default
-//! settings, come out as one demonstration per approach, each ending at its goal.
-
-use std::sync::Arc;
+//! settings, come out as one demonstration per approach, each ending at its goal. The
+//! `expert` profile (continuous control): an intermittent operator's pause between a reach
+//! and its correction is a rest too, which `--rest-time` must then exceed.
 
 use glam::DVec3;
-use shared_intent::behavior::Gmr;
 use shared_intent::eval::operator::{Operator, OperatorConfig};
-use shared_intent::eval::scenario::user_params;
 use shared_intent::workflow::segment::{SegmentEvent, SegmentOptions, Segmenter};
 
 /// `record`'s defaults (src/cli/record.rs): rest within 0.01 m for 0.2 s, stop below
@@ -17,7 +15,6 @@ const GOAL_RADIUS: f64 = 0.05;
 
 #[test]
 fn default_segmentation_cuts_one_demonstration_per_approach() {
-    let own = Arc::new(Gmr::new(&user_params()).unwrap_or_else(|e| panic!("{e}")));
     let goals = [
         DVec3::new(0.2, 0.0, 0.1),
         DVec3::new(-0.2, 0.0, 0.1),
@@ -42,10 +39,10 @@ fn default_segmentation_cuts_one_demonstration_per_approach() {
     for (i, goal) in goals.iter().enumerate() {
         let cfg = OperatorConfig {
             seed: 11 + i as u64,
-            ..OperatorConfig::default()
+            ..OperatorConfig::builtin("expert").unwrap_or_else(|e| panic!("{e}"))
         };
         // Unassisted, position control: the robot goes where the hand goes.
-        let mut op = Operator::new(own.clone(), hand, *goal, cfg);
+        let mut op = Operator::new(hand, *goal, cfg);
         let mut robot = hand;
         for _ in 0..2000 {
             let o = op.step(robot);

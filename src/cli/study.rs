@@ -70,7 +70,12 @@ pub struct StudyArgs {
     pub operators: Vec<String>,
     /// Scenes, comma-separated: built-in names (two-bins, collinear, unintended-right,
     /// table-4, unknown-goal) or TOML scene files [default: the five built-in ones].
-    #[arg(long = "scene", alias = "scenes", value_delimiter = ',', value_name = "NAME|FILE")]
+    #[arg(
+        long = "scene",
+        alias = "scenes",
+        value_delimiter = ',',
+        value_name = "NAME|FILE"
+    )]
     pub scenes: Vec<String>,
     /// Override every profile's device mapping.
     #[arg(long, value_enum)]
@@ -287,10 +292,8 @@ fn run_through_pipeline(
         tolerance: Tolerance::default(),
     };
     let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
-    let total = popts.study.profiles.len()
-        * popts.study.scenes.len()
-        * popts.study.conditions.len()
-        * n;
+    let total =
+        popts.study.profiles.len() * popts.study.scenes.len() * popts.study.conditions.len() * n;
     let bar = ProgressBar::new(total as u64);
     bar.set_style(
         ProgressStyle::with_template(

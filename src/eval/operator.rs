@@ -318,7 +318,11 @@ impl OperatorConfig {
                 self.correction_time_s,
                 self.correction_time_s > 0.0,
             ),
-            ("dwell_s", self.dwell_s, (0.0..=60.0).contains(&self.dwell_s)),
+            (
+                "dwell_s",
+                self.dwell_s,
+                (0.0..=60.0).contains(&self.dwell_s),
+            ),
             (
                 "velocity_gain",
                 self.velocity_gain,
@@ -696,8 +700,8 @@ impl Operator {
         let believed = observed + in_flight;
 
         let radius = self.cfg.settle_radius();
-        let settled = observed.distance(self.target) <= radius
-            && believed.distance(self.target) <= radius;
+        let settled =
+            observed.distance(self.target) <= radius && believed.distance(self.target) <= radius;
         if settled && self.dwell_since.is_none() {
             self.dwell_since = Some(k);
         }
@@ -894,7 +898,10 @@ mod tests {
             .err()
             .unwrap_or_else(|| panic!("accepted"));
         assert_eq!(e.field, "motor_noise");
-        assert!(e.to_string().starts_with("my.toml: operator.motor_noise"), "{e}");
+        assert!(
+            e.to_string().starts_with("my.toml: operator.motor_noise"),
+            "{e}"
+        );
         let e = OperatorConfig::from_toml("motor_nois = 0.1\n", "my.toml")
             .err()
             .unwrap_or_else(|| panic!("accepted"));
@@ -920,13 +927,18 @@ mod tests {
             let (pa, oa) = run(&mut a, start, |_| DVec3::ZERO, 2000);
             let last = oa.last().copied().unwrap_or_else(|| panic!("no output"));
             assert!(last.done, "{name} never let go");
-            assert!(pa.last().is_some_and(|p| p.distance(goal) <= cfg.settle_radius()));
+            assert!(pa
+                .last()
+                .is_some_and(|p| p.distance(goal) <= cfg.settle_radius()));
             // Without noise the primary reach arrives: it dwells from about τ + MT.
             let first_dwell = oa.iter().position(|o| o.dwelling).unwrap_or(usize::MAX);
             let mt = cfg.movement_time(start.distance(goal));
             let expected = cfg.reaction_delay_s + mt;
             let got = first_dwell as f64 / cfg.rate_hz;
-            assert!(got < expected + 0.1 + cfg.replan_interval_s, "{name}: {got} vs {expected}");
+            assert!(
+                got < expected + 0.1 + cfg.replan_interval_s,
+                "{name}: {got} vs {expected}"
+            );
             assert!(got > expected - 0.4 * mt, "{name}: {got} vs {expected}");
             // The via point: the path bulges to the left of the straight line.
             let dir = (goal - start).normalize();
@@ -985,7 +997,10 @@ mod tests {
             .filter(|w| w[0].command == w[1].command && w[0].command != DVec3::ZERO)
             .count();
         let moving = outs.iter().filter(|o| o.command != DVec3::ZERO).count();
-        assert!(repeats as f64 > 0.6 * moving as f64, "{repeats} of {moving}");
+        assert!(
+            repeats as f64 > 0.6 * moving as f64,
+            "{repeats} of {moving}"
+        );
         // Corrupted commands point away from the goal now and then.
         let backwards = outs.iter().filter(|o| o.command.y < -0.01).count();
         assert!(backwards > 5, "{backwards}");
@@ -1011,8 +1026,13 @@ mod tests {
         };
         let mut op = Operator::new(start, goal, cfg.clone());
         let (path, outs) = run(&mut op, start, pull, 2000);
-        assert!(outs.last().is_some_and(|o| o.done), "never reached the goal");
-        assert!(path.last().is_some_and(|p| p.distance(goal) <= cfg.settle_radius()));
+        assert!(
+            outs.last().is_some_and(|o| o.done),
+            "never reached the goal"
+        );
+        assert!(path
+            .last()
+            .is_some_and(|p| p.distance(goal) <= cfg.settle_radius()));
         let later = &outs[30..outs.len().min(80)];
         let mean_x: f64 = later.iter().map(|o| o.command.x).sum::<f64>() / later.len() as f64;
         assert!(mean_x < -0.03, "{mean_x}");

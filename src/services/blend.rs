@@ -57,8 +57,8 @@ impl BlendStage {
         }
     }
 
-    fn emit(&self, pending: &PendingPose, intent: Option<&Intent>, ctx: &mut Ctx) {
-        let cmd: Command = self.step.command(pending, intent, ctx.now_ns);
+    fn emit(&mut self, pending: &PendingPose, intent: Option<Intent>, ctx: &mut Ctx) {
+        let cmd: Command = self.step.command(pending, intent.as_ref(), ctx.now_ns);
         ctx.send(OUT_COMMANDS, Msg::Command(cmd));
         ctx.report.sent += 1;
         if cmd.flags & command_flags::INTENT_STALE != 0 {
@@ -119,7 +119,7 @@ impl BlendStage {
         // A newer pose supersedes the pending one: it is answered now, with its intent if
         // that is in, else passed through.
         if let Some(p) = self.pending.take() {
-            self.emit(&p, self.latest.as_ref(), ctx);
+            self.emit(&p, self.latest, ctx);
         }
         let p = self.step.on_pose(pose);
         if p.hold {
@@ -181,7 +181,7 @@ impl Stage for BlendStage {
         if let Some(p) = self.pending {
             let answered = self.latest.is_some_and(|i| i.seq == p.seq);
             if answered || !self.infer_alive || ctx.now_ns > self.step.deadline_ns(&p) {
-                self.emit(&p, self.latest.as_ref(), ctx);
+                self.emit(&p, self.latest, ctx);
                 self.pending = None;
             }
         }
@@ -205,7 +205,7 @@ impl Stage for BlendStage {
 
     fn on_stop(&mut self, ctx: &mut Ctx) -> Result<(), StageError> {
         if let Some(p) = self.pending.take() {
-            self.emit(&p, self.latest.as_ref(), ctx);
+            self.emit(&p, self.latest, ctx);
         }
         Ok(())
     }

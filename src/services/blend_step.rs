@@ -1,10 +1,12 @@
 //! The per-pose computation of the `blend` service: the user's command u_T from the poses,
-//! the intent answering the same pose, u* = (1 − α) u_T + α p_T. IPC-free and allocation-free.
+//! the intent answering the same pose, u* = (1 − α) u_T + α p_T with α and p_T shaped by the
+//! configured arbitration ([`Arbitration`]: the same code the closed-loop study measures).
+//! IPC-free and allocation-free.
 
 use glam::DVec3;
 use ipc_types::{command_flags, hand_pose_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
-use crate::assist::{blend, clamp_speed, AssistConfig};
+use crate::assist::{clamp_speed, Arbitration, AssistConfig};
 
 /// The time step (s) between two poses `seq_gap` apart whose stamps differ by `stamp_gap_ns`:
 /// the stamp difference, but at least a quarter of the nominal interval, so a burst of
@@ -30,6 +32,9 @@ pub struct PendingPose {
 #[derive(Debug, Clone)]
 pub struct BlendStep {
     assist: AssistConfig,
+    /// The arbitration's state over the approach (reset with a new goal set or a lost
+    /// tracking).
+    arbitration: Arbitration,
     max_intent_age_ns: u64,
     period_ns: u64,
     goal_ids: [u32; MAX_GOALS],
@@ -45,6 +50,7 @@ impl BlendStep {
     pub fn new(assist: AssistConfig, max_intent_age_ns: u64, period_ns: u64) -> Self {
         Self {
             assist,
+            arbitration: Arbitration::new(assist),
             max_intent_age_ns,
             period_ns,
             goal_ids: [NONE; MAX_GOALS],
@@ -58,6 +64,9 @@ impl BlendStep {
     pub fn set_goals(&mut self, set: &GoalSet) {
         self.goal_count = set.valid_positions().len();
         self.goal_ids[..self.goal_count].copy_from_slice(&set.ids[..self.goal_count]);
+        if self.goal_version != Some(set.version) {
+            self.arbitration.reset();
+        }
         self.goal_version = Some(set.version);
     }
 
@@ -91,6 +100,7 @@ impl BlendStep {
     pub fn on_pose(&mut self, pose: &HandPose) -> PendingPose {
         if pose.flags & hand_pose_flags::TRACKING_LOST != 0 {
             self.last = None;
+            self.arbitration.reset();
             return PendingPose {
                 seq: pose.seq,
                 stamp_ns: pose.stamp_ns,
@@ -126,7 +136,7 @@ impl BlendStep {
     /// the sender.
     #[inline]
     pub fn command(
-        &self,
+        &mut self,
         pending: &PendingPose,
         intent: Option<&Intent>,
         now_ns: u64,
@@ -157,7 +167,14 @@ impl BlendStep {
                 (DVec3::ZERO, 0.0, NONE)
             }
         };
-        let b = blend(&self.assist, pending.user_velocity, planned, confidence);
+        let b = if usable.is_some() {
+            let dt = self.period_ns as f64 * 1e-9;
+            self.arbitration
+                .step(pending.user_velocity, planned, confidence, dt)
+        } else {
+            // No intent: the user passes (the arbitration's evidence waits for one).
+            crate::assist::blend(&self.assist, pending.user_velocity, planned, 0.0)
+        };
         cmd.velocity = b.velocity.to_array();
         cmd.user_velocity = pending.user_velocity.to_array();
         cmd.planned_velocity = planned.to_array();
@@ -193,8 +210,9 @@ mod tests {
         }
     }
 
+    /// The paper's arbitration: α from the confidence alone, so one step shows the blend.
     fn setup() -> BlendStep {
-        let mut b = BlendStep::new(AssistConfig::default(), 5_000_000, 10_000_000);
+        let mut b = BlendStep::new(AssistConfig::paper(), 5_000_000, 10_000_000);
         let set = GoalSet {
             ids: [7; MAX_GOALS],
             ..GoalSet::from_positions(3, &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]).unwrap()
@@ -228,6 +246,36 @@ mod tests {
         assert_eq!(c.goal_id, 7);
         assert!((c.alpha - 0.6).abs() < 1e-12);
         assert!((c.velocity[0] - 0.04).abs() < 1e-9 && (c.velocity[1] - 0.12).abs() < 1e-9);
+    }
+
+    /// The default (agreement) arbitration runs in the blend step: a plan along the user's
+    /// motion gets α_max, one the user keeps steering across is handed back.
+    #[test]
+    fn the_default_arbitration_hands_back_a_plan_the_user_does_not_follow() {
+        let mut b = BlendStep::new(AssistConfig::default(), 5_000_000, 10_000_000);
+        let set = GoalSet::from_positions(3, &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+            .unwrap_or_else(|| panic!("two goals"));
+        b.set_goals(&set);
+        let along = |seq| Intent {
+            planned_velocity: [0.2, 0.0, 0.0],
+            ..intent(seq, pose(seq, 0.0).stamp_ns, set.version)
+        };
+        let mut alphas = Vec::new();
+        for seq in 1..400u64 {
+            let p = b.on_pose(&pose(seq, 0.002 * seq as f64));
+            let i = if seq < 100 {
+                along(seq)
+            } else {
+                intent(seq, p.stamp_ns, set.version)
+            };
+            alphas.push(b.command(&p, Some(&i), p.stamp_ns + 1000).alpha);
+        }
+        let full = AssistConfig::default().alpha_max;
+        assert!((alphas[98] - full).abs() < 1e-12, "{}", alphas[98]);
+        assert_eq!(
+            alphas[398], 0.0,
+            "a plan at 90° to the motion is handed back"
+        );
     }
 
     #[test]

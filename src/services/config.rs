@@ -137,7 +137,8 @@ impl Default for PublishConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InferConfig {
-    /// Predictor by name (sdd, spd, amnesic, memory).
+    /// Predictor by name (likelihood, sdd, spd, fusion, amnesic, memory); the default is
+    /// [`crate::intent::DEFAULT_METHOD`], the one the closed-loop study chose.
     pub method: String,
     /// Model file; the embedded default model when absent.
     pub model: Option<PathBuf>,
@@ -150,7 +151,7 @@ pub struct InferConfig {
 impl Default for InferConfig {
     fn default() -> Self {
         Self {
-            method: "sdd".into(),
+            method: crate::intent::DEFAULT_METHOD.as_str().into(),
             model: None,
             plan_from: PlanFrom::Hand,
             predictor: PredictorConfig::default(),

@@ -272,8 +272,11 @@ pub fn trial_config(opts: &PipelineStudyOptions, t: &TrialSpec) -> anyhow::Resul
     cfg.prefix = format!(
         "{}_{}_{}_{}_{}",
         opts.base.prefix,
-        t.profile.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_"),
-        t.scene_label.replace(|c: char| !c.is_ascii_alphanumeric(), "_"),
+        t.profile
+            .name
+            .replace(|c: char| !c.is_ascii_alphanumeric(), "_"),
+        t.scene_label
+            .replace(|c: char| !c.is_ascii_alphanumeric(), "_"),
         t.condition.as_str(),
         t.trial
     );
@@ -365,7 +368,9 @@ pub fn run(
     for (p, profile) in study.profiles.iter().enumerate() {
         for (s, sc) in study.scenes.iter().enumerate() {
             let learned = &models[p * ns + s];
-            let model_path = opts.dir.join(format!("model-{}-{}.json", profile.name, sc.name));
+            let model_path = opts
+                .dir
+                .join(format!("model-{}-{}.json", profile.name, sc.name));
             learned
                 .file
                 .save(&model_path)
@@ -409,8 +414,7 @@ pub fn run(
                         )
                     })?;
                     let rows = read_log(&log)?;
-                    let piped =
-                        measure_log(&rows, &study, profile, &sc.goals, setup, condition);
+                    let piped = measure_log(&rows, &study, profile, &sc.goals, setup, condition);
                     let (a, t, b) = (
                         Figures::from(in_process),
                         Figures::from(twin),
@@ -554,10 +558,7 @@ mod tests {
             ..a
         };
         assert!(!agrees(&a, &wrong, t, r));
-        let longer = Figures {
-            path_m: 0.6,
-            ..a
-        };
+        let longer = Figures { path_m: 0.6, ..a };
         assert!(!agrees(&a, &longer, t, r));
         assert!(agrees(&a, &longer, t, 0.2));
     }
@@ -598,9 +599,20 @@ mod tests {
                 }
             })
             .collect();
-        let r = measure_log(&rows, &opts, &profile, &[setup.target, DVec3::Y], &setup, Condition::None);
+        let r = measure_log(
+            &rows,
+            &opts,
+            &profile,
+            &[setup.target, DVec3::Y],
+            &setup,
+            Condition::None,
+        );
         assert!(r.success);
-        assert!((r.time_to_goal_s - 0.96).abs() < 1e-9, "{}", r.time_to_goal_s);
+        assert!(
+            (r.time_to_goal_s - 0.96).abs() < 1e-9,
+            "{}",
+            r.time_to_goal_s
+        );
         assert!((r.path_m - 0.096).abs() < 1e-9, "{}", r.path_m);
         assert!((r.effort_m - 0.096).abs() < 1e-9, "{}", r.effort_m);
         assert!((r.placement_error_m - 0.005).abs() < 1e-9);

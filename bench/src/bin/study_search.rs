@@ -46,6 +46,9 @@ struct Row {
     angle_on_deg: f64,
     angle_off_deg: f64,
     fast_lateral: f64,
+    approach_speed: f64,
+    slow_speed: f64,
+    fast_speed: f64,
     time_ratio: f64,
     effort_ratio: f64,
     success_gain_min: f64,
@@ -66,21 +69,26 @@ fn candidates() -> Vec<(Method, AssistConfig)> {
                     ..AssistConfig::default()
                 },
             ));
-            for length in [0.03, 0.1] {
-                for (on, off) in [(25.0, 45.0), (35.0, 60.0)] {
-                    for fast_lateral in [0.0, 0.5, 1.0] {
-                        out.push((
-                            method,
-                            AssistConfig {
-                                arbitration: ArbitrationKind::Agreement,
-                                alpha_max,
-                                agreement_length_m: length,
-                                angle_on: f64::to_radians(on),
-                                angle_off: f64::to_radians(off),
-                                fast_lateral,
-                                ..AssistConfig::default()
-                            },
-                        ));
+            for length in [0.1, 0.2] {
+                for (on, off) in [(35.0, 60.0), (45.0, 75.0)] {
+                    for approach_speed in [0.0, 0.03, 0.06] {
+                        for (slow_speed, fast_speed) in [(0.05, 0.15), (0.1, 0.25)] {
+                            out.push((
+                                method,
+                                AssistConfig {
+                                    arbitration: ArbitrationKind::Agreement,
+                                    alpha_max,
+                                    agreement_length_m: length,
+                                    angle_on: f64::to_radians(on),
+                                    angle_off: f64::to_radians(off),
+                                    fast_lateral: 0.0,
+                                    approach_speed,
+                                    slow_speed,
+                                    fast_speed,
+                                    ..AssistConfig::default()
+                                },
+                            ));
+                        }
                     }
                 }
             }
@@ -120,8 +128,10 @@ fn main() -> anyhow::Result<()> {
         let mut gain = f64::INFINITY;
         let mut wrong: f64 = 0.0;
         for s in scenes {
-            let (Some(d), Some(n)) = (s.condition(Condition::Default), s.condition(Condition::None))
-            else {
+            let (Some(d), Some(n)) = (
+                s.condition(Condition::Default),
+                s.condition(Condition::None),
+            ) else {
                 anyhow::bail!("scene {} lacks a condition", s.name);
             };
             t += d.time_ratio.mean / scenes.len() as f64;
@@ -138,6 +148,9 @@ fn main() -> anyhow::Result<()> {
             angle_on_deg: assist.angle_on.to_degrees(),
             angle_off_deg: assist.angle_off.to_degrees(),
             fast_lateral: assist.fast_lateral,
+            approach_speed: assist.approach_speed,
+            slow_speed: assist.slow_speed,
+            fast_speed: assist.fast_speed,
             time_ratio: t,
             effort_ratio: e,
             success_gain_min: gain,
@@ -154,27 +167,35 @@ fn main() -> anyhow::Result<()> {
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&serde_json::json!({ "candidates": rows, "chosen": best }))?
+            serde_json::to_string_pretty(
+                &serde_json::json!({ "candidates": rows, "chosen": best })
+            )?
         );
     } else {
         println!(
-            "| predictor | arbitration | α_max | agreement m | angles ° | fast share | time / none | effort / none | min success gain | max wrong-goal | score |"
+            "| predictor | arbitration | α_max | agreement m | angles ° | approach m/s | slow–fast m/s | time / none | effort / none | min success gain | max wrong-goal | score |"
         );
-        println!("|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|");
+        println!("|---|---|---:|---:|---|---:|---|---:|---:|---:|---:|---:|");
         let mut sorted = rows.clone();
         sorted.sort_by(|a, b| a.score.total_cmp(&b.score));
         for r in &sorted {
-            let (time, angles, fast) = if r.arbitration == "paper" {
-                ("-".to_string(), "-".to_string(), "-".to_string())
+            let (time, angles, fast, speeds) = if r.arbitration == "paper" {
+                (
+                    "-".to_string(),
+                    "-".to_string(),
+                    "-".to_string(),
+                    "-".to_string(),
+                )
             } else {
                 (
                     format!("{}", r.agreement_length_m),
                     format!("{:.0}–{:.0}", r.angle_on_deg, r.angle_off_deg),
-                    format!("{}", r.fast_lateral),
+                    format!("{}", r.approach_speed),
+                    format!("{}–{}", r.slow_speed, r.fast_speed),
                 )
             };
             println!(
-                "| {} | {} | {} | {time} | {angles} | {fast} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.3}{} |",
+                "| {} | {} | {} | {time} | {angles} | {fast} | {speeds} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.3}{} |",
                 r.method,
                 r.arbitration,
                 r.alpha_max,
@@ -196,10 +217,13 @@ fn main() -> anyhow::Result<()> {
                 && (b.arbitration == "paper"
                     || (b.agreement_length_m == d.agreement_length_m
                         && b.fast_lateral == d.fast_lateral
+                        && b.approach_speed == d.approach_speed
+                        && b.slow_speed == d.slow_speed
+                        && b.fast_speed == d.fast_speed
                         && (b.angle_on_deg - d.angle_on.to_degrees()).abs() < 1e-9
                         && (b.angle_off_deg - d.angle_off.to_degrees()).abs() < 1e-9));
             eprintln!(
-                "chosen: {} + {} (α_max {}, agreement {} s, {:.0}–{:.0}°): score {:.3}; {}",
+                "chosen: {} + {} (α_max {}, agreement over {} m, {:.0}–{:.0}°): score {:.3}; {}",
                 b.method,
                 b.arbitration,
                 b.alpha_max,

@@ -17,16 +17,17 @@
 //!   more than `angle_on` away from the averaged plan, α falls linearly to 0 at
 //!   `angle_off`. An operator heading for a goal outside the set, or fighting a wrong
 //!   prediction, gets control back;
-//! - **a planner at the operator's pace**: p_T keeps its direction and takes the larger of
-//!   its own speed and the operator's, so blending never brakes a fast operator;
-//! - **help along the operator's own line while it moves fast, towards the goal where it is
-//!   slow**: while the operator's (smoothed) speed is at least `fast_speed`, the plan keeps
-//!   only `fast_lateral` of its part across the operator's direction, and its part along it
-//!   is at least the operator's speed (so the help is a push along the person's own path,
-//!   never a brake and never a sideways pull it would fight); at `slow_speed` and below the
-//!   whole plan acts, linearly between. The last centimetres, the pause before a corrective
-//!   submovement and the submovement's slow start are where a person loses time, and there
-//!   the plan goes straight to the goal.
+//! - **never a brake**: p_T is paced at the largest of its own speed, the operator's and
+//!   `approach_speed`, and its part along the operator's direction is at least the
+//!   operator's speed, so the blend never opposes or slows the motion the person makes;
+//! - **along the operator's own line while it moves fast, towards the goal where it is
+//!   slow**: from `fast_speed` on the plan keeps only `fast_lateral` of its part across the
+//!   operator's direction (help is a push along the person's own path, not a sideways pull
+//!   it would fight); at `slow_speed` and below the whole of it acts, linearly between. The
+//!   last centimetres, the pause before a corrective submovement and the submovement's slow
+//!   start are where a person loses time: there the plan closes in, at a steady pace where
+//!   a stable model's speed (and a person's) fades exponentially; at the goal itself
+//!   (p_T = 0) it is still.
 //!
 //! Only u, p_T and c(G*) are needed, so the blend service computes it without the model.
 //! Pure and allocation-free; one [`Arbitration`] per approach (reset it when the goal set
@@ -64,6 +65,10 @@ pub struct Arbitration {
     /// The averages of u and p_T (zero before any evidence: assistance allowed).
     user_mean: DVec3,
     plan_mean: DVec3,
+    /// How much of the averaging distance the evidence covers, in [0, 1]: before the
+    /// operator has travelled `agreement_length_m`, the verdict is weighed by it (no verdict
+    /// from the first few millimetres).
+    evidence: f64,
     gate: f64,
     /// The operator's speed, smoothed over [`SPEED_TIME_S`].
     speed: f64,
@@ -79,6 +84,7 @@ impl Arbitration {
             cfg,
             user_mean: DVec3::ZERO,
             plan_mean: DVec3::ZERO,
+            evidence: 0.0,
             gate: 1.0,
             speed: 0.0,
         }
@@ -92,6 +98,7 @@ impl Arbitration {
     pub fn reset(&mut self) {
         self.user_mean = DVec3::ZERO;
         self.plan_mean = DVec3::ZERO;
+        self.evidence = 0.0;
         self.gate = 1.0;
         self.speed = 0.0;
     }
@@ -102,17 +109,11 @@ impl Arbitration {
     }
 
     /// How much of the plan's part across the operator's direction acts at the current
-    /// (smoothed) speed: 1 when slow, `fast_lateral` when fast.
+    /// (smoothed) speed: 1 at `slow_speed` and below, `fast_lateral` from `fast_speed` on.
     fn lateral_share(&self) -> f64 {
         let (slow, fast) = (self.cfg.slow_speed, self.cfg.fast_speed);
-        let low = self.cfg.fast_lateral;
-        if self.speed <= slow {
-            1.0
-        } else if self.speed >= fast {
-            low
-        } else {
-            1.0 - (1.0 - low) * (self.speed - slow) / (fast - slow)
-        }
+        let t = ((self.speed - slow) / (fast - slow)).clamp(0.0, 1.0);
+        1.0 - (1.0 - self.cfg.fast_lateral) * t
     }
 
     /// The planner's velocity as this arbitration uses it: p_T itself (paper), or (agreement)
@@ -127,14 +128,16 @@ impl Arbitration {
         let limit = self.cfg.speed_limit;
         let user = clamp_speed(user, limit);
         let (own, user_speed) = (planned.length(), user.length());
-        let paced = if own > 0.0 && user_speed > own {
-            clamp_speed(planned * (user_speed / own), limit)
-        } else {
-            planned
-        };
-        if user_speed < self.cfg.min_speed {
-            return paced;
+        if own <= 0.0 {
+            return planned;
         }
+        // At the largest of the plan's speed, the operator's and the approach speed.
+        let paced = planned * (own.max(user_speed).max(self.cfg.approach_speed) / own);
+        if user_speed < self.cfg.min_speed {
+            return clamp_speed(paced, limit);
+        }
+        // Along the operator's line at least its speed (never a brake); across it, the
+        // whole plan when the operator is slow, `fast_lateral` of it when fast.
         let dir = user / user_speed;
         let along = paced.dot(dir).max(user_speed);
         let across = paced - dir * paced.dot(dir);
@@ -191,6 +194,7 @@ impl Arbitration {
         let w = (user.length() * dt / self.cfg.agreement_length_m).min(1.0);
         self.user_mean += (user - self.user_mean) * w;
         self.plan_mean += (planned - self.plan_mean) * w;
+        self.evidence = (self.evidence + w).min(1.0);
         let (us, ps) = (self.user_mean.length(), self.plan_mean.length());
         if !(us > 0.0 && ps > 0.0) {
             return;
@@ -202,13 +206,8 @@ impl Arbitration {
             .length()
             .atan2(self.user_mean.dot(self.plan_mean));
         let (on, off) = (self.cfg.angle_on, self.cfg.angle_off);
-        self.gate = if angle <= on {
-            1.0
-        } else if angle >= off {
-            0.0
-        } else {
-            (off - angle) / (off - on)
-        };
+        let verdict = ((off - angle) / (off - on)).clamp(0.0, 1.0);
+        self.gate = 1.0 - self.evidence * (1.0 - verdict);
     }
 }
 
@@ -246,14 +245,17 @@ mod tests {
         // Agreeing: full α(1) = α_max.
         let b = a.step(DVec3::Y * 0.2, p, 1.0, 0.02);
         assert!((b.alpha - agreement().alpha_max).abs() < 1e-12);
-        // Steering 90° away for a while: the gate closes.
-        for _ in 0..50 {
+        // One sample 90° away is no verdict yet ...
+        a.step(DVec3::X * 0.2, p, 1.0, 0.02);
+        assert!(a.gate() > 0.9, "{}", a.gate());
+        // ... steering 90° away for a while is: the gate closes.
+        for _ in 0..100 {
             a.step(DVec3::X * 0.2, p, 1.0, 0.02);
         }
         assert_eq!(a.gate(), 0.0);
         assert_eq!(a.step(DVec3::X * 0.2, p, 1.0, 0.02).alpha, 0.0);
         // Agreeing again: it opens.
-        for _ in 0..50 {
+        for _ in 0..100 {
             a.step(DVec3::Y * 0.2, p, 1.0, 0.02);
         }
         assert_eq!(a.gate(), 1.0);
@@ -268,15 +270,26 @@ mod tests {
     fn the_plan_follows_the_operators_pace_and_never_brakes_it() {
         let mut a = Arbitration::new(agreement());
         let p = DVec3::new(0.0, 0.1, 0.0);
-        // At rest (smoothed speed 0) the whole plan acts, at the operator's pace.
+        // At rest (smoothed speed 0): the whole plan, at least at the approach speed.
         let fast = a.shaped_plan(DVec3::new(0.0, 0.3, 0.0), p);
         assert!((fast - DVec3::new(0.0, 0.3, 0.0)).length() < 1e-12);
         assert_eq!(a.shaped_plan(DVec3::ZERO, p), p);
+        let slow_plan = a.shaped_plan(DVec3::ZERO, p * 0.1);
+        assert!(
+            (slow_plan - DVec3::new(0.0, 0.06, 0.0)).length() < 1e-12,
+            "{slow_plan}"
+        );
+        assert_eq!(a.shaped_plan(DVec3::ZERO, DVec3::ZERO), DVec3::ZERO);
         // Within the speed limit, even for a command beyond it.
         assert!(a.shaped_plan(DVec3::X * 10.0, p).length() <= agreement().speed_limit);
         // A fast operator: the plan acts along its line only, at least at its speed.
         for _ in 0..50 {
-            a.step(DVec3::new(0.1, 0.3, 0.0), DVec3::new(0.0, 0.4, 0.0), 1.0, 0.02);
+            a.step(
+                DVec3::new(0.1, 0.3, 0.0),
+                DVec3::new(0.0, 0.4, 0.0),
+                1.0,
+                0.02,
+            );
         }
         let u = DVec3::new(0.1, 0.3, 0.0);
         let shaped = a.shaped_plan(u, DVec3::new(0.0, 0.4, 0.0));

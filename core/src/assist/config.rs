@@ -19,7 +19,8 @@ pub struct AssistConfig {
     pub sigma_min: f64,
     /// Confidence from which α stays at `alpha_max`.
     pub sigma_max: f64,
-    /// The most autonomy ever blended in, in [0, 1].
+    /// The most autonomy ever blended in, in [0, 1]. Below 1 the operator can always
+    /// override: at 1 a confident plan ignores the command altogether.
     pub alpha_max: f64,
     /// Upper bound on |p_T| and |u*|, model units per second (m/s in the pipeline).
     pub speed_limit: f64,
@@ -42,6 +43,9 @@ pub struct AssistConfig {
     pub fast_speed: f64,
     /// Agreement: the share of the plan's sideways part a fast operator gets, in [0, 1].
     pub fast_lateral: f64,
+    /// Agreement: the slowest the plan closes in while the operator is slow (model units/s;
+    /// 0: the model's own speed).
+    pub approach_speed: f64,
 }
 
 impl Default for AssistConfig {
@@ -49,16 +53,31 @@ impl Default for AssistConfig {
         Self {
             sigma_min: 0.2,
             sigma_max: 0.6,
-            alpha_max: 0.6,
+            alpha_max: 0.8,
             speed_limit: 0.5,
             arbitration: ArbitrationKind::Agreement,
-            agreement_length_m: 0.05,
+            agreement_length_m: 0.2,
             min_speed: 0.02,
-            angle_on: 25f64.to_radians(),
-            angle_off: 45f64.to_radians(),
+            angle_on: 45f64.to_radians(),
+            angle_off: 75f64.to_radians(),
             slow_speed: 0.05,
             fast_speed: 0.15,
             fast_lateral: 0.0,
+            approach_speed: 0.06,
+        }
+    }
+}
+
+impl AssistConfig {
+    /// The paper's arbitration as this project ran it before the closed-loop study chose
+    /// the agreement arbitration: α from the confidence alone (0 below 0.2, 0.6 from 0.6 on),
+    /// p_T at the model's speed. The study's peer conditions use it; `assist.arbitration =
+    /// "paper"` with `alpha_max = 0.6` selects it in the pipeline.
+    pub fn paper() -> Self {
+        Self {
+            arbitration: ArbitrationKind::Paper,
+            alpha_max: 0.6,
+            ..Self::default()
         }
     }
 }
@@ -117,7 +136,10 @@ impl AssistConfig {
         {
             return err(
                 "agreement_length_m",
-                format!("must be in (0, 60] model units, got {}", self.agreement_length_m),
+                format!(
+                    "must be in (0, 60] model units, got {}",
+                    self.agreement_length_m
+                ),
             );
         }
         if !(self.min_speed.is_finite() && self.min_speed >= 0.0) {
@@ -133,8 +155,7 @@ impl AssistConfig {
                 format!("must be in [0, π) rad, got {}", self.angle_on),
             );
         }
-        if !(self.angle_off.is_finite() && self.angle_off > self.angle_on && self.angle_off <= pi)
-        {
+        if !(self.angle_off.is_finite() && self.angle_off > self.angle_on && self.angle_off <= pi) {
             return err(
                 "angle_off",
                 format!(
@@ -155,6 +176,18 @@ impl AssistConfig {
                 format!(
                     "must be above slow_speed ({}), got {}",
                     self.slow_speed, self.fast_speed
+                ),
+            );
+        }
+        if !(self.approach_speed.is_finite()
+            && self.approach_speed >= 0.0
+            && self.approach_speed <= self.speed_limit)
+        {
+            return err(
+                "approach_speed",
+                format!(
+                    "must be in [0, speed_limit = {}], got {}",
+                    self.speed_limit, self.approach_speed
                 ),
             );
         }

@@ -57,17 +57,14 @@ pub fn record_demonstrations(
         .filter_map(|i| {
             let setup = demo_setup(scene, i, opts.seed);
             let mut op = trial_operator(profile, &setup);
-            let mut meter = TrialMeter::new(
-                &meter_settings(opts, profile),
-                &scene.goals,
-                &setup,
-                false,
-            );
+            let mut meter =
+                TrialMeter::new(&meter_settings(opts, profile), &scene.goals, &setup, false);
             let mut x = setup.start;
             let mut path = vec![x];
             for k in 0..max_steps {
                 let out = op.step(x);
-                let next = x + crate::assist::clamp_speed(out.command, opts.assist.speed_limit) * dt;
+                let next =
+                    x + crate::assist::clamp_speed(out.command, opts.assist.speed_limit) * dt;
                 meter.step(&super::meter::MeterStep {
                     k,
                     u: out.command,

@@ -225,7 +225,8 @@ impl TrialMeter {
         t.peaks = self.peaks.count();
         // Pulling against the operator: a noticeable assistance (α|p| above the moving
         // threshold) more than 90° from a moving command, on the way to the goal.
-        let against = u.length() > MOVING && s.alpha * s.pull.length() > MOVING && s.pull.dot(u) < 0.0;
+        let against =
+            u.length() > MOVING && s.alpha * s.pull.length() > MOVING && s.pull.dot(u) < 0.0;
         self.run = if against { self.run + 1 } else { 0 };
         self.longest = self.longest.max(self.run);
         if self.push_limit > 0 && self.run > self.push_limit {
@@ -367,7 +368,11 @@ mod tests {
         assert!(m.succeeded());
         let r = m.finish();
         assert!(r.success);
-        assert!((r.time_to_goal_s - 1.2).abs() < 1e-9, "{}", r.time_to_goal_s);
+        assert!(
+            (r.time_to_goal_s - 1.2).abs() < 1e-9,
+            "{}",
+            r.time_to_goal_s
+        );
         assert!((r.placement_error_m - 0.001).abs() < 1e-9);
         assert!(!r.wrong_goal);
     }

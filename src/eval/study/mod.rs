@@ -31,15 +31,16 @@ use serde::Serialize;
 pub use demos::{learn_operator_model, record_demonstrations, LearnedModel};
 pub use meter::{MeterSettings, MeterStep, TrialMeter, TrialResult};
 pub use report::{
-    Check, ConditionReport, Interval, ProfileReport, SceneReport, StudyReport,
-    KNOWN_GOAL_SCENES,
+    Check, ConditionReport, Interval, ProfileReport, SceneReport, StudyReport, KNOWN_GOAL_SCENES,
 };
-pub use scene::{mix, scene, trial_setup, Scene, TargetRule, TrialSetup, STUDY_SCENES, TRAINING_SCENES};
+pub use scene::{
+    mix, scene, trial_setup, Scene, TargetRule, TrialSetup, STUDY_SCENES, TRAINING_SCENES,
+};
 pub use trial::{meter_settings, run_trial, trial_operator, Arbiter};
 
 use super::operator::{OperatorConfig, OperatorConfigError, PROFILES};
 use super::unknown_goal::UnknownGoalConfig;
-use crate::assist::{ArbitrationKind, AssistConfig};
+use crate::assist::AssistConfig;
 use crate::intent::{Method, PredictorConfig, DEFAULT_METHOD};
 
 /// Why the study cannot run.
@@ -179,10 +180,7 @@ impl Default for StudyOptions {
                 .collect(),
             scenes: STUDY_SCENES.iter().filter_map(|s| scene(s).ok()).collect(),
             conditions: Condition::ALL.to_vec(),
-            assist: AssistConfig {
-                arbitration: ArbitrationKind::Paper,
-                ..AssistConfig::default()
-            },
+            assist: AssistConfig::paper(),
             default_assist: AssistConfig::default(),
             default_method: DEFAULT_METHOD,
             predictor: PredictorConfig::default(),
@@ -322,7 +320,11 @@ pub fn run_study_with(
     progress: &(dyn Fn() + Sync),
 ) -> Result<StudyReport, StudyError> {
     opts.validate()?;
-    let (np, ns, nc) = (opts.profiles.len(), opts.scenes.len(), opts.conditions.len());
+    let (np, ns, nc) = (
+        opts.profiles.len(),
+        opts.scenes.len(),
+        opts.conditions.len(),
+    );
     if models.len() != np * ns {
         return Err(StudyError::Invalid(format!(
             "{} models for {np} profiles × {ns} scenes",
@@ -470,7 +472,9 @@ mod tests {
         let none = bins.condition(Condition::None).unwrap_or_else(|| panic!());
         assert_eq!(none.success_rate.mean, 1.0);
         assert_eq!(none.mean_alpha.mean, 0.0);
-        let d = bins.condition(Condition::Default).unwrap_or_else(|| panic!());
+        let d = bins
+            .condition(Condition::Default)
+            .unwrap_or_else(|| panic!());
         assert!(d.mean_alpha.mean > 0.05, "{}", d.mean_alpha.mean);
         assert!(d.time_ratio.n > 0);
         let unknown = &rep.profiles[0].scenes[1];
@@ -479,8 +483,16 @@ mod tests {
             .unwrap_or_else(|| panic!());
         assert!(gated.handed_back.mean > 0.1, "{}", gated.handed_back.mean);
         let json = rep.to_json();
-        assert!(json["profiles"]["novice"]["scenes"]["unknown-goal"]["conditions"]["hindsight"]["trials"].is_u64());
-        assert!(json["profiles"]["novice"]["scenes"]["two-bins"]["conditions"]["default"]["effort_m"]["mean"].is_f64());
+        assert!(
+            json["profiles"]["novice"]["scenes"]["unknown-goal"]["conditions"]["hindsight"]
+                ["trials"]
+                .is_u64()
+        );
+        assert!(
+            json["profiles"]["novice"]["scenes"]["two-bins"]["conditions"]["default"]["effort_m"]
+                ["mean"]
+                .is_f64()
+        );
         let again = run_study(&opts, &|| {}).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(again.to_json(), json);
         assert!(rep.table().contains("unknown-goal"));

@@ -222,8 +222,10 @@ struct Aggregate {
 fn aggregate(scenes: &[&SceneReport]) -> Option<Aggregate> {
     let mut rows = Vec::new();
     for s in scenes {
-        let (Some(d), Some(n)) = (s.condition(Condition::Default), s.condition(Condition::None))
-        else {
+        let (Some(d), Some(n)) = (
+            s.condition(Condition::Default),
+            s.condition(Condition::None),
+        ) else {
             return None;
         };
         rows.push((d, n));
@@ -266,16 +268,19 @@ impl StudyReport {
                 p.scenes.iter().filter(|s| s.name == "table-4").collect();
             let expert = p.name == "expert";
             let (t_max, e_max) = if expert { (1.02, 1.0) } else { (0.85, 0.75) };
-            let groups: [(&str, &[&SceneReport]); 2] = [
-                ("known-goal scenes", &known[..]),
-                ("table-4", &table[..]),
-            ];
+            let groups: [(&str, &[&SceneReport]); 2] =
+                [("known-goal scenes", &known[..]), ("table-4", &table[..])];
             for (label, group) in groups {
                 if label == "known-goal scenes" && group.len() != KNOWN_GOAL_SCENES.len() {
                     continue;
                 }
                 let Some(a) = aggregate(group) else { continue };
-                push(label, format!("time / none <= {t_max}"), a.time, a.time <= t_max);
+                push(
+                    label,
+                    format!("time / none <= {t_max}"),
+                    a.time,
+                    a.time <= t_max,
+                );
                 push(
                     label,
                     format!("effort / none <= {e_max}"),
@@ -298,9 +303,10 @@ impl StudyReport {
                 }
             }
             for s in p.scenes.iter().filter(|s| s.name == "unknown-goal") {
-                let (Some(d), Some(_)) =
-                    (s.condition(Condition::Default), s.condition(Condition::None))
-                else {
+                let (Some(d), Some(_)) = (
+                    s.condition(Condition::Default),
+                    s.condition(Condition::None),
+                ) else {
                     continue;
                 };
                 push(

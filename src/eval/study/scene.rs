@@ -135,7 +135,10 @@ impl Scene {
             )));
         }
         if !finite(&f.start) {
-            return Err(fail(format!("start: {:?} is not a finite position", f.start)));
+            return Err(fail(format!(
+                "start: {:?} is not a finite position",
+                f.start
+            )));
         }
         if !(f.start_spread_m.is_finite() && (0.0..=1.0).contains(&f.start_spread_m)) {
             return Err(fail(format!(
@@ -278,13 +281,13 @@ pub fn mix(a: u64, b: u64) -> u64 {
 /// A stable number for a scene's name (so a scene's trials do not depend on which other
 /// scenes run).
 fn scene_id(name: &str) -> u64 {
-    STUDY_SCENES
-        .iter()
-        .position(|s| *s == name)
-        .map_or_else(
-            || name.bytes().fold(1469598103934665603u64, |h, b| mix(h, b as u64)),
-            |i| i as u64,
-        )
+    STUDY_SCENES.iter().position(|s| *s == name).map_or_else(
+        || {
+            name.bytes()
+                .fold(1469598103934665603u64, |h, b| mix(h, b as u64))
+        },
+        |i| i as u64,
+    )
 }
 
 /// The `i`-th trial of `scene` for `seed`, identical for every condition.
@@ -357,8 +360,8 @@ mod tests {
         let text = "goals = [[0.2, 0.0, 0.1], [-0.2, 0.0, 0.1], [0.0, 0.2, 0.1]]\n\
                     start = [0.0, -0.4, 0.02]\nstart_spread_m = 0.01\ngoal = 2\n\
                     changes = [{ t_s = 0.8, goal = 0 }]\n";
-        let s = Scene::from_toml(text, "shelf", "shelf.toml", 50.0)
-            .unwrap_or_else(|e| panic!("{e}"));
+        let s =
+            Scene::from_toml(text, "shelf", "shelf.toml", 50.0).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(s.goals.len(), 3);
         let t = trial_setup(&s, 0, 1, 0.0);
         assert_eq!(t.target_goal, Some(2));
@@ -368,8 +371,14 @@ mod tests {
         for (bad, field) in [
             (text.replace("goal = 2", "goal = 3"), "goal: index 3"),
             (text.replace("t_s = 0.8", "t_s = -1.0"), "changes[0].t_s"),
-            (text.replace("start_spread_m", "start_sprad_m"), "start_sprad_m"),
-            ("goals = [[0.0, 0.0, 0.0]]\nstart = [0.0, 0.0, 0.0]\ngoal = 0\n".into(), "goals: 1"),
+            (
+                text.replace("start_spread_m", "start_sprad_m"),
+                "start_sprad_m",
+            ),
+            (
+                "goals = [[0.0, 0.0, 0.0]]\nstart = [0.0, 0.0, 0.0]\ngoal = 0\n".into(),
+                "goals: 1",
+            ),
         ] {
             let e = Scene::from_toml(&bad, "x", "x.toml", 50.0)
                 .err()

@@ -148,12 +148,8 @@ pub fn run_trial(
                 };
                 if arb.condition == Condition::Hindsight {
                     let a = expected_action(model, x, goals, &arb.posterior, &arb.assist);
-                    let b = hindsight_blend(
-                        &arb.assist,
-                        u,
-                        a,
-                        arb.assist.alpha_max * detector_gate,
-                    );
+                    let b =
+                        hindsight_blend(&arb.assist, u, a, arb.assist.alpha_max * detector_gate);
                     (b.velocity, b.alpha, a, detector_gate)
                 } else {
                     let p = match arb.posterior.best.filter(|&b| b < goals.len()) {
@@ -177,9 +173,6 @@ pub fn run_trial(
             }
         };
         let next = x + u_star * dt;
-        if std::env::var_os("STUDY_TRACE").is_some() {
-            eprintln!("TRACE {:?} k {k} x {:.3} {:.3} u {:.3} {:.3} |u| {:.3} u* {:.3} {:.3} a {alpha:.2} p {:.3} {:.3} gate {gate:.2} d {:.4} dw {}", arb.condition, x.x, x.y, u.x, u.y, u.length(), u_star.x, u_star.y, pull.x, pull.y, x.distance(out.target), out.dwelling);
-        }
         meter.step(&MeterStep {
             k,
             u,
