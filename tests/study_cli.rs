@@ -18,14 +18,28 @@ const SCENES: [&str; 5] = [
     "table-4",
     "unknown-goal",
 ];
-const CONDITIONS: [&str; 5] = ["none", "memory", "sdd", "spd", "hindsight"];
-const FIELDS: [&str; 6] = [
+const PROFILES: [&str; 3] = ["expert", "novice", "degraded"];
+const CONDITIONS: [&str; 7] = [
+    "none",
+    "memory",
+    "sdd",
+    "spd",
+    "likelihood",
+    "hindsight",
+    "default",
+];
+/// The names the issue fixed for `--json`, and the rest of each condition's figures.
+const FIELDS: [&str; 10] = [
     "success_rate",
     "time_to_goal_s",
-    "path_length_m",
-    "effort",
-    "disagreement_rad",
+    "path_m",
+    "effort_m",
+    "submovements",
+    "placement_error_m",
     "wrong_goal_rate",
+    "disagreement_rad",
+    "time_ratio",
+    "effort_ratio",
 ];
 
 fn num(v: &serde_json::Value, what: &str) -> Option<f64> {
@@ -52,65 +66,110 @@ fn json_schema_and_sanity_with_two_trials() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let j: serde_json::Value =
         serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("stdout is not JSON: {e}"));
-    let scenes = j["scenes"]
+    let profiles = j["profiles"]
         .as_object()
-        .unwrap_or_else(|| panic!("no scenes: {j}"));
-    assert_eq!(scenes.len(), SCENES.len());
-    for s in SCENES {
-        let conds = scenes[s]["conditions"]
+        .unwrap_or_else(|| panic!("no profiles: {j}"));
+    assert_eq!(profiles.len(), PROFILES.len());
+    for p in PROFILES {
+        let scenes = profiles[p]["scenes"]
             .as_object()
-            .unwrap_or_else(|| panic!("{s}: no conditions"));
-        assert_eq!(conds.len(), CONDITIONS.len(), "{s}");
-        for c in CONDITIONS {
-            let r = &conds[c];
-            assert_eq!(r["trials"].as_u64(), Some(2), "{s}/{c}");
-            for f in FIELDS {
-                let what = format!("{s}/{c}/{f}");
-                let mean = num(&r[f]["mean"], &what);
-                let (lo, hi) = (num(&r[f]["lo"], &what), num(&r[f]["hi"], &what));
-                if let (Some(m), Some(lo), Some(hi)) = (mean, lo, hi) {
-                    assert!(lo <= m + 1e-12 && m <= hi + 1e-12, "{what}: {lo} {m} {hi}");
-                    assert!(m >= 0.0, "{what}: {m}");
+            .unwrap_or_else(|| panic!("{p}: no scenes"));
+        assert_eq!(scenes.len(), SCENES.len());
+        for s in SCENES {
+            let conds = scenes[s]["conditions"]
+                .as_object()
+                .unwrap_or_else(|| panic!("{p}/{s}: no conditions"));
+            assert_eq!(conds.len(), CONDITIONS.len(), "{p}/{s}");
+            assert!(
+                scenes[s]["model_demos"].as_u64().unwrap_or(0) >= 2,
+                "{p}/{s}"
+            );
+            for c in CONDITIONS {
+                let r = &conds[c];
+                assert_eq!(r["trials"].as_u64(), Some(2), "{p}/{s}/{c}");
+                for f in FIELDS {
+                    let what = format!("{p}/{s}/{c}/{f}");
+                    let mean = num(&r[f]["mean"], &what);
+                    let (lo, hi) = (num(&r[f]["lo"], &what), num(&r[f]["hi"], &what));
+                    if let (Some(m), Some(lo), Some(hi)) = (mean, lo, hi) {
+                        assert!(lo <= m + 1e-12 && m <= hi + 1e-12, "{what}: {lo} {m} {hi}");
+                        assert!(m >= 0.0, "{what}: {m}");
+                    }
+                    if f.ends_with("_rate") {
+                        let m = mean.unwrap_or_else(|| panic!("{what}: a rate is always defined"));
+                        assert!((0.0..=1.0).contains(&m), "{what}: {m}");
+                        let k = m * 2.0;
+                        assert!((k - k.round()).abs() < 1e-9, "{what}: {m} is not k/2");
+                    }
                 }
-                if f.ends_with("_rate") {
-                    let m = mean.unwrap_or_else(|| panic!("{what}: a rate is always defined"));
-                    assert!((0.0..=1.0).contains(&m), "{what}: {m}");
-                    let k = m * 2.0;
-                    assert!((k - k.round()).abs() < 1e-9, "{what}: {m} is not k/2");
-                }
+                let d = num(&r["disagreement_rad"]["mean"], "disagreement").unwrap_or(0.0);
+                assert!(d <= std::f64::consts::PI, "{p}/{s}/{c}: {d}");
             }
-            let d = num(&r["disagreement_rad"]["mean"], "disagreement").unwrap_or(0.0);
-            assert!(d <= std::f64::consts::PI, "{s}/{c}: {d}");
+            // Without assistance the robot does exactly what the operator commands, and a
+            // trial paired with itself has ratio 1.
+            let none = &conds["none"];
+            // (u* is u clamped to the speed limit: parallel, up to rounding.)
+            let d = none["disagreement_rad"]["mean"].as_f64().unwrap_or(1.0);
+            assert!(d < 1e-12, "{p}/{s}: {d}");
+            assert_eq!(none["mean_alpha"]["mean"].as_f64(), Some(0.0), "{p}/{s}");
+            if let Some(r) = num(&none["time_ratio"]["mean"], "none time ratio") {
+                assert!((r - 1.0).abs() < 1e-12, "{p}/{s}: {r}");
+            }
         }
-        // Without assistance the robot does exactly what the operator commands.
-        let none = &conds["none"];
-        assert_eq!(none["disagreement_rad"]["mean"].as_f64(), Some(0.0), "{s}");
-        assert_eq!(none["mean_alpha"]["mean"].as_f64(), Some(0.0), "{s}");
     }
-    for s in SCENES {
-        for kind in ["paths", "metrics"] {
-            let f = plots.join(format!("{kind}-{s}.png"));
-            let len = std::fs::metadata(&f).map(|m| m.len()).unwrap_or(0);
-            assert!(len > 1000, "{} missing or empty", f.display());
+    assert!(
+        j["checks"].as_array().is_some_and(|c| !c.is_empty()),
+        "no checks"
+    );
+    assert_eq!(j["default"]["method"].as_str(), Some("likelihood"));
+    for p in PROFILES {
+        for s in SCENES {
+            for kind in ["paths", "metrics"] {
+                let f = plots.join(format!("{kind}-{p}-{s}.png"));
+                let len = std::fs::metadata(&f).map(|m| m.len()).unwrap_or(0);
+                assert!(len > 1000, "{} missing or empty", f.display());
+            }
         }
     }
     // The same seed gives the same numbers.
     let again = study(&["--trials", "2", "--json"]);
     let j2: serde_json::Value =
         serde_json::from_slice(&again.stdout).unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(j["scenes"], j2["scenes"]);
+    assert_eq!(j["profiles"], j2["profiles"]);
 }
 
 #[test]
-fn table_and_scene_selection() {
-    let o = study(&["--trials", "2", "--scenes", "collinear,unknown-goal"]);
+fn table_profile_and_scene_selection_and_files() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let scene = dir.path().join("shelf.toml");
+    std::fs::write(
+        &scene,
+        "goals = [[0.2, 0.0, 0.1], [-0.2, 0.0, 0.1], [0.0, 0.1, 0.1]]\n\
+         start = [0.0, -0.4, 0.05]\nstart_spread_m = 0.01\ngoal = 2\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let profile = dir.path().join("slow.toml");
+    std::fs::write(&profile, "name = \"slow\"\nfitts_a_s = 1.5\n")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let scenes = format!("collinear,{}", scene.display());
+    let operators = format!("expert,{}", profile.display());
+    let o = study(&[
+        "--trials",
+        "2",
+        "--scene",
+        &scenes,
+        "--operator",
+        &operators,
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let out = String::from_utf8_lossy(&o.stdout);
+    for needle in ["collinear", "shelf", "expert", "slow"] {
+        assert!(out.contains(needle), "{needle} missing: {out}");
+    }
     assert!(
-        out.contains("collinear") && out.contains("unknown-goal"),
+        !out.contains("two-bins") && !out.contains("novice"),
         "{out}"
     );
-    assert!(!out.contains("two-bins"), "{out}");
     for c in CONDITIONS {
         assert!(out.contains(c), "{c} missing: {out}");
     }
@@ -118,20 +177,34 @@ fn table_and_scene_selection() {
 
 #[test]
 fn bad_input_is_refused_clearly() {
-    let cases: [(&[&str], &str); 7] = [
-        (&["--cruise-speed", "0.9", "--trials", "1"], "cruise_speed"),
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let bad_profile = dir.path().join("bad.toml");
+    std::fs::write(&bad_profile, "motor_noise = -0.5\n").unwrap_or_else(|e| panic!("{e}"));
+    let bad_scene = dir.path().join("bad-scene.toml");
+    std::fs::write(
+        &bad_scene,
+        "goals = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]\nstart = [0.0, -0.4, 0.0]\ngoal = 5\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let (bp, bs) = (
+        bad_profile.display().to_string(),
+        bad_scene.display().to_string(),
+    );
+    let cases: [(Vec<&str>, &str); 8] = [
+        (vec!["--operator", &bp, "--trials", "1"], "motor_noise"),
+        (vec!["--operator", "wizard", "--trials", "1"], "wizard"),
+        (vec!["--scene", &bs, "--trials", "1"], "goal: index 5"),
         (
-            &["--change-probability", "2", "--trials", "1"],
+            vec!["--change-probability", "2", "--trials", "1"],
             "change probability",
         ),
-        (&["--trials", "0"], "--trials"),
-        (&["--trials", "x"], "--trials"),
-        (&["--scenes", "kitchen"], "kitchen"),
-        (&["--mapping", "telepathy"], "--mapping"),
-        (&["--tremor=-1", "--trials", "1"], "tremor"),
+        (vec!["--trials", "0"], "--trials"),
+        (vec!["--trials", "x"], "--trials"),
+        (vec!["--scene", "kitchen"], "kitchen"),
+        (vec!["--mapping", "telepathy"], "--mapping"),
     ];
     for (args, needle) in cases {
-        let o = study(args);
+        let o = study(&args);
         assert!(!o.status.success(), "{args:?} was accepted");
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(needle), "{args:?}: {err}");

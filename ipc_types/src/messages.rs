@@ -199,7 +199,8 @@ pub struct Command {
     pub velocity: [f64; 3],
     /// u_T, the user's own command, m/s.
     pub user_velocity: [f64; 3],
-    /// p_T, m/s (zero when none).
+    /// p_T as the arbitration blended it (paced and shaped: see `assist::Arbitration`), m/s
+    /// (zero when none).
     pub planned_velocity: [f64; 3],
     /// α in [0, 1].
     pub alpha: f64,

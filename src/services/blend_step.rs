@@ -167,13 +167,20 @@ impl BlendStep {
                 (DVec3::ZERO, 0.0, NONE)
             }
         };
-        let b = if usable.is_some() {
+        let (b, planned) = if usable.is_some() {
             let dt = self.period_ns as f64 * 1e-9;
-            self.arbitration
-                .step(pending.user_velocity, planned, confidence, dt)
+            let b = self
+                .arbitration
+                .step(pending.user_velocity, planned, confidence, dt);
+            // The plan as the arbitration blended it (paced, shaped), for the log.
+            (
+                b,
+                self.arbitration.shaped_plan(pending.user_velocity, planned),
+            )
         } else {
             // No intent: the user passes (the arbitration's evidence waits for one).
-            crate::assist::blend(&self.assist, pending.user_velocity, planned, 0.0)
+            let b = crate::assist::blend(&self.assist, pending.user_velocity, planned, 0.0);
+            (b, planned)
         };
         cmd.velocity = b.velocity.to_array();
         cmd.user_velocity = pending.user_velocity.to_array();

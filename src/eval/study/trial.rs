@@ -146,7 +146,12 @@ pub fn run_trial(
                     Some(d) => d.update(model, goals, x, u, dt),
                     None => 1.0,
                 };
-                if arb.condition == Condition::Hindsight {
+                if opts.first_command_unknown && k == 0 {
+                    // The pipeline's first intent misses blend's age limit (its first trip
+                    // through each hop pays for page faults): the first command passes u
+                    // through and the arbitration sees no intent.
+                    (clamp_speed(u, limit), 0.0, DVec3::ZERO, detector_gate)
+                } else if arb.condition == Condition::Hindsight {
                     let a = expected_action(model, x, goals, &arb.posterior, &arb.assist);
                     let b =
                         hindsight_blend(&arb.assist, u, a, arb.assist.alpha_max * detector_gate);
