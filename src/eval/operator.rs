@@ -594,10 +594,7 @@ impl Operator {
         let Some(dir) = line.try_normalize() else {
             return DVec3::ZERO;
         };
-        let side = DVec3::Z
-            .cross(dir)
-            .try_normalize()
-            .unwrap_or_else(|| DVec3::X);
+        let side = DVec3::Z.cross(dir).try_normalize().unwrap_or(DVec3::X);
         let up = dir.cross(side);
         side * (self.cfg.style_bias_m + self.deviation.0) + up * self.deviation.1
     }

@@ -17,7 +17,7 @@ use crate::eval::model_fit::demo_set;
 use crate::eval::operator::OperatorConfig;
 
 /// Salt of the demonstrations' seeds: never the trials' streams.
-const DEMO_SALT: u64 = 0xD3_40_5EED;
+const DEMO_SALT: u64 = 0xD340_5EED;
 
 /// Below this speed (m/s) at the start of a recording the operator has not begun to move
 /// (its reaction time): those samples are cut, as `record` cuts a rest.
