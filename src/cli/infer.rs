@@ -17,7 +17,8 @@ pub struct InferArgs {
     /// Model file [default: the embedded default model].
     #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
-    /// Predictor: sdd, spd, amnesic or memory [default: sdd].
+    /// Predictor: likelihood, sdd, spd, fusion, amnesic or memory [default: likelihood, the
+    /// one the closed-loop study chose].
     #[arg(long)]
     pub method: Option<String>,
     /// Window length N.

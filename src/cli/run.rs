@@ -20,7 +20,8 @@ pub struct RunArgs {
     /// Number of goals in the generated scene [default: 2, the two-bins scene].
     #[arg(long, value_name = "N")]
     pub goals: Option<usize>,
-    /// Predictor: sdd, spd, amnesic or memory [default: sdd].
+    /// Predictor: likelihood, sdd, spd, fusion, amnesic or memory [default: likelihood, the
+    /// one the closed-loop study chose].
     #[arg(long)]
     pub method: Option<String>,
     /// Model file for infer [default: the embedded default model].

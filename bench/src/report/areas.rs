@@ -132,26 +132,41 @@ pub const AREAS: &[Area] = &[
     Area {
         id: "study",
         title: "Closed-loop assistance study",
-        about: "A simulated operator steers the robot (it sees the robot, not its hand) with a \
-                reaction delay, tremor, drift, changes of mind and a dwell at the goal, under \
-                five conditions on five scenes, the same trials for every condition. Intervals \
-                are 95 % (Wilson for rates, Student's t for means); time, path and effort are \
-                over the successful trials. The lines after the table compare each assisted \
-                condition with the thresholds it is judged by.",
+        about: "Simulated operators modelled on human motor control (docs/operators.md: \
+                minimum-jerk reaches timed by Fitts' law through a via point that carries \
+                their style, signal-dependent motor noise, tremor, a visual delay, \
+                intermittent re-planning, corrections against the assistance; `degraded` on \
+                a laggy, corrupted device) steer the robot under seven conditions on five \
+                scenes; each operator's model is learned from its own unassisted \
+                demonstrations. `default` is exactly what `run` does. The default was chosen \
+                by the search below on the training scenes (two-bins, collinear, \
+                unintended-right) with the `novice` only, on another seed; table-4, \
+                unknown-goal and the `expert` and `degraded` profiles are held out. Intervals \
+                are 95 % (Wilson for rates, Student's t for means); time, effort, path, \
+                submovements and placement are over the successful trials, the ratios are \
+                each trial against the same trial unassisted. The lines after the table \
+                check the issue's claims for `default`.",
         steps: &[
-            step("shared-intent", &["study"], &["study", "--trials", "20"])
+            step("study_search", &[], &["--trials", "5"]).what(
+                "The search that chose the default predictor and arbitration: every candidate \
+                 on the training scenes with the novice (seed 1001), sorted by the criterion \
+                 fixed before it ran (wrong-goal ≤ 5 % and success ≥ none on every training \
+                 scene; then the smallest mean of the time and effort ratios).",
+            ),
+            step("shared-intent", &["study"], &["study", "--trials", "5"])
                 .text()
-                .what("`shared-intent study` on its embedded defaults."),
+                .what("`shared-intent study` on its embedded defaults (seed 1)."),
             step(
                 "shared-intent",
-                &["study", "--pipeline", "3"],
-                &["study", "--pipeline", "1", "--conditions", "none,sdd"],
+                &["study", "--pipeline", "3", "--conditions", "none,default"],
+                &["study", "--pipeline", "1", "--conditions", "none,default"],
             )
             .pipeline()
             .what(
-                "The first trials of two-bins through the real four-process pipeline, each \
-                 beside the same trial in process and its twin that, like the pipeline, does \
-                 not know the operator's first command.",
+                "The first trials of two-bins with the novice through the real four-process \
+                 pipeline (infer loading the novice's learned model), each beside the same \
+                 trial in process and its twin that, like the pipeline, does not know the \
+                 operator's first command.",
             ),
         ],
     },
