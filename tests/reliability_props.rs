@@ -13,7 +13,9 @@ use common::two_component_gmr;
 use glam::DVec3;
 use ipc_types::{GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 use proptest::prelude::*;
-use shared_intent::assist::{blend, clamp_speed, AssistConfig, MAX_SPEED_LIMIT};
+use shared_intent::assist::{
+    blend, clamp_speed, Arbitration, ArbitrationKind, AssistConfig, MAX_SPEED_LIMIT,
+};
 use shared_intent::behavior::{parse_demos, seds_import, Model};
 use shared_intent::intent::{
     build_predictor, MemoryCost, Method, Observation, Posterior, PredictorConfig, Window,
@@ -212,6 +214,17 @@ proptest! {
         let gmr = two_component_gmr();
         let p = shared_intent::assist::plan(&gmr, user, planned, &cfg);
         check_velocity(p, cfg.speed_limit, "plan")?;
+        // Both arbitrations, over a few steps of state.
+        for kind in [ArbitrationKind::Paper, ArbitrationKind::Agreement] {
+            let mut a = Arbitration::new(AssistConfig { arbitration: kind, ..cfg });
+            for dt in [0.02, 0.0, f64::NAN, 1e300] {
+                let b = a.step(user, planned, confidence, dt);
+                check_velocity(b.velocity, cfg.speed_limit, "arbitrated u*")?;
+                prop_assert!(b.alpha.is_finite() && (0.0..=cfg.alpha_max).contains(&b.alpha));
+                let shaped = a.shaped_plan(user, planned);
+                prop_assert!(!shaped.is_finite() || shaped.length() <= cfg.speed_limit);
+            }
+        }
     }
 
     #[test]

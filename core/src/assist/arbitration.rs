@@ -122,14 +122,17 @@ impl Arbitration {
     /// non-finite result, which [`blend`] refuses.
     #[inline]
     pub fn shaped_plan(&self, user: DVec3, planned: DVec3) -> DVec3 {
-        if self.cfg.arbitration == ArbitrationKind::Paper || !planned.is_finite() {
+        let limit = self.cfg.speed_limit;
+        if !planned.is_finite() {
             return planned;
         }
-        let limit = self.cfg.speed_limit;
+        if self.cfg.arbitration == ArbitrationKind::Paper {
+            return clamp_speed(planned, limit);
+        }
         let user = clamp_speed(user, limit);
         let (own, user_speed) = (planned.length(), user.length());
         if own <= 0.0 {
-            return planned;
+            return DVec3::ZERO;
         }
         // At the largest of the plan's speed, the operator's and the approach speed.
         let paced = planned * (own.max(user_speed).max(self.cfg.approach_speed) / own);

@@ -179,15 +179,12 @@ impl AssistConfig {
                 ),
             );
         }
-        if !(self.approach_speed.is_finite()
-            && self.approach_speed >= 0.0
-            && self.approach_speed <= self.speed_limit)
-        {
+        if !(self.approach_speed.is_finite() && self.approach_speed >= 0.0) {
             return err(
                 "approach_speed",
                 format!(
-                    "must be in [0, speed_limit = {}], got {}",
-                    self.speed_limit, self.approach_speed
+                    "must be non-negative (the speed limit bounds it), got {}",
+                    self.approach_speed
                 ),
             );
         }
