@@ -5,8 +5,8 @@
 //! shares that one difference.
 //!
 //! Each trial starts its own pipeline under this test's prefix (the pipeline lock is held
-//! throughout). The run lasts about 4 s per trial (real time at 50 Hz: ~2-3 s to the goal, the
-//! operator's 0.5 s dwell, the services' start and stop), ~20 s here.
+//! throughout). The run lasts about 5 s per trial (real time at 50 Hz: ~3-5 s to the goal for
+//! the novice, its 0.5 s dwell, the services' start and stop), ~30 s here.
 
 mod common;
 
@@ -47,7 +47,7 @@ fn pipeline_trials_agree_with_the_in_process_study() {
             "--scenes",
             "two-bins",
             "--conditions",
-            "none,sdd",
+            "none,default",
             "--prefix",
             &prefix,
             "--log-dir",
@@ -78,7 +78,7 @@ fn pipeline_trials_agree_with_the_in_process_study() {
             dtwin <= twin_tol + 1e-9,
             "{cond}: {dtwin} s from the twin: {t}"
         );
-        let de = (f(b, "effort") - f(twin, "effort")).abs() / f(twin, "effort");
+        let de = (f(b, "effort_m") - f(twin, "effort_m")).abs() / f(twin, "effort_m");
         assert!(de <= 0.02, "{cond}: effort {de} from the twin: {t}");
         assert_eq!(a["success"], true, "{cond}: {t}");
         assert_eq!(b["success"], a["success"], "{cond}: {t}");
@@ -98,11 +98,11 @@ fn pipeline_trials_agree_with_the_in_process_study() {
             // Unassisted, both loops integrate the same commands: the same path to a few mm.
             "none" => {
                 assert_eq!(f(b, "mean_alpha"), 0.0, "{t}");
-                let dp = (f(b, "path_length_m") - f(a, "path_length_m")).abs();
+                let dp = (f(b, "path_m") - f(a, "path_m")).abs();
                 assert!(dp < 0.005, "unassisted paths differ by {dp} m: {t}");
             }
-            // Assisted, and assisted as much through the pipeline as in process.
-            "sdd" => {
+            // Assisted (run's own arbitration), as much through the pipeline as in process.
+            "default" => {
                 assert!(f(a, "mean_alpha") > 0.1, "{t}");
                 assert!((f(b, "mean_alpha") - f(a, "mean_alpha")).abs() < 0.1, "{t}");
             }
@@ -110,11 +110,12 @@ fn pipeline_trials_agree_with_the_in_process_study() {
         }
     }
     // Every trial left its command log, and its pipeline nothing behind in shared memory.
-    for cond in ["none", "sdd"] {
+    assert!(dir.path().join("model-novice-two-bins.json").exists());
+    for cond in ["none", "default"] {
         for i in 0..2 {
-            let log = dir.path().join(format!("two-bins-{cond}-{i}.csv"));
+            let log = dir.path().join(format!("novice-two-bins-{cond}-{i}.csv"));
             assert!(log.exists(), "{} missing", log.display());
-            let trial_prefix = format!("{prefix}_two_bins_{cond}_{i}");
+            let trial_prefix = format!("{prefix}_novice_two_bins_{cond}_{i}");
             let left = common::left_behind(&trial_prefix);
             assert!(left.is_empty(), "{trial_prefix} left {left:?}");
         }
