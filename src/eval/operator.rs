@@ -450,16 +450,16 @@ struct Reach {
 }
 
 impl Reach {
-    /// The planned hand velocity and the straight part's state at step `k`, or `None` once
-    /// the reach is over.
-    fn at(&self, k: usize, dt: f64) -> Option<(DVec3, DVec3, DVec3, DVec3)> {
+    /// The planned hand velocity and the straight part's velocity and acceleration at step
+    /// `k`, or `None` once the reach is over.
+    fn at(&self, k: usize, dt: f64) -> Option<(DVec3, DVec3, DVec3)> {
         let s = (k - self.begun) as f64 * dt;
         if s >= self.duration {
             return None;
         }
-        let (p, v, a) = self.base.at((k - self.based) as f64 * dt);
+        let (_, v, a) = self.base.at((k - self.based) as f64 * dt);
         let dy = via_bump(s / self.duration).1;
-        Some((v + self.via * (dy / self.duration), p, v, a))
+        Some((v + self.via * (dy / self.duration), v, a))
     }
 
     fn bump(&self, k: usize, dt: f64) -> DVec3 {
@@ -626,7 +626,7 @@ impl Operator {
         }
         match self.reach {
             Some(r) if r.remaining(k, dt) >= MIN_REPLAN_S => {
-                if let Some((_, _, v, a)) = r.at(k, dt) {
+                if let Some((_, v, a)) = r.at(k, dt) {
                     // The straight part starts again from where the robot is believed to be
                     // (less the bump it is meant to be on), keeping the reach's end time.
                     let from = believed - r.bump(k, dt);
@@ -717,7 +717,7 @@ impl Operator {
                 // A change of mind is the operator's own: it re-aims at once, from the
                 // motion it is making.
                 let (v, a) = match self.reach.and_then(|r| r.at(k, dt)) {
-                    Some((vel, _, _, acc)) => (vel, acc),
+                    Some((vel, _, acc)) => (vel, acc),
                     None => (DVec3::ZERO, DVec3::ZERO),
                 };
                 self.last_plan = Some(k);
@@ -738,7 +738,7 @@ impl Operator {
         let planned = self
             .reach
             .and_then(|r| r.at(k, dt))
-            .map_or(DVec3::ZERO, |(v, _, _, _)| v);
+            .map_or(DVec3::ZERO, |(v, _, _)| v);
 
         // Correction: the part of the unexpected motion that went sideways or backwards.
         let to_goal = self.target - believed;

@@ -167,27 +167,24 @@ impl BlendStep {
                 (DVec3::ZERO, 0.0, NONE)
             }
         };
-        let (b, planned) = if usable.is_some() {
+        let (velocity, alpha, planned) = if usable.is_some() {
             let dt = self.period_ns as f64 * 1e-9;
-            let b = self
+            let a = self
                 .arbitration
                 .step(pending.user_velocity, planned, confidence, dt);
             // The plan as the arbitration blended it (paced, shaped), for the log.
-            (
-                b,
-                self.arbitration.shaped_plan(pending.user_velocity, planned),
-            )
+            (a.velocity, a.alpha, a.plan)
         } else {
             // No intent: the user passes (the arbitration's evidence waits for one).
             let b = crate::assist::blend(&self.assist, pending.user_velocity, planned, 0.0);
-            (b, planned)
+            (b.velocity, b.alpha, planned)
         };
-        cmd.velocity = b.velocity.to_array();
+        cmd.velocity = velocity.to_array();
         cmd.user_velocity = pending.user_velocity.to_array();
         cmd.planned_velocity = planned.to_array();
-        cmd.alpha = b.alpha;
+        cmd.alpha = alpha;
         cmd.goal_id = goal_id;
-        if b.alpha > 0.0 {
+        if alpha > 0.0 {
             cmd.flags |= command_flags::ASSISTED;
         }
         cmd

@@ -36,7 +36,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::blend::{blend, clamp_speed, Blend};
+use super::blend::{blend, clamp_speed};
 use super::config::AssistConfig;
 
 /// Which arbitration the blend uses.
@@ -56,6 +56,17 @@ impl ArbitrationKind {
             ArbitrationKind::Agreement => "agreement",
         }
     }
+}
+
+/// One arbitrated step: the command, the authority, and the plan as it was blended (paced
+/// and shaped), which the blend service logs and the study's metrics call the pull.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arbitrated {
+    /// u*, with |u*| ≤ the speed limit.
+    pub velocity: DVec3,
+    pub alpha: f64,
+    /// The plan the blend used ([`Arbitration::shaped_plan`]).
+    pub plan: DVec3,
 }
 
 /// The arbitration's state for one approach.
@@ -151,7 +162,7 @@ impl Arbitration {
     /// probable goal; zero without one) and c(G*) in, u* and α out. The result is always
     /// finite and within the speed limit; a non-finite plan or confidence gives α = 0.
     #[inline]
-    pub fn step(&mut self, user: DVec3, planned: DVec3, confidence: f64, dt: f64) -> Blend {
+    pub fn step(&mut self, user: DVec3, planned: DVec3, confidence: f64, dt: f64) -> Arbitrated {
         self.step_gated(user, planned, confidence, dt, 1.0)
     }
 
@@ -166,7 +177,7 @@ impl Arbitration {
         confidence: f64,
         dt: f64,
         outside_gate: f64,
-    ) -> Blend {
+    ) -> Arbitrated {
         if self.cfg.arbitration == ArbitrationKind::Agreement {
             self.update_gate(user, planned, dt);
             let speed = user.length();
@@ -184,7 +195,12 @@ impl Arbitration {
             alpha_max: self.cfg.alpha_max * self.gate * outside,
             ..self.cfg
         };
-        blend(&gated, user, shaped, confidence)
+        let b = blend(&gated, user, shaped, confidence);
+        Arbitrated {
+            velocity: b.velocity,
+            alpha: b.alpha,
+            plan: shaped,
+        }
     }
 
     fn update_gate(&mut self, user: DVec3, planned: DVec3, dt: f64) {
@@ -236,7 +252,9 @@ mod tests {
             (DVec3::X * 0.2, DVec3::Y * 0.1, 0.9),
             (DVec3::NEG_X * 0.3, DVec3::Y * 0.1, 0.4),
         ] {
-            assert_eq!(a.step(u, p, c, 0.02), blend(&cfg, u, p, c));
+            let (got, want) = (a.step(u, p, c, 0.02), blend(&cfg, u, p, c));
+            assert_eq!((got.velocity, got.alpha), (want.velocity, want.alpha));
+            assert_eq!(got.plan, p);
         }
         assert_eq!(a.gate(), 1.0);
     }

@@ -216,7 +216,6 @@ struct Aggregate {
     effort: f64,
     success_gain: f64,
     wrong_goal: f64,
-    time_ratio_unpaired: f64,
 }
 
 fn aggregate(scenes: &[&SceneReport]) -> Option<Aggregate> {
@@ -241,7 +240,6 @@ fn aggregate(scenes: &[&SceneReport]) -> Option<Aggregate> {
         effort: m(&|d, _| d.effort_ratio.mean),
         success_gain: m(&|d, n| d.success_rate.mean - n.success_rate.mean),
         wrong_goal: m(&|d, _| d.wrong_goal_rate.mean),
-        time_ratio_unpaired: m(&|d, n| d.time_to_goal_s.mean / n.time_to_goal_s.mean),
     })
 }
 
@@ -320,22 +318,6 @@ impl StudyReport {
             }
         }
         out
-    }
-
-    /// The unpaired ratio of mean times (for the search's report beside the paired one).
-    pub fn unpaired_time_ratio(&self, profile: &str, scenes: &[&str]) -> f64 {
-        self.profiles
-            .iter()
-            .find(|p| p.name == profile)
-            .and_then(|p| {
-                let s: Vec<&SceneReport> = p
-                    .scenes
-                    .iter()
-                    .filter(|s| scenes.contains(&s.name.as_str()))
-                    .collect();
-                aggregate(&s)
-            })
-            .map_or(f64::NAN, |a| a.time_ratio_unpaired)
     }
 
     /// `{"profiles": {P: {"scenes": {S: {"conditions": {C: {...}}, ...}}}}, "checks": [...]}`;

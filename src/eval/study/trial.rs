@@ -12,7 +12,7 @@ use glam::DVec3;
 use super::meter::{MeterSettings, MeterStep, TrialMeter, TrialResult};
 use super::scene::{Scene, TrialSetup};
 use super::{Condition, DetectorScope, StudyOptions};
-use crate::assist::{clamp_speed, plan, Arbitration, AssistConfig};
+use crate::assist::{clamp_speed, plan, Arbitration};
 use crate::behavior::Gmr;
 use crate::eval::hindsight::{expected_action, hindsight_blend};
 use crate::eval::operator::{Operator, OperatorConfig};
@@ -26,9 +26,8 @@ pub struct Arbiter {
     window: Window,
     posterior: Posterior,
     detector: Option<UnknownGoalDetector>,
+    /// Its settings are the paper's for the peers, the default's for `default`.
     arbitration: Arbitration,
-    /// The arbitration's settings (the paper's for the peers, the default's for `default`).
-    assist: AssistConfig,
 }
 
 impl Arbiter {
@@ -59,7 +58,6 @@ impl Arbiter {
             posterior: Posterior::default(),
             detector: gated.then(|| UnknownGoalDetector::new(opts.detector)),
             arbitration: Arbitration::new(assist),
-            assist,
         }
     }
 }
@@ -123,7 +121,8 @@ pub fn run_trial(
     if let Some(p) = path.as_mut() {
         p.push(x);
     }
-    let limit = arb.assist.speed_limit;
+    let assist = *arb.arbitration.config();
+    let limit = assist.speed_limit;
     for k in 0..max_steps {
         let out = op.step(x);
         let u = if opts.first_command_unknown && k == 0 {
@@ -152,16 +151,15 @@ pub fn run_trial(
                     // through and the arbitration sees no intent.
                     (clamp_speed(u, limit), 0.0, DVec3::ZERO, detector_gate)
                 } else if arb.condition == Condition::Hindsight {
-                    let a = expected_action(model, x, goals, &arb.posterior, &arb.assist);
-                    let b =
-                        hindsight_blend(&arb.assist, u, a, arb.assist.alpha_max * detector_gate);
+                    let a = expected_action(model, x, goals, &arb.posterior, &assist);
+                    let b = hindsight_blend(&assist, u, a, assist.alpha_max * detector_gate);
                     (b.velocity, b.alpha, a, detector_gate)
                 } else {
                     let p = match arb.posterior.best.filter(|&b| b < goals.len()) {
-                        Some(best) => plan(model, x, goals[best], &arb.assist),
+                        Some(best) => plan(model, x, goals[best], &assist),
                         None => DVec3::ZERO,
                     };
-                    let b = arb.arbitration.step_gated(
+                    let a = arb.arbitration.step_gated(
                         u,
                         p,
                         arb.posterior.confidence,
@@ -169,9 +167,9 @@ pub fn run_trial(
                         detector_gate,
                     );
                     (
-                        b.velocity,
-                        b.alpha,
-                        arb.arbitration.shaped_plan(u, p),
+                        a.velocity,
+                        a.alpha,
+                        a.plan,
                         detector_gate.min(arb.arbitration.gate()),
                     )
                 }
