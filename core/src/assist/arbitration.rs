@@ -207,10 +207,15 @@ impl Arbitration {
         if !(user.is_finite() && planned.is_finite() && dt.is_finite() && dt > 0.0) {
             return;
         }
-        if user.length() < self.cfg.min_speed || planned.length() <= 0.0 {
+        let (user_speed, plan_speed) = (user.length(), planned.length());
+        // (A length that overflows carries no usable direction: no evidence.)
+        if !(user_speed.is_finite() && plan_speed.is_finite()) {
             return;
         }
-        let w = (user.length() * dt / self.cfg.agreement_length_m).min(1.0);
+        if user_speed < self.cfg.min_speed || plan_speed <= 0.0 {
+            return;
+        }
+        let w = (user_speed * dt / self.cfg.agreement_length_m).min(1.0);
         self.user_mean += (user - self.user_mean) * w;
         self.plan_mean += (planned - self.plan_mean) * w;
         self.evidence = (self.evidence + w).min(1.0);
@@ -224,6 +229,9 @@ impl Arbitration {
             .cross(self.plan_mean)
             .length()
             .atan2(self.user_mean.dot(self.plan_mean));
+        if !angle.is_finite() {
+            return;
+        }
         let (on, off) = (self.cfg.angle_on, self.cfg.angle_off);
         let verdict = ((off - angle) / (off - on)).clamp(0.0, 1.0);
         self.gate = 1.0 - self.evidence * (1.0 - verdict);
@@ -319,6 +327,16 @@ mod tests {
         // Behind the operator: still never a brake.
         let behind = a.shaped_plan(u, DVec3::new(0.0, -0.4, 0.0));
         assert!(behind.dot(u) >= u.length_squared() - 1e-12);
+        // Huge commands whose lengths overflow leave the gate as it was (found by
+        // tests/reliability_props.rs: the gate became NaN, and so did α).
+        let mut a = Arbitration::new(agreement());
+        a.step(
+            DVec3::splat(1e300),
+            DVec3::new(f64::MAX, 1e300, 1e300),
+            1.0,
+            0.02,
+        );
+        assert_eq!(a.gate(), 1.0);
         // Non-finite input: α = 0 and u passes.
         let mut a = Arbitration::new(agreement());
         let b = a.step(DVec3::X * 0.1, DVec3::splat(f64::NAN), 1.0, 0.02);
