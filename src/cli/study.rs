@@ -8,8 +8,9 @@
 //! With `--pipeline N` the first N trials of each profile, scene and condition also run
 //! through the real four-process pipeline on iceoryx2, with the operator in the loop (see
 //! [`crate::services::study_pipeline`]); it prints the in-process and pipeline figures of the
-//! same trials side by side and fails when a trial disagrees beyond the tolerance (with the
-//! study's trial, and with its twin that shares the pipeline's unknown first command).
+//! same trials side by side, and fails when a trial does not reproduce its twin (the trial
+//! run in process with the pipeline's unknown first command and the intents its log shows
+//! missed) or reaches other verdicts than the study's trial.
 
 use std::path::PathBuf;
 
@@ -318,10 +319,10 @@ fn run_through_pipeline(
         .iter()
         .flat_map(|r| {
             r.trials.iter().filter(|t| !t.ok()).map(move |t| {
-                let what = match (t.agrees, t.matches_twin) {
-                    (false, false) => "the study's trial and its twin",
-                    (false, true) => "the study's trial",
-                    _ => "its twin",
+                let what = match (t.matches_twin, t.same_verdicts()) {
+                    (false, false) => "its twin, and the study's verdicts",
+                    (false, true) => "its twin",
+                    _ => "the study's verdicts",
                 };
                 format!(
                     "{} / {} / {} #{} ({what})",
@@ -335,8 +336,8 @@ fn run_through_pipeline(
         .collect();
     eprintln!(
         "{total} trials through the pipeline (seed {}) in {:.1} s; tolerance against the study's \
-         trial: time to goal {} s, path and effort {} %; against its twin (the pipeline's \
-         unknown first command): {} s, {} %",
+         trial (reported): time to goal {} s, path and effort {} %; against its twin (the \
+         pipeline's unknown first command and missed intents, required): {} s, {} %",
         popts.study.seed,
         started.elapsed().as_secs_f64(),
         cmp.tolerance.time_s,

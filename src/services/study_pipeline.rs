@@ -16,14 +16,22 @@
 //! What differs:
 //! - the first sample: the pipeline derives the user's command u from two successive hand
 //!   poses, so at the first pose it knows none (u = 0 is observed and blended), where the
-//!   in-process loop knows the operator's first command. The assistance already acts on
-//!   the tremor before the operator reacts (0.2 s), so this one sample moves the early
-//!   posterior, and the closed loop carries it on: with SDD, whose cost weighs every
-//!   sample's direction, effort differs by up to 7.3 % and time to goal by up to 3 periods
-//!   over the first 5 two-bins trials (run in process with only that difference, those
-//!   trials give the pipeline's figures to the millimetre). Each trial is therefore also run in process with
-//!   that one difference ([`StudyOptions::first_command_unknown`]): the *twin*, which the
-//!   pipeline must reproduce tightly;
+//!   in-process loop knows the operator's first command;
+//! - the intents blend did not have in time: the first message through each hop pays for its
+//!   page faults, so the first intent usually misses blend's age limit and the first command
+//!   passes u through; usually, not always, and a loaded host can miss others.
+//!
+//! The assistance already acts on the tremor before the operator reacts (0.2 s), so one
+//! sample moves the early posterior, and the closed loop carries it on: over the first 5
+//! two-bins trials the first sample alone moved effort by up to 7.3 % and time to goal by up
+//! to 3 periods, and on CI (a loaded host) a first intent that arrived in time moved one
+//! trial by 12 periods. The pipeline's figures are therefore set beside two in-process runs:
+//! the study's own trial, which shows what these differences cost, and the *twin*, run after
+//! the pipeline's trial with its unknown first command and the very steps its log flags as
+//! intent-stale ([`PipelineTwin`]), which the pipeline must reproduce tightly. A trial passes
+//! when it matches its twin and reaches the study's verdicts (success, wrong goal); whether
+//! its figures are also within [`Tolerance`] of the study's trial is reported, not required,
+//! since the closed loop amplifies a one-sample difference without bound.
 //! - the pipeline's timing: poses are stamped when sent and u is the hand's finite
 //!   difference over those stamps (jitter of ~10 µs on 20 ms), the arm integrates each
 //!   command over the wall-clock time to the next one, and the first intent misses blend's
@@ -41,11 +49,12 @@ use super::orchestrate;
 use crate::eval::operator::{DeviceMapping, OperatorConfig};
 use crate::eval::study::{
     in_process_trials, learn_models, meter_settings, Condition, DetectorScope, MeterStep,
-    StudyOptions, TrialMeter, TrialResult, TrialSetup,
+    PipelineTwin, StudyOptions, TrialMeter, TrialResult, TrialSetup,
 };
 use crate::runtime::StopToken;
 
-/// How closely a pipeline trial must reproduce the in-process ones.
+/// How closely a pipeline trial must reproduce its twin (required), and follows the study's
+/// own trial (reported: `agrees`).
 ///
 /// Time to goal is a threshold crossing (the robot entering the goal radius) where the robot
 /// is slowing down, a few cm/s: a millimetre of path moves it by a period or two. Measured
@@ -54,13 +63,15 @@ use crate::runtime::StopToken;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Tolerance {
     /// Against the study's own trial, time to goal, s. Default 0.15 s (7.5 periods at 50 Hz):
-    /// the first-sample difference alone moved it by up to 3 periods.
+    /// the unknown first command alone moved it by up to 3 periods; a first intent that
+    /// arrives in time can move it further (see the module's docs).
     pub time_s: f64,
     /// Against the study's own trial, path length and effort, relative (default 10 %: the
     /// first-sample difference moved effort by up to 7.3 %).
     pub relative: f64,
-    /// Against the twin (the same first sample), time to goal, s. Default 0.1 s (5
-    /// periods): what is left is the pipeline's timing, sub-millimetre per period.
+    /// Against the twin (the same first sample, the same missed intents), time to goal, s.
+    /// Default 0.1 s (5 periods): what is left is the pipeline's timing, sub-millimetre per
+    /// period.
     pub twin_time_s: f64,
     /// Against the twin, path length and effort, relative (default 2 %; measured ≤ 0.4 %).
     pub twin_relative: f64,
@@ -112,12 +123,21 @@ pub struct TrialPair {
     pub agrees: bool,
     /// Within the (tighter) tolerance of the twin.
     pub matches_twin: bool,
+    /// The steps the pipeline passed the user through for want of a fresh intent, which the
+    /// twin replayed.
+    pub intent_missed: Vec<usize>,
 }
 
 impl TrialPair {
-    /// Both checks.
+    /// What a trial must do: reproduce its twin, and reach the study's verdicts.
     pub fn ok(&self) -> bool {
-        self.agrees && self.matches_twin
+        self.matches_twin && self.same_verdicts()
+    }
+
+    /// The same success and wrong-goal verdicts as the study's own trial.
+    pub fn same_verdicts(&self) -> bool {
+        self.in_process.success == self.pipeline.success
+            && self.in_process.wrong_goal == self.pipeline.wrong_goal
     }
 }
 
@@ -207,6 +227,17 @@ fn read_log(path: &Path) -> anyhow::Result<Vec<LogRow>> {
         }
     }
     Ok(rows)
+}
+
+/// The steps at which blend passed the user through for want of a fresh intent.
+fn intent_missed(rows: &[LogRow]) -> Vec<usize> {
+    let mut steps: Vec<usize> = rows
+        .iter()
+        .filter(|r| r.flags & ipc_types::command_flags::INTENT_STALE != 0)
+        .map(|r| r.seq as usize)
+        .collect();
+    steps.sort_unstable();
+    steps
 }
 
 /// The metrics of a pipeline trial from its command log: u is the user's command as blend
@@ -377,14 +408,8 @@ pub fn run(
                 .with_context(|| format!("writing {}", model_path.display()))?;
             for &condition in &study.conditions {
                 let own = in_process_trials(&study, profile, sc, learned, condition, &indices)?;
-                let twin_opts = StudyOptions {
-                    first_command_unknown: true,
-                    ..study.clone()
-                };
-                let twins =
-                    in_process_trials(&twin_opts, profile, sc, learned, condition, &indices)?;
                 let mut trials = Vec::new();
-                for (i, ((setup, in_process), (_, twin))) in own.iter().zip(&twins).enumerate() {
+                for (i, (setup, in_process)) in own.iter().enumerate() {
                     if stop.requested() {
                         bail!("stopped");
                     }
@@ -415,13 +440,29 @@ pub fn run(
                     })?;
                     let rows = read_log(&log)?;
                     let piped = measure_log(&rows, &study, profile, &sc.goals, setup, condition);
+                    let twin_opts = StudyOptions {
+                        pipeline_twin: Some(PipelineTwin {
+                            intent_missed: intent_missed(&rows),
+                        }),
+                        ..study.clone()
+                    };
+                    let twin =
+                        in_process_trials(&twin_opts, profile, sc, learned, condition, &[i])?;
+                    let Some((_, twin)) = twin.first() else {
+                        bail!("the twin of trial {i} did not run");
+                    };
                     let (a, t, b) = (
                         Figures::from(in_process),
                         Figures::from(twin),
                         Figures::from(&piped),
                     );
                     let tol = &opts.tolerance;
+                    let missed = twin_opts
+                        .pipeline_twin
+                        .map(|t| t.intent_missed)
+                        .unwrap_or_default();
                     trials.push(TrialPair {
+                        intent_missed: missed,
                         trial: i,
                         agrees: agrees(&a, &b, tol.time_s, tol.relative),
                         matches_twin: agrees(&t, &b, tol.twin_time_s, tol.twin_relative),

@@ -158,15 +158,24 @@ pub const AREAS: &[Area] = &[
                 .what("`shared-intent study` on its embedded defaults (seed 1)."),
             step(
                 "shared-intent",
-                &["study", "--pipeline", "3", "--conditions", "none,default"],
+                &[
+                    "study",
+                    "--pipeline",
+                    "3",
+                    "--conditions",
+                    "none,default,sdd",
+                ],
                 &["study", "--pipeline", "1", "--conditions", "none,default"],
             )
             .pipeline()
             .what(
                 "The first trials of two-bins with the novice through the real four-process \
                  pipeline (infer loading the novice's learned model), each beside the same \
-                 trial in process and its twin that, like the pipeline, does not know the \
-                 operator's first command.",
+                 trial in process and its twin: the trial in process with what the pipeline \
+                 could not know (the operator's first command) and did not have in time (the \
+                 intents its log flags stale). The twin must match; the study's own trial is \
+                 reported, since one sample's difference can move a closed loop far (SDD, \
+                 whose cost weighs every sample's direction, shows it most).",
             ),
         ],
     },

@@ -157,16 +157,34 @@ pub struct StudyOptions {
     pub push_against_s: f64,
     /// Robot paths kept per scene and condition, for the plots.
     pub keep_paths: usize,
-    /// The first sample's command is not known to the assistance (observed and blended as
-    /// zero), as in the pipeline, which derives u from two successive hand poses and has only
-    /// one at the first. Off in the study: there the loop knows u from the start.
-    pub first_command_unknown: bool,
+    /// Replay what a pipeline run of the trial saw instead of what the loop knows (the
+    /// *twin* of a pipeline trial, [`PipelineTwin`]). `None` in the study.
+    pub pipeline_twin: Option<PipelineTwin>,
     /// Worker threads.
     pub threads: usize,
     /// Unassisted demonstrations recorded per operator and scene for its model.
     pub demos: usize,
     /// Largest K the BIC search of learning tries.
     pub max_components: usize,
+}
+
+/// What the pipeline does differently from the in-process loop, so that a trial run in
+/// process with it (the twin) must reproduce the pipeline's run to its timing jitter.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct PipelineTwin {
+    /// Steps at which blend had no fresh intent for the pose and passed the user's command
+    /// through without an arbitration step (the intent-stale flag of the actuator's log). The
+    /// first step usually is one (the first message through each hop pays for its page
+    /// faults), but not always, and a loaded host can miss others: the twin replays the
+    /// steps the pipeline logged instead of assuming them. Sorted.
+    pub intent_missed: Vec<usize>,
+}
+
+impl PipelineTwin {
+    /// Whether the pipeline passed the user through at step `k`.
+    pub fn intent_missed_at(&self, k: usize) -> bool {
+        self.intent_missed.binary_search(&k).is_ok()
+    }
 }
 
 impl Default for StudyOptions {
@@ -191,7 +209,7 @@ impl Default for StudyOptions {
             change_probability: 0.25,
             push_against_s: 0.3,
             keep_paths: 8,
-            first_command_unknown: false,
+            pipeline_twin: None,
             threads: 2,
             demos: 12,
             max_components: 5,

@@ -123,9 +123,11 @@ pub fn run_trial(
     }
     let assist = *arb.arbitration.config();
     let limit = assist.speed_limit;
+    let twin = opts.pipeline_twin.as_ref();
     for k in 0..max_steps {
         let out = op.step(x);
-        let u = if opts.first_command_unknown && k == 0 {
+        // The pipeline derives u from two successive hand poses: at the first it knows none.
+        let u = if twin.is_some() && k == 0 {
             DVec3::ZERO
         } else {
             out.command
@@ -145,10 +147,9 @@ pub fn run_trial(
                     Some(d) => d.update(model, goals, x, u, dt),
                     None => 1.0,
                 };
-                if opts.first_command_unknown && k == 0 {
-                    // The pipeline's first intent misses blend's age limit (its first trip
-                    // through each hop pays for page faults): the first command passes u
-                    // through and the arbitration sees no intent.
+                if twin.is_some_and(|t| t.intent_missed_at(k)) {
+                    // Blend had no fresh intent for this pose: u passes through and the
+                    // arbitration sees no intent.
                     (clamp_speed(u, limit), 0.0, DVec3::ZERO, detector_gate)
                 } else if arb.condition == Condition::Hindsight {
                     let a = expected_action(model, x, goals, &arb.posterior, &assist);
