@@ -11,7 +11,9 @@
 
 #include <stdint.h>
 
-#define SHARED_INTENT_MAX_GOALS 16
+/* The goal set and the intent hold 128 goals; their type names carry the capacity, so a
+ * peer built for another one (the first contract held 16) is refused by iceoryx2. */
+#define SHARED_INTENT_MAX_GOALS 128
 #define SHARED_INTENT_NO_GOAL 0xFFFFFFFFu
 #define SHARED_INTENT_DEFAULT_PREFIX "shared_intent"
 
@@ -30,7 +32,7 @@ typedef struct {
     uint32_t flags;
 } shared_intent_hand_pose;
 
-/* topic "goals" (history 1), type name "shared_intent::GoalSet" */
+/* topic "goals" (history 1), type name "shared_intent::GoalSet[128]" */
 typedef struct {
     uint64_t version;
     uint32_t count;
@@ -39,7 +41,7 @@ typedef struct {
     double positions[SHARED_INTENT_MAX_GOALS][3];
 } shared_intent_goal_set;
 
-/* topic "intent", type name "shared_intent::Intent" */
+/* topic "intent", type name "shared_intent::Intent[128]" */
 typedef struct {
     uint64_t seq;
     uint64_t stamp_ns;
@@ -81,8 +83,8 @@ typedef struct {
 #define SHARED_INTENT_STATIC_ASSERT _Static_assert
 #endif
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_hand_pose) == 80, "HandPose layout");
-SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_goal_set) == 464, "GoalSet layout");
-SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_intent) == 208, "Intent layout");
+SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_goal_set) == 3600, "GoalSet layout");
+SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_intent) == 1104, "Intent layout");
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_command) == 112, "Command layout");
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_robot_state) == 64, "RobotState layout");
 

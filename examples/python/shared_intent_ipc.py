@@ -8,7 +8,9 @@ m/s, nanoseconds of CLOCK_MONOTONIC), as in ROS REP 103.
 
 import ctypes
 
-MAX_GOALS = 16
+# The goal set and the intent hold 128 goals; their type names carry the capacity, so a
+# peer written for another one (the first contract held 16) is refused by iceoryx2.
+MAX_GOALS = 128
 NO_GOAL = 0xFFFF_FFFF
 
 # Command.flags bits
@@ -47,7 +49,7 @@ class GoalSet(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "shared_intent::GoalSet"
+        return "shared_intent::GoalSet[128]"
 
 
 class Intent(ctypes.Structure):
@@ -67,7 +69,7 @@ class Intent(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "shared_intent::Intent"
+        return "shared_intent::Intent[128]"
 
 
 class Command(ctypes.Structure):

@@ -21,10 +21,11 @@ import time
 import zenoh
 
 POSE = struct.Struct("<QQ3d4dII")  # HandPose, 80 bytes
-GOALS = struct.Struct("<QII16I48d")  # GoalSet, 464 bytes
-INTENT = struct.Struct("<QQQQIId16d3dII")  # Intent, 208 bytes
+MAX_GOALS = 128
+GOALS = struct.Struct(f"<QII{MAX_GOALS}I{3 * MAX_GOALS}d")  # GoalSet, 3600 bytes
+INTENT = struct.Struct(f"<QQQQIId{MAX_GOALS}d3dII")  # Intent, 1104 bytes
 COMMAND = struct.Struct("<QQQ3d3d3ddII")  # Command, 112 bytes
-assert (POSE.size, GOALS.size, INTENT.size, COMMAND.size) == (80, 464, 208, 112)
+assert (POSE.size, GOALS.size, INTENT.size, COMMAND.size) == (80, 3600, 1104, 112)
 
 NONE = 0xFFFFFFFF
 ENCODING = "application/octet-stream;shared_intent::"
@@ -38,8 +39,8 @@ def now_ns():
 
 
 def goal_set(version):
-    ids = GOAL_IDS + [0] * (16 - len(GOAL_IDS))
-    pos = [c for p in GOAL_POSITIONS for c in p] + [0.0] * (3 * (16 - len(GOAL_POSITIONS)))
+    ids = GOAL_IDS + [0] * (MAX_GOALS - len(GOAL_IDS))
+    pos = [c for p in GOAL_POSITIONS for c in p] + [0.0] * (3 * (MAX_GOALS - len(GOAL_POSITIONS)))
     return GOALS.pack(version, len(GOAL_IDS), 0, *ids, *pos)
 
 

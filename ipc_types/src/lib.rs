@@ -15,7 +15,7 @@ mod validate;
 
 pub use messages::{
     command_flags, hand_pose_flags, intent_flags, method_codes, Command, GoalSet, HandPose, Intent,
-    RobotState, MAX_GOALS, NONE,
+    RobotState, GOAL_SET_TYPE_NAME, INTENT_TYPE_NAME, MAX_GOALS, NONE,
 };
 pub use names::{ServiceNames, Topic, DEFAULT_PREFIX};
 pub use seq::{SeqTracker, SeqVerdict};

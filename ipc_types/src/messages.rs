@@ -3,8 +3,19 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// Most goals a goal set may hold.
-pub const MAX_GOALS: usize = 16;
+/// Most goals a goal set may hold: a table of objects, a shelf, a tool wall (issue 27: 128
+/// goals at 1 kHz). The messages that carry goals name it in their type name
+/// ([`GOAL_SET_TYPE_NAME`], [`INTENT_TYPE_NAME`]), so a peer written to another capacity (the
+/// first contract held 16) is refused by iceoryx2's type check with both names in the error
+/// instead of misreading the arrays. Fixed arrays rather than iceoryx2 slices: the messages
+/// stay `Copy`, one size per topic, readable by a `ctypes`/C struct, and 128 goals cost 3.6 KB
+/// of shared memory a set and 1.1 KB an intent, which zero copy does not move.
+pub const MAX_GOALS: usize = 128;
+
+/// The iceoryx2 type name of [`GoalSet`]: the capacity is part of it (see [`MAX_GOALS`]).
+pub const GOAL_SET_TYPE_NAME: &str = "shared_intent::GoalSet[128]";
+/// The iceoryx2 type name of [`Intent`]: the capacity is part of it (see [`MAX_GOALS`]).
+pub const INTENT_TYPE_NAME: &str = "shared_intent::Intent[128]";
 
 /// "No goal" / "no index" in `u32` fields (`Intent::best`, `Command::goal_id`).
 pub const NONE: u32 = u32::MAX;
@@ -88,7 +99,7 @@ impl Default for HandPose {
 /// The candidate goals Ω. Published with history 1 so a late joiner gets the current set.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("shared_intent::GoalSet")]
+#[type_name("shared_intent::GoalSet[128]")]
 pub struct GoalSet {
     /// Increases whenever the set changes; intents name the version they were computed on.
     pub version: u64,
@@ -141,7 +152,7 @@ impl GoalSet {
 /// The inference result for one pose: the posterior over the goals and the planned motion.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("shared_intent::Intent")]
+#[type_name("shared_intent::Intent[128]")]
 pub struct Intent {
     /// `seq` of the pose this answers.
     pub seq: u64,

@@ -510,13 +510,15 @@ mod tests {
         let l = Limits::default();
         let mut g = GoalSet::from_positions(1, &[[0.0; 3], [1.0, 0.0, 0.0]]).unwrap();
         assert!(g.validate(&l).is_ok());
-        g.count = 17;
+        let over = MAX_GOALS as u32 + 1;
+        g.count = over;
         assert!(matches!(
             g.validate(&l),
-            Err(ValidationError::Count { count: 17, .. })
+            Err(ValidationError::Count { count, .. }) if count == over
         ));
         assert_eq!(g.valid_positions().len(), MAX_GOALS);
-        assert!(GoalSet::from_positions(1, &[[0.0; 3]; 17]).is_none());
+        assert!(GoalSet::from_positions(1, &[[0.0; 3]; MAX_GOALS + 1]).is_none());
+        assert!(GoalSet::from_positions(1, &[[0.0; 3]; MAX_GOALS]).is_some());
         let mut g = GoalSet::from_positions(1, &[[0.0; 3]]).unwrap();
         g.positions[0][2] = f64::INFINITY;
         assert!(g.validate(&l).is_err());

@@ -20,18 +20,18 @@ fn hand_pose_layout() {
 
 #[test]
 fn goal_set_layout() {
-    assert_eq!(size_of::<GoalSet>(), 464);
+    assert_eq!(size_of::<GoalSet>(), 3600);
     assert_eq!(align_of::<GoalSet>(), 8);
     assert_eq!(offset_of!(GoalSet, version), 0);
     assert_eq!(offset_of!(GoalSet, count), 8);
     assert_eq!(offset_of!(GoalSet, _pad), 12);
     assert_eq!(offset_of!(GoalSet, ids), 16);
-    assert_eq!(offset_of!(GoalSet, positions), 80);
+    assert_eq!(offset_of!(GoalSet, positions), 528);
 }
 
 #[test]
 fn intent_layout() {
-    assert_eq!(size_of::<Intent>(), 208);
+    assert_eq!(size_of::<Intent>(), 1104);
     assert_eq!(align_of::<Intent>(), 8);
     assert_eq!(offset_of!(Intent, seq), 0);
     assert_eq!(offset_of!(Intent, stamp_ns), 8);
@@ -41,9 +41,9 @@ fn intent_layout() {
     assert_eq!(offset_of!(Intent, best), 36);
     assert_eq!(offset_of!(Intent, confidence), 40);
     assert_eq!(offset_of!(Intent, probabilities), 48);
-    assert_eq!(offset_of!(Intent, planned_velocity), 176);
-    assert_eq!(offset_of!(Intent, method), 200);
-    assert_eq!(offset_of!(Intent, flags), 204);
+    assert_eq!(offset_of!(Intent, planned_velocity), 1072);
+    assert_eq!(offset_of!(Intent, method), 1096);
+    assert_eq!(offset_of!(Intent, flags), 1100);
 }
 
 #[test]
@@ -76,10 +76,12 @@ fn type_names_are_language_neutral() {
     // SAFETY: type_name only returns the string given in #[type_name].
     unsafe {
         assert_eq!(HandPose::type_name(), "shared_intent::HandPose");
-        assert_eq!(GoalSet::type_name(), "shared_intent::GoalSet");
-        assert_eq!(Intent::type_name(), "shared_intent::Intent");
+        assert_eq!(GoalSet::type_name(), "shared_intent::GoalSet[128]");
+        assert_eq!(Intent::type_name(), "shared_intent::Intent[128]");
         assert_eq!(Command::type_name(), "shared_intent::Command");
         assert_eq!(RobotState::type_name(), "shared_intent::RobotState");
+        assert_eq!(GoalSet::type_name(), ipc_types::GOAL_SET_TYPE_NAME);
+        assert_eq!(Intent::type_name(), ipc_types::INTENT_TYPE_NAME);
     }
 }
 
@@ -88,6 +90,6 @@ fn flag_bits_match_the_issue() {
     assert_eq!(command_flags::ASSISTED, 1);
     assert_eq!(command_flags::INTENT_STALE, 2);
     assert_eq!(command_flags::SAFE_STOP, 4);
-    assert_eq!(MAX_GOALS, 16);
+    assert_eq!(MAX_GOALS, 128);
     assert_eq!(NONE, u32::MAX);
 }

@@ -421,7 +421,10 @@ mod tests {
         let r = goal_set(&goals(MAX_GOALS + 1), &a, &[], 1).unwrap_err();
         assert_eq!(r.kind, IssueKind::GoalCount);
         assert!(
-            r.detail.contains("17 poses exceed MAX_GOALS = 16"),
+            r.detail.contains(&format!(
+                "{} poses exceed MAX_GOALS = {MAX_GOALS}",
+                MAX_GOALS + 1
+            )),
             "{}",
             r.detail
         );

@@ -96,6 +96,17 @@ pub fn type_name(topic: Topic) -> &'static str {
     }
 }
 
+/// The iceoryx2 type name of the messages on `topic` (the `#[type_name]` of `ipc_types`).
+pub fn type_name_of(topic: Topic) -> &'static str {
+    match topic {
+        Topic::HandPose => "shared_intent::HandPose",
+        Topic::Goals => ipc_types::GOAL_SET_TYPE_NAME,
+        Topic::Intent => ipc_types::INTENT_TYPE_NAME,
+        Topic::Command => "shared_intent::Command",
+        Topic::RobotState => "shared_intent::RobotState",
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -115,6 +126,29 @@ mod tests {
         assert_eq!(Msg::Goals(GoalSet::default()).seq_stamp(), None);
         for t in Topic::ALL {
             assert!(!type_name(t).is_empty());
+            assert!(type_name_of(t).starts_with(&format!("shared_intent::{}", type_name(t))));
         }
+        use iceoryx2::prelude::ZeroCopySend;
+        // SAFETY: type_name only returns the string given in #[type_name].
+        let actual = unsafe {
+            [
+                HandPose::type_name(),
+                GoalSet::type_name(),
+                Intent::type_name(),
+                ipc_types::Command::type_name(),
+                ipc_types::RobotState::type_name(),
+            ]
+        };
+        let named: Vec<&str> = [
+            Topic::HandPose,
+            Topic::Goals,
+            Topic::Intent,
+            Topic::Command,
+            Topic::RobotState,
+        ]
+        .into_iter()
+        .map(type_name_of)
+        .collect();
+        assert_eq!(named, actual);
     }
 }

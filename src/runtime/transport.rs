@@ -60,6 +60,20 @@ pub enum TransportError {
         expected: &'static str,
         found: &'static str,
     },
+    /// The topic exists with a payload of another type, size or alignment: a peer built on
+    /// another version of the contract (the first one held 16 goals) created it.
+    #[error(
+        "{topic} carries another payload layout than {type_name} ({size} bytes): a process \
+         built on another version of the contract created it (the goal set and the intent \
+         hold {max_goals} goals since the layout named [128]; peers written for 16 goals must \
+         be updated, see docs/interfaces.md)"
+    )]
+    IncompatibleLayout {
+        topic: String,
+        type_name: &'static str,
+        size: usize,
+        max_goals: usize,
+    },
     #[error("{0}")]
     Setup(String),
 }

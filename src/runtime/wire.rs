@@ -14,7 +14,7 @@ use super::message::{type_name, Msg};
 /// A payload that is not the message its topic carries.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum WireError {
-    #[error("{message}: payload of {found} bytes, the layout has {expected}")]
+    #[error("{message}: payload of {found} bytes, the layout has {expected}{}", old_layout_hint(*found, *expected))]
     Length {
         message: &'static str,
         found: usize,
@@ -22,19 +22,33 @@ pub enum WireError {
     },
 }
 
+/// The sizes of the goal set and the intent in the first contract, which held 16 goals.
+const SIXTEEN_GOAL_SIZES: [usize; 2] = [16 + 28 * 16, 80 + 8 * 16];
+
+/// Names the layout of a payload that has the size of the 16-goal contract's messages.
+fn old_layout_hint(found: usize, expected: usize) -> String {
+    if SIXTEEN_GOAL_SIZES.contains(&found) && !SIXTEEN_GOAL_SIZES.contains(&expected) {
+        format!(
+            " ({found} bytes is the 16-goal layout of the first contract; this one holds {MAX_GOALS} goals: update the peer)"
+        )
+    } else {
+        String::new()
+    }
+}
+
 /// The payload size of `topic`'s message (docs/interfaces.md, "Message layouts").
-pub fn size_of(topic: Topic) -> usize {
+pub const fn size_of(topic: Topic) -> usize {
     match topic {
         Topic::HandPose => 80,
-        Topic::Goals => 464,
-        Topic::Intent => 208,
+        Topic::Goals => 16 + 28 * MAX_GOALS,
+        Topic::Intent => 80 + 8 * MAX_GOALS,
         Topic::Command => 112,
         Topic::RobotState => 64,
     }
 }
 
 /// Largest payload of any topic.
-pub const MAX_SIZE: usize = 464;
+pub const MAX_SIZE: usize = size_of(Topic::Goals);
 
 struct Writer<'a> {
     buf: &'a mut [u8],
@@ -291,9 +305,9 @@ mod tests {
         assert_eq!(buf[76..80], 1u32.to_le_bytes());
         let goals = samples()[1];
         encode(&goals, &mut buf);
-        // GoalSet.ids[1] at 20, positions[1][2] at 80 + 24 + 16.
+        // GoalSet.ids[1] at 20, positions[1][2] at 528 + 24 + 16.
         assert_eq!(buf[20..24], 42u32.to_le_bytes());
-        assert_eq!(buf[120..128], 3.5f64.to_le_bytes());
+        assert_eq!(buf[568..576], 3.5f64.to_le_bytes());
     }
 
     #[test]
@@ -305,5 +319,19 @@ mod tests {
         );
         assert!(decode(Topic::Command, &[0u8; 113]).is_err());
         assert!(decode(Topic::Goals, &[]).is_err());
+    }
+
+    #[test]
+    fn a_sixteen_goal_payload_is_refused_naming_its_layout() {
+        for (topic, old) in [(Topic::Goals, 464), (Topic::Intent, 208)] {
+            let e = decode(topic, &vec![0u8; old]).unwrap_err().to_string();
+            assert!(e.contains("16-goal layout"), "{e}");
+            assert!(
+                e.contains(&format!("the layout has {}", size_of(topic))),
+                "{e}"
+            );
+        }
+        let e = decode(Topic::Goals, &[0u8; 10]).unwrap_err().to_string();
+        assert!(!e.contains("16-goal"), "{e}");
     }
 }

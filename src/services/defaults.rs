@@ -55,6 +55,10 @@ mod tests {
         assert_eq!(m.dim(), 3);
         assert_eq!(scene_goals(2).unwrap(), sim_source::scene_goals(2));
         assert_eq!(scene_goals(5).unwrap().len(), 5);
-        assert!(scene_goals(0).is_err() && scene_goals(17).is_err());
+        assert_eq!(
+            scene_goals(ipc_types::MAX_GOALS).unwrap().len(),
+            ipc_types::MAX_GOALS
+        );
+        assert!(scene_goals(0).is_err() && scene_goals(ipc_types::MAX_GOALS + 1).is_err());
     }
 }

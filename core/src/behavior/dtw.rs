@@ -130,28 +130,42 @@ pub fn dtw_distance(a: &[DVec3], b: &[DVec3], scratch: &mut DtwScratch) -> f64 {
     }
 }
 
-/// Blocks of [`Lanes`] one [`dtw_distance_lanes`] call handles (SPD's 16 goals).
-const MAX_LANE_BLOCKS: usize = 4;
+/// Blocks of [`Lanes`] one [`dtw_distance_lanes`] call handles (SPD's 128 goals).
+const MAX_LANE_BLOCKS: usize = 32;
 /// Pairs one [`dtw_distance_lanes`] call handles.
 pub const MAX_LANE_PAIRS: usize = MAX_LANE_BLOCKS * LANES;
+/// Blocks the DP kernel runs side by side (16 pairs). More blocks per cell would not fit the
+/// registers (each block's left and diagonal cells stay in them across the row), so a wider
+/// call is run a group of blocks at a time, each gathered into a dense copy of its lanes.
+const GROUP_BLOCKS: usize = 4;
 
-/// Reusable rows for [`dtw_distance_lanes`]: one vector of cells per block per column.
+/// Reusable rows for [`dtw_distance_lanes`]: one vector of cells per block per column, and
+/// the gathered paths of one group of blocks when a call has more than one group.
 #[derive(Debug, Clone, Default)]
 pub struct DtwLanesScratch {
     prev: Vec<f64x4>,
     curr: Vec<f64x4>,
     poisoned: Vec<bool>,
+    group_a: Vec<Lanes>,
+    group_b: Vec<Lanes>,
 }
 
 impl DtwLanesScratch {
     /// Scratch that needs no growth for `lanes` pairs whose second paths have up to `len`
     /// points.
     pub fn with_capacity(lanes: usize, len: usize) -> Self {
-        let width = blocks_for(lanes) * len;
+        let width = blocks_for(lanes).min(GROUP_BLOCKS) * len;
+        let grouped = if blocks_for(lanes) > GROUP_BLOCKS {
+            GROUP_BLOCKS * len
+        } else {
+            0
+        };
         Self {
             prev: Vec::with_capacity(width),
             curr: Vec::with_capacity(width),
             poisoned: Vec::with_capacity(lanes),
+            group_a: Vec::with_capacity(grouped),
+            group_b: Vec::with_capacity(grouped),
         }
     }
 }
@@ -265,7 +279,8 @@ unsafe fn dtw_lanes_avx2(
     dtw_lanes_in(a, a_len, b, b_len, scratch, out)
 }
 
-/// The body of [`dtw_distance_lanes`], inlined into the build that calls it.
+/// The body of [`dtw_distance_lanes`], inlined into the build that calls it: up to
+/// [`GROUP_BLOCKS`] blocks in one pass over the DP, more a group at a time.
 #[inline(always)]
 fn dtw_lanes_in(
     a: &[Lanes],
@@ -285,6 +300,45 @@ fn dtw_lanes_in(
     let rows = a_len.iter().copied().max().unwrap_or(0);
     let cols = b_len.iter().copied().max().unwrap_or(0);
     assert!(a.len() >= rows * blocks && b.len() >= cols * blocks);
+    if blocks <= GROUP_BLOCKS {
+        return dtw_lanes_group(a, a_len, b, b_len, scratch, out);
+    }
+    let mut group_a = std::mem::take(&mut scratch.group_a);
+    let mut group_b = std::mem::take(&mut scratch.group_b);
+    let pairs = GROUP_BLOCKS * LANES;
+    for (g, out) in out.chunks_mut(pairs).enumerate() {
+        let first = g * GROUP_BLOCKS;
+        let width = blocks_for(out.len());
+        let (a_len, b_len) = (&a_len[g * pairs..], &b_len[g * pairs..]);
+        let (a_len, b_len) = (&a_len[..out.len()], &b_len[..out.len()]);
+        let gather = |from: &[Lanes], points: usize, into: &mut Vec<Lanes>| {
+            into.clear();
+            for point in from.chunks_exact(blocks).take(points) {
+                into.extend_from_slice(&point[first..first + width]);
+            }
+        };
+        gather(a, a_len.iter().copied().max().unwrap_or(0), &mut group_a);
+        gather(b, b_len.iter().copied().max().unwrap_or(0), &mut group_b);
+        dtw_lanes_group(&group_a, a_len, &group_b, b_len, scratch, out);
+    }
+    scratch.group_a = group_a;
+    scratch.group_b = group_b;
+}
+
+/// [`dtw_lanes_in`] for at most [`GROUP_BLOCKS`] blocks, laid out densely.
+#[inline(always)]
+fn dtw_lanes_group(
+    a: &[Lanes],
+    a_len: &[usize],
+    b: &[Lanes],
+    b_len: &[usize],
+    scratch: &mut DtwLanesScratch,
+    out: &mut [f64],
+) {
+    let lanes = out.len();
+    let blocks = blocks_for(lanes);
+    let rows = a_len.iter().copied().max().unwrap_or(0);
+    let cols = b_len.iter().copied().max().unwrap_or(0);
     for (o, (&n, &m)) in out.iter_mut().zip(a_len.iter().zip(b_len)) {
         *o = if n == m { 0.0 } else { f64::INFINITY };
     }
@@ -295,6 +349,7 @@ fn dtw_lanes_in(
         prev,
         curr,
         poisoned,
+        ..
     } = scratch;
     let width = cols * blocks;
     prev.resize(width, f64x4::ZERO);
@@ -321,7 +376,7 @@ fn dtw_lanes_in(
             }
         }
     };
-    // Monomorphised per block count (MAX_GOALS = 16 is 4 blocks) so the lane loops unroll.
+    // Monomorphised per block count (at most GROUP_BLOCKS) so the lane loops unroll.
     match blocks {
         1 => lanes_dp::<1>(a, b, rows, prev, curr, row_done),
         2 => lanes_dp::<2>(a, b, rows, prev, curr, row_done),
@@ -402,48 +457,54 @@ mod tests {
                 })
                 .collect()
         };
-        // Ragged lengths, an empty pair, a NaN point and an infinite one, over two blocks.
-        let a_len = [5, 30, 1, 0, 12, 7, 30];
-        let b_len = [9, 30, 4, 0, 1, 30, 17];
-        let lanes = a_len.len();
-        let blocks = blocks_for(lanes);
-        let mut a = vec![Lanes::default(); 30 * blocks];
-        let mut b = vec![Lanes::default(); 30 * blocks];
-        let mut pairs = Vec::new();
-        for l in 0..lanes {
-            let mut pa = path(30, 0.07, l as f64 * 0.3);
-            let pb = path(30, 0.05, l as f64 * 0.1);
-            if l == 4 {
-                pa[3] = DVec3::splat(f64::NAN);
+        // Ragged lengths, an empty pair, a NaN point and an infinite one; over two blocks,
+        // and over groups of blocks (one call with 16 pairs or fewer runs one group; 17,
+        // 69 and 128 pairs run several, the last one partial).
+        let ragged_a = [5, 30, 1, 0, 12, 7, 30];
+        let ragged_b = [9, 30, 4, 0, 1, 30, 17];
+        for lanes in [7, 16, 17, 69, MAX_LANE_PAIRS] {
+            let a_len: Vec<usize> = (0..lanes).map(|l| ragged_a[(l * 5) % 7]).collect();
+            let b_len: Vec<usize> = (0..lanes).map(|l| ragged_b[(l * 3) % 7]).collect();
+            let blocks = blocks_for(lanes);
+            let mut a = vec![Lanes::default(); 30 * blocks];
+            let mut b = vec![Lanes::default(); 30 * blocks];
+            let mut pairs = Vec::new();
+            for l in 0..lanes {
+                let mut pa = path(30, 0.07, l as f64 * 0.3);
+                let pb = path(30, 0.05, l as f64 * 0.1);
+                if l % 23 == 4 {
+                    pa[3] = DVec3::splat(f64::NAN);
+                }
+                if l % 23 == 5 {
+                    pa[2] = DVec3::new(f64::INFINITY, 0.0, 0.0);
+                }
+                for j in 0..30 {
+                    a[j * blocks + l / LANES].set(l % LANES, pa[j]);
+                    b[j * blocks + l / LANES].set(l % LANES, pb[j]);
+                }
+                pairs.push((pa, pb));
             }
-            if l == 5 {
-                pa[2] = DVec3::new(f64::INFINITY, 0.0, 0.0);
+            let mut out = vec![0.0; lanes];
+            let mut s = DtwLanesScratch::default();
+            dtw_distance_lanes(&a, &a_len, &b, &b_len, &mut s, &mut out);
+            // The portable build (the call above takes the AVX2 one where the processor has
+            // it).
+            let mut portable = vec![0.0; lanes];
+            dtw_lanes_in(&a, &a_len, &b, &b_len, &mut s, &mut portable);
+            let mut rows = DtwScratch::default();
+            for l in 0..lanes {
+                let (pa, pb) = &pairs[l];
+                let one = dtw_distance(&pa[..a_len[l]], &pb[..b_len[l]], &mut rows);
+                assert_eq!(
+                    out[l].to_bits(),
+                    one.to_bits(),
+                    "{lanes} pairs, lane {l}: {} vs {one}",
+                    out[l]
+                );
+                assert_eq!(portable[l].to_bits(), one.to_bits(), "portable lane {l}");
             }
-            for j in 0..30 {
-                a[j * blocks + l / LANES].set(l % LANES, pa[j]);
-                b[j * blocks + l / LANES].set(l % LANES, pb[j]);
-            }
-            pairs.push((pa, pb));
+            assert!(out[4].is_nan());
         }
-        let mut out = vec![0.0; lanes];
-        let mut s = DtwLanesScratch::default();
-        dtw_distance_lanes(&a, &a_len, &b, &b_len, &mut s, &mut out);
-        // The portable build (the call above takes the AVX2 one where the processor has it).
-        let mut portable = vec![0.0; lanes];
-        dtw_lanes_in(&a, &a_len, &b, &b_len, &mut s, &mut portable);
-        let mut rows = DtwScratch::default();
-        for l in 0..lanes {
-            let (pa, pb) = &pairs[l];
-            let one = dtw_distance(&pa[..a_len[l]], &pb[..b_len[l]], &mut rows);
-            assert_eq!(
-                out[l].to_bits(),
-                one.to_bits(),
-                "lane {l}: {} vs {one}",
-                out[l]
-            );
-            assert_eq!(portable[l].to_bits(), one.to_bits(), "portable lane {l}");
-        }
-        assert!(out[4].is_nan());
     }
 
     fn line(n: usize, step: f64, offset: f64) -> Vec<DVec3> {

@@ -30,7 +30,7 @@ pub use window::{Observation, Window};
 
 /// Most goals a scene may hold. Equal to `ipc_types::MAX_GOALS`, which this crate cannot
 /// see (the contract pulls in iceoryx2); the application crate asserts the two agree.
-pub const MAX_GOALS: usize = 16;
+pub const MAX_GOALS: usize = 128;
 
 /// A posterior over the goals, with the costs it came from and the confidence of eq. 10.
 #[derive(Debug, Clone, Copy, PartialEq)]

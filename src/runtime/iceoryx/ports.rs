@@ -137,6 +137,14 @@ impl Ports {
                     .open()
                     .map_err(open_error("the publish-subscribe service", name.as_str()))
             }
+            Err(OpenOrCreate::PublishSubscribeOpenError(Open::IncompatibleTypes)) => {
+                Err(TransportError::IncompatibleLayout {
+                    topic: name.to_string(),
+                    type_name: crate::runtime::message::type_name_of(topic),
+                    size: std::mem::size_of::<T>(),
+                    max_goals: ipc_types::MAX_GOALS,
+                })
+            }
             Err(e) => Err(open_error("the publish-subscribe service", name.as_str())(
                 e,
             )),
