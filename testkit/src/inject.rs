@@ -100,7 +100,7 @@ pub const CASES: [(Case, &str, &str); 26] = [
     (
         Case::GoalCount,
         "goal-count",
-        "GoalSet with count 17 (above MAX_GOALS)",
+        "GoalSet with count MAX_GOALS + 1",
     ),
     (
         Case::NanGoal,

@@ -7,10 +7,14 @@
 //!     cargo build --release --workspace
 //!     target/release/scaling
 //!
+//! Between them, every predictor (the baselines, fusion and likelihood too) against the goals,
+//! 8 to 128 (`ipc_types::MAX_GOALS`).
+//!
 //! With `--json` it prints only `{"rows": [{"method", "goals", "window", "components",
-//! "dim", "median_us", "p99_us"}]}`: every sweep point, both methods, the median and p99 of
-//! individually timed steps (thread CPU time) pooled over the passes; no tables, plots or
-//! end-to-end sweep.
+//! "dim", "median_us", "p99_us"}], "pipeline": [{"method", "goals", "poses", "lost",
+//! "e2e_p50_us", "e2e_p99_us"}]}`: every sweep point for every predictor, the median and p99
+//! of individually timed steps (thread CPU time) pooled over the passes, and the end-to-end
+//! sweep (none with `--e2e-duration 0`); no tables or plots.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -48,7 +52,7 @@ struct Args {
     #[arg(long, default_value_t = 5.0)]
     e2e_duration: f64,
     /// Predictors of the end-to-end sweep.
-    #[arg(long, value_delimiter = ',', default_value = "spd,sdd")]
+    #[arg(long, value_delimiter = ',', default_value = "spd,sdd,likelihood")]
     e2e_methods: Vec<String>,
     /// The shared-intent binary [default: next to this one].
     #[arg(long)]
@@ -106,7 +110,8 @@ fn json_rows(sweeps: &[Sweep], args: &Args) -> anyhow::Result<String> {
     }
     let mut rows = Vec::new();
     for p in points {
-        for (method, name) in [(Method::Sdd, "sdd"), (Method::Spd, "spd")] {
+        for method in Method::ALL {
+            let name = method.as_str();
             eprintln!(
                 "{name}: {} goals, N = {}, K = {}, d = {}",
                 p.goals, p.n, p.k, p.d
@@ -123,9 +128,72 @@ fn json_rows(sweeps: &[Sweep], args: &Args) -> anyhow::Result<String> {
             });
         }
     }
+    let pipeline = if args.e2e_duration > 0.0 {
+        end_to_end(args)?
+    } else {
+        Vec::new()
+    };
     Ok(serde_json::to_string_pretty(
-        &serde_json::json!({ "rows": rows }),
+        &serde_json::json!({ "rows": rows, "pipeline": pipeline }),
     )?)
+}
+
+/// The goal counts of the goals sweeps and of the end-to-end sweep.
+const GOAL_COUNTS: [usize; 8] = [1, 2, 4, 8, 16, 32, 64, 128];
+
+/// One run of the end-to-end sweep.
+#[derive(Debug, serde::Serialize)]
+struct PipelineRow {
+    method: String,
+    goals: usize,
+    poses: u64,
+    lost: u64,
+    e2e_p50_us: f64,
+    e2e_p99_us: f64,
+    e2e_p999_us: f64,
+    inference_p50_us: f64,
+    inference_p99_us: f64,
+    skipped: u64,
+    stale: u64,
+}
+
+/// The real iceoryx2 pipeline at 1 kHz in the default wait mode, per method and goal count.
+fn end_to_end(args: &Args) -> anyhow::Result<Vec<PipelineRow>> {
+    let exe = service_exe(args.exe.clone())?;
+    let mut rows = Vec::new();
+    for method in &args.e2e_methods {
+        for goals in GOAL_COUNTS {
+            eprintln!("end to end, {method}, {goals} goals");
+            let mut cfg = PipelineConfig {
+                rate_hz: 1000.0,
+                ..PipelineConfig::default()
+            };
+            cfg.publish.goal_count = goals;
+            cfg.publish.poses = (args.e2e_duration * 1000.0).round() as u64;
+            cfg.publish.wait_for_readers_s = 20.0;
+            cfg.infer.method = method.clone();
+            cfg.prefix = format!("si_scaling_{}_{method}_{goals}", std::process::id());
+            let run = run_iox(&cfg, &exe).with_context(|| format!("{method}, {goals} goals"))?;
+            let s = &run.summary;
+            let st = |k: &str, f: fn(&shared_intent::runtime::latency::LatencySummary) -> f64| {
+                s.stages.get(k).map_or(f64::NAN, f)
+            };
+            rows.push(PipelineRow {
+                method: method.clone(),
+                goals,
+                poses: s.poses_published,
+                lost: s.lost,
+                e2e_p50_us: st("end_to_end", |l| l.p50),
+                e2e_p99_us: st("end_to_end", |l| l.p99),
+                e2e_p999_us: st("end_to_end", |l| l.p999),
+                inference_p50_us: st("inference", |l| l.p50),
+                inference_p99_us: st("inference", |l| l.p99),
+                skipped: s.skipped,
+                stale: s.stale_commands,
+            });
+        }
+    }
+    Ok(rows)
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -208,7 +276,7 @@ fn main() -> anyhow::Result<()> {
             name: "goals",
             x_desc: "goals",
             file: "scaling_goals.png",
-            values: vec![1, 2, 4, 8, 16],
+            values: GOAL_COUNTS.to_vec(),
             set: |p, v| p.goals = v,
         },
         Sweep {
@@ -319,46 +387,68 @@ fn main() -> anyhow::Result<()> {
     );
     print!("{out}");
 
+    print!("{}", every_predictor(&args)?);
     if args.e2e_duration > 0.0 {
-        let exe = service_exe(args.exe.clone())?;
         let mut e2e = String::from(
             "#### End to end against goals, iceoryx2 pipeline, 1 kHz, default wait mode, default model and window\n\n| method | goals | poses | lost | e2e p50 µs | e2e p99 µs | e2e p99.9 µs | inference p50 µs | inference p99 µs | skipped | stale |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
-        for method in &args.e2e_methods {
-            for goals in [1usize, 2, 4, 8, 16] {
-                eprintln!("end to end, {method}, {goals} goals");
-                let mut cfg = PipelineConfig {
-                    rate_hz: 1000.0,
-                    ..PipelineConfig::default()
-                };
-                cfg.publish.goal_count = goals;
-                cfg.publish.poses = (args.e2e_duration * 1000.0).round() as u64;
-                cfg.publish.wait_for_readers_s = 20.0;
-                cfg.infer.method = method.clone();
-                cfg.prefix = format!("si_scaling_{}_{method}_{goals}", std::process::id());
-                let run =
-                    run_iox(&cfg, &exe).with_context(|| format!("{method}, {goals} goals"))?;
-                let s = &run.summary;
-                let st =
-                    |k: &str, f: fn(&shared_intent::runtime::latency::LatencySummary) -> f64| {
-                        s.stages.get(k).map_or("-".into(), |l| cell(f(l), 1))
-                    };
-                let _ = writeln!(
-                    e2e,
-                    "| {method} | {goals} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                    s.poses_published,
-                    s.lost,
-                    st("end_to_end", |l| l.p50),
-                    st("end_to_end", |l| l.p99),
-                    st("end_to_end", |l| l.p999),
-                    st("inference", |l| l.p50),
-                    st("inference", |l| l.p99),
-                    s.skipped,
-                    s.stale_commands
-                );
-            }
+        for r in end_to_end(&args)? {
+            let _ = writeln!(
+                e2e,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                r.method,
+                r.goals,
+                r.poses,
+                r.lost,
+                cell(r.e2e_p50_us, 1),
+                cell(r.e2e_p99_us, 1),
+                cell(r.e2e_p999_us, 1),
+                cell(r.inference_p50_us, 1),
+                cell(r.inference_p99_us, 1),
+                r.skipped,
+                r.stale
+            );
         }
         println!("{e2e}");
     }
     Ok(())
+}
+
+/// Every predictor's steady step against the goals (the others at the base point): median
+/// and p90 over the passes, as the sweeps above.
+fn every_predictor(args: &Args) -> anyhow::Result<String> {
+    let goals = [8usize, 16, 32, 64, 128];
+    let mut out = format!(
+        "#### Every predictor against goals, N = {}, K = {}, d = {}: steady-step median µs (p90)\n\n| method |",
+        BASE.n, BASE.k, BASE.d
+    );
+    for g in goals {
+        let _ = write!(out, " {g} goals |");
+    }
+    out += " µs per goal at 128 |\n|---|";
+    out += &"---|".repeat(goals.len() + 1);
+    out += "\n";
+    for method in Method::ALL {
+        let mut cells = Vec::new();
+        let mut last = f64::NAN;
+        for g in goals {
+            let p = Point { goals: g, ..BASE };
+            eprintln!("{}: {g} goals", method.as_str());
+            let passes: Vec<(f64, f64)> = (0..args.rounds.max(1))
+                .map(|_| measure(method, p, args))
+                .collect::<anyhow::Result<_>>()?;
+            let (median, p90) = median_pair(&passes);
+            last = median;
+            cells.push(format!("{} ({})", cell(median, 1), cell(p90, 1)));
+        }
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} |",
+            method.as_str(),
+            cells.join(" | "),
+            cell(last / 128.0, 2)
+        );
+    }
+    out += "\n";
+    Ok(out)
 }
