@@ -13,6 +13,30 @@ use common::*;
 
 #[test]
 fn python_client_publishes_poses_and_reads_commands() {
+    run_client(&[], &[], 2, true);
+}
+
+/// The same with a goal set at the contract's capacity: a 16 × 8 grid at 5 cm on a table,
+/// the client heading for one in the middle.
+#[test]
+fn python_client_with_128_goals() {
+    let goals: Vec<String> = (0..ipc_types::MAX_GOALS)
+        .map(|i| {
+            let (col, row) = ((i % 16) as f64, (i / 16) as f64);
+            format!("{:.3},{:.3},0.1", -0.375 + 0.05 * col, 0.2 + 0.05 * row)
+        })
+        .collect();
+    // Whether the assistance acts among 128 goals 5 cm apart is the clutter study's question
+    // (BENCHMARKS.md), not this one's: here the layout is.
+    run_client(
+        &goals,
+        &["--target", "72"],
+        ipc_types::MAX_GOALS as u64,
+        false,
+    );
+}
+
+fn run_client(goal_args: &[String], target: &[&str], goal_count: u64, expect_assisted: bool) {
     let Some(python) = peers::python_with_iceoryx2() else {
         return;
     };
@@ -36,6 +60,9 @@ fn python_client_publishes_poses_and_reads_commands() {
         .args([
             "--prefix", &prefix, "--count", "150", "--rate", "100", "--quiet",
         ])
+        // `--goal=X` since a negative X would read as an option.
+        .args(goal_args.iter().map(|g| format!("--goal={g}")))
+        .args(target)
         .output()
         .expect("python client");
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -48,7 +75,23 @@ fn python_client_publishes_poses_and_reads_commands() {
         serde_json::from_str(stdout.lines().last().unwrap_or("")).expect("JSON summary");
     assert_eq!(summary["poses_sent"], 150);
     assert_eq!(summary["commands_for_our_poses"], 150, "{summary}");
-    assert!(summary["assisted"].as_u64().unwrap_or(0) > 0, "{summary}");
+    if expect_assisted {
+        assert!(summary["assisted"].as_u64().unwrap_or(0) > 0, "{summary}");
+    }
+    // The intents answered the client's own goal set, all of it, as distributions.
+    assert!(
+        summary["intents_on_our_goals"].as_u64().unwrap_or(0) >= 100,
+        "{summary}"
+    );
+    assert_eq!(
+        summary["intent_goal_counts"],
+        serde_json::json!([goal_count]),
+        "{summary}"
+    );
+    let sum_error = summary["worst_probability_sum_error"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
+    assert!(sum_error < 1e-9, "{summary}");
     for s in [infer, blend, actuate] {
         assert!(s.stop().success());
     }

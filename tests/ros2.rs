@@ -152,6 +152,45 @@ fn ros_poses_are_answered_with_stamped_commands_intent_markers_and_diagnostics()
     assert_eq!(r["invalid"], 0, "{r}");
 }
 
+/// A `PoseArray` of 128 goals (the contract's capacity) goes through: every intent carries
+/// 128 probabilities, and the markers show the 128 goals where they are.
+#[test]
+fn a_goal_set_at_capacity_goes_through_ros() {
+    let Some(python) = peers::python_with_cyclonedds() else {
+        return;
+    };
+    let dir = tmp();
+    let model = p(dir.path(), "model.json");
+    write_linear_model(&model);
+    let report = p(dir.path(), "ros2.json");
+    let prefix = unique_prefix("ros2grid");
+    let domain = (120 + std::process::id() % 10).to_string();
+    let services = pipeline(&prefix, &model, "100");
+    let ros2 = bridge(&prefix, &domain, "100", &report);
+    let v = peer(
+        &python,
+        "run",
+        &domain,
+        &["--count", "300", "--rate", "100", "--grid"],
+    );
+    assert!(ros2.stop().success());
+    for s in services {
+        assert!(s.stop().success());
+    }
+    assert!(u(&v, "answered") * 100 >= 300 * 95, "{v}");
+    assert_eq!(u(&v, "foreign_stamps"), 0, "{v}");
+    // Every command came back; of the intents (1.1 KB each, beside 128-sphere marker arrays)
+    // the Python peer's readers keep what they decode in time (173 of 300 here): the layout
+    // of every one it got is what this checks.
+    assert!(u(&v, "intents") >= 60, "{v}");
+    assert_eq!(v["intent_goal_counts"], serde_json::json!([128]), "{v}");
+    assert_eq!(v["intent_layout_ok"], true, "{v}");
+    assert_eq!(v["marker_goal_positions_ok"], true, "{v}");
+    assert_eq!(u(&v, "markers_disagree"), 0, "{v}");
+    let r = read_report(&report);
+    assert_eq!(issue(&r, "goal_count"), 0, "{r}");
+}
+
 #[test]
 fn bad_ros_input_is_refused_and_counted_and_a_silent_peer_stops_the_robot() {
     let Some(python) = peers::python_with_cyclonedds() else {

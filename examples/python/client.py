@@ -26,6 +26,7 @@ from shared_intent_ipc import (
     Command,
     GoalSet,
     HandPose,
+    Intent,
     service_name,
 )
 
@@ -72,11 +73,13 @@ def main() -> int:
     goals_svc, goals_event = topic("goals", GoalSet, history=1)
     pose_svc, pose_event = topic("hand_pose", HandPose)
     command_svc, _ = topic("command", Command)
+    intent_svc, _ = topic("intent", Intent)
     goals_pub = goals_svc.publisher_builder().create()
     goals_notifier = goals_event.notifier_builder().create()
     pose_pub = pose_svc.publisher_builder().create()
     pose_notifier = pose_event.notifier_builder().create()
     command_sub = command_svc.subscriber_builder().create()
+    intent_sub = intent_svc.subscriber_builder().create()
 
     goal_set = GoalSet(version=int(time.time()), count=len(goals))
     for i, g in enumerate(goals):
@@ -90,8 +93,19 @@ def main() -> int:
     sent_seqs, answered, assisted = set(), set(), 0
     first_seq = 1
 
+    # What the intents said about our goal set: how many answered it, with how many goals,
+    # and the largest deviation of their probabilities' sum from 1.
+    intents = {"count": 0, "goals": set(), "worst_sum_error": 0.0}
+
     def drain():
         nonlocal assisted
+        while (sample := intent_sub.receive()) is not None:
+            it = sample.payload().contents
+            if it.goal_set_version == goal_set.version:
+                intents["count"] += 1
+                intents["goals"].add(it.count)
+                total = sum(it.probabilities[:it.count])
+                intents["worst_sum_error"] = max(intents["worst_sum_error"], abs(total - 1.0))
         while (sample := command_sub.receive()) is not None:
             cmd = sample.payload().contents
             if cmd.seq in sent_seqs:
@@ -120,7 +134,9 @@ def main() -> int:
         drain()
         time.sleep(0.005)
 
-    summary = {"poses_sent": len(sent_seqs), "commands_for_our_poses": len(answered), "assisted": assisted}
+    summary = {"poses_sent": len(sent_seqs), "commands_for_our_poses": len(answered), "assisted": assisted,
+               "intents_on_our_goals": intents["count"], "intent_goal_counts": sorted(intents["goals"]),
+               "worst_probability_sum_error": intents["worst_sum_error"]}
     print(json.dumps(summary))
     return 0 if answered else 1
 

@@ -196,6 +196,8 @@ class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::Diagnosti
     status: t.sequence[DiagnosticStatus] = field(default_factory=list)
 
 
+# The contract's capacity (ipc_types::MAX_GOALS); the bridge refuses larger goal arrays.
+MAX_GOALS = 128
 GOALS = [(0.4, 0.3, 0.2), (-0.4, 0.3, 0.2), (0.4, -0.3, 0.2), (-0.4, -0.3, 0.2)]
 TARGET = 1
 
@@ -344,7 +346,10 @@ def summarize_outputs(peer, sent_stamps):
         ),
         "frames": sorted({c.header.frame_id for c in cmds}),
         "intents": len(intents),
-        "intent_layout_ok": all(len(i.data) == 4 + 4 and i.layout.dim[0].size == 8 for i in intents),
+        "intent_layout_ok": all(
+            len(i.data) == len(GOALS) + 4 and i.layout.dim[0].size == len(GOALS) + 4 for i in intents
+        ),
+        "intent_goal_counts": sorted({len(i.data) - 4 for i in intents}),
         "last_best": last_best,
         "markers": len(peer.got["markers"]),
         "markers_agree": agree,
@@ -483,7 +488,7 @@ def bad(args):
             good.append(peer.pose(p))
         wrong.write(Vector3(1.0, 2.0, 3.0))
         if i == n // 2:
-            peer.send_goals([(0.1 * j, 0.0, 0.2) for j in range(17)])
+            peer.send_goals([(0.1 * j, 0.0, 0.2) for j in range(MAX_GOALS + 1)])
             kinds["too_many_goals"] = 1
             time.sleep(0.05)
             peer.send_goals(GOALS)
@@ -514,7 +519,13 @@ def main():
     ap.add_argument("--rate", type=float, default=200.0)
     ap.add_argument("--tail", type=float, default=2.5, help="seconds to read after the last pose")
     ap.add_argument("--discovery", type=float, default=20.0, help="seconds to wait for the bridge")
+    ap.add_argument("--grid", action="store_true",
+                    help="run mode: a goal set at the contract's capacity, a 16 x 8 grid at 5 cm")
     args = ap.parse_args()
+    if args.grid:
+        global GOALS, TARGET
+        GOALS = [(-0.375 + 0.05 * (i % 16), 0.2 + 0.05 * (i // 16), 0.2) for i in range(MAX_GOALS)]
+        TARGET = 72
     return {"run": run, "bad": bad, "twist": twist}[args.mode](args)
 
 
