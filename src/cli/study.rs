@@ -70,7 +70,8 @@ pub struct StudyArgs {
     #[arg(long = "operator", value_delimiter = ',', value_name = "NAME|FILE")]
     pub operators: Vec<String>,
     /// Scenes, comma-separated: built-in names (two-bins, collinear, unintended-right,
-    /// table-4, unknown-goal) or TOML scene files [default: the five built-in ones].
+    /// table-4, unknown-goal; the goal-rich grid-8, grid-16, grid-32, grid-64, grid-128,
+    /// shelf-32, random-32) or TOML scene files [default: the first five].
     #[arg(
         long = "scene",
         alias = "scenes",

@@ -174,9 +174,51 @@ pub const AREAS: &[Area] = &[
                  trial in process and its twin: the trial in process with what the pipeline \
                  could not know (the operator's first command) and did not have in time (the \
                  intents its log flags stale). The twin must match; the study's own trial is \
-                 reported, since one sample's difference can move a closed loop far (SDD, \
-                 whose cost weighs every sample's direction, shows it most).",
+                 reported, since one sample's difference can move a closed loop far. (SDD with \
+                 the paper's arbitration is the most sensitive: its cost weighs every sample's \
+                 direction, and it has drifted past the twin's tolerance on the pipeline's \
+                 sub-millisecond timing alone, so it is not among the checked conditions.)",
             ),
+        ],
+    },
+    Area {
+        id: "clutter",
+        title: "Goal-rich scenes",
+        about: "Scenes with 8 to 128 candidate goals (grids at 10 to 5 cm, a three-shelf rack, \
+                objects strewn at random 5 cm apart): every predictor along unassisted reaches \
+                of the novice, and the closed-loop study in the same scenes. Nothing here was \
+                tuned: the default predictor and arbitration were chosen on the study's \
+                training scenes (two-bins, collinear, unintended-right), so every clutter \
+                scene is held out.",
+        steps: &[
+            step("clutter", &[], &["--scenes", "grid-8", "--reaches", "4"]).what(
+                "Every predictor along 48 unassisted reaches per scene (model from 12 others): \
+                 top-1 and top-3 accuracy at fractions of the time to arrival, when the \
+                 prediction settles, the expected calibration error of P(best), the share of \
+                 samples confident (c > 0.5) and wrong, and the reliability table of the \
+                 largest scene.",
+            ),
+            step(
+                "shared-intent",
+                &[
+                    "study",
+                    "--operator",
+                    "novice",
+                    "--scene",
+                    "grid-8,grid-16,grid-32,grid-64,grid-128,shelf-32,random-32",
+                ],
+                &[
+                    "study",
+                    "--operator",
+                    "novice",
+                    "--scene",
+                    "grid-8",
+                    "--trials",
+                    "3",
+                ],
+            )
+            .text()
+            .what("The closed-loop study with the novice in the clutter scenes (seed 1, 100 trials each)."),
         ],
     },
     Area {

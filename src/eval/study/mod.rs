@@ -34,7 +34,8 @@ pub use report::{
     Check, ConditionReport, Interval, ProfileReport, SceneReport, StudyReport, KNOWN_GOAL_SCENES,
 };
 pub use scene::{
-    mix, scene, trial_setup, Scene, TargetRule, TrialSetup, STUDY_SCENES, TRAINING_SCENES,
+    mix, scene, trial_setup, Scene, TargetRule, TrialSetup, CLUTTER_SCENES, STUDY_SCENES,
+    TRAINING_SCENES,
 };
 pub use trial::{meter_settings, run_trial, trial_operator, Arbiter};
 

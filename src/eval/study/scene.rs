@@ -32,6 +32,19 @@ pub const STUDY_SCENES: [&str; 5] = [
 /// and the other profiles, are held out.
 pub const TRAINING_SCENES: [&str; 3] = ["two-bins", "collinear", "unintended-right"];
 
+/// Goal-rich scenes (issue 27), built in but not in the study's default list: a table of
+/// objects as a grid at 10 to 5 cm spacing, a three-shelf rack, and objects strewn at random
+/// at least 5 cm apart. `grid-N` holds N goals.
+pub const CLUTTER_SCENES: [&str; 7] = [
+    "grid-8",
+    "grid-16",
+    "grid-32",
+    "grid-64",
+    "grid-128",
+    "shelf-32",
+    "random-32",
+];
+
 /// How a scene picks a trial's target.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TargetRule {
@@ -85,9 +98,9 @@ struct ChangeFile {
 }
 
 impl Scene {
-    /// One of [`STUDY_SCENES`] or a scene file.
+    /// One of [`STUDY_SCENES`] or [`CLUTTER_SCENES`], or a scene file.
     pub fn load(name_or_path: &str, rate_hz: f64) -> Result<Self, StudyError> {
-        if STUDY_SCENES.contains(&name_or_path) {
+        if STUDY_SCENES.contains(&name_or_path) || CLUTTER_SCENES.contains(&name_or_path) {
             return scene(name_or_path);
         }
         let path = std::path::Path::new(name_or_path);
@@ -233,8 +246,71 @@ pub fn scene(name: &str) -> Result<Scene, StudyError> {
             TargetRule::Random,
         ),
         "unknown-goal" => s(bins, cubes, 0.02, TargetRule::Unknown { clearance: 0.15 }),
+        "grid-8" => s(grid(4, 2, 0.10), clutter_starts(), 0.03, TargetRule::Random),
+        "grid-16" => s(grid(8, 2, 0.08), clutter_starts(), 0.03, TargetRule::Random),
+        "grid-32" => s(grid(8, 4, 0.07), clutter_starts(), 0.03, TargetRule::Random),
+        "grid-64" => s(
+            grid(16, 4, 0.05),
+            clutter_starts(),
+            0.03,
+            TargetRule::Random,
+        ),
+        "grid-128" => s(
+            grid(16, 8, 0.05),
+            clutter_starts(),
+            0.03,
+            TargetRule::Random,
+        ),
+        "shelf-32" => s(shelf(), clutter_starts(), 0.03, TargetRule::Random),
+        "random-32" => s(strewn(32, 0.05), clutter_starts(), 0.03, TargetRule::Random),
         other => return Err(StudyError::UnknownScene(other.to_string())),
     })
+}
+
+/// `cols` × `rows` goals `spacing` apart on the table (z = 2 cm), centred on x = 0, the near
+/// row at y = 0.
+fn grid(cols: usize, rows: usize, spacing: f64) -> Vec<DVec3> {
+    let x0 = -0.5 * spacing * (cols - 1) as f64;
+    (0..rows)
+        .flat_map(|r| (0..cols).map(move |c| v(x0 + spacing * c as f64, spacing * r as f64, 0.02)))
+        .collect()
+}
+
+/// A rack of three shelves 15 cm apart (z = 5, 20, 35 cm), eleven, eleven and ten objects
+/// 7 cm apart along each, at y = 0.
+fn shelf() -> Vec<DVec3> {
+    [(0.05, 11), (0.20, 11), (0.35, 10)]
+        .iter()
+        .flat_map(|&(z, n)| {
+            let x0 = -0.5 * 0.07 * (n - 1) as f64;
+            (0..n).map(move |i| v(x0 + 0.07 * i as f64, 0.0, z))
+        })
+        .collect()
+}
+
+/// `n` objects strewn over a 60 × 30 cm patch of the table at least `clearance` apart,
+/// from a fixed seed (the scene is the same on every run).
+fn strewn(n: usize, clearance: f64) -> Vec<DVec3> {
+    let mut rng = ChaCha8Rng::seed_from_u64(27);
+    let mut goals: Vec<DVec3> = Vec::with_capacity(n);
+    while goals.len() < n {
+        let p = v(rng.gen_range(-0.3..=0.3), rng.gen_range(0.0..=0.3), 0.02);
+        if goals.iter().all(|g| g.distance(p) >= clearance) {
+            goals.push(p);
+        }
+    }
+    goals
+}
+
+/// Where the operator starts in the clutter scenes: across the near side, 35 to 50 cm in
+/// front of the goals.
+fn clutter_starts() -> Vec<DVec3> {
+    (0..4)
+        .flat_map(|i| {
+            let x = -0.3 + 0.2 * i as f64;
+            [v(x, -0.5, 0.05), v(x, -0.35, 0.05)]
+        })
+        .collect()
 }
 
 /// What one trial is, fixed before any condition runs it.
@@ -385,6 +461,35 @@ mod tests {
                 .map(|e| e.to_string())
                 .unwrap_or_default();
             assert!(e.contains("x.toml") && e.contains(field), "{e}");
+        }
+    }
+
+    #[test]
+    fn clutter_scenes_hold_their_goals_apart() {
+        for (name, n, spacing) in [
+            ("grid-8", 8, 0.10),
+            ("grid-16", 16, 0.08),
+            ("grid-32", 32, 0.07),
+            ("grid-64", 64, 0.05),
+            ("grid-128", 128, 0.05),
+            ("shelf-32", 32, 0.07),
+            ("random-32", 32, 0.05),
+        ] {
+            let s = Scene::load(name, 50.0).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(s.goals.len(), n, "{name}");
+            let closest = s
+                .goals
+                .iter()
+                .enumerate()
+                .flat_map(|(i, a)| s.goals[i + 1..].iter().map(move |b| a.distance(*b)))
+                .fold(f64::INFINITY, f64::min);
+            assert!(closest >= spacing - 1e-12, "{name}: {closest}");
+            assert!((closest - spacing).abs() < 0.02, "{name}: {closest}");
+            assert!(CLUTTER_SCENES.contains(&name));
+            assert!(
+                n <= crate::intent::MAX_GOALS,
+                "{name} does not fit the contract"
+            );
         }
     }
 }
