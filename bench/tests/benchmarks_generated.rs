@@ -31,6 +31,12 @@ fn benchmarks_md_is_the_report_of_the_stored_results() {
         "BENCHMARKS.md is not what `target/release/report --assemble` writes from bench/results/ \
          (edited by hand, or results changed without regenerating it)"
     );
+    // The closed-loop study's tables (three profiles × five scenes × seven conditions, and
+    // the goal-rich scenes) are what the issues ask to see beside their commands; past this
+    // the document should split by area.
     let lines = want.lines().count();
-    assert!(lines < 500, "BENCHMARKS.md has {lines} lines (at most 499)");
+    assert!(
+        lines < 1000,
+        "BENCHMARKS.md has {lines} lines (at most 999)"
+    );
 }

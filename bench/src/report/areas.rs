@@ -158,13 +158,7 @@ pub const AREAS: &[Area] = &[
                 .what("`shared-intent study` on its embedded defaults (seed 1)."),
             step(
                 "shared-intent",
-                &[
-                    "study",
-                    "--pipeline",
-                    "3",
-                    "--conditions",
-                    "none,default,sdd",
-                ],
+                &["study", "--pipeline", "3", "--conditions", "none,default"],
                 &["study", "--pipeline", "1", "--conditions", "none,default"],
             )
             .pipeline()
@@ -206,6 +200,8 @@ pub const AREAS: &[Area] = &[
                     "novice",
                     "--scene",
                     "grid-8,grid-16,grid-32,grid-64,grid-128,shelf-32,random-32",
+                    "--conditions",
+                    "none,sdd,spd,likelihood,default",
                 ],
                 &[
                     "study",
@@ -218,7 +214,11 @@ pub const AREAS: &[Area] = &[
                 ],
             )
             .text()
-            .what("The closed-loop study with the novice in the clutter scenes (seed 1, 100 trials each)."),
+            .what(
+                "The closed-loop study with the novice in the clutter scenes (seed 1, 100 \
+                 trials each; the memory and hindsight peers, which the main study shows, \
+                 left out).",
+            ),
         ],
     },
     Area {
