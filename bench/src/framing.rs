@@ -6,6 +6,16 @@ use std::io::{self, Read, Write};
 
 use ipc_types::{Command, GoalSet, HandPose, Intent};
 
+/// The largest frame: the goal set (3600 bytes at 128 goals), with room to spare.
+pub const MAX_FRAME: usize = 4096;
+
+const _: () = assert!(
+    std::mem::size_of::<GoalSet>() <= MAX_FRAME
+        && std::mem::size_of::<Intent>() <= MAX_FRAME
+        && std::mem::size_of::<HandPose>() <= MAX_FRAME
+        && std::mem::size_of::<Command>() <= MAX_FRAME
+);
+
 /// A message that may be sent as its raw bytes.
 ///
 /// # Safety
@@ -40,7 +50,7 @@ pub fn write_frame<T: Frame>(w: &mut impl Write, value: &T) -> io::Result<()> {
 /// `UnexpectedEof` error when the stream ends inside a frame (a truncated message).
 #[inline]
 pub fn read_frame<T: Frame>(r: &mut impl Read) -> io::Result<Option<T>> {
-    let mut buf = [0u8; 512];
+    let mut buf = [0u8; MAX_FRAME];
     assert!(T::SIZE <= buf.len(), "frame larger than the read buffer");
     let buf = &mut buf[..T::SIZE];
     let mut filled = 0;
@@ -76,8 +86,9 @@ mod tests {
     fn no_padding() {
         // Sum of field sizes equals the struct size (field lists from ipc_types).
         assert_eq!(HandPose::SIZE, 8 + 8 + 24 + 32 + 4 + 4);
-        assert_eq!(GoalSet::SIZE, 8 + 4 + 4 + 64 + 16 * 24);
-        assert_eq!(Intent::SIZE, 4 * 8 + 4 + 4 + 8 + 16 * 8 + 24 + 4 + 4);
+        let n = ipc_types::MAX_GOALS;
+        assert_eq!(GoalSet::SIZE, 8 + 4 + 4 + 4 * n + 24 * n);
+        assert_eq!(Intent::SIZE, 4 * 8 + 4 + 4 + 8 + 8 * n + 24 + 4 + 4);
         assert_eq!(Command::SIZE, 3 * 8 + 3 * 24 + 8 + 4 + 4);
     }
 

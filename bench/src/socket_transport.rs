@@ -37,7 +37,7 @@ fn tag(topic: Topic) -> u8 {
 pub fn write_msg(s: &mut Stream, msg: &Msg) -> io::Result<()> {
     fn put<T: Frame>(s: &mut Stream, t: u8, v: &T) -> io::Result<()> {
         // One buffer, one write: a frame is never split across two sends by us.
-        let mut buf = [0u8; 1 + 512];
+        let mut buf = [0u8; 1 + crate::framing::MAX_FRAME];
         buf[0] = t;
         let bytes = crate::framing::as_bytes(v);
         buf[1..1 + bytes.len()].copy_from_slice(bytes);
