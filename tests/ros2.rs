@@ -92,29 +92,46 @@ fn issue(report: &serde_json::Value, k: &str) -> u64 {
     report["issues"][k].as_u64().unwrap_or(0)
 }
 
+/// Runs the pipeline and the bridge at `rate` on DDS `domain` with the peer in `mode`
+/// against them, then stops everything, each process exiting cleanly (the bridge also after
+/// bad input). Returns the peer's summary and the bridge's report.
+fn through_the_bridge(
+    python: &str,
+    name: &str,
+    domain: &str,
+    rate: &str,
+    mode: &str,
+    args: &[&str],
+) -> (serde_json::Value, serde_json::Value) {
+    let dir = tmp();
+    let model = p(dir.path(), "model.json");
+    write_linear_model(&model);
+    let report = p(dir.path(), "ros2.json");
+    let prefix = unique_prefix(name);
+    let services = pipeline(&prefix, &model, rate);
+    let ros2 = bridge(&prefix, domain, rate, &report);
+    let v = peer(python, mode, domain, args);
+    assert!(ros2.stop().success(), "the bridge did not exit cleanly");
+    for s in services {
+        assert!(s.stop().success());
+    }
+    (v, read_report(&report))
+}
+
 #[test]
 fn ros_poses_are_answered_with_stamped_commands_intent_markers_and_diagnostics() {
     let Some(python) = peers::python_with_cyclonedds() else {
         return;
     };
-    let dir = tmp();
-    let model = p(dir.path(), "model.json");
-    write_linear_model(&model);
-    let report = p(dir.path(), "ros2.json");
-    let prefix = unique_prefix("ros2");
     let domain = (20 + std::process::id() % 100).to_string();
-    let services = pipeline(&prefix, &model, "200");
-    let ros2 = bridge(&prefix, &domain, "200", &report);
-    let v = peer(
+    let (v, r) = through_the_bridge(
         &python,
-        "run",
+        "ros2",
         &domain,
+        "200",
+        "run",
         &["--count", "1000", "--rate", "200"],
     );
-    assert!(ros2.stop().success());
-    for s in services {
-        assert!(s.stop().success());
-    }
     assert_eq!(u(&v, "poses_sent"), 1000);
     // ≥ 99 % of the poses answered, every command echoing the stamp of one of our poses.
     assert!(u(&v, "answered") >= 990, "{v}");
@@ -147,7 +164,6 @@ fn ros_poses_are_answered_with_stamped_commands_intent_markers_and_diagnostics()
             "{v}"
         );
     }
-    let r = read_report(&report);
     assert!(r["sent"].as_u64().unwrap_or(0) >= 990, "{r}");
     assert_eq!(r["invalid"], 0, "{r}");
 }
@@ -159,24 +175,15 @@ fn a_goal_set_at_capacity_goes_through_ros() {
     let Some(python) = peers::python_with_cyclonedds() else {
         return;
     };
-    let dir = tmp();
-    let model = p(dir.path(), "model.json");
-    write_linear_model(&model);
-    let report = p(dir.path(), "ros2.json");
-    let prefix = unique_prefix("ros2grid");
     let domain = (120 + std::process::id() % 10).to_string();
-    let services = pipeline(&prefix, &model, "100");
-    let ros2 = bridge(&prefix, &domain, "100", &report);
-    let v = peer(
+    let (v, r) = through_the_bridge(
         &python,
-        "run",
+        "ros2grid",
         &domain,
+        "100",
+        "run",
         &["--count", "300", "--rate", "100", "--grid"],
     );
-    assert!(ros2.stop().success());
-    for s in services {
-        assert!(s.stop().success());
-    }
     assert!(u(&v, "answered") * 100 >= 300 * 95, "{v}");
     assert_eq!(u(&v, "foreign_stamps"), 0, "{v}");
     // Every command came back; of the intents (1.1 KB each, beside 128-sphere marker arrays)
@@ -187,7 +194,6 @@ fn a_goal_set_at_capacity_goes_through_ros() {
     assert_eq!(v["intent_layout_ok"], true, "{v}");
     assert_eq!(v["marker_goal_positions_ok"], true, "{v}");
     assert_eq!(u(&v, "markers_disagree"), 0, "{v}");
-    let r = read_report(&report);
     assert_eq!(issue(&r, "goal_count"), 0, "{r}");
 }
 
@@ -196,24 +202,15 @@ fn bad_ros_input_is_refused_and_counted_and_a_silent_peer_stops_the_robot() {
     let Some(python) = peers::python_with_cyclonedds() else {
         return;
     };
-    let dir = tmp();
-    let model = p(dir.path(), "model.json");
-    write_linear_model(&model);
-    let report = p(dir.path(), "ros2.json");
-    let prefix = unique_prefix("ros2bad");
     let domain = (130 + std::process::id() % 100).to_string();
-    let services = pipeline(&prefix, &model, "100");
-    let ros2 = bridge(&prefix, &domain, "100", &report);
-    let v = peer(
+    let (v, r) = through_the_bridge(
         &python,
-        "bad",
+        "ros2bad",
         &domain,
+        "100",
+        "bad",
         &["--count", "300", "--rate", "100"],
     );
-    assert!(ros2.stop().success(), "the bridge must survive bad input");
-    for s in services {
-        assert!(s.stop().success());
-    }
     // Nothing non-finite reached a command; the good poses were still answered.
     assert_eq!(v["all_finite"], true, "{v}");
     let good = u(&v, "good_sent");
@@ -223,7 +220,6 @@ fn bad_ros_input_is_refused_and_counted_and_a_silent_peer_stops_the_robot() {
     // Every command echoes a pose of ours but the stop after the peer went silent.
     assert_eq!(u(&v, "foreign_stamps"), 0, "{v}");
     assert!(u(&v, "safe_stops") >= 1, "{v}");
-    let r = read_report(&report);
     let bad = &v["bad_sent"];
     assert!(issue(&r, "not_finite") >= u(bad, "nan"), "{r}");
     assert!(issue(&r, "stamp_past") >= u(bad, "past"), "{r}");

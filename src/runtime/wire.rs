@@ -22,8 +22,18 @@ pub enum WireError {
     },
 }
 
+/// The goal set's size for a capacity of `goals`: version, count, pad, then ids and positions.
+const fn goal_set_size(goals: usize) -> usize {
+    16 + 28 * goals
+}
+
+/// The intent's size for a capacity of `goals`: the fixed fields and one probability a goal.
+const fn intent_size(goals: usize) -> usize {
+    80 + 8 * goals
+}
+
 /// The sizes of the goal set and the intent in the first contract, which held 16 goals.
-const SIXTEEN_GOAL_SIZES: [usize; 2] = [16 + 28 * 16, 80 + 8 * 16];
+const SIXTEEN_GOAL_SIZES: [usize; 2] = [goal_set_size(16), intent_size(16)];
 
 /// Names the layout of a payload that has the size of the 16-goal contract's messages.
 fn old_layout_hint(found: usize, expected: usize) -> String {
@@ -40,8 +50,8 @@ fn old_layout_hint(found: usize, expected: usize) -> String {
 pub const fn size_of(topic: Topic) -> usize {
     match topic {
         Topic::HandPose => 80,
-        Topic::Goals => 16 + 28 * MAX_GOALS,
-        Topic::Intent => 80 + 8 * MAX_GOALS,
+        Topic::Goals => goal_set_size(MAX_GOALS),
+        Topic::Intent => intent_size(MAX_GOALS),
         Topic::Command => 112,
         Topic::RobotState => 64,
     }

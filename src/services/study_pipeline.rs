@@ -440,9 +440,10 @@ pub fn run(
                     })?;
                     let rows = read_log(&log)?;
                     let piped = measure_log(&rows, &study, profile, &sc.goals, setup, condition);
+                    let missed = intent_missed(&rows);
                     let twin_opts = StudyOptions {
                         pipeline_twin: Some(PipelineTwin {
-                            intent_missed: intent_missed(&rows),
+                            intent_missed: missed.clone(),
                         }),
                         ..study.clone()
                     };
@@ -457,10 +458,6 @@ pub fn run(
                         Figures::from(&piped),
                     );
                     let tol = &opts.tolerance;
-                    let missed = twin_opts
-                        .pipeline_twin
-                        .map(|t| t.intent_missed)
-                        .unwrap_or_default();
                     trials.push(TrialPair {
                         intent_missed: missed,
                         trial: i,

@@ -301,7 +301,7 @@ fn dtw_lanes_in(
     let cols = b_len.iter().copied().max().unwrap_or(0);
     assert!(a.len() >= rows * blocks && b.len() >= cols * blocks);
     if blocks <= GROUP_BLOCKS {
-        return dtw_lanes_group(a, a_len, b, b_len, scratch, out);
+        return dtw_lanes_group(a, a_len, rows, b, b_len, cols, scratch, out);
     }
     let mut group_a = std::mem::take(&mut scratch.group_a);
     let mut group_b = std::mem::take(&mut scratch.group_b);
@@ -317,28 +317,32 @@ fn dtw_lanes_in(
                 into.extend_from_slice(&point[first..first + width]);
             }
         };
-        gather(a, a_len.iter().copied().max().unwrap_or(0), &mut group_a);
-        gather(b, b_len.iter().copied().max().unwrap_or(0), &mut group_b);
-        dtw_lanes_group(&group_a, a_len, &group_b, b_len, scratch, out);
+        let rows = a_len.iter().copied().max().unwrap_or(0);
+        let cols = b_len.iter().copied().max().unwrap_or(0);
+        gather(a, rows, &mut group_a);
+        gather(b, cols, &mut group_b);
+        dtw_lanes_group(&group_a, a_len, rows, &group_b, b_len, cols, scratch, out);
     }
     scratch.group_a = group_a;
     scratch.group_b = group_b;
 }
 
-/// [`dtw_lanes_in`] for at most [`GROUP_BLOCKS`] blocks, laid out densely.
+/// [`dtw_lanes_in`] for at most [`GROUP_BLOCKS`] blocks, laid out densely; `rows` and
+/// `cols` are the longest of `a_len` and `b_len`.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn dtw_lanes_group(
     a: &[Lanes],
     a_len: &[usize],
+    rows: usize,
     b: &[Lanes],
     b_len: &[usize],
+    cols: usize,
     scratch: &mut DtwLanesScratch,
     out: &mut [f64],
 ) {
     let lanes = out.len();
     let blocks = blocks_for(lanes);
-    let rows = a_len.iter().copied().max().unwrap_or(0);
-    let cols = b_len.iter().copied().max().unwrap_or(0);
     for (o, (&n, &m)) in out.iter_mut().zip(a_len.iter().zip(b_len)) {
         *o = if n == m { 0.0 } else { f64::INFINITY };
     }
