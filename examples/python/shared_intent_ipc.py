@@ -18,6 +18,11 @@ COMMAND_ASSISTED = 1 << 0
 COMMAND_INTENT_STALE = 1 << 1
 COMMAND_SAFE_STOP = 1 << 2
 
+# JointState: at most this many joints (the type name carries it), and its flags bits
+MAX_JOINTS = 8
+JOINT_STOPPING = 1 << 0
+JOINT_LIMITED = 1 << 1
+
 Vec3 = ctypes.c_double * 3
 
 
@@ -103,10 +108,27 @@ class RobotState(ctypes.Structure):
         return "shared_intent::RobotState"
 
 
+class JointState(ctypes.Structure):
+    """The arm's joints after a command (published by arm robots only)."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("stamp_ns", ctypes.c_uint64),
+        ("count", ctypes.c_uint32),  # joints in use, 1..MAX_JOINTS
+        ("flags", ctypes.c_uint32),  # JOINT_STOPPING | JOINT_LIMITED
+        ("position", ctypes.c_double * MAX_JOINTS),  # rad
+        ("velocity", ctypes.c_double * MAX_JOINTS),  # rad/s
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "shared_intent::JointState[8]"
+
+
 # Sizes the Rust side asserts too (ipc_types layout tests); checked here at import so a
 # drifted mirror fails loudly instead of being refused by iceoryx2 with a vaguer message.
 EXPECTED_SIZES = {HandPose: 80, GoalSet: 16 + 4 * MAX_GOALS + 24 * MAX_GOALS, Intent: 48 + 8 * MAX_GOALS + 32,
-                  Command: 24 + 72 + 16, RobotState: 64}
+                  Command: 24 + 72 + 16, RobotState: 64, JointState: 24 + 16 * MAX_JOINTS}
 for _t, _size in EXPECTED_SIZES.items():
     assert ctypes.sizeof(_t) == _size, f"{_t.__name__}: {ctypes.sizeof(_t)} != {_size}"
     assert ctypes.alignment(_t) == 8, f"{_t.__name__}: alignment {ctypes.alignment(_t)}"
