@@ -119,6 +119,33 @@ pub fn python_with_iceoryx2() -> Option<String> {
     )
 }
 
+/// A Python with PyBullet 3.2.7 (whose `franka_panda/panda.urdf` is the independent arm of
+/// `tests/pybullet_panda.rs`), numpy and the iceoryx2 binding at the crate's version. Only
+/// `SHARED_INTENT_PYTHON` is considered, and the version is pinned: another PyBullet may ship
+/// another Panda model, which would fail the comparison rather than the probe.
+pub fn python_with_pybullet() -> Option<String> {
+    let probe = match std::env::var("SHARED_INTENT_PYTHON") {
+        Err(_) => Err("SHARED_INTENT_PYTHON is not set".to_string()),
+        Ok(py) => python_probe(
+            &py,
+            "import importlib.metadata as m, os, numpy, pybullet, pybullet_data, iceoryx2\n\
+             v = m.version('pybullet')\n\
+             assert v == '3.2.7', 'pybullet ' + v + ' installed, 3.2.7 needed'\n\
+             v = m.version('iceoryx2')\n\
+             assert v == '0.10.0', 'iceoryx2 ' + v + ' installed, 0.10.0 needed'\n\
+             urdf = os.path.join(pybullet_data.getDataPath(), 'franka_panda', 'panda.urdf')\n\
+             assert os.path.isfile(urdf), urdf + ' is missing'",
+        ),
+    };
+    require_peer(
+        "Python with pybullet==3.2.7, numpy and iceoryx2==0.10.0",
+        "set SHARED_INTENT_PYTHON to a Python with them, e.g. \
+         `python3 -m venv V && V/bin/pip install pybullet==3.2.7 numpy iceoryx2==0.10.0` \
+         (`bash .ci/run` does this)",
+        probe,
+    )
+}
+
 /// Runs `code` with `py`; Ok(py) if it exits 0, else why not.
 fn python_probe(py: &str, code: &str) -> Result<String, String> {
     match Command::new(py)
