@@ -1,0 +1,549 @@
+//! The Rust Panda (`shared_intent_core::arm`) against an arm nobody here wrote: PyBullet's
+//! Franka Panda (`pybullet_data/franka_panda/panda.urdf`, PyBullet 3.2.7), driven by the
+//! independent controller of `examples/pybullet/panda_robot.py`.
+//!
+//! * Forward kinematics agree within 1 mm over 1 000 random configurations inside Franka's
+//!   limits: the DH table and the URDF describe the same arm and the same tool point.
+//! * The same Cartesian command sequence from the same start, through `SimulatedArm` and
+//!   through PyBullet, ends within 5 mm: the two servos (placement, frames, feedback) agree.
+//! * `panda_robot.py` on the pipeline's topics, fed by a real publisher of `PREFIX/command`
+//!   that stops sending: it follows, stops within the command timeout, reports the stop, keeps
+//!   every joint inside its limits and refuses a NaN command by field. Its `robot_state` and
+//!   `joint_state` are read here as `ipc_types` types, so iceoryx2 itself checks that the
+//!   Python mirrors match the Rust layout.
+//!
+//! Needs SHARED_INTENT_PYTHON naming a Python with pybullet==3.2.7, numpy and iceoryx2==0.10.0
+//! (`.ci/run` installs one); fails under CI without it, skips loudly elsewhere
+//! (tests/common/peers.rs).
+
+mod common;
+
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use common::*;
+use iceoryx2::prelude::*;
+use ipc_types::{joint_flags, JointState, RobotState};
+use rand::{Rng, SeedableRng};
+use serde_json::{json, Value};
+use shared_intent_core::arm::{ServoConfig, SimulatedArm, JOINTS, PANDA};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+const START: [f64; 3] = [0.1, -0.4, 0.02];
+const YAW: f64 = std::f64::consts::FRAC_PI_2;
+
+/// `tests/peers/pybullet_fk.py`: one JSON request per line, one answer per line, asked one at
+/// a time (a batch written whole could fill both pipes and deadlock).
+struct Reference {
+    child: Child,
+    stdin: ChildStdin,
+    stdout: BufReader<ChildStdout>,
+}
+
+impl Reference {
+    fn start(python: &str) -> Self {
+        let mut child = Command::new(python)
+            // No __pycache__ left in the checkout by the imports.
+            .env("PYTHONDONTWRITEBYTECODE", "1")
+            .arg(format!("{ROOT}/tests/peers/pybullet_fk.py"))
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {python} tests/peers/pybullet_fk.py: {e}"));
+        let stdin = child.stdin.take().expect("pybullet_fk.py stdin is piped");
+        let stdout = BufReader::new(child.stdout.take().expect("pybullet_fk.py stdout is piped"));
+        Self {
+            child,
+            stdin,
+            stdout,
+        }
+    }
+
+    /// The answer to `request`, or a panic naming what came back.
+    fn ask(&mut self, request: &Value) -> Value {
+        writeln!(self.stdin, "{request}").expect("writing to pybullet_fk.py");
+        self.stdin.flush().expect("flushing to pybullet_fk.py");
+        let mut line = String::new();
+        let n = self
+            .stdout
+            .read_line(&mut line)
+            .expect("reading from pybullet_fk.py");
+        assert!(n > 0, "pybullet_fk.py ended without answering");
+        serde_json::from_str(&line)
+            .unwrap_or_else(|e| panic!("pybullet_fk.py answered {line:?}: {e}"))
+    }
+
+    /// The answer's `position`, or a panic naming what came back.
+    fn position(&mut self, request: &Value) -> [f64; 3] {
+        let answer = self.ask(request);
+        let p = answer["position"]
+            .as_array()
+            .filter(|p| p.len() == 3)
+            .unwrap_or_else(|| panic!("pybullet_fk.py answered {answer}"));
+        let mut out = [0.0; 3];
+        for (o, v) in out.iter_mut().zip(p) {
+            *o = v
+                .as_f64()
+                .unwrap_or_else(|| panic!("pybullet_fk.py: non-numeric position in {answer}"));
+        }
+        out
+    }
+}
+
+impl Drop for Reference {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+#[test]
+fn forward_kinematics_agree_with_pybullet_within_1_mm() {
+    let Some(python) = peers::python_with_pybullet() else {
+        return;
+    };
+    // Not a pipeline, but CPU-bound: kept off the real-time test below.
+    let _lock = pipeline_lock();
+    let mut reference = Reference::start(&python);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(26);
+    let l = PANDA.limits;
+    let (mut worst, mut worst_q) = (0.0f64, [0.0; JOINTS]);
+    // The home configuration first (the start of every other test), then random ones.
+    let mut configurations = vec![PANDA.home];
+    configurations.extend((0..1000).map(|_| {
+        let mut q = [0.0; JOINTS];
+        for (i, qi) in q.iter_mut().enumerate() {
+            *qi = rng.gen_range(l.lower[i]..=l.upper[i]);
+        }
+        q
+    }));
+    for q in &configurations {
+        let ours = PANDA.chain.forward(q).position;
+        let theirs = reference.position(&json!({ "fk": q }));
+        let d = distance([ours.x, ours.y, ours.z], theirs);
+        if d > worst {
+            (worst, worst_q) = (d, *q);
+        }
+    }
+    println!(
+        "forward kinematics, Rust DH vs PyBullet URDF over {} configurations: max {:.3e} m at q = {worst_q:?}",
+        configurations.len(),
+        worst
+    );
+    assert!(worst < 1e-3, "{worst} m apart at q = {worst_q:?}");
+}
+
+/// 2 s of Cartesian commands with two sharp turns: 0.1 m/s along +y, then 0.25 m/s along +x,
+/// then 0.1 m/s down. One velocity per 1 ms step.
+fn command_sequence() -> Vec<[f64; 3]> {
+    (0..2000)
+        .map(|k| match k {
+            0..800 => [0.0, 0.1, 0.0],
+            800..1500 => [0.25, 0.0, 0.0],
+            _ => [0.0, 0.0, -0.1],
+        })
+        .collect()
+}
+
+#[test]
+fn the_same_command_sequence_ends_within_5_mm_of_pybullet() {
+    let Some(python) = peers::python_with_pybullet() else {
+        return;
+    };
+    let _lock = pipeline_lock();
+    let steps = command_sequence();
+    let mut arm = SimulatedArm::at_home(PANDA, ServoConfig::default(), START, YAW, 1e-3)
+        .expect("the Panda at home at START");
+    for v in &steps {
+        arm.follow(*v);
+    }
+    let ours = arm.position();
+    let mut reference = Reference::start(&python);
+    let theirs = reference.position(&json!({
+        "follow": { "start": START, "yaw": YAW, "steps": steps }
+    }));
+    // Where the commands lead, integrated: both arms should be there, and at each other.
+    let mut commanded = START;
+    for v in &steps {
+        for k in 0..3 {
+            commanded[k] += v[k] * 1e-3;
+        }
+    }
+    let d = distance(ours, theirs);
+    println!(
+        "follow 2 s from {START:?}: Rust {ours:?}, PyBullet {theirs:?}, commanded {commanded:?}; \
+         Rust–PyBullet {d:.3e} m, Rust–commanded {:.3e} m, PyBullet–commanded {:.3e} m",
+        distance(ours, commanded),
+        distance(theirs, commanded)
+    );
+    assert!(d < 5e-3, "end positions {d} m apart");
+}
+
+/// Everything one subscriber saw, with the time it was seen.
+type Seen<T> = Arc<Mutex<Vec<(u64, T)>>>;
+
+/// Reads `PREFIX/robot_state` and `PREFIX/joint_state` in a thread, as any foreign process
+/// would, with the pipeline's quality of service (so whoever comes first, the robot or this
+/// reader, creates topics the other can join).
+struct StateTap {
+    states: Seen<RobotState>,
+    joints: Seen<JointState>,
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl StateTap {
+    fn start(prefix: &str) -> Self {
+        let (states, joints) = (Seen::default(), Seen::default());
+        let stop = Arc::new(AtomicBool::new(false));
+        let (prefix, s, j, st) = (
+            prefix.to_string(),
+            states.clone(),
+            joints.clone(),
+            stop.clone(),
+        );
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let thread = std::thread::spawn(move || {
+            let node = NodeBuilder::new()
+                .signal_handling_mode(SignalHandlingMode::Disabled)
+                .create::<ipc::Service>()
+                .expect("state tap node");
+            let state_sub = subscriber::<RobotState>(&node, &format!("{prefix}/robot_state"));
+            let joint_sub = subscriber::<JointState>(&node, &format!("{prefix}/joint_state"));
+            let _ = ready_tx.send(());
+            while !st.load(Ordering::Relaxed) {
+                while let Some(x) = state_sub.receive().expect("receiving robot_state") {
+                    s.lock()
+                        .expect("tap lock")
+                        .push((monotonic_ns(), *x.payload()));
+                }
+                while let Some(x) = joint_sub.receive().expect("receiving joint_state") {
+                    j.lock()
+                        .expect("tap lock")
+                        .push((monotonic_ns(), *x.payload()));
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        });
+        ready_rx
+            .recv_timeout(Duration::from_secs(10))
+            .expect("state tap ready");
+        Self {
+            states,
+            joints,
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for StateTap {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn subscriber<T: std::fmt::Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()> {
+    let service_name: ServiceName = name.try_into().expect("service name");
+    node.service_builder(&service_name)
+        .publish_subscribe::<T>()
+        .max_publishers(4)
+        .max_subscribers(16)
+        .subscriber_max_buffer_size(512)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .unwrap_or_else(|e| panic!("opening {name}: {e:?}"))
+        .subscriber_builder()
+        .buffer_size(512)
+        .create()
+        .unwrap_or_else(|e| panic!("a subscriber of {name}: {e:?}"))
+}
+
+fn monotonic_ns() -> u64 {
+    shared_intent::runtime::clock::monotonic_ns()
+}
+
+fn field<'a>(v: &'a Value, path: &str) -> &'a Value {
+    path.split('.').fold(v, |v, k| &v[k])
+}
+
+fn number(v: &Value, path: &str) -> f64 {
+    field(v, path)
+        .as_f64()
+        .unwrap_or_else(|| panic!("summary has no number at {path}: {v}"))
+}
+
+#[test]
+fn panda_robot_follows_a_publisher_and_stops_when_it_goes_quiet() {
+    let Some(python) = peers::python_with_pybullet() else {
+        return;
+    };
+    let _lock = pipeline_lock();
+    let dir = tmp();
+    let summary_path = p(dir.path(), "summary.json");
+    let stderr_path = p(dir.path(), "robot.stderr");
+    let prefix = unique_prefix("pybullet");
+    let timeout_ms = 100.0;
+    let tap = StateTap::start(&prefix);
+
+    let stderr = std::fs::File::create(&stderr_path).expect("robot stderr file");
+    let robot = Command::new(&python)
+        .env("PYTHONDONTWRITEBYTECODE", "1")
+        .arg(format!("{ROOT}/examples/pybullet/panda_robot.py"))
+        .args(["--prefix", &prefix, "--start", "0.1,-0.4,0.02"])
+        .args(["--timeout-ms", "100", "--summary", s(&summary_path)])
+        .stdout(Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .expect("start panda_robot.py");
+    let mut robot = Proc::adopt("panda_robot.py", robot);
+    let robot_stderr = || std::fs::read_to_string(&stderr_path).unwrap_or_default();
+
+    // Up when its first state arrives: its command subscriber exists by then.
+    let until = Instant::now() + Duration::from_secs(30);
+    while tap.states.lock().expect("tap lock").is_empty() {
+        if let Some(status) = robot.child.try_wait().expect("try_wait") {
+            panic!("panda_robot.py exited with {status}: {}", robot_stderr());
+        }
+        assert!(
+            Instant::now() < until,
+            "no robot_state in 30 s: {}",
+            robot_stderr()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+
+    let out = Command::new(&python)
+        .env("PYTHONDONTWRITEBYTECODE", "1")
+        .arg(format!("{ROOT}/tests/peers/pybullet_commander.py"))
+        .args(["--prefix", &prefix, "--rate", "50", "--seconds", "2"])
+        .args(["--velocity", "0,0.1,0", "--nan-at", "25"])
+        .output()
+        .expect("run pybullet_commander.py");
+    let commander_out = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "commander failed: {commander_out}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let sent: Value = serde_json::from_str(commander_out.lines().last().unwrap_or(""))
+        .unwrap_or_else(|e| panic!("commander summary {commander_out:?}: {e}"));
+    let last_seq = sent["last_seq"].as_u64().expect("commander last_seq");
+    let last_sent_ns = sent["last_sent_ns"]
+        .as_u64()
+        .expect("commander last_sent_ns");
+    let nan_seq = sent["nan_seq"].as_u64().expect("commander nan_seq");
+
+    // Time for the timeout, the stop and a few held states; then SIGTERM, which must still
+    // write the summary.
+    std::thread::sleep(Duration::from_millis(1000));
+    let status = robot.stop();
+    assert!(
+        status.success(),
+        "panda_robot.py: {status}: {}",
+        robot_stderr()
+    );
+    let states = tap.states.lock().expect("tap lock").clone();
+    let joints = tap.joints.lock().expect("tap lock").clone();
+    let err = robot_stderr();
+    let summary: Value = serde_json::from_str(
+        &std::fs::read_to_string(&summary_path).expect("panda_robot.py wrote no summary"),
+    )
+    .unwrap_or_else(|e| panic!("summary: {e}"));
+    println!("panda_robot.py summary: {summary}");
+
+    // Followed: ~0.2 m along y (2 s at 0.1 m/s, plus the timeout's hold and the stop), and
+    // nothing across.
+    let first = states.first().expect("robot states").1;
+    let last = states.last().expect("robot states").1;
+    assert!(distance(first.position, START) < 1e-6, "{first:?}");
+    let moved = [0, 1, 2].map(|k| last.position[k] - first.position[k]);
+    println!("robot_state moved {moved:?} m ({} states)", states.len());
+    assert!((0.19..0.23).contains(&moved[1]), "{moved:?}");
+    assert!(moved[0].abs() < 5e-3 && moved[2].abs() < 5e-3, "{moved:?}");
+    let cruising: Vec<_> = states
+        .iter()
+        .filter(|(_, s)| (40..60).contains(&s.seq))
+        .collect();
+    assert!(!cruising.is_empty(), "no state of seq 40..60");
+    for (_, s) in &cruising {
+        assert!(
+            (s.velocity[1] - 0.1).abs() < 0.01,
+            "cruising at {:?}",
+            s.velocity
+        );
+    }
+    assert_eq!(last.seq, last_seq, "{last:?}");
+    assert!(distance(last.velocity, [0.0; 3]) < 1e-3, "{last:?}");
+    // At least every 10 ms. A loaded machine can keep any process from running for longer,
+    // so this holds for 95 % of the gaps (the largest is printed), and where the robot was
+    // refused its real-time priority (not root) it may lose its core for whole time slices.
+    let mut gaps: Vec<u64> = states
+        .windows(2)
+        .map(|w| w[1].1.stamp_ns.saturating_sub(w[0].1.stamp_ns))
+        .collect();
+    gaps.sort_unstable();
+    let p95 = gaps[gaps.len() * 95 / 100];
+    println!(
+        "robot_state gaps: p95 {:.1} ms, max {:.1} ms; the physics lagged wall time by at \
+         most {} ms ({})",
+        p95 as f64 * 1e-6,
+        gaps.last().copied().unwrap_or(0) as f64 * 1e-6,
+        summary["max_lag_ms"],
+        summary["scheduling"]
+    );
+    let realtime = summary["scheduling"]
+        .as_str()
+        .is_some_and(|s| s.starts_with("SCHED_FIFO"));
+    let bound = if realtime { 11_000_000 } else { 20_000_000 };
+    assert!(p95 <= bound, "robot_state gaps p95 {p95} ns: {summary}");
+    // The arm's time kept up with the wall's: the distances above are the commands'.
+    assert_eq!(summary["resyncs"], 0, "{summary}");
+
+    // The stop began within the timeout of the last command and was reported.
+    let stopping = joints
+        .iter()
+        .find(|(_, j)| j.flags & joint_flags::STOPPING != 0)
+        .expect("no joint_state flagged STOPPING");
+    let delay_ms = (stopping.1.stamp_ns as f64 - last_sent_ns as f64) * 1e-6;
+    let stops = summary["stops"].as_array().expect("summary stops");
+    assert_eq!(stops.len(), 1, "{summary}");
+    let stop = &stops[0];
+    let (stop_time, stop_distance) = (number(stop, "time_s"), number(stop, "distance_m"));
+    println!(
+        "stop: first STOPPING state {delay_ms:.1} ms after the last command (timeout \
+         {timeout_ms} ms), began {:.1} ms after it was taken; {stop_time:.3} s and \
+         {stop_distance:.4} m to standstill",
+        number(stop, "after_last_command_s") * 1e3
+    );
+    // The robot's watchdog runs on the wall clock: the stop starts at the first step past the
+    // timeout and the state saying so goes out at once. 25 ms is for a loaded machine's late
+    // wake-ups.
+    assert!(
+        delay_ms >= timeout_ms * 0.95 && delay_ms <= timeout_ms + 25.0,
+        "STOPPING {delay_ms} ms after the last command"
+    );
+    assert!(
+        number(stop, "after_last_command_s") <= (timeout_ms + 25.0) * 1e-3,
+        "{summary}"
+    );
+    assert_eq!(stop["completed"], true, "{summary}");
+    assert!(stop_time > 0.0 && stop_time < 0.5, "{summary}");
+    assert!(stop_distance > 0.0 && stop_distance < 0.02, "{summary}");
+
+    // No joint past a limit: as the robot saw it, and as it published.
+    assert_eq!(summary["joint_limit_excess"], Value::Null, "{summary}");
+    for (_, j) in &joints {
+        assert_eq!(j.count as usize, JOINTS, "{j:?}");
+        for i in 0..JOINTS {
+            let q = j.position[i];
+            assert!(
+                q >= PANDA.limits.lower[i] && q <= PANDA.limits.upper[i],
+                "joint {} at {q} in {j:?}",
+                i + 1
+            );
+        }
+        assert!(j.position[JOINTS..].iter().all(|&v| v == 0.0), "{j:?}");
+    }
+    let last_joints = joints.last().expect("joint states").1;
+    assert!(
+        last_joints.flags & joint_flags::STOPPING != 0,
+        "{last_joints:?}"
+    );
+    assert!(
+        last_joints.velocity.iter().all(|v| v.abs() < 1e-2),
+        "not at rest: {last_joints:?}"
+    );
+
+    // The NaN command was refused by field and the previous one kept.
+    assert_eq!(number(&summary, "commands_refused"), 1.0, "{summary}");
+    assert_eq!(
+        summary["commands_taken"].as_u64(),
+        sent["sent"].as_u64().map(|n| n - 1),
+        "{summary}"
+    );
+    assert_eq!(
+        summary["refusals"][0]["seq"].as_u64(),
+        Some(nan_seq),
+        "{summary}"
+    );
+    let refusal = format!("refused command seq {nan_seq}: velocity.x = nan");
+    assert!(err.contains(&refusal), "no {refusal:?} on stderr: {err}");
+
+    let tracking = |q: &str| number(&summary, &format!("tracking_error_m.{q}"));
+    println!(
+        "tracking error of the commanded path: p50 {:.2e} m, p99 {:.2e} m, max {:.2e} m",
+        tracking("p50"),
+        tracking("p99"),
+        tracking("max")
+    );
+    assert!(tracking("p99") < 5e-3, "{summary}");
+}
+
+/// Stopping time and distance of both arms from 1 s along +y at 0.1 and 0.25 m/s, printed
+/// for BENCHMARKS.md. Each arm must come to a standstill, and PyBullet's hand must slow down
+/// all the way (a stop that swings the hand faster than it was going is not a stop).
+#[test]
+fn both_arms_stop_from_0_1_and_0_25_m_s() {
+    let Some(python) = peers::python_with_pybullet() else {
+        return;
+    };
+    let _lock = pipeline_lock();
+    let mut reference = Reference::start(&python);
+    for speed in [0.1, 0.25] {
+        let steps = vec![[0.0, speed, 0.0]; 1000];
+        let mut arm = SimulatedArm::at_home(PANDA, ServoConfig::default(), START, YAW, 1e-3)
+            .expect("the Panda at home at START");
+        for v in &steps {
+            arm.follow(*v);
+        }
+        let from = arm.position();
+        let (mut n, mut peak) = (0usize, 0.0f64);
+        while !arm.at_rest() {
+            arm.stop();
+            n += 1;
+            peak = peak.max(distance(arm.velocity(), [0.0; 3]));
+            assert!(n < 10_000, "the Rust arm did not stop in 10 s");
+        }
+        let rust = (n as f64 * 1e-3, distance(arm.position(), from));
+        let theirs = reference.ask(&json!({
+            "stop": { "start": START, "yaw": YAW, "steps": steps }
+        }));
+        let num = |k: &str| {
+            theirs[k]
+                .as_f64()
+                .unwrap_or_else(|| panic!("pybullet_fk.py stop answer without {k}: {theirs}"))
+        };
+        let pybullet = (num("time_s"), num("distance_m"));
+        println!(
+            "stop from {speed} m/s along +y: Rust {:.3} s, {:.4} m (peak {peak:.3} m/s); \
+             PyBullet {:.3} s, {:.4} m (peak {:.3} m/s)",
+            rust.0,
+            rust.1,
+            pybullet.0,
+            pybullet.1,
+            num("peak_speed")
+        );
+        assert!(num("peak_speed") <= speed * 1.02, "{theirs}");
+        assert!(rust.1 < 0.05 && pybullet.1 < 0.05, "{rust:?} {theirs}");
+    }
+}
