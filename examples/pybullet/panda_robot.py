@@ -188,9 +188,6 @@ class PandaArm:
         pos, vel, _ = self._hand()
         return self.origin + self.turn @ pos, self.turn @ vel
 
-    def to_pipeline(self, base):
-        return self.origin + self.turn @ base
-
     def tracking_error(self):
         """Distance between the commanded path (integrated, not clamped) and the hand, m."""
         return float(np.linalg.norm(self.path - self._hand()[0]))
@@ -307,7 +304,9 @@ def validate(cmd):
     for axis, value in zip("xyz", cmd.velocity):
         if not math.isfinite(value):
             return f"velocity.{axis} = {value} is not finite"
-    speed = math.sqrt(sum(v * v for v in cmd.velocity))
+        if abs(value) > MAX_COMMAND_SPEED:
+            return f"velocity.{axis} = {value:g} m/s above {MAX_COMMAND_SPEED:g} m/s"
+    speed = math.hypot(*cmd.velocity)
     if speed > MAX_COMMAND_SPEED:
         return f"velocity: |velocity| = {speed:g} m/s above {MAX_COMMAND_SPEED:g} m/s"
     return None
