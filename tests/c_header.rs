@@ -73,6 +73,11 @@ fn rust_layout() -> BTreeMap<String, u64> {
         RobotState,
         [seq, stamp_ns, position, velocity]
     );
+    ty!(
+        "shared_intent_joint_state",
+        JointState,
+        [seq, stamp_ns, count, flags, position, velocity]
+    );
     for (name, v) in [
         ("SHARED_INTENT_MAX_GOALS", MAX_GOALS as u64),
         ("SHARED_INTENT_NO_GOAL", u64::from(NONE)),
@@ -87,6 +92,15 @@ fn rust_layout() -> BTreeMap<String, u64> {
         (
             "SHARED_INTENT_COMMAND_SAFE_STOP",
             u64::from(command_flags::SAFE_STOP),
+        ),
+        ("SHARED_INTENT_MAX_JOINTS", MAX_JOINTS as u64),
+        (
+            "SHARED_INTENT_JOINT_STOPPING",
+            u64::from(joint_flags::STOPPING),
+        ),
+        (
+            "SHARED_INTENT_JOINT_LIMITED",
+            u64::from(joint_flags::LIMITED),
         ),
     ] {
         m.insert(format!("const {name}"), v);
@@ -140,7 +154,8 @@ import ctypes, sys
 sys.path.insert(0, sys.argv[1])
 import shared_intent_ipc as m
 for c, cls in [("hand_pose", m.HandPose), ("goal_set", m.GoalSet), ("intent", m.Intent),
-               ("command", m.Command), ("robot_state", m.RobotState)]:
+               ("command", m.Command), ("robot_state", m.RobotState),
+               ("joint_state", m.JointState)]:
     c = "shared_intent_" + c
     print(c, "size", ctypes.sizeof(cls), "align", ctypes.alignment(cls))
     for name, _ in cls._fields_:
@@ -149,7 +164,8 @@ for c, cls in [("hand_pose", m.HandPose), ("goal_set", m.GoalSet), ("intent", m.
 for c, v in [("MAX_GOALS", m.MAX_GOALS), ("NO_GOAL", m.NO_GOAL),
              ("COMMAND_ASSISTED", m.COMMAND_ASSISTED),
              ("COMMAND_INTENT_STALE", m.COMMAND_INTENT_STALE),
-             ("COMMAND_SAFE_STOP", m.COMMAND_SAFE_STOP)]:
+             ("COMMAND_SAFE_STOP", m.COMMAND_SAFE_STOP), ("MAX_JOINTS", m.MAX_JOINTS),
+             ("JOINT_STOPPING", m.JOINT_STOPPING), ("JOINT_LIMITED", m.JOINT_LIMITED)]:
     print("const", "SHARED_INTENT_" + c, v)
 "#;
 
@@ -184,6 +200,7 @@ fn the_python_ctypes_mirror_has_the_rust_layout() {
             Intent::type_name(),
             Command::type_name(),
             RobotState::type_name(),
+            JointState::type_name(),
         ]
     };
     let got: Vec<&str> = names
@@ -252,6 +269,11 @@ fn the_c_header_names_the_registered_types_and_topics() {
                 Topic::RobotState,
                 RobotState::type_name(),
                 "shared_intent_robot_state",
+            ),
+            (
+                Topic::JointState,
+                JointState::type_name(),
+                "shared_intent_joint_state",
             ),
         ]
     };

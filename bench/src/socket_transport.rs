@@ -30,6 +30,7 @@ fn tag(topic: Topic) -> u8 {
         Topic::Intent => b'I',
         Topic::Command => b'C',
         Topic::RobotState => b'S',
+        Topic::JointState => b'J',
     }
 }
 
@@ -49,7 +50,8 @@ pub fn write_msg(s: &mut Stream, msg: &Msg) -> io::Result<()> {
         Msg::Goals(m) => put(s, t, m),
         Msg::Intent(m) => put(s, t, m),
         Msg::Command(m) => put(s, t, m),
-        Msg::State(_) => Ok(()), // not carried: nobody reads it in the benchmark
+        // Not carried: nobody reads them in the benchmark.
+        Msg::State(_) | Msg::Joints(_) => Ok(()),
     }
 }
 

@@ -56,6 +56,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod arm;
 pub mod assist;
 pub mod behavior;
 pub mod intent;

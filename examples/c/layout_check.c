@@ -54,10 +54,20 @@ int main(void) {
     FIELD(shared_intent_robot_state, stamp_ns);
     FIELD(shared_intent_robot_state, position);
     FIELD(shared_intent_robot_state, velocity);
+    TYPE(shared_intent_joint_state);
+    FIELD(shared_intent_joint_state, seq);
+    FIELD(shared_intent_joint_state, stamp_ns);
+    FIELD(shared_intent_joint_state, count);
+    FIELD(shared_intent_joint_state, flags);
+    FIELD(shared_intent_joint_state, position);
+    FIELD(shared_intent_joint_state, velocity);
     CONST(SHARED_INTENT_MAX_GOALS);
     CONST(SHARED_INTENT_NO_GOAL);
     CONST(SHARED_INTENT_COMMAND_ASSISTED);
     CONST(SHARED_INTENT_COMMAND_INTENT_STALE);
     CONST(SHARED_INTENT_COMMAND_SAFE_STOP);
+    CONST(SHARED_INTENT_MAX_JOINTS);
+    CONST(SHARED_INTENT_JOINT_STOPPING);
+    CONST(SHARED_INTENT_JOINT_LIMITED);
     return 0;
 }

@@ -22,6 +22,11 @@
 #define SHARED_INTENT_COMMAND_INTENT_STALE (1u << 1)
 #define SHARED_INTENT_COMMAND_SAFE_STOP (1u << 2)
 
+/* JointState: at most this many joints (the type name carries it), and its flags */
+#define SHARED_INTENT_MAX_JOINTS 8
+#define SHARED_INTENT_JOINT_STOPPING (1u << 0)
+#define SHARED_INTENT_JOINT_LIMITED (1u << 1)
+
 /* topic "hand_pose", type name "shared_intent::HandPose" */
 typedef struct {
     uint64_t seq;      /* +1 per pose */
@@ -77,6 +82,16 @@ typedef struct {
     double velocity[3];
 } shared_intent_robot_state;
 
+/* topic "joint_state", type name "shared_intent::JointState[8]" (published by arm robots) */
+typedef struct {
+    uint64_t seq;   /* of the command last executed */
+    uint64_t stamp_ns;
+    uint32_t count; /* joints in use, 1..SHARED_INTENT_MAX_JOINTS */
+    uint32_t flags; /* SHARED_INTENT_JOINT_* */
+    double position[SHARED_INTENT_MAX_JOINTS]; /* rad */
+    double velocity[SHARED_INTENT_MAX_JOINTS]; /* rad/s */
+} shared_intent_joint_state;
+
 #if defined(__cplusplus)
 #define SHARED_INTENT_STATIC_ASSERT static_assert
 #else
@@ -87,5 +102,6 @@ SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_goal_set) == 3600, "GoalSet lay
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_intent) == 1104, "Intent layout");
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_command) == 112, "Command layout");
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_robot_state) == 64, "RobotState layout");
+SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_joint_state) == 152, "JointState layout");
 
 #endif /* SHARED_INTENT_H */

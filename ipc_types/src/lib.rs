@@ -14,8 +14,9 @@ mod seq;
 mod validate;
 
 pub use messages::{
-    command_flags, hand_pose_flags, intent_flags, method_codes, Command, GoalSet, HandPose, Intent,
-    RobotState, GOAL_SET_TYPE_NAME, INTENT_TYPE_NAME, MAX_GOALS, NONE,
+    command_flags, hand_pose_flags, intent_flags, joint_flags, method_codes, Command, GoalSet,
+    HandPose, Intent, JointState, RobotState, GOAL_SET_TYPE_NAME, INTENT_TYPE_NAME,
+    JOINT_STATE_TYPE_NAME, MAX_GOALS, MAX_JOINTS, NONE,
 };
 pub use names::{ServiceNames, Topic, DEFAULT_PREFIX};
 pub use seq::{SeqTracker, SeqVerdict};

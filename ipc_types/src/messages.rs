@@ -251,3 +251,52 @@ pub struct RobotState {
     /// End-effector velocity, m/s.
     pub velocity: [f64; 3],
 }
+
+/// Most joints a [`JointState`] carries: seven for the Panda, six for a UR; one spare. In the
+/// type name ([`JOINT_STATE_TYPE_NAME`]) as the goal capacity is in the goal set's.
+pub const MAX_JOINTS: usize = 8;
+
+/// The iceoryx2 type name of [`JointState`].
+pub const JOINT_STATE_TYPE_NAME: &str = "shared_intent::JointState[8]";
+
+/// Bits of [`JointState::flags`].
+pub mod joint_flags {
+    /// A controlled stop is under way (commands stopped arriving).
+    pub const STOPPING: u32 = 1 << 0;
+    /// A joint limit (velocity, acceleration, jerk or position) held the arm back since the
+    /// last state.
+    pub const LIMITED: u32 = 1 << 1;
+}
+
+/// The joints of the arm after executing a command, beside [`RobotState`]'s end effector.
+/// Published by an arm robot only (`robot = "panda"` or an external arm), not by the point.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("shared_intent::JointState[8]")]
+pub struct JointState {
+    /// `seq` of the command last executed.
+    pub seq: u64,
+    /// CLOCK_MONOTONIC of this state, ns.
+    pub stamp_ns: u64,
+    /// Joints in use, 1 to [`MAX_JOINTS`]; the entries past it are zero.
+    pub count: u32,
+    /// [`joint_flags`].
+    pub flags: u32,
+    /// Joint positions, rad.
+    pub position: [f64; MAX_JOINTS],
+    /// Joint velocities, rad/s.
+    pub velocity: [f64; MAX_JOINTS],
+}
+
+impl Default for JointState {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            stamp_ns: 0,
+            count: 0,
+            flags: 0,
+            position: [0.0; MAX_JOINTS],
+            velocity: [0.0; MAX_JOINTS],
+        }
+    }
+}

@@ -13,15 +13,17 @@ pub enum Topic {
     Intent,
     Command,
     RobotState,
+    JointState,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 5] = [
+    pub const ALL: [Topic; 6] = [
         Topic::HandPose,
         Topic::Goals,
         Topic::Intent,
         Topic::Command,
         Topic::RobotState,
+        Topic::JointState,
     ];
 
     /// The name below the prefix.
@@ -32,6 +34,7 @@ impl Topic {
             Topic::Intent => "intent",
             Topic::Command => "command",
             Topic::RobotState => "robot_state",
+            Topic::JointState => "joint_state",
         }
     }
 

@@ -2,7 +2,9 @@
 //! may write anything into shared memory; nothing non-finite, out of range or inconsistent
 //! gets past these.
 
-use crate::messages::{Command, GoalSet, HandPose, Intent, RobotState, MAX_GOALS, NONE};
+use crate::messages::{
+    Command, GoalSet, HandPose, Intent, JointState, RobotState, MAX_GOALS, MAX_JOINTS, NONE,
+};
 
 /// Bounds of plausible values. The defaults fit a tabletop arm; a receiver may widen them.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,6 +51,8 @@ pub enum ValidationError {
     },
     #[error("{message}.count = {count} exceeds MAX_GOALS = {MAX_GOALS}")]
     Count { message: &'static str, count: u32 },
+    #[error("{message}.count = {count} is not in 1..={MAX_JOINTS} (MAX_JOINTS)")]
+    JointCount { message: &'static str, count: u32 },
     #[error("{message}.{field} = {value} is not a valid index below {count}")]
     Index {
         message: &'static str,
@@ -223,9 +227,9 @@ impl ValidationError {
     pub fn kind(&self) -> IssueKind {
         match self {
             ValidationError::NotFinite { .. } => IssueKind::NotFinite,
-            ValidationError::OutOfRange { .. } | ValidationError::Sum { .. } => {
-                IssueKind::OutOfRange
-            }
+            ValidationError::OutOfRange { .. }
+            | ValidationError::Sum { .. }
+            | ValidationError::JointCount { .. } => IssueKind::OutOfRange,
             ValidationError::Count { .. } => IssueKind::GoalCount,
             ValidationError::Index { .. } => IssueKind::BadIndex,
             ValidationError::Quaternion { .. } => IssueKind::BadQuaternion,
@@ -245,6 +249,7 @@ impl ValidationError {
             ValidationError::NotFinite { message, .. }
             | ValidationError::OutOfRange { message, .. }
             | ValidationError::Count { message, .. }
+            | ValidationError::JointCount { message, .. }
             | ValidationError::Index { message, .. }
             | ValidationError::Stamp { message, .. }
             | ValidationError::Sum { message, .. }
@@ -427,6 +432,28 @@ impl RobotState {
     }
 }
 
+/// Largest |joint position| accepted, rad: revolute joints of real arms stay within a few
+/// turns; beyond this a value is garbage, not a pose.
+const MAX_JOINT_POSITION: f64 = 4.0 * std::f64::consts::PI;
+
+impl JointState {
+    /// 1 ≤ count ≤ MAX_JOINTS; the joints in use finite and bounded (positions within two
+    /// turns, velocities within the speed limit); plausible stamp.
+    pub fn validate(&self, now_ns: u64, limits: &Limits) -> Result<(), ValidationError> {
+        const M: &str = "JointState";
+        stamp(M, "stamp_ns", self.stamp_ns, now_ns, limits)?;
+        let n = self.count as usize;
+        if n == 0 || n > MAX_JOINTS {
+            return Err(ValidationError::JointCount {
+                message: M,
+                count: self.count,
+            });
+        }
+        finite_vec(M, "position", &self.position[..n], MAX_JOINT_POSITION)?;
+        finite_vec(M, "velocity", &self.velocity[..n], limits.max_speed)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -573,5 +600,31 @@ mod tests {
         c.velocity[0] = 0.0;
         c.alpha = -0.1;
         assert!(c.validate(NOW, &l).is_err());
+    }
+
+    #[test]
+    fn a_joint_state_needs_a_count_and_finite_joints() {
+        let l = Limits::default();
+        let mut j = JointState {
+            seq: 1,
+            stamp_ns: NOW - 1000,
+            count: 7,
+            ..JointState::default()
+        };
+        assert!(j.validate(NOW, &l).is_ok());
+        j.velocity[6] = f64::INFINITY;
+        assert_eq!(
+            j.validate(NOW, &l).unwrap_err().to_string(),
+            "JointState.velocity is not finite"
+        );
+        // Past the joints in use nothing is read.
+        j.velocity[6] = 0.0;
+        j.position[7] = f64::NAN;
+        assert!(j.validate(NOW, &l).is_ok());
+        j.count = 9;
+        assert_eq!(
+            j.validate(NOW, &l).unwrap_err().to_string(),
+            "JointState.count = 9 is not in 1..=8 (MAX_JOINTS)"
+        );
     }
 }

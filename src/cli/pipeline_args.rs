@@ -25,6 +25,28 @@ pub struct PipelineArgs {
     /// each stage above the stages it feeds, up to base + 4 (`[wait] chain_priority`).
     #[arg(long, value_name = "PRIO")]
     pub realtime: Option<u8>,
+    /// The robot actuate drives [default: point]: `panda` is the Franka Panda with its
+    /// kinematics, joint limits and a controlled stop (`[actuate] robot`).
+    #[arg(long, value_enum)]
+    pub robot: Option<RobotArg>,
+}
+
+/// `--robot`: the robots `actuate` can run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RobotArg {
+    /// A point that follows every command exactly.
+    Point,
+    /// The Franka Panda: kinematics, Franka's joint limits, a controlled stop.
+    Panda,
+}
+
+impl From<RobotArg> for shared_intent_core::arm::RobotKind {
+    fn from(r: RobotArg) -> Self {
+        match r {
+            RobotArg::Point => Self::Point,
+            RobotArg::Panda => Self::Panda,
+        }
+    }
 }
 
 impl PipelineArgs {
@@ -45,6 +67,9 @@ impl PipelineArgs {
         }
         if let Some(p) = self.realtime {
             cfg.realtime_priority = p;
+        }
+        if let Some(r) = self.robot {
+            cfg.actuate.robot = r.into();
         }
         cfg.validate().context("invalid pipeline configuration")?;
         Ok(cfg)

@@ -6,7 +6,7 @@ use anyhow::Context;
 
 use super::pipeline_args::PipelineArgs;
 use crate::runtime::StopToken;
-use crate::services::config::SourceKind;
+use crate::services::config::{RobotKind, SourceKind, WorkspaceConfig};
 use crate::services::orchestrate;
 
 /// Arguments of `shared-intent run`.
@@ -105,6 +105,22 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             // bridge re-announces the goal set to a robot side that connects later.
             cfg.publish.wait_for_readers_s = 0.0;
         }
+    }
+    if cfg.actuate.robot == RobotKind::Panda {
+        if cfg.publish.source == SourceKind::Sim && cfg.actuate.start == [0.0; 3] {
+            // The simulated user's hand starts at the first cube: the arm starts there too,
+            // its home pose in the middle of the scene, so that the scene lies in its reach.
+            cfg.actuate.start = crate::services::sim_source::FIRST_POSITION;
+            if cfg.actuate.arm_centre.is_none() && cfg.publish.goals.is_none() {
+                cfg.actuate.arm_centre = Some(crate::services::sim_source::scene_centre(
+                    cfg.publish.goal_count,
+                ));
+            }
+        }
+        let centre = cfg.actuate.arm_centre.unwrap_or(cfg.actuate.start);
+        cfg.actuate
+            .workspace
+            .get_or_insert_with(|| WorkspaceConfig::arm_reach(centre, cfg.actuate.arm_yaw));
     }
     cfg.validate().context("invalid pipeline configuration")?;
     if args.print_config {

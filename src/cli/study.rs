@@ -17,6 +17,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
+use super::pipeline_args::RobotArg;
 use crate::eval::operator::{DeviceMapping, OperatorConfig, PROFILES};
 use crate::eval::study::{
     run_study, total_trials, Condition, DetectorScope, Scene, StudyOptions, STUDY_SCENES,
@@ -117,6 +118,10 @@ pub struct StudyArgs {
     /// temporary directory].
     #[arg(long, value_name = "DIR", requires = "pipeline")]
     pub log_dir: Option<PathBuf>,
+    /// The robot the operator steers: `panda` runs every trial on the Franka Panda within
+    /// its joint limits (in process; not yet with --pipeline).
+    #[arg(long, value_enum, default_value_t = RobotArg::Point)]
+    pub robot: RobotArg,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -215,10 +220,16 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         change_probability: args.change_probability,
         demos: args.demos as usize,
         threads: args.threads as usize,
+        robot: args.robot.into(),
         ..defaults
     };
     opts.validate().context("study options")?;
     if let Some(n) = args.pipeline {
+        anyhow::ensure!(
+            args.robot == RobotArg::Point,
+            "--robot {:?} runs in process only: the pipeline check compares against the point",
+            args.robot
+        );
         return run_through_pipeline(&args, opts, sources, n as usize);
     }
     let bar = ProgressBar::new(total_trials(&opts) as u64);

@@ -1,12 +1,14 @@
-//! The messages a stage sees: the contract's five types behind one enum, so the runner can
+//! The messages a stage sees: the contract's six types behind one enum, so the runner can
 //! validate, sequence-check, time and move any of them without knowing which stage it feeds,
 //! and a transport can carry them without generics per topic.
 //!
 //! A closed enum rather than a generic port per type: the pipeline's contract is fixed (the
-//! `ipc_types` crate), every transport must carry exactly these five, and one `match` per
+//! `ipc_types` crate), every transport must carry exactly these six, and one `match` per
 //! message costs nothing beside a µs-scale hop.
 
-use ipc_types::{Command, GoalSet, HandPose, Intent, Limits, RobotState, Topic, ValidationError};
+use ipc_types::{
+    Command, GoalSet, HandPose, Intent, JointState, Limits, RobotState, Topic, ValidationError,
+};
 
 /// One message of the pipeline, copied out of whatever carried it.
 // The goal set makes the variants unequal (~0.5 KiB): boxing it would allocate on a
@@ -19,6 +21,7 @@ pub enum Msg {
     Intent(Intent),
     Command(Command),
     State(RobotState),
+    Joints(JointState),
 }
 
 impl Msg {
@@ -30,6 +33,7 @@ impl Msg {
             Msg::Intent(_) => Topic::Intent,
             Msg::Command(_) => Topic::Command,
             Msg::State(_) => Topic::RobotState,
+            Msg::Joints(_) => Topic::JointState,
         }
     }
 
@@ -47,6 +51,7 @@ impl Msg {
             Msg::Intent(m) => m.validate(now_ns, limits),
             Msg::Command(m) => m.validate(now_ns, limits),
             Msg::State(m) => m.validate(now_ns, limits),
+            Msg::Joints(m) => m.validate(now_ns, limits),
         }
     }
 
@@ -60,6 +65,7 @@ impl Msg {
             Msg::Intent(m) => Some((m.seq, m.stamp_ns)),
             Msg::Command(m) => Some((m.seq, m.stamp_ns)),
             Msg::State(m) => Some((m.seq, m.stamp_ns)),
+            Msg::Joints(m) => Some((m.seq, m.stamp_ns)),
         }
     }
 
@@ -93,6 +99,7 @@ pub fn type_name(topic: Topic) -> &'static str {
         Topic::Intent => "Intent",
         Topic::Command => "Command",
         Topic::RobotState => "RobotState",
+        Topic::JointState => "JointState",
     }
 }
 
@@ -104,6 +111,7 @@ pub fn type_name_of(topic: Topic) -> &'static str {
         Topic::Intent => ipc_types::INTENT_TYPE_NAME,
         Topic::Command => "shared_intent::Command",
         Topic::RobotState => "shared_intent::RobotState",
+        Topic::JointState => ipc_types::JOINT_STATE_TYPE_NAME,
     }
 }
 
@@ -137,6 +145,7 @@ mod tests {
                 Intent::type_name(),
                 ipc_types::Command::type_name(),
                 ipc_types::RobotState::type_name(),
+                JointState::type_name(),
             ]
         };
         let named: Vec<&str> = [
@@ -145,6 +154,7 @@ mod tests {
             Topic::Intent,
             Topic::Command,
             Topic::RobotState,
+            Topic::JointState,
         ]
         .into_iter()
         .map(type_name_of)

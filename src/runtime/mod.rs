@@ -57,6 +57,7 @@ pub mod latency;
 pub mod link_clock;
 pub mod message;
 pub mod report;
+pub mod robot_report;
 pub mod runner;
 pub mod scheduling;
 pub mod stage;

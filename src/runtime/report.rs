@@ -85,6 +85,9 @@ pub struct ServiceReport {
     pub scheduling: String,
     /// actuate: the arm's final position.
     pub final_position: Option<[f64; 3]>,
+    /// actuate: the robot's tracking, limits, workspace clips and stops.
+    #[serde(default)]
+    pub robot: Option<super::robot_report::RobotReport>,
     pub seconds: f64,
 }
 
@@ -160,6 +163,9 @@ impl ServiceReport {
             s += &format!("  inputs found: {}\n", self.wait);
         }
         s += &issue_line(&self.issues);
+        if let Some(r) = &self.robot {
+            s += &r.table();
+        }
         if !self.latency.is_empty() {
             s += &latency_table(self.latency.iter());
         }

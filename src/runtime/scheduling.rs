@@ -51,7 +51,7 @@ fn hops_from_capture(topic: Topic) -> u8 {
         Topic::HandPose | Topic::Goals => 0,
         Topic::Intent => 1,
         Topic::Command => 2,
-        Topic::RobotState => 3,
+        Topic::RobotState | Topic::JointState => 3,
     }
 }
 

@@ -7,7 +7,7 @@
 //! depend on the machine; and a foreign payload of the wrong length is refused by name
 //! instead of being read past its end.
 
-use ipc_types::{Command, GoalSet, HandPose, Intent, RobotState, Topic, MAX_GOALS};
+use ipc_types::{Command, GoalSet, HandPose, Intent, JointState, RobotState, Topic, MAX_GOALS};
 
 use super::message::{type_name, Msg};
 
@@ -54,6 +54,7 @@ pub const fn size_of(topic: Topic) -> usize {
         Topic::Intent => intent_size(MAX_GOALS),
         Topic::Command => 112,
         Topic::RobotState => 64,
+        Topic::JointState => 152,
     }
 }
 
@@ -164,6 +165,14 @@ pub fn encode(msg: &Msg, buf: &mut [u8; MAX_SIZE]) -> usize {
             w.f64s(&s.position);
             w.f64s(&s.velocity);
         }
+        Msg::Joints(j) => {
+            w.u64(j.seq);
+            w.u64(j.stamp_ns);
+            w.u32(j.count);
+            w.u32(j.flags);
+            w.f64s(&j.position);
+            w.f64s(&j.velocity);
+        }
     }
     w.at
 }
@@ -234,6 +243,14 @@ pub fn decode(topic: Topic, bytes: &[u8]) -> Result<Msg, WireError> {
             position: r.f64s(),
             velocity: r.f64s(),
         }),
+        Topic::JointState => Msg::Joints(JointState {
+            seq: r.u64(),
+            stamp_ns: r.u64(),
+            count: r.u32(),
+            flags: r.u32(),
+            position: r.f64s(),
+            velocity: r.f64s(),
+        }),
     })
 }
 
@@ -285,6 +302,14 @@ mod tests {
                 stamp_ns: 2,
                 position: [3.0; 3],
                 velocity: [4.0; 3],
+            }),
+            Msg::Joints(JointState {
+                seq: 5,
+                stamp_ns: 6,
+                count: 7,
+                flags: 2,
+                position: [0.5; ipc_types::MAX_JOINTS],
+                velocity: [-0.25; ipc_types::MAX_JOINTS],
             }),
         ]
     }

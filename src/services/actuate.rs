@@ -1,49 +1,22 @@
-//! The `actuate` stage: a simulated arm that integrates the commanded velocity u*,
-//! publishes its state, records the end-to-end latency (pose capture → command received)
-//! and stops safely (zero velocity, flag safe stop) when commands stop arriving: the command
-//! timeout is a declared deadline of its input.
+//! The `actuate` stage: the robot ([`super::robot::Robot`]: a point, or the Panda within its
+//! limits) follows the commanded velocity u*; the stage publishes its state (and an arm's
+//! joints), records the end-to-end latency (pose capture → command received) and stops
+//! safely when commands stop arriving: the command timeout is a declared deadline of its
+//! input, and the stop is one the robot can do (the arm decelerates within its acceleration
+//! and jerk limits, republishing its state as it goes).
 
 use std::io::Write;
 use std::time::Duration;
 
 use ipc_types::{command_flags, Command, IssueKind, RobotState, Topic};
 
+use super::robot::Robot;
+
 use super::config::PipelineConfig;
 use crate::runtime::clock::monotonic_ns;
 use crate::runtime::hdr_log::HdrIntervalLog;
 use crate::runtime::report::ServiceReport;
 use crate::runtime::{Ctx, InputSpec, Msg, Since, Stage, StageError, WaitFor};
-
-/// A point-mass arm following velocity commands (first-order, perfect tracking).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Arm {
-    pub position: [f64; 3],
-    pub velocity: [f64; 3],
-    last_ns: Option<u64>,
-}
-
-impl Arm {
-    pub fn new(position: [f64; 3]) -> Self {
-        Self {
-            position,
-            velocity: [0.0; 3],
-            last_ns: None,
-        }
-    }
-
-    /// Moves with the current velocity up to `now_ns` (at most `max_dt_ns`, so a stall does
-    /// not teleport the arm), then takes `velocity`.
-    pub fn apply(&mut self, velocity: [f64; 3], now_ns: u64, max_dt_ns: u64) {
-        if let Some(last) = self.last_ns {
-            let dt = now_ns.saturating_sub(last).min(max_dt_ns) as f64 * 1e-9;
-            for (p, v) in self.position.iter_mut().zip(self.velocity) {
-                *p += v * dt;
-            }
-        }
-        self.velocity = velocity;
-        self.last_ns = Some(now_ns);
-    }
-}
 
 struct Log {
     file: std::io::BufWriter<std::fs::File>,
@@ -62,11 +35,11 @@ impl Log {
         Ok(Self { file })
     }
 
-    fn row(&mut self, c: &Command, received_ns: u64, arm: &Arm) -> Result<(), StageError> {
+    fn row(&mut self, c: &Command, received_ns: u64, robot: &Robot) -> Result<(), StageError> {
         let [vx, vy, vz] = c.velocity;
         let [ux, uy, uz] = c.user_velocity;
         let [px, py, pz] = c.planned_velocity;
-        let [x, y, z] = arm.position;
+        let [x, y, z] = robot.position();
         writeln!(
             self.file,
             "{},{},{received_ns},{vx},{vy},{vz},{ux},{uy},{uz},{px},{py},{pz},{},{},{},{x},{y},{z}",
@@ -84,10 +57,15 @@ pub fn over_speed_limit(cmd: &Command, limit: f64) -> Option<f64> {
 }
 
 const COMMANDS: usize = 0;
+const STATE: usize = 0;
+const JOINTS: usize = 1;
 
-/// The actuator stage: the arm, its logs and the safe-stop policy.
+/// While an arm stops, its state is republished this often, ns.
+const STOP_STATE_PERIOD_NS: u64 = 10_000_000;
+
+/// The actuator stage: the robot, its logs and the safe-stop policy.
 pub struct ActuateStage {
-    arm: Arm,
+    robot: Robot,
     log: Option<Log>,
     hdr: Option<HdrIntervalLog>,
     budgets: super::config::Budgets,
@@ -112,8 +90,9 @@ impl ActuateStage {
                     .map_err(|e| StageError::Refused(e.to_string()))
             })
             .transpose()?;
+        let robot = Robot::new(&cfg.actuate).map_err(|e| StageError::Refused(e.to_string()))?;
         Ok(Self {
-            arm: Arm::new(cfg.actuate.start),
+            robot,
             log,
             hdr,
             budgets: cfg.budgets,
@@ -126,15 +105,19 @@ impl ActuateStage {
     }
 
     fn publish_state(&mut self, seq: u64, ctx: &mut Ctx) {
+        let stamp_ns = monotonic_ns();
         ctx.send(
-            0,
+            STATE,
             Msg::State(RobotState {
                 seq,
-                stamp_ns: monotonic_ns(),
-                position: self.arm.position,
-                velocity: self.arm.velocity,
+                stamp_ns,
+                position: self.robot.position(),
+                velocity: self.robot.velocity(),
             }),
         );
+        if let Some(j) = self.robot.joint_state(seq, stamp_ns) {
+            ctx.send(JOINTS, Msg::Joints(j));
+        }
         self.last_state_ns = ctx.now_ns;
     }
 
@@ -149,11 +132,20 @@ impl ActuateStage {
         if cmd.flags & command_flags::ASSISTED != 0 {
             ctx.report.assisted += 1;
         }
-        self.arm.apply(cmd.velocity, now, self.timeout_ns);
+        let first_clip = self.robot.report_clips() == 0;
+        if let Some(clip) = self.robot.command(cmd.velocity, now, self.timeout_ns) {
+            if first_clip {
+                eprintln!(
+                    "actuate: seq {}: command clipped at the workspace box ({}); further clips are counted in the report",
+                    cmd.seq,
+                    clip.describe()
+                );
+            }
+        }
         self.publish_state(cmd.seq, ctx);
         ctx.report.sent += 1;
         if let Some(l) = self.log.as_mut() {
-            l.row(cmd, now, &self.arm)?;
+            l.row(cmd, now, &self.robot)?;
         }
         self.last_seq = cmd.seq;
         self.stopped = false;
@@ -178,7 +170,10 @@ impl Stage for ActuateStage {
     }
 
     fn outputs(&self) -> Vec<Topic> {
-        vec![Topic::RobotState]
+        match self.robot.kind() {
+            super::config::RobotKind::Point => vec![Topic::RobotState],
+            _ => vec![Topic::RobotState, Topic::JointState],
+        }
     }
 
     fn start(&mut self, ctx: &mut Ctx) -> Result<(), StageError> {
@@ -216,7 +211,7 @@ impl Stage for ActuateStage {
             return Ok(());
         }
         let now = ctx.now_ns;
-        self.arm.apply([0.0; 3], now, self.timeout_ns);
+        self.robot.begin_stop(now, self.timeout_ns);
         self.stopped = true;
         ctx.report.safe_stops += 1;
         self.publish_state(self.last_seq, ctx);
@@ -229,14 +224,20 @@ impl Stage for ActuateStage {
                 flags: command_flags::SAFE_STOP,
                 ..Command::default()
             };
-            l.row(&stop, now, &self.arm)?;
+            l.row(&stop, now, &self.robot)?;
         }
         Ok(())
     }
 
-    /// While holding, the state is republished once per timeout so late readers see it.
+    /// While an arm stops, its state is republished every 10 ms until standstill; while
+    /// holding, once per timeout so late readers see it.
     fn process(&mut self, ctx: &mut Ctx) -> Result<bool, StageError> {
-        if self.stopped && ctx.now_ns > self.last_state_ns + self.timeout_ns {
+        if self.robot.stopping() {
+            if ctx.now_ns >= self.last_state_ns + STOP_STATE_PERIOD_NS {
+                self.robot.advance(ctx.now_ns, self.timeout_ns);
+                self.publish_state(self.last_seq, ctx);
+            }
+        } else if self.stopped && ctx.now_ns > self.last_state_ns + self.timeout_ns {
             self.publish_state(self.last_seq, ctx);
         }
         Ok(false)
@@ -244,7 +245,9 @@ impl Stage for ActuateStage {
 
     fn wait_for(&self, _now_ns: u64) -> WaitFor {
         let w = WaitFor::input(COMMANDS);
-        if self.stopped {
+        if self.robot.stopping() {
+            w.until(self.last_state_ns + STOP_STATE_PERIOD_NS)
+        } else if self.stopped {
             w.until(self.last_state_ns + self.timeout_ns + 1)
         } else {
             w
@@ -261,7 +264,9 @@ impl Stage for ActuateStage {
             h.finish(monotonic_ns())
                 .map_err(|e| StageError::Refused(e.to_string()))?;
         }
-        report.final_position = Some(self.arm.position);
+        self.robot.advance(monotonic_ns(), self.timeout_ns);
+        report.final_position = Some(self.robot.position());
+        report.robot = Some(self.robot.report());
         Ok(())
     }
 }
@@ -281,17 +286,6 @@ mod tests {
         assert!(over_speed_limit(&c, 0.5).is_some_and(|s| s > 0.5));
         c.velocity = [f64::NAN; 3];
         assert_eq!(over_speed_limit(&c, 0.5), None, "NaN is validation's job");
-    }
-
-    #[test]
-    fn arm_integrates_and_caps_stalls() {
-        let mut a = Arm::new([0.0; 3]);
-        a.apply([1.0, 0.0, 0.0], 0, 100_000_000);
-        a.apply([0.0, 2.0, 0.0], 10_000_000, 100_000_000);
-        assert!((a.position[0] - 0.01).abs() < 1e-12);
-        a.apply([0.0; 3], 10_000_000_000, 100_000_000); // 10 s stall counts as 0.1 s
-        assert!((a.position[1] - 0.2).abs() < 1e-12);
-        assert_eq!(a.velocity, [0.0; 3]);
     }
 }
 
@@ -319,8 +313,8 @@ mod stage_tests {
         h.at(10 + a.timeout_ns + 1, |c| a.on_deadline(COMMANDS, c))
             .unwrap();
         assert_eq!(h.report.safe_stops, 1);
-        assert_eq!(a.arm.velocity, [0.0; 3]);
-        let moved = a.arm.position[0];
+        assert_eq!(a.robot.velocity(), [0.0; 3]);
+        let moved = a.robot.position()[0];
         assert!(moved > 0.0, "{moved}");
         // Held: a second deadline does nothing; the state is republished once per timeout.
         h.at(20 + a.timeout_ns, |c| a.on_deadline(COMMANDS, c))

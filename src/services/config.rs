@@ -185,6 +185,62 @@ pub struct ActuateConfig {
     pub hdr_log: Option<PathBuf>,
     /// Initial end-effector position, metres.
     pub start: [f64; 3],
+    /// The robot at the end of the pipeline: a point that follows every command exactly, or
+    /// the Franka Panda with its kinematics and limits (`shared_intent_core::arm`).
+    pub robot: RobotKind,
+    /// The arm's base turned about z in the pipeline's frame, rad (π/2: the arm reaches
+    /// along +y, from the scenes' start positions towards their goals). The base is placed
+    /// so that the arm's home configuration puts the hand at `start`.
+    pub arm_yaw: f64,
+    /// Where the arm's home pose puts the hand, pipeline frame: the base is placed so, and
+    /// the arm drives to `start` before the run. Best the middle of the scene, so that the
+    /// whole scene lies in the arm's reach (default: at `start`; `run` sets the simulated
+    /// scene's middle).
+    pub arm_centre: Option<[f64; 3]>,
+    /// A box the hand may not leave; every command is bounded by it (none: unbounded).
+    pub workspace: Option<WorkspaceConfig>,
+}
+
+pub use shared_intent_core::arm::RobotKind;
+
+/// The workspace box, pipeline frame, metres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkspaceConfig {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+}
+
+/// The velocity towards a workspace wall is at most this times the distance to it, 1/s: at
+/// 10 the hand covers at most a tenth of the remaining distance per 10 ms.
+pub const WORKSPACE_APPROACH_GAIN: f64 = 10.0;
+
+impl WorkspaceConfig {
+    /// The box an arm whose home pose is at `centre` reaches comfortably: 0.20 m back and
+    /// 0.25 m forward along its reach, 0.35 m to either side, 0.10 m down and 0.10 m up
+    /// (where every joint stays well inside its limits: `core/src/arm/panda.rs`), turned by
+    /// `yaw` into the pipeline's frame (the axis-aligned box around it).
+    pub fn arm_reach(centre: [f64; 3], yaw: f64) -> Self {
+        let start = centre;
+        let (s, c) = yaw.sin_cos();
+        let (mut min, mut max) = (start, start);
+        for (fx, fy) in [(-0.20, -0.35), (-0.20, 0.35), (0.25, -0.35), (0.25, 0.35)] {
+            let p = [start[0] + c * fx - s * fy, start[1] + s * fx + c * fy];
+            for k in 0..2 {
+                min[k] = min[k].min(p[k]);
+                max[k] = max[k].max(p[k]);
+            }
+        }
+        min[2] = start[2] - 0.10;
+        max[2] = start[2] + 0.10;
+        Self { min, max }
+    }
+
+    pub fn build(
+        &self,
+    ) -> Result<shared_intent_core::arm::Workspace, shared_intent_core::arm::WorkspaceError> {
+        shared_intent_core::arm::Workspace::new(self.min, self.max, WORKSPACE_APPROACH_GAIN)
+    }
 }
 
 impl Default for ActuateConfig {
@@ -194,6 +250,10 @@ impl Default for ActuateConfig {
             log: None,
             hdr_log: None,
             start: [0.0; 3],
+            robot: RobotKind::Point,
+            arm_yaw: shared_intent_core::arm::DEFAULT_ARM_YAW,
+            arm_centre: None,
+            workspace: None,
         }
     }
 }
@@ -433,6 +493,20 @@ impl PipelineConfig {
         }
         if self.actuate.start.iter().any(|v| !v.is_finite()) {
             return Err(invalid("actuate.start", "must be finite"));
+        }
+        if !self.actuate.arm_yaw.is_finite() {
+            return Err(invalid("actuate.arm_yaw", "must be finite"));
+        }
+        if let Some(w) = &self.actuate.workspace {
+            let box_ = w
+                .build()
+                .map_err(|e| invalid("actuate.workspace", e.to_string()))?;
+            if !box_.contains(self.actuate.start) {
+                return Err(invalid(
+                    "actuate.workspace",
+                    format!("does not contain actuate.start = {:?}", self.actuate.start),
+                ));
+            }
         }
         self.assist
             .validate()

@@ -1,7 +1,7 @@
 //! The stages of the pipeline and the supervision of `run`.
 //!
 //! Each service is a [`crate::runtime::Stage`] around a pure step
-//! ([`infer_step::InferStep`], [`blend_step::BlendStep`], [`actuate::Arm`]); the runner in
+//! ([`infer_step::InferStep`], [`blend_step::BlendStep`], [`robot::Robot`]); the runner in
 //! [`crate::runtime`] owns the loop, so no file here receives from a port. [`launch`] runs a
 //! stage as a process on iceoryx2; [`orchestrate`] starts the four as `run`. The contract
 //! (messages, names, validation) lives in the `ipc_types` crate.
@@ -26,6 +26,7 @@ pub mod publish;
 pub mod record;
 #[cfg(feature = "zenoh")]
 pub mod remote;
+pub mod robot;
 pub mod robot_feedback;
 pub mod sim_source;
 pub mod source;

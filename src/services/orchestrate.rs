@@ -97,6 +97,9 @@ pub struct RunSummary {
     pub stale_commands: u64,
     pub assisted_commands: u64,
     pub safe_stops: u64,
+    /// actuate's robot: tracking, limits, workspace clips, stops.
+    #[serde(default)]
+    pub robot: Option<crate::runtime::robot_report::RobotReport>,
     pub invalid_messages: u64,
     /// Bad or unusual input per kind, summed over the services (see `ipc_types::IssueKind`).
     #[serde(default)]
@@ -246,6 +249,7 @@ pub fn summarize(
         stale_commands: blend.stale,
         assisted_commands: blend.assisted,
         safe_stops: actuate.safe_stops,
+        robot: actuate.robot.clone(),
         invalid_messages: publish.invalid + infer.invalid + blend.invalid + actuate.invalid,
         input_issues: reports.values().flat_map(|r| r.issues.iter()).fold(
             BTreeMap::new(),
@@ -303,6 +307,9 @@ impl RunSummary {
             self.stale_commands, self.assisted_commands, self.safe_stops, self.invalid_messages
         );
         s += &issue_line(&self.input_issues);
+        if let Some(r) = &self.robot {
+            s += &r.table();
+        }
         for (role, reason) in &self.invalid_reasons {
             s += &format!("  {role} refused a message: {reason}\n");
         }

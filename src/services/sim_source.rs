@@ -24,6 +24,23 @@ const CUBES: [[f64; 3]; 8] = [
     [0.35, -0.45, 0.02],
 ];
 
+/// Where the simulated user's hand starts: the first cube.
+pub const FIRST_POSITION: [f64; 3] = CUBES[0];
+
+/// The middle of the generated scene (its cubes and goals): where an arm's home pose goes.
+pub fn scene_centre(goal_count: usize) -> [f64; 3] {
+    let goals = scene_goals(goal_count);
+    let all: Vec<[f64; 3]> = CUBES.iter().copied().chain(goals).collect();
+    let n = all.len() as f64;
+    let mut c = [0.0; 3];
+    for p in &all {
+        for k in 0..3 {
+            c[k] += p[k] / n;
+        }
+    }
+    c
+}
+
 /// The goals of a generated scene: the two bins (blue right, red left, 0.4 m apart) for two
 /// goals, otherwise `n` bins evenly along the same line, 0.6 m wide.
 pub fn scene_goals(n: usize) -> Vec<[f64; 3]> {

@@ -563,7 +563,7 @@ pub fn run(opts: &InjectOptions, stop: &StopToken) -> anyhow::Result<InjectSumma
                         summary.commands += 1;
                     }
                 }
-                Msg::State(_) => {} // the injector writes no robot state
+                Msg::State(_) | Msg::Joints(_) => {} // the injector writes no robot state
             }
             summary.bad += u64::from(bad);
         }
@@ -631,7 +631,9 @@ mod tests {
                         c.validate(now, &l).is_ok()
                             && shared_intent::services::actuate::over_speed_limit(c, 0.5).is_none()
                     }
-                    Msg::State(_) => unreachable!("the injector writes no robot state"),
+                    Msg::State(_) | Msg::Joints(_) => {
+                        unreachable!("the injector writes no robot state")
+                    }
                 };
                 let accepted_fault = matches!(
                     case,

@@ -161,6 +161,10 @@ pub struct StudyOptions {
     /// Replay what a pipeline run of the trial saw instead of what the loop knows (the
     /// *twin* of a pipeline trial, [`PipelineTwin`]). `None` in the study.
     pub pipeline_twin: Option<PipelineTwin>,
+    /// The robot the operator steers: the point (every u* followed exactly) or the Panda
+    /// within its limits, stepped at 1 kHz between the operator's samples. Demonstrations
+    /// are recorded on the point either way: they are the operator's style, not the arm's.
+    pub robot: shared_intent_core::arm::RobotKind,
     /// Worker threads.
     pub threads: usize,
     /// Unassisted demonstrations recorded per operator and scene for its model.
@@ -211,6 +215,7 @@ impl Default for StudyOptions {
             push_against_s: 0.3,
             keep_paths: 8,
             pipeline_twin: None,
+            robot: shared_intent_core::arm::RobotKind::Point,
             threads: 2,
             demos: 12,
             max_components: 5,
@@ -227,6 +232,19 @@ impl StudyOptions {
         self.default_assist.validate()?;
         self.predictor.validate()?;
         let bad = |s: String| Err(StudyError::Invalid(s));
+        for scene in &self.scenes {
+            for start in &scene.starts {
+                let placed = shared_intent_core::arm::arm_for(
+                    self.robot,
+                    start.to_array(),
+                    Some(scene.centre().to_array()),
+                    shared_intent_core::arm::DEFAULT_ARM_YAW,
+                );
+                if let Err(e) = placed {
+                    return bad(format!("scene {}: {e}", scene.name));
+                }
+            }
+        }
         if self.trials == 0 {
             return bad("trials must be at least 1".into());
         }
@@ -425,6 +443,7 @@ pub fn run_study_with(
         hindsight_predictor: opts.hindsight_predictor,
         default_method: opts.default_method,
         default_arbitration: opts.default_assist.arbitration.as_str(),
+        robot: opts.robot.name(),
     })
 }
 

@@ -193,6 +193,8 @@ pub struct StudyReport {
     /// What the `default` condition ran: `run`'s predictor and arbitration.
     pub default_method: Method,
     pub default_arbitration: &'static str,
+    /// The robot the operators steered ("point", "panda").
+    pub robot: &'static str,
 }
 
 /// The scenes with a known goal the claims average over (table-4 is also judged alone).
@@ -352,6 +354,7 @@ impl StudyReport {
             "profiles": profiles,
             "trials": self.trials,
             "seed": self.seed,
+            "robot": self.robot,
             "detector_scope": self.detector_scope,
             "hindsight_predictor": self.hindsight_predictor,
             "default": {
@@ -379,6 +382,13 @@ impl StudyReport {
                 )
             }
         };
+        if self.robot != "point" {
+            let _ = writeln!(
+                s,
+                "robot: {} (every trial on the arm, within its joint limits)",
+                self.robot
+            );
+        }
         let _ = writeln!(
             s,
             "{:<9} {:<17} {:<10} {:>17} {:>17} {:>17} {:>17} {:>17} {:>17} {:>15} {:>17} {:>17} {:>5} {:>5}",

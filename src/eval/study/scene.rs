@@ -98,6 +98,13 @@ struct ChangeFile {
 }
 
 impl Scene {
+    /// The middle of the scene (its goals and start positions): where an arm's home pose
+    /// goes, so that the scene lies in its reach.
+    pub fn centre(&self) -> DVec3 {
+        let n = (self.goals.len() + self.starts.len()).max(1) as f64;
+        (self.goals.iter().sum::<DVec3>() + self.starts.iter().sum::<DVec3>()) / n
+    }
+
     /// One of [`STUDY_SCENES`] or [`CLUTTER_SCENES`], or a scene file.
     pub fn load(name_or_path: &str, rate_hz: f64) -> Result<Self, StudyError> {
         if STUDY_SCENES.contains(&name_or_path) || CLUTTER_SCENES.contains(&name_or_path) {

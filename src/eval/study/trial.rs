@@ -18,6 +18,7 @@ use crate::eval::hindsight::{expected_action, hindsight_blend};
 use crate::eval::operator::{Operator, OperatorConfig};
 use crate::eval::unknown_goal::UnknownGoalDetector;
 use crate::intent::{build_predictor, GoalPredictor, Method, Observation, Posterior, Window};
+use shared_intent_core::arm::DEFAULT_ARM_YAW;
 
 /// A condition's machinery, built once and reused trial after trial.
 pub struct Arbiter {
@@ -121,6 +122,17 @@ pub fn run_trial(
     if let Some(p) = path.as_mut() {
         p.push(x);
     }
+    // `StudyOptions::validate` placed the arm at every start of every scene.
+    let mut arm = shared_intent_core::arm::arm_for(
+        opts.robot,
+        x.to_array(),
+        Some(scene.centre().to_array()),
+        DEFAULT_ARM_YAW,
+    )
+    .expect("the arm reaches the scene's starts (StudyOptions::validate)");
+    let arm_steps = arm
+        .as_ref()
+        .map_or(0, |a| (dt / a.dt()).round().max(1.0) as usize);
     let assist = *arb.arbitration.config();
     let limit = assist.speed_limit;
     let twin = opts.pipeline_twin.as_ref();
@@ -176,7 +188,15 @@ pub fn run_trial(
                 }
             }
         };
-        let next = x + u_star * dt;
+        let next = match arm.as_mut() {
+            None => x + u_star * dt,
+            Some(a) => {
+                for _ in 0..arm_steps {
+                    a.follow(u_star.to_array());
+                }
+                DVec3::from_array(a.position())
+            }
+        };
         meter.step(&MeterStep {
             k,
             u,

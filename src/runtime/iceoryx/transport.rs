@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use ipc_types::{Command, GoalSet, HandPose, Intent, RobotState, Topic};
+use ipc_types::{Command, GoalSet, HandPose, Intent, JointState, RobotState, Topic};
 
 use super::cleanup;
 use super::ports::{In, Out, Ports};
@@ -17,6 +17,7 @@ enum AnyIn {
     Intent(In<Intent>),
     Command(In<Command>),
     State(In<RobotState>),
+    Joints(In<JointState>),
 }
 
 /// A publisher of any of the contract's types.
@@ -26,6 +27,7 @@ enum AnyOut {
     Intent(Out<Intent>),
     Command(Out<Command>),
     State(Out<RobotState>),
+    Joints(Out<JointState>),
 }
 
 /// Applies `$body` to the typed port inside an [`AnyIn`]/[`AnyOut`].
@@ -37,6 +39,7 @@ macro_rules! each {
             $kind::Intent($p) => $body,
             $kind::Command($p) => $body,
             $kind::State($p) => $body,
+            $kind::Joints($p) => $body,
         }
     };
 }
@@ -76,6 +79,7 @@ impl Transport for IceoryxTransport {
             Topic::Intent => AnyIn::Intent(p.subscriber(topic, wake)?),
             Topic::Command => AnyIn::Command(p.subscriber(topic, wake)?),
             Topic::RobotState => AnyIn::State(p.subscriber(topic, wake)?),
+            Topic::JointState => AnyIn::Joints(p.subscriber(topic, wake)?),
         };
         self.ins.push(port);
         Ok(self.ins.len() - 1)
@@ -89,6 +93,7 @@ impl Transport for IceoryxTransport {
             Topic::Intent => AnyOut::Intent(p.publisher(topic)?),
             Topic::Command => AnyOut::Command(p.publisher(topic)?),
             Topic::RobotState => AnyOut::State(p.publisher(topic)?),
+            Topic::JointState => AnyOut::Joints(p.publisher(topic)?),
         };
         self.outs.push(port);
         Ok(self.outs.len() - 1)
@@ -102,6 +107,7 @@ impl Transport for IceoryxTransport {
             AnyIn::Intent(p) => p.receive()?.map(Msg::Intent),
             AnyIn::Command(p) => p.receive()?.map(Msg::Command),
             AnyIn::State(p) => p.receive()?.map(Msg::State),
+            AnyIn::Joints(p) => p.receive()?.map(Msg::Joints),
         };
         Ok(got.map_or(Received::Empty, Received::Msg))
     }
@@ -118,6 +124,7 @@ impl Transport for IceoryxTransport {
             (AnyOut::Intent(p), Msg::Intent(m)) => p.send(*m),
             (AnyOut::Command(p), Msg::Command(m)) => p.send(*m),
             (AnyOut::State(p), Msg::State(m)) => p.send(*m),
+            (AnyOut::Joints(p), Msg::Joints(m)) => p.send(*m),
             (out, m) => {
                 let topic = each!(AnyOut, out, |p| p.topic());
                 Err(TransportError::WrongType {
@@ -162,6 +169,7 @@ impl Transport for IceoryxTransport {
             Topic::Intent => p.subscribers_of::<Intent>(topic)?,
             Topic::Command => p.subscribers_of::<Command>(topic)?,
             Topic::RobotState => p.subscribers_of::<RobotState>(topic)?,
+            Topic::JointState => p.subscribers_of::<JointState>(topic)?,
         };
         Ok(Some(n))
     }

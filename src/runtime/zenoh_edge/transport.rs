@@ -199,6 +199,7 @@ fn restamp(msg: &mut Msg, base: i64) {
             shift(&mut c.sent_ns);
         }
         Msg::State(s) => shift(&mut s.stamp_ns),
+        Msg::Joints(j) => shift(&mut j.stamp_ns),
     }
 }
 

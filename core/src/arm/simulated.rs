@@ -1,0 +1,426 @@
+//! An arm that follows Cartesian velocity commands in fixed control steps within its
+//! limits: the model `actuate` runs for `robot = "panda"`, and the study's in-process robot.
+//!
+//! Frames: the pipeline's frame (goals, hand poses, commands) and the arm's base frame
+//! differ by a placement — the base's origin in the pipeline's frame and a turn about z.
+//! Everything this type takes and gives is in the pipeline's frame; only joint values are
+//! the arm's own.
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+use super::kinematics::JOINTS;
+use super::limits::{step_joint, JointMotion};
+use super::panda::ArmModel;
+use super::servo::{resolve, ServoConfig};
+
+/// Why an arm could not be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArmError {
+    #[error("{arm} joint {joint} starts at {value} rad, outside its limits [{lower}, {upper}]")]
+    JointOutsideLimits {
+        arm: &'static str,
+        joint: usize,
+        value: f64,
+        lower: f64,
+        upper: f64,
+    },
+    #[error("arm placement {field} = {value} is not finite")]
+    Placement { field: &'static str, value: f64 },
+    #[error("arm control step {0} s must be in (0, 0.01]")]
+    Step(f64),
+    #[error("{arm}: the start {start:?} is out of reach from the arm's placement (the hand stopped {miss_m:.3} m short)")]
+    Unreachable {
+        arm: &'static str,
+        start: [f64; 3],
+        miss_m: f64,
+    },
+}
+
+/// Where the arm's base stands in the pipeline's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    /// The base's origin, metres.
+    pub origin: [f64; 3],
+    /// The base's turn about the pipeline's z axis, rad: at π/2 the arm reaches along +y.
+    pub yaw: f64,
+}
+
+/// What held the arm back during one or more control steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ArmStep {
+    /// The joint velocity the command needs was scaled to the velocity limits.
+    pub velocity_scaled: bool,
+    /// A joint's acceleration or jerk limit kept it from the velocity it was given.
+    pub dynamics_limited: bool,
+    /// A joint braked to stay able to stop before its position limit.
+    pub position_limited: bool,
+    /// The servo damped its solution near a singularity.
+    pub damped: bool,
+}
+
+impl ArmStep {
+    fn merge(&mut self, o: ArmStep) {
+        self.velocity_scaled |= o.velocity_scaled;
+        self.dynamics_limited |= o.dynamics_limited;
+        self.position_limited |= o.position_limited;
+        self.damped |= o.damped;
+    }
+
+    /// Any limit or the singularity damping acted.
+    pub fn any(&self) -> bool {
+        self.velocity_scaled || self.dynamics_limited || self.position_limited || self.damped
+    }
+}
+
+/// A simulated arm.
+#[derive(Debug, Clone)]
+pub struct SimulatedArm {
+    model: ArmModel,
+    servo: ServoConfig,
+    dt: f64,
+    placement: Placement,
+    /// Base frame → pipeline frame.
+    turn: Matrix3<f64>,
+    origin: Vector3<f64>,
+    joints: [JointMotion; JOINTS],
+    /// The hand's orientation at the start, held throughout (base frame).
+    hold: Matrix3<f64>,
+    position: Vector3<f64>,
+    velocity: Vector3<f64>,
+    /// Where the commanded velocities, integrated, would have taken the hand (base frame),
+    /// kept within [`MAX_PATH_ERROR`] of the hand.
+    reference: Vector3<f64>,
+}
+
+/// Path error fed back, 1/s: the joints' acceleration and jerk limits act joint by joint,
+/// so without feedback every change of command would leave the hand a little off the
+/// commanded path, and the offsets would add up.
+const PATH_GAIN: f64 = 10.0;
+
+/// The reference is held at most this far from the hand, metres: where a limit stops the
+/// arm, the reference waits instead of running away.
+const MAX_PATH_ERROR: f64 = 0.01;
+
+impl SimulatedArm {
+    /// The arm at rest in `q`, its base placed as given, stepping every `dt` seconds.
+    pub fn new(
+        model: ArmModel,
+        servo: ServoConfig,
+        placement: Placement,
+        q: [f64; JOINTS],
+        dt: f64,
+    ) -> Result<Self, ArmError> {
+        if !(dt > 0.0 && dt <= 0.01) {
+            return Err(ArmError::Step(dt));
+        }
+        let fields = [
+            ("origin.x", placement.origin[0]),
+            ("origin.y", placement.origin[1]),
+            ("origin.z", placement.origin[2]),
+            ("yaw", placement.yaw),
+        ];
+        if let Some(&(field, value)) = fields.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(ArmError::Placement { field, value });
+        }
+        if let Some((joint, value)) = model.limits.outside(&q) {
+            return Err(ArmError::JointOutsideLimits {
+                arm: model.name,
+                joint: joint + 1,
+                value,
+                lower: model.limits.lower[joint],
+                upper: model.limits.upper[joint],
+            });
+        }
+        let turn = *Rotation3::from_axis_angle(&Vector3::z_axis(), placement.yaw).matrix();
+        let pose = model.chain.forward(&q);
+        let mut joints = [JointMotion::default(); JOINTS];
+        for (m, &qi) in joints.iter_mut().zip(&q) {
+            m.q = qi;
+        }
+        let origin = Vector3::from(placement.origin);
+        Ok(Self {
+            model,
+            servo,
+            dt,
+            placement,
+            turn,
+            origin,
+            joints,
+            hold: pose.rotation,
+            position: origin + turn * pose.position,
+            velocity: Vector3::zeros(),
+            reference: pose.position,
+        })
+    }
+
+    /// The arm at rest in its home configuration, its base placed so that the hand is at
+    /// `start` (pipeline frame) with the base turned by `yaw`.
+    pub fn at_home(
+        model: ArmModel,
+        servo: ServoConfig,
+        start: [f64; 3],
+        yaw: f64,
+        dt: f64,
+    ) -> Result<Self, ArmError> {
+        let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        let hand = turn * model.chain.forward(&model.home).position;
+        let origin = Vector3::from(start) - hand;
+        let placement = Placement {
+            origin: [origin.x, origin.y, origin.z],
+            yaw,
+        };
+        Self::new(model, servo, placement, model.home, dt)
+    }
+
+    /// The arm placed so that its home configuration puts the hand at `centre` (the middle
+    /// of the scene it works in), then moved to `start` under its own control law and
+    /// brought to rest there — as a real arm drives to a trial's start before the trial.
+    pub fn centred(
+        model: ArmModel,
+        servo: ServoConfig,
+        centre: [f64; 3],
+        start: [f64; 3],
+        yaw: f64,
+        dt: f64,
+    ) -> Result<Self, ArmError> {
+        let mut arm = Self::at_home(model, servo, centre, yaw, dt)?;
+        let target = Vector3::from(start);
+        let max_steps = (20.0 / dt) as usize;
+        for _ in 0..max_steps {
+            let e = target - arm.position;
+            if e.norm() < 1e-5 && arm.at_rest() {
+                break;
+            }
+            let mut v = e * 5.0;
+            if v.norm() > 0.25 {
+                v *= 0.25 / v.norm();
+            }
+            arm.follow([v.x, v.y, v.z]);
+        }
+        for _ in 0..max_steps {
+            if arm.at_rest() {
+                break;
+            }
+            arm.stop();
+        }
+        let miss_m = (target - arm.position).norm();
+        if miss_m > 1e-3 {
+            return Err(ArmError::Unreachable {
+                arm: model.name,
+                start,
+                miss_m,
+            });
+        }
+        arm.reference = arm.turn.transpose() * (arm.position - arm.origin);
+        Ok(arm)
+    }
+
+    pub fn model(&self) -> &ArmModel {
+        &self.model
+    }
+
+    pub fn placement(&self) -> Placement {
+        self.placement
+    }
+
+    /// The control step, seconds.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// One control step following `velocity` (m/s, pipeline frame) with the hand.
+    pub fn follow(&mut self, velocity: [f64; 3]) -> ArmStep {
+        let v = Vector3::from(velocity);
+        let v = if v.iter().all(|c| c.is_finite()) {
+            v
+        } else {
+            Vector3::zeros()
+        };
+        let q = self.joint_positions();
+        let v = self.turn.transpose() * v;
+        let hand = self.turn.transpose() * (self.position - self.origin);
+        self.reference += v * self.dt;
+        let error = self.reference - hand;
+        if error.norm() > MAX_PATH_ERROR {
+            self.reference = hand + error * (MAX_PATH_ERROR / error.norm());
+        }
+        let s = resolve(
+            &self.model.chain,
+            &self.model.limits,
+            &self.servo,
+            &q,
+            v + (self.reference - hand) * PATH_GAIN,
+            &self.hold,
+        );
+        let mut out = ArmStep {
+            velocity_scaled: s.velocity_scaled,
+            damped: s.damped,
+            ..ArmStep::default()
+        };
+        out.merge(self.move_joints(&s.joint_velocity));
+        out
+    }
+
+    /// One control step of a controlled stop: every joint decelerates towards zero within
+    /// its acceleration and jerk limits.
+    pub fn stop(&mut self) -> ArmStep {
+        let out = self.move_joints(&[0.0; JOINTS]);
+        self.reference = self.turn.transpose() * (self.position - self.origin);
+        out
+    }
+
+    fn move_joints(&mut self, target: &[f64; JOINTS]) -> ArmStep {
+        let mut out = ArmStep::default();
+        for (i, m) in self.joints.iter_mut().enumerate() {
+            let (next, limited) = step_joint(*m, target[i], &self.model.limits.axis(i), self.dt);
+            *m = next;
+            out.dynamics_limited |= limited.dynamics;
+            out.position_limited |= limited.position;
+        }
+        let q = self.joint_positions();
+        let (pose, j) = self.model.chain.jacobian(&q);
+        let qd = nalgebra::SVector::<f64, JOINTS>::from(self.joint_velocities());
+        let linear = (j * qd).fixed_rows::<3>(0).into_owned();
+        self.position = self.origin + self.turn * pose.position;
+        self.velocity = self.turn * linear;
+        out
+    }
+
+    /// Every joint still, with no acceleration left.
+    pub fn at_rest(&self) -> bool {
+        self.joints.iter().all(|m| m.v == 0.0 && m.a == 0.0)
+    }
+
+    /// The hand's position, pipeline frame, metres.
+    pub fn position(&self) -> [f64; 3] {
+        [self.position.x, self.position.y, self.position.z]
+    }
+
+    /// The hand's velocity, pipeline frame, m/s.
+    pub fn velocity(&self) -> [f64; 3] {
+        [self.velocity.x, self.velocity.y, self.velocity.z]
+    }
+
+    pub fn joint_positions(&self) -> [f64; JOINTS] {
+        self.joints.map(|m| m.q)
+    }
+
+    pub fn joint_velocities(&self) -> [f64; JOINTS] {
+        self.joints.map(|m| m.v)
+    }
+
+    pub fn joint_accelerations(&self) -> [f64; JOINTS] {
+        self.joints.map(|m| m.a)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::panda::PANDA;
+
+    fn arm() -> SimulatedArm {
+        SimulatedArm::at_home(
+            PANDA,
+            ServoConfig::default(),
+            [0.1, -0.4, 0.02],
+            std::f64::consts::FRAC_PI_2,
+            1e-3,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn home_puts_the_hand_at_the_start() {
+        let a = arm();
+        let p = a.position();
+        for (k, s) in [0.1, -0.4, 0.02].iter().enumerate() {
+            assert!((p[k] - s).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn the_hand_follows_a_command_in_the_pipeline_frame() {
+        let mut a = arm();
+        let v = [0.05, 0.2, 0.0];
+        for _ in 0..1000 {
+            a.follow(v);
+        }
+        let p = a.position();
+        // 1 s at the commanded velocity, less the start-up within the jerk limits.
+        assert!((p[0] - 0.15).abs() < 0.005, "{p:?}");
+        assert!((p[1] - (-0.2)).abs() < 0.005, "{p:?}");
+        assert!(p[2].abs() - 0.02 < 0.005, "{p:?}");
+        let vel = a.velocity();
+        assert!((vel[1] - 0.2).abs() < 1e-3, "{vel:?}");
+    }
+
+    #[test]
+    fn a_stop_comes_to_rest_and_stays() {
+        let mut a = arm();
+        for _ in 0..500 {
+            a.follow([0.0, 0.25, 0.0]);
+        }
+        let mut steps = 0;
+        while !a.at_rest() {
+            a.stop();
+            steps += 1;
+            assert!(steps < 2000);
+        }
+        assert!(steps > 1);
+        let p = a.position();
+        a.stop();
+        assert_eq!(p, a.position());
+    }
+
+    #[test]
+    fn a_start_outside_the_limits_is_refused_with_the_joint() {
+        let mut q = PANDA.home;
+        q[3] = 0.5;
+        let e = SimulatedArm::new(
+            PANDA,
+            ServoConfig::default(),
+            Placement {
+                origin: [0.0; 3],
+                yaw: 0.0,
+            },
+            q,
+            1e-3,
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().starts_with("panda joint 4 starts at 0.5 rad"),
+            "{e}"
+        );
+    }
+}
+
+#[cfg(test)]
+mod centred_tests {
+    use super::*;
+    use crate::arm::panda::PANDA;
+
+    #[test]
+    fn a_centred_arm_drives_to_its_start_and_then_follows() {
+        let start = [0.05, -0.45, 0.02];
+        let mut a = SimulatedArm::centred(
+            PANDA,
+            ServoConfig::default(),
+            [0.1, -0.25, 0.05],
+            start,
+            std::f64::consts::FRAC_PI_2,
+            1e-3,
+        )
+        .unwrap();
+        let p = a.position();
+        for k in 0..3 {
+            assert!((p[k] - start[k]).abs() < 1e-3, "{p:?}");
+        }
+        assert!(a.at_rest());
+        for _ in 0..1000 {
+            a.follow([0.0, 0.2, 0.0]);
+        }
+        let p = a.position();
+        assert!((p[1] - (-0.25)).abs() < 0.01, "{p:?}");
+    }
+}
