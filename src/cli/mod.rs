@@ -23,6 +23,7 @@ pub mod ros2;
 pub mod run;
 pub mod scenario;
 pub mod study;
+pub mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -72,6 +73,9 @@ pub enum Command {
     Ros2(ros2::Ros2Args),
     /// Record the pipeline's topics as ROS 2 messages in an MCAP file.
     Log(log::LogArgs),
+    /// Serve a running pipeline live to the Foxglove app over its WebSocket protocol
+    /// (feature `view`).
+    View(view::ViewArgs),
     /// This host's end of a two-host pipeline over Zenoh (operator station or robot PC).
     #[cfg(feature = "zenoh")]
     Bridge(bridge::BridgeArgs),
@@ -98,6 +102,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Study(a) => study::run(a),
         Command::Ros2(a) => ros2::run(a),
         Command::Log(a) => log::run(a),
+        Command::View(a) => view::run(a),
         #[cfg(feature = "zenoh")]
         Command::Bridge(a) => bridge::run(a),
     }

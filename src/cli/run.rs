@@ -53,7 +53,18 @@ pub struct RunArgs {
     /// feature; the bridge's settings are the config's `[bridge]` section.
     #[arg(long, value_enum)]
     pub side: Option<crate::services::bridge_config::Side>,
+    /// Also serve the run live to the Foxglove app (`shared-intent view` beside the
+    /// pipeline; feature `view`): connect the app to ws://localhost:8765. The default
+    /// --duration becomes 120 s, time to connect and watch.
+    #[arg(long)]
+    pub view: bool,
+    #[command(flatten)]
+    pub view_flags: super::view::ViewFlags,
 }
+
+/// How long `run` lasts without --duration, and with --view.
+const DEFAULT_DURATION_S: f64 = 10.0;
+const DEFAULT_VIEW_DURATION_S: f64 = 120.0;
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let stop = StopToken::on_signals()?;
@@ -69,7 +80,21 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         !args.ros2_flags.any(),
         "--domain-id, --namespace, --localhost-only, --frame-id and --hand-twist need --ros2"
     );
-    let duration = args.duration.unwrap_or(10.0);
+    if args.view {
+        anyhow::ensure!(
+            cfg!(feature = "view"),
+            "--view needs the Foxglove view, which this binary was built without: rebuild with `cargo build --release --features view`"
+        );
+        anyhow::ensure!(
+            args.side.is_none(),
+            "--view serves the whole pipeline of this host; it does not go with --side"
+        );
+    }
+    let duration = args.duration.unwrap_or(if args.view {
+        DEFAULT_VIEW_DURATION_S
+    } else {
+        DEFAULT_DURATION_S
+    });
     anyhow::ensure!(
         duration.is_finite() && duration > 0.0,
         "--duration must be positive, got {duration}"
@@ -111,8 +136,25 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         print!("{}", cfg.to_toml());
         return Ok(());
     }
+    let mut view = if args.view {
+        Some(ViewChild::start(&cfg, &args.view_flags)?)
+    } else {
+        None
+    };
     let summary = match args.side {
-        None => orchestrate::run(&cfg, &stop)?,
+        None => {
+            let summary = orchestrate::run(&cfg, &stop);
+            if let Some(v) = view.take() {
+                // Stopped either way; a view that failed (its address taken) fails the run
+                // once the pipeline's own result is known.
+                let viewed = v.stop();
+                let summary = summary?;
+                viewed?;
+                summary
+            } else {
+                summary?
+            }
+        }
         Some(side) => {
             use crate::services::bridge_config::Side;
             let part = match side {
@@ -159,4 +201,49 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         print!("{}", summary.text());
     }
     Ok(())
+}
+
+/// `shared-intent view` beside the pipeline, as a child of `run`.
+struct ViewChild(std::process::Child);
+
+impl ViewChild {
+    fn start(cfg: &crate::services::PipelineConfig, flags: &super::view::ViewFlags) -> anyhow::Result<Self> {
+        use std::os::unix::process::CommandExt;
+        // Checked here too so a bad address fails before the pipeline starts.
+        flags.check()?;
+        let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
+        let child = std::process::Command::new(exe)
+            .arg("view")
+            .args(["--prefix", &cfg.prefix, "--listen", &flags.listen])
+            .arg("--view-rate")
+            .arg(flags.view_rate.to_string())
+            .arg("--path-seconds")
+            .arg(flags.path_seconds.to_string())
+            .arg("--command-timeout-ms")
+            .arg(cfg.actuate.command_timeout_ms.to_string())
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            // Own process group, as the services: a Ctrl-C reaches `run`, which stops the
+            // view after the pipeline.
+            .process_group(0)
+            .spawn()
+            .context("cannot start the view")?;
+        Ok(Self(child))
+    }
+
+    /// SIGTERM and wait; an error if the view had failed.
+    fn stop(mut self) -> anyhow::Result<()> {
+        if self.0.try_wait().context("waiting for the view")?.is_none() {
+            // SAFETY: signalling our own child; failure (already exited) is harmless.
+            unsafe { libc::kill(self.0.id() as libc::pid_t, libc::SIGTERM) };
+        }
+        let status = self.0.wait().context("waiting for the view")?;
+        // Stopped by our SIGTERM is a clean end too.
+        use std::os::unix::process::ExitStatusExt;
+        anyhow::ensure!(
+            status.success() || status.signal() == Some(libc::SIGTERM),
+            "the view failed ({status})"
+        );
+        Ok(())
+    }
 }

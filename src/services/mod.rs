@@ -30,6 +30,8 @@ pub mod robot_feedback;
 pub mod sim_source;
 pub mod source;
 pub mod study_pipeline;
+#[cfg(feature = "view")]
+pub mod view;
 
 pub use config::{PipelineConfig, WaitMode};
 

@@ -256,3 +256,46 @@ pub fn python_with_mcap_readers() -> Option<String> {
         probe,
     )
 }
+
+/// Node.js (`SHARED_INTENT_NODE`, else `node`) with the npm packages of `tests/peers/foxglove`
+/// installed (`npm ci` there): the Foxglove WebSocket client of the view's test. Returns the
+/// node to run and the client script.
+pub fn node_with_foxglove_client() -> Option<(String, PathBuf)> {
+    let node = std::env::var("SHARED_INTENT_NODE").unwrap_or_else(|_| "node".into());
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/peers/foxglove");
+    let probe = (|| {
+        let o = Command::new(&node)
+            .arg("--version")
+            .stdin(Stdio::null())
+            .output()
+            .map_err(|e| format!("cannot run {node}: {e}"))?;
+        if !o.status.success() {
+            return Err(format!("{node} --version exited with {}", o.status));
+        }
+        // Loads what the client imports, at the versions package-lock.json pins.
+        let check = "import('@foxglove/ws-protocol').then(() => import('protobufjs/ext/descriptor.js')).then(() => import('ws'))";
+        let o = Command::new(&node)
+            .args(["--input-type=module", "-e", check])
+            .current_dir(&dir)
+            .stdin(Stdio::null())
+            .output()
+            .map_err(|e| format!("cannot run {node}: {e}"))?;
+        if !o.status.success() {
+            let err = String::from_utf8_lossy(&o.stderr);
+            let line = err
+                .lines()
+                .find(|l| l.contains("Error"))
+                .unwrap_or("")
+                .trim()
+                .to_string();
+            return Err(format!("the npm packages of {} do not load: {line}", dir.display()));
+        }
+        Ok((node.clone(), dir.join("client.mjs")))
+    })();
+    require_peer(
+        "Node.js with the npm packages of tests/peers/foxglove",
+        "install Node.js and npm (`apt-get install nodejs npm`) and run `npm ci` in \
+         tests/peers/foxglove (`bash .ci/run` does this); SHARED_INTENT_NODE names another node",
+        probe,
+    )
+}

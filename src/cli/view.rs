@@ -1,0 +1,173 @@
+//! `shared-intent view`: the pipeline live in the Foxglove app. Reads the topics of the
+//! pipeline `--prefix` read-only and serves them over the Foxglove WebSocket protocol
+//! (feature `view`; `docs/foxglove.md` says what each channel shows).
+
+use std::net::{SocketAddr, ToSocketAddrs};
+
+use ipc_types::DEFAULT_PREFIX;
+
+/// The view's own flags, shared by `view` and `run --view`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ViewFlags {
+    /// Address to serve on. Anything but a loopback address lets other machines watch the
+    /// pipeline (the protocol has no authentication): only when asked, and said loudly.
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8765")]
+    pub listen: String,
+    /// Frames per second sent to the clients (not one per message).
+    #[arg(long = "view-rate", value_name = "HZ", default_value_t = 30.0)]
+    pub view_rate: f64,
+    /// Seconds of the hand's and the robot's path drawn.
+    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    pub path_seconds: f64,
+}
+
+/// Arguments of `shared-intent view`.
+#[derive(Debug, clap::Args)]
+pub struct ViewArgs {
+    /// Service-name prefix of the pipeline to watch.
+    #[arg(long, default_value = DEFAULT_PREFIX)]
+    pub prefix: String,
+    #[command(flatten)]
+    pub flags: ViewFlags,
+    /// The actuator's command timeout of the pipeline watched: a longer silence of its
+    /// commands is counted as a safe stop [default: the default config's].
+    #[arg(long, value_name = "MS")]
+    pub command_timeout_ms: Option<u64>,
+    /// Stop after this many seconds [default: until Ctrl-C].
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+}
+
+/// The address to serve on, and the warning to print when it is not a loopback address.
+pub fn listen_addr(listen: &str) -> anyhow::Result<(SocketAddr, Option<String>)> {
+    let addr = listen
+        .to_socket_addrs()
+        .map_err(|e| anyhow::anyhow!("--listen {listen:?}: not HOST:PORT ({e})"))?
+        .next()
+        .ok_or_else(|| anyhow::anyhow!("--listen {listen:?}: resolves to no address"))?;
+    let warning = (!addr.ip().is_loopback()).then(|| {
+        format!(
+            "WARNING: the Foxglove view listens on {addr}, NOT a loopback address: anyone who \
+             can reach this machine on port {} can watch the pipeline (the Foxglove WebSocket \
+             protocol has no authentication and this server no TLS). Use --listen \
+             127.0.0.1:{} to keep it on this machine.",
+            addr.port(),
+            addr.port()
+        )
+    });
+    Ok((addr, warning))
+}
+
+impl ViewFlags {
+    /// Checks the flags; returns the address and prints the warning for a non-loopback one.
+    pub fn check(&self) -> anyhow::Result<SocketAddr> {
+        anyhow::ensure!(
+            self.view_rate.is_finite() && self.view_rate > 0.0 && self.view_rate <= 240.0,
+            "--view-rate must be in (0, 240] frames per second, got {}",
+            self.view_rate
+        );
+        anyhow::ensure!(
+            self.path_seconds.is_finite() && self.path_seconds >= 0.0 && self.path_seconds <= 600.0,
+            "--path-seconds must be in [0, 600], got {}",
+            self.path_seconds
+        );
+        let (addr, warning) = listen_addr(&self.listen)?;
+        if let Some(w) = warning {
+            eprintln!("{w}");
+        }
+        Ok(addr)
+    }
+}
+
+#[cfg(feature = "view")]
+pub fn run(args: ViewArgs) -> anyhow::Result<()> {
+    use crate::services::view::{ViewOptions, ViewStage};
+    use crate::services::{launch, PipelineConfig};
+
+    let addr = args.flags.check()?;
+    if let Some(d) = args.duration {
+        anyhow::ensure!(
+            d.is_finite() && d > 0.0,
+            "--duration must be positive, got {d}"
+        );
+    }
+    let command_timeout_ms = args
+        .command_timeout_ms
+        .unwrap_or(PipelineConfig::default().actuate.command_timeout_ms);
+    anyhow::ensure!(
+        command_timeout_ms > 0,
+        "--command-timeout-ms must be positive"
+    );
+    let stop = crate::runtime::StopToken::on_signals()?;
+    if !wait_for_pipeline(&args.prefix, &stop)? {
+        return Ok(());
+    }
+    let mut stage = ViewStage::new(ViewOptions {
+        prefix: args.prefix.clone(),
+        listen: addr,
+        rate_hz: args.flags.view_rate,
+        path_seconds: args.flags.path_seconds,
+        command_timeout_ms,
+        duration_s: args.duration,
+    });
+    launch::tool_on_iceoryx(&args.prefix, &mut stage, &stop)?;
+    Ok(())
+}
+
+/// Waits until the pipeline's own readers are connected (two on hand_pose, one on intent,
+/// one on command: what `publish` waits for before its first pose). The view subscribes
+/// only then, so it never stands in for one of them in that count and lets the publisher
+/// start before infer, blend or actuate listen. Returns `false` when stopped first.
+#[cfg(feature = "view")]
+fn wait_for_pipeline(prefix: &str, stop: &crate::runtime::StopToken) -> anyhow::Result<bool> {
+    use anyhow::Context;
+    use ipc_types::Topic;
+
+    use crate::runtime::iceoryx::IceoryxTransport;
+    use crate::runtime::Transport;
+
+    let depth = crate::services::PipelineConfig::default().queue_depth;
+    let mut t = IceoryxTransport::open(prefix, "view", depth)
+        .with_context(|| format!("view: opening the iceoryx2 node of {prefix}"))?;
+    let mut said = false;
+    loop {
+        let mut ready = true;
+        for (topic, need) in [(Topic::HandPose, 2), (Topic::Intent, 1), (Topic::Command, 1)] {
+            ready &= t.readers(topic)?.is_some_and(|n| n >= need);
+        }
+        if ready {
+            return Ok(true);
+        }
+        if stop.requested() {
+            return Ok(false);
+        }
+        if !said {
+            eprintln!("view: waiting for the pipeline {prefix} (its infer, blend and actuate)");
+            said = true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+#[cfg(not(feature = "view"))]
+pub fn run(_args: ViewArgs) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "this shared-intent was built without the Foxglove view: rebuild with `cargo build --release --features view`"
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_non_loopback_address_warns() {
+        let (a, w) = listen_addr("127.0.0.1:8765").unwrap();
+        assert_eq!(a.port(), 8765);
+        assert!(w.is_none());
+        assert!(listen_addr("[::1]:0").unwrap().1.is_none());
+        let (_, w) = listen_addr("0.0.0.0:8765").unwrap();
+        assert!(w.unwrap().contains("NOT a loopback"));
+        assert!(listen_addr("8765").is_err());
+    }
+}
