@@ -39,6 +39,12 @@ const NOT_RUN: &[(&str, &str)] = &[
         "the test command itself: it runs this test",
     ),
     (
+        "cargo run --release --features view -- run --view",
+        "serves for 120 s on the fixed port 8765 for a person to connect the Foxglove app; \
+         docs/foxglove.md runs it shortened on a free port, and tests/view_foxglove.rs runs it \
+         with Foxglove's own client",
+    ),
+    (
         "python3 -m venv venv && venv/bin/pip install iceoryx2==0.10.0",
         "installs from PyPI; the test uses the Python of SHARED_INTENT_PYTHON, which .ci/run \
          installs with the same package",
@@ -185,6 +191,9 @@ fn feature_of(args: &[String]) -> Option<&'static str> {
     if matches!(sub, Some("ros2") | Some("log")) || args.iter().any(|a| a == "--ros2") {
         return Some("ros2");
     }
+    if sub == Some("view") || args.iter().any(|a| a == "--view") {
+        return Some("view");
+    }
     if sub == Some("bridge") || args.iter().any(|a| a == "--side") {
         return Some("zenoh");
     }
@@ -193,9 +202,10 @@ fn feature_of(args: &[String]) -> Option<&'static str> {
 
 fn feature_enabled(feature: &str) -> bool {
     /// The cargo features this test binary was built with.
-    const BUILT: [(&str, bool); 2] = [
+    const BUILT: [(&str, bool); 3] = [
         ("ros2", cfg!(feature = "ros2")),
         ("zenoh", cfg!(feature = "zenoh")),
+        ("view", cfg!(feature = "view")),
     ];
     BUILT.iter().any(|(f, on)| *f == feature && *on)
 }
@@ -255,6 +265,7 @@ fn step_of(text: &str) -> Result<Step, String> {
                 let known: &'static str = match f {
                     "ros2" => "ros2",
                     "zenoh" => "zenoh",
+                    "view" => "view",
                     other => return Err(format!("`{text}`: unknown feature {other}")),
                 };
                 if !feature_enabled(known) {

@@ -207,7 +207,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
 struct ViewChild(std::process::Child);
 
 impl ViewChild {
-    fn start(cfg: &crate::services::PipelineConfig, flags: &super::view::ViewFlags) -> anyhow::Result<Self> {
+    fn start(
+        cfg: &crate::services::PipelineConfig,
+        flags: &super::view::ViewFlags,
+    ) -> anyhow::Result<Self> {
         use std::os::unix::process::CommandExt;
         // Checked here too so a bad address fails before the pipeline starts.
         flags.check()?;

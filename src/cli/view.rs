@@ -132,7 +132,11 @@ fn wait_for_pipeline(prefix: &str, stop: &crate::runtime::StopToken) -> anyhow::
     let mut said = false;
     loop {
         let mut ready = true;
-        for (topic, need) in [(Topic::HandPose, 2), (Topic::Intent, 1), (Topic::Command, 1)] {
+        for (topic, need) in [
+            (Topic::HandPose, 2),
+            (Topic::Intent, 1),
+            (Topic::Command, 1),
+        ] {
             ready &= t.readers(topic)?.is_some_and(|n| n >= need);
         }
         if ready {

@@ -288,7 +288,10 @@ pub fn node_with_foxglove_client() -> Option<(String, PathBuf)> {
                 .unwrap_or("")
                 .trim()
                 .to_string();
-            return Err(format!("the npm packages of {} do not load: {line}", dir.display()));
+            return Err(format!(
+                "the npm packages of {} do not load: {line}",
+                dir.display()
+            ));
         }
         Ok((node.clone(), dir.join("client.mjs")))
     })();

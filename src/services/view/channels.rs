@@ -93,6 +93,9 @@ pub struct Channels {
     pub stats: Arc<RawChannel>,
     pub log: Channel<Log>,
     server: Option<WebSocketServerHandle>,
+    /// Kept alive here: the server and the channels hold it only weakly, so with the last
+    /// strong reference gone a connecting client would be advertised nothing.
+    _context: Arc<Context>,
     /// The address actually bound (the port is chosen by the system for port 0).
     pub addr: SocketAddr,
 }
@@ -135,6 +138,7 @@ impl Channels {
             stats,
             log,
             server: Some(server),
+            _context: ctx,
             addr: bound,
         })
     }

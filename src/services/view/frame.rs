@@ -254,7 +254,12 @@ mod tests {
         s.on_command(&c(0, 0));
         let k = s.counts;
         assert_eq!(
-            (k.commands, k.missing_commands, k.stale_commands, k.assisted_commands),
+            (
+                k.commands,
+                k.missing_commands,
+                k.stale_commands,
+                k.assisted_commands
+            ),
             (5, 2, 2, 1)
         );
     }

@@ -105,10 +105,6 @@ fn pose(at: [f64; 3], orientation: Quaternion) -> Option<Pose> {
     })
 }
 
-fn rgba(r: f64, g: f64, b: f64, a: f64) -> Option<Color> {
-    Some(Color { r, g, b, a })
-}
-
 /// The rotation taking +x (the direction an `ArrowPrimitive` points) onto the unit vector
 /// `d`: the half-way quaternion; for `d` = −x, half a turn about z.
 pub fn rotation_from_x(d: [f64; 3]) -> Quaternion {
@@ -205,7 +201,8 @@ pub fn build(input: &SceneInput<'_>) -> SceneUpdate {
         e.metadata.push(meta("goal_id", g.id.to_string()));
         e.metadata.push(meta(
             "probability",
-            g.probability.map_or("unknown".into(), |p| format!("{p}")),
+            g.probability
+                .map_or("unknown".into(), |p| format!("{p:.4}")),
         ));
         e.metadata.push(meta("best", g.best.to_string()));
         if let Some(seq) = input.intent_seq {
@@ -236,7 +233,8 @@ pub fn build(input: &SceneInput<'_>) -> SceneUpdate {
     }
     if input.hand_path.len() >= 2 {
         let mut e = entity("hand_path".into(), time);
-        e.lines.push(path(input.hand_path, Color { a: 0.6, ..blue }));
+        e.lines
+            .push(path(input.hand_path, Color { a: 0.6, ..blue }));
         entities.push(e);
     }
     if let Some(r) = input.robot {
@@ -251,19 +249,27 @@ pub fn build(input: &SceneInput<'_>) -> SceneUpdate {
             let mut e = entity("command".into(), time);
             e.arrows.extend(
                 [
-                    arrow(r, a.blended, Color {
-                        r: 1.0,
-                        g: 1.0,
-                        b: 1.0,
-                        a: 1.0,
-                    }),
+                    arrow(
+                        r,
+                        a.blended,
+                        Color {
+                            r: 1.0,
+                            g: 1.0,
+                            b: 1.0,
+                            a: 1.0,
+                        },
+                    ),
                     arrow(r, a.user, blue),
-                    arrow(r, a.planned, Color {
-                        r: 0.1,
-                        g: 0.85,
-                        b: 0.3,
-                        a: 1.0,
-                    }),
+                    arrow(
+                        r,
+                        a.planned,
+                        Color {
+                            r: 0.1,
+                            g: 0.85,
+                            b: 0.3,
+                            a: 1.0,
+                        },
+                    ),
                 ]
                 .into_iter()
                 .flatten(),
@@ -276,7 +282,8 @@ pub fn build(input: &SceneInput<'_>) -> SceneUpdate {
     }
     if input.robot_path.len() >= 2 {
         let mut e = entity("robot_path".into(), time);
-        e.lines.push(path(input.robot_path, Color { a: 0.6, ..orange }));
+        e.lines
+            .push(path(input.robot_path, Color { a: 0.6, ..orange }));
         entities.push(e);
     }
     SceneUpdate {

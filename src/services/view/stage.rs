@@ -203,6 +203,19 @@ impl ViewStage {
         self.state.sample_paths();
         let Some(c) = &self.channels else { return };
         let time_ns = wall_ns();
+        self.frames += 1;
+        // With no subscriber nothing would be sent: build nothing either.
+        if c.intent.has_sinks() {
+            if let Some(f) = self.state.intent_frame() {
+                // Serialising plain numbers cannot fail; a failure would lose one frame only.
+                if let Ok(json) = serde_json::to_vec(&f) {
+                    c.intent.log(&json);
+                }
+            }
+        }
+        if !c.scene.has_sinks() {
+            return;
+        }
         let goals = self.state.goal_views();
         let ids: Vec<u32> = goals.iter().map(|g| g.id).collect();
         if ids != self.drawn_goals {
@@ -227,13 +240,6 @@ impl ViewStage {
             intent_seq: self.state.intent.map(|i| i.seq),
         });
         c.scene.log(&update);
-        if let Some(f) = self.state.intent_frame() {
-            // Serialising plain numbers cannot fail; a failure would lose one frame only.
-            if let Ok(json) = serde_json::to_vec(&f) {
-                c.intent.log(&json);
-            }
-        }
-        self.frames += 1;
     }
 
     fn stats(&mut self, now: Instant, refused: u64) {
@@ -241,7 +247,11 @@ impl ViewStage {
         let dt = (now - at).as_secs_f64().max(1e-9);
         let counts = self.state.counts;
         self.at_stats = (counts.intents, counts.commands, now);
-        let latency_us = self.windows.iter_mut().map(|w| (w.name, w.take())).collect();
+        let latency_us = self
+            .windows
+            .iter_mut()
+            .map(|w| (w.name, w.take()))
+            .collect();
         let Some(c) = &self.channels else { return };
         let stats = Stats {
             elapsed_s: (now - self.started).as_secs_f64(),
@@ -280,8 +290,11 @@ impl Stage for ViewStage {
     }
 
     fn start(&mut self, _ctx: &mut Ctx) -> Result<(), StageError> {
-        let channels = Channels::serve(self.opts.listen, &format!("shared-intent {}", self.opts.prefix))
-            .map_err(|e| StageError::Refused(e.to_string()))?;
+        let channels = Channels::serve(
+            self.opts.listen,
+            &format!("shared-intent {}", self.opts.prefix),
+        )
+        .map_err(|e| StageError::Refused(e.to_string()))?;
         eprintln!(
             "view: serving the Foxglove WebSocket protocol on ws://{} for pipeline {} ({} frames/s); \
              open it in Foxglove with Open connection → Foxglove WebSocket",
@@ -301,7 +314,11 @@ impl Stage for ViewStage {
                 if self.state.on_goals(g) {
                     self.log(
                         Level::Info,
-                        format!("goal set version {} with {} goals", g.version, self.state.goals.len()),
+                        format!(
+                            "goal set version {} with {} goals",
+                            g.version,
+                            self.state.goals.len()
+                        ),
                     );
                 }
             }
@@ -317,7 +334,10 @@ impl Stage for ViewStage {
                     self.log(
                         if stale { Level::Warning } else { Level::Info },
                         if stale {
-                            format!("seq {}: no fresh intent, blend passes the user through (α = 0)", c.seq)
+                            format!(
+                                "seq {}: no fresh intent, blend passes the user through (α = 0)",
+                                c.seq
+                            )
                         } else {
                             format!("seq {}: intents fresh again", c.seq)
                         },

@@ -31,7 +31,11 @@ function fail(why) {
   process.exit(1);
 }
 
-const ws = new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
+// The Rust SDK (0.30) names the protocol's version 1 `foxglove.sdk.v1` (inline schemas in
+// `advertise`, the messages of the ws-protocol spec this package implements) and refuses
+// other names; `foxglove.sdk.v1.1` (a schema table) is not offered, as this client does not
+// speak it. The package's own name for v1 is offered too, for servers that use it.
+const ws = new WebSocket(url, ["foxglove.sdk.v1", FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
 const client = new FoxgloveClient({ ws });
 const channels = new Map(); // channel id -> { topic, decode }
 const subscriptions = new Map(); // subscription id -> channel id
@@ -113,7 +117,7 @@ client.on("message", ({ subscriptionId, data }) => {
 });
 
 function finish() {
-  process.stdout.write(JSON.stringify({ server: serverName, advertised, received }) + "\n", () => {
+  process.stdout.write(JSON.stringify({ server: serverName, subprotocol: ws.protocol, advertised, received }) + "\n", () => {
     client.close();
     process.exit(0);
   });

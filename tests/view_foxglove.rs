@@ -1,0 +1,289 @@
+//! The Foxglove view (`run --view`) against an independent client: Foxglove's own protocol
+//! package from npm (`@foxglove/ws-protocol` over `ws`, in Node) connects during a real run,
+//! subscribes to every channel and decodes each message with the schema the server
+//! advertised (`tests/peers/foxglove/client.mjs`). Under CI a missing Node or npm package
+//! fails the test (tests/common/peers.rs).
+
+mod common;
+
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use common::*;
+use serde_json::Value;
+
+/// Frames per second asked of the view.
+const RATE: f64 = 20.0;
+
+/// A `run --json --view` serving on a port of the system's choice; its stderr is echoed and
+/// scanned for the address the view serves on.
+struct ViewedRun {
+    child: Child,
+    url: String,
+    _lock: std::sync::Arc<PipelineLock>,
+}
+
+impl ViewedRun {
+    fn start(prefix: &str, duration_s: f64, goals: usize) -> Self {
+        let lock = pipeline_lock();
+        let mut child = Command::new(EXE)
+            .args(["run", "--json", "--view", "--listen", "127.0.0.1:0"])
+            .args(["--prefix", prefix, "--goals", &goals.to_string()])
+            .arg("--duration")
+            .arg(duration_s.to_string())
+            .arg("--view-rate")
+            .arg(RATE.to_string())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start run --view");
+        let stderr = child.stderr.take().expect("piped stderr");
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                eprintln!("{line}");
+                if let Some(at) = line.find("ws://") {
+                    let url: String = line[at..]
+                        .chars()
+                        .take_while(|c| !c.is_whitespace())
+                        .collect();
+                    let _ = tx.send(url);
+                }
+            }
+        });
+        let url = match rx.recv_timeout(Duration::from_secs(60)) {
+            Ok(u) => u,
+            Err(e) => {
+                let _ = child.kill();
+                panic!("the view never said where it serves ({e})");
+            }
+        };
+        Self {
+            child,
+            url,
+            _lock: lock,
+        }
+    }
+
+    /// Waits for the run to end; its `--json` report.
+    fn report(self) -> Value {
+        let out = self.child.wait_with_output().expect("wait for run");
+        json_of(&out)
+    }
+}
+
+/// Runs the client for `seconds` (pausing its reads as asked); its decoded messages.
+fn client(node: &str, script: &Path, url: &str, seconds: f64, pause: Option<(f64, f64)>) -> Value {
+    let mut c = Command::new(node);
+    c.arg(script).arg(url).arg(seconds.to_string());
+    if let Some((at, for_s)) = pause {
+        c.arg(at.to_string()).arg(for_s.to_string());
+    }
+    let out = c
+        .stdin(Stdio::null())
+        .stderr(Stdio::inherit())
+        .output()
+        .expect("run the node client");
+    assert!(
+        out.status.success(),
+        "the Foxglove client failed: {}",
+        out.status
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "the client's output is not JSON ({e}): {}",
+            String::from_utf8_lossy(&out.stdout)
+        )
+    })
+}
+
+fn messages<'a>(got: &'a Value, topic: &str) -> &'a [Value] {
+    got["received"][topic]
+        .as_array()
+        .map_or(&[], |v| v.as_slice())
+}
+
+fn meta<'a>(entity: &'a Value, key: &str) -> Option<&'a str> {
+    entity["metadata"]
+        .as_array()?
+        .iter()
+        .find(|kv| kv["key"] == key)?["value"]
+        .as_str()
+}
+
+/// The advertised channels: every one with the schema name and encodings the docs give.
+fn check_channels(got: &Value) {
+    let adv = got["advertised"].as_array().expect("advertised channels");
+    let find = |topic: &str| {
+        adv.iter()
+            .find(|c| c["topic"] == topic)
+            .unwrap_or_else(|| panic!("{topic} not advertised: {adv:?}"))
+    };
+    for (topic, encoding, schema) in [
+        ("/scene", "protobuf", "foxglove.SceneUpdate"),
+        ("/log", "protobuf", "foxglove.Log"),
+        ("/intent", "json", "shared_intent.IntentFrame"),
+        ("/stats", "json", "shared_intent.ViewStats"),
+    ] {
+        let c = find(topic);
+        assert_eq!(c["encoding"], encoding, "{c}");
+        assert_eq!(c["schemaName"], schema, "{c}");
+    }
+}
+
+/// Each scene frame against the intent of the same frame (paired by the intent's seq):
+/// one sphere per goal, the biggest is the intent's best goal, the probabilities sum to 1.
+/// Returns how many frames were paired and in how many the best goal was strictly the
+/// biggest (not tied).
+fn check_spheres(got: &Value, goals: usize) -> (usize, usize) {
+    let intents: HashMap<u64, &Value> = messages(got, "/intent")
+        .iter()
+        .filter_map(|m| Some((m["msg"]["seq"].as_u64()?, &m["msg"])))
+        .collect();
+    let (mut paired, mut strict) = (0, 0);
+    for frame in messages(got, "/scene") {
+        let spheres: Vec<(&Value, f64)> = frame["msg"]["entities"]
+            .as_array()
+            .expect("entities")
+            .iter()
+            .filter(|e| e["id"].as_str().is_some_and(|id| id.starts_with("goal/")))
+            .map(|e| {
+                (
+                    e,
+                    e["spheres"][0]["size"]["x"].as_f64().expect("sphere size"),
+                )
+            })
+            .collect();
+        if spheres.is_empty() {
+            continue; // a deletion-only update
+        }
+        assert_eq!(spheres.len(), goals, "one sphere per goal: {frame}");
+        let Some(seq) = meta(spheres[0].0, "intent_seq").and_then(|s| s.parse::<u64>().ok()) else {
+            continue; // before the first intent
+        };
+        let Some(intent) = intents.get(&seq) else {
+            continue; // the intent message of this frame fell outside the window
+        };
+        paired += 1;
+        let p: Vec<f64> = intent["probabilities"]
+            .as_array()
+            .expect("probabilities")
+            .iter()
+            .map(|x| x.as_f64().expect("a number"))
+            .collect();
+        assert_eq!(p.len(), goals, "{intent}");
+        let sum: f64 = p.iter().sum();
+        assert!(
+            (sum - 1.0).abs() < 1e-6,
+            "probabilities sum to {sum}: {intent}"
+        );
+        let best = intent["best_goal_id"]
+            .as_u64()
+            .unwrap_or_else(|| panic!("no best goal: {intent}"));
+        let size_of = |id: u64| {
+            spheres
+                .iter()
+                .find(|(e, _)| meta(e, "goal_id") == Some(&id.to_string()))
+                .map(|(_, s)| *s)
+                .unwrap_or_else(|| panic!("no sphere for goal {id}: {frame}"))
+        };
+        let best_size = size_of(best);
+        let max = spheres.iter().map(|(_, s)| *s).fold(f64::MIN, f64::max);
+        assert!(
+            best_size >= max - 1e-12,
+            "goal {best} is the intent's best but its sphere ({best_size}) is not the largest ({max}): {frame}"
+        );
+        let others = spheres
+            .iter()
+            .filter(|(e, _)| meta(e, "goal_id") != Some(&best.to_string()))
+            .map(|(_, s)| *s)
+            .fold(f64::MIN, f64::max);
+        strict += usize::from(best_size > others);
+    }
+    (paired, strict)
+}
+
+/// Arrival times (ms) of the frames on `topic` that draw something.
+fn frame_times(got: &Value, topic: &str) -> Vec<f64> {
+    messages(got, topic)
+        .iter()
+        .filter(|m| {
+            topic != "/scene"
+                || m["msg"]["entities"]
+                    .as_array()
+                    .is_some_and(|e| !e.is_empty())
+        })
+        .map(|m| m["t"].as_f64().expect("arrival time"))
+        .collect()
+}
+
+#[test]
+fn a_foxglove_client_sees_the_belief_at_the_frame_rate() {
+    let Some((node, script)) = peers::node_with_foxglove_client() else {
+        return;
+    };
+    let prefix = unique_prefix("view");
+    let goals = 3;
+    let run = ViewedRun::start(&prefix, 12.0, goals);
+    let listen = 6.0;
+    let got = client(&node, &script, &run.url, listen, None);
+    let report = run.report();
+
+    check_channels(&got);
+    assert!(
+        got["server"].as_str().is_some_and(|s| s.contains(&prefix)),
+        "server name: {}",
+        got["server"]
+    );
+    let (paired, strict) = check_spheres(&got, goals);
+    // At 20 frames/s over 6 s nearly every frame pairs; the belief settles on a goal, so
+    // most frames have a clear winner: the check above was not vacuous.
+    assert!(
+        paired as f64 >= 0.8 * RATE * listen,
+        "{paired} frames paired"
+    );
+    assert!(
+        strict as f64 >= 0.5 * paired as f64,
+        "{strict} of {paired} with a clear best"
+    );
+
+    for topic in ["/scene", "/intent"] {
+        let t = frame_times(&got, topic);
+        let rate = (t.len() - 1) as f64 / ((t[t.len() - 1] - t[0]) / 1000.0);
+        assert!(
+            (rate - RATE).abs() <= 0.15 * RATE,
+            "{topic}: {rate:.1} frames/s, asked {RATE}"
+        );
+    }
+    // Stats once a second, with the pipeline's messages counted.
+    let stats = messages(&got, "/stats");
+    assert!(
+        (listen as usize - 1..=listen as usize + 1).contains(&stats.len()),
+        "{} stats messages in {listen} s",
+        stats.len()
+    );
+    let last = &stats[stats.len() - 1]["msg"];
+    assert!(last["commands"].as_u64().unwrap_or(0) > 0, "{last}");
+    assert!(
+        last["command_rate_hz"].as_f64().unwrap_or(0.0) > 0.0,
+        "{last}"
+    );
+    assert!(
+        last["latency_us"]["pose_to_command_sent"]["p99"]
+            .as_f64()
+            .is_some(),
+        "{last}"
+    );
+    assert_eq!(last["clients"], 1, "{last}");
+
+    // The view only read: the pipeline lost nothing.
+    assert_eq!(report["lost"], 0, "{report}");
+    assert!(
+        report["commands_received"].as_u64().unwrap_or(0) > 0,
+        "{report}"
+    );
+}
