@@ -16,7 +16,7 @@ use std::time::Duration;
 use common::*;
 use serde_json::Value;
 
-/// Frames per second asked of the view.
+/// Frames per second asked of the view in the first test.
 const RATE: f64 = 20.0;
 
 /// A `run --json --view` serving on a port of the system's choice; its stderr is echoed and
@@ -28,15 +28,14 @@ struct ViewedRun {
 }
 
 impl ViewedRun {
-    fn start(prefix: &str, duration_s: f64, goals: usize) -> Self {
+    fn start(prefix: &str, duration_s: f64, goals: usize, extra: &[&str]) -> Self {
         let lock = pipeline_lock();
         let mut child = Command::new(EXE)
             .args(["run", "--json", "--view", "--listen", "127.0.0.1:0"])
             .args(["--prefix", prefix, "--goals", &goals.to_string()])
             .arg("--duration")
             .arg(duration_s.to_string())
-            .arg("--view-rate")
-            .arg(RATE.to_string())
+            .args(extra)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -228,7 +227,7 @@ fn a_foxglove_client_sees_the_belief_at_the_frame_rate() {
     };
     let prefix = unique_prefix("view");
     let goals = 3;
-    let run = ViewedRun::start(&prefix, 12.0, goals);
+    let run = ViewedRun::start(&prefix, 12.0, goals, &["--view-rate", &RATE.to_string()]);
     let listen = 6.0;
     let got = client(&node, &script, &run.url, listen, None);
     let report = run.report();
@@ -285,5 +284,70 @@ fn a_foxglove_client_sees_the_belief_at_the_frame_rate() {
     assert!(
         report["commands_received"].as_u64().unwrap_or(0) > 0,
         "{report}"
+    );
+}
+
+/// A viewer that stops reading for 5 s while frames of 128 goals pour out at 100 a second
+/// (megabytes: more than the socket's buffers hold, so the view's per-client queue fills):
+/// the pipeline at 1 kHz loses no command, and when the client reads again the frames it
+/// gets are current ones, not a backlog of old ones.
+#[test]
+fn a_stalled_client_costs_the_pipeline_nothing() {
+    let Some((node, script)) = peers::node_with_foxglove_client() else {
+        return;
+    };
+    let prefix = unique_prefix("view_stall");
+    let goals = 128;
+    let run = ViewedRun::start(
+        &prefix,
+        14.0,
+        goals,
+        &[
+            "--rate",
+            "1000",
+            "--view-rate",
+            "100",
+            "--path-seconds",
+            "10",
+        ],
+    );
+    let (pause_at, pause_for) = (1.0, 5.0);
+    let got = client(&node, &script, &run.url, 9.0, Some((pause_at, pause_for)));
+    let report = run.report();
+
+    assert_eq!(report["lost"], 0, "{report}");
+    assert!(
+        report["commands_received"].as_u64().unwrap_or(0) > 10_000,
+        "{report}"
+    );
+    // The view went on at its pace while the client stalled: within 2 s of reading again
+    // (past what the socket's buffers held from the start of the pause) the client gets
+    // intents about as far on as the pause lasted, not a backlog.
+    let seqs: Vec<(f64, u64)> = messages(&got, "/intent")
+        .iter()
+        .filter_map(|m| Some((m["t"].as_f64()?, m["msg"]["seq"].as_u64()?)))
+        .collect();
+    let before = seqs
+        .iter()
+        .filter(|(t, _)| *t < pause_at * 1000.0)
+        .map(|(_, s)| *s)
+        .max()
+        .expect("intents before the pause");
+    let resumed_at = (pause_at + pause_for) * 1000.0;
+    let soon_after = seqs
+        .iter()
+        .filter(|(t, _)| (resumed_at..resumed_at + 2000.0).contains(t))
+        .map(|(_, s)| *s)
+        .max()
+        .expect("intents within 2 s after the pause");
+    // Poses are numbered at 1 kHz: 5 s of pause is about 5000 seqs.
+    assert!(
+        soon_after > before + 4000,
+        "2 s after the pause the client had reached seq {soon_after} (before it: {before}): a backlog, not current frames"
+    );
+    let frames = frame_times(&got, "/scene").len();
+    assert!(
+        (frames as f64) < 0.9 * 100.0 * 9.0,
+        "{frames} scene frames in 9 s at 100/s with a 5 s stall: nothing was dropped"
     );
 }

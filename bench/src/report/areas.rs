@@ -252,6 +252,24 @@ pub const AREAS: &[Area] = &[
         ],
     },
     Area {
+        id: "view",
+        title: "The Foxglove view's cost",
+        about: "The pipeline without a view, with `run --view` and Foxglove's own protocol \
+                client (npm `@foxglove/ws-protocol` in Node) decoding every channel, and with \
+                that client stalled (it stops reading its socket for a while): the three in \
+                turn in each round, so the same drift of the machine falls on each. The view \
+                is a read-only reader in its own process; its CPU is its process's (the \
+                server's threads included), from its own summary line. Needs `npm ci` in \
+                `tests/peers/foxglove` and the binary built with `--all-features`.",
+        steps: &[step(
+            "view",
+            &["--duration", "10", "--repeat", "3"],
+            &["--duration", "4"],
+        )
+        .pipeline()
+        .what("1 kHz, 4 goals, view at 30 frames/s, three rounds of 10 s.")],
+    },
+    Area {
         id: "transports",
         title: "Transports and the bare chain",
         about: "The same services over iceoryx2 (each wait mode), Unix sockets and TCP, beside \

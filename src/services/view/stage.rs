@@ -114,7 +114,17 @@ pub struct ViewStage {
     next_stats: Instant,
     at_stats: (u64, u64, Instant),
     frames: u64,
+    max_clients: usize,
     limit: Option<Duration>,
+}
+
+/// CPU time (user + system) of this process so far, all threads, s.
+fn process_cpu_seconds() -> f64 {
+    // SAFETY: getrusage fills the struct we own.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    tv(u.ru_utime) + tv(u.ru_stime)
 }
 
 fn wall_ns() -> u64 {
@@ -144,6 +154,7 @@ impl ViewStage {
             next_stats: now + STATS_PERIOD,
             at_stats: (0, 0, now),
             frames: 0,
+            max_clients: 0,
             limit: opts.duration_s.map(Duration::from_secs_f64),
             opts,
         }
@@ -197,6 +208,35 @@ impl ViewStage {
                 report.first_invalid.as_deref().unwrap_or("?")
             ),
         );
+    }
+
+    fn on_goals(&mut self, g: &ipc_types::GoalSet) {
+        if self.state.on_goals(g) {
+            let n = self.state.goals.len();
+            self.log(
+                Level::Info,
+                format!("goal set version {} with {n} goals", g.version),
+            );
+        }
+    }
+
+    /// A command; a log line when it changes between stale and fresh intents.
+    fn on_command(&mut self, c: &ipc_types::Command) {
+        self.windows[1].record(c.stamp_ns, c.sent_ns);
+        if !self.state.on_command(c) {
+            return;
+        }
+        if c.flags & ipc_types::command_flags::INTENT_STALE != 0 {
+            self.log(
+                Level::Warning,
+                format!(
+                    "seq {}: no fresh intent, blend passes the user through (α = 0)",
+                    c.seq
+                ),
+            );
+        } else {
+            self.log(Level::Info, format!("seq {}: intents fresh again", c.seq));
+        }
     }
 
     fn frame(&mut self) {
@@ -253,13 +293,15 @@ impl ViewStage {
             .map(|w| (w.name, w.take()))
             .collect();
         let Some(c) = &self.channels else { return };
+        let clients = c.clients();
+        self.max_clients = self.max_clients.max(clients);
         let stats = Stats {
             elapsed_s: (now - self.started).as_secs_f64(),
             counts,
             intent_rate_hz: (counts.intents - intents) as f64 / dt,
             command_rate_hz: (counts.commands - commands) as f64 / dt,
             refused,
-            clients: c.clients(),
+            clients,
             frames: self.frames,
             latency_us,
             prefix: &self.opts.prefix,
@@ -310,40 +352,13 @@ impl Stage for ViewStage {
 
     fn on_message(&mut self, input: usize, msg: &Msg, _ctx: &mut Ctx) -> Result<(), StageError> {
         match (input, msg) {
-            (GOALS, Msg::Goals(g)) => {
-                if self.state.on_goals(g) {
-                    self.log(
-                        Level::Info,
-                        format!(
-                            "goal set version {} with {} goals",
-                            g.version,
-                            self.state.goals.len()
-                        ),
-                    );
-                }
-            }
+            (GOALS, Msg::Goals(g)) => self.on_goals(g),
             (POSES, Msg::Pose(p)) => self.state.hand = Some(p.position),
             (INTENTS, Msg::Intent(i)) => {
                 self.windows[0].record(i.stamp_ns, i.sent_ns);
                 self.state.on_intent(i);
             }
-            (COMMANDS, Msg::Command(c)) => {
-                self.windows[1].record(c.stamp_ns, c.sent_ns);
-                if self.state.on_command(c) {
-                    let stale = c.flags & ipc_types::command_flags::INTENT_STALE != 0;
-                    self.log(
-                        if stale { Level::Warning } else { Level::Info },
-                        if stale {
-                            format!(
-                                "seq {}: no fresh intent, blend passes the user through (α = 0)",
-                                c.seq
-                            )
-                        } else {
-                            format!("seq {}: intents fresh again", c.seq)
-                        },
-                    );
-                }
-            }
+            (COMMANDS, Msg::Command(c)) => self.on_command(c),
             (STATES, Msg::State(s)) => self.state.robot = Some(s.position),
             _ => {}
         }
@@ -398,7 +413,17 @@ impl Stage for ViewStage {
         Ok(())
     }
 
+    /// One line on stderr: what was sent and what it cost (the whole process: the SDK's
+    /// server threads included), so a user and the benchmark see the view's own CPU.
     fn finish(&mut self, _report: &mut ServiceReport) -> Result<(), StageError> {
+        let seconds = self.started.elapsed().as_secs_f64();
+        let cpu = process_cpu_seconds();
+        eprintln!(
+            "view: {} frames in {seconds:.1} s, at most {} client(s) at once, CPU {cpu:.2} s ({:.1} % of one core)",
+            self.frames,
+            self.max_clients,
+            100.0 * cpu / seconds.max(1e-9)
+        );
         Ok(())
     }
 }
