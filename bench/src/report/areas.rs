@@ -263,11 +263,11 @@ pub const AREAS: &[Area] = &[
                 `tests/peers/foxglove` and the binary built with `--all-features`.",
         steps: &[step(
             "view",
-            &["--duration", "10", "--repeat", "3"],
+            &["--duration", "10", "--repeat", "5"],
             &["--duration", "4"],
         )
         .pipeline()
-        .what("1 kHz, 4 goals, view at 30 frames/s, three rounds of 10 s.")],
+        .what("1 kHz, 4 goals, view at 30 frames/s, five rounds of 10 s.")],
     },
     Area {
         id: "transports",

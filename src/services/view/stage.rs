@@ -321,7 +321,7 @@ impl Stage for ViewStage {
         vec![
             InputSpec::side(Topic::Goals),
             InputSpec::side(Topic::HandPose),
-            InputSpec::side(Topic::Intent).waking(),
+            InputSpec::side(Topic::Intent),
             InputSpec::side(Topic::Command).with_deadline(self.opts.command_timeout_ms * 1_000_000),
             InputSpec::side(Topic::RobotState),
         ]
@@ -401,9 +401,16 @@ impl Stage for ViewStage {
         Ok(false)
     }
 
+    /// A timed sleep to the next frame, not a wait on any input: the view wakes at its
+    /// frame rate whatever the pipeline's rate, and each round drains what arrived since
+    /// (the subscribers' buffers hold `queue_depth` messages, far more than a frame's worth
+    /// at 1 kHz; on overflow the oldest go, which only the view's own gap counts see).
     fn wait_for(&self, now_ns: u64) -> WaitFor {
         let to_frame = self.next_frame.saturating_duration_since(Instant::now());
-        WaitFor::input(INTENTS).until(now_ns + to_frame.as_nanos() as u64)
+        WaitFor {
+            input: None,
+            until_ns: Some(now_ns + to_frame.as_nanos() as u64),
+        }
     }
 
     fn on_stop(&mut self, _ctx: &mut Ctx) -> Result<(), StageError> {
