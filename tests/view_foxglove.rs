@@ -124,6 +124,7 @@ fn check_channels(got: &Value) {
     };
     for (topic, encoding, schema) in [
         ("/scene", "protobuf", "foxglove.SceneUpdate"),
+        ("/field", "protobuf", "foxglove.SceneUpdate"),
         ("/log", "protobuf", "foxglove.Log"),
         ("/intent", "json", "shared_intent.IntentFrame"),
         ("/stats", "json", "shared_intent.ViewStats"),
@@ -258,6 +259,17 @@ fn a_foxglove_client_sees_the_belief_at_the_frame_rate() {
             "{topic}: {rate:.1} frames/s, asked {RATE}"
         );
     }
+    // The model's field: sent on subscribing (and on a change of goal set, which this run
+    // has not), not per frame; a grid of arrows around each goal.
+    let field = messages(&got, "/field");
+    assert_eq!(field.len(), 1, "{} field messages", field.len());
+    let entities = field[0]["msg"]["entities"]
+        .as_array()
+        .expect("field entities");
+    assert_eq!(entities.len(), goals, "one arrow grid per goal");
+    assert!(entities
+        .iter()
+        .all(|e| e["arrows"].as_array().is_some_and(|a| a.len() > 40)));
     // Stats once a second, with the pipeline's messages counted.
     let stats = messages(&got, "/stats");
     assert!(

@@ -36,6 +36,14 @@ pub struct ViewArgs {
     /// Stop after this many seconds [default: until Ctrl-C].
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
+    /// The model the watched infer runs, for the field on `/field` [default: the embedded
+    /// default model].
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<std::path::PathBuf>,
+    /// The watched pipeline's `assist.speed_limit`, which bounds the field as it bounds the
+    /// plan, m/s [default: the default config's].
+    #[arg(long, value_name = "M/S")]
+    pub speed_limit: Option<f64>,
 }
 
 /// The address to serve on, and the warning to print when it is not a loopback address.
@@ -81,6 +89,8 @@ impl ViewFlags {
 
 #[cfg(feature = "view")]
 pub fn run(args: ViewArgs) -> anyhow::Result<()> {
+    use anyhow::Context;
+
     use crate::services::view::{ViewOptions, ViewStage};
     use crate::services::{launch, PipelineConfig};
 
@@ -98,6 +108,18 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         command_timeout_ms > 0,
         "--command-timeout-ms must be positive"
     );
+    let model = match &args.model {
+        Some(p) => crate::behavior::Model::load(p)
+            .with_context(|| format!("loading the model {}", p.display()))?,
+        None => crate::services::defaults::model()?,
+    };
+    let speed_limit = args
+        .speed_limit
+        .unwrap_or(PipelineConfig::default().assist.speed_limit);
+    anyhow::ensure!(
+        speed_limit.is_finite() && speed_limit > 0.0,
+        "--speed-limit must be positive, got {speed_limit}"
+    );
     let stop = crate::runtime::StopToken::on_signals()?;
     if !wait_for_pipeline(&args.prefix, &stop)? {
         return Ok(());
@@ -109,6 +131,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         path_seconds: args.flags.path_seconds,
         command_timeout_ms,
         duration_s: args.duration,
+        field: Some((model.gmr().clone(), speed_limit)),
     });
     launch::tool_on_iceoryx(&args.prefix, &mut stage, &stop)?;
     Ok(())

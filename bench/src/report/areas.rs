@@ -256,8 +256,12 @@ pub const AREAS: &[Area] = &[
         title: "The Foxglove view's cost",
         about: "The pipeline without a view, with `run --view` and Foxglove's own protocol \
                 client (npm `@foxglove/ws-protocol` in Node) decoding every channel, and with \
-                that client stalled (it stops reading its socket for a while): the three in \
-                turn in each round, so the same drift of the machine falls on each. The view \
+                that client stalled (it stops reading its socket for 5 s from 1 s in): the \
+                three in turn in each round, so the same drift of the machine falls on each. \
+                At these frames' size the sockets' buffers hold the whole stall, so the view's \
+                per-client queue does not overflow here (the frame counts show it); the test \
+                `view_foxglove::a_stalled_client_costs_the_pipeline_nothing` makes it \
+                overflow with 128 goals at 100 frames/s. The view \
                 is a read-only reader in its own process; its CPU is its process's (the \
                 server's threads included), from its own summary line. Needs `npm ci` in \
                 `tests/peers/foxglove` and the binary built with `--all-features`.",

@@ -6,6 +6,7 @@
 //! | `/intent` | `shared_intent.IntentFrame` (JSON) | posterior, confidence, α, best goal, per frame |
 //! | `/stats` | `shared_intent.ViewStats` (JSON) | counts and latencies, once a second |
 //! | `/log` | `foxglove.Log` (protobuf) | a line per refused input and per notable event |
+//! | `/field` | `foxglove.SceneUpdate` (protobuf) | the model's field: see [`super::field`]; sent when a client subscribes and when the goal set changes |
 //!
 //! Slow clients: [`foxglove::Channel::log`] never blocks. The SDK queues each client's data
 //! messages in a bounded queue ([`BACKLOG`] messages here) and, when it is full, drops the
@@ -13,6 +14,7 @@
 //! the pipeline, which never waits on the view) goes on at its pace.
 
 use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use foxglove::schemas::{Log, SceneUpdate};
@@ -29,6 +31,7 @@ pub const SCENE: &str = "/scene";
 pub const INTENT: &str = "/intent";
 pub const STATS: &str = "/stats";
 pub const LOG: &str = "/log";
+pub const FIELD: &str = "/field";
 
 /// JSON Schema of the `/intent` messages (what the Plot panel offers as message paths).
 const INTENT_SCHEMA: &str = r#"{
@@ -92,6 +95,10 @@ pub struct Channels {
     pub intent: Arc<RawChannel>,
     pub stats: Arc<RawChannel>,
     pub log: Channel<Log>,
+    pub field: Channel<SceneUpdate>,
+    /// Set when a client subscribes to `/field` (the protocol keeps no last message for a
+    /// late joiner, so the field is sent again then).
+    field_wanted: Arc<AtomicBool>,
     server: Option<WebSocketServerHandle>,
     /// Kept alive here: the server and the channels hold it only weakly, so with the last
     /// strong reference gone a connecting client would be advertised nothing.
@@ -114,6 +121,21 @@ fn json_channel(
         .map_err(|source| ServeError::Channel { topic, source })
 }
 
+/// Notes subscriptions to `/field`.
+struct FieldListener(Arc<AtomicBool>);
+
+impl foxglove::websocket::ServerListener for FieldListener {
+    fn on_subscribe(
+        &self,
+        _client: foxglove::websocket::Client,
+        channel: foxglove::websocket::ChannelView,
+    ) {
+        if channel.topic() == FIELD {
+            self.0.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
 impl Channels {
     /// Opens the channels and starts serving on `addr`.
     pub fn serve(addr: SocketAddr, name: &str) -> Result<Self, ServeError> {
@@ -122,6 +144,10 @@ impl Channels {
             .context(&ctx)
             .build::<SceneUpdate>();
         let log = ChannelBuilder::new(LOG).context(&ctx).build::<Log>();
+        let field = ChannelBuilder::new(FIELD)
+            .context(&ctx)
+            .build::<SceneUpdate>();
+        let field_wanted = Arc::new(AtomicBool::new(false));
         let intent = json_channel(&ctx, INTENT, "shared_intent.IntentFrame", INTENT_SCHEMA)?;
         let stats = json_channel(&ctx, STATS, "shared_intent.ViewStats", STATS_SCHEMA)?;
         let server = foxglove::WebSocketServer::new()
@@ -129,6 +155,7 @@ impl Channels {
             .name(name)
             .bind(addr.ip().to_string(), addr.port())
             .message_backlog_size(BACKLOG)
+            .listener(Arc::new(FieldListener(field_wanted.clone())))
             .start_blocking()
             .map_err(|source| ServeError::Bind { addr, source })?;
         let bound = SocketAddr::new(addr.ip(), server.port());
@@ -137,10 +164,17 @@ impl Channels {
             intent,
             stats,
             log,
+            field,
+            field_wanted,
             server: Some(server),
             _context: ctx,
             addr: bound,
         })
+    }
+
+    /// Whether a client subscribed to `/field` since the last call.
+    pub fn take_field_request(&self) -> bool {
+        self.field_wanted.swap(false, Ordering::Relaxed)
     }
 
     /// Clients connected now.

@@ -3,11 +3,12 @@
 //! shows the goals, the belief and the blend live without ROS.
 //!
 //! [`stage`] is the stage on the runner (what it reads, when it draws); [`frame`] what it
-//! knows between frames and the `/intent` message; [`scene`] the 3-D picture; [`channels`]
+//! knows between frames and the `/intent` message; [`scene`] the 3-D picture; [`field`] the model's field; [`channels`]
 //! the server, the channels and how a slow client is handled. `docs/foxglove.md` walks
 //! through what each channel shows.
 
 pub mod channels;
+pub mod field;
 pub mod frame;
 pub mod scene;
 pub mod stage;

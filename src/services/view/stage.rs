@@ -32,6 +32,9 @@ pub struct ViewOptions {
     pub command_timeout_ms: u64,
     /// Stop after this many seconds.
     pub duration_s: Option<f64>,
+    /// The model infer runs and the speed limit its plan is bounded by, for `/field`
+    /// (`None`: no field drawn).
+    pub field: Option<(crate::behavior::Gmr, f64)>,
 }
 
 const GOALS: usize = 0;
@@ -105,6 +108,8 @@ pub struct ViewStage {
     state: ViewState,
     /// Goal ids on the scene now, to delete those a new goal set no longer has.
     drawn_goals: Vec<u32>,
+    /// The goals the field was last drawn for.
+    field_goals: Vec<(u32, [f64; 3])>,
     windows: [Window; 2],
     refused_seen: u64,
     issues_seen: BTreeMap<String, u64>,
@@ -142,6 +147,7 @@ impl ViewStage {
             channels: None,
             state: ViewState::new(path_cap),
             drawn_goals: Vec::new(),
+            field_goals: Vec::new(),
             windows: [
                 Window::new("pose_to_intent_sent"),
                 Window::new("pose_to_command_sent"),
@@ -243,6 +249,19 @@ impl ViewStage {
         self.state.sample_paths();
         let Some(c) = &self.channels else { return };
         let time_ns = wall_ns();
+        // The field: to a client that just subscribed, and again when the goal set changed.
+        let wanted = c.take_field_request() || self.field_goals != self.state.goals;
+        if let Some((gmr, limit)) = self.opts.field.as_ref().filter(|_| wanted) {
+            if c.field.has_sinks() && !self.state.goals.is_empty() {
+                c.field.log(&super::field::build(
+                    gmr,
+                    *limit,
+                    &self.state.goals,
+                    time_ns,
+                ));
+            }
+            self.field_goals.clone_from(&self.state.goals);
+        }
         self.frames += 1;
         // With no subscriber nothing would be sent: build nothing either.
         if c.intent.has_sinks() {
