@@ -137,7 +137,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let mut view = if args.view {
-        Some(ViewChild::start(&cfg, &args.view_flags)?)
+        Some(ViewChild::start(&cfg, &args.view_flags, &stop)?)
     } else {
         None
     };
@@ -203,19 +203,26 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `shared-intent view` beside the pipeline, as a child of `run`.
-struct ViewChild(std::process::Child);
+/// `shared-intent view` beside the pipeline, as a child of `run`. A view that fails (its
+/// address taken) stops the run at once rather than after the whole --duration.
+struct ViewChild {
+    pid: u32,
+    stopping: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    watcher: std::thread::JoinHandle<std::io::Result<std::process::ExitStatus>>,
+}
 
 impl ViewChild {
     fn start(
         cfg: &crate::services::PipelineConfig,
         flags: &super::view::ViewFlags,
+        stop: &StopToken,
     ) -> anyhow::Result<Self> {
         use std::os::unix::process::CommandExt;
+        use std::sync::atomic::{AtomicBool, Ordering};
         // Checked here too so a bad address fails before the pipeline starts.
         flags.check()?;
         let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
-        let child = std::process::Command::new(exe)
+        let mut child = std::process::Command::new(exe)
             .arg("view")
             .args(["--prefix", &cfg.prefix, "--listen", &flags.listen])
             .arg("--view-rate")
@@ -239,18 +246,42 @@ impl ViewChild {
             .process_group(0)
             .spawn()
             .context("cannot start the view")?;
-        Ok(Self(child))
+        let pid = child.id();
+        let stopping = std::sync::Arc::new(AtomicBool::new(false));
+        let (asked, stop) = (stopping.clone(), stop.clone());
+        let watcher = std::thread::spawn(move || loop {
+            if let Some(status) = child.try_wait()? {
+                if !asked.load(Ordering::SeqCst) {
+                    stop.request();
+                }
+                return Ok(status);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        });
+        Ok(Self {
+            pid,
+            stopping,
+            watcher,
+        })
     }
 
     /// SIGTERM and wait; an error if the view had failed.
-    fn stop(mut self) -> anyhow::Result<()> {
-        if self.0.try_wait().context("waiting for the view")?.is_none() {
-            // SAFETY: signalling our own child; failure (already exited) is harmless.
-            unsafe { libc::kill(self.0.id() as libc::pid_t, libc::SIGTERM) };
-        }
-        let status = self.0.wait().context("waiting for the view")?;
-        // Stopped by our SIGTERM is a clean end too.
+    fn stop(self) -> anyhow::Result<()> {
         use std::os::unix::process::ExitStatusExt;
+        self.stopping
+            .store(true, std::sync::atomic::Ordering::SeqCst);
+        if !self.watcher.is_finished() {
+            // SAFETY: kill has no memory effects. The pid is our child's: the watcher has
+            // not reaped it (it ends right after reaping), unless it exited in the instant
+            // since, when the pid is free and, being just freed, not yet reused.
+            unsafe { libc::kill(self.pid as libc::pid_t, libc::SIGTERM) };
+        }
+        let status = self
+            .watcher
+            .join()
+            .map_err(|_| anyhow::anyhow!("the view's watcher panicked"))?
+            .context("waiting for the view")?;
+        // Stopped by our SIGTERM is a clean end too.
         anyhow::ensure!(
             status.success() || status.signal() == Some(libc::SIGTERM),
             "the view failed ({status})"

@@ -91,6 +91,7 @@ impl ViewFlags {
 pub fn run(args: ViewArgs) -> anyhow::Result<()> {
     use anyhow::Context;
 
+    use crate::services::view::channels::Channels;
     use crate::services::view::{ViewOptions, ViewStage};
     use crate::services::{launch, PipelineConfig};
 
@@ -121,18 +122,28 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
         "--speed-limit must be positive, got {speed_limit}"
     );
     let stop = crate::runtime::StopToken::on_signals()?;
+    // Served first: a taken address fails now, and the app can connect while the pipeline
+    // starts.
+    let channels = Channels::serve(addr, &format!("shared-intent {}", args.prefix))?;
+    eprintln!(
+        "view: serving the Foxglove WebSocket protocol on ws://{} for pipeline {} ({} frames/s); \
+         open it in Foxglove with Open connection → Foxglove WebSocket",
+        channels.addr, args.prefix, args.flags.view_rate
+    );
     if !wait_for_pipeline(&args.prefix, &stop)? {
         return Ok(());
     }
-    let mut stage = ViewStage::new(ViewOptions {
-        prefix: args.prefix.clone(),
-        listen: addr,
-        rate_hz: args.flags.view_rate,
-        path_seconds: args.flags.path_seconds,
-        command_timeout_ms,
-        duration_s: args.duration,
-        field: Some((model.gmr().clone(), speed_limit)),
-    });
+    let mut stage = ViewStage::new(
+        ViewOptions {
+            prefix: args.prefix.clone(),
+            rate_hz: args.flags.view_rate,
+            path_seconds: args.flags.path_seconds,
+            command_timeout_ms,
+            duration_s: args.duration,
+            field: Some((model.gmr().clone(), speed_limit)),
+        },
+        channels,
+    );
     launch::tool_on_iceoryx(&args.prefix, &mut stage, &stop)?;
     Ok(())
 }

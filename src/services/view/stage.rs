@@ -22,7 +22,6 @@ use crate::runtime::{Ctx, InputSpec, Msg, Stage, StageError, WaitFor};
 #[derive(Debug, Clone)]
 pub struct ViewOptions {
     pub prefix: String,
-    pub listen: SocketAddr,
     /// Frames per second on `/scene` and `/intent`.
     pub rate_hz: f64,
     /// Seconds of hand and robot path drawn.
@@ -139,12 +138,14 @@ fn wall_ns() -> u64 {
 }
 
 impl ViewStage {
-    pub fn new(opts: ViewOptions) -> Self {
+    /// The stage serving on `channels` (opened beforehand, so a client can connect, and a
+    /// taken address fails, before the pipeline is there).
+    pub fn new(opts: ViewOptions, channels: Channels) -> Self {
         let now = Instant::now();
         let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
         let path_cap = (opts.path_seconds * opts.rate_hz).ceil().max(2.0) as usize;
         Self {
-            channels: None,
+            channels: Some(channels),
             state: ViewState::new(path_cap),
             drawn_goals: Vec::new(),
             field_goals: Vec::new(),
@@ -351,17 +352,6 @@ impl Stage for ViewStage {
     }
 
     fn start(&mut self, _ctx: &mut Ctx) -> Result<(), StageError> {
-        let channels = Channels::serve(
-            self.opts.listen,
-            &format!("shared-intent {}", self.opts.prefix),
-        )
-        .map_err(|e| StageError::Refused(e.to_string()))?;
-        eprintln!(
-            "view: serving the Foxglove WebSocket protocol on ws://{} for pipeline {} ({} frames/s); \
-             open it in Foxglove with Open connection → Foxglove WebSocket",
-            channels.addr, self.opts.prefix, self.opts.rate_hz
-        );
-        self.channels = Some(channels);
         self.started = Instant::now();
         self.next_frame = self.started;
         self.next_stats = self.started + STATS_PERIOD;
