@@ -145,12 +145,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         None => {
             let summary = orchestrate::run(&cfg, &stop);
             if let Some(v) = view.take() {
-                // Stopped either way; a view that failed (its address taken) fails the run
-                // once the pipeline's own result is known.
-                let viewed = v.stop();
-                let summary = summary?;
-                viewed?;
-                summary
+                // Stopped either way. A view that failed (its address taken) stopped the
+                // pipeline early: its failure is the one to report.
+                v.stop()?;
+                summary?
             } else {
                 summary?
             }
@@ -219,8 +217,9 @@ impl ViewChild {
     ) -> anyhow::Result<Self> {
         use std::os::unix::process::CommandExt;
         use std::sync::atomic::{AtomicBool, Ordering};
-        // Checked here too so a bad address fails before the pipeline starts.
-        flags.check()?;
+        // Checked here too so a bad address fails before the pipeline starts (the view
+        // itself gives the warning for a non-loopback one).
+        flags.validate()?;
         let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
         let mut child = std::process::Command::new(exe)
             .arg("view")

@@ -69,6 +69,15 @@ pub fn listen_addr(listen: &str) -> anyhow::Result<(SocketAddr, Option<String>)>
 impl ViewFlags {
     /// Checks the flags; returns the address and prints the warning for a non-loopback one.
     pub fn check(&self) -> anyhow::Result<SocketAddr> {
+        let (addr, warning) = self.validate()?;
+        if let Some(w) = warning {
+            eprintln!("{w}");
+        }
+        Ok(addr)
+    }
+
+    /// Checks the flags; returns the address and the warning to give for it, if any.
+    pub fn validate(&self) -> anyhow::Result<(SocketAddr, Option<String>)> {
         anyhow::ensure!(
             self.view_rate.is_finite() && self.view_rate > 0.0 && self.view_rate <= 240.0,
             "--view-rate must be in (0, 240] frames per second, got {}",
@@ -79,11 +88,7 @@ impl ViewFlags {
             "--path-seconds must be in [0, 600], got {}",
             self.path_seconds
         );
-        let (addr, warning) = listen_addr(&self.listen)?;
-        if let Some(w) = warning {
-            eprintln!("{w}");
-        }
-        Ok(addr)
+        listen_addr(&self.listen)
     }
 }
 
