@@ -167,7 +167,7 @@ impl ViewStage {
         }
     }
 
-    /// The address the server bound (after [`Stage::start`]).
+    /// The address the server bound.
     pub fn addr(&self) -> Option<SocketAddr> {
         self.channels.as_ref().map(|c| c.addr)
     }
