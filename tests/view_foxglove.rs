@@ -363,3 +363,87 @@ fn a_stalled_client_costs_the_pipeline_nothing() {
         "{frames} scene frames in 9 s at 100/s with a 5 s stall: nothing was dropped"
     );
 }
+
+/// A foreign device mixing NaN positions into its poses (the fault injector in place of
+/// `publish`): the view refuses them as every stage does, and says so on `/log`, where the
+/// client decodes the lines with the advertised `foxglove.Log` schema.
+#[test]
+fn refused_input_shows_on_the_log_channel() {
+    let Some((node, script)) = peers::node_with_foxglove_client() else {
+        return;
+    };
+    let prefix = unique_prefix("view_log");
+    let mut services: Vec<Proc> = ["actuate", "blend", "infer"]
+        .iter()
+        .map(|r| Proc::start(r, &["--prefix", &prefix, "--quiet"]))
+        .collect();
+    let _lock = pipeline_lock();
+    let mut view = Command::new(EXE)
+        .args(["view", "--prefix", &prefix, "--listen", "127.0.0.1:0"])
+        .args(["--duration", "12"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start view");
+    let stderr = view.stderr.take().expect("piped stderr");
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            eprintln!("{line}");
+            if let Some(at) = line.find("ws://") {
+                let url: String = line[at..]
+                    .chars()
+                    .take_while(|c| !c.is_whitespace())
+                    .collect();
+                let _ = tx.send(url);
+            }
+        }
+    });
+    let url = rx
+        .recv_timeout(Duration::from_secs(60))
+        .expect("the view's address");
+    // The client first (its window opens at its first message, a frame), then the device.
+    let listener = std::thread::spawn(move || client(&node, &script, &url, 6.0, None));
+    std::thread::sleep(Duration::from_secs(1));
+    let inject = Command::new(inject_exe())
+        .args([
+            "--prefix",
+            &prefix,
+            "--case",
+            "nan-position",
+            "--duration",
+            "2",
+        ])
+        .output()
+        .expect("run the injector");
+    let got = listener.join().expect("the client thread");
+    let _ = view.kill();
+    let _ = view.wait();
+    for s in services.drain(..) {
+        s.stop();
+    }
+    assert!(
+        inject.status.success(),
+        "{}",
+        String::from_utf8_lossy(&inject.stderr)
+    );
+    let logs = messages(&got, "/log");
+    let refused: Vec<&Value> = logs
+        .iter()
+        .map(|m| &m["msg"])
+        .filter(|m| m["message"].as_str().is_some_and(|t| t.contains("refused")))
+        .collect();
+    assert!(!refused.is_empty(), "no refusal on /log: {logs:?}");
+    let line = refused[0];
+    assert_eq!(line["level"], "WARNING", "{line}");
+    assert!(
+        line["name"].as_str().is_some_and(|n| n.contains(&prefix)),
+        "{line}"
+    );
+    assert!(
+        line["message"]
+            .as_str()
+            .is_some_and(|t| t.contains("finite")),
+        "the line names what was wrong: {line}"
+    );
+}
