@@ -53,7 +53,18 @@ pub struct RunArgs {
     /// feature; the bridge's settings are the config's `[bridge]` section.
     #[arg(long, value_enum)]
     pub side: Option<crate::services::bridge_config::Side>,
+    /// Also serve the run live to the Foxglove app (`shared-intent view` beside the
+    /// pipeline; feature `view`): connect the app to ws://localhost:8765. The default
+    /// --duration becomes 120 s, time to connect and watch.
+    #[arg(long)]
+    pub view: bool,
+    #[command(flatten)]
+    pub view_flags: super::view::ViewFlags,
 }
+
+/// How long `run` lasts without --duration, and with --view.
+const DEFAULT_DURATION_S: f64 = 10.0;
+const DEFAULT_VIEW_DURATION_S: f64 = 120.0;
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let stop = StopToken::on_signals()?;
@@ -69,7 +80,21 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         !args.ros2_flags.any(),
         "--domain-id, --namespace, --localhost-only, --frame-id and --hand-twist need --ros2"
     );
-    let duration = args.duration.unwrap_or(10.0);
+    if args.view {
+        anyhow::ensure!(
+            cfg!(feature = "view"),
+            "--view needs the Foxglove view, which this binary was built without: rebuild with `cargo build --release --features view`"
+        );
+        anyhow::ensure!(
+            args.side.is_none(),
+            "--view serves the whole pipeline of this host; it does not go with --side"
+        );
+    }
+    let duration = args.duration.unwrap_or(if args.view {
+        DEFAULT_VIEW_DURATION_S
+    } else {
+        DEFAULT_DURATION_S
+    });
     anyhow::ensure!(
         duration.is_finite() && duration > 0.0,
         "--duration must be positive, got {duration}"
@@ -127,8 +152,23 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         print!("{}", cfg.to_toml());
         return Ok(());
     }
+    let mut view = if args.view {
+        Some(ViewChild::start(&cfg, &args.view_flags, &stop)?)
+    } else {
+        None
+    };
     let summary = match args.side {
-        None => orchestrate::run(&cfg, &stop)?,
+        None => {
+            let summary = orchestrate::run(&cfg, &stop);
+            if let Some(v) = view.take() {
+                // Stopped either way. A view that failed (its address taken) stopped the
+                // pipeline early: its failure is the one to report.
+                v.stop()?;
+                summary?
+            } else {
+                summary?
+            }
+        }
         Some(side) => {
             use crate::services::bridge_config::Side;
             let part = match side {
@@ -175,4 +215,92 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         print!("{}", summary.text());
     }
     Ok(())
+}
+
+/// `shared-intent view` beside the pipeline, as a child of `run`. A view that fails (its
+/// address taken) stops the run at once rather than after the whole --duration.
+struct ViewChild {
+    pid: u32,
+    stopping: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    watcher: std::thread::JoinHandle<std::io::Result<std::process::ExitStatus>>,
+}
+
+impl ViewChild {
+    fn start(
+        cfg: &crate::services::PipelineConfig,
+        flags: &super::view::ViewFlags,
+        stop: &StopToken,
+    ) -> anyhow::Result<Self> {
+        use std::os::unix::process::CommandExt;
+        use std::sync::atomic::{AtomicBool, Ordering};
+        // Checked here too so a bad address fails before the pipeline starts (the view
+        // itself gives the warning for a non-loopback one).
+        flags.validate()?;
+        let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
+        let mut child = std::process::Command::new(exe)
+            .arg("view")
+            .args(["--prefix", &cfg.prefix, "--listen", &flags.listen])
+            .arg("--view-rate")
+            .arg(flags.view_rate.to_string())
+            .arg("--path-seconds")
+            .arg(flags.path_seconds.to_string())
+            .arg("--command-timeout-ms")
+            .arg(cfg.actuate.command_timeout_ms.to_string())
+            .arg("--speed-limit")
+            .arg(cfg.assist.speed_limit.to_string())
+            .args(
+                cfg.infer
+                    .model
+                    .iter()
+                    .flat_map(|m| [std::ffi::OsStr::new("--model"), m.as_os_str()]),
+            )
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            // Own process group, as the services: a Ctrl-C reaches `run`, which stops the
+            // view after the pipeline.
+            .process_group(0)
+            .spawn()
+            .context("cannot start the view")?;
+        let pid = child.id();
+        let stopping = std::sync::Arc::new(AtomicBool::new(false));
+        let (asked, stop) = (stopping.clone(), stop.clone());
+        let watcher = std::thread::spawn(move || loop {
+            if let Some(status) = child.try_wait()? {
+                if !asked.load(Ordering::SeqCst) {
+                    stop.request();
+                }
+                return Ok(status);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        });
+        Ok(Self {
+            pid,
+            stopping,
+            watcher,
+        })
+    }
+
+    /// SIGTERM and wait; an error if the view had failed.
+    fn stop(self) -> anyhow::Result<()> {
+        use std::os::unix::process::ExitStatusExt;
+        self.stopping
+            .store(true, std::sync::atomic::Ordering::SeqCst);
+        if !self.watcher.is_finished() {
+            // SAFETY: kill has no memory effects. The pid is our child's: the watcher has
+            // not reaped it (it ends right after reaping), unless it exited in the instant
+            // since, when the pid is free and, being just freed, not yet reused.
+            unsafe { libc::kill(self.pid as libc::pid_t, libc::SIGTERM) };
+        }
+        let status = self
+            .watcher
+            .join()
+            .map_err(|_| anyhow::anyhow!("the view's watcher panicked"))?
+            .context("waiting for the view")?;
+        // Stopped by our SIGTERM is a clean end too.
+        anyhow::ensure!(
+            status.success() || status.signal() == Some(libc::SIGTERM),
+            "the view failed ({status})"
+        );
+        Ok(())
+    }
 }
