@@ -71,8 +71,6 @@ pub struct ActuateStage {
     budgets: super::config::Budgets,
     speed_limit: f64,
     timeout_ns: u64,
-    /// Holding: no command within the timeout (or none yet).
-    stopped: bool,
     last_seq: u64,
     last_state_ns: u64,
 }
@@ -98,7 +96,6 @@ impl ActuateStage {
             budgets: cfg.budgets,
             speed_limit: cfg.assist.speed_limit,
             timeout_ns: cfg.actuate.command_timeout_ms * 1_000_000,
-            stopped: true,
             last_seq: 0,
             last_state_ns: 0,
         })
@@ -148,7 +145,6 @@ impl ActuateStage {
             l.row(cmd, now, &self.robot)?;
         }
         self.last_seq = cmd.seq;
-        self.stopped = false;
         Ok(())
     }
 }
@@ -207,12 +203,11 @@ impl Stage for ActuateStage {
 
     /// Commands stopped: hold position.
     fn on_deadline(&mut self, _input: usize, ctx: &mut Ctx) -> Result<(), StageError> {
-        if self.stopped {
+        if self.robot.stopped() {
             return Ok(());
         }
         let now = ctx.now_ns;
         self.robot.begin_stop(now, self.timeout_ns);
-        self.stopped = true;
         ctx.report.safe_stops += 1;
         self.publish_state(self.last_seq, ctx);
         ctx.report.sent += 1;
@@ -237,7 +232,7 @@ impl Stage for ActuateStage {
                 self.robot.advance(ctx.now_ns, self.timeout_ns);
                 self.publish_state(self.last_seq, ctx);
             }
-        } else if self.stopped && ctx.now_ns > self.last_state_ns + self.timeout_ns {
+        } else if self.robot.stopped() && ctx.now_ns > self.last_state_ns + self.timeout_ns {
             self.publish_state(self.last_seq, ctx);
         }
         Ok(false)
@@ -247,7 +242,7 @@ impl Stage for ActuateStage {
         let w = WaitFor::input(COMMANDS);
         if self.robot.stopping() {
             w.until(self.last_state_ns + STOP_STATE_PERIOD_NS)
-        } else if self.stopped {
+        } else if self.robot.stopped() {
             w.until(self.last_state_ns + self.timeout_ns + 1)
         } else {
             w

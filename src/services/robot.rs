@@ -236,19 +236,17 @@ impl Robot {
         self.stopped = false;
         self.command = velocity;
         self.command_clipped = false;
-        let clip = self
-            .workspace
-            .as_ref()
-            .and_then(|w| w.clip(self.position(), velocity).1);
+        let (bounded, clip) = match &self.workspace {
+            Some(w) => w.clip(self.position(), velocity),
+            None => (velocity, None),
+        };
         if let Body::Point {
             velocity: v,
             position,
         } = &mut self.body
         {
-            let (bounded, _) = match &self.workspace {
-                Some(w) => w.clip(*position, velocity),
-                None => (velocity, None),
-            };
+            // The point holds the bounded command until the next one; the arm bounds the
+            // held command again at every control step (`arm_step`).
             *v = bounded;
             self.report.steps += 1;
             let hand = *position;

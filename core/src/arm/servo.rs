@@ -47,6 +47,19 @@ pub struct ServoStep {
     pub velocity_scaled: bool,
 }
 
+impl ServoStep {
+    /// No usable solution (the factorisation failed or the solution is not finite): the
+    /// joints are told to stand still, flagged as damped.
+    fn hold(manipulability: f64) -> Self {
+        ServoStep {
+            joint_velocity: [0.0; JOINTS],
+            manipulability,
+            damped: true,
+            velocity_scaled: false,
+        }
+    }
+}
+
 /// The joint velocity that follows `linear` (m/s, base frame) and turns the hand back to
 /// `hold`, plus a null-space motion towards the middle of the joint ranges, scaled as a
 /// whole to the joint velocity limits (so the direction is kept).
@@ -85,12 +98,7 @@ pub fn resolve(
     // λ is at least a hair above zero so the factorisation never fails at a singularity.
     let a = jjt + SMatrix::<f64, 6, 6>::identity() * lambda2.max(1e-10);
     let Some(chol) = a.cholesky() else {
-        return ServoStep {
-            joint_velocity: [0.0; JOINTS],
-            manipulability,
-            damped: true,
-            velocity_scaled: false,
-        };
+        return ServoStep::hold(manipulability);
     };
     let mut qd: SVector<f64, JOINTS> = j.transpose() * chol.solve(&twist);
     // Null space: away from the limits, projected so it does not move the hand.
@@ -102,12 +110,7 @@ pub fn resolve(
     }
     qd += qd0 - j.transpose() * chol.solve(&(j * qd0));
     if qd.iter().any(|x| !x.is_finite()) {
-        return ServoStep {
-            joint_velocity: [0.0; JOINTS],
-            manipulability,
-            damped: true,
-            velocity_scaled: false,
-        };
+        return ServoStep::hold(manipulability);
     }
     let mut scale: f64 = 1.0;
     for i in 0..JOINTS {
