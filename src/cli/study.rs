@@ -349,7 +349,7 @@ fn run_through_pipeline(
     eprintln!(
         "{total} trials through the pipeline (seed {}) in {:.1} s; tolerance against the study's \
          trial (reported): time to goal {} s, path and effort {} %; against its twin (the \
-         pipeline's unknown first command and missed intents, required): {} s, {} %",
+         pipeline's unknown first command, missed intents and clock, required): {} s, {} %",
         popts.study.seed,
         started.elapsed().as_secs_f64(),
         cmp.tolerance.time_s,

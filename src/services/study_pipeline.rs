@@ -19,24 +19,28 @@
 //!   in-process loop knows the operator's first command;
 //! - the intents blend did not have in time: the first message through each hop pays for its
 //!   page faults, so the first intent usually misses blend's age limit and the first command
-//!   passes u through; usually, not always, and a loaded host can miss others.
+//!   passes u through; usually, not always, and a loaded host can miss others;
+//! - the pipeline's clock: poses are stamped when sent and u is the hand's finite difference
+//!   over those stamps, the robot moves each command for the wall-clock time until the next
+//!   one arrives, and the operator and infer see the newest robot state published before the
+//!   pose. On an idle host each is a fraction of a millimetre a period; on a loaded one
+//!   (CI: steal up to 20 %) a period can stretch to several, and a command can arrive after
+//!   the next pose was taken.
 //!
 //! The assistance already acts on the tremor before the operator reacts (0.2 s), so one
 //! sample moves the early posterior, and the closed loop carries it on: over the first 5
 //! two-bins trials the first sample alone moved effort by up to 7.3 % and time to goal by up
-//! to 3 periods, and on CI (a loaded host) a first intent that arrived in time moved one
-//! trial by 12 periods. The pipeline's figures are therefore set beside two in-process runs:
-//! the study's own trial, which shows what these differences cost, and the *twin*, run after
-//! the pipeline's trial with its unknown first command and the very steps its log flags as
-//! intent-stale ([`PipelineTwin`]), which the pipeline must reproduce tightly. A trial passes
-//! when it matches its twin and reaches the study's verdicts (success, wrong goal); whether
-//! its figures are also within [`Tolerance`] of the study's trial is reported, not required,
-//! since the closed loop amplifies a one-sample difference without bound.
-//! - the pipeline's timing: poses are stamped when sent and u is the hand's finite
-//!   difference over those stamps (jitter of ~10 µs on 20 ms), the arm integrates each
-//!   command over the wall-clock time to the next one, and the first intent misses blend's
-//!   age limit (the first message through each hop pays for its page faults), so the first
-//!   command passes u through. Each is a fraction of a millimetre; see [`Tolerance`].
+//! to 3 periods, and a reach that misses the 1 cm dwell by a hair needs another submovement
+//! (on a loaded CI host, the nominal-clock twin was once 0.76 s from its pipeline trial). The
+//! pipeline's figures are therefore set beside two in-process runs: the study's own trial,
+//! which shows what these differences cost, and the *twin*, run after the pipeline's trial
+//! with its unknown first command, the very steps its log flags as intent-stale and the
+//! pipeline's logged clock ([`PipelineTwin`], [`crate::eval::study::Replay`]), which the
+//! pipeline must reproduce tightly: what is left is what the log does not record (when each
+//! state reached each reader). A trial passes when it matches its twin and reaches the
+//! study's verdicts (success, wrong goal); whether its figures are also within [`Tolerance`]
+//! of the study's trial is reported, not required, since the closed loop amplifies a
+//! one-sample difference without bound.
 
 use std::path::{Path, PathBuf};
 
@@ -49,7 +53,7 @@ use super::orchestrate;
 use crate::eval::operator::{DeviceMapping, OperatorConfig};
 use crate::eval::study::{
     in_process_trials, learn_models, meter_settings, Condition, DetectorScope, MeterStep,
-    PipelineTwin, StudyOptions, TrialMeter, TrialResult, TrialSetup,
+    PipelineTwin, StepTiming, StudyOptions, TrialMeter, TrialResult, TrialSetup,
 };
 use crate::runtime::StopToken;
 
@@ -69,11 +73,13 @@ pub struct Tolerance {
     /// Against the study's own trial, path length and effort, relative (default 10 %: the
     /// first-sample difference moved effort by up to 7.3 %).
     pub relative: f64,
-    /// Against the twin (the same first sample, the same missed intents), time to goal, s.
-    /// Default 0.1 s (5 periods): what is left is the pipeline's timing, sub-millimetre per
-    /// period.
+    /// Against the twin (the same first sample, missed intents and clock), time to goal, s.
+    /// Default 0.1 s (5 periods): what is left is when each robot state reached its reader,
+    /// which the log does not record. Measured 0.00 s in every trial of none, default and
+    /// sdd, two pipeline studies at once beside four busy loops on 2 cores.
     pub twin_time_s: f64,
-    /// Against the twin, path length and effort, relative (default 2 %; measured ≤ 0.4 %).
+    /// Against the twin, path length and effort, relative (default 2 %; measured ≤ 0.1 %
+    /// under the same load).
     pub twin_relative: f64,
 }
 
@@ -199,6 +205,8 @@ pub fn agrees(a: &Figures, b: &Figures, time_s: f64, relative: f64) -> bool {
 #[derive(Debug, serde::Deserialize)]
 struct LogRow {
     seq: u64,
+    stamp_ns: u64,
+    received_ns: u64,
     vx: f64,
     vy: f64,
     vz: f64,
@@ -238,6 +246,27 @@ fn intent_missed(rows: &[LogRow]) -> Vec<usize> {
         .collect();
     steps.sort_unstable();
     steps
+}
+
+/// When the pipeline handled each of the trial's `max_steps` steps, by step (the twin's
+/// clock, [`crate::eval::study::Replay`]); a row past them is not a step of the trial.
+fn step_timing(rows: &[LogRow], max_steps: usize) -> Vec<Option<StepTiming>> {
+    let steps = rows
+        .iter()
+        .map(|r| r.seq as usize + 1)
+        .max()
+        .unwrap_or(0)
+        .min(max_steps);
+    let mut timing = vec![None; steps];
+    for r in rows {
+        if let Some(t) = timing.get_mut(r.seq as usize) {
+            *t = Some(StepTiming {
+                pose_ns: r.stamp_ns,
+                received_ns: r.received_ns,
+            });
+        }
+    }
+    timing
 }
 
 /// The metrics of a pipeline trial from its command log: u is the user's command as blend
@@ -444,6 +473,11 @@ pub fn run(
                     let twin_opts = StudyOptions {
                         pipeline_twin: Some(PipelineTwin {
                             intent_missed: missed.clone(),
+                            timing: step_timing(
+                                &rows,
+                                (study.max_time_s * profile.rate_hz).ceil() as usize,
+                            ),
+                            command_timeout_ns: cfg.actuate.command_timeout_ms * 1_000_000,
                         }),
                         ..study.clone()
                     };
@@ -573,6 +607,40 @@ impl PipelineComparison {
 mod tests {
     use super::*;
 
+    fn row(seq: u64) -> LogRow {
+        LogRow {
+            seq,
+            stamp_ns: seq * 20,
+            received_ns: seq * 20 + 1,
+            vx: 0.0,
+            vy: 0.0,
+            vz: 0.0,
+            ux: 0.0,
+            uy: 0.0,
+            uz: 0.0,
+            px: 0.0,
+            py: 0.0,
+            pz: 0.0,
+            alpha: 0.0,
+            flags: 0,
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        }
+    }
+
+    #[test]
+    fn the_twin_clock_has_each_logged_step_and_no_more_than_the_trial() {
+        // Step 2's command is missing; a row past the trial's steps is not a step of it.
+        let rows = [row(0), row(1), row(3), row(1_000_000)];
+        let t = step_timing(&rows, 10);
+        assert_eq!(t.len(), 10);
+        assert_eq!(t[1].map(|s| s.received_ns), Some(21));
+        assert_eq!(t[2], None);
+        assert_eq!(t[3].map(|s| s.pose_ns), Some(60));
+        assert!(step_timing(&rows[..2], 10).len() == 2);
+    }
+
     fn figures(t: f64) -> Figures {
         Figures {
             success: true,
@@ -620,6 +688,8 @@ mod tests {
                 let v = if k < 50 { 0.1 } else { 0.0 };
                 LogRow {
                     seq: k,
+                    stamp_ns: k * 20_000_000,
+                    received_ns: k * 20_000_000 + 100_000,
                     vx: v,
                     vy: 0.0,
                     vz: 0.0,

@@ -158,7 +158,13 @@ pub const AREAS: &[Area] = &[
                 .what("`shared-intent study` on its embedded defaults (seed 1)."),
             step(
                 "shared-intent",
-                &["study", "--pipeline", "3", "--conditions", "none,default"],
+                &[
+                    "study",
+                    "--pipeline",
+                    "3",
+                    "--conditions",
+                    "none,default,sdd",
+                ],
                 &["study", "--pipeline", "1", "--conditions", "none,default"],
             )
             .pipeline()
@@ -166,12 +172,12 @@ pub const AREAS: &[Area] = &[
                 "The first trials of two-bins with the novice through the real four-process \
                  pipeline (infer loading the novice's learned model), each beside the same \
                  trial in process and its twin: the trial in process with what the pipeline \
-                 could not know (the operator's first command) and did not have in time (the \
-                 intents its log flags stale). The twin must match; the study's own trial is \
-                 reported, since one sample's difference can move a closed loop far. (SDD with \
-                 the paper's arbitration is the most sensitive: its cost weighs every sample's \
-                 direction, and it has drifted past the twin's tolerance on the pipeline's \
-                 sub-millisecond timing alone, so it is not among the checked conditions.)",
+                 could not know (the operator's first command), did not have in time (the \
+                 intents its log flags stale) and the pipeline's own clock from its log (pose \
+                 stamps, command arrivals, which robot state each pose saw). The twin must \
+                 match; the study's own trial is reported, since one sample's difference can \
+                 move a closed loop far (SDD with the paper's arbitration, the most sensitive \
+                 loop, most of all).",
             ),
         ],
     },

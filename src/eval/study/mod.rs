@@ -19,6 +19,7 @@
 
 mod demos;
 mod meter;
+mod replay;
 mod report;
 mod scene;
 mod trial;
@@ -30,6 +31,7 @@ use serde::Serialize;
 
 pub use demos::{learn_operator_model, record_demonstrations, LearnedModel};
 pub use meter::{MeterSettings, MeterStep, TrialMeter, TrialResult};
+pub use replay::{Replay, StepTiming};
 pub use report::{
     Check, ConditionReport, Interval, ProfileReport, SceneReport, StudyReport, KNOWN_GOAL_SCENES,
 };
@@ -174,7 +176,8 @@ pub struct StudyOptions {
 }
 
 /// What the pipeline does differently from the in-process loop, so that a trial run in
-/// process with it (the twin) must reproduce the pipeline's run to its timing jitter.
+/// process with it (the twin) must reproduce the pipeline's run: its unknown first command,
+/// the intents blend did not have in time, and its clock ([`Replay`]).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct PipelineTwin {
     /// Steps at which blend had no fresh intent for the pose and passed the user's command
@@ -183,6 +186,12 @@ pub struct PipelineTwin {
     /// faults), but not always, and a loaded host can miss others: the twin replays the
     /// steps the pipeline logged instead of assuming them. Sorted.
     pub intent_missed: Vec<usize>,
+    /// When the pipeline handled each step (by step; `None` where its log has no command).
+    /// Empty: the nominal period throughout.
+    pub timing: Vec<Option<StepTiming>>,
+    /// The actuator's command timeout, ns: the longest a command moves the robot, and the
+    /// longest its state is moved on by the readers.
+    pub command_timeout_ns: u64,
 }
 
 impl PipelineTwin {

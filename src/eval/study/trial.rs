@@ -10,6 +10,7 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use super::meter::{MeterSettings, MeterStep, TrialMeter, TrialResult};
+use super::replay::Replay;
 use super::scene::{Scene, TrialSetup};
 use super::{Condition, DetectorScope, StudyOptions};
 use crate::assist::{clamp_speed, plan, Arbitration};
@@ -136,13 +137,17 @@ pub fn run_trial(
     let assist = *arb.arbitration.config();
     let limit = assist.speed_limit;
     let twin = opts.pipeline_twin.as_ref();
+    // A twin runs on the pipeline's clock (the study's arm is refused with --pipeline).
+    let mut replay = twin.map(|t| Replay::new(t, x, dt, limit));
     for k in 0..max_steps {
-        let out = op.step(x);
+        // Where the operator, and the planner, see the robot.
+        let seen = replay.as_mut().map_or(x, |r| r.seen(k, x));
+        let out = op.step(seen);
         // The pipeline derives u from two successive hand poses: at the first it knows none.
-        let u = if twin.is_some() && k == 0 {
-            DVec3::ZERO
-        } else {
-            out.command
+        let u = match replay.as_ref() {
+            Some(_) if k == 0 => DVec3::ZERO,
+            Some(r) => r.user_command(k, out.command),
+            None => out.command,
         };
         // u* and the direction the assistance pulls in.
         let (u_star, alpha, pull, gate) = match arb.predictor.as_mut() {
@@ -150,8 +155,8 @@ pub fn run_trial(
             Some(pred) => {
                 arb.window.push(Observation {
                     seq: k as u64 + 1,
-                    time: k as f64 * dt,
-                    position: x,
+                    time: replay.as_ref().map_or(k as f64 * dt, |r| r.time(k)),
+                    position: seen,
                     velocity: u,
                 });
                 pred.step(&arb.window, &mut arb.posterior);
@@ -164,12 +169,12 @@ pub fn run_trial(
                     // arbitration sees no intent.
                     (clamp_speed(u, limit), 0.0, DVec3::ZERO, detector_gate)
                 } else if arb.condition == Condition::Hindsight {
-                    let a = expected_action(model, x, goals, &arb.posterior, &assist);
+                    let a = expected_action(model, seen, goals, &arb.posterior, &assist);
                     let b = hindsight_blend(&assist, u, a, assist.alpha_max * detector_gate);
                     (b.velocity, b.alpha, a, detector_gate)
                 } else {
                     let p = match arb.posterior.best.filter(|&b| b < goals.len()) {
-                        Some(best) => plan(model, x, goals[best], &assist),
+                        Some(best) => plan(model, seen, goals[best], &assist),
                         None => DVec3::ZERO,
                     };
                     let a = arb.arbitration.step_gated(
@@ -188,9 +193,10 @@ pub fn run_trial(
                 }
             }
         };
-        let next = match arm.as_mut() {
-            None => x + u_star * dt,
-            Some(a) => {
+        let next = match (replay.as_mut(), arm.as_mut()) {
+            (Some(r), _) => r.execute(k, x, u_star),
+            (None, None) => x + u_star * dt,
+            (None, Some(a)) => {
                 for _ in 0..arm_steps {
                     a.follow(u_star.to_array());
                 }
