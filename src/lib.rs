@@ -12,7 +12,7 @@
 
 // The pure layers live in the `shared-intent-core` crate (no iceoryx2, plotters, clap or
 // ctrlc); re-exported so `crate::behavior::…` and `shared_intent::intent::…` keep working.
-pub use shared_intent_core::{assist, behavior, intent};
+pub use shared_intent_core::{arm, assist, behavior, intent};
 
 pub mod cli;
 pub mod eval;

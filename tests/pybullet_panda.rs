@@ -18,8 +18,7 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader, Write};
-use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -30,75 +29,15 @@ use ipc_types::{joint_flags, JointState, RobotState};
 use rand::{Rng, SeedableRng};
 use serde_json::{json, Value};
 use shared_intent_core::arm::{ServoConfig, SimulatedArm, JOINTS, PANDA};
+use shared_intent_testkit::pybullet::{rust_stop_from, PybulletReference, STOP_START, STOP_YAW};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-const START: [f64; 3] = [0.1, -0.4, 0.02];
-const YAW: f64 = std::f64::consts::FRAC_PI_2;
+const START: [f64; 3] = STOP_START;
+const YAW: f64 = STOP_YAW;
 
-/// `tests/peers/pybullet_fk.py`: one JSON request per line, one answer per line, asked one at
-/// a time (a batch written whole could fill both pipes and deadlock).
-struct Reference {
-    child: Child,
-    stdin: ChildStdin,
-    stdout: BufReader<ChildStdout>,
-}
-
-impl Reference {
-    fn start(python: &str) -> Self {
-        let mut child = Command::new(python)
-            // No __pycache__ left in the checkout by the imports.
-            .env("PYTHONDONTWRITEBYTECODE", "1")
-            .arg(format!("{ROOT}/tests/peers/pybullet_fk.py"))
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {python} tests/peers/pybullet_fk.py: {e}"));
-        let stdin = child.stdin.take().expect("pybullet_fk.py stdin is piped");
-        let stdout = BufReader::new(child.stdout.take().expect("pybullet_fk.py stdout is piped"));
-        Self {
-            child,
-            stdin,
-            stdout,
-        }
-    }
-
-    /// The answer to `request`, or a panic naming what came back.
-    fn ask(&mut self, request: &Value) -> Value {
-        writeln!(self.stdin, "{request}").expect("writing to pybullet_fk.py");
-        self.stdin.flush().expect("flushing to pybullet_fk.py");
-        let mut line = String::new();
-        let n = self
-            .stdout
-            .read_line(&mut line)
-            .expect("reading from pybullet_fk.py");
-        assert!(n > 0, "pybullet_fk.py ended without answering");
-        serde_json::from_str(&line)
-            .unwrap_or_else(|e| panic!("pybullet_fk.py answered {line:?}: {e}"))
-    }
-
-    /// The answer's `position`, or a panic naming what came back.
-    fn position(&mut self, request: &Value) -> [f64; 3] {
-        let answer = self.ask(request);
-        let p = answer["position"]
-            .as_array()
-            .filter(|p| p.len() == 3)
-            .unwrap_or_else(|| panic!("pybullet_fk.py answered {answer}"));
-        let mut out = [0.0; 3];
-        for (o, v) in out.iter_mut().zip(p) {
-            *o = v
-                .as_f64()
-                .unwrap_or_else(|| panic!("pybullet_fk.py: non-numeric position in {answer}"));
-        }
-        out
-    }
-}
-
-impl Drop for Reference {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
+/// PyBullet's Panda as the reference (`tests/peers/pybullet_fk.py`).
+fn reference(python: &str) -> PybulletReference {
+    PybulletReference::start(python, std::path::Path::new(ROOT)).unwrap_or_else(|e| panic!("{e:#}"))
 }
 
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -116,7 +55,7 @@ fn forward_kinematics_agree_with_pybullet_within_1_mm() {
     };
     // Not a pipeline, but CPU-bound: kept off the real-time test below.
     let _lock = pipeline_lock();
-    let mut reference = Reference::start(&python);
+    let mut reference = reference(&python);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(26);
     let l = PANDA.limits;
     let (mut worst, mut worst_q) = (0.0f64, [0.0; JOINTS]);
@@ -131,7 +70,9 @@ fn forward_kinematics_agree_with_pybullet_within_1_mm() {
     }));
     for q in &configurations {
         let ours = PANDA.chain.forward(q).position;
-        let theirs = reference.position(&json!({ "fk": q }));
+        let theirs = reference
+            .position(&json!({ "fk": q }))
+            .unwrap_or_else(|e| panic!("{e:#}"));
         let d = distance([ours.x, ours.y, ours.z], theirs);
         if d > worst {
             (worst, worst_q) = (d, *q);
@@ -170,10 +111,12 @@ fn the_same_command_sequence_ends_within_5_mm_of_pybullet() {
         arm.follow(*v);
     }
     let ours = arm.position();
-    let mut reference = Reference::start(&python);
-    let theirs = reference.position(&json!({
-        "follow": { "start": START, "yaw": YAW, "steps": steps }
-    }));
+    let mut reference = reference(&python);
+    let theirs = reference
+        .position(&json!({
+            "follow": { "start": START, "yaw": YAW, "steps": steps }
+        }))
+        .unwrap_or_else(|e| panic!("{e:#}"));
     // Where the commands lead, integrated: both arms should be there, and at each other.
     let mut commanded = START;
     for v in &steps {
@@ -509,7 +452,7 @@ fn panda_robot_follows_a_publisher_and_stops_when_it_goes_quiet() {
 }
 
 /// Stopping time and distance of both arms from 1 s along +y at 0.1 and 0.25 m/s, printed
-/// for BENCHMARKS.md. Each arm must come to a standstill, and PyBullet's hand must slow down
+/// (BENCHMARKS.md's figures come from `target/release/arm`). Each arm must come to a standstill, and PyBullet's hand must slow down
 /// all the way (a stop that swings the hand faster than it was going is not a stop).
 #[test]
 fn both_arms_stop_from_0_1_and_0_25_m_s() {
@@ -517,42 +460,21 @@ fn both_arms_stop_from_0_1_and_0_25_m_s() {
         return;
     };
     let _lock = pipeline_lock();
-    let mut reference = Reference::start(&python);
+    let mut reference = reference(&python);
     for speed in [0.1, 0.25] {
-        let steps = vec![[0.0, speed, 0.0]; 1000];
-        let mut arm = SimulatedArm::at_home(PANDA, ServoConfig::default(), START, YAW, 1e-3)
-            .expect("the Panda at home at START");
-        for v in &steps {
-            arm.follow(*v);
-        }
-        let from = arm.position();
-        let (mut n, mut peak) = (0usize, 0.0f64);
-        while !arm.at_rest() {
-            arm.stop();
-            n += 1;
-            peak = peak.max(distance(arm.velocity(), [0.0; 3]));
-            assert!(n < 10_000, "the Rust arm did not stop in 10 s");
-        }
-        let rust = (n as f64 * 1e-3, distance(arm.position(), from));
-        let theirs = reference.ask(&json!({
-            "stop": { "start": START, "yaw": YAW, "steps": steps }
-        }));
-        let num = |k: &str| {
-            theirs[k]
-                .as_f64()
-                .unwrap_or_else(|| panic!("pybullet_fk.py stop answer without {k}: {theirs}"))
-        };
-        let pybullet = (num("time_s"), num("distance_m"));
-        println!(
-            "stop from {speed} m/s along +y: Rust {:.3} s, {:.4} m (peak {peak:.3} m/s); \
-             PyBullet {:.3} s, {:.4} m (peak {:.3} m/s)",
-            rust.0,
-            rust.1,
-            pybullet.0,
-            pybullet.1,
-            num("peak_speed")
+        let rust = rust_stop_from(speed).unwrap_or_else(|e| panic!("{e:#}"));
+        let pybullet = reference
+            .stop_from(speed)
+            .unwrap_or_else(|e| panic!("{e:#}"));
+        println!("stop from {speed} m/s along +y: Rust {rust:?}; PyBullet {pybullet:?}");
+        assert!(pybullet.peak_speed <= speed * 1.02, "{pybullet:?}");
+        assert!(
+            rust.peak_speed <= speed * 1.02,
+            "the Rust arm's stop sped the hand up: {rust:?}"
         );
-        assert!(num("peak_speed") <= speed * 1.02, "{theirs}");
-        assert!(rust.1 < 0.05 && pybullet.1 < 0.05, "{rust:?} {theirs}");
+        assert!(
+            rust.distance_m < 0.05 && pybullet.distance_m < 0.05,
+            "{rust:?} {pybullet:?}"
+        );
     }
 }

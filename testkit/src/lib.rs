@@ -6,3 +6,4 @@ pub mod alloc_count;
 pub mod fault_proxy;
 pub mod inject;
 pub mod pipeline_lock;
+pub mod pybullet;

@@ -90,6 +90,52 @@ pub struct SimulatedArm {
     /// Where the commanded velocities, integrated, would have taken the hand (base frame),
     /// kept within [`MAX_PATH_ERROR`] of the hand.
     reference: Vector3<f64>,
+    /// The stop under way, if any (a command ends it).
+    stop: Option<StopRamp>,
+}
+
+/// A synchronised stop: every joint's velocity target falls along the same ramp from its
+/// value when the stop began, so all joints come to rest together and the hand keeps its
+/// direction while it slows down. Why not each joint braking on its own at its limits
+/// (quicker for some joints): joints that stop at different moments swing the hand off its
+/// path and can speed it up — from 0.25 m/s the hand peaked at 0.274 m/s that way, which
+/// is not a controlled stop. Every target still goes through [`step_joint`], so the guard
+/// that keeps each joint inside its position limits is untouched.
+#[derive(Debug, Clone, Copy)]
+struct StopRamp {
+    from: [f64; JOINTS],
+    duration_s: f64,
+    elapsed_s: f64,
+}
+
+/// The share of each joint's acceleration limit the stop ramp may use: the rest absorbs the
+/// jerk-limited start of the deceleration (a few ms at Franka's limits), so no joint lags
+/// its ramp and the joints stay together.
+const STOP_ACCELERATION_SHARE: f64 = 0.9;
+
+impl StopRamp {
+    fn new(joints: &[JointMotion; JOINTS], limits: &super::limits::JointLimits) -> Self {
+        let from = joints.map(|m| m.v);
+        let duration_s = (0..JOINTS)
+            .map(|i| from[i].abs() / (STOP_ACCELERATION_SHARE * limits.acceleration[i]))
+            .fold(0.0, f64::max);
+        Self {
+            from,
+            duration_s,
+            elapsed_s: 0.0,
+        }
+    }
+
+    /// The joints' velocity targets now, and the ramp moved on by `dt`.
+    fn next(&mut self, dt: f64) -> [f64; JOINTS] {
+        let share = if self.duration_s > 0.0 {
+            (1.0 - self.elapsed_s / self.duration_s).max(0.0)
+        } else {
+            0.0
+        };
+        self.elapsed_s += dt;
+        self.from.map(|v| v * share)
+    }
 }
 
 /// Path error fed back, 1/s: the joints' acceleration and jerk limits act joint by joint,
@@ -150,6 +196,7 @@ impl SimulatedArm {
             position: origin + turn * pose.position,
             velocity: Vector3::zeros(),
             reference: pose.position,
+            stop: None,
         })
     }
 
@@ -236,6 +283,7 @@ impl SimulatedArm {
         } else {
             Vector3::zeros()
         };
+        self.stop = None;
         let q = self.joint_positions();
         let v = self.turn.transpose() * v;
         let hand = self.turn.transpose() * (self.position - self.origin);
@@ -261,10 +309,16 @@ impl SimulatedArm {
         out
     }
 
-    /// One control step of a controlled stop: every joint decelerates towards zero within
-    /// its acceleration and jerk limits.
+    /// One control step of a controlled stop: the joints decelerate together to zero
+    /// ([`StopRamp`]) within their acceleration and jerk limits.
     pub fn stop(&mut self) -> ArmStep {
-        let out = self.move_joints(&[0.0; JOINTS]);
+        let limits = &self.model.limits;
+        let joints = &self.joints;
+        let target = self
+            .stop
+            .get_or_insert_with(|| StopRamp::new(joints, limits))
+            .next(self.dt);
+        let out = self.move_joints(&target);
         self.reference = self.turn.transpose() * (self.position - self.origin);
         out
     }
@@ -353,6 +407,41 @@ mod tests {
         assert!(p[2].abs() - 0.02 < 0.005, "{p:?}");
         let vel = a.velocity();
         assert!((vel[1] - 0.2).abs() < 1e-3, "{vel:?}");
+    }
+
+    #[test]
+    fn a_stop_slows_the_hand_along_its_path_and_never_speeds_it_up() {
+        for (speed, dir) in [
+            (0.1, [0.0, 1.0, 0.0]),
+            (0.25, [0.0, 1.0, 0.0]),
+            (0.25, [1.0, 0.0, 0.0]),
+            (0.25, [0.0, 0.0, -1.0]),
+        ] {
+            let mut a = arm();
+            let v = dir.map(|c: f64| c * speed);
+            for _ in 0..1000 {
+                a.follow(v);
+            }
+            let from = Vector3::from(a.position());
+            let along = Vector3::from(dir);
+            let (mut peak, mut off_path, mut steps) = (0.0f64, 0.0f64, 0);
+            while !a.at_rest() {
+                a.stop();
+                steps += 1;
+                assert!(steps < 2000, "no standstill from {speed} m/s along {dir:?}");
+                peak = peak.max(Vector3::from(a.velocity()).norm());
+                let d = Vector3::from(a.position()) - from;
+                off_path = off_path.max((d - along * d.dot(&along)).norm());
+            }
+            assert!(
+                peak <= speed * 1.02,
+                "{speed} m/s along {dir:?}: peak {peak}"
+            );
+            assert!(
+                off_path < 1e-3,
+                "{speed} m/s along {dir:?}: {off_path} m off the path"
+            );
+        }
     }
 
     #[test]
