@@ -61,7 +61,8 @@ pub struct Robot {
     started_ns: Option<u64>,
     stop: Option<StopInProgress>,
     stopped: bool,
-    /// The commanded path: the held command integrated, re-anchored at the hand after a stop.
+    /// The commanded path: the held command integrated within the workspace (as the point
+    /// would move), re-anchored at the hand after a stop.
     reference: [f64; 3],
     tracking: Histogram<u64>,
     /// A limit acted since the last joint state.
@@ -172,8 +173,15 @@ impl Robot {
             if let Some(c) = clip {
                 note_clip(&mut self.report, &mut self.command_clipped, c);
             }
+            // The commanded path is the command as the workspace bounds it where the path
+            // is (what the point would do), not where the arm is: an arm that lags at a wall
+            // must not leave the path running on past it.
+            let at_reference = match &self.workspace {
+                Some(w) => w.clip(self.reference, self.command).0,
+                None => self.command,
+            };
             let dt = arm.dt();
-            for (r, vi) in self.reference.iter_mut().zip(v) {
+            for (r, vi) in self.reference.iter_mut().zip(at_reference) {
                 *r += vi * dt;
             }
             arm.follow(v)

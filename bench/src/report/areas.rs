@@ -258,6 +258,26 @@ pub const AREAS: &[Area] = &[
         ],
     },
     Area {
+        id: "arm",
+        title: "The arm: the Rust Panda and PyBullet's",
+        about: "`actuate`'s Franka Panda (`[actuate] robot = \"panda\"`: Franka's DH chain and \
+                joint limits, damped least squares with the orientation held, a jerk-limited \
+                motion law, a synchronised controlled stop) against PyBullet's Panda from its \
+                URDF (`examples/pybullet/panda_robot.py`, the independent robot), and the \
+                pipeline's commands on each robot. The arm follows velocities, so an offset \
+                from the commanded path that a limit caused stays until a wall of the \
+                workspace box takes both up again: p50 is the usual error, p99 and max the \
+                offsets. Needs Python with pybullet and iceoryx2 (`bash .ci/run` makes one).",
+        steps: &[step(
+            "arm",
+            &["--duration", "10"],
+            &["--duration", "2", "--configurations", "50"],
+        )
+        .pipeline()
+        .python()
+        .what("Kinematics, stops, and `run` for 10 s with each robot (50 Hz, simulated user).")],
+    },
+    Area {
         id: "view",
         title: "The Foxglove view's cost",
         about: "The pipeline without a view, with `run --view` and Foxglove's own protocol \

@@ -1,0 +1,435 @@
+//! The arm at the end of the pipeline: how the Rust Panda (`shared_intent::arm`) compares
+//! with PyBullet's Panda (the independent robot, `examples/pybullet/panda_robot.py`), and
+//! what each robot does with the pipeline's commands. Prints markdown:
+//!
+//! 1. forward kinematics, the Rust DH chain against PyBullet's URDF, over random
+//!    configurations within the joint limits;
+//! 2. the controlled stop from 0.1 and 0.25 m/s (1 s along +y, then the stop): time and
+//!    distance to standstill and the hand's peak speed, the point (which stops at once, as
+//!    no arm can), the Rust Panda and PyBullet's;
+//! 3. the pipeline on its defaults (`run`, simulated user) with each robot for the same
+//!    duration: how far the robot is from the commanded path, the limits and the workspace
+//!    box that acted, end-to-end latency and the prediction's accuracy. PyBullet's robot
+//!    replaces `actuate` (the other three services are started one by one).
+//!
+//!     SHARED_INTENT_PYTHON=/tmp/shared-intent-ci-venv/bin/python target/release/arm --duration 10
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use clap::Parser;
+use serde_json::{json, Value};
+use shared_intent::arm::{JOINTS, PANDA};
+use shared_intent_bench::iox_run::service_exe;
+use shared_intent_testkit::pybullet::{rust_stop_from, PybulletReference};
+
+#[derive(Debug, Parser)]
+struct Args {
+    /// Seconds of each pipeline run.
+    #[arg(long, default_value_t = 10.0)]
+    duration: f64,
+    /// Random configurations for the forward-kinematics check.
+    #[arg(long, default_value_t = 1000)]
+    configurations: usize,
+    /// Python with pybullet and iceoryx2 [default: $SHARED_INTENT_PYTHON].
+    #[arg(long)]
+    python: Option<String>,
+    /// The shared-intent binary [default: next to this one].
+    #[arg(long)]
+    exe: Option<PathBuf>,
+}
+
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// A reproducible configuration within the limits (splitmix64: the benchmark needs no RNG
+/// crate for 7 numbers a row).
+fn configuration(k: u64) -> [f64; JOINTS] {
+    let mut state = k.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(26);
+    let mut q = [0.0; JOINTS];
+    for (i, qi) in q.iter_mut().enumerate() {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        let u = (z >> 11) as f64 / (1u64 << 53) as f64;
+        let l = &PANDA.limits;
+        *qi = l.lower[i] + u * (l.upper[i] - l.lower[i]);
+    }
+    q
+}
+
+fn kinematics(reference: &mut PybulletReference, n: usize) -> anyhow::Result<()> {
+    let mut worst = 0.0f64;
+    let mut sum = 0.0;
+    let configurations: Vec<_> = std::iter::once(PANDA.home)
+        .chain((0..n as u64).map(configuration))
+        .collect();
+    for q in &configurations {
+        let p = PANDA.chain.forward(q).position;
+        let theirs = reference.position(&json!({ "fk": q }))?;
+        let d = distance([p.x, p.y, p.z], theirs);
+        worst = worst.max(d);
+        sum += d;
+    }
+    println!("Forward kinematics, the hand point (`panda_grasptarget`), Rust DH chain against PyBullet's URDF:\n");
+    println!("| configurations | mean difference m | max difference m |");
+    println!("|---:|---:|---:|");
+    println!(
+        "| {} (home + random within the limits) | {:.2e} | {:.2e} |\n",
+        configurations.len(),
+        sum / configurations.len() as f64,
+        worst
+    );
+    Ok(())
+}
+
+fn stops(reference: &mut PybulletReference) -> anyhow::Result<()> {
+    println!("Controlled stop after 1 s along +y (the command timeout's stop, IEC 60204-1 category 1): time and hand distance to standstill, the hand's peak speed during the stop (≤ the speed it had: a stop must not swing the hand faster).\n");
+    println!("| from m/s | robot | time s | distance mm | peak m/s |");
+    println!("|---:|---|---:|---:|---:|");
+    for speed in [0.1, 0.25] {
+        println!("| {speed} | point (stops at once: no arm can) | 0.000 | 0.0 | {speed:.3} |");
+        let rust = rust_stop_from(speed)?;
+        let theirs = reference.stop_from(speed)?;
+        for (name, s) in [
+            ("Rust Panda (synchronised ramp)", rust),
+            ("PyBullet Panda", theirs),
+        ] {
+            println!(
+                "| {speed} | {name} | {:.3} | {:.1} | {:.3} |",
+                s.time_s,
+                s.distance_m * 1e3,
+                s.peak_speed
+            );
+        }
+    }
+    println!();
+    Ok(())
+}
+
+/// The pipeline's configuration as `run --robot panda` would use it, with `prefix`; `bare`
+/// places the arm's home pose at the start (no `arm_centre`) and drops the workspace box,
+/// as the PyBullet robot has them.
+fn config(exe: &Path, args: &Args, prefix: &str, bare: bool) -> anyhow::Result<String> {
+    let out = Command::new(exe)
+        .args(["run", "--robot", "panda", "--print-config", "--duration"])
+        .arg(args.duration.to_string())
+        .output()
+        .context("run --print-config")?;
+    if !out.status.success() {
+        bail!("run --print-config failed ({})", out.status);
+    }
+    let text = String::from_utf8(out.stdout).context("the printed config is not UTF-8")?;
+    let mut lines = Vec::new();
+    // Skipping a multi-line array, or a whole table.
+    let (mut in_array, mut in_table) = (false, false);
+    for line in text.lines() {
+        if in_array {
+            in_array = !line.trim_start().starts_with(']');
+            continue;
+        }
+        if line.starts_with('[') {
+            in_table = bare && line.trim() == "[actuate.workspace]";
+        }
+        if in_table {
+            continue;
+        }
+        if line.starts_with("prefix = ") {
+            lines.push(format!("prefix = \"{prefix}\""));
+        } else if bare && line.starts_with("arm_centre = ") {
+            in_array = !line.contains(']');
+        } else {
+            lines.push(line.to_string());
+        }
+    }
+    if !lines.iter().any(|l| l.starts_with("prefix = ")) {
+        bail!("the printed config has no prefix line");
+    }
+    Ok(lines.join("\n") + "\n")
+}
+
+/// `x,y,z` of the config's `[actuate] start`.
+fn start_of(config: &str) -> anyhow::Result<[f64; 3]> {
+    let at = config
+        .find("[actuate]")
+        .and_then(|a| config[a..].find("start = [").map(|s| a + s + 9))
+        .context("the config has no [actuate] start")?;
+    let end = config[at..].find(']').context("unterminated start")? + at;
+    let v: Vec<f64> = config[at..end]
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(str::parse)
+        .collect::<Result<_, _>>()
+        .context("[actuate] start")?;
+    v.try_into()
+        .map_err(|v| anyhow::anyhow!("[actuate] start has {v:?}, not 3 numbers"))
+}
+
+struct Row {
+    robot: String,
+    commands: f64,
+    e2e_p99_us: Option<f64>,
+    accuracy: Option<f64>,
+    tracking_mm: [Option<f64>; 3],
+    limited: String,
+    clipped: String,
+    violations: String,
+}
+
+fn f(x: Option<f64>, digits: usize) -> String {
+    x.map_or("–".into(), |v| format!("{v:.digits$}"))
+}
+
+fn rust_run(exe: &Path, config_path: &Path, label: &str) -> anyhow::Result<Row> {
+    let out = Command::new(exe)
+        .args(["run", "--json", "--config"])
+        .arg(config_path)
+        .stderr(Stdio::inherit())
+        .output()
+        .context("run --json")?;
+    if !out.status.success() {
+        bail!("run ({label}) failed ({})", out.status);
+    }
+    let r: Value = serde_json::from_slice(&out.stdout).context("run --json")?;
+    let robot = &r["robot"];
+    Ok(Row {
+        robot: label.into(),
+        commands: r["commands_received"].as_f64().unwrap_or(0.0),
+        e2e_p99_us: r["latency_us"]["end_to_end"]["p99"].as_f64(),
+        accuracy: r["prediction"]["accuracy"].as_f64(),
+        tracking_mm: [
+            robot["tracking_p50_mm"].as_f64(),
+            robot["tracking_p99_mm"].as_f64(),
+            robot["tracking_max_mm"].as_f64(),
+        ],
+        limited: limited_steps(robot),
+        clipped: robot["clipped_commands"].to_string(),
+        violations: robot["limit_violations"].to_string(),
+    })
+}
+
+fn service(exe: &Path, role: &str, config: &Path, report: &Path) -> anyhow::Result<Child> {
+    Command::new(exe)
+        .arg(role)
+        .arg("--config")
+        .arg(config)
+        .arg("--report")
+        .arg(report)
+        .arg("--quiet")
+        .spawn()
+        .with_context(|| format!("starting {role}"))
+}
+
+fn terminate(child: &mut Child, what: &str) -> anyhow::Result<()> {
+    // SAFETY: a signal to our own child's pid.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let deadline = Instant::now() + Duration::from_secs(15);
+    loop {
+        if let Some(status) = child.try_wait()? {
+            if !status.success() {
+                bail!("{what} failed ({status})");
+            }
+            return Ok(());
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            bail!("{what} did not end within 15 s of SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The robot at the end of a pipeline started service by service.
+#[derive(Clone, Copy, PartialEq)]
+enum Actuator {
+    /// `shared-intent actuate` on the config as given (`run` would add a reach box).
+    Rust,
+    /// PyBullet's Panda in actuate's place.
+    Pybullet,
+}
+
+/// The pipeline started service by service on `config_text`, with `actuator` at its end.
+fn services_run(
+    exe: &Path,
+    python: &str,
+    config_text: &str,
+    dir: &Path,
+    prefix: &str,
+    actuator: Actuator,
+) -> anyhow::Result<Row> {
+    let config = dir.join(format!("{prefix}.toml"));
+    std::fs::write(&config, config_text)?;
+    let start = start_of(config_text)?;
+    let summary = dir.join(format!("{prefix}-robot.json"));
+    let mut robot = match actuator {
+        Actuator::Rust => service(exe, "actuate", &config, &summary)?,
+        Actuator::Pybullet => {
+            let child = Command::new(python)
+                .env("PYTHONDONTWRITEBYTECODE", "1")
+                .arg(Path::new(ROOT).join("examples/pybullet/panda_robot.py"))
+                .args(["--prefix", prefix, "--timeout-ms", "100", "--start"])
+                .arg(format!("{},{},{}", start[0], start[1], start[2]))
+                .arg("--summary")
+                .arg(&summary)
+                .stdout(Stdio::null())
+                .spawn()
+                .context("starting panda_robot.py")?;
+            // The robot creates its topics first; give PyBullet its start-up.
+            std::thread::sleep(Duration::from_secs(3));
+            child
+        }
+    };
+    let mut others = Vec::new();
+    for role in ["blend", "infer"] {
+        let report = dir.join(format!("{prefix}-{role}.json"));
+        others.push((role, service(exe, role, &config, &report)?));
+    }
+    let status = service(
+        exe,
+        "publish",
+        &config,
+        &dir.join(format!("{prefix}-publish.json")),
+    )?
+    .wait()
+    .context("waiting for publish")?;
+    if !status.success() {
+        bail!("publish failed ({status})");
+    }
+    for (role, child) in others.iter_mut().rev() {
+        terminate(child, role)?;
+    }
+    terminate(&mut robot, "the robot")?;
+    let s: Value = serde_json::from_str(
+        &std::fs::read_to_string(&summary).context("the robot left no summary")?,
+    )
+    .context("the robot's summary")?;
+    Ok(match actuator {
+        Actuator::Rust => {
+            let robot = &s["robot"];
+            Row {
+                robot: "Rust Panda, home at the start, no workspace box (as PyBullet's)".into(),
+                commands: s["received"].as_f64().unwrap_or(0.0),
+                e2e_p99_us: None,
+                accuracy: None,
+                tracking_mm: [
+                    robot["tracking_p50_mm"].as_f64(),
+                    robot["tracking_p99_mm"].as_f64(),
+                    robot["tracking_max_mm"].as_f64(),
+                ],
+                limited: limited_steps(robot),
+                clipped: robot["clipped_commands"].to_string(),
+                violations: robot["limit_violations"].to_string(),
+            }
+        }
+        Actuator::Pybullet => {
+            let m = |q: &str| s["tracking_error_m"][q].as_f64().map(|v| v * 1e3);
+            Row {
+                robot: "PyBullet Panda, home at the start, no workspace box (replaces actuate)"
+                    .into(),
+                commands: s["commands_taken"].as_f64().unwrap_or(0.0),
+                e2e_p99_us: None,
+                accuracy: None,
+                tracking_mm: [m("p50"), m("p99"), m("max")],
+                limited: "–".into(),
+                clipped: "–".into(),
+                violations: if s["joint_limit_excess"].is_null() {
+                    "0".into()
+                } else {
+                    format!("excess {}", s["joint_limit_excess"])
+                },
+            }
+        }
+    })
+}
+
+fn limited_steps(robot: &Value) -> String {
+    format!(
+        "{} / {} / {}",
+        robot["velocity_saturated_steps"],
+        robot["dynamics_limited_steps"],
+        robot["position_limited_steps"]
+    )
+}
+
+fn runs(exe: &Path, python: &str, args: &Args) -> anyhow::Result<()> {
+    let dir = std::env::temp_dir().join(format!("si_bench_arm_{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let mut rows = Vec::new();
+    for (n, (label, robot)) in [
+        ("point", "point"),
+        (
+            "Rust Panda, home at the scene's middle (run's default)",
+            "panda",
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let prefix = format!("si_bench_arm_{}_{n}", std::process::id());
+        let mut text = config(exe, args, &prefix, false)?;
+        if robot == "point" {
+            text = text.replace("robot = \"panda\"", "robot = \"point\"");
+        }
+        let path = dir.join(format!("run{n}.toml"));
+        std::fs::write(&path, text)?;
+        rows.push(rust_run(exe, &path, label)?);
+    }
+    for actuator in [Actuator::Rust, Actuator::Pybullet] {
+        let prefix = format!("si_bench_arm_{}_{}", std::process::id(), rows.len());
+        let text = config(exe, args, &prefix, true)?;
+        rows.push(services_run(exe, python, &text, &dir, &prefix, actuator)?);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    println!(
+        "`run` on its defaults (simulated user, 50 Hz, {} s) with each robot. Tracking error is the hand's distance from the commanded path (the commands integrated); limited steps are 1 kHz control steps with a joint velocity scaled / acceleration or jerk limited / braking before a position limit.\n",
+        args.duration
+    );
+    println!("| robot | commands | e2e p99 µs | accuracy | tracking p50 / p99 / max mm | limited steps | clipped commands | limit violations |");
+    println!("|---|---:|---:|---:|---|---|---:|---:|");
+    for r in rows {
+        println!(
+            "| {} | {} | {} | {} | {} / {} / {} | {} | {} | {} |",
+            r.robot,
+            r.commands,
+            f(r.e2e_p99_us, 1),
+            f(r.accuracy, 3),
+            f(r.tracking_mm[0], 2),
+            f(r.tracking_mm[1], 2),
+            f(r.tracking_mm[2], 2),
+            r.limited,
+            r.clipped,
+            r.violations
+        );
+    }
+    println!();
+    Ok(())
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let exe = service_exe(args.exe.clone())?;
+    let python = match args.python.clone() {
+        Some(p) => p,
+        None => std::env::var("SHARED_INTENT_PYTHON").context(
+            "the PyBullet comparison needs a Python with pybullet and iceoryx2: set SHARED_INTENT_PYTHON or --python",
+        )?,
+    };
+    let mut reference = PybulletReference::start(&python, Path::new(ROOT))?;
+    kinematics(&mut reference, args.configurations)?;
+    stops(&mut reference)?;
+    drop(reference);
+    runs(&exe, &python, &args)?;
+    Ok(())
+}
