@@ -1,8 +1,10 @@
 //! Joint limits and the one motion law every joint command goes through: velocity tracking
 //! within the velocity, acceleration and jerk limits, with a guard that keeps each joint
-//! able to stop before its position limit. A safe stop is the same law with target zero, so
-//! a stop is one the arm can execute (a controlled stop, IEC 60204-1 category 1), not a jump
-//! to zero velocity.
+//! able to stop before its position limit. A safe stop is the same law with targets ramped
+//! to zero (all joints on one ramp: `SimulatedArm::stop`), so a stop is one the arm can
+//! execute (a controlled stop, IEC 60204-1 category 1), not a jump to zero velocity. The
+//! guard below assumes the quickest stop (target zero at once), which is never further than
+//! the ramp's: a joint on the ramp is braked by the guard as soon as it would need more.
 //!
 //! Why the guard simulates the stop instead of using a closed-form braking distance: the
 //! stop the guard assumes must be exactly the stop the arm will later execute, step by
