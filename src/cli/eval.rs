@@ -25,8 +25,9 @@ pub struct EvalArgs {
     /// Window length N (overrides the config file).
     #[arg(long)]
     pub window: Option<usize>,
-    /// Comma-separated methods among amnesic, memory, spd, sdd.
-    #[arg(long, default_value = "amnesic,memory,spd,sdd")]
+    /// Comma-separated methods among amnesic, memory, spd, sdd, fusion and likelihood (the
+    /// default predictor of `run`).
+    #[arg(long, default_value = "amnesic,memory,spd,sdd,fusion,likelihood")]
     pub methods: String,
     /// Predictor config (TOML, the fields of PredictorConfig).
     #[arg(long)]

@@ -31,8 +31,8 @@ pub struct LearnArgs {
     /// Number of mixture components: `auto` (BIC over 1..=k-max) or a number.
     #[arg(long, default_value = "auto", value_parser = parse_components)]
     pub components: Components,
-    /// Largest K that `--components auto` tries.
-    #[arg(long, default_value_t = 10)]
+    /// Largest K that `--components auto` tries (the published LASA protocol's).
+    #[arg(long, default_value_t = crate::behavior::DEFAULT_MAX_COMPONENTS)]
     pub k_max: usize,
     /// SEDS objective.
     #[arg(long, value_enum, default_value_t = ObjectiveArg::Mse)]

@@ -46,7 +46,7 @@ impl Default for LasaOptions {
         Self {
             eval: EvalOptions::default(),
             rate_hz: 50.0,
-            max_components: 10,
+            max_components: crate::behavior::DEFAULT_MAX_COMPONENTS,
             only: None,
             plot_dir: None,
             learner: Learner::Seds,

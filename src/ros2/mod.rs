@@ -24,8 +24,8 @@
 //! `process` step, would add up to a polling period to every pose. The outputs to ROS are the
 //! stage's own writers, since none of them is one of the pipeline's five messages.
 //!
-//! A module of its own beside `services/` (where ARCHITECTURE.md puts the bridges' stages):
-//! the bridge brings a transport, message types and a recorder besides its stage, and all of
+//! A module of its own beside `services/` (the project's intended layout has each bridge a
+//! crate of its own; until that split, a module): the bridge brings a transport, message types and a recorder besides its stage, and all of
 //! it compiles only with the feature, so it is kept together behind one `cfg`.
 //!
 //! Files: [`msgs`] (the ROS types, Jazzy layouts), [`time`] (ROS time ↔ CLOCK_MONOTONIC),

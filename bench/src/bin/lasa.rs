@@ -2,7 +2,7 @@
 //! single-pattern shape, train on demos 0-3, test on demos 4-6, every 2nd sample, K by BIC,
 //! MSE objective; prints a markdown table per shape, the means, and the SEDS reference.
 //!
-//! `cargo run --release -p shared-intent-bench --bin lasa [-- --k-max 10 --repeats 3]`
+//! `cargo run --release -p shared-intent-bench --bin lasa [-- --k-max 15 --repeats 3]`
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -21,7 +21,7 @@ struct Args {
     #[arg(long)]
     data: Option<PathBuf>,
     /// Largest K tried by BIC (the published protocol's 15).
-    #[arg(long, default_value_t = 15)]
+    #[arg(long, default_value_t = shared_intent::behavior::DEFAULT_MAX_COMPONENTS)]
     k_max: usize,
     /// Learning runs per shape (the time reported is the median; figures are from the first run).
     #[arg(long, default_value_t = 3)]

@@ -41,7 +41,7 @@ struct Args {
     #[arg(long)]
     data: Option<PathBuf>,
     /// Largest K tried by BIC (the published protocol's 15).
-    #[arg(long, default_value_t = 15)]
+    #[arg(long, default_value_t = shared_intent::behavior::DEFAULT_MAX_COMPONENTS)]
     k_max: usize,
     /// Number of shape folds.
     #[arg(long, default_value_t = 3)]

@@ -24,6 +24,12 @@ use super::seds::MAX_EM_INITS;
 use super::seds::{Cost, NaturalComponent, SedsProblem, SedsTuning};
 use super::{BehaviorError, LearnConfigError};
 
+/// The largest K the BIC search tries unless told otherwise: the published LASA protocol's
+/// 15 (Khansari-Zadeh & Billard), which every benchmark here uses. One place for it: `learn`
+/// once defaulted to 10, and on LASA shapes the project had never seen LPV-DS then gave test
+/// vRMSE 4.85 mm/s against 4.55 with 15.
+pub const DEFAULT_MAX_COMPONENTS: usize = 15;
+
 /// How many mixture components to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ComponentChoice {

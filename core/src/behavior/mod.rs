@@ -30,6 +30,7 @@ pub use gmr::Gmr;
 pub use lanes::{Lanes, LANES};
 pub use learn::{
     learn, learn_tuned, ComponentChoice, LearnOptions, LearnProgress, LearnStage, Objective,
+    DEFAULT_MAX_COMPONENTS,
 };
 pub use lpv::{learn_lpv, LpvTuning};
 pub use metrics::{GridCheck, ModelMetrics};
