@@ -21,6 +21,12 @@ use crate::behavior::{
 };
 use crate::intent::{Method, PredictorConfig};
 
+/// The largest K of the LASA intent benchmark's models: its protocol, with which its
+/// published accuracies were measured (`intent_learners`), kept apart from learning's
+/// default ([`crate::behavior::DEFAULT_MAX_COMPONENTS`], the SEDS protocol's 15) so that
+/// changing one does not silently move the other's figures.
+pub const INTENT_PROTOCOL_MAX_COMPONENTS: usize = 10;
+
 /// Options of the benchmark.
 #[derive(Debug, Clone)]
 pub struct LasaOptions {
@@ -46,7 +52,7 @@ impl Default for LasaOptions {
         Self {
             eval: EvalOptions::default(),
             rate_hz: 50.0,
-            max_components: crate::behavior::DEFAULT_MAX_COMPONENTS,
+            max_components: INTENT_PROTOCOL_MAX_COMPONENTS,
             only: None,
             plot_dir: None,
             learner: Learner::Seds,

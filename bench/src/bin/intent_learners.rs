@@ -38,8 +38,8 @@ struct Args {
     /// Only shapes whose name contains one of these (comma-separated; the quick run uses a few).
     #[arg(long)]
     only: Option<String>,
-    /// Largest K for BIC in the LASA models (as the existing intent benchmark).
-    #[arg(long, default_value_t = 10)]
+    /// Largest K for BIC in the LASA models (the intent benchmark's protocol).
+    #[arg(long, default_value_t = shared_intent::eval::lasa::INTENT_PROTOCOL_MAX_COMPONENTS)]
     k_max: usize,
     /// Number of shape folds of the cross-validation (shape i in fold i mod folds).
     #[arg(long, default_value_t = 3)]
