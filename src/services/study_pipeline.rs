@@ -687,23 +687,12 @@ mod tests {
             .map(|k| {
                 let v = if k < 50 { 0.1 } else { 0.0 };
                 LogRow {
-                    seq: k,
                     stamp_ns: k * 20_000_000,
                     received_ns: k * 20_000_000 + 100_000,
                     vx: v,
-                    vy: 0.0,
-                    vz: 0.0,
                     ux: v,
-                    uy: 0.0,
-                    uz: 0.0,
-                    px: 0.0,
-                    py: 0.0,
-                    pz: 0.0,
-                    alpha: 0.0,
-                    flags: 0,
                     x: (0.1 * k as f64 / 50.0).min(0.1),
-                    y: 0.0,
-                    z: 0.0,
+                    ..row(k)
                 }
             })
             .collect();

@@ -192,10 +192,14 @@ fn f(x: Option<f64>, digits: usize) -> String {
     x.map_or("–".into(), |v| format!("{v:.digits$}"))
 }
 
-fn rust_run(exe: &Path, config_path: &Path, label: &str) -> anyhow::Result<Row> {
+/// `run --json` on `config_path`; `run` sets the poses from `--duration` itself (its default
+/// 10 s otherwise), so the duration is passed again.
+fn rust_run(exe: &Path, config_path: &Path, label: &str, duration: f64) -> anyhow::Result<Row> {
     let out = Command::new(exe)
         .args(["run", "--json", "--config"])
         .arg(config_path)
+        .arg("--duration")
+        .arg(duration.to_string())
         .stderr(Stdio::inherit())
         .output()
         .context("run --json")?;
@@ -203,12 +207,20 @@ fn rust_run(exe: &Path, config_path: &Path, label: &str) -> anyhow::Result<Row> 
         bail!("run ({label}) failed ({})", out.status);
     }
     let r: Value = serde_json::from_slice(&out.stdout).context("run --json")?;
-    let robot = &r["robot"];
     Ok(Row {
-        robot: label.into(),
-        commands: r["commands_received"].as_f64().unwrap_or(0.0),
         e2e_p99_us: r["latency_us"]["end_to_end"]["p99"].as_f64(),
         accuracy: r["prediction"]["accuracy"].as_f64(),
+        ..rust_robot_row(label, &r["robot"], r["commands_received"].as_f64())
+    })
+}
+
+/// A row from the robot figures of actuate's report (`RobotReport`).
+fn rust_robot_row(label: &str, robot: &Value, commands: Option<f64>) -> Row {
+    Row {
+        robot: label.into(),
+        commands: commands.unwrap_or(0.0),
+        e2e_p99_us: None,
+        accuracy: None,
         tracking_mm: [
             robot["tracking_p50_mm"].as_f64(),
             robot["tracking_p99_mm"].as_f64(),
@@ -217,7 +229,7 @@ fn rust_run(exe: &Path, config_path: &Path, label: &str) -> anyhow::Result<Row> 
         limited: limited_steps(robot),
         clipped: robot["clipped_commands"].to_string(),
         violations: robot["limit_violations"].to_string(),
-    })
+    }
 }
 
 fn service(exe: &Path, role: &str, config: &Path, report: &Path) -> anyhow::Result<Child> {
@@ -316,23 +328,11 @@ fn services_run(
     )
     .context("the robot's summary")?;
     Ok(match actuator {
-        Actuator::Rust => {
-            let robot = &s["robot"];
-            Row {
-                robot: "Rust Panda, home at the start, no workspace box (as PyBullet's)".into(),
-                commands: s["received"].as_f64().unwrap_or(0.0),
-                e2e_p99_us: None,
-                accuracy: None,
-                tracking_mm: [
-                    robot["tracking_p50_mm"].as_f64(),
-                    robot["tracking_p99_mm"].as_f64(),
-                    robot["tracking_max_mm"].as_f64(),
-                ],
-                limited: limited_steps(robot),
-                clipped: robot["clipped_commands"].to_string(),
-                violations: robot["limit_violations"].to_string(),
-            }
-        }
+        Actuator::Rust => rust_robot_row(
+            "Rust Panda, home at the start, no workspace box (as PyBullet's)",
+            &s["robot"],
+            s["received"].as_f64(),
+        ),
         Actuator::Pybullet => {
             let m = |q: &str| s["tracking_error_m"][q].as_f64().map(|v| v * 1e3);
             Row {
@@ -384,7 +384,7 @@ fn runs(exe: &Path, python: &str, args: &Args) -> anyhow::Result<()> {
         }
         let path = dir.join(format!("run{n}.toml"));
         std::fs::write(&path, text)?;
-        rows.push(rust_run(exe, &path, label)?);
+        rows.push(rust_run(exe, &path, label, args.duration)?);
     }
     for actuator in [Actuator::Rust, Actuator::Pybullet] {
         let prefix = format!("si_bench_arm_{}_{}", std::process::id(), rows.len());
