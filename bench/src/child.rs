@@ -122,6 +122,27 @@ impl Drop for Scratch {
     }
 }
 
+/// Asks `child` (a service or robot process) to end with SIGTERM and waits up to `grace` for
+/// it; a failed exit or an overrun is an error naming `what`, and an overrun kills it.
+pub fn terminate(child: &mut Child, what: &str, grace: Duration) -> anyhow::Result<()> {
+    // SAFETY: a signal to our own child's pid.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let deadline = Instant::now() + grace;
+    loop {
+        if let Some(status) = child.try_wait()? {
+            if !status.success() {
+                bail!("{what} failed ({status})");
+            }
+            return Ok(());
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            bail!("{what} did not end within {} s of SIGTERM", grace.as_secs());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -16,12 +16,13 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::{bail, Context};
 use clap::Parser;
 use serde_json::{json, Value};
 use shared_intent::arm::{JOINTS, PANDA};
+use shared_intent_bench::child::terminate;
 use shared_intent_bench::iox_run::service_exe;
 use shared_intent_testkit::pybullet::{rust_stop_from, PybulletReference};
 
@@ -42,6 +43,9 @@ struct Args {
 }
 
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+/// How long a service or the robot may take to end after SIGTERM.
+const SERVICE_GRACE: Duration = Duration::from_secs(15);
 
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
     a.iter()
@@ -244,25 +248,6 @@ fn service(exe: &Path, role: &str, config: &Path, report: &Path) -> anyhow::Resu
         .with_context(|| format!("starting {role}"))
 }
 
-fn terminate(child: &mut Child, what: &str) -> anyhow::Result<()> {
-    // SAFETY: a signal to our own child's pid.
-    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-    let deadline = Instant::now() + Duration::from_secs(15);
-    loop {
-        if let Some(status) = child.try_wait()? {
-            if !status.success() {
-                bail!("{what} failed ({status})");
-            }
-            return Ok(());
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            bail!("{what} did not end within 15 s of SIGTERM");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
 /// The robot at the end of a pipeline started service by service.
 #[derive(Clone, Copy, PartialEq)]
 enum Actuator {
@@ -320,9 +305,9 @@ fn services_run(
         bail!("publish failed ({status})");
     }
     for (role, child) in others.iter_mut().rev() {
-        terminate(child, role)?;
+        terminate(child, role, SERVICE_GRACE)?;
     }
-    terminate(&mut robot, "the robot")?;
+    terminate(&mut robot, "the robot", SERVICE_GRACE)?;
     let s: Value = serde_json::from_str(
         &std::fs::read_to_string(&summary).context("the robot left no summary")?,
     )

@@ -8,13 +8,14 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::{bail, Context};
 use clap::Parser;
 use shared_intent::assist::AssistConfig;
 use shared_intent::behavior::{Component, Model, Preprocessing, SedsParams, TrainingReport};
 use shared_intent::runtime::report::ServiceReport;
+use shared_intent_bench::child::terminate;
 use shared_intent_testkit::inject::CASES;
 
 #[derive(Debug, Parser)]
@@ -210,25 +211,6 @@ fn start(exe: &Path, role: &str, args: &[&str]) -> anyhow::Result<Child> {
         .with_context(|| format!("starting {role}"))
 }
 
-fn stop(mut child: Child, role: &str) -> anyhow::Result<()> {
-    // SAFETY: signalling our own child.
-    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-    let until = Instant::now() + Duration::from_secs(20);
-    loop {
-        if let Some(s) = child.try_wait()? {
-            if !s.success() {
-                bail!("{role} exited with {s}");
-            }
-            return Ok(());
-        }
-        if Instant::now() > until {
-            let _ = child.kill();
-            bail!("{role} did not stop within 20 s");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
 struct Measured {
     bad: u64,
     issues: [String; 3],
@@ -269,13 +251,13 @@ fn run_case(exe: &Path, dir: &Path, case: &str, args: &Args) -> anyhow::Result<M
     ];
     let s = |p: &Path| p.to_string_lossy().into_owned();
     let (log_s, r0, r1, r2, model_s) = (s(&log), s(&rep[0]), s(&rep[1]), s(&rep[2]), s(&model));
-    let actuate = start(
+    let mut actuate = start(
         exe,
         "actuate",
         &[&common[..], &["--log", &log_s, "--report", &r2]].concat(),
     )?;
-    let blend = start(exe, "blend", &[&common[..], &["--report", &r1]].concat())?;
-    let infer = start(
+    let mut blend = start(exe, "blend", &[&common[..], &["--report", &r1]].concat())?;
+    let mut infer = start(
         exe,
         "infer",
         &[&common[..], &["--model", &model_s, "--report", &r0]].concat(),
@@ -300,9 +282,9 @@ fn run_case(exe: &Path, dir: &Path, case: &str, args: &Args) -> anyhow::Result<M
     let summary: serde_json::Value =
         serde_json::from_slice(&out.stdout).context("inject summary")?;
     std::thread::sleep(Duration::from_millis(150));
-    stop(infer, "infer")?;
-    stop(blend, "blend")?;
-    stop(actuate, "actuate")?;
+    terminate(&mut infer, "infer", Duration::from_secs(20))?;
+    terminate(&mut blend, "blend", Duration::from_secs(20))?;
+    terminate(&mut actuate, "actuate", Duration::from_secs(20))?;
     let reports = rep.map(|p| ServiceReport::read(&p));
     let [ri, rb, ra] = reports;
     let (ri, rb, ra) = (ri?, rb?, ra?);
