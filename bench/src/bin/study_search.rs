@@ -47,6 +47,7 @@ struct Row {
     angle_off_deg: f64,
     fast_lateral: f64,
     approach_speed: f64,
+    pace_ratio: f64,
     slow_speed: f64,
     fast_speed: f64,
     time_ratio: f64,
@@ -73,21 +74,24 @@ fn candidates() -> Vec<(Method, AssistConfig)> {
                 for (on, off) in [(35.0, 60.0), (45.0, 75.0)] {
                     for approach_speed in [0.0, 0.03, 0.06] {
                         for (slow_speed, fast_speed) in [(0.05, 0.15), (0.1, 0.25)] {
-                            out.push((
-                                method,
-                                AssistConfig {
-                                    arbitration: ArbitrationKind::Agreement,
-                                    alpha_max,
-                                    agreement_length_m: length,
-                                    angle_on: f64::to_radians(on),
-                                    angle_off: f64::to_radians(off),
-                                    fast_lateral: 0.0,
-                                    approach_speed,
-                                    slow_speed,
-                                    fast_speed,
-                                    ..AssistConfig::default()
-                                },
-                            ));
+                            for pace_ratio in [0.0, 1.5, 3.0] {
+                                out.push((
+                                    method,
+                                    AssistConfig {
+                                        arbitration: ArbitrationKind::Agreement,
+                                        alpha_max,
+                                        agreement_length_m: length,
+                                        angle_on: f64::to_radians(on),
+                                        angle_off: f64::to_radians(off),
+                                        fast_lateral: 0.0,
+                                        approach_speed,
+                                        pace_ratio,
+                                        slow_speed,
+                                        fast_speed,
+                                        ..AssistConfig::default()
+                                    },
+                                ));
+                            }
                         }
                     }
                 }
@@ -149,6 +153,7 @@ fn main() -> anyhow::Result<()> {
             angle_off_deg: assist.angle_off.to_degrees(),
             fast_lateral: assist.fast_lateral,
             approach_speed: assist.approach_speed,
+            pace_ratio: assist.pace_ratio,
             slow_speed: assist.slow_speed,
             fast_speed: assist.fast_speed,
             time_ratio: t,
@@ -173,14 +178,15 @@ fn main() -> anyhow::Result<()> {
         );
     } else {
         println!(
-            "| predictor | arbitration | α_max | agreement m | angles ° | approach m/s | slow–fast m/s | time / none | effort / none | min success gain | max wrong-goal | score |"
+            "| predictor | arbitration | α_max | agreement m | angles ° | approach m/s | pace ratio | slow–fast m/s | time / none | effort / none | min success gain | max wrong-goal | score |"
         );
-        println!("|---|---|---:|---:|---|---:|---|---:|---:|---:|---:|---:|");
+        println!("|---|---|---:|---:|---|---:|---:|---|---:|---:|---:|---:|---:|");
         let mut sorted = rows.clone();
         sorted.sort_by(|a, b| a.score.total_cmp(&b.score));
         for r in &sorted {
-            let (time, angles, fast, speeds) = if r.arbitration == "paper" {
+            let (time, angles, fast, pace, speeds) = if r.arbitration == "paper" {
                 (
+                    "-".to_string(),
                     "-".to_string(),
                     "-".to_string(),
                     "-".to_string(),
@@ -191,11 +197,16 @@ fn main() -> anyhow::Result<()> {
                     format!("{}", r.agreement_length_m),
                     format!("{:.0}–{:.0}", r.angle_on_deg, r.angle_off_deg),
                     format!("{}", r.approach_speed),
+                    if r.pace_ratio > 0.0 {
+                        format!("{}", r.pace_ratio)
+                    } else {
+                        "none".to_string()
+                    },
                     format!("{}–{}", r.slow_speed, r.fast_speed),
                 )
             };
             println!(
-                "| {} | {} | {} | {time} | {angles} | {fast} | {speeds} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.3}{} |",
+                "| {} | {} | {} | {time} | {angles} | {fast} | {pace} | {speeds} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.3}{} |",
                 r.method,
                 r.arbitration,
                 r.alpha_max,
@@ -218,6 +229,7 @@ fn main() -> anyhow::Result<()> {
                     || (b.agreement_length_m == d.agreement_length_m
                         && b.fast_lateral == d.fast_lateral
                         && b.approach_speed == d.approach_speed
+                        && b.pace_ratio == d.pace_ratio
                         && b.slow_speed == d.slow_speed
                         && b.fast_speed == d.fast_speed
                         && (b.angle_on_deg - d.angle_on.to_degrees()).abs() < 1e-9

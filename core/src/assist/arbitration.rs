@@ -27,7 +27,13 @@
 //!   last centimetres, the pause before a corrective submovement and the submovement's slow
 //!   start are where a person loses time: there the plan closes in, at a steady pace where
 //!   a stable model's speed (and a person's) fades exponentially; at the goal itself
-//!   (p_T = 0) it is still.
+//!   (p_T = 0) it is still;
+//! - **never a takeover**: the plan moves at most `pace_ratio` times the larger of the
+//!   operator's speed and `approach_speed`. A hand settling at a goal circles it by
+//!   millimetres, and the likelihood posterior can then flip to a neighbour with full
+//!   confidence; unbounded, the plan towards it ran at the model's speed 20–40 cm from that
+//!   goal, up to the speed limit, and pulled the robot off the goal the operator was holding
+//!   (found on the training scene two-bins; the bound is the study's choice).
 //!
 //! Only u, p_T and c(G*) are needed, so the blend service computes it without the model.
 //! Pure and allocation-free; one [`Arbitration`] per approach (reset it when the goal set
@@ -145,8 +151,17 @@ impl Arbitration {
         if own <= 0.0 {
             return DVec3::ZERO;
         }
-        // At the largest of the plan's speed, the operator's and the approach speed.
-        let paced = planned * (own.max(user_speed).max(self.cfg.approach_speed) / own);
+        // At the largest of the plan's speed, the operator's and the approach speed, and at
+        // most `pace_ratio` times the larger of the last two.
+        let floor = user_speed.max(self.cfg.approach_speed);
+        let mut pace = own.max(floor);
+        if self.cfg.pace_ratio > 0.0 {
+            pace = pace.min(floor * self.cfg.pace_ratio);
+        }
+        if pace <= 0.0 {
+            return DVec3::ZERO;
+        }
+        let paced = planned * (pace / own);
         if user_speed < self.cfg.min_speed {
             return clamp_speed(paced, limit);
         }
@@ -324,6 +339,20 @@ mod tests {
         let shaped = a.shaped_plan(u, DVec3::new(0.0, 0.4, 0.0));
         assert!(shaped.cross(u).length() < 1e-9, "{shaped}");
         assert!(shaped.length() >= u.length() - 1e-12);
+        // A still operator: the plan at most pace_ratio × approach_speed, however fast the
+        // model would go (`a` moved fast, so read the bound off a fresh one).
+        let still = Arbitration::new(agreement());
+        let far = still.shaped_plan(DVec3::ZERO, DVec3::new(0.0, 0.45, 0.0));
+        let bound = agreement().pace_ratio * agreement().approach_speed;
+        assert!((far.length() - bound).abs() < 1e-12, "{far}");
+        let unbounded = Arbitration::new(AssistConfig {
+            pace_ratio: 0.0,
+            ..agreement()
+        });
+        assert_eq!(
+            unbounded.shaped_plan(DVec3::ZERO, DVec3::new(0.0, 0.45, 0.0)),
+            DVec3::new(0.0, 0.45, 0.0)
+        );
         // Behind the operator: still never a brake.
         let behind = a.shaped_plan(u, DVec3::new(0.0, -0.4, 0.0));
         assert!(behind.dot(u) >= u.length_squared() - 1e-12);

@@ -46,6 +46,13 @@ pub struct AssistConfig {
     /// Agreement: the slowest the plan closes in while the operator is slow (model units/s;
     /// 0: the model's own speed).
     pub approach_speed: f64,
+    /// Agreement: the plan is never faster than this many times the larger of the
+    /// operator's speed and `approach_speed` (0: no bound, the model's own speed counts
+    /// however fast). Why: a still or slow operator gave no sign of wanting to move fast; a
+    /// posterior that flips to another goal while the hand settles (the likelihood's view of
+    /// a hand circling a goal by millimetres) would otherwise pull the robot away at the
+    /// model's speed far from that goal, up to the speed limit (docs/design-notes.md).
+    pub pace_ratio: f64,
 }
 
 impl Default for AssistConfig {
@@ -64,6 +71,7 @@ impl Default for AssistConfig {
             fast_speed: 0.15,
             fast_lateral: 0.0,
             approach_speed: 0.06,
+            pace_ratio: 3.0,
         }
     }
 }
@@ -188,6 +196,15 @@ impl AssistConfig {
                 ),
             );
         }
+        if !(self.pace_ratio == 0.0 || (self.pace_ratio.is_finite() && self.pace_ratio >= 1.0)) {
+            return err(
+                "pace_ratio",
+                format!(
+                    "must be 0 (no bound) or a finite ratio ≥ 1, got {}",
+                    self.pace_ratio
+                ),
+            );
+        }
         if !(0.0..=1.0).contains(&self.fast_lateral) {
             return err(
                 "fast_lateral",
@@ -206,5 +223,29 @@ impl AssistConfig {
             return self.alpha_max;
         }
         self.alpha_max * (confidence - self.sigma_min) / (self.sigma_max - self.sigma_min)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pace_ratio_is_zero_or_at_least_one() {
+        for ok in [0.0, 1.0, 3.0] {
+            let cfg = AssistConfig {
+                pace_ratio: ok,
+                ..AssistConfig::default()
+            };
+            assert!(cfg.validate().is_ok(), "{ok}");
+        }
+        for bad in [0.5, -1.0, f64::NAN, f64::INFINITY] {
+            let cfg = AssistConfig {
+                pace_ratio: bad,
+                ..AssistConfig::default()
+            };
+            let e = cfg.validate().expect_err("refused");
+            assert_eq!(e.field, "pace_ratio", "{bad}: {e}");
+        }
     }
 }
