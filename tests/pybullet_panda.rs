@@ -478,3 +478,165 @@ fn both_arms_stop_from_0_1_and_0_25_m_s() {
         );
     }
 }
+
+/// The whole pipeline with PyBullet's Panda in `actuate`'s place, placed and bounded as
+/// `run --robot panda` places and bounds the Rust arm: the simulated user drives it for 8 s,
+/// then blend is killed (`kill -9`) and the arm must come to a controlled stop on its own
+/// command timeout. Checks: it follows (commands taken, tracking error of the commanded
+/// path), no joint ever beyond Franka's limits (the robot's own check and every
+/// `joint_state` read here), nothing refused, and the stop began within the timeout (plus
+/// the scheduling slack of a loaded 2-core host) and ended at standstill within the stop
+/// distance of an arm at these speeds. Prints the figures.
+#[test]
+fn the_pipeline_drives_pybullets_panda_and_it_stops_when_blend_dies() {
+    let Some(python) = peers::python_with_pybullet() else {
+        return;
+    };
+    let _lock = pipeline_lock();
+    let dir = tmp();
+    let prefix = unique_prefix("pybullet_pipe");
+    let cfg = shared_intent_testkit::pybullet_pipeline::panda_config(
+        std::path::Path::new(EXE),
+        20.0,
+        &prefix,
+    )
+    .unwrap_or_else(|e| panic!("{e:#}"));
+    let config = p(dir.path(), "pipeline.toml");
+    shared_intent_testkit::pybullet_pipeline::write_config(&cfg, &config)
+        .unwrap_or_else(|e| panic!("{e:#}"));
+    let timeout_s = cfg.actuate.command_timeout_ms as f64 * 1e-3;
+    let summary_path = p(dir.path(), "summary.json");
+    let stderr_path = p(dir.path(), "robot.stderr");
+    let tap = StateTap::start(&prefix);
+
+    let stderr = std::fs::File::create(&stderr_path).expect("robot stderr file");
+    let robot = shared_intent_testkit::pybullet_pipeline::panda_robot_command(
+        &python,
+        std::path::Path::new(ROOT),
+        &cfg,
+        &summary_path,
+    )
+    .stderr(stderr)
+    .spawn()
+    .expect("start panda_robot.py");
+    let mut robot = Proc::adopt("panda_robot.py", robot);
+    let robot_stderr = || std::fs::read_to_string(&stderr_path).unwrap_or_default();
+    // Up when its first state arrives (after it drove from home to the start).
+    let until = Instant::now() + Duration::from_secs(60);
+    while tap.states.lock().expect("tap lock").is_empty() {
+        if let Some(status) = robot.child.try_wait().expect("try_wait") {
+            panic!("panda_robot.py exited with {status}: {}", robot_stderr());
+        }
+        assert!(
+            Instant::now() < until,
+            "no robot_state in 60 s: {}",
+            robot_stderr()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let first = tap.states.lock().expect("tap lock")[0].1;
+    assert!(
+        distance(first.position, cfg.actuate.start) < 1e-3,
+        "the arm did not drive to the start: {first:?}"
+    );
+
+    let service = |role: &str| {
+        let report = p(dir.path(), &format!("{role}.json"));
+        Proc::start(
+            role,
+            &["--config", s(&config), "--report", s(&report), "--quiet"],
+        )
+    };
+    let blend = service("blend");
+    let infer = service("infer");
+    std::thread::sleep(Duration::from_millis(300));
+    let publish = service("publish");
+    std::thread::sleep(Duration::from_secs(8));
+    blend.kill();
+    // The timeout, the stop and a few held states.
+    std::thread::sleep(Duration::from_millis(1500));
+    let _ = publish.stop();
+    let _ = infer.stop();
+    let status = robot.stop();
+    assert!(
+        status.success(),
+        "panda_robot.py: {status}: {}",
+        robot_stderr()
+    );
+    let summary: Value = serde_json::from_str(
+        &std::fs::read_to_string(&summary_path).expect("panda_robot.py wrote no summary"),
+    )
+    .unwrap_or_else(|e| panic!("summary: {e}"));
+    println!("panda_robot.py summary: {summary}");
+
+    let taken = number(&summary, "commands_taken");
+    assert!(
+        taken >= 0.8 * 8.0 * cfg.rate_hz,
+        "it took {taken} commands in 8 s at {} Hz",
+        cfg.rate_hz
+    );
+    assert_eq!(number(&summary, "commands_refused"), 0.0, "{summary}");
+    assert!(
+        summary["joint_limit_excess"].is_null(),
+        "a joint went beyond its limit: {}",
+        summary["joint_limit_excess"]
+    );
+    let joints = tap.joints.lock().expect("tap lock").clone();
+    assert!(!joints.is_empty(), "no joint_state read");
+    for (_, j) in &joints {
+        for k in 0..JOINTS {
+            let (lo, hi) = (PANDA.limits.lower[k], PANDA.limits.upper[k]);
+            assert!(
+                (lo..=hi).contains(&j.position[k]),
+                "joint {} at {} outside [{lo}, {hi}] in {j:?}",
+                k + 1,
+                j.position[k]
+            );
+        }
+    }
+    let (p50, p99) = (
+        number(&summary, "tracking_error_m.p50"),
+        number(&summary, "tracking_error_m.p99"),
+    );
+    println!(
+        "tracking error of the commanded path: p50 {:.1} mm, p99 {:.1} mm; {} commands clipped by the box",
+        p50 * 1e3,
+        p99 * 1e3,
+        summary["clipped_commands"]
+    );
+    // An arm that follows its commands keeps the usual error at centimetres (placed at the
+    // start instead of the scene's middle it was 0.45 m: out of reach).
+    assert!(p50 < 0.1, "the arm did not follow: p50 {p50} m");
+
+    let stops = summary["stops"].as_array().expect("summary stops");
+    let stop = stops
+        .iter()
+        .find(|s| s["completed"].as_bool() == Some(true))
+        .unwrap_or_else(|| panic!("no completed stop after blend was killed: {summary}"));
+    let after = number(stop, "after_last_command_s");
+    let (time_s, distance_m) = (number(stop, "time_s"), number(stop, "distance_m"));
+    println!(
+        "stop after blend died: began {:.0} ms after the last command, {:.3} s and {:.1} mm to standstill",
+        after * 1e3,
+        time_s,
+        distance_m * 1e3
+    );
+    // The watchdog runs every 1 ms step; the slack is the scheduling of a loaded host.
+    assert!(
+        after >= timeout_s && after <= timeout_s + 0.05,
+        "the stop began {after} s after the last command (timeout {timeout_s} s)"
+    );
+    // From at most the 0.5 m/s speed limit within the acceleration limits.
+    assert!(time_s < 0.5 && distance_m < 0.1, "{stop}");
+    let last = tap
+        .states
+        .lock()
+        .expect("tap lock")
+        .last()
+        .expect("states")
+        .1;
+    assert!(
+        last.velocity.iter().all(|v| v.abs() < 1e-2),
+        "the arm is not at rest after the stop: {last:?}"
+    );
+}

@@ -21,6 +21,7 @@ contract (docs/interfaces.md) through the official iceoryx2 Python binding:
 * writes a JSON summary on exit, on SIGINT and SIGTERM too (`--summary PATH`).
 
     python3 examples/pybullet/panda_robot.py --prefix shared_intent --start 0.1,-0.4,0.02
+    python3 examples/pybullet/panda_robot.py --start 0.1,-0.4,0.02 --centre 0,-0.2,0.1
 
 Needs `pip install pybullet==3.2.7 numpy iceoryx2==0.10.0`. The control law (`PandaArm`) needs
 only pybullet and numpy, so `tests/peers/pybullet_fk.py` imports it from here: one law for
@@ -91,6 +92,9 @@ ACTUATE_PRIORITY = 51
 RESYNC_S = 1.0
 # Commands faster than this are refused as corrupt (the contract's plausibility bound).
 MAX_COMMAND_SPEED = 10.0
+# Velocity towards a workspace wall at most this times the distance left, 1/s (the pipeline's
+# WORKSPACE_APPROACH_GAIN).
+WORKSPACE_GAIN = 10.0
 
 
 def rot_z(yaw):
@@ -158,6 +162,31 @@ class PandaArm:
         self.path = hand.copy()  # the commanded path integrated, not clamped, base frame
         self.limited = False  # a limit held the arm back since the flag was last cleared
 
+    def drive_to(self, target, max_s=20.0):
+        """Drives the hand to `target` (pipeline frame, m) under its own control law and brings
+        it to rest there, as a real arm drives to a trial's start: a proportional approach at
+        most 0.25 m/s, then the controlled stop. Raises when it ends more than 1 mm away (out
+        of reach from this placement). The Rust arm does the same (`SimulatedArm::centred`)."""
+        target = np.asarray(target, dtype=float)
+        steps = int(max_s / self.dt)
+        for _ in range(steps):
+            error = target - self.hand()[0]
+            if np.linalg.norm(error) < 1e-5 and self.at_rest():
+                break
+            v = error * 5.0
+            speed = np.linalg.norm(v)
+            if speed > 0.25:
+                v *= 0.25 / speed
+            self.follow(v)
+        for _ in range(steps):
+            if self.stop():
+                break
+        miss = float(np.linalg.norm(target - self.hand()[0]))
+        if miss > 1e-3:
+            raise RuntimeError(f"the hand cannot reach {target.tolist()} from this placement: "
+                               f"it stopped {miss * 1e3:.1f} mm away")
+        self.restart_path()
+
     def set_joints(self, q):
         """Puts the arm at rest at joint positions `q` (rad), held there; the fingers are left
         open."""
@@ -198,13 +227,20 @@ class PandaArm:
         self.path = hand.copy()
         self.reference = hand.copy()
 
-    def follow(self, velocity):
-        """One step following `velocity` (m/s, pipeline frame) with the hand."""
+    def path_position(self):
+        """Where the commanded path is, pipeline frame, m."""
+        return self.origin + self.turn @ self.path
+
+    def follow(self, velocity, path_velocity=None):
+        """One step following `velocity` (m/s, pipeline frame) with the hand; the commanded
+        path moves by `path_velocity` (default: the same), so that a workspace wall can bound
+        the path where the path is and the hand where the hand is."""
         self.held = None
         self.ramp = None
         v = self.turn.T @ np.asarray(velocity, dtype=float)
+        pv = v if path_velocity is None else self.turn.T @ np.asarray(path_velocity, dtype=float)
         hand, _, orientation = self._hand()
-        self.path += v * self.dt
+        self.path += pv * self.dt
         self.reference += v * self.dt
         error = self.reference - hand
         norm = np.linalg.norm(error)
@@ -288,6 +324,33 @@ class PandaArm:
         p.stepSimulation(physicsClientId=self.client)
 
 
+class Workspace:
+    """The box commands are bounded by, pipeline frame: anywhere inside, and towards a wall at
+    most WORKSPACE_GAIN times the distance left, so the hand slows into the wall instead of
+    crossing it (the contract of `[actuate] workspace`, docs/interfaces.md)."""
+
+    def __init__(self, bounds):
+        self.min, self.max = np.asarray(bounds[:3], dtype=float), np.asarray(bounds[3:], dtype=float)
+
+    def clip(self, position, velocity):
+        """The velocity bounded at `position`, and whether the box changed it."""
+        up = np.maximum(self.max - position, 0.0) * WORKSPACE_GAIN
+        down = np.maximum(position - self.min, 0.0) * WORKSPACE_GAIN
+        v = np.clip(velocity, -down, up)
+        return v, bool(np.any(v != velocity))
+
+
+def parse_box(text):
+    try:
+        v = [float(x) for x in text.split(",")]
+    except ValueError:
+        v = []
+    if len(v) != 6 or not all(math.isfinite(x) for x in v) or not all(v[k] < v[k + 3] for k in range(3)):
+        raise argparse.ArgumentTypeError(
+            f"expected min_x,min_y,min_z,max_x,max_y,max_z, finite, each min below its max; got {text!r}")
+    return v
+
+
 def limit_excess(q):
     """(joint index, position, limit, excess) of the joint furthest beyond Franka's position
     limits, or None when all are inside."""
@@ -337,7 +400,14 @@ class Robot:
                                        service_name)
 
         self.args = args
-        self.arm = PandaArm(args.start, args.yaw)
+        self.workspace = Workspace(args.workspace) if args.workspace is not None else None
+        self.clipped = 0  # commands the workspace changed, each counted once
+        self.command_clipped = False
+        # Home at the scene's middle (`--centre`), then driven to the start, as `actuate` places
+        # its arm with `arm_centre`; else home at the start.
+        self.arm = PandaArm(args.centre if args.centre is not None else args.start, args.yaw)
+        if args.centre is not None:
+            self.arm.drive_to(args.start)
         self.JointState, self.RobotState = JointState, RobotState
         self.flag_stopping, self.flag_limited = JOINT_STOPPING, JOINT_LIMITED
         iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
@@ -420,6 +490,7 @@ class Robot:
                       file=sys.stderr, flush=True)
                 continue
             self.velocity = np.array(cmd.velocity[:])
+            self.command_clipped = False
             self.seq = int(cmd.seq)
             self.taken += 1
             taken = True
@@ -453,7 +524,15 @@ class Robot:
             self.stop_started = (t, self.arm.hand()[0], quiet)
         if self.following:
             self.errors.append(self.arm.tracking_error())
-            self.arm.follow(self.velocity)
+            if self.workspace is None:
+                self.arm.follow(self.velocity)
+            else:
+                v, clipped = self.workspace.clip(self.arm.hand()[0], self.velocity)
+                path_v, _ = self.workspace.clip(self.arm.path_position(), self.velocity)
+                if clipped and not self.command_clipped:
+                    self.command_clipped = True
+                    self.clipped += 1
+                self.arm.follow(v, path_v)
         elif self.arm.stop() and self.stop_started is not None:
             self.end_stop(t + self.arm.dt, completed=True)
         excess = limit_excess(self.arm.joint_states()[0])
@@ -505,6 +584,7 @@ class Robot:
             "robot": "pybullet_panda",
             "commands_taken": self.taken,
             "commands_refused": len(self.refused),
+            "clipped_commands": self.clipped,
             "refusals": self.refused[:20],
             "last_seq": self.seq,
             "stops": self.stops,
@@ -544,6 +624,13 @@ def main():
     ap.add_argument("--prefix", default="shared_intent")
     ap.add_argument("--start", type=parse_point, default=(0.0, 0.0, 0.0),
                     help="where the hand starts, pipeline frame, x,y,z in m")
+    ap.add_argument("--centre", type=parse_point, default=None,
+                    help="place the base so that the home pose puts the hand here (the scene's "
+                         "middle, as [actuate] arm_centre), then drive to --start; "
+                         "default: home at --start")
+    ap.add_argument("--workspace", type=parse_box, default=None,
+                    help="bound every command by this box, pipeline frame, m: "
+                         "min_x,min_y,min_z,max_x,max_y,max_z (as [actuate.workspace]); default: none")
     ap.add_argument("--yaw", type=float, default=math.pi / 2, help="the base's turn about z, rad")
     ap.add_argument("--timeout-ms", type=float, default=100.0, help="command timeout")
     ap.add_argument("--duration", type=float, default=None, help="seconds to run (else until a signal)")

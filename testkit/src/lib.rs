@@ -7,3 +7,4 @@ pub mod fault_proxy;
 pub mod inject;
 pub mod pipeline_lock;
 pub mod pybullet;
+pub mod pybullet_pipeline;

@@ -22,9 +22,11 @@ use anyhow::{bail, Context};
 use clap::Parser;
 use serde_json::{json, Value};
 use shared_intent::arm::{JOINTS, PANDA};
+use shared_intent::services::config::PipelineConfig;
 use shared_intent_bench::child::terminate;
 use shared_intent_bench::iox_run::service_exe;
 use shared_intent_testkit::pybullet::{rust_stop_from, PybulletReference};
+use shared_intent_testkit::pybullet_pipeline::{panda_config, panda_robot_command, write_config};
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -122,65 +124,6 @@ fn stops(reference: &mut PybulletReference) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The pipeline's configuration as `run --robot panda` would use it, with `prefix`; `bare`
-/// places the arm's home pose at the start (no `arm_centre`) and drops the workspace box,
-/// as the PyBullet robot has them.
-fn config(exe: &Path, args: &Args, prefix: &str, bare: bool) -> anyhow::Result<String> {
-    let out = Command::new(exe)
-        .args(["run", "--robot", "panda", "--print-config", "--duration"])
-        .arg(args.duration.to_string())
-        .output()
-        .context("run --print-config")?;
-    if !out.status.success() {
-        bail!("run --print-config failed ({})", out.status);
-    }
-    let text = String::from_utf8(out.stdout).context("the printed config is not UTF-8")?;
-    let mut lines = Vec::new();
-    // Skipping a multi-line array, or a whole table.
-    let (mut in_array, mut in_table) = (false, false);
-    for line in text.lines() {
-        if in_array {
-            in_array = !line.trim_start().starts_with(']');
-            continue;
-        }
-        if line.starts_with('[') {
-            in_table = bare && line.trim() == "[actuate.workspace]";
-        }
-        if in_table {
-            continue;
-        }
-        if line.starts_with("prefix = ") {
-            lines.push(format!("prefix = \"{prefix}\""));
-        } else if bare && line.starts_with("arm_centre = ") {
-            in_array = !line.contains(']');
-        } else {
-            lines.push(line.to_string());
-        }
-    }
-    if !lines.iter().any(|l| l.starts_with("prefix = ")) {
-        bail!("the printed config has no prefix line");
-    }
-    Ok(lines.join("\n") + "\n")
-}
-
-/// `x,y,z` of the config's `[actuate] start`.
-fn start_of(config: &str) -> anyhow::Result<[f64; 3]> {
-    let at = config
-        .find("[actuate]")
-        .and_then(|a| config[a..].find("start = [").map(|s| a + s + 9))
-        .context("the config has no [actuate] start")?;
-    let end = config[at..].find(']').context("unterminated start")? + at;
-    let v: Vec<f64> = config[at..end]
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(str::parse)
-        .collect::<Result<_, _>>()
-        .context("[actuate] start")?;
-    v.try_into()
-        .map_err(|v| anyhow::anyhow!("[actuate] start has {v:?}, not 3 numbers"))
-}
-
 struct Row {
     robot: String,
     commands: f64,
@@ -257,34 +200,32 @@ enum Actuator {
     Pybullet,
 }
 
-/// The pipeline started service by service on `config_text`, with `actuator` at its end.
+/// The pipeline started service by service on `cfg`, with `actuator` at its end.
 fn services_run(
     exe: &Path,
     python: &str,
-    config_text: &str,
+    cfg: &PipelineConfig,
     dir: &Path,
-    prefix: &str,
     actuator: Actuator,
 ) -> anyhow::Result<Row> {
+    let prefix = &cfg.prefix;
     let config = dir.join(format!("{prefix}.toml"));
-    std::fs::write(&config, config_text)?;
-    let start = start_of(config_text)?;
+    write_config(cfg, &config)?;
     let summary = dir.join(format!("{prefix}-robot.json"));
     let mut robot = match actuator {
         Actuator::Rust => service(exe, "actuate", &config, &summary)?,
         Actuator::Pybullet => {
-            let child = Command::new(python)
-                .env("PYTHONDONTWRITEBYTECODE", "1")
-                .arg(Path::new(ROOT).join("examples/pybullet/panda_robot.py"))
-                .args(["--prefix", prefix, "--timeout-ms", "100", "--start"])
-                .arg(format!("{},{},{}", start[0], start[1], start[2]))
-                .arg("--summary")
-                .arg(&summary)
-                .stdout(Stdio::null())
+            let mut child = panda_robot_command(python, Path::new(ROOT), cfg, &summary)
                 .spawn()
                 .context("starting panda_robot.py")?;
-            // The robot creates its topics first; give PyBullet its start-up.
-            std::thread::sleep(Duration::from_secs(3));
+            // The robot creates its topics and drives to the start first; give PyBullet
+            // its start-up, and refuse to go on without it.
+            for _ in 0..80 {
+                if let Some(status) = child.try_wait()? {
+                    bail!("panda_robot.py exited during its start-up ({status})");
+                }
+                std::thread::sleep(Duration::from_millis(100));
+            }
             child
         }
     };
@@ -314,21 +255,21 @@ fn services_run(
     .context("the robot's summary")?;
     Ok(match actuator {
         Actuator::Rust => rust_robot_row(
-            "Rust Panda, home at the start, no workspace box (as PyBullet's)",
+            "Rust Panda, services started one by one (as with PyBullet's)",
             &s["robot"],
             s["received"].as_f64(),
         ),
         Actuator::Pybullet => {
             let m = |q: &str| s["tracking_error_m"][q].as_f64().map(|v| v * 1e3);
             Row {
-                robot: "PyBullet Panda, home at the start, no workspace box (replaces actuate)"
+                robot: "PyBullet Panda, home at the scene's middle, same box (replaces actuate)"
                     .into(),
                 commands: s["commands_taken"].as_f64().unwrap_or(0.0),
                 e2e_p99_us: None,
                 accuracy: None,
                 tracking_mm: [m("p50"), m("p99"), m("max")],
                 limited: "–".into(),
-                clipped: "–".into(),
+                clipped: s["clipped_commands"].to_string(),
                 violations: if s["joint_limit_excess"].is_null() {
                     "0".into()
                 } else {
@@ -363,18 +304,18 @@ fn runs(exe: &Path, python: &str, args: &Args) -> anyhow::Result<()> {
     .enumerate()
     {
         let prefix = format!("si_bench_arm_{}_{n}", std::process::id());
-        let mut text = config(exe, args, &prefix, false)?;
+        let mut cfg = panda_config(exe, args.duration, &prefix)?;
         if robot == "point" {
-            text = text.replace("robot = \"panda\"", "robot = \"point\"");
+            cfg.actuate.robot = shared_intent::arm::RobotKind::Point;
         }
         let path = dir.join(format!("run{n}.toml"));
-        std::fs::write(&path, text)?;
+        write_config(&cfg, &path)?;
         rows.push(rust_run(exe, &path, label, args.duration)?);
     }
     for actuator in [Actuator::Rust, Actuator::Pybullet] {
         let prefix = format!("si_bench_arm_{}_{}", std::process::id(), rows.len());
-        let text = config(exe, args, &prefix, true)?;
-        rows.push(services_run(exe, python, &text, &dir, &prefix, actuator)?);
+        let cfg = panda_config(exe, args.duration, &prefix)?;
+        rows.push(services_run(exe, python, &cfg, &dir, actuator)?);
     }
     let _ = std::fs::remove_dir_all(&dir);
     println!(
