@@ -1,6 +1,9 @@
 //! Faults with real processes: `kill -9` of each service in turn during a run. The others keep
 //! running and stay safe, the restarted service rejoins the running pipeline and it recovers
 //! within a second, the dead node is cleaned; after a crash of everything a fresh run works.
+//! With the Franka Panda as actuate's robot: blend or the publisher killed → a controlled
+//! stop beginning within the command timeout (its time and distance to standstill printed),
+//! infer killed → the user's commands followed; never a joint state beyond a limit.
 
 mod common;
 
@@ -35,6 +38,8 @@ struct Rig {
     dir: tempfile::TempDir,
     prefix: String,
     actuator_runs: usize,
+    /// `actuate --robot`: "point" or "panda".
+    robot: &'static str,
 }
 
 impl Rig {
@@ -43,18 +48,33 @@ impl Rig {
             dir: tmp(),
             prefix: unique_prefix(name),
             actuator_runs: 0,
+            robot: "point",
         }
+    }
+
+    /// The same rig with the Franka Panda as the actuator's robot (its report kept).
+    fn with_panda(name: &str) -> Self {
+        Self {
+            robot: "panda",
+            ..Self::new(name)
+        }
+    }
+
+    fn report_path(&self, run: usize) -> std::path::PathBuf {
+        p(self.dir.path(), &format!("actuate{run}.json"))
     }
 
     fn start(&mut self, role: &str) -> Proc {
         let rate = RATE_HZ.to_string();
         let mut args = vec!["--prefix", &self.prefix, "--rate", &rate, "--quiet"];
-        let log;
+        let (log, report);
         let timeout = TIMEOUT_MS.to_string();
         if role == "actuate" {
             self.actuator_runs += 1;
             log = self.log_path(self.actuator_runs);
+            report = self.report_path(self.actuator_runs);
             args.extend(["--command-timeout-ms", &timeout, "--log", s(&log)]);
+            args.extend(["--robot", self.robot, "--report", s(&report)]);
         }
         Proc::start(role, &args)
     }
@@ -341,4 +361,117 @@ fn after_everything_crashed_a_fresh_run_needs_no_manual_cleanup() {
     brief_run(&rig.prefix);
     let left = left_behind(&rig.prefix);
     assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+/// The Panda's figures in the actuator's report, after a run with stops expected or not
+/// (`None`: either; a stop at the end depends on how fast the services were stopped):
+/// no joint state ever beyond a limit, and every stop a controlled one an arm can do (from
+/// at most the speed limit, within the joint acceleration limits: well under 0.5 s and
+/// 0.1 m); printed.
+fn assert_panda_report(rig: &Rig, stops_expected: Option<bool>) {
+    let report = read_report(&rig.report_path(1));
+    let robot = &report["robot"];
+    assert_eq!(robot["robot"], "panda", "{report}");
+    assert_eq!(
+        robot["limit_violations"], 0,
+        "a joint beyond its limits: {robot}"
+    );
+    let stops = robot["stops"].as_array().expect("stops in the report");
+    for st in stops {
+        let (t, d) = (
+            st["time_s"].as_f64().expect("time_s"),
+            st["distance_m"].as_f64().expect("distance_m"),
+        );
+        eprintln!(
+            "panda stop from {} m/s: {t:.3} s and {:.1} mm to standstill",
+            st["speed"],
+            d * 1e3
+        );
+        assert!(t > 0.0 && t < 0.5 && d < 0.1, "not a controlled stop: {st}");
+    }
+    if let Some(expected) = stops_expected {
+        assert_eq!(
+            !stops.is_empty(),
+            expected,
+            "stops {stops:?} (expected some: {expected})"
+        );
+    }
+}
+
+#[test]
+fn panda_blend_killed_a_controlled_stop_begins_within_the_timeout() {
+    let mut rig = Rig::with_panda("kill_blend_panda");
+    let [publish, infer, blend, actuate] = rig.start_all();
+    let tap = CommandTap::start(&rig.prefix);
+    first_after(&tap, monotonic_ns(), Duration::from_secs(10), |_| true)
+        .expect("commands before the kill");
+    std::thread::sleep(Duration::from_millis(500));
+    kill9(blend);
+    // The timeout, the stop, and the held arm.
+    std::thread::sleep(Duration::from_millis(800));
+    for proc in [publish, infer, actuate] {
+        assert!(proc.stop().success());
+    }
+    let path = rig.log_path(1);
+    let log = read_log(&path);
+    assert_safe(&log);
+    assert_stopped_in_time(&log, &received_column(&path));
+    assert_panda_report(&rig, Some(true));
+}
+
+#[test]
+fn panda_publish_killed_a_controlled_stop_begins_within_the_timeout() {
+    let mut rig = Rig::with_panda("kill_publish_panda");
+    let [publish, infer, blend, actuate] = rig.start_all();
+    let tap = CommandTap::start(&rig.prefix);
+    first_after(&tap, monotonic_ns(), Duration::from_secs(10), |c| {
+        c.flags & command_flags::INTENT_STALE == 0
+    })
+    .expect("commands before the kill");
+    std::thread::sleep(Duration::from_millis(500));
+    kill9(publish);
+    std::thread::sleep(Duration::from_millis(800));
+    for proc in [infer, blend, actuate] {
+        assert!(proc.stop().success());
+    }
+    let path = rig.log_path(1);
+    let log = read_log(&path);
+    assert_safe(&log);
+    assert_stopped_in_time(&log, &received_column(&path));
+    assert_panda_report(&rig, Some(true));
+}
+
+#[test]
+fn panda_infer_killed_the_user_passes_through_within_the_limits() {
+    let mut rig = Rig::with_panda("kill_infer_panda");
+    let [publish, infer, blend, actuate] = rig.start_all();
+    let tap = CommandTap::start(&rig.prefix);
+    first_after(&tap, monotonic_ns(), Duration::from_secs(10), |c| {
+        c.flags & command_flags::INTENT_STALE == 0
+    })
+    .expect("intent-based commands before the kill");
+    let killed = kill9(infer);
+    std::thread::sleep(Duration::from_millis(500));
+    // Without intents the user passes through and nothing stops.
+    let during = tap.after(killed + 100_000_000);
+    assert!(
+        during.len() >= at_least_half_of(400),
+        "{} commands while infer was dead",
+        during.len()
+    );
+    let until = monotonic_ns();
+    for proc in [publish, blend, actuate] {
+        assert!(proc.stop().success());
+    }
+    let path = rig.log_path(1);
+    let (log, received) = (read_log(&path), received_column(&path));
+    assert_safe(&log);
+    // The only stop may be the one after publish was stopped at the end.
+    for (r, t) in log.iter().zip(&received) {
+        assert!(
+            r.1 & command_flags::SAFE_STOP == 0 || *t >= until,
+            "a safe stop while the user's commands kept arriving: {r:?}"
+        );
+    }
+    assert_panda_report(&rig, None);
 }
