@@ -13,6 +13,12 @@
 //! - how often the assistance would be pulled the wrong way: samples whose confidence
 //!   c = P(G*) − max other P exceeds 0.5 while G* is not the goal (confident and wrong).
 //!
+//! - the likelihood's evidence weight β (`likelihood.evidence_weight`), chosen here: P(best)'s
+//!   ECE for each β of a grid on the calibration scenes (grid-8, grid-16, shelf-32), the β
+//!   with the least mean ECE there, and its ECE on the other scenes (held out). The tempered
+//!   posteriors are computed from the β = 1 run as P^β / Σ P^β, which is the predictor's own
+//!   softmin at β for its uniform priors; the table above runs the code's default.
+//!
 //!     target/release/clutter [--scenes grid-8,grid-32] [--reaches 48] [--json]
 
 use std::fmt::Write as _;
@@ -46,6 +52,39 @@ struct Args {
     json: bool,
 }
 
+/// The scenes β is chosen on; every other scene is held out.
+const CALIBRATION_SCENES: [&str; 3] = ["grid-8", "grid-16", "shelf-32"];
+/// The evidence weights tried.
+const BETAS: [f64; 8] = [1.0, 0.5, 0.3, 0.2, 0.15, 0.1, 0.07, 0.05];
+
+/// The likelihood at one β in one scene.
+#[derive(Debug, serde::Serialize)]
+struct CalibrationRow {
+    scene: String,
+    calibration: bool,
+    beta: f64,
+    ece: f64,
+    confident_wrong_rate: f64,
+}
+
+/// `m`'s posteriors tempered to β: P^β / Σ P^β per sample.
+fn tempered(
+    m: &shared_intent::eval::MethodReport,
+    n: usize,
+    beta: f64,
+) -> shared_intent::eval::MethodReport {
+    let mut t = m.clone();
+    for tr in &mut t.trajectories {
+        for p in &mut tr.probabilities {
+            let sum: f64 = p[..n].iter().map(|v| v.powf(beta)).sum();
+            for v in &mut p[..n] {
+                *v = v.powf(beta) / sum;
+            }
+        }
+    }
+    t
+}
+
 /// The fractions of the time to arrival at which accuracy is read.
 const AT: [f64; 4] = [0.25, 0.5, 0.75, 0.9];
 /// Bins of the calibration.
@@ -77,6 +116,7 @@ fn main() -> anyhow::Result<()> {
     let profile = OperatorConfig::load(&args.operator)
         .with_context(|| format!("operator {}", args.operator))?;
     let mut rows = Vec::new();
+    let mut calibration = Vec::new();
     for name in &args.scenes {
         let scene = Scene::load(name, profile.rate_hz).with_context(|| format!("scene {name}"))?;
         eprintln!("{name}: learning the {} model", profile.name);
@@ -121,14 +161,61 @@ fn main() -> anyhow::Result<()> {
         for m in &eval.methods {
             rows.push(score(name, scene.goals.len(), m, &reaches));
         }
+        let mut untempered = train.predictor.clone();
+        untempered.likelihood.evidence_weight = 1.0;
+        let base = evaluate(
+            learned.model.clone(),
+            &goals,
+            &reaches,
+            &EvalOptions {
+                methods: vec![Method::Likelihood],
+                config: untempered,
+                keep_series: true,
+            },
+        )
+        .with_context(|| format!("evaluating {name} at β = 1"))?;
+        let m = base.methods.first().context("no likelihood report")?;
+        for beta in BETAS {
+            let r = score(
+                name,
+                scene.goals.len(),
+                &tempered(m, scene.goals.len(), beta),
+                &reaches,
+            );
+            calibration.push(CalibrationRow {
+                scene: name.clone(),
+                calibration: CALIBRATION_SCENES.contains(&name.as_str()),
+                beta,
+                ece: r.ece,
+                confident_wrong_rate: r.confident_wrong_rate,
+            });
+        }
     }
+    let mean_ece = |beta: f64, on_calibration: bool| {
+        let v: Vec<f64> = calibration
+            .iter()
+            .filter(|c| c.beta == beta && c.calibration == on_calibration)
+            .map(|c| c.ece)
+            .collect();
+        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    };
+    let chosen = BETAS
+        .iter()
+        .filter_map(|&b| mean_ece(b, true).map(|e| (b, e)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(b, _)| b);
     if args.json {
         println!(
             "{}",
-            serde_json::to_string_pretty(&serde_json::json!({ "rows": rows }))?
+            serde_json::to_string_pretty(&serde_json::json!({
+                "rows": rows,
+                "calibration": calibration,
+                "chosen_evidence_weight": chosen,
+            }))?
         );
     } else {
         print!("{}", markdown(&rows, &args));
+        print!("{}", calibration_markdown(&calibration, chosen));
     }
     Ok(())
 }
@@ -279,5 +366,67 @@ fn markdown(rows: &[Row], args: &Args) -> String {
             }
         }
     }
+    s
+}
+
+/// The β table: ECE of P(best) per scene, calibration scenes first, and the choice.
+fn calibration_markdown(rows: &[CalibrationRow], chosen: Option<f64>) -> String {
+    let mut scenes: Vec<(&str, bool)> = Vec::new();
+    for r in rows {
+        if !scenes.iter().any(|(s, _)| *s == r.scene) {
+            scenes.push((&r.scene, r.calibration));
+        }
+    }
+    scenes.sort_by_key(|&(_, c)| !c);
+    let mut s = String::from(
+        "\nThe likelihood's evidence weight β: ECE of P(best) (confident & wrong) per scene; β is chosen by the least mean ECE on the calibration scenes (marked *), the others are held out.\n\n| β |",
+    );
+    for (name, cal) in &scenes {
+        let _ = write!(s, " {name}{} |", if *cal { " *" } else { "" });
+    }
+    s += " mean calibration | mean held out |\n|---:|";
+    s += &"---:|".repeat(scenes.len() + 2);
+    s += "\n";
+    for beta in BETAS {
+        let mark = if Some(beta) == chosen {
+            " (chosen)"
+        } else {
+            ""
+        };
+        let _ = write!(s, "| {beta}{mark} |");
+        let mut sums = [(0.0, 0usize); 2];
+        for (name, cal) in &scenes {
+            match rows.iter().find(|r| r.scene == *name && r.beta == beta) {
+                Some(r) => {
+                    let _ = write!(s, " {:.3} ({:.2}) |", r.ece, r.confident_wrong_rate);
+                    let k = usize::from(!*cal);
+                    sums[k].0 += r.ece;
+                    sums[k].1 += 1;
+                }
+                None => s += " – |",
+            }
+        }
+        for (sum, n) in sums {
+            if n > 0 {
+                let _ = write!(s, " {:.3} |", sum / n as f64);
+            } else {
+                s += " – |";
+            }
+        }
+        s += "\n";
+    }
+    let default = shared_intent::intent::PredictorConfig::default()
+        .likelihood
+        .evidence_weight;
+    let _ = writeln!(
+        s,
+        "\nchosen β = {}; the code's default (`likelihood.evidence_weight`) is {default}{}",
+        chosen.map_or("none".to_string(), |b| b.to_string()),
+        if chosen == Some(default) {
+            ""
+        } else {
+            " (NOT the choice)"
+        }
+    );
     s
 }

@@ -167,6 +167,7 @@ fn main() -> anyhow::Result<()> {
                     gate_position,
                     inside_concentration: None,
                     inside_from_model: false,
+                    ..Default::default()
                 })?;
             }
         }

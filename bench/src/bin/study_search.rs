@@ -34,6 +34,10 @@ struct Args {
     /// Print the candidates as JSON.
     #[arg(long)]
     json: bool,
+    /// The likelihood's evidence weight β (`likelihood.evidence_weight`) the candidates
+    /// run with [default: the code's].
+    #[arg(long)]
+    evidence_weight: Option<f64>,
 }
 
 /// One candidate and how it did.
@@ -42,6 +46,8 @@ struct Row {
     method: &'static str,
     arbitration: &'static str,
     alpha_max: f64,
+    sigma_min: f64,
+    sigma_max: f64,
     agreement_length_m: f64,
     angle_on_deg: f64,
     angle_off_deg: f64,
@@ -57,6 +63,14 @@ struct Row {
     eligible: bool,
     score: f64,
 }
+
+/// The confidences at which α starts to rise and reaches α_max: the paper's 0.2–0.6, and
+/// half of them for a posterior calibrated to be right as often as it says (the likelihood's
+/// evidence weight), whose confidence is lower for the same evidence.
+const SIGMAS: [(f64, f64); 2] = [(0.2, 0.6), (0.1, 0.3)];
+
+/// Candidates the table lists by score before the best of each predictor × arbitration.
+const SHOWN_BEST: usize = 20;
 
 fn candidates() -> Vec<(Method, AssistConfig)> {
     let mut out = Vec::new();
@@ -75,22 +89,26 @@ fn candidates() -> Vec<(Method, AssistConfig)> {
                     for approach_speed in [0.0, 0.03, 0.06] {
                         for (slow_speed, fast_speed) in [(0.05, 0.15), (0.1, 0.25)] {
                             for pace_ratio in [0.0, 1.5, 3.0] {
-                                out.push((
-                                    method,
-                                    AssistConfig {
-                                        arbitration: ArbitrationKind::Agreement,
-                                        alpha_max,
-                                        agreement_length_m: length,
-                                        angle_on: f64::to_radians(on),
-                                        angle_off: f64::to_radians(off),
-                                        fast_lateral: 0.0,
-                                        approach_speed,
-                                        pace_ratio,
-                                        slow_speed,
-                                        fast_speed,
-                                        ..AssistConfig::default()
-                                    },
-                                ));
+                                for (sigma_min, sigma_max) in SIGMAS {
+                                    out.push((
+                                        method,
+                                        AssistConfig {
+                                            arbitration: ArbitrationKind::Agreement,
+                                            alpha_max,
+                                            sigma_min,
+                                            sigma_max,
+                                            agreement_length_m: length,
+                                            angle_on: f64::to_radians(on),
+                                            angle_off: f64::to_radians(off),
+                                            fast_lateral: 0.0,
+                                            approach_speed,
+                                            pace_ratio,
+                                            slow_speed,
+                                            fast_speed,
+                                            ..AssistConfig::default()
+                                        },
+                                    ));
+                                }
                             }
                         }
                     }
@@ -117,6 +135,11 @@ fn main() -> anyhow::Result<()> {
         keep_paths: 0,
         ..StudyOptions::default()
     };
+    let mut base = base;
+    if let Some(beta) = args.evidence_weight {
+        base.predictor.likelihood.evidence_weight = beta;
+        base.predictor.validate().context("--evidence-weight")?;
+    }
     let models = learn_models(&base).context("learning the novice's models")?;
     let mut rows = Vec::new();
     for (method, assist) in candidates() {
@@ -148,6 +171,8 @@ fn main() -> anyhow::Result<()> {
             method: method.as_str(),
             arbitration: assist.arbitration.as_str(),
             alpha_max: assist.alpha_max,
+            sigma_min: assist.sigma_min,
+            sigma_max: assist.sigma_max,
             agreement_length_m: assist.agreement_length_m,
             angle_on_deg: assist.angle_on.to_degrees(),
             angle_off_deg: assist.angle_off.to_degrees(),
@@ -178,12 +203,23 @@ fn main() -> anyhow::Result<()> {
         );
     } else {
         println!(
-            "| predictor | arbitration | α_max | agreement m | angles ° | approach m/s | pace ratio | slow–fast m/s | time / none | effort / none | min success gain | max wrong-goal | score |"
+            "| predictor | arbitration | α_max | σ_min–σ_max | agreement m | angles ° | approach m/s | pace ratio | slow–fast m/s | time / none | effort / none | min success gain | max wrong-goal | score |"
         );
-        println!("|---|---|---:|---:|---|---:|---:|---|---:|---:|---:|---:|---:|");
+        println!("|---|---|---:|---|---:|---|---:|---:|---|---:|---:|---:|---:|---:|");
         let mut sorted = rows.clone();
         sorted.sort_by(|a, b| a.score.total_cmp(&b.score));
+        // The best SHOWN_BEST, then the best of every predictor × arbitration not among them
+        // (so the paper's arbitration and each predictor keep a row); `--json` has them all.
+        let mut shown: Vec<&Row> = sorted.iter().take(SHOWN_BEST).collect();
         for r in &sorted {
+            if !shown
+                .iter()
+                .any(|s| s.method == r.method && s.arbitration == r.arbitration)
+            {
+                shown.push(r);
+            }
+        }
+        for r in shown {
             let (time, angles, fast, pace, speeds) = if r.arbitration == "paper" {
                 (
                     "-".to_string(),
@@ -206,10 +242,12 @@ fn main() -> anyhow::Result<()> {
                 )
             };
             println!(
-                "| {} | {} | {} | {time} | {angles} | {fast} | {pace} | {speeds} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.3}{} |",
+                "| {} | {} | {} | {}–{} | {time} | {angles} | {fast} | {pace} | {speeds} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.3}{} |",
                 r.method,
                 r.arbitration,
                 r.alpha_max,
+                r.sigma_min,
+                r.sigma_max,
                 r.time_ratio,
                 r.effort_ratio,
                 r.success_gain_min,
@@ -219,12 +257,20 @@ fn main() -> anyhow::Result<()> {
             );
         }
     }
+    if !args.json {
+        println!(
+            "\n{} candidates in all (`--json` lists every one); above, the best {SHOWN_BEST} and the best of each predictor × arbitration.",
+            rows.len()
+        );
+    }
     let d = AssistConfig::default();
     match &best {
         Some(b) => {
             let is_default = b.method == DEFAULT_METHOD.as_str()
                 && b.arbitration == d.arbitration.as_str()
                 && b.alpha_max == d.alpha_max
+                && b.sigma_min == d.sigma_min
+                && b.sigma_max == d.sigma_max
                 && (b.arbitration == "paper"
                     || (b.agreement_length_m == d.agreement_length_m
                         && b.fast_lateral == d.fast_lateral

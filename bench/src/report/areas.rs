@@ -151,7 +151,18 @@ pub const AREAS: &[Area] = &[
                 "The search that chose the default predictor and arbitration: every candidate \
                  on the training scenes with the novice (seed 1001), sorted by the criterion \
                  fixed before it ran (wrong-goal ≤ 5 % and success ≥ none on every training \
-                 scene; then the smallest mean of the time and effort ratios).",
+                 scene; then the smallest mean of the time and effort ratios); the best 20 and \
+                 the best of each predictor × arbitration are listed.",
+            ),
+            step(
+                "study_search",
+                &["--evidence-weight", "0.07"],
+                &["--trials", "5", "--evidence-weight", "0.07"],
+            )
+            .what(
+                "The same search with the likelihood calibrated (evidence weight β = 0.07, the \
+                 clutter report's choice, \"Goal-rich scenes\"): not the default, because the \
+                 search would then choose another predictor (docs/design-notes.md).",
             ),
             step("shared-intent", &["study"], &["study", "--trials", "5"])
                 .text()

@@ -136,6 +136,16 @@ pub struct LikelihoodConfig {
     /// without a recorded ė (an imported or older file) uses `inside_concentration`, or the
     /// product when that is unset.
     pub inside_from_model: bool,
+    /// β, the weight of the window's log likelihood in the posterior:
+    /// P(G) ∝ P(G) e^{−β (C_G − C_min)}. Bayes' rule with independent observations is
+    /// β = 1, but the window's observations are 20 ms apart and far from independent (the
+    /// hand's direction and place change slowly), so β = 1 counts the same evidence many
+    /// times: among crowded goals P(best) was near 1 while it was right half of the time
+    /// (ECE 0.45–0.57). β only spreads or sharpens the posterior: the best goal, and so the
+    /// accuracy, does not depend on it. Chosen to calibrate P(best) on the clutter scenes
+    /// grid-8, grid-16 and shelf-32 (`target/release/clutter`, which reports the other clutter
+    /// scenes as held out).
+    pub evidence_weight: f64,
 }
 
 impl Default for LikelihoodConfig {
@@ -149,6 +159,7 @@ impl Default for LikelihoodConfig {
             gate_position: false,
             inside_concentration: None,
             inside_from_model: true,
+            evidence_weight: 1.0,
         }
     }
 }
@@ -261,6 +272,12 @@ impl PredictorConfig {
                     format!("must be positive and finite, got {cap}"),
                 ));
             }
+        }
+        if !(l.evidence_weight.is_finite() && l.evidence_weight > 0.0 && l.evidence_weight <= 1.0) {
+            return Err(invalid(
+                "likelihood.evidence_weight",
+                format!("must be in (0, 1], got {}", l.evidence_weight),
+            ));
         }
         if let Some(k) = l.inside_concentration {
             if !(k.is_finite() && k >= 0.0) {

@@ -217,8 +217,13 @@ impl GoalPredictor for Likelihood {
             self.compute_slot(i);
         }
         let costs = self.mirror.sum_in_view(&self.terms, self.slots.count);
-        // Bayes' rule on log likelihoods: β = 1.
-        softmin(&costs[..self.slots.count], &self.slots.priors, 1.0, out);
+        // Bayes' rule on log likelihoods, the evidence weighted by β (`evidence_weight`).
+        softmin(
+            &costs[..self.slots.count],
+            &self.slots.priors,
+            self.cfg.evidence_weight,
+            out,
+        );
     }
 }
 
@@ -300,6 +305,7 @@ mod tests {
                 gate_position: false,
                 inside_concentration: None,
                 inside_from_model: false,
+                evidence_weight: 1.0,
             },
             ..Default::default()
         };
@@ -329,6 +335,34 @@ mod tests {
         }
         let odds = (out.costs[1] - out.costs[0]).exp();
         assert!((out.probabilities[0] / out.probabilities[1] - odds).abs() < 1e-6 * odds);
+        // β weighs the evidence: the same costs, the odds raised to β, the best goal kept.
+        let tempered = PredictorConfig {
+            likelihood: LikelihoodConfig {
+                evidence_weight: 0.25,
+                ..cfg.likelihood
+            },
+            ..cfg.clone()
+        };
+        let t = run(&tempered, gmr, &goals, &obs);
+        assert_eq!(t.costs, out.costs);
+        assert_eq!(t.best, out.best);
+        let want = odds.powf(0.25);
+        assert!((t.probabilities[0] / t.probabilities[1] - want).abs() < 1e-9 * want);
+        assert!(t.confidence < out.confidence);
+        for bad in [0.0, -0.5, 1.5, f64::NAN] {
+            let c = PredictorConfig {
+                likelihood: LikelihoodConfig {
+                    evidence_weight: bad,
+                    ..cfg.likelihood
+                },
+                ..cfg.clone()
+            };
+            let e = c.validate().expect_err("refused");
+            assert!(
+                e.to_string().contains("likelihood.evidence_weight"),
+                "{bad}: {e}"
+            );
+        }
     }
 
     /// Where the hand is, relative to each goal, decides when the directions cannot: moving
