@@ -190,7 +190,7 @@ fn bad_input_is_refused_clearly() {
         bad_profile.display().to_string(),
         bad_scene.display().to_string(),
     );
-    let cases: [(Vec<&str>, &str); 8] = [
+    let cases: [(Vec<&str>, &str); 9] = [
         (vec!["--operator", &bp, "--trials", "1"], "motor_noise"),
         (vec!["--operator", "wizard", "--trials", "1"], "wizard"),
         (vec!["--scene", &bs, "--trials", "1"], "goal: index 5"),
@@ -202,6 +202,21 @@ fn bad_input_is_refused_clearly() {
         (vec!["--trials", "x"], "--trials"),
         (vec!["--scene", "kitchen"], "kitchen"),
         (vec!["--mapping", "telepathy"], "--mapping"),
+        // A start the Panda cannot reach from its placement (at a corner of the start's
+        // spread: checked before any trial, never a panic in one).
+        (
+            vec![
+                "--robot",
+                "panda",
+                "--scene",
+                "unintended-right",
+                "--operator",
+                "novice",
+                "--trials",
+                "1",
+            ],
+            "scene unintended-right: panda: the start",
+        ),
     ];
     for (args, needle) in cases {
         let o = study(&args);

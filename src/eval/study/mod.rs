@@ -242,15 +242,28 @@ impl StudyOptions {
         self.predictor.validate()?;
         let bad = |s: String| Err(StudyError::Invalid(s));
         for scene in &self.scenes {
+            // Every start a trial can draw: each start and the corners of its spread.
+            let (j, jz) = (scene.jitter, scene.jitter * 0.5);
             for start in &scene.starts {
-                let placed = shared_intent_core::arm::arm_for(
-                    self.robot,
-                    start.to_array(),
-                    Some(scene.centre().to_array()),
-                    shared_intent_core::arm::DEFAULT_ARM_YAW,
-                );
-                if let Err(e) = placed {
-                    return bad(format!("scene {}: {e}", scene.name));
+                for corner in 0..9 {
+                    let offset = if corner == 8 {
+                        glam::DVec3::ZERO
+                    } else {
+                        let sign = |bit: usize| if corner & bit == 0 { -1.0 } else { 1.0 };
+                        glam::DVec3::new(sign(1) * j, sign(2) * j, sign(4) * jz)
+                    };
+                    let placed = shared_intent_core::arm::arm_for(
+                        self.robot,
+                        (*start + offset).to_array(),
+                        Some(scene.centre().to_array()),
+                        shared_intent_core::arm::DEFAULT_ARM_YAW,
+                    );
+                    if let Err(e) = placed {
+                        return bad(format!("scene {}: {e}", scene.name));
+                    }
+                    if self.robot == shared_intent_core::arm::RobotKind::Point {
+                        break;
+                    }
                 }
             }
         }
