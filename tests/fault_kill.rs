@@ -398,18 +398,22 @@ fn assert_panda_report(rig: &Rig, stops_expected: Option<bool>) {
     }
 }
 
-#[test]
-fn panda_blend_killed_a_controlled_stop_begins_within_the_timeout() {
-    let mut rig = Rig::with_panda("kill_blend_panda");
-    let [publish, infer, blend, actuate] = rig.start_all();
+/// The Panda rig with `victim` (0: publish, 2: blend, as `start_all` orders them) killed
+/// once intent-based commands flow: the arm must come to a controlled stop within the
+/// command timeout, and no joint beyond a limit.
+fn panda_killed_stops_in_time(name: &str, victim: usize) {
+    let mut rig = Rig::with_panda(name);
+    let mut procs: Vec<Proc> = rig.start_all().into();
     let tap = CommandTap::start(&rig.prefix);
-    first_after(&tap, monotonic_ns(), Duration::from_secs(10), |_| true)
-        .expect("commands before the kill");
+    first_after(&tap, monotonic_ns(), Duration::from_secs(10), |c| {
+        c.flags & command_flags::INTENT_STALE == 0
+    })
+    .expect("commands before the kill");
     std::thread::sleep(Duration::from_millis(500));
-    kill9(blend);
+    kill9(procs.remove(victim));
     // The timeout, the stop, and the held arm.
     std::thread::sleep(Duration::from_millis(800));
-    for proc in [publish, infer, actuate] {
+    for proc in procs {
         assert!(proc.stop().success());
     }
     let path = rig.log_path(1);
@@ -420,25 +424,13 @@ fn panda_blend_killed_a_controlled_stop_begins_within_the_timeout() {
 }
 
 #[test]
+fn panda_blend_killed_a_controlled_stop_begins_within_the_timeout() {
+    panda_killed_stops_in_time("kill_blend_panda", 2);
+}
+
+#[test]
 fn panda_publish_killed_a_controlled_stop_begins_within_the_timeout() {
-    let mut rig = Rig::with_panda("kill_publish_panda");
-    let [publish, infer, blend, actuate] = rig.start_all();
-    let tap = CommandTap::start(&rig.prefix);
-    first_after(&tap, monotonic_ns(), Duration::from_secs(10), |c| {
-        c.flags & command_flags::INTENT_STALE == 0
-    })
-    .expect("commands before the kill");
-    std::thread::sleep(Duration::from_millis(500));
-    kill9(publish);
-    std::thread::sleep(Duration::from_millis(800));
-    for proc in [infer, blend, actuate] {
-        assert!(proc.stop().success());
-    }
-    let path = rig.log_path(1);
-    let log = read_log(&path);
-    assert_safe(&log);
-    assert_stopped_in_time(&log, &received_column(&path));
-    assert_panda_report(&rig, Some(true));
+    panda_killed_stops_in_time("kill_publish_panda", 0);
 }
 
 #[test]

@@ -192,6 +192,26 @@ impl StateTap {
     }
 }
 
+impl StateTap {
+    /// Waits until the robot's first state arrives; panics with the robot's stderr if it
+    /// exits first or `limit` passes.
+    fn wait_for_robot(&self, robot: &mut Proc, stderr_path: &std::path::Path, limit: Duration) {
+        let stderr = || std::fs::read_to_string(stderr_path).unwrap_or_default();
+        let until = Instant::now() + limit;
+        while self.states.lock().expect("tap lock").is_empty() {
+            if let Some(status) = robot.child.try_wait().expect("try_wait") {
+                panic!("panda_robot.py exited with {status}: {}", stderr());
+            }
+            assert!(
+                Instant::now() < until,
+                "no robot_state in {limit:?}: {}",
+                stderr()
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
 impl Drop for StateTap {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
@@ -262,18 +282,7 @@ fn panda_robot_follows_a_publisher_and_stops_when_it_goes_quiet() {
     let robot_stderr = || std::fs::read_to_string(&stderr_path).unwrap_or_default();
 
     // Up when its first state arrives: its command subscriber exists by then.
-    let until = Instant::now() + Duration::from_secs(30);
-    while tap.states.lock().expect("tap lock").is_empty() {
-        if let Some(status) = robot.child.try_wait().expect("try_wait") {
-            panic!("panda_robot.py exited with {status}: {}", robot_stderr());
-        }
-        assert!(
-            Instant::now() < until,
-            "no robot_state in 30 s: {}",
-            robot_stderr()
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    tap.wait_for_robot(&mut robot, &stderr_path, Duration::from_secs(30));
 
     let out = Command::new(&python)
         .env("PYTHONDONTWRITEBYTECODE", "1")
@@ -522,18 +531,7 @@ fn the_pipeline_drives_pybullets_panda_and_it_stops_when_blend_dies() {
     let mut robot = Proc::adopt("panda_robot.py", robot);
     let robot_stderr = || std::fs::read_to_string(&stderr_path).unwrap_or_default();
     // Up when its first state arrives (after it drove from home to the start).
-    let until = Instant::now() + Duration::from_secs(60);
-    while tap.states.lock().expect("tap lock").is_empty() {
-        if let Some(status) = robot.child.try_wait().expect("try_wait") {
-            panic!("panda_robot.py exited with {status}: {}", robot_stderr());
-        }
-        assert!(
-            Instant::now() < until,
-            "no robot_state in 60 s: {}",
-            robot_stderr()
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    tap.wait_for_robot(&mut robot, &stderr_path, Duration::from_secs(60));
     let first = tap.states.lock().expect("tap lock")[0].1;
     assert!(
         distance(first.position, cfg.actuate.start) < 1e-3,

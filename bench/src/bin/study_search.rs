@@ -123,7 +123,7 @@ fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let started = std::time::Instant::now();
     let novice = OperatorConfig::builtin("novice")?;
-    let base = StudyOptions {
+    let mut base = StudyOptions {
         trials: args.trials,
         seed: args.seed,
         profiles: vec![novice],
@@ -135,7 +135,6 @@ fn main() -> anyhow::Result<()> {
         keep_paths: 0,
         ..StudyOptions::default()
     };
-    let mut base = base;
     if let Some(beta) = args.evidence_weight {
         base.predictor.likelihood.evidence_weight = beta;
         base.predictor.validate().context("--evidence-weight")?;

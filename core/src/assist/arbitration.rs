@@ -158,9 +158,6 @@ impl Arbitration {
         if self.cfg.pace_ratio > 0.0 {
             pace = pace.min(floor * self.cfg.pace_ratio);
         }
-        if pace <= 0.0 {
-            return DVec3::ZERO;
-        }
         let paced = planned * (pace / own);
         if user_speed < self.cfg.min_speed {
             return clamp_speed(paced, limit);

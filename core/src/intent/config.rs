@@ -141,10 +141,12 @@ pub struct LikelihoodConfig {
     /// β = 1, but the window's observations are 20 ms apart and far from independent (the
     /// hand's direction and place change slowly), so β = 1 counts the same evidence many
     /// times: among crowded goals P(best) was near 1 while it was right half of the time
-    /// (ECE 0.45–0.57). β only spreads or sharpens the posterior: the best goal, and so the
-    /// accuracy, does not depend on it. Chosen to calibrate P(best) on the clutter scenes
-    /// grid-8, grid-16 and shelf-32 (`target/release/clutter`, which reports the other clutter
-    /// scenes as held out).
+    /// (ECE 0.43–0.57). β only spreads or sharpens the posterior: the best goal, and so the
+    /// accuracy, does not depend on it. `target/release/clutter` chooses the β that
+    /// calibrates P(best) on the clutter scenes grid-8, grid-16 and shelf-32 (0.07) and
+    /// reports the other clutter scenes held out; the default stays 1 because the
+    /// closed-loop search would then choose another default predictor
+    /// (docs/design-notes.md).
     pub evidence_weight: f64,
 }
 

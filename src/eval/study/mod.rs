@@ -244,14 +244,14 @@ impl StudyOptions {
         for scene in &self.scenes {
             // Every start a trial can draw: each start and the corners of its spread.
             let (j, jz) = (scene.jitter, scene.jitter * 0.5);
-            for start in &scene.starts {
-                for corner in 0..9 {
-                    let offset = if corner == 8 {
-                        glam::DVec3::ZERO
-                    } else {
-                        let sign = |bit: usize| if corner & bit == 0 { -1.0 } else { 1.0 };
-                        glam::DVec3::new(sign(1) * j, sign(2) * j, sign(4) * jz)
-                    };
+            let sign = |corner: usize, bit: usize| if corner & bit == 0 { -1.0 } else { 1.0 };
+            let offsets =
+                std::iter::once(glam::DVec3::ZERO)
+                    .chain((0..8).map(|c| {
+                        glam::DVec3::new(sign(c, 1) * j, sign(c, 2) * j, sign(c, 4) * jz)
+                    }));
+            for offset in offsets {
+                for start in &scene.starts {
                     let placed = shared_intent_core::arm::arm_for(
                         self.robot,
                         (*start + offset).to_array(),
@@ -260,9 +260,6 @@ impl StudyOptions {
                     );
                     if let Err(e) = placed {
                         return bad(format!("scene {}: {e}", scene.name));
-                    }
-                    if self.robot == shared_intent_core::arm::RobotKind::Point {
-                        break;
                     }
                 }
             }
