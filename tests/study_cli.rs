@@ -186,11 +186,40 @@ fn bad_input_is_refused_clearly() {
         "goals = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]\nstart = [0.0, -0.4, 0.0]\ngoal = 5\n",
     )
     .unwrap_or_else(|e| panic!("{e}"));
-    let (bp, bs) = (
+    // A goal 2 m away: no arm site reaches it.
+    let far_scene = dir.path().join("far.toml");
+    std::fs::write(
+        &far_scene,
+        "goals = [[0.0, 0.0, 0.05], [0.0, 2.0, 0.05]]\nstart = [0.0, -0.4, 0.05]\ngoal = 0\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    // A site named by the file that misses the start: checked, not replaced.
+    let sited_scene = dir.path().join("sited.toml");
+    std::fs::write(
+        &sited_scene,
+        "goals = [[0.0, 0.0, 0.05], [0.1, 0.0, 0.05]]\nstart = [0.0, -0.4, 0.05]\ngoal = 0\n\
+         arm_centre = [0.0, 0.6, 0.05]\narm_yaw = 1.5707963\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let (bp, bs, fs, ss) = (
         bad_profile.display().to_string(),
         bad_scene.display().to_string(),
+        far_scene.display().to_string(),
+        sited_scene.display().to_string(),
     );
-    let cases: [(Vec<&str>, &str); 9] = [
+    fn panda(scene: &str) -> Vec<&str> {
+        vec![
+            "--robot",
+            "panda",
+            "--scene",
+            scene,
+            "--operator",
+            "novice",
+            "--trials",
+            "1",
+        ]
+    }
+    let cases: [(Vec<&str>, &str); 10] = [
         (vec!["--operator", &bp, "--trials", "1"], "motor_noise"),
         (vec!["--operator", "wizard", "--trials", "1"], "wizard"),
         (vec!["--scene", &bs, "--trials", "1"], "goal: index 5"),
@@ -202,21 +231,10 @@ fn bad_input_is_refused_clearly() {
         (vec!["--trials", "x"], "--trials"),
         (vec!["--scene", "kitchen"], "kitchen"),
         (vec!["--mapping", "telepathy"], "--mapping"),
-        // A start the Panda cannot reach from its placement (at a corner of the start's
-        // spread: checked before any trial, never a panic in one).
-        (
-            vec![
-                "--robot",
-                "panda",
-                "--scene",
-                "unintended-right",
-                "--operator",
-                "novice",
-                "--trials",
-                "1",
-            ],
-            "scene unintended-right: panda: the start",
-        ),
+        // Scenes the Panda cannot reach all of: refused by name before any trial, never a
+        // panic in one.
+        (panda(&fs), "scene far: no arm site"),
+        (panda(&ss), "scene sited: arm at centre [0.0, 0.6, 0.05]"),
     ];
     for (args, needle) in cases {
         let o = study(&args);

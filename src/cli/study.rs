@@ -187,7 +187,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         .iter()
         .map(|s| Scene::load(s, rate).with_context(|| format!("--scene {s}")))
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let opts = StudyOptions {
+    let mut opts = StudyOptions {
         trials: args.trials as usize,
         seed: args.seed,
         profiles,
@@ -223,6 +223,8 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         robot: args.robot.into(),
         ..defaults
     };
+    opts.place_arms()
+        .context("placing the arm for each scene")?;
     opts.validate().context("study options")?;
     if let Some(n) = args.pipeline {
         anyhow::ensure!(

@@ -19,6 +19,7 @@
 
 mod demos;
 mod meter;
+mod placement;
 mod replay;
 mod report;
 mod scene;
@@ -31,6 +32,7 @@ use serde::Serialize;
 
 pub use demos::{learn_operator_model, record_demonstrations, LearnedModel};
 pub use meter::{MeterSettings, MeterStep, TrialMeter, TrialResult};
+pub use placement::{check_site, must_reach, search_site, ArmSite};
 pub use replay::{Replay, StepTiming};
 pub use report::{
     Check, ConditionReport, Interval, ProfileReport, SceneReport, StudyReport, KNOWN_GOAL_SCENES,
@@ -233,6 +235,30 @@ impl Default for StudyOptions {
 }
 
 impl StudyOptions {
+    /// Gives every scene a site for the arm (`robot = panda`; nothing for the point): the
+    /// scene file's, checked, or the first the search finds ([`search_site`]). Refuses a scene
+    /// the arm cannot reach all of, by name, before any trial runs.
+    pub fn place_arms(&mut self) -> Result<(), StudyError> {
+        if self.robot == shared_intent_core::arm::RobotKind::Point {
+            return Ok(());
+        }
+        // One scene's search takes seconds (each site is driven to every point at 1 kHz).
+        let sites = parallel(self.scenes.len(), self.threads, |i| {
+            let scene = &self.scenes[i];
+            match scene.arm {
+                Some(site) => check_site(self.robot, scene, &site).map(|()| site),
+                None => search_site(self.robot, scene),
+            }
+        });
+        if sites.len() != self.scenes.len() {
+            return Err(StudyError::Invalid("a worker thread panicked".into()));
+        }
+        for (scene, site) in self.scenes.iter_mut().zip(sites) {
+            scene.arm = Some(site?);
+        }
+        Ok(())
+    }
+
     pub fn validate(&self) -> Result<(), StudyError> {
         for p in &self.profiles {
             p.validate()?;
@@ -241,27 +267,12 @@ impl StudyOptions {
         self.default_assist.validate()?;
         self.predictor.validate()?;
         let bad = |s: String| Err(StudyError::Invalid(s));
-        for scene in &self.scenes {
-            // Every start a trial can draw: each start and the corners of its spread.
-            let (j, jz) = (scene.jitter, scene.jitter * 0.5);
-            let sign = |corner: usize, bit: usize| if corner & bit == 0 { -1.0 } else { 1.0 };
-            let offsets =
-                std::iter::once(glam::DVec3::ZERO)
-                    .chain((0..8).map(|c| {
-                        glam::DVec3::new(sign(c, 1) * j, sign(c, 2) * j, sign(c, 4) * jz)
-                    }));
-            for offset in offsets {
-                for start in &scene.starts {
-                    let placed = shared_intent_core::arm::arm_for(
-                        self.robot,
-                        (*start + offset).to_array(),
-                        Some(scene.centre().to_array()),
-                        shared_intent_core::arm::DEFAULT_ARM_YAW,
-                    );
-                    if let Err(e) = placed {
-                        return bad(format!("scene {}: {e}", scene.name));
-                    }
-                }
+        if self.robot != shared_intent_core::arm::RobotKind::Point {
+            if let Some(sc) = self.scenes.iter().find(|s| s.arm.is_none()) {
+                return bad(format!(
+                    "scene {}: no site for the arm (StudyOptions::place_arms finds one)",
+                    sc.name
+                ));
             }
         }
         if self.trials == 0 {
@@ -440,6 +451,9 @@ pub fn run_study_with(
                 known_goal: sc.known_goal,
                 model_components: m.components,
                 model_demos: m.demos,
+                arm_site: (opts.robot != shared_intent_core::arm::RobotKind::Point)
+                    .then_some(sc.arm)
+                    .flatten(),
                 goals: sc.goals.clone(),
                 targets: setups[s]
                     .iter()

@@ -157,6 +157,9 @@ pub struct SceneReport {
     /// The operator's learned model: its components and the demonstrations it came from.
     pub model_components: usize,
     pub model_demos: usize,
+    /// Where the arm stood (`robot` other than the point).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arm_site: Option<super::ArmSite>,
     #[serde(skip)]
     pub goals: Vec<DVec3>,
     /// The final target of each kept path, in order.
@@ -388,6 +391,20 @@ impl StudyReport {
                 "robot: {} (every trial on the arm, within its joint limits)",
                 self.robot
             );
+            // Every profile runs the same scenes at the same sites.
+            let scenes = self.profiles.first().map_or(&[][..], |p| &p.scenes[..]);
+            for sc in scenes {
+                let Some(a) = sc.arm_site else { continue };
+                let _ = writeln!(
+                    s,
+                    "  {}: home hand at [{:.3}, {:.3}, {:.3}] m, base turned {:.0}°",
+                    sc.name,
+                    a.centre[0],
+                    a.centre[1],
+                    a.centre[2],
+                    a.yaw.to_degrees()
+                );
+            }
         }
         let _ = writeln!(
             s,

@@ -9,6 +9,8 @@
 //! start_spread_m = 0.02                        # each trial's start: ± this per axis (z: half)
 //! goal = 1                                     # the true goal's index
 //! changes = [{ t_s = 0.8, goal = 0 }]          # optional changes of mind
+//! arm_centre = [0.0, -0.2, 0.1]                # optional, --robot panda: the home hand
+//! arm_yaw = 1.5708                             # and the base's turn (else searched)
 //! ```
 
 use glam::DVec3;
@@ -16,6 +18,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
+use super::placement::ArmSite;
 use super::StudyError;
 use crate::intent::MAX_GOALS;
 
@@ -71,7 +74,15 @@ pub struct Scene {
     /// Whether the scene has a known true goal (the figures averaged over "known-goal
     /// scenes" are over these).
     pub known_goal: bool,
+    /// Where an arm stands for it (`--robot panda`): named by the scene file, or found by
+    /// [`super::placement::search_site`] (`StudyOptions::place_arms`); `None` until then.
+    pub arm: Option<ArmSite>,
 }
+
+/// The box unknown targets are drawn from (`TargetRule::Unknown`), min and max corners, m; z
+/// is fixed at the lower corner's.
+pub const UNKNOWN_TARGET_REGION: (DVec3, DVec3) =
+    (DVec3::new(-0.35, -0.2, 0.1), DVec3::new(0.35, 0.1, 0.1));
 
 fn v(x: f64, y: f64, z: f64) -> DVec3 {
     DVec3::new(x, y, z)
@@ -88,6 +99,10 @@ struct SceneFile {
     goal: usize,
     #[serde(default)]
     changes: Vec<ChangeFile>,
+    #[serde(default)]
+    arm_centre: Option<[f64; 3]>,
+    #[serde(default)]
+    arm_yaw: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -192,6 +207,26 @@ impl Scene {
             last = c.t_s;
             changes.push(((c.t_s * rate_hz).round() as usize, c.goal));
         }
+        let arm = match (f.arm_centre, f.arm_yaw) {
+            (None, None) => None,
+            (Some(centre), yaw) => {
+                if !finite(&centre) {
+                    return Err(fail(format!(
+                        "arm_centre: {centre:?} is not a finite position"
+                    )));
+                }
+                let yaw = yaw.unwrap_or(shared_intent_core::arm::DEFAULT_ARM_YAW);
+                if !yaw.is_finite() {
+                    return Err(fail(format!("arm_yaw: {yaw} is not finite")));
+                }
+                Some(ArmSite { centre, yaw })
+            }
+            (None, Some(_)) => {
+                return Err(fail(
+                    "arm_yaw: needs arm_centre (where the home pose puts the hand)".into(),
+                ))
+            }
+        };
         Ok(Self {
             name: name.to_string(),
             goals: f.goals.iter().map(|g| DVec3::from_array(*g)).collect(),
@@ -202,6 +237,7 @@ impl Scene {
                 changes,
             },
             known_goal: true,
+            arm,
         })
     }
 }
@@ -226,6 +262,7 @@ pub fn scene(name: &str) -> Result<Scene, StudyError> {
         jitter,
         known_goal: !matches!(rule, TargetRule::Unknown { .. }),
         rule,
+        arm: None,
     };
     Ok(match name {
         "two-bins" => s(bins, cubes, 0.02, TargetRule::Random),
@@ -401,8 +438,9 @@ pub fn trial_setup(scene: &Scene, i: usize, seed: u64, change_probability: f64) 
         }
         TargetRule::Unknown { clearance } => {
             let mut p = DVec3::ZERO;
+            let (lo, hi) = UNKNOWN_TARGET_REGION;
             for _ in 0..1000 {
-                p = v(rng.gen_range(-0.35..0.35), rng.gen_range(-0.2..0.1), 0.1);
+                p = v(rng.gen_range(lo.x..hi.x), rng.gen_range(lo.y..hi.y), lo.z);
                 if scene.goals.iter().all(|g| g.distance(p) >= *clearance) {
                     break;
                 }

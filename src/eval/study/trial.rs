@@ -10,6 +10,7 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use super::meter::{MeterSettings, MeterStep, TrialMeter, TrialResult};
+use super::placement::ArmSite;
 use super::replay::Replay;
 use super::scene::{Scene, TrialSetup};
 use super::{Condition, DetectorScope, StudyOptions};
@@ -19,7 +20,6 @@ use crate::eval::hindsight::{expected_action, hindsight_blend};
 use crate::eval::operator::{Operator, OperatorConfig};
 use crate::eval::unknown_goal::UnknownGoalDetector;
 use crate::intent::{build_predictor, GoalPredictor, Method, Observation, Posterior, Window};
-use shared_intent_core::arm::DEFAULT_ARM_YAW;
 
 /// A condition's machinery, built once and reused trial after trial.
 pub struct Arbiter {
@@ -123,14 +123,12 @@ pub fn run_trial(
     if let Some(p) = path.as_mut() {
         p.push(x);
     }
-    // `StudyOptions::validate` placed the arm at every start of every scene.
-    let mut arm = shared_intent_core::arm::arm_for(
-        opts.robot,
-        x.to_array(),
-        Some(scene.centre().to_array()),
-        DEFAULT_ARM_YAW,
-    )
-    .expect("the arm reaches the scene's starts (StudyOptions::validate)");
+    // `StudyOptions::place_arms` chose a site from which the arm reaches every start of
+    // the scene, and `validate` refuses a study on an arm without one.
+    let site = scene.arm.unwrap_or_else(|| ArmSite::middle_of(scene));
+    let mut arm =
+        shared_intent_core::arm::arm_for(opts.robot, x.to_array(), Some(site.centre), site.yaw)
+            .expect("the arm reaches the scene's starts (StudyOptions::place_arms)");
     let arm_steps = arm
         .as_ref()
         .map_or(0, |a| (dt / a.dt()).round().max(1.0) as usize);
