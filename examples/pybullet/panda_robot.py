@@ -18,7 +18,12 @@ contract (docs/interfaces.md) through the official iceoryx2 Python binding:
   `PREFIX/joint_state` (the 7 joints) after every command it takes and at least every 10 ms;
 * refuses commands that do not validate (non-finite, or faster than 10 m/s), naming the
   field on stderr, and keeps the previous command;
-* writes a JSON summary on exit, on SIGINT and SIGTERM too (`--summary PATH`).
+* writes a JSON summary on exit, on SIGINT and SIGTERM too (`--summary PATH`);
+* with `--log PATH`, logs every command it takes as `actuate`'s command log does (the same
+  CSV columns; the position is the hand's when the command was taken), so that what the
+  pipeline did with this arm is measured as it is with `actuate` (`study --pipeline N
+  --robot pybullet`);
+* with `--ready PATH`, writes that file once the arm is at its start and its ports exist.
 
     python3 examples/pybullet/panda_robot.py --prefix shared_intent --start 0.1,-0.4,0.02
     python3 examples/pybullet/panda_robot.py --start 0.1,-0.4,0.02 --centre 0,-0.2,0.1
@@ -436,6 +441,11 @@ class Robot:
         self.joint_pub = joint_svc.publisher_builder().create()
         self.joint_notifier = joint_event.notifier_builder().create()
 
+        # actuate's command log (`[actuate] log`): the same columns, so one reader measures both.
+        self.log = None
+        if args.log is not None:
+            self.log = open(args.log, "w", buffering=1 << 16)
+            self.log.write("seq,stamp_ns,received_ns,vx,vy,vz,ux,uy,uz,px,py,pz,alpha,goal_id,flags,x,y,z\n")
         self.velocity = np.zeros(3)  # the command held
         self.seq = 0
         self.following = False  # a command is being followed (else stopping or at rest)
@@ -490,6 +500,8 @@ class Robot:
                       file=sys.stderr, flush=True)
                 continue
             self.velocity = np.array(cmd.velocity[:])
+            if self.log is not None:
+                self.log_row(cmd)
             self.command_clipped = False
             self.seq = int(cmd.seq)
             self.taken += 1
@@ -503,6 +515,14 @@ class Robot:
                 self.following = True
             self.stopping = False
         return taken
+
+    def log_row(self, cmd):
+        """One row of the command log: the command, when it was taken, and where the hand was."""
+        x, y, z = self.arm.hand()[0].tolist()
+        v, u, pl = cmd.velocity, cmd.user_velocity, cmd.planned_velocity
+        self.log.write(f"{cmd.seq},{cmd.stamp_ns},{now_ns()},{v[0]!r},{v[1]!r},{v[2]!r},"
+                       f"{u[0]!r},{u[1]!r},{u[2]!r},{pl[0]!r},{pl[1]!r},{pl[2]!r},{cmd.alpha!r},"
+                       f"{cmd.goal_id},{cmd.flags},{x!r},{y!r},{z!r}\n")
 
     def end_stop(self, t, completed):
         t0, start, after = self.stop_started
@@ -550,6 +570,9 @@ class Robot:
         last_publish = time.monotonic()
         k = 0
         self.publish()
+        if self.args.ready is not None:
+            with open(self.args.ready, "w") as f:
+                f.write("ready\n")
         while not stop_requested():
             t = k * dt
             if self.args.duration is not None and t >= self.args.duration:
@@ -635,6 +658,10 @@ def main():
     ap.add_argument("--timeout-ms", type=float, default=100.0, help="command timeout")
     ap.add_argument("--duration", type=float, default=None, help="seconds to run (else until a signal)")
     ap.add_argument("--summary", default=None, help="write a JSON summary here on exit")
+    ap.add_argument("--log", default=None,
+                    help="log every command taken here, as actuate's command log (CSV)")
+    ap.add_argument("--ready", default=None,
+                    help="write this file once the arm is at its start and its ports exist")
     ap.add_argument("--realtime-priority", type=int, default=ACTUATE_PRIORITY,
                     help="SCHED_FIFO priority of the control loop where granted (0: none)")
     args = ap.parse_args()
@@ -651,6 +678,8 @@ def main():
     try:
         robot.run(lambda: bool(requested))
     finally:
+        if robot.log is not None:
+            robot.log.close()
         summary = robot.summary()
         if args.summary:
             with open(args.summary, "w") as f:

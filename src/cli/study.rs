@@ -10,20 +10,23 @@
 //! [`crate::services::study_pipeline`]); it prints the in-process and pipeline figures of the
 //! same trials side by side, and fails when a trial does not reproduce its twin (the trial
 //! run in process with the pipeline's unknown first command and the intents its log shows
-//! missed) or reaches other verdicts than the study's trial.
+//! missed) or reaches other verdicts than the study's trial. With `--robot pybullet`
+//! PyBullet's Panda takes actuate's place and each trial is set beside the same trial in
+//! process on the Rust Panda (no twin: two arms' physics differ); a trial fails on other
+//! verdicts, a refused command or a joint beyond its limits.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::pipeline_args::RobotArg;
 use crate::eval::operator::{DeviceMapping, OperatorConfig, PROFILES};
 use crate::eval::study::{
     run_study, total_trials, Condition, DetectorScope, Scene, StudyOptions, STUDY_SCENES,
 };
 use crate::eval::study_plots::write_study_plots;
 use crate::intent::Method;
+use shared_intent_core::arm::RobotKind;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MappingArg {
@@ -119,9 +122,24 @@ pub struct StudyArgs {
     #[arg(long, value_name = "DIR", requires = "pipeline")]
     pub log_dir: Option<PathBuf>,
     /// The robot the operator steers: `panda` runs every trial on the Franka Panda within
-    /// its joint limits (in process; not yet with --pipeline).
-    #[arg(long, value_enum, default_value_t = RobotArg::Point)]
-    pub robot: RobotArg,
+    /// its joint limits (in process), `pybullet` (with --pipeline) PyBullet's Panda in
+    /// actuate's place, each trial beside the same one in process on the Rust Panda.
+    #[arg(long, value_enum, default_value_t = StudyRobotArg::Point)]
+    pub robot: StudyRobotArg,
+    /// With --robot pybullet: the Python with pybullet==3.2.7, numpy and iceoryx2==0.10.0
+    /// [default: $SHARED_INTENT_PYTHON, else python3].
+    #[arg(long, value_name = "PYTHON")]
+    pub python: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StudyRobotArg {
+    /// A point that follows every command exactly.
+    Point,
+    /// The Franka Panda (Rust kinematics, Franka's limits), at each scene's arm site.
+    Panda,
+    /// PyBullet's Panda (examples/pybullet/panda_robot.py) in actuate's place: --pipeline only.
+    Pybullet,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -220,7 +238,11 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         change_probability: args.change_probability,
         demos: args.demos as usize,
         threads: args.threads as usize,
-        robot: args.robot.into(),
+        robot: match args.robot {
+            StudyRobotArg::Point => RobotKind::Point,
+            // PyBullet's arm is set beside the Rust one.
+            StudyRobotArg::Panda | StudyRobotArg::Pybullet => RobotKind::Panda,
+        },
         ..defaults
     };
     opts.place_arms()
@@ -228,12 +250,16 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
     opts.validate().context("study options")?;
     if let Some(n) = args.pipeline {
         anyhow::ensure!(
-            args.robot == RobotArg::Point,
-            "--robot {:?} runs in process only: the pipeline check compares against the point",
-            args.robot
+            args.robot != StudyRobotArg::Panda,
+            "--robot panda runs in process only; through the pipeline the arm is PyBullet's \
+             (--robot pybullet) or actuate's point (--robot point)"
         );
         return run_through_pipeline(&args, opts, sources, n as usize);
     }
+    anyhow::ensure!(
+        args.robot != StudyRobotArg::Pybullet,
+        "--robot pybullet needs --pipeline N: PyBullet's Panda runs as a process in actuate's place"
+    );
     let bar = ProgressBar::new(total_trials(&opts) as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} study [{bar:30}] {pos}/{len} trials {elapsed}")
@@ -272,7 +298,8 @@ fn run_through_pipeline(
     scene_sources: Vec<String>,
     n: usize,
 ) -> anyhow::Result<()> {
-    use crate::services::study_pipeline::{self, PipelineStudyOptions, Tolerance};
+    use crate::services::pybullet_robot::PybulletRobot;
+    use crate::services::study_pipeline::{self, PipelineRobot, PipelineStudyOptions, Tolerance};
     let stop = crate::runtime::StopToken::on_signals()?;
     let mut base = match &args.config {
         Some(p) => crate::services::PipelineConfig::load(p)?,
@@ -305,6 +332,17 @@ fn run_through_pipeline(
         dir,
         scene_sources,
         tolerance: Tolerance::default(),
+        robot: match args.robot {
+            StudyRobotArg::Pybullet => {
+                let python = args
+                    .python
+                    .clone()
+                    .or_else(|| std::env::var_os("SHARED_INTENT_PYTHON").map(PathBuf::from))
+                    .unwrap_or_else(|| "python3".into());
+                PipelineRobot::Pybullet(PybulletRobot::from_source_tree(python))
+            }
+            StudyRobotArg::Point | StudyRobotArg::Panda => PipelineRobot::Actuate,
+        },
     };
     let exe = std::env::current_exe().context("cannot locate the shared-intent binary")?;
     let total =
@@ -334,9 +372,10 @@ fn run_through_pipeline(
         .flat_map(|r| {
             r.trials.iter().filter(|t| !t.ok()).map(move |t| {
                 let what = match (t.matches_twin, t.same_verdicts()) {
-                    (false, false) => "its twin, and the study's verdicts",
-                    (false, true) => "its twin",
-                    _ => "the study's verdicts",
+                    (Some(false), false) => "its twin, and the study's verdicts",
+                    (Some(false), true) => "its twin",
+                    (_, false) => "the study's verdicts",
+                    (_, true) => "the arm's limits or refused commands",
                 };
                 format!(
                     "{} / {} / {} #{} ({what})",

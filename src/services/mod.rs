@@ -23,6 +23,7 @@ pub mod operator_source;
 pub mod orchestrate;
 pub mod predictor;
 pub mod publish;
+pub mod pybullet_robot;
 pub mod record;
 #[cfg(feature = "zenoh")]
 pub mod remote;

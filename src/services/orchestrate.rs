@@ -28,6 +28,10 @@ pub enum Part {
     Operator,
     /// The robot PC: the bridge, infer, blend and actuate.
     Robot,
+    /// Publish, infer and blend: another process is the robot, in actuate's place (PyBullet's
+    /// Panda, [`super::pybullet_robot`]), started and stopped by the caller. The summary has
+    /// no actuator's figures.
+    ExternalRobot,
 }
 
 impl Part {
@@ -37,6 +41,7 @@ impl Part {
             Part::Whole => &ROLES,
             Part::Operator => &["bridge", "publish"],
             Part::Robot => &["actuate", "blend", "infer", "bridge"],
+            Part::ExternalRobot => &["blend", "infer", "publish"],
         }
     }
 }

@@ -56,6 +56,7 @@ use crate::eval::study::{
     PipelineTwin, StepTiming, StudyOptions, TrialMeter, TrialResult, TrialSetup,
 };
 use crate::runtime::StopToken;
+use shared_intent_core::arm::RobotKind;
 
 /// How closely a pipeline trial must reproduce its twin (required), and follows the study's
 /// own trial (reported: `agrees`).
@@ -107,17 +108,85 @@ pub struct PipelineStudyOptions {
     /// How the publisher loads each of `study.scenes`: its built-in name or its file.
     pub scene_sources: Vec<String>,
     pub tolerance: Tolerance,
+    pub robot: PipelineRobot,
+}
+
+/// The robot at the end of the trials' pipelines.
+#[derive(Debug, Clone)]
+pub enum PipelineRobot {
+    /// `actuate` with the point: each trial must reproduce its twin.
+    Actuate,
+    /// PyBullet's Panda in actuate's place, at the scene's arm site
+    /// ([`StudyOptions::place_arms`]), set beside the same trial in process on the Rust Panda
+    /// at the same site. Two arms with their own physics and controllers have no twin: the
+    /// figures' differences are reported, and what a trial must do is reach the study's
+    /// verdicts with an arm that took every command, refused none and kept every joint within
+    /// Franka's limits. The trials run without a workspace box, as the in-process study does.
+    Pybullet(super::pybullet_robot::PybulletRobot),
+}
+
+impl PipelineRobot {
+    pub fn name(&self) -> &'static str {
+        match self {
+            PipelineRobot::Actuate => "point",
+            PipelineRobot::Pybullet(_) => "pybullet",
+        }
+    }
+}
+
+/// What PyBullet's arm reported about a trial (its JSON summary).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ArmOutcome {
+    pub commands_taken: u64,
+    pub commands_refused: u64,
+    /// No joint went beyond Franka's position limits at any 1 ms step.
+    pub within_limits: bool,
+    /// Distance of the hand from the commanded path, m.
+    pub tracking_p50_m: f64,
+    pub tracking_p99_m: f64,
+    /// The most the physics fell behind wall time, ms (a loaded host).
+    pub max_lag_ms: f64,
+}
+
+impl ArmOutcome {
+    fn from_summary(v: &serde_json::Value) -> anyhow::Result<Self> {
+        let number = |path: &str| {
+            path.split('.')
+                .fold(v, |v, k| &v[k])
+                .as_f64()
+                .with_context(|| format!("panda_robot.py's summary has no number {path}: {v}"))
+        };
+        Ok(Self {
+            commands_taken: number("commands_taken")? as u64,
+            commands_refused: number("commands_refused")? as u64,
+            within_limits: v["joint_limit_excess"].is_null(),
+            tracking_p50_m: number("tracking_error_m.p50").unwrap_or(0.0),
+            tracking_p99_m: number("tracking_error_m.p99").unwrap_or(0.0),
+            max_lag_ms: number("max_lag_ms")?,
+        })
+    }
+
+    /// The arm did as told: every command taken, none refused, every joint within its limits.
+    pub fn ok(&self) -> bool {
+        self.within_limits && self.commands_refused == 0
+    }
 }
 
 /// One trial run both ways.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrialPair {
     pub trial: usize,
-    /// As the study runs it.
+    /// As the study runs it (on the Rust Panda when the pipeline's robot is PyBullet's).
     pub in_process: Figures,
-    /// In process with the pipeline's unknown first command.
-    pub twin: Figures,
+    /// In process with the pipeline's unknown first command, missed intents and clock
+    /// (`None` on PyBullet's arm, which has no twin).
+    pub twin: Option<Figures>,
     pub pipeline: Figures,
+    /// Fraction of the pipeline's commands that named the goal the operator wanted then
+    /// (`None` when the target is not a goal of the set).
+    pub prediction_accuracy: Option<f64>,
+    /// What PyBullet's arm reported (`None` with actuate).
+    pub arm: Option<ArmOutcome>,
     /// Commands the pipeline executed, and those of them that passed the user through
     /// because no fresh intent answered their pose.
     pub commands: u64,
@@ -127,17 +196,20 @@ pub struct TrialPair {
     /// Within [`Tolerance`] of the study's trial: same success and wrong-goal verdicts;
     /// time, path and effort close.
     pub agrees: bool,
-    /// Within the (tighter) tolerance of the twin.
-    pub matches_twin: bool,
+    /// Within the (tighter) tolerance of the twin (`None`: no twin).
+    pub matches_twin: Option<bool>,
     /// The steps the pipeline passed the user through for want of a fresh intent, which the
     /// twin replayed.
     pub intent_missed: Vec<usize>,
 }
 
 impl TrialPair {
-    /// What a trial must do: reproduce its twin, and reach the study's verdicts.
+    /// What a trial must do: reproduce its twin where it has one, reach the study's
+    /// verdicts, and on PyBullet's arm keep to [`ArmOutcome::ok`].
     pub fn ok(&self) -> bool {
-        self.matches_twin && self.same_verdicts()
+        self.matches_twin.unwrap_or(true)
+            && self.same_verdicts()
+            && self.arm.as_ref().is_none_or(ArmOutcome::ok)
     }
 
     /// The same success and wrong-goal verdicts as the study's own trial.
@@ -184,6 +256,8 @@ pub struct PairedCondition {
 #[derive(Debug, Clone, Serialize)]
 pub struct PipelineComparison {
     pub seed: u64,
+    /// `point` (actuate) or `pybullet`.
+    pub robot: &'static str,
     pub tolerance: Tolerance,
     pub results: Vec<PairedCondition>,
 }
@@ -217,6 +291,9 @@ struct LogRow {
     py: f64,
     pz: f64,
     alpha: f64,
+    /// The predicted goal's id (the goal's index in the scene: the publisher numbers them so),
+    /// or `ipc_types::NONE`.
+    goal_id: i64,
     flags: u32,
     x: f64,
     y: f64,
@@ -235,6 +312,20 @@ fn read_log(path: &Path) -> anyhow::Result<Vec<LogRow>> {
         }
     }
     Ok(rows)
+}
+
+/// Fraction of the commands that named the goal the operator wanted at their step; `None`
+/// without commands or when the target is not a goal of the set.
+fn prediction_accuracy(rows: &[LogRow], setup: &TrialSetup) -> Option<f64> {
+    setup.target_goal?;
+    if rows.is_empty() {
+        return None;
+    }
+    let right = rows
+        .iter()
+        .filter(|r| setup.goal_at(r.seq as usize).map(|g| g as i64) == Some(r.goal_id))
+        .count();
+    Some(right as f64 / rows.len() as f64)
 }
 
 /// The steps at which blend passed the user through for want of a fresh intent.
@@ -390,10 +481,26 @@ pub fn run(
     stop: &StopToken,
     progress: &dyn Fn(&str, &str, Condition, usize),
 ) -> anyhow::Result<PipelineComparison> {
-    let study = StudyOptions {
+    let pybullet = match &opts.robot {
+        PipelineRobot::Actuate => None,
+        PipelineRobot::Pybullet(r) => Some(r),
+    };
+    let mut study = StudyOptions {
         detector_scope: DetectorScope::Off,
         ..opts.study.clone()
     };
+    match pybullet {
+        None if study.robot != RobotKind::Point => bail!(
+            "robot {}: the pipeline's actuate runs the point here (its twin is the point's);              PyBullet's Panda is the arm through the pipeline",
+            study.robot.name()
+        ),
+        None => {}
+        // The in-process side runs the Rust Panda at the same sites.
+        Some(_) => study.robot = RobotKind::Panda,
+    }
+    study
+        .place_arms()
+        .context("placing the arm for each scene")?;
     study.validate().context("study options")?;
     if let Some(c) = study
         .conditions
@@ -458,51 +565,99 @@ pub fn run(
                         model: &model_path,
                         log: &log,
                     };
-                    let cfg = trial_config(opts, &spec)?;
-                    let summary = orchestrate::run_with(&cfg, exe, stop).with_context(|| {
+                    let mut cfg = trial_config(opts, &spec)?;
+                    let what = || {
                         format!(
                             "the pipeline run of {} / {} / {} trial {i}",
                             profile.name,
                             sc.name,
                             condition.as_str()
                         )
-                    })?;
+                    };
+                    let (summary, arm) = match pybullet {
+                        None => (
+                            orchestrate::run_with(&cfg, exe, stop).with_context(what)?,
+                            None,
+                        ),
+                        Some(robot) => {
+                            let site = sc.arm.context("the scene has no arm site")?;
+                            cfg.actuate.robot = RobotKind::Panda;
+                            cfg.actuate.arm_centre = Some(site.centre);
+                            cfg.actuate.arm_yaw = site.yaw;
+                            cfg.actuate.workspace = None;
+                            let stem = log.with_extension("");
+                            let name = stem.file_name().map_or_else(
+                                || "robot".into(),
+                                |n| n.to_string_lossy().into_owned(),
+                            );
+                            let running = robot.start(&cfg, &opts.dir, &name).with_context(what)?;
+                            let run = orchestrate::run_part(
+                                &cfg,
+                                exe,
+                                stop,
+                                orchestrate::Part::ExternalRobot,
+                                None,
+                            );
+                            let arm = running.stop();
+                            let (run, arm) = (run.with_context(what)?, arm.with_context(what)?);
+                            (run, Some(ArmOutcome::from_summary(&arm)?))
+                        }
+                    };
                     let rows = read_log(&log)?;
                     let piped = measure_log(&rows, &study, profile, &sc.goals, setup, condition);
                     let missed = intent_missed(&rows);
-                    let twin_opts = StudyOptions {
-                        pipeline_twin: Some(PipelineTwin {
-                            intent_missed: missed.clone(),
-                            timing: step_timing(
-                                &rows,
-                                (study.max_time_s * profile.rate_hz).ceil() as usize,
-                            ),
-                            command_timeout_ns: cfg.actuate.command_timeout_ms * 1_000_000,
-                        }),
-                        ..study.clone()
+                    let twin = match pybullet {
+                        Some(_) => None,
+                        None => {
+                            let twin_opts = StudyOptions {
+                                pipeline_twin: Some(PipelineTwin {
+                                    intent_missed: missed.clone(),
+                                    timing: step_timing(
+                                        &rows,
+                                        (study.max_time_s * profile.rate_hz).ceil() as usize,
+                                    ),
+                                    command_timeout_ns: cfg.actuate.command_timeout_ms * 1_000_000,
+                                }),
+                                ..study.clone()
+                            };
+                            let twin = in_process_trials(
+                                &twin_opts,
+                                profile,
+                                sc,
+                                learned,
+                                condition,
+                                &[i],
+                            )?;
+                            let Some((_, twin)) = twin.first() else {
+                                bail!("the twin of trial {i} did not run");
+                            };
+                            Some(Figures::from(twin))
+                        }
                     };
-                    let twin =
-                        in_process_trials(&twin_opts, profile, sc, learned, condition, &[i])?;
-                    let Some((_, twin)) = twin.first() else {
-                        bail!("the twin of trial {i} did not run");
-                    };
-                    let (a, t, b) = (
-                        Figures::from(in_process),
-                        Figures::from(twin),
-                        Figures::from(&piped),
-                    );
+                    let (a, b) = (Figures::from(in_process), Figures::from(&piped));
                     let tol = &opts.tolerance;
+                    let (commands, lost) = match &arm {
+                        Some(arm) => (
+                            arm.commands_taken + arm.commands_refused,
+                            summary.poses_published.saturating_sub(arm.commands_taken),
+                        ),
+                        None => (summary.commands_received, summary.lost),
+                    };
                     trials.push(TrialPair {
                         intent_missed: missed,
                         trial: i,
                         agrees: agrees(&a, &b, tol.time_s, tol.relative),
-                        matches_twin: agrees(&t, &b, tol.twin_time_s, tol.twin_relative),
+                        matches_twin: twin
+                            .as_ref()
+                            .map(|t| agrees(t, &b, tol.twin_time_s, tol.twin_relative)),
                         in_process: a,
-                        twin: t,
+                        twin,
                         pipeline: b,
-                        commands: summary.commands_received,
+                        prediction_accuracy: prediction_accuracy(&rows, setup),
+                        arm,
+                        commands,
                         stale_commands: summary.stale_commands,
-                        lost: summary.lost,
+                        lost,
                     });
                     progress(&profile.name, &sc.name, condition, i);
                 }
@@ -517,6 +672,7 @@ pub fn run(
     }
     Ok(PipelineComparison {
         seed: study.seed,
+        robot: opts.robot.name(),
         tolerance: opts.tolerance,
         results,
     })
@@ -540,16 +696,17 @@ impl PairedCondition {
         )
     }
 
-    /// The largest difference of `f` between the pipeline and `of` in one trial.
+    /// The largest difference of `f` between the pipeline and `of` in one trial (`None` when
+    /// no trial has `of`).
     fn max_difference(
         &self,
-        of: impl Fn(&TrialPair) -> &Figures,
+        of: impl Fn(&TrialPair) -> Option<&Figures>,
         f: impl Fn(&Figures) -> f64,
-    ) -> f64 {
+    ) -> Option<f64> {
         self.trials
             .iter()
-            .map(|t| (f(&t.pipeline) - f(of(t))).abs())
-            .fold(0.0, f64::max)
+            .filter_map(|t| of(t).map(|o| (f(&t.pipeline) - f(o)).abs()))
+            .reduce(f64::max)
     }
 
     pub fn all_agree(&self) -> bool {
@@ -564,27 +721,41 @@ impl PipelineComparison {
 
     /// Compact GitHub markdown: per scene and condition the in-process and pipeline means
     /// over the same trials and their difference; the largest per-trial differences of time
-    /// and effort from the study's trial and from the twin; how many trials pass each check.
+    /// and effort from the study's trial and from the twin; the pipeline's prediction
+    /// accuracy; on PyBullet's arm its tracking error and limits; how many trials pass each
+    /// check.
     pub fn markdown(&self) -> String {
         use std::fmt::Write;
+        let arm = self.robot == "pybullet";
         let mut s = String::new();
+        let _ = write!(
+            s,
+            "| operator | scene | condition | trials | success in / pipe | time to goal s in / pipe (Δ) | path m in / pipe (Δ) | effort m in / pipe (Δ) | wrong-goal in / pipe | max \\|Δt\\| s study / twin | max \\|Δeffort\\| m study / twin | prediction accuracy % | stale cmds |"
+        );
+        let _ = if arm {
+            writeln!(s, " arm tracking mm, mean p50 / worst p99 | joints within limits | agree study / ok |")
+        } else {
+            writeln!(s, " agree study / twin |")
+        };
         let _ = writeln!(
             s,
-            "| operator | scene | condition | trials | success in / pipe | time to goal s in / pipe (Δ) | path m in / pipe (Δ) | effort m in / pipe (Δ) | wrong-goal in / pipe | max \\|Δt\\| s study / twin | max \\|Δeffort\\| m study / twin | stale cmds | agree study / twin |"
+            "|---|---|---|---:|---|---|---|---|---|---|---|---:|---:|{}",
+            if arm { "---|---|---|" } else { "---|" }
         );
-        let _ = writeln!(s, "|---|---|---|---:|---|---|---|---|---|---|---|---:|---|");
+        let or_dash = |v: Option<f64>, p: usize| v.map_or("-".into(), |v| format!("{v:.p$}"));
         for r in &self.results {
             let pair = |(a, b): (f64, f64), p: usize| format!("{a:.p$} / {b:.p$} ({:+.p$})", b - a);
             let rate = |(a, b): (f64, f64)| format!("{a:.2} / {b:.2}");
             let stale: u64 = r.trials.iter().map(|t| t.stale_commands).sum();
             let n = r.trials.len();
             let agree = r.trials.iter().filter(|t| t.agrees).count();
-            let twin = r.trials.iter().filter(|t| t.matches_twin).count();
             let time = |f: &Figures| f.time_to_goal_s;
             let effort = |f: &Figures| f.effort_m;
-            let _ = writeln!(
+            let accuracy = r.trials.iter().filter_map(|t| t.prediction_accuracy);
+            let accuracy = (accuracy.clone().count() > 0).then(|| 100.0 * mean(accuracy));
+            let _ = write!(
                 s,
-                "| {} | {} | {} | {n} | {} | {} | {} | {} | {} | {:.2} / {:.2} | {:.3} / {:.3} | {stale} | {agree}/{n} / {twin}/{n} |",
+                "| {} | {} | {} | {n} | {} | {} | {} | {} | {} | {} / {} | {} / {} | {} | {stale} |",
                 r.profile,
                 r.scene,
                 r.condition.as_str(),
@@ -593,11 +764,34 @@ impl PipelineComparison {
                 pair(r.means(|f| f.path_m), 3),
                 pair(r.means(|f| f.effort_m), 3),
                 rate(r.means(|f| f64::from(u8::from(f.wrong_goal)))),
-                r.max_difference(|t| &t.in_process, time),
-                r.max_difference(|t| &t.twin, time),
-                r.max_difference(|t| &t.in_process, effort),
-                r.max_difference(|t| &t.twin, effort),
+                or_dash(r.max_difference(|t| Some(&t.in_process), time), 2),
+                or_dash(r.max_difference(|t| t.twin.as_ref(), time), 2),
+                or_dash(r.max_difference(|t| Some(&t.in_process), effort), 3),
+                or_dash(r.max_difference(|t| t.twin.as_ref(), effort), 3),
+                or_dash(accuracy, 1),
             );
+            let _ = if arm {
+                let arms: Vec<&ArmOutcome> =
+                    r.trials.iter().filter_map(|t| t.arm.as_ref()).collect();
+                let p50 = mean(arms.iter().map(|a| a.tracking_p50_m * 1e3));
+                let p99 = arms
+                    .iter()
+                    .map(|a| a.tracking_p99_m * 1e3)
+                    .fold(0.0, f64::max);
+                let within = arms.iter().filter(|a| a.within_limits).count();
+                let ok = r.trials.iter().filter(|t| t.ok()).count();
+                writeln!(
+                    s,
+                    " {p50:.1} / {p99:.1} | {within}/{n} | {agree}/{n} / {ok}/{n} |"
+                )
+            } else {
+                let twin = r
+                    .trials
+                    .iter()
+                    .filter(|t| t.matches_twin == Some(true))
+                    .count();
+                writeln!(s, " {agree}/{n} / {twin}/{n} |")
+            };
         }
         s
     }
@@ -622,6 +816,7 @@ mod tests {
             py: 0.0,
             pz: 0.0,
             alpha: 0.0,
+            goal_id: i64::from(ipc_types::NONE),
             flags: 0,
             x: 0.0,
             y: 0.0,

@@ -6,10 +6,11 @@
 //! publishes the figures), so both run the same pipeline.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 use anyhow::{bail, Context};
 use shared_intent::services::config::PipelineConfig;
+use shared_intent::services::pybullet_robot::PybulletRobot;
 
 /// `exe run --robot panda --print-config --duration D` on `prefix`, parsed.
 pub fn panda_config(exe: &Path, duration_s: f64, prefix: &str) -> anyhow::Result<PipelineConfig> {
@@ -38,37 +39,18 @@ pub fn write_config(cfg: &PipelineConfig, path: &Path) -> anyhow::Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
-/// The command that starts PyBullet's Panda on `cfg`'s prefix, start, placement, workspace
-/// box and command timeout, writing its JSON summary to `summary`. Its stdout (the summary again)
-/// is discarded; stderr is the caller's to direct.
+/// The command that starts PyBullet's Panda from the repository at `root` on `cfg`'s prefix,
+/// start, placement, workspace box and command timeout, writing its JSON summary to
+/// `summary` ([`PybulletRobot::command`]).
 pub fn panda_robot_command(
     python: &str,
     root: &Path,
     cfg: &PipelineConfig,
     summary: &Path,
 ) -> Command {
-    let point = |v: [f64; 3]| format!("{},{},{}", v[0], v[1], v[2]);
-    let a = &cfg.actuate;
-    let mut cmd = Command::new(python);
-    cmd.env("PYTHONDONTWRITEBYTECODE", "1")
-        .arg(root.join("examples/pybullet/panda_robot.py"))
-        .args(["--prefix", &cfg.prefix])
-        .args(["--timeout-ms", &a.command_timeout_ms.to_string()])
-        // `--flag=value`: a value starting with '-' would otherwise read as a flag.
-        .arg(format!("--start={}", point(a.start)))
-        .arg(format!("--yaw={}", a.arm_yaw))
-        .arg("--summary")
-        .arg(summary)
-        .stdout(Stdio::null());
-    if let Some(c) = a.arm_centre {
-        cmd.arg(format!("--centre={}", point(c)));
+    PybulletRobot {
+        python: python.into(),
+        script: root.join(shared_intent::services::pybullet_robot::SCRIPT),
     }
-    if let Some(w) = &a.workspace {
-        let (lo, hi) = (w.min, w.max);
-        cmd.arg(format!(
-            "--workspace={},{},{},{},{},{}",
-            lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
-        ));
-    }
-    cmd
+    .command(cfg, summary)
 }

@@ -64,9 +64,17 @@ const SHIFTS: [(f64, f64); 9] = [
     (0.2, 0.1),
 ];
 
+/// How far beyond each point the arm must reach, away from the scene's middle, m. Why: the
+/// check drives the Rust arm, whose null space steers clear of the joint limits; PyBullet's
+/// arm, whose controller does not, stopped 3.7 cm short of a `table-4` goal the Rust arm
+/// reached from a site found without a margin. A scene inside the reach by this much is one
+/// any Panda controller can work in.
+pub const REACH_MARGIN_M: f64 = 0.05;
+
 /// Every point a trial of `scene` can take the hand to: the starts with the corners of their
-/// spread, the goals and, for unknown targets, the corners of their region. Farthest from the
-/// scene's middle first, where a site fails soonest.
+/// spread, the goals and, for unknown targets, the corners of their region, each moved
+/// [`REACH_MARGIN_M`] further from the scene's middle. Farthest from the middle first, where a
+/// site fails soonest.
 pub fn must_reach(scene: &Scene) -> Vec<DVec3> {
     let (j, jz) = (scene.jitter, scene.jitter * 0.5);
     let sign = |corner: usize, bit: usize| if corner & bit == 0 { -1.0 } else { 1.0 };
@@ -90,6 +98,9 @@ pub fn must_reach(scene: &Scene) -> Vec<DVec3> {
         }));
     }
     let middle = scene.centre();
+    for p in &mut points {
+        *p += (*p - middle).normalize_or_zero() * REACH_MARGIN_M;
+    }
     points.sort_by(|a, b| b.distance(middle).total_cmp(&a.distance(middle)));
     points.dedup();
     points

@@ -380,6 +380,15 @@ impl TrialSetup {
         self.changes.last().map_or(0, |c| c.0)
     }
 
+    /// The index of the goal the operator wants at sample `k` (`None`: not a goal of the set).
+    pub fn goal_at(&self, k: usize) -> Option<usize> {
+        self.changes
+            .iter()
+            .rev()
+            .find(|c| k >= c.0)
+            .map_or(self.target_goal, |c| Some(c.2))
+    }
+
     /// The goal the operator wants at sample `k`.
     pub fn target_at(&self, k: usize) -> DVec3 {
         self.changes
