@@ -488,16 +488,25 @@ fn both_arms_stop_from_0_1_and_0_25_m_s() {
     }
 }
 
+/// Which service dies mid-run (`kill -9`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fault {
+    Blend,
+    Publish,
+    Infer,
+}
+
 /// The whole pipeline with PyBullet's Panda in `actuate`'s place, placed and bounded as
 /// `run --robot panda` places and bounds the Rust arm: the simulated user drives it for 8 s,
-/// then blend is killed (`kill -9`) and the arm must come to a controlled stop on its own
-/// command timeout. Checks: it follows (commands taken, tracking error of the commanded
-/// path), no joint ever beyond Franka's limits (the robot's own check and every
-/// `joint_state` read here), nothing refused, and the stop began within the timeout (plus
-/// the scheduling slack of a loaded 2-core host) and ended at standstill within the stop
-/// distance of an arm at these speeds. Prints the figures.
-#[test]
-fn the_pipeline_drives_pybullets_panda_and_it_stops_when_blend_dies() {
+/// then `fault`'s service is killed (`kill -9`). Blend or publish gone: no more commands, and
+/// the arm must come to a controlled stop on its own command timeout. Infer gone: blend
+/// passes the user's commands through and the arm goes on following them (no stop) until the
+/// publisher ends. Checks: it follows (commands taken, tracking error of the commanded path),
+/// no joint ever beyond Franka's limits (the robot's own check and every `joint_state` read
+/// here), nothing refused, and a stop began within the timeout (plus the scheduling slack of
+/// a loaded 2-core host) and ended at standstill within the stop distance of an arm at these
+/// speeds. Prints the figures.
+fn pybullet_pipeline_with(fault: Fault) {
     let Some(python) = peers::python_with_pybullet() else {
         return;
     };
@@ -550,11 +559,28 @@ fn the_pipeline_drives_pybullets_panda_and_it_stops_when_blend_dies() {
     std::thread::sleep(Duration::from_millis(300));
     let publish = service("publish");
     std::thread::sleep(Duration::from_secs(8));
-    blend.kill();
-    // The timeout, the stop and a few held states.
+    let killed_ns = monotonic_ns();
+    let (publish, infer, blend) = match fault {
+        Fault::Blend => {
+            blend.kill();
+            (Some(publish), Some(infer), None)
+        }
+        Fault::Publish => {
+            publish.kill();
+            (None, Some(infer), Some(blend))
+        }
+        Fault::Infer => {
+            infer.kill();
+            (Some(publish), None, Some(blend))
+        }
+    };
+    // The timeout, the stop and a few held states; or, with infer gone, 1.5 s more of the
+    // user's commands passed through.
     std::thread::sleep(Duration::from_millis(1500));
-    let _ = publish.stop();
-    let _ = infer.stop();
+    let window = killed_ns..monotonic_ns();
+    for service in [publish, infer, blend].into_iter().flatten() {
+        let _ = service.stop();
+    }
     let status = robot.stop();
     assert!(
         status.success(),
@@ -565,7 +591,7 @@ fn the_pipeline_drives_pybullets_panda_and_it_stops_when_blend_dies() {
         &std::fs::read_to_string(&summary_path).expect("panda_robot.py wrote no summary"),
     )
     .unwrap_or_else(|e| panic!("summary: {e}"));
-    println!("panda_robot.py summary: {summary}");
+    println!("{fault:?} killed; panda_robot.py summary: {summary}");
 
     let taken = number(&summary, "commands_taken");
     assert!(
@@ -607,14 +633,35 @@ fn the_pipeline_drives_pybullets_panda_and_it_stops_when_blend_dies() {
     assert!(p50 < 0.1, "the arm did not follow: p50 {p50} m");
 
     let stops = summary["stops"].as_array().expect("summary stops");
+    if fault == Fault::Infer {
+        // The user's commands kept coming (infer's absence is blend's to handle): the arm
+        // took them all along, and never stopped while they did.
+        let seen: Vec<JointState> = joints
+            .iter()
+            .filter(|(t, _)| window.contains(t))
+            .map(|(_, j)| *j)
+            .collect();
+        let (first, last) = (seen.first().expect("states"), seen.last().expect("states"));
+        let commands = last.seq.saturating_sub(first.seq) as f64;
+        assert!(
+            commands >= 0.8 * 1.5 * cfg.rate_hz,
+            "{commands} commands in the 1.5 s after infer died: blend did not pass the user through"
+        );
+        assert!(
+            seen.iter().all(|j| j.flags & joint_flags::STOPPING == 0),
+            "the arm stopped while the user's commands passed through"
+        );
+        println!("infer killed: {commands} commands followed in the next 1.5 s, no stop");
+        return;
+    }
     let stop = stops
         .iter()
         .find(|s| s["completed"].as_bool() == Some(true))
-        .unwrap_or_else(|| panic!("no completed stop after blend was killed: {summary}"));
+        .unwrap_or_else(|| panic!("no completed stop after {fault:?} was killed: {summary}"));
     let after = number(stop, "after_last_command_s");
     let (time_s, distance_m) = (number(stop, "time_s"), number(stop, "distance_m"));
     println!(
-        "stop after blend died: began {:.0} ms after the last command, {:.3} s and {:.1} mm to standstill",
+        "stop after {fault:?} died: began {:.0} ms after the last command, {:.3} s and {:.1} mm to standstill",
         after * 1e3,
         time_s,
         distance_m * 1e3
@@ -637,4 +684,19 @@ fn the_pipeline_drives_pybullets_panda_and_it_stops_when_blend_dies() {
         last.velocity.iter().all(|v| v.abs() < 1e-2),
         "the arm is not at rest after the stop: {last:?}"
     );
+}
+
+#[test]
+fn the_pipeline_drives_pybullets_panda_and_it_stops_when_blend_dies() {
+    pybullet_pipeline_with(Fault::Blend);
+}
+
+#[test]
+fn pybullets_panda_stops_when_the_publisher_dies() {
+    pybullet_pipeline_with(Fault::Publish);
+}
+
+#[test]
+fn pybullets_panda_follows_the_user_through_when_infer_dies() {
+    pybullet_pipeline_with(Fault::Infer);
 }

@@ -45,6 +45,12 @@ const NOT_RUN: &[(&str, &str)] = &[
          with Foxglove's own client",
     ),
     (
+        "shared-intent study --pipeline 1 --robot pybullet --scene table-4 --conditions none,default",
+        "needs a Python with pybullet (SHARED_INTENT_PYTHON); \
+         tests/study_pipeline.rs::pipeline_trials_on_pybullets_panda_reach_the_studys_verdicts \
+         runs it on two scenes, and fails under CI without that Python",
+    ),
+    (
         "python3 -m venv venv && venv/bin/pip install iceoryx2==0.10.0",
         "installs from PyPI; the test uses the Python of SHARED_INTENT_PYTHON, which .ci/run \
          installs with the same package",

@@ -152,3 +152,85 @@ fn what_the_pipeline_cannot_run_is_refused_by_name() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("position control"), "{e}");
 }
+
+/// `study --pipeline N` with `args`, as JSON; panics with stderr when it fails.
+fn pipeline_study(prefix: &str, dir: &std::path::Path, args: &[&str]) -> serde_json::Value {
+    let out = Command::new(common::EXE)
+        .args(["study", "--pipeline", "2", "--operator", "novice"])
+        .args([
+            "--scenes",
+            "two-bins,table-4",
+            "--conditions",
+            "none,default",
+        ])
+        .args(["--prefix", prefix, "--log-dir", common::s(dir), "--json"])
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start the binary: {e}"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "study --pipeline {args:?} failed: {stderr}"
+    );
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {stderr}"))
+}
+
+/// The mean prediction accuracy over every trial of a comparison.
+fn pooled_accuracy(j: &serde_json::Value) -> f64 {
+    let all = trials(j);
+    let sum: f64 = all.iter().map(|(_, t)| f(t, "prediction_accuracy")).sum();
+    sum / all.len() as f64
+}
+
+/// The same trials with PyBullet's Panda in actuate's place (`--robot pybullet`): the arm,
+/// which nobody here wrote, at the site the study chose for each scene (`table-4`'s is not the
+/// middle-of-scene rule's), carries every trial to the in-process study's verdicts on the
+/// Rust Panda, takes every command, refuses none, keeps every joint inside Franka's limits
+/// and follows its commanded path; and the assistance predicts as well as on actuate's point
+/// with the same seed (within 2 points over all the trials).
+#[test]
+fn pipeline_trials_on_pybullets_panda_reach_the_studys_verdicts() {
+    let Some(python) = common::peers::python_with_pybullet() else {
+        return;
+    };
+    let _pipeline = common::pipeline_lock();
+    let prefix = common::unique_prefix("study_pyb");
+    let dir = common::tmp();
+    let arm = pipeline_study(
+        &prefix,
+        dir.path(),
+        &["--robot", "pybullet", "--python", &python],
+    );
+    assert_eq!(arm["robot"], "pybullet", "{arm}");
+    let all = trials(&arm);
+    assert_eq!(all.len(), 8, "{arm}");
+    for (cond, t) in &all {
+        let (a, b, o) = (&t["in_process"], &t["pipeline"], &t["arm"]);
+        assert!(t["twin"].is_null(), "{cond}: two arms have no twin: {t}");
+        assert_eq!(a["success"], true, "{cond}: {t}");
+        assert_eq!(b["success"], true, "{cond}: {t}");
+        assert_eq!(b["wrong_goal"], a["wrong_goal"], "{cond}: {t}");
+        assert_eq!(o["within_limits"], true, "{cond}: {t}");
+        assert_eq!(o["commands_refused"], 0, "{cond}: {t}");
+        // Commands from the first pose until the operator let go, at 50 Hz.
+        let taken = f(o, "commands_taken");
+        assert!(taken >= f(b, "time_to_goal_s") * 50.0, "{cond}: {t}");
+        // Placed with room to spare, the arm follows: millimetres, not the centimetres of an
+        // arm held back at the edge of its reach.
+        assert!(f(o, "tracking_p50_m") < 0.005, "{cond}: {t}");
+        assert!(f(o, "tracking_p99_m") < 0.05, "{cond}: {t}");
+    }
+    let point = pipeline_study(&format!("{prefix}_pt"), dir.path(), &["--robot", "point"]);
+    assert_eq!(point["robot"], "point", "{point}");
+    let (on_arm, on_point) = (pooled_accuracy(&arm), pooled_accuracy(&point));
+    eprintln!(
+        "prediction accuracy over the same 8 trials: PyBullet's Panda {:.1} %, actuate's point {:.1} %",
+        on_arm * 100.0,
+        on_point * 100.0
+    );
+    assert!(
+        (on_arm - on_point).abs() <= 0.02,
+        "PyBullet {on_arm}, point {on_point}"
+    );
+}

@@ -279,14 +279,107 @@ pub const AREAS: &[Area] = &[
                 from the commanded path that a limit caused stays until a wall of the \
                 workspace box takes both up again: p50 is the usual error, p99 and max the \
                 offsets. Needs Python with pybullet and iceoryx2 (`bash .ci/run` makes one).",
-        steps: &[step(
-            "arm",
-            &["--duration", "10"],
-            &["--duration", "2", "--configurations", "50"],
-        )
-        .pipeline()
-        .python()
-        .what("Kinematics, stops, and `run` for 10 s with each robot (50 Hz, simulated user).")],
+        steps: &[
+            step(
+                "arm",
+                &["--duration", "10"],
+                &["--duration", "2", "--configurations", "50"],
+            )
+            .pipeline()
+            .python()
+            .what("Kinematics, stops, and `run` for 10 s with each robot (50 Hz, simulated user)."),
+            step(
+                "shared-intent",
+                &[
+                    "study",
+                    "--robot",
+                    "panda",
+                    "--trials",
+                    "30",
+                    "--conditions",
+                    "none,default",
+                ],
+                &[
+                    "study",
+                    "--robot",
+                    "panda",
+                    "--trials",
+                    "3",
+                    "--conditions",
+                    "none,default",
+                ],
+            )
+            .text()
+            .what(
+                "The closed-loop study on the Rust Panda (`study --robot panda`, seed 1, every \
+                 profile and scene, unassisted and `run`'s default): each scene at the first \
+                 site of the fixed search list from which the arm reaches every start, spread \
+                 corner and goal with 5 cm to spare (the sites are listed above the table). \
+                 Set it beside the study on the point (\"Closed-loop assistance study\").",
+            ),
+            step(
+                "shared-intent",
+                &[
+                    "study",
+                    "--pipeline",
+                    "3",
+                    "--robot",
+                    "pybullet",
+                    "--scene",
+                    "two-bins,table-4",
+                    "--conditions",
+                    "none,default",
+                ],
+                &[
+                    "study",
+                    "--pipeline",
+                    "1",
+                    "--robot",
+                    "pybullet",
+                    "--scene",
+                    "table-4",
+                    "--conditions",
+                    "none,default",
+                ],
+            )
+            .pipeline()
+            .python()
+            .what(
+                "The first trials of two-bins and table-4 with the novice through publish, \
+                 infer and blend with PyBullet's Panda in actuate's place at the scene's site, \
+                 each beside the same trial in process on the Rust Panda (two arms, two \
+                 physics: no twin, the differences are reported). Every trial must reach the \
+                 study's verdicts with every command taken, none refused and no joint beyond \
+                 a limit.",
+            ),
+            step(
+                "shared-intent",
+                &[
+                    "study",
+                    "--pipeline",
+                    "3",
+                    "--scene",
+                    "two-bins,table-4",
+                    "--conditions",
+                    "none,default",
+                ],
+                &[
+                    "study",
+                    "--pipeline",
+                    "1",
+                    "--scene",
+                    "table-4",
+                    "--conditions",
+                    "none,default",
+                ],
+            )
+            .pipeline()
+            .what(
+                "The same trials with actuate's point, for the prediction accuracy on the \
+                 same seed (the arm moves the operator's closed loop, so the hand and the \
+                 predictions differ a little).",
+            ),
+        ],
     },
     Area {
         id: "view",
