@@ -447,3 +447,77 @@ fn refused_input_shows_on_the_log_channel() {
         "the line names what was wrong: {line}"
     );
 }
+
+/// `run --robot panda --view`: the scene carries the arm's links (actuate publishes its
+/// joints), a line from the base through the joint frames to the end effector, placed as
+/// actuate places its arm (`run` passes the placement to the view): every point within the
+/// arm's reach of the base, the last at the robot within a few mm.
+#[test]
+fn the_panda_s_links_are_in_the_scene() {
+    let Some((node, script)) = peers::node_with_foxglove_client() else {
+        return;
+    };
+    // The Panda reaches at most this far from its base (0.316 + 0.384 m of upper arms, the
+    // offsets and the 0.212 m of flange and tool, rounded up).
+    const REACH_M: f64 = 1.2;
+    let prefix = unique_prefix("view_arm");
+    let run = ViewedRun::start(
+        &prefix,
+        8.0,
+        3,
+        &["--robot", "panda", "--view-rate", &RATE.to_string()],
+    );
+    let got = client(&node, &script, &run.url, 3.0, None);
+    let report = run.report();
+    assert!(
+        report["commands_received"].as_u64().unwrap_or(0) > 0,
+        "{report}"
+    );
+    let xyz = |p: &Value| -> [f64; 3] {
+        ["x", "y", "z"].map(|k| p[k].as_f64().unwrap_or_else(|| panic!("{k} of {p}")))
+    };
+    let dist = |a: [f64; 3], b: [f64; 3]| {
+        (0..3)
+            .map(|k| (a[k] - b[k]) * (a[k] - b[k]))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let mut with_arm = 0;
+    let scenes = messages(&got, "/scene");
+    for frame in scenes {
+        let entities = frame["msg"]["entities"].as_array().expect("entities");
+        let find = |id: &str| entities.iter().find(|e| e["id"] == id);
+        let (Some(arm), Some(robot)) = (find("arm"), find("robot")) else {
+            continue;
+        };
+        assert_eq!(arm["frame_id"], "world", "{arm}");
+        let points: Vec<[f64; 3]> = arm["lines"][0]["points"]
+            .as_array()
+            .expect("the arm's line")
+            .iter()
+            .map(xyz)
+            .collect();
+        assert_eq!(points.len(), 10, "base, 7 joints, flange, tool: {arm}");
+        let base = points[0];
+        for &q in &points {
+            assert!(
+                dist(q, base) <= REACH_M,
+                "{q:?} is out of the arm's reach of its base {base:?}"
+            );
+        }
+        let robot = xyz(&robot["cubes"][0]["pose"]["position"]);
+        let tip = points[points.len() - 1];
+        assert!(
+            dist(tip, robot) < 0.005,
+            "the arm ends at {tip:?}, the robot is at {robot:?}"
+        );
+        // A standing arm: the base below the hand, the elbow above it.
+        assert!(base[2] < robot[2] && points[4][2] > robot[2], "{points:?}");
+        with_arm += 1;
+    }
+    assert!(
+        with_arm as f64 >= 0.8 * RATE * 3.0,
+        "{with_arm} of {} scene frames drew the arm",
+        scenes.len()
+    );
+}

@@ -244,16 +244,7 @@ impl ViewChild {
             .arg(flags.view_rate.to_string())
             .arg("--path-seconds")
             .arg(flags.path_seconds.to_string())
-            .arg("--command-timeout-ms")
-            .arg(cfg.actuate.command_timeout_ms.to_string())
-            .arg("--speed-limit")
-            .arg(cfg.assist.speed_limit.to_string())
-            .args(
-                cfg.infer
-                    .model
-                    .iter()
-                    .flat_map(|m| [std::ffi::OsStr::new("--model"), m.as_os_str()]),
-            )
+            .args(super::view::PictureArgs::of_config(cfg))
             .stdin(std::process::Stdio::null())
             .stdout(std::process::Stdio::null())
             // Own process group, as the services: a Ctrl-C reaches `run`, which stops the

@@ -21,21 +21,14 @@ pub struct ViewFlags {
     pub path_seconds: f64,
 }
 
-/// Arguments of `shared-intent view`.
-#[derive(Debug, clap::Args)]
-pub struct ViewArgs {
-    /// Service-name prefix of the pipeline to watch.
-    #[arg(long, default_value = DEFAULT_PREFIX)]
-    pub prefix: String,
-    #[command(flatten)]
-    pub flags: ViewFlags,
+/// What the pictures need to know of the watched pipeline's configuration, shared by `view`
+/// and `log --mcap` (which draws the same pictures into its recording).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct PictureArgs {
     /// The actuator's command timeout of the pipeline watched: a longer silence of its
     /// commands is counted as a safe stop [default: the default config's].
     #[arg(long, value_name = "MS")]
     pub command_timeout_ms: Option<u64>,
-    /// Stop after this many seconds [default: until Ctrl-C].
-    #[arg(long, value_name = "S")]
-    pub duration: Option<f64>,
     /// The model the watched infer runs, for the field on `/field` [default: the embedded
     /// default model].
     #[arg(long, value_name = "FILE")]
@@ -44,6 +37,128 @@ pub struct ViewArgs {
     /// plan, m/s [default: the default config's].
     #[arg(long, value_name = "M/S")]
     pub speed_limit: Option<f64>,
+    /// Where the watched arm's home pose puts the hand (`[actuate] arm_centre`, else
+    /// `start`), X,Y,Z in metres: places the arm's links as actuate places its arm
+    /// [default: found from the first joint state and robot state of one command].
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point)]
+    pub arm_centre: Option<Point>,
+    /// The watched arm's base turn about z (`[actuate] arm_yaw`), rad [default: the
+    /// default config's, π/2].
+    #[arg(long, value_name = "RAD", allow_negative_numbers = true)]
+    pub arm_yaw: Option<f64>,
+}
+
+/// A point given as X,Y,Z.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Point(pub [f64; 3]);
+
+/// `X,Y,Z`, three finite numbers.
+pub fn parse_point(s: &str) -> Result<Point, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("{s:?} is not X,Y,Z (three numbers)"));
+    }
+    let mut p = [0.0; 3];
+    for (k, part) in parts.iter().enumerate() {
+        p[k] = part
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("{part:?} in {s:?} is not a finite number"))?;
+    }
+    Ok(Point(p))
+}
+
+/// The pictures' settings, checked.
+#[cfg(feature = "view")]
+pub struct Picture {
+    pub command_timeout_ms: u64,
+    pub field: (crate::behavior::Gmr, f64),
+    pub arm: crate::services::view::painter::ArmOptions,
+}
+
+impl PictureArgs {
+    /// Whether any was given (a binary without the view refuses them, rather than ignore).
+    pub fn any(&self) -> bool {
+        self.command_timeout_ms.is_some()
+            || self.model.is_some()
+            || self.speed_limit.is_some()
+            || self.arm_centre.is_some()
+            || self.arm_yaw.is_some()
+    }
+
+    /// The settings, defaults filled in from the default config; the model loaded.
+    #[cfg(feature = "view")]
+    pub fn resolve(&self) -> anyhow::Result<Picture> {
+        use anyhow::Context;
+
+        use crate::services::PipelineConfig;
+        let defaults = PipelineConfig::default();
+        let command_timeout_ms = self
+            .command_timeout_ms
+            .unwrap_or(defaults.actuate.command_timeout_ms);
+        anyhow::ensure!(
+            command_timeout_ms > 0,
+            "--command-timeout-ms must be positive"
+        );
+        let model = match &self.model {
+            Some(p) => crate::behavior::Model::load(p)
+                .with_context(|| format!("loading the model {}", p.display()))?,
+            None => crate::services::defaults::model()?,
+        };
+        let speed_limit = self.speed_limit.unwrap_or(defaults.assist.speed_limit);
+        anyhow::ensure!(
+            speed_limit.is_finite() && speed_limit > 0.0,
+            "--speed-limit must be positive, got {speed_limit}"
+        );
+        let yaw = self.arm_yaw.unwrap_or(defaults.actuate.arm_yaw);
+        anyhow::ensure!(yaw.is_finite(), "--arm-yaw must be finite, got {yaw}");
+        Ok(Picture {
+            command_timeout_ms,
+            field: (model.gmr().clone(), speed_limit),
+            arm: crate::services::view::painter::ArmOptions {
+                centre: self.arm_centre.map(|p| p.0),
+                yaw,
+            },
+        })
+    }
+
+    /// The flags that say `cfg`'s settings to a `view` or `log` child.
+    pub fn of_config(cfg: &crate::services::PipelineConfig) -> Vec<std::ffi::OsString> {
+        let mut a: Vec<std::ffi::OsString> = vec![
+            "--command-timeout-ms".into(),
+            cfg.actuate.command_timeout_ms.to_string().into(),
+            "--speed-limit".into(),
+            cfg.assist.speed_limit.to_string().into(),
+            // `=`: a negative yaw is not taken for a flag.
+            format!("--arm-yaw={}", cfg.actuate.arm_yaw).into(),
+        ];
+        if cfg.actuate.robot == crate::services::config::RobotKind::Panda {
+            let c = cfg.actuate.arm_centre.unwrap_or(cfg.actuate.start);
+            a.push("--arm-centre".into());
+            a.push(format!("{},{},{}", c[0], c[1], c[2]).into());
+        }
+        if let Some(m) = &cfg.infer.model {
+            a.push("--model".into());
+            a.push(m.clone().into_os_string());
+        }
+        a
+    }
+}
+
+/// Arguments of `shared-intent view`.
+#[derive(Debug, clap::Args)]
+pub struct ViewArgs {
+    /// Service-name prefix of the pipeline to watch.
+    #[arg(long, default_value = DEFAULT_PREFIX)]
+    pub prefix: String,
+    #[command(flatten)]
+    pub flags: ViewFlags,
+    #[command(flatten)]
+    pub picture: PictureArgs,
+    /// Stop after this many seconds [default: until Ctrl-C].
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
 }
 
 /// The address to serve on, and the warning to print when it is not a loopback address.
@@ -94,11 +209,9 @@ impl ViewFlags {
 
 #[cfg(feature = "view")]
 pub fn run(args: ViewArgs) -> anyhow::Result<()> {
-    use anyhow::Context;
-
+    use crate::services::launch;
     use crate::services::view::channels::Channels;
     use crate::services::view::{ViewOptions, ViewStage};
-    use crate::services::{launch, PipelineConfig};
 
     let addr = args.flags.check()?;
     if let Some(d) = args.duration {
@@ -107,25 +220,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
             "--duration must be positive, got {d}"
         );
     }
-    let command_timeout_ms = args
-        .command_timeout_ms
-        .unwrap_or(PipelineConfig::default().actuate.command_timeout_ms);
-    anyhow::ensure!(
-        command_timeout_ms > 0,
-        "--command-timeout-ms must be positive"
-    );
-    let model = match &args.model {
-        Some(p) => crate::behavior::Model::load(p)
-            .with_context(|| format!("loading the model {}", p.display()))?,
-        None => crate::services::defaults::model()?,
-    };
-    let speed_limit = args
-        .speed_limit
-        .unwrap_or(PipelineConfig::default().assist.speed_limit);
-    anyhow::ensure!(
-        speed_limit.is_finite() && speed_limit > 0.0,
-        "--speed-limit must be positive, got {speed_limit}"
-    );
+    let picture = args.picture.resolve()?;
     let stop = crate::runtime::StopToken::on_signals()?;
     // Served first: a taken address fails now, and the app can connect while the pipeline
     // starts.
@@ -143,9 +238,10 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
             prefix: args.prefix.clone(),
             rate_hz: args.flags.view_rate,
             path_seconds: args.flags.path_seconds,
-            command_timeout_ms,
+            command_timeout_ms: picture.command_timeout_ms,
             duration_s: args.duration,
-            field: Some((model.gmr().clone(), speed_limit)),
+            field: Some(picture.field),
+            arm: picture.arm,
         },
         channels,
     );
@@ -212,5 +308,13 @@ mod tests {
         let (_, w) = listen_addr("0.0.0.0:8765").unwrap();
         assert!(w.unwrap().contains("NOT a loopback"));
         assert!(listen_addr("8765").is_err());
+    }
+
+    #[test]
+    fn a_point_is_three_finite_numbers() {
+        assert_eq!(parse_point("0.1, -2,3").unwrap(), Point([0.1, -2.0, 3.0]));
+        assert!(parse_point("1,2").unwrap_err().contains("X,Y,Z"));
+        assert!(parse_point("1,nan,2").unwrap_err().contains("\"nan\""));
+        assert!(parse_point("1,x,2").is_err());
     }
 }

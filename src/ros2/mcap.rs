@@ -8,6 +8,10 @@
 //! Stamps: the pipeline's CLOCK_MONOTONIC stamps become ROS time with the offset read once
 //! when the recording starts (see [`super::time`]), so a file's timeline has no jumps even
 //! if the system clock is stepped meanwhile; log times are the same clock at receipt.
+//!
+//! Built with the `view` feature too, the same file also carries the live view's Foxglove
+//! channels (`/scene`, `/intent`, `/stats`, `/log`, `/field`: [`super::mcap_foxglove`]),
+//! stamped with the pipeline's times on the same time line.
 
 use std::collections::BTreeMap;
 use std::io::BufWriter;
@@ -118,6 +122,9 @@ pub struct LogOptions {
     pub namespace: String,
     pub frame_id: String,
     pub duration_s: Option<f64>,
+    /// The Foxglove channels beside the ROS 2 ones (`None`: ROS 2 channels only).
+    #[cfg(feature = "view")]
+    pub foxglove: Option<super::mcap_foxglove::FoxgloveOptions>,
 }
 
 const GOALS: usize = 0;
@@ -138,6 +145,8 @@ pub struct McapLog {
     written: u64,
     /// The newest intent, written with the α of the command that answers the same pose.
     intent: Option<Intent>,
+    #[cfg(feature = "view")]
+    foxglove: Option<super::mcap_foxglove::FoxgloveTrack>,
 }
 
 impl McapLog {
@@ -163,16 +172,56 @@ impl McapLog {
                 .add_channel(s, &format!("{ns}/{topic}"), "cdr", &BTreeMap::new())
                 .map_err(|e| file_err(&opts.out, e))?;
         }
+        let offset = time::offset_ns();
+        #[cfg(feature = "view")]
+        let foxglove = match opts.foxglove.clone() {
+            Some(f) => Some(
+                super::mcap_foxglove::FoxgloveTrack::add(&mut w, f, offset)
+                    .map_err(|e| file_err(&opts.out, e))?,
+            ),
+            None => None,
+        };
         Ok(Self {
             opts,
             writer: Some(w),
             channels,
             sequence: 0,
-            offset: time::offset_ns(),
+            offset,
             until_ns: None,
             written: 0,
             intent: None,
+            #[cfg(feature = "view")]
+            foxglove,
         })
+    }
+
+    /// Tells the Foxglove channels' painter about a message (and draws when a frame is
+    /// due); nothing without the `view` feature.
+    #[cfg(feature = "view")]
+    fn paint(&mut self, msg: &Msg, now_ns: u64) -> Result<(), StageError> {
+        let (Some(f), Some(w)) = (self.foxglove.as_mut(), self.writer.as_mut()) else {
+            return Ok(());
+        };
+        let p = f.painter();
+        match msg {
+            Msg::Goals(g) => p.on_goals(g, now_ns),
+            Msg::Pose(pose) => p.on_pose(pose),
+            Msg::Intent(i) => p.on_intent(i),
+            Msg::State(s) => p.on_state(s),
+            Msg::Joints(j) => p.on_joints(j),
+            Msg::Command(c) => {
+                return f.on_command(w, c).map_err(|e| {
+                    StageError::Refused(format!("writing {}: {e}", self.opts.out.display()))
+                })
+            }
+        }
+        f.flush_notes(w)
+            .map_err(|e| StageError::Refused(format!("writing {}: {e}", self.opts.out.display())))
+    }
+
+    #[cfg(not(feature = "view"))]
+    fn paint(&mut self, _msg: &Msg, _now_ns: u64) -> Result<(), StageError> {
+        Ok(())
     }
 
     fn header(&self, stamp_ns: u64) -> Header {
@@ -237,6 +286,19 @@ impl McapLog {
     }
 }
 
+impl McapLog {
+    /// The command input: with the Foxglove channels, a silence longer than the actuator's
+    /// timeout is a safe stop, counted and logged as the live view does.
+    fn command_input(&self) -> InputSpec {
+        let spec = InputSpec::side(Topic::Command);
+        #[cfg(feature = "view")]
+        if let Some(f) = &self.foxglove {
+            return spec.with_deadline(f.command_timeout_ms * 1_000_000);
+        }
+        spec
+    }
+}
+
 impl Stage for McapLog {
     fn role(&self) -> &'static str {
         "log"
@@ -247,7 +309,10 @@ impl Stage for McapLog {
             InputSpec::side(Topic::Goals),
             InputSpec::side(Topic::HandPose).waking(),
             InputSpec::side(Topic::Intent),
-            InputSpec::side(Topic::Command),
+            self.command_input(),
+            // For the Foxglove channels only: the robot and the arm's links.
+            InputSpec::side(Topic::RobotState),
+            InputSpec::side(Topic::JointState),
         ]
     }
 
@@ -262,6 +327,7 @@ impl Stage for McapLog {
 
     fn on_message(&mut self, input: usize, msg: &Msg, ctx: &mut Ctx) -> Result<(), StageError> {
         let now = ctx.now_ns;
+        self.paint(msg, now)?;
         match (input, msg) {
             (GOALS, Msg::Goals(g)) => {
                 let m = self.goals(g, now);
@@ -287,7 +353,28 @@ impl Stage for McapLog {
         Ok(())
     }
 
+    fn on_deadline(&mut self, input: usize, ctx: &mut Ctx) -> Result<(), StageError> {
+        #[cfg(feature = "view")]
+        if let (COMMANDS, Some(f), Some(w)) = (input, self.foxglove.as_mut(), self.writer.as_mut())
+        {
+            let timeout = f.command_timeout_ms;
+            f.painter().on_safe_stop(ctx.now_ns, timeout);
+            f.flush_notes(w).map_err(|e| {
+                StageError::Refused(format!("writing {}: {e}", self.opts.out.display()))
+            })?;
+        }
+        let _ = (input, ctx);
+        Ok(())
+    }
+
     fn process(&mut self, ctx: &mut Ctx) -> Result<bool, StageError> {
+        #[cfg(feature = "view")]
+        if let (Some(f), Some(w)) = (self.foxglove.as_mut(), self.writer.as_mut()) {
+            f.on_report(ctx.report, ctx.now_ns);
+            f.flush_notes(w).map_err(|e| {
+                StageError::Refused(format!("writing {}: {e}", self.opts.out.display()))
+            })?;
+        }
         if self.until_ns.is_some_and(|u| ctx.now_ns >= u) {
             ctx.finish();
         }
@@ -309,6 +396,10 @@ impl Stage for McapLog {
             })?;
         }
         report.sent = self.written;
+        #[cfg(feature = "view")]
+        if let Some(f) = &self.foxglove {
+            report.sent += f.written;
+        }
         Ok(())
     }
 }

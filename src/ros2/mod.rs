@@ -32,7 +32,8 @@
 //! [`convert`] (messages ↔ contract, and the refusals), [`markers`], [`diagnostics`] (pure
 //! builders), [`node`] (the DDS node, QoS), [`transport`], [`stage`], [`pipeline`]
 //! (`run --ros2`), [`mcap`] (recordings as rosbag2 writes them, and demonstrations from
-//! them).
+//! them), `mcap_foxglove` (with the `view` feature too: the live view's Foxglove channels
+//! in the same recording).
 
 pub mod config;
 
@@ -44,6 +45,8 @@ pub mod diagnostics;
 pub mod markers;
 #[cfg(feature = "ros2")]
 pub mod mcap;
+#[cfg(all(feature = "ros2", feature = "view"))]
+pub mod mcap_foxglove;
 #[cfg(feature = "ros2")]
 pub mod msgs;
 #[cfg(feature = "ros2")]

@@ -13,28 +13,11 @@
 //! needs for tf anyway): the freshness checks judge its stamps against our system clock.
 
 use super::msgs::Time;
-use crate::runtime::clock::monotonic_ns;
-
 const NS: i64 = 1_000_000_000;
 
-/// CLOCK_REALTIME now, ns since the epoch.
-pub fn realtime_ns() -> i64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes into the timespec we own.
-    unsafe { libc::clock_gettime(libc::CLOCK_REALTIME, &mut ts) };
-    ts.tv_sec * NS + ts.tv_nsec
-}
-
-/// `realtime − monotonic` now, ns.
-pub fn offset_ns() -> i64 {
-    let a = monotonic_ns() as i64;
-    let r = realtime_ns();
-    let b = monotonic_ns() as i64;
-    r - (a + (b - a) / 2)
-}
+/// The two clocks and their offset live with the pipeline's clock (the Foxglove view stamps
+/// with them too, without ROS).
+pub use crate::runtime::clock::{offset_ns, realtime_ns};
 
 /// A ROS stamp as ns since the epoch; `None` when `nanosec` is not below 10⁹ (not a time).
 pub fn to_ns(t: Time) -> Option<i64> {
@@ -92,7 +75,7 @@ mod tests {
     #[test]
     fn monotonic_conversion_is_the_offset_both_ways() {
         let off = offset_ns();
-        let mono = monotonic_ns();
+        let mono = crate::runtime::clock::monotonic_ns();
         let ros = monotonic_to_ros(mono, off);
         assert_eq!(ros_to_monotonic(to_ns(ros).unwrap(), off), mono);
         // ROS now is within a second of the converted monotonic now.

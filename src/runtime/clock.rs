@@ -13,6 +13,27 @@ pub fn monotonic_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// CLOCK_REALTIME now, ns since the epoch.
+pub fn realtime_ns() -> i64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own.
+    unsafe { libc::clock_gettime(libc::CLOCK_REALTIME, &mut ts) };
+    ts.tv_sec * 1_000_000_000 + ts.tv_nsec
+}
+
+/// `realtime − monotonic` now, ns: both clocks read back to back, the monotonic one twice
+/// and averaged, so the offset is good to the read time (~50 ns). What turns a pipeline
+/// stamp into a time since the epoch (ROS time, a Foxglove timestamp).
+pub fn offset_ns() -> i64 {
+    let a = monotonic_ns() as i64;
+    let r = realtime_ns();
+    let b = monotonic_ns() as i64;
+    r - (a + (b - a) / 2)
+}
+
 /// Sleeps until the monotonic clock reads `deadline_ns` (absolute, so periodic loops do not
 /// drift). Returns early only on a signal, which callers treat like a spurious wake-up.
 pub fn sleep_until_ns(deadline_ns: u64) {

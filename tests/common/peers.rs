@@ -146,6 +146,28 @@ pub fn python_with_pybullet() -> Option<String> {
     )
 }
 
+/// A Python with the `mcap` reader (1.6.0) and Google's `protobuf`, to read a recording's
+/// Foxglove channels independently (`tests/peers/foxglove_mcap.py`). Only
+/// `SHARED_INTENT_PYTHON` is considered, as for the other pinned peers.
+pub fn python_with_mcap_protobuf() -> Option<String> {
+    let probe = match std::env::var("SHARED_INTENT_PYTHON") {
+        Err(_) => Err("SHARED_INTENT_PYTHON is not set".to_string()),
+        Ok(py) => python_probe(
+            &py,
+            "import importlib.metadata as m, mcap.reader, google.protobuf\n\
+             v = m.version('mcap')\n\
+             assert v == '1.6.0', 'mcap ' + v + ' installed, 1.6.0 needed'",
+        ),
+    };
+    require_peer(
+        "Python with mcap==1.6.0 and protobuf",
+        "set SHARED_INTENT_PYTHON to a Python with them, e.g. \
+         `python3 -m venv V && V/bin/pip install mcap==1.6.0 protobuf==7.37.1` \
+         (`bash .ci/run` does this)",
+        probe,
+    )
+}
+
 /// Runs `code` with `py`; Ok(py) if it exits 0, else why not.
 fn python_probe(py: &str, code: &str) -> Result<String, String> {
     match Command::new(py)

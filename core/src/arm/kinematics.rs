@@ -12,6 +12,10 @@ pub const JOINTS: usize = 7;
 /// velocity, both in the base frame.
 pub type Jacobian = SMatrix<f64, 6, JOINTS>;
 
+/// The flange's distance along the last joint's axis (Franka's 0.107 m), where the drawn
+/// skeleton bends from the wrist into the tool.
+pub const FLANGE_Z: f64 = 0.107;
+
 /// One row of a modified DH table: the transform from the previous joint's frame is
 /// `Rot_x(alpha) · Trans_x(a) · Trans_z(d) · Rot_z(theta)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,6 +75,22 @@ impl Chain {
         (origins, axes, Pose { position, rotation })
     }
 
+    /// The points a drawing of the arm passes through at `q`, base frame: the base, the
+    /// origin of every joint's frame (joints 1 and 2, 6 and 7 share one), the flange and the
+    /// end-effector point. Consecutive points are joined by the links' lengths along the
+    /// chain, so a line through them is the arm's skeleton.
+    pub fn skeleton(&self, q: &[f64; JOINTS]) -> [Vector3<f64>; JOINTS + 3] {
+        let (origins, axes, pose) = self.frames(q);
+        let mut points = [Vector3::zeros(); JOINTS + 3];
+        points[1..=JOINTS].copy_from_slice(&origins);
+        // The flange: where the tool is mounted, 0.107 m along the last axis for the Panda;
+        // drawn at the chain's tool distance when a chain has no separate flange.
+        let flange = self.tool_z.min(FLANGE_Z);
+        points[JOINTS + 1] = origins[JOINTS - 1] + axes[JOINTS - 1] * flange;
+        points[JOINTS + 2] = pose.position;
+        points
+    }
+
     /// The end-effector pose at joint positions `q`.
     pub fn forward(&self, q: &[f64; JOINTS]) -> Pose {
         self.frames(q).2
@@ -118,6 +138,26 @@ mod tests {
                     "joint {i} angular {k}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_skeleton_runs_from_the_base_to_the_end_effector() {
+        let q = [0.3, -0.4, 0.2, -2.0, 0.1, 1.9, 0.7];
+        let s = PANDA.chain.skeleton(&q);
+        assert_eq!(s[0], Vector3::zeros());
+        assert_eq!(s[1], Vector3::new(0.0, 0.0, 0.333));
+        let tip = PANDA.chain.forward(&q).position;
+        assert!((s[JOINTS + 2] - tip).norm() < 1e-12);
+        // Flange to tool point: the rest of the tool distance.
+        let tool = (s[JOINTS + 2] - s[JOINTS + 1]).norm();
+        assert!(
+            (tool - (PANDA.chain.tool_z - FLANGE_Z)).abs() < 1e-12,
+            "{tool}"
+        );
+        // No link is longer than the longest of the table (0.384 m along, 0.0825 m across).
+        for w in s.windows(2) {
+            assert!((w[1] - w[0]).norm() <= (0.384f64.powi(2) + 0.0825f64.powi(2)).sqrt() + 1e-9);
         }
     }
 

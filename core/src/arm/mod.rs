@@ -11,7 +11,7 @@ mod servo;
 mod simulated;
 mod workspace;
 
-pub use kinematics::{Chain, DhRow, Jacobian, Pose, JOINTS};
+pub use kinematics::{Chain, DhRow, Jacobian, Pose, FLANGE_Z, JOINTS};
 pub use limits::{step_joint, AxisLimits, JointLimits, JointMotion, Limited};
 pub use panda::{ArmModel, PANDA};
 pub use servo::{resolve, ServoConfig, ServoStep};

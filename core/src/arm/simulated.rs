@@ -45,6 +45,28 @@ pub struct Placement {
     pub yaw: f64,
 }
 
+impl Placement {
+    /// The placement that puts `model`'s hand at `hand` (pipeline frame) in its home
+    /// configuration with the base turned by `yaw`: how `actuate` places its arm (at `start`,
+    /// or at `arm_centre` when given) and so how a viewer places the joints it reads.
+    pub fn home_at(model: &ArmModel, hand: [f64; 3], yaw: f64) -> Self {
+        let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        let at = turn * model.chain.forward(&model.home).position;
+        let origin = Vector3::from(hand) - at;
+        Self {
+            origin: [origin.x, origin.y, origin.z],
+            yaw,
+        }
+    }
+
+    /// A point of the arm's base frame in the pipeline's frame.
+    pub fn to_pipeline(&self, p: Vector3<f64>) -> [f64; 3] {
+        let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), self.yaw);
+        let q = Vector3::from(self.origin) + turn * p;
+        [q.x, q.y, q.z]
+    }
+}
+
 /// What held the arm back during one or more control steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ArmStep {
@@ -209,13 +231,7 @@ impl SimulatedArm {
         yaw: f64,
         dt: f64,
     ) -> Result<Self, ArmError> {
-        let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
-        let hand = turn * model.chain.forward(&model.home).position;
-        let origin = Vector3::from(start) - hand;
-        let placement = Placement {
-            origin: [origin.x, origin.y, origin.z],
-            yaw,
-        };
+        let placement = Placement::home_at(&model, start, yaw);
         Self::new(model, servo, placement, model.home, dt)
     }
 
@@ -391,6 +407,25 @@ mod tests {
         for (k, s) in [0.1, -0.4, 0.02].iter().enumerate() {
             assert!((p[k] - s).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn a_skeleton_placed_as_the_arm_ends_at_its_hand() {
+        // Moved away from home: the placement alone (from the start and the yaw, as a
+        // viewer knows them) with the joints puts the skeleton's tip at the arm's hand.
+        let mut a = arm();
+        for _ in 0..500 {
+            a.follow([0.05, 0.2, -0.03]);
+        }
+        let placement = Placement::home_at(&PANDA, [0.1, -0.4, 0.02], std::f64::consts::FRAC_PI_2);
+        assert_eq!(placement, a.placement());
+        let s = PANDA.chain.skeleton(&a.joint_positions());
+        let tip = placement.to_pipeline(s[s.len() - 1]);
+        let hand = a.position();
+        for k in 0..3 {
+            assert!((tip[k] - hand[k]).abs() < 1e-9, "{tip:?} vs {hand:?}");
+        }
+        assert_eq!(placement.to_pipeline(s[0]), placement.origin);
     }
 
     #[test]

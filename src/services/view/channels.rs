@@ -33,8 +33,12 @@ pub const STATS: &str = "/stats";
 pub const LOG: &str = "/log";
 pub const FIELD: &str = "/field";
 
+/// Schema names of the JSON channels.
+pub const INTENT_SCHEMA_NAME: &str = "shared_intent.IntentFrame";
+pub const STATS_SCHEMA_NAME: &str = "shared_intent.ViewStats";
+
 /// JSON Schema of the `/intent` messages (what the Plot panel offers as message paths).
-const INTENT_SCHEMA: &str = r#"{
+pub const INTENT_SCHEMA: &str = r#"{
   "type": "object",
   "title": "shared_intent.IntentFrame",
   "properties": {
@@ -52,7 +56,7 @@ const INTENT_SCHEMA: &str = r#"{
 }"#;
 
 /// JSON Schema of the `/stats` messages.
-const STATS_SCHEMA: &str = r#"{
+pub const STATS_SCHEMA: &str = r#"{
   "type": "object",
   "title": "shared_intent.ViewStats",
   "properties": {
@@ -148,8 +152,8 @@ impl Channels {
             .context(&ctx)
             .build::<SceneUpdate>();
         let field_wanted = Arc::new(AtomicBool::new(false));
-        let intent = json_channel(&ctx, INTENT, "shared_intent.IntentFrame", INTENT_SCHEMA)?;
-        let stats = json_channel(&ctx, STATS, "shared_intent.ViewStats", STATS_SCHEMA)?;
+        let intent = json_channel(&ctx, INTENT, INTENT_SCHEMA_NAME, INTENT_SCHEMA)?;
+        let stats = json_channel(&ctx, STATS, STATS_SCHEMA_NAME, STATS_SCHEMA)?;
         let server = foxglove::WebSocketServer::new()
             .context(&ctx)
             .name(name)

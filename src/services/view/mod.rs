@@ -2,16 +2,20 @@
 //! over the Foxglove WebSocket protocol with the SDK's standard schemas, so the Foxglove app
 //! shows the goals, the belief and the blend live without ROS.
 //!
-//! [`stage`] is the stage on the runner (what it reads, when it draws); [`frame`] what it
-//! knows between frames and the `/intent` message; [`scene`] the 3-D picture; [`field`] the model's field; [`channels`]
+//! [`stage`] is the stage on the runner (what it reads, when it sends); [`painter`] builds
+//! every channel's messages from what was read, for the live view and for `log --mcap`
+//! alike; [`frame`] what it knows between frames and the `/intent` message; [`scene`] the
+//! 3-D picture; [`field`] the model's field; [`stats`] the `/stats` message; [`channels`]
 //! the server, the channels and how a slow client is handled. `docs/foxglove.md` walks
 //! through what each channel shows.
 
 pub mod channels;
 pub mod field;
 pub mod frame;
+pub mod painter;
 pub mod scene;
 pub mod stage;
+pub mod stats;
 
 pub use stage::{ViewOptions, ViewStage};
 

@@ -11,7 +11,12 @@
 //! - `robot`: the end effector (orange cube); `robot_path`: its recent path (orange line);
 //! - `command`: three arrows from the end effector, each the velocity times
 //!   [`ARROW_SECONDS`] (where it would take the arm in that time): u* = `Command::velocity`
-//!   (white), u = `Command::user_velocity` (blue), p_T = `Command::planned_velocity` (green).
+//!   (white), u = `Command::user_velocity` (blue), p_T = `Command::planned_velocity` (green);
+//! - `arm`: the arm's links where the arm exists (`joint_state` is published): a grey line
+//!   through the points of the arm's skeleton, in order the base, the origins of the seven
+//!   joint frames, the flange and the end-effector point (the last at the robot), with a
+//!   sphere at each; computed by forward kinematics of `shared_intent_core::arm::PANDA` in
+//!   the arm's base frame and placed into [`WORLD`] as `actuate` places its arm.
 
 use foxglove::schemas::{
     ArrowPrimitive, Color, CubePrimitive, KeyValuePair, LinePrimitive, Point3, Pose, Quaternion,
@@ -60,6 +65,8 @@ pub struct SceneInput<'a> {
     /// `seq` of the intent the probabilities come from, in the goals' metadata so a client
     /// can pair a frame with the intent channel's message of the same frame.
     pub intent_seq: Option<u64>,
+    /// The arm's skeleton, pipeline frame (see the module's doc), when there is an arm.
+    pub arm: Option<&'a [[f64; 3]]>,
 }
 
 /// A goal's diameter for probability `p` (clamped to [0, 1]; unknown draws the smallest).
@@ -280,6 +287,28 @@ pub fn build(input: &SceneInput<'_>) -> SceneUpdate {
             entities.push(e);
         }
     }
+    if let Some(points) = input.arm.filter(|p| p.len() >= 2) {
+        let grey = Color {
+            r: 0.75,
+            g: 0.75,
+            b: 0.78,
+            a: 0.9,
+        };
+        let mut e = entity("arm".into(), time);
+        let mut line = path(points, grey);
+        line.thickness = 0.02;
+        e.lines.push(line);
+        e.spheres.extend(points.iter().map(|&p| SpherePrimitive {
+            pose: pose(p, IDENTITY),
+            size: Some(v3([0.035; 3])),
+            color: Some(grey),
+        }));
+        e.metadata.push(meta(
+            "points",
+            "base, joints 1-7, flange, end effector".into(),
+        ));
+        entities.push(e);
+    }
     if input.robot_path.len() >= 2 {
         let mut e = entity("robot_path".into(), time);
         e.lines
@@ -409,5 +438,25 @@ mod tests {
         // p_T is zero: two arrows.
         assert_eq!(s.entities[1].arrows.len(), 2);
         assert!(s.entities.iter().all(|e| e.frame_id == WORLD));
+    }
+
+    #[test]
+    fn the_arm_is_a_line_through_its_points() {
+        let pts = [[0.0; 3], [0.0, 0.0, 0.3], [0.2, 0.0, 0.5]];
+        let s = build(&SceneInput {
+            arm: Some(&pts),
+            ..SceneInput::default()
+        });
+        assert_eq!(s.entities.len(), 1);
+        let e = &s.entities[0];
+        assert_eq!(e.id, "arm");
+        assert_eq!(e.lines[0].points.len(), 3);
+        assert_eq!(e.lines[0].points[2].x, 0.2);
+        assert_eq!(e.spheres.len(), 3);
+        let one = build(&SceneInput {
+            arm: Some(&pts[..1]),
+            ..SceneInput::default()
+        });
+        assert!(one.entities.is_empty());
     }
 }
