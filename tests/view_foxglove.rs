@@ -490,7 +490,8 @@ fn the_panda_s_links_are_in_the_scene() {
         let (Some(arm), Some(robot)) = (find("arm"), find("robot")) else {
             continue;
         };
-        assert_eq!(arm["frame_id"], "world", "{arm}");
+        // protobufjs names the fields in camel case.
+        assert_eq!(arm["frameId"], "world", "{arm}");
         let points: Vec<[f64; 3]> = arm["lines"][0]["points"]
             .as_array()
             .expect("the arm's line")
