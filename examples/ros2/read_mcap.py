@@ -3,6 +3,9 @@
 package (the container: schemas, channels, messages) and `rosbags` (decodes each message's CDR
 as the ROS 2 Jazzy type its schema names, and parses the ros2msg schema text). Prints one JSON
 summary: messages per topic, how many decoded, the first failures, and the schemas' names.
+Channels that are not CDR (the Foxglove channels `log --mcap` writes beside the ROS 2 ones
+when built with the `view` feature: tests/peers/foxglove_mcap.py reads those) are listed
+under "other_channels" with their encodings, not decoded here.
 
     python read_mcap.py FILE.mcap
 """
@@ -21,9 +24,17 @@ def main(path):
     failures = []
     schemas = {}
     finite = True
+    others = {}
     with open(path, "rb") as f:
         reader = make_reader(f)
         for schema, channel, message in reader.iter_messages():
+            if channel.message_encoding != "cdr":
+                o = others.setdefault(
+                    channel.topic,
+                    {"messages": 0, "encoding": channel.message_encoding, "type": schema.name if schema else None},
+                )
+                o["messages"] += 1
+                continue
             t = topics.setdefault(channel.topic, {"messages": 0, "decoded": 0, "type": schema.name})
             t["messages"] += 1
             if schema.name not in schemas:
@@ -48,6 +59,7 @@ def main(path):
         "topics": topics,
         "schemas": schemas,
         "failures": failures,
+        "other_channels": others,
         "commands_finite": finite,
         "message_count": summary.statistics.message_count if summary and summary.statistics else None,
     }))
