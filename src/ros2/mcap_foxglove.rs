@@ -190,3 +190,83 @@ impl FoxgloveTrack {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::services::view::painter::ArmOptions;
+    use ipc_types::{GoalSet, Intent};
+
+    #[test]
+    fn frames_are_logged_at_the_command_stamps_they_were_drawn_at() {
+        let mut w = mcap::Writer::new(std::io::Cursor::new(Vec::new())).unwrap();
+        let offset = 1_000_000_000_000;
+        let opts = FoxgloveOptions {
+            painter: PainterOptions {
+                prefix: "p".into(),
+                rate_hz: 10.0,
+                path_seconds: 1.0,
+                field: None,
+                arm: ArmOptions::default(),
+            },
+            command_timeout_ms: 100,
+        };
+        let mut t = FoxgloveTrack::add(&mut w, opts, offset).unwrap();
+        let g = GoalSet::from_positions(3, &[[0.0; 3], [1.0, 0.0, 0.0]]).unwrap();
+        t.painter().on_goals(&g, 5);
+        // Commands every 10 ms for 0.25 s: frames at 0, 100 and 200 ms of their stamps.
+        let first = 1_000_000;
+        for k in 0..25u64 {
+            let stamp = first + k * 10_000_000;
+            let mut i = Intent {
+                seq: k,
+                stamp_ns: stamp,
+                goal_set_version: 3,
+                count: 2,
+                best: 1,
+                ..Intent::default()
+            };
+            i.probabilities[..2].copy_from_slice(&[0.3, 0.7]);
+            t.painter().on_intent(&i);
+            let c = Command {
+                seq: k,
+                stamp_ns: stamp,
+                ..Command::default()
+            };
+            t.on_command(&mut w, &c).unwrap();
+        }
+        w.finish().unwrap();
+        let bytes = w.into_inner().into_inner();
+        let mut by_topic: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            let schema = m.channel.schema.as_ref().unwrap();
+            match m.channel.topic.as_str() {
+                SCENE => assert_eq!(schema.name, "foxglove.SceneUpdate"),
+                INTENT => assert_eq!(schema.name, INTENT_SCHEMA_NAME),
+                LOG => assert_eq!(schema.name, "foxglove.Log"),
+                other => panic!("unexpected topic {other}"),
+            }
+            by_topic
+                .entry(m.channel.topic.clone())
+                .or_default()
+                .push((m.log_time, m.data.to_vec()));
+        }
+        let at = |ms: u64| (first + ms * 1_000_000) as i64 + offset;
+        let times =
+            |topic: &str| -> Vec<i64> { by_topic[topic].iter().map(|(t, _)| *t as i64).collect() };
+        assert_eq!(times(SCENE), [at(0), at(100), at(200)]);
+        assert_eq!(times(INTENT), times(SCENE));
+        // The scene decodes with the SDK's own type, its goals stamped alike.
+        use foxglove::Decode;
+        let (_, data) = &by_topic[SCENE][1];
+        let s = <foxglove::schemas::SceneUpdate as Decode>::decode(data.as_slice()).unwrap();
+        let goal = s.entities.iter().find(|e| e.id == "goal/1").unwrap();
+        assert_eq!(goal.timestamp.unwrap().total_nanos() as i64, at(100));
+        let intent: serde_json::Value = serde_json::from_slice(&by_topic[INTENT][1].1).unwrap();
+        assert_eq!(intent["seq"], 10);
+        assert_eq!(intent["best_goal_id"], 1);
+        // The goal set's log line, at the time it was read.
+        assert_eq!(times(LOG), [5 + offset]);
+    }
+}
