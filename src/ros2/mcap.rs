@@ -195,33 +195,20 @@ impl McapLog {
         })
     }
 
-    /// Tells the Foxglove channels' painter about a message (and draws when a frame is
-    /// due); nothing without the `view` feature.
+    /// Runs `step` on the Foxglove channels, when the recording has them.
     #[cfg(feature = "view")]
-    fn paint(&mut self, msg: &Msg, now_ns: u64) -> Result<(), StageError> {
+    fn foxglove(
+        &mut self,
+        step: impl FnOnce(
+            &mut super::mcap_foxglove::FoxgloveTrack,
+            &mut mcap::Writer<BufWriter<std::fs::File>>,
+        ) -> Result<(), String>,
+    ) -> Result<(), StageError> {
         let (Some(f), Some(w)) = (self.foxglove.as_mut(), self.writer.as_mut()) else {
             return Ok(());
         };
-        let p = f.painter();
-        match msg {
-            Msg::Goals(g) => p.on_goals(g, now_ns),
-            Msg::Pose(pose) => p.on_pose(pose),
-            Msg::Intent(i) => p.on_intent(i),
-            Msg::State(s) => p.on_state(s),
-            Msg::Joints(j) => p.on_joints(j),
-            Msg::Command(c) => {
-                return f.on_command(w, c).map_err(|e| {
-                    StageError::Refused(format!("writing {}: {e}", self.opts.out.display()))
-                })
-            }
-        }
-        f.flush_notes(w)
+        step(f, w)
             .map_err(|e| StageError::Refused(format!("writing {}: {e}", self.opts.out.display())))
-    }
-
-    #[cfg(not(feature = "view"))]
-    fn paint(&mut self, _msg: &Msg, _now_ns: u64) -> Result<(), StageError> {
-        Ok(())
     }
 
     fn header(&self, stamp_ns: u64) -> Header {
@@ -293,7 +280,7 @@ impl McapLog {
         let spec = InputSpec::side(Topic::Command);
         #[cfg(feature = "view")]
         if let Some(f) = &self.foxglove {
-            return spec.with_deadline(f.command_timeout_ms * 1_000_000);
+            return spec.with_deadline(f.command_timeout_ms() * 1_000_000);
         }
         spec
     }
@@ -327,7 +314,8 @@ impl Stage for McapLog {
 
     fn on_message(&mut self, input: usize, msg: &Msg, ctx: &mut Ctx) -> Result<(), StageError> {
         let now = ctx.now_ns;
-        self.paint(msg, now)?;
+        #[cfg(feature = "view")]
+        self.foxglove(|f, w| f.on_message(w, msg, now))?;
         match (input, msg) {
             (GOALS, Msg::Goals(g)) => {
                 let m = self.goals(g, now);
@@ -355,13 +343,9 @@ impl Stage for McapLog {
 
     fn on_deadline(&mut self, input: usize, ctx: &mut Ctx) -> Result<(), StageError> {
         #[cfg(feature = "view")]
-        if let (COMMANDS, Some(f), Some(w)) = (input, self.foxglove.as_mut(), self.writer.as_mut())
-        {
-            let timeout = f.command_timeout_ms;
-            f.painter().on_safe_stop(ctx.now_ns, timeout);
-            f.flush_notes(w).map_err(|e| {
-                StageError::Refused(format!("writing {}: {e}", self.opts.out.display()))
-            })?;
+        if input == COMMANDS {
+            let now = ctx.now_ns;
+            self.foxglove(|f, w| f.on_safe_stop(w, now))?;
         }
         let _ = (input, ctx);
         Ok(())
@@ -369,11 +353,9 @@ impl Stage for McapLog {
 
     fn process(&mut self, ctx: &mut Ctx) -> Result<bool, StageError> {
         #[cfg(feature = "view")]
-        if let (Some(f), Some(w)) = (self.foxglove.as_mut(), self.writer.as_mut()) {
-            f.on_report(ctx.report, ctx.now_ns);
-            f.flush_notes(w).map_err(|e| {
-                StageError::Refused(format!("writing {}: {e}", self.opts.out.display()))
-            })?;
+        {
+            let (report, now) = (&*ctx.report, ctx.now_ns);
+            self.foxglove(|f, w| f.on_report(w, report, now))?;
         }
         if self.until_ns.is_some_and(|u| ctx.now_ns >= u) {
             ctx.finish();

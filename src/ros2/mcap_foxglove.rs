@@ -24,6 +24,8 @@ use std::io::{Seek, Write};
 use foxglove::Encode;
 use ipc_types::Command;
 
+use crate::runtime::Msg;
+
 use crate::runtime::report::ServiceReport;
 use crate::services::view::channels::{
     FIELD, INTENT, INTENT_SCHEMA, INTENT_SCHEMA_NAME, LOG, SCENE, STATS, STATS_SCHEMA,
@@ -53,7 +55,7 @@ struct Ids {
 pub struct FoxgloveTrack {
     painter: Painter,
     ids: Ids,
-    pub command_timeout_ms: u64,
+    command_timeout_ms: u64,
     sequence: u32,
     buf: Vec<u8>,
     /// Messages the recorder's validation refused so far.
@@ -105,9 +107,44 @@ impl FoxgloveTrack {
         })
     }
 
+    /// The actuator's command timeout the safe stops are counted against, ms.
+    pub fn command_timeout_ms(&self) -> u64 {
+        self.command_timeout_ms
+    }
+
     /// The painter, to tell it what was read.
     pub fn painter(&mut self) -> &mut Painter {
         &mut self.painter
+    }
+
+    /// A message the recorder read at `now_ns`: told to the painter; a command draws the
+    /// frame when one is due.
+    pub fn on_message<W: Write + Seek>(
+        &mut self,
+        w: &mut mcap::Writer<W>,
+        msg: &Msg,
+        now_ns: u64,
+    ) -> Result<(), String> {
+        let p = &mut self.painter;
+        match msg {
+            Msg::Goals(g) => p.on_goals(g, now_ns),
+            Msg::Pose(pose) => p.on_pose(pose),
+            Msg::Intent(i) => p.on_intent(i),
+            Msg::State(s) => p.on_state(s),
+            Msg::Joints(j) => p.on_joints(j),
+            Msg::Command(c) => return self.on_command(w, c),
+        }
+        self.flush_notes(w)
+    }
+
+    /// No command for longer than the actuator's timeout, at `now_ns`.
+    pub fn on_safe_stop<W: Write + Seek>(
+        &mut self,
+        w: &mut mcap::Writer<W>,
+        now_ns: u64,
+    ) -> Result<(), String> {
+        self.painter.on_safe_stop(now_ns, self.command_timeout_ms);
+        self.flush_notes(w)
     }
 
     fn write<W: Write + Seek>(
@@ -176,9 +213,15 @@ impl FoxgloveTrack {
     }
 
     /// The recorder's report (what its validation refused), at `now_ns`.
-    pub fn on_report(&mut self, report: &ServiceReport, now_ns: u64) {
+    pub fn on_report<W: Write + Seek>(
+        &mut self,
+        w: &mut mcap::Writer<W>,
+        report: &ServiceReport,
+        now_ns: u64,
+    ) -> Result<(), String> {
         self.refused = report.invalid;
         self.painter.on_report(report, now_ns);
+        self.flush_notes(w)
     }
 
     /// Writes the `/log` lines the painter wrote, each at its own time.
