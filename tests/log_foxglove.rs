@@ -287,6 +287,13 @@ fn a_recording_carries_the_live_view_s_channels() {
     );
     let rate = last["command_rate_hz"].as_f64().unwrap_or(0.0);
     let run_rate = published as f64 / SECONDS;
+    // The last stats are at most a second before the last command, and the recorder saw
+    // every command the run's actuate received (it subscribed before the run started).
+    let received = report["commands_received"].as_u64().unwrap_or(0);
+    assert!(
+        commands as f64 >= received as f64 - 1.5 * run_rate,
+        "{commands} commands counted by the last stats, {received} received by actuate: {last}"
+    );
     assert!(
         (rate - run_rate).abs() <= 0.2 * run_rate,
         "{rate} commands/s recorded, {run_rate} run: {last}"
