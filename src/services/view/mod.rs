@@ -4,11 +4,12 @@
 //!
 //! [`stage`] is the stage on the runner (what it reads, when it sends); [`painter`] builds
 //! every channel's messages from what was read, for the live view and for `log --mcap`
-//! alike; [`frame`] what it knows between frames and the `/intent` message; [`scene`] the
-//! 3-D picture; [`field`] the model's field; [`stats`] the `/stats` message; [`channels`]
-//! the server, the channels and how a slow client is handled. `docs/foxglove.md` walks
-//! through what each channel shows.
+//! alike; [`frame`] what it knows between frames and the `/intent` message; [`arm`] the
+//! arm's joints and where its base stands; [`scene`] the 3-D picture; [`field`] the model's
+//! field; [`stats`] the `/stats` message; [`channels`] the server, the channels and how a
+//! slow client is handled. `docs/foxglove.md` walks through what each channel shows.
 
+pub mod arm;
 pub mod channels;
 pub mod field;
 pub mod frame;

@@ -14,8 +14,9 @@ use std::collections::BTreeMap;
 
 use foxglove::schemas::{log::Level, Log, SceneUpdate, Timestamp};
 use ipc_types::{command_flags, Command, GoalSet, HandPose, Intent, JointState, RobotState};
-use shared_intent_core::arm::{Placement, JOINTS, PANDA};
 
+pub use super::arm::ArmOptions;
+use super::arm::ArmView;
 use super::frame::ViewState;
 use super::scene::{self, SceneInput};
 use super::stats::{Stats, Window};
@@ -23,26 +24,6 @@ use crate::runtime::report::ServiceReport;
 
 /// How often `/stats` is due, ns.
 pub const STATS_PERIOD_NS: u64 = 1_000_000_000;
-
-/// Where the arm's base stands, as `actuate` was configured (`[actuate] arm_centre` or
-/// `start`, and `arm_yaw`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ArmOptions {
-    /// Where the arm's home pose puts the hand (`arm_centre`, else `start`). `None`: the
-    /// base is found from the first joint state and robot state of one command (the hand
-    /// where the robot says, the joints as the arm says), with `yaw`.
-    pub centre: Option<[f64; 3]>,
-    pub yaw: f64,
-}
-
-impl Default for ArmOptions {
-    fn default() -> Self {
-        Self {
-            centre: None,
-            yaw: shared_intent_core::arm::DEFAULT_ARM_YAW,
-        }
-    }
-}
 
 /// What the pictures are drawn with.
 #[derive(Debug, Clone)]
@@ -93,20 +74,6 @@ pub struct Frame {
     pub epoch_ns: u64,
 }
 
-/// The arm's joints, read from `joint_state`, and where its base stands.
-#[derive(Debug, Clone, Default)]
-struct ArmView {
-    joints: Option<JointState>,
-    placement: Option<Placement>,
-    /// The robot state of the newest command, to find the base from when not configured,
-    /// and the one before: a frame drawn between a command's robot state and its joint
-    /// state draws the robot of the joints' command, so the arm ends at the robot.
-    robot: Option<RobotState>,
-    previous_robot: Option<RobotState>,
-    /// Said once: a joint state of another arm than the Panda is not drawn.
-    refused: bool,
-}
-
 /// The painter (see the module's doc).
 pub struct Painter {
     opts: PainterOptions,
@@ -134,17 +101,10 @@ impl Painter {
     pub fn new(opts: PainterOptions, offset_ns: i64) -> Self {
         let period_ns = (1e9 / opts.rate_hz).round().max(1.0) as u64;
         let path_cap = (opts.path_seconds * opts.rate_hz).ceil().max(2.0) as usize;
-        let placement = opts
-            .arm
-            .centre
-            .map(|c| Placement::home_at(&PANDA, c, opts.arm.yaw));
         Self {
             offset_ns,
             state: ViewState::new(path_cap),
-            arm: ArmView {
-                placement,
-                ..ArmView::default()
-            },
+            arm: ArmView::new(opts.arm),
             drawn_goals: Vec::new(),
             field_goals: Vec::new(),
             windows: [
@@ -289,66 +249,13 @@ impl Painter {
 
     pub fn on_state(&mut self, s: &RobotState) {
         self.state.robot = Some(s.position);
-        self.arm.previous_robot = self.arm.robot.replace(*s);
-        self.place_arm();
+        self.arm.on_state(s);
     }
 
-    /// The arm's joints. Only the Panda's seven are drawn (the one arm the core models).
+    /// The arm's joints (see [`ArmView::on_joints`]).
     pub fn on_joints(&mut self, j: &JointState) {
-        if j.count as usize != JOINTS {
-            if !std::mem::replace(&mut self.arm.refused, true) {
-                self.note(
-                    j.stamp_ns,
-                    Level::Warning,
-                    format!(
-                        "joint_state with {} joints: only the Panda's {JOINTS} are drawn",
-                        j.count
-                    ),
-                );
-            }
-            return;
-        }
-        self.arm.joints = Some(*j);
-        self.place_arm();
-    }
-
-    /// The base from a joint state and a robot state of the same command, when the
-    /// placement was not configured: where the hand is less where the joints put it.
-    fn place_arm(&mut self) {
-        let (Some(j), Some(r)) = (&self.arm.joints, &self.arm.robot) else {
-            return;
-        };
-        if self.arm.placement.is_some() || j.seq != r.seq {
-            return;
-        }
-        let q = joints_of(j);
-        let at = Placement {
-            origin: [0.0; 3],
-            yaw: self.opts.arm.yaw,
-        }
-        .to_pipeline(PANDA.chain.forward(&q).position);
-        self.arm.placement = Some(Placement {
-            origin: [0, 1, 2].map(|k| r.position[k] - at[k]),
-            yaw: self.opts.arm.yaw,
-        });
-    }
-
-    /// The arm's skeleton in the pipeline's frame, once joints and a placement are known.
-    pub fn arm_points(&self) -> Option<Vec<[f64; 3]>> {
-        let (j, p) = (self.arm.joints.as_ref()?, self.arm.placement.as_ref()?);
-        let skeleton = PANDA.chain.skeleton(&joints_of(j));
-        Some(skeleton.iter().map(|&s| p.to_pipeline(s)).collect())
-    }
-
-    /// Where the robot is drawn: its newest state, or the one before when the arm's joints
-    /// are of that command (its joint state not read yet).
-    fn robot_drawn(&self) -> Option<[f64; 3]> {
-        let joints_seq = self.arm.joints.map(|j| j.seq);
-        match (self.arm.robot, self.arm.previous_robot) {
-            (Some(r), Some(p)) if joints_seq != Some(r.seq) && joints_seq == Some(p.seq) => {
-                Some(p.position)
-            }
-            _ => self.state.robot,
+        if let Some(line) = self.arm.on_joints(j) {
+            self.note(j.stamp_ns, Level::Warning, line);
         }
     }
 
@@ -437,13 +344,13 @@ impl Painter {
         }
         let hand_path: Vec<[f64; 3]> = self.state.hand_path.iter().copied().collect();
         let robot_path: Vec<[f64; 3]> = self.state.robot_path.iter().copied().collect();
-        let arm = self.arm_points();
+        let arm = self.arm.points();
         let mut update = scene::build(&SceneInput {
             time_ns: epoch_ns,
             goals: &goals,
             hand: self.state.hand,
             hand_path: &hand_path,
-            robot: self.robot_drawn(),
+            robot: self.arm.robot_drawn(self.state.robot),
             robot_path: &robot_path,
             arrows: self.state.arrows(),
             intent_seq: self.state.intent.map(|i| i.seq),
@@ -487,15 +394,10 @@ impl Painter {
     }
 }
 
-fn joints_of(j: &JointState) -> [f64; JOINTS] {
-    let mut q = [0.0; JOINTS];
-    q.copy_from_slice(&j.position[..JOINTS]);
-    q
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use shared_intent_core::arm::{JOINTS, PANDA};
 
     fn painter(centre: Option<[f64; 3]>) -> Painter {
         Painter::new(
@@ -541,62 +443,42 @@ mod tests {
     }
 
     #[test]
-    fn the_arm_is_drawn_from_its_configured_placement() {
+    fn the_scene_draws_the_arm_ending_at_the_robot_drawn() {
         let centre = [0.1, -0.2, 0.3];
         let mut p = painter(Some(centre));
-        assert!(p.arm_points().is_none());
+        p.on_state(&RobotState {
+            seq: 1,
+            position: centre,
+            ..RobotState::default()
+        });
         p.on_joints(&joints(1, PANDA.home));
-        let pts = p.arm_points().expect("the arm");
-        let tip = pts[pts.len() - 1];
-        for k in 0..3 {
-            assert!((tip[k] - centre[k]).abs() < 1e-12, "{tip:?}");
-        }
+        // The next command's robot state before its joint state: the robot drawn is the
+        // one the arm's joints are of.
+        p.on_state(&RobotState {
+            seq: 2,
+            position: [0.11, -0.2, 0.3],
+            ..RobotState::default()
+        });
         let s = p.frame(0, Want::ALL).scene.expect("a scene");
         let arm = s.entities.iter().find(|e| e.id == "arm").expect("arm");
-        assert_eq!(arm.lines[0].points.len(), JOINTS + 3);
-    }
-
-    #[test]
-    fn without_a_placement_the_base_comes_from_one_command_s_states() {
-        let mut p = painter(None);
-        let q = [0.2, -0.5, 0.1, -2.2, 0.0, 1.8, 0.6];
-        p.on_joints(&joints(7, q));
-        let hand = [0.4, 0.5, 0.1];
-        p.on_state(&RobotState {
-            seq: 6,
-            position: hand,
-            ..RobotState::default()
-        });
-        assert!(p.arm_points().is_none(), "states of two commands");
-        p.on_state(&RobotState {
-            seq: 7,
-            position: hand,
-            ..RobotState::default()
-        });
-        let pts = p.arm_points().expect("the arm");
-        let tip = pts[pts.len() - 1];
-        for k in 0..3 {
-            assert!((tip[k] - hand[k]).abs() < 1e-12, "{tip:?}");
-        }
-        // A frame between the robot state of command 8 and its joint state: the robot of
-        // the joints' command is drawn, where the arm ends.
-        p.on_state(&RobotState {
-            seq: 8,
-            position: [0.41, 0.5, 0.1],
-            ..RobotState::default()
-        });
-        let s = p.frame(0, Want::ALL).scene.expect("a scene");
+        let points = &arm.lines[0].points;
+        assert_eq!(points.len(), JOINTS + 3);
         let robot = s.entities.iter().find(|e| e.id == "robot").expect("robot");
         let at = robot.cubes[0].pose.unwrap().position.unwrap();
-        assert_eq!([at.x, at.y, at.z], hand);
-        // Another arm's joint state is said once and not drawn.
-        let mut p = painter(None);
-        let mut j = joints(1, q);
+        let tip = &points[points.len() - 1];
+        for (a, b) in [(tip.x, at.x), (tip.y, at.y), (tip.z, at.z)] {
+            assert!((a - b).abs() < 1e-12, "{tip:?} vs {at:?}");
+        }
+        // Another arm's joint state: one log line, and the Panda's drawing stays.
+        let mut j = joints(3, PANDA.home);
         j.count = 6;
         p.on_joints(&j);
         p.on_joints(&j);
         assert_eq!(p.take_notes().len(), 1);
-        assert!(p.arm.joints.is_none());
+        assert!(p
+            .frame(1, Want::ALL)
+            .scene
+            .is_some_and(|s| s.entities.iter().any(|e| e.id == "arm")));
     }
 
     #[test]
