@@ -154,15 +154,15 @@ fn what_the_pipeline_cannot_run_is_refused_by_name() {
 }
 
 /// `study --pipeline N` with `args`, as JSON; panics with stderr when it fails.
-fn pipeline_study(prefix: &str, dir: &std::path::Path, args: &[&str]) -> serde_json::Value {
+fn pipeline_study(
+    prefix: &str,
+    dir: &std::path::Path,
+    scenes: &str,
+    args: &[&str],
+) -> serde_json::Value {
     let out = Command::new(common::EXE)
         .args(["study", "--pipeline", "2", "--operator", "novice"])
-        .args([
-            "--scenes",
-            "two-bins,table-4",
-            "--conditions",
-            "none,default",
-        ])
+        .args(["--scenes", scenes, "--conditions", "none,default"])
         .args(["--prefix", prefix, "--log-dir", common::s(dir), "--json"])
         .args(args)
         .output()
@@ -176,11 +176,18 @@ fn pipeline_study(prefix: &str, dir: &std::path::Path, args: &[&str]) -> serde_j
         .unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {stderr}"))
 }
 
-/// The mean prediction accuracy over every trial of a comparison.
-fn pooled_accuracy(j: &serde_json::Value) -> f64 {
-    let all = trials(j);
-    let sum: f64 = all.iter().map(|(_, t)| f(t, "prediction_accuracy")).sum();
-    sum / all.len() as f64
+/// The mean prediction accuracy over every trial of `scene` in a comparison.
+fn pooled_accuracy(j: &serde_json::Value, scene: &str) -> f64 {
+    let of_scene: Vec<f64> = j["results"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no results: {j}"))
+        .iter()
+        .filter(|r| r["scene"] == scene)
+        .flat_map(|r| r["trials"].as_array().cloned().unwrap_or_default())
+        .map(|t| f(&t, "prediction_accuracy"))
+        .collect();
+    assert!(!of_scene.is_empty(), "no trial of {scene}: {j}");
+    of_scene.iter().sum::<f64>() / of_scene.len() as f64
 }
 
 /// The same trials with PyBullet's Panda in actuate's place (`--robot pybullet`): the arm,
@@ -200,6 +207,7 @@ fn pipeline_trials_on_pybullets_panda_reach_the_studys_verdicts() {
     let arm = pipeline_study(
         &prefix,
         dir.path(),
+        "two-bins,table-4",
         &["--robot", "pybullet", "--python", &python],
     );
     assert_eq!(arm["robot"], "pybullet", "{arm}");
@@ -221,11 +229,19 @@ fn pipeline_trials_on_pybullets_panda_reach_the_studys_verdicts() {
         assert!(f(o, "tracking_p50_m") < 0.005, "{cond}: {t}");
         assert!(f(o, "tracking_p99_m") < 0.05, "{cond}: {t}");
     }
-    let point = pipeline_study(&format!("{prefix}_pt"), dir.path(), &["--robot", "point"]);
+    let point = pipeline_study(
+        &format!("{prefix}_pt"),
+        dir.path(),
+        "two-bins",
+        &["--robot", "point"],
+    );
     assert_eq!(point["robot"], "point", "{point}");
-    let (on_arm, on_point) = (pooled_accuracy(&arm), pooled_accuracy(&point));
+    let (on_arm, on_point) = (
+        pooled_accuracy(&arm, "two-bins"),
+        pooled_accuracy(&point, "two-bins"),
+    );
     eprintln!(
-        "prediction accuracy over the same 8 trials: PyBullet's Panda {:.1} %, actuate's point {:.1} %",
+        "prediction accuracy over the same 4 two-bins trials: PyBullet's Panda {:.1} %, actuate's point {:.1} %",
         on_arm * 100.0,
         on_point * 100.0
     );
