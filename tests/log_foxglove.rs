@@ -197,12 +197,13 @@ fn a_recording_carries_the_live_view_s_channels() {
         assert_eq!(goals.len(), 3, "one sphere per goal: {f}");
         assert!(goals.iter().all(|g| g["frame_id"] == "world"), "{f}");
         let t = f["log_time"].as_u64().expect("log time");
+        if goals[0]["intent_seq"].is_null() {
+            // Before the first intent: the frame has goals to draw but no posterior to plot.
+            continue;
+        }
         let intent = intents
             .get(&t)
             .unwrap_or_else(|| panic!("no /intent at the scene's stamp {t}"));
-        if goals[0]["intent_seq"].is_null() {
-            continue; // before the first intent
-        }
         assert_eq!(goals[0]["intent_seq"], intent["seq"], "{f} vs {intent}");
         let p = f64s(&intent["probabilities"]);
         assert_eq!(p.len(), 3, "{intent}");
