@@ -8,12 +8,13 @@
 //! difference here. It speaks only the documented contract (docs/interfaces.md).
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
 
 use super::config::PipelineConfig;
+use super::orchestrate::Children;
 
 /// The script, relative to the repository's root.
 pub const SCRIPT: &str = "examples/pybullet/panda_robot.py";
@@ -22,8 +23,8 @@ pub const SCRIPT: &str = "examples/pybullet/panda_robot.py";
 /// in about a second, a drive across the scene takes a few more, a loaded host doubles it.
 const READY_WITHIN: Duration = Duration::from_secs(60);
 
-/// How long it may take to write its summary after SIGTERM.
-const STOP_WITHIN: Duration = Duration::from_secs(10);
+/// Its role among the supervised children.
+const ROLE: &str = "panda_robot.py";
 
 /// Where the robot comes from: a Python with pybullet, numpy and iceoryx2, and the script.
 #[derive(Debug, Clone)]
@@ -99,13 +100,15 @@ impl PybulletRobot {
             )
         })?;
         let mut robot = RunningRobot {
-            child: Some(child),
+            children: Children {
+                procs: vec![(ROLE, child)],
+            },
             summary,
             stderr,
         };
         let until = Instant::now() + READY_WITHIN;
         while !ready.exists() {
-            if let Some(status) = robot.try_wait()? {
+            if let Some(status) = robot.children.try_wait(ROLE)? {
                 bail!(
                     "panda_robot.py exited with {status} before it was ready: {}",
                     robot.stderr_text()
@@ -123,50 +126,23 @@ impl PybulletRobot {
     }
 }
 
-/// A running PyBullet arm; killed when dropped without [`RunningRobot::stop`].
+/// A running PyBullet arm, supervised as `run` supervises its services
+/// ([`Children`]: SIGTERM, SIGKILL after the grace period; stopped so when dropped).
 pub struct RunningRobot {
-    child: Option<Child>,
+    children: Children,
     summary: PathBuf,
     stderr: PathBuf,
 }
 
 impl RunningRobot {
-    fn try_wait(&mut self) -> anyhow::Result<Option<std::process::ExitStatus>> {
-        match self.child.as_mut() {
-            Some(c) => c.try_wait().context("waiting for panda_robot.py"),
-            None => Ok(None),
-        }
-    }
-
     /// What it wrote on stderr (its refusals, warnings and errors).
     pub fn stderr_text(&self) -> String {
         std::fs::read_to_string(&self.stderr).unwrap_or_default()
     }
 
-    /// Whether it is still running (an arm that exits mid-trial is a failure).
-    pub fn running(&mut self) -> anyhow::Result<bool> {
-        Ok(self.try_wait()?.is_none())
-    }
-
     /// SIGTERM, then its JSON summary (which it writes on the signal).
     pub fn stop(mut self) -> anyhow::Result<serde_json::Value> {
-        let Some(mut child) = self.child.take() else {
-            bail!("panda_robot.py was already stopped");
-        };
-        // SAFETY: kill with the pid of our own child; failure (already exited) is harmless.
-        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
-        let until = Instant::now() + STOP_WITHIN;
-        let status = loop {
-            if let Some(s) = child.try_wait().context("waiting for panda_robot.py")? {
-                break s;
-            }
-            if Instant::now() > until {
-                let _ = child.kill();
-                let _ = child.wait();
-                bail!("panda_robot.py did not stop within {STOP_WITHIN:?} and was killed");
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        };
+        let status = self.children.stop(ROLE)?;
         if !status.success() {
             bail!("panda_robot.py failed ({status}): {}", self.stderr_text());
         }
@@ -174,14 +150,5 @@ impl RunningRobot {
             format!("panda_robot.py left no summary {}", self.summary.display())
         })?;
         serde_json::from_str(&text).with_context(|| format!("{}", self.summary.display()))
-    }
-}
-
-impl Drop for RunningRobot {
-    fn drop(&mut self) {
-        if let Some(mut c) = self.child.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
     }
 }

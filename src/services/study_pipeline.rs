@@ -751,8 +751,9 @@ impl PipelineComparison {
             let agree = r.trials.iter().filter(|t| t.agrees).count();
             let time = |f: &Figures| f.time_to_goal_s;
             let effort = |f: &Figures| f.effort_m;
-            let accuracy = r.trials.iter().filter_map(|t| t.prediction_accuracy);
-            let accuracy = (accuracy.clone().count() > 0).then(|| 100.0 * mean(accuracy));
+            // `mean` is NaN without a trial that has one.
+            let accuracy = mean(r.trials.iter().filter_map(|t| t.prediction_accuracy));
+            let accuracy = (!accuracy.is_nan()).then_some(100.0 * accuracy);
             let _ = write!(
                 s,
                 "| {} | {} | {} | {n} | {} | {} | {} | {} | {} | {} / {} | {} / {} | {} | {stale} |",

@@ -120,10 +120,11 @@ impl ArmView {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    fn joints(seq: u64, q: [f64; JOINTS]) -> JointState {
+    /// A Panda joint state at `q` (also the painter's tests').
+    pub(in crate::services::view) fn joints(seq: u64, q: [f64; JOINTS]) -> JointState {
         let mut j = JointState {
             seq,
             count: JOINTS as u32,

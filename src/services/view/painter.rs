@@ -396,6 +396,7 @@ impl Painter {
 
 #[cfg(test)]
 mod tests {
+    use super::super::arm::tests::joints;
     use super::*;
     use shared_intent_core::arm::{JOINTS, PANDA};
 
@@ -413,16 +414,6 @@ mod tests {
             },
             1_000,
         )
-    }
-
-    fn joints(seq: u64, q: [f64; JOINTS]) -> JointState {
-        let mut j = JointState {
-            seq,
-            count: JOINTS as u32,
-            ..JointState::default()
-        };
-        j.position[..JOINTS].copy_from_slice(&q);
-        j
     }
 
     #[test]
