@@ -21,7 +21,7 @@ use shared_intent::eval::operator::OperatorConfig;
 use shared_intent::eval::study::{
     learn_models, run_study_with, scene, Condition, StudyOptions, TRAINING_SCENES,
 };
-use shared_intent::intent::{Method, DEFAULT_METHOD};
+use shared_intent::intent::{Method, PredictorConfig, DEFAULT_METHOD};
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -44,6 +44,10 @@ struct Args {
 #[derive(Debug, Clone, serde::Serialize)]
 struct Row {
     method: &'static str,
+    /// The likelihood's speed spread σ_s (`None`: off, and for SDD and SPD).
+    speed_spread: Option<f64>,
+    /// The likelihood's prior on "none of the goals" (`None`: off, and for SDD and SPD).
+    none_prior: Option<f64>,
     arbitration: &'static str,
     alpha_max: f64,
     sigma_min: f64,
@@ -56,6 +60,8 @@ struct Row {
     pace_ratio: f64,
     slow_speed: f64,
     fast_speed: f64,
+    near_speed: f64,
+    lead_ratio: f64,
     time_ratio: f64,
     effort_ratio: f64,
     success_gain_min: f64,
@@ -72,42 +78,79 @@ const SIGMAS: [(f64, f64); 2] = [(0.2, 0.6), (0.1, 0.3)];
 /// Candidates the table lists by score before the best of each predictor × arbitration.
 const SHOWN_BEST: usize = 20;
 
-fn candidates() -> Vec<(Method, AssistConfig)> {
+/// A predictor of the search: the method, and for the likelihood its speed spread
+/// (`likelihood.speed_spread`) and its prior on "none of the goals"
+/// (`likelihood.none_prior`).
+#[derive(Debug, Clone, Copy)]
+struct Predictor {
+    method: Method,
+    speed_spread: Option<f64>,
+    none_prior: Option<f64>,
+}
+
+/// SDD, SPD, and the likelihood with and without its speed evidence and its "none" rival.
+fn predictors() -> Vec<Predictor> {
+    let plain = |method| Predictor {
+        method,
+        speed_spread: None,
+        none_prior: None,
+    };
+    let mut out = vec![plain(Method::Sdd), plain(Method::Spd)];
+    for speed_spread in [None, Some(0.5), Some(1.0)] {
+        for none_prior in [None, Some(0.1)] {
+            out.push(Predictor {
+                method: Method::Likelihood,
+                speed_spread,
+                none_prior,
+            });
+        }
+    }
+    out
+}
+
+/// Every candidate: a predictor and an arbitration. The agreement grid keeps the settings
+/// that were among the best of the previous search (slow–fast speeds 0.05–0.15, approach
+/// speeds 0.03 and 0.06, pace ratios 1.5 and 3) and adds the lead and the near-goal bound of
+/// the approach speed.
+fn candidates() -> Vec<(Predictor, AssistConfig)> {
     let mut out = Vec::new();
-    for method in [Method::Sdd, Method::Spd, Method::Likelihood] {
+    for predictor in predictors() {
         for alpha_max in [0.6, 0.8] {
             out.push((
-                method,
+                predictor,
                 AssistConfig {
-                    arbitration: ArbitrationKind::Paper,
                     alpha_max,
-                    ..AssistConfig::default()
+                    ..AssistConfig::paper()
                 },
             ));
             for length in [0.1, 0.2] {
                 for (on, off) in [(35.0, 60.0), (45.0, 75.0)] {
-                    for approach_speed in [0.0, 0.03, 0.06] {
-                        for (slow_speed, fast_speed) in [(0.05, 0.15), (0.1, 0.25)] {
-                            for pace_ratio in [0.0, 1.5, 3.0] {
-                                for (sigma_min, sigma_max) in SIGMAS {
-                                    out.push((
-                                        method,
-                                        AssistConfig {
-                                            arbitration: ArbitrationKind::Agreement,
-                                            alpha_max,
-                                            sigma_min,
-                                            sigma_max,
-                                            agreement_length_m: length,
-                                            angle_on: f64::to_radians(on),
-                                            angle_off: f64::to_radians(off),
-                                            fast_lateral: 0.0,
-                                            approach_speed,
-                                            pace_ratio,
-                                            slow_speed,
-                                            fast_speed,
-                                            ..AssistConfig::default()
-                                        },
-                                    ));
+                    for approach_speed in [0.03, 0.06] {
+                        for pace_ratio in [1.5, 3.0] {
+                            for (sigma_min, sigma_max) in SIGMAS {
+                                for near_speed in [0.0, 0.1] {
+                                    for lead_ratio in [1.0, 2.0, 3.0] {
+                                        out.push((
+                                            predictor,
+                                            AssistConfig {
+                                                arbitration: ArbitrationKind::Agreement,
+                                                alpha_max,
+                                                sigma_min,
+                                                sigma_max,
+                                                agreement_length_m: length,
+                                                angle_on: f64::to_radians(on),
+                                                angle_off: f64::to_radians(off),
+                                                fast_lateral: 0.0,
+                                                approach_speed,
+                                                pace_ratio,
+                                                slow_speed: 0.05,
+                                                fast_speed: 0.15,
+                                                near_speed,
+                                                lead_ratio,
+                                                ..AssistConfig::default()
+                                            },
+                                        ));
+                                    }
                                 }
                             }
                         }
@@ -141,12 +184,14 @@ fn main() -> anyhow::Result<()> {
     }
     let models = learn_models(&base).context("learning the novice's models")?;
     let mut rows = Vec::new();
-    for (method, assist) in candidates() {
-        let opts = StudyOptions {
-            default_method: method,
+    for (predictor, assist) in candidates() {
+        let mut opts = StudyOptions {
+            default_method: predictor.method,
             default_assist: assist,
             ..base.clone()
         };
+        opts.predictor.likelihood.speed_spread = predictor.speed_spread;
+        opts.predictor.likelihood.none_prior = predictor.none_prior;
         let rep = run_study_with(&opts, &models, &|| {})?;
         let scenes = &rep.profiles[0].scenes;
         let mut t = 0.0;
@@ -167,7 +212,9 @@ fn main() -> anyhow::Result<()> {
         }
         let eligible = wrong <= 0.05 && gain >= 0.0;
         rows.push(Row {
-            method: method.as_str(),
+            method: predictor.method.as_str(),
+            speed_spread: predictor.speed_spread,
+            none_prior: predictor.none_prior,
             arbitration: assist.arbitration.as_str(),
             alpha_max: assist.alpha_max,
             sigma_min: assist.sigma_min,
@@ -180,6 +227,8 @@ fn main() -> anyhow::Result<()> {
             pace_ratio: assist.pace_ratio,
             slow_speed: assist.slow_speed,
             fast_speed: assist.fast_speed,
+            near_speed: assist.near_speed,
+            lead_ratio: assist.lead_ratio,
             time_ratio: t,
             effort_ratio: e,
             success_gain_min: gain,
@@ -202,46 +251,52 @@ fn main() -> anyhow::Result<()> {
         );
     } else {
         println!(
-            "| predictor | arbitration | α_max | σ_min–σ_max | agreement m | angles ° | approach m/s | pace ratio | slow–fast m/s | time / none | effort / none | min success gain | max wrong-goal | score |"
+            "| predictor | speed σ | none prior | arbitration | α_max | σ_min–σ_max | agreement m | angles ° | approach m/s | near m/s | pace ratio | lead | time / none | effort / none | min success gain | max wrong-goal | score |"
         );
-        println!("|---|---|---:|---|---:|---|---:|---:|---|---:|---:|---:|---:|---:|");
+        println!(
+            "|---|---:|---:|---|---:|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        );
         let mut sorted = rows.clone();
         sorted.sort_by(|a, b| a.score.total_cmp(&b.score));
         // The best SHOWN_BEST, then the best of every predictor × arbitration not among them
         // (so the paper's arbitration and each predictor keep a row); `--json` has them all.
         let mut shown: Vec<&Row> = sorted.iter().take(SHOWN_BEST).collect();
         for r in &sorted {
-            if !shown
-                .iter()
-                .any(|s| s.method == r.method && s.arbitration == r.arbitration)
-            {
+            if !shown.iter().any(|s| {
+                s.method == r.method
+                    && s.speed_spread == r.speed_spread
+                    && s.none_prior == r.none_prior
+                    && s.arbitration == r.arbitration
+            }) {
                 shown.push(r);
             }
         }
         for r in shown {
-            let (time, angles, fast, pace, speeds) = if r.arbitration == "paper" {
-                (
-                    "-".to_string(),
-                    "-".to_string(),
-                    "-".to_string(),
-                    "-".to_string(),
-                    "-".to_string(),
-                )
+            let dash = || "-".to_string();
+            let (length, angles, approach, near, pace, lead) = if r.arbitration == "paper" {
+                (dash(), dash(), dash(), dash(), dash(), dash())
             } else {
                 (
                     format!("{}", r.agreement_length_m),
                     format!("{:.0}–{:.0}", r.angle_on_deg, r.angle_off_deg),
                     format!("{}", r.approach_speed),
+                    if r.near_speed > 0.0 {
+                        format!("{}", r.near_speed)
+                    } else {
+                        "everywhere".to_string()
+                    },
                     if r.pace_ratio > 0.0 {
                         format!("{}", r.pace_ratio)
                     } else {
                         "none".to_string()
                     },
-                    format!("{}–{}", r.slow_speed, r.fast_speed),
+                    format!("{}", r.lead_ratio),
                 )
             };
+            let speed = r.speed_spread.map_or_else(dash, |s| format!("{s}"));
+            let none = r.none_prior.map_or_else(dash, |s| format!("{s}"));
             println!(
-                "| {} | {} | {} | {}–{} | {time} | {angles} | {fast} | {pace} | {speeds} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.3}{} |",
+                "| {} | {speed} | {none} | {} | {} | {}–{} | {length} | {angles} | {approach} | {near} | {pace} | {lead} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.3}{} |",
                 r.method,
                 r.arbitration,
                 r.alpha_max,
@@ -265,7 +320,11 @@ fn main() -> anyhow::Result<()> {
     let d = AssistConfig::default();
     match &best {
         Some(b) => {
+            let code = PredictorConfig::default().likelihood;
+            let likelihood = DEFAULT_METHOD == Method::Likelihood;
             let is_default = b.method == DEFAULT_METHOD.as_str()
+                && b.speed_spread == likelihood.then_some(code.speed_spread).flatten()
+                && b.none_prior == likelihood.then_some(code.none_prior).flatten()
                 && b.arbitration == d.arbitration.as_str()
                 && b.alpha_max == d.alpha_max
                 && b.sigma_min == d.sigma_min
@@ -277,16 +336,22 @@ fn main() -> anyhow::Result<()> {
                         && b.pace_ratio == d.pace_ratio
                         && b.slow_speed == d.slow_speed
                         && b.fast_speed == d.fast_speed
+                        && b.near_speed == d.near_speed
+                        && b.lead_ratio == d.lead_ratio
                         && (b.angle_on_deg - d.angle_on.to_degrees()).abs() < 1e-9
                         && (b.angle_off_deg - d.angle_off.to_degrees()).abs() < 1e-9));
             eprintln!(
-                "chosen: {} + {} (α_max {}, agreement over {} m, {:.0}–{:.0}°): score {:.3}; {}",
+                "chosen: {} (speed σ {:?}, none prior {:?}) + {} (α_max {}, agreement over {} m, {:.0}–{:.0}°, near {} m/s, lead {}): score {:.3}; {}",
                 b.method,
+                b.speed_spread,
+                b.none_prior,
                 b.arbitration,
                 b.alpha_max,
                 b.agreement_length_m,
                 b.angle_on_deg,
                 b.angle_off_deg,
+                b.near_speed,
+                b.lead_ratio,
                 b.score,
                 if is_default {
                     "this is the code's default"

@@ -28,6 +28,12 @@
 //!   start are where a person loses time: there the plan closes in, at a steady pace where
 //!   a stable model's speed (and a person's) fades exponentially; at the goal itself
 //!   (p_T = 0) it is still;
+//! - **ahead of the operator, near the goal only when still**: the plan's pace is at least
+//!   `lead_ratio` times the operator's speed, so the robot moves further than the hand
+//!   along the predicted approach and the person, seeing it ahead, commands less; the
+//!   approach speed acts only where the plan's own speed is below `near_speed` (the field
+//!   fades towards its goal): an operator holding still far from the predicted goal is
+//!   not arriving there, and the robot stays where they hold it;
 //! - **never a takeover**: the plan moves at most `pace_ratio` times the larger of the
 //!   operator's speed and `approach_speed`. A hand settling at a goal circles it by
 //!   millimetres, and the likelihood posterior can then flip to a neighbour with full
@@ -151,10 +157,16 @@ impl Arbitration {
         if own <= 0.0 {
             return DVec3::ZERO;
         }
-        // At the largest of the plan's speed, the operator's and the approach speed, and at
-        // most `pace_ratio` times the larger of the last two.
-        let floor = user_speed.max(self.cfg.approach_speed);
-        let mut pace = own.max(floor);
+        // At the largest of the plan's speed, `lead_ratio` times the operator's and (near
+        // the goal, where the plan itself is slow) the approach speed, and at most
+        // `pace_ratio` times the larger of the operator's and that approach speed.
+        let near = self.cfg.near_speed == 0.0 || own <= self.cfg.near_speed;
+        let floor = if near {
+            user_speed.max(self.cfg.approach_speed)
+        } else {
+            user_speed
+        };
+        let mut pace = own.max(floor).max(user_speed * self.cfg.lead_ratio);
         if self.cfg.pace_ratio > 0.0 {
             pace = pace.min(floor * self.cfg.pace_ratio);
         }
@@ -254,11 +266,45 @@ impl Arbitration {
 mod tests {
     use super::*;
 
+    /// The agreement arbitration without a lead and with the approach floor everywhere (the
+    /// behaviour most tests below are about; `leads_and_closes_in_only_near_the_goal` has
+    /// the rest).
     fn agreement() -> AssistConfig {
         AssistConfig {
             arbitration: ArbitrationKind::Agreement,
+            near_speed: 0.0,
+            lead_ratio: 1.0,
             ..AssistConfig::default()
         }
+    }
+
+    #[test]
+    fn leads_and_closes_in_only_near_the_goal() {
+        let cfg = AssistConfig {
+            arbitration: ArbitrationKind::Agreement,
+            near_speed: 0.1,
+            lead_ratio: 1.5,
+            ..AssistConfig::default()
+        };
+        let a = Arbitration::new(cfg);
+        // A moving operator: the plan along its line at lead_ratio × its speed.
+        let u = DVec3::new(0.0, 0.2, 0.0);
+        let led = a.shaped_plan(u, DVec3::new(0.0, 0.1, 0.0));
+        assert!((led - DVec3::new(0.0, 0.3, 0.0)).length() < 1e-12, "{led}");
+        // A still operator near the goal (the plan slower than near_speed): the approach
+        // speed.
+        let near = a.shaped_plan(DVec3::ZERO, DVec3::new(0.0, 0.01, 0.0));
+        assert!((near.length() - cfg.approach_speed).abs() < 1e-12, "{near}");
+        // A still operator far from it (the plan faster than near_speed): nothing.
+        let far = a.shaped_plan(DVec3::ZERO, DVec3::new(0.0, 0.3, 0.0));
+        assert_eq!(far, DVec3::ZERO);
+        // pace_ratio still bounds the lead.
+        let bounded = Arbitration::new(AssistConfig {
+            lead_ratio: 5.0,
+            ..cfg
+        });
+        let b = bounded.shaped_plan(u * 0.5, DVec3::new(0.0, 0.1, 0.0));
+        assert!((b.length() - cfg.pace_ratio * 0.1).abs() < 1e-12, "{b}");
     }
 
     #[test]

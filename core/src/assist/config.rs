@@ -53,13 +53,27 @@ pub struct AssistConfig {
     /// a hand circling a goal by millimetres) would otherwise pull the robot away at the
     /// model's speed far from that goal, up to the speed limit (docs/design-notes.md).
     pub pace_ratio: f64,
+    /// Agreement: `approach_speed` acts only where the plan's own speed is below this (model
+    /// units/s; 0: everywhere). A stable field's speed fades towards its goal, so this is
+    /// "near the predicted goal" without the blend knowing where the goal is. Why: an
+    /// operator holding still 15 cm from the predicted goal (at a target outside the goal
+    /// set, or at the right goal while the posterior named a neighbour) is not arriving
+    /// there; the approach floor dragged the robot off the place the person held, and they
+    /// had to bring it back (unknown-goal, table-4 in the closed-loop study).
+    pub near_speed: f64,
+    /// Agreement: the plan's pace is at least this many times the operator's speed (≥ 1; 1:
+    /// no lead). Why: help that only matches the person's speed leaves them every
+    /// centimetre to command; a plan a little ahead along the predicted approach moves the
+    /// robot further than the hand, and the person, seeing it ahead, commands less.
+    /// `pace_ratio` still bounds it.
+    pub lead_ratio: f64,
 }
 
 impl Default for AssistConfig {
     fn default() -> Self {
         Self {
-            sigma_min: 0.2,
-            sigma_max: 0.6,
+            sigma_min: 0.1,
+            sigma_max: 0.3,
             alpha_max: 0.8,
             speed_limit: 0.5,
             arbitration: ArbitrationKind::Agreement,
@@ -72,19 +86,25 @@ impl Default for AssistConfig {
             fast_lateral: 0.0,
             approach_speed: 0.06,
             pace_ratio: 3.0,
+            near_speed: 0.1,
+            lead_ratio: 3.0,
         }
     }
 }
 
 impl AssistConfig {
     /// The paper's arbitration as this project ran it before the closed-loop study chose
-    /// the agreement arbitration: α from the confidence alone (0 below 0.2, 0.6 from 0.6 on),
+    /// the agreement arbitration: α from the confidence alone (0 below 0.2, rising to 0.6 at
+    /// a confidence of 0.6),
     /// p_T at the model's speed. The study's peer conditions use it; `assist.arbitration =
-    /// "paper"` with `alpha_max = 0.6` selects it in the pipeline.
+    /// "paper"` with `alpha_max = 0.6`, `sigma_min = 0.2` and `sigma_max = 0.6` selects it in
+    /// the pipeline.
     pub fn paper() -> Self {
         Self {
             arbitration: ArbitrationKind::Paper,
             alpha_max: 0.6,
+            sigma_min: 0.2,
+            sigma_max: 0.6,
             ..Self::default()
         }
     }
@@ -205,6 +225,21 @@ impl AssistConfig {
                 ),
             );
         }
+        if !(self.near_speed.is_finite() && self.near_speed >= 0.0) {
+            return err(
+                "near_speed",
+                format!(
+                    "must be 0 (everywhere) or a finite speed > 0, got {}",
+                    self.near_speed
+                ),
+            );
+        }
+        if !(self.lead_ratio.is_finite() && self.lead_ratio >= 1.0) {
+            return err(
+                "lead_ratio",
+                format!("must be a finite ratio ≥ 1, got {}", self.lead_ratio),
+            );
+        }
         if !(0.0..=1.0).contains(&self.fast_lateral) {
             return err(
                 "fast_lateral",
@@ -229,6 +264,24 @@ impl AssistConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn near_speed_and_lead_ratio_are_checked() {
+        let with = |near_speed, lead_ratio| AssistConfig {
+            near_speed,
+            lead_ratio,
+            ..AssistConfig::default()
+        };
+        assert!(with(0.0, 1.0).validate().is_ok());
+        for bad in [-0.1, f64::NAN, f64::INFINITY] {
+            let e = with(bad, 1.0).validate().expect_err("refused");
+            assert_eq!(e.field, "near_speed", "{bad}: {e}");
+        }
+        for bad in [0.9, 0.0, f64::NAN, f64::INFINITY] {
+            let e = with(0.1, bad).validate().expect_err("refused");
+            assert_eq!(e.field, "lead_ratio", "{bad}: {e}");
+        }
+    }
 
     #[test]
     fn pace_ratio_is_zero_or_at_least_one() {

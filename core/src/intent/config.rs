@@ -148,6 +148,31 @@ pub struct LikelihoodConfig {
     /// closed-loop search would then choose another default predictor
     /// (docs/design-notes.md).
     pub evidence_weight: f64,
+    /// σ_s, how far the hand's speed spreads about the model's at the same place, as the SD
+    /// of ln speed; `None`: places and directions only. When set, each observation's density
+    /// gains a log-normal factor of its speed about |f̂(ξ − G)|, both floored at
+    /// `rest_speed`. Why: a direction alone says nothing about how far the goal is, and near
+    /// a goal it is the hand's millimetre jitter: a hand settling 8 mm from one goal showed
+    /// the direction of a neighbour 20 cm away often enough to give that neighbour
+    /// probability 1, and the plan pulled the robot off the goal it was on (table-4 in the
+    /// closed-loop study). A stable field's speed fades towards its goal, so relative to the
+    /// goal the hand is at, a hand at rest is what the model expects, and relative to a goal
+    /// 20 cm away it is not. The closed-loop search chose it (`study_search`); LASA's
+    /// leave-shapes-out figures were measured with it (BENCHMARKS.md).
+    pub speed_spread: Option<f64>,
+    /// s₀, the speed below which the hand (and the model) count as at rest, model units per
+    /// second (m/s in the pipeline): tremor and the last millimetres of settling move a
+    /// hand at rest by a few mm/s, whose ratios to the model's fading speed mean nothing.
+    pub rest_speed: f64,
+    /// ν, the prior probability that the hand is heading for none of the goals; `None`: one
+    /// of them always is. With the mixture form, "none" explains every observation by the
+    /// outside component alone (the density floor, any direction, any speed), and the
+    /// confidence is eq. 10 with "none" as one more rival: c(G*) = P(G*) − max(P(G₂),
+    /// P(none)). The goals' probabilities stay those given that one of them is meant (they
+    /// sum to 1). Why: a posterior over the goals alone is certain of one of them however
+    /// badly it explains the motion; an operator heading for a place outside the goal set
+    /// was pulled towards a goal with confidence 1 (unknown-goal in the closed-loop study).
+    pub none_prior: Option<f64>,
 }
 
 impl Default for LikelihoodConfig {
@@ -162,6 +187,9 @@ impl Default for LikelihoodConfig {
             inside_concentration: None,
             inside_from_model: true,
             evidence_weight: 1.0,
+            speed_spread: None,
+            rest_speed: 0.02,
+            none_prior: Some(0.1),
         }
     }
 }
@@ -281,6 +309,28 @@ impl PredictorConfig {
                 format!("must be in (0, 1], got {}", l.evidence_weight),
             ));
         }
+        if let Some(sigma) = l.speed_spread {
+            if !(sigma.is_finite() && sigma > 0.0) {
+                return Err(invalid(
+                    "likelihood.speed_spread",
+                    format!("must be positive and finite, got {sigma}"),
+                ));
+            }
+        }
+        if !(l.rest_speed.is_finite() && l.rest_speed > 0.0) {
+            return Err(invalid(
+                "likelihood.rest_speed",
+                format!("must be positive and finite, got {}", l.rest_speed),
+            ));
+        }
+        if let Some(nu) = l.none_prior {
+            if !(nu > 0.0 && nu < 1.0) {
+                return Err(invalid(
+                    "likelihood.none_prior",
+                    format!("must lie in (0, 1), got {nu}"),
+                ));
+            }
+        }
         if let Some(k) = l.inside_concentration {
             if !(k.is_finite() && k >= 0.0) {
                 return Err(invalid(
@@ -382,6 +432,21 @@ mod tests {
             assert_eq!(field_of(&c).as_deref(), Some("likelihood.outlier_radius"));
         }
         c.likelihood.outlier_radius = 6.0;
+        for sigma in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            c.likelihood.speed_spread = Some(sigma);
+            assert_eq!(field_of(&c).as_deref(), Some("likelihood.speed_spread"));
+        }
+        c.likelihood.speed_spread = None;
+        for s0 in [0.0, -0.1, f64::NAN] {
+            c.likelihood.rest_speed = s0;
+            assert_eq!(field_of(&c).as_deref(), Some("likelihood.rest_speed"));
+        }
+        c.likelihood.rest_speed = 0.02;
+        for nu in [0.0, 1.0, -0.5, f64::NAN] {
+            c.likelihood.none_prior = Some(nu);
+            assert_eq!(field_of(&c).as_deref(), Some("likelihood.none_prior"));
+        }
+        c.likelihood.none_prior = None;
         for cap in [0.0, -1.0, f64::INFINITY, f64::NAN] {
             c.likelihood.evidence_cap = Some(cap);
             assert_eq!(field_of(&c).as_deref(), Some("likelihood.evidence_cap"));

@@ -49,6 +49,14 @@
 //! leave-shapes-out cross-validation chooses it; fixed κ_in of 16 and more cost SEDS models
 //! accuracy there (docs/design-notes.md).
 //!
+//! Both forms may also weigh the hand's speed (`speed_spread`, on by default): each
+//! observation's density gains a log-normal factor of its speed s about the model's speed m
+//! at the same place relative to G, LN(max(s, s₀); ln max(m, s₀), σ_s). A direction says
+//! where a goal lies but not how far: a stable field's speed fades towards its goal, so a
+//! hand slowing to rest is arriving at the goal it is next to, not heading for one 20 cm
+//! away whose field there is fast. Without it, the jitter of a hand settling at one goal
+//! pointed at a neighbour often enough to give it probability 1 (docs/design-notes.md).
+//!
 //! The product form's two ways to let directions overrule positions remain options and
 //! cross-validated candidates, off because LASA does not choose them: a cap L on one
 //! observation's position evidence (`evidence_cap`: no goal's position term more than L
@@ -102,6 +110,7 @@ impl Likelihood {
             inside,
             inside_log_c: log_normaliser(gmr.dim(), inside),
             outside_log_c: log_floor + log_normaliser(gmr.dim(), l.concentration),
+            none_log_density: log_floor + log_normaliser(gmr.dim(), 0.0),
         });
         Self {
             log_floor,
@@ -131,12 +140,14 @@ impl Likelihood {
             for (l, goal) in goals.iter().enumerate() {
                 let density = self.gmr.log_density(o.position - *goal);
                 let dev = deviation(&self.sdd, &o, f.get(l));
+                let speed = speed_term(&self.cfg, o.velocity.length(), f.get(l).length());
                 if let Some(m) = &self.mixture {
                     let cos = 1.0 - dev;
-                    row[b * LANES + l] = neg_log_floored(
-                        density + m.inside_log_c + m.inside * cos,
-                        m.outside_log_c + self.cfg.concentration * cos,
-                    );
+                    row[b * LANES + l] = speed
+                        + neg_log_floored(
+                            density + m.inside_log_c + m.inside * cos,
+                            m.outside_log_c + self.cfg.concentration * cos,
+                        );
                     continue;
                 }
                 let position = neg_log_floored(density, self.log_floor);
@@ -145,7 +156,7 @@ impl Likelihood {
                 } else {
                     position
                 };
-                row[b * LANES + l] = self.cfg.concentration * dev;
+                row[b * LANES + l] = speed + self.cfg.concentration * dev;
             }
         }
         if self.mixture.is_some() {
@@ -158,12 +169,76 @@ impl Likelihood {
     }
 }
 
+/// The negative log of the speed factor, (ln(max(s, s₀) / max(m, s₀)))² / 2σ_s², for the
+/// hand's speed s and the model's m (its constant, the same for every goal, left out); 0
+/// without `speed_spread`. A non-finite speed says nothing (0).
+#[inline]
+fn speed_term(cfg: &LikelihoodConfig, hand: f64, model: f64) -> f64 {
+    let Some(sigma) = cfg.speed_spread else {
+        return 0.0;
+    };
+    let s0 = cfg.rest_speed;
+    let r = (hand.max(s0) / model.max(s0)).ln();
+    if r.is_finite() {
+        r * r / (2.0 * sigma * sigma)
+    } else {
+        0.0
+    }
+}
+
 /// The constants of the two-component density p(ξ − G) · vMF(κ_in) + p_R · vMF(κ).
 struct Mixture {
     /// κ_in.
     inside: f64,
     inside_log_c: f64,
     outside_log_c: f64,
+    /// ln of one observation's density under "none of the goals": the floor p_R and a
+    /// uniform direction.
+    none_log_density: f64,
+}
+
+/// c(G*) = P(G*) − max(P(G₂), P(none)) over the goals and "none" (prior ν, window cost
+/// `none_cost`), with `out` already holding the goals' posterior given that one is meant.
+/// P(none) = ν e^{−β C_none} / (ν e^{−β C_none} + (1 − ν) Σ_G P(G) e^{−β C_G}), in logs.
+fn confidence_against_none(
+    costs: &[f64],
+    priors: &[f64],
+    none_cost: f64,
+    nu: f64,
+    beta: f64,
+    out: &Posterior,
+) -> f64 {
+    let Some(best) = out.best else {
+        return 0.0;
+    };
+    let c_min = costs
+        .iter()
+        .copied()
+        .filter(|c| c.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    if !(c_min.is_finite() && none_cost.is_finite()) {
+        return out.confidence;
+    }
+    let goals: f64 = costs
+        .iter()
+        .zip(priors)
+        .filter(|(c, _)| c.is_finite())
+        .map(|(c, p)| p * (-beta * (c - c_min)).exp())
+        .sum();
+    // ln of the goals' joint mass against ln of none's.
+    let ln_goals = (1.0 - nu).ln() + goals.ln() - beta * c_min;
+    let ln_none = nu.ln() - beta * none_cost;
+    let none = 1.0 / (1.0 + (ln_goals - ln_none).exp());
+    if !none.is_finite() {
+        return out.confidence;
+    }
+    let p_best = out.probabilities[best] * (1.0 - none);
+    let runner_up = (0..out.count)
+        .filter(|&g| g != best)
+        .map(|g| out.probabilities[g])
+        .fold(0.0, f64::max)
+        * (1.0 - none);
+    (p_best - runner_up.max(none)).clamp(0.0, 1.0)
 }
 
 /// The position term with its gain over the floor, −ln p_R − term ≥ 0, weighted by the
@@ -216,14 +291,22 @@ impl GoalPredictor for Likelihood {
         for i in self.mirror.sync(window).stale(self.mirror.view()) {
             self.compute_slot(i);
         }
-        let costs = self.mirror.sum_in_view(&self.terms, self.slots.count);
+        let count = self.slots.count;
+        let costs = self.mirror.sum_in_view(&self.terms, count);
         // Bayes' rule on log likelihoods, the evidence weighted by β (`evidence_weight`).
-        softmin(
-            &costs[..self.slots.count],
-            &self.slots.priors,
-            self.cfg.evidence_weight,
-            out,
-        );
+        let beta = self.cfg.evidence_weight;
+        softmin(&costs[..count], &self.slots.priors, beta, out);
+        if let (Some(nu), Some(m)) = (self.cfg.none_prior, &self.mixture) {
+            let none_cost = -(m.none_log_density) * self.mirror.view() as f64;
+            out.confidence = confidence_against_none(
+                &costs[..count],
+                &self.slots.priors[..count],
+                none_cost,
+                nu,
+                beta,
+                out,
+            );
+        }
     }
 }
 
@@ -264,6 +347,7 @@ mod tests {
                 concentration: 4.0,
                 outlier_radius: 6.0,
                 inside_from_model: false,
+                speed_spread: None,
                 ..Default::default()
             },
             ..Default::default()
@@ -306,6 +390,9 @@ mod tests {
                 inside_concentration: None,
                 inside_from_model: false,
                 evidence_weight: 1.0,
+                speed_spread: None,
+                rest_speed: 0.02,
+                none_prior: None,
             },
             ..Default::default()
         };
@@ -578,5 +665,69 @@ mod tests {
         assert_eq!(neg_log_floored(f64::NAN, -3.0), 3.0);
         assert_eq!(neg_log_floored(f64::NEG_INFINITY, -3.0), 3.0);
         assert!((neg_log_floored(-1000.0, -3.0) - 3.0).abs() < 1e-12);
+    }
+
+    /// A hand at rest 8 mm from goal 0, jittering towards goal 1 (20 cm away; positions
+    /// say nothing, the demonstrations spread 2 m): directions alone favour goal 1; with
+    /// the speed factor, goal 0's fading field explains the rest and wins. The factor's cost
+    /// is the log-normal's exponent.
+    #[test]
+    fn speed_evidence_sees_a_hand_at_rest_arriving_at_its_goal() {
+        let gmr = narrow(2.0);
+        let goals = [DVec3::new(0.0, 0.0, 0.0), DVec3::new(-0.2, 0.0, 0.0)];
+        let obs: Vec<(DVec3, DVec3)> = (0..10)
+            .map(|_| (DVec3::new(-0.008, 0.0, 0.0), DVec3::new(-0.005, 0.0, 0.0)))
+            .collect();
+        let mut cfg = product(10);
+        cfg.likelihood.speed_spread = None;
+        let directions_only = run(&cfg, gmr.clone(), &goals, &obs);
+        cfg.likelihood.speed_spread = Some(0.5);
+        let with_speed = run(&cfg, gmr.clone(), &goals, &obs);
+        assert_eq!(directions_only.best, Some(1), "{directions_only:?}");
+        assert_eq!(with_speed.best, Some(0), "{with_speed:?}");
+        // Each observation adds (ln(max(s, s₀) / max(m, s₀)))² / 2σ² to goal 1's cost (the
+        // hand at s₀, the model 0.192 m/s from goal 1) and nothing to goal 0's (both at s₀).
+        let r: f64 = (0.02f64 / 0.192).ln();
+        let extra = 10.0 * r * r / (2.0 * 0.25);
+        let gap = |p: &Posterior| p.costs[1] - p.costs[0];
+        let added = gap(&with_speed) - gap(&directions_only);
+        assert!((added - extra).abs() < 1e-6, "{added} vs {extra}");
+    }
+
+    /// "None of the goals": a hand approaching goal 0 as its demonstrations did keeps its
+    /// confidence; a hand creeping far from both goals, in neither's direction, gets none,
+    /// where the goals-only posterior is sure of goal 0.
+    #[test]
+    fn none_of_the_goals_takes_the_confidence_when_no_goal_explains_the_motion() {
+        let gmr = narrow(0.3);
+        let goals = [DVec3::new(0.0, 0.0, 0.0), DVec3::new(1.0, 0.0, 0.0)];
+        let mut cfg = product(8);
+        cfg.likelihood.inside_concentration = Some(12.0);
+        cfg.likelihood.speed_spread = Some(0.5);
+        cfg.likelihood.none_prior = None;
+        let approach: Vec<(DVec3, DVec3)> = (0..8)
+            .map(|s| {
+                let x = 0.2 - 0.01 * s as f64;
+                (DVec3::new(x, 0.0, 0.0), DVec3::new(-x, 0.0, 0.0))
+            })
+            .collect();
+        let creep: Vec<(DVec3, DVec3)> = (0..8)
+            .map(|s| {
+                let p = DVec3::new(0.35, 0.5 + 0.0005 * s as f64, 0.0);
+                (p, DVec3::new(0.0, 0.025, 0.0))
+            })
+            .collect();
+        let goals_only = run(&cfg, gmr.clone(), &goals, &creep);
+        cfg.likelihood.none_prior = Some(0.1);
+        let arriving = run(&cfg, gmr.clone(), &goals, &approach);
+        let creeping = run(&cfg, gmr.clone(), &goals, &creep);
+        assert_eq!(arriving.best, Some(0));
+        assert!(arriving.confidence > 0.9, "{}", arriving.confidence);
+        assert_eq!(goals_only.best, Some(0));
+        assert!(goals_only.confidence > 0.5, "{}", goals_only.confidence);
+        assert!(creeping.confidence < 0.05, "{}", creeping.confidence);
+        // The goals' probabilities are the same with and without "none": it only competes
+        // for the confidence.
+        assert_eq!(creeping.probabilities, goals_only.probabilities);
     }
 }
