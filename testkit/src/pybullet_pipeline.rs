@@ -30,6 +30,12 @@ pub fn panda_config(exe: &Path, duration_s: f64, prefix: &str) -> anyhow::Result
     let mut cfg = PipelineConfig::from_toml(&text, Path::new("run --print-config"))
         .context("the printed config")?;
     cfg.prefix = prefix.to_string();
+    // No lead: `run`'s simulated user is open loop (it never sees the robot), so the plan's
+    // lead, which a person in the loop answers by commanding less (the closed-loop study),
+    // integrates here into an offset between hand and arm that leaves the reach (tracking
+    // p50 0.35–0.42 m with the default lead of 3). These runs measure how the arm follows
+    // its commands and how it stops, not the arbitration.
+    cfg.assist.lead_ratio = 1.0;
     Ok(cfg)
 }
 

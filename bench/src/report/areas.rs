@@ -152,7 +152,11 @@ pub const AREAS: &[Area] = &[
                  on the training scenes with the novice (seed 1001), sorted by the criterion \
                  fixed before it ran (wrong-goal ≤ 5 % and success ≥ none on every training \
                  scene; then the smallest mean of the time and effort ratios); the best 20 and \
-                 the best of each predictor × arbitration are listed.",
+                 the best of each predictor × arbitration are listed. The predictors are SDD, \
+                 SPD and the likelihood with and without its speed evidence (speed σ) and its \
+                 \"none of the goals\" rival (none prior); the agreement grid adds the plan's \
+                 lead over the operator and the bound of the approach speed to the \
+                 neighbourhood of the goal (near; docs/design-notes.md).",
             ),
             step(
                 "study_search",
@@ -162,7 +166,7 @@ pub const AREAS: &[Area] = &[
             .what(
                 "The same search with the likelihood calibrated (evidence weight β = 0.07, the \
                  clutter report's choice, \"Goal-rich scenes\"): not the default, because the \
-                 search would then choose another predictor (docs/design-notes.md).",
+                 search chose on the code's β (docs/design-notes.md).",
             ),
             step("shared-intent", &["study"], &["study", "--trials", "5"])
                 .text()
