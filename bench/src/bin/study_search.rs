@@ -4,10 +4,16 @@
 //! (table-4, unknown-goal) and profile (expert, degraded) is held out: `shared-intent study`
 //! reports them with the choice fixed.
 //!
-//! Criterion, fixed before the search ran: among the candidates whose wrong-goal rate is at
-//! most 5 % and whose success is at least the unassisted one on every training scene, the
-//! smallest mean of the time and effort ratios (each trial against itself unassisted),
-//! averaged over the training scenes. It prints every candidate and the choice, and says
+//! Criterion: among the candidates whose wrong-goal rate is at most 5 % and whose success is
+//! at least the unassisted one on every training scene and on the clutter scene shelf-32,
+//! the smallest mean of the time and effort ratios (each trial against itself unassisted),
+//! averaged over the training scenes. shelf-32 only constrains (issue 27: among crowded
+//! goals the assistance must not pull until one goal stands out); it is one of the clutter
+//! report's calibration scenes, and grid-32, grid-64, grid-128 and random-32 stay held out.
+//! Why it was added: the search without it chose a lead of 3× the operator's speed that
+//! pulled the novice to a wrong goal in 34 % of the held-out grid-32's trials (from 4 %);
+//! the constraint was added after seeing that, so grid-32 is not untouched
+//! (docs/design-notes.md). It prints every candidate and the choice, and says
 //! whether the choice is the code's default (`AssistConfig::default`, `DEFAULT_METHOD`).
 //!
 //! ```sh
@@ -66,6 +72,8 @@ struct Row {
     effort_ratio: f64,
     success_gain_min: f64,
     wrong_goal_max: f64,
+    /// The wrong-goal rate on the constraint scene (shelf-32).
+    clutter_wrong_goal: f64,
     eligible: bool,
     score: f64,
 }
@@ -74,6 +82,9 @@ struct Row {
 /// half of them for a posterior calibrated to be right as often as it says (the likelihood's
 /// evidence weight), whose confidence is lower for the same evidence.
 const SIGMAS: [(f64, f64); 2] = [(0.2, 0.6), (0.1, 0.3)];
+
+/// Scenes that only constrain the choice (wrong-goal and success), not its score.
+const CONSTRAINT_SCENES: [&str; 1] = ["shelf-32"];
 
 /// Candidates the table lists by score before the best of each predictor × arbitration.
 const SHOWN_BEST: usize = 20;
@@ -172,6 +183,7 @@ fn main() -> anyhow::Result<()> {
         profiles: vec![novice],
         scenes: TRAINING_SCENES
             .iter()
+            .chain(&CONSTRAINT_SCENES)
             .map(|s| scene(s))
             .collect::<Result<_, _>>()?,
         conditions: vec![Condition::None, Condition::Default],
@@ -198,6 +210,8 @@ fn main() -> anyhow::Result<()> {
         let mut e = 0.0;
         let mut gain = f64::INFINITY;
         let mut wrong: f64 = 0.0;
+        let mut clutter_wrong: f64 = 0.0;
+        let scored = TRAINING_SCENES.len() as f64;
         for s in scenes {
             let (Some(d), Some(n)) = (
                 s.condition(Condition::Default),
@@ -205,12 +219,16 @@ fn main() -> anyhow::Result<()> {
             ) else {
                 anyhow::bail!("scene {} lacks a condition", s.name);
             };
-            t += d.time_ratio.mean / scenes.len() as f64;
-            e += d.effort_ratio.mean / scenes.len() as f64;
             gain = gain.min(d.success_rate.mean - n.success_rate.mean);
+            if CONSTRAINT_SCENES.contains(&s.name.as_str()) {
+                clutter_wrong = clutter_wrong.max(d.wrong_goal_rate.mean);
+                continue;
+            }
+            t += d.time_ratio.mean / scored;
+            e += d.effort_ratio.mean / scored;
             wrong = wrong.max(d.wrong_goal_rate.mean);
         }
-        let eligible = wrong <= 0.05 && gain >= 0.0;
+        let eligible = wrong <= 0.05 && clutter_wrong <= 0.05 && gain >= 0.0;
         rows.push(Row {
             method: predictor.method.as_str(),
             speed_spread: predictor.speed_spread,
@@ -233,6 +251,7 @@ fn main() -> anyhow::Result<()> {
             effort_ratio: e,
             success_gain_min: gain,
             wrong_goal_max: wrong,
+            clutter_wrong_goal: clutter_wrong,
             eligible,
             score: (t + e) / 2.0,
         });
@@ -251,16 +270,21 @@ fn main() -> anyhow::Result<()> {
         );
     } else {
         println!(
-            "| predictor | speed σ | none prior | arbitration | α_max | σ_min–σ_max | agreement m | angles ° | approach m/s | near m/s | pace ratio | lead | time / none | effort / none | min success gain | max wrong-goal | score |"
+            "| predictor | speed σ | none prior | arbitration | α_max | σ_min–σ_max | agreement m | angles ° | approach m/s | near m/s | pace ratio | lead | time / none | effort / none | min success gain | max wrong-goal | shelf-32 wrong-goal | score |"
         );
         println!(
-            "|---|---:|---:|---|---:|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+            "|---|---:|---:|---|---:|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
         );
         let mut sorted = rows.clone();
         sorted.sort_by(|a, b| a.score.total_cmp(&b.score));
-        // The best SHOWN_BEST, then the best of every predictor × arbitration not among them
-        // (so the paper's arbitration and each predictor keep a row); `--json` has them all.
-        let mut shown: Vec<&Row> = sorted.iter().take(SHOWN_BEST).collect();
+        // The best SHOWN_BEST eligible (the choice first), then the best of every predictor ×
+        // arbitration not among them, eligible or not (so the paper's arbitration and each
+        // predictor keep a row); `--json` has them all.
+        let mut shown: Vec<&Row> = sorted
+            .iter()
+            .filter(|r| r.eligible)
+            .take(SHOWN_BEST)
+            .collect();
         for r in &sorted {
             if !shown.iter().any(|s| {
                 s.method == r.method
@@ -296,7 +320,7 @@ fn main() -> anyhow::Result<()> {
             let speed = r.speed_spread.map_or_else(dash, |s| format!("{s}"));
             let none = r.none_prior.map_or_else(dash, |s| format!("{s}"));
             println!(
-                "| {} | {speed} | {none} | {} | {} | {}–{} | {length} | {angles} | {approach} | {near} | {pace} | {lead} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.3}{} |",
+                "| {} | {speed} | {none} | {} | {} | {}–{} | {length} | {angles} | {approach} | {near} | {pace} | {lead} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.2} | {:.3}{} |",
                 r.method,
                 r.arbitration,
                 r.alpha_max,
@@ -306,6 +330,7 @@ fn main() -> anyhow::Result<()> {
                 r.effort_ratio,
                 r.success_gain_min,
                 r.wrong_goal_max,
+                r.clutter_wrong_goal,
                 r.score,
                 if r.eligible { "" } else { " (not eligible)" }
             );
@@ -313,7 +338,7 @@ fn main() -> anyhow::Result<()> {
     }
     if !args.json {
         println!(
-            "\n{} candidates in all (`--json` lists every one); above, the best {SHOWN_BEST} and the best of each predictor × arbitration.",
+            "\n{} candidates in all (`--json` lists every one); above, the best {SHOWN_BEST} eligible and the best of each predictor × arbitration.",
             rows.len()
         );
     }
@@ -363,9 +388,10 @@ fn main() -> anyhow::Result<()> {
         None => eprintln!("no candidate met the eligibility criterion"),
     }
     eprintln!(
-        "{} candidates × {} training scenes × {} trials (novice, seed {}) in {:.1} s",
+        "{} candidates × {} training scenes and {} constraint scene × {} trials (novice, seed {}) in {:.1} s",
         rows.len(),
         TRAINING_SCENES.len(),
+        CONSTRAINT_SCENES.len(),
         args.trials,
         args.seed,
         started.elapsed().as_secs_f64()

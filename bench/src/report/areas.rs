@@ -160,13 +160,14 @@ pub const AREAS: &[Area] = &[
             ),
             step(
                 "study_search",
-                &["--evidence-weight", "0.07"],
+                &["--evidence-weight", "0.07", "--trials", "30"],
                 &["--trials", "5", "--evidence-weight", "0.07"],
             )
             .what(
-                "The same search with the likelihood calibrated (evidence weight β = 0.07, the \
-                 clutter report's choice, \"Goal-rich scenes\"): not the default, because the \
-                 search chose on the code's β (docs/design-notes.md).",
+                "The same search (30 trials per scene) with the likelihood calibrated (evidence weight β = 0.07, the \
+                 clutter report's choice, \"Goal-rich scenes\"): not the default, because its \
+                 best candidate scores worse on the criterion than the best with the code's β \
+                 above (docs/design-notes.md).",
             ),
             step("shared-intent", &["study"], &["study", "--trials", "5"])
                 .text()

@@ -72,8 +72,8 @@ pub struct AssistConfig {
 impl Default for AssistConfig {
     fn default() -> Self {
         Self {
-            sigma_min: 0.1,
-            sigma_max: 0.3,
+            sigma_min: 0.2,
+            sigma_max: 0.6,
             alpha_max: 0.8,
             speed_limit: 0.5,
             arbitration: ArbitrationKind::Agreement,

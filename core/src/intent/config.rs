@@ -187,9 +187,9 @@ impl Default for LikelihoodConfig {
             inside_concentration: None,
             inside_from_model: true,
             evidence_weight: 1.0,
-            speed_spread: None,
+            speed_spread: Some(1.0),
             rest_speed: 0.02,
-            none_prior: Some(0.1),
+            none_prior: None,
         }
     }
 }
