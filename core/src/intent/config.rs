@@ -141,12 +141,12 @@ pub struct LikelihoodConfig {
     /// β = 1, but the window's observations are 20 ms apart and far from independent (the
     /// hand's direction and place change slowly), so β = 1 counts the same evidence many
     /// times: among crowded goals P(best) was near 1 while it was right half of the time
-    /// (ECE 0.43–0.57). β only spreads or sharpens the posterior: the best goal, and so the
-    /// accuracy, does not depend on it. `target/release/clutter` chooses the β that
-    /// calibrates P(best) on the clutter scenes grid-8, grid-16 and shelf-32 (0.07) and
-    /// reports the other clutter scenes held out; the default stays 1 because the
-    /// closed-loop search would then choose another default predictor
-    /// (docs/design-notes.md).
+    /// (its expected calibration error over 0.4, BENCHMARKS.md). β only spreads or sharpens
+    /// the posterior: the best goal, and so the accuracy, does not depend on it.
+    /// `target/release/clutter` chooses the β that calibrates P(best) on the clutter scenes
+    /// grid-8, grid-16 and shelf-32 (0.07) and reports the other clutter scenes held out;
+    /// the default stays 1 because the closed-loop search scores the calibrated posterior
+    /// worse (docs/design-notes.md).
     pub evidence_weight: f64,
     /// σ_s, how far the hand's speed spreads about the model's at the same place, as the SD
     /// of ln speed; `None`: places and directions only. When set, each observation's density
