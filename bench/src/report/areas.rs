@@ -140,8 +140,9 @@ pub const AREAS: &[Area] = &[
                 scenes; each operator's model is learned from its own unassisted \
                 demonstrations. `default` is exactly what `run` does. The default was chosen \
                 by the search below on the training scenes (two-bins, collinear, \
-                unintended-right) with the `novice` only, on another seed; table-4, \
-                unknown-goal and the `expert` and `degraded` profiles are held out. Intervals \
+                unintended-right) with the `novice` only, on another seed, with the clutter \
+                scene shelf-32 as a constraint (wrong-goal ≤ 5 %); table-4, unknown-goal and \
+                the `expert` and `degraded` profiles are held out. Intervals \
                 are 95 % (Wilson for rates, Student's t for means); time, effort, path, \
                 submovements and placement are over the successful trials, the ratios are \
                 each trial against the same trial unassisted. The lines after the table \
