@@ -131,6 +131,8 @@ impl Likelihood {
         let count = self.slots.count;
         let mut positions = [0.0; MAX_GOALS];
         let pos = Lanes::splat(o.position);
+        // The hand's speed is the observation's, the same against every goal.
+        let hand_speed = o.velocity.length();
         for (b, goals) in self.slots.goals[..count].chunks(LANES).enumerate() {
             let mut g = Lanes::splat(goals[goals.len() - 1]);
             for (l, goal) in goals.iter().enumerate() {
@@ -140,7 +142,7 @@ impl Likelihood {
             for (l, goal) in goals.iter().enumerate() {
                 let density = self.gmr.log_density(o.position - *goal);
                 let dev = deviation(&self.sdd, &o, f.get(l));
-                let speed = speed_term(&self.cfg, o.velocity.length(), f.get(l).length());
+                let speed = speed_term(&self.cfg, hand_speed, f.get(l).length());
                 if let Some(m) = &self.mixture {
                     let cos = 1.0 - dev;
                     row[b * LANES + l] = speed
