@@ -153,7 +153,9 @@ impl Robot {
 /// so the bridge alone can be killed and restarted.
 struct Operator {
     cfg: std::path::PathBuf,
-    _dir: tempfile::TempDir,
+    dir: tempfile::TempDir,
+    /// The bridge's stderr goes to a file (else the test's stderr), for [`Operator::zid`].
+    bridge_log: bool,
     publish: Option<Proc>,
     bridge: Option<Proc>,
 }
@@ -164,6 +166,12 @@ impl Operator {
     }
 
     fn start_with(name: &str, bridge: &str, rate_hz: u32) -> Self {
+        Self::start_logged(name, bridge, rate_hz, false)
+    }
+
+    /// As `start_with`; with `bridge_log`, the bridge's stderr goes to a file (see
+    /// [`Operator::zid`]).
+    fn start_logged(name: &str, bridge: &str, rate_hz: u32, bridge_log: bool) -> Self {
         let dir = tmp();
         let cfg = p(dir.path(), "operator.toml");
         std::fs::write(
@@ -176,7 +184,8 @@ impl Operator {
         .unwrap();
         let mut op = Self {
             cfg,
-            _dir: dir,
+            dir,
+            bridge_log,
             publish: None,
             bridge: None,
         };
@@ -186,10 +195,41 @@ impl Operator {
     }
 
     fn start_bridge(&mut self) {
-        self.bridge = Some(Proc::start(
-            "bridge",
-            &["--config", s(&self.cfg), "--quiet"],
-        ));
+        if !self.bridge_log {
+            self.bridge = Some(Proc::start(
+                "bridge",
+                &["--config", s(&self.cfg), "--quiet"],
+            ));
+            return;
+        }
+        let err = std::fs::File::create(p(self.dir.path(), "bridge.err")).unwrap();
+        let child = Command::new(EXE)
+            .args(["bridge", "--config", s(&self.cfg), "--quiet"])
+            .stdout(Stdio::null())
+            .stderr(err)
+            .spawn()
+            .expect("start the operator's bridge");
+        self.bridge = Some(Proc::adopt("bridge", child));
+    }
+
+    /// The Zenoh id its bridge logs when its session is open (`start_logged` with
+    /// `bridge_log`); waits for it at most 30 s.
+    fn zid(&self) -> String {
+        let until = Instant::now() + Duration::from_secs(30);
+        loop {
+            let err = std::fs::read_to_string(p(self.dir.path(), "bridge.err")).unwrap_or_default();
+            let zid = err
+                .lines()
+                .find_map(|l| Some(l.split_once("Zenoh id ")?.1.split_once(')')?.0.to_string()));
+            if let Some(z) = zid {
+                return z;
+            }
+            assert!(
+                Instant::now() < until,
+                "no Zenoh id in the operator bridge's log:\n{err}"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
     }
 
     fn kill_bridge(&mut self) {
@@ -535,17 +575,19 @@ fn with_tls_and_access_control_only_the_operator_gets_poses_through() {
     );
     let log = robot.log();
     let peer = |name: &str, ca: &str| {
-        Operator::start_with(
+        Operator::start_logged(
             &format!("tls_{name}"),
             &format!(
                 "connect = [{endpoint}]\n{}",
                 tls_section(certs.path(), name, ca)
             ),
             100,
+            true,
         )
     };
     // The operator, with its certificate, drives the robot.
     let mut op = peer("operator", "ca");
+    let operator_zid = op.zid();
     wait_for_log(
         &log,
         Duration::from_secs(60),
@@ -564,11 +606,14 @@ fn with_tls_and_access_control_only_the_operator_gets_poses_through() {
     let quiet_from = monotonic_ns();
     // An intruder without a valid certificate (its own authority), then a peer the
     // authority signed but under another name: each publishes poses for 4 s.
+    let mut zids = Vec::new();
     for (name, ca) in [("intruder", "rogue_ca"), ("monitor", "ca")] {
         let mut p = peer(name, ca);
         std::thread::sleep(Duration::from_secs(4));
+        zids.push(p.zid());
         p.stop();
     }
+    let monitor_zid = &zids[1];
     let mut robot = robot;
     let err = robot.stderr();
     robot.stop();
@@ -583,9 +628,41 @@ fn with_tls_and_access_control_only_the_operator_gets_poses_through() {
         leaked, 0,
         "a pose of a peer without the operator's certificate got through"
     );
-    let refused = err
+    // The robot side said whom the operator rule refused: the monitor, once (not once per
+    // pose: it published 400), by certificate name, Zenoh id and address, and why.
+    let refused: Vec<&str> = err.lines().filter(|l| l.contains("refused peer")).collect();
+    println!("the robot side's refusals:\n{}", refused.join("\n"));
+    assert_eq!(
+        refused.len(),
+        1,
+        "the wrongly named peer was not logged exactly once:\n{err}"
+    );
+    for part in [
+        "\"monitor\"",
+        monitor_zid.as_str(),
+        "tls/127.0.0.1:",
+        "not among [bridge] operators",
+    ] {
+        assert!(refused[0].contains(part), "{part} missing: {}", refused[0]);
+    }
+    assert!(
+        !err.lines()
+            .any(|l| l.contains("refused") && l.contains(&operator_zid)),
+        "the operator was logged as refused:\n{err}"
+    );
+    // The intruder never got past the handshake: that is logged too (rate-limited, without
+    // its address, which Zenoh does not give the application).
+    let handshakes: Vec<&str> = err
         .lines()
-        .filter(|l| l.to_lowercase().contains("tls") || l.to_lowercase().contains("certificate"))
-        .count();
-    assert!(refused > 0, "the refused handshake was not logged:\n{err}");
+        .filter(|l| l.contains("refused a TLS connection, its handshake failed"))
+        .collect();
+    println!(
+        "the robot side's refused handshakes:\n{}",
+        handshakes.join("\n")
+    );
+    let handshakes = handshakes.len();
+    assert!(
+        (1..=2).contains(&handshakes),
+        "{handshakes} lines about the intruder's refused handshakes:\n{err}"
+    );
 }

@@ -36,9 +36,10 @@ pub struct BridgeArgs {
 
 pub fn run(args: BridgeArgs) -> anyhow::Result<()> {
     let stop = StopToken::on_signals()?;
-    // Zenoh's own warnings on stderr (RUST_LOG overrides): a refused TLS handshake or an
-    // access-control denial is logged there.
-    zenoh::init_log_from_env_or("warn");
+    // Zenoh's own warnings on stderr (RUST_LOG overrides), and a line for each refused TLS
+    // handshake, which only Zenoh's log reports; the peers the operator rule refuses are
+    // logged by the bridge itself (`run_bridge`).
+    crate::runtime::zenoh_edge::init_bridge_log();
     let mut cfg = args.pipeline.load()?;
     let b = &mut cfg.bridge;
     if let Some(s) = args.side {

@@ -171,6 +171,10 @@ pub fn run_bridge(cfg: &PipelineConfig, stop: &StopToken) -> anyhow::Result<Brid
             b.connect_endpoints()
         )
     })?;
+    if let Some(names) = &b.operators {
+        link.log_refused_peers(names)
+            .context("watching for peers the operator rule refuses")?;
+    }
     eprintln!(
         "bridge ({} side, Zenoh id {}): sending {:?}, receiving {:?}; listen {:?}, connect {:?}",
         b.side.name(),

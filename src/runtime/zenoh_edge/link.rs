@@ -5,7 +5,10 @@ use std::sync::Arc;
 
 use ipc_types::Topic;
 use zenoh::bytes::Encoding;
+use zenoh::sample::SampleKind;
 use zenoh::Wait;
+
+use super::refusals::RefusedPeers;
 
 use crate::runtime::message::type_name;
 use crate::runtime::transport::TransportError;
@@ -84,6 +87,33 @@ impl ZenohLink {
     /// This session's Zenoh id, for logs.
     pub fn id(&self) -> String {
         self.session.zid().to_string()
+    }
+
+    /// Logs (stderr) each peer that `operators` — the access-control rule Zenoh enforces,
+    /// see the bridge's config — refuses: once per peer, with its certificate's common name,
+    /// Zenoh id and address (see [`super::refusals`] for why from link events). Lasts as long
+    /// as the session.
+    pub fn log_refused_peers(&self, operators: &[String]) -> Result<(), TransportError> {
+        let refused = RefusedPeers::new(operators.to_vec());
+        self.session
+            .info()
+            .link_events_listener()
+            // The links that opened before this listener did, too.
+            .history(true)
+            .callback(move |event| {
+                if event.kind() != SampleKind::Put {
+                    return;
+                }
+                let l = event.link();
+                let line =
+                    refused.on_link(&l.zid().to_string(), l.dst().as_str(), l.auth_identifier());
+                if let Some(line) = line {
+                    eprintln!("{line}");
+                }
+            })
+            .background()
+            .wait()
+            .map_err(|e| TransportError::Setup(format!("watching the Zenoh links: {e}")))
     }
 
     /// Closes the session (its links and subscribers) now rather than at drop.

@@ -8,10 +8,16 @@
 //!   threads) decode into a bounded queue per input and wake the runner through a condition
 //!   variable, so waiting blocks instead of polling. On arrival each message is judged and
 //!   re-stamped onto this host's clock ([`crate::runtime::link_clock`]).
+//! - Who was refused: [`ZenohLink::log_refused_peers`] names each peer the operator rule
+//!   refuses ([`refusals`]); [`init_bridge_log`] says when a TLS handshake failed
+//!   ([`handshakes`]).
 
+pub mod handshakes;
 mod link;
 mod queue;
+pub mod refusals;
 mod transport;
 
+pub use handshakes::init_bridge_log;
 pub use link::{encoding_of, ZenohLink};
 pub use transport::{describe, LinkFigures, ZenohTransport};
