@@ -3,7 +3,7 @@
 //! window, to 1e-9 relative. One case through the reference's command-line interface, then
 //! many windows (every full window of several paths) at goal counts from 1 to 16, a resting
 //! hand (zero speed) and goals the hand heads for exactly (zero cost), through the
-//! reference's functions. Needs a Python with numpy (`SHARED_INTENT_PYTHON`, else `python3`):
+//! reference's functions; SPD with and without skipping the goals its bounds rule out. Needs a Python with numpy (`SHARED_INTENT_PYTHON`, else `python3`):
 //! fails under CI without one, skips loudly elsewhere (tests/common/peers.rs).
 
 mod common;
@@ -50,22 +50,25 @@ fn rust_posterior(
     goals: &[DVec3],
     obs: &[Observation],
 ) -> Posterior {
-    rust_posteriors(method, model, goals, obs)
+    rust_posteriors(method, model, goals, obs, 0.0)
         .pop()
         .expect("at least one full window")
 }
 
-/// The posterior after each observation that completes a full window (N − 1, N, …).
+/// The posterior after each observation that completes a full window (N − 1, N, …), with
+/// SPD skipping the goals below `skip_below` (0: every cost exact, as the reference has it).
 fn rust_posteriors(
     method: Method,
     model: &Model,
     goals: &[DVec3],
     obs: &[Observation],
+    skip_below: f64,
 ) -> Vec<Posterior> {
     let mut cfg = PredictorConfig {
         window: N,
         ..Default::default()
     };
+    cfg.spd.skip_below = skip_below;
     cfg.spd.dt = Some(DT);
     cfg.spd.horizon = HORIZON;
     let mut p = build_predictor(method, &cfg, Arc::new(model.gmr().clone()));
@@ -135,6 +138,45 @@ fn assert_agrees(at: &str, post: &Posterior, expected: &serde_json::Value, goals
         "{at}: confidence: rust {} numpy {ec}",
         post.confidence
     );
+}
+
+/// Asserts that `post`, from a predictor that may skip goals below probability `skip`,
+/// agrees with numpy's `expected`: each computed cost to 1e-9, each skipped goal (cost +∞)
+/// one numpy gives at most `skip`, and every probability within `skip` (plus rounding).
+/// Returns how many goals were skipped.
+fn assert_within_skip(
+    at: &str,
+    post: &Posterior,
+    expected: &serde_json::Value,
+    goals: usize,
+    skip: f64,
+) -> usize {
+    let costs = expected["costs"].as_array().expect("costs");
+    let probs = expected["posterior"].as_array().expect("posterior");
+    let mut skipped = 0;
+    for g in 0..goals {
+        let (ec, ep) = (costs[g].as_f64().expect("c"), probs[g].as_f64().expect("p"));
+        if post.costs[g] == f64::INFINITY && ec.is_finite() {
+            skipped += 1;
+            assert!(
+                ep <= skip,
+                "{at}: goal {g} skipped, but numpy gives it P = {ep}"
+            );
+        } else {
+            assert!(
+                close(post.costs[g], ec),
+                "{at}: cost of goal {g}: rust {} numpy {ec}",
+                post.costs[g]
+            );
+        }
+        let dp = (post.probabilities[g] - ep).abs();
+        assert!(
+            dp <= skip + 1e-9,
+            "{at}: P(goal {g}): rust {} numpy {ep}",
+            post.probabilities[g]
+        );
+    }
+    skipped
 }
 
 #[test]
@@ -372,15 +414,20 @@ fn every_window_at_every_goal_count_matches_the_numpy_reference() {
     );
 
     let mut compared = 0;
+    let mut skipped = 0;
     let mut resting_windows = 0;
     for (c, expected) in cases.iter().zip(reference.as_array().expect("cases")) {
         let expected = expected.as_array().expect("windows");
         for (method, key) in [(Method::Sdd, "sdd"), (Method::Spd, "spd")] {
-            let posts = rust_posteriors(method, &c.model, &c.goals, &c.obs);
+            let posts = rust_posteriors(method, &c.model, &c.goals, &c.obs, 0.0);
             assert_eq!(posts.len(), expected.len(), "{}: windows", c.name);
+            // The default SPD, which skips goals its bounds rule out.
+            let skip = PredictorConfig::default().spd.skip_below;
+            let skipping = rust_posteriors(method, &c.model, &c.goals, &c.obs, skip);
             for (w, (post, e)) in posts.iter().zip(expected).enumerate() {
                 let at = format!("{}, {key}, window ending at sample {}", c.name, w + N - 1);
                 assert_agrees(&at, post, &e[key], c.goals.len());
+                skipped += assert_within_skip(&at, &skipping[w], &e[key], c.goals.len(), skip);
                 compared += 1;
                 let window = &c.obs[w..w + N];
                 if window.iter().all(|o| o.velocity == DVec3::ZERO) {
@@ -407,4 +454,9 @@ fn every_window_at_every_goal_count_matches_the_numpy_reference() {
     }
     assert!(resting_windows >= 2, "no all-resting window was compared");
     assert!(compared > 200, "{compared} windows compared");
+    // The goal counts up to 16 and the zero-cost goals give the skipping goals to skip.
+    assert!(
+        skipped > 100,
+        "only {skipped} goals skipped over {compared} windows"
+    );
 }

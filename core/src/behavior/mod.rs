@@ -4,6 +4,7 @@
 
 pub mod demos;
 pub mod dtw;
+pub mod dtw_bound;
 mod error;
 pub mod gmm;
 pub mod gmr;
@@ -25,6 +26,7 @@ pub mod simd;
 
 pub use demos::{load_demos, parse_demos, write_demos, DemoSet, Demonstration};
 pub use dtw::{dtw_distance, dtw_distance_lanes, DtwLanesScratch, DtwScratch};
+pub use dtw_bound::dtw_lower_bounds_lanes;
 pub use error::{BehaviorError, LearnConfigError};
 pub use gmr::Gmr;
 pub use lanes::{Lanes, LANES};

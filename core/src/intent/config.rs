@@ -78,6 +78,12 @@ pub struct SpdConfig {
     /// every rollout at its full length. With a large horizon and a tolerance this computes
     /// eq. 7 with rollouts run to convergence, as a straightforward implementation would.
     pub tolerance: f64,
+    /// Goals whose posterior probability provably stays below this are not given an exact
+    /// DTW: their cost's lower bound ([`crate::behavior::dtw_lower_bounds_lanes`]) already
+    /// says so, and they get probability 0 (the posterior moves by at most this much in
+    /// all). 0 computes every goal's cost. Why: in a goal-rich scene most goals are far
+    /// from the motion, and their exact DTWs were two fifths of a step (issue 27).
+    pub skip_below: f64,
 }
 
 impl Default for SpdConfig {
@@ -86,6 +92,7 @@ impl Default for SpdConfig {
             horizon: 10,
             dt: None,
             tolerance: 0.0,
+            skip_below: 1e-6,
         }
     }
 }
@@ -274,6 +281,13 @@ impl PredictorConfig {
                 format!("must be finite and ≥ 0, got {}", self.spd.tolerance),
             ));
         }
+        let p = self.spd.skip_below;
+        if !(0.0..1e-2).contains(&p) {
+            return Err(invalid(
+                "spd.skip_below",
+                format!("must lie in [0, 0.01) (0: skip nothing), got {p}"),
+            ));
+        }
         if let Some(dt) = self.spd.dt {
             if !(dt.is_finite() && dt > 0.0) {
                 return Err(invalid(
@@ -310,10 +324,10 @@ impl PredictorConfig {
             ));
         }
         if let Some(sigma) = l.speed_spread {
-            if !(sigma.is_finite() && sigma > 0.0) {
+            if !(sigma.is_finite() && sigma >= 0.0) {
                 return Err(invalid(
                     "likelihood.speed_spread",
-                    format!("must be positive and finite, got {sigma}"),
+                    format!("must be finite and ≥ 0 (0: no speed evidence), got {sigma}"),
                 ));
             }
         }
@@ -422,6 +436,13 @@ mod tests {
         c.spd.dt = Some(0.0);
         assert_eq!(field_of(&c).as_deref(), Some("spd.dt"));
         c.spd.dt = None;
+        for p in [0.5, f64::NAN, -1e-6] {
+            c.spd.skip_below = p;
+            assert_eq!(field_of(&c).as_deref(), Some("spd.skip_below"));
+        }
+        c.spd.skip_below = 0.0;
+        assert!(c.validate().is_ok());
+        c.spd.skip_below = 1e-6;
         // The product form, which the cap applies to.
         c.likelihood.inside_from_model = false;
         c.likelihood.concentration = -1.0;
@@ -432,7 +453,7 @@ mod tests {
             assert_eq!(field_of(&c).as_deref(), Some("likelihood.outlier_radius"));
         }
         c.likelihood.outlier_radius = 6.0;
-        for sigma in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        for sigma in [-1.0, f64::NAN, f64::INFINITY] {
             c.likelihood.speed_spread = Some(sigma);
             assert_eq!(field_of(&c).as_deref(), Some("likelihood.speed_spread"));
         }

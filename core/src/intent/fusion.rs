@@ -36,9 +36,13 @@ pub struct Fusion {
 
 impl Fusion {
     pub fn new(cfg: &PredictorConfig, gmr: Arc<Gmr>) -> Self {
+        // Every SPD cost exactly: SPD's skipping bounds a goal's probability under SPD's own
+        // posterior, not under the fused one, where SDD's evidence can lift it.
+        let mut exact = cfg.clone();
+        exact.spd.skip_below = 0.0;
         Self {
             sdd: Sdd::new(cfg, gmr.clone()),
-            spd: Spd::new(cfg, gmr),
+            spd: Spd::new(&exact, gmr),
             epsilon: cfg.epsilon,
             slots: GoalSlots::new(cfg.priors.clone()),
             sdd_out: Posterior::default(),

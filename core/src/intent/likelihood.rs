@@ -176,7 +176,8 @@ impl Likelihood {
 /// without `speed_spread`. A non-finite speed says nothing (0).
 #[inline]
 fn speed_term(cfg: &LikelihoodConfig, hand: f64, model: f64) -> f64 {
-    let Some(sigma) = cfg.speed_spread else {
+    // 0 is "off" too: a config file cannot write `None` (a missing field takes the default).
+    let Some(sigma) = cfg.speed_spread.filter(|s| *s > 0.0) else {
         return 0.0;
     };
     let s0 = cfg.rest_speed;
@@ -683,6 +684,12 @@ mod tests {
         let mut cfg = product(10);
         cfg.likelihood.speed_spread = None;
         let directions_only = run(&cfg, gmr.clone(), &goals, &obs);
+        cfg.likelihood.speed_spread = Some(0.0);
+        let zero = run(&cfg, gmr.clone(), &goals, &obs);
+        assert_eq!(
+            zero.costs, directions_only.costs,
+            "a spread of 0 is no speed evidence"
+        );
         cfg.likelihood.speed_spread = Some(0.5);
         let with_speed = run(&cfg, gmr.clone(), &goals, &obs);
         assert_eq!(directions_only.best, Some(1), "{directions_only:?}");

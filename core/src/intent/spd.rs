@@ -19,7 +19,9 @@ use super::posterior::max_entropy;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
 use crate::behavior::lanes::{blocks_for, f64x4};
 use crate::behavior::simd::{use_avx2_fma, Fma, Fused, Portable};
-use crate::behavior::{dtw_distance_lanes, DtwLanesScratch, Gmr, Lanes, LANES};
+use crate::behavior::{
+    dtw_distance_lanes, dtw_lower_bounds_lanes, DtwLanesScratch, Gmr, Lanes, LANES,
+};
 
 /// Rollout step used before two observations give a sample interval (50 Hz, the paper's rate).
 const FALLBACK_DT: f64 = 0.02;
@@ -45,6 +47,7 @@ pub struct Spd {
     /// ζ_{U_{T−(N−1)}→U_T} ⊕ ξ*_{U_T→G} per goal, point-major like `rollouts`.
     joined: Vec<Lanes>,
     dtw: DtwLanesScratch,
+    skip: SkipScratch,
 }
 
 impl Spd {
@@ -64,6 +67,7 @@ impl Spd {
             goal_lanes: Vec::new(),
             joined: Vec::new(),
             dtw: DtwLanesScratch::with_capacity(MAX_GOALS, len),
+            skip: SkipScratch::with_capacity(len),
         }
     }
 
@@ -215,6 +219,204 @@ fn rollout_lanes<F: Fma, const B: usize>(
     }
 }
 
+/// The paths of one step's DTWs, one goal per lane: the joined path
+/// ζ_{U_{T−(N−1)}→U_T} ⊕ ξ*_{U_T→G} and the reference ζ*_{U_{T−(N−1)}→G}, point-major.
+struct Pairs<'a> {
+    joined: &'a [Lanes],
+    joined_len: &'a [usize],
+    reference: &'a [Lanes],
+    reference_len: &'a [usize],
+}
+
+impl Pairs<'_> {
+    fn count(&self) -> usize {
+        self.joined_len.len()
+    }
+
+    /// Every goal's exact cost.
+    fn exact(&self, dtw: &mut DtwLanesScratch, costs: &mut [f64]) {
+        dtw_distance_lanes(
+            self.joined,
+            self.joined_len,
+            self.reference,
+            self.reference_len,
+            dtw,
+            costs,
+        );
+    }
+
+    /// The exact costs of the goals `goals` (indices into the step's goals), gathered into
+    /// dense lanes first, written to `costs` at their goals' places.
+    fn exact_of(
+        &self,
+        goals: &[usize],
+        scratch: &mut SkipScratch,
+        dtw: &mut DtwLanesScratch,
+        costs: &mut [f64; MAX_GOALS],
+    ) {
+        let (from, to) = (blocks_for(self.count()), blocks_for(goals.len()));
+        let SkipScratch {
+            joined,
+            reference,
+            joined_len,
+            reference_len,
+            out,
+            ..
+        } = scratch;
+        let rows = goals.iter().map(|&g| self.joined_len[g]).max().unwrap_or(0);
+        let cols = goals
+            .iter()
+            .map(|&g| self.reference_len[g])
+            .max()
+            .unwrap_or(0);
+        let gather = |path: &[Lanes], points: usize, into: &mut Vec<Lanes>| {
+            into.clear();
+            into.resize(points * to, Lanes::default());
+            for j in 0..points {
+                for (l, &g) in goals.iter().enumerate() {
+                    let p = path[j * from + g / LANES].get(g % LANES);
+                    into[j * to + l / LANES].set(l % LANES, p);
+                }
+            }
+        };
+        gather(self.joined, rows, joined);
+        gather(self.reference, cols, reference);
+        joined_len.clear();
+        joined_len.extend(goals.iter().map(|&g| self.joined_len[g]));
+        reference_len.clear();
+        reference_len.extend(goals.iter().map(|&g| self.reference_len[g]));
+        out.clear();
+        out.resize(goals.len(), 0.0);
+        dtw_distance_lanes(joined, joined_len, reference, reference_len, dtw, out);
+        for (&g, &c) in goals.iter().zip(out.iter()) {
+            costs[g] = c;
+        }
+    }
+}
+
+/// When a goal's cost bound rules it out (`spd.skip_below`).
+///
+/// Under eq. 9 with β = −ln ε / C_min a goal of cost C gets P ≤ (prior / p_min) · ε^{C/C_min − 1}
+/// (the normaliser holds at least the best goal's prior · 1, and every prior is ≥ p_min).
+/// With C ≥ its bound B and C_min ≤ c₁, the least exact cost found so far, that is at most
+/// (prior / p_min) · ε^{B/c₁ − 1}; a goal is skipped when this is ≤ δ / count, so that all the
+/// skipped goals together held at most δ (they get 0, the others are renormalised).
+struct SkipRule {
+    /// ln(1/ε) > 0.
+    ln_inv_epsilon: f64,
+    /// ln(count / (p_min · δ)).
+    ln_budget: f64,
+}
+
+impl SkipRule {
+    fn new(delta: f64, epsilon: f64, priors: &[f64]) -> Self {
+        let p_min = priors.iter().copied().fold(f64::INFINITY, f64::min);
+        Self {
+            ln_inv_epsilon: -epsilon.ln(),
+            ln_budget: (priors.len() as f64 / (p_min * delta)).ln(),
+        }
+    }
+
+    /// Whether a goal of prior `prior` and cost bound `bound` may be skipped once an exact
+    /// cost `best` (≥ the least cost of all goals) is known.
+    fn skips(&self, bound: f64, prior: f64, best: f64) -> bool {
+        if !(bound.is_finite() && best.is_finite() && self.ln_inv_epsilon > 0.0) {
+            return false;
+        }
+        if best <= 0.0 {
+            // β = ∞: every goal of positive cost gets exactly nothing.
+            return bound > 0.0;
+        }
+        self.ln_inv_epsilon * (bound / best - 1.0) >= prior.ln() + self.ln_budget
+    }
+}
+
+/// Scratch of [`costs_skipping`]: the bounds, the order, and the gathered lanes.
+#[derive(Debug, Default)]
+struct SkipScratch {
+    bounds: Vec<f64>,
+    order: Vec<usize>,
+    kept: Vec<usize>,
+    joined: Vec<Lanes>,
+    reference: Vec<Lanes>,
+    joined_len: Vec<usize>,
+    reference_len: Vec<usize>,
+    out: Vec<f64>,
+}
+
+impl SkipScratch {
+    fn with_capacity(len: usize) -> Self {
+        let lanes = blocks_for(MAX_GOALS) * len;
+        Self {
+            bounds: Vec::with_capacity(MAX_GOALS),
+            order: Vec::with_capacity(MAX_GOALS),
+            kept: Vec::with_capacity(MAX_GOALS),
+            joined: Vec::with_capacity(lanes),
+            reference: Vec::with_capacity(lanes),
+            joined_len: Vec::with_capacity(MAX_GOALS),
+            reference_len: Vec::with_capacity(MAX_GOALS),
+            out: Vec::with_capacity(MAX_GOALS),
+        }
+    }
+}
+
+/// Every goal's cost, exactly for those [`SkipRule`] keeps and +∞ (probability 0) for the
+/// rest: the goals of the least bounds first (one block, whose least cost is c₁), then the
+/// others that c₁ does not rule out. When most goals stay, all are computed in place
+/// (gathering them would cost more than it saves), which gives the exact costs bit for bit.
+fn costs_skipping(
+    pair: &Pairs,
+    rule: &SkipRule,
+    priors: &[f64],
+    scratch: &mut SkipScratch,
+    dtw: &mut DtwLanesScratch,
+    costs: &mut [f64; MAX_GOALS],
+) {
+    let count = pair.count();
+    let priors_ok = rule.ln_budget.is_finite();
+    scratch.bounds.clear();
+    scratch.bounds.resize(count, 0.0);
+    dtw_lower_bounds_lanes(
+        pair.joined,
+        pair.joined_len,
+        pair.reference,
+        pair.reference_len,
+        &mut scratch.bounds,
+    );
+    let bounds = std::mem::take(&mut scratch.bounds);
+    let mut order = std::mem::take(&mut scratch.order);
+    order.clear();
+    order.extend(0..count);
+    order.sort_unstable_by(|&a, &b| bounds[a].total_cmp(&bounds[b]));
+    let seed = &order[..LANES.min(count)];
+    pair.exact_of(seed, scratch, dtw, costs);
+    let best = seed
+        .iter()
+        .map(|&g| costs[g])
+        .filter(|c| c.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    let mut kept = std::mem::take(&mut scratch.kept);
+    kept.clear();
+    for &g in &order[seed.len()..] {
+        if !(priors_ok && rule.skips(bounds[g], priors[g], best)) {
+            kept.push(g);
+        }
+    }
+    if 4 * (kept.len() + seed.len()) >= 3 * count {
+        pair.exact(dtw, &mut costs[..count]);
+    } else {
+        for &g in &order[seed.len()..] {
+            costs[g] = f64::INFINITY;
+        }
+        if !kept.is_empty() {
+            pair.exact_of(&kept, scratch, dtw, costs);
+        }
+    }
+    scratch.bounds = bounds;
+    scratch.order = order;
+    scratch.kept = kept;
+}
+
 impl GoalPredictor for Spd {
     fn name(&self) -> &'static str {
         "spd"
@@ -273,14 +475,21 @@ impl GoalPredictor for Spd {
             self.joined[n * blocks..widest * blocks]
                 .copy_from_slice(&tail[..(widest - n) * blocks]);
             let reference = &self.rollouts[first * len * blocks..(first + 1) * len * blocks];
-            dtw_distance_lanes(
-                &self.joined,
-                &joined_len[..count],
+            let pair = Pairs {
+                joined: &self.joined,
+                joined_len: &joined_len[..count],
                 reference,
-                &reference_len[..count],
-                &mut self.dtw,
-                &mut costs[..count],
-            );
+                reference_len: &reference_len[..count],
+            };
+            match self.cfg.skip_below {
+                delta if delta > 0.0 && count > LANES => {
+                    let priors = &self.slots.priors[..count];
+                    let rule = SkipRule::new(delta, self.epsilon, priors);
+                    let (skip, dtw) = (&mut self.skip, &mut self.dtw);
+                    costs_skipping(&pair, &rule, priors, skip, dtw, &mut costs);
+                }
+                _ => pair.exact(&mut self.dtw, &mut costs[..count]),
+            }
         }
         max_entropy(&costs[..count], &self.slots.priors, self.epsilon, out);
     }
@@ -346,5 +555,67 @@ mod tests {
         for g in 0..2 {
             assert!((out.costs[g] - out2.costs[g]).abs() < 1e-12);
         }
+    }
+
+    /// Skipping the goals that their bounds rule out moves no probability by more than
+    /// `skip_below`, keeps the other costs bit for bit, and does skip (in a goal-rich scene,
+    /// with a wavering hand).
+    #[test]
+    fn skipping_improbable_goals_leaves_the_posterior_within_its_bound() {
+        let gmr = crate::intent::sdd::tests::radial();
+        let goals: Vec<DVec3> = (0..128)
+            .map(|i| DVec3::new(0.05 * (i % 16) as f64 - 0.375, 0.05 * (i / 16) as f64, 0.0))
+            .collect();
+        let exact_cfg = PredictorConfig {
+            spd: SpdConfig {
+                skip_below: 0.0,
+                ..SpdConfig::default()
+            },
+            ..Default::default()
+        };
+        let skip_cfg = PredictorConfig::default();
+        assert_eq!(skip_cfg.spd.skip_below, 1e-6);
+        let (mut exact, mut skipping) = (
+            Spd::new(&exact_cfg, gmr.clone()),
+            Spd::new(&skip_cfg, gmr.clone()),
+        );
+        exact.set_goals(&goals);
+        skipping.set_goals(&goals);
+        let target = goals[37];
+        let mut w = Window::new(skip_cfg.window);
+        let (mut a, mut b) = (Posterior::default(), Posterior::default());
+        let mut x = DVec3::new(0.1, -0.4, 0.05);
+        let mut skipped = 0;
+        for s in 0..150u64 {
+            let t = s as f64 * 0.02;
+            let wobble = DVec3::new((7.0 * t).sin(), (3.0 * t).cos(), 0.0) * 0.05;
+            let v = gmr.velocity_towards(x, target) + wobble;
+            x += v * 0.02;
+            w.push(Observation {
+                seq: s,
+                time: t,
+                position: x,
+                velocity: v,
+            });
+            exact.step(&w, &mut a);
+            skipping.step(&w, &mut b);
+            assert_eq!(a.best, b.best, "step {s}");
+            for g in 0..goals.len() {
+                let dp = (a.probabilities[g] - b.probabilities[g]).abs();
+                assert!(dp <= 1e-6, "step {s}, goal {g}: ΔP {dp:e}");
+                if b.costs[g].is_finite() {
+                    assert_eq!(
+                        a.costs[g].to_bits(),
+                        b.costs[g].to_bits(),
+                        "step {s}, goal {g}"
+                    );
+                } else {
+                    skipped += 1;
+                    assert!(a.probabilities[g] <= 1e-6, "step {s}, goal {g}");
+                }
+            }
+            assert!((a.confidence - b.confidence).abs() <= 2e-6, "step {s}");
+        }
+        assert!(skipped > 150 * 64, "only {skipped} goal-steps skipped");
     }
 }
