@@ -39,8 +39,16 @@ fn no_predictor_allocates_per_step_after_warm_up() {
     assert!(n >= 1, "the counting allocator saw no allocation");
 
     let gmr = model(8);
-    let goals: Vec<DVec3> = (0..8)
-        .map(|i| DVec3::new(0.1 * i as f64 - 0.4, 0.3, 0.1))
+    // 8 goals, and 128 (the most a goal set holds: SPD skips most of them and gathers the
+    // rest into its scratch lanes).
+    for count in [8, 128] {
+        steps_do_not_allocate(&gmr, count);
+    }
+}
+
+fn steps_do_not_allocate(gmr: &Arc<Gmr>, count: usize) {
+    let goals: Vec<DVec3> = (0..count)
+        .map(|i| DVec3::new(0.1 * (i % 8) as f64 - 0.4, 0.3 + 0.05 * (i / 8) as f64, 0.1))
         .collect();
     let cfg = PredictorConfig {
         window: 20,
@@ -82,7 +90,7 @@ fn no_predictor_allocates_per_step_after_warm_up() {
                 p.step(&window, &mut out);
             }
         });
-        assert_eq!(n, 0, "{method}: {n} allocations in 230 steps");
+        assert_eq!(n, 0, "{method}, {count} goals: {n} allocations in 230 steps");
         assert!(out.best.is_some(), "{method} predicted nothing");
     }
 }
