@@ -90,7 +90,10 @@ fn steps_do_not_allocate(gmr: &Arc<Gmr>, count: usize) {
                 p.step(&window, &mut out);
             }
         });
-        assert_eq!(n, 0, "{method}, {count} goals: {n} allocations in 230 steps");
+        assert_eq!(
+            n, 0,
+            "{method}, {count} goals: {n} allocations in 230 steps"
+        );
         assert!(out.best.is_some(), "{method} predicted nothing");
     }
 }

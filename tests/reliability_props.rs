@@ -14,7 +14,7 @@ use glam::DVec3;
 use ipc_types::{GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 use proptest::prelude::*;
 use shared_intent::assist::{
-    blend, clamp_speed, Arbitration, ArbitrationKind, AssistConfig, MAX_SPEED_LIMIT,
+    blend, clamp_speed, Arbitration, ArbitrationKind, AssistConfig, Prediction, MAX_SPEED_LIMIT,
 };
 use shared_intent::behavior::{parse_demos, seds_import, Model};
 use shared_intent::intent::{
@@ -218,7 +218,7 @@ proptest! {
         for kind in [ArbitrationKind::Paper, ArbitrationKind::Agreement] {
             let mut a = Arbitration::new(AssistConfig { arbitration: kind, ..cfg });
             for dt in [0.02, 0.0, f64::NAN, 1e300] {
-                let b = a.step(user, planned, confidence, dt);
+                let b = a.step(user, planned, Prediction::new(confidence, f64::INFINITY), dt);
                 check_velocity(b.velocity, cfg.speed_limit, "arbitrated u*")?;
                 prop_assert!(b.alpha.is_finite() && (0.0..=cfg.alpha_max).contains(&b.alpha));
                 let shaped = a.shaped_plan(user, planned);

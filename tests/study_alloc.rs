@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use glam::DVec3;
-use shared_intent::assist::{Arbitration, AssistConfig};
+use shared_intent::assist::{Arbitration, AssistConfig, Prediction};
 use shared_intent::behavior::Gmr;
 use shared_intent::eval::hindsight::{expected_action, hindsight_blend};
 use shared_intent::eval::operator::{Operator, OperatorConfig};
@@ -44,7 +44,7 @@ fn study_steps_do_not_allocate() {
             let gate = det.update(&own, &goals, x, o.command, 0.02);
             let a = expected_action(&own, x, &goals, &post, &cfg);
             let b = hindsight_blend(&cfg, o.command, a, 0.6 * gate);
-            let c = arb.step(o.command, a, 0.7, 0.02);
+            let c = arb.step(o.command, a, Prediction::new(0.7, f64::INFINITY), 0.02);
             x += (b.velocity + c.velocity) * 0.01;
             checksum += b.alpha + c.alpha;
         }

@@ -73,12 +73,25 @@ pub fn predictor(
     horizon: usize,
     goals: &[DVec3],
 ) -> Box<dyn GoalPredictor> {
+    predictor_with(method, gmr, n, horizon, goals, |_| {})
+}
+
+/// [`predictor`] with its config changed by `tweak` first (e.g. SPD's `skip_below`).
+pub fn predictor_with(
+    method: Method,
+    gmr: Arc<Gmr>,
+    n: usize,
+    horizon: usize,
+    goals: &[DVec3],
+    tweak: impl FnOnce(&mut PredictorConfig),
+) -> Box<dyn GoalPredictor> {
     let mut cfg = PredictorConfig {
         window: n,
         ..Default::default()
     };
     cfg.spd.dt = Some(DT);
     cfg.spd.horizon = horizon;
+    tweak(&mut cfg);
     let mut p = build_predictor(method, &cfg, gmr);
     p.set_goals(goals);
     p

@@ -6,7 +6,7 @@
 use glam::DVec3;
 use ipc_types::{command_flags, hand_pose_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
-use crate::assist::{clamp_speed, Arbitration, AssistConfig};
+use crate::assist::{clamp_speed, goal_clearances, Arbitration, AssistConfig, Prediction};
 
 /// The time step (s) between two poses `seq_gap` apart whose stamps differ by `stamp_gap_ns`:
 /// the stamp difference, but at least a quarter of the nominal interval, so a burst of
@@ -38,6 +38,8 @@ pub struct BlendStep {
     max_intent_age_ns: u64,
     period_ns: u64,
     goal_ids: [u32; MAX_GOALS],
+    /// Each goal's distance to its nearest other goal, for the arbitration's lead.
+    clearances: [f64; MAX_GOALS],
     goal_count: usize,
     goal_version: Option<u64>,
     last: Option<(u64, u64, DVec3)>,
@@ -54,6 +56,7 @@ impl BlendStep {
             max_intent_age_ns,
             period_ns,
             goal_ids: [NONE; MAX_GOALS],
+            clearances: [f64::INFINITY; MAX_GOALS],
             goal_count: 0,
             goal_version: None,
             last: None,
@@ -62,8 +65,14 @@ impl BlendStep {
 
     /// Remembers the ids of a (validated) goal set, to name the predicted goal.
     pub fn set_goals(&mut self, set: &GoalSet) {
+        // On the stack: a goal set's arrival is on the hot path too (no allocation).
+        let mut positions = [DVec3::ZERO; MAX_GOALS];
+        for (p, q) in positions.iter_mut().zip(set.valid_positions()) {
+            *p = DVec3::from_array(*q);
+        }
         self.goal_count = set.valid_positions().len();
         self.goal_ids[..self.goal_count].copy_from_slice(&set.ids[..self.goal_count]);
+        goal_clearances(&positions[..self.goal_count], &mut self.clearances);
         if self.goal_version != Some(set.version) {
             self.arbitration.reset();
         }
@@ -153,25 +162,25 @@ impl BlendStep {
         let usable = intent.filter(|i| {
             i.seq == pending.seq && now_ns <= self.deadline_ns(pending) && self.matches_goals(i)
         });
-        let (planned, confidence, goal_id) = match usable {
+        let (planned, prediction, goal_id) = match usable {
             Some(i) => {
-                let goal_id = if (i.best as usize) < self.goal_count {
-                    self.goal_ids[i.best as usize]
-                } else {
-                    NONE
-                };
-                (DVec3::from_array(i.planned_velocity), i.confidence, goal_id)
+                let best = Some(i.best as usize).filter(|&b| b < self.goal_count);
+                let goal_id = best.map_or(NONE, |b| self.goal_ids[b]);
+                let clearance = best.map_or(f64::INFINITY, |b| self.clearances[b]);
+                let prediction = Prediction::new(i.confidence, clearance);
+                (DVec3::from_array(i.planned_velocity), prediction, goal_id)
             }
             None => {
                 cmd.flags |= command_flags::INTENT_STALE;
-                (DVec3::ZERO, 0.0, NONE)
+                let none = Prediction::new(0.0, f64::INFINITY);
+                (DVec3::ZERO, none, NONE)
             }
         };
         let (velocity, alpha, planned) = if usable.is_some() {
             let dt = self.period_ns as f64 * 1e-9;
             let a = self
                 .arbitration
-                .step(pending.user_velocity, planned, confidence, dt);
+                .step(pending.user_velocity, planned, prediction, dt);
             // The plan as the arbitration blended it (paced, shaped), for the log.
             (a.velocity, a.alpha, a.plan)
         } else {

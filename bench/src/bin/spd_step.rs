@@ -1,9 +1,10 @@
-//! The SPD step (one new observation, one step; N = 20, K = 8, d = 3 by default) at 8 and
-//! 16 goals in both builds of the hot kernels, the portable one and the AVX2+FMA one the
-//! predictors choose at run time, measured side by side in one run: rounds alternate
-//! between the builds, every step's thread CPU time is recorded, and the table gives each
-//! build's median and p99 pooled over the rounds, their ratio, and the targets (≤ 20 µs
-//! median at 8 goals, ≤ 40 µs at 16).
+//! The SPD step (one new observation, one step; N = 20, K = 8, d = 3 by default) at 8 to
+//! 128 goals in both builds of the hot kernels, the portable one and the AVX2+FMA one the
+//! predictors choose at run time, and the AVX2+FMA one with every goal's DTW exact
+//! (`spd.skip_below = 0`), measured side by side in one run: rounds alternate between the
+//! variants, every step's thread CPU time is recorded, and the table gives each variant's
+//! median and p99 pooled over the rounds, their ratios, and the targets (≤ 20 µs median at 8
+//! goals, ≤ 40 µs at 16 and 64, ≤ 80 µs at 128).
 //!
 //!     cargo build --release -p shared-intent-bench --bin spd_step
 //!     target/release/spd_step            # full: 12 rounds of 4000 steps per point and build
@@ -21,7 +22,7 @@ use shared_intent::behavior::Gmr;
 use shared_intent::intent::{Method, SpdConfig};
 use shared_intent_bench::cpu::{load_average, steal_percent, steal_ticks};
 use shared_intent_bench::gmr_params;
-use shared_intent_bench::predictor_timing::{hand_path, predictor, ring_goals, time_each_step};
+use shared_intent_bench::predictor_timing::{hand_path, predictor_with, ring_goals, time_each_step};
 use shared_intent_bench::stats::{cell, ratio, Lat};
 
 #[derive(Debug, Parser)]
@@ -36,7 +37,7 @@ struct Args {
     #[arg(long)]
     steps: Option<usize>,
     /// Goal counts to measure.
-    #[arg(long, value_delimiter = ',', default_value = "8,16")]
+    #[arg(long, value_delimiter = ',', default_value = "8,16,64,128")]
     goals: Vec<usize>,
     #[arg(long, default_value_t = 20)]
     window: usize,
@@ -48,7 +49,8 @@ struct Args {
 fn target_us(goals: usize) -> Option<f64> {
     match goals {
         8 => Some(20.0),
-        16 => Some(40.0),
+        16 | 64 => Some(40.0),
+        128 => Some(80.0),
         _ => None,
     }
 }
@@ -63,13 +65,19 @@ fn main() -> anyhow::Result<()> {
     let (d, n, k) = (3, args.window, args.components);
     let gmr = Arc::new(Gmr::new(&gmr_params::params(k, d))?);
     let horizon = SpdConfig::default().horizon;
-    // The builds to compare: the portable one always, the AVX2+FMA one where it runs.
+    // The variants to compare (name, portable build, spd.skip_below): the portable build
+    // always, the AVX2+FMA one where it runs, with every DTW exact and as the default has it.
     force_portable(false);
-    let builds: Vec<(&str, bool)> = if use_avx2_fma() {
-        vec![("portable", true), ("avx2+fma", false)]
+    let skip = SpdConfig::default().skip_below;
+    let builds: Vec<(&str, bool, f64)> = if use_avx2_fma() {
+        vec![
+            ("portable", true, skip),
+            ("avx2+fma, every DTW", false, 0.0),
+            ("avx2+fma", false, skip),
+        ]
     } else {
         eprintln!("this processor lacks AVX2 or FMA: only the portable build is measured");
-        vec![("portable", true)]
+        vec![("portable", true, skip), ("portable, every DTW", true, 0.0)]
     };
     let mut lat: Vec<Vec<Lat>> = args
         .goals
@@ -86,8 +94,11 @@ fn main() -> anyhow::Result<()> {
             // Alternate which build goes first, so neither always follows the other.
             for bi in 0..builds.len() {
                 let bi = (bi + round) % builds.len();
-                force_portable(builds[bi].1);
-                let mut p = predictor(Method::Spd, gmr.clone(), n, horizon, &goals);
+                let (_, portable, skip_below) = builds[bi];
+                force_portable(portable);
+                let mut p = predictor_with(Method::Spd, gmr.clone(), n, horizon, &goals, |c| {
+                    c.spd.skip_below = skip_below;
+                });
                 time_each_step(p.as_mut(), &path, n, steps, &mut lat[gi][bi]);
             }
         }
@@ -104,18 +115,22 @@ fn main() -> anyhow::Result<()> {
         t0.elapsed().as_secs_f64()
     );
     println!();
-    println!("| goals | build | median µs | p99 µs | median / portable | target | met |");
-    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| goals | build | median µs | p99 µs | median / portable | median / every DTW | target | met |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
     for (gi, &g) in args.goals.iter().enumerate() {
         let base = lat[gi][0].summary().p50;
-        for (bi, (name, _)) in builds.iter().enumerate() {
+        let exact = lat[gi][1].summary().p50;
+        for (bi, (name, _, _)) in builds.iter().enumerate() {
             let s = lat[gi][bi].summary();
             let target = target_us(g);
             println!(
-                "| {g} | {name} | {} | {} | {} | {} | {} |",
+                "| {g} | {name} | {} | {} | {} | {} | {} | {} |",
                 cell(s.p50, 1),
                 cell(s.p99, 1),
                 cell(ratio(s.p50, base), 2),
+                cell(ratio(s.p50, exact), 2),
                 target.map_or("-".into(), |t| format!("≤ {t:.0}")),
                 target.map_or("-", |t| if s.p50 <= t { "yes" } else { "no" }),
             );

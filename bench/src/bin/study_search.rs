@@ -6,14 +6,17 @@
 //!
 //! Criterion: among the candidates whose wrong-goal rate is at most 5 % and whose success is
 //! at least the unassisted one on every training scene and on the clutter scene shelf-32,
-//! the smallest mean of the time and effort ratios (each trial against itself unassisted),
+//! and which on shelf-32 take at most [`CLUTTER_TIME_MAX`] × the unassisted time, the
+//! smallest mean of the time and effort ratios (each trial against itself unassisted),
 //! averaged over the training scenes. shelf-32 only constrains (issue 27: among crowded
 //! goals the assistance must not pull until one goal stands out); it is one of the clutter
 //! report's calibration scenes, and grid-32, grid-64, grid-128 and random-32 stay held out.
 //! Why it was added: the search without it chose a lead of 3× the operator's speed that
 //! pulled the novice to a wrong goal in 34 % of the held-out grid-32's trials (from 4 %);
 //! the constraint was added after seeing that, so grid-32 is not untouched
-//! (docs/design-notes.md). It prints every candidate and the choice, and says
+//! (docs/design-notes.md). The time bound came next: the choice under the first rule took
+//! the novice 1.5× as long on shelf-32 as unassisted (a robot led towards a neighbour 7 cm
+//! off), which `lead_clearance` addresses. It prints every candidate and the choice, and says
 //! whether the choice is the code's default (`AssistConfig::default`, `DEFAULT_METHOD`).
 //!
 //! ```sh
@@ -68,12 +71,15 @@ struct Row {
     fast_speed: f64,
     near_speed: f64,
     lead_ratio: f64,
+    lead_clearance: f64,
     time_ratio: f64,
     effort_ratio: f64,
     success_gain_min: f64,
     wrong_goal_max: f64,
     /// The wrong-goal rate on the constraint scene (shelf-32).
     clutter_wrong_goal: f64,
+    /// The time ratio on the constraint scene (shelf-32).
+    clutter_time_ratio: f64,
     eligible: bool,
     score: f64,
 }
@@ -83,8 +89,18 @@ struct Row {
 /// evidence weight), whose confidence is lower for the same evidence.
 const SIGMAS: [(f64, f64); 2] = [(0.2, 0.6), (0.1, 0.3)];
 
-/// Scenes that only constrain the choice (wrong-goal and success), not its score.
+/// Scenes that only constrain the choice (wrong-goal, success and time), not its score.
 const CONSTRAINT_SCENES: [&str; 1] = ["shelf-32"];
+
+/// The most time a candidate may add on a constraint scene: crowded goals may make the
+/// assistance useless, never a hindrance beyond the noise of 60 trials.
+const CLUTTER_TIME_MAX: f64 = 1.1;
+
+/// The lead's clearances tried (`assist.lead_clearance`): always, and only where the
+/// predicted goal's nearest neighbour is 15 cm or more away. The search's scenes cannot tell
+/// apart the values between shelf-32's 7 cm and the training scenes' 30 cm and more; 15 cm is
+/// their geometric middle, fixed before any held-out scene ran with it.
+const LEAD_CLEARANCES: [f64; 2] = [0.0, 0.15];
 
 /// Candidates the table lists by score before the best of each predictor × arbitration.
 const SHOWN_BEST: usize = 20;
@@ -141,26 +157,35 @@ fn candidates() -> Vec<(Predictor, AssistConfig)> {
                             for (sigma_min, sigma_max) in SIGMAS {
                                 for near_speed in [0.0, 0.1] {
                                     for lead_ratio in [1.0, 2.0, 3.0] {
-                                        out.push((
-                                            predictor,
-                                            AssistConfig {
-                                                arbitration: ArbitrationKind::Agreement,
-                                                alpha_max,
-                                                sigma_min,
-                                                sigma_max,
-                                                agreement_length_m: length,
-                                                angle_on: f64::to_radians(on),
-                                                angle_off: f64::to_radians(off),
-                                                fast_lateral: 0.0,
-                                                approach_speed,
-                                                pace_ratio,
-                                                slow_speed: 0.05,
-                                                fast_speed: 0.15,
-                                                near_speed,
-                                                lead_ratio,
-                                                ..AssistConfig::default()
-                                            },
-                                        ));
+                                        // (Without a lead the clearance changes nothing.)
+                                        let clearances = if lead_ratio > 1.0 {
+                                            &LEAD_CLEARANCES[..]
+                                        } else {
+                                            &LEAD_CLEARANCES[..1]
+                                        };
+                                        for &lead_clearance in clearances {
+                                            out.push((
+                                                predictor,
+                                                AssistConfig {
+                                                    arbitration: ArbitrationKind::Agreement,
+                                                    alpha_max,
+                                                    sigma_min,
+                                                    sigma_max,
+                                                    agreement_length_m: length,
+                                                    angle_on: f64::to_radians(on),
+                                                    angle_off: f64::to_radians(off),
+                                                    fast_lateral: 0.0,
+                                                    approach_speed,
+                                                    pace_ratio,
+                                                    slow_speed: 0.05,
+                                                    fast_speed: 0.15,
+                                                    near_speed,
+                                                    lead_ratio,
+                                                    lead_clearance,
+                                                    ..AssistConfig::default()
+                                                },
+                                            ));
+                                        }
                                     }
                                 }
                             }
@@ -211,6 +236,7 @@ fn main() -> anyhow::Result<()> {
         let mut gain = f64::INFINITY;
         let mut wrong: f64 = 0.0;
         let mut clutter_wrong: f64 = 0.0;
+        let mut clutter_time: f64 = 0.0;
         let scored = TRAINING_SCENES.len() as f64;
         for s in scenes {
             let (Some(d), Some(n)) = (
@@ -222,13 +248,17 @@ fn main() -> anyhow::Result<()> {
             gain = gain.min(d.success_rate.mean - n.success_rate.mean);
             if CONSTRAINT_SCENES.contains(&s.name.as_str()) {
                 clutter_wrong = clutter_wrong.max(d.wrong_goal_rate.mean);
+                clutter_time = clutter_time.max(d.time_ratio.mean);
                 continue;
             }
             t += d.time_ratio.mean / scored;
             e += d.effort_ratio.mean / scored;
             wrong = wrong.max(d.wrong_goal_rate.mean);
         }
-        let eligible = wrong <= 0.05 && clutter_wrong <= 0.05 && gain >= 0.0;
+        let eligible = wrong <= 0.05
+            && clutter_wrong <= 0.05
+            && clutter_time <= CLUTTER_TIME_MAX
+            && gain >= 0.0;
         rows.push(Row {
             method: predictor.method.as_str(),
             speed_spread: predictor.speed_spread,
@@ -247,11 +277,13 @@ fn main() -> anyhow::Result<()> {
             fast_speed: assist.fast_speed,
             near_speed: assist.near_speed,
             lead_ratio: assist.lead_ratio,
+            lead_clearance: assist.lead_clearance,
             time_ratio: t,
             effort_ratio: e,
             success_gain_min: gain,
             wrong_goal_max: wrong,
             clutter_wrong_goal: clutter_wrong,
+            clutter_time_ratio: clutter_time,
             eligible,
             score: (t + e) / 2.0,
         });
@@ -270,10 +302,10 @@ fn main() -> anyhow::Result<()> {
         );
     } else {
         println!(
-            "| predictor | speed σ | none prior | arbitration | α_max | σ_min–σ_max | agreement m | angles ° | approach m/s | near m/s | pace ratio | lead | time / none | effort / none | min success gain | max wrong-goal | shelf-32 wrong-goal | score |"
+            "| predictor | speed σ | none prior | arbitration | α_max | σ_min–σ_max | agreement m | angles ° | approach m/s | near m/s | pace ratio | lead | lead clearance m | time / none | effort / none | min success gain | max wrong-goal | shelf-32 wrong-goal | shelf-32 time / none | score |"
         );
         println!(
-            "|---|---:|---:|---|---:|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+            "|---|---:|---:|---|---:|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
         );
         let mut sorted = rows.clone();
         sorted.sort_by(|a, b| a.score.total_cmp(&b.score));
@@ -297,30 +329,36 @@ fn main() -> anyhow::Result<()> {
         }
         for r in shown {
             let dash = || "-".to_string();
-            let (length, angles, approach, near, pace, lead) = if r.arbitration == "paper" {
-                (dash(), dash(), dash(), dash(), dash(), dash())
-            } else {
-                (
-                    format!("{}", r.agreement_length_m),
-                    format!("{:.0}–{:.0}", r.angle_on_deg, r.angle_off_deg),
-                    format!("{}", r.approach_speed),
-                    if r.near_speed > 0.0 {
-                        format!("{}", r.near_speed)
-                    } else {
-                        "everywhere".to_string()
-                    },
-                    if r.pace_ratio > 0.0 {
-                        format!("{}", r.pace_ratio)
-                    } else {
-                        "none".to_string()
-                    },
-                    format!("{}", r.lead_ratio),
-                )
-            };
+            let (length, angles, approach, near, pace, lead, clearance) =
+                if r.arbitration == "paper" {
+                    (dash(), dash(), dash(), dash(), dash(), dash(), dash())
+                } else {
+                    (
+                        format!("{}", r.agreement_length_m),
+                        format!("{:.0}–{:.0}", r.angle_on_deg, r.angle_off_deg),
+                        format!("{}", r.approach_speed),
+                        if r.near_speed > 0.0 {
+                            format!("{}", r.near_speed)
+                        } else {
+                            "everywhere".to_string()
+                        },
+                        if r.pace_ratio > 0.0 {
+                            format!("{}", r.pace_ratio)
+                        } else {
+                            "none".to_string()
+                        },
+                        format!("{}", r.lead_ratio),
+                        if r.lead_ratio > 1.0 {
+                            format!("{}", r.lead_clearance)
+                        } else {
+                            dash()
+                        },
+                    )
+                };
             let speed = r.speed_spread.map_or_else(dash, |s| format!("{s}"));
             let none = r.none_prior.map_or_else(dash, |s| format!("{s}"));
             println!(
-                "| {} | {speed} | {none} | {} | {} | {}–{} | {length} | {angles} | {approach} | {near} | {pace} | {lead} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.2} | {:.3}{} |",
+                "| {} | {speed} | {none} | {} | {} | {}–{} | {length} | {angles} | {approach} | {near} | {pace} | {lead} | {clearance} | {:.3} | {:.3} | {:+.2} | {:.2} | {:.2} | {:.2} | {:.3}{} |",
                 r.method,
                 r.arbitration,
                 r.alpha_max,
@@ -331,6 +369,7 @@ fn main() -> anyhow::Result<()> {
                 r.success_gain_min,
                 r.wrong_goal_max,
                 r.clutter_wrong_goal,
+                r.clutter_time_ratio,
                 r.score,
                 if r.eligible { "" } else { " (not eligible)" }
             );
@@ -363,10 +402,11 @@ fn main() -> anyhow::Result<()> {
                         && b.fast_speed == d.fast_speed
                         && b.near_speed == d.near_speed
                         && b.lead_ratio == d.lead_ratio
+                        && (b.lead_ratio == 1.0 || b.lead_clearance == d.lead_clearance)
                         && (b.angle_on_deg - d.angle_on.to_degrees()).abs() < 1e-9
                         && (b.angle_off_deg - d.angle_off.to_degrees()).abs() < 1e-9));
             eprintln!(
-                "chosen: {} (speed σ {:?}, none prior {:?}) + {} (α_max {}, agreement over {} m, {:.0}–{:.0}°, near {} m/s, lead {}): score {:.3}; {}",
+                "chosen: {} (speed σ {:?}, none prior {:?}) + {} (α_max {}, agreement over {} m, {:.0}–{:.0}°, near {} m/s, lead {} from {} m of clearance): score {:.3}; {}",
                 b.method,
                 b.speed_spread,
                 b.none_prior,
@@ -377,6 +417,7 @@ fn main() -> anyhow::Result<()> {
                 b.angle_off_deg,
                 b.near_speed,
                 b.lead_ratio,
+                b.lead_clearance,
                 b.score,
                 if is_default {
                     "this is the code's default"

@@ -34,6 +34,10 @@
 //!   approach speed acts only where the plan's own speed is below `near_speed` (the field
 //!   fades towards its goal): an operator holding still far from the predicted goal is
 //!   not arriving there, and the robot stays where they hold it;
+//! - **no lead among crowded goals**: the lead acts only while the predicted goal's nearest
+//!   other goal is at least `lead_clearance` away; a wrong prediction among goals a few
+//!   centimetres apart is a wrong neighbour in almost the same direction, which the
+//!   hand-back gate cannot see and a lead carries the robot towards;
 //! - **never a takeover**: the plan moves at most `pace_ratio` times the larger of the
 //!   operator's speed and `approach_speed`. A hand settling at a goal circles it by
 //!   millimetres, and the likelihood posterior can then flip to a neighbour with full
@@ -70,6 +74,39 @@ impl ArbitrationKind {
     }
 }
 
+/// What the arbitration needs of the prediction at a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prediction {
+    /// c(G*), the confidence of the most probable goal.
+    pub confidence: f64,
+    /// Distance from G* to the nearest other goal of the set ([`goal_clearances`]; +∞ for
+    /// a goal alone).
+    pub clearance: f64,
+}
+
+impl Prediction {
+    /// A prediction with `confidence` of a goal `clearance` from its nearest neighbour.
+    pub fn new(confidence: f64, clearance: f64) -> Self {
+        Self {
+            confidence,
+            clearance,
+        }
+    }
+}
+
+/// For each goal, the distance to its nearest other goal (+∞ for a goal alone), into
+/// `out[..goals.len()]`. Once per goal set: n² distances, 16 k at 128 goals.
+pub fn goal_clearances(goals: &[DVec3], out: &mut [f64]) {
+    for (i, (g, o)) in goals.iter().zip(out.iter_mut()).enumerate() {
+        *o = goals
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != i)
+            .map(|(_, h)| g.distance(*h))
+            .fold(f64::INFINITY, f64::min);
+    }
+}
+
 /// One arbitrated step: the command, the authority, and the plan as it was blended (paced
 /// and shaped), which the blend service logs and the study's metrics call the pull.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -95,6 +132,8 @@ pub struct Arbitration {
     gate: f64,
     /// The operator's speed, smoothed over [`SPEED_TIME_S`].
     speed: f64,
+    /// The predicted goal's clearance at the last step ([`Prediction::clearance`]).
+    clearance: f64,
 }
 
 /// Time constant of the operator's smoothed speed, s: long enough that the tremor (8–12 Hz)
@@ -110,6 +149,7 @@ impl Arbitration {
             evidence: 0.0,
             gate: 1.0,
             speed: 0.0,
+            clearance: f64::INFINITY,
         }
     }
 
@@ -124,6 +164,7 @@ impl Arbitration {
         self.evidence = 0.0;
         self.gate = 1.0;
         self.speed = 0.0;
+        self.clearance = f64::INFINITY;
     }
 
     /// The current agreement gate in [0, 1] (1 under the paper's arbitration).
@@ -166,7 +207,13 @@ impl Arbitration {
         } else {
             user_speed
         };
-        let mut pace = own.max(floor).max(user_speed * self.cfg.lead_ratio);
+        // (A NaN clearance fails the test: no lead.)
+        let lead = if self.clearance >= self.cfg.lead_clearance {
+            self.cfg.lead_ratio
+        } else {
+            1.0
+        };
+        let mut pace = own.max(floor).max(user_speed * lead);
         if self.cfg.pace_ratio > 0.0 {
             pace = pace.min(floor * self.cfg.pace_ratio);
         }
@@ -183,11 +230,18 @@ impl Arbitration {
     }
 
     /// One step of `dt` s: u (the operator's command), p_T (the plan towards the most
-    /// probable goal; zero without one) and c(G*) in, u* and α out. The result is always
-    /// finite and within the speed limit; a non-finite plan or confidence gives α = 0.
+    /// probable goal; zero without one) and the prediction in, u* and α out. The result is
+    /// always finite and within the speed limit; a non-finite plan or confidence gives
+    /// α = 0.
     #[inline]
-    pub fn step(&mut self, user: DVec3, planned: DVec3, confidence: f64, dt: f64) -> Arbitrated {
-        self.step_gated(user, planned, confidence, dt, 1.0)
+    pub fn step(
+        &mut self,
+        user: DVec3,
+        planned: DVec3,
+        prediction: Prediction,
+        dt: f64,
+    ) -> Arbitrated {
+        self.step_gated(user, planned, prediction, dt, 1.0)
     }
 
     /// [`Arbitration::step`] with an outside gate in [0, 1] that scales the authority
@@ -198,10 +252,11 @@ impl Arbitration {
         &mut self,
         user: DVec3,
         planned: DVec3,
-        confidence: f64,
+        prediction: Prediction,
         dt: f64,
         outside_gate: f64,
     ) -> Arbitrated {
+        self.clearance = prediction.clearance;
         if self.cfg.arbitration == ArbitrationKind::Agreement {
             self.update_gate(user, planned, dt);
             let speed = user.length();
@@ -219,7 +274,7 @@ impl Arbitration {
             alpha_max: self.cfg.alpha_max * self.gate * outside,
             ..self.cfg
         };
-        let b = blend(&gated, user, shaped, confidence);
+        let b = blend(&gated, user, shaped, prediction.confidence);
         Arbitrated {
             velocity: b.velocity,
             alpha: b.alpha,
@@ -307,6 +362,47 @@ mod tests {
         assert!((b.length() - cfg.pace_ratio * 0.1).abs() < 1e-12, "{b}");
     }
 
+    /// The lead only where the predicted goal stands apart from the others: a goal 7 cm
+    /// from its neighbour gets the operator's pace, one 30 cm away the lead.
+    #[test]
+    fn no_lead_towards_a_goal_among_crowded_goals() {
+        let cfg = AssistConfig {
+            arbitration: ArbitrationKind::Agreement,
+            lead_ratio: 3.0,
+            lead_clearance: 0.15,
+            ..AssistConfig::default()
+        };
+        let (u, p) = (DVec3::new(0.0, 0.1, 0.0), DVec3::new(0.0, 0.2, 0.0));
+        let mut a = Arbitration::new(cfg);
+        a.step(u, p, Prediction::new(1.0, 0.07), 0.02);
+        assert!(
+            (a.shaped_plan(u, p).length() - 0.2).abs() < 1e-12,
+            "its own speed"
+        );
+        a.step(u, p, Prediction::new(1.0, 0.3), 0.02);
+        assert!(
+            (a.shaped_plan(u, p).length() - 0.3).abs() < 1e-12,
+            "3 × the operator's"
+        );
+        a.step(u, p, Prediction::new(1.0, f64::NAN), 0.02);
+        assert!(
+            (a.shaped_plan(u, p).length() - 0.2).abs() < 1e-12,
+            "NaN: no lead"
+        );
+        a.reset();
+        assert!(
+            (a.shaped_plan(u, p).length() - 0.3).abs() < 1e-12,
+            "reset: a goal alone"
+        );
+        let mut out = [0.0; 3];
+        let goals = [DVec3::ZERO, DVec3::X * 0.07, DVec3::X * 0.3];
+        goal_clearances(&goals, &mut out);
+        assert_eq!(out, [0.07, 0.07, 0.3 - 0.07]);
+        let mut lone = [0.0];
+        goal_clearances(&goals[..1], &mut lone);
+        assert_eq!(lone, [f64::INFINITY]);
+    }
+
     #[test]
     fn paper_arbitration_is_the_plain_blend() {
         let cfg = AssistConfig {
@@ -318,7 +414,10 @@ mod tests {
             (DVec3::X * 0.2, DVec3::Y * 0.1, 0.9),
             (DVec3::NEG_X * 0.3, DVec3::Y * 0.1, 0.4),
         ] {
-            let (got, want) = (a.step(u, p, c, 0.02), blend(&cfg, u, p, c));
+            let (got, want) = (
+                a.step(u, p, Prediction::new(c, f64::INFINITY), 0.02),
+                blend(&cfg, u, p, c),
+            );
             assert_eq!((got.velocity, got.alpha), (want.velocity, want.alpha));
             assert_eq!(got.plan, p);
         }
@@ -330,24 +429,28 @@ mod tests {
         let mut a = Arbitration::new(agreement());
         let p = DVec3::Y * 0.2;
         // Agreeing: full α(1) = α_max.
-        let b = a.step(DVec3::Y * 0.2, p, 1.0, 0.02);
+        let b = a.step(DVec3::Y * 0.2, p, Prediction::new(1.0, f64::INFINITY), 0.02);
         assert!((b.alpha - agreement().alpha_max).abs() < 1e-12);
         // One sample 90° away is no verdict yet ...
-        a.step(DVec3::X * 0.2, p, 1.0, 0.02);
+        a.step(DVec3::X * 0.2, p, Prediction::new(1.0, f64::INFINITY), 0.02);
         assert!(a.gate() > 0.9, "{}", a.gate());
         // ... steering 90° away for a while is: the gate closes.
         for _ in 0..100 {
-            a.step(DVec3::X * 0.2, p, 1.0, 0.02);
+            a.step(DVec3::X * 0.2, p, Prediction::new(1.0, f64::INFINITY), 0.02);
         }
         assert_eq!(a.gate(), 0.0);
-        assert_eq!(a.step(DVec3::X * 0.2, p, 1.0, 0.02).alpha, 0.0);
+        assert_eq!(
+            a.step(DVec3::X * 0.2, p, Prediction::new(1.0, f64::INFINITY), 0.02)
+                .alpha,
+            0.0
+        );
         // Agreeing again: it opens.
         for _ in 0..100 {
-            a.step(DVec3::Y * 0.2, p, 1.0, 0.02);
+            a.step(DVec3::Y * 0.2, p, Prediction::new(1.0, f64::INFINITY), 0.02);
         }
         assert_eq!(a.gate(), 1.0);
         // A still hand carries no direction: the gate holds.
-        a.step(DVec3::ZERO, p, 1.0, 0.02);
+        a.step(DVec3::ZERO, p, Prediction::new(1.0, f64::INFINITY), 0.02);
         assert_eq!(a.gate(), 1.0);
         a.reset();
         assert_eq!(a.gate(), 1.0);
@@ -374,7 +477,7 @@ mod tests {
             a.step(
                 DVec3::new(0.1, 0.3, 0.0),
                 DVec3::new(0.0, 0.4, 0.0),
-                1.0,
+                Prediction::new(1.0, f64::INFINITY),
                 0.02,
             );
         }
@@ -405,13 +508,18 @@ mod tests {
         a.step(
             DVec3::splat(1e300),
             DVec3::new(f64::MAX, 1e300, 1e300),
-            1.0,
+            Prediction::new(1.0, f64::INFINITY),
             0.02,
         );
         assert_eq!(a.gate(), 1.0);
         // Non-finite input: α = 0 and u passes.
         let mut a = Arbitration::new(agreement());
-        let b = a.step(DVec3::X * 0.1, DVec3::splat(f64::NAN), 1.0, 0.02);
+        let b = a.step(
+            DVec3::X * 0.1,
+            DVec3::splat(f64::NAN),
+            Prediction::new(1.0, f64::INFINITY),
+            0.02,
+        );
         assert_eq!(b.alpha, 0.0);
         assert_eq!(b.velocity, DVec3::X * 0.1);
     }

@@ -67,13 +67,21 @@ pub struct AssistConfig {
     /// robot further than the hand, and the person, seeing it ahead, commands less.
     /// `pace_ratio` still bounds it.
     pub lead_ratio: f64,
+    /// Agreement: the lead acts only when the predicted goal's nearest other goal is at
+    /// least this far (model units: m in the pipeline; 0: always). Why: a lead multiplies
+    /// whatever the prediction gets wrong, and among crowded goals it gets the neighbour
+    /// wrong most: on a shelf of objects 7 cm apart the lead carried the robot ahead towards
+    /// a named neighbour and the novice took 1.5× as long as unassisted (the clutter scene
+    /// the search is constrained by; docs/design-notes.md). Where goals stand apart a wrong
+    /// neighbour is a wrong direction, which the hand-back gate sees.
+    pub lead_clearance: f64,
 }
 
 impl Default for AssistConfig {
     fn default() -> Self {
         Self {
-            sigma_min: 0.2,
-            sigma_max: 0.6,
+            sigma_min: 0.1,
+            sigma_max: 0.3,
             alpha_max: 0.8,
             speed_limit: 0.5,
             arbitration: ArbitrationKind::Agreement,
@@ -88,6 +96,7 @@ impl Default for AssistConfig {
             pace_ratio: 3.0,
             near_speed: 0.1,
             lead_ratio: 3.0,
+            lead_clearance: 0.15,
         }
     }
 }
@@ -240,6 +249,15 @@ impl AssistConfig {
                 format!("must be a finite ratio ≥ 1, got {}", self.lead_ratio),
             );
         }
+        if !(self.lead_clearance.is_finite() && self.lead_clearance >= 0.0) {
+            return err(
+                "lead_clearance",
+                format!(
+                    "must be a finite distance ≥ 0 (0: always), got {}",
+                    self.lead_clearance
+                ),
+            );
+        }
         if !(0.0..=1.0).contains(&self.fast_lateral) {
             return err(
                 "fast_lateral",
@@ -280,6 +298,14 @@ mod tests {
         for bad in [0.9, 0.0, f64::NAN, f64::INFINITY] {
             let e = with(0.1, bad).validate().expect_err("refused");
             assert_eq!(e.field, "lead_ratio", "{bad}: {e}");
+        }
+        for bad in [-0.01, f64::NAN, f64::INFINITY] {
+            let cfg = AssistConfig {
+                lead_clearance: bad,
+                ..AssistConfig::default()
+            };
+            let e = cfg.validate().expect_err("refused");
+            assert_eq!(e.field, "lead_clearance", "{bad}: {e}");
         }
     }
 

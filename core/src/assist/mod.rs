@@ -6,6 +6,6 @@ mod arbitration;
 mod blend;
 mod config;
 
-pub use arbitration::{Arbitrated, Arbitration, ArbitrationKind};
+pub use arbitration::{goal_clearances, Arbitrated, Arbitration, ArbitrationKind, Prediction};
 pub use blend::{blend, clamp_speed, plan, Blend};
 pub use config::{AssistConfig, AssistConfigError, MAX_SPEED_LIMIT};

@@ -156,7 +156,7 @@ pub struct LikelihoodConfig {
     /// worse (docs/design-notes.md).
     pub evidence_weight: f64,
     /// σ_s, how far the hand's speed spreads about the model's at the same place, as the SD
-    /// of ln speed; `None`: places and directions only. When set, each observation's density
+    /// of ln speed; `None` or 0: places and directions only. When set, each observation's density
     /// gains a log-normal factor of its speed about |f̂(ξ − G)|, both floored at
     /// `rest_speed`. Why: a direction alone says nothing about how far the goal is, and near
     /// a goal it is the hand's millimetre jitter: a hand settling 8 mm from one goal showed
@@ -164,15 +164,17 @@ pub struct LikelihoodConfig {
     /// probability 1, and the plan pulled the robot off the goal it was on (table-4 in the
     /// closed-loop study). A stable field's speed fades towards its goal, so relative to the
     /// goal the hand is at, a hand at rest is what the model expects, and relative to a goal
-    /// 20 cm away it is not. The closed-loop search chose it (`study_search`); LASA's
-    /// leave-shapes-out figures were measured with it (BENCHMARKS.md).
+    /// 20 cm away it is not. Off by default: the closed-loop search (`study_search`) scores
+    /// it 0.0004 behind its choice, a tie within the noise of 60 trials, and its order
+    /// decides (docs/design-notes.md).
     pub speed_spread: Option<f64>,
     /// s₀, the speed below which the hand (and the model) count as at rest, model units per
     /// second (m/s in the pipeline): tremor and the last millimetres of settling move a
     /// hand at rest by a few mm/s, whose ratios to the model's fading speed mean nothing.
     pub rest_speed: f64,
-    /// ν, the prior probability that the hand is heading for none of the goals; `None`: one
-    /// of them always is. With the mixture form, "none" explains every observation by the
+    /// ν, the prior probability that the hand is heading for none of the goals; `None` or 0:
+    /// one of them always is (0 is how a config file writes it). The closed-loop search chose
+    /// 0.1. With the mixture form, "none" explains every observation by the
     /// outside component alone (the density floor, any direction, any speed), and the
     /// confidence is eq. 10 with "none" as one more rival: c(G*) = P(G*) − max(P(G₂),
     /// P(none)). The goals' probabilities stay those given that one of them is meant (they
@@ -194,9 +196,9 @@ impl Default for LikelihoodConfig {
             inside_concentration: None,
             inside_from_model: true,
             evidence_weight: 1.0,
-            speed_spread: Some(1.0),
+            speed_spread: None,
             rest_speed: 0.02,
-            none_prior: None,
+            none_prior: Some(0.1),
         }
     }
 }
@@ -338,10 +340,10 @@ impl PredictorConfig {
             ));
         }
         if let Some(nu) = l.none_prior {
-            if !(nu > 0.0 && nu < 1.0) {
+            if !(0.0..1.0).contains(&nu) {
                 return Err(invalid(
                     "likelihood.none_prior",
-                    format!("must lie in (0, 1), got {nu}"),
+                    format!("must lie in [0, 1) (0: off), got {nu}"),
                 ));
             }
         }
@@ -463,7 +465,7 @@ mod tests {
             assert_eq!(field_of(&c).as_deref(), Some("likelihood.rest_speed"));
         }
         c.likelihood.rest_speed = 0.02;
-        for nu in [0.0, 1.0, -0.5, f64::NAN] {
+        for nu in [1.0, -0.5, f64::NAN] {
             c.likelihood.none_prior = Some(nu);
             assert_eq!(field_of(&c).as_deref(), Some("likelihood.none_prior"));
         }

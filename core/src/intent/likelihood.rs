@@ -299,7 +299,8 @@ impl GoalPredictor for Likelihood {
         // Bayes' rule on log likelihoods, the evidence weighted by β (`evidence_weight`).
         let beta = self.cfg.evidence_weight;
         softmin(&costs[..count], &self.slots.priors, beta, out);
-        if let (Some(nu), Some(m)) = (self.cfg.none_prior, &self.mixture) {
+        let none = self.cfg.none_prior.filter(|&nu| nu > 0.0);
+        if let (Some(nu), Some(m)) = (none, &self.mixture) {
             let none_cost = -(m.none_log_density) * self.mirror.view() as f64;
             out.confidence = confidence_against_none(
                 &costs[..count],

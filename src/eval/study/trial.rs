@@ -14,7 +14,7 @@ use super::placement::ArmSite;
 use super::replay::Replay;
 use super::scene::{Scene, TrialSetup};
 use super::{Condition, DetectorScope, StudyOptions};
-use crate::assist::{clamp_speed, plan, Arbitration};
+use crate::assist::{clamp_speed, goal_clearances, plan, Arbitration, Prediction};
 use crate::behavior::Gmr;
 use crate::eval::hindsight::{expected_action, hindsight_blend};
 use crate::eval::operator::{Operator, OperatorConfig};
@@ -102,6 +102,8 @@ pub fn run_trial(
     let dt = 1.0 / profile.rate_hz;
     let mut op = trial_operator(profile, setup);
     let goals = &scene.goals;
+    let mut clearances = vec![f64::INFINITY; goals.len()];
+    goal_clearances(goals, &mut clearances);
     if let Some(p) = arb.predictor.as_mut() {
         p.set_goals(goals);
         p.reset();
@@ -171,14 +173,16 @@ pub fn run_trial(
                     let b = hindsight_blend(&assist, u, a, assist.alpha_max * detector_gate);
                     (b.velocity, b.alpha, a, detector_gate)
                 } else {
-                    let p = match arb.posterior.best.filter(|&b| b < goals.len()) {
+                    let best = arb.posterior.best.filter(|&b| b < goals.len());
+                    let p = match best {
                         Some(best) => plan(model, seen, goals[best], &assist),
                         None => DVec3::ZERO,
                     };
+                    let clearance = best.map_or(f64::INFINITY, |b| clearances[b]);
                     let a = arb.arbitration.step_gated(
                         u,
                         p,
-                        arb.posterior.confidence,
+                        Prediction::new(arb.posterior.confidence, clearance),
                         dt,
                         detector_gate,
                     );
