@@ -141,7 +141,8 @@ pub const AREAS: &[Area] = &[
                 demonstrations. `default` is exactly what `run` does. The default was chosen \
                 by the search below on the training scenes (two-bins, collinear, \
                 unintended-right) with the `novice` only, on another seed, with the clutter \
-                scene shelf-32 as a constraint (wrong-goal ≤ 5 %); table-4, unknown-goal and \
+                scene shelf-32 as a constraint (wrong-goal ≤ 5 %, time ≤ 1.1× none); table-4, \
+                unknown-goal and \
                 the `expert` and `degraded` profiles are held out. Intervals \
                 are 95 % (Wilson for rates, Student's t for means); time, effort, path, \
                 submovements and placement are over the successful trials, the ratios are \
@@ -152,12 +153,14 @@ pub const AREAS: &[Area] = &[
                 "The search that chose the default predictor and arbitration: every candidate \
                  on the training scenes with the novice (seed 1001), sorted by the criterion \
                  fixed before it ran (wrong-goal ≤ 5 % and success ≥ none on every training \
-                 scene; then the smallest mean of the time and effort ratios); the best 20 and \
+                 scene and on shelf-32, and there at most 1.1× the unassisted time; then the \
+                 smallest mean of the time and effort ratios on the training scenes); the best 20 and \
                  the best of each predictor × arbitration are listed. The predictors are SDD, \
                  SPD and the likelihood with and without its speed evidence (speed σ) and its \
                  \"none of the goals\" rival (none prior); the agreement grid adds the plan's \
-                 lead over the operator and the bound of the approach speed to the \
-                 neighbourhood of the goal (near; docs/design-notes.md).",
+                 lead over the operator, the clearance the predicted goal needs from its \
+                 nearest neighbour for the lead to act, and the bound of the approach speed to \
+                 the neighbourhood of the goal (near; docs/design-notes.md).",
             ),
             step(
                 "study_search",
