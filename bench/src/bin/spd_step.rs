@@ -22,7 +22,9 @@ use shared_intent::behavior::Gmr;
 use shared_intent::intent::{Method, SpdConfig};
 use shared_intent_bench::cpu::{load_average, steal_percent, steal_ticks};
 use shared_intent_bench::gmr_params;
-use shared_intent_bench::predictor_timing::{hand_path, predictor_with, ring_goals, time_each_step};
+use shared_intent_bench::predictor_timing::{
+    hand_path, predictor_with, ring_goals, time_each_step,
+};
 use shared_intent_bench::stats::{cell, ratio, Lat};
 
 #[derive(Debug, Parser)]
