@@ -11,6 +11,7 @@
 
 use super::lanes::{blocks_for, f64x4, Lanes, LANES};
 use super::simd::use_avx2_fma;
+use glam::DVec3;
 
 /// Per lane l of `out`: a lower bound of [`super::dtw_distance_lanes`] of the same arguments
 /// (the first `a_len[l]` points of lane l of `a` against the first `b_len[l]` of `b`;
@@ -81,16 +82,8 @@ fn bounds_in(a: &[Lanes], a_len: &[usize], b: &[Lanes], b_len: &[usize], out: &m
 /// for none).
 #[inline(always)]
 fn bounding_box(point: impl Fn(usize) -> Lanes, points: usize, len: f64x4) -> [Lanes; 2] {
-    let mut lo = Lanes {
-        x: f64x4::splat(f64::INFINITY),
-        y: f64x4::splat(f64::INFINITY),
-        z: f64x4::splat(f64::INFINITY),
-    };
-    let mut hi = Lanes {
-        x: f64x4::splat(f64::NEG_INFINITY),
-        y: f64x4::splat(f64::NEG_INFINITY),
-        z: f64x4::splat(f64::NEG_INFINITY),
-    };
+    let mut lo = Lanes::splat(DVec3::INFINITY);
+    let mut hi = Lanes::splat(DVec3::NEG_INFINITY);
     for i in 0..points {
         let used = len.cmp_ge(f64x4::splat((i + 1) as f64));
         let p = point(i);
@@ -133,7 +126,6 @@ fn distances_to_box(
 mod tests {
     use super::*;
     use crate::behavior::{dtw_distance_lanes, DtwLanesScratch};
-    use glam::DVec3;
 
     /// `paths[l]` as point-major lanes, padded by repeating each path's last point.
     fn lanes_of(paths: &[Vec<DVec3>]) -> Vec<Lanes> {

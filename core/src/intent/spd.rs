@@ -320,7 +320,12 @@ impl SkipRule {
     /// Whether a goal of prior `prior` and cost bound `bound` may be skipped once an exact
     /// cost `best` (≥ the least cost of all goals) is known.
     fn skips(&self, bound: f64, prior: f64, best: f64) -> bool {
-        if !(bound.is_finite() && best.is_finite() && self.ln_inv_epsilon > 0.0) {
+        // (A budget that is not finite: a prior of 0, which validation refuses.)
+        if !(bound.is_finite()
+            && best.is_finite()
+            && self.ln_inv_epsilon > 0.0
+            && self.ln_budget.is_finite())
+        {
             return false;
         }
         if best <= 0.0 {
@@ -373,7 +378,6 @@ fn costs_skipping(
     costs: &mut [f64; MAX_GOALS],
 ) {
     let count = pair.count();
-    let priors_ok = rule.ln_budget.is_finite();
     scratch.bounds.clear();
     scratch.bounds.resize(count, 0.0);
     dtw_lower_bounds_lanes(
@@ -398,7 +402,7 @@ fn costs_skipping(
     let mut kept = std::mem::take(&mut scratch.kept);
     kept.clear();
     for &g in &order[seed.len()..] {
-        if !(priors_ok && rule.skips(bounds[g], priors[g], best)) {
+        if !rule.skips(bounds[g], priors[g], best) {
             kept.push(g);
         }
     }
