@@ -19,9 +19,14 @@ pub mod eval;
 pub mod plot;
 /// The ROS 2 bridge, a stage with its own transport (feature `ros2`; its config always).
 pub mod ros2;
-pub mod runtime;
+/// The stage runtime lives in its own crate (`shared-intent-runtime`, which of the
+/// workspace depends on `ipc_types` only); re-exported so `crate::runtime::…` keeps working.
+pub use shared_intent_runtime as runtime;
 pub mod services;
 pub mod workflow;
+/// The Zenoh transport of the two-host bridge (feature `zenoh`): a `runtime::Transport`.
+#[cfg(feature = "zenoh")]
+pub mod zenoh_edge;
 
 // The core crate cannot depend on the contract (ipc_types pulls in iceoryx2), so it keeps
 // its own MAX_GOALS; the application crate, which links both, holds them equal at compile

@@ -39,7 +39,7 @@ pub fn run(args: BridgeArgs) -> anyhow::Result<()> {
     // Zenoh's own warnings on stderr (RUST_LOG overrides), and a line for each refused TLS
     // handshake, which only Zenoh's log reports; the peers the operator rule refuses are
     // logged by the bridge itself (`run_bridge`).
-    crate::runtime::zenoh_edge::init_bridge_log();
+    crate::zenoh_edge::init_bridge_log();
     let mut cfg = args.pipeline.load()?;
     let b = &mut cfg.bridge;
     if let Some(s) = args.side {
@@ -59,10 +59,7 @@ pub fn run(args: BridgeArgs) -> anyhow::Result<()> {
     }
     cfg.validate()?;
     let r = crate::services::remote::run_bridge(&cfg, &stop)?;
-    eprintln!(
-        "bridge: link: {}",
-        crate::runtime::zenoh_edge::describe(&r.link)
-    );
+    eprintln!("bridge: link: {}", crate::zenoh_edge::describe(&r.link));
     if let Some(p) = &args.report {
         let json = serde_json::json!({
             "outgoing": r.outgoing,

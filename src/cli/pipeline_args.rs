@@ -19,7 +19,7 @@ pub struct PipelineArgs {
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
     /// How to wait for input [default: auto].
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = wait_mode_parser())]
     pub wait: Option<WaitMode>,
     /// Run the services with SCHED_FIFO on this base priority (1-99; needs CAP_SYS_NICE):
     /// each stage above the stages it feeds, up to base + 4 (`[wait] chain_priority`).
@@ -29,6 +29,12 @@ pub struct PipelineArgs {
     /// kinematics, joint limits and a controlled stop (`[actuate] robot`).
     #[arg(long, value_enum)]
     pub robot: Option<RobotArg>,
+}
+
+/// `--wait`: the runtime's [`WaitMode`] by name, with its names listed in `--help`.
+fn wait_mode_parser() -> impl clap::builder::TypedValueParser<Value = WaitMode> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(WaitMode::NAMES).try_map(|s| s.parse::<WaitMode>())
 }
 
 /// `--robot`: the robots `actuate` can run.

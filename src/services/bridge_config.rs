@@ -105,7 +105,7 @@ pub struct BridgeConfig {
     /// Access control: only peers whose certificate has one of these common names may
     /// publish what this side receives (the robot side: `hand_pose`, `goals`) or read what
     /// it sends; anything from anyone else is dropped, and each peer so refused is logged
-    /// once (see `runtime::zenoh_edge::refusals`). Needs `tls`.
+    /// once (see `zenoh_edge::refusals`). Needs `tls`.
     pub operators: Option<Vec<String>>,
 }
 

@@ -18,8 +18,8 @@ use crate::runtime::crossing::Crossing;
 use crate::runtime::iceoryx::IceoryxTransport;
 use crate::runtime::report::ServiceReport;
 use crate::runtime::scheduling::{chain_depth, settle};
-use crate::runtime::zenoh_edge::{LinkFigures, ZenohLink, ZenohTransport};
 use crate::runtime::{run, RunOptions, StopToken};
+use crate::zenoh_edge::{LinkFigures, ZenohLink, ZenohTransport};
 
 /// The Zenoh session configuration of `b`: its mode and endpoints, multicast scouting off
 /// (nothing is announced to, or discovered on, the local network: peers are named).

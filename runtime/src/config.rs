@@ -5,7 +5,10 @@
 use serde::{Deserialize, Serialize};
 
 /// How a service waits for its next input.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+///
+/// Parsed from its lowercase name ([`WaitMode::NAMES`], as in the TOML), so a command line
+/// can take it without this crate depending on a CLI parser.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum WaitMode {
     /// The hybrid at real-time priority where the system grants SCHED_FIFO, else the event
@@ -21,14 +24,46 @@ pub enum WaitMode {
     Hybrid,
 }
 
-impl std::fmt::Display for WaitMode {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
+impl WaitMode {
+    /// Every mode, in the order of [`WaitMode::NAMES`].
+    pub const ALL: [WaitMode; 4] = [
+        WaitMode::Auto,
+        WaitMode::Event,
+        WaitMode::Spin,
+        WaitMode::Hybrid,
+    ];
+    /// The modes' names, as the TOML and the command line write them.
+    pub const NAMES: [&'static str; 4] = ["auto", "event", "spin", "hybrid"];
+
+    pub fn name(self) -> &'static str {
+        match self {
             WaitMode::Auto => "auto",
             WaitMode::Event => "event",
             WaitMode::Spin => "spin",
             WaitMode::Hybrid => "hybrid",
-        })
+        }
+    }
+}
+
+impl std::fmt::Display for WaitMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A wait mode's name that is none of [`WaitMode::NAMES`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown wait mode {0:?} (expected one of auto, event, spin, hybrid)")]
+pub struct UnknownWaitMode(pub String);
+
+impl std::str::FromStr for WaitMode {
+    type Err = UnknownWaitMode;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        WaitMode::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| UnknownWaitMode(s.to_owned()))
     }
 }
 

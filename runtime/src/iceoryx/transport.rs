@@ -7,8 +7,8 @@ use ipc_types::{Command, GoalSet, HandPose, Intent, JointState, RobotState, Topi
 
 use super::cleanup;
 use super::ports::{In, Out, Ports};
-use crate::runtime::message::Msg;
-use crate::runtime::transport::{PortId, Received, Transport, TransportError};
+use crate::message::Msg;
+use crate::transport::{PortId, Received, Transport, TransportError};
 
 /// A subscriber of any of the contract's types.
 enum AnyIn {
@@ -129,7 +129,7 @@ impl Transport for IceoryxTransport {
                 let topic = each!(AnyOut, out, |p| p.topic());
                 Err(TransportError::WrongType {
                     topic: topic.suffix().to_string(),
-                    expected: crate::runtime::message::type_name(topic),
+                    expected: crate::message::type_name(topic),
                     found: m.type_name(),
                 })
             }

@@ -3,12 +3,27 @@
 //! when a service runs alone.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
 use super::latency::LatencySummary;
+
+/// A report that could not be written or read back, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("{doing} {}: {source}", path.display())]
+    Io {
+        doing: &'static str,
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("report {}: {source}", path.display())]
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
+}
 
 /// A run of consecutive poses sharing one goal id, from `from_seq` on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -133,17 +148,34 @@ impl ServiceReport {
     }
 
     /// Writes the JSON report atomically (a half-written report is never read).
-    pub fn write(&self, path: &Path) -> anyhow::Result<()> {
+    pub fn write(&self, path: &Path) -> Result<(), ReportError> {
         let tmp = path.with_extension("tmp");
-        let text = serde_json::to_string_pretty(self).context("serialising the report")?;
-        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+        let text = serde_json::to_string_pretty(self).map_err(|source| ReportError::Json {
+            path: path.to_owned(),
+            source,
+        })?;
+        std::fs::write(&tmp, text).map_err(|source| ReportError::Io {
+            doing: "writing",
+            path: tmp.clone(),
+            source,
+        })?;
+        std::fs::rename(&tmp, path).map_err(|source| ReportError::Io {
+            doing: "writing",
+            path: path.to_owned(),
+            source,
+        })
     }
 
-    pub fn read(path: &Path) -> anyhow::Result<Self> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+    pub fn read(path: &Path) -> Result<Self, ReportError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ReportError::Io {
+            doing: "reading",
+            path: path.to_owned(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|source| ReportError::Json {
+            path: path.to_owned(),
+            source,
+        })
     }
 
     /// A human-readable summary.

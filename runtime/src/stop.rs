@@ -10,6 +10,11 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 
+/// The process's signal handler could not be installed (another one was first).
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{0}")]
+pub struct SignalHandlerError(String);
+
 /// A shared flag: clones observe and set the same stop request.
 #[derive(Debug, Clone, Default)]
 pub struct StopToken(Arc<AtomicBool>);
@@ -26,7 +31,7 @@ impl StopToken {
 
     /// The process's token set by SIGINT, SIGTERM or SIGHUP (installed on the first call).
     /// Fails only when someone else installed a handler first.
-    pub fn on_signals() -> anyhow::Result<Self> {
+    pub fn on_signals() -> Result<Self, SignalHandlerError> {
         let installed = SIGNALS.get_or_init(|| {
             let token = StopToken::new();
             let set = token.clone();
@@ -34,7 +39,7 @@ impl StopToken {
                 .map(|()| token)
                 .map_err(|e| format!("cannot install the Ctrl-C/SIGTERM handler: {e}"))
         });
-        installed.clone().map_err(anyhow::Error::msg)
+        installed.clone().map_err(SignalHandlerError)
     }
 
     /// True once a stop was requested.

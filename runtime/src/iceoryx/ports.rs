@@ -15,7 +15,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use ipc_types::{ServiceNames, Topic};
 
-use crate::runtime::transport::{source, TransportError};
+use crate::transport::{source, TransportError};
 
 fn open_error<E: std::error::Error + Send + Sync + 'static>(
     what: &'static str,
@@ -47,7 +47,7 @@ pub struct Ports {
 
 impl Ports {
     /// Creates the node `PREFIX/role` with iceoryx2's signal handling disabled (this process
-    /// owns the signals, see [`crate::runtime::stop`]). It removes nothing: cleaning up what
+    /// owns the signals, see [`crate::stop`]). It removes nothing: cleaning up what
     /// crashed runs left is [`super::cleanup::leftovers_of`], an explicit step of the
     /// transport's start, limited to this prefix.
     pub fn new(prefix: &str, role: &str, queue_depth: usize) -> Result<Self, TransportError> {
@@ -140,7 +140,7 @@ impl Ports {
             Err(OpenOrCreate::PublishSubscribeOpenError(Open::IncompatibleTypes)) => {
                 Err(TransportError::IncompatibleLayout {
                     topic: name.to_string(),
-                    type_name: crate::runtime::message::type_name_of(topic),
+                    type_name: crate::message::type_name_of(topic),
                     size: std::mem::size_of::<T>(),
                     max_goals: ipc_types::MAX_GOALS,
                 })

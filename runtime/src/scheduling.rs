@@ -157,17 +157,17 @@ pub fn settle(wait: WaitConfig, realtime_priority: u8, role: &str, depth: u8) ->
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::services::PipelineConfig;
 
     #[test]
     fn auto_settles_on_a_concrete_mode_that_matches_the_priority_held() {
-        let cfg = PipelineConfig::default();
-        assert_eq!(cfg.wait.mode, WaitMode::Auto);
+        // The pipeline's defaults: auto, and no configured priority.
+        let (wait, priority) = (WaitConfig::default(), 0);
+        assert_eq!(wait.mode, WaitMode::Auto);
         // Runs in a thread: SCHED_FIFO, if granted, applies to that thread only and ends
         // with it, so the rest of the test process keeps the ordinary scheduler.
         // An actuator's place: woken by commands.
         let depth = chain_depth([Topic::Command]);
-        let s = std::thread::spawn(move || settle(cfg.wait, cfg.realtime_priority, "test", depth))
+        let s = std::thread::spawn(move || settle(wait, priority, "test", depth))
             .join()
             .expect("settle thread");
         match s.realtime {
@@ -189,9 +189,11 @@ mod tests {
 
     #[test]
     fn an_explicit_mode_is_kept_and_takes_no_priority_unless_asked() {
-        let mut cfg = PipelineConfig::default();
-        cfg.wait.mode = WaitMode::Event;
-        let s = std::thread::spawn(move || settle(cfg.wait, cfg.realtime_priority, "test", 0))
+        let wait = WaitConfig {
+            mode: WaitMode::Event,
+            ..WaitConfig::default()
+        };
+        let s = std::thread::spawn(move || settle(wait, 0, "test", 0))
             .join()
             .expect("settle thread");
         assert_eq!((s.wait.mode, s.realtime), (WaitMode::Event, None));

@@ -2,7 +2,7 @@
 //!
 //! [`ports`] holds the typed iceoryx2 ports (a publisher that notifies its topic's event
 //! service after each send, a subscriber with an optional listener), [`transport`] puts them
-//! behind the runner's [`crate::runtime::Transport`], [`cleanup`] and [`stuck_services`]
+//! behind the runner's [`crate::Transport`], [`cleanup`] and [`stuck_services`]
 //! remove what crashed runs of one prefix left.
 
 /// The iceoryx2 service flavour of the pipeline: inter-process, single-threaded ports.

@@ -25,8 +25,9 @@
 //!   and what it does with one message); run it with [`run`] on any transport. No loop.
 //! - **a new transport**: a type implementing [`Transport`] (open by topic, non-blocking
 //!   receive, send, wait): [`iceoryx::IceoryxTransport`] is the model; the benchmark's
-//!   sockets (`bench/src/socket_transport.rs`) are another; [`zenoh_edge::ZenohTransport`]
-//!   (feature `zenoh`) carries them between hosts, in the byte layout of [`wire`].
+//!   sockets (`bench/src/socket_transport.rs`) are another; the application's
+//!   `zenoh_edge::ZenohTransport` (feature `zenoh`) carries them between hosts, in the byte
+//!   layout of [`wire`].
 //! - **a stage whose inputs and outputs are on different transports** (a bridge): the
 //!   [`crossing::Crossing`] transport routes inputs to one and outputs to the other; freshness
 //!   of what crosses a network is judged on arrival ([`link_clock`]).
@@ -65,8 +66,6 @@ pub mod stop;
 pub mod transport;
 pub mod wait;
 pub mod wire;
-#[cfg(feature = "zenoh")]
-pub mod zenoh_edge;
 
 pub use message::Msg;
 pub use runner::{run, RunError, RunOptions};
