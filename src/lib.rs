@@ -24,9 +24,10 @@ pub mod ros2;
 pub use shared_intent_runtime as runtime;
 pub mod services;
 pub mod workflow;
-/// The Zenoh transport of the two-host bridge (feature `zenoh`): a `runtime::Transport`.
+/// The Zenoh transport of the two-host bridge (feature `zenoh`): the crate
+/// `shared-intent-zenoh` (`bridges/zenoh/`), a `runtime::Transport`.
 #[cfg(feature = "zenoh")]
-pub mod zenoh_edge;
+pub use shared_intent_zenoh as zenoh_edge;
 
 // The core crate cannot depend on the contract (ipc_types pulls in iceoryx2), so it keeps
 // its own MAX_GOALS; the application crate, which links both, holds them equal at compile

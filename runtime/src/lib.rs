@@ -25,12 +25,12 @@
 //!   and what it does with one message); run it with [`run`] on any transport. No loop.
 //! - **a new transport**: a type implementing [`Transport`] (open by topic, non-blocking
 //!   receive, send, wait): [`iceoryx::IceoryxTransport`] is the model; the benchmark's
-//!   sockets (`bench/src/socket_transport.rs`) are another; the application's
-//!   `zenoh_edge::ZenohTransport` (feature `zenoh`) carries them between hosts, in the byte
-//!   layout of [`wire`].
+//!   sockets (`bench/src/socket_transport.rs`) are another; the Zenoh bridge's crate
+//!   (`shared-intent-zenoh`, `bridges/zenoh/`) carries them between hosts in its own byte
+//!   layout.
 //! - **a stage whose inputs and outputs are on different transports** (a bridge): the
 //!   [`crossing::Crossing`] transport routes inputs to one and outputs to the other; freshness
-//!   of what crosses a network is judged on arrival ([`link_clock`]).
+//!   of what crosses a network is judged on arrival (the Zenoh crate's `link_clock`).
 //! - **a new predictor**: one file in the core crate's `intent/` and one line in its
 //!   registry; the runtime never sees predictors.
 //!
@@ -55,7 +55,6 @@ pub mod crossing;
 pub mod hdr_log;
 pub mod iceoryx;
 pub mod latency;
-pub mod link_clock;
 pub mod message;
 pub mod report;
 pub mod robot_report;
@@ -65,7 +64,6 @@ pub mod stage;
 pub mod stop;
 pub mod transport;
 pub mod wait;
-pub mod wire;
 
 pub use message::Msg;
 pub use runner::{run, RunError, RunOptions};

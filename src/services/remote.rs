@@ -19,7 +19,7 @@ use crate::runtime::iceoryx::IceoryxTransport;
 use crate::runtime::report::ServiceReport;
 use crate::runtime::scheduling::{chain_depth, settle};
 use crate::runtime::{run, RunOptions, StopToken};
-use crate::zenoh_edge::{LinkFigures, ZenohLink, ZenohTransport};
+use crate::zenoh_edge::{zenoh, LinkFigures, ZenohLink, ZenohTransport};
 
 /// The Zenoh session configuration of `b`: its mode and endpoints, multicast scouting off
 /// (nothing is announced to, or discovered on, the local network: peers are named).

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex, MutexGuard};
 use std::time::Duration;
 
-use crate::runtime::message::Msg;
+use shared_intent_runtime::message::Msg;
 
 /// One sample as it arrived: decoded, or why it could not be.
 // The goal set makes the variants unequal (~0.5 KiB): boxing it would allocate per sample in

@@ -10,12 +10,12 @@ use zenoh::Wait;
 
 use super::link::{encoding_of, ZenohLink};
 use super::queue::{Arrival, Inbox};
-use crate::runtime::bad_input::BadInput;
-use crate::runtime::clock::monotonic_ns;
-use crate::runtime::link_clock::{ArrivalJudge, OffsetEstimate, RoundTripClock, Verdict};
-use crate::runtime::message::Msg;
-use crate::runtime::transport::{PortId, Received, Transport, TransportError};
-use crate::runtime::wire;
+use crate::link_clock::{ArrivalJudge, OffsetEstimate, RoundTripClock, Verdict};
+use crate::wire;
+use shared_intent_runtime::bad_input::BadInput;
+use shared_intent_runtime::clock::monotonic_ns;
+use shared_intent_runtime::message::Msg;
+use shared_intent_runtime::transport::{PortId, Received, Transport, TransportError};
 
 /// How often the transport writes its clock and link figures to stderr, ns.
 const REPORT_EVERY_NS: u64 = 10_000_000_000;
@@ -296,7 +296,7 @@ impl Transport for ZenohTransport {
         if msg.topic() != out.topic {
             return Err(TransportError::WrongType {
                 topic: out.topic.suffix().to_string(),
-                expected: crate::runtime::message::type_name(out.topic),
+                expected: shared_intent_runtime::message::type_name(out.topic),
                 found: msg.type_name(),
             });
         }

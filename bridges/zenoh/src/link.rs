@@ -10,8 +10,8 @@ use zenoh::Wait;
 
 use super::refusals::RefusedPeers;
 
-use crate::runtime::message::type_name;
-use crate::runtime::transport::TransportError;
+use shared_intent_runtime::message::type_name;
+use shared_intent_runtime::transport::TransportError;
 
 /// Poses remembered for the clock estimate: a second at 4 kHz, far beyond any round trip.
 const SENT_SLOTS: usize = 4096;

@@ -19,7 +19,7 @@ use tracing::{Event, Level, Metadata, Subscriber};
 use tracing_subscriber::filter::{filter_fn, EnvFilter};
 use tracing_subscriber::layer::{Context, Layer, SubscriberExt};
 
-use crate::runtime::clock::monotonic_ns;
+use shared_intent_runtime::clock::monotonic_ns;
 
 /// Zenoh's TLS listener's target (the module path of `zenoh_link_tls::unicast`).
 const TARGET: &str = "zenoh_link_tls";

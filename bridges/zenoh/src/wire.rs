@@ -9,7 +9,7 @@
 
 use ipc_types::{Command, GoalSet, HandPose, Intent, JointState, RobotState, Topic, MAX_GOALS};
 
-use super::message::{type_name, Msg};
+use shared_intent_runtime::message::{type_name, Msg};
 
 /// A payload that is not the message its topic carries.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
