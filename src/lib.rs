@@ -1,22 +1,28 @@
 //! shared-intent: shared-control teleoperation with user-behaviour-aware intent inference.
 //!
-//! Layers, each depending only on those above it: [`behavior`] (the learned dynamical
-//! system), [`intent`] (goal predictors), [`assist`] (planner and blend), [`eval`] (offline
-//! evaluation), [`services`] (the iceoryx2 shell), [`cli`].
+//! The app of the workspace, whose crates are its layers, each depending only on those
+//! above it:
+//! - `ipc_types`: the shared-memory contract;
+//! - `shared-intent-core`, re-exported as [`behavior`], [`intent`], [`assist`] and [`arm`]:
+//!   the pure layers (the learned dynamical system, the goal predictors, planner and blend,
+//!   the arm's kinematics);
+//! - `shared-intent-runtime`, re-exported as [`runtime`]: the stage runner and its transports;
+//! - `shared-intent-zenoh` (feature `zenoh`), re-exported as `zenoh_edge`: the two-host link;
+//! - `shared-intent-study`, re-exported as [`eval`] and [`plot`]: predictor evaluation, the
+//!   closed-loop study, the pictures;
+//! - this crate: the stages ([`services`]), the ROS 2 bridge ([`ros2`], feature `ros2`), the
+//!   logic of `record` and `monitor` that needs no IPC ([`workflow`]), and the [`cli`].
 //!
-//! Two modules beyond the architecture's table, both pure: [`plot`] renders pictures
-//! (model fields, latency curves) for the cli and eval layers, kept apart so that the
-//! plotting dependency stays out of the computational layers; [`workflow`] holds the logic of
-//! `record` and `monitor` (segmenting poses into demonstrations, the monitor's text frame)
-//! so it is testable without IPC, while the cli files own their iceoryx2 ports.
+//! Every stage receives through the runner; the CLI only parses, builds a stage and runs it.
 
 // The pure layers live in the `shared-intent-core` crate (no iceoryx2, plotters, clap or
 // ctrlc); re-exported so `crate::behavior::…` and `shared_intent::intent::…` keep working.
 pub use shared_intent_core::{arm, assist, behavior, intent};
 
 pub mod cli;
-pub mod eval;
-pub mod plot;
+/// The study crate (`shared-intent-study`, `study/`): evaluation, the closed-loop study, plots.
+pub use shared_intent_study as eval;
+pub use shared_intent_study::plot;
 /// The ROS 2 bridge, a stage with its own transport (feature `ros2`; its config always).
 pub mod ros2;
 /// The stage runtime lives in its own crate (`shared-intent-runtime`, which of the

@@ -91,7 +91,7 @@ HOLD_SPEED = 0.05
 # A state is published at least this often (besides one after every command taken), s.
 PUBLISH_PERIOD_S = 0.008
 # The real-time priority the Rust actuator takes under `wait = "auto"` (50 + its place in the
-# chain, src/runtime/scheduling.rs): this robot stands in for it.
+# chain, runtime/src/scheduling.rs): this robot stands in for it.
 ACTUATE_PRIORITY = 51
 # The physics falls behind wall time by at most this much before its schedule is moved, s.
 RESYNC_S = 1.0
@@ -422,7 +422,7 @@ class Robot:
                      .create(iox2.ServiceType.Ipc))
 
         def topic(name, payload):
-            # The pipeline's own quality of service (src/runtime/iceoryx/ports.rs), so that
+            # The pipeline's own quality of service (runtime/src/iceoryx/ports.rs), so that
             # whichever process comes first creates a topic the others can join.
             svc_name = iox2.ServiceName.new(service_name(args.prefix, name))
             pubsub = (self.node.service_builder(svc_name).publish_subscribe(payload)

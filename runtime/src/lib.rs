@@ -61,6 +61,7 @@ pub mod robot_report;
 pub mod runner;
 pub mod scheduling;
 pub mod stage;
+pub mod stamps;
 pub mod stop;
 pub mod transport;
 pub mod wait;

@@ -7,15 +7,7 @@ use glam::DVec3;
 use ipc_types::{command_flags, hand_pose_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
 use crate::assist::{clamp_speed, goal_clearances, Arbitration, AssistConfig, Prediction};
-
-/// The time step (s) between two poses `seq_gap` apart whose stamps differ by `stamp_gap_ns`:
-/// the stamp difference, but at least a quarter of the nominal interval, so a burst of
-/// poses after a stall does not turn a normal step into an absurd speed.
-#[inline]
-pub fn finite_difference_dt(stamp_gap_ns: u64, seq_gap: u64, period_ns: u64) -> f64 {
-    let floor = seq_gap.saturating_mul(period_ns) / 4;
-    stamp_gap_ns.max(floor).max(1) as f64 * 1e-9
-}
+use crate::runtime::stamps::finite_difference_dt;
 
 /// A pose waiting for its intent, with the user's command derived from it.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -12,11 +12,11 @@ use std::sync::Arc;
 use glam::DVec3;
 use ipc_types::{intent_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
-use super::blend_step::finite_difference_dt;
-use super::robot_feedback::RobotFeedback;
 use crate::assist::{plan, AssistConfig};
 use crate::behavior::Gmr;
 use crate::intent::{GoalPredictor, Observation, Posterior, Window};
+use crate::runtime::stamps::finite_difference_dt;
+use crate::runtime::stamps::RobotFeedback;
 
 /// A pause in the input longer than this starts a new approach: window and memory are reset.
 pub const RESET_AFTER_NS: u64 = 1_000_000_000;

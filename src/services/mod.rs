@@ -28,7 +28,6 @@ pub mod record;
 #[cfg(feature = "zenoh")]
 pub mod remote;
 pub mod robot;
-pub mod robot_feedback;
 pub mod sim_source;
 pub mod source;
 pub mod study_pipeline;

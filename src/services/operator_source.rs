@@ -15,11 +15,11 @@ use anyhow::{bail, Context};
 use glam::DVec3;
 
 use super::config::PipelineConfig;
-use super::robot_feedback::RobotFeedback;
 use super::source::{PoseSource, SourcePose};
 use crate::eval::operator::{DeviceMapping, Operator};
 use crate::eval::study::{trial_operator, trial_setup, Scene, TrialSetup};
 use crate::runtime::clock::monotonic_ns;
+use crate::runtime::stamps::RobotFeedback;
 
 /// One study trial, driven by the robot state.
 pub struct OperatorSource {

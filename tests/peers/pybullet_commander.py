@@ -42,7 +42,7 @@ def main():
             .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
             .create(iox2.ServiceType.Ipc))
     name = iox2.ServiceName.new(service_name(args.prefix, "command"))
-    # The pipeline's quality of service (src/runtime/iceoryx/ports.rs).
+    # The pipeline's quality of service (runtime/src/iceoryx/ports.rs).
     svc = (node.service_builder(name).publish_subscribe(Command)
            .max_publishers(4).max_subscribers(16).subscriber_max_buffer_size(512)
            .history_size(0).enable_safe_overflow(True).open_or_create())

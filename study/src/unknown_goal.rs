@@ -145,7 +145,7 @@ pub fn gate_of(angle: f64, cfg: &UnknownGoalConfig) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::test_models::straight;
+    use crate::test_models::straight;
 
     #[test]
     fn known_goal_keeps_assistance_and_unknown_target_hands_back() {

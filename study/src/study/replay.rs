@@ -21,8 +21,8 @@ use ipc_types::RobotState;
 
 use super::PipelineTwin;
 use crate::assist::clamp_speed;
-use crate::services::blend_step::finite_difference_dt;
-use crate::services::robot_feedback::RobotFeedback;
+use shared_intent_runtime::stamps::finite_difference_dt;
+use shared_intent_runtime::stamps::RobotFeedback;
 
 /// When the pipeline handled one step, CLOCK_MONOTONIC ns, from the actuator's log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,4 +1,7 @@
-//! Where the robot is now, from the last [`RobotState`] the actuator published.
+//! Reading the contract's stamps over time: the time step between two hand poses, and where
+//! the robot is now from the last [`RobotState`] the actuator published. Here, beside the
+//! clock, because every reader of the pipeline's messages (infer, blend, the operator in
+//! the loop, the study's replay of a pipeline run) must read them the same way.
 //!
 //! The actuator publishes its state when it takes a command: the position it has reached
 //! and the velocity it will now hold until the next command. A reader that needs the robot's
@@ -10,6 +13,15 @@
 
 use glam::DVec3;
 use ipc_types::RobotState;
+
+/// The time step (s) between two poses `seq_gap` apart whose stamps differ by `stamp_gap_ns`:
+/// the stamp difference, but at least a quarter of the nominal interval, so a burst of
+/// poses after a stall does not turn a normal step into an absurd speed.
+#[inline]
+pub fn finite_difference_dt(stamp_gap_ns: u64, seq_gap: u64, period_ns: u64) -> f64 {
+    let floor = seq_gap.saturating_mul(period_ns) / 4;
+    stamp_gap_ns.max(floor).max(1) as f64 * 1e-9
+}
 
 /// The newest robot state a reader has, or where the robot starts before the first one.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -64,8 +64,8 @@ pub fn hindsight_blend(cfg: &AssistConfig, user: DVec3, action: DVec3, weight: f
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::test_models::straight;
     use crate::intent::MAX_GOALS;
+    use crate::test_models::straight;
 
     fn posterior(p: &[f64]) -> Posterior {
         let mut out = Posterior {

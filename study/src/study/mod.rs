@@ -2,7 +2,7 @@
 //! goal faster and with less effort, and how often does it pull the robot where the operator
 //! did not want it?
 //!
-//! For each operator profile ([`crate::eval::operator`]: expert, novice, degraded, or a file)
+//! For each operator profile ([`crate::operator`]: expert, novice, degraded, or a file)
 //! and scene ([`scene`]): the operator's unassisted demonstrations are recorded and its
 //! behaviour model learned from them ([`demos`]); then every condition runs the same trials
 //! (start, target, changes of mind, operator seed), so differences between conditions are

@@ -16,10 +16,10 @@ use super::scene::{Scene, TrialSetup};
 use super::{Condition, DetectorScope, StudyOptions};
 use crate::assist::{clamp_speed, goal_clearances, plan, Arbitration, Prediction};
 use crate::behavior::Gmr;
-use crate::eval::hindsight::{expected_action, hindsight_blend};
-use crate::eval::operator::{Operator, OperatorConfig};
-use crate::eval::unknown_goal::UnknownGoalDetector;
+use crate::hindsight::{expected_action, hindsight_blend};
 use crate::intent::{build_predictor, GoalPredictor, Method, Observation, Posterior, Window};
+use crate::operator::{Operator, OperatorConfig};
+use crate::unknown_goal::UnknownGoalDetector;
 
 /// A condition's machinery, built once and reused trial after trial.
 pub struct Arbiter {

@@ -12,9 +12,9 @@ use super::scene::{mix, trial_setup, Scene, TrialSetup};
 use super::trial::{meter_settings, trial_operator};
 use super::{StudyError, StudyOptions};
 use crate::behavior::{learn, ComponentChoice, Gmr, LearnOptions, Model};
-use crate::eval::data::Trajectory;
-use crate::eval::model_fit::demo_set;
-use crate::eval::operator::OperatorConfig;
+use crate::data::Trajectory;
+use crate::model_fit::demo_set;
+use crate::operator::OperatorConfig;
 
 /// Salt of the demonstrations' seeds: never the trials' streams.
 const DEMO_SALT: u64 = 0xD340_5EED;

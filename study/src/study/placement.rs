@@ -149,7 +149,7 @@ pub fn search_site(kind: RobotKind, scene: &Scene) -> Result<ArmSite, StudyError
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::study::{scene, STUDY_SCENES};
+    use crate::study::{scene, STUDY_SCENES};
 
     #[test]
     fn every_study_scene_has_a_site_the_panda_reaches_it_all_from() {
