@@ -460,3 +460,32 @@ fn a_velocity_device_drives_a_virtual_hand_inside_its_box() {
     assert!((x(last, 1) - x(first, 1)).abs() < 1e-9, "{v}");
     assert!((x(last, 2) - 0.3).abs() < 1e-9, "{v}");
 }
+
+#[test]
+fn a_run_that_hears_no_ros_publisher_says_what_it_waited_for() {
+    let _pipeline = pipeline_lock();
+    let prefix = unique_prefix("ros2none");
+    let domain = (221 + std::process::id() % 10).to_string();
+    let out = Command::new(EXE)
+        .args(["run", "--ros2", "--localhost-only", "--domain-id", &domain])
+        .args([
+            "--namespace",
+            "/quiet_cell",
+            "--prefix",
+            &prefix,
+            "--duration",
+            "1.5",
+        ])
+        .output()
+        .expect("start run --ros2");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    for expected in [
+        "no hand input arrived from ROS 2",
+        "geometry_msgs/PoseStamped on /quiet_cell/hand_pose",
+        "geometry_msgs/PoseArray on /quiet_cell/goals",
+        &format!("DDS domain {domain} over this host only"),
+    ] {
+        assert!(stderr.contains(expected), "{expected:?} missing: {stderr}");
+    }
+}
