@@ -111,6 +111,7 @@ impl Robot {
         .unwrap();
         let _lock = pipeline_lock();
         let err = std::fs::File::create(p(dir.path(), "robot.err")).unwrap();
+        let out = std::fs::File::create(p(dir.path(), "robot.out")).unwrap();
         let child = Command::new(EXE)
             .args([
                 "run",
@@ -121,7 +122,7 @@ impl Robot {
                 "--duration",
                 "120",
             ])
-            .stdout(Stdio::null())
+            .stdout(out)
             .stderr(err)
             .spawn()
             .expect("start the robot side");
@@ -134,6 +135,11 @@ impl Robot {
 
     fn log(&self) -> std::path::PathBuf {
         p(self.dir.path(), "commands.csv")
+    }
+
+    /// The robot side's summary (its stdout), complete once it stopped.
+    fn summary(&self) -> String {
+        std::fs::read_to_string(p(self.dir.path(), "robot.out")).unwrap_or_default()
     }
 
     /// What the robot side wrote to stderr so far.
@@ -484,6 +490,27 @@ fn a_python_zenoh_operator_gets_a_command_for_99_percent_of_1000_poses() {
     // The hand heads for goal 0 (id 10): by the end the prediction names it and assists.
     assert!(r["last_100_predict_target"].as_u64().unwrap() >= 90, "{r}");
     assert!(r["last_100_assisted"].as_u64().unwrap() >= 90, "{r}");
+    // The latencies since capture include the hop from the operator's host: the robot side
+    // budgets it ([bridge] link_budget_us) rather than flagging the network as a miss.
+    let summary = robot.summary();
+    assert!(
+        summary.contains("pose_to_infer and end_to_end span the link from the operator's host: their budgets include 5000 µs"),
+        "{summary}"
+    );
+    let row = |stage: &str| {
+        summary
+            .lines()
+            .find(|l| {
+                let mut words = l.split_whitespace();
+                words.next() == Some(stage)
+                    && words.next().is_some_and(|n| n.parse::<u64>().is_ok())
+            })
+            .unwrap_or_else(|| panic!("no {stage} row: {summary}"))
+            .to_string()
+    };
+    assert!(row("end_to_end").contains("5250 @p99"), "{summary}");
+    assert!(row("pose_to_infer").contains("5100 @p99"), "{summary}");
+    assert!(row("inference").contains(" 100 @p99"), "{summary}");
 }
 
 /// The test's certificates, made with `openssl`: an authority, the robot (the listener, named

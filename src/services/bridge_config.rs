@@ -97,6 +97,13 @@ pub struct BridgeConfig {
     /// A message arriving this much later than the link's best recent delay is refused as
     /// stale, ms. Default: the robot side's command timeout, so nothing older reaches the arm.
     pub max_link_delay_ms: Option<u64>,
+    /// What the link may add to the robot side's latencies measured since a pose's capture
+    /// (`pose_to_infer`, `end_to_end`), µs at their budgets' percentile: those two include
+    /// the hop from the operator's host, which is not the pipeline's to meet, so on the robot
+    /// side their budgets are the pipeline's plus this. 5 ms: above what the bridge
+    /// benchmark measures across the link on one machine, with room for a wired LAN; a
+    /// slower link sets its own.
+    pub link_budget_us: f64,
     /// How often the goal set is sent again toward the other host (Zenoh keeps no history for
     /// late joiners), ms.
     pub goals_every_ms: u64,
@@ -120,6 +127,7 @@ impl Default for BridgeConfig {
             send: None,
             receive: None,
             max_link_delay_ms: None,
+            link_budget_us: 5000.0,
             goals_every_ms: 500,
             tls: None,
             operators: None,
@@ -252,6 +260,12 @@ impl BridgeConfig {
         }
         if self.max_link_delay_ms == Some(0) {
             return field("max_link_delay_ms", "must be positive".into());
+        }
+        if !(self.link_budget_us.is_finite() && self.link_budget_us >= 0.0) {
+            return field(
+                "link_budget_us",
+                format!("must be a non-negative number, got {}", self.link_budget_us),
+            );
         }
         if !(1..=60_000).contains(&self.goals_every_ms) {
             return field("goals_every_ms", "must be in 1..=60000".into());

@@ -122,6 +122,10 @@ pub struct RunSummary {
     /// Resident memory per service over the run.
     #[serde(default)]
     pub memory: BTreeMap<String, RssFigures>,
+    /// The robot side of a two-host run: what the link may add to the stages measured since
+    /// capture, µs (`[bridge] link_budget_us`, included in their budgets).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_budget_us: Option<f64>,
 }
 
 fn prediction(
@@ -271,6 +275,7 @@ pub fn summarize(
         cpu_seconds: 0.0,
         stages,
         memory: BTreeMap::new(),
+        link_budget_us: None,
         wait_stats: [("infer", infer), ("blend", blend), ("actuate", actuate)]
             .into_iter()
             .filter(|(_, r)| r.wait.total() > 0)
@@ -334,6 +339,12 @@ impl RunSummary {
             }
             s.pop();
             s += "\n";
+        }
+        if let Some(link) = self.link_budget_us {
+            s += &format!(
+                "  {} span the link from the operator's host: their budgets include {link} µs for it ([bridge] link_budget_us)\n",
+                CAPTURE_STAGES.join(" and ")
+            );
         }
         s += &latency_table(self.stages.iter());
         let p = &self.prediction;
@@ -498,6 +509,11 @@ pub fn run_part(
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let scratch = Scratch(dir);
     let config_path = scratch.0.join("config.toml");
+    let link_budget_us = (part == Part::Robot).then_some(cfg.bridge.link_budget_us);
+    let cfg = &match link_budget_us {
+        Some(link) => with_link_budget(cfg, link),
+        None => cfg.clone(),
+    };
     std::fs::write(&config_path, cfg.to_toml())
         .with_context(|| format!("writing {}", config_path.display()))?;
     let report_path = |role: &str| scratch.0.join(format!("{role}.json"));
@@ -534,7 +550,22 @@ pub fn run_part(
     let mut summary = summarize(cfg, &reports, seconds);
     summary.cpu_seconds = children_cpu_seconds() - cpu_before;
     summary.memory = memory.figures();
+    summary.link_budget_us = link_budget_us;
     Ok(summary)
+}
+
+/// The latencies measured since a pose's capture: on the robot side of a two-host run they
+/// include the hop from the operator's host (its stamps are carried onto this host's clock,
+/// see the Zenoh crate's `link_clock`).
+const CAPTURE_STAGES: [&str; 2] = ["pose_to_infer", "end_to_end"];
+
+/// `cfg` with the link's allowance added to the budgets of [`CAPTURE_STAGES`], so a two-host
+/// run flags the pipeline's own misses, not the network hop's.
+fn with_link_budget(cfg: &PipelineConfig, link_us: f64) -> PipelineConfig {
+    let mut c = cfg.clone();
+    c.budgets.pose_to_infer.value_us += link_us;
+    c.budgets.end_to_end.value_us += link_us;
+    c
 }
 
 fn supervise(
