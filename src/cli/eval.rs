@@ -25,10 +25,9 @@ pub struct EvalArgs {
     /// Window length N (overrides the config file).
     #[arg(long)]
     pub window: Option<usize>,
-    /// Comma-separated methods among amnesic, memory, spd, sdd, fusion and likelihood (the
-    /// default predictor of `run`).
-    #[arg(long, default_value = "amnesic,memory,spd,sdd,fusion,likelihood")]
-    pub methods: String,
+    /// Comma-separated methods to compare [default: every one, `run`'s default among them].
+    #[arg(long, value_delimiter = ',', value_parser = super::pipeline_args::method_parser())]
+    pub methods: Vec<String>,
     /// Predictor config (TOML, the fields of PredictorConfig).
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -41,7 +40,11 @@ pub struct EvalArgs {
 }
 
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
-    let methods = Method::parse_list(&args.methods).context("--methods")?;
+    let methods = if args.methods.is_empty() {
+        Method::ALL.to_vec()
+    } else {
+        Method::parse_list(&args.methods.join(",")).context("--methods")?
+    };
     let mut config = match &args.config {
         Some(p) => {
             let text =

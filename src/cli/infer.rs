@@ -17,9 +17,8 @@ pub struct InferArgs {
     /// Model file [default: the embedded default model].
     #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
-    /// Predictor: likelihood, sdd, spd, fusion, amnesic or memory [default: likelihood, the
-    /// one the closed-loop study chose].
-    #[arg(long)]
+    /// Predictor [default: likelihood, the one the closed-loop study chose].
+    #[arg(long, value_parser = super::pipeline_args::method_parser())]
     pub method: Option<String>,
     /// Window length N.
     #[arg(long, value_name = "N")]

@@ -37,6 +37,12 @@ fn wait_mode_parser() -> impl clap::builder::TypedValueParser<Value = WaitMode> 
     clap::builder::PossibleValuesParser::new(WaitMode::NAMES).try_map(|s| s.parse::<WaitMode>())
 }
 
+/// `--method`: a predictor's name from the registry (`intent::Method::NAMES`), so `--help`
+/// lists every predictor there is.
+pub fn method_parser() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(crate::intent::Method::NAMES)
+}
+
 /// `--robot`: the robots `actuate` can run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RobotArg {

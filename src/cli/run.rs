@@ -20,9 +20,8 @@ pub struct RunArgs {
     /// Number of goals in the generated scene [default: 2, the two-bins scene].
     #[arg(long, value_name = "N")]
     pub goals: Option<usize>,
-    /// Predictor: likelihood, sdd, spd, fusion, amnesic or memory [default: likelihood, the
-    /// one the closed-loop study chose].
-    #[arg(long)]
+    /// Predictor [default: likelihood, the one the closed-loop study chose].
+    #[arg(long, value_parser = super::pipeline_args::method_parser())]
     pub method: Option<String>,
     /// Model file for infer [default: the embedded default model].
     #[arg(long, value_name = "FILE")]

@@ -1,29 +1,11 @@
-//! The names of the goal predictors, as configs and command lines spell them.
+//! The goal predictors by name, as configs and command lines spell them (the names
+//! themselves are the registry's, `registry.rs`).
 
 use std::fmt;
 use std::str::FromStr;
 
-use serde::{Deserialize, Serialize};
-
+pub use super::registry::Method;
 use super::IntentError;
-
-/// A goal-prediction method (paper: SDD and SPD; baselines amnesic and memory-based).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// Nearest goal wins; no history.
-    Amnesic,
-    /// Dragan & Srinivasa's whole-path predictor (paper eq. 13).
-    Memory,
-    /// Short-term path distance (eq. 7).
-    Spd,
-    /// Short-term directionality deviation (eq. 8).
-    Sdd,
-    /// The product of the SDD and SPD posteriors (not in the paper; see `fusion.rs`).
-    Fusion,
-    /// The window's likelihood under the model's own joint density (see `likelihood.rs`).
-    Likelihood,
-}
 
 /// The predictor `run` and `infer` use unless told otherwise: the one the closed-loop
 /// study's search chose with the default arbitration (BENCHMARKS.md, "Closed-loop assistance
@@ -31,27 +13,6 @@ pub enum Method {
 pub const DEFAULT_METHOD: Method = Method::Likelihood;
 
 impl Method {
-    /// Every method, in the order reports list them (baselines first, as in the paper's figures).
-    pub const ALL: [Method; 6] = [
-        Method::Amnesic,
-        Method::Memory,
-        Method::Spd,
-        Method::Sdd,
-        Method::Fusion,
-        Method::Likelihood,
-    ];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Method::Amnesic => "amnesic",
-            Method::Memory => "memory",
-            Method::Spd => "spd",
-            Method::Sdd => "sdd",
-            Method::Fusion => "fusion",
-            Method::Likelihood => "likelihood",
-        }
-    }
-
     /// Parses a comma-separated list such as `"amnesic,spd"`; duplicates are kept once.
     pub fn parse_list(s: &str) -> Result<Vec<Method>, IntentError> {
         let mut out = Vec::new();
@@ -78,15 +39,8 @@ impl FromStr for Method {
     type Err = IntentError;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.trim().to_ascii_lowercase().as_str() {
-            "amnesic" => Ok(Method::Amnesic),
-            "memory" | "memory-based" => Ok(Method::Memory),
-            "spd" => Ok(Method::Spd),
-            "sdd" => Ok(Method::Sdd),
-            "fusion" => Ok(Method::Fusion),
-            "likelihood" => Ok(Method::Likelihood),
-            _ => Err(IntentError::UnknownMethod(s.to_string())),
-        }
+        Method::from_name(s.trim().to_ascii_lowercase().as_str())
+            .ok_or_else(|| IntentError::UnknownMethod(s.to_string()))
     }
 }
 

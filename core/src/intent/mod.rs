@@ -59,8 +59,8 @@ impl Default for Posterior {
     }
 }
 
-/// The one interface every goal predictor implements; adding a predictor is one file plus
-/// one registration line.
+/// The one interface every goal predictor implements; adding a predictor is its file, its
+/// `mod` line and one line of the registry (`registry.rs`; docs/adding-a-predictor.md).
 pub trait GoalPredictor: Send {
     /// Stable short name used in configs, CLIs and reports ("sdd", "spd", "amnesic", "memory").
     fn name(&self) -> &'static str;
