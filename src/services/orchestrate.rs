@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::config::PipelineConfig;
 use super::memory::{RssFigures, RssSampler};
+use crate::eval::metrics::{lags_of_runs, FOLLOW_STEPS};
 use crate::runtime::clock::monotonic_ns;
 use crate::runtime::report::{goal_at, issue_line, latency_table, GoalSegment, ServiceReport};
 use crate::runtime::StopToken;
@@ -66,8 +67,10 @@ pub struct Prediction {
     pub final_goal: Option<u32>,
     /// The true goal at the last pose.
     pub true_final_goal: Option<u32>,
-    /// For each change of mind (one goal to another, not the start of an approach): seq of the change and the seq from which the
-    /// commands named the new goal (and stayed with it), `None` when they never did.
+    /// For each change of mind (one goal to another, not the start of an approach): seq of
+    /// the change and the seq from which the commands named the new goal and held it for
+    /// `eval::metrics::FOLLOW_STEPS` poses (or to the next change), `None` when they never
+    /// did: the offline evaluation's definition.
     pub switches: Vec<Switch>,
 }
 
@@ -156,30 +159,40 @@ fn prediction(
             }
         }
     }
-    let switches = truth
+    // Changes of mind, scored as the offline evaluation scores them (`eval::metrics`), on
+    // the services' goal segments within the run's poses.
+    let len = (last - first + 1) as usize;
+    let within = |segments: &[GoalSegment]| -> Vec<(usize, u32)> {
+        let mut runs: Vec<(usize, u32)> = Vec::new();
+        if let Some(g) = goal_at(segments, first) {
+            runs.push((0, g));
+        }
+        for s in segments
+            .iter()
+            .filter(|s| s.from_seq > first && s.from_seq <= last)
+        {
+            runs.push(((s.from_seq - first) as usize, s.goal_id));
+        }
+        runs.dedup_by_key(|r| r.1);
+        runs
+    };
+    let labels = within(truth);
+    let guesses: Vec<(usize, Option<u32>)> = within(predicted)
+        .into_iter()
+        .map(|(i, g)| (i, Some(g)))
+        .collect();
+    let lags = lags_of_runs(&labels, &guesses, len, FOLLOW_STEPS);
+    let switches = labels
         .windows(2)
-        .filter(|w| w[0].goal_id != ipc_types::NONE && w[1].goal_id != ipc_types::NONE)
-        .map(|w| {
-            let t = &w[1];
-            // The first predicted segment naming the new goal after the change, provided the
-            // prediction stays with it until the next true change or the end.
-            let next_change = truth
-                .iter()
-                .find(|s| s.from_seq > t.from_seq)
-                .map_or(u64::MAX, |s| s.from_seq);
-            let followed = predicted
-                .iter()
-                .enumerate()
-                .filter(|(_, p)| p.goal_id == t.goal_id)
-                .find_map(|(i, p)| {
-                    let start = p.from_seq.max(t.from_seq);
-                    let end = predicted.get(i + 1).map_or(u64::MAX, |n| n.from_seq);
-                    (end > t.from_seq && (end >= next_change.min(last + 1))).then_some(start)
-                });
+        .zip(lags)
+        // Between approaches the user intends nothing: no change of mind to follow.
+        .filter(|(w, _)| w[0].1 != ipc_types::NONE && w[1].1 != ipc_types::NONE)
+        .map(|(w, lag)| {
+            let at_seq = first + w[1].0 as u64;
             Switch {
-                at_seq: t.from_seq,
-                goal_id: t.goal_id,
-                followed_at_seq: followed,
+                at_seq,
+                goal_id: w[1].1,
+                followed_at_seq: lag.map(|l| at_seq + l as u64),
             }
         })
         .collect();
@@ -634,6 +647,10 @@ mod tests {
         assert_eq!(p.true_final_goal, Some(1));
         assert_eq!(p.switches.len(), 1);
         assert_eq!(p.switches[0].followed_at_seq, Some(120));
+        // A flicker shorter than FOLLOW_STEPS poses is not following.
+        let flicker = [seg(0, 0), seg(105, 1), seg(108, 0), seg(150, 1)];
+        let p = prediction(&truth, &flicker, Some((0, 199)));
+        assert_eq!(p.switches[0].followed_at_seq, Some(150));
         let never = prediction(&truth, &[seg(0, 0)], Some((0, 199)));
         assert_eq!(never.switches[0].followed_at_seq, None);
         let none = prediction(&[], &predicted, Some((0, 199)));

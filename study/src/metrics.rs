@@ -12,18 +12,47 @@ pub const FOLLOW_STEPS: usize = 5;
 /// `predicted[i]` is the predicted goal at sample i (`None` for no prediction or a tie).
 pub fn lags(labels: &[usize], predicted: &[Option<usize>], hold: usize) -> Vec<Option<usize>> {
     let n = labels.len().min(predicted.len());
-    let changes: Vec<usize> = (1..n).filter(|&i| labels[i] != labels[i - 1]).collect();
-    let mut out = Vec::with_capacity(changes.len());
-    for (ci, &c) in changes.iter().enumerate() {
-        let end = changes.get(ci + 1).copied().unwrap_or(n);
-        let goal = labels[c];
-        let hit = (c..end).find(|&s| {
-            let until = (s + hold.max(1)).min(end);
-            (s..until).all(|j| predicted[j] == Some(goal))
-        });
-        out.push(hit.map(|s| s - c));
+    lags_of_runs(&runs(&labels[..n]), &runs(&predicted[..n]), n, hold)
+}
+
+/// A per-step sequence in run-length form: `(first step, value)` of each maximal run.
+pub fn runs<T: PartialEq + Copy>(steps: &[T]) -> Vec<(usize, T)> {
+    let mut out: Vec<(usize, T)> = Vec::new();
+    for (i, &v) in steps.iter().enumerate() {
+        if out.last().is_none_or(|&(_, last)| last != v) {
+            out.push((i, v));
+        }
     }
     out
+}
+
+/// [`lags`] on run-length sequences over steps `0..len` (`labels` from step 0 on, each run's
+/// value differing from the one before; `predicted` likewise, or starting later where
+/// nothing was predicted before), for each change of label (each run after the first). The
+/// one definition of "the prediction followed": the offline evaluation and the study use it
+/// per sample, `run`'s report on the goal segments its services record.
+pub fn lags_of_runs<T: PartialEq + Copy>(
+    labels: &[(usize, T)],
+    predicted: &[(usize, Option<T>)],
+    len: usize,
+    hold: usize,
+) -> Vec<Option<usize>> {
+    let hold = hold.max(1);
+    let run_end = |runs: &[(usize, Option<T>)], k: usize| runs.get(k + 1).map_or(len, |r| r.0);
+    (1..labels.len())
+        .map(|k| {
+            let (change, goal) = labels[k];
+            let end = labels.get(k + 1).map_or(len, |r| r.0).min(len);
+            // Runs are maximal, so a hold starts at a predicted run's start (or at the change).
+            (0..predicted.len())
+                .filter(|&j| predicted[j].1 == Some(goal))
+                .find_map(|j| {
+                    let start = predicted[j].0.max(change);
+                    let stop = run_end(predicted, j).min(end);
+                    (start < stop && stop >= (start + hold).min(end)).then(|| start - change)
+                })
+        })
+        .collect()
 }
 
 /// Steps available after each change of goal: to the next change or the end.
@@ -157,6 +186,45 @@ mod tests {
         assert_eq!(windows_after_changes(&[0, 0, 1, 1, 1, 0, 0]), vec![3, 2]);
         let c = LagStats::from_lags_censored(&[Some(1), None], &[3, 2]);
         assert_eq!(c.mean_censored, Some(1.5));
+    }
+
+    #[test]
+    fn the_run_length_lags_are_the_per_sample_definition() {
+        use rand::{Rng, SeedableRng};
+        // The definition, step by step: the first step from which the prediction holds the
+        // new goal for `hold` steps (or to the next change).
+        fn by_steps(
+            labels: &[usize],
+            predicted: &[Option<usize>],
+            hold: usize,
+        ) -> Vec<Option<usize>> {
+            let n = labels.len();
+            let changes: Vec<usize> = (1..n).filter(|&i| labels[i] != labels[i - 1]).collect();
+            let mut out = Vec::new();
+            for (ci, &c) in changes.iter().enumerate() {
+                let end = changes.get(ci + 1).copied().unwrap_or(n);
+                let hit = (c..end).find(|&s| {
+                    let until = (s + hold.max(1)).min(end);
+                    (s..until).all(|j| predicted[j] == Some(labels[c]))
+                });
+                out.push(hit.map(|s| s - c));
+            }
+            out
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..2000 {
+            let n = rng.gen_range(1..40);
+            let labels: Vec<usize> = (0..n).map(|_| rng.gen_range(0..3)).collect();
+            let predicted: Vec<Option<usize>> = (0..n)
+                .map(|_| rng.gen_bool(0.8).then(|| rng.gen_range(0..3)))
+                .collect();
+            let hold = rng.gen_range(0..6);
+            assert_eq!(
+                lags(&labels, &predicted, hold),
+                by_steps(&labels, &predicted, hold),
+                "{labels:?} {predicted:?} hold {hold}"
+            );
+        }
     }
 
     #[test]
