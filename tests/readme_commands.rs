@@ -673,6 +673,13 @@ fn the_readme_shows_the_two_quick_start_commands() {
         ],
         "the quick start's two commands come first"
     );
+    // What it is, the two commands and what they show fit one screen.
+    let quick_start = text.split("\n## Commands").next().unwrap_or_default();
+    let lines = quick_start.lines().count();
+    assert!(
+        lines <= 40,
+        "the README's opening and quick start take {lines} lines, more than a screen's 40"
+    );
 }
 
 #[test]
