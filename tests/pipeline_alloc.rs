@@ -60,15 +60,8 @@ fn infer_and_blend_steps_do_not_allocate() {
             ..InferConfig::default()
         };
         let g = gmr();
-        let (pred, code) = predictor::build(&cfg, g.clone()).expect("predictor");
-        let mut infer = InferStep::new(
-            pred,
-            g,
-            Default::default(),
-            cfg.predictor.window,
-            code,
-            1_000_000,
-        );
+        let built = predictor::build(&cfg, g.clone()).expect("predictor");
+        let mut infer = InferStep::new(built, g, Default::default(), 1_000_000);
         infer.set_goals(&goals);
         let mut blend = BlendStep::new(Default::default(), 5_000_000, 1_000_000);
         blend.set_goals(&goals);

@@ -22,6 +22,7 @@ use shared_intent::intent::{
 };
 use shared_intent::services::blend_step::BlendStep;
 use shared_intent::services::infer_step::InferStep;
+use shared_intent::services::predictor::BuiltPredictor;
 use shared_intent::services::source::parse_points;
 use shared_intent::services::PipelineConfig;
 
@@ -279,8 +280,8 @@ proptest! {
         window in 2usize..16,
     ) {
         let pcfg = PredictorConfig { window, ..Default::default() };
-        let pred = build_predictor(method, &pcfg, two_component_gmr());
-        let mut step = InferStep::new(pred, two_component_gmr(), cfg, window, 0, 20_000_000);
+        let built = BuiltPredictor::new(method, &pcfg, two_component_gmr());
+        let mut step = InferStep::new(built, two_component_gmr(), cfg, 20_000_000);
         let positions: Vec<[f64; 3]> = goals.iter().map(|g| g.to_array()).collect();
         let set = GoalSet::from_positions(1, &positions).unwrap_or_default();
         step.set_goals(&set);

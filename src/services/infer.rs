@@ -38,15 +38,8 @@ impl InferStage {
             None => super::defaults::model()?,
         };
         let gmr = std::sync::Arc::new(model.gmr().clone());
-        let (pred, code) = super::predictor::build(&cfg.infer, gmr.clone())?;
-        let mut step = InferStep::new(
-            pred,
-            gmr,
-            cfg.assist,
-            cfg.infer.predictor.window,
-            code,
-            cfg.period_ns(),
-        );
+        let built = super::predictor::build(&cfg.infer, gmr.clone())?;
+        let mut step = InferStep::new(built, gmr, cfg.assist, cfg.period_ns());
         if cfg.infer.plan_from == super::config::PlanFrom::Robot {
             step = step.plan_from_robot(
                 cfg.actuate.start,
@@ -159,8 +152,8 @@ mod tests {
     fn stage() -> InferStage {
         let cfg = PipelineConfig::default();
         let gmr = Arc::new(super::super::defaults::model().unwrap().gmr().clone());
-        let (pred, code) = super::super::predictor::build(&cfg.infer, gmr.clone()).unwrap();
-        let step = InferStep::new(pred, gmr, cfg.assist, 20, code, cfg.period_ns());
+        let built = super::super::predictor::build(&cfg.infer, gmr.clone()).unwrap();
+        let step = InferStep::new(built, gmr, cfg.assist, cfg.period_ns());
         InferStage::new(&cfg, step)
     }
 
@@ -219,8 +212,8 @@ mod tests {
     fn planning_from_the_robot_observes_and_plans_where_the_robot_is() {
         let cfg = PipelineConfig::default();
         let gmr = Arc::new(super::super::defaults::model().unwrap().gmr().clone());
-        let (pred, code) = super::super::predictor::build(&cfg.infer, gmr.clone()).unwrap();
-        let step = InferStep::new(pred, gmr.clone(), cfg.assist, 20, code, cfg.period_ns())
+        let built = super::super::predictor::build(&cfg.infer, gmr.clone()).unwrap();
+        let step = InferStep::new(built, gmr.clone(), cfg.assist, cfg.period_ns())
             .plan_from_robot([0.0, -0.4, 0.1], 100_000_000);
         let mut s = InferStage::new(&cfg, step);
         let inputs = s.inputs();

@@ -12,6 +12,7 @@ use std::sync::Arc;
 use glam::DVec3;
 use ipc_types::{intent_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
+use super::predictor::BuiltPredictor;
 use crate::assist::{plan, AssistConfig};
 use crate::behavior::Gmr;
 use crate::intent::{GoalPredictor, Observation, Posterior, Window};
@@ -45,23 +46,16 @@ pub struct InferStep {
 }
 
 impl InferStep {
-    /// `window`: N; `method_code`: the value written to [`Intent::method`]; `period_ns`: the
-    /// nominal pose period (see [`finite_difference_dt`]).
-    pub fn new(
-        predictor: Box<dyn GoalPredictor>,
-        gmr: Arc<Gmr>,
-        assist: AssistConfig,
-        window: usize,
-        method_code: u32,
-        period_ns: u64,
-    ) -> Self {
+    /// `built`: the predictor with its window length and wire code; `period_ns`: the nominal
+    /// pose period (see [`finite_difference_dt`]).
+    pub fn new(built: BuiltPredictor, gmr: Arc<Gmr>, assist: AssistConfig, period_ns: u64) -> Self {
         Self {
-            predictor,
+            predictor: built.predictor,
             gmr,
             assist,
-            method_code,
+            method_code: built.method_code,
             period_ns,
-            window: Window::new(window),
+            window: Window::new(built.window),
             posterior: Posterior::default(),
             goals: [DVec3::ZERO; MAX_GOALS],
             goal_count: 0,

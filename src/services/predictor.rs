@@ -6,7 +6,7 @@ use anyhow::Context;
 
 use super::config::InferConfig;
 use crate::behavior::Gmr;
-use crate::intent::{build_predictor, GoalPredictor, Method};
+use crate::intent::{build_predictor, GoalPredictor, Method, PredictorConfig};
 
 /// The wire code written to `Intent::method` ([`ipc_types::method_codes`]): the registry's.
 pub fn method_code(method: Method) -> u32 {
@@ -25,12 +25,31 @@ const _: () = {
     assert!(Method::Likelihood.wire_code() == code::LIKELIHOOD);
 };
 
-/// Builds the configured predictor with its buffers preallocated, and its method code.
-pub fn build(cfg: &InferConfig, gmr: Arc<Gmr>) -> anyhow::Result<(Box<dyn GoalPredictor>, u32)> {
+/// A predictor with what the infer step must agree with: the window length it was built
+/// for and its wire code. The one road from the config to [`super::infer_step::InferStep`],
+/// so the step's window and the predictor's caches can never be sized differently.
+pub struct BuiltPredictor {
+    pub predictor: Box<dyn GoalPredictor>,
+    /// N, the observations of the window (`PredictorConfig::window`).
+    pub window: usize,
+    /// What the step writes to `Intent::method`.
+    pub method_code: u32,
+}
+
+impl BuiltPredictor {
+    /// `method` on `cfg` (validated by the caller), its buffers preallocated.
+    pub fn new(method: Method, cfg: &PredictorConfig, gmr: Arc<Gmr>) -> Self {
+        Self {
+            predictor: build_predictor(method, cfg, gmr),
+            window: cfg.window,
+            method_code: method_code(method),
+        }
+    }
+}
+
+/// Builds the configured predictor with its buffers preallocated.
+pub fn build(cfg: &InferConfig, gmr: Arc<Gmr>) -> anyhow::Result<BuiltPredictor> {
     let method: Method = cfg.method.parse().context("infer.method")?;
     cfg.predictor.validate().context("infer.predictor")?;
-    Ok((
-        build_predictor(method, &cfg.predictor, gmr),
-        method_code(method),
-    ))
+    Ok(BuiltPredictor::new(method, &cfg.predictor, gmr))
 }
