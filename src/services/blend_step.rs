@@ -2,6 +2,12 @@
 //! the intent answering the same pose, u* = (1 − α) u_T + α p_T with α and p_T shaped by the
 //! configured arbitration ([`Arbitration`]: the same code the closed-loop study measures).
 //! IPC-free and allocation-free.
+//!
+//! Why blend takes u_T from the poses itself rather than from the intent (infer derives the
+//! same velocity for its window, with the same `runtime::stamps::finite_difference_dt`):
+//! blend must command the user's own motion when no fresh intent answers a pose — infer
+//! late, overrun, restarted or gone — so u_T cannot travel with the intent. The difference
+//! is two subtractions per pose; the rule for its time step is the runtime's one function.
 
 use glam::DVec3;
 use ipc_types::{command_flags, hand_pose_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
