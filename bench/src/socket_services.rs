@@ -16,9 +16,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::{bail, Context};
-use ipc_types::{Limits, Topic};
+use ipc_types::Topic;
 use serde::{Deserialize, Serialize};
-use shared_intent::runtime::config::WaitMode;
 use shared_intent::runtime::report::ServiceReport;
 use shared_intent::runtime::{run, RunOptions, Stage, StopToken};
 use shared_intent::services::actuate::ActuateStage;
@@ -118,14 +117,7 @@ fn serve<S: Stage>(
     transport: &mut SocketTransport,
     stage: &mut S,
 ) -> anyhow::Result<()> {
-    let mut wait = cfg.wait;
-    wait.mode = WaitMode::Event;
-    let opts = RunOptions {
-        wait,
-        period_ns: cfg.period_ns(),
-        scheduling: "event (sockets)".into(),
-        limits: Limits::default(),
-    };
+    let opts = RunOptions::on_events(cfg.wait, cfg.period_ns(), "event (sockets)");
     // The stream's end stops the run; no signal handling is needed.
     let report = run(transport, stage, &opts, &StopToken::new())?;
     WorkerReport::of(&report).print()

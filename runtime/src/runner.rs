@@ -37,6 +37,40 @@ pub struct RunOptions {
     pub limits: Limits,
 }
 
+impl RunOptions {
+    /// The wait that [`crate::scheduling::settle`] chose for this process, at the nominal
+    /// input period `period_ns`: a pipeline service.
+    pub fn settled(scheduling: &crate::scheduling::Scheduling, period_ns: u64) -> Self {
+        Self {
+            wait: scheduling.wait,
+            period_ns,
+            scheduling: scheduling.describe(),
+            limits: Limits::default(),
+        }
+    }
+
+    /// Blocking on events whatever `wait.mode` says, with `wait`'s other settings: a tool
+    /// that must not compete with the pipeline it watches, or a stage whose reader blocks in
+    /// its own library (DDS, sockets). `how` names it in the report.
+    pub fn on_events(wait: WaitConfig, period_ns: u64, how: &str) -> Self {
+        Self {
+            wait: WaitConfig {
+                mode: crate::config::WaitMode::Event,
+                ..wait
+            },
+            period_ns,
+            scheduling: how.to_owned(),
+            limits: Limits::default(),
+        }
+    }
+
+    /// The same, validating inputs against `limits` instead of the contract's defaults.
+    pub fn with_limits(mut self, limits: Limits) -> Self {
+        self.limits = limits;
+        self
+    }
+}
+
 /// A run that could not go on.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {

@@ -74,7 +74,6 @@ mod launch {
     use super::node;
     use super::stage::Ros2Stage;
     use super::transport::{BridgeTransport, Intake};
-    use crate::runtime::config::{WaitConfig, WaitMode};
     use crate::runtime::iceoryx::IceoryxTransport;
     use crate::runtime::report::ServiceReport;
     use crate::runtime::{RunOptions, StopToken};
@@ -100,15 +99,7 @@ mod launch {
             &cfg.budgets,
             cfg.actuate.command_timeout_ms,
         );
-        let opts = RunOptions {
-            wait: WaitConfig {
-                mode: WaitMode::Event,
-                ..cfg.wait
-            },
-            period_ns: cfg.period_ns(),
-            scheduling: "event".into(),
-            limits,
-        };
+        let opts = RunOptions::on_events(cfg.wait, cfg.period_ns(), "event").with_limits(limits);
         Ok(crate::runtime::run(
             &mut transport,
             &mut stage,

@@ -2,7 +2,6 @@
 //! transport (after the explicit cleanup of this prefix's leftovers), hand both to the runner.
 
 use anyhow::Context;
-use ipc_types::Limits;
 
 use super::config::PipelineConfig;
 use crate::runtime::iceoryx::IceoryxTransport;
@@ -21,12 +20,7 @@ pub fn on_iceoryx<S: Stage>(
     let scheduling = settle(cfg.wait, cfg.realtime_priority, role, depth);
     let mut transport = IceoryxTransport::open(&cfg.prefix, role, cfg.queue_depth)
         .with_context(|| format!("{role}: opening the iceoryx2 ports of {}", cfg.prefix))?;
-    let opts = RunOptions {
-        wait: scheduling.wait,
-        period_ns: cfg.period_ns(),
-        scheduling: scheduling.describe(),
-        limits: Limits::default(),
-    };
+    let opts = RunOptions::settled(&scheduling, cfg.period_ns());
     Ok(run(&mut transport, stage, &opts, stop)?)
 }
 
@@ -41,14 +35,6 @@ pub fn tool_on_iceoryx<S: Stage>(
     let defaults = PipelineConfig::default();
     let mut transport = IceoryxTransport::open(prefix, role, defaults.queue_depth)
         .with_context(|| format!("{role}: opening the iceoryx2 ports of {prefix}"))?;
-    let opts = RunOptions {
-        wait: crate::runtime::config::WaitConfig {
-            mode: crate::runtime::config::WaitMode::Event,
-            ..defaults.wait
-        },
-        period_ns: defaults.period_ns(),
-        scheduling: "event".into(),
-        limits: Limits::default(),
-    };
+    let opts = RunOptions::on_events(defaults.wait, defaults.period_ns(), "event");
     Ok(run(&mut transport, stage, &opts, stop)?)
 }

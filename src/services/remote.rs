@@ -9,7 +9,7 @@
 use std::sync::Arc;
 
 use anyhow::Context;
-use ipc_types::{Limits, Topic};
+use ipc_types::Topic;
 
 use super::bridge::BridgeStage;
 use super::bridge_config::{BridgeConfig, ZenohMode};
@@ -132,12 +132,7 @@ fn direction(
     // The runner sleeps on the first topic (see `BridgeStage::new`).
     let depth = chain_depth(topics.first().copied());
     let scheduling = settle(cfg.wait, cfg.realtime_priority, role, depth);
-    let opts = RunOptions {
-        wait: scheduling.wait,
-        period_ns: cfg.period_ns(),
-        scheduling: scheduling.describe(),
-        limits: Limits::default(),
-    };
+    let opts = RunOptions::settled(&scheduling, cfg.period_ns());
     let iox = IceoryxTransport::open(&cfg.prefix, role, cfg.queue_depth)
         .with_context(|| format!("{role}: opening the iceoryx2 ports of {}", cfg.prefix))?;
     let zt = ZenohTransport::new(link, role, max_excess_ns, cfg.queue_depth);
