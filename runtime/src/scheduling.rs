@@ -20,8 +20,8 @@
 //! each one's input arrives a few microseconds after the previous stage's. With one priority
 //! for all, three hybrids spinning around the same due time on two cores take turns through
 //! `sched_yield`, so a stage whose input has just arrived often waits for a context switch
-//! behind a stage whose input cannot have arrived yet (measured: 6-9 µs per hop while every
-//! input was caught spinning, against 2-4 µs for a bare spinning hop). With
+//! behind a stage whose input cannot have arrived yet (each hop then takes a context switch
+//! longer than a bare spinning hop; BENCHMARKS.md, pipeline latency). With
 //! [`WaitConfig::chain_priority`] (the default) a stage outranks every stage it feeds: the
 //! priority is the base plus the number of places below it in the chain ([`chain_depth`]).
 //! Then at most as many stages spin as there are cores, and they are the ones whose input

@@ -62,9 +62,9 @@ use shared_intent_core::arm::RobotKind;
 /// own trial (reported: `agrees`).
 ///
 /// Time to goal is a threshold crossing (the robot entering the goal radius) where the robot
-/// is slowing down, a few cm/s: a millimetre of path moves it by a period or two. Measured
-/// on 2 cores at load ~10 (another build and a test loop running): up to 0.06 s from the
-/// study's trial and 0.04 s from the twin; the limits leave that margin again.
+/// is slowing down, a few cm/s: a millimetre of path moves it by a period or two. The limits
+/// are a few periods, about twice the largest differences seen on a loaded 2-core machine;
+/// the study's `--pipeline` table reports the differences of every run (BENCHMARKS.md).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Tolerance {
     /// Against the study's own trial, time to goal, s. Default 0.15 s (7.5 periods at 50 Hz):
@@ -72,15 +72,14 @@ pub struct Tolerance {
     /// arrives in time can move it further (see the module's docs).
     pub time_s: f64,
     /// Against the study's own trial, path length and effort, relative (default 10 %: the
-    /// first-sample difference moved effort by up to 7.3 %).
+    /// operator's unknown first command alone changes a trial's effort by several per cent).
     pub relative: f64,
     /// Against the twin (the same first sample, missed intents and clock), time to goal, s.
     /// Default 0.1 s (5 periods): what is left is when each robot state reached its reader,
-    /// which the log does not record. Measured 0.00 s in every trial of none, default and
-    /// sdd, two pipeline studies at once beside four busy loops on 2 cores.
+    /// which the log does not record, so the twin can differ by a late state or two.
     pub twin_time_s: f64,
-    /// Against the twin, path length and effort, relative (default 2 %; measured ≤ 0.1 %
-    /// under the same load).
+    /// Against the twin, path length and effort, relative (default 2 %: the twin replays the
+    /// pipeline's own clock, so only a late robot state can move them).
     pub twin_relative: f64,
 }
 
