@@ -1,7 +1,7 @@
-//! `shared-intent bridge`: this host's end of the two-host link over Zenoh (feature `zenoh`).
+//! `shared-intent bridge`: this host's end of the two-host link over Zenoh (feature `zenoh`;
+//! without it the subcommand says so, as `ros2` and `view` do).
 
 use super::pipeline_args::PipelineArgs;
-use crate::runtime::StopToken;
 use crate::services::bridge_config::{Side, ZenohMode};
 
 /// Arguments of `shared-intent bridge`.
@@ -34,8 +34,9 @@ pub struct BridgeArgs {
     pub quiet: bool,
 }
 
+#[cfg(feature = "zenoh")]
 pub fn run(args: BridgeArgs) -> anyhow::Result<()> {
-    let stop = StopToken::on_signals()?;
+    let stop = crate::runtime::StopToken::on_signals()?;
     // Zenoh's own warnings on stderr (RUST_LOG overrides), and a line for each refused TLS
     // handshake, which only Zenoh's log reports; the peers the operator rule refuses are
     // logged by the bridge itself (`run_bridge`).
@@ -73,4 +74,13 @@ pub fn run(args: BridgeArgs) -> anyhow::Result<()> {
         eprint!("{}{}", r.outgoing.table(), r.incoming.table());
     }
     Ok(())
+}
+
+/// The same policy as every bridge: the subcommand exists in every build and says which
+/// feature it needs.
+#[cfg(not(feature = "zenoh"))]
+pub fn run(_args: BridgeArgs) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "this shared-intent was built without the two-host bridge: rebuild with `cargo build --release --features zenoh`"
+    )
 }

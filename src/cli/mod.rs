@@ -4,7 +4,6 @@
 
 pub mod actuate;
 pub mod blend;
-#[cfg(feature = "zenoh")]
 pub mod bridge;
 pub mod eval;
 pub mod field;
@@ -76,8 +75,8 @@ pub enum Command {
     /// Serve a running pipeline live to the Foxglove app over its WebSocket protocol
     /// (feature `view`).
     View(view::ViewArgs),
-    /// This host's end of a two-host pipeline over Zenoh (operator station or robot PC).
-    #[cfg(feature = "zenoh")]
+    /// This host's end of a two-host pipeline over Zenoh (operator station or robot PC;
+    /// feature `zenoh`).
     Bridge(bridge::BridgeArgs),
 }
 
@@ -103,7 +102,6 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Ros2(a) => ros2::run(a),
         Command::Log(a) => log::run(a),
         Command::View(a) => view::run(a),
-        #[cfg(feature = "zenoh")]
         Command::Bridge(a) => bridge::run(a),
     }
 }
