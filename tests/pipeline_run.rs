@@ -235,3 +235,58 @@ fn every_wait_mode_answers_every_pose() {
         assert_no_resources(&prefix);
     }
 }
+
+#[test]
+fn a_hand_driven_through_an_obstacle_moves_the_robot_round_it_not_into_it() {
+    let _pipeline = common::pipeline_lock();
+    // The hand heads straight for A; 10 cm along its path stands a 3 cm sphere.
+    let scene = Scene::new(200, 200);
+    let prefix = unique_prefix("obst");
+    let center = [0.06, -0.22, 0.0];
+    let config = scene.path("obstacle.toml");
+    let log = scene.path("obstacle.log.csv");
+    std::fs::write(
+        &config,
+        format!(
+            "prefix = \"{prefix}\"\nrate_hz = 100\n[actuate]\nlog = \"{}\"\nstart = [0.0, -0.3, 0.0]\n\
+             [obstacles]\nspheres = [{{ center = [0.06, -0.22, 0.0], radius = 0.03 }}]\nmargin = 0.02\n",
+            log.display()
+        ),
+    )
+    .expect("config");
+    let out = Command::new(EXE)
+        .args(["run", "--json", "--duration", "2", "--config"])
+        .arg(&config)
+        .arg("--csv")
+        .arg(scene.path("poses.csv"))
+        .arg("--goal-file")
+        .arg(scene.path("goals.csv"))
+        .arg("--model")
+        .arg(scene.path("model.json"))
+        .stderr(Stdio::inherit())
+        .output()
+        .expect("run");
+    let j = json_of(&out);
+    let held = j["robot"]["obstacle_held_commands"].as_u64().unwrap_or(0);
+    assert!(held > 0, "the fixture never acted: {}", j["robot"]);
+    let text = std::fs::read_to_string(&log).expect("command log");
+    let mut rows = 0;
+    for line in text.lines().skip(1) {
+        let f: Vec<f64> = line
+            .split(',')
+            .skip(15)
+            .map(|v| v.parse().expect("a number"))
+            .collect();
+        let d =
+            ((f[0] - center[0]).powi(2) + (f[1] - center[1]).powi(2) + (f[2] - center[2]).powi(2))
+                .sqrt();
+        // Never into the sphere; at most a step into its 2 cm margin.
+        assert!(
+            d > 0.03 + 0.015,
+            "the robot came {d} m from the centre: {line}"
+        );
+        rows += 1;
+    }
+    assert!(rows > 100, "{rows} commands logged");
+    assert_no_resources(&prefix);
+}

@@ -41,6 +41,11 @@ pub struct RobotReport {
     /// Commands the workspace box changed, and the first one's field and wall.
     pub clipped_commands: u64,
     pub first_clip: Option<String>,
+    /// Commands the obstacles' fixture held back from a margin, and the first obstacle.
+    #[serde(default)]
+    pub obstacle_held_commands: u64,
+    #[serde(default)]
+    pub first_obstacle: Option<usize>,
     /// The smallest distance of any joint to its position limit, rad (the arm).
     pub min_joint_margin_rad: Option<f64>,
     /// Joint states found beyond a limit (position, velocity): must stay 0.
@@ -74,6 +79,13 @@ impl RobotReport {
             s += &format!(" (first: {c})");
         }
         s += "\n";
+        if self.obstacle_held_commands > 0 {
+            s += &format!(
+                "  obstacles: {} commands held out of a margin (first: obstacle {})\n",
+                self.obstacle_held_commands,
+                self.first_obstacle.unwrap_or_default()
+            );
+        }
         for st in &self.stops {
             s += &format!(
                 "  stop at {:.2} s from {:.3} m/s: {:.3} s and {:.1} mm to standstill\n",

@@ -88,7 +88,14 @@ impl ActuateStage {
                     .map_err(|e| StageError::Refused(e.to_string()))
             })
             .transpose()?;
-        let robot = Robot::new(&cfg.actuate).map_err(|e| StageError::Refused(e.to_string()))?;
+        let mut robot = Robot::new(&cfg.actuate).map_err(|e| StageError::Refused(e.to_string()))?;
+        if cfg.obstacles.fixture {
+            let obstacles = cfg
+                .obstacles
+                .build()
+                .map_err(|e| StageError::Refused(format!("obstacles: {e}")))?;
+            robot = robot.with_obstacles(obstacles);
+        }
         Ok(Self {
             robot,
             log,

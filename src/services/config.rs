@@ -203,6 +203,47 @@ pub struct ActuateConfig {
 
 pub use shared_intent_core::arm::RobotKind;
 
+/// The scene's obstacles (`[obstacles]`): spheres in the pipeline's frame, metres. infer
+/// modulates its plan around them and actuate holds every command out of their margin
+/// (`assist::Obstacles`: Khansari-Zadeh & Billard's modulation, and a virtual fixture in
+/// the manner of the workspace box).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObstacleConfig {
+    /// `[{ center = [x, y, z], radius = r }, …]`, at most `assist::MAX_OBSTACLES`.
+    pub spheres: Vec<shared_intent_core::assist::Sphere>,
+    /// Every sphere is inflated by this much, m: the plan keeps outside it and the robot
+    /// stops at it. 2 cm: a hand's tremor and the arm's tracking error stay well inside it.
+    pub margin: f64,
+    /// Hold the executed command out of the margin (the virtual fixture). Off, only the plan
+    /// goes around: the operator may still drive the robot into an obstacle.
+    pub fixture: bool,
+}
+
+impl Default for ObstacleConfig {
+    fn default() -> Self {
+        Self {
+            spheres: Vec::new(),
+            margin: 0.02,
+            fixture: true,
+        }
+    }
+}
+
+impl ObstacleConfig {
+    /// The set the stages use; the fixture approaches at the workspace's gain.
+    pub fn build(
+        &self,
+    ) -> Result<shared_intent_core::assist::Obstacles, shared_intent_core::assist::ObstacleError>
+    {
+        shared_intent_core::assist::Obstacles::new(
+            &self.spheres,
+            self.margin,
+            WORKSPACE_APPROACH_GAIN,
+        )
+    }
+}
+
 /// The workspace box, pipeline frame, metres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -286,6 +327,8 @@ pub struct PipelineConfig {
     pub blend: BlendConfig,
     pub actuate: ActuateConfig,
     pub assist: AssistConfig,
+    /// Obstacles the plan goes around and the robot never enters (`[obstacles]`).
+    pub obstacles: ObstacleConfig,
     /// The ROS 2 bridge's topics and checks (`shared-intent ros2`, `run --ros2`).
     pub ros2: crate::ros2::config::Ros2Config,
     /// The two-host bridge (`shared-intent bridge`, feature `zenoh`).
@@ -306,6 +349,7 @@ impl Default for PipelineConfig {
             blend: BlendConfig::default(),
             actuate: ActuateConfig::default(),
             assist: AssistConfig::default(),
+            obstacles: ObstacleConfig::default(),
             ros2: Default::default(),
             bridge: Default::default(),
         }
@@ -439,6 +483,9 @@ impl PipelineConfig {
         self.ros2
             .validate()
             .map_err(|(field, reason)| invalid(field, reason))?;
+        self.obstacles
+            .build()
+            .map_err(|e| invalid("obstacles", e.to_string()))?;
         self.infer
             .method
             .parse::<Method>()

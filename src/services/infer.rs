@@ -39,7 +39,9 @@ impl InferStage {
         };
         let gmr = std::sync::Arc::new(model.gmr().clone());
         let built = super::predictor::build(&cfg.infer, gmr.clone())?;
-        let mut step = InferStep::new(built, gmr, cfg.assist, cfg.period_ns());
+        let obstacles = cfg.obstacles.build().context("obstacles")?;
+        let mut step =
+            InferStep::new(built, gmr, cfg.assist, cfg.period_ns()).with_obstacles(obstacles);
         if cfg.infer.plan_from == super::config::PlanFrom::Robot {
             step = step.plan_from_robot(
                 cfg.actuate.start,

@@ -13,7 +13,7 @@ use glam::DVec3;
 use ipc_types::{intent_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
 use super::predictor::BuiltPredictor;
-use crate::assist::{plan, AssistConfig};
+use crate::assist::{clamp_speed, plan, AssistConfig, Obstacles};
 use crate::behavior::Gmr;
 use crate::intent::{GoalPredictor, Observation, Posterior, Window};
 use crate::runtime::stamps::finite_difference_dt;
@@ -43,6 +43,8 @@ pub struct InferStep {
     robot: Option<RobotFeedback>,
     /// The position of the newest observation (hand or robot).
     observed_at: DVec3,
+    /// What the plan goes around.
+    obstacles: Obstacles,
 }
 
 impl InferStep {
@@ -66,7 +68,14 @@ impl InferStep {
             at_rest: false,
             robot: None,
             observed_at: DVec3::ZERO,
+            obstacles: Obstacles::none(),
         }
+    }
+
+    /// Plans around `obstacles` (the modulation of `assist::Obstacles`).
+    pub fn with_obstacles(mut self, obstacles: Obstacles) -> Self {
+        self.obstacles = obstacles;
+        self
     }
 
     /// Places observations at the robot and plans from it: before the first state the robot
@@ -187,6 +196,11 @@ impl InferStep {
             Some(b) => {
                 out.best = b as u32;
                 let p = plan(&self.gmr, self.observed_at, self.goals[b], &self.assist);
+                // Round the obstacles, within the speed limit (the tangent speeds up).
+                let p = clamp_speed(
+                    self.obstacles.modulate(self.observed_at, p),
+                    self.assist.speed_limit,
+                );
                 out.planned_velocity = p.to_array();
             }
             None => out.best = NONE,

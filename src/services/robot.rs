@@ -9,6 +9,7 @@
 //! a deadline, a tick while stopping), in fixed control steps, so the arm's motion does not
 //! depend on when the stage happens to run.
 
+use glam::DVec3;
 use hdrhistogram::Histogram;
 use ipc_types::{joint_flags, JointState, MAX_JOINTS};
 use shared_intent_core::arm::{
@@ -16,6 +17,7 @@ use shared_intent_core::arm::{
 };
 
 use super::config::{ActuateConfig, RobotKind};
+use crate::assist::Obstacles;
 use crate::runtime::robot_report::{RobotReport, StopRecord, STOP_RECORD_CAP};
 
 /// The arm's control step, ns.
@@ -54,6 +56,8 @@ pub struct Robot {
     kind: RobotKind,
     body: Body,
     workspace: Option<Workspace>,
+    /// What the fixture holds every command out of (after the workspace).
+    obstacles: Obstacles,
     /// The command held, as received (the workspace bounds it step by step).
     command: [f64; 3],
     /// Simulated up to here; `None` before the first call.
@@ -69,6 +73,8 @@ pub struct Robot {
     limited_since_state: bool,
     /// The current command was clipped at least once.
     command_clipped: bool,
+    /// The current command was held back by an obstacle at least once.
+    command_held: bool,
     report: RobotReport,
 }
 
@@ -103,6 +109,7 @@ impl Robot {
             kind: cfg.robot,
             body,
             workspace,
+            obstacles: Obstacles::none(),
             command: [0.0; 3],
             sim_ns: None,
             started_ns: None,
@@ -112,6 +119,7 @@ impl Robot {
             tracking: Histogram::new_with_bounds(1, MAX_TRACKING_UM, 3)?,
             limited_since_state: false,
             command_clipped: false,
+            command_held: false,
             report: RobotReport {
                 robot: cfg.robot.name().into(),
                 ..RobotReport::default()
@@ -119,6 +127,42 @@ impl Robot {
         };
         robot.check_joints();
         Ok(robot)
+    }
+
+    /// Holds every command out of `obstacles`' margins (their fixture; none by default).
+    pub fn with_obstacles(mut self, obstacles: Obstacles) -> Self {
+        self.obstacles = obstacles;
+        self
+    }
+
+    /// `command` at `position` as the robot may execute it: bounded by the workspace box,
+    /// then held out of the obstacles' margins. Returns the wall and the obstacle that
+    /// changed it, if any did.
+    fn bounded(
+        &self,
+        position: [f64; 3],
+        command: [f64; 3],
+    ) -> ([f64; 3], Option<Clip>, Option<usize>) {
+        let (v, clip) = match &self.workspace {
+            Some(w) => w.clip(position, command),
+            None => (command, None),
+        };
+        if self.obstacles.is_empty() {
+            return (v, clip, None);
+        }
+        let (v, held) = self
+            .obstacles
+            .fixture(DVec3::from_array(position), DVec3::from_array(v));
+        (v.to_array(), clip, held)
+    }
+
+    /// Counts a command the obstacles held back, once per command, and keeps the first.
+    fn note_held(&mut self, held: Option<usize>) {
+        if let (Some(k), false) = (held, self.command_held) {
+            self.command_held = true;
+            self.report.obstacle_held_commands += 1;
+            self.report.first_obstacle.get_or_insert(k);
+        }
     }
 
     pub fn kind(&self) -> RobotKind {
@@ -159,32 +203,33 @@ impl Robot {
     }
 
     fn arm_step(&mut self) {
-        let Body::Arm(arm) = &mut self.body else {
+        let Body::Arm(arm) = &self.body else {
             return;
         };
-        let before = arm.position();
-        let step: ArmStep = if self.stop.is_some() || self.stopped {
-            arm.stop()
-        } else {
-            let (v, clip) = match &self.workspace {
-                Some(w) => w.clip(before, self.command),
-                None => (self.command, None),
-            };
+        let (before, dt) = (arm.position(), arm.dt());
+        let moving = self.stop.is_none() && !self.stopped;
+        // The command as the workspace and the obstacles bound it where the arm is, and
+        // where the commanded path is (what the point would do): an arm that lags at a wall
+        // must not leave the path running on past it.
+        let bounded = moving.then(|| {
+            let (v, clip, held) = self.bounded(before, self.command);
+            (v, clip, held, self.bounded(self.reference, self.command).0)
+        });
+        if let Some((_, clip, held, at_reference)) = bounded {
             if let Some(c) = clip {
                 note_clip(&mut self.report, &mut self.command_clipped, c);
             }
-            // The commanded path is the command as the workspace bounds it where the path
-            // is (what the point would do), not where the arm is: an arm that lags at a wall
-            // must not leave the path running on past it.
-            let at_reference = match &self.workspace {
-                Some(w) => w.clip(self.reference, self.command).0,
-                None => self.command,
-            };
-            let dt = arm.dt();
+            self.note_held(held);
             for (r, vi) in self.reference.iter_mut().zip(at_reference) {
                 *r += vi * dt;
             }
-            arm.follow(v)
+        }
+        let Body::Arm(arm) = &mut self.body else {
+            return;
+        };
+        let step: ArmStep = match bounded {
+            Some((v, ..)) => arm.follow(v),
+            None => arm.stop(),
         };
         let after = arm.position();
         self.report.steps += 1;
@@ -244,10 +289,9 @@ impl Robot {
         self.stopped = false;
         self.command = velocity;
         self.command_clipped = false;
-        let (bounded, clip) = match &self.workspace {
-            Some(w) => w.clip(self.position(), velocity),
-            None => (velocity, None),
-        };
+        self.command_held = false;
+        let (bounded, clip, held) = self.bounded(self.position(), velocity);
+        self.note_held(held);
         if let Body::Point {
             velocity: v,
             position,
@@ -449,6 +493,37 @@ mod tests {
             let rep = r.report();
             assert!(rep.clipped_commands > 100, "{kind:?}: {rep:?}");
             assert_eq!(rep.first_clip.as_deref(), Some("velocity.z towards min.z"));
+        }
+    }
+
+    #[test]
+    fn a_command_into_an_obstacle_stops_at_its_margin_and_is_counted() {
+        use crate::assist::Sphere;
+        // 10 cm ahead of the start along +y, 4 cm across, inflated by 2 cm.
+        let sphere = Sphere {
+            center: [0.1, -0.3, 0.02],
+            radius: 0.04,
+        };
+        let obstacles = Obstacles::new(&[sphere], 0.02, 10.0).unwrap();
+        for kind in [RobotKind::Point, RobotKind::Panda] {
+            let mut r = Robot::new(&cfg(kind)).unwrap().with_obstacles(obstacles);
+            let mut t = 1_000 * MS;
+            r.advance(t, 100 * MS);
+            // 1.5 s at 0.25 m/s: 4 cm to the margin, then pressing against it.
+            for _ in 0..75 {
+                t += 20 * MS;
+                r.command([0.0, 0.25, 0.0], t, 100 * MS);
+                let d = distance(r.position(), sphere.center);
+                // The arm lags its commanded path by a few millimetres at most.
+                assert!(
+                    d > sphere.radius + 0.02 - 0.005,
+                    "{kind:?}: {d} m from the centre"
+                );
+            }
+            let rep = r.report();
+            assert!(rep.obstacle_held_commands > 40, "{kind:?}: {rep:?}");
+            assert_eq!(rep.first_obstacle, Some(0));
+            assert!(rep.table().contains("obstacles:"), "{}", rep.table());
         }
     }
 

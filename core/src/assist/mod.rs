@@ -5,7 +5,9 @@
 mod arbitration;
 mod blend;
 mod config;
+mod obstacles;
 
 pub use arbitration::{goal_clearances, Arbitrated, Arbitration, ArbitrationKind, Prediction};
 pub use blend::{blend, clamp_speed, plan, Blend};
 pub use config::{AssistConfig, AssistConfigError, MAX_SPEED_LIMIT};
+pub use obstacles::{ObstacleError, Obstacles, Sphere, MAX_OBSTACLES};
