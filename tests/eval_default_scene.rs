@@ -4,7 +4,6 @@
 use std::path::Path;
 
 use shared_intent::behavior::{learn, load_demos, Model};
-use shared_intent::eval::model_fit::learn_options;
 use shared_intent::eval::{load_goals, load_trajectories, ScenarioOptions};
 
 fn default_dir() -> &'static Path {
@@ -18,7 +17,7 @@ fn model_regenerated_from_demos_is_stable_and_equal() {
     let committed = Model::load(&dir.join("model.json")).unwrap_or_else(|e| panic!("{e}"));
     let again = learn(
         &demos,
-        &learn_options(&ScenarioOptions::default()),
+        &ScenarioOptions::default().learn_options(),
         &mut |_| {},
     )
     .unwrap_or_else(|e| panic!("{e}"));

@@ -113,3 +113,56 @@ impl ServiceArgs {
         Ok(())
     }
 }
+
+/// The bridge's own flags; each overrides the config's `[ros2]` section.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct Ros2Flags {
+    /// DDS domain (as ROS_DOMAIN_ID) [default: 0].
+    #[arg(long, value_name = "ID")]
+    pub domain_id: Option<u16>,
+    /// Namespace of the bridge's topics [default: /shared_intent].
+    #[arg(long, value_name = "NS")]
+    pub namespace: Option<String>,
+    /// DDS over loopback only (as ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
+    #[arg(long)]
+    pub localhost_only: bool,
+    /// Frame of every position in and out [default: world].
+    #[arg(long, value_name = "FRAME")]
+    pub frame_id: Option<String>,
+    /// Also read TwistStamped on this topic into a virtual hand [default: off].
+    #[arg(long, value_name = "TOPIC")]
+    pub hand_twist: Option<String>,
+}
+
+impl Ros2Flags {
+    /// Whether any flag was given (`run` refuses them without `--ros2`).
+    pub fn any(&self) -> bool {
+        self.domain_id.is_some()
+            || self.namespace.is_some()
+            || self.localhost_only
+            || self.frame_id.is_some()
+            || self.hand_twist.is_some()
+    }
+
+    /// Applies the flags to `cfg.ros2` and validates the result.
+    pub fn apply(&self, cfg: &mut PipelineConfig) -> anyhow::Result<()> {
+        let r = &mut cfg.ros2;
+        if let Some(d) = self.domain_id {
+            r.domain_id = d;
+        }
+        if let Some(n) = &self.namespace {
+            r.namespace = n.clone();
+        }
+        if self.localhost_only {
+            r.localhost_only = true;
+        }
+        if let Some(f) = &self.frame_id {
+            r.frame_id = f.clone();
+        }
+        if let Some(t) = &self.hand_twist {
+            r.hand_twist_topic = t.clone();
+        }
+        cfg.validate()?;
+        Ok(())
+    }
+}

@@ -46,7 +46,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub ros2: bool,
     #[command(flatten)]
-    pub ros2_flags: super::ros2::Ros2Flags,
+    pub ros2_flags: super::pipeline_args::Ros2Flags,
     /// Run one side of a two-host pipeline joined over Zenoh: `operator` (publish + bridge)
     /// or `robot` (bridge + infer, blend, actuate; runs for --duration). Needs the `zenoh`
     /// feature; the bridge's settings are the config's `[bridge]` section.
@@ -73,7 +73,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             args.side.is_none(),
             "--ros2 and --side are two different pipelines: choose one"
         );
-        return super::ros2::run_pipeline(&args, cfg, &stop);
+        return run_ros2(&args, cfg, &stop);
     }
     anyhow::ensure!(
         !args.ros2_flags.any(),
@@ -293,4 +293,54 @@ impl ViewChild {
         );
         Ok(())
     }
+}
+
+/// `run --ros2`: the pipeline with the bridge as its input device (see `ros2::pipeline`).
+#[cfg(feature = "ros2")]
+fn run_ros2(
+    args: &RunArgs,
+    mut cfg: crate::services::PipelineConfig,
+    stop: &crate::runtime::StopToken,
+) -> anyhow::Result<()> {
+    if let Some(d) = args.duration {
+        anyhow::ensure!(
+            d.is_finite() && d > 0.0,
+            "--duration must be positive, got {d}"
+        );
+    }
+    if let Some(m) = &args.method {
+        cfg.infer.method = m.clone();
+    }
+    if let Some(m) = &args.model {
+        cfg.infer.model = Some(m.clone());
+    }
+    args.ros2_flags.apply(&mut cfg)?;
+    if args.print_config {
+        print!("{}", cfg.to_toml());
+        return Ok(());
+    }
+    let (bridge, others) = crate::ros2::pipeline::run(&cfg, args.duration, stop)?;
+    if args.json {
+        let all: Vec<_> = std::iter::once(&bridge).chain(&others).collect();
+        println!("{}", serde_json::to_string(&all)?);
+    } else {
+        for r in std::iter::once(&bridge).chain(&others) {
+            eprint!("{}", r.table());
+        }
+    }
+    if let Some(note) = super::ros2::nothing_arrived(&cfg.ros2, &bridge) {
+        eprintln!("{note}");
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "ros2"))]
+fn run_ros2(
+    _args: &RunArgs,
+    _cfg: crate::services::PipelineConfig,
+    _stop: &crate::runtime::StopToken,
+) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "this shared-intent was built without the ROS 2 bridge: rebuild with `cargo build --release --features ros2`"
+    )
 }

@@ -18,7 +18,7 @@ use super::data::{Goal, GoalSet, Trajectory};
 use super::model_fit::fit_model;
 use super::sim_user::{SimUserConfig, SimulatedUser};
 use super::EvalError;
-use crate::behavior::{Component, Gmr, Model, SedsParams};
+use crate::behavior::{Component, ComponentChoice, Gmr, LearnOptions, Model, SedsParams};
 
 /// Names accepted by [`build_scenario`].
 pub const SCENARIOS: [&str; 3] = ["two-bins", "collinear", "unintended-right"];
@@ -38,6 +38,23 @@ pub struct ScenarioOptions {
     pub max_components: usize,
     /// Moving-average window applied to the demonstrations before learning (1 = none).
     pub smoothing: usize,
+}
+
+impl ScenarioOptions {
+    /// The learning options scenarios use; with them, `demos.csv` of a scenario learns
+    /// exactly its `model.json` again (learning is deterministic for a given seed).
+    pub fn learn_options(&self) -> LearnOptions {
+        let mut opts = LearnOptions {
+            components: ComponentChoice::Auto {
+                max: self.max_components.max(1),
+            },
+            seed: self.seed,
+            ..LearnOptions::default()
+        };
+        opts.preprocessing.length_unit = "m".into();
+        opts.preprocessing.smoothing_window = self.smoothing.max(1);
+        opts
+    }
 }
 
 impl Default for ScenarioOptions {
@@ -176,7 +193,7 @@ pub fn build_scenario(name: &str, opts: &ScenarioOptions) -> Result<Scenario, Ev
         other => return Err(EvalError::UnknownScenario(other.to_string())),
     };
     let demos = demonstrations(&own, opts, &mut rng);
-    let model = fit_model(&demos, 3, opts)?;
+    let model = fit_model(&demos, 3, &opts.learn_options())?;
     Ok(Scenario {
         name: name.to_string(),
         goals,

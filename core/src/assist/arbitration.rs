@@ -50,29 +50,9 @@
 //! changes or tracking is lost).
 
 use glam::DVec3;
-use serde::{Deserialize, Serialize};
 
 use super::blend::{blend, clamp_speed};
-use super::config::AssistConfig;
-
-/// Which arbitration the blend uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ArbitrationKind {
-    /// α(confidence) and p_T at the model's speed, as the paper has it.
-    Paper,
-    /// α(confidence) × agreement gate, p_T at the operator's pace (see the module doc).
-    Agreement,
-}
-
-impl ArbitrationKind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ArbitrationKind::Paper => "paper",
-            ArbitrationKind::Agreement => "agreement",
-        }
-    }
-}
+use super::config::{ArbitrationKind, AssistConfig};
 
 /// What the arbitration needs of the prediction at a step.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -2,11 +2,28 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::arbitration::ArbitrationKind;
-
 /// The largest speed limit accepted: far beyond any arm in any length unit, and small
 /// enough that the square of a speed at the limit cannot overflow.
 pub const MAX_SPEED_LIMIT: f64 = 1e12;
+
+/// Which arbitration the blend uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ArbitrationKind {
+    /// α(confidence) and p_T at the model's speed, as the paper has it.
+    Paper,
+    /// α(confidence) × agreement gate, p_T at the operator's pace (see the module doc).
+    Agreement,
+}
+
+impl ArbitrationKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ArbitrationKind::Paper => "paper",
+            ArbitrationKind::Agreement => "agreement",
+        }
+    }
+}
 
 /// α as a piecewise-linear function of the confidence c(G*): 0 below `sigma_min`, rising
 /// linearly to `alpha_max` at `sigma_max`, constant above; the planner's speed limit; and

@@ -7,7 +7,7 @@ mod blend;
 mod config;
 mod obstacles;
 
-pub use arbitration::{goal_clearances, Arbitrated, Arbitration, ArbitrationKind, Prediction};
+pub use arbitration::{goal_clearances, Arbitrated, Arbitration, Prediction};
 pub use blend::{blend, clamp_speed, plan, Blend};
-pub use config::{AssistConfig, AssistConfigError, MAX_SPEED_LIMIT};
+pub use config::{ArbitrationKind, AssistConfig, AssistConfigError, MAX_SPEED_LIMIT};
 pub use obstacles::{ObstacleError, Obstacles, Sphere, MAX_OBSTACLES};

@@ -15,6 +15,7 @@ pub mod learn;
 mod linalg;
 pub mod lpv;
 mod lpv_refine;
+mod lpv_tuning;
 pub mod metrics;
 pub mod model_file;
 pub mod params;

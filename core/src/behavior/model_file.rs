@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use nalgebra::{DMatrix, SymmetricEigen};
 
 use super::gmr::Gmr;
-use super::lpv::LpvTuning;
+use super::lpv_tuning::LpvTuning;
 use super::params::SedsParams;
 use super::preprocess::Preprocessing;
 use super::seds::SedsTuning;

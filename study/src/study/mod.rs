@@ -32,11 +32,12 @@ use serde::Serialize;
 
 pub use demos::{learn_operator_model, record_demonstrations, LearnedModel};
 pub use meter::{MeterSettings, MeterStep, TrialMeter, TrialResult};
-pub use placement::{check_site, must_reach, search_site, ArmSite};
+pub use placement::{check_site, must_reach, search_site};
 pub use replay::{Replay, StepTiming};
 pub use report::{
     Check, ConditionReport, Interval, ProfileReport, SceneReport, StudyReport, KNOWN_GOAL_SCENES,
 };
+pub use scene::ArmSite;
 pub use scene::{
     mix, scene, trial_setup, Scene, TargetRule, TrialSetup, CLUTTER_SCENES, STUDY_SCENES,
     TRAINING_SCENES,

@@ -12,31 +12,10 @@
 //! its site instead (`arm_centre`, `arm_yaw`), which is then checked, not searched.
 
 use glam::DVec3;
-use serde::Serialize;
-use shared_intent_core::arm::{arm_for, RobotKind, DEFAULT_ARM_YAW};
+use shared_intent_core::arm::{arm_for, RobotKind};
 
-use super::scene::{Scene, TargetRule, UNKNOWN_TARGET_REGION};
+use super::scene::{ArmSite, Scene, TargetRule, UNKNOWN_TARGET_REGION};
 use super::StudyError;
-
-/// An arm's site: its base placed so that the home configuration puts the hand at `centre`
-/// (pipeline frame, m), turned by `yaw` about z (rad; at π/2 the arm reaches along +y). The
-/// arm then drives to each trial's start, as [`shared_intent_core::arm::SimulatedArm::centred`]
-/// does.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ArmSite {
-    pub centre: [f64; 3],
-    pub yaw: f64,
-}
-
-impl ArmSite {
-    /// The rule that fits most scenes: home at the scene's middle, reaching along +y.
-    pub fn middle_of(scene: &Scene) -> Self {
-        Self {
-            centre: scene.centre().to_array(),
-            yaw: DEFAULT_ARM_YAW,
-        }
-    }
-}
 
 /// Base turns the search tries, in order: reaching along +y (the scenes lead from their
 /// starts to their goals along +y), along +x, along −x, and the diagonals.

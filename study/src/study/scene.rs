@@ -18,7 +18,6 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
-use super::placement::ArmSite;
 use super::StudyError;
 use crate::intent::MAX_GOALS;
 
@@ -463,6 +462,26 @@ pub fn trial_setup(scene: &Scene, i: usize, seed: u64, change_probability: f64) 
         target_goal,
         changes,
         operator_seed: rng.gen(),
+    }
+}
+
+/// An arm's site: its base placed so that the home configuration puts the hand at `centre`
+/// (pipeline frame, m), turned by `yaw` about z (rad; at π/2 the arm reaches along +y). The
+/// arm then drives to each trial's start, as [`shared_intent_core::arm::SimulatedArm::centred`]
+/// does.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ArmSite {
+    pub centre: [f64; 3],
+    pub yaw: f64,
+}
+
+impl ArmSite {
+    /// The rule that fits most scenes: home at the scene's middle, reaching along +y.
+    pub fn middle_of(scene: &Scene) -> Self {
+        Self {
+            centre: scene.centre().to_array(),
+            yaw: shared_intent_core::arm::DEFAULT_ARM_YAW,
+        }
     }
 }
 

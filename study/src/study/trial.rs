@@ -10,8 +10,8 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use super::meter::{MeterSettings, MeterStep, TrialMeter, TrialResult};
-use super::placement::ArmSite;
 use super::replay::Replay;
+use super::scene::ArmSite;
 use super::scene::{Scene, TrialSetup};
 use super::{Condition, DetectorScope, StudyOptions};
 use crate::assist::{clamp_speed, goal_clearances, plan, Arbitration, Prediction};
