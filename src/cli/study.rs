@@ -75,7 +75,8 @@ pub struct StudyArgs {
     pub operators: Vec<String>,
     /// Scenes, comma-separated: built-in names (two-bins, collinear, unintended-right,
     /// table-4, unknown-goal; the goal-rich grid-8, grid-16, grid-32, grid-64, grid-128,
-    /// shelf-32, random-32) or TOML scene files [default: the first five].
+    /// shelf-32, random-32; with a ball in the way collinear-obstacle, two-bins-obstacle,
+    /// table-4-obstacle) or TOML scene files [default: the first five].
     #[arg(
         long = "scene",
         alias = "scenes",
@@ -102,6 +103,10 @@ pub struct StudyArgs {
     /// Worker threads.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
     pub threads: u64,
+    /// Let the robot enter the scenes' obstacles: only the plan and the operator go round
+    /// them (the ablation of the fixture; the pipeline's `[obstacles] fixture = false`).
+    #[arg(long)]
+    pub no_fixture: bool,
     /// Comma-separated conditions [default: all; with --pipeline: none,memory,sdd,spd,likelihood,default].
     #[arg(long, value_delimiter = ',', value_enum)]
     pub conditions: Vec<ConditionArg>,
@@ -238,6 +243,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         change_probability: args.change_probability,
         demos: args.demos as usize,
         threads: args.threads as usize,
+        fixture: !args.no_fixture,
         robot: match args.robot {
             StudyRobotArg::Point => RobotKind::Point,
             // PyBullet's arm is set beside the Rust one.
@@ -249,6 +255,13 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         .context("placing the arm for each scene")?;
     opts.validate().context("study options")?;
     if let Some(n) = args.pipeline {
+        if let Some(s) = opts.scenes.iter().find(|s| !s.obstacles.is_empty()) {
+            anyhow::bail!(
+                "--scene {}: a scene with obstacles runs in process only; its pipeline twin \
+                 does not yet replay the actuator's fixture",
+                s.name
+            );
+        }
         anyhow::ensure!(
             args.robot != StudyRobotArg::Panda,
             "--robot panda runs in process only; through the pipeline the arm is PyBullet's \

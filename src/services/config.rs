@@ -224,7 +224,7 @@ impl Default for ObstacleConfig {
     fn default() -> Self {
         Self {
             spheres: Vec::new(),
-            margin: 0.02,
+            margin: shared_intent_core::assist::DEFAULT_MARGIN_M,
             fixture: true,
         }
     }
@@ -254,7 +254,7 @@ pub struct WorkspaceConfig {
 
 /// The velocity towards a workspace wall is at most this times the distance to it, 1/s: at
 /// 10 the hand covers at most a tenth of the remaining distance per 10 ms.
-pub const WORKSPACE_APPROACH_GAIN: f64 = 10.0;
+pub const WORKSPACE_APPROACH_GAIN: f64 = shared_intent_core::assist::DEFAULT_APPROACH_GAIN;
 
 impl WorkspaceConfig {
     /// The box an arm whose home pose is at `centre` reaches comfortably: 0.20 m back and

@@ -13,7 +13,7 @@ use glam::DVec3;
 use ipc_types::{intent_flags, GoalSet, HandPose, Intent, MAX_GOALS, NONE};
 
 use super::predictor::BuiltPredictor;
-use crate::assist::{clamp_speed, plan, AssistConfig, Obstacles};
+use crate::assist::{plan_around, AssistConfig, Obstacles};
 use crate::behavior::Gmr;
 use crate::intent::{GoalPredictor, Observation, Posterior, Window};
 use crate::runtime::stamps::finite_difference_dt;
@@ -195,11 +195,12 @@ impl InferStep {
         match self.posterior.best.filter(|&b| b < count) {
             Some(b) => {
                 out.best = b as u32;
-                let p = plan(&self.gmr, self.observed_at, self.goals[b], &self.assist);
-                // Round the obstacles, within the speed limit (the tangent speeds up).
-                let p = clamp_speed(
-                    self.obstacles.modulate(self.observed_at, p),
-                    self.assist.speed_limit,
+                let p = plan_around(
+                    &self.gmr,
+                    self.observed_at,
+                    self.goals[b],
+                    &self.assist,
+                    &self.obstacles,
                 );
                 out.planned_velocity = p.to_array();
             }

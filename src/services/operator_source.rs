@@ -54,7 +54,7 @@ impl OperatorSource {
         }
         let scene = Scene::load(&t.scene, cfg.rate_hz).context("publish.operator.scene")?;
         let setup = trial_setup(&scene, t.trial, t.seed, t.change_probability);
-        let operator = trial_operator(&t.operator, &setup);
+        let operator = trial_operator(&t.operator, &setup, &scene.obstacles);
         Ok(Self {
             goals: scene.goals.iter().map(|g| g.to_array()).collect(),
             goal_vecs: scene.goals.clone(),

@@ -32,7 +32,12 @@
 //!   `corruption_off_probability` per step) during which the command's direction is random
 //!   at the same speed;
 //! - holds still (dwells) once it sees the robot within W/2 of the goal, and lets go after
-//!   `dwell_s`; it steers back if it sees the robot leave.
+//!   `dwell_s`; it steers back if it sees the robot leave;
+//! - steers round the scene's obstacles ([`Operator::with_obstacles`]): where a reach's
+//!   straight line passes closer than [`OBSTACLE_CLEARANCE_M`] to a sphere's surface, its
+//!   via point moves out, away from the centre (on the style's side when the line goes
+//!   through it), far enough that the bumped path clears it where the line passes it. A
+//!   person plans round what they see; nothing of the assistance's margin is in it.
 //!
 //! Device mappings: in position control the hand's velocity is the command (the hand path is
 //! ∫u); in velocity control the hand's deflection from a home point is the command, and the
@@ -45,7 +50,14 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use crate::assist::clamp_speed;
+use crate::assist::{clamp_speed, Obstacles};
+
+/// How far outside an obstacle's surface the operator plans to pass, m.
+pub const OBSTACLE_CLEARANCE_M: f64 = 0.04;
+
+/// Where along a reach (fraction of the straight line) a via point can still move its path:
+/// near either end the bump vanishes, and an obstacle there is left to the fixture.
+const VIA_REACH: std::ops::RangeInclusive<f64> = 0.1..=0.9;
 
 /// How the operator's hand maps to the robot command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -402,6 +414,26 @@ fn via_bump(tau: f64) -> (f64, f64) {
     }
 }
 
+/// The minimum-jerk position fraction at time fraction τ (from rest to rest).
+fn min_jerk(tau: f64) -> f64 {
+    tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+}
+
+/// The time fraction at which a minimum-jerk movement has covered `fraction` of its way
+/// (bisection: the profile is monotone).
+fn min_jerk_time(fraction: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if min_jerk(mid) < fraction {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// A quintic from (p0, v0, a0) to (goal, 0, 0) over `duration`: minimum jerk with the
 /// initial state of an ongoing movement.
 #[derive(Debug, Clone, Copy)]
@@ -518,6 +550,8 @@ pub struct Operator {
     home: DVec3,
     dwell_since: Option<usize>,
     done: bool,
+    /// What it steers round.
+    obstacles: Obstacles,
 }
 
 impl Operator {
@@ -564,8 +598,15 @@ impl Operator {
             home: start,
             dwell_since: None,
             done: false,
+            obstacles: Obstacles::none(),
             cfg,
         }
+    }
+
+    /// The operator steers round `obstacles` (see the module's docs).
+    pub fn with_obstacles(mut self, obstacles: Obstacles) -> Self {
+        self.obstacles = obstacles;
+        self
     }
 
     /// At sample `step` the operator changes its mind and heads for `target` instead.
@@ -599,6 +640,42 @@ impl Operator {
         side * (self.cfg.style_bias_m + self.deviation.0) + up * self.deviation.1
     }
 
+    /// `via` for a reach from `from` to the target, moved out so that the path passes every
+    /// obstacle by [`OBSTACLE_CLEARANCE_M`] where its straight line comes closest to it.
+    fn round_obstacles(&self, from: DVec3, mut via: DVec3) -> DVec3 {
+        let line = self.target - from;
+        let len2 = line.length_squared();
+        if len2 <= 0.0 || !len2.is_finite() {
+            return via;
+        }
+        for o in self.obstacles.spheres() {
+            let c = DVec3::from_array(o.center);
+            let along = (c - from).dot(line) / len2;
+            if !VIA_REACH.contains(&along) {
+                continue;
+            }
+            // The bump's height where the straight part passes the obstacle.
+            let bump = via_bump(min_jerk_time(along)).0;
+            let passing = from + line * along;
+            let off = passing - c;
+            let dist = off.length();
+            let dir = if dist > 1e-6 {
+                off / dist
+            } else {
+                // Straight through the centre: round it on the style's side.
+                via.try_normalize()
+                    .or_else(|| DVec3::Z.cross(line).try_normalize())
+                    .unwrap_or(DVec3::X)
+            };
+            let needed = (o.radius + OBSTACLE_CLEARANCE_M - dist) / bump;
+            let have = via.dot(dir);
+            if have < needed {
+                via += dir * (needed - have);
+            }
+        }
+        via
+    }
+
     /// A new reach from `from` (at rest, or with the plan's `v0`, `a0`) at step `k`.
     fn new_reach(&mut self, k: usize, from: DVec3, v0: DVec3, a0: DVec3, primary: bool) {
         let duration = self.cfg.movement_time(from.distance(self.target));
@@ -607,6 +684,7 @@ impl Operator {
         } else {
             DVec3::ZERO
         };
+        let via = self.round_obstacles(from, via);
         self.reach = Some(Reach {
             begun: k,
             duration,

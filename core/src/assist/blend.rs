@@ -3,6 +3,7 @@
 use glam::DVec3;
 
 use super::config::AssistConfig;
+use super::obstacles::Obstacles;
 use crate::behavior::Gmr;
 
 /// Relative margin below the limit a clamped velocity is scaled to: `v * (limit / |v|)`
@@ -30,6 +31,25 @@ pub fn clamp_speed(v: DVec3, limit: f64) -> DVec3 {
 #[inline]
 pub fn plan(gmr: &Gmr, position: DVec3, goal: DVec3, cfg: &AssistConfig) -> DVec3 {
     clamp_speed(gmr.velocity_towards(position, goal), cfg.speed_limit)
+}
+
+/// [`plan`] modulated round `obstacles` ([`Obstacles::modulate`]), within the speed limit
+/// again (the modulation speeds the tangent up). The one planner of the pipeline's `infer`
+/// and of the study's trials, so both go round an obstacle alike; without obstacles it is
+/// [`plan`] exactly.
+#[inline]
+pub fn plan_around(
+    gmr: &Gmr,
+    position: DVec3,
+    goal: DVec3,
+    cfg: &AssistConfig,
+    obstacles: &Obstacles,
+) -> DVec3 {
+    let p = plan(gmr, position, goal, cfg);
+    if obstacles.is_empty() {
+        return p;
+    }
+    clamp_speed(obstacles.modulate(position, p), cfg.speed_limit)
 }
 
 /// The command sent to the robot and how much autonomy it holds.

@@ -8,6 +8,8 @@ mod config;
 mod obstacles;
 
 pub use arbitration::{goal_clearances, Arbitrated, Arbitration, Prediction};
-pub use blend::{blend, clamp_speed, plan, Blend};
+pub use blend::{blend, clamp_speed, plan, plan_around, Blend};
 pub use config::{ArbitrationKind, AssistConfig, AssistConfigError, MAX_SPEED_LIMIT};
-pub use obstacles::{ObstacleError, Obstacles, Sphere, MAX_OBSTACLES};
+pub use obstacles::{
+    ObstacleError, Obstacles, Sphere, DEFAULT_APPROACH_GAIN, DEFAULT_MARGIN_M, MAX_OBSTACLES,
+};

@@ -30,6 +30,15 @@ use serde::{Deserialize, Serialize};
 /// Most obstacles a scene may declare.
 pub const MAX_OBSTACLES: usize = 16;
 
+/// The margin every sphere is inflated by unless a configuration says otherwise, m: a hand's
+/// tremor and an arm's tracking error stay well inside 2 cm.
+pub const DEFAULT_MARGIN_M: f64 = 0.02;
+
+/// The fixture's approach gain unless a configuration says otherwise, 1/s: the workspace
+/// box's, so at 10 the robot covers at most a tenth of the distance left per 10 ms and a
+/// 50 Hz step at most a fifth (it never crosses the surface in one step).
+pub const DEFAULT_APPROACH_GAIN: f64 = 10.0;
+
 /// A sphere, metres in the pipeline's frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -9,7 +9,7 @@ use glam::DVec3;
 
 use super::meter::TrialMeter;
 use super::scene::{mix, trial_setup, Scene, TrialSetup};
-use super::trial::{meter_settings, trial_operator};
+use super::trial::{meter_settings, trial_operator, ObstacleGuard};
 use super::{StudyError, StudyOptions};
 use crate::behavior::{learn, ComponentChoice, Gmr, LearnOptions, Model};
 use crate::data::Trajectory;
@@ -56,15 +56,18 @@ pub fn record_demonstrations(
     (0..opts.demos)
         .filter_map(|i| {
             let setup = demo_setup(scene, i, opts.seed);
-            let mut op = trial_operator(profile, &setup);
+            let mut op = trial_operator(profile, &setup, &scene.obstacles);
+            // Unassisted, on a robot that holds its command out of the obstacles as the
+            // trials' does.
+            let mut guard = ObstacleGuard::new(&scene.obstacles, opts.fixture);
             let mut meter =
                 TrialMeter::new(&meter_settings(opts, profile), &scene.goals, &setup, false);
             let mut x = setup.start;
             let mut path = vec![x];
             for k in 0..max_steps {
                 let out = op.step(x);
-                let next =
-                    x + crate::assist::clamp_speed(out.command, opts.assist.speed_limit) * dt;
+                let u = crate::assist::clamp_speed(out.command, opts.assist.speed_limit);
+                let next = x + guard.command(x, u) * dt;
                 meter.step(&super::meter::MeterStep {
                     k,
                     u: out.command,

@@ -71,6 +71,10 @@ pub struct TrialResult {
     pub handed_back: f64,
     /// The robot path (kept for the first trials only).
     pub path: Option<Vec<DVec3>>,
+    /// The robot entered an obstacle (the sphere, not its margin) at some step.
+    pub collided: bool,
+    /// Steps in which the obstacles' fixture held the command back.
+    pub fixture_holds: usize,
 }
 
 /// The running sums up to a step (snapshotted when a dwell may begin).
@@ -284,6 +288,8 @@ impl TrialMeter {
                 0.0
             },
             path: None,
+            collided: false,
+            fixture_holds: 0,
         }
     }
 }

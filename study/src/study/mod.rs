@@ -39,10 +39,10 @@ pub use report::{
 };
 pub use scene::ArmSite;
 pub use scene::{
-    mix, scene, trial_setup, Scene, TargetRule, TrialSetup, CLUTTER_SCENES, STUDY_SCENES,
-    TRAINING_SCENES,
+    mix, scene, trial_setup, Scene, TargetRule, TrialSetup, CLUTTER_SCENES, OBSTACLE_SCENES,
+    STUDY_SCENES, TRAINING_SCENES,
 };
-pub use trial::{meter_settings, run_trial, trial_operator, Arbiter};
+pub use trial::{meter_settings, run_trial, trial_operator, Arbiter, ObstacleGuard};
 
 use super::operator::{OperatorConfig, OperatorConfigError, PROFILES};
 use super::unknown_goal::UnknownGoalConfig;
@@ -176,6 +176,9 @@ pub struct StudyOptions {
     pub demos: usize,
     /// Largest K the BIC search of learning tries.
     pub max_components: usize,
+    /// Hold the robot's command out of the scenes' obstacles (the pipeline's
+    /// `[obstacles] fixture`); off, only the plan and the operator go round them.
+    pub fixture: bool,
 }
 
 /// What the pipeline does differently from the in-process loop, so that a trial run in
@@ -231,6 +234,7 @@ impl Default for StudyOptions {
             threads: 2,
             demos: 12,
             max_components: 5,
+            fixture: true,
         }
     }
 }
@@ -450,6 +454,9 @@ pub fn run_study_with(
             scenes.push(SceneReport {
                 name: sc.name.clone(),
                 known_goal: sc.known_goal,
+                obstacles: sc.obstacles.spheres().len(),
+                trials_of: sc.trials_of.clone(),
+                fixture: opts.fixture,
                 model_components: m.components,
                 model_demos: m.demos,
                 arm_site: (opts.robot != shared_intent_core::arm::RobotKind::Point)

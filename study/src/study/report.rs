@@ -101,6 +101,10 @@ pub struct ConditionReport {
     pub time_ratio: Interval,
     /// Effort likewise.
     pub effort_ratio: Interval,
+    /// Trials in which the robot entered an obstacle (the sphere, not its margin).
+    pub collisions: usize,
+    /// Steps per trial in which the obstacles' fixture held the command back.
+    pub fixture_holds: Interval,
     pub trials: usize,
     #[serde(skip)]
     pub paths: Vec<Vec<DVec3>>,
@@ -142,6 +146,8 @@ impl ConditionReport {
             handed_back: of(&|r| r.handed_back, &all),
             time_ratio: paired(&|r| r.time_to_goal_s),
             effort_ratio: paired(&|r| r.effort_m),
+            collisions: results.iter().filter(|r| r.collided).count(),
+            fixture_holds: of(&|r| r.fixture_holds as f64, &all),
             trials: results.len(),
             paths: results.iter().filter_map(|r| r.path.clone()).collect(),
         }
@@ -154,6 +160,11 @@ pub struct SceneReport {
     pub name: String,
     /// The scene has a known true goal.
     pub known_goal: bool,
+    /// Spheres in the scene, the scene whose trials it draws (for an obstacle scene, the
+    /// one without them) and whether the fixture held the robot out of them.
+    pub obstacles: usize,
+    pub trials_of: String,
+    pub fixture: bool,
     /// The operator's learned model: its components and the demonstrations it came from.
     pub model_components: usize,
     pub model_demos: usize,
@@ -321,6 +332,44 @@ impl StudyReport {
                 let a = aggregate(&[s]).map_or(f64::NAN, |a| a.time);
                 push(&s.name, "time / none <= 1.1".into(), a, a <= 1.1);
             }
+            // Issue 30: with the fixture, no condition's robot enters an obstacle, and the
+            // default assistance succeeds and pulls wrongly as often as without the obstacle
+            // (within 3 points, the same trials).
+            for s in p.scenes.iter().filter(|s| s.obstacles > 0) {
+                let collided: usize = s.conditions.iter().map(|(_, r)| r.collisions).sum();
+                if s.fixture {
+                    push(
+                        &s.name,
+                        "collisions = 0 (every condition)".into(),
+                        collided as f64,
+                        collided == 0,
+                    );
+                }
+                let base = p
+                    .scenes
+                    .iter()
+                    .find(|b| b.name == s.trials_of && b.obstacles == 0);
+                let (Some(d), Some(b)) = (
+                    s.condition(Condition::Default),
+                    base.and_then(|b| b.condition(Condition::Default)),
+                ) else {
+                    continue;
+                };
+                let success = d.success_rate.mean - b.success_rate.mean;
+                push(
+                    &s.name,
+                    format!("success vs {} >= -0.03", s.trials_of),
+                    success,
+                    success >= -0.03 - 1e-12,
+                );
+                let wrong = d.wrong_goal_rate.mean - b.wrong_goal_rate.mean;
+                push(
+                    &s.name,
+                    format!("wrong-goal vs {} <= 0.03", s.trials_of),
+                    wrong,
+                    wrong <= 0.03 + 1e-12,
+                );
+            }
         }
         out
     }
@@ -424,6 +473,14 @@ impl StudyReport {
             "alpha",
             "hndbk"
         );
+        let with_obstacles = self
+            .profiles
+            .iter()
+            .any(|p| p.scenes.iter().any(|s| s.obstacles > 0));
+        if with_obstacles {
+            s.pop();
+            let _ = writeln!(s, " {:>5} {:>6}", "coll", "held");
+        }
         for p in &self.profiles {
             for sc in &p.scenes {
                 for (c, r) in &sc.conditions {
@@ -445,6 +502,10 @@ impl StudyReport {
                         r.mean_alpha.mean,
                         r.handed_back.mean,
                     );
+                    if with_obstacles {
+                        s.pop();
+                        let _ = writeln!(s, " {:>5} {:>6.1}", r.collisions, r.fixture_holds.mean);
+                    }
                 }
             }
         }

@@ -11,6 +11,8 @@
 //! changes = [{ t_s = 0.8, goal = 0 }]          # optional changes of mind
 //! arm_centre = [0.0, -0.2, 0.1]                # optional, --robot panda: the home hand
 //! arm_yaw = 1.5708                             # and the base's turn (else searched)
+//! obstacles = [{ center = [0.1, -0.2, 0.06], radius = 0.04 }]   # optional spheres, m
+//! obstacle_margin_m = 0.02                     # optional: each is inflated by this
 //! ```
 
 use glam::DVec3;
@@ -19,6 +21,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
 use super::StudyError;
+use crate::assist::{Obstacles, Sphere, DEFAULT_APPROACH_GAIN, DEFAULT_MARGIN_M};
 use crate::intent::MAX_GOALS;
 
 /// The built-in scenes, in report order.
@@ -45,6 +48,15 @@ pub const CLUTTER_SCENES: [&str; 7] = [
     "grid-128",
     "shelf-32",
     "random-32",
+];
+
+/// Scenes with obstacles (issue 30), built in but not in the study's default list: each is
+/// the scene its name begins with plus spheres across the operator's way, and draws the
+/// same trials as that scene ([`Scene::trials_of`]), so the two compare trial by trial.
+pub const OBSTACLE_SCENES: [&str; 3] = [
+    "collinear-obstacle",
+    "two-bins-obstacle",
+    "table-4-obstacle",
 ];
 
 /// How a scene picks a trial's target.
@@ -76,6 +88,13 @@ pub struct Scene {
     /// Where an arm stands for it (`--robot panda`): named by the scene file, or found by
     /// [`super::placement::search_site`] (`StudyOptions::place_arms`); `None` until then.
     pub arm: Option<ArmSite>,
+    /// What the robot must not enter: the plan goes round them and (`StudyOptions::fixture`)
+    /// the robot's command is held out of their margin, as the pipeline does with
+    /// `[obstacles]`; the operator steers round them too.
+    pub obstacles: Obstacles,
+    /// The scene whose trials this one draws (its own name, or for an obstacle scene the
+    /// scene without the obstacles).
+    pub trials_of: String,
 }
 
 /// The box unknown targets are drawn from (`TargetRule::Unknown`), min and max corners, m; z
@@ -102,6 +121,10 @@ struct SceneFile {
     arm_centre: Option<[f64; 3]>,
     #[serde(default)]
     arm_yaw: Option<f64>,
+    #[serde(default)]
+    obstacles: Vec<Sphere>,
+    #[serde(default)]
+    obstacle_margin_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -119,9 +142,12 @@ impl Scene {
         (self.goals.iter().sum::<DVec3>() + self.starts.iter().sum::<DVec3>()) / n
     }
 
-    /// One of [`STUDY_SCENES`] or [`CLUTTER_SCENES`], or a scene file.
+    /// One of [`STUDY_SCENES`], [`CLUTTER_SCENES`] or [`OBSTACLE_SCENES`], or a scene file.
     pub fn load(name_or_path: &str, rate_hz: f64) -> Result<Self, StudyError> {
-        if STUDY_SCENES.contains(&name_or_path) || CLUTTER_SCENES.contains(&name_or_path) {
+        if STUDY_SCENES.contains(&name_or_path)
+            || CLUTTER_SCENES.contains(&name_or_path)
+            || OBSTACLE_SCENES.contains(&name_or_path)
+        {
             return scene(name_or_path);
         }
         let path = std::path::Path::new(name_or_path);
@@ -226,7 +252,10 @@ impl Scene {
                 ))
             }
         };
-        Ok(Self {
+        let margin = f.obstacle_margin_m.unwrap_or(DEFAULT_MARGIN_M);
+        let obstacles = Obstacles::new(&f.obstacles, margin, DEFAULT_APPROACH_GAIN)
+            .map_err(|e| fail(format!("obstacles: {e}")))?;
+        let scene = Self {
             name: name.to_string(),
             goals: f.goals.iter().map(|g| DVec3::from_array(*g)).collect(),
             starts: vec![DVec3::from_array(f.start)],
@@ -237,8 +266,53 @@ impl Scene {
             },
             known_goal: true,
             arm,
-        })
+            obstacles,
+            trials_of: name.to_string(),
+        };
+        scene.check_obstacles().map_err(fail)?;
+        Ok(scene)
     }
+}
+
+impl Scene {
+    /// Refuses a goal or a start (with its spread) inside an obstacle's margin, naming both:
+    /// the robot could not reach the one nor leave the other.
+    pub fn check_obstacles(&self) -> Result<(), String> {
+        let margin = self.obstacles.margin();
+        for (k, o) in self.obstacles.spheres().iter().enumerate() {
+            let (c, reach) = (DVec3::from_array(o.center), o.radius + margin);
+            if let Some(i) = self.goals.iter().position(|g| g.distance(c) <= reach) {
+                return Err(format!(
+                    "goals[{i}] lies within obstacle {k}'s radius and margin ({reach} m of {:?})",
+                    o.center
+                ));
+            }
+            let spread = self.jitter * 1.5;
+            if let Some(i) = self
+                .starts
+                .iter()
+                .position(|p| p.distance(c) <= reach + spread)
+            {
+                return Err(format!(
+                    "start {i} (± its spread) lies within obstacle {k}'s radius and margin \
+                     ({reach} m of {:?})",
+                    o.center
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The scene `base` with spheres across the way, named `name`, drawing `base`'s trials.
+fn with_obstacles(name: &str, base: &str, spheres: &[Sphere]) -> Result<Scene, StudyError> {
+    let mut s = scene(base)?;
+    s.name = name.to_string();
+    s.obstacles = Obstacles::new(spheres, DEFAULT_MARGIN_M, DEFAULT_APPROACH_GAIN)
+        .map_err(|e| StudyError::Invalid(format!("scene {name}: {e}")))?;
+    s.check_obstacles()
+        .map_err(|e| StudyError::Invalid(format!("scene {name}: {e}")))?;
+    Ok(s)
 }
 
 /// One of [`STUDY_SCENES`]. The first three are the paper's scenes (as `scenario` builds
@@ -262,7 +336,10 @@ pub fn scene(name: &str) -> Result<Scene, StudyError> {
         known_goal: !matches!(rule, TargetRule::Unknown { .. }),
         rule,
         arm: None,
+        obstacles: Obstacles::none(),
+        trials_of: name.to_string(),
     };
+    let ball = |center: [f64; 3], radius: f64| Sphere { center, radius };
     Ok(match name {
         "two-bins" => s(bins, cubes, 0.02, TargetRule::Random),
         "collinear" => s(
@@ -306,6 +383,16 @@ pub fn scene(name: &str) -> Result<Scene, StudyError> {
         ),
         "shelf-32" => s(shelf(), clutter_starts(), 0.03, TargetRule::Random),
         "random-32" => s(strewn(32, 0.05), clutter_starts(), 0.03, TargetRule::Random),
+        // A ball on the straight line from the start to the true goal, halfway.
+        "collinear-obstacle" => {
+            with_obstacles(name, "collinear", &[ball([0.0, -0.35, 0.05], 0.04)])?
+        }
+        // A ball in the way of the reaches from the right-hand cubes to the right bin.
+        "two-bins-obstacle" => {
+            with_obstacles(name, "two-bins", &[ball([0.15, -0.15, 0.06], 0.04)])?
+        }
+        // A ball in the middle of the table, between the starts and the goals.
+        "table-4-obstacle" => with_obstacles(name, "table-4", &[ball([0.0, -0.2, 0.06], 0.04)])?,
         other => return Err(StudyError::UnknownScene(other.to_string())),
     })
 }
@@ -420,7 +507,7 @@ fn scene_id(name: &str) -> u64 {
 
 /// The `i`-th trial of `scene` for `seed`, identical for every condition.
 pub fn trial_setup(scene: &Scene, i: usize, seed: u64, change_probability: f64) -> TrialSetup {
-    let mut rng = ChaCha8Rng::seed_from_u64(mix(mix(seed, scene_id(&scene.name)), i as u64));
+    let mut rng = ChaCha8Rng::seed_from_u64(mix(mix(seed, scene_id(&scene.trials_of)), i as u64));
     let j = scene.jitter;
     let base = scene.starts[i % scene.starts.len()];
     let mut jit = |s: f64| if s > 0.0 { rng.gen_range(-s..=s) } else { 0.0 };

@@ -14,7 +14,9 @@ use super::replay::Replay;
 use super::scene::ArmSite;
 use super::scene::{Scene, TrialSetup};
 use super::{Condition, DetectorScope, StudyOptions};
-use crate::assist::{clamp_speed, goal_clearances, plan, Arbitration, Prediction};
+use crate::assist::{
+    clamp_speed, goal_clearances, plan_around, Arbitration, Obstacles, Prediction,
+};
 use crate::behavior::Gmr;
 use crate::hindsight::{expected_action, hindsight_blend};
 use crate::intent::{build_predictor, GoalPredictor, Method, Observation, Posterior, Window};
@@ -75,13 +77,17 @@ pub fn meter_settings(opts: &StudyOptions, op: &OperatorConfig) -> MeterSettings
     }
 }
 
-/// The operator of `setup` with profile `profile`.
-pub fn trial_operator(profile: &OperatorConfig, setup: &TrialSetup) -> Operator {
+/// The operator of `setup` with profile `profile`, steering round `obstacles`.
+pub fn trial_operator(
+    profile: &OperatorConfig,
+    setup: &TrialSetup,
+    obstacles: &Obstacles,
+) -> Operator {
     let cfg = OperatorConfig {
         seed: setup.operator_seed,
         ..profile.clone()
     };
-    let mut op = Operator::new(setup.start, setup.target, cfg);
+    let mut op = Operator::new(setup.start, setup.target, cfg).with_obstacles(*obstacles);
     for &(step, t, _) in &setup.changes {
         op = op.change_mind_at(step, t);
     }
@@ -100,7 +106,9 @@ pub fn run_trial(
     keep_path: bool,
 ) -> TrialResult {
     let dt = 1.0 / profile.rate_hz;
-    let mut op = trial_operator(profile, setup);
+    let obstacles = &scene.obstacles;
+    let mut op = trial_operator(profile, setup, obstacles);
+    let mut guard = ObstacleGuard::new(obstacles, opts.fixture);
     let goals = &scene.goals;
     let mut clearances = vec![f64::INFINITY; goals.len()];
     goal_clearances(goals, &mut clearances);
@@ -170,12 +178,13 @@ pub fn run_trial(
                     (clamp_speed(u, limit), 0.0, DVec3::ZERO, detector_gate)
                 } else if arb.condition == Condition::Hindsight {
                     let a = expected_action(model, seen, goals, &arb.posterior, &assist);
+                    let a = clamp_speed(obstacles.modulate(seen, a), limit);
                     let b = hindsight_blend(&assist, u, a, assist.alpha_max * detector_gate);
                     (b.velocity, b.alpha, a, detector_gate)
                 } else {
                     let best = arb.posterior.best.filter(|&b| b < goals.len());
                     let p = match best {
-                        Some(best) => plan(model, seen, goals[best], &assist),
+                        Some(best) => plan_around(model, seen, goals[best], &assist, obstacles),
                         None => DVec3::ZERO,
                     };
                     let clearance = best.map_or(f64::INFINITY, |b| clearances[b]);
@@ -195,6 +204,7 @@ pub fn run_trial(
                 }
             }
         };
+        let u_star = guard.command(x, u_star);
         let next = match (replay.as_mut(), arm.as_mut()) {
             (Some(r), _) => r.execute(k, x, u_star),
             (None, None) => x + u_star * dt,
@@ -216,6 +226,7 @@ pub fn run_trial(
             to: next,
             target: out.target,
         });
+        guard.moved_to(next);
         x = next;
         if let Some(p) = path.as_mut() {
             p.push(x);
@@ -226,6 +237,46 @@ pub fn run_trial(
     }
     TrialResult {
         path,
+        collided: guard.collided,
+        fixture_holds: guard.holds,
         ..meter.finish()
+    }
+}
+
+/// The robot's side of a scene's obstacles in a trial: the virtual fixture on the executed
+/// command (`Obstacles::fixture`, as the pipeline's actuator applies it) and the count of
+/// what happened — commands it held back, and whether the robot ever entered a sphere.
+pub struct ObstacleGuard<'a> {
+    obstacles: &'a Obstacles,
+    fixture: bool,
+    /// Steps whose command the fixture changed.
+    pub holds: usize,
+    /// The robot was inside a sphere (not merely its margin) at some step.
+    pub collided: bool,
+}
+
+impl<'a> ObstacleGuard<'a> {
+    pub fn new(obstacles: &'a Obstacles, fixture: bool) -> Self {
+        Self {
+            obstacles,
+            fixture,
+            holds: 0,
+            collided: false,
+        }
+    }
+
+    /// The command `u_star` at `position` as the robot may execute it.
+    pub fn command(&mut self, position: DVec3, u_star: DVec3) -> DVec3 {
+        if !self.fixture || self.obstacles.is_empty() {
+            return u_star;
+        }
+        let (v, held) = self.obstacles.fixture(position, u_star);
+        self.holds += usize::from(held.is_some());
+        v
+    }
+
+    /// Where the robot went.
+    pub fn moved_to(&mut self, position: DVec3) {
+        self.collided |= self.obstacles.inside(position).is_some();
     }
 }
