@@ -931,6 +931,49 @@ mod tests {
     }
 
     #[test]
+    fn the_operator_steers_round_a_ball_on_its_straight_line() {
+        let (start, goal) = (DVec3::new(0.0, -0.55, 0.05), DVec3::new(0.0, -0.15, 0.05));
+        let ball = crate::assist::Sphere {
+            center: [0.0, -0.35, 0.05],
+            // Wider than the style's own 4 cm curve, so a reach blind to it goes through.
+            radius: 0.07,
+        };
+        let obstacles = Obstacles::new(&[ball], 0.02, 10.0).unwrap_or_else(|e| panic!("{e}"));
+        let centre = DVec3::from_array(ball.center);
+        for seed in 0..10 {
+            let cfg = OperatorConfig {
+                seed,
+                ..profile("expert")
+            };
+            // Blind to it, the reach goes through the ball; seeing it, it goes round.
+            let (blind, _) = run(
+                &mut Operator::new(start, goal, cfg.clone()),
+                start,
+                |_| DVec3::ZERO,
+                1000,
+            );
+            let mut seeing = Operator::new(start, goal, cfg).with_obstacles(obstacles);
+            let (round, _) = run(&mut seeing, start, |_| DVec3::ZERO, 1000);
+            let closest = |p: &[DVec3]| {
+                p.iter()
+                    .map(|x| x.distance(centre))
+                    .fold(f64::INFINITY, f64::min)
+            };
+            assert!(
+                closest(&blind) < ball.radius,
+                "seed {seed}: the blind reach missed it"
+            );
+            assert!(
+                closest(&round) > ball.radius + 0.01,
+                "seed {seed}: {}",
+                closest(&round)
+            );
+            let end = round.last().copied().unwrap_or(start);
+            assert!(end.distance(goal) < 0.01, "seed {seed}: ended at {end}");
+        }
+    }
+
+    #[test]
     fn via_bump_is_smooth_and_passes_the_via_point() {
         assert_eq!(via_bump(0.0), (0.0, 0.0));
         assert!((via_bump(0.5).0 - 1.0).abs() < 1e-12);

@@ -576,4 +576,49 @@ mod tests {
         assert_eq!(again.to_json(), json);
         assert!(rep.table().contains("unknown-goal"));
     }
+
+    /// The degraded device (random directions, held commands) drives the robot into the
+    /// ball without the fixture and never with it, in every condition; the figures say so.
+    #[test]
+    fn the_fixture_keeps_every_condition_out_of_the_obstacle() {
+        let opts = |fixture| StudyOptions {
+            trials: 12,
+            profiles: vec![OperatorConfig::builtin("degraded").unwrap_or_else(|e| panic!("{e}"))],
+            scenes: vec![scene("collinear-obstacle").unwrap_or_else(|e| panic!("{e}"))],
+            conditions: vec![Condition::None, Condition::Default],
+            demos: 6,
+            fixture,
+            ..StudyOptions::default()
+        };
+        let held = run_study(&opts(true), &|| {}).unwrap_or_else(|e| panic!("{e}"));
+        let free = run_study(&opts(false), &|| {}).unwrap_or_else(|e| panic!("{e}"));
+        let count = |r: &StudyReport| -> (usize, f64) {
+            r.profiles[0].scenes[0]
+                .conditions
+                .iter()
+                .fold((0, 0.0), |(c, h), (_, x)| {
+                    (c + x.collisions, h + x.fixture_holds.mean)
+                })
+        };
+        let (with, holds) = count(&held);
+        let (without, no_holds) = count(&free);
+        assert_eq!(with, 0, "the fixture let the robot in");
+        assert!(holds > 0.0, "the fixture never acted");
+        assert!(
+            without > 0,
+            "without the fixture nothing came near: a vacuous scene"
+        );
+        assert_eq!(no_holds, 0.0);
+        let check = held
+            .checks()
+            .into_iter()
+            .find(|c| c.claim.starts_with("collisions"))
+            .unwrap_or_else(|| panic!("no collision check"));
+        assert!(check.met && check.value == 0.0);
+        let json = held.to_json();
+        let scene = &json["profiles"]["degraded"]["scenes"]["collinear-obstacle"];
+        assert_eq!(scene["obstacles"], 1);
+        assert_eq!(scene["conditions"]["none"]["collisions"], 0);
+        assert!(held.table().contains(" coll "));
+    }
 }

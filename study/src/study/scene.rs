@@ -625,6 +625,65 @@ mod tests {
     }
 
     #[test]
+    fn scene_files_carry_obstacles_and_refuse_a_goal_or_start_inside_one() {
+        let text = "goals = [[0.2, 0.0, 0.1], [-0.2, 0.0, 0.1]]\nstart = [0.0, -0.4, 0.02]\n\
+                    goal = 0\nobstacles = [{ center = [0.1, -0.2, 0.06], radius = 0.04 }]\n";
+        let s = Scene::from_toml(text, "ball", "ball.toml", 50.0).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(s.obstacles.spheres().len(), 1);
+        assert_eq!(s.obstacles.margin(), DEFAULT_MARGIN_M);
+        let margin = Scene::from_toml(
+            &format!("{text}obstacle_margin_m = 0.05\n"),
+            "ball",
+            "ball.toml",
+            50.0,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(margin.obstacles.margin(), 0.05);
+        for (bad, field) in [
+            (
+                text.replace("radius = 0.04", "radius = -0.04"),
+                "obstacle 0: radius",
+            ),
+            (
+                text.replace("radius = 0.04", "radius = 0.04, colour = 1"),
+                "colour",
+            ),
+            (
+                text.replace("[0.1, -0.2, 0.06]", "[0.2, 0.0, 0.1]"),
+                "goals[0] lies within obstacle 0",
+            ),
+            (
+                text.replace("[0.1, -0.2, 0.06]", "[0.0, -0.39, 0.02]"),
+                "start 0",
+            ),
+            (
+                format!("{text}obstacle_margin_m = -1.0\n"),
+                "obstacle margin",
+            ),
+        ] {
+            let e = Scene::from_toml(&bad, "x", "x.toml", 50.0)
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default();
+            assert!(e.contains("x.toml") && e.contains(field), "{field}: {e}");
+        }
+    }
+
+    #[test]
+    fn an_obstacle_scene_draws_the_trials_of_its_scene_without_it() {
+        for name in OBSTACLE_SCENES {
+            let s = Scene::load(name, 50.0).unwrap_or_else(|e| panic!("{e}"));
+            assert!(!s.obstacles.is_empty(), "{name}");
+            let base = Scene::load(&s.trials_of, 50.0).unwrap_or_else(|e| panic!("{e}"));
+            assert!(base.obstacles.is_empty() && name.starts_with(&base.name));
+            assert_eq!((&s.goals, &s.starts), (&base.goals, &base.starts));
+            for i in 0..10 {
+                assert_eq!(trial_setup(&s, i, 7, 0.25), trial_setup(&base, i, 7, 0.25));
+            }
+        }
+    }
+
+    #[test]
     fn clutter_scenes_hold_their_goals_apart() {
         for (name, n, spacing) in [
             ("grid-8", 8, 0.10),
