@@ -129,3 +129,75 @@ proptest! {
         prop_assert!(end.distance(goal) < 1e-3, "ended {:.4} m from the goal", end.distance(goal));
     }
 }
+
+/// A reach that follows the field round a ball on its way to goal 0: the predictors told of
+/// the ball score it as the model's own motion (SDD and SPD exactly, cost 0), and better
+/// than the same predictors blind to the ball.
+#[test]
+fn predictors_told_of_an_obstacle_score_a_reach_round_it_as_the_models_own() {
+    use shared_intent_core::intent::{
+        build_predictor, Method, Observation, Posterior, PredictorConfig, Window,
+    };
+    use std::sync::Arc;
+
+    let gmr = Arc::new(model());
+    let goals = [DVec3::new(0.0, 0.1, 0.05), DVec3::new(0.25, 0.05, 0.05)];
+    let ball = Sphere {
+        center: [0.005, -0.1, 0.05],
+        radius: 0.05,
+    };
+    let obstacles = Obstacles::new(&[ball], MARGIN, 10.0).expect("valid");
+    let dt = 0.02;
+    let mut x = DVec3::new(0.0, -0.3, 0.05);
+    let mut path = Vec::new();
+    for _ in 0..30 {
+        let v = obstacles.modulate(x, gmr.velocity_towards(x, goals[0]));
+        path.push((x, v));
+        x += v * dt;
+    }
+    // The reach did go round the ball (the modulation acted).
+    let bent = path
+        .iter()
+        .any(|(p, v)| (*v - gmr.velocity_towards(*p, goals[0])).length() > 1e-3);
+    assert!(bent, "the path never met the ball");
+    let cfg = PredictorConfig {
+        window: 12,
+        ..Default::default()
+    };
+    for method in [Method::Sdd, Method::Spd, Method::Likelihood] {
+        let cost = |told: bool| {
+            let mut p = build_predictor(method, &cfg, gmr.clone());
+            p.set_goals(&goals);
+            if told {
+                p.set_obstacles(&obstacles);
+            }
+            let mut w = Window::new(cfg.window);
+            let mut out = Posterior::default();
+            let mut worst_gap = f64::NEG_INFINITY;
+            for (seq, (position, velocity)) in path.iter().enumerate() {
+                w.push(Observation {
+                    seq: seq as u64,
+                    time: seq as f64 * dt,
+                    position: *position,
+                    velocity: *velocity,
+                });
+                p.step(&w, &mut out);
+                worst_gap = worst_gap.max(out.costs[0]);
+            }
+            (worst_gap, out.probabilities[0])
+        };
+        let (told, p_told) = cost(true);
+        let (blind, p_blind) = cost(false);
+        assert!(told < blind, "{method:?}: cost {told} told, {blind} blind");
+        assert!(
+            p_told >= p_blind - 1e-12,
+            "{method:?}: P {p_told} told, {p_blind} blind"
+        );
+        if method != Method::Likelihood {
+            assert!(
+                told < 1e-9,
+                "{method:?}: the model's own motion cost {told}"
+            );
+        }
+    }
+}

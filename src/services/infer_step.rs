@@ -72,9 +72,11 @@ impl InferStep {
         }
     }
 
-    /// Plans around `obstacles` (the modulation of `assist::Obstacles`).
+    /// Plans around `obstacles` (the modulation of `assist::Obstacles`), and scores the
+    /// goals against that modulated field ([`GoalPredictor::set_obstacles`]).
     pub fn with_obstacles(mut self, obstacles: Obstacles) -> Self {
         self.obstacles = obstacles;
+        self.predictor.set_obstacles(&obstacles);
         self
     }
 

@@ -248,6 +248,70 @@ pub const AREAS: &[Area] = &[
         ],
     },
     Area {
+        id: "obstacles",
+        title: "Obstacles",
+        about: "The study's scenes with a ball across the operator's way (collinear-obstacle: \
+                on the straight line to the true goal; two-bins-obstacle: in the way of the \
+                right-hand reaches; table-4-obstacle: between the starts and the goals), each \
+                beside the same scene without it, trial for trial (same starts, targets and \
+                operator seeds). The operator steers round what it sees (a via point moved \
+                out, docs/operators.md); the plan p_T is modulated round the ball's 2 cm \
+                margin (Khansari-Zadeh & Billard, `assist::plan_around`, as `infer` plans); \
+                the robot's command is held out of the margin by the fixture, as the \
+                actuator holds it. `coll` counts trials in which the robot entered the ball \
+                itself, `held` the steps per trial the fixture held a command back. The \
+                predictors still score on the model's own field (docs/design-notes.md). \
+                Nothing was tuned on these scenes.",
+        steps: &[
+            step(
+                "shared-intent",
+                &[
+                    "study",
+                    "--scene",
+                    "collinear,collinear-obstacle,two-bins,two-bins-obstacle,table-4,table-4-obstacle",
+                    "--trials",
+                    "200",
+                ],
+                &["study", "--scene", "collinear,collinear-obstacle", "--trials", "3"],
+            )
+            .text()
+            .what(
+                "Every profile and condition, 200 trials per scene, the fixture on (seed 1); \
+                 the lines after the table check the issue's claims: no collision in any \
+                 condition, and the default's success and wrong-goal rate within 3 points of \
+                 the scene without the ball.",
+            ),
+            step(
+                "shared-intent",
+                &[
+                    "study",
+                    "--scene",
+                    "collinear-obstacle,two-bins-obstacle,table-4-obstacle",
+                    "--trials",
+                    "200",
+                    "--conditions",
+                    "none,likelihood,default",
+                    "--no-fixture",
+                ],
+                &[
+                    "study",
+                    "--scene",
+                    "collinear-obstacle",
+                    "--trials",
+                    "3",
+                    "--conditions",
+                    "none,default",
+                    "--no-fixture",
+                ],
+            )
+            .text()
+            .what(
+                "The ablation: the same trials without the fixture (only the operator and the \
+                 plan go round the ball), so what the fixture prevents shows.",
+            ),
+        ],
+    },
+    Area {
         id: "pipeline",
         title: "Pipeline latency",
         about: "The four services (publish → infer → blend → actuate) on iceoryx2 shared \

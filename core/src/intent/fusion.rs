@@ -92,6 +92,11 @@ impl GoalPredictor for Fusion {
         self.spd.reset();
     }
 
+    fn set_obstacles(&mut self, obstacles: &crate::assist::Obstacles) {
+        self.sdd.set_obstacles(obstacles);
+        self.spd.set_obstacles(obstacles);
+    }
+
     fn step(&mut self, window: &Window, out: &mut Posterior) {
         self.sdd.step(window, &mut self.sdd_out);
         self.spd.step(window, &mut self.spd_out);

@@ -76,6 +76,7 @@ use super::posterior::softmin;
 use super::sdd::deviation;
 use super::vmf::{concentration_from_mean_cos, log_normaliser};
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
+use crate::assist::Obstacles;
 use crate::behavior::{Gmr, Lanes, LANES};
 
 pub struct Likelihood {
@@ -92,6 +93,8 @@ pub struct Likelihood {
     /// terms[slot * MAX_GOALS + g]: the negative log likelihood of the observation in
     /// `slot` under goal g.
     terms: Vec<f64>,
+    /// The field is modulated round these ([`GoalPredictor::set_obstacles`]).
+    obstacles: Obstacles,
 }
 
 impl Likelihood {
@@ -121,6 +124,7 @@ impl Likelihood {
             slots: GoalSlots::new(cfg.priors.clone()),
             mirror,
             terms,
+            obstacles: Obstacles::none(),
         }
     }
 
@@ -141,8 +145,11 @@ impl Likelihood {
             let f = self.gmr.velocity_lanes(&pos.sub(&g));
             for (l, goal) in goals.iter().enumerate() {
                 let density = self.gmr.log_density(o.position - *goal);
-                let dev = deviation(&self.sdd, &o, f.get(l));
-                let speed = speed_term(&self.cfg, hand_speed, f.get(l).length());
+                // The direction and speed the operator is expected to move in, round any
+                // obstacle; where they are expected to be stays the model's.
+                let f = self.obstacles.modulate(o.position, f.get(l));
+                let dev = deviation(&self.sdd, &o, f);
+                let speed = speed_term(&self.cfg, hand_speed, f.length());
                 if let Some(m) = &self.mixture {
                     let cos = 1.0 - dev;
                     row[b * LANES + l] = speed
@@ -288,6 +295,11 @@ impl GoalPredictor for Likelihood {
 
     fn reset(&mut self) {
         self.mirror.clear();
+    }
+
+    fn set_obstacles(&mut self, obstacles: &Obstacles) {
+        self.obstacles = *obstacles;
+        self.reset();
     }
 
     fn step(&mut self, window: &Window, out: &mut Posterior) {

@@ -74,4 +74,12 @@ pub trait GoalPredictor: Send {
     /// Called once per new observation, after it was pushed to `window`; writes the posterior.
     /// Must not allocate.
     fn step(&mut self, window: &Window, out: &mut Posterior);
+
+    /// Scores the goals against the model's field modulated round `obstacles`
+    /// ([`crate::assist::Obstacles::modulate`], the field the planner follows): people walk
+    /// round obstacles too, and a reach curving round one should not count against its goal.
+    /// Resets memory. Predictors that do not read the field (amnesic, memory) ignore it.
+    fn set_obstacles(&mut self, obstacles: &crate::assist::Obstacles) {
+        let _ = obstacles;
+    }
 }

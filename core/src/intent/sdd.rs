@@ -19,6 +19,7 @@ use super::goal_slots::GoalSlots;
 use super::mirror::Mirror;
 use super::posterior::max_entropy;
 use super::{GoalPredictor, Observation, Posterior, Window, MAX_GOALS};
+use crate::assist::Obstacles;
 use crate::behavior::{Gmr, Lanes, LANES};
 
 pub struct Sdd {
@@ -29,6 +30,8 @@ pub struct Sdd {
     mirror: Mirror,
     /// terms[slot * MAX_GOALS + g]: the deviation of the observation in `slot` from goal g.
     terms: Vec<f64>,
+    /// The field is modulated round these ([`GoalPredictor::set_obstacles`]).
+    obstacles: Obstacles,
 }
 
 impl Sdd {
@@ -42,6 +45,7 @@ impl Sdd {
             slots: GoalSlots::new(cfg.priors.clone()),
             mirror,
             terms,
+            obstacles: Obstacles::none(),
         }
     }
 
@@ -59,7 +63,8 @@ impl Sdd {
             }
             let f = self.gmr.velocity_lanes(&pos.sub(&g));
             for l in 0..goals.len() {
-                row[b * LANES + l] = deviation(&self.cfg, &o, f.get(l));
+                let f = self.obstacles.modulate(o.position, f.get(l));
+                row[b * LANES + l] = deviation(&self.cfg, &o, f);
             }
         }
     }
@@ -93,6 +98,11 @@ impl GoalPredictor for Sdd {
 
     fn reset(&mut self) {
         self.mirror.clear();
+    }
+
+    fn set_obstacles(&mut self, obstacles: &Obstacles) {
+        self.obstacles = *obstacles;
+        self.reset();
     }
 
     fn step(&mut self, window: &Window, out: &mut Posterior) {

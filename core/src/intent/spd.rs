@@ -17,6 +17,7 @@ use super::goal_slots::GoalSlots;
 use super::mirror::Mirror;
 use super::posterior::max_entropy;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
+use crate::assist::Obstacles;
 use crate::behavior::lanes::{blocks_for, f64x4};
 use crate::behavior::simd::{use_avx2_fma, Fma, Fused, Portable};
 use crate::behavior::{
@@ -48,6 +49,8 @@ pub struct Spd {
     joined: Vec<Lanes>,
     dtw: DtwLanesScratch,
     skip: SkipScratch,
+    /// The rollouts follow the field modulated round these ([`GoalPredictor::set_obstacles`]).
+    obstacles: Obstacles,
 }
 
 impl Spd {
@@ -68,6 +71,7 @@ impl Spd {
             joined: Vec::new(),
             dtw: DtwLanesScratch::with_capacity(MAX_GOALS, len),
             skip: SkipScratch::with_capacity(len),
+            obstacles: Obstacles::none(),
         }
     }
 
@@ -125,6 +129,7 @@ impl Spd {
                 let lens = &mut lengths;
                 rollout_lanes::<F, 2>(
                     &self.gmr,
+                    &self.obstacles,
                     start,
                     &goals,
                     dt,
@@ -140,6 +145,7 @@ impl Spd {
                 let lens = (&mut lengths[..1]).try_into().expect("one block");
                 rollout_lanes::<F, 1>(
                     &self.gmr,
+                    &self.obstacles,
                     start,
                     &goals,
                     dt,
@@ -162,7 +168,7 @@ impl Spd {
     }
 }
 
-/// Forward Euler of ξ̇ = f̂(ξ − G) from `start` towards the goals of the `B` blocks from
+/// Forward Euler of ξ̇ = f̂(ξ − G) (modulated round `obstacles` where there are any) from `start` towards the goals of the `B` blocks from
 /// `first` on (`goals`), one point per lane into point-major `paths` (`blocks` a point).
 /// Per lane as the one-goal rollout: the path stops counting (`lengths`, initially the full
 /// length) after the first point within `tolerance` of its goal, and a non-finite state
@@ -173,6 +179,7 @@ impl Spd {
 #[inline(always)]
 fn rollout_lanes<F: Fma, const B: usize>(
     gmr: &Gmr,
+    obstacles: &Obstacles,
     start: DVec3,
     goals: &[Lanes; B],
     dt: f64,
@@ -202,7 +209,16 @@ fn rollout_lanes<F: Fma, const B: usize>(
                 return;
             }
         }
-        let v = gmr.velocity_blocks_in::<F, B>(&diff);
+        let mut v = gmr.velocity_blocks_in::<F, B>(&diff);
+        if !obstacles.is_empty() {
+            // Round the obstacles, lane by lane (only where a scene has any).
+            for b in 0..B {
+                for l in 0..LANES {
+                    let m = obstacles.modulate(x[b].get(l), v[b].get(l));
+                    v[b].set(l, m);
+                }
+            }
+        }
         for b in 0..B {
             let next = Lanes {
                 x: x[b].x + v[b].x * dt,
@@ -444,6 +460,11 @@ impl GoalPredictor for Spd {
 
     fn reset(&mut self) {
         self.mirror.clear();
+    }
+
+    fn set_obstacles(&mut self, obstacles: &Obstacles) {
+        self.obstacles = *obstacles;
+        self.reset();
     }
 
     fn step(&mut self, window: &Window, out: &mut Posterior) {

@@ -114,6 +114,7 @@ pub fn run_trial(
     goal_clearances(goals, &mut clearances);
     if let Some(p) = arb.predictor.as_mut() {
         p.set_goals(goals);
+        p.set_obstacles(&scene.obstacles);
         p.reset();
     }
     arb.window.clear();
