@@ -31,6 +31,7 @@ fn tag(topic: Topic) -> u8 {
         Topic::Command => b'C',
         Topic::RobotState => b'S',
         Topic::JointState => b'J',
+        Topic::Obstacles => b'O',
     }
 }
 
@@ -51,7 +52,7 @@ pub fn write_msg(s: &mut Stream, msg: &Msg) -> io::Result<()> {
         Msg::Intent(m) => put(s, t, m),
         Msg::Command(m) => put(s, t, m),
         // Not carried: nobody reads them in the benchmark.
-        Msg::State(_) | Msg::Joints(_) => Ok(()),
+        Msg::State(_) | Msg::Joints(_) | Msg::Obstacles(_) => Ok(()),
     }
 }
 

@@ -15,8 +15,8 @@ mod validate;
 
 pub use messages::{
     command_flags, hand_pose_flags, intent_flags, joint_flags, method_codes, Command, GoalSet,
-    HandPose, Intent, JointState, RobotState, GOAL_SET_TYPE_NAME, INTENT_TYPE_NAME,
-    JOINT_STATE_TYPE_NAME, MAX_GOALS, MAX_JOINTS, NONE,
+    HandPose, Intent, JointState, ObstacleSet, RobotState, GOAL_SET_TYPE_NAME, INTENT_TYPE_NAME,
+    JOINT_STATE_TYPE_NAME, MAX_GOALS, MAX_JOINTS, MAX_OBSTACLES, NONE, OBSTACLE_SET_TYPE_NAME,
 };
 pub use names::{ServiceNames, Topic, DEFAULT_PREFIX};
 pub use seq::{SeqTracker, SeqVerdict};

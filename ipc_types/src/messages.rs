@@ -17,6 +17,73 @@ pub const GOAL_SET_TYPE_NAME: &str = "shared_intent::GoalSet[128]";
 /// The iceoryx2 type name of [`Intent`]: the capacity is part of it (see [`MAX_GOALS`]).
 pub const INTENT_TYPE_NAME: &str = "shared_intent::Intent[128]";
 
+/// Most spheres an [`ObstacleSet`] holds (in its type name, as [`MAX_GOALS`] is in the goal
+/// set's). The same capacity as the core's `assist::MAX_OBSTACLES`.
+pub const MAX_OBSTACLES: usize = 16;
+
+/// The iceoryx2 type name of [`ObstacleSet`].
+pub const OBSTACLE_SET_TYPE_NAME: &str = "shared_intent::ObstacleSet[16]";
+
+/// What the robot must not enter, pipeline frame: spheres, each inflated by the receivers'
+/// own `[obstacles] margin`. Published with history 1 like the goal set (a late joiner gets
+/// the current set); a new set replaces the whole of the one in force, an empty one clears
+/// it. infer plans round them and scores the goals against the modulated field, actuate
+/// holds every command out of their margins.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("shared_intent::ObstacleSet[16]")]
+pub struct ObstacleSet {
+    /// Increases whenever the set changes.
+    pub version: u64,
+    /// Valid entries in `centers`/`radii`, at most [`MAX_OBSTACLES`].
+    pub count: u32,
+    pub _pad: u32,
+    /// Metres.
+    pub centers: [[f64; 3]; MAX_OBSTACLES],
+    /// Metres, positive.
+    pub radii: [f64; MAX_OBSTACLES],
+}
+
+impl Default for ObstacleSet {
+    fn default() -> Self {
+        Self {
+            version: 0,
+            count: 0,
+            _pad: 0,
+            centers: [[0.0; 3]; MAX_OBSTACLES],
+            radii: [0.0; MAX_OBSTACLES],
+        }
+    }
+}
+
+impl ObstacleSet {
+    /// A set of `(centre, radius)` spheres; `None` with more than [`MAX_OBSTACLES`].
+    pub fn from_spheres(version: u64, spheres: &[([f64; 3], f64)]) -> Option<Self> {
+        if spheres.len() > MAX_OBSTACLES {
+            return None;
+        }
+        let mut set = Self {
+            version,
+            count: spheres.len() as u32,
+            ..Self::default()
+        };
+        for (i, (c, r)) in spheres.iter().enumerate() {
+            set.centers[i] = *c;
+            set.radii[i] = *r;
+        }
+        Some(set)
+    }
+
+    /// The valid spheres, `(centre, radius)` (bounded by the capacity even before validation).
+    pub fn spheres(&self) -> impl Iterator<Item = ([f64; 3], f64)> + '_ {
+        let n = (self.count as usize).min(MAX_OBSTACLES);
+        self.centers[..n]
+            .iter()
+            .copied()
+            .zip(self.radii[..n].iter().copied())
+    }
+}
+
 /// "No goal" / "no index" in `u32` fields (`Intent::best`, `Command::goal_id`).
 pub const NONE: u32 = u32::MAX;
 

@@ -14,16 +14,18 @@ pub enum Topic {
     Command,
     RobotState,
     JointState,
+    Obstacles,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 6] = [
+    pub const ALL: [Topic; 7] = [
         Topic::HandPose,
         Topic::Goals,
         Topic::Intent,
         Topic::Command,
         Topic::RobotState,
         Topic::JointState,
+        Topic::Obstacles,
     ];
 
     /// The name below the prefix.
@@ -35,13 +37,15 @@ impl Topic {
             Topic::Command => "command",
             Topic::RobotState => "robot_state",
             Topic::JointState => "joint_state",
+            Topic::Obstacles => "obstacles",
         }
     }
 
-    /// History kept for late joiners: only the goal set needs one.
+    /// History kept for late joiners: the goal set and the obstacles (a set in force, not a
+    /// stream).
     pub fn history(self) -> usize {
         match self {
-            Topic::Goals => 1,
+            Topic::Goals | Topic::Obstacles => 1,
             _ => 0,
         }
     }

@@ -3,7 +3,8 @@
 //! gets past these.
 
 use crate::messages::{
-    Command, GoalSet, HandPose, Intent, JointState, RobotState, MAX_GOALS, MAX_JOINTS, NONE,
+    Command, GoalSet, HandPose, Intent, JointState, ObstacleSet, RobotState, MAX_GOALS, MAX_JOINTS,
+    MAX_OBSTACLES, NONE,
 };
 
 /// Bounds of plausible values. The defaults fit a tabletop arm; a receiver may widen them.
@@ -51,6 +52,8 @@ pub enum ValidationError {
     },
     #[error("{message}.count = {count} exceeds MAX_GOALS = {MAX_GOALS}")]
     Count { message: &'static str, count: u32 },
+    #[error("{message}.count = {count} exceeds MAX_OBSTACLES = {MAX_OBSTACLES}")]
+    ObstacleCount { message: &'static str, count: u32 },
     #[error("{message}.count = {count} is not in 1..={MAX_JOINTS} (MAX_JOINTS)")]
     JointCount { message: &'static str, count: u32 },
     #[error("{message}.{field} = {value} is not a valid index below {count}")]
@@ -125,12 +128,15 @@ pub enum IssueKind {
     /// A pose while no goal set is known: accepted; the intent says `NO_GOALS` and nothing
     /// is assisted until a set arrives (a goal publisher gone, or never started).
     NoGoalSet,
+    /// A new obstacle set while running: accepted, the plan, the predictors and the
+    /// fixture take it.
+    ObstaclesChanged,
     /// Anything else a validation refused.
     Other,
 }
 
 impl IssueKind {
-    pub const ALL: [IssueKind; 19] = [
+    pub const ALL: [IssueKind; 20] = [
         IssueKind::NotFinite,
         IssueKind::OutOfRange,
         IssueKind::GoalCount,
@@ -149,6 +155,7 @@ impl IssueKind {
         IssueKind::TrackingLost,
         IssueKind::AtRest,
         IssueKind::NoGoalSet,
+        IssueKind::ObstaclesChanged,
         IssueKind::Other,
     ];
 
@@ -178,6 +185,7 @@ impl IssueKind {
             IssueKind::TrackingLost => "tracking_lost",
             IssueKind::AtRest => "at_rest",
             IssueKind::NoGoalSet => "no_goal_set",
+            IssueKind::ObstaclesChanged => "obstacles_changed",
             IssueKind::Other => "other",
         }
     }
@@ -205,6 +213,7 @@ impl IssueKind {
             IssueKind::NoGoalSet => {
                 "no goal set known, nothing assisted (is a goal publisher running?)"
             }
+            IssueKind::ObstaclesChanged => "obstacle set changed",
             IssueKind::Other => "invalid",
         }
     }
@@ -218,6 +227,7 @@ impl IssueKind {
                 | IssueKind::GoalSetChanged
                 | IssueKind::AtRest
                 | IssueKind::NoGoalSet
+                | IssueKind::ObstaclesChanged
         )
     }
 }
@@ -229,7 +239,8 @@ impl ValidationError {
             ValidationError::NotFinite { .. } => IssueKind::NotFinite,
             ValidationError::OutOfRange { .. }
             | ValidationError::Sum { .. }
-            | ValidationError::JointCount { .. } => IssueKind::OutOfRange,
+            | ValidationError::JointCount { .. }
+            | ValidationError::ObstacleCount { .. } => IssueKind::OutOfRange,
             ValidationError::Count { .. } => IssueKind::GoalCount,
             ValidationError::Index { .. } => IssueKind::BadIndex,
             ValidationError::Quaternion { .. } => IssueKind::BadQuaternion,
@@ -250,6 +261,7 @@ impl ValidationError {
             | ValidationError::OutOfRange { message, .. }
             | ValidationError::Count { message, .. }
             | ValidationError::JointCount { message, .. }
+            | ValidationError::ObstacleCount { message, .. }
             | ValidationError::Index { message, .. }
             | ValidationError::Stamp { message, .. }
             | ValidationError::Sum { message, .. }
@@ -355,6 +367,33 @@ impl GoalSet {
         }
         for p in self.valid_positions() {
             finite_vec(M, "positions", p, limits.max_position)?;
+        }
+        Ok(())
+    }
+}
+
+impl ObstacleSet {
+    /// count ≤ MAX_OBSTACLES, every valid centre finite and bounded, every valid radius
+    /// positive, finite and bounded.
+    pub fn validate(&self, limits: &Limits) -> Result<(), ValidationError> {
+        const M: &str = "ObstacleSet";
+        if self.count as usize > MAX_OBSTACLES {
+            return Err(ValidationError::ObstacleCount {
+                message: M,
+                count: self.count,
+            });
+        }
+        for (c, r) in self.spheres() {
+            finite_vec(M, "centers", &c, limits.max_position)?;
+            finite_vec(M, "radii", &[r], limits.max_position)?;
+            if r <= 0.0 {
+                return Err(ValidationError::OutOfRange {
+                    message: M,
+                    field: "radii",
+                    value: r,
+                    limit: 0.0,
+                });
+            }
         }
         Ok(())
     }

@@ -1,13 +1,14 @@
-//! The messages a stage sees: the contract's six types behind one enum, so the runner can
+//! The messages a stage sees: the contract's seven types behind one enum, so the runner can
 //! validate, sequence-check, time and move any of them without knowing which stage it feeds,
 //! and a transport can carry them without generics per topic.
 //!
 //! A closed enum rather than a generic port per type: the pipeline's contract is fixed (the
-//! `ipc_types` crate), every transport must carry exactly these six, and one `match` per
+//! `ipc_types` crate), every transport must carry exactly these seven, and one `match` per
 //! message costs nothing beside a µs-scale hop.
 
 use ipc_types::{
-    Command, GoalSet, HandPose, Intent, JointState, Limits, RobotState, Topic, ValidationError,
+    Command, GoalSet, HandPose, Intent, JointState, Limits, ObstacleSet, RobotState, Topic,
+    ValidationError,
 };
 
 /// One message of the pipeline, copied out of whatever carried it.
@@ -22,6 +23,7 @@ pub enum Msg {
     Command(Command),
     State(RobotState),
     Joints(JointState),
+    Obstacles(ObstacleSet),
 }
 
 impl Msg {
@@ -34,6 +36,7 @@ impl Msg {
             Msg::Command(_) => Topic::Command,
             Msg::State(_) => Topic::RobotState,
             Msg::Joints(_) => Topic::JointState,
+            Msg::Obstacles(_) => Topic::Obstacles,
         }
     }
 
@@ -52,16 +55,17 @@ impl Msg {
             Msg::Command(m) => m.validate(now_ns, limits),
             Msg::State(m) => m.validate(now_ns, limits),
             Msg::Joints(m) => m.validate(now_ns, limits),
+            Msg::Obstacles(m) => m.validate(limits),
         }
     }
 
     /// The pose sequence number and capture stamp the message derives from (`None` for the
-    /// goal set, which is versioned, not sequenced).
+    /// goal and obstacle sets, which are versioned, not sequenced).
     #[inline]
     pub fn seq_stamp(&self) -> Option<(u64, u64)> {
         match self {
             Msg::Pose(m) => Some((m.seq, m.stamp_ns)),
-            Msg::Goals(_) => None,
+            Msg::Goals(_) | Msg::Obstacles(_) => None,
             Msg::Intent(m) => Some((m.seq, m.stamp_ns)),
             Msg::Command(m) => Some((m.seq, m.stamp_ns)),
             Msg::State(m) => Some((m.seq, m.stamp_ns)),
@@ -100,6 +104,7 @@ pub fn type_name(topic: Topic) -> &'static str {
         Topic::Command => "Command",
         Topic::RobotState => "RobotState",
         Topic::JointState => "JointState",
+        Topic::Obstacles => "ObstacleSet",
     }
 }
 
@@ -112,6 +117,7 @@ pub fn type_name_of(topic: Topic) -> &'static str {
         Topic::Command => "shared_intent::Command",
         Topic::RobotState => "shared_intent::RobotState",
         Topic::JointState => ipc_types::JOINT_STATE_TYPE_NAME,
+        Topic::Obstacles => ipc_types::OBSTACLE_SET_TYPE_NAME,
     }
 }
 

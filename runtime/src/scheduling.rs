@@ -48,7 +48,7 @@ pub const CHAIN_PLACES: u8 = 4;
 /// How many stages a message of `topic` has passed since the pose was captured.
 fn hops_from_capture(topic: Topic) -> u8 {
     match topic {
-        Topic::HandPose | Topic::Goals => 0,
+        Topic::HandPose | Topic::Goals | Topic::Obstacles => 0,
         Topic::Intent => 1,
         Topic::Command => 2,
         Topic::RobotState | Topic::JointState => 3,

@@ -133,6 +133,8 @@ impl FoxgloveTrack {
             Msg::State(s) => p.on_state(s),
             Msg::Joints(j) => p.on_joints(j),
             Msg::Command(c) => return self.on_command(w, c),
+            // The scene does not draw obstacles yet (docs/design-notes.md).
+            Msg::Obstacles(_) => {}
         }
         self.flush_notes(w)
     }

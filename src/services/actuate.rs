@@ -57,6 +57,9 @@ pub fn over_speed_limit(cmd: &Command, limit: f64) -> Option<f64> {
 }
 
 const COMMANDS: usize = 0;
+/// With the fixture on, the obstacles on `PREFIX/obstacles` (a side input after the
+/// commands: a new set holds from the next command on).
+const OBSTACLES: usize = 1;
 const STATE: usize = 0;
 const JOINTS: usize = 1;
 
@@ -73,6 +76,8 @@ pub struct ActuateStage {
     timeout_ns: u64,
     last_seq: u64,
     last_state_ns: u64,
+    /// `None` with the fixture off: the robot then ignores obstacles.
+    obstacles: Option<super::obstacle_input::ObstacleInput>,
 }
 
 impl ActuateStage {
@@ -105,6 +110,10 @@ impl ActuateStage {
             timeout_ns: cfg.actuate.command_timeout_ms * 1_000_000,
             last_seq: 0,
             last_state_ns: 0,
+            obstacles: cfg
+                .obstacles
+                .fixture
+                .then(|| super::obstacle_input::ObstacleInput::new(cfg.obstacles.margin)),
         })
     }
 
@@ -162,14 +171,18 @@ impl Stage for ActuateStage {
     }
 
     fn inputs(&self) -> Vec<InputSpec> {
-        vec![InputSpec::main(Topic::Command)
+        let mut inputs = vec![InputSpec::main(Topic::Command)
             .with_latency("end_to_end", Since::Capture, self.budgets.end_to_end)
             .with_latency(
                 "blend_to_actuate",
                 Since::Sent,
                 self.budgets.blend_to_actuate,
             )
-            .with_deadline(self.timeout_ns)]
+            .with_deadline(self.timeout_ns)];
+        if self.obstacles.is_some() {
+            inputs.push(InputSpec::side(Topic::Obstacles));
+        }
+        inputs
     }
 
     fn outputs(&self) -> Vec<Topic> {
@@ -201,9 +214,15 @@ impl Stage for ActuateStage {
         }
     }
 
-    fn on_message(&mut self, _input: usize, msg: &Msg, ctx: &mut Ctx) -> Result<(), StageError> {
-        match msg {
-            Msg::Command(cmd) => self.on_command(cmd, ctx),
+    fn on_message(&mut self, input: usize, msg: &Msg, ctx: &mut Ctx) -> Result<(), StageError> {
+        match (input, msg) {
+            (COMMANDS, Msg::Command(cmd)) => self.on_command(cmd, ctx),
+            (OBSTACLES, Msg::Obstacles(set)) => {
+                if let Some(o) = self.obstacles.as_mut().and_then(|i| i.accept(set, ctx)) {
+                    self.robot.set_obstacles(o);
+                }
+                Ok(())
+            }
             _ => Ok(()),
         }
     }
@@ -295,6 +314,56 @@ mod tests {
 mod stage_tests {
     use super::*;
     use crate::runtime::stage::StepHarness;
+
+    #[test]
+    fn an_obstacle_set_from_the_topic_holds_the_next_command_and_an_empty_one_frees_it() {
+        let cfg = PipelineConfig::default();
+        let mut a = ActuateStage::new(&cfg).unwrap();
+        assert_eq!(a.inputs()[OBSTACLES].topic, Topic::Obstacles);
+        let mut h = StepHarness::new("actuate");
+        h.at(0, |c| a.start(c)).unwrap();
+        let start = a.robot.position();
+        // A 3 cm ball 5 cm ahead along +x: the robot stands on its 2 cm margin, so every
+        // push along +x is held back.
+        let centre = [start[0] + 0.05, start[1], start[2]];
+        let ball = ipc_types::ObstacleSet::from_spheres(1, &[(centre, 0.03)]).unwrap();
+        h.at(5, |c| a.on_message(OBSTACLES, &Msg::Obstacles(ball), c))
+            .unwrap();
+        assert_eq!(h.noted(IssueKind::ObstaclesChanged), 1);
+        let push = |seq| {
+            Msg::Command(Command {
+                seq,
+                stamp_ns: 1,
+                velocity: [0.2, 0.0, 0.0],
+                ..Command::default()
+            })
+        };
+        for (k, seq) in (1..20).enumerate() {
+            h.at(10 + k as u64 * 10_000_000, |c| {
+                a.on_message(COMMANDS, &push(seq), c)
+            })
+            .unwrap();
+        }
+        let x = a.robot.position()[0];
+        assert!(x <= start[0] + 1e-9, "the robot went into the margin: {x}");
+        let held = a.robot.report().obstacle_held_commands;
+        assert!(held > 0, "the fixture never acted");
+        let empty = ipc_types::ObstacleSet::from_spheres(2, &[]).unwrap();
+        h.at(300_000_000, |c| {
+            a.on_message(OBSTACLES, &Msg::Obstacles(empty), c)
+        })
+        .unwrap();
+        for (k, seq) in (20..30).enumerate() {
+            h.at(310_000_000 + k as u64 * 10_000_000, |c| {
+                a.on_message(COMMANDS, &push(seq), c)
+            })
+            .unwrap();
+        }
+        assert!(
+            a.robot.position()[0] > start[0] + 0.005,
+            "an empty set should free it"
+        );
+    }
 
     #[test]
     fn commands_move_the_arm_and_silence_holds_it() {

@@ -1,24 +1,28 @@
 //! The `infer` stage: hand poses (and the goal set) in, one [`Intent`] per pose out. On
 //! overrun it observes every queued pose but infers only on the newest. With
 //! `infer.plan_from = "robot"` it also reads the actuator's robot state (a side input, taken
-//! before the poses of the same round) and plans from the robot.
+//! before the poses of the same round) and plans from the robot. The obstacles on
+//! `PREFIX/obstacles` (a side input) replace the config's as they arrive.
 
 use ipc_types::{hand_pose_flags, intent_flags, IssueKind, Topic};
 
 use super::config::PipelineConfig;
 use super::goal_input::GoalInput;
 use super::infer_step::InferStep;
+use super::obstacle_input::ObstacleInput;
 use crate::runtime::{Ctx, InputSpec, Msg, Since, Stage, StageError, WaitFor};
 
 const GOALS: usize = 0;
+const OBSTACLES: usize = 1;
 /// The robot state's input, when planning from the robot; the poses come after it, so a
 /// round's poses see the newest state.
-const ROBOT: usize = 1;
+const ROBOT: usize = 2;
 
 /// The inference stage around its pure step.
 pub struct InferStage {
     step: InferStep,
     goals: GoalInput,
+    obstacles: ObstacleInput,
     budgets: super::config::Budgets,
     prefix: String,
     newest: Option<ipc_types::HandPose>,
@@ -56,6 +60,7 @@ impl InferStage {
             poses: if step.uses_robot() { ROBOT + 1 } else { ROBOT },
             step,
             goals: GoalInput::new(),
+            obstacles: ObstacleInput::new(cfg.obstacles.margin),
             budgets: cfg.budgets,
             prefix: cfg.prefix.clone(),
             newest: None,
@@ -70,7 +75,10 @@ impl Stage for InferStage {
     }
 
     fn inputs(&self) -> Vec<InputSpec> {
-        let mut inputs = vec![InputSpec::side(Topic::Goals)];
+        let mut inputs = vec![
+            InputSpec::side(Topic::Goals),
+            InputSpec::side(Topic::Obstacles),
+        ];
         if self.step.uses_robot() {
             inputs.push(InputSpec::side(Topic::RobotState));
         }
@@ -90,6 +98,11 @@ impl Stage for InferStage {
         match (input, msg) {
             (GOALS, Msg::Goals(set)) => {
                 self.goals.accept(set, &mut self.step, ctx);
+            }
+            (OBSTACLES, Msg::Obstacles(set)) => {
+                if let Some(o) = self.obstacles.accept(set, ctx) {
+                    self.step.set_obstacles(o);
+                }
             }
             (_, Msg::State(state)) => self.step.on_robot_state(state),
             (i, Msg::Pose(pose)) if i == self.poses => {
@@ -187,6 +200,42 @@ mod tests {
         assert_eq!(i.len(), 1);
         assert_ne!(i[0].flags & intent_flags::NO_GOALS, 0);
         assert_eq!(h.noted(IssueKind::NoGoalSet), 1);
+    }
+
+    #[test]
+    fn an_obstacle_set_from_the_topic_bends_the_plan_and_a_repeat_changes_nothing() {
+        let goals = GoalSet::from_positions(1, &[[0.4, 0.0, 0.1], [-0.2, 0.3, 0.1]]).unwrap();
+        let run = |set: Option<ipc_types::ObstacleSet>| {
+            let (mut s, mut h) = (stage(), StepHarness::new("infer"));
+            h.at(0, |c| s.on_message(GOALS, &Msg::Goals(goals), c))
+                .unwrap();
+            if let Some(set) = set {
+                for _ in 0..2 {
+                    h.at(0, |c| s.on_message(OBSTACLES, &Msg::Obstacles(set), c))
+                        .unwrap();
+                }
+            }
+            for seq in 0..10 {
+                h.at(0, |c| s.on_message(POSES, &pose(seq), c)).unwrap();
+                assert!(h.at(0, |c| s.process(c)).unwrap());
+            }
+            (
+                intents(&h).pop().unwrap(),
+                h.noted(IssueKind::ObstaclesChanged),
+            )
+        };
+        // The hand moves along +x at y = 0 towards goal 0; a ball stands just ahead of it.
+        let ball = ipc_types::ObstacleSet::from_spheres(4, &[([0.14, 0.0, 0.1], 0.03)]).unwrap();
+        let (free, none_noted) = run(None);
+        let (round, noted) = run(Some(ball));
+        assert_eq!(
+            (none_noted, noted),
+            (0, 1),
+            "one change noted, the repeat not"
+        );
+        let (a, b) = (free.planned_velocity, round.planned_velocity);
+        let moved = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+        assert!(moved > 1e-3, "the plan ignored the ball: {a:?} vs {b:?}");
     }
 
     #[test]

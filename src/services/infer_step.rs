@@ -75,9 +75,15 @@ impl InferStep {
     /// Plans around `obstacles` (the modulation of `assist::Obstacles`), and scores the
     /// goals against that modulated field ([`GoalPredictor::set_obstacles`]).
     pub fn with_obstacles(mut self, obstacles: Obstacles) -> Self {
+        self.set_obstacles(obstacles);
+        self
+    }
+
+    /// Replaces the obstacles (a new set on `PREFIX/obstacles`); resets the predictor's
+    /// memory, whose terms were computed on the old field.
+    pub fn set_obstacles(&mut self, obstacles: Obstacles) {
         self.obstacles = obstacles;
         self.predictor.set_obstacles(&obstacles);
-        self
     }
 
     /// Places observations at the robot and plans from it: before the first state the robot

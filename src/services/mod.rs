@@ -19,6 +19,7 @@ pub mod infer_step;
 pub mod launch;
 pub mod memory;
 pub mod monitor;
+pub mod obstacle_input;
 pub mod operator_source;
 pub mod orchestrate;
 pub mod predictor;

@@ -135,6 +135,11 @@ impl Robot {
         self
     }
 
+    /// Replaces the obstacles the commands are held out of (a new set on the topic).
+    pub fn set_obstacles(&mut self, obstacles: Obstacles) {
+        self.obstacles = obstacles;
+    }
+
     /// `command` at `position` as the robot may execute it: bounded by the workspace box,
     /// then held out of the obstacles' margins. Returns the wall and the obstacle that
     /// changed it, if any did.

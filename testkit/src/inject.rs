@@ -563,7 +563,8 @@ pub fn run(opts: &InjectOptions, stop: &StopToken) -> anyhow::Result<InjectSumma
                         summary.commands += 1;
                     }
                 }
-                Msg::State(_) | Msg::Joints(_) => {} // the injector writes no robot state
+                // The injector writes no robot state and no obstacles.
+                Msg::State(_) | Msg::Joints(_) | Msg::Obstacles(_) => {}
             }
             summary.bad += u64::from(bad);
         }
@@ -631,8 +632,8 @@ mod tests {
                         c.validate(now, &l).is_ok()
                             && shared_intent::services::actuate::over_speed_limit(c, 0.5).is_none()
                     }
-                    Msg::State(_) | Msg::Joints(_) => {
-                        unreachable!("the injector writes no robot state")
+                    Msg::State(_) | Msg::Joints(_) | Msg::Obstacles(_) => {
+                        unreachable!("the injector writes no robot state and no obstacles")
                     }
                 };
                 let accepted_fault = matches!(

@@ -189,7 +189,7 @@ fn restamp(msg: &mut Msg, base: i64) {
     let shift = |t: &mut u64| *t = (*t as i128 + base as i128).clamp(1, u64::MAX as i128) as u64;
     match msg {
         Msg::Pose(p) => shift(&mut p.stamp_ns),
-        Msg::Goals(_) => {}
+        Msg::Goals(_) | Msg::Obstacles(_) => {}
         Msg::Intent(i) => {
             shift(&mut i.stamp_ns);
             shift(&mut i.sent_ns);

@@ -7,7 +7,10 @@
 //! depend on the machine; and a foreign payload of the wrong length is refused by name
 //! instead of being read past its end.
 
-use ipc_types::{Command, GoalSet, HandPose, Intent, JointState, RobotState, Topic, MAX_GOALS};
+use ipc_types::{
+    Command, GoalSet, HandPose, Intent, JointState, ObstacleSet, RobotState, Topic, MAX_GOALS,
+    MAX_OBSTACLES,
+};
 
 use shared_intent_runtime::message::{type_name, Msg};
 
@@ -55,6 +58,8 @@ pub const fn size_of(topic: Topic) -> usize {
         Topic::Command => 112,
         Topic::RobotState => 64,
         Topic::JointState => 152,
+        // version, count, pad, then the centres and the radii.
+        Topic::Obstacles => 16 + 32 * MAX_OBSTACLES,
     }
 }
 
@@ -173,6 +178,15 @@ pub fn encode(msg: &Msg, buf: &mut [u8; MAX_SIZE]) -> usize {
             w.f64s(&j.position);
             w.f64s(&j.velocity);
         }
+        Msg::Obstacles(o) => {
+            w.u64(o.version);
+            w.u32(o.count);
+            w.u32(o._pad);
+            for c in &o.centers {
+                w.f64s(c);
+            }
+            w.f64s(&o.radii);
+        }
     }
     w.at
 }
@@ -251,6 +265,19 @@ pub fn decode(topic: Topic, bytes: &[u8]) -> Result<Msg, WireError> {
             position: r.f64s(),
             velocity: r.f64s(),
         }),
+        Topic::Obstacles => {
+            let mut o = ObstacleSet {
+                version: r.u64(),
+                count: r.u32(),
+                _pad: r.u32(),
+                ..ObstacleSet::default()
+            };
+            for c in &mut o.centers {
+                *c = r.f64s();
+            }
+            o.radii = r.f64s();
+            Msg::Obstacles(o)
+        }
     })
 }
 
@@ -311,6 +338,10 @@ mod tests {
                 position: [0.5; ipc_types::MAX_JOINTS],
                 velocity: [-0.25; ipc_types::MAX_JOINTS],
             }),
+            Msg::Obstacles(
+                ObstacleSet::from_spheres(3, &[([0.1, -0.2, 0.06], 0.04), ([0.0; 3], 1.5)])
+                    .unwrap(),
+            ),
         ]
     }
 

@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use ipc_types::{Command, GoalSet, HandPose, Intent, JointState, RobotState, Topic};
+use ipc_types::{Command, GoalSet, HandPose, Intent, JointState, ObstacleSet, RobotState, Topic};
 
 use super::cleanup;
 use super::ports::{In, Out, Ports};
@@ -18,6 +18,7 @@ enum AnyIn {
     Command(In<Command>),
     State(In<RobotState>),
     Joints(In<JointState>),
+    Obstacles(In<ObstacleSet>),
 }
 
 /// A publisher of any of the contract's types.
@@ -28,6 +29,7 @@ enum AnyOut {
     Command(Out<Command>),
     State(Out<RobotState>),
     Joints(Out<JointState>),
+    Obstacles(Out<ObstacleSet>),
 }
 
 /// Applies `$body` to the typed port inside an [`AnyIn`]/[`AnyOut`].
@@ -40,6 +42,7 @@ macro_rules! each {
             $kind::Command($p) => $body,
             $kind::State($p) => $body,
             $kind::Joints($p) => $body,
+            $kind::Obstacles($p) => $body,
         }
     };
 }
@@ -80,6 +83,7 @@ impl Transport for IceoryxTransport {
             Topic::Command => AnyIn::Command(p.subscriber(topic, wake)?),
             Topic::RobotState => AnyIn::State(p.subscriber(topic, wake)?),
             Topic::JointState => AnyIn::Joints(p.subscriber(topic, wake)?),
+            Topic::Obstacles => AnyIn::Obstacles(p.subscriber(topic, wake)?),
         };
         self.ins.push(port);
         Ok(self.ins.len() - 1)
@@ -94,6 +98,7 @@ impl Transport for IceoryxTransport {
             Topic::Command => AnyOut::Command(p.publisher(topic)?),
             Topic::RobotState => AnyOut::State(p.publisher(topic)?),
             Topic::JointState => AnyOut::Joints(p.publisher(topic)?),
+            Topic::Obstacles => AnyOut::Obstacles(p.publisher(topic)?),
         };
         self.outs.push(port);
         Ok(self.outs.len() - 1)
@@ -108,6 +113,7 @@ impl Transport for IceoryxTransport {
             AnyIn::Command(p) => p.receive()?.map(Msg::Command),
             AnyIn::State(p) => p.receive()?.map(Msg::State),
             AnyIn::Joints(p) => p.receive()?.map(Msg::Joints),
+            AnyIn::Obstacles(p) => p.receive()?.map(Msg::Obstacles),
         };
         Ok(got.map_or(Received::Empty, Received::Msg))
     }
@@ -125,6 +131,7 @@ impl Transport for IceoryxTransport {
             (AnyOut::Command(p), Msg::Command(m)) => p.send(*m),
             (AnyOut::State(p), Msg::State(m)) => p.send(*m),
             (AnyOut::Joints(p), Msg::Joints(m)) => p.send(*m),
+            (AnyOut::Obstacles(p), Msg::Obstacles(m)) => p.send(*m),
             (out, m) => {
                 let topic = each!(AnyOut, out, |p| p.topic());
                 Err(TransportError::WrongType {
@@ -170,6 +177,7 @@ impl Transport for IceoryxTransport {
             Topic::Command => p.subscribers_of::<Command>(topic)?,
             Topic::RobotState => p.subscribers_of::<RobotState>(topic)?,
             Topic::JointState => p.subscribers_of::<JointState>(topic)?,
+            Topic::Obstacles => p.subscribers_of::<ObstacleSet>(topic)?,
         };
         Ok(Some(n))
     }
