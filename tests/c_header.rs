@@ -78,6 +78,11 @@ fn rust_layout() -> BTreeMap<String, u64> {
         JointState,
         [seq, stamp_ns, count, flags, position, velocity]
     );
+    ty!(
+        "shared_intent_obstacle_set",
+        ObstacleSet,
+        [version, count, _pad, centers, radii]
+    );
     for (name, v) in [
         ("SHARED_INTENT_MAX_GOALS", MAX_GOALS as u64),
         ("SHARED_INTENT_NO_GOAL", u64::from(NONE)),
@@ -102,6 +107,7 @@ fn rust_layout() -> BTreeMap<String, u64> {
             "SHARED_INTENT_JOINT_LIMITED",
             u64::from(joint_flags::LIMITED),
         ),
+        ("SHARED_INTENT_MAX_OBSTACLES", MAX_OBSTACLES as u64),
     ] {
         m.insert(format!("const {name}"), v);
     }
@@ -155,7 +161,7 @@ sys.path.insert(0, sys.argv[1])
 import shared_intent_ipc as m
 for c, cls in [("hand_pose", m.HandPose), ("goal_set", m.GoalSet), ("intent", m.Intent),
                ("command", m.Command), ("robot_state", m.RobotState),
-               ("joint_state", m.JointState)]:
+               ("joint_state", m.JointState), ("obstacle_set", m.ObstacleSet)]:
     c = "shared_intent_" + c
     print(c, "size", ctypes.sizeof(cls), "align", ctypes.alignment(cls))
     for name, _ in cls._fields_:
@@ -165,7 +171,8 @@ for c, v in [("MAX_GOALS", m.MAX_GOALS), ("NO_GOAL", m.NO_GOAL),
              ("COMMAND_ASSISTED", m.COMMAND_ASSISTED),
              ("COMMAND_INTENT_STALE", m.COMMAND_INTENT_STALE),
              ("COMMAND_SAFE_STOP", m.COMMAND_SAFE_STOP), ("MAX_JOINTS", m.MAX_JOINTS),
-             ("JOINT_STOPPING", m.JOINT_STOPPING), ("JOINT_LIMITED", m.JOINT_LIMITED)]:
+             ("JOINT_STOPPING", m.JOINT_STOPPING), ("JOINT_LIMITED", m.JOINT_LIMITED),
+             ("MAX_OBSTACLES", m.MAX_OBSTACLES)]:
     print("const", "SHARED_INTENT_" + c, v)
 "#;
 
@@ -201,6 +208,7 @@ fn the_python_ctypes_mirror_has_the_rust_layout() {
             Command::type_name(),
             RobotState::type_name(),
             JointState::type_name(),
+            ObstacleSet::type_name(),
         ]
     };
     let got: Vec<&str> = names
@@ -274,6 +282,11 @@ fn the_c_header_names_the_registered_types_and_topics() {
                 Topic::JointState,
                 JointState::type_name(),
                 "shared_intent_joint_state",
+            ),
+            (
+                Topic::Obstacles,
+                ObstacleSet::type_name(),
+                "shared_intent_obstacle_set",
             ),
         ]
     };

@@ -36,6 +36,82 @@ fn python_client_with_128_goals() {
     );
 }
 
+/// Obstacles from a foreign process: the Python client publishes a ball on
+/// `PREFIX/obstacles` right on its hand's straight path to the goal (none in any config);
+/// infer and actuate take it over real shared memory, and the robot state the client reads
+/// back never enters the ball (at most a step into its 2 cm margin). The control, the same
+/// run with actuate's fixture off, does drive the robot into the ball: the ball is in the way.
+#[test]
+fn obstacles_from_a_python_peer_keep_the_robot_out() {
+    let Some(python) = peers::python_with_iceoryx2() else {
+        return;
+    };
+    let held = closest_to_the_ball(&python, true);
+    assert!(
+        held > 0.02 - 0.005,
+        "with the fixture the robot came {held} m from the ball's surface"
+    );
+    let free = closest_to_the_ball(&python, false);
+    assert!(
+        free < 0.0,
+        "without the fixture the robot still kept {free} m off the ball: the ball is not in the way"
+    );
+}
+
+/// The robot's closest approach to the ball's surface in one run of the client (m).
+fn closest_to_the_ball(python: &str, fixture: bool) -> f64 {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let dir = tmp();
+    let model = p(dir.path(), "model.json");
+    write_linear_model(&model);
+    let prefix = unique_prefix("pyobst");
+    // The robot starts where the hand does, so it moves along the hand's path.
+    let config = p(dir.path(), "pipeline.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "prefix = \"{prefix}\"\nrate_hz = 100\n[actuate]\nstart = [0.0, -0.5, 0.1]\n\
+             [obstacles]\nfixture = {fixture}\n"
+        ),
+    )
+    .expect("config");
+    let common = ["--config", s(&config), "--quiet"];
+    let actuate = Proc::start("actuate", &common);
+    let blend = Proc::start("blend", &common);
+    let infer = Proc::start("infer", &[&common[..], &["--model", s(&model)]].concat());
+    std::thread::sleep(Duration::from_millis(500));
+    // The hand goes from (0, -0.5, 0.1) to goal 0 at (-0.2, 0, 0); the ball sits halfway.
+    let out = Command::new(python)
+        .arg(format!("{root}/examples/python/client.py"))
+        .args([
+            "--prefix",
+            &prefix,
+            "--count",
+            "150",
+            "--rate",
+            "100",
+            "--quiet",
+            "--obstacle=-0.1,-0.25,0.05,0.04",
+        ])
+        .output()
+        .expect("python client");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "client failed: {stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().unwrap_or("")).expect("JSON summary");
+    assert_eq!(summary["commands_for_our_poses"], 150, "{summary}");
+    for s in [infer, blend, actuate] {
+        assert!(s.stop().success());
+    }
+    summary["closest_to_obstacle_surface_m"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no closest approach in {summary}"))
+}
+
 fn run_client(goal_args: &[String], target: &[&str], goal_count: u64, expect_assisted: bool) {
     let Some(python) = peers::python_with_iceoryx2() else {
         return;

@@ -61,6 +61,12 @@ int main(void) {
     FIELD(shared_intent_joint_state, flags);
     FIELD(shared_intent_joint_state, position);
     FIELD(shared_intent_joint_state, velocity);
+    TYPE(shared_intent_obstacle_set);
+    FIELD(shared_intent_obstacle_set, version);
+    FIELD(shared_intent_obstacle_set, count);
+    FIELD(shared_intent_obstacle_set, _pad);
+    FIELD(shared_intent_obstacle_set, centers);
+    FIELD(shared_intent_obstacle_set, radii);
     CONST(SHARED_INTENT_MAX_GOALS);
     CONST(SHARED_INTENT_NO_GOAL);
     CONST(SHARED_INTENT_COMMAND_ASSISTED);
@@ -69,5 +75,6 @@ int main(void) {
     CONST(SHARED_INTENT_MAX_JOINTS);
     CONST(SHARED_INTENT_JOINT_STOPPING);
     CONST(SHARED_INTENT_JOINT_LIMITED);
+    CONST(SHARED_INTENT_MAX_OBSTACLES);
     return 0;
 }

@@ -27,6 +27,9 @@
 #define SHARED_INTENT_JOINT_STOPPING (1u << 0)
 #define SHARED_INTENT_JOINT_LIMITED (1u << 1)
 
+/* ObstacleSet: at most this many spheres (the type name carries it) */
+#define SHARED_INTENT_MAX_OBSTACLES 16
+
 /* topic "hand_pose", type name "shared_intent::HandPose" */
 typedef struct {
     uint64_t seq;      /* +1 per pose */
@@ -92,6 +95,17 @@ typedef struct {
     double velocity[SHARED_INTENT_MAX_JOINTS]; /* rad/s */
 } shared_intent_joint_state;
 
+/* topic "obstacles" (history 1), type name "shared_intent::ObstacleSet[16]": spheres the
+ * robot must not enter, each inflated by the receivers' own margin; a new set replaces the
+ * one in force, an empty one clears it */
+typedef struct {
+    uint64_t version;
+    uint32_t count; /* spheres in use, 0..SHARED_INTENT_MAX_OBSTACLES */
+    uint32_t _pad;
+    double centers[SHARED_INTENT_MAX_OBSTACLES][3];
+    double radii[SHARED_INTENT_MAX_OBSTACLES]; /* > 0 */
+} shared_intent_obstacle_set;
+
 #if defined(__cplusplus)
 #define SHARED_INTENT_STATIC_ASSERT static_assert
 #else
@@ -103,5 +117,6 @@ SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_intent) == 1104, "Intent layout
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_command) == 112, "Command layout");
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_robot_state) == 64, "RobotState layout");
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_joint_state) == 152, "JointState layout");
+SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_obstacle_set) == 528, "ObstacleSet layout");
 
 #endif /* SHARED_INTENT_H */

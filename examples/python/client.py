@@ -4,8 +4,10 @@
 It takes the place of `shared-intent publish`: it publishes the goal set and a stream of
 hand poses moving towards one goal (notifying each topic's event service after sending, as
 every publisher of the pipeline does), and prints the blended commands it receives back on
-`PREFIX/command`. The last line is a JSON summary; the exit code is 1 when no command came
-back for any of its poses.
+`PREFIX/command`. With `--obstacle X,Y,Z,R` (repeatable) it also publishes those spheres
+on `PREFIX/obstacles` and reports how close the robot (`PREFIX/robot_state`) came to their
+surfaces. The last line is a JSON summary; the exit code is 1 when no command came back for
+any of its poses.
 
     python3 examples/python/client.py --prefix shared_intent --count 200
 
@@ -23,10 +25,13 @@ import iceoryx2 as iox2
 from shared_intent_ipc import (
     COMMAND_ASSISTED,
     MAX_GOALS,
+    MAX_OBSTACLES,
     Command,
     GoalSet,
     HandPose,
     Intent,
+    ObstacleSet,
+    RobotState,
     service_name,
 )
 
@@ -36,6 +41,13 @@ def parse_point(text: str) -> tuple:
     if len(parts) not in (2, 3) or not all(math.isfinite(v) for v in parts):
         raise argparse.ArgumentTypeError(f"expected x,y[,z] with finite values, got {text!r}")
     return tuple(parts + [0.0] * (3 - len(parts)))
+
+
+def parse_sphere(text: str) -> tuple:
+    parts = [float(v) for v in text.split(",")]
+    if len(parts) != 4 or not all(math.isfinite(v) for v in parts) or parts[3] <= 0:
+        raise argparse.ArgumentTypeError(f"expected x,y,z,radius with a positive radius, got {text!r}")
+    return tuple(parts)
 
 
 def main() -> int:
@@ -49,12 +61,16 @@ def main() -> int:
     ap.add_argument("--target", type=int, default=0, help="index of the goal the hand moves to")
     ap.add_argument("--linger", type=float, default=1.0, help="seconds to wait for the last commands")
     ap.add_argument("--quiet", action="store_true", help="print only the summary")
+    ap.add_argument("--obstacle", type=parse_sphere, action="append", default=[],
+                    help="x,y,z,radius of a sphere the robot must not enter (repeatable)")
     args = ap.parse_args()
     goals = args.goal or [(-0.2, 0.0, 0.0), (0.2, 0.0, 0.0)]
     if not 2 <= len(goals) <= MAX_GOALS or not 0 <= args.target < len(goals):
         ap.error(f"need 2..{MAX_GOALS} goals and a target index among them")
     if not (args.rate > 0 and args.count > 0):
         ap.error("--rate and --count must be positive")
+    if len(args.obstacle) > MAX_OBSTACLES:
+        ap.error(f"at most {MAX_OBSTACLES} obstacles")
 
     iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
     node = (iox2.NodeBuilder.new()
@@ -80,6 +96,19 @@ def main() -> int:
     pose_notifier = pose_event.notifier_builder().create()
     command_sub = command_svc.subscriber_builder().create()
     intent_sub = intent_svc.subscriber_builder().create()
+    state_svc, _ = topic("robot_state", RobotState)
+    state_sub = state_svc.subscriber_builder().create()
+    if args.obstacle:
+        obstacles_svc, obstacles_event = topic("obstacles", ObstacleSet, history=1)
+        obstacles = ObstacleSet(version=int(time.time()), count=len(args.obstacle))
+        for i, (x, y, z, r) in enumerate(args.obstacle):
+            obstacles.centers[i][:] = (x, y, z)
+            obstacles.radii[i] = r
+        obstacles_pub = obstacles_svc.publisher_builder().create()
+        obstacles_pub.loan_uninit().write_payload(obstacles).send()
+        obstacles_event.notifier_builder().create().notify()
+    # The robot's closest approach to a sphere's surface (negative: it went in).
+    closest = math.inf
 
     goal_set = GoalSet(version=int(time.time()), count=len(goals))
     for i, g in enumerate(goals):
@@ -98,7 +127,11 @@ def main() -> int:
     intents = {"count": 0, "goals": set(), "worst_sum_error": 0.0}
 
     def drain():
-        nonlocal assisted
+        nonlocal assisted, closest
+        while (sample := state_sub.receive()) is not None:
+            at = sample.payload().contents.position
+            for (x, y, z, r) in args.obstacle:
+                closest = min(closest, math.dist(at, (x, y, z)) - r)
         while (sample := intent_sub.receive()) is not None:
             it = sample.payload().contents
             if it.goal_set_version == goal_set.version:
@@ -137,6 +170,8 @@ def main() -> int:
     summary = {"poses_sent": len(sent_seqs), "commands_for_our_poses": len(answered), "assisted": assisted,
                "intents_on_our_goals": intents["count"], "intent_goal_counts": sorted(intents["goals"]),
                "worst_probability_sum_error": intents["worst_sum_error"]}
+    if args.obstacle:
+        summary["closest_to_obstacle_surface_m"] = closest
     print(json.dumps(summary))
     return 0 if answered else 1
 

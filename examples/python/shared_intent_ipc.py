@@ -23,6 +23,9 @@ MAX_JOINTS = 8
 JOINT_STOPPING = 1 << 0
 JOINT_LIMITED = 1 << 1
 
+# ObstacleSet: at most this many spheres (the type name carries it)
+MAX_OBSTACLES = 16
+
 Vec3 = ctypes.c_double * 3
 
 
@@ -125,10 +128,28 @@ class JointState(ctypes.Structure):
         return "shared_intent::JointState[8]"
 
 
+class ObstacleSet(ctypes.Structure):
+    """Spheres the robot must not enter (topic "obstacles", history 1), each inflated by the
+    receivers' own margin; a new set replaces the one in force, an empty one clears it."""
+
+    _fields_ = [
+        ("version", ctypes.c_uint64),
+        ("count", ctypes.c_uint32),  # spheres in use, 0..MAX_OBSTACLES
+        ("_pad", ctypes.c_uint32),
+        ("centers", Vec3 * MAX_OBSTACLES),  # m
+        ("radii", ctypes.c_double * MAX_OBSTACLES),  # m, > 0
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "shared_intent::ObstacleSet[16]"
+
+
 # Sizes the Rust side asserts too (ipc_types layout tests); checked here at import so a
 # drifted mirror fails loudly instead of being refused by iceoryx2 with a vaguer message.
 EXPECTED_SIZES = {HandPose: 80, GoalSet: 16 + 4 * MAX_GOALS + 24 * MAX_GOALS, Intent: 48 + 8 * MAX_GOALS + 32,
-                  Command: 24 + 72 + 16, RobotState: 64, JointState: 24 + 16 * MAX_JOINTS}
+                  Command: 24 + 72 + 16, RobotState: 64, JointState: 24 + 16 * MAX_JOINTS,
+                  ObstacleSet: 16 + 32 * MAX_OBSTACLES}
 for _t, _size in EXPECTED_SIZES.items():
     assert ctypes.sizeof(_t) == _size, f"{_t.__name__}: {ctypes.sizeof(_t)} != {_size}"
     assert ctypes.alignment(_t) == 8, f"{_t.__name__}: alignment {ctypes.alignment(_t)}"

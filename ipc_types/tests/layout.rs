@@ -72,6 +72,17 @@ fn robot_state_layout() {
 }
 
 #[test]
+fn obstacle_set_layout() {
+    assert_eq!(size_of::<ObstacleSet>(), 528);
+    assert_eq!(align_of::<ObstacleSet>(), 8);
+    assert_eq!(offset_of!(ObstacleSet, version), 0);
+    assert_eq!(offset_of!(ObstacleSet, count), 8);
+    assert_eq!(offset_of!(ObstacleSet, _pad), 12);
+    assert_eq!(offset_of!(ObstacleSet, centers), 16);
+    assert_eq!(offset_of!(ObstacleSet, radii), 400);
+}
+
+#[test]
 fn type_names_are_language_neutral() {
     // SAFETY: type_name only returns the string given in #[type_name].
     unsafe {
@@ -82,6 +93,8 @@ fn type_names_are_language_neutral() {
         assert_eq!(RobotState::type_name(), "shared_intent::RobotState");
         assert_eq!(GoalSet::type_name(), ipc_types::GOAL_SET_TYPE_NAME);
         assert_eq!(Intent::type_name(), ipc_types::INTENT_TYPE_NAME);
+        assert_eq!(ObstacleSet::type_name(), "shared_intent::ObstacleSet[16]");
+        assert_eq!(ObstacleSet::type_name(), ipc_types::OBSTACLE_SET_TYPE_NAME);
     }
 }
 
@@ -91,5 +104,6 @@ fn flag_bits_match_the_issue() {
     assert_eq!(command_flags::INTENT_STALE, 2);
     assert_eq!(command_flags::SAFE_STOP, 4);
     assert_eq!(MAX_GOALS, 128);
+    assert_eq!(MAX_OBSTACLES, 16);
     assert_eq!(NONE, u32::MAX);
 }
