@@ -259,9 +259,9 @@ pub const AREAS: &[Area] = &[
                 margin (Khansari-Zadeh & Billard, `assist::plan_around`, as `infer` plans); \
                 the robot's command is held out of the margin by the fixture, as the \
                 actuator holds it. `coll` counts trials in which the robot entered the ball \
-                itself, `held` the steps per trial the fixture held a command back. The \
-                predictors still score on the model's own field (docs/design-notes.md). \
-                Nothing was tuned on these scenes.",
+                itself, `held` the steps per trial the fixture held a command back. SDD, \
+                SPD and the likelihood score the goals against the same modulated field \
+                (docs/design-notes.md). Nothing was tuned on these scenes.",
         steps: &[
             step(
                 "shared-intent",
