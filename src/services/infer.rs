@@ -268,7 +268,8 @@ mod tests {
             .plan_from_robot([0.0, -0.4, 0.1], 100_000_000);
         let mut s = InferStage::new(&cfg, step);
         let inputs = s.inputs();
-        assert_eq!(inputs.len(), 3);
+        assert_eq!(inputs.len(), 4);
+        assert_eq!(inputs[OBSTACLES].topic, Topic::Obstacles);
         assert_eq!(inputs[ROBOT].topic, Topic::RobotState);
         assert_eq!(inputs[ROBOT + 1].topic, Topic::HandPose);
         let mut h = StepHarness::new("infer");
