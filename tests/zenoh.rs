@@ -486,14 +486,11 @@ fn a_python_zenoh_operator_gets_a_command_for_99_percent_of_1000_poses() {
     // One intent per pose infer inferred on: on overrun (a loaded host) it observes every
     // queued pose and infers on the newest only, by design, counting the rest as skipped.
     let summary = robot.summary();
+    // The run's summary line: "commands received N, lost N, …, skipped by infer N, …".
     let skipped = summary
-        .lines()
-        .find_map(|l| {
-            l.strip_prefix("infer: sent ")?
-                .split(", ")
-                .find_map(|f| f.strip_prefix("skipped ")?.parse::<u64>().ok())
-        })
-        .unwrap_or_else(|| panic!("no infer report in the robot side's summary: {summary}"));
+        .split(", ")
+        .find_map(|f| f.strip_prefix("skipped by infer ")?.parse::<u64>().ok())
+        .unwrap_or_else(|| panic!("no infer skip count in the robot side's summary: {summary}"));
     let intents = r["intents"].as_u64().unwrap();
     assert!(
         intents + skipped >= 990,
