@@ -22,7 +22,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::eval::operator::{DeviceMapping, OperatorConfig, PROFILES};
 use crate::eval::study::{
-    run_study, total_trials, Condition, DetectorScope, Scene, StudyOptions, STUDY_SCENES,
+    run_study, total_trials, Condition, DetectorScope, Scene, StudyOptions, StudyReport,
+    STUDY_SCENES,
 };
 use crate::eval::study_plots::write_study_plots;
 use crate::intent::Method;
@@ -66,6 +67,12 @@ pub struct StudyArgs {
     /// Print one JSON object on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Print, per profile, the obstacle scenes' verdicts as one Markdown table instead of the
+    /// full table: collisions with the fixture (every condition) and without it (the same
+    /// trials rerun with --no-fixture, none and default), and the default's success and
+    /// wrong-goal rate beside the same scenes without the obstacles (which --scene must name).
+    #[arg(long, conflicts_with_all = ["json", "pipeline", "no_fixture"])]
+    pub obstacle_table: bool,
     /// Write PNG figures (robot paths, metrics with intervals) into this directory.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -282,6 +289,9 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     let report = run_study(&opts, &|| bar.inc(1)).context("running the study")?;
     bar.finish_and_clear();
+    if args.obstacle_table {
+        return print_obstacle_table(&opts, &report);
+    }
     if let Some(dir) = &args.plot {
         let files = write_study_plots(dir, &report)
             .with_context(|| format!("writing figures into {}", dir.display()))?;
@@ -417,5 +427,91 @@ fn run_through_pipeline(
         disagreeing.len(),
         disagreeing.join(", ")
     );
+    Ok(())
+}
+
+/// `study --obstacle-table`: the obstacle scenes' verdicts per profile (see the flag's help).
+fn print_obstacle_table(opts: &StudyOptions, held: &StudyReport) -> anyhow::Result<()> {
+    let obstacle_scenes: Vec<Scene> = opts
+        .scenes
+        .iter()
+        .filter(|s| !s.obstacles.is_empty())
+        .cloned()
+        .collect();
+    anyhow::ensure!(
+        !obstacle_scenes.is_empty(),
+        "--obstacle-table: none of the --scene scenes has obstacles"
+    );
+    for s in &obstacle_scenes {
+        anyhow::ensure!(
+            opts.scenes
+                .iter()
+                .any(|b| b.name == s.trials_of && b.obstacles.is_empty()),
+            "--obstacle-table: --scene {} needs its scene without the obstacles, {}, beside it",
+            s.name,
+            s.trials_of
+        );
+    }
+    let free_opts = StudyOptions {
+        scenes: obstacle_scenes,
+        conditions: vec![Condition::None, Condition::Default],
+        fixture: false,
+        ..opts.clone()
+    };
+    let free = run_study(&free_opts, &|| {}).context("running the study without the fixture")?;
+    println!(
+        "| profile | trials per scene and condition | collisions with the fixture (every condition) | collisions without it: none / default | default success with / without the ball | default wrong-goal with / without | largest success drop, wrong-goal rise | within 3 points |"
+    );
+    println!("|---|---:|---:|---|---|---|---|---|");
+    for (p, pf) in held.profiles.iter().zip(&free.profiles) {
+        let with: Vec<_> = p.scenes.iter().filter(|s| s.obstacles > 0).collect();
+        let collisions: usize = with
+            .iter()
+            .flat_map(|s| s.conditions.iter().map(|(_, r)| r.collisions))
+            .sum();
+        let free_of = |c: Condition| -> usize {
+            pf.scenes
+                .iter()
+                .filter_map(|s| s.condition(c))
+                .map(|r| r.collisions)
+                .sum()
+        };
+        let (mut s_with, mut s_without, mut w_with, mut w_without) = (0.0, 0.0, 0.0, 0.0);
+        let (mut drop, mut rise) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for s in &with {
+            let base = p
+                .scenes
+                .iter()
+                .find(|b| b.name == s.trials_of && b.obstacles == 0);
+            let (Some(d), Some(b)) = (
+                s.condition(Condition::Default),
+                base.and_then(|b| b.condition(Condition::Default)),
+            ) else {
+                anyhow::bail!("--obstacle-table needs the default condition");
+            };
+            s_with += d.success_rate.mean;
+            s_without += b.success_rate.mean;
+            w_with += d.wrong_goal_rate.mean;
+            w_without += b.wrong_goal_rate.mean;
+            drop = drop.max(b.success_rate.mean - d.success_rate.mean);
+            rise = rise.max(d.wrong_goal_rate.mean - b.wrong_goal_rate.mean);
+        }
+        let n = with.len() as f64;
+        let met = collisions == 0 && drop <= 0.03 + 1e-12 && rise <= 0.03 + 1e-12;
+        println!(
+            "| {} | {} | {collisions} | {} / {} | {:.3} / {:.3} | {:.3} / {:.3} | {:+.3}, {:+.3} | {} |",
+            p.name,
+            held.trials,
+            free_of(Condition::None),
+            free_of(Condition::Default),
+            s_with / n,
+            s_without / n,
+            w_with / n,
+            w_without / n,
+            drop,
+            rise,
+            if met { "yes" } else { "no" }
+        );
+    }
     Ok(())
 }

@@ -262,54 +262,34 @@ pub const AREAS: &[Area] = &[
                 itself, `held` the steps per trial the fixture held a command back. SDD, \
                 SPD and the likelihood score the goals against the same modulated field \
                 (docs/design-notes.md). Nothing was tuned on these scenes.",
-        steps: &[
-            step(
-                "shared-intent",
-                &[
-                    "study",
-                    "--scene",
-                    "collinear,collinear-obstacle,two-bins,two-bins-obstacle,table-4,table-4-obstacle",
-                    "--trials",
-                    "200",
-                ],
-                &["study", "--scene", "collinear,collinear-obstacle", "--trials", "3"],
-            )
-            .text()
-            .what(
-                "Every profile and condition, 200 trials per scene, the fixture on (seed 1); \
-                 the lines after the table check the issue's claims: no collision in any \
-                 condition, and the default's success and wrong-goal rate within 3 points of \
-                 the scene without the ball.",
-            ),
-            step(
-                "shared-intent",
-                &[
-                    "study",
-                    "--scene",
-                    "collinear-obstacle,two-bins-obstacle,table-4-obstacle",
-                    "--trials",
-                    "200",
-                    "--conditions",
-                    "none,likelihood,default",
-                    "--no-fixture",
-                ],
-                &[
-                    "study",
-                    "--scene",
-                    "collinear-obstacle",
-                    "--trials",
-                    "3",
-                    "--conditions",
-                    "none,default",
-                    "--no-fixture",
-                ],
-            )
-            .text()
-            .what(
-                "The ablation: the same trials without the fixture (only the operator and the \
-                 plan go round the ball), so what the fixture prevents shows.",
-            ),
-        ],
+        steps: &[step(
+            "shared-intent",
+            &[
+                "study",
+                "--scene",
+                "collinear,collinear-obstacle,two-bins,two-bins-obstacle,table-4,table-4-obstacle",
+                "--trials",
+                "200",
+                "--obstacle-table",
+            ],
+            &[
+                "study",
+                "--scene",
+                "collinear,collinear-obstacle",
+                "--trials",
+                "3",
+                "--obstacle-table",
+            ],
+        )
+        .what(
+            "Every profile and condition, 200 trials per scene (seed 1), over the three obstacle \
+             scenes: collisions with the fixture in any condition, the same trials without it \
+             (the ablation: only the operator and the plan go round the ball), and the \
+             default's success and wrong-goal rate beside the same scenes without the ball \
+             (means over the three scenes; the issue asks for each within 3 points). \
+             `study --scene … --trials 200` prints every condition's figures, with `coll` and \
+             `held` columns.",
+        )],
     },
     Area {
         id: "pipeline",
