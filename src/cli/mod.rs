@@ -22,6 +22,7 @@ pub mod ros2;
 pub mod run;
 pub mod scenario;
 pub mod study;
+pub mod study_adapt;
 pub mod view;
 
 use clap::{Parser, Subcommand};

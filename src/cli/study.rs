@@ -23,7 +23,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use crate::eval::operator::{DeviceMapping, OperatorConfig, PROFILES};
 use crate::eval::study::{
     run_study, total_trials, Condition, DetectorScope, Scene, StudyOptions, StudyReport,
-    STUDY_SCENES,
+    KNOWN_GOAL_SCENES, STUDY_SCENES,
 };
 use crate::eval::study_plots::write_study_plots;
 use crate::intent::Method;
@@ -73,6 +73,12 @@ pub struct StudyArgs {
     /// wrong-goal rate beside the same scenes without the obstacles (which --scene must name).
     #[arg(long, conflicts_with_all = ["json", "pipeline", "no_fixture"])]
     pub obstacle_table: bool,
+    /// Measure online adaptation instead: per profile, the `default` assistance's prediction
+    /// accuracy, effort and time after 0, 1, 2, 3, 4, 6, 8 and 10 approaches learned online
+    /// from the embedded default model, beside the model learned offline from 8
+    /// demonstrations [scenes default to two-bins, collinear, unintended-right, table-4].
+    #[arg(long, conflicts_with_all = ["obstacle_table", "pipeline", "plot", "conditions"])]
+    pub adapt: bool,
     /// Write PNG figures (robot paths, metrics with intervals) into this directory.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -186,6 +192,8 @@ fn scene_sources(args: &StudyArgs) -> Vec<String> {
         args.scenes.clone()
     } else if args.pipeline.is_some() {
         vec!["two-bins".to_string()]
+    } else if args.adapt {
+        KNOWN_GOAL_SCENES.iter().map(|s| s.to_string()).collect()
     } else {
         STUDY_SCENES.iter().map(|s| s.to_string()).collect()
     }
@@ -280,6 +288,9 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         args.robot != StudyRobotArg::Pybullet,
         "--robot pybullet needs --pipeline N: PyBullet's Panda runs as a process in actuate's place"
     );
+    if args.adapt {
+        return super::study_adapt::run(&opts, args.json);
+    }
     let bar = ProgressBar::new(total_trials(&opts) as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} study [{bar:30}] {pos}/{len} trials {elapsed}")

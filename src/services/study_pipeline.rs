@@ -396,6 +396,8 @@ fn measure_log(
             from,
             to,
             target: setup.target_at(k),
+            best: (r.goal_id >= 0 && r.goal_id != i64::from(ipc_types::NONE))
+                .then_some(r.goal_id as usize),
         });
     }
     meter.finish()

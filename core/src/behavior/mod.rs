@@ -2,6 +2,7 @@
 //! system ξ̇ = f̂(ξ) out (paper eq. 1-5; SEDS, Khansari-Zadeh & Billard, IEEE T-RO 2011).
 //! Pure, deterministic computation; no IPC.
 
+pub mod adapt;
 pub mod demos;
 pub mod dtw;
 pub mod dtw_bound;

@@ -36,7 +36,14 @@ pub struct LearnedModel {
 /// The `i`-th demonstration's setup: a trial of the scene (its own seed stream) heading for
 /// one of the known goals in turn, without a change of mind.
 fn demo_setup(scene: &Scene, i: usize, seed: u64) -> TrialSetup {
-    let mut s = trial_setup(scene, i, mix(seed, DEMO_SALT), 0.0);
+    reach_setup(scene, i, mix(seed, DEMO_SALT))
+}
+
+/// The `i`-th reach of a stream seeded `stream`: a trial of the scene heading for one of the
+/// known goals in turn, without a change of mind (demonstrations, and the approaches online
+/// adaptation learns from).
+pub(super) fn reach_setup(scene: &Scene, i: usize, stream: u64) -> TrialSetup {
+    let mut s = trial_setup(scene, i, stream, 0.0);
     let g = i % scene.goals.len();
     s.target = scene.goals[g];
     s.target_goal = Some(g);
@@ -78,6 +85,7 @@ pub fn record_demonstrations(
                     from: x,
                     to: next,
                     target: out.target,
+                    best: None,
                 });
                 x = next;
                 path.push(x);

@@ -39,6 +39,9 @@ pub struct MeterStep {
     pub to: DVec3,
     /// The goal the operator wants in this step.
     pub target: DVec3,
+    /// The posterior's most probable goal (index into the scene's goals) after this step's
+    /// observation; `None` without a predictor or before it has one.
+    pub best: Option<usize>,
 }
 
 /// What one trial measured.
@@ -75,6 +78,9 @@ pub struct TrialResult {
     pub collided: bool,
     /// Steps in which the obstacles' fixture held the command back.
     pub fixture_holds: usize,
+    /// Fraction of the steps until the goal in which the posterior's best goal was the one
+    /// the operator wanted then; `None` without a predictor.
+    pub prediction_accuracy: Option<f64>,
 }
 
 /// The running sums up to a step (snapshotted when a dwell may begin).
@@ -89,6 +95,8 @@ struct Sums {
     assisted: usize,
     handed: usize,
     peaks: usize,
+    /// Steps whose best goal was the operator's.
+    correct: usize,
 }
 
 /// Counts speed peaks with a dip between them (streaming, allocation-free).
@@ -219,6 +227,10 @@ impl TrialMeter {
             if s.gate < 0.5 {
                 t.handed += 1;
             }
+            let wanted = s.best.and_then(|b| self.goals.get(b));
+            if wanted.is_some_and(|g| g.distance(s.target) <= 1e-9) {
+                t.correct += 1;
+            }
         }
         if u.length() > MOVING && u_star.length() > MOVING {
             // atan2 rather than acos: exact for equal vectors, accurate for small angles.
@@ -290,6 +302,9 @@ impl TrialMeter {
             path: None,
             collided: false,
             fixture_holds: 0,
+            prediction_accuracy: self
+                .assisted_condition
+                .then(|| sums.correct as f64 / sums.assisted.max(1) as f64),
         }
     }
 }
@@ -359,6 +374,7 @@ mod tests {
                 from: *x,
                 to,
                 target: goal,
+                best: None,
             });
             *x = to;
             k += 1;

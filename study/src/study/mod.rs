@@ -17,6 +17,7 @@
 //! defaults ([`crate::intent::DEFAULT_METHOD`] and [`crate::assist::AssistConfig`]'s default
 //! arbitration).
 
+pub mod adaptation;
 mod demos;
 mod meter;
 mod placement;
@@ -42,7 +43,9 @@ pub use scene::{
     mix, scene, trial_setup, Scene, TargetRule, TrialSetup, CLUTTER_SCENES, OBSTACLE_SCENES,
     STUDY_SCENES, TRAINING_SCENES,
 };
-pub use trial::{meter_settings, run_trial, trial_operator, Arbiter, ObstacleGuard};
+pub use trial::{
+    meter_settings, run_trial, run_trial_observed, trial_operator, Arbiter, Observed, ObstacleGuard,
+};
 
 use super::operator::{OperatorConfig, OperatorConfigError, PROFILES};
 use super::unknown_goal::UnknownGoalConfig;

@@ -96,6 +96,9 @@ pub struct ConditionReport {
     pub mean_alpha: Interval,
     /// Fraction of assisted samples the hand-back gate handed control back in.
     pub handed_back: Interval,
+    /// Per trial, the fraction of its steps (until the goal) in which the posterior's best
+    /// goal was the operator's; empty without a predictor.
+    pub prediction_accuracy: Interval,
     /// Time to goal over the same trial's without assistance, over the trials both
     /// succeeded in (paired by seed).
     pub time_ratio: Interval,
@@ -144,6 +147,12 @@ impl ConditionReport {
             ),
             mean_alpha: of(&|r| r.mean_alpha, &all),
             handed_back: of(&|r| r.handed_back, &all),
+            prediction_accuracy: Interval::of_mean(
+                &results
+                    .iter()
+                    .filter_map(|r| r.prediction_accuracy)
+                    .collect::<Vec<_>>(),
+            ),
             time_ratio: paired(&|r| r.time_to_goal_s),
             effort_ratio: paired(&|r| r.effort_m),
             collisions: results.iter().filter(|r| r.collided).count(),

@@ -105,6 +105,39 @@ pub fn run_trial(
     arb: &mut Arbiter,
     keep_path: bool,
 ) -> TrialResult {
+    run_trial_observed(
+        model,
+        opts,
+        profile,
+        scene,
+        setup,
+        arb,
+        keep_path,
+        &mut |_| {},
+    )
+}
+
+/// What the predictor observed at one step: the pipeline's infer sees the same (the
+/// position it plans from and the user's command u), and online adaptation learns from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observed {
+    pub time: f64,
+    pub position: DVec3,
+    pub velocity: DVec3,
+}
+
+/// [`run_trial`], handing every step's observation to `observe` (in every condition).
+#[allow(clippy::too_many_arguments)]
+pub fn run_trial_observed(
+    model: &Gmr,
+    opts: &StudyOptions,
+    profile: &OperatorConfig,
+    scene: &Scene,
+    setup: &TrialSetup,
+    arb: &mut Arbiter,
+    keep_path: bool,
+    observe: &mut dyn FnMut(Observed),
+) -> TrialResult {
     let dt = 1.0 / profile.rate_hz;
     let obstacles = &scene.obstacles;
     let mut op = trial_operator(profile, setup, obstacles);
@@ -158,13 +191,19 @@ pub fn run_trial(
             Some(r) => r.user_command(k, out.command),
             None => out.command,
         };
+        let time = replay.as_ref().map_or(k as f64 * dt, |r| r.time(k));
+        observe(Observed {
+            time,
+            position: seen,
+            velocity: u,
+        });
         // u* and the direction the assistance pulls in.
         let (u_star, alpha, pull, gate) = match arb.predictor.as_mut() {
             None => (clamp_speed(u, limit), 0.0, DVec3::ZERO, 1.0),
             Some(pred) => {
                 arb.window.push(Observation {
                     seq: k as u64 + 1,
-                    time: replay.as_ref().map_or(k as f64 * dt, |r| r.time(k)),
+                    time,
                     position: seen,
                     velocity: u,
                 });
@@ -226,6 +265,11 @@ pub fn run_trial(
             from: x,
             to: next,
             target: out.target,
+            best: arb
+                .predictor
+                .as_ref()
+                .and(arb.posterior.best)
+                .filter(|&b| b < goals.len()),
         });
         guard.moved_to(next);
         x = next;
