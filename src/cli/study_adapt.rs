@@ -5,7 +5,7 @@
 //! ([`crate::eval::study::adaptation`]).
 
 use crate::eval::study::adaptation::{
-    mean_by_profile, run_adaptation, AdaptationCurve, ADAPT_CHECKPOINTS,
+    mean_by_profile, run_adaptation, AdaptationCurve, ADAPT_CHECKPOINTS, ADAPT_REPEATS,
 };
 use crate::eval::study::StudyOptions;
 
@@ -15,13 +15,14 @@ const WITHIN: f64 = 0.02;
 /// Runs the curves and prints them (a Markdown table per profile, or `--json`).
 pub fn run(opts: &StudyOptions, json: bool) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
-    let curves = run_adaptation(opts, &ADAPT_CHECKPOINTS)?;
+    let curves = run_adaptation(opts, &ADAPT_CHECKPOINTS, ADAPT_REPEATS)?;
     let profiles = mean_by_profile(&curves);
     if json {
         let v = serde_json::json!({
             "adaptation": profiles,
             "adaptation_by_scene": curves,
             "checkpoints": ADAPT_CHECKPOINTS,
+            "repeats": ADAPT_REPEATS,
             "seed": opts.seed,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -44,8 +45,8 @@ fn table(profiles: &[AdaptationCurve]) -> String {
     let mut out = String::new();
     for c in profiles {
         out.push_str(&format!(
-            "\n**{}** (scenes {}; {} practice reaches)\n\n",
-            c.profile, c.scene, c.practice_reaches
+            "\n**{}** (scenes {}; {} repetitions, {} practice reaches in all)\n\n",
+            c.profile, c.scene, c.repeat, c.practice_reaches
         ));
         out.push_str("| model | approaches | accuracy | effort ratio | time ratio | success | wrong-goal | swapped / refused |\n");
         out.push_str("|---|---:|---:|---:|---:|---:|---:|---:|\n");

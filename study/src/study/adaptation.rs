@@ -72,6 +72,9 @@ impl AdaptationRow {
 pub struct AdaptationCurve {
     pub profile: String,
     pub scene: String,
+    /// Which repetition: its practice reaches and the offline model's demonstrations are
+    /// drawn from streams of their own (the evaluation trials are the same in all).
+    pub repeat: usize,
     pub trials: usize,
     /// The model learned offline from [`OFFLINE_DEMOS`] demonstrations.
     pub offline: AdaptationRow,
@@ -146,12 +149,19 @@ fn practice(
     found
 }
 
-/// The adaptation curve of `profile` in `scene`, measured at `checkpoints` (ascending).
+/// Repetitions of every curve: one run of ten approaches depends on which ten reaches the
+/// operator made (per scene, the accuracy after 10 ranged over ±0.1 between two variants
+/// of the data), so the curve is the mean of several practice streams.
+pub const ADAPT_REPEATS: usize = 4;
+
+/// The curve of `profile` in `scene`, measured at `checkpoints` (ascending), in repetition
+/// `repeat`.
 pub fn adaptation_curve(
     opts: &StudyOptions,
     profile: &OperatorConfig,
     scene: &Scene,
     checkpoints: &[usize],
+    repeat: usize,
 ) -> Result<AdaptationCurve, StudyError> {
     let setups: Vec<TrialSetup> = (0..opts.trials)
         .map(|i| trial_setup(scene, i, opts.seed, opts.change_probability))
@@ -170,6 +180,7 @@ pub fn adaptation_curve(
     };
     let offline_opts = StudyOptions {
         demos: OFFLINE_DEMOS,
+        seed: mix(opts.seed, repeat as u64),
         ..opts.clone()
     };
     let offline = learn_operator_model(&offline_opts, profile, scene)?;
@@ -183,11 +194,11 @@ pub fn adaptation_curve(
     let mut refit_s = Vec::new();
     let mut rows = Vec::new();
     let last = checkpoints.last().copied().unwrap_or(0);
-    // A reach that does not end at a goal teaches nothing; give up after three times as
+    // A reach that does not end at a goal teaches nothing; give up after five times as
     // many reaches as approaches wanted.
-    let stream = mix(opts.seed, PRACTICE_SALT);
+    let stream = mix(mix(opts.seed, PRACTICE_SALT), repeat as u64);
     for &want in checkpoints {
-        while adapter.seen() < want && reaches < 3 * last.max(1) {
+        while adapter.seen() < want && reaches < 5 * last.max(1) {
             let setup = reach_setup(scene, reaches, stream);
             reaches += 1;
             for a in practice(&model, opts, profile, scene, &setup, &adapt) {
@@ -206,8 +217,8 @@ pub fn adaptation_curve(
         }
         if adapter.seen() < want {
             return Err(StudyError::Invalid(format!(
-                "operator {} in scene {}: only {} of {reaches} practice reaches ended at a goal \
-                 (wanted {want} approaches)",
+                "operator {} in scene {}: only {} of {reaches} practice reaches gave an approach \
+                 that ended at a goal (wanted {want})",
                 profile.name,
                 scene.name,
                 adapter.seen()
@@ -219,6 +230,7 @@ pub fn adaptation_curve(
     Ok(AdaptationCurve {
         profile: profile.name.clone(),
         scene: scene.name.clone(),
+        repeat,
         trials: opts.trials,
         offline: offline_row,
         rows,
@@ -227,10 +239,12 @@ pub fn adaptation_curve(
     })
 }
 
-/// Every profile × scene's curve, in that order, over the study's worker threads.
+/// Every profile × scene × repetition's curve, in that order, over the study's worker
+/// threads.
 pub fn run_adaptation(
     opts: &StudyOptions,
     checkpoints: &[usize],
+    repeats: usize,
 ) -> Result<Vec<AdaptationCurve>, StudyError> {
     opts.validate()?;
     if checkpoints.is_empty() || checkpoints.windows(2).any(|w| w[1] <= w[0]) {
@@ -245,23 +259,26 @@ pub fn run_adaptation(
             s.name
         )));
     }
-    let ns = opts.scenes.len();
-    let curves = parallel(opts.profiles.len() * ns, opts.threads, |j| {
-        adaptation_curve(
-            opts,
-            &opts.profiles[j / ns],
-            &opts.scenes[j % ns],
-            checkpoints,
-        )
+    if repeats == 0 {
+        return Err(StudyError::Invalid(
+            "adaptation needs at least 1 repetition".into(),
+        ));
+    }
+    let (ns, nr) = (opts.scenes.len(), repeats);
+    let n = opts.profiles.len() * ns * nr;
+    let curves = parallel(n, opts.threads, |j| {
+        let (p, s, r) = (j / (ns * nr), (j / nr) % ns, j % nr);
+        adaptation_curve(opts, &opts.profiles[p], &opts.scenes[s], checkpoints, r)
     });
-    if curves.len() != opts.profiles.len() * ns {
+    if curves.len() != n {
         return Err(StudyError::Invalid("a worker thread panicked".into()));
     }
     curves.into_iter().collect()
 }
 
-/// Per profile, the curve averaged over its scenes (rows matched by approaches), and the
-/// offline reference likewise: the summary `--adapt` prints and BENCHMARKS.md shows.
+/// Per profile, the curve averaged over its scenes and repetitions (rows matched by
+/// approaches), and the offline reference likewise: the summary `--adapt` prints and
+/// BENCHMARKS.md shows.
 pub fn mean_by_profile(curves: &[AdaptationCurve]) -> Vec<AdaptationCurve> {
     let mut out: Vec<AdaptationCurve> = Vec::new();
     for c in curves {
@@ -288,9 +305,11 @@ pub fn mean_by_profile(curves: &[AdaptationCurve]) -> Vec<AdaptationCurve> {
             profile: c.profile.clone(),
             scene: same
                 .iter()
+                .filter(|s| s.repeat == 0)
                 .map(|s| s.scene.as_str())
                 .collect::<Vec<_>>()
                 .join(","),
+            repeat: same.iter().map(|s| s.repeat + 1).max().unwrap_or(0),
             trials: c.trials,
             offline: mean_row(same.iter().map(|s| &s.offline).collect()),
             rows: (0..c.rows.len())
@@ -317,7 +336,7 @@ mod tests {
             threads: 1,
             ..StudyOptions::default()
         };
-        let curves = run_adaptation(&opts, &[0, 2]).unwrap();
+        let curves = run_adaptation(&opts, &[0, 2], 1).unwrap();
         assert_eq!(curves.len(), 1);
         let c = &curves[0];
         assert_eq!(c.rows.len(), 2);
@@ -341,9 +360,9 @@ mod tests {
             scenes: vec![scene("unknown-goal").unwrap()],
             ..StudyOptions::default()
         };
-        let e = run_adaptation(&opts, &[0, 2]).unwrap_err();
+        let e = run_adaptation(&opts, &[0, 2], 1).unwrap_err();
         assert!(e.to_string().contains("unknown-goal"), "{e}");
-        let e = run_adaptation(&StudyOptions::default(), &[2, 2]).unwrap_err();
+        let e = run_adaptation(&StudyOptions::default(), &[2, 2], 1).unwrap_err();
         assert!(e.to_string().contains("ascend"), "{e}");
     }
 }
