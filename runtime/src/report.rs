@@ -103,7 +103,27 @@ pub struct ServiceReport {
     /// actuate: the robot's tracking, limits, workspace clips and stops.
     #[serde(default)]
     pub robot: Option<super::robot_report::RobotReport>,
+    /// infer with online adaptation: the model's lineage and the refits.
+    #[serde(default)]
+    pub adaptation: Option<AdaptationReport>,
     pub seconds: f64,
+}
+
+/// What online adaptation did in an `infer` run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct AdaptationReport {
+    /// Version of the model in force at the end (0: the starting model).
+    pub model_version: u32,
+    /// Approaches learned from.
+    pub approaches: u32,
+    pub refits: u64,
+    /// Refits whose model failed the acceptance check (not swapped in), and the first reason.
+    pub refused: u64,
+    pub first_refusal: Option<String>,
+    pub refit_median_s: f64,
+    pub refit_max_s: f64,
+    /// Observations a full queue dropped (the worker fell more than 8 s behind).
+    pub dropped_observations: u64,
 }
 
 impl ServiceReport {

@@ -26,6 +26,11 @@ pub struct RunArgs {
     /// Model file for infer [default: the embedded default model].
     #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
+    /// Keep learning the user while running: infer refits the model (the one above is the
+    /// cold start) from the approaches it sees and swaps in each model that passes the
+    /// stability check (`[infer] adapt = true`; settings in `[infer.adaptation]`).
+    #[arg(long)]
+    pub adapt: bool,
     /// Replay this CSV of positions instead of the simulated user.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
@@ -110,6 +115,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     }
     if let Some(m) = &args.model {
         cfg.infer.model = Some(m.clone());
+    }
+    if args.adapt {
+        cfg.infer.adapt = true;
     }
     if let Some(c) = &args.csv {
         cfg.publish.source = SourceKind::Csv;
@@ -313,6 +321,9 @@ fn run_ros2(
     }
     if let Some(m) = &args.model {
         cfg.infer.model = Some(m.clone());
+    }
+    if args.adapt {
+        cfg.infer.adapt = true;
     }
     args.ros2_flags.apply(&mut cfg)?;
     if args.print_config {

@@ -146,6 +146,12 @@ pub struct InferConfig {
     pub plan_from: PlanFrom,
     /// The predictors' settings: window N, ε, priors, per-method options.
     pub predictor: PredictorConfig,
+    /// Keep learning the user: refit the model from the approaches infer sees, in a
+    /// background thread, and swap each model that passes the stability check in between
+    /// two steps (`run --adapt`; [`super::adaptation`]). The model above is the cold start.
+    pub adapt: bool,
+    /// `[infer.adaptation]`: how approaches are kept and refitted.
+    pub adaptation: super::adaptation::AdaptationConfig,
 }
 
 impl Default for InferConfig {
@@ -155,6 +161,8 @@ impl Default for InferConfig {
             model: None,
             plan_from: PlanFrom::Hand,
             predictor: PredictorConfig::default(),
+            adapt: false,
+            adaptation: super::adaptation::AdaptationConfig::default(),
         }
     }
 }
@@ -495,6 +503,12 @@ impl PipelineConfig {
                 invalid(&format!("infer.predictor.{field}"), reason)
             }
             other => invalid("infer.predictor", other.to_string()),
+        })?;
+        self.infer.adaptation.options().map_err(|e| match e {
+            crate::behavior::adapt::AdaptError::Config { field, reason } => {
+                invalid(&format!("infer.adaptation.{field}"), reason)
+            }
+            other => invalid("infer.adaptation", other.to_string()),
         })?;
         if self.publish.goal_count == 0 || self.publish.goal_count > ipc_types::MAX_GOALS {
             return Err(invalid(

@@ -2,7 +2,9 @@
 //! overrun it observes every queued pose but infers only on the newest. With
 //! `infer.plan_from = "robot"` it also reads the actuator's robot state (a side input, taken
 //! before the poses of the same round) and plans from the robot. The obstacles on
-//! `PREFIX/obstacles` (a side input) replace the config's as they arrive.
+//! `PREFIX/obstacles` (a side input) replace the config's as they arrive. With
+//! `infer.adapt` every observation also goes to the adaptation worker
+//! ([`super::adaptation`]), and a model it accepted is swapped in before the next step.
 
 use ipc_types::{hand_pose_flags, intent_flags, IssueKind, Topic};
 
@@ -29,6 +31,8 @@ pub struct InferStage {
     observed: u64,
     /// Index of the pose input (after the robot state's, when there is one).
     poses: usize,
+    /// Online adaptation, when `infer.adapt`.
+    adaptation: Option<super::adaptation::AdaptationWorker>,
 }
 
 impl InferStage {
@@ -42,6 +46,7 @@ impl InferStage {
             None => super::defaults::model()?,
         };
         let gmr = std::sync::Arc::new(model.gmr().clone());
+        let prior = gmr.clone();
         let built = super::predictor::build(&cfg.infer, gmr.clone())?;
         let obstacles = cfg.obstacles.build().context("obstacles")?;
         let mut step =
@@ -52,7 +57,14 @@ impl InferStage {
                 cfg.actuate.command_timeout_ms * 1_000_000,
             );
         }
-        Ok(Self::new(cfg, step))
+        let mut stage = Self::new(cfg, step);
+        if cfg.infer.adapt {
+            stage.adaptation = Some(
+                super::adaptation::AdaptationWorker::start(&cfg.infer, prior)
+                    .context("infer.adapt")?,
+            );
+        }
+        Ok(stage)
     }
 
     pub fn new(cfg: &PipelineConfig, step: InferStep) -> Self {
@@ -65,6 +77,7 @@ impl InferStage {
             prefix: cfg.prefix.clone(),
             newest: None,
             observed: 0,
+            adaptation: None,
         }
     }
 }
@@ -97,7 +110,11 @@ impl Stage for InferStage {
     fn on_message(&mut self, input: usize, msg: &Msg, ctx: &mut Ctx) -> Result<(), StageError> {
         match (input, msg) {
             (GOALS, Msg::Goals(set)) => {
-                self.goals.accept(set, &mut self.step, ctx);
+                if self.goals.accept(set, &mut self.step, ctx) {
+                    if let Some(a) = self.adaptation.as_mut() {
+                        a.set_goals(set.valid_positions());
+                    }
+                }
             }
             (OBSTACLES, Msg::Obstacles(set)) => {
                 if let Some(o) = self.obstacles.accept(set, ctx) {
@@ -114,6 +131,11 @@ impl Stage for InferStage {
                     return Ok(());
                 }
                 self.step.observe(pose);
+                if let (Some(a), Some(o)) =
+                    (self.adaptation.as_mut(), self.step.latest_observation())
+                {
+                    a.observe(o.time, o.position, o.velocity);
+                }
                 if self.step.at_rest() {
                     let detail = format_args!("seq {}", pose.seq);
                     ctx.note(IssueKind::AtRest, "HandPose", &detail);
@@ -130,6 +152,14 @@ impl Stage for InferStage {
         let Some(pose) = self.newest.take() else {
             return Ok(false);
         };
+        if let Some(swap) = self.adaptation.as_mut().and_then(|a| a.take_model()) {
+            self.step.replace_model(
+                swap.built.predictor,
+                swap.gmr,
+                swap.version,
+                swap.approaches,
+            );
+        }
         let intent = self.step.infer(&pose, self.observed > 1);
         if intent.flags & intent_flags::NO_GOALS != 0 {
             let detail = format_args!(
@@ -151,6 +181,16 @@ impl Stage for InferStage {
 
     fn wait_for(&self, _now_ns: u64) -> WaitFor {
         WaitFor::input(self.poses)
+    }
+
+    fn finish(
+        &mut self,
+        report: &mut crate::runtime::report::ServiceReport,
+    ) -> Result<(), StageError> {
+        if let Some(a) = self.adaptation.as_mut() {
+            report.adaptation = Some(a.finish());
+        }
+        Ok(())
     }
 }
 

@@ -7,6 +7,7 @@
 //! (messages, names, validation) lives in the `ipc_types` crate.
 
 pub mod actuate;
+pub mod adaptation;
 pub mod blend;
 pub mod blend_step;
 pub mod bridge;

@@ -108,6 +108,9 @@ pub struct RunSummary {
     /// actuate's robot: tracking, limits, workspace clips, stops.
     #[serde(default)]
     pub robot: Option<crate::runtime::robot_report::RobotReport>,
+    /// infer's online adaptation, when on.
+    #[serde(default)]
+    pub adaptation: Option<crate::runtime::report::AdaptationReport>,
     pub invalid_messages: u64,
     /// Bad or unusual input per kind, summed over the services (see `ipc_types::IssueKind`).
     #[serde(default)]
@@ -272,6 +275,7 @@ pub fn summarize(
         assisted_commands: blend.assisted,
         safe_stops: actuate.safe_stops,
         robot: actuate.robot.clone(),
+        adaptation: infer.adaptation.clone(),
         invalid_messages: publish.invalid + infer.invalid + blend.invalid + actuate.invalid,
         input_issues: reports.values().flat_map(|r| r.issues.iter()).fold(
             BTreeMap::new(),
@@ -332,6 +336,14 @@ impl RunSummary {
         s += &issue_line(&self.input_issues);
         if let Some(r) = &self.robot {
             s += &r.table();
+        }
+        if let Some(a) = &self.adaptation {
+            s += &format!(
+                "  adaptation: model v{} from {} approaches; {} refits (median {:.2} s, max {:.2} s), {} refused{}; {} observations dropped\n",
+                a.model_version, a.approaches, a.refits, a.refit_median_s, a.refit_max_s, a.refused,
+                a.first_refusal.as_ref().map_or(String::new(), |r| format!(" (first: {r})")),
+                a.dropped_observations
+            );
         }
         for (role, reason) in &self.invalid_reasons {
             s += &format!("  {role} refused a message: {reason}\n");

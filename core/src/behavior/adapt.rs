@@ -86,7 +86,7 @@ pub struct AdaptOptions {
 impl Default for AdaptOptions {
     fn default() -> Self {
         let mut learn = LearnOptions {
-            components: ComponentChoice::Auto { max: 6 },
+            components: ComponentChoice::Auto { max: 5 },
             ..LearnOptions::default()
         };
         learn.preprocessing.length_unit = "m".into();
