@@ -50,7 +50,9 @@ fn rust_layout() -> BTreeMap<String, u64> {
             probabilities,
             planned_velocity,
             method,
-            flags
+            flags,
+            model_version,
+            model_approaches
         ]
     );
     ty!(

@@ -12,43 +12,13 @@ const A: [f64; 3] = [0.3, 0.1, 0.05];
 const B: [f64; 3] = [-0.25, 0.15, 0.0];
 const RATE: f64 = 100.0;
 
-/// Reaches from `start` to A, B, A, … each a minimum-jerk move of 1.5 s bending sideways,
-/// with a 0.6 s rest at every goal, as CSV rows at [`RATE`].
-fn write_reaches(path: &std::path::Path, start: [f64; 3], reaches: usize) -> usize {
-    let v = |a: [f64; 3]| glam::DVec3::from_array(a);
-    let mut text = String::from("x,y,z\n");
-    let mut rows = 0;
-    let mut push = |p: glam::DVec3, text: &mut String| {
-        *text += &format!("{},{},{}\n", p.x, p.y, p.z);
-        rows += 1;
-    };
-    let mut from = v(start);
-    for _ in 0..60 {
-        push(from, &mut text);
-    }
-    for r in 0..reaches {
-        let to = if r % 2 == 0 { v(A) } else { v(B) };
-        let n = 150;
-        for i in 1..=n {
-            let s = i as f64 / n as f64;
-            let m = 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
-            let bend = glam::DVec3::new(0.0, 0.0, 0.06) * (std::f64::consts::PI * m).sin();
-            push(from + (to - from) * m + bend, &mut text);
-        }
-        for _ in 0..60 {
-            push(to, &mut text);
-        }
-        from = to;
-    }
-    std::fs::write(path, text).expect("write reaches");
-    rows
-}
-
 #[test]
 fn a_run_with_adapt_learns_the_approaches_and_swaps_in_checked_models() {
     let _pipeline = common::pipeline_lock();
     let dir = tmp();
-    let rows = write_reaches(&p(dir.path(), "poses.csv"), [0.0, -0.3, 0.0], 6);
+    let (csv, rows) =
+        shared_intent_testkit::reaches::reaches_csv([0.0, -0.3, 0.0], &[A, B], 6, RATE);
+    std::fs::write(p(dir.path(), "poses.csv"), csv).expect("write reaches");
     write_goals(&p(dir.path(), "goals.csv"), &[A, B]);
     let saved = p(dir.path(), "models");
     let prefix = unique_prefix("adapt");
@@ -100,7 +70,11 @@ fn a_run_with_adapt_learns_the_approaches_and_swaps_in_checked_models() {
 fn bad_adaptation_settings_are_refused_by_field() {
     let dir = tmp();
     let config = p(dir.path(), "bad.toml");
-    std::fs::write(&config, "[infer]\nadapt = true\n[infer.adaptation]\nbuffer = 1\n").unwrap();
+    std::fs::write(
+        &config,
+        "[infer]\nadapt = true\n[infer.adaptation]\nbuffer = 1\n",
+    )
+    .unwrap();
     let out = Command::new(EXE)
         .args(["run", "--print-config", "--config"])
         .arg(&config)

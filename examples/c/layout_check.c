@@ -39,6 +39,8 @@ int main(void) {
     FIELD(shared_intent_intent, planned_velocity);
     FIELD(shared_intent_intent, method);
     FIELD(shared_intent_intent, flags);
+    FIELD(shared_intent_intent, model_version);
+    FIELD(shared_intent_intent, model_approaches);
     TYPE(shared_intent_command);
     FIELD(shared_intent_command, seq);
     FIELD(shared_intent_command, stamp_ns);

@@ -49,7 +49,8 @@ typedef struct {
     double positions[SHARED_INTENT_MAX_GOALS][3];
 } shared_intent_goal_set;
 
-/* topic "intent", type name "shared_intent::Intent[128]" */
+/* topic "intent", type name "shared_intent::Intent.v2[128]" (.v2: the model fields at the end;
+ * the 1104-byte layout without them, "shared_intent::Intent[128]", is refused) */
 typedef struct {
     uint64_t seq;
     uint64_t stamp_ns;
@@ -62,6 +63,8 @@ typedef struct {
     double planned_velocity[3];
     uint32_t method;
     uint32_t flags;
+    uint32_t model_version;    /* behaviour model: 0 the one infer started with, +1 per online refit */
+    uint32_t model_approaches; /* approaches the model learned from online (0 without adaptation) */
 } shared_intent_intent;
 
 /* topic "command", type name "shared_intent::Command" */
@@ -113,7 +116,7 @@ typedef struct {
 #endif
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_hand_pose) == 80, "HandPose layout");
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_goal_set) == 3600, "GoalSet layout");
-SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_intent) == 1104, "Intent layout");
+SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_intent) == 1112, "Intent layout");
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_command) == 112, "Command layout");
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_robot_state) == 64, "RobotState layout");
 SHARED_INTENT_STATIC_ASSERT(sizeof(shared_intent_joint_state) == 152, "JointState layout");

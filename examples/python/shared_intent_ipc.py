@@ -73,11 +73,17 @@ class Intent(ctypes.Structure):
         ("planned_velocity", Vec3),
         ("method", ctypes.c_uint32),
         ("flags", ctypes.c_uint32),
+        # The behaviour model: 0 the one infer started with, +1 per online refit, and the
+        # approaches it learned from online (0 without adaptation).
+        ("model_version", ctypes.c_uint32),
+        ("model_approaches", ctypes.c_uint32),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "shared_intent::Intent[128]"
+        # .v2: the layout with the model fields (1112 bytes); the 1104-byte one before them
+        # was "shared_intent::Intent[128]".
+        return "shared_intent::Intent.v2[128]"
 
 
 class Command(ctypes.Structure):
@@ -147,7 +153,7 @@ class ObstacleSet(ctypes.Structure):
 
 # Sizes the Rust side asserts too (ipc_types layout tests); checked here at import so a
 # drifted mirror fails loudly instead of being refused by iceoryx2 with a vaguer message.
-EXPECTED_SIZES = {HandPose: 80, GoalSet: 16 + 4 * MAX_GOALS + 24 * MAX_GOALS, Intent: 48 + 8 * MAX_GOALS + 32,
+EXPECTED_SIZES = {HandPose: 80, GoalSet: 16 + 4 * MAX_GOALS + 24 * MAX_GOALS, Intent: 48 + 8 * MAX_GOALS + 40,
                   Command: 24 + 72 + 16, RobotState: 64, JointState: 24 + 16 * MAX_JOINTS,
                   ObstacleSet: 16 + 32 * MAX_OBSTACLES}
 for _t, _size in EXPECTED_SIZES.items():

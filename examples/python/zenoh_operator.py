@@ -23,9 +23,9 @@ import zenoh
 POSE = struct.Struct("<QQ3d4dII")  # HandPose, 80 bytes
 MAX_GOALS = 128
 GOALS = struct.Struct(f"<QII{MAX_GOALS}I{3 * MAX_GOALS}d")  # GoalSet, 3600 bytes
-INTENT = struct.Struct(f"<QQQQIId{MAX_GOALS}d3dII")  # Intent, 1104 bytes
+INTENT = struct.Struct(f"<QQQQIId{MAX_GOALS}d3dIIII")  # Intent, 1112 bytes (… method, flags, model_version, model_approaches)
 COMMAND = struct.Struct("<QQQ3d3d3ddII")  # Command, 112 bytes
-assert (POSE.size, GOALS.size, INTENT.size, COMMAND.size) == (80, 3600, 1104, 112)
+assert (POSE.size, GOALS.size, INTENT.size, COMMAND.size) == (80, 3600, 1112, 112)
 
 NONE = 0xFFFFFFFF
 ENCODING = "application/octet-stream;shared_intent::"

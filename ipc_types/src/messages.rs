@@ -14,8 +14,11 @@ pub const MAX_GOALS: usize = 128;
 
 /// The iceoryx2 type name of [`GoalSet`]: the capacity is part of it (see [`MAX_GOALS`]).
 pub const GOAL_SET_TYPE_NAME: &str = "shared_intent::GoalSet[128]";
-/// The iceoryx2 type name of [`Intent`]: the capacity is part of it (see [`MAX_GOALS`]).
-pub const INTENT_TYPE_NAME: &str = "shared_intent::Intent[128]";
+/// The iceoryx2 type name of [`Intent`]: the capacity is part of it (see [`MAX_GOALS`]), and
+/// `.v2` names the layout that appended `model_version` and `model_approaches` (1112 bytes; the
+/// one before, `shared_intent::Intent[128]`, had 1104), so a peer built on that one is refused
+/// by name as well as by size.
+pub const INTENT_TYPE_NAME: &str = "shared_intent::Intent.v2[128]";
 
 /// Most spheres an [`ObstacleSet`] holds (in its type name, as [`MAX_GOALS`] is in the goal
 /// set's). The same capacity as the core's `assist::MAX_OBSTACLES`.
@@ -219,7 +222,7 @@ impl GoalSet {
 /// The inference result for one pose: the posterior over the goals and the planned motion.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("shared_intent::Intent[128]")]
+#[type_name("shared_intent::Intent.v2[128]")]
 pub struct Intent {
     /// `seq` of the pose this answers.
     pub seq: u64,
@@ -242,6 +245,11 @@ pub struct Intent {
     pub method: u32,
     /// [`intent_flags`].
     pub flags: u32,
+    /// Version of the behaviour model that produced this intent: 0 the model the service
+    /// started with, +1 each time online adaptation swapped in a refitted model.
+    pub model_version: u32,
+    /// Approaches of this user the model has learned from online (0 without adaptation).
+    pub model_approaches: u32,
 }
 
 impl Default for Intent {
@@ -258,6 +266,8 @@ impl Default for Intent {
             planned_velocity: [0.0; 3],
             method: 0,
             flags: 0,
+            model_version: 0,
+            model_approaches: 0,
         }
     }
 }

@@ -31,7 +31,7 @@ fn goal_set_layout() {
 
 #[test]
 fn intent_layout() {
-    assert_eq!(size_of::<Intent>(), 1104);
+    assert_eq!(size_of::<Intent>(), 1112);
     assert_eq!(align_of::<Intent>(), 8);
     assert_eq!(offset_of!(Intent, seq), 0);
     assert_eq!(offset_of!(Intent, stamp_ns), 8);
@@ -44,6 +44,8 @@ fn intent_layout() {
     assert_eq!(offset_of!(Intent, planned_velocity), 1072);
     assert_eq!(offset_of!(Intent, method), 1096);
     assert_eq!(offset_of!(Intent, flags), 1100);
+    assert_eq!(offset_of!(Intent, model_version), 1104);
+    assert_eq!(offset_of!(Intent, model_approaches), 1108);
 }
 
 #[test]
@@ -88,7 +90,7 @@ fn type_names_are_language_neutral() {
     unsafe {
         assert_eq!(HandPose::type_name(), "shared_intent::HandPose");
         assert_eq!(GoalSet::type_name(), "shared_intent::GoalSet[128]");
-        assert_eq!(Intent::type_name(), "shared_intent::Intent[128]");
+        assert_eq!(Intent::type_name(), "shared_intent::Intent.v2[128]");
         assert_eq!(Command::type_name(), "shared_intent::Command");
         assert_eq!(RobotState::type_name(), "shared_intent::RobotState");
         assert_eq!(GoalSet::type_name(), ipc_types::GOAL_SET_TYPE_NAME);

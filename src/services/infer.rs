@@ -109,11 +109,9 @@ impl Stage for InferStage {
 
     fn on_message(&mut self, input: usize, msg: &Msg, ctx: &mut Ctx) -> Result<(), StageError> {
         match (input, msg) {
-            (GOALS, Msg::Goals(set)) => {
-                if self.goals.accept(set, &mut self.step, ctx) {
-                    if let Some(a) = self.adaptation.as_mut() {
-                        a.set_goals(set.valid_positions());
-                    }
+            (GOALS, Msg::Goals(set)) if self.goals.accept(set, &mut self.step, ctx) => {
+                if let Some(a) = self.adaptation.as_mut() {
+                    a.set_goals(set.valid_positions());
                 }
             }
             (OBSTACLES, Msg::Obstacles(set)) => {

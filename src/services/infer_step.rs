@@ -45,6 +45,10 @@ pub struct InferStep {
     observed_at: DVec3,
     /// What the plan goes around.
     obstacles: Obstacles,
+    /// Written into every intent: the model's version (0 the one started with, +1 per
+    /// [`InferStep::replace_model`]) and the approaches it learned from online.
+    model_version: u32,
+    model_approaches: u32,
 }
 
 impl InferStep {
@@ -69,6 +73,8 @@ impl InferStep {
             robot: None,
             observed_at: DVec3::ZERO,
             obstacles: Obstacles::none(),
+            model_version: 0,
+            model_approaches: 0,
         }
     }
 
@@ -83,7 +89,55 @@ impl InferStep {
     /// memory, whose terms were computed on the old field.
     pub fn set_obstacles(&mut self, obstacles: Obstacles) {
         self.obstacles = obstacles;
-        self.predictor.set_obstacles(&obstacles);
+        self.tell_predictor_obstacles();
+    }
+
+    /// Swaps in a refitted behaviour model between two steps (online adaptation): the new
+    /// predictor is told the current goals and obstacles and starts from a reset state; the
+    /// window of observations is kept. Called rarely (once per accepted refit), so it may
+    /// allocate; `observe`/`infer` stay allocation-free.
+    ///
+    /// `predictor` must be built for the same window length and method as the one it
+    /// replaces (the window is kept, and intents keep their `method`); `gmr` is the model
+    /// p_T is planned on from now. `version` and `approaches` go into every following intent
+    /// (`Intent::model_version`, `Intent::model_approaches`).
+    pub fn replace_model(
+        &mut self,
+        predictor: Box<dyn GoalPredictor>,
+        gmr: Arc<Gmr>,
+        version: u32,
+        approaches: u32,
+    ) {
+        self.predictor = predictor;
+        self.gmr = gmr;
+        self.model_version = version;
+        self.model_approaches = approaches;
+        // As at start-up: obstacles first (with_obstacles), then the goal set when one came.
+        self.tell_predictor_obstacles();
+        if self.has_goals {
+            self.tell_predictor_goals();
+        }
+        self.predictor.reset();
+    }
+
+    /// The version of the model intents are computed with (0 the one started with).
+    pub fn model_version(&self) -> u32 {
+        self.model_version
+    }
+
+    /// The approaches the current model learned from online (0 without adaptation).
+    pub fn model_approaches(&self) -> u32 {
+        self.model_approaches
+    }
+
+    /// Gives the predictor the obstacles in force (resets its memory).
+    fn tell_predictor_obstacles(&mut self) {
+        self.predictor.set_obstacles(&self.obstacles);
+    }
+
+    /// Gives the predictor the goals in force (may allocate; resets its memory).
+    fn tell_predictor_goals(&mut self) {
+        self.predictor.set_goals(&self.goals[..self.goal_count]);
     }
 
     /// Places observations at the robot and plans from it: before the first state the robot
@@ -120,7 +174,7 @@ impl InferStep {
         }
         self.goal_version = set.version;
         self.has_goals = true;
-        self.predictor.set_goals(&self.goals[..self.goal_count]);
+        self.tell_predictor_goals();
     }
 
     /// Pushes a (validated) pose into the window. Called for every pose, including those
@@ -156,6 +210,12 @@ impl InferStep {
         self.last = Some((pose.seq, pose.stamp_ns, position));
     }
 
+    /// The newest observation (what online adaptation learns from: the position infer
+    /// plans from and the user's velocity u).
+    pub fn latest_observation(&self) -> Option<&Observation> {
+        self.window.latest()
+    }
+
     /// The device lost tracking (the pose is not observed): the next pose starts a new
     /// finite difference, so the jump to the re-acquired position is not taken for motion.
     pub fn tracking_lost(&mut self) {
@@ -179,6 +239,8 @@ impl InferStep {
             stamp_ns: pose.stamp_ns,
             goal_set_version: self.goal_version,
             method: self.method_code,
+            model_version: self.model_version,
+            model_approaches: self.model_approaches,
             ..Intent::default()
         };
         if skipped {
@@ -225,5 +287,85 @@ impl super::goal_input::GoalSink for InferStep {
 
     fn set_goals(&mut self, set: &GoalSet) {
         InferStep::set_goals(self, set)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assist::plan_around;
+    use crate::behavior::{Component, SedsParams};
+    use crate::intent::{build_predictor, Method, PredictorConfig};
+
+    fn default_gmr() -> Arc<Gmr> {
+        Arc::new(super::super::defaults::model().unwrap().gmr().clone())
+    }
+
+    /// Another model, as a refit would give: two components, another field.
+    fn refitted_gmr() -> Arc<Gmr> {
+        let c = |mx: f64, a: f64| Component {
+            prior: 0.5,
+            mu_x: vec![mx, 0.0, 0.0],
+            sigma_x: vec![0.02, 0.0, 0.0, 0.0, 0.02, 0.0, 0.0, 0.0, 0.02],
+            a: vec![a, 0.0, 0.0, 0.0, a, 0.0, 0.0, 0.0, a],
+        };
+        let params = SedsParams {
+            dim: 3,
+            components: vec![c(-0.1, -1.5), c(0.1, -2.5)],
+        };
+        Arc::new(Gmr::new(&params).expect("valid model"))
+    }
+
+    fn pose(seq: u64) -> HandPose {
+        HandPose {
+            seq,
+            stamp_ns: 1_000_000_000 + seq * 20_000_000,
+            position: [0.01 * seq as f64, 0.0, 0.1],
+            ..HandPose::default()
+        }
+    }
+
+    #[test]
+    fn a_replaced_model_answers_the_next_intent_with_its_version_and_the_window_kept() {
+        let pcfg = PredictorConfig::default();
+        let assist = AssistConfig::default();
+        let (start, refit) = (default_gmr(), refitted_gmr());
+        let built = BuiltPredictor::new(Method::Sdd, &pcfg, start.clone());
+        let mut step = InferStep::new(built, start.clone(), assist, 20_000_000);
+        let goals = [[0.4, 0.0, 0.1], [-0.2, 0.3, 0.1]];
+        step.set_goals(&GoalSet::from_positions(1, &goals).unwrap());
+        let n = pcfg.window as u64 + 8;
+        for seq in 0..n {
+            let p = pose(seq);
+            step.observe(&p);
+            let i = step.infer(&p, false);
+            assert_eq!((i.model_version, i.model_approaches), (0, 0));
+        }
+        assert_eq!((step.model_version(), step.model_approaches()), (0, 0));
+
+        let predictor = build_predictor(Method::Sdd, &pcfg, refit.clone());
+        step.replace_model(predictor, refit.clone(), 1, 12);
+        assert_eq!((step.model_version(), step.model_approaches()), (1, 12));
+
+        let p = pose(n);
+        step.observe(&p);
+        let i = step.infer(&p, false);
+        assert_eq!((i.model_version, i.model_approaches), (1, 12));
+        // The new predictor was told the goals, and the window was kept (not warming up).
+        assert_eq!(i.count, 2, "{i:?}");
+        assert_eq!(i.flags & intent_flags::WARMING_UP, 0, "{i:?}");
+        assert_ne!(i.best, NONE, "{i:?}");
+        assert!(i.planned_velocity.iter().all(|v| v.is_finite()), "{i:?}");
+        let sum: f64 = i.probabilities[..2].iter().sum();
+        assert!((sum - 1.0).abs() < 1e-9, "{i:?}");
+        // p_T is planned on the new model.
+        let (at, goal) = (
+            DVec3::from_array(p.position),
+            DVec3::from_array(goals[i.best as usize]),
+        );
+        let on_refit = plan_around(&refit, at, goal, &assist, &Obstacles::none());
+        let on_start = plan_around(&start, at, goal, &assist, &Obstacles::none());
+        assert_eq!(i.planned_velocity, on_refit.to_array());
+        assert_ne!(on_refit, on_start, "the two models plan alike: a weak test");
     }
 }

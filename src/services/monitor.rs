@@ -47,6 +47,8 @@ fn intent_view(i: &Intent) -> IntentView {
         probabilities: i.probabilities[..n].to_vec(),
         warming_up: i.flags & intent_flags::WARMING_UP != 0,
         no_goals: i.flags & intent_flags::NO_GOALS != 0,
+        model_version: i.model_version,
+        model_approaches: i.model_approaches,
     }
 }
 
@@ -209,5 +211,35 @@ impl Stage for MonitorStage {
 
     fn finish(&mut self, _report: &mut ServiceReport) -> Result<(), StageError> {
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_intent_view_carries_the_model_that_answered() {
+        let mut i = Intent {
+            seq: 5,
+            count: 2,
+            best: 1,
+            confidence: 0.5,
+            flags: intent_flags::WARMING_UP,
+            model_version: 3,
+            model_approaches: 12,
+            ..Intent::default()
+        };
+        i.probabilities[..2].copy_from_slice(&[0.25, 0.75]);
+        let v = intent_view(&i);
+        assert_eq!((v.model_version, v.model_approaches), (3, 12));
+        assert_eq!((v.seq, v.best), (5, Some(1)));
+        assert_eq!(v.probabilities, vec![0.25, 0.75]);
+        assert!(v.warming_up && !v.no_goals);
+        let none = intent_view(&Intent::default());
+        assert_eq!(
+            (none.model_version, none.model_approaches, none.best),
+            (0, 0, None)
+        );
     }
 }

@@ -18,6 +18,10 @@ pub struct IntentView {
     pub probabilities: Vec<f64>,
     pub warming_up: bool,
     pub no_goals: bool,
+    /// The behaviour model that answered: its version (0 the one infer started with, +1 per
+    /// online refit) and the approaches it learned from online.
+    pub model_version: u32,
+    pub model_approaches: u32,
 }
 
 /// The latest command.
@@ -182,8 +186,11 @@ impl MonitorState {
                 }
                 let _ = writeln!(
                     s,
-                    "\n  confidence {:.3}   (intent seq {}){}",
+                    "\n  confidence {:.3}   model v{} ({} approach{})   (intent seq {}){}",
                     i.confidence,
+                    i.model_version,
+                    i.model_approaches,
+                    if i.model_approaches == 1 { "" } else { "es" },
                     i.seq,
                     if notes.is_empty() {
                         String::new()
@@ -250,6 +257,8 @@ mod tests {
             probabilities: vec![0.75, 0.25],
             warming_up: false,
             no_goals: false,
+            model_version: 3,
+            model_approaches: 12,
         });
         m.command = Some(CommandView {
             seq: 41,
@@ -280,6 +289,11 @@ mod tests {
             "{f}"
         );
         assert!(f.contains("confidence 0.420"));
+        let line = f.lines().find(|l| l.contains("confidence")).unwrap();
+        assert!(
+            line.contains("model v3 (12 approaches)") && line.contains("(intent seq 41)"),
+            "{line}"
+        );
         assert!(f.contains("α 0.350") && f.contains("goal 7") && f.contains("assisted"));
         let lat = f.lines().find(|l| l.contains("pose → intent")).unwrap();
         assert!(
@@ -299,9 +313,12 @@ mod tests {
             probabilities: vec![f64::NAN, 1.5, -1.0],
             warming_up: true,
             no_goals: false,
+            model_version: 0,
+            model_approaches: 1,
         });
         let f = m.render(10);
         assert!(f.contains("warming up"));
+        assert!(f.contains("model v0 (1 approach)"), "{f}");
         assert_eq!(f.lines().filter(|l| l.contains("  ?  ")).count(), 3, "{f}");
     }
 }

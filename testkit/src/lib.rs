@@ -8,3 +8,4 @@ pub mod inject;
 pub mod pipeline_lock;
 pub mod pybullet;
 pub mod pybullet_pipeline;
+pub mod reaches;

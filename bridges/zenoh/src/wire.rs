@@ -30,19 +30,30 @@ const fn goal_set_size(goals: usize) -> usize {
     16 + 28 * goals
 }
 
-/// The intent's size for a capacity of `goals`: the fixed fields and one probability a goal.
+/// The intent's size for a capacity of `goals`: the fixed fields (seq, stamp_ns, sent_ns,
+/// goal_set_version, count, best, confidence; planned_velocity, method, flags, model_version,
+/// model_approaches) and one probability a goal.
 const fn intent_size(goals: usize) -> usize {
-    80 + 8 * goals
+    88 + 8 * goals
 }
 
-/// The sizes of the goal set and the intent in the first contract, which held 16 goals.
-const SIXTEEN_GOAL_SIZES: [usize; 2] = [goal_set_size(16), intent_size(16)];
+/// The intent before `model_version` and `model_approaches` were appended (type name
+/// `shared_intent::Intent[128]`): 8 bytes shorter.
+const INTENT_SIZE_BEFORE_MODEL_FIELDS: usize = intent_size(MAX_GOALS) - 8;
 
-/// Names the layout of a payload that has the size of the 16-goal contract's messages.
+/// The sizes of the goal set and the intent in the first contract, which held 16 goals (its
+/// intent had no model fields either).
+const SIXTEEN_GOAL_SIZES: [usize; 2] = [goal_set_size(16), intent_size(16) - 8];
+
+/// Names the layout of a payload that has the size of an older contract's message.
 fn old_layout_hint(found: usize, expected: usize) -> String {
     if SIXTEEN_GOAL_SIZES.contains(&found) && !SIXTEEN_GOAL_SIZES.contains(&expected) {
         format!(
             " ({found} bytes is the 16-goal layout of the first contract; this one holds {MAX_GOALS} goals: update the peer)"
+        )
+    } else if found == INTENT_SIZE_BEFORE_MODEL_FIELDS && expected == intent_size(MAX_GOALS) {
+        format!(
+            " ({found} bytes is the intent without model_version and model_approaches; this layout appends them: update the peer)"
         )
     } else {
         String::new()
@@ -152,6 +163,8 @@ pub fn encode(msg: &Msg, buf: &mut [u8; MAX_SIZE]) -> usize {
             w.f64s(&i.planned_velocity);
             w.u32(i.method);
             w.u32(i.flags);
+            w.u32(i.model_version);
+            w.u32(i.model_approaches);
         }
         Msg::Command(c) => {
             w.u64(c.seq);
@@ -239,6 +252,8 @@ pub fn decode(topic: Topic, bytes: &[u8]) -> Result<Msg, WireError> {
             planned_velocity: r.f64s(),
             method: r.u32(),
             flags: r.u32(),
+            model_version: r.u32(),
+            model_approaches: r.u32(),
         }),
         Topic::Command => Msg::Command(Command {
             seq: r.u64(),
@@ -312,6 +327,8 @@ mod tests {
                 planned_velocity: [0.1, 0.2, 0.3],
                 method: 1,
                 flags: 2,
+                model_version: 3,
+                model_approaches: 12,
                 ..Intent::default()
             }),
             Msg::Command(Command {
@@ -374,6 +391,12 @@ mod tests {
         // GoalSet.ids[1] at 20, positions[1][2] at 528 + 24 + 16.
         assert_eq!(buf[20..24], 42u32.to_le_bytes());
         assert_eq!(buf[568..576], 3.5f64.to_le_bytes());
+        let intent = samples()[2];
+        encode(&intent, &mut buf);
+        // Intent.flags at 1100, model_version at 1104, model_approaches at 1108.
+        assert_eq!(buf[1100..1104], 2u32.to_le_bytes());
+        assert_eq!(buf[1104..1108], 3u32.to_le_bytes());
+        assert_eq!(buf[1108..1112], 12u32.to_le_bytes());
     }
 
     #[test]
@@ -398,6 +421,18 @@ mod tests {
             );
         }
         let e = decode(Topic::Goals, &[0u8; 10]).unwrap_err().to_string();
+        assert!(!e.contains("16-goal"), "{e}");
+    }
+
+    #[test]
+    fn an_intent_without_the_model_fields_is_refused_naming_them() {
+        assert_eq!(size_of(Topic::Intent), 1112);
+        let e = decode(Topic::Intent, &[0u8; 1104]).unwrap_err().to_string();
+        assert!(
+            e.contains("without model_version and model_approaches"),
+            "{e}"
+        );
+        assert!(e.contains("the layout has 1112"), "{e}");
         assert!(!e.contains("16-goal"), "{e}");
     }
 }
