@@ -5,7 +5,8 @@
 //! ([`crate::eval::study::adaptation`]).
 
 use crate::eval::study::adaptation::{
-    mean_by_profile, run_adaptation, AdaptationCurve, ADAPT_CHECKPOINTS, ADAPT_REPEATS,
+    mean_by_profile, run_adaptation, AdaptationCurve, AdaptationRow, ADAPT_CHECKPOINTS,
+    ADAPT_REPEATS,
 };
 use crate::eval::study::StudyOptions;
 
@@ -40,46 +41,78 @@ pub fn run(opts: &StudyOptions, json: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// One Markdown table per profile (the mean over its scenes), with the verdict at 10.
+/// One Markdown table: per profile, accuracy, effort and time at every checkpoint beside the
+/// offline model, the difference at 10 approaches against the bar, then one line per profile
+/// with success, wrong-goal rate and the models swapped in and refused at 10. Compact because
+/// BENCHMARKS.md shows it whole; `--json` has every figure of every scene and repetition.
 fn table(profiles: &[AdaptationCurve]) -> String {
-    let mut out = String::new();
+    let Some(first) = profiles.first() else {
+        return String::new();
+    };
+    let checkpoints: Vec<usize> = first.rows.iter().map(|r| r.approaches).collect();
+    let mut out = String::from("| profile | measure |");
+    for k in &checkpoints {
+        out.push_str(&format!(" {k} |"));
+    }
+    out.push_str(" offline | at 10 − offline |\n|---|---|");
+    out.push_str(&"---:|".repeat(checkpoints.len() + 2));
+    out.push('\n');
+    let mut notes = String::new();
+    type Measure = fn(&AdaptationRow) -> f64;
+    // (name, value, which way is better where the bar applies; time is not in the bar)
+    let measures: [(&str, Measure, Option<bool>); 3] = [
+        ("accuracy", |r| r.accuracy, Some(true)),
+        ("effort / none", |r| r.effort_ratio, Some(false)),
+        ("time / none", |r| r.time_ratio, None),
+    ];
     for c in profiles {
-        out.push_str(&format!(
-            "\n**{}** (scenes {}; {} repetitions, {} practice reaches in all)\n\n",
-            c.profile, c.scene, c.repeat, c.practice_reaches
-        ));
-        out.push_str("| model | approaches | accuracy | effort ratio | time ratio | success | wrong-goal | swapped / refused |\n");
-        out.push_str("|---|---:|---:|---:|---:|---:|---:|---:|\n");
-        let row = |name: &str, r: &crate::eval::study::adaptation::AdaptationRow| {
-            format!(
-                "| {name} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} / {} |\n",
-                r.approaches,
-                r.accuracy,
-                r.effort_ratio,
-                r.time_ratio,
-                r.success_rate,
-                r.wrong_goal_rate,
-                r.model_version,
-                r.refused
-            )
-        };
-        for r in &c.rows {
-            out.push_str(&row("adapted", r));
+        let at10 = c.rows.iter().find(|r| r.approaches == 10);
+        for (name, f, higher_is_better) in measures {
+            out.push_str(&format!("| {} | {name} |", c.profile));
+            for r in &c.rows {
+                out.push_str(&format!(" {:.3} |", f(r)));
+            }
+            out.push_str(&format!(" {:.3} |", f(&c.offline)));
+            match at10 {
+                Some(r) => {
+                    let d = f(r) - f(&c.offline);
+                    let ok = match higher_is_better {
+                        Some(true) => d >= -WITHIN,
+                        Some(false) => d <= WITHIN,
+                        None => true,
+                    };
+                    out.push_str(&format!(
+                        " {d:+.3}{} |\n",
+                        if ok { "" } else { " (NOT within)" }
+                    ));
+                }
+                None => out.push_str(" - |\n"),
+            }
         }
-        out.push_str(&row("offline", &c.offline));
-        if let Some(r) = c.rows.iter().find(|r| r.approaches == 10) {
-            let (da, de) = (
-                r.accuracy - c.offline.accuracy,
-                r.effort_ratio - c.offline.effort_ratio,
-            );
-            let ok = da >= -WITHIN && de <= WITHIN;
-            out.push_str(&format!(
-                "\nafter 10 approaches: accuracy {da:+.3}, effort ratio {de:+.3} against offline \
-                 (within {WITHIN}: {}); median refit {:.2} s\n",
-                if ok { "yes" } else { "NO" },
-                c.refit_median_s
+        if let Some(r) = at10 {
+            notes.push_str(&format!(
+                "\n{}: at 10 approaches success {:.3} (offline {:.3}), wrong-goal {:.3} ({:.3}), \
+                 over all repetitions {} models swapped in and {} refused; median refit {:.2} s; \
+                 scenes {}, {} repetitions, {} practice reaches in all.  ",
+                c.profile,
+                r.success_rate,
+                c.offline.success_rate,
+                r.wrong_goal_rate,
+                c.offline.wrong_goal_rate,
+                r.model_version,
+                r.refused,
+                c.refit_median_s,
+                c.scene,
+                c.repeat,
+                c.practice_reaches
             ));
         }
     }
+    out.push_str(&format!(
+        "\nThe bar: after 10 approaches accuracy and effort within {WITHIN} of the offline model \
+         (8 demonstrations).  "
+    ));
+    out.push_str(&notes);
+    out.push('\n');
     out
 }

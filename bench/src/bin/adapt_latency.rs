@@ -12,6 +12,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Parser;
+use shared_intent::runtime::latency::LatencySummary;
+use shared_intent::runtime::report::AdaptationReport;
 use shared_intent::services::orchestrate::RunSummary;
 use shared_intent::services::PipelineConfig;
 use shared_intent_bench::cpu::{steal_percent, steal_ticks};
@@ -34,6 +36,33 @@ struct Args {
 }
 
 const GOALS: [[f64; 3]; 2] = [[0.3, 0.1, 0.05], [-0.25, 0.15, 0.0]];
+
+/// What one run of a pair contributes to the table.
+struct PairRun {
+    inference: LatencySummary,
+    end_to_end: LatencySummary,
+    inference_misses: u64,
+    end_to_end_misses: u64,
+    adaptation: AdaptationReport,
+}
+
+impl PairRun {
+    fn from_summary(s: &RunSummary) -> anyhow::Result<Self> {
+        let stage = |name: &str| {
+            s.stages
+                .get(name)
+                .copied()
+                .with_context(|| format!("the run summary has no '{name}' stage"))
+        };
+        Ok(Self {
+            inference: stage("inference")?,
+            end_to_end: stage("end_to_end")?,
+            inference_misses: s.budget_misses.get("inference").copied().unwrap_or(0),
+            end_to_end_misses: s.budget_misses.get("end_to_end").copied().unwrap_or(0),
+            adaptation: s.adaptation.clone().unwrap_or_default(),
+        })
+    }
+}
 
 fn main() -> anyhow::Result<()> {
     if let Some(code) = shared_intent_bench::worker_dispatch() {
@@ -69,63 +98,60 @@ fn main() -> anyhow::Result<()> {
     cfg.publish.wait_for_readers_s = 20.0;
     let budget = cfg.budgets.inference;
     println!(
-        "| adapt | run | poses | lost | inference p50 / p99 / p99.9 / max µs | inference misses | end-to-end p99 µs | end-to-end misses | model version / approaches | refits (median s) | dropped |"
+        "| pair | inference p50 µs off / on | p99 | p99.9 | max | inference misses | end-to-end p99 µs | end-to-end misses | model / approaches | refits (median s) | dropped | p99 on / off |"
     );
-    println!("|---|---:|---:|---:|---|---:|---:|---:|---|---|---:|");
+    println!("|---:|---|---|---|---|---|---|---|---|---|---:|---:|");
     let steal0 = steal_ticks();
-    let mut p99 = [Vec::new(), Vec::new()];
+    let mut ratios = Vec::new();
     for pair in 0..args.pairs {
+        let mut runs = Vec::new();
         for (i, adapt) in [false, true].into_iter().enumerate() {
             cfg.infer.adapt = adapt;
             cfg.prefix = format!("si_adapt_bench_{}_{pair}_{i}", std::process::id());
             let s: RunSummary = run_iox(&cfg, &exe)
                 .with_context(|| format!("run {} with adapt {adapt}", pair + 1))?
                 .summary;
-            let stage = |name: &str| {
-                s.stages
-                    .get(name)
-                    .copied()
-                    .with_context(|| format!("the run summary has no '{name}' stage"))
-            };
-            let inf = stage("inference")?;
-            let e2e = stage("end_to_end")?;
-            p99[i].push(inf.p99);
-            let a = s.adaptation.clone().unwrap_or_default();
-            println!(
-                "| {} | {} | {} | {} | {:.1} / {:.1} / {:.1} / {:.1} | {} | {:.1} | {} | {} | {} | {} ({:.2}) | {} |",
-                if adapt { "on" } else { "off" },
+            anyhow::ensure!(
+                s.lost == 0,
+                "run {} with adapt {adapt} lost {} poses",
                 pair + 1,
-                s.poses_published,
-                s.lost,
-                inf.p50,
-                inf.p99,
-                inf.p999,
-                inf.max,
-                s.budget_misses.get("inference").copied().unwrap_or(0),
-                e2e.p99,
-                s.budget_misses.get("end_to_end").copied().unwrap_or(0),
-                if adapt { format!("v{}", a.model_version) } else { "-".into() },
-                if adapt { a.approaches.to_string() } else { "-".into() },
-                a.refits,
-                a.refit_median_s,
-                a.dropped_observations,
+                s.lost
             );
+            runs.push(PairRun::from_summary(&s)?);
         }
+        let (off, on) = (&runs[0], &runs[1]);
+        let a = &on.adaptation;
+        let ratio = on.inference.p99 / off.inference.p99;
+        ratios.push(ratio);
+        let both = |f: fn(&PairRun) -> f64| format!("{:.1} / {:.1}", f(off), f(on));
+        let misses = |f: fn(&PairRun) -> u64| format!("{} / {}", f(off), f(on));
+        println!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | v{} / {} | {} ({:.2}) | {} | {ratio:.2} |",
+            pair + 1,
+            both(|r| r.inference.p50),
+            both(|r| r.inference.p99),
+            both(|r| r.inference.p999),
+            both(|r| r.inference.max),
+            misses(|r| r.inference_misses),
+            both(|r| r.end_to_end.p99),
+            misses(|r| r.end_to_end_misses),
+            a.model_version,
+            a.approaches,
+            a.refits,
+            a.refit_median_s,
+            a.dropped_observations,
+        );
     }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    let ratios: Vec<f64> = p99[1]
-        .iter()
-        .zip(&p99[0])
-        .map(|(on, off)| on / off)
-        .collect();
+    let mut sorted = ratios.clone();
+    sorted.sort_by(f64::total_cmp);
     println!();
     println!(
-        "Inference p99 with adaptation on / off, pair by pair: {} (mean {:.2}); the budget is {} µs at p{}. {} poses per run at {} Hz; steal {} over the runs.",
-        ratios.iter().map(|r| format!("{r:.2}")).collect::<Vec<_>>().join(", "),
-        mean(&ratios),
+        "Inference p99 with adaptation on / off, median over the pairs: {:.2}; the budget is {} µs at p{}. {} poses per run ({} reaches) at {} Hz, both runs of a pair back to back; steal {} over the runs.",
+        sorted[sorted.len() / 2],
         budget.value_us,
         budget.percentile,
         rows,
+        args.reaches,
         args.rate,
         steal_percent(steal0, steal_ticks()).map_or("unknown".into(), |s| format!("{s:.1} %")),
     );

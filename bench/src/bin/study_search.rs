@@ -103,7 +103,7 @@ const CLUTTER_TIME_MAX: f64 = 1.1;
 const LEAD_CLEARANCES: [f64; 2] = [0.0, 0.15];
 
 /// Candidates the table lists by score before the best of each predictor × arbitration.
-const SHOWN_BEST: usize = 20;
+const SHOWN_BEST: usize = 6;
 
 /// A predictor of the search: the method, and for the likelihood its speed spread
 /// (`likelihood.speed_spread`) and its prior on "none of the goals"

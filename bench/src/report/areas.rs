@@ -154,7 +154,7 @@ pub const AREAS: &[Area] = &[
                  on the training scenes with the novice (seed 1001), sorted by the criterion \
                  fixed before it ran (wrong-goal ≤ 5 % and success ≥ none on every training \
                  scene and on shelf-32, and there at most 1.1× the unassisted time; then the \
-                 smallest mean of the time and effort ratios on the training scenes); the best 20 and \
+                 smallest mean of the time and effort ratios on the training scenes); the best 6 and \
                  the best of each predictor × arbitration are listed. The predictors are SDD, \
                  SPD and the likelihood with and without its speed evidence (speed σ) and its \
                  \"none of the goals\" rival (none prior); the agreement grid adds the plan's \
@@ -290,6 +290,50 @@ pub const AREAS: &[Area] = &[
              `study --scene … --trials 200` prints every condition's figures, with `coll` and \
              `held` columns.",
         )],
+    },
+    Area {
+        id: "adaptation",
+        title: "Online adaptation",
+        about: "`run --adapt` / `[infer] adapt`: a worker beside infer cuts the user's motion \
+                into approaches (ended by a dwell within 2 cm of a goal), refits the SEDS model \
+                on the newest 16 topped up with the current model's rollouts, and swaps a \
+                refit in only after it passes the stability and convergence check \
+                (docs/design-notes.md). The curve starts from the embedded default model (cold \
+                start) and is set beside a model learned offline from 8 of the operator's \
+                demonstrations; accuracy is the fraction of steps whose best goal is the \
+                operator's, effort and time are the `default` assistance's over none. The pace \
+                of the learned velocities was chosen on two-bins, collinear and \
+                unintended-right, so the figures here are table-4's, held out from that choice \
+                (`study --adapt` without `--scene` runs all four).",
+        steps: &[
+            step(
+                "shared-intent",
+                &["study", "--adapt", "--scene", "table-4", "--trials", "100"],
+                &[
+                    "study",
+                    "--adapt",
+                    "--operator",
+                    "novice",
+                    "--scene",
+                    "two-bins",
+                    "--trials",
+                    "3",
+                ],
+            )
+            .what(
+                "Every profile on table-4, 100 trials per point (seed 1), \
+                 the mean of 4 practice streams: the operator makes its practice reaches \
+                 assisted by the model of the moment, and each checkpoint's model is evaluated \
+                 on the same trials.",
+            ),
+            step("adapt_latency", &["--pairs", "3"], &["--pairs", "1", "--reaches", "3"])
+                .pipeline()
+                .what(
+                    "The hot path's cost: 10 recorded reaches through the four services at 1 kHz, \
+                     `adapt` off and on back to back; with it on every approach triggers a \
+                     refit on the two cores the services share.",
+                ),
+        ],
     },
     Area {
         id: "pipeline",
