@@ -55,6 +55,13 @@ fn a_run_with_adapt_learns_the_approaches_and_swaps_in_checked_models() {
     assert_eq!(a["refused"], 0, "{a}");
     assert_eq!(a["dropped_observations"], 0, "{a}");
     assert!(a["refits"].as_u64().unwrap_or(0) >= version, "{a}");
+    // Inference went on while the refits ran, and infer recorded those steps on their own.
+    let during = &a["inference_during_refits"];
+    assert!(during["count"].as_u64().unwrap_or(0) > 0, "{a}");
+    assert_eq!(
+        during["budget_us"], j["stages"]["inference"]["budget_us"],
+        "{a}"
+    );
     // Every accepted model was saved, and each loads as a valid, provably stable model.
     for v in 1..=version {
         let file = saved.join(format!("model-v{v}.json"));

@@ -124,6 +124,10 @@ pub struct AdaptationReport {
     pub refit_max_s: f64,
     /// Observations a full queue dropped (the worker fell more than 8 s behind).
     pub dropped_observations: u64,
+    /// Infer's step latency over the steps that overlapped a refit, against the inference
+    /// budget (the whole run's is the `inference` stage's).
+    #[serde(default)]
+    pub inference_during_refits: Option<LatencySummary>,
 }
 
 impl ServiceReport {

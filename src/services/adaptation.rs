@@ -4,12 +4,19 @@
 //! ([`crate::behavior::adapt`]); an accepted model comes back with its predictor built, and
 //! infer swaps it in between two steps ([`super::infer_step::InferStep::replace_model`]).
 //!
-//! Why a thread and two bounded channels: a refit takes 0.1–0.3 s, a step tens of
-//! microseconds. Infer hands each observation over with `try_send` on a bounded channel
-//! (no allocation, no lock: the receiving thread never blocks on it but polls, so a send
-//! never has a sleeper to wake), and counts what a full channel drops rather than waiting;
-//! it takes a finished model with `try_recv`. Everything the refit allocates is allocated on
-//! the worker's thread; the swap itself moves a box.
+//! Why a thread, a bounded channel and a one-model slot: a refit takes 0.1–0.3 s, a step
+//! tens of microseconds. Infer hands each observation over with `try_send` on a bounded
+//! channel (no allocation, no lock: the receiving thread never blocks on it but polls, so a
+//! send never has a sleeper to wake), and counts what a full channel drops rather than
+//! waiting. A finished model goes into a slot that holds one: a newer model replaces one
+//! infer has not taken yet (the newest wins), and infer takes it with `try_lock`, which never
+//! waits on the worker. Everything the refit allocates is allocated on the worker's thread;
+//! the swap itself moves a box.
+//!
+//! While a refit runs the worker raises a flag, and infer records its step's latency into a
+//! histogram of its own as well: the report's `inference_during_refits` is the inference
+//! budget's test under the load a refit puts on the machine, not diluted by the seconds
+//! between refits.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -21,10 +28,11 @@ use std::time::{Duration, Instant};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::config::InferConfig;
+use super::config::{Budget, InferConfig};
 use super::predictor::BuiltPredictor;
 use crate::behavior::adapt::{AdaptError, AdaptOptions, Adapter, ApproachCutter};
 use crate::behavior::{ComponentChoice, Gmr};
+use crate::runtime::latency::StageLatency;
 use crate::runtime::report::AdaptationReport;
 
 /// `[infer.adaptation]`: how online adaptation keeps approaches and refits (the defaults
@@ -98,20 +106,28 @@ pub struct Swap {
     pub approaches: u32,
 }
 
+/// The newest accepted model infer has not taken yet.
+type Slot = Arc<Mutex<Option<Swap>>>;
+
 /// Infer's end of the worker.
 pub struct AdaptationWorker {
     feed: SyncSender<Feed>,
-    models: Receiver<Swap>,
+    latest: Slot,
+    /// Raised by the worker while it refits and builds a model.
+    refitting: Arc<AtomicBool>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
     shared: Arc<Mutex<AdaptationReport>>,
     dropped: u64,
+    /// Inference steps that ran while a refit did (allocated here, recorded without).
+    during_refits: StageLatency,
 }
 
 impl AdaptationWorker {
     /// Starts the worker adapting `prior` (the model infer starts with) for `infer`'s
     /// predictor.
-    pub fn start(infer: &InferConfig, prior: Arc<Gmr>) -> anyhow::Result<Self> {
+    /// `budget`: the inference budget, which the steps during refits are held to.
+    pub fn start(infer: &InferConfig, prior: Arc<Gmr>, budget: Budget) -> anyhow::Result<Self> {
         let opts = infer
             .adaptation
             .options()
@@ -125,7 +141,8 @@ impl AdaptationWorker {
         let adapter = Adapter::new(prior, opts.clone())
             .map_err(|e| anyhow::anyhow!("infer.adaptation: {e}"))?;
         let (feed, inbox) = mpsc::sync_channel(QUEUE);
-        let (outbox, models) = mpsc::sync_channel(2);
+        let latest: Slot = Arc::new(Mutex::new(None));
+        let refitting = Arc::new(AtomicBool::new(false));
         let stop = Arc::new(AtomicBool::new(false));
         let shared = Arc::new(Mutex::new(AdaptationReport::default()));
         let worker = Worker {
@@ -134,7 +151,8 @@ impl AdaptationWorker {
             goals: Arc::from(Vec::new()),
             infer: infer.clone(),
             inbox,
-            outbox,
+            latest: latest.clone(),
+            refitting: refitting.clone(),
             stop: stop.clone(),
             shared: shared.clone(),
             refit_s: Vec::new(),
@@ -145,11 +163,13 @@ impl AdaptationWorker {
             .map_err(|e| anyhow::anyhow!("starting the adaptation thread: {e}"))?;
         Ok(Self {
             feed,
-            models,
+            latest,
+            refitting,
             stop,
             thread: Some(thread),
             shared,
             dropped: 0,
+            during_refits: StageLatency::new(budget),
         })
     }
 
@@ -169,12 +189,21 @@ impl AdaptationWorker {
         }
     }
 
-    /// A model accepted since the last call, if any.
+    /// The newest model accepted since the last call, if any. Never waits: while the
+    /// worker holds the slot (for the moment it takes to move a model in), the model is
+    /// taken at the next step.
     pub fn take_model(&mut self) -> Option<Swap> {
-        match self.models.try_recv() {
-            Ok(s) => Some(s),
-            Err(TryRecvError::Empty) | Err(TryRecvError::Disconnected) => None,
-        }
+        self.latest.try_lock().ok().and_then(|mut slot| slot.take())
+    }
+
+    /// Whether a refit is running now.
+    pub fn refitting(&self) -> bool {
+        self.refitting.load(Ordering::Relaxed)
+    }
+
+    /// Records an inference step that overlapped a refit (hot path: never allocates).
+    pub fn record_during_refit(&mut self, ns: u64) {
+        self.during_refits.record(ns);
     }
 
     /// Stops the worker (after a refit in progress) and returns what it did.
@@ -187,6 +216,7 @@ impl AdaptationWorker {
         }
         let mut r = self.shared.lock().map(|r| r.clone()).unwrap_or_default();
         r.dropped_observations = self.dropped;
+        r.inference_during_refits = Some(self.during_refits.summary());
         r
     }
 }
@@ -204,7 +234,8 @@ struct Worker {
     goals: Arc<[DVec3]>,
     infer: InferConfig,
     inbox: Receiver<Feed>,
-    outbox: SyncSender<Swap>,
+    latest: Slot,
+    refitting: Arc<AtomicBool>,
     stop: Arc<AtomicBool>,
     shared: Arc<Mutex<AdaptationReport>>,
     refit_s: Vec<f64>,
@@ -233,6 +264,7 @@ impl Worker {
                 std::thread::sleep(Duration::from_millis(5));
                 continue;
             }
+            self.refitting.store(true, Ordering::Relaxed);
             let started = Instant::now();
             let outcome = self.adapter.refit();
             self.refit_s.push(started.elapsed().as_secs_f64());
@@ -255,14 +287,19 @@ impl Worker {
                                  ({} components) swapped in",
                                 gmr.components()
                             );
-                            // Infer takes one model per step; a full box means it has not
-                            // yet taken the last one, and this newer one replaces it next.
-                            let _ = self.outbox.try_send(Swap {
+                            let swap = Swap {
                                 built,
                                 gmr,
                                 version,
                                 approaches,
-                            });
+                            };
+                            // A model infer has not taken yet is superseded by this one.
+                            match self.latest.lock() {
+                                Ok(mut slot) => *slot = Some(swap),
+                                Err(_) => {
+                                    eprintln!("infer: adaptation: the model slot is poisoned")
+                                }
+                            }
                         }
                         Err(e) => eprintln!("infer: adaptation: building the predictor: {e:#}"),
                     }
@@ -275,6 +312,7 @@ impl Worker {
                     }
                 }
             }
+            self.refitting.store(false, Ordering::Relaxed);
             self.publish(version, approaches);
         }
     }

@@ -60,8 +60,12 @@ impl InferStage {
         let mut stage = Self::new(cfg, step);
         if cfg.infer.adapt {
             stage.adaptation = Some(
-                super::adaptation::AdaptationWorker::start(&cfg.infer, prior)
-                    .context("infer.adapt")?,
+                super::adaptation::AdaptationWorker::start(
+                    &cfg.infer,
+                    prior,
+                    cfg.budgets.inference,
+                )
+                .context("infer.adapt")?,
             );
         }
         Ok(stage)
@@ -150,6 +154,11 @@ impl Stage for InferStage {
         let Some(pose) = self.newest.take() else {
             return Ok(false);
         };
+        // A step that overlaps a refit is also recorded on its own (see `adaptation`).
+        let started = self
+            .adaptation
+            .as_ref()
+            .map(|a| (crate::runtime::clock::monotonic_ns(), a.refitting()));
         if let Some(swap) = self.adaptation.as_mut().and_then(|a| a.take_model()) {
             self.step.replace_model(
                 swap.built.predictor,
@@ -167,6 +176,12 @@ impl Stage for InferStage {
             ctx.note(IssueKind::NoGoalSet, "HandPose", &detail);
         }
         ctx.send(0, Msg::Intent(intent));
+        if let (Some(a), Some((t0, refit_at_start))) = (self.adaptation.as_mut(), started) {
+            if refit_at_start || a.refitting() {
+                let ns = crate::runtime::clock::monotonic_ns().saturating_sub(t0);
+                a.record_during_refit(ns);
+            }
+        }
         ctx.report.sent += 1;
         ctx.report.skipped += self.observed - 1;
         self.observed = 0;

@@ -344,6 +344,18 @@ impl RunSummary {
                 a.first_refusal.as_ref().map_or(String::new(), |r| format!(" (first: {r})")),
                 a.dropped_observations
             );
+            if let Some(d) = a.inference_during_refits.filter(|d| d.count > 0) {
+                s += &format!(
+                    "  inference during refits: {} steps, p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs; budget {} µs at p{}: {}\n",
+                    d.count,
+                    d.p50,
+                    d.p99,
+                    d.max,
+                    d.budget_us,
+                    d.budget_percentile,
+                    if d.budget_met { "met" } else { "MISSED" }
+                );
+            }
         }
         for (role, reason) in &self.invalid_reasons {
             s += &format!("  {role} refused a message: {reason}\n");

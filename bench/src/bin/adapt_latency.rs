@@ -2,8 +2,10 @@
 //! pipeline with `[infer] adapt` off and on, in alternating pairs in one run, at 1 kHz. With
 //! it on, infer hands every observation to its worker and the worker refits after every
 //! approach (each refit 0.1–0.3 s of one core, on a two-core machine shared with the four
-//! services): the inference and end-to-end percentiles say whether the budgets hold while
-//! refits run. Prints a Markdown table.
+//! services): the inference and end-to-end percentiles say whether the budgets hold, and
+//! infer's own histogram of the steps that overlapped a refit (the report's
+//! `inference_during_refits`) says whether they hold while refits run. Prints a Markdown
+//! table.
 //!
 //!     cargo build --release --workspace
 //!     target/release/adapt_latency --pairs 3
@@ -98,11 +100,12 @@ fn main() -> anyhow::Result<()> {
     cfg.publish.wait_for_readers_s = 20.0;
     let budget = cfg.budgets.inference;
     println!(
-        "| pair | inference p50 µs off / on | p99 | p99.9 | max | inference misses | end-to-end p99 µs | end-to-end misses | model / approaches | refits (median s) | dropped | p99 on / off |"
+        "| pair | inference p50 µs off / on | p99 | p99.9 | max | inference misses | end-to-end p99 µs | end-to-end misses | model / approaches | refits (median s) | dropped | steps during refits | their p99 / max µs | p99 on / off |"
     );
-    println!("|---:|---|---|---|---|---|---|---|---|---|---:|---:|");
+    println!("|---:|---|---|---|---|---|---|---|---|---|---:|---:|---|---:|");
     let steal0 = steal_ticks();
     let mut ratios = Vec::new();
+    let mut during_p99 = Vec::new();
     for pair in 0..args.pairs {
         let mut runs = Vec::new();
         for (i, adapt) in [false, true].into_iter().enumerate() {
@@ -121,12 +124,16 @@ fn main() -> anyhow::Result<()> {
         }
         let (off, on) = (&runs[0], &runs[1]);
         let a = &on.adaptation;
+        let during = a
+            .inference_during_refits
+            .context("the run with adapt on reports no steps during refits")?;
         let ratio = on.inference.p99 / off.inference.p99;
         ratios.push(ratio);
+        during_p99.push(during.p99);
         let both = |f: fn(&PairRun) -> f64| format!("{:.1} / {:.1}", f(off), f(on));
         let misses = |f: fn(&PairRun) -> u64| format!("{} / {}", f(off), f(on));
         println!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | v{} / {} | {} ({:.2}) | {} | {ratio:.2} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | v{} / {} | {} ({:.2}) | {} | {} | {:.1} / {:.1} | {ratio:.2} |",
             pair + 1,
             both(|r| r.inference.p50),
             both(|r| r.inference.p99),
@@ -140,14 +147,20 @@ fn main() -> anyhow::Result<()> {
             a.refits,
             a.refit_median_s,
             a.dropped_observations,
+            during.count,
+            during.p99,
+            during.max,
         );
     }
-    let mut sorted = ratios.clone();
-    sorted.sort_by(f64::total_cmp);
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let worst_during = during_p99.iter().copied().fold(0.0, f64::max);
     println!();
     println!(
-        "Inference p99 with adaptation on / off, median over the pairs: {:.2}; the budget is {} µs at p{}. {} poses per run ({} reaches) at {} Hz, both runs of a pair back to back; steal {} over the runs.",
-        sorted[sorted.len() / 2],
+        "Inference p99 with adaptation on / off, median over the pairs: {:.2}; over the steps that overlapped a refit, p99 at most {worst_during:.1} µs; the budget is {} µs at p{}. {} poses per run ({} reaches) at {} Hz, both runs of a pair back to back; steal {} over the runs.",
+        median(ratios),
         budget.value_us,
         budget.percentile,
         rows,
