@@ -489,3 +489,81 @@ fn a_run_that_hears_no_ros_publisher_says_what_it_waited_for() {
         assert!(stderr.contains(expected), "{expected:?} missing: {stderr}");
     }
 }
+
+/// An obstacle set from ROS (a `MarkerArray` of spheres on the bridge's `obstacles` topic)
+/// reaches infer and actuate over iceoryx2 once — the bridge's refreshes of it are not new
+/// sets — and the actuator's fixture holds the robot out of the ball the hand's straight path
+/// crosses; a CUBE array sent halfway is refused by the bridge, naming the marker, and the
+/// set in force stays.
+#[test]
+fn obstacles_from_ros_reach_infer_and_actuate_and_a_cube_is_refused() {
+    let Some(python) = peers::python_with_cyclonedds() else {
+        return;
+    };
+    let dir = tmp();
+    let model = p(dir.path(), "model.json");
+    write_linear_model(&model);
+    let prefix = unique_prefix("ros2obst");
+    let domain = (140 + std::process::id() % 40).to_string();
+    // The robot starts where the peer's path does (cyclone_peer.py `path`).
+    let config = p(dir.path(), "pipeline.toml");
+    std::fs::write(
+        &config,
+        format!("prefix = \"{prefix}\"\nrate_hz = 200\n[actuate]\nstart = [0.02, 0.0, 0.05]\n"),
+    )
+    .expect("config");
+    let reports: Vec<_> = ["infer", "actuate", "ros2"]
+        .iter()
+        .map(|r| p(dir.path(), &format!("{r}.json")))
+        .collect();
+    let with = |role: &str, report: &Path| {
+        let mut a = vec!["--config", s(&config), "--report", s(report), "--quiet"];
+        if role == "infer" {
+            a.extend(["--model", s(&model)]);
+        }
+        Proc::start(role, &a)
+    };
+    let actuate = with("actuate", &reports[1]);
+    let blend = Proc::start("blend", &["--config", s(&config), "--quiet"]);
+    let infer = with("infer", &reports[0]);
+    let ros2 = Proc::start(
+        "ros2",
+        &[
+            "--config",
+            s(&config),
+            "--domain-id",
+            &domain,
+            "--report",
+            s(&reports[2]),
+            "--quiet",
+        ],
+    );
+    // The path runs from (0.02, 0, 0.05) to 80 % of the way to goal 1 at (-0.4, 0.3, 0.2);
+    // the ball sits on it at 40 %.
+    let v = peer(
+        &python,
+        "run",
+        &domain,
+        &[
+            "--count",
+            "600",
+            "--rate",
+            "200",
+            "--obstacle=-0.14,0.12,0.11,0.04",
+            "--bad-obstacles",
+        ],
+    );
+    assert!(ros2.stop().success(), "the bridge did not exit cleanly");
+    for s in [infer, blend, actuate] {
+        assert!(s.stop().success());
+    }
+    assert!(u(&v, "answered") >= 590, "{v}");
+    let [infer, actuate, bridge] = [0, 1, 2].map(|i| read_report(&reports[i]));
+    assert_eq!(issue(&infer, "obstacles_changed"), 1, "{infer}");
+    assert_eq!(issue(&actuate, "obstacles_changed"), 1, "{actuate}");
+    assert!(issue(&bridge, "out_of_range") >= 1, "{bridge}");
+    let held = actuate["robot"]["obstacle_held_commands"]
+        .as_u64()
+        .unwrap_or(0);
+    assert!(held > 0, "the fixture never held the robot: {actuate}");
+}

@@ -6,8 +6,10 @@ names, on the topics `rt/<name>` as ROS 2 lays them out.
     python cyclone_peer.py run --domain 0 --count 1000 --rate 200
     python cyclone_peer.py bad --domain 0
 
-`run` publishes 4 goals (reliable, transient local) and `--count` PoseStamped at `--rate` Hz
-(best effort) along a path towards one goal, reads /shared_intent/command, intent, markers
+`run` publishes 4 goals (reliable, transient local), with `--obstacle x,y,z,r` an obstacle
+set (a MarkerArray of SPHERE markers, reliable, transient local; `--bad-obstacles` sends a
+CUBE array halfway, which the bridge must refuse and keep the set in force), and `--count`
+PoseStamped at `--rate` Hz (best effort) along a path towards one goal, reads /shared_intent/command, intent, markers
 and /diagnostics meanwhile and for `--tail` s after, and prints one JSON summary of what it
 checked. `bad` sends malformed input between good poses and reports what came back. The test
 (tests/ros2.rs) judges the summaries; this script only measures.
@@ -234,6 +236,7 @@ class Peer:
         self.poses = DataWriter(self.dp, topic(ns + "/hand_pose", PoseStamped), best_effort)
         self.twists = DataWriter(self.dp, topic(ns + "/hand_twist", TwistStamped), best_effort)
         self.goals = DataWriter(self.dp, topic(ns + "/goals", PoseArray), latched)
+        self.obstacles = DataWriter(self.dp, topic(ns + "/obstacles", MarkerArray), latched)
         self.commands = DataReader(self.dp, topic(ns + "/command", TwistStamped), reader_qos)
         self.intents = DataReader(self.dp, topic(ns + "/intent", Float64MultiArray), reader_qos)
         self.markers = DataReader(self.dp, topic(ns + "/markers", MarkerArray), reader_qos)
@@ -243,6 +246,16 @@ class Peer:
     def send_goals(self, goals, frame="world"):
         poses = [Pose(position=Point(*g)) for g in goals]
         self.goals.write(PoseArray(header=Header(stamp_of(time.time_ns()), frame), poses=poses))
+
+    def send_obstacles(self, spheres, shape=2, frame="world"):
+        """`spheres` as (x, y, z, r): SPHERE markers (type 2) with the diameter as scale."""
+        header = Header(stamp_of(time.time_ns()), frame)
+        markers = [
+            Marker(header=header, ns="obstacles", id=i, type=shape, action=0,
+                   pose=Pose(position=Point(x, y, z)), scale=Vector3(2 * r, 2 * r, 2 * r))
+            for i, (x, y, z, r) in enumerate(spheres)
+        ]
+        self.obstacles.write(MarkerArray(markers=markers))
 
     def pose(self, p, frame="world", stamp_ns=None):
         ns = time.time_ns() if stamp_ns is None else stamp_ns
@@ -372,11 +385,15 @@ def run(args):
         print(json.dumps({"error": "the bridge was not discovered"}))
         return 1
     peer.send_goals(GOALS)
+    if args.obstacle:
+        peer.send_obstacles(args.obstacle)
     time.sleep(0.3)
     period = 1.0 / args.rate
     start = time.monotonic()
     stamps = []
     for i in range(args.count):
+        if args.bad_obstacles and i == args.count // 2:
+            peer.send_obstacles([(0.0, 0.0, 0.0, 0.05)], shape=1)
         due = start + i * period
         while True:
             now = time.monotonic()
@@ -519,6 +536,11 @@ def main():
     ap.add_argument("--rate", type=float, default=200.0)
     ap.add_argument("--tail", type=float, default=2.5, help="seconds to read after the last pose")
     ap.add_argument("--discovery", type=float, default=20.0, help="seconds to wait for the bridge")
+    ap.add_argument("--obstacle", action="append", default=[],
+                    type=lambda v: tuple(float(x) for x in v.split(",")),
+                    help="run mode: an obstacle sphere x,y,z,r (repeatable)")
+    ap.add_argument("--bad-obstacles", action="store_true",
+                    help="run mode: halfway, an obstacle array of a CUBE (refused by the bridge)")
     ap.add_argument("--grid", action="store_true",
                     help="run mode: a goal set at the contract's capacity, a 16 x 8 grid at 5 cm")
     args = ap.parse_args()

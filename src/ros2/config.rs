@@ -27,6 +27,10 @@ pub struct Ros2Config {
     pub goals_topic: String,
     /// Goal ids for the array's entries, in order; empty: the array index.
     pub goal_ids: Vec<u32>,
+    /// In: `visualization_msgs/MarkerArray` of SPHERE markers (Jazzy layout), the whole
+    /// obstacle set in one array; reliable, transient local. Empty: off (the obstacles are
+    /// the config's `[obstacles]` or another writer's on `PREFIX/obstacles`).
+    pub obstacles_topic: String,
     /// Out: `geometry_msgs/TwistStamped` u* (MoveIt Servo `delta_twist_cmds`, speed units).
     pub command_topic: String,
     /// Out: `std_msgs/Float64MultiArray` posterior (layout in `ros2::convert`).
@@ -56,6 +60,7 @@ impl Default for Ros2Config {
             hand_twist_topic: String::new(),
             goals_topic: "goals".into(),
             goal_ids: Vec::new(),
+            obstacles_topic: "obstacles".into(),
             command_topic: "command".into(),
             intent_topic: "intent".into(),
             markers_topic: "markers".into(),

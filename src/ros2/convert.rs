@@ -9,11 +9,14 @@
 //! are refused here too (naming the topic and field), and the contract's validation in the
 //! runner checks again whatever passes.
 
-use ipc_types::{Command, GoalSet, HandPose, Intent, IssueKind, Limits, MAX_GOALS, NONE};
+use ipc_types::{
+    Command, GoalSet, HandPose, Intent, IssueKind, Limits, ObstacleSet, MAX_GOALS, MAX_OBSTACLES,
+    NONE,
+};
 
 use super::msgs::{
-    Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout, PoseArray, PoseStamped, Time,
-    Twist, TwistStamped, Vector3,
+    marker_action, marker_type, Float64MultiArray, Header, MarkerArray, MultiArrayDimension,
+    MultiArrayLayout, PoseArray, PoseStamped, Time, Twist, TwistStamped, Vector3,
 };
 use super::time;
 
@@ -150,26 +153,9 @@ pub fn goal_set(
     version: u64,
 ) -> Result<GoalSet, Refusal> {
     const M: &str = "PoseArray";
-    // Goals are latched (transient local): a set published minutes ago is still the set, so
-    // only the frame and a readable stamp are judged, not its age.
+    // Goals are latched (transient local): only the frame and a readable stamp are judged.
     let topic = at.topic;
-    let relaxed = Limits {
-        max_age_ns: u64::MAX / 2,
-        max_future_ns: u64::MAX / 2,
-        ..*at.limits
-    };
-    Arrival {
-        limits: &relaxed,
-        ..*at
-    }
-    .judge(M, &m.header)
-    .or_else(|r| {
-        if r.kind == IssueKind::StampZero {
-            Ok(0)
-        } else {
-            Err(r)
-        }
-    })?;
+    judge_latched(at, M, &m.header)?;
     if m.poses.len() > MAX_GOALS {
         return Err(Refusal::new(
             IssueKind::GoalCount,
@@ -203,6 +189,100 @@ pub fn goal_set(
         set.ids[i] = ids.get(i).copied().unwrap_or(i as u32);
     }
     Ok(set)
+}
+
+/// A latched message's header: its frame must be ours and its stamp readable, but its age
+/// is not judged (a set published minutes ago is still the set), and a zero stamp (RViz's
+/// "the latest") is allowed.
+fn judge_latched(at: &Arrival, message: &'static str, h: &Header) -> Result<(), Refusal> {
+    let relaxed = Limits {
+        max_age_ns: u64::MAX / 2,
+        max_future_ns: u64::MAX / 2,
+        ..*at.limits
+    };
+    match (Arrival {
+        limits: &relaxed,
+        ..*at
+    })
+    .judge(message, h)
+    {
+        Ok(_) => Ok(()),
+        Err(r) if r.kind == IssueKind::StampZero => Ok(()),
+        Err(r) => Err(r),
+    }
+}
+
+/// A `MarkerArray` of spheres as the obstacle set, the whole set in one array (as the goal
+/// set is one `PoseArray`): markers are taken in order, an ADD (or MODIFY, the same value)
+/// of a `SPHERE` puts the sphere `(ns, id)` in — its centre `pose.position`, its radius half
+/// the scale, which must be equal on the three axes — a DELETE takes `(ns, id)` out, a
+/// DELETEALL empties what came before it (RViz's meaning of each). Anything else (a cube, a
+/// stretched sphere, an unknown action) refuses the whole array, naming the marker: half a
+/// scene is not a safe scene. `lifetime` is ignored: an obstacle stays until a later array
+/// leaves it out, because an obstacle that expired on its own would let the robot through
+/// it. `version` is the caller's.
+pub fn obstacle_set(m: &MarkerArray, at: &Arrival, version: u64) -> Result<ObstacleSet, Refusal> {
+    const M: &str = "MarkerArray";
+    let topic = at.topic;
+    let mut spheres: Vec<(&str, i32, [f64; 3], f64)> = Vec::with_capacity(m.markers.len());
+    for (i, k) in m.markers.iter().enumerate() {
+        let field = |f: &str| format!("markers[{i}].{f}");
+        let bad = |what: String| Refusal::new(IssueKind::OutOfRange, M, format!("{topic}: {what}"));
+        match k.action {
+            marker_action::DELETEALL => {
+                spheres.clear();
+                continue;
+            }
+            marker_action::DELETE => {
+                spheres.retain(|s| (s.0, s.1) != (k.ns.as_str(), k.id));
+                continue;
+            }
+            marker_action::ADD => {}
+            a => {
+                return Err(bad(format!(
+                    "{} = {a} is not ADD (0), DELETE (2) or DELETEALL (3)",
+                    field("action")
+                )))
+            }
+        }
+        judge_latched(at, M, &k.header)
+            .map_err(|r| Refusal::new(r.kind, M, format!("{} ({})", r.detail, field("header"))))?;
+        if k.type_ != marker_type::SPHERE {
+            return Err(bad(format!(
+                "{} = {} is not SPHERE (2): the bridge takes obstacles as spheres",
+                field("type"),
+                k.type_
+            )));
+        }
+        let p = k.pose.position;
+        let d = k.scale;
+        finite(topic, M, &field("pose.position"), &[p.x, p.y, p.z])?;
+        finite(topic, M, &field("scale"), &[d.x, d.y, d.z])?;
+        let sphere =
+            d.x > 0.0 && (d.y - d.x).abs() <= 1e-9 * d.x && (d.z - d.x).abs() <= 1e-9 * d.x;
+        if !sphere {
+            return Err(bad(format!(
+                "{} = ({}, {}, {}) is not a sphere's diameter (equal and positive on the three axes)",
+                field("scale"),
+                d.x,
+                d.y,
+                d.z
+            )));
+        }
+        spheres.retain(|s| (s.0, s.1) != (k.ns.as_str(), k.id));
+        spheres.push((k.ns.as_str(), k.id, p.to_array(), d.x / 2.0));
+    }
+    let list: Vec<([f64; 3], f64)> = spheres.iter().map(|s| (s.2, s.3)).collect();
+    ObstacleSet::from_spheres(version, &list).ok_or_else(|| {
+        Refusal::new(
+            IssueKind::OutOfRange,
+            M,
+            format!(
+                "{topic}: {} spheres exceed MAX_OBSTACLES = {MAX_OBSTACLES}",
+                list.len()
+            ),
+        )
+    })
 }
 
 /// A velocity device's hand: `TwistStamped` linear velocities integrated into a position
@@ -325,7 +405,7 @@ pub fn intent_array(i: &Intent, alpha: f64, stamp: Time) -> Float64MultiArray {
 
 #[cfg(test)]
 mod tests {
-    use super::super::msgs::{Pose, Quaternion};
+    use super::super::msgs::{Marker, Pose, Quaternion};
     use super::*;
 
     const NOW: i64 = 1_765_000_000_000_000_000;
@@ -441,6 +521,104 @@ mod tests {
             goal_set(&goals(3), &a, &[1], 1).unwrap_err().kind,
             IssueKind::GoalCount
         );
+    }
+
+    fn sphere(ns: &str, id: i32, x: f64, diameter: f64) -> Marker {
+        Marker {
+            header: Header {
+                stamp: Time::default(),
+                frame_id: "world".into(),
+            },
+            ns: ns.into(),
+            id,
+            type_: marker_type::SPHERE,
+            action: marker_action::ADD,
+            pose: Pose {
+                position: Vector3 { x, y: 0.1, z: 0.0 },
+                ..Pose::default()
+            },
+            scale: Vector3 {
+                x: diameter,
+                y: diameter,
+                z: diameter,
+            },
+            ..Marker::default()
+        }
+    }
+
+    fn markers(list: Vec<Marker>) -> MarkerArray {
+        MarkerArray { markers: list }
+    }
+
+    #[test]
+    fn sphere_markers_become_the_obstacle_set_in_rviz_order() {
+        let l = Limits::default();
+        let a = at(&l);
+        let s = obstacle_set(
+            &markers(vec![sphere("a", 1, 0.2, 0.1), sphere("a", 2, -0.2, 0.06)]),
+            &a,
+            4,
+        )
+        .unwrap();
+        assert_eq!((s.version, s.count), (4, 2));
+        assert_eq!(s.centers[0], [0.2, 0.1, 0.0]);
+        assert!((s.radii[0] - 0.05).abs() < 1e-15 && (s.radii[1] - 0.03).abs() < 1e-15);
+        // The same (ns, id) again moves it; a DELETE takes it out; DELETEALL clears before it.
+        let mut del = sphere("a", 1, 0.0, 0.1);
+        del.action = marker_action::DELETE;
+        let mut clear = sphere("", 0, 0.0, 0.0);
+        clear.action = marker_action::DELETEALL;
+        let list = vec![
+            sphere("a", 1, 0.2, 0.1),
+            sphere("b", 1, 0.3, 0.1),
+            sphere("a", 1, 0.25, 0.1),
+            del,
+        ];
+        let s = obstacle_set(&markers(list), &a, 1).unwrap();
+        assert_eq!((s.count, s.centers[0]), (1, [0.3, 0.1, 0.0]));
+        let s = obstacle_set(
+            &markers(vec![sphere("a", 1, 0.2, 0.1), clear.clone()]),
+            &a,
+            1,
+        );
+        assert_eq!(s.unwrap().count, 0);
+        assert_eq!(obstacle_set(&markers(vec![clear]), &a, 1).unwrap().count, 0);
+    }
+
+    #[test]
+    fn anything_but_spheres_refuses_the_whole_array_naming_the_marker() {
+        let l = Limits::default();
+        let a = at(&l);
+        let refused = |k: Marker| {
+            obstacle_set(&markers(vec![sphere("a", 1, 0.2, 0.1), k]), &a, 1)
+                .unwrap_err()
+                .detail
+        };
+        let mut cube = sphere("a", 2, 0.0, 0.1);
+        cube.type_ = 1;
+        assert!(refused(cube).contains("markers[1].type = 1 is not SPHERE"));
+        let mut stretched = sphere("a", 2, 0.0, 0.1);
+        stretched.scale.z = 0.2;
+        assert!(refused(stretched).contains("markers[1].scale = (0.1, 0.1, 0.2)"));
+        assert!(refused(sphere("a", 2, 0.0, 0.0)).contains("markers[1].scale"));
+        let mut nan = sphere("a", 2, 0.0, 0.1);
+        nan.pose.position.y = f64::NAN;
+        assert!(refused(nan).contains("markers[1].pose.position holds NaN"));
+        let mut odom = sphere("a", 2, 0.0, 0.1);
+        odom.header.frame_id = "odom".into();
+        let d = refused(odom);
+        assert!(
+            d.contains("\"odom\"") && d.contains("markers[1].header"),
+            "{d}"
+        );
+        let mut arrow = sphere("a", 2, 0.0, 0.1);
+        arrow.action = 7;
+        assert!(refused(arrow).contains("markers[1].action = 7"));
+        let many: Vec<Marker> = (0..=MAX_OBSTACLES as i32)
+            .map(|i| sphere("a", i, 0.0, 0.1))
+            .collect();
+        let r = obstacle_set(&markers(many), &a, 1).unwrap_err();
+        assert!(r.detail.contains("exceed MAX_OBSTACLES"), "{}", r.detail);
     }
 
     fn twist(stamp_ns: i64, vx: f64) -> TwistStamped {

@@ -184,6 +184,13 @@ pub mod marker_type {
     pub const SPHERE: i32 = 2;
 }
 
+/// `Marker.action` values (MODIFY is ADD's value).
+pub mod marker_action {
+    pub const ADD: i32 = 0;
+    pub const DELETE: i32 = 2;
+    pub const DELETEALL: i32 = 3;
+}
+
 /// `visualization_msgs/msg/MarkerArray`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct MarkerArray {

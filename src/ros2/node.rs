@@ -5,8 +5,8 @@
 //! QoS, as ROS 2 users expect them:
 //! - hand pose / twist in: sensor data (best effort, volatile, keep last 5) — a late pose is
 //!   worthless, a retransmitted one worse than none;
-//! - goals in: reliable, transient local, keep last 1 — a bridge started after the goal
-//!   publisher still gets the current set, as with a latched topic;
+//! - goals and obstacles in: reliable, transient local, keep last 1 — a bridge started
+//!   after the publisher still gets the current set, as with a latched topic;
 //! - command, intent, markers, diagnostics out: reliable, volatile, keep last 10 (a reliable
 //!   writer serves both reliable and best-effort readers, so MoveIt Servo, RViz and
 //!   `ros2 topic echo` all match with their defaults).
@@ -43,9 +43,11 @@ pub struct Inputs {
     pub pose: Subscription<PoseStamped>,
     pub twist: Option<Subscription<TwistStamped>>,
     pub goals: Subscription<PoseArray>,
+    pub obstacles: Option<Subscription<MarkerArray>>,
     pub pose_topic: String,
     pub twist_topic: String,
     pub goals_topic: String,
+    pub obstacles_topic: String,
 }
 
 /// The writers the stage publishes on.
@@ -215,6 +217,27 @@ pub fn open(cfg: &Ros2Config) -> Result<(RosNode, Inputs, Outputs), NodeError> {
     let goals = node
         .create_subscription(&t, Some(latched()))
         .map_err(sub_err(&goals_topic))?;
+    let obstacles_topic = if cfg.obstacles_topic.is_empty() {
+        String::new()
+    } else {
+        cfg.full_name(&cfg.obstacles_topic)
+    };
+    let obstacles = if obstacles_topic.is_empty() {
+        None
+    } else {
+        let t = topic(
+            &mut node,
+            &obstacles_topic,
+            "visualization_msgs",
+            "MarkerArray",
+            &latched(),
+            true,
+        )?;
+        Some(
+            node.create_subscription(&t, Some(latched()))
+                .map_err(sub_err(&obstacles_topic))?,
+        )
+    };
     let mut out = |node: &mut Node, rel: &str, pkg: &str, ty: &str| {
         let full = cfg.full_name(rel);
         let t = topic(node, &full, pkg, ty, &output(), false)?;
@@ -266,9 +289,11 @@ pub fn open(cfg: &Ros2Config) -> Result<(RosNode, Inputs, Outputs), NodeError> {
             pose,
             twist,
             goals,
+            obstacles,
             pose_topic,
             twist_topic,
             goals_topic,
+            obstacles_topic,
         },
         Outputs {
             command,

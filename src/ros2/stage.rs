@@ -1,4 +1,4 @@
-//! The `ros2` stage: ROS hand poses and goals into the pipeline, the pipeline's commands,
+//! The `ros2` stage: ROS hand poses, goals and obstacles into the pipeline, the pipeline's commands,
 //! posterior, markers and health out to ROS. Inputs arrive through
 //! [`super::transport::BridgeTransport`] like any stage's; the ROS writers are the stage's
 //! own, because what it publishes (a twist with the source pose's stamp, a marker array, a
@@ -12,7 +12,7 @@
 use std::cell::RefCell;
 use std::rc::Rc;
 
-use ipc_types::{command_flags, Command, GoalSet, Intent, IssueKind, Topic};
+use ipc_types::{command_flags, Command, GoalSet, Intent, IssueKind, ObstacleSet, Topic};
 
 use super::config::Ros2Config;
 use super::convert;
@@ -32,9 +32,11 @@ const POSE: usize = 0;
 const GOALS: usize = 1;
 const INTENT: usize = 2;
 const COMMAND: usize = 3;
+const OBSTACLES: usize = 4;
 
 const OUT_POSE: usize = 0;
 const OUT_GOALS: usize = 1;
+const OUT_OBSTACLES: usize = 2;
 
 const SECOND_NS: u64 = 1_000_000_000;
 /// While a pose's command is outstanding, how often the stage also looks at DDS, ns.
@@ -59,6 +61,9 @@ pub struct Ros2Stage {
     pipeline: StageLatency,
     next_seq: u64,
     goals: Option<GoalSet>,
+    /// `ros2.obstacles_topic` is set: the bridge writes `PREFIX/obstacles`.
+    takes_obstacles: bool,
+    obstacles: Option<ObstacleSet>,
     hand: [f64; 3],
     intent: Option<Intent>,
     /// The newest command: (seq, α, source stamp), for an intent that arrives after it.
@@ -102,6 +107,8 @@ impl Ros2Stage {
             pipeline: StageLatency::new(budgets.end_to_end),
             next_seq: 1,
             goals: None,
+            takes_obstacles: !cfg.obstacles_topic.is_empty(),
+            obstacles: None,
             hand: [0.0; 3],
             intent: None,
             last_command: None,
@@ -266,7 +273,7 @@ impl Stage for Ros2Stage {
     }
 
     fn inputs(&self) -> Vec<InputSpec> {
-        vec![
+        let mut inputs = vec![
             InputSpec::main(Topic::HandPose),
             InputSpec::side(Topic::Goals),
             InputSpec::side(Topic::Intent),
@@ -274,11 +281,19 @@ impl Stage for Ros2Stage {
                 .waking()
                 .with_latency("ros_pose_to_command", Since::Capture, self.chain_budget)
                 .with_deadline(self.command_timeout_ns),
-        ]
+        ];
+        if self.takes_obstacles {
+            inputs.push(InputSpec::side(Topic::Obstacles));
+        }
+        inputs
     }
 
     fn outputs(&self) -> Vec<Topic> {
-        vec![Topic::HandPose, Topic::Goals]
+        let mut outputs = vec![Topic::HandPose, Topic::Goals];
+        if self.takes_obstacles {
+            outputs.push(Topic::Obstacles);
+        }
+        outputs
     }
 
     fn start(&mut self, ctx: &mut Ctx) -> Result<(), StageError> {
@@ -311,6 +326,10 @@ impl Stage for Ros2Stage {
             (GOALS, Msg::Goals(g)) => {
                 self.goals = Some(*g);
                 ctx.send(OUT_GOALS, Msg::Goals(*g));
+            }
+            (OBSTACLES, Msg::Obstacles(o)) => {
+                self.obstacles = Some(*o);
+                ctx.send(OUT_OBSTACLES, Msg::Obstacles(*o));
             }
             (INTENT, Msg::Intent(i)) => {
                 self.window
@@ -368,6 +387,9 @@ impl Stage for Ros2Stage {
             // Late joiners of PREFIX/goals (an infer restarted) get the set.
             if self.goals.is_some() {
                 ctx.refresh(OUT_GOALS);
+            }
+            if self.obstacles.is_some() {
+                ctx.refresh(OUT_OBSTACLES);
             }
             self.next_diag_ns = (self.next_diag_ns + SECOND_NS).max(ctx.now_ns + 1);
         }

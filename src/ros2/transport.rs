@@ -1,7 +1,7 @@
 //! The bridge's transport: the pipeline's iceoryx2 topics and the ROS 2 readers behind the
 //! one [`Transport`] the runner drives. Routing is by direction, which is fixed for a
-//! bridge: its hand-pose and goal inputs come from ROS, everything else (the intent and
-//! command it reads, the hand pose and goals it writes) is iceoryx2. This routing lives here,
+//! bridge: its hand-pose, goal and obstacle inputs come from ROS, everything else (the
+//! intent and command it reads, the hand pose, goals and obstacles it writes) is iceoryx2. This routing lives here,
 //! not in the runtime: it is the bridge's, not a general composite transport.
 //!
 //! A ROS reader's `receive` takes samples until one converts ([`super::convert`]); each
@@ -74,11 +74,13 @@ enum Port {
     Iox(PortId),
     Pose,
     Goals,
+    Obstacles,
 }
 
 const POSE: Token = Token(0);
 const TWIST: Token = Token(1);
 const GOALS: Token = Token(2);
+const OBSTACLES: Token = Token(3);
 
 /// iceoryx2 for the pipeline, DDS for the ROS inputs.
 pub struct BridgeTransport {
@@ -94,6 +96,9 @@ pub struct BridgeTransport {
     hand: VirtualHand,
     next_seq: u64,
     goal_version: u64,
+    /// The last obstacle set forwarded: a repeat of it keeps its version, so infer and
+    /// actuate see a writer's refresh as the same set.
+    obstacles: Option<ipc_types::ObstacleSet>,
 }
 
 impl BridgeTransport {
@@ -117,6 +122,10 @@ impl BridgeTransport {
         }
         reg.register(&mut ros.goals, GOALS, Interest::READABLE)
             .map_err(|e| setup("poll the goals reader", e))?;
+        if let Some(o) = ros.obstacles.as_mut() {
+            reg.register(o, OBSTACLES, Interest::READABLE)
+                .map_err(|e| setup("poll the obstacles reader", e))?;
+        }
         Ok(Self {
             iox,
             ros,
@@ -135,6 +144,7 @@ impl BridgeTransport {
             ),
             next_seq: 1,
             goal_version: 0,
+            obstacles: None,
         })
     }
 
@@ -243,6 +253,47 @@ impl BridgeTransport {
     }
 }
 
+impl BridgeTransport {
+    /// The newest marker array that converts, as the obstacle set (older ones waiting are
+    /// superseded; a repeat of the set in force is not forwarded again).
+    fn next_obstacles(&mut self) -> Received {
+        let Some(sub) = self.ros.obstacles.as_ref() else {
+            return Received::Empty;
+        };
+        let mut newest = None;
+        loop {
+            match sub.take() {
+                Ok(Some((m, _))) => newest = Some(m),
+                Ok(None) => break,
+                Err(e) => {
+                    let r = undecodable(&self.ros.obstacles_topic, "MarkerArray", &e);
+                    self.intake.borrow_mut().refuse(r);
+                }
+            }
+        }
+        let Some(m) = newest else {
+            return Received::Empty;
+        };
+        let last = self.obstacles.map_or(0, |o| o.version);
+        match convert::obstacle_set(&m, &self.arrival(&self.ros.obstacles_topic), last + 1) {
+            Ok(mut set) => {
+                if let Some(prev) = self.obstacles {
+                    let same = prev.count == set.count && prev.spheres().eq(set.spheres());
+                    if same {
+                        set.version = prev.version;
+                    }
+                }
+                self.obstacles = Some(set);
+                Received::Msg(Msg::Obstacles(set))
+            }
+            Err(r) => {
+                self.intake.borrow_mut().refuse(r);
+                Received::Empty
+            }
+        }
+    }
+}
+
 /// A sample that does not deserialise as the type we read: a publisher with the right type
 /// name and another layout (a Humble peer on a Jazzy type, a hand-written IDL).
 fn undecodable(topic: &str, ty: &'static str, e: &dyn std::fmt::Debug) -> Refusal {
@@ -258,6 +309,7 @@ impl Transport for BridgeTransport {
         let port = match topic {
             Topic::HandPose => Port::Pose,
             Topic::Goals => Port::Goals,
+            Topic::Obstacles => Port::Obstacles,
             _ => Port::Iox(self.iox.subscribe(topic, wake)?),
         };
         self.ports.push(port);
@@ -275,6 +327,7 @@ impl Transport for BridgeTransport {
             Port::Iox(p) => self.iox.receive(p),
             Port::Pose => Ok(self.next_pose()),
             Port::Goals => Ok(self.next_goals()),
+            Port::Obstacles => Ok(self.next_obstacles()),
         }
     }
 
