@@ -91,9 +91,9 @@ fn table(profiles: &[AdaptationCurve]) -> String {
         }
         if let Some(r) = at10 {
             notes.push_str(&format!(
-                "\n{}: at 10 approaches success {:.3} (offline {:.3}), wrong-goal {:.3} ({:.3}), \
-                 over all repetitions {} models swapped in and {} refused; median refit {:.2} s; \
-                 scenes {}, {} repetitions, {} practice reaches in all.  ",
+                " {}: success {:.3} ({:.3}), wrong-goal {:.3} ({:.3}), {} models swapped in and \
+                 {} refused over the repetitions, median refit {:.2} s, {} practice reaches in all \
+                 on {}.",
                 c.profile,
                 r.success_rate,
                 c.offline.success_rate,
@@ -102,17 +102,15 @@ fn table(profiles: &[AdaptationCurve]) -> String {
                 r.model_version,
                 r.refused,
                 c.refit_median_s,
+                c.practice_reaches,
                 c.scene,
-                c.repeat,
-                c.practice_reaches
             ));
         }
     }
     out.push_str(&format!(
         "\nThe bar: after 10 approaches accuracy and effort within {WITHIN} of the offline model \
-         (8 demonstrations).  "
+         (8 demonstrations). At 10 approaches (offline in brackets), {} repetitions:{notes}\n",
+        first.repeat
     ));
-    out.push_str(&notes);
-    out.push('\n');
     out
 }

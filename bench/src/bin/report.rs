@@ -4,6 +4,7 @@
 //!     cargo build --release --workspace --all-features
 //!     target/release/report                    # every area, the published run
 //!     target/release/report --only model,soak  # rerun two areas, keep the others
+//!     target/release/report --only study --step 3  # rerun one step of one area
 //!     target/release/report --quick            # every table's shape in minutes, into target/report-quick/
 //!     target/release/report --assemble         # only rewrite BENCHMARKS.md from bench/results/
 //!
@@ -31,6 +32,10 @@ struct Args {
     /// stored results.
     #[arg(long)]
     only: Option<String>,
+    /// With `--only AREA` (one area): rerun only its step N (1-based, as `--list` orders
+    /// them and the results' file names number them); its other steps keep their results.
+    #[arg(long, requires = "only")]
+    step: Option<usize>,
     /// Run nothing: write the document from the stored results.
     #[arg(long)]
     assemble: bool,
@@ -69,10 +74,24 @@ fn main() -> anyhow::Result<()> {
         }
         return Ok(());
     }
+    if let Some(n) = args.step {
+        match chosen.as_slice() {
+            [area] if (1..=area.steps.len()).contains(&n) => {}
+            [area] => bail!(
+                "--step {n}: area `{}` has steps 1..={}",
+                area.id,
+                area.steps.len()
+            ),
+            _ => bail!("--step needs exactly one area in --only"),
+        }
+    }
     let mut failures = Vec::new();
     if !args.assemble {
         for area in &chosen {
             for (i, step) in area.steps.iter().enumerate() {
+                if args.step.is_some_and(|n| n != i + 1) {
+                    continue;
+                }
                 match runner::run(step, &plan) {
                     Ok(result) => results::write(
                         &results::path_of(&plan.results_dir, area.id, i, step.bin),

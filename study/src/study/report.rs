@@ -521,18 +521,30 @@ impl StudyReport {
         s
     }
 
-    /// The claims, one line each.
+    /// The claims, one line per profile and scene (the claims of one in a row, `·` between).
     pub fn checks_text(&self) -> String {
         let mut s = String::new();
+        let mut current: Option<(String, String)> = None;
         for c in self.checks() {
-            s.push_str(&format!(
-                "{:<9} {:<18} default  {}: {:.3} {}\n",
-                c.profile,
-                c.scene,
+            let key = (c.profile.to_string(), c.scene.to_string());
+            let verdict = format!(
+                "{}: {:.3} {}",
                 c.claim,
                 c.value,
                 if c.met { "met" } else { "NOT met" }
-            ));
+            );
+            if current.as_ref() == Some(&key) {
+                s.push_str(&format!(" · {verdict}"));
+            } else {
+                if current.is_some() {
+                    s.push('\n');
+                }
+                s.push_str(&format!("{:<9} {:<18} default  {verdict}", key.0, key.1));
+                current = Some(key);
+            }
+        }
+        if current.is_some() {
+            s.push('\n');
         }
         s
     }
