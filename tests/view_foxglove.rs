@@ -522,3 +522,55 @@ fn the_panda_s_links_are_in_the_scene() {
         scenes.len()
     );
 }
+
+/// The watched pipeline's configured obstacles are drawn: `run --view` hands its
+/// `[obstacles] spheres` to the view (`--obstacle`), and every frame carries each as a
+/// sphere of its diameter at its centre.
+#[test]
+fn the_configured_obstacles_are_in_the_scene() {
+    let Some((node, script)) = peers::node_with_foxglove_client() else {
+        return;
+    };
+    let dir = tmp();
+    let config = p(dir.path(), "obstacles.toml");
+    // Above the workspace the simulated user moves in, so it changes nothing of the run.
+    std::fs::write(
+        &config,
+        "[obstacles]\nspheres = [{ center = [0.05, -0.1, 0.6], radius = 0.03 }]\n",
+    )
+    .expect("config");
+    let prefix = unique_prefix("view_obst");
+    let run = ViewedRun::start(
+        &prefix,
+        8.0,
+        3,
+        &["--config", s(&config), "--view-rate", &RATE.to_string()],
+    );
+    let got = client(&node, &script, &run.url, 3.0, None);
+    let report = run.report();
+    assert!(
+        report["commands_received"].as_u64().unwrap_or(0) > 0,
+        "{report}"
+    );
+    let scenes = messages(&got, "/scene");
+    let mut drawn = 0;
+    for frame in scenes {
+        let entities = frame["msg"]["entities"].as_array().expect("entities");
+        let Some(o) = entities.iter().find(|e| e["id"] == "obstacle/0") else {
+            continue;
+        };
+        let sphere = &o["spheres"][0];
+        let at = &sphere["pose"]["position"];
+        let c = ["x", "y", "z"].map(|k| at[k].as_f64().unwrap_or(f64::NAN));
+        assert_eq!(c, [0.05, -0.1, 0.6], "{o}");
+        assert_eq!(sphere["size"]["x"].as_f64(), Some(0.06), "{o}");
+        assert_eq!(meta(o, "radius"), Some("0.0300"), "{o}");
+        assert!(entities.iter().all(|e| e["id"] != "obstacle/1"));
+        drawn += 1;
+    }
+    assert!(
+        drawn as f64 >= 0.8 * RATE * 3.0,
+        "{drawn} of {} frames drew the obstacle",
+        scenes.len()
+    );
+}

@@ -105,6 +105,7 @@ fn foxglove_options(
             path_seconds: args.path_seconds,
             field: Some(picture.field),
             arm: picture.arm,
+            obstacles: picture.obstacles,
         },
         command_timeout_ms: picture.command_timeout_ms,
     }))

@@ -46,6 +46,25 @@ pub struct PictureArgs {
     /// default config's, π/2].
     #[arg(long, value_name = "RAD", allow_negative_numbers = true)]
     pub arm_yaw: Option<f64>,
+    /// An obstacle of the watched pipeline's config (`[obstacles] spheres`), X,Y,Z,R in
+    /// metres; repeatable. Drawn until a set arrives on `PREFIX/obstacles` [default: none].
+    #[arg(long = "obstacle", value_name = "X,Y,Z,R", value_parser = parse_sphere, allow_hyphen_values = true)]
+    pub obstacles: Vec<([f64; 3], f64)>,
+}
+
+/// `X,Y,Z,R`: a centre and a positive radius.
+pub fn parse_sphere(s: &str) -> Result<([f64; 3], f64), String> {
+    let (centre, radius) = s
+        .rsplit_once(',')
+        .ok_or_else(|| format!("{s:?} is not X,Y,Z,R (four numbers)"))?;
+    let c = parse_point(centre).map_err(|e| format!("{s:?}: the centre {e}"))?;
+    let r = radius
+        .trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|r| r.is_finite() && *r > 0.0)
+        .ok_or_else(|| format!("{s:?}: the radius {radius:?} is not a positive number"))?;
+    Ok((c.0, r))
 }
 
 /// A point given as X,Y,Z.
@@ -75,6 +94,7 @@ pub struct Picture {
     pub command_timeout_ms: u64,
     pub field: (crate::behavior::Gmr, f64),
     pub arm: crate::services::view::painter::ArmOptions,
+    pub obstacles: Vec<([f64; 3], f64)>,
 }
 
 impl PictureArgs {
@@ -84,6 +104,7 @@ impl PictureArgs {
             || self.model.is_some()
             || self.speed_limit.is_some()
             || self.arm_centre.is_some()
+            || !self.obstacles.is_empty()
             || self.arm_yaw.is_some()
     }
 
@@ -115,6 +136,7 @@ impl PictureArgs {
         anyhow::ensure!(yaw.is_finite(), "--arm-yaw must be finite, got {yaw}");
         Ok(Picture {
             command_timeout_ms,
+            obstacles: self.obstacles.clone(),
             field: (model.gmr().clone(), speed_limit),
             arm: crate::services::view::painter::ArmOptions {
                 centre: self.arm_centre.map(|p| p.0),
@@ -141,6 +163,10 @@ impl PictureArgs {
         if let Some(m) = &cfg.infer.model {
             a.push("--model".into());
             a.push(m.clone().into_os_string());
+        }
+        for s in &cfg.obstacles.spheres {
+            let [x, y, z] = s.center;
+            a.push(format!("--obstacle={x},{y},{z},{}", s.radius).into());
         }
         a
     }
@@ -242,6 +268,7 @@ pub fn run(args: ViewArgs) -> anyhow::Result<()> {
             duration_s: args.duration,
             field: Some(picture.field),
             arm: picture.arm,
+            obstacles: picture.obstacles,
         },
         channels,
     );

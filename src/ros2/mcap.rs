@@ -297,9 +297,10 @@ impl Stage for McapLog {
             InputSpec::side(Topic::HandPose).waking(),
             InputSpec::side(Topic::Intent),
             self.command_input(),
-            // For the Foxglove channels only: the robot and the arm's links.
+            // For the Foxglove channels only: the robot, the arm's links and the obstacles.
             InputSpec::side(Topic::RobotState),
             InputSpec::side(Topic::JointState),
+            InputSpec::side(Topic::Obstacles),
         ]
     }
 

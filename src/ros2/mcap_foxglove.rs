@@ -133,8 +133,7 @@ impl FoxgloveTrack {
             Msg::State(s) => p.on_state(s),
             Msg::Joints(j) => p.on_joints(j),
             Msg::Command(c) => return self.on_command(w, c),
-            // The scene does not draw obstacles yet (docs/design-notes.md).
-            Msg::Obstacles(_) => {}
+            Msg::Obstacles(o) => p.on_obstacles(o, now_ns),
         }
         self.flush_notes(w)
     }
@@ -253,6 +252,7 @@ mod tests {
                 path_seconds: 1.0,
                 field: None,
                 arm: ArmOptions::default(),
+                obstacles: Vec::new(),
             },
             command_timeout_ms: 100,
         };

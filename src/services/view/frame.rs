@@ -4,7 +4,7 @@
 
 use std::collections::VecDeque;
 
-use ipc_types::{command_flags, intent_flags, Command, GoalSet, Intent, NONE};
+use ipc_types::{command_flags, intent_flags, Command, GoalSet, Intent, ObstacleSet, NONE};
 use serde::Serialize;
 
 use super::scene::{Arrows, GoalView};
@@ -14,6 +14,10 @@ use super::scene::{Arrows, GoalView};
 pub struct ViewState {
     pub goals: Vec<(u32, [f64; 3])>,
     pub goal_version: Option<u64>,
+    /// The obstacles drawn: the watched pipeline's configured spheres until a set arrives
+    /// on `PREFIX/obstacles`, then the newest set (as infer and actuate take them).
+    pub obstacles: Vec<([f64; 3], f64)>,
+    pub obstacle_version: Option<u64>,
     pub intent: Option<Intent>,
     pub command: Option<Command>,
     pub hand: Option<[f64; 3]>,
@@ -70,6 +74,8 @@ impl ViewState {
         Self {
             goals: Vec::new(),
             goal_version: None,
+            obstacles: Vec::new(),
+            obstacle_version: None,
             intent: None,
             command: None,
             hand: None,
@@ -94,6 +100,15 @@ impl ViewState {
         let changed = self.goal_version != Some(g.version) || goals != self.goals;
         self.goals = goals;
         self.goal_version = Some(g.version);
+        changed
+    }
+
+    /// A new obstacle set; returns whether it differs from the one drawn.
+    pub fn on_obstacles(&mut self, o: &ObstacleSet) -> bool {
+        let spheres: Vec<([f64; 3], f64)> = o.spheres().collect();
+        let changed = self.obstacle_version != Some(o.version) || spheres != self.obstacles;
+        self.obstacles = spheres;
+        self.obstacle_version = Some(o.version);
         changed
     }
 

@@ -13,7 +13,9 @@
 use std::collections::BTreeMap;
 
 use foxglove::schemas::{log::Level, Log, SceneUpdate, Timestamp};
-use ipc_types::{command_flags, Command, GoalSet, HandPose, Intent, JointState, RobotState};
+use ipc_types::{
+    command_flags, Command, GoalSet, HandPose, Intent, JointState, ObstacleSet, RobotState,
+};
 
 pub use super::arm::ArmOptions;
 use super::arm::ArmView;
@@ -38,6 +40,9 @@ pub struct PainterOptions {
     /// (`None`: no field drawn).
     pub field: Option<(crate::behavior::Gmr, f64)>,
     pub arm: ArmOptions,
+    /// The watched pipeline's configured obstacles `(centre, radius)`, drawn until a set
+    /// arrives on `PREFIX/obstacles`.
+    pub obstacles: Vec<([f64; 3], f64)>,
 }
 
 /// Which channels someone listens to (the live view builds nothing nobody receives).
@@ -82,6 +87,8 @@ pub struct Painter {
     arm: ArmView,
     /// Goal ids on the scene now, to delete those a new goal set no longer has.
     drawn_goals: Vec<u32>,
+    /// Obstacles on the scene now (`obstacle/0..n`), to delete those a new set lacks.
+    drawn_obstacles: usize,
     /// The goals the field was last drawn for.
     field_goals: Vec<(u32, [f64; 3])>,
     windows: [Window; 2],
@@ -101,11 +108,14 @@ impl Painter {
     pub fn new(opts: PainterOptions, offset_ns: i64) -> Self {
         let period_ns = (1e9 / opts.rate_hz).round().max(1.0) as u64;
         let path_cap = (opts.path_seconds * opts.rate_hz).ceil().max(2.0) as usize;
+        let mut state = ViewState::new(path_cap);
+        state.obstacles.clone_from(&opts.obstacles);
         Self {
             offset_ns,
-            state: ViewState::new(path_cap),
+            state,
             arm: ArmView::new(opts.arm),
             drawn_goals: Vec::new(),
+            drawn_obstacles: 0,
             field_goals: Vec::new(),
             windows: [
                 Window::new("pose_to_intent_sent"),
@@ -210,6 +220,17 @@ impl Painter {
                 now_ns,
                 Level::Info,
                 format!("goal set version {} with {n} goals", g.version),
+            );
+        }
+    }
+
+    pub fn on_obstacles(&mut self, o: &ObstacleSet, now_ns: u64) {
+        if self.state.on_obstacles(o) {
+            let n = self.state.obstacles.len();
+            self.note(
+                now_ns,
+                Level::Info,
+                format!("obstacle set version {} with {n} spheres", o.version),
             );
         }
     }
@@ -342,6 +363,9 @@ impl Painter {
                 .collect();
             self.drawn_goals = ids;
         }
+        let obstacles = self.state.obstacles.len();
+        deletions.extend((obstacles..self.drawn_obstacles).map(|i| format!("obstacle/{i}")));
+        self.drawn_obstacles = obstacles;
         let hand_path: Vec<[f64; 3]> = self.state.hand_path.iter().copied().collect();
         let robot_path: Vec<[f64; 3]> = self.state.robot_path.iter().copied().collect();
         let arm = self.arm.points();
@@ -355,6 +379,7 @@ impl Painter {
             arrows: self.state.arrows(),
             intent_seq: self.state.intent.map(|i| i.seq),
             arm: arm.as_deref(),
+            obstacles: &self.state.obstacles,
         });
         update.deletions = scene::deletions_for(deletions, epoch_ns).deletions;
         frame.scene = Some(update);
@@ -411,6 +436,7 @@ mod tests {
                     centre,
                     ..ArmOptions::default()
                 },
+                obstacles: vec![([0.1, 0.0, 0.0], 0.05)],
             },
             1_000,
         )
@@ -487,5 +513,32 @@ mod tests {
         let gone: Vec<&str> = s.deletions.iter().map(|d| d.id.as_str()).collect();
         assert_eq!(gone, ["goal/1", "goal/2"]);
         assert_eq!(p.take_notes().len(), 2, "a log line per goal set");
+    }
+
+    #[test]
+    fn the_configured_obstacles_show_until_a_set_from_the_topic_replaces_them() {
+        let mut p = painter(None);
+        let ids = |s: &SceneUpdate| -> Vec<String> {
+            s.entities
+                .iter()
+                .filter(|e| e.id.starts_with("obstacle/"))
+                .map(|e| e.id.clone())
+                .collect()
+        };
+        let first = p.frame(0, Want::ALL).scene.unwrap();
+        assert_eq!(ids(&first), ["obstacle/0"]);
+        let set = |v, spheres: &[([f64; 3], f64)]| ObstacleSet::from_spheres(v, spheres).unwrap();
+        p.on_obstacles(&set(1, &[([0.0; 3], 0.02), ([0.2, 0.0, 0.0], 0.03)]), 0);
+        let two = p.frame(1, Want::ALL).scene.unwrap();
+        assert_eq!(ids(&two), ["obstacle/0", "obstacle/1"]);
+        assert!(two.deletions.is_empty());
+        // A repeat changes nothing and logs nothing; an empty set deletes both.
+        p.on_obstacles(&set(1, &[([0.0; 3], 0.02), ([0.2, 0.0, 0.0], 0.03)]), 0);
+        p.on_obstacles(&set(2, &[]), 0);
+        let none = p.frame(2, Want::ALL).scene.unwrap();
+        assert!(ids(&none).is_empty());
+        let gone: Vec<&str> = none.deletions.iter().map(|d| d.id.as_str()).collect();
+        assert_eq!(gone, ["obstacle/0", "obstacle/1"]);
+        assert_eq!(p.take_notes().len(), 2, "a log line per new set");
     }
 }

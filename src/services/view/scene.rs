@@ -7,6 +7,8 @@
 //!   with the goal's probability from [`GOAL_MIN_DIAMETER`] to [`GOAL_MAX_DIAMETER`] and its
 //!   colour goes from grey (0) to green (1), so the believed goal is the biggest and
 //!   greenest at a glance; metadata `goal_id`, `probability`, `best`;
+//! - `obstacle/<i>`: one translucent red sphere per obstacle, its true radius (each stage
+//!   adds its own margin); metadata `radius`;
 //! - `hand`: the operator's hand (blue sphere); `hand_path`: its recent path (blue line);
 //! - `robot`: the end effector (orange cube); `robot_path`: its recent path (orange line);
 //! - `command`: three arrows from the end effector, each the velocity times
@@ -67,7 +69,17 @@ pub struct SceneInput<'a> {
     pub intent_seq: Option<u64>,
     /// The arm's skeleton, pipeline frame (see the module's doc), when there is an arm.
     pub arm: Option<&'a [[f64; 3]]>,
+    /// The obstacles, (centre, radius).
+    pub obstacles: &'a [([f64; 3], f64)],
 }
+
+/// An obstacle's colour: red, translucent so the paths behind it show.
+pub const OBSTACLE_COLOR: Color = Color {
+    r: 0.9,
+    g: 0.15,
+    b: 0.1,
+    a: 0.45,
+};
 
 /// A goal's diameter for probability `p` (clamped to [0, 1]; unknown draws the smallest).
 pub fn goal_diameter(p: Option<f64>) -> f64 {
@@ -196,7 +208,17 @@ fn path(points: &[[f64; 3]], color: Color) -> LinePrimitive {
 /// [`deletions_for`]; everything else is replaced by id.
 pub fn build(input: &SceneInput<'_>) -> SceneUpdate {
     let time = timestamp(input.time_ns);
-    let mut entities = Vec::with_capacity(input.goals.len() + 5);
+    let mut entities = Vec::with_capacity(input.goals.len() + input.obstacles.len() + 5);
+    for (i, &(c, r)) in input.obstacles.iter().enumerate() {
+        let mut e = entity(format!("obstacle/{i}"), time);
+        e.spheres.push(SpherePrimitive {
+            pose: pose(c, IDENTITY),
+            size: Some(v3([2.0 * r; 3])),
+            color: Some(OBSTACLE_COLOR),
+        });
+        e.metadata.push(meta("radius", format!("{r:.4}")));
+        entities.push(e);
+    }
     for g in input.goals {
         let mut e = entity(format!("goal/{}", g.id), time);
         let d = goal_diameter(g.probability);
@@ -458,5 +480,27 @@ mod tests {
             ..SceneInput::default()
         });
         assert!(one.entities.is_empty());
+    }
+
+    #[test]
+    fn an_obstacle_is_a_translucent_sphere_of_its_diameter() {
+        let o = [([0.1, 0.2, 0.3], 0.04)];
+        let s = build(&SceneInput {
+            obstacles: &o,
+            ..SceneInput::default()
+        });
+        let e = s
+            .entities
+            .iter()
+            .find(|e| e.id == "obstacle/0")
+            .expect("the obstacle");
+        let sphere = &e.spheres[0];
+        let size = sphere.size.expect("a size");
+        assert_eq!((size.x, size.y, size.z), (0.08, 0.08, 0.08));
+        let at = sphere.pose.and_then(|p| p.position).expect("a position");
+        assert_eq!((at.x, at.y, at.z), (0.1, 0.2, 0.3));
+        assert!(sphere.color.is_some_and(|c| c.a < 1.0 && c.r > c.g));
+        let radius = e.metadata.iter().find(|m| m.key == "radius");
+        assert_eq!(radius.map(|m| m.value.as_str()), Some("0.0400"));
     }
 }

@@ -31,6 +31,8 @@ pub struct ViewOptions {
     pub field: Option<(crate::behavior::Gmr, f64)>,
     /// Where the arm's base stands, for the arm's links.
     pub arm: ArmOptions,
+    /// The watched pipeline's configured obstacles, drawn until a set arrives on the topic.
+    pub obstacles: Vec<([f64; 3], f64)>,
 }
 
 impl ViewOptions {
@@ -42,6 +44,7 @@ impl ViewOptions {
             path_seconds: self.path_seconds,
             field: self.field.clone(),
             arm: self.arm,
+            obstacles: self.obstacles.clone(),
         }
     }
 }
@@ -52,6 +55,7 @@ const INTENTS: usize = 2;
 const COMMANDS: usize = 3;
 const STATES: usize = 4;
 const JOINTS: usize = 5;
+const OBSTACLES: usize = 6;
 
 /// The view.
 pub struct ViewStage {
@@ -150,6 +154,7 @@ impl Stage for ViewStage {
             InputSpec::side(Topic::Command).with_deadline(self.opts.command_timeout_ms * 1_000_000),
             InputSpec::side(Topic::RobotState),
             InputSpec::side(Topic::JointState),
+            InputSpec::side(Topic::Obstacles),
         ]
     }
 
@@ -172,6 +177,7 @@ impl Stage for ViewStage {
             (COMMANDS, Msg::Command(c)) => self.painter.on_command(c),
             (STATES, Msg::State(s)) => self.painter.on_state(s),
             (JOINTS, Msg::Joints(j)) => self.painter.on_joints(j),
+            (OBSTACLES, Msg::Obstacles(o)) => self.painter.on_obstacles(o, ctx.now_ns),
             _ => {}
         }
         self.flush_notes();
