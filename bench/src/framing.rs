@@ -88,7 +88,7 @@ mod tests {
         assert_eq!(HandPose::SIZE, 8 + 8 + 24 + 32 + 4 + 4);
         let n = ipc_types::MAX_GOALS;
         assert_eq!(GoalSet::SIZE, 8 + 4 + 4 + 4 * n + 24 * n);
-        assert_eq!(Intent::SIZE, 4 * 8 + 4 + 4 + 8 + 8 * n + 24 + 4 + 4);
+        assert_eq!(Intent::SIZE, 4 * 8 + 4 + 4 + 8 + 8 * n + 24 + 4 + 4 + 4 + 4);
         assert_eq!(Command::SIZE, 3 * 8 + 3 * 24 + 8 + 4 + 4);
     }
 
