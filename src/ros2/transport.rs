@@ -1,8 +1,9 @@
 //! The bridge's transport: the pipeline's iceoryx2 topics and the ROS 2 readers behind the
 //! one [`Transport`] the runner drives. Routing is by direction, which is fixed for a
 //! bridge: its hand-pose, goal and obstacle inputs come from ROS, everything else (the
-//! intent and command it reads, the hand pose, goals and obstacles it writes) is iceoryx2. This routing lives here,
-//! not in the runtime: it is the bridge's, not a general composite transport.
+//! intent and command it reads, the hand pose, goals and obstacles it writes) is iceoryx2.
+//! This routing lives here, not in the runtime: it is the bridge's, not a general composite
+//! transport.
 //!
 //! A ROS reader's `receive` takes samples until one converts ([`super::convert`]); each
 //! refused one goes to the shared [`Intake`], which the stage drains into the runner's
@@ -15,6 +16,7 @@ use std::time::Duration;
 
 use ipc_types::{IssueKind, Limits, Topic};
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use ros2_client::Subscription;
 
 use super::config::Ros2Config;
 use super::convert::{self, Arrival, Refusal, VirtualHand};
@@ -220,18 +222,12 @@ impl BridgeTransport {
 
     /// The newest goal array that converts (older ones waiting are superseded).
     fn next_goals(&mut self) -> Received {
-        let mut newest = None;
-        loop {
-            match self.ros.goals.take() {
-                Ok(Some((m, _))) => newest = Some(m),
-                Ok(None) => break,
-                Err(e) => {
-                    let r = undecodable(&self.ros.goals_topic, "PoseArray", &e);
-                    self.intake.borrow_mut().refuse(r);
-                }
-            }
-        }
-        let Some(m) = newest else {
+        let Some(m) = newest(
+            &self.ros.goals,
+            &self.ros.goals_topic,
+            "PoseArray",
+            &self.intake,
+        ) else {
             return Received::Empty;
         };
         let version = self.goal_version + 1;
@@ -251,37 +247,22 @@ impl BridgeTransport {
             }
         }
     }
-}
 
-impl BridgeTransport {
     /// The newest marker array that converts, as the obstacle set (older ones waiting are
-    /// superseded; a repeat of the set in force is not forwarded again).
+    /// superseded; a repeat of the set in force keeps its version).
     fn next_obstacles(&mut self) -> Received {
         let Some(sub) = self.ros.obstacles.as_ref() else {
             return Received::Empty;
         };
-        let mut newest = None;
-        loop {
-            match sub.take() {
-                Ok(Some((m, _))) => newest = Some(m),
-                Ok(None) => break,
-                Err(e) => {
-                    let r = undecodable(&self.ros.obstacles_topic, "MarkerArray", &e);
-                    self.intake.borrow_mut().refuse(r);
-                }
-            }
-        }
-        let Some(m) = newest else {
+        let Some(m) = newest(sub, &self.ros.obstacles_topic, "MarkerArray", &self.intake) else {
             return Received::Empty;
         };
         let last = self.obstacles.map_or(0, |o| o.version);
         match convert::obstacle_set(&m, &self.arrival(&self.ros.obstacles_topic), last + 1) {
             Ok(mut set) => {
-                if let Some(prev) = self.obstacles {
-                    let same = prev.count == set.count && prev.spheres().eq(set.spheres());
-                    if same {
-                        set.version = prev.version;
-                    }
+                // `spheres()` ends at each set's count, so equal iterators mean equal sets.
+                if let Some(prev) = self.obstacles.filter(|p| p.spheres().eq(set.spheres())) {
+                    set.version = prev.version;
                 }
                 self.obstacles = Some(set);
                 Received::Msg(Msg::Obstacles(set))
@@ -290,6 +271,24 @@ impl BridgeTransport {
                 self.intake.borrow_mut().refuse(r);
                 Received::Empty
             }
+        }
+    }
+}
+
+/// Takes every sample waiting on `sub` and returns the newest (a latched set's older samples
+/// are superseded); each one that does not decode is refused into `intake`.
+fn newest<M: 'static + serde::de::DeserializeOwned>(
+    sub: &Subscription<M>,
+    topic: &str,
+    ty: &'static str,
+    intake: &RefCell<Intake>,
+) -> Option<M> {
+    let mut newest = None;
+    loop {
+        match sub.take() {
+            Ok(Some((m, _))) => newest = Some(m),
+            Ok(None) => return newest,
+            Err(e) => intake.borrow_mut().refuse(undecodable(topic, ty, &e)),
         }
     }
 }
