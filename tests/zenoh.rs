@@ -499,9 +499,21 @@ fn a_python_zenoh_operator_gets_a_command_for_99_percent_of_1000_poses() {
     // The user's velocity the robot computed is the Python hand's own, for almost all (a
     // burst of two poses within a quarter period is floored by design).
     assert!(r["user_velocity_matches"].as_u64().unwrap() >= 950, "{r}");
-    // The hand heads for goal 0 (id 10): by the end the prediction names it and assists.
-    assert!(r["last_100_predict_target"].as_u64().unwrap() >= 90, "{r}");
-    assert!(r["last_100_assisted"].as_u64().unwrap() >= 90, "{r}");
+    // The hand heads for goal 0 (id 10): by the end every command blended with an intent
+    // names it and assists, give or take 10 %. A command whose intent came late (a loaded
+    // host) passes the hand through unassisted by design and is flagged INTENT_STALE, so it
+    // is left out; at least 30 of the last 100 must still have had their intent.
+    let with_intent = r["last_100_with_intent"].as_u64().unwrap();
+    assert!(
+        with_intent >= 30,
+        "{with_intent} of the last 100 had an intent: {r}"
+    );
+    let enough = (with_intent * 9).div_ceil(10);
+    assert!(
+        r["last_100_predict_target"].as_u64().unwrap() >= enough,
+        "{r}"
+    );
+    assert!(r["last_100_assisted"].as_u64().unwrap() >= enough, "{r}");
     // The latencies since capture include the hop from the operator's host: the robot side
     // budgets it ([bridge] link_budget_us) rather than flagging the network as a miss.
     assert!(

@@ -162,6 +162,9 @@ def main():
         user_velocity_matches=user_ok, goal_ids_known=ids_ok, alpha_in_range=alpha_ok,
         last_100_predict_target=sum(1 for c in last if c["goal_id"] == toward),
         last_100_assisted=sum(1 for c in last if c["flags"] & 1),
+        # INTENT_STALE: the robot side passed the hand through without an intent (a late
+        # intent on a loaded host); such commands name no goal by design.
+        last_100_with_intent=sum(1 for c in last if not c["flags"] & 2),
     )
     sub_c.undeclare()
     sub_i.undeclare()
