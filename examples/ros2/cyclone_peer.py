@@ -12,7 +12,7 @@ CUBE array halfway, which the bridge must refuse and keep the set in force), and
 PoseStamped at `--rate` Hz (best effort) along a path towards one goal, reads /shared_intent/command, intent, markers
 and /diagnostics meanwhile and for `--tail` s after, and prints one JSON summary of what it
 checked. `bad` sends malformed input between good poses and reports what came back. The test
-(tests/ros2.rs) judges the summaries; this script only measures.
+(tests/integration/ros2.rs) judges the summaries; this script only measures.
 """
 
 import argparse

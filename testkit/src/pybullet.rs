@@ -1,6 +1,6 @@
 //! PyBullet's Panda as the independent arm the Rust one is measured against
 //! (`tests/peers/pybullet_fk.py`: one JSON request per line on stdin, one answer per line on
-//! stdout), and the stop both arms are compared on. Shared by `tests/pybullet_panda.rs`
+//! stdout), and the stop both arms are compared on. Shared by `tests/integration/pybullet_panda.rs`
 //! (which checks) and the `arm` benchmark (which publishes the figures), so both ask the
 //! same questions the same way.
 

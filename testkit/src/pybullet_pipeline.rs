@@ -2,7 +2,7 @@
 //! panda` uses, and the command that starts `examples/pybullet/panda_robot.py` placed as
 //! `actuate` places its own arm (home at `[actuate] arm_centre`, then driven to `start`)
 //! and bounded by the same workspace box.
-//! Shared by `tests/pybullet_panda.rs` (which checks) and the `arm` benchmark (which
+//! Shared by `tests/integration/pybullet_panda.rs` (which checks) and the `arm` benchmark (which
 //! publishes the figures), so both run the same pipeline.
 
 use std::path::Path;

@@ -1,4 +1,4 @@
-"""The independent reader of tests/log_foxglove.rs: the Python `mcap` package reads a
+"""The independent reader of tests/integration/log_foxglove.rs: the Python `mcap` package reads a
 recording of `log --mcap`, and Google's `protobuf` package decodes its Foxglove channels with
 the FileDescriptorSet each schema record of the file carries (JSON channels as JSON).
 

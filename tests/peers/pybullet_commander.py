@@ -1,4 +1,4 @@
-"""A stand-in for the blend stage, for `tests/pybullet_panda.rs`: publishes `PREFIX/command`
+"""A stand-in for the blend stage, for `tests/integration/pybullet_panda.rs`: publishes `PREFIX/command`
 through the official iceoryx2 binding (notifying the topic's event service after each send,
 as every publisher of the pipeline does) at a fixed rate, then stops sending, so the robot
 at the other end has to time out and stop by itself.

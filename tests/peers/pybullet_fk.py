@@ -1,5 +1,5 @@
 """PyBullet's Panda as the reference the Rust arm (`shared_intent_core::arm`) is checked
-against, for `tests/pybullet_panda.rs`. Reads JSON lines on stdin and answers each with one
+against, for `tests/integration/pybullet_panda.rs`. Reads JSON lines on stdin and answers each with one
 JSON line on stdout:
 
     {"fk": [q1, ..., q7]}

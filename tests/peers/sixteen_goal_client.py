@@ -1,6 +1,6 @@
 """A peer written to the first contract, which held 16 goals: its `GoalSet` is the old
 464-byte struct under the old type name `shared_intent::GoalSet`. Used by
-`tests/old_layout_refused.rs` to show that such a peer is refused, not misread.
+`tests/integration/old_layout_refused.rs` to show that such a peer is refused, not misread.
 
     python sixteen_goal_client.py --prefix P open           # join P/goals: must be refused
     python sixteen_goal_client.py --prefix P hold --seconds S  # create P/goals first, hold it

@@ -10,7 +10,7 @@
 //! watches for that warning — on its own filter, whatever `RUST_LOG` says — and writes a
 //! line that says what happened, rate-limited because a scanner or a retrying peer can fail
 //! handshakes many times a second. Matching Zenoh's text ties this to the pinned Zenoh
-//! version; `tests/zenoh.rs` fails if a new version changes it.
+//! version; `tests/integration/zenoh.rs` fails if a new version changes it.
 
 use std::sync::Mutex;
 

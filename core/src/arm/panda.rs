@@ -13,7 +13,7 @@
 //! Why a DH table and not the URDF through a URDF crate: the chain is seven numbers per
 //! joint that Franka publishes; a URDF reader would add an XML parser and a second nalgebra
 //! version to the main job for the same numbers. The independent check is PyBullet's URDF
-//! (`tests/pybullet_panda.rs`): forward kinematics agree within 1 mm over random
+//! (`tests/integration/pybullet_panda.rs`): forward kinematics agree within 1 mm over random
 //! configurations.
 
 use super::kinematics::{Chain, DhRow, JOINTS};

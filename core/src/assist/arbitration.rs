@@ -483,7 +483,7 @@ mod tests {
         let behind = a.shaped_plan(u, DVec3::new(0.0, -0.4, 0.0));
         assert!(behind.dot(u) >= u.length_squared() - 1e-12);
         // Huge commands whose lengths overflow leave the gate as it was (found by
-        // tests/reliability_props.rs: the gate became NaN, and so did α).
+        // tests/integration/reliability_props.rs: the gate became NaN, and so did α).
         let mut a = Arbitration::new(agreement());
         a.step(
             DVec3::splat(1e300),

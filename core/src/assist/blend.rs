@@ -121,7 +121,7 @@ mod tests {
         assert_eq!(nan_user.velocity, DVec3::ZERO);
     }
 
-    /// Found by tests/reliability_props.rs: scaling by limit / |v| gave |u*| one ulp above
+    /// Found by tests/integration/reliability_props.rs: scaling by limit / |v| gave |u*| one ulp above
     /// a 1e-6 limit.
     #[test]
     fn clamped_speed_never_exceeds_the_limit_by_rounding() {

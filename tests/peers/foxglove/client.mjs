@@ -1,4 +1,4 @@
-// The independent client of tests/view_foxglove.rs: Foxglove's own WebSocket protocol client
+// The independent client of tests/integration/view_foxglove.rs: Foxglove's own WebSocket protocol client
 // (@foxglove/ws-protocol) over `ws`, decoding every message with the schema the server
 // advertised (protobuf FileDescriptorSets through protobufjs, JSON as JSON).
 //
