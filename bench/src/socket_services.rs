@@ -19,7 +19,7 @@ use anyhow::{bail, Context};
 use ipc_types::Topic;
 use serde::{Deserialize, Serialize};
 use shared_intent::runtime::report::ServiceReport;
-use shared_intent::runtime::{run, RunOptions, Stage, StopToken};
+use shared_intent::runtime::{run, run_source, RunOptions, Source, Stage, StopToken};
 use shared_intent::services::actuate::ActuateStage;
 use shared_intent::services::blend::BlendStage;
 use shared_intent::services::infer::InferStage;
@@ -117,10 +117,23 @@ fn serve<S: Stage>(
     transport: &mut SocketTransport,
     stage: &mut S,
 ) -> anyhow::Result<()> {
-    let opts = RunOptions::on_events(cfg.wait, cfg.period_ns(), "event (sockets)");
     // The stream's end stops the run; no signal handling is needed.
-    let report = run(transport, stage, &opts, &StopToken::new())?;
+    let report = run(transport, stage, &socket_options(cfg), &StopToken::new())?;
     WorkerReport::of(&report).print()
+}
+
+/// [`serve`] for the source (publish).
+fn serve_source<S: Source>(
+    cfg: &PipelineConfig,
+    transport: &mut SocketTransport,
+    source: &mut S,
+) -> anyhow::Result<()> {
+    let report = run_source(transport, source, &socket_options(cfg), &StopToken::new())?;
+    WorkerReport::of(&report).print()
+}
+
+fn socket_options(cfg: &PipelineConfig) -> RunOptions {
+    RunOptions::on_events(cfg.wait, cfg.period_ns(), "event (sockets)")
 }
 
 /// Entry point of a socket service process: `args` = role, transport, config file,
@@ -150,7 +163,7 @@ pub fn worker_main(args: &[String]) -> anyhow::Result<()> {
             let mut source = defaults::simulated_user(&cfg)?;
             let mut cfg = cfg.clone();
             cfg.publish.wait_for_readers_s = 0.0; // the connections are the readers
-            serve(
+            serve_source(
                 &cfg,
                 &mut net,
                 &mut PublishStage::new(&cfg, source.as_mut()),

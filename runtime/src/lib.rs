@@ -22,7 +22,9 @@
 //!
 //! Where things go — one place each:
 //! - **a new stage**: a type implementing [`Stage`] in `src/services/` (its inputs, outputs
-//!   and what it does with one message); run it with [`run`] on any transport. No loop.
+//!   and what it does with one message); run it with [`run`] on any transport. No loop. A
+//!   source (a device, a simulated user) also implements [`Source`] and runs with
+//!   [`run_source`].
 //! - **a new transport**: a type implementing [`Transport`] (open by topic, non-blocking
 //!   receive, send, wait): [`iceoryx::IceoryxTransport`] is the model; the benchmark's
 //!   sockets (`bench/src/socket_transport.rs`) are another; the Zenoh bridge's crate
@@ -37,8 +39,10 @@
 //! What the runner owns so that no stage repeats it: validation (the contract's), sequence
 //! accounting of the main input, rate-limited bad-input logs ([`bad_input`]), latency
 //! histograms with budgets ([`latency`]), per-input wait strategies ([`wait`]: spin, event,
-//! the periodic hybrid; [`scheduling`] settles `auto`), declared input deadlines, the report
-//! ([`report`]) and the stop ([`stop::StopToken`], passed in).
+//! the periodic hybrid; [`scheduling`] settles `auto`), declared input deadlines, the count
+//! of what it sends on a stage's main outputs ([`OutputSpec`]), the report ([`report`]) and
+//! the stop ([`stop::StopToken`], passed in). A stage that produces on a clock is a
+//! [`Source`], run by [`run_source`].
 //!
 //! Why the runner waits on one input at a time, through that input's listener, rather than
 //! on an iceoryx2 `WaitSet` over all of them: every stage has one input whose arrival makes
@@ -67,7 +71,9 @@ pub mod transport;
 pub mod wait;
 
 pub use message::Msg;
-pub use runner::{run, RunError, RunOptions};
-pub use stage::{AwaitReaders, Ctx, InputSpec, Since, Stage, StageError, WaitFor};
+pub use runner::{run, run_source, RunError, RunOptions};
+pub use stage::{
+    AwaitReaders, Ctx, InputSpec, OutputSpec, Since, Source, Stage, StageError, WaitFor,
+};
 pub use stop::StopToken;
 pub use transport::{PortId, Received, Transport, TransportError};

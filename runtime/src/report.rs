@@ -58,8 +58,9 @@ pub fn goal_at(segments: &[GoalSegment], seq: u64) -> Option<u32> {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ServiceReport {
     pub role: String,
-    /// Messages sent (poses by `publish`, intents by `infer`, commands by `blend`, states by
-    /// `actuate`).
+    /// Messages sent on the stage's main outputs, counted by the runner (poses by `publish`,
+    /// intents by `infer`, commands by `blend`, states by `actuate`, what a bridge forwards
+    /// or republishes; see [`crate::OutputSpec`]).
     pub sent: u64,
     /// Valid messages received on the main input.
     pub received: u64,

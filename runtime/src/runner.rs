@@ -20,7 +20,7 @@ use super::config::WaitConfig;
 use super::latency::StageLatency;
 use super::message::Msg;
 use super::report::ServiceReport;
-use super::stage::{Action, Ctx, InputSpec, Since, Stage, StageError};
+use super::stage::{Action, Ctx, InputSpec, Since, Source, Stage, StageError};
 use super::stop::StopToken;
 use super::transport::{PortId, Received, Transport, TransportError};
 use super::wait::{Waiter, Wake, MAX_BLOCK_NS};
@@ -144,6 +144,8 @@ struct Run<'a, T: Transport, S: Stage> {
     opts: &'a RunOptions,
     inputs: Vec<Input>,
     outputs: Vec<(Topic, Option<PortId>)>,
+    /// counted[o]: a send on output `o` counts as the report's `sent` ([`crate::OutputSpec`]).
+    counted: Vec<bool>,
     seq: SeqTracker,
     bad: BadInput,
     report: ServiceReport,
@@ -168,74 +170,99 @@ pub fn run<T: Transport, S: Stage>(
     opts: &RunOptions,
     stop: &StopToken,
 ) -> Result<ServiceReport, RunError> {
-    let role = stage.role();
-    let mut inputs = Vec::new();
-    for spec in stage.inputs() {
-        let wake = spec.wake && Waiter::needs_listener(opts.wait.mode);
-        let port = transport.subscribe(spec.topic, wake)?;
-        inputs.push(Input {
-            waiter: spec.wake.then(|| Waiter::new(&opts.wait, opts.period_ns)),
-            latency: spec
-                .latency
-                .iter()
-                .map(|l| StageLatency::new(l.budget))
-                .collect(),
-            spec,
-            port,
-            last_arrival_ns: None,
-            expired: false,
-            closed: false,
-        });
-    }
-    let mut outputs = Vec::new();
-    for topic in stage.outputs() {
-        outputs.push((topic, Some(transport.publish(topic)?)));
-    }
-    // Opened on first use (see `Run::output_port`): an output a stage rarely needs adds no
-    // port, and no cost to its topic's readers, until then.
-    let required = outputs.len();
-    for topic in stage.optional_outputs() {
-        outputs.push((topic, None));
-    }
-    let mut report = ServiceReport::new(role);
-    report.scheduling = opts.scheduling.clone();
-    report.reserve_goals();
-    let compute = stage
-        .compute_latency()
-        .map(|(name, budget)| (name, StageLatency::new(budget)));
-    let mut run = Run {
-        transport,
-        stage,
-        opts,
-        inputs,
-        outputs,
-        seq: SeqTracker::new(),
-        bad: BadInput::new(role),
-        report,
-        outbox: Vec::with_capacity(OUTBOX),
-        compute,
-        finished: false,
-        required,
-        failed_optional: Vec::new(),
-        wake_ports: Vec::new(),
-        undrained: false,
-    };
-    run.wake_ports = run
-        .inputs
-        .iter()
-        .filter(|i| i.spec.wake)
-        .map(|i| i.port)
-        .collect();
+    let mut run = Run::open(transport, stage, opts)?;
     let started = monotonic_ns();
     run.step(started, |s, ctx| s.start(ctx))?;
-    let started = match run.stage.period_ns() {
-        Some(period) => run.source(period, stop)?,
-        None => {
-            run.consume(stop)?;
-            started
-        }
-    };
+    run.consume(stop)?;
     run.finish(started)
+}
+
+/// Runs `source` on `transport`: waits for its readers, then ticks it every period (its
+/// inputs drained before each tick) until `stop`, its last tick, or it finishes; returns its
+/// report.
+pub fn run_source<T: Transport, S: Source>(
+    transport: &mut T,
+    source: &mut S,
+    opts: &RunOptions,
+    stop: &StopToken,
+) -> Result<ServiceReport, RunError> {
+    let mut run = Run::open(transport, source, opts)?;
+    run.step(monotonic_ns(), |s, ctx| s.start(ctx))?;
+    let started = run.source(stop)?;
+    run.finish(started)
+}
+
+impl<'a, T: Transport, S: Stage> Run<'a, T, S> {
+    /// Opens the stage's ports and its report.
+    fn open(
+        transport: &'a mut T,
+        stage: &'a mut S,
+        opts: &'a RunOptions,
+    ) -> Result<Self, RunError> {
+        let role = stage.role();
+        let mut inputs = Vec::new();
+        for spec in stage.inputs() {
+            let wake = spec.wake && Waiter::needs_listener(opts.wait.mode);
+            let port = transport.subscribe(spec.topic, wake)?;
+            inputs.push(Input {
+                waiter: spec.wake.then(|| Waiter::new(&opts.wait, opts.period_ns)),
+                latency: spec
+                    .latency
+                    .iter()
+                    .map(|l| StageLatency::new(l.budget))
+                    .collect(),
+                spec,
+                port,
+                last_arrival_ns: None,
+                expired: false,
+                closed: false,
+            });
+        }
+        let mut outputs = Vec::new();
+        let mut counted = Vec::new();
+        for spec in stage.outputs() {
+            outputs.push((spec.topic, Some(transport.publish(spec.topic)?)));
+            counted.push(spec.counted);
+        }
+        // Opened on first use (see `Run::output_port`): an output a stage rarely needs adds no
+        // port, and no cost to its topic's readers, until then.
+        let required = outputs.len();
+        for topic in stage.optional_outputs() {
+            outputs.push((topic, None));
+            counted.push(false);
+        }
+        let mut report = ServiceReport::new(role);
+        report.scheduling = opts.scheduling.clone();
+        report.reserve_goals();
+        let compute = stage
+            .compute_latency()
+            .map(|(name, budget)| (name, StageLatency::new(budget)));
+        let mut run = Run {
+            transport,
+            stage,
+            opts,
+            inputs,
+            outputs,
+            counted,
+            seq: SeqTracker::new(),
+            bad: BadInput::new(role),
+            report,
+            outbox: Vec::with_capacity(OUTBOX),
+            compute,
+            finished: false,
+            required,
+            failed_optional: Vec::new(),
+            wake_ports: Vec::new(),
+            undrained: false,
+        };
+        run.wake_ports = run
+            .inputs
+            .iter()
+            .filter(|i| i.spec.wake)
+            .map(|i| i.port)
+            .collect();
+        Ok(run)
+    }
 }
 
 impl<T: Transport, S: Stage> Run<'_, T, S> {
@@ -281,6 +308,9 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
                     };
                     msg.stamp_sent(monotonic_ns());
                     self.transport.send(port, &msg)?;
+                    if self.counted[o] {
+                        self.report.sent += 1;
+                    }
                 }
                 Action::Refresh(o) => {
                     if let Some(&(_, Some(port))) = self.outputs.get(o) {
@@ -474,9 +504,12 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
         }
         Ok(())
     }
+}
 
+impl<T: Transport, S: Source> Run<'_, T, S> {
     /// The periodic loop of a source; returns when its ticks started.
-    fn source(&mut self, period: u64, stop: &StopToken) -> Result<u64, RunError> {
+    fn source(&mut self, stop: &StopToken) -> Result<u64, RunError> {
+        let period = self.stage.period_ns();
         if let Some(wait) = self.stage.await_readers() {
             self.await_readers(&wait.readers, wait.timeout_ns, stop)?;
         }
@@ -545,7 +578,9 @@ impl<T: Transport, S: Stage> Run<'_, T, S> {
             std::thread::sleep(Duration::from_millis(5));
         }
     }
+}
 
+impl<T: Transport, S: Stage> Run<'_, T, S> {
     fn finish(mut self, started: u64) -> Result<ServiceReport, RunError> {
         let now = monotonic_ns();
         self.bad.finish(&mut self.report, now);

@@ -96,6 +96,35 @@ impl InputSpec {
     }
 }
 
+/// A declared output of a stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OutputSpec {
+    pub topic: Topic,
+    /// Its messages are the stage's product: the runner counts each one it sends as the
+    /// report's `sent` (poses, intents, commands, robot states, what a bridge forwards). A
+    /// side output (the goal set beside the poses, the joint state beside the robot state)
+    /// is sent the same way and not counted.
+    pub counted: bool,
+}
+
+impl OutputSpec {
+    /// An output whose sends are the report's `sent`.
+    pub fn main(topic: Topic) -> Self {
+        Self {
+            topic,
+            counted: true,
+        }
+    }
+
+    /// An output beside the stage's product, not counted.
+    pub fn side(topic: Topic) -> Self {
+        Self {
+            topic,
+            counted: false,
+        }
+    }
+}
+
 /// What to sleep on when a round found nothing to do.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct WaitFor {
@@ -211,10 +240,11 @@ pub trait Stage {
     fn role(&self) -> &'static str;
     /// The inputs, in the order the runner drains them each round.
     fn inputs(&self) -> Vec<InputSpec>;
-    /// The outputs; [`Ctx::send`] addresses them by index.
-    fn outputs(&self) -> Vec<Topic>;
+    /// The outputs; [`Ctx::send`] addresses them by index. The runner counts what it sends
+    /// on the [`OutputSpec::main`] ones, so a stage never counts its own sends.
+    fn outputs(&self) -> Vec<OutputSpec>;
     /// Outputs the stage can do without, numbered after [`Stage::outputs`]: one that cannot
-    /// be opened is warned about, and what is sent to it is dropped.
+    /// be opened is warned about, and what is sent to it is dropped. Never counted as `sent`.
     fn optional_outputs(&self) -> Vec<Topic> {
         Vec::new()
     }
@@ -223,19 +253,6 @@ pub trait Stage {
     fn start(&mut self, _ctx: &mut Ctx) -> Result<(), StageError> {
         Ok(())
     }
-    /// A source's readers to wait for before its first tick.
-    fn await_readers(&self) -> Option<AwaitReaders> {
-        None
-    }
-    /// A source: the period of [`Stage::tick`], ns. Such a stage has no inputs.
-    fn period_ns(&self) -> Option<u64> {
-        None
-    }
-    /// A source's `n`-th tick, at start + n × period; returns whether more follow.
-    fn tick(&mut self, _n: u64, _ctx: &mut Ctx) -> Result<bool, StageError> {
-        Ok(false)
-    }
-
     /// A stage-specific check after the contract's validation, before sequence accounting;
     /// `false` drops the message (the stage says why with [`Ctx::refuse`]).
     fn screen(&mut self, _input: usize, _msg: &Msg, _ctx: &mut Ctx) -> bool {
@@ -268,17 +285,36 @@ pub trait Stage {
     }
 }
 
+/// A stage driven by a clock rather than by its inputs (`publish`): [`crate::run_source`]
+/// waits for its readers, then calls [`Source::tick`] every period. Its inputs, if it has any,
+/// are feedback (the robot state an operator in the loop looks at), drained without waiting
+/// just before each tick, so its [`Stage::wait_for`] is never asked.
+pub trait Source: Stage {
+    /// The period of [`Source::tick`], ns.
+    fn period_ns(&self) -> u64;
+    /// The `n`-th tick, at start + n × period; returns whether more follow.
+    fn tick(&mut self, n: u64, ctx: &mut Ctx) -> Result<bool, StageError>;
+    /// Readers to wait for before the first tick, so nothing is published into the void.
+    fn await_readers(&self) -> Option<AwaitReaders> {
+        None
+    }
+}
+
 /// What a stage's step did, for unit tests of a stage without a runner or transport: owns
-/// what a [`Ctx`] borrows and hands one out per call.
+/// what a [`Ctx`] borrows and hands one out per call, and counts the sends on the stage's
+/// main outputs into `report.sent` as the runner does.
 pub struct StepHarness {
     pub report: ServiceReport,
     pub sent: Vec<(usize, Msg)>,
     outbox: Vec<Action>,
     bad: BadInput,
     finished: bool,
+    /// counted[o]: output `o` is an [`OutputSpec::main`] one.
+    counted: Vec<bool>,
 }
 
 impl StepHarness {
+    /// A harness that counts no sends (a stage's outputs unknown).
     pub fn new(role: &'static str) -> Self {
         Self {
             report: ServiceReport::new(role),
@@ -286,6 +322,15 @@ impl StepHarness {
             outbox: Vec::new(),
             bad: BadInput::capturing(role),
             finished: false,
+            counted: Vec::new(),
+        }
+    }
+
+    /// A harness for `stage`: its role, and its main outputs counted as the runner counts them.
+    pub fn of<S: Stage>(stage: &S) -> Self {
+        Self {
+            counted: stage.outputs().iter().map(|o| o.counted).collect(),
+            ..Self::new(stage.role())
         }
     }
 
@@ -301,6 +346,9 @@ impl StepHarness {
         let r = f(&mut ctx);
         for a in self.outbox.drain(..) {
             if let Action::Send(o, m) = a {
+                if self.counted.get(o) == Some(&true) {
+                    self.report.sent += 1;
+                }
                 self.sent.push((o, m));
             }
         }

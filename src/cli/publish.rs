@@ -95,6 +95,6 @@ pub fn run(args: PublishArgs) -> anyhow::Result<()> {
         ),
     };
     let mut stage = PublishStage::new(&cfg, src.as_mut());
-    let report = launch::on_iceoryx(&cfg, &mut stage, &stop)?;
+    let report = launch::source_on_iceoryx(&cfg, &mut stage, &stop)?;
     args.service.finish(&report)
 }

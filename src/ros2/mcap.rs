@@ -29,7 +29,7 @@ use super::time;
 use crate::behavior::demos::forward_differences;
 use crate::behavior::{DemoSet, Demonstration};
 use crate::runtime::report::ServiceReport;
-use crate::runtime::{Ctx, InputSpec, Msg, Stage, StageError, WaitFor};
+use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Stage, StageError, WaitFor};
 use crate::workflow::segment::{SegmentEvent, SegmentOptions, Segmenter};
 
 const SEP: &str =
@@ -304,7 +304,7 @@ impl Stage for McapLog {
         ]
     }
 
-    fn outputs(&self) -> Vec<Topic> {
+    fn outputs(&self) -> Vec<OutputSpec> {
         Vec::new()
     }
 

@@ -25,7 +25,7 @@ use super::transport::{Intake, RING};
 use crate::runtime::config::Budget;
 use crate::runtime::latency::StageLatency;
 use crate::runtime::report::ServiceReport;
-use crate::runtime::{Ctx, InputSpec, Msg, Since, Stage, StageError, WaitFor};
+use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Since, Stage, StageError, WaitFor};
 use crate::services::config::Budgets;
 
 const POSE: usize = 0;
@@ -288,10 +288,16 @@ impl Stage for Ros2Stage {
         inputs
     }
 
-    fn outputs(&self) -> Vec<Topic> {
-        let mut outputs = vec![Topic::HandPose, Topic::Goals];
+    /// Side outputs all: what this bridge sends into the pipeline is ROS's input, and its
+    /// product, the commands it writes to DDS, goes past the runner (so it counts those
+    /// writes as `sent` itself, in `on_command`).
+    fn outputs(&self) -> Vec<OutputSpec> {
+        let mut outputs = vec![
+            OutputSpec::side(Topic::HandPose),
+            OutputSpec::side(Topic::Goals),
+        ];
         if self.takes_obstacles {
-            outputs.push(Topic::Obstacles);
+            outputs.push(OutputSpec::side(Topic::Obstacles));
         }
         outputs
     }

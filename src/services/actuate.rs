@@ -16,7 +16,7 @@ use super::config::PipelineConfig;
 use crate::runtime::clock::monotonic_ns;
 use crate::runtime::hdr_log::HdrIntervalLog;
 use crate::runtime::report::ServiceReport;
-use crate::runtime::{Ctx, InputSpec, Msg, Since, Stage, StageError, WaitFor};
+use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Since, Stage, StageError, WaitFor};
 
 struct Log {
     file: std::io::BufWriter<std::fs::File>,
@@ -156,7 +156,6 @@ impl ActuateStage {
             }
         }
         self.publish_state(cmd.seq, ctx);
-        ctx.report.sent += 1;
         if let Some(l) = self.log.as_mut() {
             l.row(cmd, now, &self.robot)?;
         }
@@ -185,10 +184,11 @@ impl Stage for ActuateStage {
         inputs
     }
 
-    fn outputs(&self) -> Vec<Topic> {
+    fn outputs(&self) -> Vec<OutputSpec> {
+        let state = OutputSpec::main(Topic::RobotState);
         match self.robot.kind() {
-            super::config::RobotKind::Point => vec![Topic::RobotState],
-            _ => vec![Topic::RobotState, Topic::JointState],
+            super::config::RobotKind::Point => vec![state],
+            _ => vec![state, OutputSpec::side(Topic::JointState)],
         }
     }
 
@@ -236,7 +236,6 @@ impl Stage for ActuateStage {
         self.robot.begin_stop(now, self.timeout_ns);
         ctx.report.safe_stops += 1;
         self.publish_state(self.last_seq, ctx);
-        ctx.report.sent += 1;
         if let Some(l) = self.log.as_mut() {
             let stop = Command {
                 seq: self.last_seq,
@@ -369,7 +368,7 @@ mod stage_tests {
     fn commands_move_the_arm_and_silence_holds_it() {
         let cfg = PipelineConfig::default();
         let mut a = ActuateStage::new(&cfg).unwrap();
-        let mut h = StepHarness::new("actuate");
+        let mut h = StepHarness::of(&a);
         h.at(0, |c| a.start(c)).unwrap();
         let cmd = Command {
             seq: 3,
@@ -380,7 +379,8 @@ mod stage_tests {
         let msg = Msg::Command(cmd);
         assert!(h.at(10, |c| a.screen(COMMANDS, &msg, c)));
         h.at(10, |c| a.on_message(COMMANDS, &msg, c)).unwrap();
-        assert_eq!(h.report.sent, 1);
+        // Robot states: the one at start, and the one after the command.
+        assert_eq!(h.report.sent, 2);
         h.at(10 + a.timeout_ns + 1, |c| a.on_deadline(COMMANDS, c))
             .unwrap();
         assert_eq!(h.report.safe_stops, 1);

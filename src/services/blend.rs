@@ -12,7 +12,7 @@ use ipc_types::{command_flags, hand_pose_flags, Command, Intent, IssueKind, Topi
 use super::blend_step::{BlendStep, PendingPose};
 use super::config::PipelineConfig;
 use super::goal_input::GoalInput;
-use crate::runtime::{Ctx, InputSpec, Msg, Since, Stage, StageError, WaitFor};
+use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Since, Stage, StageError, WaitFor};
 
 const GOALS: usize = 0;
 const INTENTS: usize = 1;
@@ -60,7 +60,6 @@ impl BlendStage {
     fn emit(&mut self, pending: &PendingPose, intent: Option<Intent>, ctx: &mut Ctx) {
         let cmd: Command = self.step.command(pending, intent.as_ref(), ctx.now_ns);
         ctx.send(OUT_COMMANDS, Msg::Command(cmd));
-        ctx.report.sent += 1;
         if cmd.flags & command_flags::INTENT_STALE != 0 {
             ctx.report.stale += 1;
         }
@@ -147,8 +146,8 @@ impl Stage for BlendStage {
         vec![InputSpec::side(Topic::Goals), intents, poses]
     }
 
-    fn outputs(&self) -> Vec<Topic> {
-        vec![Topic::Command]
+    fn outputs(&self) -> Vec<OutputSpec> {
+        vec![OutputSpec::main(Topic::Command)]
     }
 
     fn optional_outputs(&self) -> Vec<Topic> {

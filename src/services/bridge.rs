@@ -15,7 +15,7 @@
 use ipc_types::{GoalSet, Topic};
 
 use crate::runtime::report::ServiceReport;
-use crate::runtime::{Ctx, InputSpec, Msg, Stage, StageError, WaitFor};
+use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Stage, StageError, WaitFor};
 
 /// One direction of the bridge.
 pub struct BridgeStage {
@@ -90,8 +90,8 @@ impl Stage for BridgeStage {
             .collect()
     }
 
-    fn outputs(&self) -> Vec<Topic> {
-        self.topics.clone()
+    fn outputs(&self) -> Vec<OutputSpec> {
+        self.topics.iter().map(|&t| OutputSpec::main(t)).collect()
     }
 
     fn on_message(&mut self, _input: usize, msg: &Msg, ctx: &mut Ctx) -> Result<(), StageError> {
@@ -103,7 +103,6 @@ impl Stage for BridgeStage {
             self.last_goals_ns = ctx.now_ns;
         }
         ctx.send(out, *msg);
-        ctx.report.sent += 1;
         self.forwarded += 1;
         Ok(())
     }

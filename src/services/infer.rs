@@ -12,7 +12,7 @@ use super::config::PipelineConfig;
 use super::goal_input::GoalInput;
 use super::infer_step::InferStep;
 use super::obstacle_input::ObstacleInput;
-use crate::runtime::{Ctx, InputSpec, Msg, Since, Stage, StageError, WaitFor};
+use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Since, Stage, StageError, WaitFor};
 
 const GOALS: usize = 0;
 const OBSTACLES: usize = 1;
@@ -107,8 +107,8 @@ impl Stage for InferStage {
         inputs
     }
 
-    fn outputs(&self) -> Vec<Topic> {
-        vec![Topic::Intent]
+    fn outputs(&self) -> Vec<OutputSpec> {
+        vec![OutputSpec::main(Topic::Intent)]
     }
 
     fn on_message(&mut self, input: usize, msg: &Msg, ctx: &mut Ctx) -> Result<(), StageError> {
@@ -182,7 +182,6 @@ impl Stage for InferStage {
                 a.record_during_refit(ns);
             }
         }
-        ctx.report.sent += 1;
         ctx.report.skipped += self.observed - 1;
         self.observed = 0;
         Ok(true)
@@ -293,7 +292,8 @@ mod tests {
 
     #[test]
     fn on_overrun_every_pose_is_observed_and_the_newest_inferred() {
-        let (mut s, mut h) = (stage(), StepHarness::new("infer"));
+        let mut s = stage();
+        let mut h = StepHarness::of(&s);
         let set = GoalSet::from_positions(1, &[[0.2, 0.0, 0.1], [-0.2, 0.0, 0.1]]).unwrap();
         h.at(0, |c| s.on_message(GOALS, &Msg::Goals(set), c))
             .unwrap();

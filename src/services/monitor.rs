@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use ipc_types::{command_flags, intent_flags, Command, Intent, Topic, NONE};
 
 use crate::runtime::report::ServiceReport;
-use crate::runtime::{Ctx, InputSpec, Msg, Stage, StageError, WaitFor};
+use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Stage, StageError, WaitFor};
 use crate::workflow::monitor_view::{CommandView, IntentView, MonitorState};
 
 /// What `monitor` was asked for.
@@ -157,7 +157,7 @@ impl Stage for MonitorStage {
         ]
     }
 
-    fn outputs(&self) -> Vec<Topic> {
+    fn outputs(&self) -> Vec<OutputSpec> {
         Vec::new()
     }
 

@@ -8,7 +8,9 @@ use ipc_types::{GoalSet, HandPose, Topic};
 use super::config::PipelineConfig;
 use super::source::PoseSource;
 use crate::runtime::clock::monotonic_ns;
-use crate::runtime::{AwaitReaders, Ctx, InputSpec, Msg, Stage, StageError, WaitFor};
+use crate::runtime::{
+    AwaitReaders, Ctx, InputSpec, Msg, OutputSpec, Source, Stage, StageError, WaitFor,
+};
 
 const OUT_GOALS: usize = 0;
 const OUT_POSES: usize = 1;
@@ -49,8 +51,11 @@ impl Stage for PublishStage<'_> {
         }
     }
 
-    fn outputs(&self) -> Vec<Topic> {
-        vec![Topic::Goals, Topic::HandPose]
+    fn outputs(&self) -> Vec<OutputSpec> {
+        vec![
+            OutputSpec::side(Topic::Goals),
+            OutputSpec::main(Topic::HandPose),
+        ]
     }
 
     fn start(&mut self, ctx: &mut Ctx) -> Result<(), StageError> {
@@ -69,6 +74,23 @@ impl Stage for PublishStage<'_> {
         Ok(())
     }
 
+    fn on_message(&mut self, _: usize, msg: &Msg, _: &mut Ctx) -> Result<(), StageError> {
+        if let Msg::State(state) = msg {
+            self.source.on_robot_state(state);
+        }
+        Ok(())
+    }
+
+    /// Never asked: a source runs on its clock ([`Source::tick`]).
+    fn wait_for(&self, _now_ns: u64) -> WaitFor {
+        WaitFor {
+            input: None,
+            until_ns: None,
+        }
+    }
+}
+
+impl Source for PublishStage<'_> {
     fn await_readers(&self) -> Option<AwaitReaders> {
         (self.wait_for_readers_s > 0.0).then(|| AwaitReaders {
             readers: vec![
@@ -80,8 +102,8 @@ impl Stage for PublishStage<'_> {
         })
     }
 
-    fn period_ns(&self) -> Option<u64> {
-        Some(self.period_ns)
+    fn period_ns(&self) -> u64 {
+        self.period_ns
     }
 
     fn tick(&mut self, seq: u64, ctx: &mut Ctx) -> Result<bool, StageError> {
@@ -111,21 +133,6 @@ impl Stage for PublishStage<'_> {
         }
         ctx.report.first_seq.get_or_insert(seq);
         ctx.report.last_seq = Some(seq);
-        ctx.report.sent += 1;
         Ok(self.max_poses == 0 || seq + 1 < self.max_poses)
-    }
-
-    fn on_message(&mut self, _: usize, msg: &Msg, _: &mut Ctx) -> Result<(), StageError> {
-        if let Msg::State(state) = msg {
-            self.source.on_robot_state(state);
-        }
-        Ok(())
-    }
-
-    fn wait_for(&self, _now_ns: u64) -> WaitFor {
-        WaitFor {
-            input: None,
-            until_ns: None,
-        }
     }
 }

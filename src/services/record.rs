@@ -17,7 +17,7 @@ use ipc_types::{hand_pose_flags, IssueKind, SeqTracker, SeqVerdict, Topic};
 use crate::behavior::demos::forward_differences;
 use crate::behavior::{write_demos, DemoSet, Demonstration};
 use crate::runtime::report::ServiceReport;
-use crate::runtime::{Ctx, InputSpec, Msg, Stage, StageError, WaitFor};
+use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Stage, StageError, WaitFor};
 use crate::workflow::segment::{
     SegmentEvent, SegmentMode, SegmentOptions, SegmentState, Segmenter,
 };
@@ -186,7 +186,7 @@ impl Stage for RecordStage {
         ]
     }
 
-    fn outputs(&self) -> Vec<Topic> {
+    fn outputs(&self) -> Vec<OutputSpec> {
         Vec::new()
     }
 

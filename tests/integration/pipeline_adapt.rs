@@ -52,9 +52,22 @@ fn a_run_with_adapt_learns_the_approaches_and_swaps_in_checked_models() {
     // when the run ends, so at least five are learned from.
     assert!(approaches >= 5, "{a}");
     assert!(version >= 1, "no model swapped in: {a}");
-    assert_eq!(a["refused"], 0, "{a}");
+    // A candidate may fail its check: a refit on a few approaches, whose cuts and velocities
+    // follow the poses' capture stamps and so the machine's load (once in CI, 212 of 216
+    // rollouts of the convergence grid reached the goal). Refused, it is never swapped in
+    // (every saved model is checked below) and the report names the check; most are accepted.
+    let refits = a["refits"].as_u64().unwrap_or(0);
+    let refused = a["refused"].as_u64().unwrap_or(u64::MAX);
+    assert!(
+        2 * refused < refits,
+        "{refused} of {refits} refits refused: {a}"
+    );
+    if refused > 0 {
+        let why = a["first_refusal"].as_str().unwrap_or("");
+        assert!(why.starts_with("refused: "), "{a}");
+    }
     assert_eq!(a["dropped_observations"], 0, "{a}");
-    assert!(a["refits"].as_u64().unwrap_or(0) >= version, "{a}");
+    assert!(refits >= version + refused, "{a}");
     // Inference went on while the refits ran, and infer recorded those steps on their own.
     let during = &a["inference_during_refits"];
     assert!(during["count"].as_u64().unwrap_or(0) > 0, "{a}");

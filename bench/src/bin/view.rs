@@ -186,6 +186,7 @@ fn main() -> anyhow::Result<()> {
         "| condition | run | commands | lost | e2e p50 µs | e2e p99 µs | e2e p99.9 µs | view CPU % of a core | scene frames the client decoded |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
+    // p99s[condition][round]: NaN where a run gave none, so the rounds stay paired.
     let mut p99s: Vec<Vec<f64>> = vec![Vec::new(); conditions.len()];
     let mut n = 0;
     for round in 0..args.repeat {
@@ -196,9 +197,7 @@ fn main() -> anyhow::Result<()> {
             let r = &o.report;
             let e2e = |q: &str| r["latency_us"]["end_to_end"][q].as_f64();
             let cell = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.1}"));
-            if let Some(p) = e2e("p99") {
-                p99s[k].push(p);
-            }
+            p99s[k].push(e2e("p99").unwrap_or(f64::NAN));
             println!(
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 cond.name(args.stall),
@@ -226,6 +225,18 @@ fn main() -> anyhow::Result<()> {
                 100.0 * (m - b) / b
             );
         }
+        // Side by side: each round's p99 over the no-view p99 of the same round, so the
+        // machine's drift between rounds (a baseline p99 from 40 to 240 µs here) cancels.
+        let ratios = paired_ratios(&p99s[k], &p99s[0]);
+        if let Some(m) = median(ratios.clone()) {
+            let each: Vec<String> = ratios.iter().map(|r| format!("{r:.2}")).collect();
+            println!(
+                "Paired by round, p99 with {} over the same round's without: median ×{m:.2} ({:+.1} %); rounds {}.  ",
+                cond.name(args.stall),
+                100.0 * (m - 1.0),
+                each.join(", ")
+            );
+        }
     }
     println!(
         "\n{} Hz, {} goals, {} s per run, view at {} frames/s; each round runs the three conditions in turn.",
@@ -234,9 +245,24 @@ fn main() -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `with[i] / without[i]` for every round where both are finite and `without[i]` > 0.
+fn paired_ratios(with: &[f64], without: &[f64]) -> Vec<f64> {
+    with.iter()
+        .zip(without)
+        .filter(|(w, b)| w.is_finite() && b.is_finite() && **b > 0.0)
+        .map(|(w, b)| w / b)
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pairs_each_round_with_its_own_baseline() {
+        let r = paired_ratios(&[60.0, f64::NAN, 40.0, 30.0], &[30.0, 50.0, 40.0, 0.0]);
+        assert_eq!(r, vec![2.0, 1.0]);
+    }
 
     #[test]
     fn reads_the_view_cpu() {

@@ -484,7 +484,9 @@ pub const AREAS: &[Area] = &[
         about: "The pipeline without a view, with `run --view` and Foxglove's own protocol \
                 client (npm `@foxglove/ws-protocol` in Node) decoding every channel, and with \
                 that client stalled (it stops reading its socket for 5 s from 1 s in): the \
-                three in turn in each round, so the same drift of the machine falls on each. \
+                three in turn in each round, so the same drift of the machine falls on each, \
+                and each round's p99 is compared with that round's own p99 without a view \
+                (paired; the baseline's p99 alone moves by several times between rounds). \
                 At these frames' size the sockets' buffers hold the whole stall, so the view's \
                 per-client queue does not overflow here (the frame counts show it); the test \
                 `view_foxglove::a_stalled_client_costs_the_pipeline_nothing` makes it \
@@ -494,11 +496,11 @@ pub const AREAS: &[Area] = &[
                 `tests/peers/foxglove` and the binary built with `--all-features`.",
         steps: &[step(
             "view",
-            &["--duration", "10", "--repeat", "5"],
+            &["--duration", "10", "--repeat", "9"],
             &["--duration", "4"],
         )
         .pipeline()
-        .what("1 kHz, 4 goals, view at 30 frames/s, five rounds of 10 s.")],
+        .what("1 kHz, 4 goals, view at 30 frames/s, nine rounds of 10 s.")],
     },
     Area {
         id: "transports",

@@ -11,7 +11,7 @@ use ipc_types::Topic;
 use super::channels::Channels;
 use super::painter::{ArmOptions, Painter, PainterOptions, Want};
 use crate::runtime::report::ServiceReport;
-use crate::runtime::{Ctx, InputSpec, Msg, Stage, StageError, WaitFor};
+use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Stage, StageError, WaitFor};
 
 /// What `view` was asked for.
 #[derive(Debug, Clone)]
@@ -158,7 +158,7 @@ impl Stage for ViewStage {
         ]
     }
 
-    fn outputs(&self) -> Vec<Topic> {
+    fn outputs(&self) -> Vec<OutputSpec> {
         Vec::new()
     }
 
