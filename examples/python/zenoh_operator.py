@@ -108,8 +108,11 @@ def main():
     t0 = now_ns()
     period = 1.0 / a.rate
 
+    stamps = {}  # seq -> capture stamp, ns
+
     def pose(seq):
         t = now_ns()
+        stamps[seq] = t
         dt = (t - t0) * 1e-9
         p = tuple(s + vi * dt for s, vi in zip(START, v))
         return POSE.pack(seq, t, *p, 0.0, 0.0, 0.0, 1.0, 0, 0)
@@ -150,8 +153,13 @@ def main():
         counted = {s: c for s, c in commands.items() if first <= s < seq}
     finite = all(all(math.isfinite(x) for x in c["velocity"] + c["user"] + c["planned"])
                  and math.isfinite(c["alpha"]) for c in counted.values())
-    user_ok = sum(1 for c in counted.values()
-                  if all(abs(u - vi) < 1e-6 for u, vi in zip(c["user"], v)))
+    # A pose captured within a quarter period of the previous one (this process sending late,
+    # then catching up) gets a floored time step on the robot side by design (runtime's
+    # stamps.rs), so its user velocity is not the hand's; those are counted apart.
+    burst = {s for s in counted
+             if s - 1 in stamps and stamps[s] - stamps[s - 1] < period * 1e9 / 4}
+    user_ok = sum(1 for s, c in counted.items() if s not in burst
+                  and all(abs(u - vi) < 1e-6 for u, vi in zip(c["user"], v)))
     ids_ok = all(c["goal_id"] in GOAL_IDS + [NONE] for c in counted.values())
     alpha_ok = all(0.0 <= c["alpha"] <= 1.0 for c in counted.values())
     toward = GOAL_IDS[a.toward]
@@ -159,7 +167,8 @@ def main():
     out = dict(
         sent=a.poses, first_seq=first, last_seq=seq - 1, seconds=sent_s,
         answered=len(counted), intents=intents, bad=bad[:5], finite=finite,
-        user_velocity_matches=user_ok, goal_ids_known=ids_ok, alpha_in_range=alpha_ok,
+        user_velocity_matches=user_ok, user_velocity_checked=len(counted) - len(burst),
+        bursts=len(burst), goal_ids_known=ids_ok, alpha_in_range=alpha_ok,
         last_100_predict_target=sum(1 for c in last if c["goal_id"] == toward),
         last_100_assisted=sum(1 for c in last if c["flags"] & 1),
         # INTENT_STALE: the robot side passed the hand through without an intent (a late

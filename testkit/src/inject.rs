@@ -1,7 +1,8 @@
 //! The fault injector: a foreign device (or rogue process) that publishes an otherwise valid
 //! stream — a goal set and a straight approach — with bad messages of one kind mixed in, so
 //! the receivers' hardening can be exercised over real shared memory. The message schedule
-//! ([`Injector`]) is pure; [`run`] only sends it through the pipeline's own [`Ports`].
+//! ([`Injector`]) is pure; [`run`] sends it as a source on the pipeline's own runner and
+//! iceoryx2 transport, as any device would.
 
 use std::time::Duration;
 
@@ -9,9 +10,13 @@ use anyhow::bail;
 use ipc_types::{Command, GoalSet, HandPose, Intent, Topic, MAX_GOALS};
 use serde::Serialize;
 
-use shared_intent::runtime::clock::{monotonic_ns, sleep_until_ns};
-use shared_intent::runtime::iceoryx::ports::{Out, Ports};
-use shared_intent::runtime::{Msg, StopToken};
+use shared_intent::runtime::clock::monotonic_ns;
+use shared_intent::runtime::config::WaitConfig;
+use shared_intent::runtime::iceoryx::IceoryxTransport;
+use shared_intent::runtime::{
+    run_source, AwaitReaders, Ctx, InputSpec, Msg, OutputSpec, RunError, RunOptions, Source, Stage,
+    StageError, StopToken, WaitFor,
+};
 
 /// What is mixed into the stream, one kind per run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -471,108 +476,170 @@ pub struct InjectOptions {
     pub queue_depth: usize,
 }
 
-/// Waits until infer, blend and actuate subscribe, refreshing the goal set's late joiners.
-fn wait_for_pipeline(
-    ports: &Ports,
-    goals: &Out<GoalSet>,
+/// The injector as a source on the pipeline's runner: the runner waits for the pipeline's
+/// readers, keeps the clock and sends, so the injector is one more device to the services.
+struct InjectSource {
+    inj: Injector,
+    period_ns: u64,
+    ticks: u64,
     wait_s: f64,
-    stop: &StopToken,
-) -> anyhow::Result<()> {
-    let until = monotonic_ns() + (wait_s * 1e9) as u64;
-    loop {
-        goals.update_connections()?;
-        let poses = ports.subscribers_of::<HandPose>(Topic::HandPose)?;
-        let intents = ports.subscribers_of::<Intent>(Topic::Intent)?;
-        let commands = ports.subscribers_of::<Command>(Topic::Command)?;
-        if poses >= 2 && intents >= 1 && commands >= 1 {
-            return Ok(());
+    /// Output indices of the rogue intent and command writers, where the case has them.
+    intents: Option<usize>,
+    commands: Option<usize>,
+    batch: Vec<(Msg, bool)>,
+    summary: InjectSummary,
+}
+
+const POSES: usize = 0;
+const GOALS: usize = 1;
+
+impl InjectSource {
+    fn new(opts: &InjectOptions) -> Self {
+        let ticks = (opts.duration_s * opts.rate_hz).round().max(1.0) as u64;
+        let intents = opts.case.writes_intents().then_some(2);
+        let commands = opts
+            .case
+            .writes_commands()
+            .then_some(2 + usize::from(intents.is_some()));
+        Self {
+            inj: Injector::new(opts.case, opts.rate_hz, opts.every, monotonic_ns())
+                .clean_from(ticks - ticks / 5),
+            period_ns: (1e9 / opts.rate_hz) as u64,
+            ticks,
+            wait_s: opts.wait_s,
+            intents,
+            commands,
+            batch: Vec::with_capacity(4),
+            summary: InjectSummary {
+                case: opts.case.name().into(),
+                prefix: opts.prefix.clone(),
+                ..InjectSummary::default()
+            },
         }
-        if stop.requested() {
-            bail!("stopped while waiting for the pipeline");
-        }
-        if monotonic_ns() > until {
-            bail!(
-                "no pipeline is listening on {} within {wait_s} s (hand_pose readers {poses}/2, intent readers {intents}/1, command readers {commands}/1); start infer, blend and actuate first or pass --wait 0",
-                ports.names().prefix()
-            );
-        }
-        std::thread::sleep(Duration::from_millis(5));
     }
 }
 
-/// Publishes the schedule of `opts.case` for `opts.duration_s` (or until a termination
-/// signal); the last fifth of the run is clean.
-pub fn run(opts: &InjectOptions, stop: &StopToken) -> anyhow::Result<InjectSummary> {
-    let ports = Ports::new(&opts.prefix, "inject", opts.queue_depth)?;
-    let goals = ports.publisher::<GoalSet>(Topic::Goals)?;
-    let poses = ports.publisher::<HandPose>(Topic::HandPose)?;
-    let intents = opts
-        .case
-        .writes_intents()
-        .then(|| ports.publisher::<Intent>(Topic::Intent))
-        .transpose()?;
-    let commands = opts
-        .case
-        .writes_commands()
-        .then(|| ports.publisher::<Command>(Topic::Command))
-        .transpose()?;
-    let period = (1e9 / opts.rate_hz) as u64;
-    let ticks = (opts.duration_s * opts.rate_hz).round().max(1.0) as u64;
-    let mut inj = Injector::new(opts.case, opts.rate_hz, opts.every, monotonic_ns())
-        .clean_from(ticks - ticks / 5);
-    let mut summary = InjectSummary {
-        case: opts.case.name().into(),
-        prefix: opts.prefix.clone(),
-        ..InjectSummary::default()
-    };
-    goals.send(inj.initial_goals())?;
-    summary.goal_sets += 1;
-    if opts.wait_s > 0.0 {
-        wait_for_pipeline(&ports, &goals, opts.wait_s, stop)?;
+impl Stage for InjectSource {
+    fn role(&self) -> &'static str {
+        "inject"
     }
-    let start = monotonic_ns();
-    let mut batch = Vec::with_capacity(4);
-    for t in 0..ticks {
-        if stop.requested() {
-            break;
+
+    fn inputs(&self) -> Vec<InputSpec> {
+        Vec::new()
+    }
+
+    fn outputs(&self) -> Vec<OutputSpec> {
+        let mut out = vec![
+            OutputSpec::main(Topic::HandPose),
+            OutputSpec::side(Topic::Goals),
+        ];
+        if self.intents.is_some() {
+            out.push(OutputSpec::side(Topic::Intent));
         }
-        sleep_until_ns(start + t * period);
-        inj.next(monotonic_ns(), &mut batch);
-        for (msg, bad) in batch.drain(..) {
+        if self.commands.is_some() {
+            out.push(OutputSpec::side(Topic::Command));
+        }
+        out
+    }
+
+    fn start(&mut self, ctx: &mut Ctx) -> Result<(), StageError> {
+        ctx.send(GOALS, Msg::Goals(self.inj.initial_goals()));
+        self.summary.goal_sets += 1;
+        Ok(())
+    }
+
+    fn on_message(&mut self, _: usize, _: &Msg, _: &mut Ctx) -> Result<(), StageError> {
+        Ok(())
+    }
+
+    /// Never asked: a source runs on its clock.
+    fn wait_for(&self, _now_ns: u64) -> WaitFor {
+        WaitFor {
+            input: None,
+            until_ns: None,
+        }
+    }
+}
+
+impl Source for InjectSource {
+    fn period_ns(&self) -> u64 {
+        self.period_ns
+    }
+
+    fn await_readers(&self) -> Option<AwaitReaders> {
+        (self.wait_s > 0.0).then(|| AwaitReaders {
+            readers: vec![
+                (Topic::HandPose, 2),
+                (Topic::Intent, 1),
+                (Topic::Command, 1),
+            ],
+            timeout_ns: (self.wait_s * 1e9) as u64,
+        })
+    }
+
+    fn tick(&mut self, n: u64, ctx: &mut Ctx) -> Result<bool, StageError> {
+        if n >= self.ticks {
+            return Ok(false);
+        }
+        let mut batch = std::mem::take(&mut self.batch);
+        self.inj.next(ctx.now_ns, &mut batch);
+        let s = &mut self.summary;
+        for &(msg, bad) in &batch {
             match msg {
                 Msg::Pose(p) => {
-                    poses.send(p)?;
-                    summary.poses += 1;
+                    ctx.send(POSES, msg);
+                    s.poses += 1;
                     if !bad {
-                        summary.last_seq = Some(p.seq);
+                        s.last_seq = Some(p.seq);
                     }
                 }
-                Msg::Goals(g) => {
-                    goals.send(g)?;
-                    summary.goal_sets += 1;
+                Msg::Goals(_) => {
+                    ctx.send(GOALS, msg);
+                    s.goal_sets += 1;
                 }
-                Msg::Intent(i) => {
-                    if let Some(out) = &intents {
-                        out.send(i)?;
-                        summary.intents += 1;
+                Msg::Intent(_) => {
+                    if let Some(o) = self.intents {
+                        ctx.send(o, msg);
+                        s.intents += 1;
                     }
                 }
-                Msg::Command(c) => {
-                    if let Some(out) = &commands {
-                        out.send(c)?;
-                        summary.commands += 1;
+                Msg::Command(_) => {
+                    if let Some(o) = self.commands {
+                        ctx.send(o, msg);
+                        s.commands += 1;
                     }
                 }
                 // The injector writes no robot state and no obstacles.
                 Msg::State(_) | Msg::Joints(_) | Msg::Obstacles(_) => {}
             }
-            summary.bad += u64::from(bad);
+            s.bad += u64::from(bad);
         }
-        goals.update_connections()?;
+        self.batch = batch;
+        // Late joiners get the goal set (history 1) as soon as they connect.
+        ctx.refresh(GOALS);
+        Ok(n + 1 < self.ticks)
     }
-    summary.last_bad_seq = inj.last_bad_seq;
+}
+
+/// Publishes the schedule of `opts.case` for `opts.duration_s` (or until a termination
+/// signal) on the pipeline's runner and transport; the last fifth of the run is clean. With
+/// `opts.wait_s` > 0 it first waits for infer, blend and actuate to be listening.
+pub fn run(opts: &InjectOptions, stop: &StopToken) -> anyhow::Result<InjectSummary> {
+    let mut source = InjectSource::new(opts);
+    let mut transport = IceoryxTransport::open(&opts.prefix, "inject", opts.queue_depth)?;
+    let run_opts = RunOptions::on_events(WaitConfig::default(), source.period_ns, "event");
+    run_source(&mut transport, &mut source, &run_opts, stop).map_err(|e| match e {
+        RunError::NotReady { .. } => anyhow::anyhow!(
+            "{e}: no pipeline is listening on {}; start infer, blend and actuate first or pass --wait 0",
+            opts.prefix
+        ),
+        e => e.into(),
+    })?;
+    let mut summary = source.summary;
+    summary.last_bad_seq = source.inj.last_bad_seq;
     // Keep the ports a moment so the readers take the last messages.
     std::thread::sleep(Duration::from_millis(200));
+    drop(transport);
     Ok(summary)
 }
 

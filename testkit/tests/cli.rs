@@ -62,4 +62,5 @@ fn no_pipeline_listening_is_an_error_not_a_hang() {
     let (ok, _, stderr) = inject(&["--prefix", &prefix, "--case", "still", "--wait", "0.3"]);
     assert!(!ok);
     assert!(stderr.contains("no pipeline is listening"), "{stderr}");
+    assert!(stderr.contains("hand_pose readers 0/2"), "{stderr}");
 }

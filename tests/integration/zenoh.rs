@@ -496,9 +496,14 @@ fn a_python_zenoh_operator_gets_a_command_for_99_percent_of_1000_poses() {
         intents + skipped >= 990,
         "{intents} intents, {skipped} poses skipped on overrun: {r}"
     );
-    // The user's velocity the robot computed is the Python hand's own, for almost all (a
-    // burst of two poses within a quarter period is floored by design).
-    assert!(r["user_velocity_matches"].as_u64().unwrap() >= 950, "{r}");
+    // The user's velocity the robot computed is the Python hand's own for all but 1 % of
+    // the poses captured at least a quarter period after the one before (a burst, the Python
+    // sender catching up on a loaded host, gets a floored time step by design and is counted
+    // apart); at most a fifth may be bursts.
+    let checked = r["user_velocity_checked"].as_u64().unwrap();
+    assert!(checked >= 800, "{r}");
+    let matches = r["user_velocity_matches"].as_u64().unwrap();
+    assert!(100 * matches >= 99 * checked, "{r}");
     // The hand heads for goal 0 (id 10): by the end every command blended with an intent
     // names it and assists, give or take 10 %. A command whose intent came late (a loaded
     // host) passes the hand through unassisted by design and is flagged INTENT_STALE, so it
