@@ -360,3 +360,53 @@ impl StepHarness {
         self.bad.count(kind)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ipc_types::{GoalSet, HandPose};
+
+    /// A source-like stage with a main and a side output, as `publish` has.
+    struct PosesAndGoals;
+
+    impl Stage for PosesAndGoals {
+        fn role(&self) -> &'static str {
+            "poses-and-goals"
+        }
+        fn inputs(&self) -> Vec<InputSpec> {
+            Vec::new()
+        }
+        fn outputs(&self) -> Vec<OutputSpec> {
+            vec![
+                OutputSpec::side(Topic::Goals),
+                OutputSpec::main(Topic::HandPose),
+            ]
+        }
+        fn on_message(&mut self, _: usize, _: &Msg, _: &mut Ctx) -> Result<(), StageError> {
+            Ok(())
+        }
+        fn wait_for(&self, _: u64) -> WaitFor {
+            WaitFor::input(0)
+        }
+    }
+
+    #[test]
+    fn only_the_main_outputs_count_as_sent() {
+        let stage = PosesAndGoals;
+        let mut h = StepHarness::of(&stage);
+        assert_eq!(h.report.role, "poses-and-goals");
+        let goals = GoalSet::from_positions(1, &[[0.0; 3]]).expect("one goal");
+        h.at(0, |ctx| {
+            ctx.send(0, Msg::Goals(goals));
+            ctx.send(1, Msg::Pose(HandPose::default()));
+            ctx.send(1, Msg::Pose(HandPose::default()));
+            ctx.refresh(0);
+        });
+        assert_eq!(h.sent.len(), 3);
+        assert_eq!(h.report.sent, 2, "the two poses, not the goal set");
+        // A harness that does not know the stage's outputs counts nothing.
+        let mut blind = StepHarness::new("blind");
+        blind.at(0, |ctx| ctx.send(1, Msg::Pose(HandPose::default())));
+        assert_eq!(blind.report.sent, 0);
+    }
+}
