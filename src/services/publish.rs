@@ -90,16 +90,23 @@ impl Stage for PublishStage<'_> {
     }
 }
 
+/// What a source of hand poses waits for before its first pose: the pipeline's own readers
+/// (infer and blend on hand_pose, blend on intent, actuate on command), at most `wait_s`
+/// seconds; `None` for a `wait_s` of 0 (do not wait).
+pub fn pipeline_readers(wait_s: f64) -> Option<AwaitReaders> {
+    (wait_s > 0.0).then(|| AwaitReaders {
+        readers: vec![
+            (Topic::HandPose, 2),
+            (Topic::Intent, 1),
+            (Topic::Command, 1),
+        ],
+        timeout_ns: (wait_s * 1e9) as u64,
+    })
+}
+
 impl Source for PublishStage<'_> {
     fn await_readers(&self) -> Option<AwaitReaders> {
-        (self.wait_for_readers_s > 0.0).then(|| AwaitReaders {
-            readers: vec![
-                (Topic::HandPose, 2),
-                (Topic::Intent, 1),
-                (Topic::Command, 1),
-            ],
-            timeout_ns: (self.wait_for_readers_s * 1e9) as u64,
-        })
+        pipeline_readers(self.wait_for_readers_s)
     }
 
     fn period_ns(&self) -> u64 {

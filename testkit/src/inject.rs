@@ -17,6 +17,7 @@ use shared_intent::runtime::{
     run_source, AwaitReaders, Ctx, InputSpec, Msg, OutputSpec, RunError, RunOptions, Source, Stage,
     StageError, StopToken, WaitFor,
 };
+use shared_intent::services::publish::pipeline_readers;
 
 /// What is mixed into the stream, one kind per run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -567,14 +568,7 @@ impl Source for InjectSource {
     }
 
     fn await_readers(&self) -> Option<AwaitReaders> {
-        (self.wait_s > 0.0).then(|| AwaitReaders {
-            readers: vec![
-                (Topic::HandPose, 2),
-                (Topic::Intent, 1),
-                (Topic::Command, 1),
-            ],
-            timeout_ns: (self.wait_s * 1e9) as u64,
-        })
+        pipeline_readers(self.wait_s)
     }
 
     fn tick(&mut self, n: u64, ctx: &mut Ctx) -> Result<bool, StageError> {
