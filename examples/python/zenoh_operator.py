@@ -160,6 +160,15 @@ def main():
              if s - 1 in stamps and stamps[s] - stamps[s - 1] < period * 1e9 / 4}
     user_ok = sum(1 for s, c in counted.items() if s not in burst
                   and all(abs(u - vi) < 1e-6 for u, vi in zip(c["user"], v)))
+    # How far off the others are, relative to the hand's speed: the robot side puts this
+    # host's stamps on its own clock by a base (offset + best one-way delay) that steps by
+    # microseconds when a faster message arrives, and a step inside one pose interval scales
+    # that pose's finite difference (bridges/zenoh/src/transport.rs, restamp).
+    speed = math.sqrt(sum(x * x for x in v))
+    rel_by_seq = {s: math.sqrt(sum((u - vi) ** 2 for u, vi in zip(c["user"], v))) / speed
+                  for s, c in counted.items() if s not in burst}
+    rel = sorted(rel_by_seq.values())
+    worst = sorted(rel_by_seq.items(), key=lambda kv: -kv[1])[:5]
     ids_ok = all(c["goal_id"] in GOAL_IDS + [NONE] for c in counted.values())
     alpha_ok = all(0.0 <= c["alpha"] <= 1.0 for c in counted.values())
     toward = GOAL_IDS[a.toward]
@@ -169,6 +178,11 @@ def main():
         answered=len(counted), intents=intents, bad=bad[:5], finite=finite,
         user_velocity_matches=user_ok, user_velocity_checked=len(counted) - len(burst),
         bursts=len(burst), goal_ids_known=ids_ok, alpha_in_range=alpha_ok,
+        user_velocity_rel_error_max=rel[-1] if rel else None,
+        user_velocity_within_1_percent=sum(1 for e in rel if e <= 0.01),
+        # The five worst: [seq − first, relative error, ms since the previous pose's capture].
+        user_velocity_worst=[[s - first, e, (stamps[s] - stamps.get(s - 1, stamps[s])) * 1e-6]
+                             for s, e in worst],
         last_100_predict_target=sum(1 for c in last if c["goal_id"] == toward),
         last_100_assisted=sum(1 for c in last if c["flags"] & 1),
         # INTENT_STALE: the robot side passed the hand through without an intent (a late

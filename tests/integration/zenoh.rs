@@ -496,14 +496,20 @@ fn a_python_zenoh_operator_gets_a_command_for_99_percent_of_1000_poses() {
         intents + skipped >= 990,
         "{intents} intents, {skipped} poses skipped on overrun: {r}"
     );
-    // The user's velocity the robot computed is the Python hand's own for all but 1 % of
-    // the poses captured at least a quarter period after the one before (a burst, the Python
-    // sender catching up on a loaded host, gets a floored time step by design and is counted
-    // apart); at most a fifth may be bursts.
+    // The user's velocity the robot computed is the Python hand's own, within 1 %, for all
+    // but 1 % of the poses captured at least a quarter period after the one before (a burst,
+    // the Python sender catching up on a loaded host, gets a floored time step by design and
+    // is counted apart); at most a fifth may be bursts. Not exactly the hand's: the robot
+    // side puts the sender's stamps on its clock by a base (offset + best one-way delay) that
+    // steps when a faster message arrives (while the link settles) or a window of its
+    // minimum rolls over, and a pose whose interval holds a step has its finite difference
+    // scaled by step / interval (here up to 27 % on a pose or two right after the warm-up,
+    // about 1 % where a window rolls over, bit for bit the rest). Differencing arrival times
+    // instead would miss on most poses.
     let checked = r["user_velocity_checked"].as_u64().unwrap();
     assert!(checked >= 800, "{r}");
-    let matches = r["user_velocity_matches"].as_u64().unwrap();
-    assert!(100 * matches >= 99 * checked, "{r}");
+    let within = r["user_velocity_within_1_percent"].as_u64().unwrap();
+    assert!(100 * within >= 99 * checked, "{r}");
     // The hand heads for goal 0 (id 10): by the end every command blended with an intent
     // names it and assists, give or take 10 %. A command whose intent came late (a loaded
     // host) passes the hand through unassisted by design and is flagged INTENT_STALE, so it

@@ -183,8 +183,11 @@ pub fn describe(f: &LinkFigures) -> String {
 
 /// Puts the other host's stamps onto this host's clock: `+ base`, where base = min(arrival −
 /// remote stamp) is offset + best delay. The spacing of the sender's stamps is kept (the
-/// stages take finite differences of them), and a stamp lands at its best-case arrival,
-/// never after the actual one; the excess (a late message's age) was judged just before.
+/// stages take finite differences of them) except across a step of the base: it drops when
+/// a message arrives faster than any in the windows (mostly while the link settles) and may
+/// rise when a window rolls over, and a finite difference across the step is scaled by
+/// step / interval for that one pose. A stamp lands at its best-case arrival, never after
+/// the actual one; the excess (a late message's age) was judged just before.
 fn restamp(msg: &mut Msg, base: i64) {
     let shift = |t: &mut u64| *t = (*t as i128 + base as i128).clamp(1, u64::MAX as i128) as u64;
     match msg {
