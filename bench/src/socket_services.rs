@@ -21,8 +21,8 @@ use serde::{Deserialize, Serialize};
 use shared_intent::runtime::report::ServiceReport;
 use shared_intent::runtime::{run, run_source, RunOptions, Source, Stage, StopToken};
 use shared_intent::services::actuate::ActuateStage;
-use shared_intent::services::blend::BlendStage;
-use shared_intent::services::infer::InferStage;
+use shared_intent::services::blend::{BlendFigures, BlendStage};
+use shared_intent::services::infer::{InferFigures, InferStage};
 use shared_intent::services::publish::PublishStage;
 use shared_intent::services::{defaults, PipelineConfig};
 
@@ -52,8 +52,10 @@ pub struct WorkerReport {
 
 impl WorkerReport {
     /// The runner's report in the benchmark's shape.
-    fn of(r: &ServiceReport) -> Self {
-        Self {
+    fn of(r: &ServiceReport) -> anyhow::Result<Self> {
+        let infer: InferFigures = r.figures()?;
+        let blend: BlendFigures = r.figures()?;
+        Ok(Self {
             role: r.role.clone(),
             cpu: CpuTime::of_self(),
             seconds: r.seconds,
@@ -62,8 +64,8 @@ impl WorkerReport {
             missing: r.missing,
             out_of_order: r.out_of_order,
             invalid: r.invalid,
-            skipped: r.skipped,
-            stale: r.stale,
+            skipped: infer.skipped,
+            stale: blend.stale,
             latency: r
                 .latency
                 .iter()
@@ -78,7 +80,7 @@ impl WorkerReport {
                     (k.clone(), pct)
                 })
                 .collect(),
-        }
+        })
     }
 
     fn print(&self) -> anyhow::Result<()> {
@@ -119,7 +121,7 @@ fn serve<S: Stage>(
 ) -> anyhow::Result<()> {
     // The stream's end stops the run; no signal handling is needed.
     let report = run(transport, stage, &socket_options(cfg), &StopToken::new())?;
-    WorkerReport::of(&report).print()
+    WorkerReport::of(&report)?.print()
 }
 
 /// [`serve`] for the source (publish).
@@ -129,7 +131,7 @@ fn serve_source<S: Source>(
     source: &mut S,
 ) -> anyhow::Result<()> {
     let report = run_source(transport, source, &socket_options(cfg), &StopToken::new())?;
-    WorkerReport::of(&report).print()
+    WorkerReport::of(&report)?.print()
 }
 
 fn socket_options(cfg: &PipelineConfig) -> RunOptions {

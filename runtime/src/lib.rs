@@ -42,7 +42,10 @@
 //! the periodic hybrid; [`scheduling`] settles `auto`), declared input deadlines, the count
 //! of what it sends on a stage's main outputs ([`OutputSpec`]), the report ([`report`]) and
 //! the stop ([`stop::StopToken`], passed in). A stage that produces on a clock is a
-//! [`Source`], run by [`run_source`].
+//! [`Source`], run by [`run_source`]. A stage's own figures (blend's assisted commands,
+//! actuate's robot) are a struct of the stage that it stores in the report when it finishes
+//! ([`report::ServiceReport::set_figures`]) and a reader gets back typed
+//! ([`report::ServiceReport::figures`]): the runtime knows no stage's figures.
 //!
 //! Why the runner waits on one input at a time, through that input's listener, rather than
 //! on an iceoryx2 `WaitSet` over all of them: every stage has one input whose arrival makes
@@ -61,7 +64,6 @@ pub mod iceoryx;
 pub mod latency;
 pub mod message;
 pub mod report;
-pub mod robot_report;
 pub mod runner;
 pub mod scheduling;
 pub mod stage;

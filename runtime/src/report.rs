@@ -23,6 +23,25 @@ pub enum ReportError {
         path: PathBuf,
         source: serde_json::Error,
     },
+    #[error("{role}'s figures: {source}")]
+    Figures {
+        role: String,
+        source: serde_json::Error,
+    },
+    #[error("{role}'s figures are not a struct of named fields")]
+    NotFields { role: String },
+    #[error("{role}'s figures: field `{field}` is one of the runner's counts")]
+    Clash { role: String, field: String },
+}
+
+/// The names of the runner's own fields in a report's JSON.
+fn runner_fields() -> Vec<String> {
+    let mut names = match serde_json::to_value(ServiceReport::default()) {
+        Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect(),
+        _ => Vec::new(),
+    };
+    names.push("summary".into()); // left out when empty
+    names
 }
 
 /// A run of consecutive poses sharing one goal id, from `from_seq` on.
@@ -70,15 +89,6 @@ pub struct ServiceReport {
     /// Sequence numbers missing on the main input.
     pub missing: u64,
     pub out_of_order: u64,
-    /// Poses observed but not inferred on (overrun: skipped to the newest).
-    pub skipped: u64,
-    /// Commands sent with the intent-stale flag (blend), safe stops entered (actuate).
-    pub stale: u64,
-    pub assisted: u64,
-    pub safe_stops: u64,
-    /// blend: times it republished the goal set for an infer that had none.
-    #[serde(default)]
-    pub goals_republished: u64,
     /// Bad or noteworthy input by [`ipc_types::IssueKind::name`] (non-zero ones only): the
     /// refused kinds never reached computation, the others were accepted and counted.
     #[serde(default)]
@@ -99,36 +109,16 @@ pub struct ServiceReport {
     /// [`super::scheduling::Scheduling::describe`]).
     #[serde(default)]
     pub scheduling: String,
-    /// actuate: the arm's final position.
-    pub final_position: Option<[f64; 3]>,
-    /// actuate: the robot's tracking, limits, workspace clips and stops.
-    #[serde(default)]
-    pub robot: Option<super::robot_report::RobotReport>,
-    /// infer with online adaptation: the model's lineage and the refits.
-    #[serde(default)]
-    pub adaptation: Option<AdaptationReport>,
     pub seconds: f64,
-}
-
-/// What online adaptation did in an `infer` run.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct AdaptationReport {
-    /// Version of the model in force at the end (0: the starting model).
-    pub model_version: u32,
-    /// Approaches learned from.
-    pub approaches: u32,
-    pub refits: u64,
-    /// Refits whose model failed the acceptance check (not swapped in), and the first reason.
-    pub refused: u64,
-    pub first_refusal: Option<String>,
-    pub refit_median_s: f64,
-    pub refit_max_s: f64,
-    /// Observations a full queue dropped (the worker fell more than 8 s behind).
-    pub dropped_observations: u64,
-    /// Infer's step latency over the steps that overlapped a refit, against the inference
-    /// budget (the whole run's is the `inference` stage's).
-    #[serde(default)]
-    pub inference_during_refits: Option<LatencySummary>,
+    /// The stage's own lines for the human summary ([`Self::table`]), e.g. actuate's robot.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub summary: String,
+    /// The stage's own figures (blend's assisted commands, actuate's robot, infer's
+    /// adaptation), stored under their field names beside the runner's counts: the runner
+    /// carries them without knowing any stage, and a reader gets them back typed
+    /// ([`Self::set_figures`], [`Self::figures`]). Flattened, so the JSON reads as one object.
+    #[serde(flatten)]
+    pub figures: BTreeMap<String, serde_json::Value>,
 }
 
 impl ServiceReport {
@@ -172,6 +162,41 @@ impl ServiceReport {
         }
     }
 
+    /// Stores a stage's own figures (a struct of named fields) in the report. A field named
+    /// like one of the runner's counts is refused: it would shadow that count when read back.
+    pub fn set_figures<F: Serialize>(&mut self, figures: &F) -> Result<(), ReportError> {
+        let json = |source| ReportError::Figures {
+            role: self.role.clone(),
+            source,
+        };
+        let serde_json::Value::Object(fields) = serde_json::to_value(figures).map_err(json)? else {
+            return Err(ReportError::NotFields {
+                role: self.role.clone(),
+            });
+        };
+        let runners = runner_fields();
+        if let Some(clash) = fields.keys().find(|k| runners.contains(*k)) {
+            return Err(ReportError::Clash {
+                role: self.role.clone(),
+                field: clash.clone(),
+            });
+        }
+        self.figures.extend(fields);
+        Ok(())
+    }
+
+    /// A stage's figures back, typed: the fields `F` names, from what the stage stored (a
+    /// field it did not store takes `F`'s default, so `F` should be `#[serde(default)]`).
+    pub fn figures<F: serde::de::DeserializeOwned>(&self) -> Result<F, ReportError> {
+        let fields = serde_json::Map::from_iter(self.figures.clone());
+        serde_json::from_value(serde_json::Value::Object(fields)).map_err(|source| {
+            ReportError::Figures {
+                role: self.role.clone(),
+                source,
+            }
+        })
+    }
+
     /// Writes the JSON report atomically (a half-written report is never read).
     pub fn write(&self, path: &Path) -> Result<(), ReportError> {
         let tmp = path.with_extension("tmp");
@@ -206,10 +231,16 @@ impl ServiceReport {
     /// A human-readable summary.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "{}: sent {}, received {}, invalid {}, missing {}, out of order {}, skipped {}, stale {}, assisted {}, safe stops {}\n",
+            "{}: sent {}, received {}, invalid {}, missing {}, out of order {}",
             self.role, self.sent, self.received, self.invalid, self.missing, self.out_of_order,
-            self.skipped, self.stale, self.assisted, self.safe_stops
         );
+        // The stage's own counts (its other figures say themselves in `summary`).
+        for (k, v) in &self.figures {
+            if let Some(n) = v.as_u64() {
+                s += &format!(", {} {n}", k.replace('_', " "));
+            }
+        }
+        s += "\n";
         if !self.scheduling.is_empty() {
             s += &format!("  scheduling: {}\n", self.scheduling);
         }
@@ -220,9 +251,7 @@ impl ServiceReport {
             s += &format!("  inputs found: {}\n", self.wait);
         }
         s += &issue_line(&self.issues);
-        if let Some(r) = &self.robot {
-            s += &r.table();
-        }
+        s += &self.summary;
         if !self.latency.is_empty() {
             s += &latency_table(self.latency.iter());
         }
@@ -282,6 +311,57 @@ mod tests {
         r.note_goal(5, 1);
         r.note_goal(6, 1);
         assert_eq!(r.goals.len(), 1);
+    }
+
+    #[derive(Debug, Default, PartialEq, Serialize, Deserialize)]
+    #[serde(default)]
+    struct Counted {
+        assisted: u64,
+        final_position: Option<[f64; 3]>,
+    }
+
+    #[derive(Debug, Default, PartialEq, Serialize, Deserialize)]
+    #[serde(default)]
+    struct Other {
+        refits: u64,
+    }
+
+    #[test]
+    fn a_stages_figures_come_back_typed_through_the_json() {
+        let mut r = ServiceReport::new("blend");
+        r.sent = 7;
+        let mine = Counted {
+            assisted: 3,
+            final_position: Some([0.1, 0.2, 0.3]),
+        };
+        r.set_figures(&mine).unwrap();
+        let text = serde_json::to_string(&r).unwrap();
+        // One object: the figures sit beside the runner's counts.
+        let flat: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(
+            (flat["assisted"].as_u64(), flat["sent"].as_u64()),
+            (Some(3), Some(7))
+        );
+        let back: ServiceReport = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.sent, 7);
+        assert_eq!(back.figures::<Counted>().unwrap(), mine);
+        // A reader asking for figures the stage never stored gets their defaults.
+        assert_eq!(back.figures::<Other>().unwrap(), Other::default());
+        assert!(back.table().contains("assisted 3"), "{}", back.table());
+    }
+
+    #[test]
+    fn figures_that_would_shadow_the_runners_counts_are_refused() {
+        #[derive(Serialize)]
+        struct Shadow {
+            sent: u64,
+        }
+        let mut r = ServiceReport::new("blend");
+        let e = r.set_figures(&Shadow { sent: 1 }).unwrap_err().to_string();
+        assert!(e.contains("`sent`") && e.contains("blend"), "{e}");
+        let e = r.set_figures(&5u64).unwrap_err().to_string();
+        assert!(e.contains("not a struct"), "{e}");
+        assert!(r.figures.is_empty());
     }
 
     #[test]

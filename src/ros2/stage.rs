@@ -44,9 +44,25 @@ pub const ANSWER_POLL_NS: u64 = 100_000;
 /// A forwarded pose whose command has not come by then is given up on (counted lost).
 const ANSWER_WAIT_NS: u64 = 50_000_000;
 
+/// The ROS 2 bridge's own figures in its report ([`ServiceReport::figures`]): what it
+/// forwarded to the ROS side, as blend and actuate count them in a pipeline of their own.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct Ros2Figures {
+    /// Commands forwarded that passed the user through for want of a fresh intent.
+    pub stale: u64,
+    /// Commands forwarded that the blend had assisted.
+    pub assisted: u64,
+    /// Zero twists sent when commands stopped for the timeout.
+    pub safe_stops: u64,
+    /// The newest hand position from ROS.
+    pub final_position: Option<[f64; 3]>,
+}
+
 /// The bridge stage.
 pub struct Ros2Stage {
     node: RosNode,
+    figures: Ros2Figures,
     out: Outputs,
     intake: Rc<RefCell<Intake>>,
     frame_id: String,
@@ -95,6 +111,7 @@ impl Ros2Stage {
             percentile: budgets.inference.percentile,
         };
         Self {
+            figures: Ros2Figures::default(),
             node,
             out,
             intake,
@@ -243,10 +260,10 @@ impl Ros2Stage {
             .record(c.sent_ns.saturating_sub(c.stamp_ns));
         if c.flags & command_flags::INTENT_STALE != 0 {
             self.window.stale += 1;
-            ctx.report.stale += 1;
+            self.figures.stale += 1;
         }
         if c.flags & command_flags::ASSISTED != 0 {
-            ctx.report.assisted += 1;
+            self.figures.assisted += 1;
         }
         self.last_command = Some((c.seq, c.alpha, stamp));
         let own_intent = self.intent.filter(|i| i.seq == c.seq);
@@ -375,7 +392,7 @@ impl Stage for Ros2Stage {
             );
         }
         self.window.safe_stops += 1;
-        ctx.report.safe_stops += 1;
+        self.figures.safe_stops += 1;
         self.pending = None;
         Ok(())
     }
@@ -417,10 +434,12 @@ impl Stage for Ros2Stage {
     }
 
     fn finish(&mut self, report: &mut ServiceReport) -> Result<(), StageError> {
-        report.final_position = Some(self.hand);
+        self.figures.final_position = Some(self.hand);
         report
             .latency
             .insert("pipeline_round_trip".into(), self.pipeline.summary());
-        Ok(())
+        report
+            .set_figures(&self.figures)
+            .map_err(|e| StageError::Refused(e.to_string()))
     }
 }

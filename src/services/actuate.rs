@@ -66,9 +66,24 @@ const JOINTS: usize = 1;
 /// While an arm stops, its state is republished this often, ns.
 const STOP_STATE_PERIOD_NS: u64 = 10_000_000;
 
+/// actuate's own figures in its report ([`ServiceReport::figures`]).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct ActuateFigures {
+    /// Commands executed that the blend had assisted.
+    pub assisted: u64,
+    /// Safe stops entered (commands missing for the timeout).
+    pub safe_stops: u64,
+    /// Where the robot ended.
+    pub final_position: Option<[f64; 3]>,
+    /// The robot's tracking, limits, workspace clips and stops.
+    pub robot: Option<super::robot_report::RobotReport>,
+}
+
 /// The actuator stage: the robot, its logs and the safe-stop policy.
 pub struct ActuateStage {
     robot: Robot,
+    figures: ActuateFigures,
     log: Option<Log>,
     hdr: Option<HdrIntervalLog>,
     budgets: super::config::Budgets,
@@ -103,6 +118,7 @@ impl ActuateStage {
         }
         Ok(Self {
             robot,
+            figures: ActuateFigures::default(),
             log,
             hdr,
             budgets: cfg.budgets,
@@ -143,7 +159,7 @@ impl ActuateStage {
         ctx.report.first_seq.get_or_insert(cmd.seq);
         ctx.report.note_goal(cmd.seq, cmd.goal_id);
         if cmd.flags & command_flags::ASSISTED != 0 {
-            ctx.report.assisted += 1;
+            self.figures.assisted += 1;
         }
         let first_clip = self.robot.report_clips() == 0;
         if let Some(clip) = self.robot.command(cmd.velocity, now, self.timeout_ns) {
@@ -234,7 +250,7 @@ impl Stage for ActuateStage {
         }
         let now = ctx.now_ns;
         self.robot.begin_stop(now, self.timeout_ns);
-        ctx.report.safe_stops += 1;
+        self.figures.safe_stops += 1;
         self.publish_state(self.last_seq, ctx);
         if let Some(l) = self.log.as_mut() {
             let stop = Command {
@@ -285,9 +301,13 @@ impl Stage for ActuateStage {
                 .map_err(|e| StageError::Refused(e.to_string()))?;
         }
         self.robot.advance(monotonic_ns(), self.timeout_ns);
-        report.final_position = Some(self.robot.position());
-        report.robot = Some(self.robot.report());
-        Ok(())
+        let robot = self.robot.report();
+        report.summary += &robot.table();
+        self.figures.final_position = Some(self.robot.position());
+        self.figures.robot = Some(robot);
+        report
+            .set_figures(&self.figures)
+            .map_err(|e| StageError::Refused(e.to_string()))
     }
 }
 
@@ -383,14 +403,14 @@ mod stage_tests {
         assert_eq!(h.report.sent, 2);
         h.at(10 + a.timeout_ns + 1, |c| a.on_deadline(COMMANDS, c))
             .unwrap();
-        assert_eq!(h.report.safe_stops, 1);
+        assert_eq!(a.figures.safe_stops, 1);
         assert_eq!(a.robot.velocity(), [0.0; 3]);
         let moved = a.robot.position()[0];
         assert!(moved > 0.0, "{moved}");
         // Held: a second deadline does nothing; the state is republished once per timeout.
         h.at(20 + a.timeout_ns, |c| a.on_deadline(COMMANDS, c))
             .unwrap();
-        assert_eq!(h.report.safe_stops, 1);
+        assert_eq!(a.figures.safe_stops, 1);
         let before = h.sent.len();
         h.at(20 + 3 * a.timeout_ns, |c| a.process(c)).unwrap();
         assert_eq!(h.sent.len(), before + 1);

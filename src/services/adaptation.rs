@@ -32,8 +32,29 @@ use super::config::{Budget, InferConfig};
 use super::predictor::BuiltPredictor;
 use crate::behavior::adapt::{AdaptError, AdaptOptions, Adapter, ApproachCutter};
 use crate::behavior::{ComponentChoice, Gmr};
-use crate::runtime::latency::StageLatency;
-use crate::runtime::report::AdaptationReport;
+use crate::runtime::latency::{LatencySummary, StageLatency};
+
+/// What online adaptation did in an `infer` run (in infer's report, its
+/// [`super::infer::InferFigures`]).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct AdaptationReport {
+    /// Version of the model in force at the end (0: the starting model).
+    pub model_version: u32,
+    /// Approaches learned from.
+    pub approaches: u32,
+    pub refits: u64,
+    /// Refits whose model failed the acceptance check (not swapped in), and the first reason.
+    pub refused: u64,
+    pub first_refusal: Option<String>,
+    pub refit_median_s: f64,
+    pub refit_max_s: f64,
+    /// Observations a full queue dropped (the worker fell more than 8 s behind).
+    pub dropped_observations: u64,
+    /// Infer's step latency over the steps that overlapped a refit, against the inference
+    /// budget (the whole run's is the `inference` stage's).
+    #[serde(default)]
+    pub inference_during_refits: Option<LatencySummary>,
+}
 
 /// `[infer.adaptation]`: how online adaptation keeps approaches and refits (the defaults
 /// are [`AdaptOptions::default`]'s, fixed before any result).

@@ -25,9 +25,23 @@ const OUT_GOALS: usize = 1;
 /// intents at 1 kHz costs at most 50 sends a second.
 const GOAL_REPUBLISH_NS: u64 = 20_000_000;
 
+/// blend's own figures in its report ([`crate::runtime::report::ServiceReport::figures`]).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct BlendFigures {
+    /// Commands that passed the user through because no fresh intent answered their pose
+    /// (flagged INTENT_STALE).
+    pub stale: u64,
+    /// Commands blended with α > 0.
+    pub assisted: u64,
+    /// Times it republished the goal set for an infer that had none.
+    pub goals_republished: u64,
+}
+
 /// The blending stage around its pure step.
 pub struct BlendStage {
     step: BlendStep,
+    figures: BlendFigures,
     goals: GoalInput,
     cfg_budget: super::config::Budget,
     max_age_ns: u64,
@@ -44,6 +58,7 @@ impl BlendStage {
         let max_age_ns = cfg.blend.max_intent_age_us * 1000;
         Self {
             step: BlendStep::new(cfg.assist, max_age_ns, cfg.period_ns()),
+            figures: BlendFigures::default(),
             goals: GoalInput::new(),
             cfg_budget: cfg.budgets.infer_to_blend,
             max_age_ns,
@@ -61,10 +76,10 @@ impl BlendStage {
         let cmd: Command = self.step.command(pending, intent.as_ref(), ctx.now_ns);
         ctx.send(OUT_COMMANDS, Msg::Command(cmd));
         if cmd.flags & command_flags::INTENT_STALE != 0 {
-            ctx.report.stale += 1;
+            self.figures.stale += 1;
         }
         if cmd.flags & command_flags::ASSISTED != 0 {
-            ctx.report.assisted += 1;
+            self.figures.assisted += 1;
         }
     }
 
@@ -107,7 +122,7 @@ impl BlendStage {
         }
         self.last_goal_republish_ns = Some(ctx.now_ns);
         ctx.send(OUT_GOALS, Msg::Goals(*set));
-        ctx.report.goals_republished += 1;
+        self.figures.goals_republished += 1;
     }
 
     fn on_pose(&mut self, pose: &ipc_types::HandPose, ctx: &mut Ctx) {
@@ -185,6 +200,15 @@ impl Stage for BlendStage {
             }
         }
         Ok(false)
+    }
+
+    fn finish(
+        &mut self,
+        report: &mut crate::runtime::report::ServiceReport,
+    ) -> Result<(), StageError> {
+        report
+            .set_figures(&self.figures)
+            .map_err(|e| StageError::Refused(e.to_string()))
     }
 
     fn wait_for(&self, now_ns: u64) -> WaitFor {
@@ -355,7 +379,7 @@ mod tests {
             .filter(|(o, m)| *o == OUT_GOALS && matches!(m, Msg::Goals(g) if *g == set))
             .collect();
         assert_eq!(republished.len(), 1, "rate-limited to one per 20 ms");
-        assert_eq!(h.report.goals_republished, 1);
+        assert_eq!(b.figures.goals_republished, 1);
         // A copy of the same set coming back changes nothing.
         h.at(t, |c| b.on_message(GOALS, &Msg::Goals(set), c))
             .unwrap();

@@ -17,6 +17,18 @@ use ipc_types::{GoalSet, Topic};
 use crate::runtime::report::ServiceReport;
 use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Stage, StageError, WaitFor};
 
+/// A bridge direction's own figures in its report ([`ServiceReport::figures`]).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct BridgeFigures {
+    /// Messages forwarded, every topic.
+    pub forwarded: u64,
+    /// Times the main input from the network fell silent past its deadline.
+    pub link_silences: u64,
+    /// Times the goal set was re-announced toward the network.
+    pub goals_republished: u64,
+}
+
 /// One direction of the bridge.
 pub struct BridgeStage {
     role: &'static str,
@@ -27,8 +39,7 @@ pub struct BridgeStage {
     silence_ns: Option<u64>,
     goals: Option<GoalSet>,
     last_goals_ns: u64,
-    silences: u64,
-    forwarded: u64,
+    figures: BridgeFigures,
 }
 
 impl BridgeStage {
@@ -45,8 +56,7 @@ impl BridgeStage {
             silence_ns: None,
             goals: None,
             last_goals_ns: 0,
-            silences: 0,
-            forwarded: 0,
+            figures: BridgeFigures::default(),
         })
     }
 
@@ -103,12 +113,12 @@ impl Stage for BridgeStage {
             self.last_goals_ns = ctx.now_ns;
         }
         ctx.send(out, *msg);
-        self.forwarded += 1;
+        self.figures.forwarded += 1;
         Ok(())
     }
 
     fn on_deadline(&mut self, input: usize, _ctx: &mut Ctx) -> Result<(), StageError> {
-        self.silences += 1;
+        self.figures.link_silences += 1;
         let ms = self.silence_ns.unwrap_or(0) as f64 * 1e-6;
         eprintln!(
             "{}: no {} from the other host for {ms:.0} ms (link down, stalled or the peer \
@@ -132,7 +142,7 @@ impl Stage for BridgeStage {
         }
         self.last_goals_ns = ctx.now_ns;
         ctx.send(out, Msg::Goals(g));
-        ctx.report.goals_republished += 1;
+        self.figures.goals_republished += 1;
         Ok(true)
     }
 
@@ -145,9 +155,9 @@ impl Stage for BridgeStage {
     }
 
     fn finish(&mut self, report: &mut ServiceReport) -> Result<(), StageError> {
-        report.issues.insert("link_silences".into(), self.silences);
-        report.issues.insert("forwarded".into(), self.forwarded);
-        Ok(())
+        report
+            .set_figures(&self.figures)
+            .map_err(|e| StageError::Refused(e.to_string()))
     }
 }
 
@@ -176,7 +186,7 @@ mod tests {
         assert!(!h.at(500, |c| b.process(c)).unwrap());
         assert!(h.at(1_020, |c| b.process(c)).unwrap());
         assert_eq!(h.sent.last(), Some(&(1, goals)));
-        assert_eq!(h.report.goals_republished, 1);
+        assert_eq!(b.figures.goals_republished, 1);
     }
 
     #[test]

@@ -23,6 +23,7 @@ const ROBOT: usize = 2;
 /// The inference stage around its pure step.
 pub struct InferStage {
     step: InferStep,
+    figures: InferFigures,
     goals: GoalInput,
     obstacles: ObstacleInput,
     budgets: super::config::Budgets,
@@ -33,6 +34,16 @@ pub struct InferStage {
     poses: usize,
     /// Online adaptation, when `infer.adapt`.
     adaptation: Option<super::adaptation::AdaptationWorker>,
+}
+
+/// infer's own figures in its report ([`crate::runtime::report::ServiceReport::figures`]).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct InferFigures {
+    /// Poses observed but not inferred on (overrun: skipped to the newest).
+    pub skipped: u64,
+    /// Online adaptation, when on: the model's lineage and the refits.
+    pub adaptation: Option<super::adaptation::AdaptationReport>,
 }
 
 impl InferStage {
@@ -74,6 +85,7 @@ impl InferStage {
     pub fn new(cfg: &PipelineConfig, step: InferStep) -> Self {
         Self {
             poses: if step.uses_robot() { ROBOT + 1 } else { ROBOT },
+            figures: InferFigures::default(),
             step,
             goals: GoalInput::new(),
             obstacles: ObstacleInput::new(cfg.obstacles.margin),
@@ -182,7 +194,7 @@ impl Stage for InferStage {
                 a.record_during_refit(ns);
             }
         }
-        ctx.report.skipped += self.observed - 1;
+        self.figures.skipped += self.observed - 1;
         self.observed = 0;
         Ok(true)
     }
@@ -200,9 +212,11 @@ impl Stage for InferStage {
         report: &mut crate::runtime::report::ServiceReport,
     ) -> Result<(), StageError> {
         if let Some(a) = self.adaptation.as_mut() {
-            report.adaptation = Some(a.finish());
+            self.figures.adaptation = Some(a.finish());
         }
-        Ok(())
+        report
+            .set_figures(&self.figures)
+            .map_err(|e| StageError::Refused(e.to_string()))
     }
 }
 
@@ -309,7 +323,7 @@ mod tests {
         assert_eq!(i.len(), 1);
         assert_eq!(i[0].seq, 2);
         assert_ne!(i[0].flags & intent_flags::SKIPPED_POSES, 0);
-        assert_eq!((h.report.sent, h.report.skipped), (1, 2));
+        assert_eq!((h.report.sent, s.figures.skipped), (1, 2));
     }
 
     #[test]

@@ -30,6 +30,7 @@ pub mod record;
 #[cfg(feature = "zenoh")]
 pub mod remote;
 pub mod robot;
+pub mod robot_report;
 pub mod sim_source;
 pub mod source;
 pub mod study_pipeline;

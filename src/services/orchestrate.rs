@@ -10,7 +10,10 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
+use super::actuate::ActuateFigures;
+use super::blend::BlendFigures;
 use super::config::PipelineConfig;
+use super::infer::InferFigures;
 use super::memory::{RssFigures, RssSampler};
 use crate::eval::metrics::{lags_of_runs, FOLLOW_STEPS};
 use crate::runtime::clock::monotonic_ns;
@@ -107,10 +110,10 @@ pub struct RunSummary {
     pub safe_stops: u64,
     /// actuate's robot: tracking, limits, workspace clips, stops.
     #[serde(default)]
-    pub robot: Option<crate::runtime::robot_report::RobotReport>,
+    pub robot: Option<super::robot_report::RobotReport>,
     /// infer's online adaptation, when on.
     #[serde(default)]
-    pub adaptation: Option<crate::runtime::report::AdaptationReport>,
+    pub adaptation: Option<super::adaptation::AdaptationReport>,
     pub invalid_messages: u64,
     /// Bad or unusual input per kind, summed over the services (see `ipc_types::IssueKind`).
     #[serde(default)]
@@ -207,16 +210,20 @@ fn prediction(
     }
 }
 
-/// Combines the four reports.
+/// Combines the four reports; a stage's figures that do not read back as its own type (a
+/// report from another build) are refused with the role named.
 pub fn summarize(
     cfg: &PipelineConfig,
     reports: &BTreeMap<String, ServiceReport>,
     seconds: f64,
-) -> RunSummary {
+) -> anyhow::Result<RunSummary> {
     let empty = ServiceReport::default();
     let get = |r: &str| reports.get(r).unwrap_or(&empty);
     let (publish, infer, blend, actuate) =
         (get("publish"), get("infer"), get("blend"), get("actuate"));
+    let infer_f: InferFigures = infer.figures()?;
+    let blend_f: BlendFigures = blend.figures()?;
+    let actuate_f: ActuateFigures = actuate.figures()?;
     let mut stages = BTreeMap::new();
     for r in [infer, blend, actuate] {
         for (k, v) in &r.latency {
@@ -253,7 +260,7 @@ pub fn summarize(
             )
         })
         .filter(|(first, last)| first <= last);
-    RunSummary {
+    Ok(RunSummary {
         poses_published: publish.sent,
         commands_received: actuate.received,
         lost: publish.sent.saturating_sub(actuate.received),
@@ -270,12 +277,12 @@ pub fn summarize(
         rate_hz: cfg.rate_hz,
         method: cfg.infer.method.clone(),
         goals: cfg.publish.goal_count,
-        skipped: infer.skipped,
-        stale_commands: blend.stale,
-        assisted_commands: blend.assisted,
-        safe_stops: actuate.safe_stops,
-        robot: actuate.robot.clone(),
-        adaptation: infer.adaptation.clone(),
+        skipped: infer_f.skipped,
+        stale_commands: blend_f.stale,
+        assisted_commands: blend_f.assisted,
+        safe_stops: actuate_f.safe_stops,
+        robot: actuate_f.robot,
+        adaptation: infer_f.adaptation,
         invalid_messages: publish.invalid + infer.invalid + blend.invalid + actuate.invalid,
         input_issues: reports.values().flat_map(|r| r.issues.iter()).fold(
             BTreeMap::new(),
@@ -298,7 +305,7 @@ pub fn summarize(
             .filter(|(_, r)| r.wait.total() > 0)
             .map(|(role, r)| (role.to_string(), r.wait))
             .collect(),
-    }
+    })
 }
 
 impl RunSummary {
@@ -584,7 +591,7 @@ pub fn run_part(
             .with_context(|| format!("the {role} service left no report"))?;
         reports.insert(role.to_string(), r);
     }
-    let mut summary = summarize(cfg, &reports, seconds);
+    let mut summary = summarize(cfg, &reports, seconds)?;
     summary.cpu_seconds = children_cpu_seconds() - cpu_before;
     summary.memory = memory.figures();
     summary.link_budget_us = link_budget_us;

@@ -17,8 +17,8 @@ use shared_intent_core::arm::{
 };
 
 use super::config::{ActuateConfig, RobotKind};
+use super::robot_report::{RobotReport, StopRecord, STOP_RECORD_CAP};
 use crate::assist::Obstacles;
-use crate::runtime::robot_report::{RobotReport, StopRecord, STOP_RECORD_CAP};
 
 /// The arm's control step, ns.
 const CONTROL_STEP_NS: u64 = (CONTROL_STEP_S * 1e9) as u64;

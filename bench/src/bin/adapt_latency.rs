@@ -15,7 +15,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Parser;
 use shared_intent::runtime::latency::LatencySummary;
-use shared_intent::runtime::report::AdaptationReport;
+use shared_intent::services::adaptation::AdaptationReport;
 use shared_intent::services::orchestrate::RunSummary;
 use shared_intent::services::PipelineConfig;
 use shared_intent_bench::cpu::{steal_percent, steal_ticks};

@@ -1,5 +1,5 @@
-//! The robot's figures in `actuate`'s report: plain data, so the runner's report can carry
-//! them without knowing any robot (`services::robot` fills them in).
+//! The robot's figures in `actuate`'s report (its [`super::actuate::ActuateFigures`]):
+//! plain data, filled in by `services::robot`.
 
 use serde::{Deserialize, Serialize};
 
