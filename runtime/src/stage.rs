@@ -168,6 +168,9 @@ pub enum StageError {
     },
     #[error("{0}")]
     Refused(String),
+    /// The stage's figures could not be stored in its report.
+    #[error(transparent)]
+    Report(#[from] crate::report::ReportError),
 }
 
 impl StageError {

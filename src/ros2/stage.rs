@@ -438,8 +438,7 @@ impl Stage for Ros2Stage {
         report
             .latency
             .insert("pipeline_round_trip".into(), self.pipeline.summary());
-        report
-            .set_figures(&self.figures)
-            .map_err(|e| StageError::Refused(e.to_string()))
+        report.set_figures(&self.figures)?;
+        Ok(())
     }
 }

@@ -305,9 +305,8 @@ impl Stage for ActuateStage {
         report.summary += &robot.table();
         self.figures.final_position = Some(self.robot.position());
         self.figures.robot = Some(robot);
-        report
-            .set_figures(&self.figures)
-            .map_err(|e| StageError::Refused(e.to_string()))
+        report.set_figures(&self.figures)?;
+        Ok(())
     }
 }
 

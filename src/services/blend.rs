@@ -206,9 +206,8 @@ impl Stage for BlendStage {
         &mut self,
         report: &mut crate::runtime::report::ServiceReport,
     ) -> Result<(), StageError> {
-        report
-            .set_figures(&self.figures)
-            .map_err(|e| StageError::Refused(e.to_string()))
+        report.set_figures(&self.figures)?;
+        Ok(())
     }
 
     fn wait_for(&self, now_ns: u64) -> WaitFor {

@@ -155,9 +155,8 @@ impl Stage for BridgeStage {
     }
 
     fn finish(&mut self, report: &mut ServiceReport) -> Result<(), StageError> {
-        report
-            .set_figures(&self.figures)
-            .map_err(|e| StageError::Refused(e.to_string()))
+        report.set_figures(&self.figures)?;
+        Ok(())
     }
 }
 

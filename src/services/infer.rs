@@ -214,9 +214,8 @@ impl Stage for InferStage {
         if let Some(a) = self.adaptation.as_mut() {
             self.figures.adaptation = Some(a.finish());
         }
-        report
-            .set_figures(&self.figures)
-            .map_err(|e| StageError::Refused(e.to_string()))
+        report.set_figures(&self.figures)?;
+        Ok(())
     }
 }
 
