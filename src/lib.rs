@@ -7,10 +7,13 @@
 //!   the pure layers (the learned dynamical system, the goal predictors, planner and blend,
 //!   the arm's kinematics);
 //! - `shared-intent-runtime`, re-exported as [`runtime`]: the stage runner and its transports;
+//! - `shared-intent-ros2` (its DDS part with the feature `ros2`), re-exported as
+//!   `ros2::bridge`: the ROS 2 transport and stage, the message layouts and conversions;
 //! - `shared-intent-zenoh` (feature `zenoh`), re-exported as `zenoh_edge`: the two-host link;
 //! - `shared-intent-study`, re-exported as [`eval`] and [`plot`]: predictor evaluation, the
 //!   closed-loop study, the pictures;
-//! - this crate: the stages ([`services`]), the ROS 2 bridge ([`ros2`], feature `ros2`), the
+//! - this crate: the stages ([`services`]), the ROS 2 launch, supervision and MCAP log
+//!   ([`ros2`], feature `ros2`), the
 //!   logic of `record` and `monitor` that needs no IPC ([`workflow`]), and the [`cli`].
 //!
 //! Every stage receives through the runner; the CLI only parses, builds a stage and runs it.
@@ -23,7 +26,8 @@ pub mod cli;
 /// The study crate (`shared-intent-study`, `study/`): evaluation, the closed-loop study, plots.
 pub use shared_intent_study as eval;
 pub use shared_intent_study::plot;
-/// The ROS 2 bridge, a stage with its own transport (feature `ros2`; its config always).
+/// The app's side of the ROS 2 bridge: launch, `run --ros2`, MCAP (feature `ros2`; the
+/// bridge's config always).
 pub mod ros2;
 /// The stage runtime lives in its own crate (`shared-intent-runtime`, which of the
 /// workspace depends on `ipc_types` only); re-exported so `crate::runtime::…` keeps working.

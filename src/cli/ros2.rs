@@ -28,7 +28,7 @@ pub fn run(args: Ros2Args) -> anyhow::Result<()> {
 /// ends in a table of zeros, which does not say where the poses were expected.
 #[cfg(feature = "ros2")]
 pub fn nothing_arrived(
-    cfg: &crate::ros2::config::Ros2Config,
+    cfg: &shared_intent_ros2::Ros2Config,
     bridge: &crate::runtime::report::ServiceReport,
 ) -> Option<String> {
     if bridge.received > 0 || bridge.invalid > 0 {

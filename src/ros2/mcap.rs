@@ -6,7 +6,7 @@
 //! demonstrations for `learn`, cut by the same segmenter as `record`.
 //!
 //! Stamps: the pipeline's CLOCK_MONOTONIC stamps become ROS time with the offset read once
-//! when the recording starts (see [`super::time`]), so a file's timeline has no jumps even
+//! when the recording starts (see [`shared_intent_ros2::time`]), so a file's timeline has no jumps even
 //! if the system clock is stepped meanwhile; log times are the same clock at receipt.
 //!
 //! Built with the `view` feature too, the same file also carries the live view's Foxglove
@@ -20,17 +20,17 @@ use std::path::{Path, PathBuf};
 use byteorder::LittleEndian;
 use glam::DVec3;
 use ipc_types::{GoalSet, HandPose, Intent, Topic};
-use ros2_client::dds::rustdds::cdr_encoding;
 use serde::Serialize;
+use shared_intent_ros2::ros2_client::dds::rustdds::cdr_encoding;
 
-use super::convert;
-use super::msgs::{Header, Pose, PoseArray, PoseStamped, Quaternion, Vector3};
-use super::time;
 use crate::behavior::demos::forward_differences;
 use crate::behavior::{DemoSet, Demonstration};
 use crate::runtime::report::ServiceReport;
 use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Stage, StageError, WaitFor};
 use crate::workflow::segment::{SegmentEvent, SegmentOptions, Segmenter};
+use shared_intent_ros2::convert;
+use shared_intent_ros2::msgs::{Header, Pose, PoseArray, PoseStamped, Quaternion, Vector3};
+use shared_intent_ros2::time;
 
 const SEP: &str =
     "================================================================================\n";
@@ -496,7 +496,7 @@ mod tests {
     fn cdr_has_the_encapsulation_header_and_round_trips() {
         let p = PoseStamped {
             header: Header {
-                stamp: super::super::msgs::Time { sec: 3, nanosec: 4 },
+                stamp: shared_intent_ros2::msgs::Time { sec: 3, nanosec: 4 },
                 frame_id: "world".into(),
             },
             ..PoseStamped::default()

@@ -1,64 +1,30 @@
-//! The ROS 2 bridge (`shared-intent ros2`, `run --ros2`): ROS 2 devices, robots and tools
-//! talk to the pipeline over DDS, with no ROS installation (`ros2-client` over RustDDS,
-//! pure Rust). Behind the cargo feature `ros2`, so the main job builds without DDS; only
-//! [`config`] (the `[ros2]` TOML section, plain data) is always compiled, so one config
-//! file works in every build.
+//! The app's side of the ROS 2 bridge (`shared-intent ros2`, `run --ros2`, `log`): the
+//! bridge itself — transport, stage, messages, conversions — is the crate
+//! `shared-intent-ros2` (`bridges/ros2/`), re-exported here as [`bridge`]; this module
+//! launches its stage from the pipeline's config ([`run`]), supervises `run --ros2`
+//! ([`pipeline`]), and records and reads MCAP files as rosbag2 writes them ([`mcap`];
+//! `mcap_foxglove` with the `view` feature too: the live view's Foxglove channels in the
+//! same recording, which need the view's painter, an app part). Behind the cargo feature
+//! `ros2`, so the main job builds without DDS; only [`config`] (the `[ros2]` TOML section,
+//! plain data, from the bridge crate) is always compiled, so one config file works in every
+//! build.
 //!
-//! ```text
-//!  ROS 2 (DDS)                         bridge (one stage)                 iceoryx2
-//!  /shared_intent/hand_pose  PoseStamped ─┐                      ┌─► PREFIX/hand_pose
-//!  /shared_intent/hand_twist TwistStamped ┼─► BridgeTransport ──►│
-//!  /shared_intent/goals      PoseArray ───┘   (convert, refuse)  └─► PREFIX/goals
-//!  /shared_intent/command    TwistStamped ◄─┐
-//!  /shared_intent/intent     Float64MultiArray ◄─ Ros2Stage ◄──── PREFIX/intent, command
-//!  /shared_intent/markers    MarkerArray ◄──┤
-//!  /diagnostics              DiagnosticArray ◄┘ (1 Hz)
-//! ```
-//!
-//! How DDS samples enter the runner, and why: through a [`Transport`](crate::runtime::Transport)
-//! ([`transport::BridgeTransport`]) that serves the hand-pose and goal inputs from the DDS
-//! readers and everything else from iceoryx2. So the ROS input gets what every input gets
-//! from the runner — the contract's validation, sequence and latency accounting, deadlines,
-//! waiting — with no receive loop here, and a pose wakes the stage through the DDS readers'
-//! poll as fast as an iceoryx2 event would. The alternative, a stage polling DDS from its
-//! `process` step, would add up to a polling period to every pose. The outputs to ROS are the
-//! stage's own writers, since none of them is one of the pipeline's five messages.
-//!
-//! A module of its own beside `services/` (the project's intended layout has each bridge a
-//! crate of its own; until that split, a module): the bridge brings a transport, message types and a recorder besides its stage, and all of
-//! it compiles only with the feature, so it is kept together behind one `cfg`.
-//!
-//! Files: [`msgs`] (the ROS types, Jazzy layouts), [`time`] (ROS time ↔ CLOCK_MONOTONIC),
-//! [`convert`] (messages ↔ contract, and the refusals), [`markers`], [`diagnostics`] (pure
-//! builders), [`node`] (the DDS node, QoS), [`transport`], [`stage`], [`pipeline`]
-//! (`run --ros2`), [`mcap`] (recordings as rosbag2 writes them, and demonstrations from
-//! them), `mcap_foxglove` (with the `view` feature too: the live view's Foxglove channels
-//! in the same recording).
+//! Why the MCAP log is here and not in the bridge crate, as ARCHITECTURE.md's "one crate per
+//! bridge (ros2-client, MCAP)" has it: the recorder writes the live view's Foxglove channels
+//! beside the ROS topics (drawn by the view's painter) and reads demonstrations back through
+//! `record`'s segmenter, and both of those are app layers above the bridge. The recorder
+//! uses the bridge crate's messages and conversions, so the DDS layouts stay in one place.
 
-pub mod config;
+pub use shared_intent_ros2::config;
+#[cfg(feature = "ros2")]
+pub use shared_intent_ros2::{self as bridge, msgs, time};
 
-#[cfg(feature = "ros2")]
-pub mod convert;
-#[cfg(feature = "ros2")]
-pub mod diagnostics;
-#[cfg(feature = "ros2")]
-pub mod markers;
 #[cfg(feature = "ros2")]
 pub mod mcap;
 #[cfg(all(feature = "ros2", feature = "view"))]
 pub mod mcap_foxglove;
 #[cfg(feature = "ros2")]
-pub mod msgs;
-#[cfg(feature = "ros2")]
-pub mod node;
-#[cfg(feature = "ros2")]
 pub mod pipeline;
-#[cfg(feature = "ros2")]
-pub mod stage;
-#[cfg(feature = "ros2")]
-pub mod time;
-#[cfg(feature = "ros2")]
-pub mod transport;
 
 #[cfg(feature = "ros2")]
 pub use launch::run;
@@ -71,13 +37,13 @@ mod launch {
     use anyhow::Context;
     use ipc_types::Limits;
 
-    use super::node;
-    use super::stage::Ros2Stage;
-    use super::transport::{BridgeTransport, Intake};
     use crate::runtime::iceoryx::IceoryxTransport;
     use crate::runtime::report::ServiceReport;
     use crate::runtime::{RunOptions, StopToken};
     use crate::services::PipelineConfig;
+    use shared_intent_ros2::node;
+    use shared_intent_ros2::stage::{Ros2Stage, StageBudgets};
+    use shared_intent_ros2::transport::{BridgeTransport, Intake};
 
     /// Runs the bridge on the pipeline `cfg.prefix` with `cfg.ros2` until `stop`.
     ///
@@ -96,7 +62,7 @@ mod launch {
             outputs,
             intake,
             r,
-            &cfg.budgets,
+            &stage_budgets(&cfg.budgets),
             cfg.actuate.command_timeout_ms,
         );
         let opts = RunOptions::on_events(cfg.wait, cfg.period_ns(), "event").with_limits(limits);
@@ -106,5 +72,16 @@ mod launch {
             &opts,
             stop,
         )?)
+    }
+
+    /// The two spans of the pipeline's budgets the bridge's diagnostics judge.
+    fn stage_budgets(b: &crate::services::config::Budgets) -> StageBudgets {
+        StageBudgets {
+            pose_to_intent: crate::runtime::config::Budget {
+                value_us: b.pose_to_infer.value_us + b.inference.value_us,
+                percentile: b.inference.percentile,
+            },
+            end_to_end: b.end_to_end,
+        }
     }
 }

@@ -338,7 +338,7 @@ pub struct PipelineConfig {
     /// Obstacles the plan goes around and the robot never enters (`[obstacles]`).
     pub obstacles: ObstacleConfig,
     /// The ROS 2 bridge's topics and checks (`shared-intent ros2`, `run --ros2`).
-    pub ros2: crate::ros2::config::Ros2Config,
+    pub ros2: shared_intent_ros2::Ros2Config,
     /// The two-host bridge (`shared-intent bridge`, feature `zenoh`).
     pub bridge: super::bridge_config::BridgeConfig,
 }

@@ -22,11 +22,10 @@ use super::msgs::{DiagnosticArray, Header, Time};
 use super::node::{Outputs, RosNode};
 use super::time;
 use super::transport::{Intake, RING};
-use crate::runtime::config::Budget;
-use crate::runtime::latency::StageLatency;
-use crate::runtime::report::ServiceReport;
-use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Since, Stage, StageError, WaitFor};
-use crate::services::config::Budgets;
+use shared_intent_runtime::config::Budget;
+use shared_intent_runtime::latency::StageLatency;
+use shared_intent_runtime::report::ServiceReport;
+use shared_intent_runtime::{Ctx, InputSpec, Msg, OutputSpec, Since, Stage, StageError, WaitFor};
 
 const POSE: usize = 0;
 const GOALS: usize = 1;
@@ -43,6 +42,16 @@ const SECOND_NS: u64 = 1_000_000_000;
 pub const ANSWER_POLL_NS: u64 = 100_000;
 /// A forwarded pose whose command has not come by then is given up on (counted lost).
 const ANSWER_WAIT_NS: u64 = 50_000_000;
+
+/// The latency budgets the bridge judges the pipeline by in its diagnostics: the app's
+/// `[budgets]`, reduced to the two spans the bridge sees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StageBudgets {
+    /// From a forwarded pose to its intent (the app's pose-to-infer plus inference).
+    pub pose_to_intent: Budget,
+    /// From a pose's capture to its command.
+    pub end_to_end: Budget,
+}
 
 /// The ROS 2 bridge's own figures in its report ([`ServiceReport::figures`]): what it
 /// forwarded to the ROS side, as blend and actuate count them in a pipeline of their own.
@@ -103,13 +112,10 @@ impl Ros2Stage {
         out: Outputs,
         intake: Rc<RefCell<Intake>>,
         cfg: &Ros2Config,
-        budgets: &Budgets,
+        budgets: &StageBudgets,
         command_timeout_ms: u64,
     ) -> Self {
-        let infer_budget = Budget {
-            value_us: budgets.pose_to_infer.value_us + budgets.inference.value_us,
-            percentile: budgets.inference.percentile,
-        };
+        let infer_budget = budgets.pose_to_intent;
         Self {
             figures: Ros2Figures::default(),
             node,

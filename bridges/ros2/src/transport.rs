@@ -23,9 +23,9 @@ use super::convert::{self, Arrival, Refusal, VirtualHand};
 use super::msgs::Time;
 use super::node::Inputs;
 use super::time;
-use crate::runtime::iceoryx::IceoryxTransport;
-use crate::runtime::transport::source;
-use crate::runtime::{Msg, PortId, Received, Transport, TransportError};
+use shared_intent_runtime::iceoryx::IceoryxTransport;
+use shared_intent_runtime::transport::source;
+use shared_intent_runtime::{Msg, PortId, Received, Transport, TransportError};
 
 /// Poses whose ROS stamp is kept for echoing; far more than can be in flight.
 pub const RING: usize = 4096;

@@ -15,8 +15,8 @@
 //!
 //! "Capture" is the pose's ROS stamp on CLOCK_MONOTONIC, so these include the DDS hop in.
 
-use crate::runtime::config::Budget;
-use crate::runtime::latency::StageLatency;
+use shared_intent_runtime::config::Budget;
+use shared_intent_runtime::latency::StageLatency;
 
 use super::msgs::{level, DiagnosticStatus, KeyValue};
 

@@ -17,7 +17,7 @@ const NS: i64 = 1_000_000_000;
 
 /// The two clocks and their offset live with the pipeline's clock (the Foxglove view stamps
 /// with them too, without ROS).
-pub use crate::runtime::clock::{offset_ns, realtime_ns};
+pub use shared_intent_runtime::clock::{offset_ns, realtime_ns};
 
 /// A ROS stamp as ns since the epoch; `None` when `nanosec` is not below 10⁹ (not a time).
 pub fn to_ns(t: Time) -> Option<i64> {
@@ -75,7 +75,7 @@ mod tests {
     #[test]
     fn monotonic_conversion_is_the_offset_both_ways() {
         let off = offset_ns();
-        let mono = crate::runtime::clock::monotonic_ns();
+        let mono = shared_intent_runtime::clock::monotonic_ns();
         let ros = monotonic_to_ros(mono, off);
         assert_eq!(ros_to_monotonic(to_ns(ros).unwrap(), off), mono);
         // ROS now is within a second of the converted monotonic now.

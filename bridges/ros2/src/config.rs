@@ -33,7 +33,7 @@ pub struct Ros2Config {
     pub obstacles_topic: String,
     /// Out: `geometry_msgs/TwistStamped` u* (MoveIt Servo `delta_twist_cmds`, speed units).
     pub command_topic: String,
-    /// Out: `std_msgs/Float64MultiArray` posterior (layout in `ros2::convert`).
+    /// Out: `std_msgs/Float64MultiArray` posterior (layout in `convert`, with the `dds` feature).
     pub intent_topic: String,
     /// Out: `visualization_msgs/MarkerArray` (Jazzy layout).
     pub markers_topic: String,
