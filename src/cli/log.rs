@@ -69,9 +69,12 @@ pub fn run(args: LogArgs) -> anyhow::Result<()> {
     })?;
     let report = crate::services::launch::tool_on_iceoryx(&args.prefix, &mut stage, &stop)
         .with_context(|| format!("recording {}", args.mcap.display()))?;
+    let written = report
+        .figures::<crate::ros2::mcap::LogFigures>()
+        .context("the log's report")?
+        .messages_written;
     eprintln!(
-        "wrote {} messages ({} hand poses) to {}",
-        report.sent,
+        "wrote {written} messages ({} hand poses) to {}",
         report.received,
         args.mcap.display()
     );

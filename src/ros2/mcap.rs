@@ -132,6 +132,14 @@ const POSES: usize = 1;
 const INTENTS: usize = 2;
 const COMMANDS: usize = 3;
 
+/// The `log` stage's own figure in its report: what it wrote to the file (not sent on any
+/// port, so not the runner's `sent`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct LogFigures {
+    /// Messages written, the ROS 2 channels and (with the view) the Foxglove ones.
+    pub messages_written: u64,
+}
+
 /// The `log` stage: reads the pipeline's goals, poses, intents and commands and writes them
 /// to an MCAP file as ROS 2 messages.
 pub struct McapLog {
@@ -378,11 +386,13 @@ impl Stage for McapLog {
                 StageError::Refused(format!("closing {}: {e}", self.opts.out.display()))
             })?;
         }
-        report.sent = self.written;
         #[cfg(feature = "view")]
-        if let Some(f) = &self.foxglove {
-            report.sent += f.written;
-        }
+        let foxglove = self.foxglove.as_ref().map_or(0, |f| f.written);
+        #[cfg(not(feature = "view"))]
+        let foxglove = 0;
+        report.set_figures(&LogFigures {
+            messages_written: self.written + foxglove,
+        })?;
         Ok(())
     }
 }

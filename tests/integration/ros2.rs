@@ -164,7 +164,10 @@ fn ros_poses_are_answered_with_stamped_commands_intent_markers_and_diagnostics()
             "{v}"
         );
     }
+    // The runner's `sent` counts the poses forwarded into the pipeline; the twists published
+    // to ROS are the bridge's own figure.
     assert!(r["sent"].as_u64().unwrap_or(0) >= 990, "{r}");
+    assert!(r["commands_published"].as_u64().unwrap_or(0) >= 990, "{r}");
     assert_eq!(r["invalid"], 0, "{r}");
 }
 

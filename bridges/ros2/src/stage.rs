@@ -58,6 +58,9 @@ pub struct StageBudgets {
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
 pub struct Ros2Figures {
+    /// Commands published to ROS as `TwistStamped` (the runner's `sent` counts the poses
+    /// this bridge forwarded into the pipeline; DDS writes are the stage's own).
+    pub commands_published: u64,
     /// Commands forwarded that passed the user through for want of a fresh intent.
     pub stale: u64,
     /// Commands forwarded that the blend had assisted.
@@ -251,7 +254,7 @@ impl Ros2Stage {
         }
         let twist = convert::command_twist(c, stamp, &self.frame_id);
         match self.out.command.publish(twist) {
-            Ok(()) => ctx.report.sent += 1,
+            Ok(()) => self.figures.commands_published += 1,
             Err(e) => ctx.note(
                 IssueKind::Other,
                 "TwistStamped",
@@ -316,7 +319,8 @@ impl Stage for Ros2Stage {
     /// writes as `sent` itself, in `on_command`).
     fn outputs(&self) -> Vec<OutputSpec> {
         let mut outputs = vec![
-            OutputSpec::side(Topic::HandPose),
+            // What the bridge forwards into the pipeline: the runner's `sent`.
+            OutputSpec::main(Topic::HandPose),
             OutputSpec::side(Topic::Goals),
         ];
         if self.takes_obstacles {
