@@ -34,6 +34,7 @@ pub mod robot_report;
 pub mod sim_source;
 pub mod source;
 pub mod study_pipeline;
+pub mod supervisor;
 #[cfg(feature = "view")]
 pub mod view;
 

@@ -1,10 +1,9 @@
 //! `run`, the main job: the four services as child processes of this same binary, started in
-//! dependency order, stopped in pipeline order (so each drains what the previous one sent),
-//! and their reports combined into one.
+//! dependency order and stopped in pipeline order (so each drains what the previous one
+//! sent) by the [`super::supervisor`], and their reports combined into one.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command as Process, ExitStatus};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
@@ -15,8 +14,8 @@ use super::blend::BlendFigures;
 use super::config::PipelineConfig;
 use super::infer::InferFigures;
 use super::memory::{RssFigures, RssSampler};
+use super::supervisor::Services;
 use crate::eval::metrics::{lags_of_runs, FOLLOW_STEPS};
-use crate::runtime::clock::monotonic_ns;
 use crate::runtime::report::{goal_at, issue_line, latency_table, GoalSegment, ServiceReport};
 use crate::runtime::StopToken;
 
@@ -49,9 +48,6 @@ impl Part {
         }
     }
 }
-/// How long a child may take to drain and exit after SIGTERM.
-const STOP_GRACE: Duration = Duration::from_secs(10);
-
 /// Four percentiles of a stage, µs.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Percentiles {
@@ -425,93 +421,6 @@ impl RunSummary {
     }
 }
 
-pub(crate) struct Children {
-    pub(crate) procs: Vec<(&'static str, Child)>,
-}
-
-impl Children {
-    fn signal(&self, role: &str, sig: libc::c_int) {
-        if let Some((_, c)) = self.procs.iter().find(|(r, _)| *r == role) {
-            // SAFETY: kill with a pid of our own child; failure (already exited) is harmless.
-            unsafe { libc::kill(c.id() as libc::pid_t, sig) };
-        }
-    }
-
-    fn pids(&self) -> impl Iterator<Item = (&'static str, u32)> + '_ {
-        self.procs.iter().map(|(r, c)| (*r, c.id()))
-    }
-
-    pub(crate) fn try_wait(&mut self, role: &str) -> anyhow::Result<Option<ExitStatus>> {
-        match self.procs.iter_mut().find(|(r, _)| *r == role) {
-            Some((_, c)) => c.try_wait().with_context(|| format!("waiting for {role}")),
-            None => Ok(None),
-        }
-    }
-
-    /// SIGTERM, then wait for a drained exit; SIGKILL after the grace period.
-    pub(crate) fn stop(&mut self, role: &str) -> anyhow::Result<ExitStatus> {
-        self.signal(role, libc::SIGTERM);
-        let until = Instant::now() + STOP_GRACE;
-        loop {
-            if let Some(s) = self.try_wait(role)? {
-                return Ok(s);
-            }
-            if Instant::now() > until {
-                self.signal(role, libc::SIGKILL);
-                bail!("{role} did not stop within {STOP_GRACE:?} and was killed");
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-    }
-
-    /// Stops every child after a failure: SIGTERM first so none is killed half-way through
-    /// creating a service (which would leave it unopenable), SIGKILL for those still running
-    /// after the grace period.
-    pub(crate) fn kill_all(&mut self) {
-        let roles: Vec<&'static str> = self.procs.iter().map(|(r, _)| *r).collect();
-        for role in &roles {
-            self.signal(role, libc::SIGTERM);
-        }
-        let until = Instant::now() + STOP_GRACE;
-        for (_, c) in &mut self.procs {
-            while matches!(c.try_wait(), Ok(None)) && Instant::now() < until {
-                std::thread::sleep(Duration::from_millis(5));
-            }
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-/// A scratch directory for the run's config and reports, removed when dropped.
-pub(crate) struct Scratch(pub(crate) PathBuf);
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-pub(crate) fn spawn(
-    exe: &Path,
-    role: &'static str,
-    config: &Path,
-    report: &Path,
-) -> anyhow::Result<Child> {
-    use std::os::unix::process::CommandExt;
-    Process::new(exe)
-        .arg(role)
-        .arg("--config")
-        .arg(config)
-        .arg("--report")
-        .arg(report)
-        .arg("--quiet")
-        // Own process group: a Ctrl-C reaches only `run`, which stops the children in order.
-        .process_group(0)
-        .spawn()
-        .with_context(|| format!("cannot start {} {role}", exe.display()))
-}
-
 /// CPU time (user + system) of all waited-for children of this process so far, s.
 fn children_cpu_seconds() -> f64 {
     // SAFETY: getrusage fills the struct we own.
@@ -545,41 +454,17 @@ pub fn run_part(
     duration: Option<Duration>,
 ) -> anyhow::Result<RunSummary> {
     let cpu_before = children_cpu_seconds();
-    let dir = std::env::temp_dir().join(format!(
-        "shared-intent-run-{}-{}",
-        std::process::id(),
-        monotonic_ns()
-    ));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let scratch = Scratch(dir);
-    let config_path = scratch.0.join("config.toml");
     let link_budget_us = (part == Part::Robot).then_some(cfg.bridge.link_budget_us);
     let cfg = &match link_budget_us {
         Some(link) => with_link_budget(cfg, link),
         None => cfg.clone(),
     };
-    std::fs::write(&config_path, cfg.to_toml())
-        .with_context(|| format!("writing {}", config_path.display()))?;
-    let report_path = |role: &str| scratch.0.join(format!("{role}.json"));
-
-    let mut children = Children { procs: Vec::new() };
-    for &role in part.roles() {
-        match spawn(exe, role, &config_path, &report_path(role)) {
-            Ok(c) => children.procs.push((role, c)),
-            Err(e) => {
-                children.kill_all();
-                return Err(e);
-            }
-        }
-    }
+    let mut services = Services::start(exe, cfg, part.roles(), "run")?;
     let started = Instant::now();
     let mut memory = RssSampler::new(started);
     let until = duration.map(|d| started + d);
-    let result = supervise(&mut children, &mut memory, stop, part, until);
-    if result.is_err() {
-        children.kill_all();
-    }
-    result?;
+    // (On an error `services` is dropped, which stops those still running.)
+    supervise(&mut services, &mut memory, stop, part, until)?;
     let seconds = started.elapsed().as_secs_f64();
     let mut reports = BTreeMap::new();
     for &role in part.roles() {
@@ -587,9 +472,7 @@ pub fn run_part(
             // Its report has both directions and the link; the bridge printed its summary.
             continue;
         }
-        let r = ServiceReport::read(&report_path(role))
-            .with_context(|| format!("the {role} service left no report"))?;
-        reports.insert(role.to_string(), r);
+        reports.insert(role.to_string(), services.report(role)?);
     }
     let mut summary = summarize(cfg, &reports, seconds)?;
     summary.cpu_seconds = children_cpu_seconds() - cpu_before;
@@ -612,8 +495,10 @@ fn with_link_budget(cfg: &PipelineConfig, link_us: f64) -> PipelineConfig {
     c
 }
 
+/// Waits out the run: until the publisher is done (or, without one, the time is up or a
+/// stop is asked), any other service ending early being a failure; then stops the rest.
 fn supervise(
-    children: &mut Children,
+    services: &mut Services,
     memory: &mut RssSampler,
     stop: &StopToken,
     part: Part,
@@ -621,8 +506,7 @@ fn supervise(
 ) -> anyhow::Result<()> {
     let roles = part.roles();
     let has_publisher = roles.contains(&"publish");
-    // Until the publisher is done (or, without one, the time is up or a stop is asked): any
-    // other service ending early is a failure.
+    let children = services.children();
     loop {
         memory.tick(Instant::now(), children.pids());
         if has_publisher {
@@ -646,17 +530,7 @@ fn supervise(
         std::thread::sleep(Duration::from_millis(10));
     }
     memory.sample(Instant::now(), children.pids());
-    // In pipeline order, so each drains what the previous one sent.
-    for role in ["bridge", "infer", "blend", "actuate"]
-        .into_iter()
-        .filter(|r| roles.contains(r))
-    {
-        let status = children.stop(role)?;
-        if !status.success() {
-            bail!("the {role} service failed ({status})");
-        }
-    }
-    Ok(())
+    services.stop_in_order()
 }
 
 #[cfg(test)]

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context};
 
 use super::config::PipelineConfig;
-use super::orchestrate::Children;
+use super::supervisor::Children;
 
 /// The script, relative to the repository's root.
 pub const SCRIPT: &str = "examples/pybullet/panda_robot.py";
