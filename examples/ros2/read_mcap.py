@@ -2,7 +2,9 @@
 """Reads an MCAP recording of `shared-intent log` with two independent readers: the `mcap`
 package (the container: schemas, channels, messages) and `rosbags` (decodes each message's CDR
 as the ROS 2 Jazzy type its schema names, and parses the ros2msg schema text). Prints one JSON
-summary: messages per topic, how many decoded, the first failures, and the schemas' names.
+summary: messages per topic, how many decoded, the first failures, the schemas' names, and
+each recorded obstacle set (a MarkerArray read as RViz would: spheres after the last
+DELETEALL, as [x, y, z, radius]).
 Channels that are not CDR (the Foxglove channels `log --mcap` writes beside the ROS 2 ones
 when built with the `view` feature: tests/peers/foxglove_mcap.py reads those) are listed
 under "other_channels" with their encodings, not decoded here.
@@ -25,6 +27,7 @@ def main(path):
     schemas = {}
     finite = True
     others = {}
+    obstacle_sets = []
     with open(path, "rb") as f:
         reader = make_reader(f)
         for schema, channel, message in reader.iter_messages():
@@ -51,6 +54,17 @@ def main(path):
                 if schema.name == "geometry_msgs/msg/TwistStamped":
                     v = msg.twist.linear
                     finite &= all(math.isfinite(x) for x in (v.x, v.y, v.z))
+                if schema.name == "visualization_msgs/msg/MarkerArray":
+                    spheres = {}
+                    for m in msg.markers:
+                        if m.action == 3:  # DELETEALL
+                            spheres.clear()
+                        elif m.action == 2:  # DELETE
+                            spheres.pop((m.ns, m.id), None)
+                        elif m.type == 2:  # SPHERE, ADD
+                            p = m.pose.position
+                            spheres[(m.ns, m.id)] = [p.x, p.y, p.z, m.scale.x / 2]
+                    obstacle_sets.append(list(spheres.values()))
             except Exception as e:  # noqa: BLE001 - counted and reported
                 if len(failures) < 5:
                     failures.append(f"{channel.topic}: {e}")
@@ -61,6 +75,7 @@ def main(path):
         "failures": failures,
         "other_channels": others,
         "commands_finite": finite,
+        "obstacle_sets": obstacle_sets,
         "message_count": summary.statistics.message_count if summary and summary.statistics else None,
     }))
 

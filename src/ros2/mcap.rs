@@ -28,9 +28,9 @@ use crate::behavior::{DemoSet, Demonstration};
 use crate::runtime::report::ServiceReport;
 use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Stage, StageError, WaitFor};
 use crate::workflow::segment::{SegmentEvent, SegmentOptions, Segmenter};
-use shared_intent_ros2::convert;
 use shared_intent_ros2::msgs::{Header, Pose, PoseArray, PoseStamped, Quaternion, Vector3};
 use shared_intent_ros2::time;
+use shared_intent_ros2::{convert, markers};
 
 const SEP: &str =
     "================================================================================\n";
@@ -40,6 +40,13 @@ const HEADER: &str = "builtin_interfaces/Time stamp\nstring frame_id\n";
 const POINT: &str = "float64 x\nfloat64 y\nfloat64 z\n";
 const QUATERNION: &str = "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n";
 const POSE: &str = "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n";
+/// `visualization_msgs/Marker`, Jazzy (the layout of the bridge's `msgs::Marker`).
+const MARKER: &str = "std_msgs/Header header\nstring ns\nint32 id\nint32 type\nint32 action\n\
+geometry_msgs/Pose pose\ngeometry_msgs/Vector3 scale\nstd_msgs/ColorRGBA color\n\
+builtin_interfaces/Duration lifetime\nbool frame_locked\ngeometry_msgs/Point[] points\n\
+std_msgs/ColorRGBA[] colors\nstring texture_resource\nsensor_msgs/CompressedImage texture\n\
+visualization_msgs/UVCoordinate[] uv_coordinates\nstring text\nstring mesh_resource\n\
+visualization_msgs/MeshFile mesh_file\nbool mesh_use_embedded_materials\n";
 
 fn dep(name: &str, body: &str) -> String {
     format!("{SEP}MSG: {name}\n{body}")
@@ -87,6 +94,28 @@ pub fn schema(ty: &str) -> Option<(&'static str, String)> {
                     "string label\nuint32 size\nuint32 stride\n",
                 ),
         ),
+        "MarkerArray" => (
+            "visualization_msgs/msg/MarkerArray",
+            "visualization_msgs/Marker[] markers\n".to_string()
+                + &dep("visualization_msgs/Marker", MARKER)
+                + &header()
+                + &pose()
+                + &dep("geometry_msgs/Vector3", vector3)
+                + &dep(
+                    "std_msgs/ColorRGBA",
+                    "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n",
+                )
+                + &dep("builtin_interfaces/Duration", TIME)
+                + &dep(
+                    "sensor_msgs/CompressedImage",
+                    "std_msgs/Header header\nstring format\nuint8[] data\n",
+                )
+                + &dep("visualization_msgs/UVCoordinate", "float32 u\nfloat32 v\n")
+                + &dep(
+                    "visualization_msgs/MeshFile",
+                    "string filename\nuint8[] data\n",
+                ),
+        ),
         _ => return None,
     })
 }
@@ -131,6 +160,10 @@ const GOALS: usize = 0;
 const POSES: usize = 1;
 const INTENTS: usize = 2;
 const COMMANDS: usize = 3;
+/// The obstacles' channel (its input comes after the robot's two, which only the Foxglove
+/// channels use).
+const OBSTACLE_CHANNEL: usize = 4;
+const OBSTACLES: usize = 6;
 
 /// The `log` stage's own figure in its report: what it wrote to the file (not sent on any
 /// port, so not the runner's `sent`).
@@ -145,8 +178,8 @@ pub struct LogFigures {
 pub struct McapLog {
     opts: LogOptions,
     writer: Option<mcap::Writer<BufWriter<std::fs::File>>>,
-    /// Channel per input, in input order.
-    channels: [u16; 4],
+    /// Channel per recorded input, in input order (the obstacles' last).
+    channels: [u16; 5],
     sequence: u32,
     offset: i64,
     until_ns: Option<u64>,
@@ -162,12 +195,13 @@ impl McapLog {
         let file = std::fs::File::create(&opts.out).map_err(|e| file_err(&opts.out, e))?;
         let mut w = mcap::Writer::new(BufWriter::new(file)).map_err(|e| file_err(&opts.out, e))?;
         let ns = opts.namespace.trim_end_matches('/').to_string();
-        let mut channels = [0u16; 4];
+        let mut channels = [0u16; 5];
         for (i, (topic, ty)) in [
             ("goals", "PoseArray"),
             ("hand_pose", "PoseStamped"),
             ("intent", "Float64MultiArray"),
             ("command", "TwistStamped"),
+            ("obstacles", "MarkerArray"),
         ]
         .iter()
         .enumerate()
@@ -226,9 +260,10 @@ impl McapLog {
         }
     }
 
+    /// One message on the channel of index `channel` (of [`McapLog::channels`]).
     fn write<T: Serialize>(
         &mut self,
-        input: usize,
+        channel: usize,
         msg: &T,
         now_ns: u64,
     ) -> Result<(), StageError> {
@@ -236,7 +271,7 @@ impl McapLog {
         let log_time = (now_ns as i64 + self.offset).max(0) as u64;
         self.sequence = self.sequence.wrapping_add(1);
         let header = mcap::records::MessageHeader {
-            channel_id: self.channels[input],
+            channel_id: self.channels[channel],
             sequence: self.sequence,
             log_time,
             publish_time: log_time,
@@ -305,9 +340,10 @@ impl Stage for McapLog {
             InputSpec::side(Topic::HandPose).waking(),
             InputSpec::side(Topic::Intent),
             self.command_input(),
-            // For the Foxglove channels only: the robot, the arm's links and the obstacles.
+            // For the Foxglove channels only: the robot and the arm's links.
             InputSpec::side(Topic::RobotState),
             InputSpec::side(Topic::JointState),
+            // As the bridge takes them from ROS: a MarkerArray of spheres.
             InputSpec::side(Topic::Obstacles),
         ]
     }
@@ -336,6 +372,10 @@ impl Stage for McapLog {
                 ctx.report.received += 1;
             }
             (INTENTS, Msg::Intent(i)) => self.intent = Some(*i),
+            (OBSTACLES, Msg::Obstacles(o)) => {
+                let m = markers::obstacles(&self.header(now), o);
+                self.write(OBSTACLE_CHANNEL, &m, now)?;
+            }
             (COMMANDS, Msg::Command(c)) => {
                 if let Some(i) = self.intent.filter(|i| i.seq == c.seq) {
                     let m = convert::intent_array(&i, c.alpha, self.header(i.stamp_ns).stamp);

@@ -503,6 +503,9 @@ fn obstacles_from_ros_reach_infer_and_actuate_and_a_cube_is_refused() {
     let Some(python) = peers::python_with_cyclonedds() else {
         return;
     };
+    let Some(readers) = peers::python_with_mcap_readers() else {
+        return;
+    };
     let dir = tmp();
     let model = p(dir.path(), "model.json");
     write_linear_model(&model);
@@ -529,6 +532,10 @@ fn obstacles_from_ros_reach_infer_and_actuate_and_a_cube_is_refused() {
     let actuate = with("actuate", &reports[1]);
     let blend = Proc::start("blend", &["--config", s(&config), "--quiet"]);
     let infer = with("infer", &reports[0]);
+    // The recorder beside them: the obstacle set the bridge writes is recorded as ROS 2
+    // markers, the refused one not at all.
+    let mcap = p(dir.path(), "obstacles.mcap");
+    let mut log = Proc::start("log", &["--mcap", s(&mcap), "--prefix", &prefix]);
     let ros2 = Proc::start(
         "ros2",
         &[
@@ -560,7 +567,47 @@ fn obstacles_from_ros_reach_infer_and_actuate_and_a_cube_is_refused() {
     for s in [infer, blend, actuate] {
         assert!(s.stop().success());
     }
+    log.signal(libc::SIGINT);
+    assert!(log.wait(std::time::Duration::from_secs(30)).success());
     assert!(u(&v, "answered") >= 590, "{v}");
+    let script = format!("{}/examples/ros2/read_mcap.py", env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new(&readers)
+        .arg(script)
+        .arg(&mcap)
+        .output()
+        .expect("read the MCAP");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec: serde_json::Value = serde_json::from_slice(&out.stdout).expect("the reader's JSON");
+    assert_eq!(rec["failures"], serde_json::json!([]), "{rec}");
+    let t = &rec["topics"]["/shared_intent/obstacles"];
+    assert_eq!(t["type"], "visualization_msgs/msg/MarkerArray", "{rec}");
+    assert_eq!(
+        rec["schemas"]["visualization_msgs/msg/MarkerArray"]["parses"], true,
+        "{rec}"
+    );
+    // The peer's ball in every set recorded (the bridge may write it again); the CUBE array
+    // never reached the pipeline, so no other set is.
+    let sets = rec["obstacle_sets"].as_array().expect("obstacle sets");
+    assert!(!sets.is_empty(), "no obstacle set recorded: {rec}");
+    assert_eq!(u(t, "messages"), sets.len() as u64, "{rec}");
+    for set in sets {
+        let spheres = set.as_array().expect("a set");
+        assert_eq!(spheres.len(), 1, "{rec}");
+        let ball: Vec<f64> = spheres[0]
+            .as_array()
+            .expect("a sphere")
+            .iter()
+            .filter_map(|x| x.as_f64())
+            .collect();
+        assert_eq!(ball.len(), 4, "{rec}");
+        for (got, want) in ball.iter().zip([-0.14, 0.12, 0.11, 0.04]) {
+            assert!((got - want).abs() < 1e-12, "recorded {ball:?}");
+        }
+    }
     let [infer, actuate, bridge] = [0, 1, 2].map(|i| read_report(&reports[i]));
     assert_eq!(issue(&infer, "obstacles_changed"), 1, "{infer}");
     assert_eq!(issue(&actuate, "obstacles_changed"), 1, "{actuate}");

@@ -6,9 +6,11 @@
 //! Arrows show a velocity as the displacement it makes in [`ARROW_SECONDS`], so 0.2 m/s
 //! draws a 10 cm arrow; markers carry a lifetime so a stopped bridge's markers vanish.
 
-use ipc_types::{Command, GoalSet, Intent};
+use ipc_types::{Command, GoalSet, Intent, ObstacleSet};
 
-use super::msgs::{marker_type, ColorRGBA, Header, Marker, MarkerArray, Pose, Time, Vector3};
+use super::msgs::{
+    marker_action, marker_type, ColorRGBA, Header, Marker, MarkerArray, Pose, Time, Vector3,
+};
 
 /// A velocity's arrow is the displacement it makes in this long, s.
 pub const ARROW_SECONDS: f64 = 0.5;
@@ -60,6 +62,31 @@ fn arrow(header: &Header, ns: &str, from: [f64; 3], v: [f64; 3], color: ColorRGB
         },
         points: vec![Vector3::from_array(from), Vector3::from_array(to)],
         ..marker(header, ns, 0, marker_type::ARROW, color)
+    }
+}
+
+/// The obstacle set as the bridge takes it in ([`crate::convert::obstacle_set`]): a
+/// DELETEALL, then one SPHERE per obstacle (namespace `obstacles`, id its index, diameter
+/// twice its radius), so reading it back gives the same set, and a viewer replaces the old
+/// set rather than adding to it. No lifetime: an obstacle stays until the next set.
+pub fn obstacles(header: &Header, set: &ObstacleSet) -> MarkerArray {
+    let red = ColorRGBA {
+        r: 0.9,
+        g: 0.2,
+        b: 0.1,
+        a: 0.6,
+    };
+    let clear = Marker {
+        header: header.clone(),
+        action: marker_action::DELETEALL,
+        ..Marker::default()
+    };
+    let spheres = set.spheres().enumerate().map(|(i, (c, r))| Marker {
+        lifetime: Time::default(),
+        ..sphere(header, "obstacles", i as i32, c, 2.0 * r, red)
+    });
+    MarkerArray {
+        markers: std::iter::once(clear).chain(spheres).collect(),
     }
 }
 
@@ -129,6 +156,33 @@ pub fn belief(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::convert::{obstacle_set, Arrival};
+
+    #[test]
+    fn an_obstacle_set_drawn_as_markers_reads_back_as_the_same_set() {
+        let set =
+            ObstacleSet::from_spheres(7, &[([0.1, -0.2, 0.3], 0.04), ([-0.3, 0.0, 0.1], 0.1)])
+                .unwrap();
+        let header = Header {
+            stamp: Time { sec: 5, nanosec: 0 },
+            frame_id: "world".into(),
+        };
+        let m = obstacles(&header, &set);
+        assert_eq!(m.markers.len(), 3, "a DELETEALL and the two spheres");
+        assert_eq!(m.markers[0].action, marker_action::DELETEALL);
+        let limits = ipc_types::Limits::default();
+        let at = Arrival {
+            topic: "/shared_intent/obstacles",
+            frame_id: "world",
+            now_ros_ns: 5_000_000_000,
+            limits: &limits,
+        };
+        let back = obstacle_set(&m, &at, 7).unwrap();
+        assert_eq!(back, set);
+        // An empty set clears what a viewer shows.
+        let none = obstacles(&header, &ObstacleSet::from_spheres(8, &[]).unwrap());
+        assert_eq!(obstacle_set(&none, &at, 8).unwrap().count, 0);
+    }
 
     #[test]
     fn the_likeliest_goal_is_the_biggest_and_greenest_sphere() {
