@@ -1,7 +1,7 @@
 //! The SPD step (one new observation, one step; N = 20, K = 8, d = 3 by default) at 8 to
-//! 128 goals in both builds of the hot kernels, the portable one and the AVX2+FMA one the
-//! predictors choose at run time, and the AVX2+FMA one with every goal's DTW exact
-//! (`spd.skip_below = 0`), measured side by side in one run: rounds alternate between the
+//! 128 goals in every build of the hot kernels the processor runs — portable, AVX2+FMA (also
+//! with every goal's DTW exact, `spd.skip_below = 0`) and AVX-512, the best of which the
+//! predictors choose at run time — measured side by side in one run: rounds alternate between the
 //! variants, every step's thread CPU time is recorded, and the table gives each variant's
 //! median and p99 pooled over the rounds, their ratios, and the targets (≤ 20 µs median at 8
 //! goals, ≤ 40 µs at 16 and 64, ≤ 80 µs at 128).
@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use clap::Parser;
 use glam::DVec3;
-use shared_intent::behavior::simd::{force_portable, use_avx2_fma};
+use shared_intent::behavior::simd::{isa, limit_isa, Isa};
 use shared_intent::behavior::Gmr;
 use shared_intent::intent::{Method, SpdConfig};
 use shared_intent_bench::cpu::{load_average, steal_percent, steal_ticks};
@@ -67,20 +67,23 @@ fn main() -> anyhow::Result<()> {
     let (d, n, k) = (3, args.window, args.components);
     let gmr = Arc::new(Gmr::new(&gmr_params::params(k, d))?);
     let horizon = SpdConfig::default().horizon;
-    // The variants to compare (name, portable build, spd.skip_below): the portable build
-    // always, the AVX2+FMA one where it runs, with every DTW exact and as the default has it.
-    force_portable(false);
+    // The variants to compare (name, the best build allowed, spd.skip_below): the portable
+    // build always, the AVX2+FMA one where it runs (with every DTW exact and as the default
+    // has it), and the AVX-512 one where that runs (what the predictors then choose).
+    limit_isa(Isa::Avx512);
     let skip = SpdConfig::default().skip_below;
-    let builds: Vec<(&str, bool, f64)> = if use_avx2_fma() {
-        vec![
-            ("portable", true, skip),
-            ("avx2+fma, every DTW", false, 0.0),
-            ("avx2+fma", false, skip),
-        ]
+    let best = isa();
+    let mut builds: Vec<(&str, Isa, f64)> = vec![("portable", Isa::Portable, skip)];
+    if best >= Isa::Avx2Fma {
+        builds.push(("avx2+fma, every DTW", Isa::Avx2Fma, 0.0));
+        builds.push(("avx2+fma", Isa::Avx2Fma, skip));
     } else {
         eprintln!("this processor lacks AVX2 or FMA: only the portable build is measured");
-        vec![("portable", true, skip), ("portable, every DTW", true, 0.0)]
-    };
+        builds.push(("portable, every DTW", Isa::Portable, 0.0));
+    }
+    if best >= Isa::Avx512 {
+        builds.push(("avx-512", Isa::Avx512, skip));
+    }
     let mut lat: Vec<Vec<Lat>> = args
         .goals
         .iter()
@@ -96,8 +99,8 @@ fn main() -> anyhow::Result<()> {
             // Alternate which build goes first, so neither always follows the other.
             for bi in 0..builds.len() {
                 let bi = (bi + round) % builds.len();
-                let (_, portable, skip_below) = builds[bi];
-                force_portable(portable);
+                let (_, build, skip_below) = builds[bi];
+                limit_isa(build);
                 let mut p = predictor_with(Method::Spd, gmr.clone(), n, horizon, &goals, |c| {
                     c.spd.skip_below = skip_below;
                 });
@@ -105,7 +108,7 @@ fn main() -> anyhow::Result<()> {
             }
         }
     }
-    force_portable(false);
+    limit_isa(Isa::Avx512);
     let steal = steal_percent(steal0, steal_ticks());
     let load = load_average().map(|l| l[0]);
     println!(

@@ -545,11 +545,12 @@ pub const AREAS: &[Area] = &[
                 "Per-step medians over repeated samples; the end-to-end sweep runs the pipeline.",
             ),
             step("spd_step", &[], &["--quick"]).what(
-                "The SPD step at 8 to 128 goals in both builds of its kernels (portable, and \
-                 AVX2+FMA chosen at run time where the CPU has it) and in the AVX2+FMA build \
-                 with every goal's DTW exact (`spd.skip_below = 0`; by default a goal whose \
-                 cost bound keeps its probability below 1e-6 gets none), alternating rounds of \
-                 one run. Each step is timed on its own, clock reads included, so these \
+                "The SPD step at 8 to 128 goals in every build of its kernels this CPU runs \
+                 (portable; AVX2+FMA, also with every goal's DTW exact, `spd.skip_below = 0`, \
+                 where by default a goal whose cost bound keeps its probability below 1e-6 \
+                 gets none; AVX-512, the same arithmetic with 32 registers, bit for bit the \
+                 AVX2 build's posterior, which the predictors choose where the CPU has it), \
+                 alternating rounds of one run. Each step is timed on its own, clock reads included, so these \
                  figures sit a little above the batched ones of the sweep.",
             ),
             step("reference_speed", &[], &["--runs", "1", "--repeat", "5"])

@@ -17,7 +17,7 @@
 use glam::DVec3;
 
 use super::lanes::{blocks_for, f64x4, Lanes, LANES};
-use super::simd::use_avx2_fma;
+use super::simd::{isa, Isa};
 
 /// Reusable DP rows so that repeated distances (SPD, every step, every goal) allocate nothing
 /// once the scratch has grown to the longest second path seen.
@@ -252,11 +252,33 @@ pub fn dtw_distance_lanes(
     scratch: &mut DtwLanesScratch,
     out: &mut [f64],
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if use_avx2_fma() {
-        // SAFETY: the processor has AVX2 and FMA (checked just above).
-        return unsafe { dtw_lanes_avx2(a, a_len, b, b_len, scratch, out) };
+    match isa() {
+        // SAFETY: the processor has AVX-512 F and VL, AVX2 and FMA (`isa` checked).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { dtw_lanes_avx512(a, a_len, b, b_len, scratch, out) },
+        // SAFETY: the processor has AVX2 and FMA (`isa` checked).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2Fma => unsafe { dtw_lanes_avx2(a, a_len, b, b_len, scratch, out) },
+        _ => dtw_lanes_in(a, a_len, b, b_len, scratch, out),
     }
+}
+
+/// [`dtw_lanes_in`] compiled for AVX-512 ([`Isa::Avx512`]): the same operations again, with
+/// twice the registers.
+///
+/// # Safety
+///
+/// The processor must support AVX-512 F and VL, AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+unsafe fn dtw_lanes_avx512(
+    a: &[Lanes],
+    a_len: &[usize],
+    b: &[Lanes],
+    b_len: &[usize],
+    scratch: &mut DtwLanesScratch,
+    out: &mut [f64],
+) {
     dtw_lanes_in(a, a_len, b, b_len, scratch, out)
 }
 

@@ -10,7 +10,7 @@
 //! cheap envelope that stays valid.)
 
 use super::lanes::{blocks_for, f64x4, Lanes, LANES};
-use super::simd::use_avx2_fma;
+use super::simd::{isa, Isa};
 use glam::DVec3;
 
 /// Per lane l of `out`: a lower bound of [`super::dtw_distance_lanes`] of the same arguments
@@ -29,11 +29,31 @@ pub fn dtw_lower_bounds_lanes(
     b_len: &[usize],
     out: &mut [f64],
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if use_avx2_fma() {
-        // SAFETY: the processor has AVX2 and FMA (checked just above).
-        return unsafe { bounds_avx2(a, a_len, b, b_len, out) };
+    match isa() {
+        // SAFETY: the processor has AVX-512 F and VL, AVX2 and FMA (`isa` checked).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { bounds_avx512(a, a_len, b, b_len, out) },
+        // SAFETY: the processor has AVX2 and FMA (`isa` checked).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2Fma => unsafe { bounds_avx2(a, a_len, b, b_len, out) },
+        _ => bounds_in(a, a_len, b, b_len, out),
     }
+}
+
+/// [`bounds_in`] compiled for AVX-512 ([`Isa::Avx512`]).
+///
+/// # Safety
+///
+/// The processor must support AVX-512 F and VL, AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+unsafe fn bounds_avx512(
+    a: &[Lanes],
+    a_len: &[usize],
+    b: &[Lanes],
+    b_len: &[usize],
+    out: &mut [f64],
+) {
     bounds_in(a, a_len, b, b_len, out)
 }
 

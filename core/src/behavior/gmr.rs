@@ -11,7 +11,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::lanes::{f64x4, Lanes};
 use super::params::{Component, SedsParams, MAX_COMPONENTS};
-use super::simd::{use_avx2_fma, Fma, Fused, Portable};
+use super::simd::{isa, Fma, Fused, Isa, Portable};
 use super::BehaviorError;
 
 #[derive(Debug, Clone, Copy)]
@@ -190,12 +190,26 @@ impl Gmr {
     /// [`super::simd`]).
     #[inline]
     pub fn velocity_blocks<const B: usize>(&self, xi: &[Lanes; B]) -> [Lanes; B] {
-        #[cfg(target_arch = "x86_64")]
-        if use_avx2_fma() {
-            // SAFETY: the processor has AVX2 and FMA (checked just above).
-            return unsafe { self.velocity_blocks_avx2(xi) };
+        match isa() {
+            // SAFETY: the processor has AVX-512 F and VL, AVX2 and FMA (`isa` checked).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { self.velocity_blocks_avx512(xi) },
+            // SAFETY: the processor has AVX2 and FMA (`isa` checked).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2Fma => unsafe { self.velocity_blocks_avx2(xi) },
+            _ => self.velocity_blocks_in::<Portable, B>(xi),
         }
-        self.velocity_blocks_in::<Portable, B>(xi)
+    }
+
+    /// [`Gmr::velocity_blocks_in`] compiled for AVX-512 ([`Isa::Avx512`]).
+    ///
+    /// # Safety
+    ///
+    /// The processor must support AVX-512 F and VL, AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+    unsafe fn velocity_blocks_avx512<const B: usize>(&self, xi: &[Lanes; B]) -> [Lanes; B] {
+        self.velocity_blocks_in::<Fused, B>(xi)
     }
 
     /// [`Gmr::velocity_blocks_in`] compiled for AVX2 and FMA.
@@ -494,7 +508,7 @@ mod tests {
         assert!(v.get(0).length() > 0.0 && v.get(1).is_finite());
     }
 
-    /// The AVX2+FMA build is the fused kernel bit for bit, and the fused kernel agrees with
+    /// The AVX2+FMA and AVX-512 builds are the fused kernel bit for bit, and the fused kernel agrees with
     /// the portable one to rounding (each multiply-add rounds once instead of twice).
     #[test]
     fn builds_agree() {
@@ -532,6 +546,12 @@ mod tests {
                 // SAFETY: the processor has AVX2 and FMA (checked just above).
                 let avx = unsafe { g.velocity_blocks_avx2(&xi) };
                 assert_eq!(avx, fused, "point {i}");
+            }
+            #[cfg(target_arch = "x86_64")]
+            if super::super::simd::isa() == Isa::Avx512 {
+                // SAFETY: the processor has AVX-512 F and VL, AVX2 and FMA (`isa` checked).
+                let wide = unsafe { g.velocity_blocks_avx512(&xi) };
+                assert_eq!(wide, fused, "point {i}");
             }
             for b in 0..2 {
                 for l in 0..4 {

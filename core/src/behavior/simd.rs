@@ -1,5 +1,5 @@
 //! Four-lane f64 vectors for the hot kernels (GMR, rollouts, DTW), and the choice between
-//! their portable and AVX2+FMA builds at run time.
+//! their portable, AVX2+FMA and AVX-512 builds at run time ([`isa`]).
 //!
 //! Why a hand-written vector rather than `wide::f64x4`: `wide` picks its implementation
 //! when the crate is compiled, and the release binary is built for baseline x86-64, so
@@ -8,9 +8,13 @@
 //! a plain `[f64; 4]` whose operations are lane loops marked `#[inline(always)]`: LLVM turns
 //! them into two SSE2 instructions in ordinary code and into one AVX instruction inside a
 //! function compiled with `#[target_feature(enable = "avx2,fma")]`. Each hot kernel is
-//! written once, generic over [`Fma`] (whether `mul_add` is fused), and instantiated twice:
-//! portable, and inside such a function, which [`use_avx2_fma`] selects once per call from
-//! the processor's features (std caches the CPUID probe, so the check is a load).
+//! written once, generic over [`Fma`] (whether `mul_add` is fused), and instantiated three
+//! times: portable, inside such a function, and inside one compiled for AVX-512 as well
+//! ([`Isa::Avx512`]: the same four-lane arithmetic with 32 registers, which the rollouts'
+//! eight goals in flight need); [`isa`] selects one per call from the processor's features
+//! (std caches the CPUID probe, so the check is a few loads). Why not eight-lane vectors
+//! under AVX-512: every kernel and the path layout are built on four lanes, and the
+//! registers alone gave the SPD step 1.2–1.35× at 64–128 goals (BENCHMARKS.md, `spd_step`).
 //!
 //! The two builds agree bit for bit except where a kernel asks for [`f64x4::mul_add`]:
 //! fused, that rounds once instead of twice (within an ulp or so per operation; the
@@ -206,31 +210,70 @@ impl AddAssign for f64x4 {
     }
 }
 
+/// The instruction sets a hot kernel has a build for, in order: each later one can run the
+/// earlier ones' code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Isa {
+    /// Baseline x86-64 (SSE2) or another architecture.
+    Portable,
+    /// AVX2 and FMA: 256-bit registers, fused multiply-add.
+    Avx2Fma,
+    /// AVX-512 (F and VL) beside AVX2 and FMA. The kernels keep their four-lane vectors; what
+    /// the build gains is 32 vector registers instead of 16, so a rollout's eight goals in
+    /// flight (two blocks, their K components' means, factors and weights) stay in registers
+    /// where the AVX2 build spills them. The arithmetic is the AVX2+FMA build's, operation for
+    /// operation, so the results are bit for bit the same (tested).
+    Avx512,
+}
+
 thread_local! {
-    /// Set by [`force_portable`]: this thread runs the portable kernels even where AVX2
-    /// and FMA are present (for side-by-side benchmarks of the two builds).
-    static PORTABLE_ONLY: Cell<bool> = const { Cell::new(false) };
+    /// Set by [`limit_isa`]: the best build this thread may run (for side-by-side benchmarks).
+    static CEILING: Cell<Isa> = const { Cell::new(Isa::Avx512) };
+}
+
+/// Makes the calling thread run at most the `ceiling` build of the hot kernels (the default
+/// is the best its processor supports). For benchmarks and tests that compare the builds in
+/// one run.
+pub fn limit_isa(ceiling: Isa) {
+    CEILING.with(|c| c.set(ceiling));
 }
 
 /// Makes the calling thread run the portable kernels (`true`) or the best its processor
-/// supports (`false`, the default). For benchmarks that compare the two in one run.
+/// supports (`false`, the default).
 pub fn force_portable(on: bool) {
-    PORTABLE_ONLY.with(|c| c.set(on));
+    limit_isa(if on { Isa::Portable } else { Isa::Avx512 });
 }
 
-/// Whether the hot kernels take their AVX2+FMA build on this thread.
+/// The best build this processor supports (std caches the CPUID probe, so this is loads).
 #[inline]
-pub fn use_avx2_fma() -> bool {
+fn detected() -> Isa {
     #[cfg(target_arch = "x86_64")]
     {
-        !PORTABLE_ONLY.with(|c| c.get())
-            && std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma")
+        use std::arch::is_x86_feature_detected as has;
+        if !(has!("avx2") && has!("fma")) {
+            Isa::Portable
+        } else if has!("avx512f") && has!("avx512vl") {
+            Isa::Avx512
+        } else {
+            Isa::Avx2Fma
+        }
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        false
+        Isa::Portable
     }
+}
+
+/// The build the hot kernels take on this thread.
+#[inline]
+pub fn isa() -> Isa {
+    detected().min(CEILING.with(|c| c.get()))
+}
+
+/// Whether the hot kernels take an AVX2+FMA build (or the AVX-512 one) on this thread.
+#[inline]
+pub fn use_avx2_fma() -> bool {
+    isa() >= Isa::Avx2Fma
 }
 
 #[cfg(test)]

@@ -19,7 +19,7 @@ use super::posterior::max_entropy;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
 use crate::assist::Obstacles;
 use crate::behavior::lanes::{blocks_for, f64x4};
-use crate::behavior::simd::{use_avx2_fma, Fma, Fused, Portable};
+use crate::behavior::simd::{isa, Fma, Fused, Isa, Portable};
 use crate::behavior::{
     dtw_distance_lanes, dtw_lower_bounds_lanes, DtwLanesScratch, Gmr, Lanes, LANES,
 };
@@ -96,12 +96,15 @@ impl Spd {
     /// two such blocks interleaved where there are two; in the AVX2+FMA build where the
     /// processor has it (the rollouts are most of a step, see [`crate::behavior::simd`]).
     fn compute_slot(&mut self, i: usize, dt: f64) {
-        #[cfg(target_arch = "x86_64")]
-        if use_avx2_fma() {
-            // SAFETY: the processor has AVX2 and FMA (checked just above).
-            return unsafe { self.compute_slot_avx2(i, dt) };
+        match isa() {
+            // SAFETY: the processor has AVX-512 F and VL, AVX2 and FMA (`isa` checked).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { self.compute_slot_avx512(i, dt) },
+            // SAFETY: the processor has AVX2 and FMA (`isa` checked).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2Fma => unsafe { self.compute_slot_avx2(i, dt) },
+            _ => self.compute_slot_in::<Portable>(i, dt),
         }
-        self.compute_slot_in::<Portable>(i, dt)
     }
 
     /// [`Spd::compute_slot_in`] compiled for AVX2 and FMA.
@@ -112,6 +115,18 @@ impl Spd {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn compute_slot_avx2(&mut self, i: usize, dt: f64) {
+        self.compute_slot_in::<Fused>(i, dt)
+    }
+
+    /// [`Spd::compute_slot_in`] compiled for AVX-512 ([`Isa::Avx512`]: the AVX2+FMA
+    /// arithmetic with twice the registers).
+    ///
+    /// # Safety
+    ///
+    /// The processor must support AVX-512 F and VL, AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+    unsafe fn compute_slot_avx512(&mut self, i: usize, dt: f64) {
         self.compute_slot_in::<Fused>(i, dt)
     }
 
@@ -642,5 +657,63 @@ mod tests {
             assert!((a.confidence - b.confidence).abs() <= 2e-6, "step {s}");
         }
         assert!(skipped > 150 * 64, "only {skipped} goal-steps skipped");
+    }
+
+    /// The AVX-512 build of the rollouts, DTWs and bounds gives the AVX2+FMA build's
+    /// posterior bit for bit: the embedded 5-component model, 128 goals (so goals are skipped
+    /// and others computed exactly), a wavering hand, each step run in both builds. Where the
+    /// processor has no AVX-512 both runs take the AVX2+FMA build and the test says so.
+    #[test]
+    fn the_avx512_build_gives_the_avx2_builds_posterior_bit_for_bit() {
+        use crate::behavior::simd::{isa, limit_isa, Isa};
+        let model = crate::behavior::Model::from_json(
+            crate::DEFAULT_MODEL_JSON,
+            std::path::Path::new("model.json"),
+        )
+        .unwrap();
+        let gmr = Arc::new(model.gmr().clone());
+        if isa() < Isa::Avx512 {
+            eprintln!("no AVX-512 here: both runs take the {:?} build", isa());
+        }
+        let goals: Vec<DVec3> = (0..128)
+            .map(|i| DVec3::new(0.05 * (i % 16) as f64 - 0.375, 0.05 * (i / 16) as f64, 0.1))
+            .collect();
+        let cfg = PredictorConfig::default();
+        let (mut wide, mut narrow) = (Spd::new(&cfg, gmr.clone()), Spd::new(&cfg, gmr.clone()));
+        wide.set_goals(&goals);
+        narrow.set_goals(&goals);
+        let target = goals[37];
+        let mut w = Window::new(cfg.window);
+        let (mut a, mut b) = (Posterior::default(), Posterior::default());
+        let mut x = DVec3::new(0.1, -0.4, 0.05);
+        for s in 0..120u64 {
+            let t = s as f64 * 0.02;
+            let wobble = DVec3::new((7.0 * t).sin(), (3.0 * t).cos(), 0.5 * t.sin()) * 0.05;
+            let v = gmr.velocity_towards(x, target) + wobble;
+            x += v * 0.02;
+            w.push(Observation {
+                seq: s,
+                time: t,
+                position: x,
+                velocity: v,
+            });
+            limit_isa(Isa::Avx512);
+            wide.step(&w, &mut a);
+            limit_isa(Isa::Avx2Fma);
+            narrow.step(&w, &mut b);
+            limit_isa(Isa::Avx512);
+            for g in 0..goals.len() {
+                assert_eq!(
+                    a.costs[g].to_bits(),
+                    b.costs[g].to_bits(),
+                    "step {s}, goal {g}"
+                );
+                assert_eq!(
+                    a.probabilities[g].to_bits(),
+                    b.probabilities[g].to_bits(),
+                    "step {s}, goal {g}"
+                );
+            }
+        }
     }
 }
