@@ -12,9 +12,11 @@
 //!
 //! With `--json` it prints only `{"rows": [{"method", "goals", "window", "components",
 //! "dim", "median_us", "p99_us"}], "pipeline": [{"method", "goals", "poses", "lost",
-//! "e2e_p50_us", "e2e_p99_us"}]}`: every sweep point for every predictor, the median and p99
-//! of individually timed steps (thread CPU time) pooled over the passes, and the end-to-end
-//! sweep (none with `--e2e-duration 0`); no tables or plots.
+//! "e2e_p50_us", "e2e_p99_us", "runs", "e2e_p99_min_us", "e2e_p99_max_us", "lost_all_runs",
+//! …}]}`: every sweep point for every predictor, the median and p99 of individually timed
+//! steps (thread CPU time) pooled over the passes, and the end-to-end sweep (each point its
+//! run of median p99 over `--e2e-repeat` runs; none with `--e2e-duration 0`); no tables or
+//! plots.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -51,6 +53,11 @@ struct Args {
     /// Seconds per end-to-end run (0 skips the end-to-end sweep).
     #[arg(long, default_value_t = 5.0)]
     e2e_duration: f64,
+    /// Runs per end-to-end point, interleaved by round; a point's row is its run of median
+    /// end-to-end p99 (one run on a shared host can hold a burst of another tenant's), with
+    /// the p99's range over the runs beside it.
+    #[arg(long, default_value_t = 3)]
+    e2e_repeat: usize,
     /// Predictors of the end-to-end sweep.
     #[arg(long, value_delimiter = ',', default_value = "spd,sdd,likelihood")]
     e2e_methods: Vec<String>,
@@ -141,13 +148,19 @@ fn json_rows(sweeps: &[Sweep], args: &Args) -> anyhow::Result<String> {
 /// The goal counts of the goals sweeps and of the end-to-end sweep.
 const GOAL_COUNTS: [usize; 8] = [1, 2, 4, 8, 16, 32, 64, 128];
 
-/// One run of the end-to-end sweep.
-#[derive(Debug, serde::Serialize)]
+/// One point of the end-to-end sweep: its run of median end-to-end p99, and the spread of
+/// that p99 and the losses over all its runs.
+#[derive(Debug, Clone, serde::Serialize)]
 struct PipelineRow {
     method: String,
     goals: usize,
     poses: u64,
     lost: u64,
+    runs: usize,
+    e2e_p99_min_us: f64,
+    e2e_p99_max_us: f64,
+    /// Poses lost over all the point's runs.
+    lost_all_runs: u64,
     e2e_p50_us: f64,
     e2e_p99_us: f64,
     e2e_p999_us: f64,
@@ -157,43 +170,83 @@ struct PipelineRow {
     stale: u64,
 }
 
-/// The real iceoryx2 pipeline at 1 kHz in the default wait mode, per method and goal count.
+/// The real iceoryx2 pipeline at 1 kHz in the default wait mode, per method and goal count,
+/// `--e2e-repeat` rounds over all the points (so a burst on the host hits one run of a
+/// point, not all of them), each point's row its run of median end-to-end p99.
 fn end_to_end(args: &Args) -> anyhow::Result<Vec<PipelineRow>> {
     let exe = service_exe(args.exe.clone())?;
-    let mut rows = Vec::new();
-    for method in &args.e2e_methods {
-        for goals in GOAL_COUNTS {
-            eprintln!("end to end, {method}, {goals} goals");
-            let mut cfg = PipelineConfig {
-                rate_hz: 1000.0,
-                ..PipelineConfig::default()
-            };
-            cfg.publish.goal_count = goals;
-            cfg.publish.poses = (args.e2e_duration * 1000.0).round() as u64;
-            cfg.publish.wait_for_readers_s = 20.0;
-            cfg.infer.method = method.clone();
-            cfg.prefix = format!("si_scaling_{}_{method}_{goals}", std::process::id());
-            let run = run_iox(&cfg, &exe).with_context(|| format!("{method}, {goals} goals"))?;
-            let s = &run.summary;
-            let st = |k: &str, f: fn(&shared_intent::runtime::latency::LatencySummary) -> f64| {
-                s.stages.get(k).map_or(f64::NAN, f)
-            };
-            rows.push(PipelineRow {
-                method: method.clone(),
-                goals,
-                poses: s.poses_published,
-                lost: s.lost,
-                e2e_p50_us: st("end_to_end", |l| l.p50),
-                e2e_p99_us: st("end_to_end", |l| l.p99),
-                e2e_p999_us: st("end_to_end", |l| l.p999),
-                inference_p50_us: st("inference", |l| l.p50),
-                inference_p99_us: st("inference", |l| l.p99),
-                skipped: s.skipped,
-                stale: s.stale_commands,
-            });
+    let points: Vec<(&String, usize)> = args
+        .e2e_methods
+        .iter()
+        .flat_map(|m| GOAL_COUNTS.into_iter().map(move |g| (m, g)))
+        .collect();
+    let repeat = args.e2e_repeat.max(1);
+    let mut runs: Vec<Vec<PipelineRow>> = vec![Vec::new(); points.len()];
+    for round in 0..repeat {
+        for (i, &(method, goals)) in points.iter().enumerate() {
+            eprintln!(
+                "end to end, round {}/{repeat}, {method}, {goals} goals",
+                round + 1
+            );
+            runs[i].push(one_run(args, &exe, method, goals, round)?);
         }
     }
-    Ok(rows)
+    Ok(runs
+        .into_iter()
+        .map(|mut r| {
+            r.sort_by(|a, b| a.e2e_p99_us.total_cmp(&b.e2e_p99_us));
+            let (min, max) = (r[0].e2e_p99_us, r[r.len() - 1].e2e_p99_us);
+            let lost_all: u64 = r.iter().map(|x| x.lost).sum();
+            let mut row = r[r.len() / 2].clone();
+            row.runs = r.len();
+            row.e2e_p99_min_us = min;
+            row.e2e_p99_max_us = max;
+            row.lost_all_runs = lost_all;
+            row
+        })
+        .collect())
+}
+
+/// One end-to-end run of `method` with `goals` goals.
+fn one_run(
+    args: &Args,
+    exe: &std::path::Path,
+    method: &str,
+    goals: usize,
+    round: usize,
+) -> anyhow::Result<PipelineRow> {
+    let mut cfg = PipelineConfig {
+        rate_hz: 1000.0,
+        ..PipelineConfig::default()
+    };
+    cfg.publish.goal_count = goals;
+    cfg.publish.poses = (args.e2e_duration * 1000.0).round() as u64;
+    cfg.publish.wait_for_readers_s = 20.0;
+    cfg.infer.method = method.to_string();
+    cfg.prefix = format!("si_scaling_{}_{method}_{goals}_{round}", std::process::id());
+    let run = run_iox(&cfg, exe).with_context(|| format!("{method}, {goals} goals"))?;
+    let s = &run.summary;
+    let st = |k: &str, f: fn(&shared_intent::runtime::latency::LatencySummary) -> f64| {
+        s.stages.get(k).map_or(f64::NAN, f)
+    };
+    let p99 = st("end_to_end", |l| l.p99);
+    Ok(PipelineRow {
+        method: method.to_string(),
+        goals,
+        poses: s.poses_published,
+        lost: s.lost,
+        runs: 1,
+        e2e_p99_min_us: p99,
+        e2e_p99_max_us: p99,
+        lost_all_runs: s.lost,
+        e2e_p50_us: st("end_to_end", |l| l.p50),
+        e2e_p99_us: p99,
+        e2e_p999_us: st("end_to_end", |l| l.p999),
+        inference_p50_us: st("inference", |l| l.p50),
+        inference_p99_us: st("inference", |l| l.p99),
+        skipped: s.skipped,
+        stale: s.stale_commands,
+    })
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -390,18 +443,21 @@ fn main() -> anyhow::Result<()> {
     print!("{}", every_predictor(&args)?);
     if args.e2e_duration > 0.0 {
         let mut e2e = String::from(
-            "#### End to end against goals, iceoryx2 pipeline, 1 kHz, default wait mode, default model and window\n\n| method | goals | poses | lost | e2e p50 µs | e2e p99 µs | e2e p99.9 µs | inference p50 µs | inference p99 µs | skipped | stale |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+            "#### End to end against goals, iceoryx2 pipeline, 1 kHz, default wait mode, default model and window\n\nEach point's run of median e2e p99 over its runs (rounds over all points), the p99's range over them, and the poses lost over all of them.\n\n| method | goals | runs × poses | lost (all runs) | e2e p50 µs | e2e p99 µs | p99 range over runs µs | e2e p99.9 µs | inference p50 µs | inference p99 µs | skipped | stale |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
         for r in end_to_end(&args)? {
             let _ = writeln!(
                 e2e,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} × {} | {} | {} | {} | {}–{} | {} | {} | {} | {} | {} |",
                 r.method,
                 r.goals,
+                r.runs,
                 r.poses,
-                r.lost,
+                r.lost_all_runs,
                 cell(r.e2e_p50_us, 1),
                 cell(r.e2e_p99_us, 1),
+                cell(r.e2e_p99_min_us, 1),
+                cell(r.e2e_p99_max_us, 1),
                 cell(r.e2e_p999_us, 1),
                 cell(r.inference_p50_us, 1),
                 cell(r.inference_p99_us, 1),

@@ -43,9 +43,12 @@ pub fn render(areas: &[AreaResults<'_>]) -> String {
          [docs/design-notes.md](docs/design-notes.md).\n"
     );
 
-    for a in areas {
-        let _ = writeln!(out, "- [{}](#{})", a.area.title, anchor(a.area.title));
-    }
+    // The contents on one line: a list of fourteen would be a screen of its own.
+    let contents: Vec<String> = areas
+        .iter()
+        .map(|a| format!("[{}](#{})", a.area.title, anchor(a.area.title)))
+        .collect();
+    let _ = writeln!(out, "Contents: {}.", contents.join(" · "));
     for a in areas {
         let _ = write!(out, "\n## {}\n\n{}\n", a.area.title, a.area.about);
         for (step, s) in a.area.steps.iter().zip(&a.steps) {

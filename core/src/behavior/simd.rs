@@ -13,12 +13,13 @@
 //! ([`Isa::Avx512`]: the same four-lane arithmetic with 32 registers, which the rollouts'
 //! eight goals in flight need); [`isa`] selects one per call from the processor's features
 //! (std caches the CPUID probe, so the check is a few loads). Why not eight-lane vectors
-//! under AVX-512: every kernel and the path layout are built on four lanes, and the
-//! registers alone gave the SPD step 1.2–1.35× at 64–128 goals (BENCHMARKS.md, `spd_step`).
+//! under AVX-512: every kernel and the path layout are built on four lanes, while the
+//! registers alone are what the SPD step at many goals was short of (BENCHMARKS.md,
+//! `spd_step`, measures the builds side by side; docs/design-notes.md says what was tried).
 //!
-//! The two builds agree bit for bit except where a kernel asks for [`f64x4::mul_add`]:
-//! fused, that rounds once instead of twice (within an ulp or so per operation; the
-//! kernels' tests compare both builds).
+//! The builds agree bit for bit except where a kernel asks for [`f64x4::mul_add`]:
+//! the fused builds (AVX2+FMA, AVX-512) round it once where the portable one rounds twice
+//! (within an ulp or so per operation; the kernels' tests compare the builds).
 
 use std::cell::Cell;
 use std::ops::{Add, AddAssign, Div, Mul, Sub};
