@@ -270,6 +270,13 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         .context("placing the arm for each scene")?;
     opts.validate().context("study options")?;
     if let Some(n) = args.pipeline {
+        if let Some(s) = opts.scenes.iter().find(|s| !s.obstacles.is_empty()) {
+            anyhow::bail!(
+                "--scene {}: a scene with obstacles runs in process only; its pipeline twin \
+                 does not yet replay the actuator's fixture",
+                s.name
+            );
+        }
         anyhow::ensure!(
             args.robot != StudyRobotArg::Panda,
             "--robot panda runs in process only; through the pipeline the arm is PyBullet's \
@@ -425,31 +432,6 @@ fn run_through_pipeline(
         cmp.tolerance.twin_time_s,
         cmp.tolerance.twin_relative * 100.0
     );
-    let obstacle_trials: Vec<&_> = cmp
-        .results
-        .iter()
-        .filter(|r| {
-            popts
-                .study
-                .scenes
-                .iter()
-                .any(|s| s.name == r.scene && !s.obstacles.is_empty())
-        })
-        .flat_map(|r| &r.trials)
-        .collect();
-    if !obstacle_trials.is_empty() {
-        let count = |f: fn(&crate::services::study_pipeline::TrialPair) -> bool| {
-            obstacle_trials.iter().filter(|t| f(t)).count()
-        };
-        eprintln!(
-            "obstacle scenes: the robot entered an obstacle in {} of {} pipeline trials ({} in \
-             process), with the fixture {}",
-            count(|t| t.pipeline.collided),
-            obstacle_trials.len(),
-            count(|t| t.in_process.collided),
-            if popts.study.fixture { "on" } else { "off" },
-        );
-    }
     anyhow::ensure!(
         disagreeing.is_empty(),
         "the pipeline disagrees with the in-process study in {} trial(s): {}",

@@ -192,9 +192,6 @@ pub struct TrialPair {
     pub stale_commands: u64,
     /// Poses or commands lost on the way.
     pub lost: u64,
-    /// Commands actuate's fixture held out of an obstacle's margin (0 without obstacles and
-    /// on PyBullet's arm, which has no fixture).
-    pub fixture_held: u64,
     /// Within [`Tolerance`] of the study's trial: same success and wrong-goal verdicts;
     /// time, path and effort close.
     pub agrees: bool,
@@ -218,7 +215,6 @@ impl TrialPair {
     pub fn same_verdicts(&self) -> bool {
         self.in_process.success == self.pipeline.success
             && self.in_process.wrong_goal == self.pipeline.wrong_goal
-            && self.in_process.collided == self.pipeline.collided
     }
 }
 
@@ -231,8 +227,6 @@ pub struct Figures {
     pub effort_m: f64,
     pub wrong_goal: bool,
     pub mean_alpha: f64,
-    /// The robot entered an obstacle (scenes with obstacles).
-    pub collided: bool,
 }
 
 impl From<&TrialResult> for Figures {
@@ -244,7 +238,6 @@ impl From<&TrialResult> for Figures {
             effort_m: r.effort_m,
             wrong_goal: r.wrong_goal,
             mean_alpha: r.mean_alpha,
-            collided: r.collided,
         }
     }
 }
@@ -268,7 +261,7 @@ pub struct PipelineComparison {
     pub results: Vec<PairedCondition>,
 }
 
-/// Whether trial `b` reproduces `a`: the same success, wrong-goal and collision verdicts, time to goal
+/// Whether trial `b` reproduces `a`: the same success and wrong-goal verdicts, time to goal
 /// within `time_s`, path and effort within `relative`.
 pub fn agrees(a: &Figures, b: &Figures, time_s: f64, relative: f64) -> bool {
     // The slack absorbs the rounding of k × period (2.66 − 2.62 is not exactly 0.04).
@@ -276,7 +269,6 @@ pub fn agrees(a: &Figures, b: &Figures, time_s: f64, relative: f64) -> bool {
     let close = |x: f64, y: f64| (x - y).abs() <= relative * x.abs().max(y.abs()).max(1e-9) + SLACK;
     a.success == b.success
         && a.wrong_goal == b.wrong_goal
-        && a.collided == b.collided
         && (a.time_to_goal_s - b.time_to_goal_s).abs() <= time_s + SLACK
         && close(a.path_m, b.path_m)
         && close(a.effort_m, b.effort_m)
@@ -374,7 +366,6 @@ fn measure_log(
     opts: &StudyOptions,
     profile: &OperatorConfig,
     goals: &[DVec3],
-    obstacles: &shared_intent_core::assist::Obstacles,
     setup: &TrialSetup,
     condition: Condition,
 ) -> TrialResult {
@@ -385,11 +376,8 @@ fn measure_log(
         setup,
         condition != Condition::None,
     );
-    // As the study's trials judge it: the robot inside an obstacle itself at any logged step.
-    let mut collided = false;
     for (j, r) in rows.iter().enumerate() {
         let from = DVec3::new(r.x, r.y, r.z);
-        collided |= obstacles.inside(from).is_some();
         let u_star = DVec3::new(r.vx, r.vy, r.vz);
         // Where this command took the arm: the next row's position (the arm moved by it until
         // then), or, after the last, one period on.
@@ -412,10 +400,7 @@ fn measure_log(
                 .then_some(r.goal_id as usize),
         });
     }
-    TrialResult {
-        collided,
-        ..meter.finish()
-    }
+    meter.finish()
 }
 
 /// One trial to run through the pipeline: who, where, under what, with which model.
@@ -427,9 +412,6 @@ pub struct TrialSpec<'a> {
     pub condition: Condition,
     pub trial: usize,
     pub setup: &'a TrialSetup,
-    /// The scene's obstacles: infer plans round them and actuate holds the robot out of
-    /// their margin, as the study's trials do.
-    pub obstacles: &'a shared_intent_core::assist::Obstacles,
     /// The operator's learned model file, which `infer` loads.
     pub model: &'a Path,
     pub log: &'a Path,
@@ -466,11 +448,6 @@ pub fn trial_config(opts: &PipelineStudyOptions, t: &TrialSpec) -> anyhow::Resul
     }
     cfg.actuate.start = t.setup.start.to_array();
     cfg.actuate.log = Some(t.log.to_path_buf());
-    cfg.obstacles = super::config::ObstacleConfig {
-        spheres: t.obstacles.spheres().to_vec(),
-        margin: t.obstacles.margin(),
-        fixture: s.fixture,
-    };
     cfg.infer.plan_from = PlanFrom::Robot;
     cfg.infer.model = Some(t.model.to_path_buf());
     cfg.infer.predictor = s.predictor.clone();
@@ -509,16 +486,6 @@ pub fn run(
         PipelineRobot::Actuate => None,
         PipelineRobot::Pybullet(r) => Some(r),
     };
-    if pybullet.is_some() {
-        if let Some(s) = opts.study.scenes.iter().find(|s| !s.obstacles.is_empty()) {
-            bail!(
-                "--scene {}: PyBullet's Panda executes the commands itself, without actuate's \
-                 virtual fixture, so a scene with obstacles runs through the pipeline with \
-                 --robot point only",
-                s.name
-            );
-        }
-    }
     let mut study = StudyOptions {
         detector_scope: DetectorScope::Off,
         ..opts.study.clone()
@@ -596,7 +563,6 @@ pub fn run(
                         condition,
                         trial: i,
                         setup,
-                        obstacles: &sc.obstacles,
                         model: &model_path,
                         log: &log,
                     };
@@ -639,15 +605,7 @@ pub fn run(
                         }
                     };
                     let rows = read_log(&log)?;
-                    let piped = measure_log(
-                        &rows,
-                        &study,
-                        profile,
-                        &sc.goals,
-                        &sc.obstacles,
-                        setup,
-                        condition,
-                    );
+                    let piped = measure_log(&rows, &study, profile, &sc.goals, setup, condition);
                     let missed = intent_missed(&rows);
                     let twin = match pybullet {
                         Some(_) => None,
@@ -701,10 +659,6 @@ pub fn run(
                         commands,
                         stale_commands: summary.stale_commands,
                         lost,
-                        fixture_held: summary
-                            .robot
-                            .as_ref()
-                            .map_or(0, |r| r.obstacle_held_commands),
                     });
                     progress(&profile.name, &sc.name, condition, i);
                 }
@@ -892,7 +846,6 @@ mod tests {
             effort_m: 0.5,
             wrong_goal: false,
             mean_alpha: 0.3,
-            collided: false,
         }
     }
 
@@ -945,7 +898,6 @@ mod tests {
             &opts,
             &profile,
             &[setup.target, DVec3::Y],
-            &shared_intent_core::assist::Obstacles::none(),
             &setup,
             Condition::None,
         );

@@ -151,65 +151,6 @@ fn what_the_pipeline_cannot_run_is_refused_by_name() {
     assert!(!o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("position control"), "{e}");
-    // PyBullet's arm executes commands without actuate's fixture: no obstacle scene on it.
-    let o = Command::new(common::EXE)
-        .args(["study", "--pipeline", "1", "--robot", "pybullet"])
-        .args(["--scene", "collinear-obstacle", "--conditions", "none"])
-        .output()
-        .unwrap_or_else(|e| panic!("cannot start the binary: {e}"));
-    assert!(!o.status.success());
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        e.contains("collinear-obstacle") && e.contains("fixture") && e.contains("--robot point"),
-        "{e}"
-    );
-}
-
-/// A scene with a ball on the straight line to the goal through the four processes: infer
-/// plans round it and actuate's fixture holds the robot out of its margin, and every trial
-/// is its in-process twin's (which plans round it and applies the same fixture), down to
-/// the collision verdict. Nothing enters the ball, and the fixture did act (a trial that
-/// never came near the ball would make the comparison vacuous).
-#[test]
-fn an_obstacle_scene_through_the_pipeline_matches_its_twin_and_nothing_enters_the_ball() {
-    let _pipeline = common::pipeline_lock();
-    let prefix = common::unique_prefix("study_obst");
-    let dir = common::tmp();
-    let out = Command::new(common::EXE)
-        .args(["study", "--pipeline", "3", "--operator", "novice"])
-        .args([
-            "--scene",
-            "collinear-obstacle",
-            "--conditions",
-            "none,default",
-        ])
-        .args([
-            "--prefix",
-            &prefix,
-            "--log-dir",
-            common::s(dir.path()),
-            "--json",
-        ])
-        .output()
-        .unwrap_or_else(|e| panic!("cannot start the binary: {e}"));
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "study --pipeline failed: {stderr}");
-    assert!(
-        stderr.contains("the robot entered an obstacle in 0 of 6 pipeline trials (0 in process)"),
-        "{stderr}"
-    );
-    let j: serde_json::Value = serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {stderr}"));
-    let all = trials(&j);
-    assert_eq!(all.len(), 6, "{j}");
-    let mut held = 0.0;
-    for (cond, t) in &all {
-        assert_eq!(t["matches_twin"], true, "{cond}: {t}");
-        assert_eq!(t["pipeline"]["collided"], false, "{cond}: {t}");
-        assert_eq!(t["twin"]["collided"], false, "{cond}: {t}");
-        held += f(t, "fixture_held");
-    }
-    assert!(held > 0.0, "the fixture never acted: {j}");
 }
 
 /// `study --pipeline N` with `args`, as JSON; panics with stderr when it fails.
