@@ -18,11 +18,25 @@ use common::*;
 
 /// The services of the pipeline without a publisher: the bridge is the input device.
 fn pipeline(prefix: &str, model: &Path, rate: &str) -> Vec<Proc> {
+    pipeline_reporting(prefix, model, rate, None)
+}
+
+/// As [`pipeline`], infer writing its report to `infer_report` when given.
+fn pipeline_reporting(
+    prefix: &str,
+    model: &Path,
+    rate: &str,
+    infer_report: Option<&Path>,
+) -> Vec<Proc> {
     let common = ["--prefix", prefix, "--rate", rate, "--quiet"];
+    let mut infer = [&common[..], &["--model", s(model)]].concat();
+    if let Some(r) = infer_report {
+        infer.extend(["--report", s(r)]);
+    }
     vec![
         Proc::start("actuate", &common),
         Proc::start("blend", &common),
-        Proc::start("infer", &[&common[..], &["--model", s(model)]].concat()),
+        Proc::start("infer", &infer),
     ]
 }
 
@@ -107,15 +121,20 @@ fn through_the_bridge(
     let model = p(dir.path(), "model.json");
     write_linear_model(&model);
     let report = p(dir.path(), "ros2.json");
+    let infer_report = p(dir.path(), "infer.json");
     let prefix = unique_prefix(name);
-    let services = pipeline(&prefix, &model, rate);
+    let services = pipeline_reporting(&prefix, &model, rate, Some(&infer_report));
     let ros2 = bridge(&prefix, domain, rate, &report);
     let v = peer(python, mode, domain, args);
     assert!(ros2.stop().success(), "the bridge did not exit cleanly");
     for s in services {
         assert!(s.stop().success());
     }
-    (v, read_report(&report))
+    let mut r = read_report(&report);
+    // What infer skipped (it answers the newest pose of an overrun by design), for the
+    // tests that count intents.
+    r["infer_skipped"] = read_report(&infer_report)["skipped"].clone();
+    (v, r)
 }
 
 #[test]
@@ -141,9 +160,11 @@ fn ros_poses_are_answered_with_stamped_commands_intent_markers_and_diagnostics()
     assert_eq!(v["frames"], serde_json::json!(["world"]), "{v}");
     // The posterior in its documented layout, naming the goal the hand heads for.
     // One per intent infer sent: after an overrun infer answers the newest pose only (the
-    // skipped ones get none, and blend passes the user through), so under load fewer than
-    // the poses; 90 % leaves room for that on a loaded 2-core machine.
-    assert!(u(&v, "intents") >= 900, "{v}");
+    // skipped ones get none, and blend passes the user through, counted in infer's report),
+    // so under load fewer than the poses; intents and infer's skips together account for
+    // 99 % of them.
+    let skipped = r["infer_skipped"].as_u64().unwrap_or(0);
+    assert!(u(&v, "intents") + skipped >= 990, "skipped {skipped}: {v}");
     assert_eq!(v["intent_layout_ok"], true, "{v}");
     assert_eq!(v["last_best"], v["target"], "{v}");
     // The markers show the goal the intent of the same pose names, at the goals' places.

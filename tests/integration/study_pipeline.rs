@@ -100,11 +100,16 @@ fn pipeline_trials_agree_with_the_in_process_study() {
             "{cond}: {commands} commands: {t}"
         );
         match cond.as_str() {
-            // Unassisted, both loops integrate the same commands: the same path to a few mm.
+            // Unassisted, the pipeline and its twin integrate the same commands on the same
+            // clock: the same path to a few mm. (The study's own trial runs on the nominal
+            // clock, which a loaded host moves the pipeline off: 2.7 cm once under CI.)
             "none" => {
                 assert_eq!(f(b, "mean_alpha"), 0.0, "{t}");
-                let dp = (f(b, "path_m") - f(a, "path_m")).abs();
-                assert!(dp < 0.005, "unassisted paths differ by {dp} m: {t}");
+                let dp = (f(b, "path_m") - f(twin, "path_m")).abs();
+                assert!(
+                    dp < 0.005,
+                    "unassisted paths differ from the twin's by {dp} m: {t}"
+                );
             }
             // Assisted (run's own arbitration), as much through the pipeline as in process.
             "default" => {
