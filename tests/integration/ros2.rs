@@ -21,7 +21,8 @@ fn pipeline(prefix: &str, model: &Path, rate: &str) -> Vec<Proc> {
     pipeline_reporting(prefix, model, rate, None)
 }
 
-/// As [`pipeline`], infer writing its report to `infer_report` when given.
+/// As [`pipeline`], infer writing its report to `infer_report` when given (what it skipped,
+/// for the tests that count intents: it answers the newest pose of an overrun by design).
 fn pipeline_reporting(
     prefix: &str,
     model: &Path,
@@ -108,7 +109,7 @@ fn issue(report: &serde_json::Value, k: &str) -> u64 {
 
 /// Runs the pipeline and the bridge at `rate` on DDS `domain` with the peer in `mode`
 /// against them, then stops everything, each process exiting cleanly (the bridge also after
-/// bad input). Returns the peer's summary and the bridge's report.
+/// bad input). Returns the peer's summary, the bridge's report and infer's.
 fn through_the_bridge(
     python: &str,
     name: &str,
@@ -116,7 +117,7 @@ fn through_the_bridge(
     rate: &str,
     mode: &str,
     args: &[&str],
-) -> (serde_json::Value, serde_json::Value) {
+) -> (serde_json::Value, serde_json::Value, serde_json::Value) {
     let dir = tmp();
     let model = p(dir.path(), "model.json");
     write_linear_model(&model);
@@ -130,11 +131,7 @@ fn through_the_bridge(
     for s in services {
         assert!(s.stop().success());
     }
-    let mut r = read_report(&report);
-    // What infer skipped (it answers the newest pose of an overrun by design), for the
-    // tests that count intents.
-    r["infer_skipped"] = read_report(&infer_report)["skipped"].clone();
-    (v, r)
+    (v, read_report(&report), read_report(&infer_report))
 }
 
 #[test]
@@ -143,7 +140,7 @@ fn ros_poses_are_answered_with_stamped_commands_intent_markers_and_diagnostics()
         return;
     };
     let domain = (20 + std::process::id() % 100).to_string();
-    let (v, r) = through_the_bridge(
+    let (v, r, infer) = through_the_bridge(
         &python,
         "ros2",
         &domain,
@@ -163,7 +160,7 @@ fn ros_poses_are_answered_with_stamped_commands_intent_markers_and_diagnostics()
     // skipped ones get none, and blend passes the user through, counted in infer's report),
     // so under load fewer than the poses; intents and infer's skips together account for
     // 99 % of them.
-    let skipped = r["infer_skipped"].as_u64().unwrap_or(0);
+    let skipped = infer["skipped"].as_u64().unwrap_or(0);
     assert!(u(&v, "intents") + skipped >= 990, "skipped {skipped}: {v}");
     assert_eq!(v["intent_layout_ok"], true, "{v}");
     assert_eq!(v["last_best"], v["target"], "{v}");
@@ -200,7 +197,7 @@ fn a_goal_set_at_capacity_goes_through_ros() {
         return;
     };
     let domain = (120 + std::process::id() % 10).to_string();
-    let (v, r) = through_the_bridge(
+    let (v, r, _) = through_the_bridge(
         &python,
         "ros2grid",
         &domain,
@@ -227,7 +224,7 @@ fn bad_ros_input_is_refused_and_counted_and_a_silent_peer_stops_the_robot() {
         return;
     };
     let domain = (130 + std::process::id() % 100).to_string();
-    let (v, r) = through_the_bridge(
+    let (v, r, _) = through_the_bridge(
         &python,
         "ros2bad",
         &domain,

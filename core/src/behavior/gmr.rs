@@ -548,7 +548,7 @@ mod tests {
                 assert_eq!(avx, fused, "point {i}");
             }
             #[cfg(target_arch = "x86_64")]
-            if super::super::simd::isa() == Isa::Avx512 {
+            if isa() == Isa::Avx512 {
                 // SAFETY: the processor has AVX-512 F and VL, AVX2 and FMA (`isa` checked).
                 let wide = unsafe { g.velocity_blocks_avx512(&xi) };
                 assert_eq!(wide, fused, "point {i}");

@@ -239,12 +239,6 @@ pub fn limit_isa(ceiling: Isa) {
     CEILING.with(|c| c.set(ceiling));
 }
 
-/// Makes the calling thread run the portable kernels (`true`) or the best its processor
-/// supports (`false`, the default).
-pub fn force_portable(on: bool) {
-    limit_isa(if on { Isa::Portable } else { Isa::Avx512 });
-}
-
 /// The best build this processor supports (std caches the CPUID probe, so this is loads).
 #[inline]
 fn detected() -> Isa {
@@ -269,12 +263,6 @@ fn detected() -> Isa {
 #[inline]
 pub fn isa() -> Isa {
     detected().min(CEILING.with(|c| c.get()))
-}
-
-/// Whether the hot kernels take an AVX2+FMA build (or the AVX-512 one) on this thread.
-#[inline]
-pub fn use_avx2_fma() -> bool {
-    isa() >= Isa::Avx2Fma
 }
 
 #[cfg(test)]
