@@ -548,8 +548,8 @@ pub const AREAS: &[Area] = &[
                 "The SPD step at 8 to 128 goals in every build of its kernels this CPU runs \
                  (portable; AVX2+FMA, also with every goal's DTW exact, `spd.skip_below = 0`, \
                  where by default a goal whose cost bound keeps its probability below 1e-6 \
-                 gets none; AVX-512, the same arithmetic with 32 registers, bit for bit the \
-                 AVX2 build's posterior, which the predictors choose where the CPU has it), \
+                 gets none; AVX-512, the rollouts on eight-lane vectors with sixteen goals in \
+                 flight, bit for bit the AVX2 build's posterior, which the predictors choose where the CPU has it), \
                  alternating rounds of one run. Each step is timed on its own, clock reads included, so these \
                  figures sit a little above the batched ones of the sweep.",
             ),

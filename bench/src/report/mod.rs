@@ -12,6 +12,8 @@
 pub mod areas;
 pub mod document;
 pub mod machine;
+#[cfg(test)]
+mod published;
 pub mod results;
 pub mod runner;
 

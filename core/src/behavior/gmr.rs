@@ -11,7 +11,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::lanes::{f64x4, Lanes};
 use super::params::{Component, SedsParams, MAX_COMPONENTS};
-use super::simd::{isa, Fma, Fused, Isa, Portable};
+use super::simd::{isa, Fma, Fused, Isa, Portable, Vector};
 use super::BehaviorError;
 
 #[derive(Debug, Clone, Copy)]
@@ -56,19 +56,19 @@ const INV_FACT: [f64; 11] = [
 /// the library `exp` in both builds (tested below; the fused one rounds less), far inside
 /// the 1e-9 agreement the numpy reference test asserts.
 #[inline(always)]
-fn exp_weights<F: Fma>(x: f64x4) -> f64x4 {
-    let t = x.mul_add::<F>(f64x4::splat(std::f64::consts::LOG2_E), f64x4::splat(ROUND));
-    let n = t - f64x4::splat(ROUND);
+fn exp_weights<F: Fma, V: Vector>(x: V) -> V {
+    let t = x.mul_add::<F>(V::splat(std::f64::consts::LOG2_E), V::splat(ROUND));
+    let n = t - V::splat(ROUND);
     // n · LN2_HI is exact, so fusing the first step changes nothing; the second gains.
-    let minus_n = f64x4::ZERO - n;
-    let r = minus_n.mul_add::<F>(f64x4::splat(LN2_HI), x);
-    let r = minus_n.mul_add::<F>(f64x4::splat(LN2_LO), r);
-    let mut p = f64x4::splat(INV_FACT[0]);
+    let minus_n = V::ZERO - n;
+    let r = minus_n.mul_add::<F>(V::splat(LN2_HI), x);
+    let r = minus_n.mul_add::<F>(V::splat(LN2_LO), r);
+    let mut p = V::splat(INV_FACT[0]);
     for c in &INV_FACT[1..] {
-        p = p.mul_add::<F>(r, f64x4::splat(*c));
+        p = p.mul_add::<F>(r, V::splat(*c));
     }
-    p = p.mul_add::<F>(r, f64x4::ONE);
-    p = p.mul_add::<F>(r, f64x4::ONE);
+    p = p.mul_add::<F>(r, V::ONE);
+    p = p.mul_add::<F>(r, V::ONE);
     p * t.pow2_of_rounded()
 }
 
@@ -229,65 +229,77 @@ impl Gmr {
     /// [`Fused`] build rounds each multiply-add once.
     #[inline(always)]
     pub(crate) fn velocity_blocks_in<F: Fma, const B: usize>(&self, xi: &[Lanes; B]) -> [Lanes; B] {
-        let mask = [self.mask.x, self.mask.y, self.mask.z].map(f64x4::splat);
-        let p = xi.map(|v| [v.x * mask[0], v.y * mask[1], v.z * mask[2]]);
+        let p = xi.map(|v| [v.x, v.y, v.z]);
+        self.velocity_xyz_in::<F, f64x4, B>(&p)
+            .map(|[x, y, z]| Lanes { x, y, z })
+    }
+
+    /// [`Gmr::velocity_blocks_in`] on coordinates held in any [`Vector`] width: `p[b]` is
+    /// block b's x, y and z. Every lane is the same arithmetic whatever the width, so the
+    /// eight-lane AVX-512 rollouts give bit for bit the four-lane fused build's velocities.
+    #[inline(always)]
+    pub(crate) fn velocity_xyz_in<F: Fma, V: Vector, const B: usize>(
+        &self,
+        p: &[[V; 3]; B],
+    ) -> [[V; 3]; B] {
+        let w = V::widen_splat;
+        let mask = [self.mask.x, self.mask.y, self.mask.z].map(V::splat);
+        let p = p.map(|v| [v[0] * mask[0], v[1] * mask[1], v[2] * mask[2]]);
         let comps = &self.lanes[..self.count];
-        let minus_half = f64x4::splat(-0.5);
-        let mut log_h = [[f64x4::ZERO; B]; MAX_COMPONENTS];
-        let mut max_log = [f64x4::splat(f64::NEG_INFINITY); B];
+        let minus_half = V::splat(-0.5);
+        let mut log_h = [[V::ZERO; B]; MAX_COMPONENTS];
+        let mut max_log = [V::splat(f64::NEG_INFINITY); B];
         for (c, lh) in comps.iter().zip(log_h.iter_mut()) {
-            let [r0, r1, r2] = &c.inv_chol;
+            let [r0, r1, r2] = c.inv_chol.map(|r| r.map(w));
+            let mean = c.mean.map(w);
+            let log_weight = w(c.log_weight);
             for b in 0..B {
-                let dx = p[b][0] - c.mean[0];
-                let dy = p[b][1] - c.mean[1];
-                let dz = p[b][2] - c.mean[2];
+                let dx = p[b][0] - mean[0];
+                let dy = p[b][1] - mean[1];
+                let dz = p[b][2] - mean[2];
                 // L⁻¹ is lower triangular: its zero entries are skipped (for finite input
                 // they added exact zeros).
                 let z0 = r0[0] * dx;
                 let z1 = r1[1].mul_add::<F>(dy, r1[0] * dx);
                 let z2 = r2[2].mul_add::<F>(dz, r2[1].mul_add::<F>(dy, r2[0] * dx));
                 let q = z2.mul_add::<F>(z2, z1.mul_add::<F>(z1, z0 * z0));
-                let v = minus_half.mul_add::<F>(q, c.log_weight);
+                let v = minus_half.mul_add::<F>(q, log_weight);
                 lh[b] = v;
                 // maxpd: `v > max_log ? v : max_log`, so a NaN ln h_k is passed over.
                 max_log[b] = v.fast_max(max_log[b]);
             }
         }
-        let cut = f64x4::splat(WEIGHT_CUT);
-        let mut total = [f64x4::ZERO; B];
-        let mut acc = [[f64x4::ZERO; 3]; B];
+        let cut = V::splat(WEIGHT_CUT);
+        let mut total = [V::ZERO; B];
+        let mut acc = [[V::ZERO; 3]; B];
         for (c, lh) in comps.iter().zip(log_h.iter()) {
-            let mut dl = [f64x4::ZERO; B];
+            let mut dl = [V::ZERO; B];
             let mut any = false;
             for b in 0..B {
                 dl[b] = lh[b] - max_log[b];
-                any |= dl[b].cmp_ge(cut).any();
+                any |= V::any(dl[b].cmp_ge(cut));
             }
             // A component far from all the points (the usual case for most of them) costs
             // no exp at all, as in a one-point loop that skips it.
             if !any {
                 continue;
             }
-            let [a0, a1, a2] = &c.a_rows;
+            let [a0, a1, a2] = c.a_rows.map(|r| r.map(w));
             for b in 0..B {
                 // The exp runs on every lane, so a cut lane's argument is clamped into range.
                 let keep = dl[b].cmp_ge(cut);
-                let h = keep.blend(exp_weights::<F>(dl[b].fast_max(cut)), f64x4::ZERO);
+                let h = V::blend(keep, exp_weights::<F, V>(dl[b].fast_max(cut)), V::ZERO);
                 let [x, y, z] = p[b];
-                let dot = |a: &[f64x4; 3]| a[2].mul_add::<F>(z, a[1].mul_add::<F>(y, a[0] * x));
+                let dot = |a: &[V; 3]| a[2].mul_add::<F>(z, a[1].mul_add::<F>(y, a[0] * x));
                 total[b] += h;
-                acc[b][0] = h.mul_add::<F>(dot(a0), acc[b][0]);
-                acc[b][1] = h.mul_add::<F>(dot(a1), acc[b][1]);
-                acc[b][2] = h.mul_add::<F>(dot(a2), acc[b][2]);
+                acc[b][0] = h.mul_add::<F>(dot(&a0), acc[b][0]);
+                acc[b][1] = h.mul_add::<F>(dot(&a1), acc[b][1]);
+                acc[b][2] = h.mul_add::<F>(dot(&a2), acc[b][2]);
             }
         }
         std::array::from_fn(|b| {
             let ok = max_log[b].is_finite();
-            Lanes {
-                x: ok.blend(acc[b][0] / total[b], f64x4::ZERO),
-                y: ok.blend(acc[b][1] / total[b], f64x4::ZERO),
-                z: ok.blend(acc[b][2] / total[b], f64x4::ZERO),
-            }
+            acc[b].map(|a| V::blend(ok, a / total[b], V::ZERO))
         })
     }
 
@@ -389,6 +401,7 @@ fn precompute(k: usize, d: usize, c: &Component) -> Result<PrecomputedComponent,
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::behavior::lanes::{f64x8, Lanes8, PointBlock};
 
     /// The lane e^x agrees with the library's over the whole range the weights use, in both
     /// builds (the fused build off AVX2 uses libm's `fma`, which rounds as the instruction).
@@ -403,7 +416,7 @@ mod tests {
         let mut worst = 0.0f64;
         for i in 0..=steps {
             let x = WEIGHT_CUT * i as f64 / steps as f64;
-            let fast = exp_weights::<F>(f64x4::from([x, 0.5 * x, x, 0.0]));
+            let fast = exp_weights::<F, f64x4>(f64x4::from([x, 0.5 * x, x, 0.0]));
             assert_eq!(fast.as_array_ref()[3], 1.0);
             for (v, e) in fast.as_array_ref()[..2]
                 .iter()
@@ -553,6 +566,11 @@ mod tests {
                 let wide = unsafe { g.velocity_blocks_avx512(&xi) };
                 assert_eq!(wide, fused, "point {i}");
             }
+            // The eight-lane kernel of the AVX-512 rollouts: the four-lane fused arithmetic.
+            let [eight] = g.velocity_xyz_in::<Fused, f64x8, 1>(&[Lanes8::load(&xi).xyz()]);
+            let mut halves = [Lanes::default(); 2];
+            Lanes8::from_xyz(eight).store(&mut halves);
+            assert_eq!(halves, fused, "point {i}, eight lanes");
             for b in 0..2 {
                 for l in 0..4 {
                     let (a, f) = (portable[b].get(l), fused[b].get(l));

@@ -4,7 +4,8 @@
 //! [`super::simd`]). A path of several goal blocks is stored point-major: point j of block
 //! b at `j * blocks + b`.
 
-pub use super::simd::f64x4;
+use super::simd::Vector;
+pub use super::simd::{f64x4, f64x8};
 use glam::DVec3;
 
 /// Points per [`Lanes`].
@@ -69,4 +70,124 @@ impl Lanes {
 #[inline]
 pub fn blocks_for(n: usize) -> usize {
     n.div_ceil(LANES)
+}
+
+/// Eight points, two [`Lanes`] blocks' worth, one [`f64x8`] per coordinate: what the AVX-512
+/// rollouts integrate in step. In a point-major path it is stored as its two `Lanes`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Lanes8 {
+    pub x: f64x8,
+    pub y: f64x8,
+    pub z: f64x8,
+}
+
+/// A block of points a kernel runs in step, so one rollout serves the four-lane builds
+/// ([`Lanes`]) and the eight-lane one ([`Lanes8`]).
+pub trait PointBlock: Copy {
+    type V: Vector;
+    /// Points per block, a multiple of [`LANES`].
+    const POINTS: usize;
+    /// The same point in every lane.
+    fn splat(p: DVec3) -> Self;
+    fn xyz(&self) -> [Self::V; 3];
+    fn from_xyz(v: [Self::V; 3]) -> Self;
+    /// Point `l`.
+    fn get(&self, l: usize) -> DVec3;
+    /// Sets point `l`.
+    fn set(&mut self, l: usize, p: DVec3);
+    /// Writes the block as `POINTS / LANES` consecutive [`Lanes`].
+    fn store(&self, out: &mut [Lanes]);
+    /// Reads what [`PointBlock::store`] wrote.
+    fn load(from: &[Lanes]) -> Self;
+}
+
+impl PointBlock for Lanes {
+    type V = f64x4;
+    const POINTS: usize = LANES;
+    #[inline(always)]
+    fn splat(p: DVec3) -> Self {
+        Lanes::splat(p)
+    }
+    #[inline(always)]
+    fn xyz(&self) -> [f64x4; 3] {
+        [self.x, self.y, self.z]
+    }
+    #[inline(always)]
+    fn from_xyz([x, y, z]: [f64x4; 3]) -> Self {
+        Self { x, y, z }
+    }
+    #[inline(always)]
+    fn get(&self, l: usize) -> DVec3 {
+        Lanes::get(self, l)
+    }
+    #[inline(always)]
+    fn set(&mut self, l: usize, p: DVec3) {
+        Lanes::set(self, l, p)
+    }
+    #[inline(always)]
+    fn store(&self, out: &mut [Lanes]) {
+        out[0] = *self;
+    }
+    #[inline(always)]
+    fn load(from: &[Lanes]) -> Self {
+        from[0]
+    }
+}
+
+impl PointBlock for Lanes8 {
+    type V = f64x8;
+    const POINTS: usize = 2 * LANES;
+    #[inline(always)]
+    fn splat(p: DVec3) -> Self {
+        Self {
+            x: f64x8::splat(p.x),
+            y: f64x8::splat(p.y),
+            z: f64x8::splat(p.z),
+        }
+    }
+    #[inline(always)]
+    fn xyz(&self) -> [f64x8; 3] {
+        [self.x, self.y, self.z]
+    }
+    #[inline(always)]
+    fn from_xyz([x, y, z]: [f64x8; 3]) -> Self {
+        Self { x, y, z }
+    }
+    #[inline(always)]
+    fn get(&self, l: usize) -> DVec3 {
+        DVec3::new(
+            self.x.as_array_ref()[l],
+            self.y.as_array_ref()[l],
+            self.z.as_array_ref()[l],
+        )
+    }
+    #[inline(always)]
+    fn set(&mut self, l: usize, p: DVec3) {
+        self.x.as_array_mut()[l] = p.x;
+        self.y.as_array_mut()[l] = p.y;
+        self.z.as_array_mut()[l] = p.z;
+    }
+    #[inline(always)]
+    fn store(&self, out: &mut [Lanes]) {
+        let ([x0, x1], [y0, y1], [z0, z1]) = (self.x.split(), self.y.split(), self.z.split());
+        out[0] = Lanes {
+            x: x0,
+            y: y0,
+            z: z0,
+        };
+        out[1] = Lanes {
+            x: x1,
+            y: y1,
+            z: z1,
+        };
+    }
+    #[inline(always)]
+    fn load(from: &[Lanes]) -> Self {
+        let (a, b) = (from[0], from[1]);
+        Self {
+            x: f64x8::join(a.x, b.x),
+            y: f64x8::join(a.y, b.y),
+            z: f64x8::join(a.z, b.z),
+        }
+    }
 }

@@ -10,11 +10,10 @@
 //! function compiled with `#[target_feature(enable = "avx2,fma")]`. Each hot kernel is
 //! written once, generic over [`Fma`] (whether `mul_add` is fused), and instantiated three
 //! times: portable, inside such a function, and inside one compiled for AVX-512 as well
-//! ([`Isa::Avx512`]: the same four-lane arithmetic with 32 registers, which the rollouts'
-//! eight goals in flight need); [`isa`] selects one per call from the processor's features
-//! (std caches the CPUID probe, so the check is a few loads). Why not eight-lane vectors
-//! under AVX-512: every kernel and the path layout are built on four lanes, while the
-//! registers alone are what the SPD step at many goals was short of (BENCHMARKS.md,
+//! ([`Isa::Avx512`]); [`isa`] selects one per call from the processor's features (std
+//! caches the CPUID probe, so the check is a few loads). Under AVX-512 the SPD rollouts run
+//! on [`f64x8`], eight goals per register and two such blocks in flight, through the same
+//! kernel written over [`Vector`]; the DTW kernels keep four lanes (BENCHMARKS.md,
 //! `spd_step`, measures the builds side by side; docs/design-notes.md says what was tried).
 //!
 //! The builds agree bit for bit except where a kernel asks for [`f64x4::mul_add`]:
@@ -189,6 +188,13 @@ impl std::ops::BitAnd for Mask4 {
 
 macro_rules! lane_op {
     ($trait:ident, $method:ident, $op:tt) => {
+        impl $trait for f64x8 {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, o: Self) -> Self {
+                self.zip(o, |a, b| a $op b)
+            }
+        }
         impl $trait for f64x4 {
             type Output = Self;
             #[inline(always)]
@@ -211,6 +217,203 @@ impl AddAssign for f64x4 {
     }
 }
 
+impl AddAssign for f64x8 {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
+/// Eight f64 lanes, one AVX-512 register: the rollouts' vector in the [`Isa::Avx512`] build,
+/// where the processor's 512-bit units do eight goals' arithmetic per instruction. Every
+/// operation is the scalar one per lane, as in [`f64x4`], so a lane computes bit for bit
+/// what the four-lane fused build computes for it.
+#[allow(non_camel_case_types)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C, align(64))]
+pub struct f64x8([f64; 8]);
+
+/// [`Mask4`] for [`f64x8`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Mask8([u64; 8]);
+
+impl f64x8 {
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        Self(std::array::from_fn(|l| f(self.0[l])))
+    }
+
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Self(std::array::from_fn(|l| f(self.0[l], o.0[l])))
+    }
+
+    #[inline(always)]
+    fn test(self, o: Self, f: impl Fn(f64, f64) -> bool) -> Mask8 {
+        Mask8(std::array::from_fn(|l| {
+            (f(self.0[l], o.0[l]) as u64).wrapping_neg()
+        }))
+    }
+
+    /// Two four-lane vectors side by side (`lo` in lanes 0–3).
+    #[inline(always)]
+    pub fn join(lo: f64x4, hi: f64x4) -> Self {
+        let (a, b) = (lo.0, hi.0);
+        Self([a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]])
+    }
+
+    /// The inverse of [`f64x8::join`].
+    #[inline(always)]
+    pub fn split(self) -> [f64x4; 2] {
+        let a = self.0;
+        [
+            f64x4([a[0], a[1], a[2], a[3]]),
+            f64x4([a[4], a[5], a[6], a[7]]),
+        ]
+    }
+
+    #[inline(always)]
+    pub fn as_array_ref(&self) -> &[f64; 8] {
+        &self.0
+    }
+
+    #[inline(always)]
+    pub fn as_array_mut(&mut self) -> &mut [f64; 8] {
+        &mut self.0
+    }
+}
+
+impl Mask8 {
+    /// Whether any lane is set.
+    #[inline(always)]
+    pub fn any(self) -> bool {
+        self.0.iter().fold(0, |a, m| a | m) != 0
+    }
+}
+
+/// The vector arithmetic the hot kernels are written in, so one kernel serves [`f64x4`] (the
+/// portable, AVX2+FMA and four-lane AVX-512 builds) and [`f64x8`] (the eight-lane AVX-512
+/// rollouts). Each method is the inherent one of the same name.
+pub trait Vector:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + AddAssign
+{
+    /// The lane-wise comparison result.
+    type Mask: Copy + std::ops::BitAnd<Output = Self::Mask>;
+    const ZERO: Self;
+    const ONE: Self;
+    fn splat(v: f64) -> Self;
+    /// A coefficient stored as a four-lane splat (as [`crate::behavior::gmr`] keeps them),
+    /// in this width.
+    fn widen_splat(q: f64x4) -> Self;
+    fn mul_add<F: Fma>(self, m: Self, a: Self) -> Self;
+    fn fast_max(self, o: Self) -> Self;
+    fn cmp_ge(self, o: Self) -> Self::Mask;
+    fn is_finite(self) -> Self::Mask;
+    fn pow2_of_rounded(self) -> Self;
+    fn any(m: Self::Mask) -> bool;
+    /// Per lane: `t` where `m` is set, else `f`.
+    fn blend(m: Self::Mask, t: Self, f: Self) -> Self;
+}
+
+impl Vector for f64x4 {
+    type Mask = Mask4;
+    const ZERO: Self = f64x4::ZERO;
+    const ONE: Self = f64x4::ONE;
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        f64x4::splat(v)
+    }
+    #[inline(always)]
+    fn widen_splat(q: f64x4) -> Self {
+        q
+    }
+    #[inline(always)]
+    fn mul_add<F: Fma>(self, m: Self, a: Self) -> Self {
+        f64x4::mul_add::<F>(self, m, a)
+    }
+    #[inline(always)]
+    fn fast_max(self, o: Self) -> Self {
+        f64x4::fast_max(self, o)
+    }
+    #[inline(always)]
+    fn cmp_ge(self, o: Self) -> Mask4 {
+        f64x4::cmp_ge(self, o)
+    }
+    #[inline(always)]
+    fn is_finite(self) -> Mask4 {
+        f64x4::is_finite(self)
+    }
+    #[inline(always)]
+    fn pow2_of_rounded(self) -> Self {
+        f64x4::pow2_of_rounded(self)
+    }
+    #[inline(always)]
+    fn any(m: Mask4) -> bool {
+        m.any()
+    }
+    #[inline(always)]
+    fn blend(m: Mask4, t: Self, f: Self) -> Self {
+        m.blend(t, f)
+    }
+}
+
+impl Vector for f64x8 {
+    type Mask = Mask8;
+    const ZERO: Self = Self([0.0; 8]);
+    const ONE: Self = Self([1.0; 8]);
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Self([v; 8])
+    }
+    #[inline(always)]
+    fn widen_splat(q: f64x4) -> Self {
+        Self([q.0[0]; 8])
+    }
+    #[inline(always)]
+    fn mul_add<F: Fma>(self, m: Self, a: Self) -> Self {
+        if F::FUSED {
+            Self(std::array::from_fn(|l| self.0[l].mul_add(m.0[l], a.0[l])))
+        } else {
+            self * m + a
+        }
+    }
+    #[inline(always)]
+    fn fast_max(self, o: Self) -> Self {
+        self.zip(o, |a, b| if a > b { a } else { b })
+    }
+    #[inline(always)]
+    fn cmp_ge(self, o: Self) -> Mask8 {
+        self.test(o, |a, b| a >= b)
+    }
+    #[inline(always)]
+    fn is_finite(self) -> Mask8 {
+        self.test(self, |a, _| a.is_finite())
+    }
+    #[inline(always)]
+    fn pow2_of_rounded(self) -> Self {
+        self.map(|t| f64::from_bits(t.to_bits().wrapping_add(1023) << 52))
+    }
+    #[inline(always)]
+    fn any(m: Mask8) -> bool {
+        m.any()
+    }
+    #[inline(always)]
+    fn blend(m: Mask8, t: Self, f: Self) -> Self {
+        Self(std::array::from_fn(|l| {
+            let k = m.0[l];
+            f64::from_bits((t.0[l].to_bits() & k) | (f.0[l].to_bits() & !k))
+        }))
+    }
+}
+
+impl std::ops::BitAnd for Mask8 {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        Self(std::array::from_fn(|l| self.0[l] & o.0[l]))
+    }
+}
+
 /// The instruction sets a hot kernel has a build for, in order: each later one can run the
 /// earlier ones' code.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -219,11 +422,12 @@ pub enum Isa {
     Portable,
     /// AVX2 and FMA: 256-bit registers, fused multiply-add.
     Avx2Fma,
-    /// AVX-512 (F and VL) beside AVX2 and FMA. The kernels keep their four-lane vectors; what
-    /// the build gains is 32 vector registers instead of 16, so a rollout's eight goals in
-    /// flight (two blocks, their K components' means, factors and weights) stay in registers
-    /// where the AVX2 build spills them. The arithmetic is the AVX2+FMA build's, operation for
-    /// operation, so the results are bit for bit the same (tested).
+    /// AVX-512 (F and VL) beside AVX2 and FMA: 32 registers of 512 bits. The SPD rollouts
+    /// take [`f64x8`] here, sixteen goals in flight (two blocks of eight: their states, the
+    /// K components' log-weights, the accumulators, which fit in 32 registers); the other
+    /// kernels keep the AVX2+FMA build's four lanes with twice its registers. Either way a
+    /// lane's arithmetic is the AVX2+FMA build's, operation for operation, so the results are
+    /// bit for bit the same (tested).
     Avx512,
 }
 

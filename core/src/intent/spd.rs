@@ -18,7 +18,8 @@ use super::mirror::Mirror;
 use super::posterior::max_entropy;
 use super::{GoalPredictor, Posterior, Window, MAX_GOALS};
 use crate::assist::Obstacles;
-use crate::behavior::lanes::{blocks_for, f64x4};
+use crate::behavior::lanes::{blocks_for, Lanes8, PointBlock};
+use crate::behavior::simd::Vector;
 use crate::behavior::simd::{isa, Fma, Fused, Isa, Portable};
 use crate::behavior::{
     dtw_distance_lanes, dtw_lower_bounds_lanes, DtwLanesScratch, Gmr, Lanes, LANES,
@@ -92,9 +93,8 @@ impl Spd {
         }
     }
 
-    /// Rolls out from view index `i`'s position to every goal, [`LANES`] goals in step and
-    /// two such blocks interleaved where there are two; in the AVX2+FMA build where the
-    /// processor has it (the rollouts are most of a step, see [`crate::behavior::simd`]).
+    /// Rolls out from view index `i`'s position to every goal, in the best build the
+    /// processor has (the rollouts are most of a step, see [`crate::behavior::simd`]).
     fn compute_slot(&mut self, i: usize, dt: f64) {
         match isa() {
             // SAFETY: the processor has AVX-512 F and VL, AVX2 and FMA (`isa` checked).
@@ -103,7 +103,7 @@ impl Spd {
             // SAFETY: the processor has AVX2 and FMA (`isa` checked).
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2Fma => unsafe { self.compute_slot_avx2(i, dt) },
-            _ => self.compute_slot_in::<Portable>(i, dt),
+            _ => self.compute_slot_in::<Portable, false>(i, dt),
         }
     }
 
@@ -115,7 +115,7 @@ impl Spd {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn compute_slot_avx2(&mut self, i: usize, dt: f64) {
-        self.compute_slot_in::<Fused>(i, dt)
+        self.compute_slot_in::<Fused, false>(i, dt)
     }
 
     /// [`Spd::compute_slot_in`] compiled for AVX-512 ([`Isa::Avx512`]: the AVX2+FMA
@@ -127,125 +127,133 @@ impl Spd {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
     unsafe fn compute_slot_avx512(&mut self, i: usize, dt: f64) {
-        self.compute_slot_in::<Fused>(i, dt)
+        self.compute_slot_in::<Fused, true>(i, dt)
     }
 
+    /// The rollouts of slot `i` in build `F`; `WIDE` (the AVX-512 build) integrates eight
+    /// goals per vector ([`Lanes8`]) where at least two blocks remain, else four
+    /// ([`Lanes`]), two blocks in flight where there are two.
     #[inline(always)]
-    fn compute_slot_in<F: Fma>(&mut self, i: usize, dt: f64) {
+    fn compute_slot_in<F: Fma, const WIDE: bool>(&mut self, i: usize, dt: f64) {
         let start = self.mirror.get(i).position;
         let slot = self.mirror.slot(i);
         let (len, blocks) = (self.len, self.blocks);
         let paths = &mut self.rollouts[slot * len * blocks..(slot + 1) * len * blocks];
         let mut b = 0;
         while b < blocks {
-            let mut lengths = [[len; LANES]; 2];
-            let step = if blocks - b >= 2 {
-                let goals = [self.goal_lanes[b], self.goal_lanes[b + 1]];
-                let lens = &mut lengths;
-                rollout_lanes::<F, 2>(
-                    &self.gmr,
-                    &self.obstacles,
-                    start,
-                    &goals,
-                    dt,
-                    self.cfg.tolerance,
-                    paths,
-                    blocks,
-                    b,
-                    lens,
-                );
+            let mut lengths = [len; 2 * Lanes8::POINTS];
+            let rest = blocks - b;
+            let goals = &self.goal_lanes[b..];
+            // No closure here: a closure does not inherit its caller's target features, so
+            // inside the AVX builds it would compile its `mul_add`s as library calls.
+            let run = Rollout {
+                gmr: &self.gmr,
+                obstacles: &self.obstacles,
+                start,
+                dt,
+                tolerance: self.cfg.tolerance,
+                blocks,
+                first: b,
+            };
+            let step = if WIDE && rest >= 4 {
+                let wide = [Lanes8::load(goals), Lanes8::load(&goals[2..])];
+                run.blocks::<F, Lanes8, 2>(&wide, paths, &mut lengths);
+                4
+            } else if WIDE && rest >= 2 {
+                run.blocks::<F, Lanes8, 1>(&[Lanes8::load(goals)], paths, &mut lengths);
+                2
+            } else if rest >= 2 {
+                run.blocks::<F, Lanes, 2>(&[goals[0], goals[1]], paths, &mut lengths);
                 2
             } else {
-                let goals = [self.goal_lanes[b]];
-                let lens = (&mut lengths[..1]).try_into().expect("one block");
-                rollout_lanes::<F, 1>(
-                    &self.gmr,
-                    &self.obstacles,
-                    start,
-                    &goals,
-                    dt,
-                    self.cfg.tolerance,
-                    paths,
-                    blocks,
-                    b,
-                    lens,
-                );
+                run.blocks::<F, Lanes, 1>(&[goals[0]], paths, &mut lengths);
                 1
             };
-            for (k, lens) in lengths.iter().enumerate().take(step) {
-                let first = (b + k) * LANES;
-                let n = LANES.min(self.slots.count.saturating_sub(first));
-                let row = &mut self.lengths[slot * MAX_GOALS + first..][..n];
-                row.copy_from_slice(&lens[..n]);
-            }
+            let first = b * LANES;
+            let n = (step * LANES).min(self.slots.count.saturating_sub(first));
+            let row = &mut self.lengths[slot * MAX_GOALS + first..][..n];
+            row.copy_from_slice(&lengths[..n]);
             b += step;
         }
     }
 }
 
-/// Forward Euler of ξ̇ = f̂(ξ − G) (modulated round `obstacles` where there are any) from `start` towards the goals of the `B` blocks from
-/// `first` on (`goals`), one point per lane into point-major `paths` (`blocks` a point).
-/// Per lane as the one-goal rollout: the path stops counting (`lengths`, initially the full
-/// length) after the first point within `tolerance` of its goal, and a non-finite state
-/// repeats the last finite point, so the path stays usable. Lanes keep integrating after
-/// they stop, so every point written is a real state of the rollout (the DTW reads past a
-/// short lane's end and ignores it).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn rollout_lanes<F: Fma, const B: usize>(
-    gmr: &Gmr,
-    obstacles: &Obstacles,
+/// What the rollouts of one slot share: the field, the start, and where the goals' blocks
+/// go in the point-major paths.
+struct Rollout<'a> {
+    gmr: &'a Gmr,
+    obstacles: &'a Obstacles,
     start: DVec3,
-    goals: &[Lanes; B],
     dt: f64,
     tolerance: f64,
-    paths: &mut [Lanes],
+    /// [`Lanes`] blocks per point of a path.
     blocks: usize,
+    /// The first of the blocks these rollouts write.
     first: usize,
-    lengths: &mut [[usize; LANES]; B],
-) {
-    let mut x = [Lanes::splat(start); B];
-    let tol2 = tolerance * tolerance;
-    let mut stopped = [[false; LANES]; B];
-    let dt = f64x4::splat(dt);
-    for (i, point) in paths.chunks_exact_mut(blocks).enumerate() {
-        point[first..first + B].copy_from_slice(&x);
-        let diff: [Lanes; B] = std::array::from_fn(|b| x[b].sub(&goals[b]));
-        if tol2 > 0.0 {
-            for b in 0..B {
-                for l in 0..LANES {
-                    if !stopped[b][l] && diff[b].get(l).length_squared() <= tol2 {
-                        stopped[b][l] = true;
-                        lengths[b][l] = i + 1;
+}
+
+impl Rollout<'_> {
+    /// Forward Euler of ξ̇ = f̂(ξ − G) (modulated round the obstacles where there are any)
+    /// from the start towards the goals of `B` point blocks (`goals`), one point per lane
+    /// into point-major `paths`. Per lane as the one-goal rollout: the path stops counting
+    /// (`lengths`, one entry per goal, initially the full length) after the first point
+    /// within `tolerance` of its goal, and a non-finite state repeats the last finite point,
+    /// so the path stays usable. Lanes keep integrating after they stop, so every point
+    /// written is a real state of the rollout (the DTW reads past a short lane's end and
+    /// ignores it). Every lane is the same arithmetic in every block width.
+    #[inline(always)]
+    fn blocks<F: Fma, P: PointBlock, const B: usize>(
+        &self,
+        goals: &[P; B],
+        paths: &mut [Lanes],
+        lengths: &mut [usize],
+    ) {
+        let mut x = [P::splat(self.start); B];
+        let tol2 = self.tolerance * self.tolerance;
+        let mut stopped = [false; 2 * Lanes8::POINTS];
+        let goals_xyz = goals.map(|g| g.xyz());
+        let dt = P::V::splat(self.dt);
+        let per = P::POINTS / LANES;
+        for (i, point) in paths.chunks_exact_mut(self.blocks).enumerate() {
+            for (b, xb) in x.iter().enumerate() {
+                xb.store(&mut point[self.first + b * per..]);
+            }
+            let diff: [[P::V; 3]; B] = std::array::from_fn(|b| {
+                let (xb, g) = (x[b].xyz(), goals_xyz[b]);
+                [xb[0] - g[0], xb[1] - g[1], xb[2] - g[2]]
+            });
+            if tol2 > 0.0 {
+                for (b, d) in diff.iter().enumerate() {
+                    let d = P::from_xyz(*d);
+                    for l in 0..P::POINTS {
+                        let k = b * P::POINTS + l;
+                        if !stopped[k] && d.get(l).length_squared() <= tol2 {
+                            stopped[k] = true;
+                            lengths[k] = i + 1;
+                        }
                     }
                 }
-            }
-            if stopped.iter().flatten().all(|&s| s) {
-                return;
-            }
-        }
-        let mut v = gmr.velocity_blocks_in::<F, B>(&diff);
-        if !obstacles.is_empty() {
-            // Round the obstacles, lane by lane (only where a scene has any).
-            for b in 0..B {
-                for l in 0..LANES {
-                    let m = obstacles.modulate(x[b].get(l), v[b].get(l));
-                    v[b].set(l, m);
+                if stopped[..B * P::POINTS].iter().all(|&s| s) {
+                    return;
                 }
             }
-        }
-        for b in 0..B {
-            let next = Lanes {
-                x: x[b].x + v[b].x * dt,
-                y: x[b].y + v[b].y * dt,
-                z: x[b].z + v[b].z * dt,
-            };
-            let ok = next.x.is_finite() & next.y.is_finite() & next.z.is_finite();
-            x[b] = Lanes {
-                x: ok.blend(next.x, x[b].x),
-                y: ok.blend(next.y, x[b].y),
-                z: ok.blend(next.z, x[b].z),
-            };
+            let mut v = self.gmr.velocity_xyz_in::<F, P::V, B>(&diff);
+            if !self.obstacles.is_empty() {
+                // Round the obstacles, lane by lane (only where a scene has any).
+                for (vb, xb) in v.iter_mut().zip(&x) {
+                    let mut block = P::from_xyz(*vb);
+                    for l in 0..P::POINTS {
+                        block.set(l, self.obstacles.modulate(xb.get(l), block.get(l)));
+                    }
+                    *vb = block.xyz();
+                }
+            }
+            for (xb, vb) in x.iter_mut().zip(&v) {
+                let now = xb.xyz();
+                let next: [P::V; 3] = std::array::from_fn(|c| now[c] + vb[c] * dt);
+                let ok = next[0].is_finite() & next[1].is_finite() & next[2].is_finite();
+                *xb = P::from_xyz(std::array::from_fn(|c| P::V::blend(ok, next[c], now[c])));
+            }
         }
     }
 }
@@ -665,6 +673,13 @@ mod tests {
     /// processor has no AVX-512 both runs take the AVX2+FMA build and the test says so.
     #[test]
     fn the_avx512_build_gives_the_avx2_builds_posterior_bit_for_bit() {
+        // 128 goals take only sixteen-goal rollouts; 27 take one of each width (16 + 8 + 3).
+        for count in [128, 27] {
+            avx512_matches_avx2_at(count);
+        }
+    }
+
+    fn avx512_matches_avx2_at(count: usize) {
         use crate::behavior::simd::{isa, limit_isa, Isa};
         let model = crate::behavior::Model::from_json(
             crate::DEFAULT_MODEL_JSON,
@@ -675,14 +690,14 @@ mod tests {
         if isa() < Isa::Avx512 {
             eprintln!("no AVX-512 here: both runs take the {:?} build", isa());
         }
-        let goals: Vec<DVec3> = (0..128)
+        let goals: Vec<DVec3> = (0..count)
             .map(|i| DVec3::new(0.05 * (i % 16) as f64 - 0.375, 0.05 * (i / 16) as f64, 0.1))
             .collect();
         let cfg = PredictorConfig::default();
         let (mut wide, mut narrow) = (Spd::new(&cfg, gmr.clone()), Spd::new(&cfg, gmr.clone()));
         wide.set_goals(&goals);
         narrow.set_goals(&goals);
-        let target = goals[37];
+        let target = goals[count / 3];
         let mut w = Window::new(cfg.window);
         let (mut a, mut b) = (Posterior::default(), Posterior::default());
         let mut x = DVec3::new(0.1, -0.4, 0.05);
@@ -706,12 +721,12 @@ mod tests {
                 assert_eq!(
                     a.costs[g].to_bits(),
                     b.costs[g].to_bits(),
-                    "step {s}, goal {g}"
+                    "{count} goals, step {s}, goal {g}"
                 );
                 assert_eq!(
                     a.probabilities[g].to_bits(),
                     b.probabilities[g].to_bits(),
-                    "step {s}, goal {g}"
+                    "{count} goals, step {s}, goal {g}"
                 );
             }
         }

@@ -1,12 +1,16 @@
 //! BENCHMARKS.md is exactly what the report makes of the stored results in bench/results/:
 //! nobody edits a figure by hand, every table stands under the command that printed it, and
 //! the document stays short enough to read.
+//!
+//! A unit test of the library rather than an integration test of the crate: an integration
+//! test makes `cargo test` build and link every benchmark binary first, each with the whole
+//! application, which no test here runs.
 
 use std::path::{Path, PathBuf};
 
-use shared_intent_bench::report::document::render;
-use shared_intent_bench::report::runner::RunPlan;
-use shared_intent_bench::report::stored;
+use super::document::render;
+use super::runner::RunPlan;
+use super::stored;
 
 #[test]
 fn benchmarks_md_is_the_report_of_the_stored_results() {
