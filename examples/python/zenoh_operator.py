@@ -173,11 +173,22 @@ def main():
     alpha_ok = all(0.0 <= c["alpha"] <= 1.0 for c in counted.values())
     toward = GOAL_IDS[a.toward]
     last = [counted[s] for s in sorted(counted)[-100:]]
+    # The poses no command came back for, as runs [first, last] of seq − first: where in
+    # the run the answers went missing (a burst of them is a stalled link or sender).
+    missing = []
+    for s in range(first, seq):
+        if s in counted:
+            continue
+        if missing and missing[-1][1] == s - first - 1:
+            missing[-1][1] = s - first
+        else:
+            missing.append([s - first, s - first])
     out = dict(
         sent=a.poses, first_seq=first, last_seq=seq - 1, seconds=sent_s,
         answered=len(counted), intents=intents, bad=bad[:5], finite=finite,
         user_velocity_matches=user_ok, user_velocity_checked=len(counted) - len(burst),
         bursts=len(burst), goal_ids_known=ids_ok, alpha_in_range=alpha_ok,
+        unanswered_runs=missing[:10],
         user_velocity_rel_error_max=rel[-1] if rel else None,
         user_velocity_within_1_percent=sum(1 for e in rel if e <= 0.01),
         # The five worst: [seq − first, relative error, ms since the previous pose's capture].

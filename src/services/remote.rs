@@ -40,6 +40,18 @@ pub fn zenoh_config(b: &BridgeConfig) -> anyhow::Result<zenoh::Config> {
     // Zenoh's defaults for the rest: a peer keeps retrying its connect endpoints in the
     // background (the other host may start later or come back), a client fails at once.
     set(&mut c, "scouting/multicast/enabled", "false")?;
+    // Poses and answers go at InteractiveHigh with congestion control Drop. Zenoh's default
+    // queue for that priority holds 2 batches, and each express message closes its own, so
+    // a send thread that a busy host delays for a couple of message intervals drops
+    // messages the other side would still have judged fresh (found with a Python operator
+    // on a loaded host: 2-3 % of the answers lost, every pose executed). 16 batches (Zenoh's
+    // most) ride out such a delay; freshness is still judged on arrival, so a message that
+    // waited too long is refused there, and a stalled link still drops once they are full.
+    set(
+        &mut c,
+        "transport/link/tx/queue/size/interactive_high",
+        "16",
+    )?;
     if let Some(t) = &b.tls {
         let file = |field: &str, p: &std::path::Path| -> anyhow::Result<String> {
             anyhow::ensure!(

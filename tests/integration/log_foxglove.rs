@@ -101,21 +101,7 @@ fn a_recording_carries_the_live_view_s_channels() {
     let status = log.wait(Duration::from_secs(30));
     assert!(status.success(), "log failed: {status}");
 
-    let script = format!(
-        "{}/tests/peers/foxglove_mcap.py",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let out = Command::new(&python)
-        .arg(script)
-        .arg(&mcap)
-        .output()
-        .expect("read the MCAP");
-    assert!(
-        out.status.success(),
-        "the reader failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let got: Value = serde_json::from_slice(&out.stdout).expect("the reader's JSON");
+    let got = common::python_json(&python, "tests/peers/foxglove_mcap.py", &[mcap.as_path()]);
 
     // The channels: the Foxglove ones with the live view's schemas, beside the ROS 2 ones.
     let channels = got["channels"].as_array().expect("channels");

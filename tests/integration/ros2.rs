@@ -306,19 +306,7 @@ fn an_mcap_recording_of_a_10_s_run_decodes_in_mcap_and_rosbags_and_teaches_learn
     let status = log.wait(std::time::Duration::from_secs(30));
     assert!(status.success(), "log failed: {status}");
 
-    let script = format!("{}/examples/ros2/read_mcap.py", env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new(&python)
-        .arg(script)
-        .arg(&mcap)
-        .output()
-        .expect("read the MCAP");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_str(stdout.trim()).expect("the reader's JSON");
+    let v = common::python_json(&python, "examples/ros2/read_mcap.py", &[mcap.as_path()]);
     assert_eq!(v["failures"], serde_json::json!([]), "{v}");
     let topics = v["topics"].as_object().expect("topics");
     for (topic, ty, least) in [
@@ -588,18 +576,7 @@ fn obstacles_from_ros_reach_infer_and_actuate_and_a_cube_is_refused() {
     log.signal(libc::SIGINT);
     assert!(log.wait(std::time::Duration::from_secs(30)).success());
     assert!(u(&v, "answered") >= 590, "{v}");
-    let script = format!("{}/examples/ros2/read_mcap.py", env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new(&readers)
-        .arg(script)
-        .arg(&mcap)
-        .output()
-        .expect("read the MCAP");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let rec: serde_json::Value = serde_json::from_slice(&out.stdout).expect("the reader's JSON");
+    let rec = common::python_json(&readers, "examples/ros2/read_mcap.py", &[mcap.as_path()]);
     assert_eq!(rec["failures"], serde_json::json!([]), "{rec}");
     let t = &rec["topics"]["/shared_intent/obstacles"];
     assert_eq!(t["type"], "visualization_msgs/msg/MarkerArray", "{rec}");

@@ -608,6 +608,47 @@ mod tests {
     /// Skipping the goals that their bounds rule out moves no probability by more than
     /// `skip_below`, keeps the other costs bit for bit, and does skip (in a goal-rich scene,
     /// with a wavering hand).
+    /// A hand that follows f̂ towards `target` with a sideways wobble (and `z_wobble` of it
+    /// up and down), one observation per 20 ms: the wavering approach the skipping and the
+    /// build tests drive SPD with.
+    struct WaveringHand {
+        gmr: Arc<Gmr>,
+        target: DVec3,
+        z_wobble: f64,
+        x: DVec3,
+        seq: u64,
+    }
+
+    impl WaveringHand {
+        fn new(gmr: &Arc<Gmr>, target: DVec3, z_wobble: f64) -> Self {
+            Self {
+                gmr: gmr.clone(),
+                target,
+                z_wobble,
+                x: DVec3::new(0.1, -0.4, 0.05),
+                seq: 0,
+            }
+        }
+
+        /// Moves one step and pushes its observation into `w`; returns the step's number.
+        fn step(&mut self, w: &mut Window) -> u64 {
+            let s = self.seq;
+            let t = s as f64 * 0.02;
+            let wobble =
+                DVec3::new((7.0 * t).sin(), (3.0 * t).cos(), self.z_wobble * t.sin()) * 0.05;
+            let v = self.gmr.velocity_towards(self.x, self.target) + wobble;
+            self.x += v * 0.02;
+            w.push(Observation {
+                seq: s,
+                time: t,
+                position: self.x,
+                velocity: v,
+            });
+            self.seq += 1;
+            s
+        }
+    }
+
     #[test]
     fn skipping_improbable_goals_leaves_the_posterior_within_its_bound() {
         let gmr = crate::intent::sdd::tests::radial();
@@ -632,19 +673,10 @@ mod tests {
         let target = goals[37];
         let mut w = Window::new(skip_cfg.window);
         let (mut a, mut b) = (Posterior::default(), Posterior::default());
-        let mut x = DVec3::new(0.1, -0.4, 0.05);
+        let mut hand = WaveringHand::new(&gmr, target, 0.0);
         let mut skipped = 0;
-        for s in 0..150u64 {
-            let t = s as f64 * 0.02;
-            let wobble = DVec3::new((7.0 * t).sin(), (3.0 * t).cos(), 0.0) * 0.05;
-            let v = gmr.velocity_towards(x, target) + wobble;
-            x += v * 0.02;
-            w.push(Observation {
-                seq: s,
-                time: t,
-                position: x,
-                velocity: v,
-            });
+        for _ in 0..150 {
+            let s = hand.step(&mut w);
             exact.step(&w, &mut a);
             skipping.step(&w, &mut b);
             assert_eq!(a.best, b.best, "step {s}");
@@ -700,18 +732,9 @@ mod tests {
         let target = goals[count / 3];
         let mut w = Window::new(cfg.window);
         let (mut a, mut b) = (Posterior::default(), Posterior::default());
-        let mut x = DVec3::new(0.1, -0.4, 0.05);
-        for s in 0..120u64 {
-            let t = s as f64 * 0.02;
-            let wobble = DVec3::new((7.0 * t).sin(), (3.0 * t).cos(), 0.5 * t.sin()) * 0.05;
-            let v = gmr.velocity_towards(x, target) + wobble;
-            x += v * 0.02;
-            w.push(Observation {
-                seq: s,
-                time: t,
-                position: x,
-                velocity: v,
-            });
+        let mut hand = WaveringHand::new(&gmr, target, 0.5);
+        for _ in 0..120 {
+            let s = hand.step(&mut w);
             limit_isa(Isa::Avx512);
             wide.step(&w, &mut a);
             limit_isa(Isa::Avx2Fma);

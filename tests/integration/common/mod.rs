@@ -252,6 +252,27 @@ pub fn json_of(out: &std::process::Output) -> serde_json::Value {
     serde_json::from_str(text.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {text}"))
 }
 
+/// Runs the repository's Python script `script` (a path from the repository root) with
+/// `args` and returns the JSON it printed; a failed script or output that is not JSON fails
+/// the test with the script's stderr or output.
+pub fn python_json(python: &str, script: &str, args: &[&Path]) -> serde_json::Value {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(script);
+    let out = std::process::Command::new(python)
+        .arg(&path)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("{python} {}: {e}", path.display()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{script} failed ({}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(stdout.trim())
+        .unwrap_or_else(|e| panic!("{script} printed no JSON ({e}): {stdout}"))
+}
+
 /// A stable two-component 3-D model (a swirl into a tight attractor at the origin) for tests
 /// of the predictors that need a real f̂ but no learning.
 pub fn two_component_gmr() -> std::sync::Arc<shared_intent::behavior::Gmr> {
