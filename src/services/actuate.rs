@@ -72,8 +72,11 @@ const STOP_STATE_PERIOD_NS: u64 = 10_000_000;
 pub struct ActuateFigures {
     /// Commands executed that the blend had assisted.
     pub assisted: u64,
-    /// Safe stops entered (commands missing for the timeout).
+    /// Safe stops entered (commands missing, or too old, for the timeout).
     pub safe_stops: u64,
+    /// Commands refused because their pose was older than the command timeout when they
+    /// reached the actuator (a pipeline or a host that stalled that long).
+    pub expired: u64,
     /// Where the robot ended.
     pub final_position: Option<[f64; 3]>,
     /// The robot's tracking, limits, workspace clips and stops.
@@ -150,11 +153,50 @@ impl ActuateStage {
         self.last_state_ns = ctx.now_ns;
     }
 
+    /// Begins a safe stop (unless the robot already holds) and logs it.
+    fn safe_stop(&mut self, ctx: &mut Ctx) -> Result<(), StageError> {
+        if self.robot.stopped() {
+            return Ok(());
+        }
+        let now = ctx.now_ns;
+        self.robot.begin_stop(now, self.timeout_ns);
+        self.figures.safe_stops += 1;
+        self.publish_state(self.last_seq, ctx);
+        if let Some(l) = self.log.as_mut() {
+            let stop = Command {
+                seq: self.last_seq,
+                stamp_ns: now,
+                sent_ns: now,
+                flags: command_flags::SAFE_STOP,
+                ..Command::default()
+            };
+            l.row(&stop, now, &self.robot)?;
+        }
+        Ok(())
+    }
+
     fn on_command(&mut self, cmd: &Command, ctx: &mut Ctx) -> Result<(), StageError> {
         let now = ctx.now_ns;
         if let Some(h) = self.hdr.as_mut() {
             h.record(now - cmd.stamp_ns.min(now), now)
                 .map_err(|e| StageError::Refused(e.to_string()))?;
+        }
+        // A command older than the timeout is not executed: it answers where the hand was
+        // that long ago. It counts as none, so the robot stops as on a silence; fresh
+        // commands then resume it. The deadline alone cannot see this: a pipeline that lags
+        // past the timeout still delivers commands on time for the deadline to reset.
+        let age = now.saturating_sub(cmd.stamp_ns);
+        if age > self.timeout_ns {
+            self.figures.expired += 1;
+            if self.figures.expired == 1 {
+                eprintln!(
+                    "actuate: seq {}: command refused, its pose is {:.1} ms old (command_timeout_ms {}); further ones are counted in the report",
+                    cmd.seq,
+                    age as f64 * 1e-6,
+                    self.timeout_ns / 1_000_000
+                );
+            }
+            return self.safe_stop(ctx);
         }
         ctx.report.first_seq.get_or_insert(cmd.seq);
         ctx.report.note_goal(cmd.seq, cmd.goal_id);
@@ -245,24 +287,7 @@ impl Stage for ActuateStage {
 
     /// Commands stopped: hold position.
     fn on_deadline(&mut self, _input: usize, ctx: &mut Ctx) -> Result<(), StageError> {
-        if self.robot.stopped() {
-            return Ok(());
-        }
-        let now = ctx.now_ns;
-        self.robot.begin_stop(now, self.timeout_ns);
-        self.figures.safe_stops += 1;
-        self.publish_state(self.last_seq, ctx);
-        if let Some(l) = self.log.as_mut() {
-            let stop = Command {
-                seq: self.last_seq,
-                stamp_ns: now,
-                sent_ns: now,
-                flags: command_flags::SAFE_STOP,
-                ..Command::default()
-            };
-            l.row(&stop, now, &self.robot)?;
-        }
-        Ok(())
+        self.safe_stop(ctx)
     }
 
     /// While an arm stops, its state is republished every 10 ms until standstill; while
