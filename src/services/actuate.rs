@@ -373,19 +373,19 @@ mod stage_tests {
         h.at(5, |c| a.on_message(OBSTACLES, &Msg::Obstacles(ball), c))
             .unwrap();
         assert_eq!(h.noted(IssueKind::ObstaclesChanged), 1);
-        let push = |seq| {
+        // Each command stamped with its pose's time, a microsecond before it arrives.
+        let push = |seq, t: u64| {
             Msg::Command(Command {
                 seq,
-                stamp_ns: 1,
+                stamp_ns: t.saturating_sub(1_000),
                 velocity: [0.2, 0.0, 0.0],
                 ..Command::default()
             })
         };
         for (k, seq) in (1..20).enumerate() {
-            h.at(10 + k as u64 * 10_000_000, |c| {
-                a.on_message(COMMANDS, &push(seq), c)
-            })
-            .unwrap();
+            let t = 10 + k as u64 * 10_000_000;
+            h.at(t, |c| a.on_message(COMMANDS, &push(seq, t), c))
+                .unwrap();
         }
         let x = a.robot.position()[0];
         assert!(x <= start[0] + 1e-9, "the robot went into the margin: {x}");
@@ -397,10 +397,9 @@ mod stage_tests {
         })
         .unwrap();
         for (k, seq) in (20..30).enumerate() {
-            h.at(310_000_000 + k as u64 * 10_000_000, |c| {
-                a.on_message(COMMANDS, &push(seq), c)
-            })
-            .unwrap();
+            let t = 310_000_000 + k as u64 * 10_000_000;
+            h.at(t, |c| a.on_message(COMMANDS, &push(seq, t), c))
+                .unwrap();
         }
         assert!(
             a.robot.position()[0] > start[0] + 0.005,
@@ -438,6 +437,44 @@ mod stage_tests {
         let before = h.sent.len();
         h.at(20 + 3 * a.timeout_ns, |c| a.process(c)).unwrap();
         assert_eq!(h.sent.len(), before + 1);
+    }
+
+    #[test]
+    fn a_command_older_than_the_timeout_is_not_executed_and_stops_the_robot() {
+        let cfg = PipelineConfig::default();
+        let mut a = ActuateStage::new(&cfg).unwrap();
+        let mut h = StepHarness::new("actuate");
+        h.at(0, |c| a.start(c)).unwrap();
+        let command = |seq, stamp_ns| {
+            Msg::Command(Command {
+                seq,
+                stamp_ns,
+                velocity: [0.1, 0.0, 0.0],
+                ..Command::default()
+            })
+        };
+        let t = 1_000_000_000;
+        h.at(t, |c| a.on_message(COMMANDS, &command(1, t - 1_000), c))
+            .unwrap();
+        assert_eq!(a.robot.velocity(), [0.1, 0.0, 0.0]);
+        // Its pose a timeout and a nanosecond old: refused, and the robot stops.
+        let late = t + 20_000_000;
+        let stale = late - a.timeout_ns - 1;
+        h.at(late, |c| a.on_message(COMMANDS, &command(2, stale), c))
+            .unwrap();
+        assert_eq!(a.figures.expired, 1);
+        assert_eq!(a.figures.safe_stops, 1);
+        assert_eq!(a.robot.velocity(), [0.0; 3]);
+        assert!(a.robot.stopped());
+        // Exactly a timeout old still counts as fresh; it resumes the robot.
+        let next = late + 10_000_000;
+        h.at(next, |c| {
+            a.on_message(COMMANDS, &command(3, next - a.timeout_ns), c)
+        })
+        .unwrap();
+        assert_eq!(a.figures.expired, 1);
+        assert!(!a.robot.stopped());
+        assert_eq!(a.robot.velocity(), [0.1, 0.0, 0.0]);
     }
 
     #[test]
