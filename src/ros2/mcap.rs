@@ -29,6 +29,7 @@ use crate::runtime::report::ServiceReport;
 use crate::runtime::{Ctx, InputSpec, Msg, OutputSpec, Stage, StageError, WaitFor};
 use crate::workflow::segment::{SegmentEvent, SegmentOptions, Segmenter};
 use shared_intent_ros2::msgs::{Header, Pose, PoseArray, PoseStamped, Quaternion, Vector3};
+use shared_intent_ros2::pairing::Pairing;
 use shared_intent_ros2::time;
 use shared_intent_ros2::{convert, markers};
 
@@ -184,8 +185,9 @@ pub struct McapLog {
     offset: i64,
     until_ns: Option<u64>,
     written: u64,
-    /// The newest intent, written with the α of the command that answers the same pose.
-    intent: Option<Intent>,
+    /// Each intent, written with the α of the command that answers the same pose, whichever
+    /// of the two the runner hands over first (the bridge's pairing, for the same reason).
+    pairing: Pairing<Intent, f64>,
     #[cfg(feature = "view")]
     foxglove: Option<super::mcap_foxglove::FoxgloveTrack>,
 }
@@ -231,7 +233,7 @@ impl McapLog {
             offset,
             until_ns: None,
             written: 0,
-            intent: None,
+            pairing: Pairing::default(),
             #[cfg(feature = "view")]
             foxglove,
         })
@@ -261,6 +263,12 @@ impl McapLog {
     }
 
     /// One message on the channel of index `channel` (of [`McapLog::channels`]).
+    /// `i` as the ROS bridge publishes it: with its command's α, stamped at its pose.
+    fn write_intent(&mut self, i: &Intent, alpha: f64, now_ns: u64) -> Result<(), StageError> {
+        let m = convert::intent_array(i, alpha, self.header(i.stamp_ns).stamp);
+        self.write(INTENTS, &m, now_ns)
+    }
+
     fn write<T: Serialize>(
         &mut self,
         channel: usize,
@@ -371,15 +379,18 @@ impl Stage for McapLog {
                 self.write(POSES, &m, now)?;
                 ctx.report.received += 1;
             }
-            (INTENTS, Msg::Intent(i)) => self.intent = Some(*i),
+            (INTENTS, Msg::Intent(i)) => {
+                if let Some((i, alpha)) = self.pairing.intent(i.seq, *i) {
+                    self.write_intent(&i, alpha, now)?;
+                }
+            }
             (OBSTACLES, Msg::Obstacles(o)) => {
                 let m = markers::obstacles(&self.header(now), o);
                 self.write(OBSTACLE_CHANNEL, &m, now)?;
             }
             (COMMANDS, Msg::Command(c)) => {
-                if let Some(i) = self.intent.filter(|i| i.seq == c.seq) {
-                    let m = convert::intent_array(&i, c.alpha, self.header(i.stamp_ns).stamp);
-                    self.write(INTENTS, &m, now)?;
+                if let Some((i, alpha)) = self.pairing.command(c.seq, c.alpha) {
+                    self.write_intent(&i, alpha, now)?;
                 }
                 let m =
                     convert::command_twist(c, self.header(c.stamp_ns).stamp, &self.opts.frame_id);

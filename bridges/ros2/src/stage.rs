@@ -20,6 +20,7 @@ use super::diagnostics::Window;
 use super::markers;
 use super::msgs::{DiagnosticArray, Header, Time};
 use super::node::{Outputs, RosNode};
+use super::pairing::Pairing;
 use super::time;
 use super::transport::{Intake, RING};
 use shared_intent_runtime::config::Budget;
@@ -93,9 +94,9 @@ pub struct Ros2Stage {
     takes_obstacles: bool,
     obstacles: Option<ObstacleSet>,
     hand: [f64; 3],
-    intent: Option<Intent>,
-    /// The newest command: (seq, α, source stamp), for an intent that arrives after it.
-    last_command: Option<(u64, f64, Time)>,
+    /// Each pose's intent and its command's (α, source stamp), published as one when both
+    /// are here.
+    pairing: Pairing<Intent, (f64, Time)>,
     /// The newest forwarded pose without its command yet: (seq, when forwarded).
     pending: Option<(u64, u64)>,
     window: Window,
@@ -136,8 +137,7 @@ impl Ros2Stage {
             takes_obstacles: !cfg.obstacles_topic.is_empty(),
             obstacles: None,
             hand: [0.0; 3],
-            intent: None,
-            last_command: None,
+            pairing: Pairing::default(),
             pending: None,
             window: Window::new(infer_budget, budgets.end_to_end),
             next_diag_ns: 0,
@@ -274,11 +274,10 @@ impl Ros2Stage {
         if c.flags & command_flags::ASSISTED != 0 {
             self.figures.assisted += 1;
         }
-        self.last_command = Some((c.seq, c.alpha, stamp));
-        let own_intent = self.intent.filter(|i| i.seq == c.seq);
-        if let Some(i) = &own_intent {
-            self.publish_intent(i, c.alpha, stamp, ctx);
+        if let Some((i, (alpha, stamp))) = self.pairing.command(c.seq, (c.alpha, stamp)) {
+            self.publish_intent(&i, alpha, stamp, ctx);
         }
+        let own_intent = self.pairing.intent_of(c.seq).copied();
         // A marker still waiting for an intent that did not come: its pose got none.
         if let Some((due, stamp, hand)) = self.marker_due.take() {
             self.publish_markers(&due, None, stamp, hand, ctx);
@@ -368,13 +367,10 @@ impl Stage for Ros2Stage {
                 self.window
                     .infer
                     .record(i.sent_ns.saturating_sub(i.stamp_ns));
-                self.intent = Some(*i);
-                // Its command went out first (blend did not wait for it): publish it now,
-                // with that command's α.
-                if let Some((seq, alpha, stamp)) = self.last_command {
-                    if seq == i.seq {
-                        self.publish_intent(i, alpha, stamp, ctx);
-                    }
+                // Published now if its command went out first (blend did not wait for
+                // it), with that command's α; else when the command comes.
+                if let Some((i, (alpha, stamp))) = self.pairing.intent(i.seq, *i) {
+                    self.publish_intent(&i, alpha, stamp, ctx);
                 }
                 if let Some((due, stamp, hand)) = self.marker_due.take_if(|(c, ..)| c.seq == i.seq)
                 {
