@@ -79,6 +79,11 @@ pub struct StudyArgs {
     /// demonstrations [scenes default to two-bins, collinear, unintended-right, table-4].
     #[arg(long, conflicts_with_all = ["obstacle_table", "pipeline", "plot", "conditions"])]
     pub adapt: bool,
+    /// With --adapt: practice streams per profile and scene (each its own practice reaches
+    /// and offline demonstrations); the difference at 10 approaches is shown with its 95 %
+    /// interval over them [default: 8]
+    #[arg(long, requires = "adapt", value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub repeats: Option<u32>,
     /// Write PNG figures (robot paths, metrics with intervals) into this directory.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -289,7 +294,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         "--robot pybullet needs --pipeline N: PyBullet's Panda runs as a process in actuate's place"
     );
     if args.adapt {
-        return super::study_adapt::run(&opts, args.json);
+        return super::study_adapt::run(&opts, args.repeats, args.json);
     }
     let bar = ProgressBar::new(total_trials(&opts) as u64);
     bar.set_style(

@@ -5,30 +5,34 @@
 //! ([`crate::eval::study::adaptation`]).
 
 use crate::eval::study::adaptation::{
-    mean_by_profile, run_adaptation, AdaptationCurve, AdaptationRow, ADAPT_CHECKPOINTS,
-    ADAPT_REPEATS,
+    difference_at, mean_by_profile, run_adaptation, AdaptationCurve, AdaptationRow,
+    ADAPT_CHECKPOINTS, ADAPT_REPEATS,
 };
 use crate::eval::study::StudyOptions;
 
-/// The issue's bar: after 10 approaches within 2 points of the offline model.
+/// The issue's bar: after 10 approaches within 2 points of the offline model, read as no
+/// worse than it by more than that (an adapted model that predicts better or saves more
+/// effort than the recording session's has caught up with it).
 const WITHIN: f64 = 0.02;
 
-/// Runs the curves and prints them (a Markdown table per profile, or `--json`).
-pub fn run(opts: &StudyOptions, json: bool) -> anyhow::Result<()> {
+/// Runs the curves (`repeats` practice streams each, [`ADAPT_REPEATS`] by default) and
+/// prints them (a Markdown table per profile, or `--json`).
+pub fn run(opts: &StudyOptions, repeats: Option<u32>, json: bool) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
-    let curves = run_adaptation(opts, &ADAPT_CHECKPOINTS, ADAPT_REPEATS)?;
+    let repeats = repeats.map_or(ADAPT_REPEATS, |r| r as usize);
+    let curves = run_adaptation(opts, &ADAPT_CHECKPOINTS, repeats)?;
     let profiles = mean_by_profile(&curves);
     if json {
         let v = serde_json::json!({
             "adaptation": profiles,
             "adaptation_by_scene": curves,
             "checkpoints": ADAPT_CHECKPOINTS,
-            "repeats": ADAPT_REPEATS,
+            "repeats": repeats,
             "seed": opts.seed,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print!("{}", table(&profiles));
+        print!("{}", table(&profiles, &curves));
     }
     eprintln!(
         "adaptation curves of {} profiles × {} scenes ({} trials per point, seed {}) in {:.1} s",
@@ -45,7 +49,7 @@ pub fn run(opts: &StudyOptions, json: bool) -> anyhow::Result<()> {
 /// offline model, the difference at 10 approaches against the bar, then one line per profile
 /// with success, wrong-goal rate and the models swapped in and refused at 10. Compact because
 /// BENCHMARKS.md shows it whole; `--json` has every figure of every scene and repetition.
-fn table(profiles: &[AdaptationCurve]) -> String {
+fn table(profiles: &[AdaptationCurve], curves: &[AdaptationCurve]) -> String {
     let Some(first) = profiles.first() else {
         return String::new();
     };
@@ -54,7 +58,7 @@ fn table(profiles: &[AdaptationCurve]) -> String {
     for k in &checkpoints {
         out.push_str(&format!(" {k} |"));
     }
-    out.push_str(" offline | at 10 − offline |\n|---|---|");
+    out.push_str(" offline | at 10 − offline [95 %] |\n|---|---|");
     out.push_str(&"---:|".repeat(checkpoints.len() + 2));
     out.push('\n');
     let mut notes = String::new();
@@ -73,20 +77,22 @@ fn table(profiles: &[AdaptationCurve]) -> String {
                 out.push_str(&format!(" {:.3} |", f(r)));
             }
             out.push_str(&format!(" {:.3} |", f(&c.offline)));
-            match at10 {
-                Some(r) => {
-                    let d = f(r) - f(&c.offline);
-                    let ok = match higher_is_better {
-                        Some(true) => d >= -WITHIN,
-                        Some(false) => d <= WITHIN,
-                        None => true,
-                    };
-                    out.push_str(&format!(
-                        " {d:+.3}{} |\n",
-                        if ok { "" } else { " (NOT within)" }
-                    ));
-                }
-                None => out.push_str(" - |\n"),
+            if at10.is_some() {
+                let d = difference_at(curves, &c.profile, 10, f);
+                let ok = match higher_is_better {
+                    Some(true) => d.mean >= -WITHIN,
+                    Some(false) => d.mean <= WITHIN,
+                    None => true,
+                };
+                out.push_str(&format!(
+                    " {:+.3} [{:+.3}, {:+.3}]{} |\n",
+                    d.mean,
+                    d.lo,
+                    d.hi,
+                    if ok { "" } else { " (NOT within)" }
+                ));
+            } else {
+                out.push_str(" - |\n");
             }
         }
         if let Some(r) = at10 {
@@ -108,8 +114,11 @@ fn table(profiles: &[AdaptationCurve]) -> String {
         }
     }
     out.push_str(&format!(
-        "\nThe bar: after 10 approaches accuracy and effort within {WITHIN} of the offline model \
-         (8 demonstrations). At 10 approaches (offline in brackets), {} repetitions:{notes}\n",
+        "\nThe bar: after 10 approaches accuracy and effort no worse than the offline model's \
+         (8 demonstrations) by more than {WITHIN}, judged on the mean difference over the \
+         repetitions (paired: each repetition's adapted and offline models on the same trials; \
+         the interval is Student's t over them). At 10 approaches (offline in brackets), {} \
+         repetitions:{notes}\n",
         first.repeat
     ));
     out

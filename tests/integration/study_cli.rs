@@ -243,3 +243,66 @@ fn bad_input_is_refused_clearly() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
+
+/// `study --adapt --repeats N`: N practice streams per profile and scene, each in the JSON,
+/// and the table's difference at 10 approaches with its interval over them; `--repeats`
+/// means nothing without `--adapt` and needs at least one stream.
+#[test]
+fn adaptation_runs_the_streams_asked_for_and_shows_the_interval() {
+    let common = [
+        "--adapt",
+        "--operator",
+        "novice",
+        "--scene",
+        "two-bins",
+        "--trials",
+        "2",
+        "--repeats",
+        "2",
+    ];
+    let o = study(&[&common[..], &["--json"]].concat());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    let v: serde_json::Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {stderr}"));
+    assert_eq!(v["repeats"], 2, "{v}");
+    let streams = v["adaptation_by_scene"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no adaptation_by_scene: {v}"));
+    let repeats: Vec<u64> = streams
+        .iter()
+        .filter_map(|c| c["repeat"].as_u64())
+        .collect();
+    assert_eq!(repeats, [0, 1], "{v}");
+
+    let o = study(&common);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("at 10 − offline [95 %]"), "{stdout}");
+    assert!(stdout.contains("2 repetitions"), "{stdout}");
+    // Each measure of the profile: a mean and its interval, lo ≤ mean ≤ hi.
+    let row = stdout
+        .lines()
+        .find(|l| l.starts_with("| novice | accuracy |"))
+        .unwrap_or_else(|| panic!("no accuracy row: {stdout}"));
+    let last = row.trim_end_matches('|').rsplit('|').next().unwrap_or("");
+    let nums: Vec<f64> = last
+        .split(|c: char| c == '[' || c == ']' || c == ',' || c.is_whitespace())
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    assert_eq!(nums.len(), 3, "{row}");
+    assert!(nums[1] <= nums[0] && nums[0] <= nums[2], "{row}");
+
+    for (args, says) in [
+        (&["--repeats", "2"][..], "--adapt"),
+        (&["--adapt", "--repeats", "0"][..], "0"),
+    ] {
+        let o = study(args);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} was accepted");
+        assert!(
+            stderr.contains("--repeats") && stderr.contains(says),
+            "{args:?}: {stderr}"
+        );
+    }
+}

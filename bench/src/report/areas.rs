@@ -308,7 +308,16 @@ pub const AREAS: &[Area] = &[
         steps: &[
             step(
                 "shared-intent",
-                &["study", "--adapt", "--scene", "table-4", "--trials", "100"],
+                &[
+                    "study",
+                    "--adapt",
+                    "--scene",
+                    "table-4",
+                    "--trials",
+                    "100",
+                    "--repeats",
+                    "96",
+                ],
                 &[
                     "study",
                     "--adapt",
@@ -318,13 +327,18 @@ pub const AREAS: &[Area] = &[
                     "two-bins",
                     "--trials",
                     "3",
+                    "--repeats",
+                    "2",
                 ],
             )
             .what(
                 "Every profile on table-4, 100 trials per point (seed 1), \
-                 the mean of 4 practice streams: the operator makes its practice reaches \
-                 assisted by the model of the moment, and each checkpoint's model is evaluated \
-                 on the same trials.",
+                 the mean of 96 practice streams, each with its own practice reaches and its \
+                 own offline model (96 because the adapted − offline difference varies by \
+                 up to 0.09 (one SD) per stream: the 95 % interval of the mean is then about \
+                 ±0.02): \
+                 the operator makes its practice reaches assisted by the model of the moment, \
+                 and each checkpoint's model is evaluated on the same trials.",
             ),
             step("adapt_latency", &["--pairs", "3"], &["--pairs", "1", "--reaches", "3"])
                 .pipeline()

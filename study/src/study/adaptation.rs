@@ -17,7 +17,7 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use super::demos::reach_setup;
-use super::report::ConditionReport;
+use super::report::{ConditionReport, Interval};
 use super::scene::{mix, trial_setup, Scene, TrialSetup};
 use super::trial::{run_trial, run_trial_observed, Arbiter, Observed};
 use super::{learn_operator_model, parallel, Condition, StudyError, StudyOptions};
@@ -149,10 +149,34 @@ fn practice(
     found
 }
 
-/// Repetitions of every curve: one run of ten approaches depends on which ten reaches the
-/// operator made (per scene, the accuracy after 10 ranged over ±0.1 between two variants
-/// of the data), so the curve is the mean of several practice streams.
-pub const ADAPT_REPEATS: usize = 4;
+/// Repetitions of every curve by default (`study --adapt --repeats`): one run of ten
+/// approaches depends on which ten reaches the operator made, and the offline model on
+/// which eight demonstrations it had. Measured on table-4 over 96 repetitions, the
+/// difference at 10 approaches between the two has an SD of about 0.09 in the novice's
+/// effort ratio and 0.06 in its accuracy from one repetition to the next, so the mean of
+/// the 4 this used to take moved by ±0.1 between seeds, five times the bar's 0.02. A quick
+/// look takes 8; BENCHMARKS.md's curve takes 96 (a 95 % interval of about ±0.02) and
+/// shows the interval.
+pub const ADAPT_REPEATS: usize = 8;
+
+/// Per profile, the paired difference at `approaches` (adapted − offline, one value per
+/// scene × repetition) of a measure, with its 95 % interval over those pairs.
+pub fn difference_at(
+    curves: &[AdaptationCurve],
+    profile: &str,
+    approaches: usize,
+    measure: fn(&AdaptationRow) -> f64,
+) -> Interval {
+    let d: Vec<f64> = curves
+        .iter()
+        .filter(|c| c.profile == profile)
+        .filter_map(|c| {
+            let r = c.rows.iter().find(|r| r.approaches == approaches)?;
+            Some(measure(r) - measure(&c.offline))
+        })
+        .collect();
+    Interval::of_mean(&d)
+}
 
 /// The curve of `profile` in `scene`, measured at `checkpoints` (ascending), in repetition
 /// `repeat`.
@@ -351,6 +375,9 @@ mod tests {
         }
         let m = mean_by_profile(&curves);
         assert_eq!(m[0].rows[1].accuracy, c.rows[1].accuracy);
+        let d = difference_at(&curves, "novice", 2, |r| r.accuracy);
+        assert_eq!((d.n, d.mean), (1, c.rows[1].accuracy - c.offline.accuracy));
+        assert_eq!(difference_at(&curves, "expert", 2, |r| r.accuracy).n, 0);
     }
 
     #[test]
