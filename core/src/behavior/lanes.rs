@@ -11,43 +11,50 @@ use glam::DVec3;
 /// Points per [`Lanes`].
 pub const LANES: usize = 4;
 
-/// [`LANES`] points, one vector per coordinate.
+/// Points in the lanes of `V`, one vector per coordinate: [`Lanes`] (four, the kernels'
+/// common block) and [`Lanes8`] (eight, what the AVX-512 rollouts integrate in step). One
+/// generic type, so that the lane accessors exist once for every width.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Lanes {
-    pub x: f64x4,
-    pub y: f64x4,
-    pub z: f64x4,
+pub struct Points<V> {
+    pub x: V,
+    pub y: V,
+    pub z: V,
 }
 
-impl Lanes {
+/// [`LANES`] points, one [`f64x4`] per coordinate.
+pub type Lanes = Points<f64x4>;
+
+/// Eight points, two [`Lanes`] blocks' worth, one [`f64x8`] per coordinate. In a
+/// point-major path it is stored as its two `Lanes`.
+pub type Lanes8 = Points<f64x8>;
+
+impl<V: Vector> Points<V> {
     /// The same point in every lane.
     #[inline(always)]
     pub fn splat(p: DVec3) -> Self {
         Self {
-            x: f64x4::splat(p.x),
-            y: f64x4::splat(p.y),
-            z: f64x4::splat(p.z),
+            x: V::splat(p.x),
+            y: V::splat(p.y),
+            z: V::splat(p.z),
         }
     }
 
     /// Lane `l` as a point.
     #[inline(always)]
     pub fn get(&self, l: usize) -> DVec3 {
-        DVec3::new(
-            self.x.as_array_ref()[l],
-            self.y.as_array_ref()[l],
-            self.z.as_array_ref()[l],
-        )
+        DVec3::new(self.x.lanes()[l], self.y.lanes()[l], self.z.lanes()[l])
     }
 
     /// Sets lane `l`.
     #[inline(always)]
     pub fn set(&mut self, l: usize, p: DVec3) {
-        self.x.as_array_mut()[l] = p.x;
-        self.y.as_array_mut()[l] = p.y;
-        self.z.as_array_mut()[l] = p.z;
+        self.x.lanes_mut()[l] = p.x;
+        self.y.lanes_mut()[l] = p.y;
+        self.z.lanes_mut()[l] = p.z;
     }
+}
 
+impl Lanes {
     /// Lane-wise `self − other`.
     #[inline(always)]
     pub fn sub(&self, other: &Self) -> Self {
@@ -72,15 +79,6 @@ pub fn blocks_for(n: usize) -> usize {
     n.div_ceil(LANES)
 }
 
-/// Eight points, two [`Lanes`] blocks' worth, one [`f64x8`] per coordinate: what the AVX-512
-/// rollouts integrate in step. In a point-major path it is stored as its two `Lanes`.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Lanes8 {
-    pub x: f64x8,
-    pub y: f64x8,
-    pub z: f64x8,
-}
-
 /// A block of points a kernel runs in step, so one rollout serves the four-lane builds
 /// ([`Lanes`]) and the eight-lane one ([`Lanes8`]).
 pub trait PointBlock: Copy {
@@ -101,93 +99,45 @@ pub trait PointBlock: Copy {
     fn load(from: &[Lanes]) -> Self;
 }
 
-impl PointBlock for Lanes {
-    type V = f64x4;
-    const POINTS: usize = LANES;
+impl<V: Vector> PointBlock for Points<V> {
+    type V = V;
+    const POINTS: usize = V::WIDTH;
     #[inline(always)]
     fn splat(p: DVec3) -> Self {
-        Lanes::splat(p)
+        Points::splat(p)
     }
     #[inline(always)]
-    fn xyz(&self) -> [f64x4; 3] {
+    fn xyz(&self) -> [V; 3] {
         [self.x, self.y, self.z]
     }
     #[inline(always)]
-    fn from_xyz([x, y, z]: [f64x4; 3]) -> Self {
+    fn from_xyz([x, y, z]: [V; 3]) -> Self {
         Self { x, y, z }
     }
     #[inline(always)]
     fn get(&self, l: usize) -> DVec3 {
-        Lanes::get(self, l)
+        Points::get(self, l)
     }
     #[inline(always)]
     fn set(&mut self, l: usize, p: DVec3) {
-        Lanes::set(self, l, p)
+        Points::set(self, l, p)
     }
     #[inline(always)]
     fn store(&self, out: &mut [Lanes]) {
-        out[0] = *self;
-    }
-    #[inline(always)]
-    fn load(from: &[Lanes]) -> Self {
-        from[0]
-    }
-}
-
-impl PointBlock for Lanes8 {
-    type V = f64x8;
-    const POINTS: usize = 2 * LANES;
-    #[inline(always)]
-    fn splat(p: DVec3) -> Self {
-        Self {
-            x: f64x8::splat(p.x),
-            y: f64x8::splat(p.y),
-            z: f64x8::splat(p.z),
+        for (i, o) in out[..V::WIDTH / LANES].iter_mut().enumerate() {
+            *o = Lanes {
+                x: self.x.quarter(i),
+                y: self.y.quarter(i),
+                z: self.z.quarter(i),
+            };
         }
     }
     #[inline(always)]
-    fn xyz(&self) -> [f64x8; 3] {
-        [self.x, self.y, self.z]
-    }
-    #[inline(always)]
-    fn from_xyz([x, y, z]: [f64x8; 3]) -> Self {
-        Self { x, y, z }
-    }
-    #[inline(always)]
-    fn get(&self, l: usize) -> DVec3 {
-        DVec3::new(
-            self.x.as_array_ref()[l],
-            self.y.as_array_ref()[l],
-            self.z.as_array_ref()[l],
-        )
-    }
-    #[inline(always)]
-    fn set(&mut self, l: usize, p: DVec3) {
-        self.x.as_array_mut()[l] = p.x;
-        self.y.as_array_mut()[l] = p.y;
-        self.z.as_array_mut()[l] = p.z;
-    }
-    #[inline(always)]
-    fn store(&self, out: &mut [Lanes]) {
-        let ([x0, x1], [y0, y1], [z0, z1]) = (self.x.split(), self.y.split(), self.z.split());
-        out[0] = Lanes {
-            x: x0,
-            y: y0,
-            z: z0,
-        };
-        out[1] = Lanes {
-            x: x1,
-            y: y1,
-            z: z1,
-        };
-    }
-    #[inline(always)]
     fn load(from: &[Lanes]) -> Self {
-        let (a, b) = (from[0], from[1]);
         Self {
-            x: f64x8::join(a.x, b.x),
-            y: f64x8::join(a.y, b.y),
-            z: f64x8::join(a.z, b.z),
+            x: V::from_quarters(|i| from[i].x),
+            y: V::from_quarters(|i| from[i].y),
+            z: V::from_quarters(|i| from[i].z),
         }
     }
 }

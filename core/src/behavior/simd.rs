@@ -301,7 +301,15 @@ pub trait Vector:
     type Mask: Copy + std::ops::BitAnd<Output = Self::Mask>;
     const ZERO: Self;
     const ONE: Self;
+    /// Lanes, a multiple of four: the vector is `WIDTH / 4` [`f64x4`] quarters.
+    const WIDTH: usize;
     fn splat(v: f64) -> Self;
+    fn lanes(&self) -> &[f64];
+    fn lanes_mut(&mut self) -> &mut [f64];
+    /// Lanes `4i..4i + 4` as a four-lane vector.
+    fn quarter(self, i: usize) -> f64x4;
+    /// The vector whose quarter `i` is `q(i)` (the inverse of [`Vector::quarter`]).
+    fn from_quarters(q: impl Fn(usize) -> f64x4) -> Self;
     /// A coefficient stored as a four-lane splat (as [`crate::behavior::gmr`] keeps them),
     /// in this width.
     fn widen_splat(q: f64x4) -> Self;
@@ -319,9 +327,26 @@ impl Vector for f64x4 {
     type Mask = Mask4;
     const ZERO: Self = f64x4::ZERO;
     const ONE: Self = f64x4::ONE;
+    const WIDTH: usize = 4;
     #[inline(always)]
     fn splat(v: f64) -> Self {
         f64x4::splat(v)
+    }
+    #[inline(always)]
+    fn lanes(&self) -> &[f64] {
+        &self.0
+    }
+    #[inline(always)]
+    fn lanes_mut(&mut self) -> &mut [f64] {
+        &mut self.0
+    }
+    #[inline(always)]
+    fn quarter(self, _: usize) -> f64x4 {
+        self
+    }
+    #[inline(always)]
+    fn from_quarters(q: impl Fn(usize) -> f64x4) -> Self {
+        q(0)
     }
     #[inline(always)]
     fn widen_splat(q: f64x4) -> Self {
@@ -361,9 +386,26 @@ impl Vector for f64x8 {
     type Mask = Mask8;
     const ZERO: Self = Self([0.0; 8]);
     const ONE: Self = Self([1.0; 8]);
+    const WIDTH: usize = 8;
     #[inline(always)]
     fn splat(v: f64) -> Self {
         Self([v; 8])
+    }
+    #[inline(always)]
+    fn lanes(&self) -> &[f64] {
+        &self.0
+    }
+    #[inline(always)]
+    fn lanes_mut(&mut self) -> &mut [f64] {
+        &mut self.0
+    }
+    #[inline(always)]
+    fn quarter(self, i: usize) -> f64x4 {
+        self.split()[i]
+    }
+    #[inline(always)]
+    fn from_quarters(q: impl Fn(usize) -> f64x4) -> Self {
+        Self::join(q(0), q(1))
     }
     #[inline(always)]
     fn widen_splat(q: f64x4) -> Self {
