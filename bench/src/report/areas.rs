@@ -206,10 +206,13 @@ pub const AREAS: &[Area] = &[
         title: "Goal-rich scenes",
         about: "Scenes with 8 to 128 candidate goals (grids at 10 to 5 cm, a three-shelf rack, \
                 objects strewn at random 5 cm apart): every predictor along unassisted reaches \
-                of the novice, and the closed-loop study in the same scenes. Nothing here was \
-                tuned: the default predictor and arbitration were chosen on the study's \
-                training scenes (two-bins, collinear, unintended-right), so every clutter \
-                scene is held out.",
+                of the novice, and the closed-loop study in the same scenes. Which scenes \
+                chose what: the default predictor and arbitration were chosen on the study's \
+                training scenes (two-bins, collinear, unintended-right) with shelf-32 as a \
+                constraint of that search (its wrong-goal rate and time, \"Closed-loop \
+                assistance study\"), so shelf-32's closed-loop figures are not held out; those \
+                of the other clutter scenes are. The likelihood's evidence weight β is chosen \
+                below on grid-8, grid-16 and shelf-32 (marked *) and reported on the others.",
         steps: &[
             step("clutter", &[], &["--scenes", "grid-8", "--reaches", "4"]).what(
                 "Every predictor along 48 unassisted reaches per scene (model from 12 others): \
