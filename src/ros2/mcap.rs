@@ -262,13 +262,13 @@ impl McapLog {
         }
     }
 
-    /// One message on the channel of index `channel` (of [`McapLog::channels`]).
     /// `i` as the ROS bridge publishes it: with its command's α, stamped at its pose.
     fn write_intent(&mut self, i: &Intent, alpha: f64, now_ns: u64) -> Result<(), StageError> {
         let m = convert::intent_array(i, alpha, self.header(i.stamp_ns).stamp);
         self.write(INTENTS, &m, now_ns)
     }
 
+    /// One message on the channel of index `channel` (of [`McapLog::channels`]).
     fn write<T: Serialize>(
         &mut self,
         channel: usize,

@@ -25,9 +25,10 @@
 //!
 //! Files: [`msgs`] (the ROS types, Jazzy layouts), [`time`] (ROS time ↔ CLOCK_MONOTONIC),
 //! [`convert`] (messages ↔ contract, and the refusals), [`markers`], [`diagnostics`] (pure
-//! builders), [`pairing`] (each intent with its command), [`node`] (the DDS node, QoS), [`transport`], [`stage`]. What the app adds on
-//! top (its `ros2` module): launching the stage from the pipeline config, `run --ros2`'s
-//! supervision, and MCAP recordings as rosbag2 writes them.
+//! builders), [`pairing`] (each intent with its command), [`node`] (the DDS node, QoS),
+//! [`transport`], [`stage`]. What the app adds on top (its `ros2` module): launching the
+//! stage from the pipeline config, `run --ros2`'s supervision, and MCAP recordings as
+//! rosbag2 writes them.
 
 pub mod config;
 pub mod pairing;

@@ -605,9 +605,6 @@ mod tests {
         }
     }
 
-    /// Skipping the goals that their bounds rule out moves no probability by more than
-    /// `skip_below`, keeps the other costs bit for bit, and does skip (in a goal-rich scene,
-    /// with a wavering hand).
     /// A hand that follows f̂ towards `target` with a sideways wobble (and `z_wobble` of it
     /// up and down), one observation per 20 ms: the wavering approach the skipping and the
     /// build tests drive SPD with.
@@ -649,6 +646,9 @@ mod tests {
         }
     }
 
+    /// Skipping the goals that their bounds rule out moves no probability by more than
+    /// `skip_below`, keeps the other costs bit for bit, and does skip (in a goal-rich scene,
+    /// with a wavering hand).
     #[test]
     fn skipping_improbable_goals_leaves_the_posterior_within_its_bound() {
         let gmr = crate::intent::sdd::tests::radial();
