@@ -176,7 +176,11 @@ class PandaArm:
         steps = int(max_s / self.dt)
         for _ in range(steps):
             error = target - self.hand()[0]
-            if np.linalg.norm(error) < 1e-5 and self.at_rest():
+            # On the distance alone: `at_rest` holds only once `stop` has brought the arm to
+            # a standstill (`follow` releases the hold), so asking it here ran the whole
+            # `max_s` of simulated time, ~5 s of wall time, before every trial. The stop
+            # below brings the arm to rest.
+            if np.linalg.norm(error) < 1e-5:
                 break
             v = error * 5.0
             speed = np.linalg.norm(v)

@@ -324,6 +324,18 @@ fn takes_prefix(program: &Path, sub: &str, cache: &mut HashMap<(PathBuf, String)
     v
 }
 
+/// Whether a `shared-intent …` command touches iceoryx2: it takes `--prefix`, except `study`,
+/// which runs in process unless given `--pipeline`.
+fn takes_pipeline(
+    program: &Path,
+    args: &[String],
+    cache: &mut HashMap<(PathBuf, String), bool>,
+) -> bool {
+    let sub = args.first().map(String::as_str).unwrap_or_default();
+    let in_process_study = sub == "study" && !args.iter().any(|a| a == "--pipeline");
+    !in_process_study && takes_prefix(program, sub, cache)
+}
+
 /// The arguments with every iceoryx2 prefix moved under `base`: `--prefix X` becomes
 /// `--prefix BASE_X` (so the commands of one block still meet), and a command that takes a
 /// prefix but shows none gets `--prefix BASE`, so no command runs under the default prefix
@@ -445,8 +457,11 @@ fn run_document(name: &str, text: &str) -> Vec<String> {
         } else {
             None
         };
+        // Every block waits for the pipeline lock, the in-process ones too: a `study` block
+        // takes both cores for seconds, and beside another test's PyBullet trials that made
+        // the arm trail its commands beyond that test's bound (seen once in three runs).
         let _lock = common::pipeline_lock();
-        let base = common::unique_prefix(&format!("readme{b}"));
+        let base = common::unique_prefix(&format!("{}{b}", name.replace(['/', '.', '-'], "_")));
         let mut jobs: Vec<Job> = Vec::new();
         let mut printed = String::new();
         let mut failed = false;
@@ -497,11 +512,7 @@ fn run_document(name: &str, text: &str) -> Vec<String> {
                     args,
                     stdout_to,
                 } => {
-                    let sub = args.first().cloned().unwrap_or_default();
-                    // `study` touches iceoryx2 (and accepts `--prefix`) only with `--pipeline`.
-                    let in_process_study =
-                        sub == "study" && !args.iter().any(|a| a == "--pipeline");
-                    let takes = !in_process_study && takes_prefix(&program, &sub, &mut help_cache);
+                    let takes = takes_pipeline(&program, &args, &mut help_cache);
                     let mut cmd = Command::new(&program);
                     cmd.args(with_prefix(&args, &base, takes));
                     (cmd, stdout_to)
@@ -613,40 +624,28 @@ fn run_document(name: &str, text: &str) -> Vec<String> {
     problems
 }
 
-/// README.md and every docs/*.md, with their text.
-fn documents() -> Vec<(String, String)> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut docs = vec![("README.md".to_string(), root.join("README.md"))];
-    let mut more: Vec<PathBuf> = std::fs::read_dir(root.join("docs"))
-        .expect("docs/")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "md"))
-        .collect();
-    more.sort();
-    for p in more {
-        let name = format!(
-            "docs/{}",
-            p.file_name()
-                .map(|n| n.to_string_lossy())
-                .unwrap_or_default()
-        );
-        docs.push((name, p));
-    }
-    docs.into_iter()
-        .map(|(n, p)| {
-            let text = std::fs::read_to_string(&p)
-                .unwrap_or_else(|e| panic!("cannot read {}: {e}", p.display()));
-            (n, text)
-        })
-        .collect()
+/// The documents whose commands this file runs, each by its own test below (so libtest runs
+/// them side by side, and a failure names its document): README.md and every docs/*.md with
+/// a ```sh block ([`every_document_with_commands_has_its_test`] keeps the list whole).
+const DOCUMENTS: [&str; 8] = [
+    "README.md",
+    "docs/foxglove.md",
+    "docs/interfaces.md",
+    "docs/models.md",
+    "docs/operators.md",
+    "docs/ros2.md",
+    "docs/troubleshooting.md",
+    "docs/two-hosts.md",
+];
+
+fn read_document(name: &str) -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(name);
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()))
 }
 
-#[test]
-fn every_command_in_the_documents_runs() {
-    let mut problems = Vec::new();
-    for (name, text) in documents() {
-        problems.extend(run_document(&name, &text));
-    }
+/// Runs every command of one document and fails with all the problems found.
+fn commands_of_run(name: &str) {
+    let problems = run_document(name, &read_document(name));
     assert!(
         problems.is_empty(),
         "{} problem(s):\n{}",
@@ -656,9 +655,77 @@ fn every_command_in_the_documents_runs() {
 }
 
 #[test]
+fn every_command_in_the_readme_runs() {
+    commands_of_run("README.md");
+}
+
+#[test]
+fn every_command_in_docs_foxglove_runs() {
+    commands_of_run("docs/foxglove.md");
+}
+
+#[test]
+fn every_command_in_docs_interfaces_runs() {
+    commands_of_run("docs/interfaces.md");
+}
+
+#[test]
+fn every_command_in_docs_models_runs() {
+    commands_of_run("docs/models.md");
+}
+
+#[test]
+fn every_command_in_docs_operators_runs() {
+    commands_of_run("docs/operators.md");
+}
+
+#[test]
+fn every_command_in_docs_ros2_runs() {
+    commands_of_run("docs/ros2.md");
+}
+
+#[test]
+fn every_command_in_docs_troubleshooting_runs() {
+    commands_of_run("docs/troubleshooting.md");
+}
+
+#[test]
+fn every_command_in_docs_two_hosts_runs() {
+    commands_of_run("docs/two-hosts.md");
+}
+
+/// A new document with commands, or a document that lost its last one, must change
+/// [`DOCUMENTS`] and the tests above, so no document's commands go unrun.
+#[test]
+fn every_document_with_commands_has_its_test() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut with_commands = vec!["README.md".to_string()];
+    let mut docs: Vec<PathBuf> = std::fs::read_dir(root.join("docs"))
+        .expect("docs/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "md"))
+        .collect();
+    docs.sort();
+    for p in docs {
+        let name = format!(
+            "docs/{}",
+            p.file_name()
+                .map(|n| n.to_string_lossy())
+                .unwrap_or_default()
+        );
+        if !sh_blocks(&read_document(&name)).is_empty() {
+            with_commands.push(name);
+        }
+    }
+    assert_eq!(
+        with_commands, DOCUMENTS,
+        "the documents with ```sh blocks are not the ones DOCUMENTS lists"
+    );
+}
+
+#[test]
 fn the_readme_shows_the_two_quick_start_commands() {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md"))
-        .expect("README.md");
+    let text = read_document("README.md");
     let blocks = sh_blocks(&text);
     let first: Vec<&str> = blocks
         .iter()

@@ -251,7 +251,11 @@ impl SimulatedArm {
         let max_steps = (20.0 / dt) as usize;
         for _ in 0..max_steps {
             let e = target - arm.position;
-            if e.norm() < 1e-5 && arm.at_rest() {
+            // On the distance alone: following never leaves the joints exactly still, so
+            // asking `at_rest` here ran all 20 s of control steps before every trial (PyBullet's
+            // arm, which did the same, spent ~5 s of wall time on it). The stop below brings
+            // the arm to rest.
+            if e.norm() < 1e-5 {
                 break;
             }
             let mut v = e * 5.0;
@@ -538,7 +542,7 @@ mod centred_tests {
         .unwrap();
         let p = a.position();
         for k in 0..3 {
-            assert!((p[k] - start[k]).abs() < 1e-3, "{p:?}");
+            assert!((p[k] - start[k]).abs() < 1e-4, "{p:?}");
         }
         assert!(a.at_rest());
         for _ in 0..1000 {
