@@ -135,16 +135,23 @@ def main():
         if time.monotonic() > until:
             raise SystemExit(f"no command came back within {a.warmup_s} s of warm-up")
     first = seq
-    # The counted poses, at the rate, on a schedule (not sleep-after-send, which drifts).
+    # The counted poses, at the rate, on a schedule (not sleep-after-send, which drifts),
+    # and never closer than half a period: woken late on a loaded host, this process catches
+    # up on the schedule over the next poses instead of sending a burst (a pose within a
+    # quarter period of the one before gets a floored time step on the robot side, below).
     start = time.monotonic()
+    last = None
     for i in range(a.poses):
         target = start + i * period
+        if last is not None:
+            target = max(target, last + period / 2)
         delay = target - time.monotonic()
         if delay > 0:
             time.sleep(delay)
         if time.monotonic() >= next_goals:
             pub_goals.put(goal_set(1))
             next_goals = time.monotonic() + 0.5
+        last = time.monotonic()  # as the pose's capture stamp
         pub_pose.put(pose(seq))
         seq += 1
     sent_s = time.monotonic() - start
