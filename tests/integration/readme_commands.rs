@@ -324,18 +324,6 @@ fn takes_prefix(program: &Path, sub: &str, cache: &mut HashMap<(PathBuf, String)
     v
 }
 
-/// Whether a `shared-intent …` command touches iceoryx2: it takes `--prefix`, except `study`,
-/// which runs in process unless given `--pipeline`.
-fn takes_pipeline(
-    program: &Path,
-    args: &[String],
-    cache: &mut HashMap<(PathBuf, String), bool>,
-) -> bool {
-    let sub = args.first().map(String::as_str).unwrap_or_default();
-    let in_process_study = sub == "study" && !args.iter().any(|a| a == "--pipeline");
-    !in_process_study && takes_prefix(program, sub, cache)
-}
-
 /// The arguments with every iceoryx2 prefix moved under `base`: `--prefix X` becomes
 /// `--prefix BASE_X` (so the commands of one block still meet), and a command that takes a
 /// prefix but shows none gets `--prefix BASE`, so no command runs under the default prefix
@@ -512,7 +500,11 @@ fn run_document(name: &str, text: &str) -> Vec<String> {
                     args,
                     stdout_to,
                 } => {
-                    let takes = takes_pipeline(&program, &args, &mut help_cache);
+                    let sub = args.first().cloned().unwrap_or_default();
+                    // `study` touches iceoryx2 (and accepts `--prefix`) only with `--pipeline`.
+                    let in_process_study =
+                        sub == "study" && !args.iter().any(|a| a == "--pipeline");
+                    let takes = !in_process_study && takes_prefix(&program, &sub, &mut help_cache);
                     let mut cmd = Command::new(&program);
                     cmd.args(with_prefix(&args, &base, takes));
                     (cmd, stdout_to)
@@ -624,19 +616,32 @@ fn run_document(name: &str, text: &str) -> Vec<String> {
     problems
 }
 
-/// The documents whose commands this file runs, each by its own test below (so libtest runs
-/// them side by side, and a failure names its document): README.md and every docs/*.md with
-/// a ```sh block ([`every_document_with_commands_has_its_test`] keeps the list whole).
-const DOCUMENTS: [&str; 8] = [
-    "README.md",
-    "docs/foxglove.md",
-    "docs/interfaces.md",
-    "docs/models.md",
-    "docs/operators.md",
-    "docs/ros2.md",
-    "docs/troubleshooting.md",
-    "docs/two-hosts.md",
-];
+/// One test per document, each `name => "path"`, and [`DOCUMENTS`], the paths, from the
+/// same list: so libtest runs the documents side by side, a failure names its document, and
+/// [`every_document_with_commands_has_its_test`] checks the very list the tests come from.
+macro_rules! document_tests {
+    ($($test:ident => $path:literal),* $(,)?) => {
+        /// README.md and every docs/*.md with a ```sh block, in the order of their tests.
+        const DOCUMENTS: &[&str] = &[$($path),*];
+        $(
+            #[test]
+            fn $test() {
+                commands_of_run($path);
+            }
+        )*
+    };
+}
+
+document_tests! {
+    every_command_in_the_readme_runs => "README.md",
+    every_command_in_docs_foxglove_runs => "docs/foxglove.md",
+    every_command_in_docs_interfaces_runs => "docs/interfaces.md",
+    every_command_in_docs_models_runs => "docs/models.md",
+    every_command_in_docs_operators_runs => "docs/operators.md",
+    every_command_in_docs_ros2_runs => "docs/ros2.md",
+    every_command_in_docs_troubleshooting_runs => "docs/troubleshooting.md",
+    every_command_in_docs_two_hosts_runs => "docs/two-hosts.md",
+}
 
 fn read_document(name: &str) -> String {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(name);
@@ -654,48 +659,8 @@ fn commands_of_run(name: &str) {
     );
 }
 
-#[test]
-fn every_command_in_the_readme_runs() {
-    commands_of_run("README.md");
-}
-
-#[test]
-fn every_command_in_docs_foxglove_runs() {
-    commands_of_run("docs/foxglove.md");
-}
-
-#[test]
-fn every_command_in_docs_interfaces_runs() {
-    commands_of_run("docs/interfaces.md");
-}
-
-#[test]
-fn every_command_in_docs_models_runs() {
-    commands_of_run("docs/models.md");
-}
-
-#[test]
-fn every_command_in_docs_operators_runs() {
-    commands_of_run("docs/operators.md");
-}
-
-#[test]
-fn every_command_in_docs_ros2_runs() {
-    commands_of_run("docs/ros2.md");
-}
-
-#[test]
-fn every_command_in_docs_troubleshooting_runs() {
-    commands_of_run("docs/troubleshooting.md");
-}
-
-#[test]
-fn every_command_in_docs_two_hosts_runs() {
-    commands_of_run("docs/two-hosts.md");
-}
-
-/// A new document with commands, or a document that lost its last one, must change
-/// [`DOCUMENTS`] and the tests above, so no document's commands go unrun.
+/// A new document with commands, or a document that lost its last one, must change the
+/// list of `document_tests!`, so no document's commands go unrun.
 #[test]
 fn every_document_with_commands_has_its_test() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
