@@ -84,6 +84,12 @@ pub struct StudyArgs {
     /// interval over them [default: 8]
     #[arg(long, requires = "adapt", value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub repeats: Option<u32>,
+    /// With --adapt: the condition the operator's practice reaches run under. `default`
+    /// (what `run --adapt` does: the user practises with the assistance of the model of the
+    /// moment); `none` is the control that shows what learning from assisted motion costs
+    /// (the same practice reaches unassisted, as an offline recording would be).
+    #[arg(long, requires = "adapt", value_enum, default_value_t = ConditionArg::Default)]
+    pub practice: ConditionArg,
     /// Write PNG figures (robot paths, metrics with intervals) into this directory.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -294,7 +300,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         "--robot pybullet needs --pipeline N: PyBullet's Panda runs as a process in actuate's place"
     );
     if args.adapt {
-        return super::study_adapt::run(&opts, args.repeats, args.json);
+        return super::study_adapt::run(&opts, args.repeats, args.practice.into(), args.json);
     }
     let bar = ProgressBar::new(total_trials(&opts) as u64);
     bar.set_style(

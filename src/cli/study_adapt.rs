@@ -8,31 +8,38 @@ use crate::eval::study::adaptation::{
     difference_at, mean_by_profile, run_adaptation, AdaptationCurve, AdaptationRow,
     ADAPT_CHECKPOINTS, ADAPT_REPEATS,
 };
-use crate::eval::study::StudyOptions;
+use crate::eval::study::{Condition, StudyOptions};
 
 /// The issue's bar: after 10 approaches within 2 points of the offline model, read as no
 /// worse than it by more than that (an adapted model that predicts better or saves more
 /// effort than the recording session's has caught up with it).
 const WITHIN: f64 = 0.02;
 
-/// Runs the curves (`repeats` practice streams each, [`ADAPT_REPEATS`] by default) and
-/// prints them (a Markdown table per profile, or `--json`).
-pub fn run(opts: &StudyOptions, repeats: Option<u32>, json: bool) -> anyhow::Result<()> {
+/// Runs the curves (`repeats` practice streams each, [`ADAPT_REPEATS`] by default, the
+/// practice reaches under `practice`) and prints them (a Markdown table per profile, or
+/// `--json`).
+pub fn run(
+    opts: &StudyOptions,
+    repeats: Option<u32>,
+    practice: Condition,
+    json: bool,
+) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     let repeats = repeats.map_or(ADAPT_REPEATS, |r| r as usize);
-    let curves = run_adaptation(opts, &ADAPT_CHECKPOINTS, repeats)?;
+    let curves = run_adaptation(opts, &ADAPT_CHECKPOINTS, repeats, practice)?;
     let profiles = mean_by_profile(&curves);
     if json {
         let v = serde_json::json!({
             "adaptation": profiles,
             "adaptation_by_scene": curves,
             "checkpoints": ADAPT_CHECKPOINTS,
+            "practice": practice,
             "repeats": repeats,
             "seed": opts.seed,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print!("{}", table(&profiles, &curves));
+        print!("{}", table(&profiles, &curves, practice));
     }
     eprintln!(
         "adaptation curves of {} profiles × {} scenes ({} trials per point, seed {}) in {:.1} s",
@@ -49,7 +56,7 @@ pub fn run(opts: &StudyOptions, repeats: Option<u32>, json: bool) -> anyhow::Res
 /// offline model, the difference at 10 approaches against the bar, then one line per profile
 /// with success, wrong-goal rate and the models swapped in and refused at 10. Compact because
 /// BENCHMARKS.md shows it whole; `--json` has every figure of every scene and repetition.
-fn table(profiles: &[AdaptationCurve], curves: &[AdaptationCurve]) -> String {
+fn table(profiles: &[AdaptationCurve], curves: &[AdaptationCurve], practice: Condition) -> String {
     let Some(first) = profiles.first() else {
         return String::new();
     };
@@ -117,8 +124,9 @@ fn table(profiles: &[AdaptationCurve], curves: &[AdaptationCurve]) -> String {
         "\nThe bar: after 10 approaches accuracy and effort no worse than the offline model's \
          (8 demonstrations) by more than {WITHIN}, judged on the mean difference over the \
          repetitions (paired: each repetition's adapted and offline models on the same trials; \
-         the interval is Student's t over them). At 10 approaches (offline in brackets), {} \
-         repetitions:{notes}\n",
+         the interval is Student's t over them). Practice reaches under `{}`. At 10 \
+         approaches (offline in brackets), {} repetitions:{notes}\n",
+        practice.as_str(),
         first.repeat
     ));
     out

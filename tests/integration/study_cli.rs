@@ -245,8 +245,9 @@ fn bad_input_is_refused_clearly() {
 }
 
 /// `study --adapt --repeats N`: N practice streams per profile and scene, each in the JSON,
-/// and the table's difference at 10 approaches with its interval over them; `--repeats`
-/// means nothing without `--adapt` and needs at least one stream.
+/// and the table's difference at 10 approaches with its interval over them; `--practice
+/// none` runs the unassisted control; `--repeats` and `--practice` mean nothing without
+/// `--adapt`, and a stream count of 0 or an unknown condition is refused by name.
 #[test]
 fn adaptation_runs_the_streams_asked_for_and_shows_the_interval() {
     let common = [
@@ -274,12 +275,24 @@ fn adaptation_runs_the_streams_asked_for_and_shows_the_interval() {
         .filter_map(|c| c["repeat"].as_u64())
         .collect();
     assert_eq!(repeats, [0, 1], "{v}");
+    assert_eq!(v["practice"], "default", "{v}");
+
+    // The control: the same practice streams unassisted, named in the JSON and the table.
+    let o = study(&[&common[..], &["--practice", "none", "--json"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["practice"], "none", "{v}");
+    assert_eq!(v["adaptation_by_scene"][0]["practice"], "none", "{v}");
 
     let o = study(&common);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("at 10 − offline [95 %]"), "{stdout}");
     assert!(stdout.contains("2 repetitions"), "{stdout}");
+    assert!(
+        stdout.contains("Practice reaches under `default`"),
+        "{stdout}"
+    );
     // Each measure of the profile: a mean and its interval, lo ≤ mean ≤ hi.
     let row = stdout
         .lines()
@@ -293,15 +306,21 @@ fn adaptation_runs_the_streams_asked_for_and_shows_the_interval() {
     assert_eq!(nums.len(), 3, "{row}");
     assert!(nums[1] <= nums[0] && nums[0] <= nums[2], "{row}");
 
-    for (args, says) in [
-        (&["--repeats", "2"][..], "--adapt"),
-        (&["--adapt", "--repeats", "0"][..], "0"),
+    for (args, flag, says) in [
+        (&["--repeats", "2"][..], "--repeats", "--adapt"),
+        (&["--adapt", "--repeats", "0"][..], "--repeats", "0"),
+        (&["--practice", "none"][..], "--practice", "--adapt"),
+        (
+            &["--adapt", "--practice", "sometimes"][..],
+            "--practice",
+            "sometimes",
+        ),
     ] {
         let o = study(args);
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{args:?} was accepted");
         assert!(
-            stderr.contains("--repeats") && stderr.contains(says),
+            stderr.contains(flag) && stderr.contains(says),
             "{args:?}: {stderr}"
         );
     }

@@ -343,6 +343,41 @@ pub const AREAS: &[Area] = &[
                  the operator makes its practice reaches assisted by the model of the moment, \
                  and each checkpoint's model is evaluated on the same trials.",
             ),
+            step(
+                "shared-intent",
+                &[
+                    "study",
+                    "--adapt",
+                    "--practice",
+                    "none",
+                    "--scene",
+                    "table-4",
+                    "--trials",
+                    "100",
+                    "--repeats",
+                    "96",
+                ],
+                &[
+                    "study",
+                    "--adapt",
+                    "--practice",
+                    "none",
+                    "--operator",
+                    "novice",
+                    "--scene",
+                    "two-bins",
+                    "--trials",
+                    "3",
+                    "--repeats",
+                    "2",
+                ],
+            )
+            .what(
+                "The control: the same practice streams made unassisted, so the learner sees \
+                 what an offline recording would. The difference from the curve above is what \
+                 learning from assisted motion changes (a robot path the assistance bent \
+                 towards the model of the moment, and the operator's corrections against it).",
+            ),
             step("adapt_latency", &["--pairs", "3"], &["--pairs", "1", "--reaches", "3"])
                 .pipeline()
                 .what(

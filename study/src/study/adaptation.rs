@@ -4,7 +4,9 @@
 //! Per operator profile and scene: the assistance starts from the embedded default model
 //! (the cold start) and the operator makes practice reaches to the scene's goals in turn
 //! (their own seed stream, never the evaluation trials), assisted by the `default` condition
-//! with the model of the moment. Each reach's observations — where the robot was and the
+//! with the model of the moment (or, as the control, under another condition: `none`
+//! practises unassisted, so the learner sees what an offline recording would, and the
+//! difference between the two curves is what learning from assisted motion costs). Each reach's observations — where the robot was and the
 //! operator's command u, what the pipeline's infer sees — are cut into approaches that end
 //! at a goal ([`ApproachCutter`]) and fed to the [`Adapter`], which refits after every
 //! approach, exactly as `[infer] adapt` does in the pipeline (there on a background thread). After 0, 1, 2, … approaches the model of the moment runs the evaluation trials
@@ -72,6 +74,8 @@ impl AdaptationRow {
 pub struct AdaptationCurve {
     pub profile: String,
     pub scene: String,
+    /// The condition the practice reaches ran under (`default` but in the control).
+    pub practice: Condition,
     /// Which repetition: its practice reaches and the offline model's demonstrations are
     /// drawn from streams of their own (the evaluation trials are the same in all).
     pub repeat: usize,
@@ -121,8 +125,9 @@ fn run_all(
         .collect()
 }
 
-/// One practice reach under `default` with `model`; the approaches its observations hold.
+/// One practice reach under `condition` with `model`; the approaches its observations hold.
 fn practice(
+    condition: Condition,
     model: &Arc<Gmr>,
     opts: &StudyOptions,
     profile: &OperatorConfig,
@@ -130,7 +135,7 @@ fn practice(
     setup: &TrialSetup,
     adapt: &AdaptOptions,
 ) -> Vec<Approach> {
-    let mut arb = Arbiter::new(Condition::Default, model, opts);
+    let mut arb = Arbiter::new(condition, model, opts);
     let mut cutter = ApproachCutter::new(adapt);
     let mut found = Vec::new();
     let mut observe = |o: Observed| {
@@ -179,13 +184,14 @@ pub fn difference_at(
 }
 
 /// The curve of `profile` in `scene`, measured at `checkpoints` (ascending), in repetition
-/// `repeat`.
+/// `repeat`, the practice reaches under `practice`.
 pub fn adaptation_curve(
     opts: &StudyOptions,
     profile: &OperatorConfig,
     scene: &Scene,
     checkpoints: &[usize],
     repeat: usize,
+    practice_under: Condition,
 ) -> Result<AdaptationCurve, StudyError> {
     let setups: Vec<TrialSetup> = (0..opts.trials)
         .map(|i| trial_setup(scene, i, opts.seed, opts.change_probability))
@@ -225,7 +231,7 @@ pub fn adaptation_curve(
         while adapter.seen() < want && reaches < 5 * last.max(1) {
             let setup = reach_setup(scene, reaches, stream);
             reaches += 1;
-            for a in practice(&model, opts, profile, scene, &setup, &adapt) {
+            for a in practice(practice_under, &model, opts, profile, scene, &setup, &adapt) {
                 adapter.add(a);
                 let started = std::time::Instant::now();
                 match adapter.refit() {
@@ -254,6 +260,7 @@ pub fn adaptation_curve(
     Ok(AdaptationCurve {
         profile: profile.name.clone(),
         scene: scene.name.clone(),
+        practice: practice_under,
         repeat,
         trials: opts.trials,
         offline: offline_row,
@@ -264,11 +271,12 @@ pub fn adaptation_curve(
 }
 
 /// Every profile × scene × repetition's curve, in that order, over the study's worker
-/// threads.
+/// threads, the practice reaches under `practice`.
 pub fn run_adaptation(
     opts: &StudyOptions,
     checkpoints: &[usize],
     repeats: usize,
+    practice: Condition,
 ) -> Result<Vec<AdaptationCurve>, StudyError> {
     opts.validate()?;
     if checkpoints.is_empty() || checkpoints.windows(2).any(|w| w[1] <= w[0]) {
@@ -292,7 +300,14 @@ pub fn run_adaptation(
     let n = opts.profiles.len() * ns * nr;
     let curves = parallel(n, opts.threads, |j| {
         let (p, s, r) = (j / (ns * nr), (j / nr) % ns, j % nr);
-        adaptation_curve(opts, &opts.profiles[p], &opts.scenes[s], checkpoints, r)
+        adaptation_curve(
+            opts,
+            &opts.profiles[p],
+            &opts.scenes[s],
+            checkpoints,
+            r,
+            practice,
+        )
     });
     if curves.len() != n {
         return Err(StudyError::Invalid("a worker thread panicked".into()));
@@ -327,6 +342,7 @@ pub fn mean_by_profile(curves: &[AdaptationCurve]) -> Vec<AdaptationCurve> {
         };
         out.push(AdaptationCurve {
             profile: c.profile.clone(),
+            practice: c.practice,
             scene: same
                 .iter()
                 .filter(|s| s.repeat == 0)
@@ -360,7 +376,7 @@ mod tests {
             threads: 1,
             ..StudyOptions::default()
         };
-        let curves = run_adaptation(&opts, &[0, 2], 1).unwrap();
+        let curves = run_adaptation(&opts, &[0, 2], 1, Condition::Default).unwrap();
         assert_eq!(curves.len(), 1);
         let c = &curves[0];
         assert_eq!(c.rows.len(), 2);
@@ -381,15 +397,44 @@ mod tests {
     }
 
     #[test]
+    fn unassisted_practice_changes_only_what_the_learner_sees() {
+        let opts = StudyOptions {
+            trials: 4,
+            profiles: vec![OperatorConfig::builtin("novice").unwrap()],
+            scenes: vec![scene("two-bins").unwrap()],
+            threads: 1,
+            ..StudyOptions::default()
+        };
+        let assisted = &run_adaptation(&opts, &[0, 2], 1, Condition::Default).unwrap()[0];
+        let unassisted = &run_adaptation(&opts, &[0, 2], 1, Condition::None).unwrap()[0];
+        assert_eq!(
+            (assisted.practice, unassisted.practice),
+            (Condition::Default, Condition::None)
+        );
+        // The cold start and the offline model are evaluated on the same trials either way.
+        let same = |a: &AdaptationRow, b: &AdaptationRow| {
+            (a.accuracy, a.effort_ratio, a.time_ratio) == (b.accuracy, b.effort_ratio, b.time_ratio)
+        };
+        assert!(same(&assisted.rows[0], &unassisted.rows[0]));
+        assert!(same(&assisted.offline, &unassisted.offline));
+        // Two approaches made with and without the assistance teach different models.
+        assert!(
+            !same(&assisted.rows[1], &unassisted.rows[1]),
+            "{assisted:?}\n{unassisted:?}"
+        );
+    }
+
+    #[test]
     fn bad_checkpoints_and_unknown_goal_scenes_are_refused() {
         let opts = StudyOptions {
             trials: 2,
             scenes: vec![scene("unknown-goal").unwrap()],
             ..StudyOptions::default()
         };
-        let e = run_adaptation(&opts, &[0, 2], 1).unwrap_err();
+        let e = run_adaptation(&opts, &[0, 2], 1, Condition::Default).unwrap_err();
         assert!(e.to_string().contains("unknown-goal"), "{e}");
-        let e = run_adaptation(&StudyOptions::default(), &[2, 2], 1).unwrap_err();
+        let e =
+            run_adaptation(&StudyOptions::default(), &[2, 2], 1, Condition::Default).unwrap_err();
         assert!(e.to_string().contains("ascend"), "{e}");
     }
 }
