@@ -86,7 +86,7 @@ pub struct StudyArgs {
     pub repeats: Option<u32>,
     /// With --adapt: the condition the operator's practice reaches run under. `default`
     /// (what `run --adapt` does: the user practises with the assistance of the model of the
-    /// moment); `none` is the control that shows what learning from assisted motion costs
+    /// moment); `none` is the control that shows what learning from assisted motion changes
     /// (the same practice reaches unassisted, as an offline recording would be).
     #[arg(long, requires = "adapt", value_enum, default_value_t = ConditionArg::Default)]
     pub practice: ConditionArg,

@@ -39,7 +39,7 @@ pub fn run(
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print!("{}", table(&profiles, &curves, practice));
+        print!("{}", table(&profiles, &curves));
     }
     eprintln!(
         "adaptation curves of {} profiles × {} scenes ({} trials per point, seed {}) in {:.1} s",
@@ -56,7 +56,7 @@ pub fn run(
 /// offline model, the difference at 10 approaches against the bar, then one line per profile
 /// with success, wrong-goal rate and the models swapped in and refused at 10. Compact because
 /// BENCHMARKS.md shows it whole; `--json` has every figure of every scene and repetition.
-fn table(profiles: &[AdaptationCurve], curves: &[AdaptationCurve], practice: Condition) -> String {
+fn table(profiles: &[AdaptationCurve], curves: &[AdaptationCurve]) -> String {
     let Some(first) = profiles.first() else {
         return String::new();
     };
@@ -126,7 +126,7 @@ fn table(profiles: &[AdaptationCurve], curves: &[AdaptationCurve], practice: Con
          repetitions (paired: each repetition's adapted and offline models on the same trials; \
          the interval is Student's t over them). Practice reaches under `{}`. At 10 \
          approaches (offline in brackets), {} repetitions:{notes}\n",
-        practice.as_str(),
+        first.practice.as_str(),
         first.repeat
     ));
     out

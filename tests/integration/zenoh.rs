@@ -496,17 +496,17 @@ fn a_python_zenoh_operator_gets_a_command_for_99_percent_of_1000_poses() {
         intents + skipped >= 990,
         "{intents} intents, {skipped} poses skipped on overrun: {r}"
     );
-    // The user's velocity the robot computed is the Python hand's own, within 1 %, for all
-    // but 1 % of the poses captured at least a quarter period after the one before (a burst
-    // gets a floored time step by design and is counted apart; the sender keeps its poses
-    // half a period apart even when woken late, so a loaded host stretches its schedule
-    // instead of bursting: one CI run saw 202 bursts before it did); at most a fifth may be
-    // bursts. Not exactly the hand's: the robot side puts the sender's stamps on its clock by a base (offset + best one-way delay) that
-    // steps when a faster message arrives (while the link settles) or a window of its
-    // minimum rolls over, and a pose whose interval holds a step has its finite difference
-    // scaled by step / interval (here up to 27 % on a pose or two right after the warm-up,
-    // about 1 % where a window rolls over, bit for bit the rest). Differencing arrival times
-    // instead would miss on most poses.
+    // The user's velocity the robot computed is the Python hand's own, within 1 %, for all but
+    // 1 % of the poses captured at least a quarter period after the one before (a burst gets a
+    // floored time step by design and is counted apart; the sender keeps its poses half a
+    // period apart even when woken late, so a loaded host stretches its schedule instead of
+    // bursting: one CI run saw 202 bursts before it did); at most a fifth may be bursts. Not
+    // exactly the hand's: the robot side puts the sender's stamps on its clock by a base
+    // (offset + best one-way delay) that steps when a faster message arrives (while the link
+    // settles) or a window of its minimum rolls over, and a pose whose interval holds a step
+    // has its finite difference scaled by step / interval (here up to 27 % on a pose or two
+    // right after the warm-up, about 1 % where a window rolls over, bit for bit the rest).
+    // Differencing arrival times instead would miss on most poses.
     let checked = r["user_velocity_checked"].as_u64().unwrap();
     assert!(checked >= 800, "{r}");
     let within = r["user_velocity_within_1_percent"].as_u64().unwrap();

@@ -1,17 +1,18 @@
 //! `study --adapt`: does online adaptation learn an operator's style as well as a recording
 //! session would?
 //!
-//! Per operator profile and scene: the assistance starts from the embedded default model
-//! (the cold start) and the operator makes practice reaches to the scene's goals in turn
-//! (their own seed stream, never the evaluation trials), assisted by the `default` condition
-//! with the model of the moment (or, as the control, under another condition: `none`
-//! practises unassisted, so the learner sees what an offline recording would, and the
-//! difference between the two curves is what learning from assisted motion costs). Each reach's observations — where the robot was and the
-//! operator's command u, what the pipeline's infer sees — are cut into approaches that end
-//! at a goal ([`ApproachCutter`]) and fed to the [`Adapter`], which refits after every
-//! approach, exactly as `[infer] adapt` does in the pipeline (there on a background thread). After 0, 1, 2, … approaches the model of the moment runs the evaluation trials
-//! (the same setups as the study's) under `default`, paired with the same trials unassisted;
-//! the reference is the model learned offline from [`OFFLINE_DEMOS`] unassisted
+//! Per operator profile and scene: the assistance starts from the embedded default model (the
+//! cold start) and the operator makes practice reaches to the scene's goals in turn (their own
+//! seed stream, never the evaluation trials), assisted by the `default` condition with the
+//! model of the moment (or, as the control, under another condition: `none` practises
+//! unassisted, so the learner sees what an offline recording would, and the difference between
+//! the two curves is what learning from assisted motion changes). Each reach's observations —
+//! where the robot was and the operator's command u, what the pipeline's infer sees — are cut
+//! into approaches that end at a goal ([`ApproachCutter`]) and fed to the [`Adapter`], which
+//! refits after every approach, exactly as `[infer] adapt` does in the pipeline (there on a
+//! background thread). After 0, 1, 2, … approaches the model of the moment runs the evaluation
+//! trials (the same setups as the study's) under `default`, paired with the same trials
+//! unassisted; the reference is the model learned offline from [`OFFLINE_DEMOS`] unassisted
 //! demonstrations ([`super::learn_operator_model`]), run on the same trials.
 
 use std::sync::Arc;
@@ -126,7 +127,7 @@ fn run_all(
 }
 
 /// One practice reach under `condition` with `model`; the approaches its observations hold.
-fn practice(
+fn practice_reach(
     condition: Condition,
     model: &Arc<Gmr>,
     opts: &StudyOptions,
@@ -191,7 +192,7 @@ pub fn adaptation_curve(
     scene: &Scene,
     checkpoints: &[usize],
     repeat: usize,
-    practice_under: Condition,
+    practice: Condition,
 ) -> Result<AdaptationCurve, StudyError> {
     let setups: Vec<TrialSetup> = (0..opts.trials)
         .map(|i| trial_setup(scene, i, opts.seed, opts.change_probability))
@@ -231,7 +232,7 @@ pub fn adaptation_curve(
         while adapter.seen() < want && reaches < 5 * last.max(1) {
             let setup = reach_setup(scene, reaches, stream);
             reaches += 1;
-            for a in practice(practice_under, &model, opts, profile, scene, &setup, &adapt) {
+            for a in practice_reach(practice, &model, opts, profile, scene, &setup, &adapt) {
                 adapter.add(a);
                 let started = std::time::Instant::now();
                 match adapter.refit() {
@@ -260,7 +261,7 @@ pub fn adaptation_curve(
     Ok(AdaptationCurve {
         profile: profile.name.clone(),
         scene: scene.name.clone(),
-        practice: practice_under,
+        practice,
         repeat,
         trials: opts.trials,
         offline: offline_row,
